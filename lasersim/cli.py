@@ -1,0 +1,96 @@
+"""The ``lasersim`` command line.
+
+Each sub-command lives with the layer it drives and is imported lazily, so that
+``lasersim fit`` never loads MuJoCo. Every :class:`~lasersim.errors.LasersimError`
+becomes a one-line message on stderr and exit code 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+from collections.abc import Sequence
+
+from lasersim.errors import LasersimError
+
+BENCH_TARGETS = {
+    "model": "lasersim.bench_model:run",
+    "planner": "lasersim.planners.bench:run",
+    "episode": "lasersim.envs.bench_episode:run",
+    "env": "lasersim.envs.bench_env:run",
+}
+
+
+def _call(target: str, args: argparse.Namespace) -> int:
+    module, function = target.split(":")
+    return int(getattr(importlib.import_module(module), function)(args) or 0)
+
+
+def _run_bench(args: argparse.Namespace) -> int:
+    targets = [args.target] if args.target else list(BENCH_TARGETS)
+    return max(_call(BENCH_TARGETS[name], args) for name in targets)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="lasersim", description=__doc__.splitlines()[0])
+    commands = parser.add_subparsers(dest="command", required=True)
+
+    fit = commands.add_parser("fit", help="fit (L_G, sigma_G) to cavity point clouds")
+    fit.add_argument("csv", nargs="*", help="CSV files theta_x,theta_y,theta_z,x,y,z (deg, mm)")
+    fit.add_argument("--synthetic", action="store_true", help="fit the synthetic Micro-CT-like clouds")
+    fit.add_argument("--seed", type=int, default=0, help="seed of the synthetic clouds")
+    fit.add_argument("--json", action="store_true", help="print one JSON object")
+    fit.set_defaults(target="lasersim.fit_command:run")
+
+    bench = commands.add_parser("bench", help="benchmarks (all when no target is given)")
+    bench.add_argument("target", nargs="?", choices=sorted(BENCH_TARGETS))
+    bench.add_argument("--json", action="store_true", help="print JSON")
+    bench.set_defaults(handler=_run_bench)
+
+    experiment = commands.add_parser("experiment", help="the paper's simulation experiments")
+    experiment.add_argument("test", choices=["test1", "test2", "test3", "all"])
+    experiment.add_argument("--out", required=True, help="output folder")
+    experiment.add_argument("--seed", type=int, default=0)
+    experiment.add_argument("--json", action="store_true", help="print one JSON object per test")
+    experiment.set_defaults(target="lasersim.planners.experiments:run")
+
+    episode = commands.add_parser("episode", help="one headless surgical episode in MuJoCo")
+    episode.add_argument("--config", help="JSON episode configuration (defaults for missing keys)")
+    episode.add_argument("--policy", choices=["perpendicular", "planner"], default="planner")
+    episode.add_argument("--out", required=True, help="output folder")
+    episode.add_argument("--video", action="store_true", help="write DIR/video.mp4")
+    episode.add_argument("--seed", type=int, default=0)
+    episode.set_defaults(target="lasersim.envs.episode:run")
+
+    train = commands.add_parser("train", help="train an RL policy on LaserAblation-v0")
+    train.add_argument("algorithm", choices=["ppo"])
+    train.add_argument("--timesteps", type=int, required=True)
+    train.add_argument("--out", required=True, help="output folder")
+    train.add_argument("--seed", type=int, default=0)
+    train.set_defaults(target="lasersim.envs.training:run")
+
+    evaluate = commands.add_parser("evaluate", help="compare policies on LaserAblation-v0")
+    evaluate.add_argument("--policy", action="append", required=True,
+                          help="random | perpendicular | planner | ppo:PATH (repeatable)")
+    evaluate.add_argument("--episodes", type=int, default=5)
+    evaluate.add_argument("--seed", type=int, default=0)
+    evaluate.add_argument("--json", action="store_true")
+    evaluate.set_defaults(target="lasersim.envs.evaluation:run")
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``lasersim`` console script; returns the exit code."""
+    args = build_parser().parse_args(argv)
+    try:
+        if hasattr(args, "handler"):
+            return args.handler(args)
+        return _call(args.target, args)
+    except LasersimError as exc:
+        print(f"lasersim {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())
