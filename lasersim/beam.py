@@ -12,8 +12,11 @@ vector :math:`v` (pointing from the laser into the tissue), with
 
 :math:`s_i` is the distance of :math:`q_i` from the beam axis. The paper computes
 it as the altitude of the triangle :math:`(p_c, q_c, q_i)` with Heron's formula
-(:func:`heron_axis_distance`); the cross product gives the same number without
-the cancellation of :math:`\lVert r\rVert^2 - (r\cdot v)^2` near the axis.
+(:func:`heron_axis_distance`); here :math:`\lVert r_i \times v\rVert^2 =
+(r_i\cdot e_1)^2 + (r_i\cdot e_2)^2` with :math:`(e_1, e_2)` an orthonormal basis of
+the plane perpendicular to :math:`v` gives the same number without the cancellation
+of :math:`\lVert r\rVert^2 - (r\cdot v)^2` near the axis, and every projection the
+model needs comes from one matrix product (no (N, 3) temporaries beyond the output).
 
 Jacobian (eq. 8, with the paper's slip corrected, DESIGN.md):
 
@@ -41,10 +44,38 @@ from lasersim.rotation import PERPENDICULAR, incident_vector, incident_vector_ja
 from lasersim.validation import as_array, as_direction, as_points, as_positive, as_vector3
 
 
+def _plane_basis(unit: np.ndarray) -> np.ndarray:
+    """Return two orthonormal vectors spanning the plane perpendicular to ``unit``, (3, 2)."""
+    helper = np.zeros(3)
+    helper[np.argmin(np.abs(unit))] = 1.0
+    first = np.cross(unit, helper)
+    first /= np.linalg.norm(first)
+    return np.column_stack((first, np.cross(unit, first)))
+
+
+def _project(points, center, columns: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    r"""Return the validated points q (N, 3) and the rows :math:`(q_i - q_c) \cdot c_k`, (K, N).
+
+    One matrix product ``columns.T @ q.T`` gives every projection the model needs
+    with contiguous rows and no (N, 3) offset array.
+    """
+    q = as_points(points)
+    projections = columns.T @ q.T
+    projections -= (as_vector3(center, "center") @ columns)[:, None]
+    return q, projections
+
+
+def _squared_axis_distance(projections: np.ndarray) -> np.ndarray:
+    """Return s^2 from the rows of the two plane-basis projections (first two rows), (N,)."""
+    s_sq = projections[0] * projections[0]
+    s_sq += projections[1] * projections[1]
+    return s_sq
+
+
 def axis_distance(points, center, v) -> np.ndarray:
     """Return s_i, the distance of each point from the beam axis through ``center`` along ``v``, (N,)."""
-    offsets = as_points(points) - as_vector3(center, "center")
-    return np.linalg.norm(np.cross(offsets, as_direction(v, "v")), axis=1)
+    _, projections = _project(points, center, _plane_basis(as_direction(v, "v")))
+    return np.sqrt(_squared_axis_distance(projections))
 
 
 def heron_axis_distance(points, center, v, reference_length: float = 1.0) -> np.ndarray:
@@ -78,29 +109,46 @@ class GaussianBeam:
         object.__setattr__(self, "amplitude", as_positive(self.amplitude, "amplitude"))
         object.__setattr__(self, "sigma", as_positive(self.sigma, "sigma"))
 
-    def _offsets_and_depth(self, points, center, unit: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        offsets = as_points(points) - as_vector3(center, "center")
-        s_sq = np.einsum("ij,ij->i", c := np.cross(offsets, unit), c)
-        return offsets, self.amplitude * np.exp(s_sq * (-0.5 / self.sigma**2))
+    def _depth(self, s_sq: np.ndarray) -> np.ndarray:
+        """Turn s^2 (N,) into d = L_G exp(-s^2 / (2 sigma_G^2)) in place and return it."""
+        s_sq *= -0.5 / self.sigma**2
+        np.exp(s_sq, out=s_sq)
+        s_sq *= self.amplitude
+        return s_sq
+
+    def _move(self, q: np.ndarray, depth: np.ndarray, unit: np.ndarray) -> np.ndarray:
+        """Return Q = q + v d, (N, 3)."""
+        moved = np.multiply.outer(depth, unit)
+        moved += q
+        return moved
 
     def depth(self, points, center, v) -> np.ndarray:
         """Return the depth of cut d_i along the beam (eq. 2), metres, (N,)."""
-        return self._offsets_and_depth(points, center, as_direction(v, "v"))[1]
+        _, projections = _project(points, center, _plane_basis(as_direction(v, "v")))
+        return self._depth(_squared_axis_distance(projections))
 
     def ablate(self, points, center, v) -> np.ndarray:
         """Return the points after the pulse, Q_i = q_i + v d_i (eq. 4), (N, 3)."""
         unit = as_direction(v, "v")
-        offsets, depth = self._offsets_and_depth(points, center, unit)
-        return offsets + as_vector3(center, "center") + depth[:, None] * unit
+        q, projections = _project(points, center, _plane_basis(unit))
+        return self._move(q, self._depth(_squared_axis_distance(projections)), unit)
 
     def jacobian(self, points, center, theta, v0=PERPENDICULAR) -> np.ndarray:
         """Return dQ_i/dtheta (eq. 8, corrected), (N, 3, 3); row = component of Q, column = angle."""
         unit = incident_vector(theta, v0)
         dv = incident_vector_jacobian(theta, v0)
-        offsets, depth = self._offsets_and_depth(points, center, unit)
-        scale = depth * (offsets @ unit) / self.sigma**2
-        g_dv = (scale[:, None] * offsets) @ dv  # (N, 3): g_i^T dv/dtheta
-        return depth[:, None, None] * dv[None] + unit[None, :, None] * g_dv[:, None, :]
+        _, projections = _project(points, center, np.column_stack((_plane_basis(unit), unit, dv)))
+        depth = self._depth(_squared_axis_distance(projections))
+        # Rows 2..5 become [d, g^T dv] with g^T dv = d (r.v) / sigma^2 (r^T dv).
+        factors = projections[2:]
+        factors[1:] *= depth * factors[0] / self.sigma**2
+        factors[0] = depth
+        # J_i = d_i dv + v (g_i^T dv): one (N, 4) @ (4, 9) product, flattened row-major.
+        basis = np.zeros((4, 3, 3))
+        basis[0] = dv
+        for column in range(3):
+            basis[1 + column, :, column] = unit
+        return (factors.T @ basis.reshape(4, 9)).reshape(-1, 3, 3)
 
     def ablate_vjp(
         self, points, center, theta, v0=PERPENDICULAR
@@ -113,13 +161,16 @@ class GaussianBeam:
         """
         unit = incident_vector(theta, v0)
         dv = incident_vector_jacobian(theta, v0)
-        offsets, depth = self._offsets_and_depth(points, center, unit)
-        along = offsets @ unit
-        ablated = offsets + as_vector3(center, "center") + depth[:, None] * unit
+        center = as_vector3(center, "center")
+        q, projections = _project(points, center, np.column_stack((_plane_basis(unit), unit)))
+        depth = self._depth(_squared_axis_distance(projections))
+        scale = depth * projections[2] / self.sigma**2
+        ablated = self._move(q, depth, unit)
 
         def pullback(cotangent) -> np.ndarray:
             w = as_array(cotangent, "cotangent", (len(depth), 3))
-            weight = (w @ unit) * depth * along / self.sigma**2
-            return (depth @ w + weight @ offsets) @ dv
+            weight = (w @ unit) * scale
+            # sum_i weight_i r_i = sum_i weight_i q_i - (sum_i weight_i) q_c
+            return (depth @ w + weight @ q - weight.sum() * center) @ dv
 
         return ablated, pullback

@@ -24,7 +24,7 @@ from collections.abc import Callable, Mapping
 
 from lasersim.errors import ParameterError
 
-Figure = float | int | str | bool | None
+Figure = float | int | str | bool | list | None
 
 
 def best_of(fn: Callable[[], object], repeats: int = 5, warmup: int = 1) -> float:
