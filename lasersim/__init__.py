@@ -1,6 +1,7 @@
 """lasersim: a MuJoCo simulator for robotic laser surgery (core layer: numpy and scipy only)."""
 
 from lasersim.beam import GaussianBeam, axis_distance, heron_axis_distance
+from lasersim.clouds import CavityCloud, read_cavity_csv, synthetic_cavity_clouds, write_cavity_csv
 from lasersim.errors import (
     ConfigError,
     DataFormatError,
@@ -12,6 +13,7 @@ from lasersim.errors import (
     ShapeError,
     UnreachablePoseError,
 )
+from lasersim.fitting import BeamFit, IncidentPlaneSamples, fit_beam, incident_plane_samples
 from lasersim.parameters import LaserParameters, default_beam, laser_parameters, laser_table
 from lasersim.rotation import (
     PERPENDICULAR,
@@ -23,11 +25,14 @@ from lasersim.rotation import (
 
 __all__ = [
     "PERPENDICULAR",
+    "BeamFit",
+    "CavityCloud",
     "ConfigError",
     "DataFormatError",
     "DegenerateDataError",
     "EmptyInputError",
     "GaussianBeam",
+    "IncidentPlaneSamples",
     "LaserParameters",
     "LasersimError",
     "NonFiniteError",
@@ -37,10 +42,15 @@ __all__ = [
     "angles_from_direction",
     "axis_distance",
     "default_beam",
+    "fit_beam",
     "heron_axis_distance",
+    "incident_plane_samples",
     "incident_vector",
     "incident_vector_jacobian",
     "laser_parameters",
     "laser_table",
+    "read_cavity_csv",
     "rotation_matrix",
+    "synthetic_cavity_clouds",
+    "write_cavity_csv",
 ]
