@@ -1,0 +1,336 @@
+r"""Tissue heightfield carved pulse by pulse with the kinematic model (paper eq. 4).
+
+The tissue surface is a height :math:`h(x, y)` (metres, z up) on a regular grid:
+``heights[row, col]`` is the height at ``(x[col], y[row])`` (row = y, column = x,
+as MuJoCo's heightfield). A pulse with centre :math:`q_c` and unit direction
+:math:`v` (into the tissue, :math:`v_z < 0`) moves every surface point
+:math:`q = (p, h(p))` to :math:`Q = q + v\,d(q)`. The new surface is that image
+re-sampled onto the grid: for each node :math:`X` the source point :math:`p` whose
+image lands on it solves the fixed point
+
+.. math::
+
+    p = X - v_{xy}\, d\big(p, h(p)\big),
+
+found by a few iterations from :math:`p_0 = X` with bilinear interpolation of the
+current surface (a contraction while :math:`\lVert v_{xy}\rVert\,\lVert\nabla d\rVert < 1`,
+true for the fitted beam at any tilt on smooth surfaces). The new height is
+:math:`\min\big(h(X),\ h(p) + v_z\, d(p)\big)`: ablation only removes tissue.
+
+Work is restricted to the nodes whose source can lie within the cut-off radius
+:math:`s_{max} = \sigma\sqrt{2\ln(L/\delta)}` of the beam axis (depth below
+``cutoff`` = :math:`\delta` is dropped; 0.1 um by default), stretched by
+:math:`1/|v_z|` along the tilt and shifted by :math:`L\,|v_{xy}|`.
+
+Volumes (m^3, with mm^3 properties). Each grid cell is a column of area
+:math:`\Delta x \Delta y` cut from the old height :math:`h_0` down to the new
+:math:`h_1`; ``removed`` sums :math:`(h_0 - h_1)\Delta x\Delta y`. The signed field
+:math:`\phi` (> 0 target, < 0 healthy) is sampled at ``depth_samples + 1``
+equally spaced heights in :math:`[h_1, h_0]`; on each sub-interval the healthy
+fraction is that of the linear interpolant of :math:`\phi` (exact for a plane
+boundary, second order otherwise). ``overcut`` is the healthy part, and
+``removed_target = removed - overcut``. The per-cell accumulated over-cut depth
+gives the damage mask.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Protocol
+
+import numpy as np
+
+from lasersim.beam import GaussianBeam
+from lasersim.errors import ParameterError, ShapeError
+from lasersim.validation import as_array, as_direction, as_positive, as_vector3
+
+_MM3 = 1e9
+_NEWTON_MAX_ITERATIONS = 8
+_NEWTON_TOLERANCE = 1e-11  # m
+
+
+class SignedField(Protocol):
+    """Anything with ``value(points (N, 3)) -> (N,)`` in metres, > 0 in the target region."""
+
+    def value(self, points: np.ndarray) -> np.ndarray: ...
+
+
+@dataclass(frozen=True)
+class PulseVolumes:
+    """Tissue removed by one pulse (or a running total), m^3."""
+
+    removed: float
+    removed_target: float
+    overcut: float
+
+    @property
+    def removed_mm3(self) -> float:
+        """Removed volume, mm^3."""
+        return self.removed * _MM3
+
+    @property
+    def removed_target_mm3(self) -> float:
+        """Removed target (phi > 0) volume, mm^3."""
+        return self.removed_target * _MM3
+
+    @property
+    def overcut_mm3(self) -> float:
+        """Removed healthy (phi < 0) volume, mm^3."""
+        return self.overcut * _MM3
+
+    def __add__(self, other: PulseVolumes) -> PulseVolumes:
+        return PulseVolumes(
+            self.removed + other.removed,
+            self.removed_target + other.removed_target,
+            self.overcut + other.overcut,
+        )
+
+
+_NO_VOLUME = PulseVolumes(0.0, 0.0, 0.0)
+
+
+def _regular_axis(values, name: str) -> tuple[np.ndarray, float]:
+    axis = as_array(values, name, (None,))
+    if axis.size < 2:
+        raise ShapeError(f"{name} needs at least 2 nodes, got {axis.size}")
+    steps = np.diff(axis)
+    step = float(steps.mean())
+    if step <= 0.0 or np.abs(steps - step).max() > 1e-6 * step:
+        raise ParameterError(f"{name} must be strictly increasing and evenly spaced")
+    return axis, step
+
+
+def _depth_terms(beam: GaussianBeam, q_c: np.ndarray, v: np.ndarray, px, py, pz):
+    """Return d (eq. 2), r = q - q_c as three arrays and r.v, with s^2 = |r|^2 - (r.v)^2 (DESIGN.md)."""
+    rx, ry, rz = px - q_c[0], py - q_c[1], pz - q_c[2]
+    along = rx * v[0] + ry * v[1] + rz * v[2]
+    s_sq = rx * rx + ry * ry + rz * rz - along * along
+    return beam.amplitude * np.exp(s_sq * (-0.5 / beam.sigma**2)), (rx, ry, rz), along
+
+
+class TissueState:
+    """Heights on a regular grid, carved by Gaussian pulses, with volume bookkeeping.
+
+    Args:
+        x: node x coordinates (ncol,), evenly spaced, increasing, metres.
+        y: node y coordinates (nrow,), evenly spaced, increasing, metres.
+        heights: pristine surface (nrow, ncol), metres; ``heights[row, col]`` at ``(x[col], y[row])``.
+        field: signed field of the target region (``value(points) -> (N,)``, metres).
+        cutoff: depths below this are not carved, metres (sets the work window).
+        depth_samples: sub-intervals per column for the over-cut integral, >= 1.
+        damage_threshold: accumulated over-cut depth that marks a cell damaged, metres.
+    """
+
+    def __init__(
+        self,
+        x,
+        y,
+        heights,
+        field: SignedField,
+        *,
+        cutoff: float = 1e-7,
+        depth_samples: int = 2,
+        damage_threshold: float = 1e-5,
+    ) -> None:
+        self.x, self._dx = _regular_axis(x, "x")
+        self.y, self._dy = _regular_axis(y, "y")
+        self._pristine = as_array(heights, "heights", (self.y.size, self.x.size)).copy()
+        self._pristine.flags.writeable = False
+        if not callable(getattr(field, "value", None)):
+            raise ParameterError("field must have a value(points) method")
+        if int(depth_samples) < 1:
+            raise ParameterError(f"depth_samples must be >= 1, got {depth_samples}")
+        self.field = field
+        self.cutoff = as_positive(cutoff, "cutoff")
+        self.depth_samples = int(depth_samples)
+        self.damage_threshold = as_positive(damage_threshold, "damage_threshold")
+        self.cell_area = self._dx * self._dy
+        self.reset()
+
+    # -- state ---------------------------------------------------------------------------------
+    def reset(self) -> None:
+        """Restore the pristine surface and zero the running totals and the damage record."""
+        self._heights = self._pristine.copy()
+        self._overcut_depth = np.zeros_like(self._pristine)
+        self.totals = _NO_VOLUME
+        self.n_pulses = 0
+
+    @property
+    def heights(self) -> np.ndarray:
+        """Current surface (nrow, ncol), metres (read-only view)."""
+        view = self._heights.view()
+        view.flags.writeable = False
+        return view
+
+    @property
+    def pristine(self) -> np.ndarray:
+        """Surface before any pulse (nrow, ncol), metres (read-only)."""
+        return self._pristine
+
+    @property
+    def overcut_depth(self) -> np.ndarray:
+        """Accumulated healthy-tissue depth removed per cell (nrow, ncol), metres (read-only view)."""
+        view = self._overcut_depth.view()
+        view.flags.writeable = False
+        return view
+
+    @property
+    def damage_mask(self) -> np.ndarray:
+        """Cells whose accumulated over-cut depth exceeds ``damage_threshold``, (nrow, ncol) bool."""
+        return self._overcut_depth > self.damage_threshold
+
+    # -- queries -------------------------------------------------------------------------------
+    def _interpolate(
+        self, heights: np.ndarray, px: np.ndarray, py: np.ndarray, gradient: bool = False
+    ) -> np.ndarray | tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Bilinear interpolation of ``heights`` at (px, py), clamped to the grid's edge.
+
+        With ``gradient`` also return dh/dx and dh/dy of the interpolant (of its cell).
+        """
+        fx = np.clip((px - self.x[0]) / self._dx, 0.0, self.x.size - 1.0)
+        fy = np.clip((py - self.y[0]) / self._dy, 0.0, self.y.size - 1.0)
+        ix = np.minimum(fx.astype(np.intp), self.x.size - 2)
+        iy = np.minimum(fy.astype(np.intp), self.y.size - 2)
+        tx = fx - ix
+        ty = fy - iy
+        flat = heights.ravel()
+        corner = iy * self.x.size + ix
+        h00, h01 = flat.take(corner), flat.take(corner + 1)
+        h10, h11 = flat.take(corner + self.x.size), flat.take(corner + self.x.size + 1)
+        low = h00 + tx * (h01 - h00)
+        high = h10 + tx * (h11 - h10)
+        value = low + ty * (high - low)
+        if not gradient:
+            return value
+        slope_x = ((h01 - h00) + ty * ((h11 - h10) - (h01 - h00))) / self._dx
+        return value, slope_x, (high - low) / self._dy
+
+    def height_at(self, xy) -> np.ndarray | float:
+        """Return the current surface height at ``xy`` ((2,) -> float, (N, 2) -> (N,)), metres, bilinear."""
+        points = np.asarray(xy, dtype=np.float64)
+        single = points.shape == (2,)
+        points = as_array(points.reshape(1, 2) if single else points, "xy", (None, 2))
+        z = self._interpolate(self._heights, points[:, 0], points[:, 1])
+        return float(z[0]) if single else z
+
+    def contains(self, xy) -> bool:
+        """Return whether ``xy`` (2,) lies on the grid."""
+        px, py = as_array(xy, "xy", (2,))
+        return bool(self.x[0] <= px <= self.x[-1] and self.y[0] <= py <= self.y[-1])
+
+    def surface_points(self, center_xy, radius: float, spacing: float | None = None) -> np.ndarray:
+        """Return current surface points within ``radius`` of ``center_xy`` (horizontally), (N, 3), metres.
+
+        With ``spacing`` None these are the grid nodes in the disc; otherwise a square
+        lattice of that pitch centred on ``center_xy``, heights by bilinear interpolation.
+        """
+        cx, cy = as_array(center_xy, "center_xy", (2,))
+        radius = as_positive(radius, "radius")
+        if spacing is None:
+            cols = self._index_range(self.x, self._dx, cx, radius)
+            rows = self._index_range(self.y, self._dy, cy, radius)
+            gx, gy = np.meshgrid(self.x[cols], self.y[rows])
+            gz = self._heights[rows, cols]
+        else:
+            pitch = as_positive(spacing, "spacing")
+            offsets = np.arange(-np.floor(radius / pitch), np.floor(radius / pitch) + 1) * pitch
+            gx, gy = np.meshgrid(cx + offsets, cy + offsets)
+            gz = None
+        inside = (gx - cx) ** 2 + (gy - cy) ** 2 <= radius**2 * (1.0 + 1e-9)
+        inside &= (gx >= self.x[0]) & (gx <= self.x[-1]) & (gy >= self.y[0]) & (gy <= self.y[-1])
+        px, py = gx[inside], gy[inside]
+        pz = gz[inside] if gz is not None else self._interpolate(self._heights, px, py)
+        return np.column_stack((px, py, pz))
+
+    @staticmethod
+    def _index_range(axis: np.ndarray, step: float, center: float, half_width: float) -> slice:
+        lo = int(np.clip(np.ceil((center - half_width - axis[0]) / step - 1e-9), 0, axis.size))
+        hi = int(np.clip(np.floor((center + half_width - axis[0]) / step + 1e-9) + 1, 0, axis.size))
+        return slice(lo, max(lo, hi))
+
+    # -- carving -------------------------------------------------------------------------------
+    def carve(self, center, direction, beam: GaussianBeam) -> tuple[tuple[slice, slice], np.ndarray]:
+        """Return the window (row slice, col slice) a pulse changes and its new heights there.
+
+        Pure: the state is not modified (see :meth:`apply_pulse`).
+        """
+        q_c = as_vector3(center, "center")
+        v = as_direction(direction, "direction")
+        if v[2] > -1e-3:
+            raise ParameterError(f"direction must point into the tissue (v_z < 0), got v = {v.tolist()}")
+        if beam.amplitude <= self.cutoff:
+            return (slice(0, 0), slice(0, 0)), np.empty((0, 0))
+        s_max = beam.sigma * np.sqrt(2.0 * np.log(beam.amplitude / self.cutoff))
+        shift = beam.amplitude * np.abs(v[:2])
+        half_x = s_max * np.sqrt(1.0 + v[0] ** 2 / v[2] ** 2) + shift[0]
+        half_y = s_max * np.sqrt(1.0 + v[1] ** 2 / v[2] ** 2) + shift[1]
+        rows = self._index_range(self.y, self._dy, q_c[1], half_y)
+        cols = self._index_range(self.x, self._dx, q_c[0], half_x)
+        gx, gy = np.meshgrid(self.x[cols], self.y[rows])
+        old = self._heights[rows, cols]
+        nx, ny = gx.ravel(), gy.ravel()
+        px, py = nx.copy(), ny.copy()
+        active = np.arange(nx.size)
+        for _ in range(_NEWTON_MAX_ITERATIONS):
+            # Newton on F(p) = p + v_xy d(p) - X with J = I + v_xy g^T (Sherman-Morrison);
+            # nodes whose step is below _NEWTON_TOLERANCE leave the active set.
+            ax, ay = px[active], py[active]
+            pz, hx, hy = self._interpolate(self._heights, ax, ay, gradient=True)
+            depth, (rx, ry, rz), along = _depth_terms(beam, q_c, v, ax, ay, pz)
+            # g = grad_p d = -(d / sigma^2) (r + r_z grad h - (r.v)(v_xy + v_z grad h))
+            gain = -depth / beam.sigma**2
+            g_x = gain * (rx + rz * hx - along * (v[0] + v[2] * hx))
+            g_y = gain * (ry + rz * hy - along * (v[1] + v[2] * hy))
+            res_x = ax + v[0] * depth - nx[active]
+            res_y = ay + v[1] * depth - ny[active]
+            scale = (g_x * res_x + g_y * res_y) / np.maximum(1.0 + g_x * v[0] + g_y * v[1], 0.2)
+            step_x = res_x - v[0] * scale
+            step_y = res_y - v[1] * scale
+            px[active] = ax - step_x
+            py[active] = ay - step_y
+            active = active[np.abs(step_x) + np.abs(step_y) > _NEWTON_TOLERANCE]
+            if active.size == 0:
+                break
+        pz = self._interpolate(self._heights, px, py)
+        image = (pz + v[2] * _depth_terms(beam, q_c, v, px, py, pz)[0]).reshape(old.shape)
+        return (rows, cols), np.minimum(old, image)
+
+    def _overcut_columns(self, gx: np.ndarray, gy: np.ndarray, top: np.ndarray, bottom: np.ndarray) -> np.ndarray:
+        """Healthy length of each column [bottom, top] from the linear interpolant of phi, metres."""
+        k = self.depth_samples
+        t = np.linspace(0.0, 1.0, k + 1)
+        z = bottom[:, None] + (top - bottom)[:, None] * t[None, :]
+        points = np.column_stack((np.repeat(gx, k + 1), np.repeat(gy, k + 1), z.ravel()))
+        phi = np.asarray(self.field.value(points), dtype=np.float64).reshape(-1, k + 1)
+        a, b = phi[:, :-1], phi[:, 1:]
+        # Healthy share of a sub-interval where phi is linear from a to b: 1 if both < 0, 0 if both >= 0,
+        # else -min(a, b) / |a - b|; one expression covers all three cases.
+        fraction = np.minimum(1.0, np.maximum(0.0, -np.minimum(a, b)) / np.maximum(np.abs(a - b), 1e-300))
+        return (top - bottom) * fraction.sum(axis=1) / k
+
+    def apply_pulse(self, center, direction, beam: GaussianBeam) -> PulseVolumes:
+        """Carve one pulse into the surface and return its volumes (m^3).
+
+        Args:
+            center: ablation centre q_c on the surface, world metres (3,).
+            direction: beam direction v (3,), into the tissue (normalised here).
+            beam: the pulse's Gaussian profile.
+        """
+        (rows, cols), new = self.carve(center, direction, beam)
+        if new.size == 0:
+            self.n_pulses += 1
+            return _NO_VOLUME
+        old = self._heights[rows, cols]
+        cut = old - new
+        changed = cut > 0.0
+        gx, gy = np.meshgrid(self.x[cols], self.y[rows])
+        healthy = np.zeros_like(cut)
+        healthy[changed] = self._overcut_columns(gx[changed], gy[changed], old[changed], new[changed])
+        removed = float(cut.sum()) * self.cell_area
+        overcut = float(healthy.sum()) * self.cell_area
+        volumes = PulseVolumes(removed, removed - overcut, overcut)
+        self._heights[rows, cols] = new
+        self._overcut_depth[rows, cols] += healthy
+        self.totals = self.totals + volumes
+        self.n_pulses += 1
+        return volumes

@@ -1,0 +1,174 @@
+"""Tests of lasersim.tissue against closed forms and an independent scattered re-sampling."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy.interpolate import griddata
+
+from lasersim.beam import GaussianBeam
+from lasersim.errors import ParameterError, ShapeError
+from lasersim.parameters import default_beam
+from lasersim.rotation import incident_vector
+from lasersim.tissue import PulseVolumes, TissueState
+
+BEAM = default_beam()
+PULSE_VOLUME = 2.0 * np.pi * BEAM.amplitude * BEAM.sigma**2  # integral of d over a flat surface
+
+
+class Constant:
+    def __init__(self, phi: float) -> None:
+        self.phi = phi
+
+    def value(self, points):
+        return np.full(len(points), self.phi)
+
+
+class Plane:
+    """Healthy below z = -depth: phi = z + depth (a signed distance)."""
+
+    def __init__(self, depth: float) -> None:
+        self.depth = depth
+
+    def value(self, points):
+        return np.asarray(points)[:, 2] + self.depth
+
+
+def flat(field, n: int = 201, half: float = 0.01, **kwargs) -> TissueState:
+    axis = np.linspace(-half, half, n)
+    return TissueState(axis, axis, np.zeros((n, n)), field, **kwargs)
+
+
+def test_perpendicular_pulse_on_flat_surface_removes_the_gaussian_volume():
+    tissue = flat(Constant(1.0))
+    volumes = tissue.apply_pulse([0.0, 0.0, 0.0], [0.0, 0.0, -1.0], BEAM)
+    assert volumes.removed == pytest.approx(PULSE_VOLUME, rel=1e-4)
+    assert volumes.removed_mm3 == pytest.approx(volumes.removed * 1e9)
+    centre = tissue.heights[100, 100]
+    assert centre == pytest.approx(-BEAM.amplitude, abs=1e-12)
+
+
+@pytest.mark.parametrize("theta", [(0.3, 0.0, 0.0), (0.5, -0.3, 0.0), (0.0, 0.75, 0.2)])
+def test_tilted_pulse_conserves_volume(theta):
+    # On a flat surface the image volume is |v_z| * integral(d) = 2 pi L sigma^2 at any tilt.
+    tissue = flat(Constant(1.0))
+    volumes = tissue.apply_pulse([0.001, -0.0005, 0.0], incident_vector(theta), BEAM)
+    assert volumes.removed == pytest.approx(PULSE_VOLUME, rel=1e-4)
+
+
+def test_tilted_pulse_matches_scattered_image_resampling():
+    tissue = flat(Constant(1.0), n=121, half=0.006)
+    v = incident_vector([0.45, 0.3, 0.0])
+    center = np.array([0.0005, 0.0, 0.0])
+    gx, gy = np.meshgrid(tissue.x, tissue.y)
+    nodes = np.column_stack((gx.ravel(), gy.ravel(), np.zeros(gx.size)))
+    image = BEAM.ablate(nodes, center, v)  # the kinematic model applied point by point
+    expected = griddata(image[:, :2], image[:, 2], nodes[:, :2], method="linear").reshape(gx.shape)
+    tissue.apply_pulse(center, v, BEAM)
+    inner = np.s_[10:-10, 10:-10]
+    np.testing.assert_allclose(tissue.heights[inner], np.minimum(expected[inner], 0.0), atol=1e-5)
+
+
+def test_all_target_has_no_overcut_and_all_healthy_is_all_overcut():
+    target = flat(Constant(1.0))
+    target_volumes = target.apply_pulse([0.0, 0.0, 0.0], incident_vector([0.4, 0.2, 0.0]), BEAM)
+    assert target_volumes.overcut == 0.0
+    assert target_volumes.removed_target == target_volumes.removed
+    assert not target.damage_mask.any()
+    healthy = flat(Constant(-1.0))
+    healthy_volumes = healthy.apply_pulse([0.0, 0.0, 0.0], incident_vector([0.4, 0.2, 0.0]), BEAM)
+    assert healthy_volumes.overcut == pytest.approx(healthy_volumes.removed, rel=1e-12)
+    assert healthy_volumes.removed_target == pytest.approx(0.0, abs=1e-20)
+    assert healthy_volumes.removed == pytest.approx(target_volumes.removed, rel=1e-12)
+
+
+@pytest.mark.parametrize("depth", [0.3e-3, 0.9e-3])
+def test_overcut_below_a_plane_boundary_matches_closed_form(depth):
+    # integral of max(0, d - a) over the plane = 2 pi sigma^2 ((L - a) - a ln(L / a))
+    amplitude, sigma = BEAM.amplitude, BEAM.sigma
+    expected = 2.0 * np.pi * sigma**2 * ((amplitude - depth) - depth * np.log(amplitude / depth))
+    tissue = flat(Plane(depth), n=401)
+    volumes = tissue.apply_pulse([0.0, 0.0, 0.0], [0.0, 0.0, -1.0], BEAM)
+    assert volumes.overcut == pytest.approx(expected, rel=2e-3)
+    assert volumes.removed_target == pytest.approx(volumes.removed - volumes.overcut)
+    radius = sigma * np.sqrt(2.0 * np.log(amplitude / (depth + tissue.damage_threshold)))
+    damaged_area = tissue.damage_mask.sum() * tissue.cell_area
+    assert damaged_area == pytest.approx(np.pi * radius**2, rel=0.03)
+
+
+def test_pulses_only_remove_tissue_and_totals_add_up():
+    tissue = flat(Plane(1.0e-3))
+    rng = np.random.default_rng(0)
+    total = PulseVolumes(0.0, 0.0, 0.0)
+    for _ in range(12):
+        xy = rng.uniform(-0.002, 0.002, 2)
+        before = tissue.heights.copy()
+        center = np.array([*xy, tissue.height_at(xy)])
+        total = total + tissue.apply_pulse(center, incident_vector([*rng.uniform(-0.5, 0.5, 2), 0.0]), BEAM)
+        assert (tissue.heights <= before).all()
+    removed = float((tissue.pristine - tissue.heights).sum()) * tissue.cell_area
+    assert tissue.totals.removed == pytest.approx(removed, rel=1e-12)
+    assert tissue.totals.overcut == pytest.approx(total.overcut, rel=1e-12)
+    assert tissue.totals.overcut == pytest.approx(tissue.overcut_depth.sum() * tissue.cell_area, rel=1e-12)
+    assert tissue.n_pulses == 12
+
+
+def test_reset_restores_the_pristine_surface_bit_for_bit():
+    axis = np.linspace(-0.005, 0.005, 101)
+    pristine = 1e-4 * np.sin(300.0 * axis)[None, :] * np.cos(200.0 * axis)[:, None]
+    tissue = TissueState(axis, axis, pristine, Plane(0.5e-3))
+    tissue.apply_pulse([0.0, 0.0, tissue.height_at([0.0, 0.0])], [0.1, 0.0, -1.0], BEAM)
+    assert not np.array_equal(tissue.heights, pristine)
+    tissue.reset()
+    assert np.array_equal(tissue.heights, pristine)
+    assert tissue.totals == PulseVolumes(0.0, 0.0, 0.0) and tissue.n_pulses == 0
+    assert not tissue.damage_mask.any()
+    with pytest.raises(ValueError):
+        tissue.heights[0, 0] = 1.0  # read-only view: only pulses change the surface
+
+
+def test_same_pulses_give_identical_heights():
+    runs = []
+    for _ in range(2):
+        tissue = flat(Plane(0.8e-3))
+        for k in range(5):
+            tissue.apply_pulse([k * 3e-4, 0.0, tissue.height_at([k * 3e-4, 0.0])], [0.3, 0.1, -1.0], BEAM)
+        runs.append((tissue.heights.copy(), tissue.totals))
+    assert np.array_equal(runs[0][0], runs[1][0]) and runs[0][1] == runs[1][1]
+
+
+def test_height_at_is_exact_on_a_plane_and_surface_points_follow_the_surface():
+    axis = np.linspace(0.0, 0.01, 101)
+    gx, gy = np.meshgrid(axis, axis)
+    tissue = TissueState(axis, axis, 0.1 * gx - 0.2 * gy + 0.003, Constant(1.0))
+    xy = np.array([[0.00123, 0.00456], [0.0099, 0.0001]])
+    np.testing.assert_allclose(tissue.height_at(xy), 0.1 * xy[:, 0] - 0.2 * xy[:, 1] + 0.003, atol=1e-15)
+    assert isinstance(tissue.height_at([0.005, 0.005]), float)
+    nodes = tissue.surface_points([0.005, 0.005], 0.0004)
+    assert len(nodes) == 49  # grid nodes of pitch 0.1 mm in a 0.4 mm disc (Gauss circle number, r = 4)
+    np.testing.assert_allclose(nodes[:, 2], 0.1 * nodes[:, 0] - 0.2 * nodes[:, 1] + 0.003, atol=1e-15)
+    lattice = tissue.surface_points([0.00512, 0.005], 0.001, spacing=0.0005)
+    assert len(lattice) == 13 and np.isclose(lattice[:, 0].mean(), 0.00512)
+    np.testing.assert_allclose(lattice[:, 2], 0.1 * lattice[:, 0] - 0.2 * lattice[:, 1] + 0.003, atol=1e-15)
+
+
+def test_bad_input_is_rejected_with_named_errors():
+    axis = np.linspace(0.0, 0.01, 11)
+    with pytest.raises(ShapeError, match="heights"):
+        TissueState(axis, axis, np.zeros((10, 11)), Constant(1.0))
+    with pytest.raises(ParameterError, match="evenly spaced"):
+        TissueState(axis**2, axis, np.zeros((11, 11)), Constant(1.0))
+    with pytest.raises(ParameterError, match="value"):
+        TissueState(axis, axis, np.zeros((11, 11)), object())
+    tissue = TissueState(axis, axis, np.zeros((11, 11)), Constant(1.0))
+    with pytest.raises(ParameterError, match="into the tissue"):
+        tissue.apply_pulse([0.005, 0.005, 0.0], [0.0, 0.0, 1.0], BEAM)
+    with pytest.raises(ValueError, match="NaN"):
+        tissue.apply_pulse([np.nan, 0.005, 0.0], [0.0, 0.0, -1.0], BEAM)
+    assert tissue.n_pulses == 0 and not tissue.heights.any()
+
+
+def test_a_beam_weaker_than_the_cutoff_changes_nothing():
+    tissue = flat(Constant(1.0), cutoff=1e-6)
+    assert tissue.apply_pulse([0.0, 0.0, 0.0], [0.0, 0.0, -1.0], GaussianBeam(5e-7, 6e-4)).removed == 0.0
+    assert not tissue.heights.any()
