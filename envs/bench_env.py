@@ -1,0 +1,64 @@
+"""``lasersim bench env``: steps per second of ``lasersim/LaserAblation-v0``.
+
+For ``arm="physics"`` and ``arm="kinematic"``: one environment, and a 2-environment
+``gymnasium.make_vec`` vector env (``async``: one worker process per env, i.e. per
+core here), stepped with the perpendicular action (theta = 0, so the figure is the
+env's own cost: IK, arm, ray cast, carving, observation; no planner). Each figure is
+the best of :data:`REPEATS` timed runs of :data:`STEPS` steps (``lasersim.benchmarking.best_of``),
+through episode ends (a reset every raster). Aims on the 2-core machine: >= 30 steps/s
+with physics, >= 300 kinematic.
+"""
+
+from __future__ import annotations
+
+import argparse
+
+import gymnasium
+import numpy as np
+
+from lasersim.benchmarking import best_of, print_report
+from lasersim.envs.gym_env import ENV_ID
+
+STEPS = {"physics": 60, "kinematic": 300}
+"""Env steps per timed run, per arm mode."""
+REPEATS = 3
+"""Timed runs per figure (the best counts)."""
+
+
+def _stepper(env, n_steps: int):
+    """Return a callable that steps ``env`` (single or vector) ``n_steps`` times, resetting at episode ends."""
+    action = np.zeros(env.action_space.shape, dtype=np.float32)
+    vector = isinstance(env, gymnasium.vector.VectorEnv)
+    env.reset(seed=0)
+
+    def run() -> None:
+        for _ in range(n_steps):
+            _, _, terminated, truncated, _ = env.step(action)
+            if not vector and (terminated or truncated):
+                env.reset()
+
+    return run
+
+
+def steps_per_second(arm: str, num_envs: int = 1) -> float:
+    """Return env steps per second (all envs counted) for ``arm`` with ``num_envs`` envs."""
+    if num_envs == 1:
+        env = gymnasium.make(ENV_ID, arm=arm)
+    else:
+        env = gymnasium.make_vec(ENV_ID, num_envs=num_envs, vectorization_mode="async", arm=arm)
+    try:
+        n_steps = STEPS[arm] // num_envs
+        seconds = best_of(_stepper(env, n_steps), repeats=REPEATS, warmup=1)
+    finally:
+        env.close()
+    return n_steps * num_envs / seconds
+
+
+def run(args: argparse.Namespace) -> int:
+    """Entry point of ``lasersim bench env [--json]``."""
+    figures: dict[str, float] = {}
+    for arm in ("physics", "kinematic"):
+        figures[f"{arm}_steps_per_s"] = steps_per_second(arm)
+        figures[f"{arm}_vec2_async_steps_per_s"] = steps_per_second(arm, num_envs=2)
+    print_report("env", figures, as_json=args.json)
+    return 0

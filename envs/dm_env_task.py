@@ -1,0 +1,140 @@
+"""The laser ablation task as a dm_control environment (``dm_control.rl.control.Environment``).
+
+The same task as :class:`~lasersim.envs.gym_env.LaserAblationEnv`, built from the same
+:class:`~lasersim.envs.surgery.LaserSurgery` and :class:`~lasersim.envs.ablation_task.AblationTask`:
+
+- :class:`SurgeryPhysics` is a ``dm_control.mujoco.Physics`` that wraps the surgery's own
+  ``MjData`` (no copy of the model or the state: ``wrapper.MjData(surgery.data)``). Its
+  control is the pulse's action: ``set_control(action)`` aims, ``step()`` fires one
+  pulse (IK, arm drive or kinematic set, ray cast, carving) through the surgery.
+- :class:`LaserAblationTask` is a ``control.Task``: it validates and clips actions,
+  starts episodes from its ``numpy.random.RandomState``, and reports the observation
+  (a dict of float32 arrays, bounded specs), the reward (mm^3) and the end of the raster
+  (discount 0).
+
+Example::
+
+    env = load(arm="kinematic", random=0)
+    timestep = env.reset()
+    while not timestep.last():
+        timestep = env.step(np.zeros(3))
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+from dm_control import mujoco
+from dm_control.mujoco import wrapper
+from dm_control.rl import control
+from dm_env import specs
+
+from lasersim.envs.ablation_task import AblationTask
+from lasersim.envs.gym_env import episode_config
+from lasersim.envs.surgery import EpisodeConfig, LaserSurgery
+
+
+class SurgeryPhysics(mujoco.Physics):
+    """A dm_control ``Physics`` over a :class:`LaserSurgery`'s MjData whose step is one pulse.
+
+    Build it with :meth:`from_surgery`. ``set_control`` stores the decoded action;
+    ``step`` fires it. ``reset`` restores the surgery (tissue, arm, pulse counter).
+    """
+
+    surgery: LaserSurgery
+    last_record: Any = None
+
+    @classmethod
+    def from_surgery(cls, surgery: LaserSurgery) -> SurgeryPhysics:
+        """Return a physics sharing ``surgery.model`` and ``surgery.data`` (no copies)."""
+        physics = cls(wrapper.MjData(surgery.data))
+        physics.surgery = surgery
+        physics._aim = (np.zeros(3), None)
+        return physics
+
+    def set_control(self, control: tuple[np.ndarray, float | None]) -> None:
+        """Aim the next pulse: ``(theta (3,) rad, amplitude m or None)``, already validated."""
+        self._aim = control
+
+    def step(self, nstep: int = 1) -> None:
+        """Fire ``nstep`` pulses at the current aim."""
+        for _ in range(nstep):
+            self.last_record = self.surgery.fire(*self._aim)
+
+    def reset(self, keyframe_id: int | None = None, seed: int | None = None) -> None:
+        """Restore the pristine tissue and the home pose (``keyframe_id`` is not supported)."""
+        self.surgery.reset(seed=seed)
+        self.last_record = None
+
+    def after_reset(self) -> None:
+        """Nothing to recompute: :meth:`LaserSurgery.reset` leaves the data forward-computed."""
+
+
+class LaserAblationTask(control.Task):
+    """One pulse per step on a :class:`SurgeryPhysics` (see :class:`AblationTask` for the maths).
+
+    Args:
+        task: the shared observation / action / reward definition.
+        random: a ``numpy.random.RandomState``, a seed, or None; episode seeds come from it.
+    """
+
+    def __init__(self, task: AblationTask, random: np.random.RandomState | int | None = None) -> None:
+        self.task = task
+        self.random = random if isinstance(random, np.random.RandomState) else np.random.RandomState(random)
+
+    def initialize_episode(self, physics: SurgeryPhysics) -> None:
+        physics.reset(seed=int(self.random.randint(2**31 - 1)))
+
+    def before_step(self, action, physics: SurgeryPhysics) -> None:
+        physics.set_control(self.task.decode_action(action))
+
+    def action_spec(self, physics: SurgeryPhysics) -> specs.BoundedArray:
+        return specs.BoundedArray(
+            (self.task.action_dim,), np.float64, self.task.action_low, self.task.action_high, name="action"
+        )
+
+    def observation_spec(self, physics: SurgeryPhysics) -> dict[str, specs.BoundedArray]:
+        return {
+            key: specs.BoundedArray(low.shape, np.float32, low, high, name=key)
+            for key, (low, high) in self.task.observation_bounds().items()
+        }
+
+    def get_observation(self, physics: SurgeryPhysics) -> dict[str, np.ndarray]:
+        return self.task.observation()
+
+    def get_reward(self, physics: SurgeryPhysics) -> float:
+        return self.task.reward(physics.last_record)
+
+    def get_termination(self, physics: SurgeryPhysics) -> float | None:
+        return 0.0 if physics.surgery.done else None
+
+
+class LaserAblationEnvironment(control.Environment):
+    """``control.Environment`` over :class:`LaserAblationTask` whose ``close`` releases the surgery."""
+
+    def close(self) -> None:
+        self.physics.surgery.close()
+
+
+def load(
+    config: EpisodeConfig | Mapping[str, Any] | str | os.PathLike | None = None,
+    *,
+    arm: str = "physics",
+    random: np.random.RandomState | int | None = None,
+    **task_kwargs: Any,
+) -> LaserAblationEnvironment:
+    """Return the dm_control environment of the ablation task.
+
+    Args:
+        config: episode configuration (as for :class:`~lasersim.envs.gym_env.LaserAblationEnv`).
+        arm: ``"physics"`` or ``"kinematic"``.
+        random: seed or ``RandomState`` of the task.
+        **task_kwargs: :class:`AblationTask` options (``overcut_weight``, ``control_amplitude``, ...).
+    """
+    surgery = LaserSurgery(episode_config(config), arm=arm)
+    physics = SurgeryPhysics.from_surgery(surgery)
+    task = LaserAblationTask(AblationTask(surgery, **task_kwargs), random=random)
+    return LaserAblationEnvironment(physics, task)

@@ -1,0 +1,232 @@
+r"""Gymnasium environment ``lasersim/LaserAblation-v0``: one laser pulse per step."""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+from gymnasium import Env, logger, spaces
+from gymnasium.error import ResetNeeded
+from gymnasium.utils import EzPickle
+
+from lasersim.envs.ablation_task import AblationTask
+from lasersim.envs.surgery import EpisodeConfig, LaserSurgery
+from lasersim.errors import ConfigError
+
+ENV_ID = "lasersim/LaserAblation-v0"
+"""The id under which :mod:`lasersim.envs` registers :class:`LaserAblationEnv`."""
+
+
+def episode_config(config: EpisodeConfig | Mapping[str, Any] | str | os.PathLike | None) -> EpisodeConfig:
+    """Return ``config`` as an :class:`EpisodeConfig` (None: the default; a mapping or a JSON path: parsed).
+
+    Raises:
+        ConfigError: an unknown key, a bad value, or a target off the tissue.
+    """
+    if config is None:
+        return EpisodeConfig.default()
+    if isinstance(config, EpisodeConfig):
+        return config
+    if isinstance(config, Mapping):
+        return EpisodeConfig.from_dict(dict(config))
+    if isinstance(config, (str, os.PathLike)):
+        return EpisodeConfig.from_json(config)
+    raise ConfigError(f"config must be an EpisodeConfig, a mapping or a JSON path, got {type(config).__name__}")
+
+
+class LaserAblationEnv(Env, EzPickle):
+    r"""
+    ## Description
+    A UR5 arm carries a CO2 laser over a block of tissue. A target region below the
+    surface, bounded by a healthy-tissue boundary (the signed field :math:`\phi`, > 0 in
+    the target), is to be resected by a raster of pulses (the episode configuration of
+    :class:`~lasersim.envs.surgery.EpisodeConfig`). Each pulse carves a Gaussian cavity
+    (Ma, Ross and Codd, "Robotic Laser Orientation Planning with a 3D Data-driven
+    Method") along the beam's incidence angle. The agent chooses that angle for each
+    pulse; the environment solves the beam IK with mink, drives the arm through the
+    MuJoCo physics until it settles (or, with ``arm="kinematic"``, sets the IK solution
+    directly), casts a ray from the laser site to find where the delivered beam hits the
+    tissue, carves the heightfield there and writes it back into the MuJoCo model.
+    Tilting the beam away from a sloped boundary avoids healthy-tissue damage
+    (over-cut) that a perpendicular pulse would do; the paper's planner is the reference.
+
+    ## Action Space
+    `Box(theta_lower, theta_upper, (3,), float32)`, the planner's box (radians), or with
+    `control_amplitude=True` a `Box` of shape (4,) whose last component is in [0, 1].
+
+    | Num | Action                                                   | Min              | Max              | Unit     |
+    |-----|----------------------------------------------------------|------------------|------------------|----------|
+    | 0   | incidence angle theta_x (rotation about world x)         | theta_lower[0]   | theta_upper[0]   | rad      |
+    | 1   | incidence angle theta_y (rotation about world y)         | theta_lower[1]   | theta_upper[1]   | rad      |
+    | 2   | incidence angle theta_z (roll about the beam: no effect) | theta_lower[2]   | theta_upper[2]   | rad      |
+    | 3   | amplitude a (only with `control_amplitude`)              | 0                | 1                | unitless |
+
+    The beam direction is :math:`v = R_x(\theta_x) R_y(\theta_y) R_z(\theta_z)\,(0, 0, -1)`;
+    the amplitude scales the pulse depth amplitude to
+    :math:`L = L_G (a_{min} + (1 - a_{min})\,a)`.
+
+    Bad actions follow gymnasium's Box convention: a finite action of the right shape
+    outside the box is **clipped** into it; an action with NaN or infinity raises
+    :class:`~lasersim.errors.NonFiniteError`, one of the wrong shape or not numeric
+    raises :class:`~lasersim.errors.ShapeError` (both `ValueError` subclasses). Either
+    error is raised before anything moves: the tissue, arm and pulse counter are unchanged.
+
+    ## Observation Space
+    A `Dict` of float32 `Box`es with finite bounds (values are clipped into them),
+    sampled around the next ablation centre :math:`q_c` on the current surface, on an
+    `n x n` lattice (`patch_size`) of horizontal offsets in `[-r, r]^2` (`patch_radius`):
+
+    | Key               | Shape     | Min  | Max | Meaning                                                                  | Unit     |
+    |-------------------|-----------|------|-----|--------------------------------------------------------------------------|----------|
+    | `height_patch_mm` | (n, n)    | -10  | 10  | surface height minus the height of q_c (row = y, column = x)             | mm       |
+    | `phi_patch_mm`    | (2, n, n) | -10  | 10  | signed field at those surface points, and one nominal depth L_G below    | mm       |
+    | `beam`            | (3,)      | -1   | 1   | the laser's current axis (world frame)                                   | unitless |
+    | `center_mm`       | (3,)      | -50  | 50  | q_c relative to the centroid of the raster                               | mm       |
+    | `progress`        | (1,)      | 0    | 1   | pulses fired / pulses in the raster                                      | unitless |
+
+    ## Rewards
+    The reward of a pulse is ***reward*** *=* *reward_removed_target + reward_overcut*,
+    in cubic millimetres:
+
+    - *reward_removed_target*: the target volume (:math:`\phi > 0`) the pulse removed;
+    - *reward_overcut*: :math:`-w` times the healthy volume (:math:`\phi < 0`) it removed,
+      with :math:`w` = `overcut_weight`.
+
+    `info` holds both terms, `removed_mm3`, `removed_target_mm3`, `overcut_mm3`, the
+    paper's contour cost of the fired angle on the surface before the pulse
+    (`contour_cost_mm`), the IK outcome (`ik_converged`, `ik_position_error_mm`,
+    `ik_angle_error_deg`), the delivered-versus-planned beam errors
+    (`beam_angle_error_deg`, `center_error_mm`) and `pulse_index`.
+
+    ## Starting State
+    Pristine tissue (the heightfield is restored in the physics and the renderer), the
+    arm at its home configuration, at rest, and the first pulse of the raster next. The
+    episode configuration may ask for a seeded jitter of the raster; its seed is drawn
+    from `self.np_random`, so `reset(seed=s)` fixes the whole episode.
+
+    ## Episode End
+    ### Termination
+    When every pulse of the raster has been fired.
+
+    ### Truncation
+    Through `max_episode_steps` at registration (1000, above any raster of the default
+    configuration), or as passed to `gymnasium.make`.
+
+    ## Arguments
+    ```python
+    import gymnasium as gym
+    import lasersim.envs
+    env = gym.make("lasersim/LaserAblation-v0", arm="kinematic", overcut_weight=5.0)
+    ```
+
+    | Parameter                | Type                             | Default       | Description                                                         |
+    |--------------------------|----------------------------------|---------------|---------------------------------------------------------------------|
+    | `config`                 | EpisodeConfig, dict, path, None  | `None`        | episode configuration (None: `EpisodeConfig.default()`)             |
+    | `arm`                    | str                              | `"physics"`   | `"physics"` (drive and settle) or `"kinematic"` (set the IK pose)   |
+    | `overcut_weight`         | float                            | `5.0`         | weight w of the over-cut volume in the reward                       |
+    | `control_amplitude`      | bool                             | `False`       | add the amplitude component to the action                           |
+    | `amplitude_min_fraction` | float                            | `0.25`        | a_min: amplitude fraction at a = 0                                  |
+    | `patch_size`             | int                              | `9`           | lattice nodes per side of the observation patches                   |
+    | `patch_radius`           | float                            | `0.002`       | half-width of the observation patches, metres                       |
+    | `render_mode`            | str or None                      | `None`        | `"rgb_array"` or `"depth_array"` (offscreen, EGL)                   |
+    | `width`, `height`        | int                              | `480`, `480`  | rendered image size, pixels                                         |
+    | `camera`                 | str                              | `"closeup"`   | `"wide"`, `"closeup"` (or `"side_by_side"` for `rgb_array`)         |
+
+    The environment pickles by its constructor arguments (`gymnasium.utils.EzPickle`):
+    an unpickled copy is a fresh environment that needs `reset`.
+
+    ## Version History
+    * v0: initial version.
+    """
+
+    metadata = {"render_modes": ["rgb_array", "depth_array"], "render_fps": 10}
+
+    def __init__(
+        self,
+        config: EpisodeConfig | Mapping[str, Any] | str | os.PathLike | None = None,
+        *,
+        arm: str = "physics",
+        overcut_weight: float = 5.0,
+        control_amplitude: bool = False,
+        amplitude_min_fraction: float = 0.25,
+        patch_size: int = 9,
+        patch_radius: float = 2e-3,
+        render_mode: str | None = None,
+        width: int = 480,
+        height: int = 480,
+        camera: str = "closeup",
+    ) -> None:
+        EzPickle.__init__(
+            self,
+            config,
+            arm=arm,
+            overcut_weight=overcut_weight,
+            control_amplitude=control_amplitude,
+            amplitude_min_fraction=amplitude_min_fraction,
+            patch_size=patch_size,
+            patch_radius=patch_radius,
+            render_mode=render_mode,
+            width=width,
+            height=height,
+            camera=camera,
+        )
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ConfigError(f"render_mode must be None or one of {self.metadata['render_modes']}, got {render_mode!r}")
+        self.render_mode = render_mode
+        self.camera = camera
+        self.surgery = LaserSurgery(
+            episode_config(config), arm=arm, render=(int(width), int(height)) if render_mode else False
+        )
+        self.task = AblationTask(
+            self.surgery,
+            overcut_weight=overcut_weight,
+            control_amplitude=control_amplitude,
+            amplitude_min_fraction=amplitude_min_fraction,
+            patch_size=patch_size,
+            patch_radius=patch_radius,
+        )
+        self.action_space = spaces.Box(
+            self.task.action_low.astype(np.float32), self.task.action_high.astype(np.float32), dtype=np.float32
+        )
+        self.observation_space = spaces.Dict(
+            {
+                key: spaces.Box(low, high, dtype=np.float32)
+                for key, (low, high) in self.task.observation_bounds().items()
+            }
+        )
+
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
+        """Restore the pristine tissue and the home pose; the episode's seed comes from ``self.np_random``."""
+        super().reset(seed=seed)
+        self.surgery.reset(seed=int(self.np_random.integers(2**31 - 1)))
+        return self.task.observation(), self.task.reset_info()
+
+    def step(self, action) -> tuple[dict[str, np.ndarray], float, bool, bool, dict[str, Any]]:
+        """Fire one pulse at the action's incidence angle (see the class docstring for bad actions).
+
+        Raises:
+            ShapeError: the action has the wrong shape or is not numeric.
+            NonFiniteError: the action holds NaN or infinity.
+            gymnasium.error.ResetNeeded: the raster is finished.
+        """
+        theta, amplitude = self.task.decode_action(action)
+        if self.surgery.done:
+            raise ResetNeeded("every pulse of the raster has been fired; call reset()")
+        record = self.surgery.fire(theta, amplitude)
+        observation = self.task.observation()
+        return observation, self.task.reward(record), bool(self.surgery.done), False, self.task.info(record)
+
+    def render(self) -> np.ndarray | None:
+        """Return the current frame: RGB (H, W, 3) uint8, or depth (H, W) float32 in metres."""
+        if self.render_mode is None:
+            logger.warn("render() called without a render_mode; pass render_mode='rgb_array' or 'depth_array'")
+            return None
+        return self.surgery.render(camera=self.camera, depth=self.render_mode == "depth_array")
+
+    def close(self) -> None:
+        """Release the renderer (safe to call twice)."""
+        self.surgery.close()

@@ -1,0 +1,120 @@
+"""``lasersim train ppo``: train stable-baselines3 PPO on ``lasersim/LaserAblation-v0``.
+
+Training uses ``arm="kinematic"`` (the IK solution set directly: the same tissue
+result as the physics arm when the IK converges, about ten times faster), the
+default episode configuration, and PPO's ``MultiInputPolicy`` on the Dict
+observation with rollouts of :data:`N_STEPS` pulses. It needs the optional extra
+(``pip install torch==2.13.0 'lasersim[rl]'``).
+
+Output, written whole or not at all (into a temporary folder beside ``--out``, then
+moved into place): ``DIR/model.zip`` (``PPO.load``-able, and ``lasersim evaluate
+--policy ppo:DIR/model.zip``) and ``DIR/summary.json`` (algorithm, timesteps, seed,
+env id and options, hyper-parameters, wall time, episodes finished and their mean
+return, library versions).
+
+Example::
+
+    lasersim train ppo --timesteps 20000 --out runs/ppo
+    lasersim evaluate --policy planner --policy ppo:runs/ppo/model.zip --episodes 5
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import shutil
+import tempfile
+import time
+from pathlib import Path
+
+import gymnasium
+import numpy as np
+
+from lasersim.envs.gym_env import ENV_ID
+from lasersim.envs.policies import require_stable_baselines3
+from lasersim.errors import ConfigError, ParameterError
+
+N_STEPS = 256
+"""Pulses per PPO rollout (PPO's ``n_steps``)."""
+HYPERPARAMETERS = {"n_steps": N_STEPS, "batch_size": 64, "n_epochs": 10, "learning_rate": 3e-4, "gamma": 0.99}
+"""PPO options (the rest are stable-baselines3's defaults)."""
+ENV_KWARGS = {"arm": "kinematic"}
+"""Environment options used for training."""
+
+
+def publish(folder: Path, out: Path) -> None:
+    """Move the finished files of ``folder`` into ``out`` (created if absent), then remove ``folder``.
+
+    ``out`` is renamed into place in one step when it does not exist; otherwise each file
+    replaces its namesake with ``os.replace`` (never a half-written file).
+    """
+    if not out.exists():
+        os.rename(folder, out)
+        return
+    for item in sorted(folder.iterdir()):
+        os.replace(item, out / item.name)
+    folder.rmdir()
+
+
+def train(timesteps: int, seed: int = 0, **env_kwargs):
+    """Return ``(model, summary)`` after PPO training for ``timesteps`` environment steps.
+
+    Raises:
+        ParameterError: ``timesteps < 1``.
+        ConfigError: stable-baselines3 is not installed.
+    """
+    if timesteps < 1:
+        raise ParameterError(f"timesteps must be >= 1, got {timesteps}")
+    sb3 = require_stable_baselines3()
+    import torch
+    from stable_baselines3.common.monitor import Monitor
+
+    kwargs = {**ENV_KWARGS, **env_kwargs}
+    env = Monitor(gymnasium.make(ENV_ID, **kwargs))
+    env.reset(seed=seed)
+    start = time.perf_counter()
+    try:
+        model = sb3.PPO("MultiInputPolicy", env, seed=seed, device="cpu", verbose=0, **HYPERPARAMETERS)
+        model.learn(total_timesteps=timesteps)
+    finally:
+        env.close()
+    returns = env.get_episode_rewards()
+    summary = {
+        "algorithm": "ppo",
+        "env_id": ENV_ID,
+        "env_kwargs": kwargs,
+        "timesteps": int(model.num_timesteps),
+        "timesteps_requested": int(timesteps),
+        "seed": int(seed),
+        "hyperparameters": HYPERPARAMETERS,
+        "wall_s": time.perf_counter() - start,
+        "episodes_finished": len(returns),
+        "episode_return_mean": float(np.mean(returns)) if returns else None,
+        "episode_return_last": float(returns[-1]) if returns else None,
+        "stable_baselines3_version": sb3.__version__,
+        "torch_version": torch.__version__,
+    }
+    return model, summary
+
+
+def run(args: argparse.Namespace) -> int:
+    """Entry point of ``lasersim train ppo --timesteps N --out DIR [--seed S]``."""
+    if args.algorithm != "ppo":
+        raise ConfigError(f"unknown algorithm {args.algorithm!r}; only ppo")
+    out = Path(args.out)
+    if out.exists() and not out.is_dir():
+        raise ConfigError(f"--out {str(out)!r} exists and is not a folder")
+    model, summary = train(args.timesteps, args.seed)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    folder = Path(tempfile.mkdtemp(prefix=f".{out.name}.tmp-", dir=out.parent))
+    try:
+        model.save(folder / "model.zip")
+        (folder / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+        publish(folder, out)
+    except BaseException:
+        shutil.rmtree(folder, ignore_errors=True)
+        raise
+    print(f"lasersim train ppo: {summary['timesteps']} steps in {summary['wall_s']:.1f} s, "
+          f"{summary['episodes_finished']} episodes; wrote {out / 'model.zip'} and {out / 'summary.json'}")
+    return 0
