@@ -1,0 +1,222 @@
+r"""Signed Euclidean distance field on a regular voxel grid (paper section II.D).
+
+:math:`\phi > 0` in the target region (tissue meant to go), :math:`\phi < 0` in
+healthy tissue, :math:`\phi = 0` on the obstacle boundary; metres. Grid node
+:math:`(i, j, k)` sits at ``origin + (i, j, k) * spacing``.
+
+Inside the grid box, :math:`\phi` and :math:`\nabla\phi` are the value and the
+*exact* gradient of the trilinear interpolant of the node values (piecewise
+multilinear, continuous; the gradient jumps across cell faces, as the
+interpolant's does).
+
+Outside the grid box (the policy for points the scan did not cover): with
+:math:`p_c` the point clamped to the box,
+
+.. math::
+
+    \phi(p) = \phi(p_c) - \lVert p - p_c \rVert .
+
+A signed distance is 1-Lipschitz, so this is the largest value any distance
+field consistent with the box's boundary values can take: tissue the scan did
+not see is presumed healthy as fast as geometry allows, never more target-like
+than the data proves. The value is continuous across the box faces and
+:func:`SignedDistanceField.value_and_gradient` returns the exact gradient of
+this extension (the interpolant's gradient with clamped axes removed, minus the
+unit vector pointing away from the box), so planners are pushed back into the
+scanned volume.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from concurrent.futures import ThreadPoolExecutor
+from functools import partial
+
+import numpy as np
+from scipy import ndimage
+
+from lasersim.errors import DegenerateDataError, ParameterError, ShapeError
+from lasersim.validation import as_array, as_points, as_vector3
+
+_CHUNK = 1 << 14  # points per block: keeps the temporaries in cache
+
+
+def _as_spacing(spacing) -> np.ndarray:
+    """Return a finite (3,) spacing with every entry > 0 (a scalar means isotropic)."""
+    array = as_vector3([spacing] * 3 if np.ndim(spacing) == 0 else spacing, "spacing")
+    if (array <= 0.0).any():
+        raise ParameterError(f"spacing must be > 0 along every axis, got {array.tolist()}")
+    return array.copy()
+
+
+def _distance_to_other(selected: np.ndarray, sampling: np.ndarray) -> np.ndarray:
+    """Return, for each True voxel, the Euclidean distance to the nearest False voxel centre (0 elsewhere).
+
+    Only the bounding box of the True voxels padded by one voxel is transformed: the
+    nearest False voxel of a True one always lies in it (a False voxel further out
+    could step towards the box and stay False), which makes small targets cheap.
+    """
+    box = []
+    for axis in range(3):
+        hit = np.flatnonzero(selected.any(axis=tuple(k for k in range(3) if k != axis)))
+        box.append(slice(max(int(hit[0]) - 1, 0), int(hit[-1]) + 2))
+    distance = np.zeros(selected.shape)
+    distance[tuple(box)] = ndimage.distance_transform_edt(selected[tuple(box)], sampling=sampling)
+    return distance
+
+
+class SignedDistanceField:
+    """Trilinearly interpolated signed distance on a regular grid.
+
+    Args:
+        values: (nx, ny, nz) signed distances at the grid nodes, metres, every
+            axis at least 2 nodes long.
+        origin: (3,) position of node (0, 0, 0), metres.
+        spacing: (3,) node spacing along x, y, z (or one number), metres, > 0.
+    """
+
+    def __init__(self, values, origin, spacing) -> None:
+        grid = as_array(values, "values", (None, None, None))
+        if min(grid.shape) < 2:
+            raise ShapeError(f"values needs at least 2 nodes along every axis, got {grid.shape}")
+        self._values = np.ascontiguousarray(grid)
+        self._values.setflags(write=False)
+        self._origin = as_vector3(origin, "origin").copy()
+        self._spacing = _as_spacing(spacing)
+        self._shape = np.array(grid.shape, dtype=np.intp)
+        self._inv_spacing = 1.0 / self._spacing
+        self._last = (self._shape - 1).astype(np.float64)
+        nx, ny, nz = grid.shape
+        self._strides = np.array([ny * nz, nz, 1], dtype=np.intp)
+        # flat offsets of the 8 cell corners, bit order (dx, dy, dz) -> 4 dx + 2 dy + dz
+        self._corners = np.array(
+            [dx * ny * nz + dy * nz + dz for dx in (0, 1) for dy in (0, 1) for dz in (0, 1)], dtype=np.intp
+        )
+        self._flat = self._values.ravel()
+
+    @property
+    def values(self) -> np.ndarray:
+        """Node values (nx, ny, nz), metres (read-only)."""
+        return self._values
+
+    @property
+    def origin(self) -> np.ndarray:
+        """Position of node (0, 0, 0), metres."""
+        return self._origin.copy()
+
+    @property
+    def spacing(self) -> np.ndarray:
+        """Node spacing along x, y, z, metres."""
+        return self._spacing.copy()
+
+    @property
+    def upper(self) -> np.ndarray:
+        """Position of the last node, the box's upper corner, metres."""
+        return self._origin + self._spacing * self._last
+
+    def value(self, points) -> np.ndarray:
+        """Return phi at ``points`` (N, 3), metres, (N,)."""
+        return self._evaluate(as_points(points), gradient=False)[0]
+
+    def value_and_gradient(self, points) -> tuple[np.ndarray, np.ndarray]:
+        """Return phi (N,) and its exact gradient (N, 3) at ``points`` (N, 3)."""
+        value, grad = self._evaluate(as_points(points), gradient=True)
+        return value, grad
+
+    def _evaluate(self, points: np.ndarray, gradient: bool) -> tuple[np.ndarray, np.ndarray | None]:
+        n = len(points)
+        value = np.empty(n)
+        grad = np.empty((n, 3)) if gradient else None
+        for start in range(0, n, _CHUNK):
+            block = slice(start, start + _CHUNK)
+            self._evaluate_block(points[block], value[block], None if grad is None else grad[block])
+        return value, grad
+
+    def _evaluate_block(self, points: np.ndarray, value: np.ndarray, grad: np.ndarray | None) -> None:
+        # coordinates as rows (3, n): row-wise arithmetic is several times faster than on (n, 3)
+        index = np.ascontiguousarray(points.T)
+        index -= self._origin[:, None]
+        index *= self._inv_spacing[:, None]  # fractional node index
+        clamped = np.clip(index, 0.0, self._last[:, None])
+        cell = np.minimum(clamped.astype(np.intp), self._shape[:, None] - 2)
+        tx, ty, tz = clamped - cell
+        corner = np.take(self._flat, self._strides @ cell + self._corners[:, None])  # (8, n)
+        low, high = corner[0::2], corner[1::2]  # dz = 0, 1; rows (dx, dy) = 00, 01, 10, 11
+        step_z = high - low
+        along_z = low + tz * step_z
+        step_y = along_z[1::2] - along_z[0::2]
+        along_y = along_z[0::2] + ty * step_y  # rows dx = 0, 1
+        step_x = along_y[1] - along_y[0]
+        np.add(along_y[0], tx * step_x, out=value)
+        outside = None
+        if index.min() < 0.0 or (index > self._last[:, None]).any():
+            outside = np.flatnonzero((index != clamped).any(axis=0))
+            offset = ((index[:, outside] - clamped[:, outside]) * self._spacing[:, None]).T  # p - p_c, metres
+            distance = np.sqrt(np.einsum("ij,ij->i", offset, offset))
+            value[outside] -= distance
+        if grad is None:
+            return
+        grad[:, 0] = step_x
+        grad[:, 1] = step_y[0] + tx * (step_y[1] - step_y[0])
+        dz_y = step_z[0::2] + ty * (step_z[1::2] - step_z[0::2])
+        grad[:, 2] = dz_y[0] + tx * (dz_y[1] - dz_y[0])
+        grad *= self._inv_spacing
+        if outside is not None:
+            inner = grad[outside]
+            inner[offset != 0.0] = 0.0  # along clamped axes the clamped point does not move
+            grad[outside] = inner - offset / distance[:, None]
+
+    @classmethod
+    def from_mask(cls, mask, spacing, origin=(0.0, 0.0, 0.0)) -> SignedDistanceField:
+        r"""Build phi from a voxel mask of the target region (True = target), as a CT or OCT scan gives.
+
+        Voxel centres are the grid nodes. With :math:`d_\text{in}` the Euclidean
+        distance (``scipy.ndimage.distance_transform_edt``, anisotropic
+        ``spacing``) from a target voxel centre to the nearest healthy one, and
+        :math:`d_\text{out}` the converse, the boundary lies half a voxel from
+        either centre: :math:`\phi = d_\text{in} - h/2` in the target,
+        :math:`-(d_\text{out} - h/2)` in healthy tissue, :math:`h` = the smallest
+        spacing. Exact for grid-aligned planes; within half a voxel diagonal otherwise.
+
+        Raises:
+            DegenerateDataError: the mask is all target or all healthy (no boundary).
+        """
+        array = np.asarray(mask)
+        if array.ndim != 3 or min(array.shape) < 2:
+            raise ShapeError(f"mask must be 3D with at least 2 voxels per axis, got shape {array.shape}")
+        if array.dtype != np.bool_:
+            raise ShapeError(f"mask must be boolean, got dtype {array.dtype}")
+        step = _as_spacing(spacing)
+        count = int(np.count_nonzero(array))
+        if count == 0:
+            raise DegenerateDataError("mask has no target voxel: every voxel is healthy, there is no boundary")
+        if count == array.size:
+            raise DegenerateDataError("mask has no healthy voxel: every voxel is target, there is no boundary")
+        half = 0.5 * float(step.min())
+        with ThreadPoolExecutor(max_workers=2) as pool:  # scipy releases the GIL: both transforms at once
+            inside, outside = pool.map(partial(_distance_to_other, sampling=step), (array, ~array))
+        inside -= outside  # = d_in in the target, -d_out in healthy tissue
+        inside -= np.where(array, half, -half)
+        return cls(inside, origin, step)
+
+    @classmethod
+    def from_function(
+        cls, function: Callable[[np.ndarray], np.ndarray], lower, upper, spacing
+    ) -> SignedDistanceField:
+        """Sample an analytic signed distance ``function(points (M, 3)) -> (M,)`` on a grid.
+
+        Nodes run from ``lower`` in steps of ``spacing`` up to the last node not
+        beyond ``upper`` plus half a step (so ``upper`` is reached when it lies on the lattice).
+        """
+        low = as_vector3(lower, "lower")
+        high = as_vector3(upper, "upper")
+        step = _as_spacing(spacing)
+        if (high <= low).any():
+            raise ParameterError(f"upper must exceed lower on every axis, got {low.tolist()} and {high.tolist()}")
+        counts = np.floor((high - low) / step + 0.5).astype(np.intp) + 1
+        if counts.min() < 2:
+            raise ParameterError(f"spacing {step.tolist()} leaves fewer than 2 nodes along an axis")
+        axes = [low[k] + step[k] * np.arange(counts[k]) for k in range(3)]
+        nodes = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
+        sampled = as_array(function(nodes), "function(points)", (len(nodes),))
+        return cls(sampled.reshape(tuple(counts)), low, step)
