@@ -1,0 +1,98 @@
+r"""Heights in world metres <-> MuJoCo's normalised ``model.hfield_data``.
+
+MuJoCo stores a heightfield as ``nrow * ncol`` float32 values in ``[0, 1]``; the
+elevation of node ``(row, col)`` above the frame of the geom showing it is
+``hfield_data[row * ncol + col] * size[2]``, with ``size = model.hfield_size[id]``.
+Node ``(row, col)`` lies at local ``x = -size[0] + 2 size[0] col / (ncol - 1)`` and
+``y = -size[1] + 2 size[1] row / (nrow - 1)``: row index = y, column index = x, as in
+:class:`lasersim.tissue.TissueState`. The compiler rescales user data to ``[0, 1]``,
+so the real surface is written after compilation, here.
+
+For a heightfield geom at world height :math:`z_g` (an unrotated geom of the world
+body), a world height :math:`h` is stored as :math:`(h - z_g) / s_2`.
+
+Physics and rays (``mj_ray``) see a write at once; a renderer does not until
+:func:`upload_heightfield` runs in its GL context.
+"""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+
+from lasersim.errors import ParameterError
+from lasersim.validation import as_array
+
+
+def hfield_geom(model: mujoco.MjModel, hfield_id: int) -> int:
+    """Id of the one world-body, unrotated geom that shows heightfield ``hfield_id``.
+
+    Raises:
+        ParameterError: No such heightfield, or not exactly one such geom.
+    """
+    if not 0 <= hfield_id < model.nhfield:
+        raise ParameterError(f"hfield_id {hfield_id} out of range (model has {model.nhfield})")
+    geoms = np.flatnonzero((model.geom_type == mujoco.mjtGeom.mjGEOM_HFIELD) & (model.geom_dataid == hfield_id))
+    if geoms.size != 1:
+        raise ParameterError(f"heightfield {hfield_id} is shown by {geoms.size} geoms, expected 1")
+    geom_id = int(geoms[0])
+    if model.geom_bodyid[geom_id] != 0 or not np.allclose(model.geom_quat[geom_id], [1.0, 0.0, 0.0, 0.0]):
+        raise ParameterError("the heightfield geom must be an unrotated geom of the world body")
+    return geom_id
+
+
+def _frame_and_scale(model: mujoco.MjModel, hfield_id: int) -> tuple[float, float]:
+    geom_id = hfield_geom(model, hfield_id)
+    return float(model.geom_pos[geom_id, 2]), float(model.hfield_size[hfield_id, 2])
+
+
+def _block(model: mujoco.MjModel, hfield_id: int) -> np.ndarray:
+    nrow, ncol = int(model.hfield_nrow[hfield_id]), int(model.hfield_ncol[hfield_id])
+    start = int(model.hfield_adr[hfield_id])
+    return model.hfield_data[start : start + nrow * ncol].reshape(nrow, ncol)
+
+
+def write_heights(model: mujoco.MjModel, hfield_id: int, heights_m) -> None:
+    """Write world heights into ``model.hfield_data`` (in place, float32).
+
+    Args:
+        model: Compiled model.
+        hfield_id: Heightfield to overwrite.
+        heights_m: (nrow, ncol) world z of the surface nodes, m; each within
+            ``[z_g, z_g + size[2]]`` (the heightfield's elevation range).
+
+    Raises:
+        ShapeError: Wrong grid shape. NonFiniteError: NaN or infinity.
+        ParameterError: A height outside the elevation range (cut deeper than the
+            heightfield can hold, or above its top).
+    """
+    block = _block(model, hfield_id)
+    heights = as_array(heights_m, "heights_m", block.shape)
+    z_frame, scale = _frame_and_scale(model, hfield_id)
+    normalised = (heights - z_frame) / scale
+    tolerance = 1e-9 / scale
+    if normalised.min() < -tolerance or normalised.max() > 1.0 + tolerance:
+        raise ParameterError(
+            f"heights must lie in [{z_frame}, {z_frame + scale}] m (the heightfield's range), "
+            f"got [{heights.min()}, {heights.max()}]"
+        )
+    block[...] = np.clip(normalised, 0.0, 1.0)
+
+
+def read_heights(model: mujoco.MjModel, hfield_id: int) -> np.ndarray:
+    """World heights (nrow, ncol) of heightfield ``hfield_id`` as the physics sees them, m."""
+    z_frame, scale = _frame_and_scale(model, hfield_id)
+    return z_frame + scale * _block(model, hfield_id).astype(np.float64)
+
+
+def upload_heightfield(model: mujoco.MjModel, context: mujoco.MjrContext, hfield_id: int) -> None:
+    """Send ``model.hfield_data`` of ``hfield_id`` to a renderer's GL context.
+
+    The context must be current (a :class:`mujoco.Renderer` makes its own current
+    when created; :class:`lasersim.envs.rendering.OffscreenRenderer` does it for you).
+    """
+    if not isinstance(context, mujoco.MjrContext):
+        raise ParameterError(f"context must be a mujoco.MjrContext, got {type(context).__name__}")
+    if not 0 <= hfield_id < model.nhfield:
+        raise ParameterError(f"hfield_id {hfield_id} out of range (model has {model.nhfield})")
+    mujoco.mjr_uploadHField(model, context, hfield_id)

@@ -1,0 +1,442 @@
+r"""The surgical work cell as a MuJoCo model, assembled with :class:`mujoco.MjSpec`.
+
+Parts:
+
+* ``assets/workcell.xml``: options (2 ms steps, ``implicitfast``, contacts off: the arm
+  never touches anything, the IK keeps it clear), visual settings (no shadows, no
+  multisampling), materials, light and floor.
+* The UR5 of the installed ``example-robot-data`` package: its URDF with the collision
+  STL meshes (the ``.dae`` visuals are not loadable), static links kept (``tool0`` is
+  the flange frame), mounted on a table. Every arm body has ``gravcomp=1`` so that the
+  position actuators (one per joint, critically damped) settle exactly on their target.
+* ``assets/laser_tool.xml``: the laser on ``tool0``; site ``laser`` at the nozzle, its
+  +z is the beam.
+* The tissue block: heightfield ``tissue`` (geom ``tissue``, the only geom in group
+  :data:`TISSUE_GROUP`, hit by rays) on a pedestal, and an invisible box proxy
+  ``tissue_proxy`` (group :data:`PROXY_GROUP`) for the IK's collision avoidance.
+* Cameras ``wide`` (arm and tissue) and ``closeup`` (the tissue surface).
+
+Heightfield geometry. The tissue surface is a height :math:`h(x, y)` in world metres on
+an ``(nrow, ncol)`` grid: node ``[row, col]`` is at ``(grid_x[col], grid_y[row])``
+(row = y, column = x, MuJoCo's convention). The heightfield geom's frame sits
+``config.max_depth`` below the pristine top surface; MuJoCo's elevation is
+``hfield_data * size[2]`` above that frame with ``size[2] = max_depth``, so the pristine
+surface is ``hfield_data = 1`` and heights may be carved down to
+``top - max_depth`` (see :mod:`lasersim.envs.heightfield`).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import importlib.metadata
+import re
+from dataclasses import dataclass, field
+from importlib import resources
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+from lasersim.envs.arm import arm_addresses, set_kinematic
+from lasersim.envs.heightfield import write_heights
+from lasersim.errors import ConfigError
+from lasersim.planners.beam_ik import BeamIK
+from lasersim.rotation import PERPENDICULAR
+from lasersim.validation import as_array, as_positive
+
+ARM_JOINTS = (
+    "shoulder_pan_joint",
+    "shoulder_lift_joint",
+    "elbow_joint",
+    "wrist_1_joint",
+    "wrist_2_joint",
+    "wrist_3_joint",
+)
+"""The UR5's joints, base to flange (also the actuator names)."""
+
+TISSUE_GROUP = 1
+"""Geom group holding only the tissue heightfield (the ray-cast target)."""
+
+PROXY_GROUP = 3
+"""Geom group of invisible collision proxies (hidden by the default render options)."""
+
+_URDF = "ur_description/urdf/ur5_robot.urdf"
+_PREFIX = "attached/"
+_UR5_SEED = np.array([0.0, -2.0, 2.0, -1.5708, -1.5708, 0.0])
+"""Elbow-up, flange-down configuration the home pose is solved from."""
+
+_OMEGA = 100.0
+"""Natural frequency of every joint's position servo at the home pose, rad/s (see _tune_servos)."""
+
+_ARMATURE = np.array([0.2, 0.2, 0.1, 0.05, 0.05, 0.05])
+"""Reflected rotor inertia per joint, kg m^2 (stabilises the stiff actuators)."""
+
+_ARM_BODIES = (
+    "shoulder_link",
+    "upper_arm_link",
+    "forearm_link",
+    "wrist_1_link",
+    "wrist_2_link",
+    "wrist_3_link",
+    "laser_tool",
+)
+
+
+@dataclass(frozen=True)
+class SceneConfig:
+    """Geometry of the work cell, SI units.
+
+    Attributes:
+        tissue_center: World point at the centre of the block's pristine top surface, m.
+        tissue_size: Block extent along x and y, m.
+        hfield_shape: Heightfield nodes ``(nrow, ncol)`` (rows along y, columns along x).
+            The default 301 x 301 over 3 cm is a 0.1 mm grid.
+        thickness: Block thickness below the pristine surface, m.
+        max_depth: Deepest carving below the pristine surface the heightfield can hold, m.
+        standoff: Distance from the laser nozzle (site ``laser``) to the ablation centre, m.
+        table_height: Height of the table top, m (the robot stands on it).
+        robot_base: World (x, y) of the robot's base on the table, m.
+        table_size: Table top extent along x and y, m.
+    """
+
+    tissue_center: tuple[float, float, float] = (0.45, 0.10, 0.80)
+    tissue_size: tuple[float, float] = (0.03, 0.03)
+    hfield_shape: tuple[int, int] = (301, 301)
+    thickness: float = 0.02
+    max_depth: float = 0.008
+    standoff: float = 0.05
+    table_height: float = 0.75
+    robot_base: tuple[float, float] = (0.0, 0.0)
+    table_size: tuple[float, float] = (1.2, 0.8)
+
+    def __post_init__(self) -> None:
+        center = as_array(self.tissue_center, "tissue_center", (3,))
+        size = as_array(self.tissue_size, "tissue_size", (2,))
+        for name in ("thickness", "max_depth", "standoff", "table_height"):
+            as_positive(getattr(self, name), name)
+        as_array(self.robot_base, "robot_base", (2,))
+        table = as_array(self.table_size, "table_size", (2,))
+        shape = tuple(self.hfield_shape)
+        if len(shape) != 2 or any(int(n) != n or n < 2 for n in shape):
+            raise ConfigError(f"hfield_shape must be two integers >= 2, got {self.hfield_shape}")
+        if (size <= 0).any() or (table <= 0).any():
+            raise ConfigError("tissue_size and table_size must be > 0")
+        if self.max_depth >= self.thickness:
+            raise ConfigError(f"max_depth {self.max_depth} m must be < thickness {self.thickness} m")
+        if center[2] - self.thickness < self.table_height - 1e-12:
+            raise ConfigError(
+                f"the tissue block (top z {center[2]} m, thickness {self.thickness} m) "
+                f"would sink into the table at z {self.table_height} m"
+            )
+        if (np.abs(center[:2]) + size / 2 > table / 2).any():
+            raise ConfigError(f"the tissue block at {center[:2]} is not on the {table} m table")
+
+    @property
+    def spacing(self) -> tuple[float, float]:
+        """Grid spacing ``(dx, dy)`` of the heightfield nodes, m."""
+        nrow, ncol = self.hfield_shape
+        return self.tissue_size[0] / (ncol - 1), self.tissue_size[1] / (nrow - 1)
+
+
+@dataclass
+class Scene:
+    """A compiled work cell: model, data, ids and the heightfield grid.
+
+    Attributes:
+        config: The :class:`SceneConfig` it was built from.
+        model: Compiled MuJoCo model.
+        data: Its data, at the home pose after :func:`build_scene`.
+        laser_site_id: Site ``laser`` (+z = beam).
+        hfield_id: Heightfield ``tissue``.
+        tissue_geom_id: Geom showing the heightfield (group :data:`TISSUE_GROUP`).
+        joint_ids, actuator_ids: The six arm joints and their position actuators.
+        qpos_adr, dof_adr: The arm joints' ``qpos`` and ``qvel`` addresses.
+        home_qpos: Arm configuration aiming a perpendicular beam at the tissue centre.
+        grid_x: (ncol,) world x of the heightfield columns, m.
+        grid_y: (nrow,) world y of the heightfield rows, m.
+        pristine_heights: (nrow, ncol) world z of the untouched surface, m.
+        collision_pairs: Geom-name pairs for mink's CollisionAvoidanceLimit.
+    """
+
+    config: SceneConfig
+    model: mujoco.MjModel
+    data: mujoco.MjData
+    laser_site_id: int
+    hfield_id: int
+    tissue_geom_id: int
+    joint_ids: np.ndarray
+    actuator_ids: np.ndarray
+    qpos_adr: np.ndarray
+    dof_adr: np.ndarray
+    home_qpos: np.ndarray
+    grid_x: np.ndarray
+    grid_y: np.ndarray
+    pristine_heights: np.ndarray
+    collision_pairs: list[tuple[list[str], list[str]]] = field(default_factory=list)
+
+    def beam_ik(self, **kwargs) -> BeamIK:
+        """A :class:`~lasersim.planners.BeamIK` for this scene (its stand-off, collision pairs)."""
+        kwargs.setdefault("standoff", self.config.standoff)
+        kwargs.setdefault("collision_pairs", self.collision_pairs)
+        kwargs.setdefault("posture", self.home_qpos)
+        return BeamIK(self.model, site="laser", **kwargs)
+
+    def reset(self) -> None:
+        """Restore the pristine heightfield and put the arm at rest at ``home_qpos``.
+
+        ``mj_resetData`` alone does not restore ``model.hfield_data``; this does. A
+        renderer must still re-upload the heightfield.
+        """
+        mujoco.mj_resetData(self.model, self.data)
+        write_heights(self.model, self.hfield_id, self.pristine_heights)
+        set_kinematic(self.model, self.data, self.home_qpos)
+
+
+def ur5_urdf_path() -> Path:
+    """Path of the UR5 URDF inside the installed ``example-robot-data`` distribution.
+
+    Raises:
+        ConfigError: The package or the file is missing.
+    """
+    try:
+        distribution = importlib.metadata.distribution("example-robot-data")
+    except importlib.metadata.PackageNotFoundError as exc:
+        raise ConfigError("the UR5 model needs the 'example-robot-data' package (pip install example-robot-data)") from exc
+    for file in distribution.files or ():
+        if str(file).endswith(_URDF):
+            path = Path(distribution.locate_file(file))
+            if path.is_file():
+                return path
+    raise ConfigError(f"example-robot-data {distribution.version} has no {_URDF}")
+
+
+def _ur5_spec() -> mujoco.MjSpec:
+    """The UR5 URDF as an MjSpec: collision STLs as absolute paths, static links kept."""
+    path = ur5_urdf_path()
+    root = path.parents[1]  # .../ur_description
+    text = path.read_text(encoding="utf-8")
+
+    def collision_stl(match: re.Match) -> str:
+        stl = root / "meshes" / "ur5" / "collision" / f"{match.group(1)}.stl"
+        if not stl.is_file():
+            raise ConfigError(f"UR5 mesh missing: {stl}")
+        return f'filename="{stl}"'
+
+    text = re.sub(r'filename="package://[^"]*/ur5/(?:visual|collision)/(\w+)\.(?:dae|stl)"', collision_stl, text)
+    # Keep tool0 (the flange frame) as a body; drop the duplicated visual geoms.
+    text = re.sub(
+        r"(<robot[^>]*>)", r'\1<mujoco><compiler fusestatic="false" discardvisual="true"/></mujoco>', text, count=1
+    )
+    return mujoco.MjSpec.from_string(text)
+
+
+def _strip_prefix(spec: mujoco.MjSpec) -> None:
+    """Remove the attachment prefix from attached bodies, joints, geoms and sites.
+
+    Attaching needs a prefix to keep names unique; this work cell has no clashes, and
+    the plain names (``laser``, ``shoulder_pan_joint``) are the public contract.
+    """
+    for element in (*spec.bodies, *spec.joints, *spec.geoms, *spec.sites):
+        while element.name.startswith(_PREFIX):
+            element.name = element.name[len(_PREFIX) :]
+
+
+def _asset_spec(name: str) -> mujoco.MjSpec:
+    return mujoco.MjSpec.from_string(resources.files("lasersim.assets").joinpath(name).read_text(encoding="utf-8"))
+
+
+def _look_at_quat(position: np.ndarray, target: np.ndarray) -> np.ndarray:
+    """Quaternion of a camera at ``position`` looking at ``target`` with world +z up.
+
+    MuJoCo cameras look along their local -z with +y up: z = -forward,
+    x = forward x up (normalised), y = z x x.
+    """
+    forward = (target - position) / np.linalg.norm(target - position)
+    x_axis = np.cross(forward, [0.0, 0.0, 1.0])
+    x_axis /= np.linalg.norm(x_axis)
+    z_axis = -forward
+    y_axis = np.cross(z_axis, x_axis)
+    quat = np.empty(4)
+    mujoco.mju_mat2Quat(quat, np.column_stack([x_axis, y_axis, z_axis]).ravel())
+    return quat
+
+
+def _add_tissue(spec: mujoco.MjSpec, config: SceneConfig) -> None:
+    center = np.asarray(config.tissue_center, dtype=float)
+    half_x, half_y = config.tissue_size[0] / 2, config.tissue_size[1] / 2
+    nrow, ncol = config.hfield_shape
+    base = config.thickness - config.max_depth
+    # Placeholder elevations (the compiler rescales them); build_scene writes the real surface.
+    spec.add_hfield(
+        name="tissue", size=[half_x, half_y, config.max_depth, base], nrow=nrow, ncol=ncol, userdata=np.ones(nrow * ncol)
+    )
+    world = spec.worldbody
+    world.add_geom(
+        name="tissue",
+        type=mujoco.mjtGeom.mjGEOM_HFIELD,
+        hfieldname="tissue",
+        pos=[center[0], center[1], center[2] - config.max_depth],
+        material="tissue",
+        group=TISSUE_GROUP,
+    )
+    gap = center[2] - config.thickness - config.table_height
+    if gap > 1e-6:
+        world.add_geom(
+            name="pedestal",
+            type=mujoco.mjtGeom.mjGEOM_BOX,
+            size=[half_x, half_y, gap / 2],
+            pos=[center[0], center[1], config.table_height + gap / 2],
+            material="pedestal",
+        )
+    world.add_geom(
+        name="tissue_proxy",
+        type=mujoco.mjtGeom.mjGEOM_BOX,
+        size=[half_x, half_y, config.thickness / 2],
+        pos=[center[0], center[1], center[2] - config.thickness / 2],
+        group=PROXY_GROUP,
+        rgba=[0.0, 1.0, 0.0, 0.2],
+    )
+
+
+def _add_table_and_cameras(spec: mujoco.MjSpec, config: SceneConfig) -> None:
+    world = spec.worldbody
+    half = np.asarray(config.table_size) / 2
+    world.add_geom(
+        name="table",
+        type=mujoco.mjtGeom.mjGEOM_BOX,
+        size=[half[0], half[1], config.table_height / 2],
+        pos=[0.0, 0.0, config.table_height / 2],
+        material="table",
+    )
+    center = np.asarray(config.tissue_center, dtype=float)
+    base = np.array([*config.robot_base, config.table_height])
+    outward = np.append(center[:2] - base[:2], 0.0)
+    outward /= max(np.linalg.norm(outward), 1e-9)
+    side = np.cross([0.0, 0.0, 1.0], outward)
+    # Wide: from the far side of the tissue, up and to the side, framing arm and block.
+    wide_target = 0.5 * (center + base) + [0.0, 0.0, 0.25]
+    wide_pos = center + 0.9 * outward + 0.9 * side + [0.0, 0.0, 0.55]
+    world.add_camera(name="wide", pos=wide_pos, quat=_look_at_quat(wide_pos, wide_target), fovy=50.0)
+    # Close-up: 45 degrees above the surface from the far side, under the laser nozzle.
+    size = max(config.tissue_size)
+    close_pos = center + 1.7 * size * outward + 0.4 * size * side + [0.0, 0.0, 1.7 * size]
+    world.add_camera(name="closeup", pos=close_pos, quat=_look_at_quat(close_pos, center), fovy=40.0)
+
+
+def _add_arm_dynamics(spec: mujoco.MjSpec) -> None:
+    for name in _ARM_BODIES:
+        spec.body(name).gravcomp = 1.0
+    for index, name in enumerate(ARM_JOINTS):
+        joint = spec.joint(name)
+        joint.armature = _ARMATURE[index]
+        actuator = spec.add_actuator(name=name, target=name, trntype=mujoco.mjtTrn.mjTRN_JOINT)
+        actuator.set_to_position(kp=1.0, kv=0.0, inheritrange=True)  # gains: _tune_servos
+    for geom in spec.geoms:
+        if geom.group == 0 and geom.parent.name in _ARM_BODIES[:-1]:
+            geom.material = "arm"
+
+
+def _tune_servos(model: mujoco.MjModel, data: mujoco.MjData, q: np.ndarray) -> None:
+    r"""Critically damped servos of natural frequency :data:`_OMEGA` at configuration ``q``.
+
+    With :math:`M_{jj}` the diagonal of the joint-space inertia (armature included) at
+    ``q``: :math:`k_p = \omega^2 M_{jj}`, :math:`k_v = 2\omega M_{jj}`. Torques stay
+    clamped to the URDF effort limits (the joints' ``actfrcrange``), so large moves
+    are slower than small ones.
+    """
+    set_kinematic(model, data, q)
+    inertia = np.zeros((model.nv, model.nv))
+    mujoco.mj_fullM(model, data, inertia)
+    _, dof_adr = arm_addresses(model)
+    diagonal = np.diag(inertia)[dof_adr]
+    model.actuator_gainprm[:, 0] = _OMEGA**2 * diagonal
+    model.actuator_biasprm[:, 1] = -(_OMEGA**2) * diagonal
+    model.actuator_biasprm[:, 2] = -2.0 * _OMEGA * diagonal
+
+
+def _robot_geoms(model: mujoco.MjModel) -> list[str]:
+    names = []
+    for geom_id in range(model.ngeom):
+        body = model.body(model.geom_bodyid[geom_id]).name
+        name = model.geom(geom_id).name
+        if body in _ARM_BODIES[1:] and model.geom_group[geom_id] == 0 and name:
+            names.append(name)
+    return names
+
+
+def build_scene(config: SceneConfig | None = None) -> Scene:
+    """Assemble and compile the work cell; the arm starts at rest at ``home_qpos``.
+
+    Args:
+        config: Geometry; :class:`SceneConfig` defaults when ``None``.
+
+    Returns:
+        The :class:`Scene`.
+
+    Raises:
+        ConfigError: Bad geometry, missing robot package, or a tissue the arm cannot
+            aim a perpendicular beam at.
+    """
+    config = SceneConfig() if config is None else config
+    spec = _asset_spec("workcell.xml")
+    _add_table_and_cameras(spec, config)
+    _add_tissue(spec, config)
+
+    robot = _ur5_spec()
+    tool = _asset_spec("laser_tool.xml")
+    robot.body("tool0").add_frame().attach_body(tool.body("laser_tool"), _PREFIX, "")
+    for geom_id, geom in enumerate(robot.geoms):  # URDF geoms are unnamed; mink needs names.
+        if not geom.name:
+            geom.name = f"{geom.parent.name}_collision_{geom_id}"
+    mount = spec.worldbody.add_frame(pos=[*config.robot_base, config.table_height])
+    mount.attach_body(robot.body("base_link"), _PREFIX, "")
+    _strip_prefix(spec)
+    _add_arm_dynamics(spec)
+    model = spec.compile()
+    data = mujoco.MjData(model)
+
+    joint_ids = np.array([model.joint(name).id for name in ARM_JOINTS])
+    nrow, ncol = config.hfield_shape
+    center = np.asarray(config.tissue_center, dtype=float)
+    grid_x = center[0] + np.linspace(-config.tissue_size[0] / 2, config.tissue_size[0] / 2, ncol)
+    grid_y = center[1] + np.linspace(-config.tissue_size[1] / 2, config.tissue_size[1] / 2, nrow)
+    pristine = np.full((nrow, ncol), center[2])
+    hfield_id = model.hfield("tissue").id
+    write_heights(model, hfield_id, pristine)
+
+    scene = Scene(
+        config=config,
+        model=model,
+        data=data,
+        laser_site_id=model.site("laser").id,
+        hfield_id=hfield_id,
+        tissue_geom_id=model.geom("tissue").id,
+        joint_ids=joint_ids,
+        actuator_ids=np.array([model.actuator(name).id for name in ARM_JOINTS]),
+        qpos_adr=model.jnt_qposadr[joint_ids].copy(),
+        dof_adr=model.jnt_dofadr[joint_ids].copy(),
+        home_qpos=_UR5_SEED.copy(),
+        grid_x=grid_x,
+        grid_y=grid_y,
+        pristine_heights=pristine,
+        collision_pairs=[(_robot_geoms(model), ["tissue_proxy", "table"])],
+    )
+    home = scene.beam_ik(posture=_UR5_SEED).solve(center, PERPENDICULAR, _UR5_SEED)
+    if not home.converged:
+        raise ConfigError(
+            f"the arm cannot aim a perpendicular beam at the tissue centre {center.tolist()} "
+            f"(remaining {home.position_error_m * 1e3:.3f} mm, {np.degrees(home.angle_error_rad):.3f} deg)"
+        )
+    scene.home_qpos = home.q
+    _tune_servos(model, data, home.q)
+    scene.reset()
+    return scene
+
+
+def scene_from_dict(values: dict) -> SceneConfig:
+    """A :class:`SceneConfig` from a mapping (unknown key -> ConfigError)."""
+    known = {f.name for f in dataclasses.fields(SceneConfig)}
+    unknown = sorted(set(values) - known)
+    if unknown:
+        raise ConfigError(f"unknown scene key(s) {unknown}; known: {sorted(known)}")
+    return SceneConfig(**{key: tuple(value) if isinstance(value, list) else value for key, value in values.items()})

@@ -1,0 +1,219 @@
+r"""Inverse kinematics for a laser beam pose, with mink.
+
+A beam pose is an ablation centre :math:`c` on the tissue and a unit direction
+:math:`v` (from the laser into the tissue). The laser site (its +z is the beam) must
+sit at the stand-off point :math:`p^* = c - s\,v` with its z-axis along :math:`v`;
+the roll about the beam is free. Tasks, solved by mink's differential IK (a QP per
+iteration, ``daqp``):
+
+* position: a :class:`mink.FrameTask` on the site with zero orientation cost;
+* beam axis: :class:`mink.AxisAlignTask` (error :math:`a - R^T v`, rank two: roll free);
+* posture: a weak :class:`mink.PostureTask` that picks the roll and keeps the arm
+  near its home configuration;
+
+under :class:`mink.ConfigurationLimit`, :class:`mink.VelocityLimit` (the step per
+iteration is at most ``velocity * dt``) and, when collision pairs are given,
+:class:`mink.CollisionAvoidanceLimit` (e.g. arm and tool geoms against box proxies of
+the tissue block and the table).
+
+Iteration stops when both remaining errors are below tolerance,
+
+.. math::
+
+    \lVert p(q) - p^* \rVert \le \text{position\_tol},\qquad
+    \angle\big(z(q), v\big) = \operatorname{atan2}(\lVert z \times v\rVert, z\cdot v)
+    \le \text{angle\_tol},
+
+or when ``max_iterations`` ran out or the errors stopped improving (an unreachable
+pose): then :attr:`IKResult.converged` is ``False`` and the remaining errors are
+reported. The posture cost is weak enough that its pull on the beam pose is far below
+the tolerances (its steady-state bias scales with ``posture_cost**2``).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import mink
+import mujoco
+import numpy as np
+
+from lasersim.errors import ParameterError, UnreachablePoseError
+from lasersim.validation import as_array, as_direction, as_positive, as_vector3
+
+
+@dataclass(frozen=True)
+class IKResult:
+    """Outcome of :meth:`BeamIK.solve`.
+
+    Attributes:
+        q: (nq,) joint configuration reached, rad.
+        converged: Both errors within tolerance.
+        position_error_m: Distance of the site from the stand-off point, m.
+        angle_error_rad: Angle between the site's +z and the requested beam, rad.
+        iterations: IK iterations run.
+    """
+
+    q: np.ndarray
+    converged: bool
+    position_error_m: float
+    angle_error_rad: float
+    iterations: int
+
+    @property
+    def position_error_mm(self) -> float:
+        """Position error, mm."""
+        return self.position_error_m * 1e3
+
+    @property
+    def angle_error_deg(self) -> float:
+        """Angle error, degrees."""
+        return float(np.degrees(self.angle_error_rad))
+
+
+class BeamIK:
+    """Joint configurations that put the laser site on a beam pose.
+
+    Args:
+        model: Compiled MuJoCo model holding the arm and the site (not modified).
+        site: Name of the laser site (+z = beam).
+        standoff: Nozzle-to-centre distance along the beam, m.
+        collision_pairs: mink collision pairs ``[(geoms_a, geoms_b), ...]`` (names);
+            empty for none.
+        posture: (nq,) configuration the posture task pulls towards (default ``qpos0``).
+        position_tol: Convergence tolerance on the site position, m (default 1 um).
+        angle_tol: Convergence tolerance on the beam direction, rad (default 1e-5, 6e-4 deg).
+        max_iterations: Iteration bound.
+        dt: Integration step of the differential IK, s; the step per iteration is at
+            most the joint velocity limit times ``dt``.
+        max_velocity: Joint velocity limit, rad/s, scalar or (nv,).
+        posture_cost: Weight of the posture task (the position and axis costs are 1,
+            per metre and per unit of axis error).
+    """
+
+    def __init__(
+        self,
+        model: mujoco.MjModel,
+        site: str = "laser",
+        standoff: float = 0.05,
+        *,
+        collision_pairs: Sequence[tuple[Sequence[str], Sequence[str]]] = (),
+        posture=None,
+        position_tol: float = 1e-6,
+        angle_tol: float = 1e-5,
+        max_iterations: int = 200,
+        dt: float = 0.05,
+        max_velocity=3.0,
+        posture_cost: float = 1e-4,
+    ) -> None:
+        try:
+            self.site_id = model.site(site).id
+        except KeyError as exc:
+            raise ParameterError(f"the model has no site {site!r}") from exc
+        self.model = model
+        self.site = site
+        self.standoff = as_positive(standoff, "standoff")
+        self.position_tol = as_positive(position_tol, "position_tol")
+        self.angle_tol = as_positive(angle_tol, "angle_tol")
+        if int(max_iterations) != max_iterations or max_iterations < 1:
+            raise ParameterError(f"max_iterations must be an integer >= 1, got {max_iterations}")
+        self.max_iterations = int(max_iterations)
+        self.dt = as_positive(dt, "dt")
+        self.configuration = mink.Configuration(model)
+        posture = model.qpos0 if posture is None else as_array(posture, "posture", (model.nq,))
+
+        self.position_task = mink.FrameTask(site, "site", position_cost=1.0, orientation_cost=0.0)
+        self.axis_task = mink.AxisAlignTask(site, "site", axis=(0.0, 0.0, 1.0), cost=1.0)
+        self.posture_task = mink.PostureTask(model, cost=as_positive(posture_cost, "posture_cost"))
+        self.posture_task.set_target(np.array(posture, dtype=float))
+        self.tasks = [self.position_task, self.axis_task, self.posture_task]
+
+        velocity = np.broadcast_to(np.asarray(max_velocity, dtype=float), (model.nv,))
+        joint_names = [model.joint(j).name for j in range(model.njnt)]
+        self.limits: list[mink.Limit] = [
+            mink.ConfigurationLimit(model),
+            mink.VelocityLimit(model, {name: velocity[model.jnt_dofadr[j]] for j, name in enumerate(joint_names)}),
+        ]
+        pairs = [(list(a), list(b)) for a, b in collision_pairs]
+        if pairs:
+            self.limits.append(
+                mink.CollisionAvoidanceLimit(
+                    model, pairs, minimum_distance_from_collisions=0.005, collision_detection_distance=0.02
+                )
+            )
+
+    def target(self, center, direction) -> tuple[np.ndarray, np.ndarray]:
+        """Stand-off point ``c - standoff * v`` and unit beam direction ``v``."""
+        center = as_vector3(center, "center")
+        direction = as_direction(direction, "direction")
+        return center - self.standoff * direction, direction
+
+    def _errors(self, goal: np.ndarray, direction: np.ndarray) -> tuple[float, float]:
+        data = self.configuration.data
+        axis = data.site_xmat[self.site_id].reshape(3, 3)[:, 2]
+        position_error = float(np.linalg.norm(data.site_xpos[self.site_id] - goal))
+        angle_error = float(np.arctan2(np.linalg.norm(np.cross(axis, direction)), axis @ direction))
+        return position_error, angle_error
+
+    def solve(self, center, direction, q0) -> IKResult:
+        """Solve for the beam pose ``(center, direction)`` starting from ``q0``.
+
+        Args:
+            center: (3,) ablation centre in the world, m.
+            direction: (3,) beam direction (normalised here), into the tissue.
+            q0: (nq,) warm start, rad (the current configuration: raster pulses are
+                close together, so a few iterations suffice).
+
+        Returns:
+            :class:`IKResult`; ``converged=False`` with the remaining errors when the
+            pose is out of reach.
+        """
+        goal, direction = self.target(center, direction)
+        q0 = as_array(q0, "q0", (self.model.nq,))
+        lower, upper = self.model.jnt_range[:, 0], self.model.jnt_range[:, 1]
+        q = np.clip(q0, lower, upper) if self.model.jnt_limited.all() else q0
+        self.position_task.set_target(mink.SE3.from_translation(goal))
+        self.axis_task.set_target(direction)
+        configuration = self.configuration
+        configuration.update(q)
+
+        best = np.inf
+        stalled = 0
+        position_error, angle_error = self._errors(goal, direction)
+        iterations = 0
+        while iterations < self.max_iterations:
+            if position_error <= self.position_tol and angle_error <= self.angle_tol:
+                break
+            velocity = mink.solve_ik(configuration, self.tasks, self.dt, "daqp", damping=1e-9, limits=self.limits)
+            configuration.integrate_inplace(velocity, self.dt)
+            iterations += 1
+            position_error, angle_error = self._errors(goal, direction)
+            # Stop when the combined error has not improved by 1 % in 20 iterations.
+            score = position_error / self.position_tol + angle_error / self.angle_tol
+            if score < 0.99 * best:
+                best, stalled = score, 0
+            else:
+                stalled += 1
+                if stalled >= 20:
+                    break
+        return IKResult(
+            q=configuration.q.copy(),
+            converged=position_error <= self.position_tol and angle_error <= self.angle_tol,
+            position_error_m=position_error,
+            angle_error_rad=angle_error,
+            iterations=iterations,
+        )
+
+    def solve_or_raise(self, center, direction, q0) -> IKResult:
+        """:meth:`solve`, raising :class:`~lasersim.errors.UnreachablePoseError` when not converged."""
+        result = self.solve(center, direction, q0)
+        if not result.converged:
+            raise UnreachablePoseError(
+                f"beam pose out of reach: centre {np.round(as_vector3(center, 'center'), 6).tolist()} m, "
+                f"remaining {result.position_error_mm:.4f} mm and {result.angle_error_deg:.4f} deg "
+                f"after {result.iterations} iterations",
+                result.position_error_m,
+                result.angle_error_rad,
+            )
+        return result
