@@ -70,8 +70,8 @@ class CavityCloud:
     points: np.ndarray
 
     def __post_init__(self) -> None:
-        angles = as_points(self.angles, "angles")
         points = as_points(self.points, "points")
+        angles = as_points(self.angles, "angles")
         if len(angles) != len(points):
             raise ShapeError(f"angles and points differ in length: {len(angles)} vs {len(points)}")
         object.__setattr__(self, "angles", angles)

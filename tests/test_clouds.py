@@ -1,0 +1,178 @@
+"""Cavity clouds: CSV reader/writer round trips and errors, the synthetic Micro-CT-like generator."""
+
+import numpy as np
+import pytest
+
+from lasersim import (
+    CavityCloud,
+    DataFormatError,
+    EmptyInputError,
+    NonFiniteError,
+    ParameterError,
+    ShapeError,
+    axis_distance,
+    default_beam,
+    incident_vector,
+    read_cavity_csv,
+    synthetic_cavity_clouds,
+    write_cavity_csv,
+)
+from lasersim.clouds import COLUMNS, DEFAULT_ANGLES_DEG
+
+HEADER = ",".join(COLUMNS)
+
+
+def _write(tmp_path, text, name="cloud.csv"):
+    path = tmp_path / name
+    path.write_text(text, encoding="utf-8")
+    return path
+
+
+def test_reader_converts_degrees_and_millimetres_to_si(tmp_path):
+    path = _write(tmp_path, f"{HEADER}\n15,0,0,0.5,-1.25,-1.0\n\n0, 30 ,0,1e-1,0,0\n")
+    cloud = read_cavity_csv(path)
+    np.testing.assert_allclose(cloud.angles, np.radians([[15.0, 0.0, 0.0], [0.0, 30.0, 0.0]]), rtol=1e-15)
+    np.testing.assert_allclose(cloud.points, [[0.5e-3, -1.25e-3, -1e-3], [1e-4, 0.0, 0.0]], rtol=1e-15)
+    assert len(cloud) == 2
+
+
+def test_reader_accepts_any_column_order(tmp_path):
+    path = _write(tmp_path, "z,y,x,theta_z,theta_y,theta_x\n-3,2,1,0,20,10\n")
+    cloud = read_cavity_csv(path)
+    np.testing.assert_allclose(cloud.angles, np.radians([[10.0, 20.0, 0.0]]))
+    np.testing.assert_allclose(cloud.points, [[1e-3, 2e-3, -3e-3]])
+
+
+def test_write_then_read_round_trips(tmp_path):
+    cloud = synthetic_cavity_clouds(repeats=2, points_per_cloud=50, seed=3)
+    path = tmp_path / "out.csv"
+    write_cavity_csv(path, cloud)
+    again = read_cavity_csv(path)
+    np.testing.assert_allclose(again.angles, cloud.angles, rtol=1e-15, atol=1e-18)
+    np.testing.assert_allclose(again.points, cloud.points, rtol=1e-15, atol=1e-21)
+    assert path.read_text().splitlines()[0] == HEADER
+    # Written whole under its own name: no temporary file left, an old file replaced.
+    write_cavity_csv(path, CavityCloud(cloud.angles[:1], cloud.points[:1]))
+    assert [p.name for p in tmp_path.iterdir()] == ["out.csv"]
+    assert len(read_cavity_csv(path)) == 1
+
+
+def test_failed_write_leaves_nothing(tmp_path):
+    with pytest.raises(OSError):
+        write_cavity_csv(tmp_path / "missing" / "out.csv", synthetic_cavity_clouds(repeats=1, points_per_cloud=3))
+    assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize(
+    ("text", "error", "message"),
+    [
+        ("theta_x,theta_y,x,y,z\n1,2,3,4,5\n", DataFormatError, "missing column.*theta_z"),
+        (f"{HEADER},w\n1,2,3,4,5,6,7\n", DataFormatError, "unexpected column.*'w'"),
+        (f"{HEADER},x\n1,2,3,4,5,6,7\n", DataFormatError, "repeated column"),
+        ("a b c\n1\n", DataFormatError, "missing column"),
+        (f"{HEADER}\n1,2,3,4,5,6\n1,2,3,4,5\n", DataFormatError, "line 3: 5 cells, expected 6"),
+        (f"{HEADER}\n1,2,3,4,5,6\n1,2,3,4,5,6,7\n", DataFormatError, "line 3: 7 cells"),
+        (f"{HEADER}\n1,2,3,4,5,6\n1,2,abc,4,5,6\n", DataFormatError, "line 3, column 'theta_z': 'abc' is not a number"),
+        (f"{HEADER}\n1,2,3,4,,6\n", DataFormatError, "line 2, column 'y': '' is not a number"),
+        (f"{HEADER}\n1,2,3,4,5,nan\n", NonFiniteError, "line 2, column 'z': 'nan' is not finite"),
+        (f"{HEADER}\n\n1,2,3,-inf,5,6\n", NonFiniteError, "line 3, column 'x'"),
+        (f"{HEADER}\n1e999,2,3,4,5,6\n", NonFiniteError, "column 'theta_x'"),
+        ("", EmptyInputError, "empty file"),
+        ("\n\n", EmptyInputError, "empty file"),
+        (f"{HEADER}\n", EmptyInputError, "no data rows"),
+    ],
+)
+def test_bad_csv_raises_an_error_naming_file_line_and_column(tmp_path, text, error, message):
+    path = _write(tmp_path, text, "bad_cloud.csv")
+    with pytest.raises(error, match=message) as info:
+        read_cavity_csv(path)
+    assert "bad_cloud.csv" in str(info.value)
+    assert "\n" not in str(info.value)
+
+
+def test_unreadable_file_is_a_data_format_error(tmp_path):
+    with pytest.raises(DataFormatError, match="nothing.csv: cannot read"):
+        read_cavity_csv(tmp_path / "nothing.csv")
+    (tmp_path / "binary.csv").write_bytes(b"\xff\xfe\x00\x81")
+    with pytest.raises(DataFormatError, match="cannot read"):
+        read_cavity_csv(tmp_path / "binary.csv")
+
+
+def test_cloud_validates_its_arrays():
+    with pytest.raises(ShapeError, match="differ in length"):
+        CavityCloud(np.zeros((2, 3)), np.zeros((3, 3)))
+    with pytest.raises(ShapeError, match="angles"):
+        CavityCloud(np.zeros((2, 2)), np.zeros((2, 3)))
+    with pytest.raises(NonFiniteError, match="points"):
+        CavityCloud(np.zeros((1, 3)), [[0.0, np.nan, 0.0]])
+    with pytest.raises(EmptyInputError, match="points"):
+        CavityCloud(np.zeros((0, 3)), np.zeros((0, 3)))
+    with pytest.raises(EmptyInputError):
+        CavityCloud.concatenate([])
+
+
+def test_concatenate_keeps_order():
+    a = CavityCloud(np.zeros((1, 3)), [[1.0, 2.0, 3.0]])
+    b = CavityCloud(np.ones((2, 3)), [[4.0, 5.0, 6.0], [7.0, 8.0, 9.0]])
+    both = CavityCloud.concatenate([a, b])
+    np.testing.assert_array_equal(both.points, np.arange(1.0, 10.0).reshape(3, 3))
+    np.testing.assert_array_equal(both.angles, [[0, 0, 0], [1, 1, 1], [1, 1, 1]])
+
+
+def test_synthetic_clouds_default_setup_and_determinism():
+    cloud = synthetic_cavity_clouds()
+    assert len(cloud) == len(DEFAULT_ANGLES_DEG) * 10 * 500
+    angles = np.unique(cloud.angles, axis=0)
+    assert len(angles) == 4
+    tilts = [np.degrees(np.arccos(-incident_vector(theta)[2])) for theta in angles]
+    assert sorted(np.round(tilts, 1)) == [0.0, 15.0, 30.0, 41.4]
+    again = synthetic_cavity_clouds()
+    np.testing.assert_array_equal(again.points, cloud.points)
+    np.testing.assert_array_equal(again.angles, cloud.angles)
+    assert not np.array_equal(synthetic_cavity_clouds(seed=1).points, cloud.points)
+
+
+def test_noise_free_synthetic_points_lie_on_the_model():
+    # Independent reconstruction: with q on z = 0 and P = q + v d, d = P_z / v_z and s = |P x v|.
+    beam = default_beam()
+    cloud = synthetic_cavity_clouds(repeats=2, points_per_cloud=300, noise=0.0, seed=5)
+    for theta in np.unique(cloud.angles, axis=0):
+        members = (cloud.angles == theta).all(axis=1)
+        points, v = cloud.points[members], incident_vector(theta)
+        depth = points[:, 2] / v[2]
+        s = np.linalg.norm(np.cross(points, v), axis=1)
+        np.testing.assert_allclose(depth, beam.amplitude * np.exp(-0.5 * (s / beam.sigma) ** 2),
+                                   rtol=1e-12, atol=1e-18)
+        surface = points - np.outer(depth, v)
+        np.testing.assert_allclose(surface[:, 2], 0.0, atol=1e-18)
+        assert axis_distance(surface, np.zeros(3), v).max() <= 3.0 * beam.sigma / -v[2] + 1e-15
+        assert depth.min() < 0.02 * beam.amplitude  # some flat surface around the crater
+
+
+def test_synthetic_noise_is_along_the_beam_with_the_requested_spread():
+    beam = default_beam()
+    noise = 0.1e-3
+    clean = synthetic_cavity_clouds(repeats=4, points_per_cloud=500, noise=0.0, seed=7)
+    noisy = synthetic_cavity_clouds(repeats=4, points_per_cloud=500, noise=noise, seed=7)
+    v = np.array([incident_vector(theta) for theta in noisy.angles])
+    offset = noisy.points - clean.points
+    along = np.einsum("ij,ij->i", offset, v)
+    np.testing.assert_allclose(offset, along[:, None] * v, atol=1e-18)  # no sideways component
+    assert np.std(along) == pytest.approx(noise, rel=0.03)
+    assert abs(np.mean(along)) < 4 * noise / np.sqrt(len(along))
+    assert beam.amplitude > 0  # the default beam is the one displaced
+
+
+@pytest.mark.parametrize(
+    "kwargs",
+    [dict(repeats=0), dict(points_per_cloud=0), dict(noise=-1e-4), dict(noise=np.nan),
+     dict(angles_deg=[[85.0, 0.0, 0.0]]), dict(angles_deg=np.zeros((0, 3)))],
+)
+def test_synthetic_bad_parameters(kwargs):
+    with pytest.raises(ParameterError):
+        synthetic_cavity_clouds(**kwargs)
+
+
+def test_synthetic_bad_angle_array_shape():
+    with pytest.raises(ShapeError):
+        synthetic_cavity_clouds(angles_deg=[[0.0, 0.0]])

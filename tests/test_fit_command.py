@@ -1,0 +1,84 @@
+"""``lasersim fit``: JSON and table output, CSV input, one-line errors with exit code 2."""
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+from lasersim import CavityCloud, fit_beam, synthetic_cavity_clouds, write_cavity_csv
+from lasersim.cli import main
+
+
+def _json(capsys, argv):
+    assert main(argv) == 0
+    return json.loads(capsys.readouterr().out)
+
+
+def test_synthetic_json_matches_the_library_fit(capsys):
+    summary = _json(capsys, ["fit", "--synthetic", "--json"])
+    fit = fit_beam(synthetic_cavity_clouds(seed=0))
+    assert summary["amplitude_mm"] == pytest.approx(fit.amplitude * 1e3, rel=1e-12)
+    assert summary["sigma_mm"] == pytest.approx(fit.sigma * 1e3, rel=1e-12)
+    assert summary["rmse_mm"] == pytest.approx(fit.rmse * 1e3, rel=1e-12)
+    assert (summary["n_points"], summary["n_angles"]) == (20000, 4)
+    assert summary["rmse_mm"] == pytest.approx(0.1468, rel=0.10)
+    assert len(summary["per_angle"]) == 4
+    assert sum(row["n_points"] for row in summary["per_angle"]) == 20000
+    assert sorted(tuple(row["theta_deg"]) for row in summary["per_angle"]) == [
+        (0.0, -30.0, 0.0), (0.0, 0.0, 0.0), (15.0, 0.0, 0.0), (30.0, 30.0, 0.0)]
+    assert _json(capsys, ["fit", "--synthetic", "--json", "--seed", "1"])["amplitude_mm"] != summary["amplitude_mm"]
+
+
+def test_csv_files_are_fitted_together(tmp_path, capsys):
+    cloud = synthetic_cavity_clouds(repeats=2, points_per_cloud=200, seed=6)
+    half = len(cloud) // 2
+    first, second = tmp_path / "a.csv", tmp_path / "b.csv"
+    write_cavity_csv(first, CavityCloud(cloud.angles[:half], cloud.points[:half]))
+    write_cavity_csv(second, CavityCloud(cloud.angles[half:], cloud.points[half:]))
+    summary = _json(capsys, ["fit", str(first), str(second), "--json"])
+    fit = fit_beam(cloud)
+    assert summary["amplitude_mm"] == pytest.approx(fit.amplitude * 1e3, rel=1e-9)
+    assert summary["sigma_mm"] == pytest.approx(fit.sigma * 1e3, rel=1e-9)
+    assert summary["n_points"] == len(cloud)
+    assert str(first) in summary["source"]
+
+
+def test_table_output(capsys):
+    assert main(["fit", "--synthetic"]) == 0
+    out = capsys.readouterr().out
+    assert "20000 points, 4 incidence angles" in out
+    assert "L_G" in out and "sigma_G" in out and "RMSE" in out
+    assert "(30, 30, 0)" in out
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["fit"], "no input"),
+        (["fit", "--synthetic", "x.csv"], "not both"),
+        (["fit", "{missing}"], "cannot read"),
+        (["fit", "{bad}"], "line 3, column 'x'"),
+        (["fit", "{flat}"], "zero depth"),
+    ],
+)
+def test_bad_input_gives_one_line_and_exit_code_2(tmp_path, capsys, argv, message):
+    (tmp_path / "bad.csv").write_text("theta_x,theta_y,theta_z,x,y,z\n0,0,0,0,0,-1\n0,0,0,oops,0,-1\n")
+    (tmp_path / "flat.csv").write_text("theta_x,theta_y,theta_z,x,y,z\n" + "0,0,0,0.1,0.2,0\n" * 5)
+    names = {"missing": tmp_path / "missing.csv", "bad": tmp_path / "bad.csv", "flat": tmp_path / "flat.csv"}
+    assert main([arg.format(**names) for arg in argv]) == 2
+    captured = capsys.readouterr()
+    assert captured.out == ""
+    assert captured.err.startswith("lasersim fit: error: ")
+    assert message in captured.err
+    assert captured.err.count("\n") == 1
+
+
+def test_console_script_exits_2_without_traceback(tmp_path):
+    bad = tmp_path / "nan.csv"
+    bad.write_text("theta_x,theta_y,theta_z,x,y,z\n0,0,0,nan,0,-1\n")
+    result = subprocess.run([sys.executable, "-m", "lasersim.cli", "fit", str(bad)],
+                            capture_output=True, text=True, timeout=60)
+    assert result.returncode == 2
+    assert "Traceback" not in result.stderr
+    assert result.stderr.strip() == f"lasersim fit: error: {bad}: line 2, column 'x': 'nan' is not finite"
