@@ -61,6 +61,11 @@ def test_failed_write_leaves_nothing(tmp_path):
     with pytest.raises(OSError):
         write_cavity_csv(tmp_path / "missing" / "out.csv", synthetic_cavity_clouds(repeats=1, points_per_cloud=3))
     assert list(tmp_path.iterdir()) == []
+    (tmp_path / "taken").mkdir()  # the final rename fails: the temporary file must go too
+    with pytest.raises(OSError):
+        write_cavity_csv(tmp_path / "taken", synthetic_cavity_clouds(repeats=1, points_per_cloud=3))
+    assert [p.name for p in tmp_path.iterdir()] == ["taken"]
+    assert list((tmp_path / "taken").iterdir()) == []
 
 
 @pytest.mark.parametrize(
