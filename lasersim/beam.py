@@ -35,6 +35,7 @@ and ``v`` (3,).
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -45,12 +46,15 @@ from lasersim.validation import as_array, as_direction, as_points, as_positive, 
 
 
 def _plane_basis(unit: np.ndarray) -> np.ndarray:
-    """Return two orthonormal vectors spanning the plane perpendicular to ``unit``, (3, 2)."""
-    helper = np.zeros(3)
-    helper[np.argmin(np.abs(unit))] = 1.0
-    first = np.cross(unit, helper)
-    first /= np.linalg.norm(first)
-    return np.column_stack((first, np.cross(unit, first)))
+    """Return two orthonormal vectors spanning the plane perpendicular to ``unit``, (3, 2).
+
+    Branch-free construction of Duff et al. (2017), well conditioned for every unit vector.
+    """
+    x, y, z = (float(c) for c in unit)
+    sign = math.copysign(1.0, z)
+    a = -1.0 / (sign + z)
+    b = x * y * a
+    return np.array([[1.0 + sign * x * x * a, b], [sign * b, sign + y * y * a], [-sign * x, -y]])
 
 
 def _project(points, center, columns: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
