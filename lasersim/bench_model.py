@@ -10,12 +10,15 @@ Heron's formula, :math:`\partial s^2/\partial v = \frac{b (a^2 + c^2 - b^2)}{c^2
 :math:`\partial Q/\partial v = d I + v (\partial d/\partial v)^\top` per point,
 times :math:`\partial v/\partial\theta`. The two agree on the sample (reported
 as ``naive_max_abs_diff_mm``), which is a check that both compute the same thing.
+The model uses a few BLAS products; run with ``OPENBLAS_NUM_THREADS=1`` for a
+one-core figure (the value in effect is printed).
 """
 
 from __future__ import annotations
 
 import argparse
 import math
+import os
 
 import numpy as np
 
@@ -86,6 +89,7 @@ def run(args: argparse.Namespace) -> int:
         "model",
         {
             "n_points": N_POINTS,
+            "openblas_num_threads": os.environ.get("OPENBLAS_NUM_THREADS", "default"),
             "theta_deg": [round(float(x), 3) for x in np.degrees(THETA)],
             "ablate_ms": 1e3 * ablate_s,
             "jacobian_ms": 1e3 * jacobian_s,
