@@ -51,7 +51,7 @@ def best_of(fn: Callable[[], object], repeats: int = 5, warmup: int = 1) -> floa
 
 
 def format_figure(value: Figure) -> str:
-    """Return ``value`` for a table cell: floats with 4 significant digits (thousands separated when large)."""
+    """Return ``value`` for a table cell: floats to 4 significant digits, large ones as grouped integers."""
     if isinstance(value, float):
         if math.isfinite(value) and abs(value) >= 1e4:
             return f"{value:,.0f}"

@@ -33,7 +33,11 @@ def fit_summary(fit: BeamFit, source: str) -> dict:
         "initial_amplitude_mm": fit.initial_amplitude * _MM,
         "initial_sigma_mm": fit.initial_sigma * _MM,
         "per_angle": [
-            {"theta_deg": np.round(np.degrees(theta), 9).tolist(), "n_points": int(count), "rmse_mm": rmse * _MM}
+            {
+                "theta_deg": np.round(np.degrees(theta), 9).tolist(),
+                "n_points": int(count),
+                "rmse_mm": rmse * _MM,
+            }
             for theta, count, rmse in zip(fit.angles, fit.angle_points, fit.angle_rmse)
         ],
     }
@@ -42,8 +46,8 @@ def fit_summary(fit: BeamFit, source: str) -> dict:
 def _print_table(summary: dict) -> None:
     print(f"lasersim fit: {summary['n_points']} points, {summary['n_angles']} incidence angles "
           f"({summary['source']})")
-    print(f"  L_G      {summary['amplitude_mm']:.4f} mm  (log-linear start {summary['initial_amplitude_mm']:.4f})")
-    print(f"  sigma_G  {summary['sigma_mm']:.4f} mm  (log-linear start {summary['initial_sigma_mm']:.4f})")
+    for label, key in (("L_G", "amplitude_mm"), ("sigma_G", "sigma_mm")):
+        print(f"  {label:<8} {summary[key]:.4f} mm  (log-linear start {summary['initial_' + key]:.4f})")
     print(f"  RMSE     {summary['rmse_mm']:.4f} mm  ({summary['rmse_pct_of_amplitude']:.1f} % of L_G)")
     print(f"  {'theta_deg (x, y, z)':<24}{'points':>8}{'rmse_mm':>10}")
     for row in summary["per_angle"]:

@@ -75,7 +75,8 @@ def test_depth_follows_the_gaussian_profile():
 
 def test_ablate_moves_each_point_along_the_beam_by_its_depth():
     rng = np.random.default_rng(2)
-    points, center, v = _surface_points(rng, 200), np.zeros(3), incident_vector(np.radians([25.0, -40.0, 0.0]))
+    points, center = _surface_points(rng, 200), np.zeros(3)
+    v = incident_vector(np.radians([25.0, -40.0, 0.0]))
     moved = BEAM.ablate(points, center, v)
     np.testing.assert_allclose(moved - points, np.outer(BEAM.depth(points, center, v), v), atol=1e-18)
     np.testing.assert_allclose(axis_distance(moved, center, v), axis_distance(points, center, v), atol=1e-15)

@@ -17,7 +17,8 @@ def test_paper_derivation_equals_the_vectorised_model(theta_deg):
     points = bench_model.surface_points(300, beam.sigma, seed=1)
     center = np.array([1e-4, -2e-4, 0.0])
     ablated, jacobian = bench_model.naive_ablate_jacobian(points, center, theta, beam.amplitude, beam.sigma)
-    np.testing.assert_allclose(ablated, beam.ablate(points, center, incident_vector(theta)), rtol=0, atol=1e-15)
+    expected = beam.ablate(points, center, incident_vector(theta))
+    np.testing.assert_allclose(ablated, expected, rtol=0, atol=1e-15)
     np.testing.assert_allclose(jacobian, beam.jacobian(points, center, theta), rtol=0, atol=1e-12)
 
 

@@ -59,11 +59,11 @@ def test_write_then_read_round_trips(tmp_path):
 
 def test_failed_write_leaves_nothing(tmp_path):
     with pytest.raises(OSError):
-        write_cavity_csv(tmp_path / "missing" / "out.csv", synthetic_cavity_clouds(repeats=1, points_per_cloud=3))
+        write_cavity_csv(tmp_path / "missing" / "out.csv", synthetic_cavity_clouds(repeats=1))
     assert list(tmp_path.iterdir()) == []
     (tmp_path / "taken").mkdir()  # the final rename fails: the temporary file must go too
     with pytest.raises(OSError):
-        write_cavity_csv(tmp_path / "taken", synthetic_cavity_clouds(repeats=1, points_per_cloud=3))
+        write_cavity_csv(tmp_path / "taken", synthetic_cavity_clouds(repeats=1))
     assert [p.name for p in tmp_path.iterdir()] == ["taken"]
     assert list((tmp_path / "taken").iterdir()) == []
 
@@ -77,7 +77,8 @@ def test_failed_write_leaves_nothing(tmp_path):
         ("a b c\n1\n", DataFormatError, "missing column"),
         (f"{HEADER}\n1,2,3,4,5,6\n1,2,3,4,5\n", DataFormatError, "line 3: 5 cells, expected 6"),
         (f"{HEADER}\n1,2,3,4,5,6\n1,2,3,4,5,6,7\n", DataFormatError, "line 3: 7 cells"),
-        (f"{HEADER}\n1,2,3,4,5,6\n1,2,abc,4,5,6\n", DataFormatError, "line 3, column 'theta_z': 'abc' is not a number"),
+        (f"{HEADER}\n1,2,3,4,5,6\n1,2,abc,4,5,6\n", DataFormatError,
+         "line 3, column 'theta_z': 'abc' is not a number"),
         (f"{HEADER}\n1,2,3,4,,6\n", DataFormatError, "line 2, column 'y': '' is not a number"),
         (f"{HEADER}\n1,2,3,4,5,nan\n", NonFiniteError, "line 2, column 'z': 'nan' is not finite"),
         (f"{HEADER}\n\n1,2,3,-inf,5,6\n", NonFiniteError, "line 3, column 'x'"),
@@ -155,7 +156,6 @@ def test_noise_free_synthetic_points_lie_on_the_model():
 
 
 def test_synthetic_noise_is_along_the_beam_with_the_requested_spread():
-    beam = default_beam()
     noise = 0.1e-3
     clean = synthetic_cavity_clouds(repeats=4, points_per_cloud=500, noise=0.0, seed=7)
     noisy = synthetic_cavity_clouds(repeats=4, points_per_cloud=500, noise=noise, seed=7)
@@ -165,7 +165,6 @@ def test_synthetic_noise_is_along_the_beam_with_the_requested_spread():
     np.testing.assert_allclose(offset, along[:, None] * v, atol=1e-18)  # no sideways component
     assert np.std(along) == pytest.approx(noise, rel=0.03)
     assert abs(np.mean(along)) < 4 * noise / np.sqrt(len(along))
-    assert beam.amplitude > 0  # the default beam is the one displaced
 
 
 @pytest.mark.parametrize(

@@ -27,7 +27,8 @@ def test_synthetic_json_matches_the_library_fit(capsys):
     assert sum(row["n_points"] for row in summary["per_angle"]) == 20000
     assert sorted(tuple(row["theta_deg"]) for row in summary["per_angle"]) == [
         (0.0, -30.0, 0.0), (0.0, 0.0, 0.0), (15.0, 0.0, 0.0), (30.0, 30.0, 0.0)]
-    assert _json(capsys, ["fit", "--synthetic", "--json", "--seed", "1"])["amplitude_mm"] != summary["amplitude_mm"]
+    other_seed = _json(capsys, ["fit", "--synthetic", "--json", "--seed", "1"])
+    assert other_seed["amplitude_mm"] != summary["amplitude_mm"]
 
 
 def test_csv_files_are_fitted_together(tmp_path, capsys):

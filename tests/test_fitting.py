@@ -60,7 +60,8 @@ def test_reported_residuals_match_an_independent_computation():
         members = (cloud.angles == theta).all(axis=1)
         assert count == members.sum() == 900
         assert rmse == pytest.approx(np.sqrt(np.mean(residual[members] ** 2)), rel=1e-10)
-    assert np.sum(fit.angle_points * fit.angle_rmse**2) / fit.n_points == pytest.approx(fit.rmse**2, rel=1e-12)
+    pooled = np.sum(fit.angle_points * fit.angle_rmse**2) / fit.n_points
+    assert pooled == pytest.approx(fit.rmse**2, rel=1e-12)
 
 
 def test_fit_is_a_least_squares_minimum():
