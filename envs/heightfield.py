@@ -13,6 +13,12 @@ body), a world height :math:`h` is stored as :math:`(h - z_g) / s_2`.
 
 Physics and rays (``mj_ray``) see a write at once; a renderer does not until
 :func:`upload_heightfield` runs in its GL context.
+
+Visual twin. A heightfield ``name`` may have a coarser twin ``name + "_visual"``
+of the same size and placement with ``(nrow - 1) / (nrow_v - 1)`` and
+``(ncol - 1) / (ncol_v - 1)`` integer strides: :func:`write_heights` keeps it equal to
+every stride-th node of the field, and :func:`upload_heightfield` uploads the twin
+(what is drawn) instead of the field.
 """
 
 from __future__ import annotations
@@ -46,6 +52,22 @@ def _frame_and_scale(model: mujoco.MjModel, hfield_id: int) -> tuple[float, floa
     return float(model.geom_pos[geom_id, 2]), float(model.hfield_size[hfield_id, 2])
 
 
+def visual_twin(model: mujoco.MjModel, hfield_id: int) -> int | None:
+    """Id of the visual twin of heightfield ``hfield_id``, or ``None`` (module docstring)."""
+    twin = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_HFIELD, f"{model.hfield(hfield_id).name}_visual")
+    return None if twin < 0 else int(twin)
+
+
+def _strides(model: mujoco.MjModel, hfield_id: int, twin: int) -> tuple[int, int]:
+    strides = []
+    for counts in (model.hfield_nrow, model.hfield_ncol):
+        fine, coarse = int(counts[hfield_id]) - 1, int(counts[twin]) - 1
+        if fine % coarse:
+            raise ParameterError(f"visual twin {twin} does not subsample heightfield {hfield_id}")
+        strides.append(fine // coarse)
+    return strides[0], strides[1]
+
+
 def _block(model: mujoco.MjModel, hfield_id: int) -> np.ndarray:
     nrow, ncol = int(model.hfield_nrow[hfield_id]), int(model.hfield_ncol[hfield_id])
     start = int(model.hfield_adr[hfield_id])
@@ -77,6 +99,12 @@ def write_heights(model: mujoco.MjModel, hfield_id: int, heights_m) -> None:
             f"got [{heights.min()}, {heights.max()}]"
         )
     block[...] = np.clip(normalised, 0.0, 1.0)
+    twin = visual_twin(model, hfield_id)
+    if twin is not None:
+        if not np.array_equal(model.hfield_size[twin], model.hfield_size[hfield_id]):
+            raise ParameterError(f"visual twin {twin} must have the size of heightfield {hfield_id}")
+        row_stride, col_stride = _strides(model, hfield_id, twin)
+        _block(model, twin)[...] = block[::row_stride, ::col_stride]
 
 
 def read_heights(model: mujoco.MjModel, hfield_id: int) -> np.ndarray:
@@ -86,7 +114,7 @@ def read_heights(model: mujoco.MjModel, hfield_id: int) -> np.ndarray:
 
 
 def upload_heightfield(model: mujoco.MjModel, context: mujoco.MjrContext, hfield_id: int) -> None:
-    """Send ``model.hfield_data`` of ``hfield_id`` to a renderer's GL context.
+    """Send ``model.hfield_data`` of ``hfield_id`` (or of its visual twin) to a GL context.
 
     The context must be current (a :class:`mujoco.Renderer` makes its own current
     when created; :class:`lasersim.envs.rendering.OffscreenRenderer` does it for you).
@@ -95,4 +123,5 @@ def upload_heightfield(model: mujoco.MjModel, context: mujoco.MjrContext, hfield
         raise ParameterError(f"context must be a mujoco.MjrContext, got {type(context).__name__}")
     if not 0 <= hfield_id < model.nhfield:
         raise ParameterError(f"hfield_id {hfield_id} out of range (model has {model.nhfield})")
-    mujoco.mjr_uploadHField(model, context, hfield_id)
+    twin = visual_twin(model, hfield_id)
+    mujoco.mjr_uploadHField(model, context, hfield_id if twin is None else twin)

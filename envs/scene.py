@@ -12,8 +12,12 @@ Parts:
 * ``assets/laser_tool.xml``: the laser on ``tool0``; site ``laser`` at the nozzle, its
   +z is the beam.
 * The tissue block: heightfield ``tissue`` (geom ``tissue``, the only geom in group
-  :data:`TISSUE_GROUP`, hit by rays) on a pedestal, and an invisible box proxy
-  ``tissue_proxy`` (group :data:`PROXY_GROUP`) for the IK's collision avoidance.
+  :data:`TISSUE_GROUP`, hidden in renders, hit by rays) on a pedestal; its coarser
+  visual twin ``tissue_visual`` (every ``stride``-th node, group 0, textured with
+  ``tissue_damage`` so that over-cut cells can be coloured, see
+  :mod:`lasersim.envs.rendering`): a 301 x 301 heightfield is too many triangles for
+  60 fps on a CPU renderer; and an invisible box proxy ``tissue_proxy`` (group
+  :data:`PROXY_GROUP`) for the IK's collision avoidance.
 * Cameras ``wide`` (arm and tissue) and ``closeup`` (the tissue surface).
 
 Heightfield geometry. The tissue surface is a height :math:`h(x, y)` in world metres on
@@ -54,8 +58,11 @@ ARM_JOINTS = (
 )
 """The UR5's joints, base to flange (also the actuator names)."""
 
-TISSUE_GROUP = 1
-"""Geom group holding only the tissue heightfield (the ray-cast target)."""
+TISSUE_GROUP = 4
+"""Geom group holding only the physics tissue heightfield (the ray-cast target; not drawn)."""
+
+TISSUE_RGB = (0.86, 0.52, 0.50)
+"""Colour of healthy, untouched tissue (the damage texture's background)."""
 
 PROXY_GROUP = 3
 """Geom group of invisible collision proxies (hidden by the default render options)."""
@@ -91,6 +98,8 @@ class SceneConfig:
         tissue_size: Block extent along x and y, m.
         hfield_shape: Heightfield nodes ``(nrow, ncol)`` (rows along y, columns along x).
             The default 301 x 301 over 3 cm is a 0.1 mm grid.
+        visual_shape: Nodes of the rendered twin; ``nrow - 1`` and ``ncol - 1`` must be
+            multiples of ``visual_shape - 1`` (it shows every stride-th node).
         thickness: Block thickness below the pristine surface, m.
         max_depth: Deepest carving below the pristine surface the heightfield can hold, m.
         standoff: Distance from the laser nozzle (site ``laser``) to the ablation centre, m.
@@ -102,6 +111,7 @@ class SceneConfig:
     tissue_center: tuple[float, float, float] = (0.45, 0.10, 0.80)
     tissue_size: tuple[float, float] = (0.03, 0.03)
     hfield_shape: tuple[int, int] = (301, 301)
+    visual_shape: tuple[int, int] = (101, 101)
     thickness: float = 0.02
     max_depth: float = 0.008
     standoff: float = 0.05
@@ -116,9 +126,12 @@ class SceneConfig:
             as_positive(getattr(self, name), name)
         as_array(self.robot_base, "robot_base", (2,))
         table = as_array(self.table_size, "table_size", (2,))
-        shape = tuple(self.hfield_shape)
-        if len(shape) != 2 or any(int(n) != n or n < 2 for n in shape):
-            raise ConfigError(f"hfield_shape must be two integers >= 2, got {self.hfield_shape}")
+        for name in ("hfield_shape", "visual_shape"):
+            shape = tuple(getattr(self, name))
+            if len(shape) != 2 or any(int(n) != n or n < 2 for n in shape):
+                raise ConfigError(f"{name} must be two integers >= 2, got {shape}")
+        if any((n - 1) % (v - 1) for n, v in zip(self.hfield_shape, self.visual_shape)):
+            raise ConfigError(f"hfield_shape {self.hfield_shape} - 1 must be a multiple of visual_shape {self.visual_shape} - 1")
         if (size <= 0).any() or (table <= 0).any():
             raise ConfigError("tissue_size and table_size must be > 0")
         if self.max_depth >= self.thickness:
@@ -148,7 +161,9 @@ class Scene:
         data: Its data, at the home pose after :func:`build_scene`.
         laser_site_id: Site ``laser`` (+z = beam).
         hfield_id: Heightfield ``tissue``.
-        tissue_geom_id: Geom showing the heightfield (group :data:`TISSUE_GROUP`).
+        tissue_geom_id: Geom of the heightfield (group :data:`TISSUE_GROUP`, ray target).
+        visual_hfield_id: The drawn twin ``tissue_visual``.
+        damage_texture_id: Texture ``tissue_damage`` (nrow x ncol RGB) on the twin.
         joint_ids, actuator_ids: The six arm joints and their position actuators.
         qpos_adr, dof_adr: The arm joints' ``qpos`` and ``qvel`` addresses.
         home_qpos: Arm configuration aiming a perpendicular beam at the tissue centre.
@@ -164,6 +179,8 @@ class Scene:
     laser_site_id: int
     hfield_id: int
     tissue_geom_id: int
+    visual_hfield_id: int
+    damage_texture_id: int
     joint_ids: np.ndarray
     actuator_ids: np.ndarray
     qpos_adr: np.ndarray
@@ -264,21 +281,35 @@ def _look_at_quat(position: np.ndarray, target: np.ndarray) -> np.ndarray:
 def _add_tissue(spec: mujoco.MjSpec, config: SceneConfig) -> None:
     center = np.asarray(config.tissue_center, dtype=float)
     half_x, half_y = config.tissue_size[0] / 2, config.tissue_size[1] / 2
-    nrow, ncol = config.hfield_shape
-    base = config.thickness - config.max_depth
-    # Placeholder elevations (the compiler rescales them); build_scene writes the real surface.
-    spec.add_hfield(
-        name="tissue", size=[half_x, half_y, config.max_depth, base], nrow=nrow, ncol=ncol, userdata=np.ones(nrow * ncol)
-    )
+    size = [half_x, half_y, config.max_depth, config.thickness - config.max_depth]
     world = spec.worldbody
-    world.add_geom(
-        name="tissue",
-        type=mujoco.mjtGeom.mjGEOM_HFIELD,
-        hfieldname="tissue",
-        pos=[center[0], center[1], center[2] - config.max_depth],
-        material="tissue",
-        group=TISSUE_GROUP,
+    nrow, ncol = config.hfield_shape
+    spec.add_texture(
+        name="tissue_damage",
+        type=mujoco.mjtTexture.mjTEXTURE_2D,
+        builtin=mujoco.mjtBuiltin.mjBUILTIN_FLAT,
+        rgb1=TISSUE_RGB,
+        width=ncol,
+        height=nrow,
+        nchannel=3,
     )
+    spec.add_material(
+        name="tissue_textured", textures=["", "tissue_damage"], texrepeat=[1.0, 1.0], specular=0.3, shininess=0.4
+    )
+    for name, (rows, cols), group, material in (
+        ("tissue", config.hfield_shape, TISSUE_GROUP, "tissue"),
+        ("tissue_visual", config.visual_shape, 0, "tissue_textured"),
+    ):
+        # Placeholder elevations (the compiler rescales them); build_scene writes the real surface.
+        spec.add_hfield(name=name, size=size, nrow=rows, ncol=cols, userdata=np.ones(rows * cols))
+        world.add_geom(
+            name=name,
+            type=mujoco.mjtGeom.mjGEOM_HFIELD,
+            hfieldname=name,
+            pos=[center[0], center[1], center[2] - config.max_depth],
+            material=material,
+            group=group,
+        )
     gap = center[2] - config.thickness - config.table_height
     if gap > 1e-6:
         world.add_geom(
@@ -411,6 +442,8 @@ def build_scene(config: SceneConfig | None = None) -> Scene:
         laser_site_id=model.site("laser").id,
         hfield_id=hfield_id,
         tissue_geom_id=model.geom("tissue").id,
+        visual_hfield_id=model.hfield("tissue_visual").id,
+        damage_texture_id=model.texture("tissue_damage").id,
         joint_ids=joint_ids,
         actuator_ids=np.array([model.actuator(name).id for name in ARM_JOINTS]),
         qpos_adr=model.jnt_qposadr[joint_ids].copy(),
