@@ -521,17 +521,24 @@ class LaserSurgery:
         return q
 
     # -- rendering -----------------------------------------------------------------------------
-    def render(self, camera: str = "wide", depth: bool = False, *, beam_on: bool = False) -> np.ndarray:
-        """Offscreen frame: ``"wide"``, ``"closeup"`` or ``"side_by_side"`` (uint8 RGB, or float depth).
+    def render(self, camera: str = "wide", depth: bool = False, *, firing: bool = False) -> np.ndarray:
+        """Offscreen frame: ``"wide"``, ``"closeup"`` or ``"side_by_side"`` (uint8 RGB, or float32 depth, m).
+
+        Args:
+            camera: Model camera, or ``"side_by_side"`` (wide | closeup, RGB only).
+            depth: Metric depth instead of RGB.
+            firing: Draw the beam from the laser site to the tissue.
 
         Raises:
-            ConfigError: the surgery was made without ``render``.
+            ConfigError: the surgery was made without ``render``, or depth of ``side_by_side``.
         """
         if self.renderer is None:
             raise ConfigError("this LaserSurgery was made without render=(width, height)")
         if camera == "side_by_side":
-            return self.renderer.side_by_side(self.data, beam_on=beam_on)
-        return self.renderer.render(self.data, camera, depth=depth, beam_on=beam_on)
+            if depth:
+                raise ConfigError("side_by_side frames are RGB only")
+            return self.renderer.side_by_side(self.data, firing=firing)
+        return self.renderer.render(self.data, camera, depth=depth, firing=firing)
 
     def close(self) -> None:
         """Release the renderer (if any)."""
