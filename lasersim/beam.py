@@ -82,12 +82,14 @@ def axis_distance(points, center, v) -> np.ndarray:
     return np.sqrt(_squared_axis_distance(projections))
 
 
-def heron_axis_distance(points, center, v, reference_length: float = 1.0) -> np.ndarray:
+def heron_axis_distance(points, center, v, reference_length: float = 1e-3) -> np.ndarray:
     r"""Return s_i the paper's way: altitude of triangle (p_c, q_c, q_i) by Heron's formula, (N,).
 
     Sides :math:`a = \lVert q_i - q_c\rVert`, :math:`b = \lVert q_i - p_c\rVert`,
     :math:`c = L_{ref}` with :math:`p_c = q_c - v L_{ref}` (eq. 1), area by the
     numerically stable ordering of Heron's formula (Kahan), :math:`s = 2A/c` (eq. 3).
+    The paper sets :math:`L_{ref} = 1` mm; a reference length of the cavity's own
+    scale keeps the triangle well conditioned (the result does not depend on it).
     """
     center = as_vector3(center, "center")
     unit = as_direction(v, "v")
