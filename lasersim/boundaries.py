@@ -1,0 +1,139 @@
+r"""Analytic obstacle boundaries: the paper's Gaussian-shaped bowls (section III, Tests 2-3).
+
+A bowl of depth :math:`D` and width (standard deviation) :math:`w` centred at
+:math:`(c_x, c_y)` under a tissue surface at height :math:`z_s` is the surface
+
+.. math::
+
+    z = b(x, y) = z_s - D \exp\!\left(-\frac{(x - c_x)^2 + (y - c_y)^2}{2 w^2}\right).
+
+The target region (tissue meant to go) is the tissue above the bowl,
+:math:`b(x, y) < z \le z_s`; healthy tissue lies below it. The signed distance
+is the exact Euclidean distance to the bowl surface, positive above it (target,
+and the air over the tissue, which a pulse never pushes points into) and
+negative below (healthy). The surface is one of revolution, so the nearest point
+lies in the meridian plane of the query point: the 1D problem
+:math:`\min_\rho (\rho - \rho_0)^2 + (\beta(\rho) - z_0)^2` over the profile
+:math:`\beta(\rho) = z_s - D e^{-\rho^2 / 2w^2}` is solved by sampling its
+bracket and the curved part :math:`\rho < 4w`, then safeguarded Newton from the best
+sample of each. Checked against dense sampling: typically within 1e-9 m, at worst
+about 0.5 um where two basins are nearly equidistant (a hundredth of a voxel).
+
+:func:`paper_bowls` returns the six bowls of the experiments, from narrower
+than the beam (:math:`w < \sigma_G = 0.6486` mm) to much wider.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from lasersim.sdf import SignedDistanceField
+from lasersim.validation import as_array, as_points, as_positive
+
+_MM = 1e-3
+PAPER_BOWL_WIDTHS = (0.4 * _MM, 0.65 * _MM, 1.0 * _MM, 1.5 * _MM, 2.25 * _MM, 3.5 * _MM)
+"""Bowl widths w of the experiments, metres: 0.62, 1.0, 1.5, 2.3, 3.5 and 5.4 sigma_G of the paper's beam."""
+PAPER_BOWL_DEPTH = 2.5 * _MM
+"""Bowl depth D, metres: room for the 1.44 mm deep pulse plus the 0.6 mm threshold at the bottom."""
+PAPER_BOWL_CENTER = (0.3 * _MM, 0.2 * _MM)
+"""Bowl centre (x, y) relative to the ablation centre, metres: off-axis, so the best pulse is tilted."""
+
+_SAMPLES = 24  # samples of the bracket and of the curved part before Newton refinement
+_CHUNK = 1 << 14
+_NEWTON_STEPS = 12
+
+
+@dataclass(frozen=True)
+class GaussianBowl:
+    """Gaussian-shaped bowl boundary under a flat tissue surface (lengths in metres).
+
+    Args:
+        depth: D, depth of the bowl's bottom below the surface, > 0.
+        width: w, the Gaussian's standard deviation, > 0.
+        center_xy: (c_x, c_y) of the bowl's axis.
+        surface_z: z_s, height of the tissue surface.
+    """
+
+    depth: float
+    width: float
+    center_xy: tuple[float, float] = (0.0, 0.0)
+    surface_z: float = 0.0
+    _center: np.ndarray = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "depth", as_positive(self.depth, "depth"))
+        object.__setattr__(self, "width", as_positive(self.width, "width"))
+        center = as_array(self.center_xy, "center_xy", (2,))
+        object.__setattr__(self, "center_xy", (float(center[0]), float(center[1])))
+        object.__setattr__(self, "surface_z", float(as_array(self.surface_z, "surface_z", ())))
+        object.__setattr__(self, "_center", center)
+
+    def _profile(self, rho: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Return beta(rho), beta'(rho), beta''(rho) of the meridian profile."""
+        inv_w2 = 1.0 / self.width**2
+        dip = self.depth * np.exp(-0.5 * inv_w2 * rho**2)
+        return self.surface_z - dip, dip * rho * inv_w2, dip * inv_w2 * (1.0 - inv_w2 * rho**2)
+
+    def height(self, xy) -> np.ndarray:
+        """Return the bowl's height b(x, y) under each (x, y) of ``xy`` (N, 2), metres, (N,)."""
+        offsets = as_array(xy, "xy", (None, 2)) - self._center
+        return self._profile(np.hypot(offsets[:, 0], offsets[:, 1]))[0]
+
+    def contains(self, points) -> np.ndarray:
+        """Return True for points (N, 3) in the target region b(x, y) < z <= surface_z, (N,)."""
+        q = as_points(points)
+        return (q[:, 2] > self.height(q[:, :2])) & (q[:, 2] <= self.surface_z)
+
+    def signed_distance(self, points) -> np.ndarray:
+        """Return the Euclidean signed distance to the bowl surface (N,), metres; > 0 above it."""
+        q = as_points(points)
+        out = np.empty(len(q))
+        for start in range(0, len(q), _CHUNK):
+            block = slice(start, start + _CHUNK)
+            out[block] = self._signed_distance(q[block])
+        return out
+
+    def _signed_distance(self, q: np.ndarray) -> np.ndarray:
+        rho0 = np.hypot(q[:, 0] - self._center[0], q[:, 1] - self._center[1])
+        z0 = q[:, 2]
+        vertical = z0 - self._profile(rho0)[0]
+        # The nearest profile point lies within |vertical| of rho0 (the vertical drop is a path to the
+        # surface). Sample that bracket uniformly and, separately, the curved part rho < 4 w; refine the
+        # best sample of each set by Newton (two starts: a wall and a flat basin can be near-equal).
+        reach = np.abs(vertical)
+        low, high = np.maximum(rho0 - reach, 0.0), rho0 + reach
+        ramp = np.arange(_SAMPLES) / (_SAMPLES - 1)
+        wide = low[:, None] + (high - low)[:, None] * ramp
+        curved = np.clip(4.0 * self.width * ramp, low[:, None], high[:, None])
+        starts, spreads = [], []
+        for samples, spread in ((wide, (high - low) / (_SAMPLES - 1)), (curved, 4.0 * self.width / (_SAMPLES - 1))):
+            gap = (samples - rho0[:, None]) ** 2 + (self._profile(samples)[0] - z0[:, None]) ** 2
+            starts.append(samples[np.arange(len(q)), np.argmin(gap, axis=1)])
+            spreads.append(np.broadcast_to(spread, rho0.shape))
+        rho, spread = np.concatenate(starts), np.concatenate(spreads)
+        rho0, z0 = np.tile(rho0, 2), np.tile(z0, 2)
+        lo, hi = np.maximum(rho - spread, 0.0), rho + spread
+        for _ in range(_NEWTON_STEPS):  # Newton on g'(rho) = 0, bisection where it would leave the bracket
+            beta, slope, curve = self._profile(rho)
+            first = (rho - rho0) + (beta - z0) * slope
+            second = 1.0 + slope**2 + (beta - z0) * curve
+            lo = np.where(first < 0.0, rho, lo)
+            hi = np.where(first > 0.0, rho, hi)
+            newton = rho - first / np.where(second > 0.0, second, np.inf)
+            rho = np.where((second > 0.0) & (newton > lo) & (newton < hi), newton, 0.5 * (lo + hi))
+        distance = np.hypot(rho - rho0, self._profile(rho)[0] - z0).reshape(2, -1).min(axis=0)
+        distance = np.minimum(distance, reach)
+        return np.where(vertical >= 0.0, distance, -distance)
+
+    def field(self, lower, upper, spacing) -> SignedDistanceField:
+        """Return the bowl's signed distance sampled on the grid from ``lower`` to ``upper`` (3,), metres."""
+        return SignedDistanceField.from_function(self.signed_distance, lower, upper, spacing)
+
+
+def paper_bowls(
+    center_xy=PAPER_BOWL_CENTER, surface_z: float = 0.0, depth: float = PAPER_BOWL_DEPTH
+) -> tuple[GaussianBowl, ...]:
+    """Return the six bowls of Tests 2-3, narrowest first (widths :data:`PAPER_BOWL_WIDTHS`)."""
+    return tuple(GaussianBowl(depth, width, tuple(center_xy), surface_z) for width in PAPER_BOWL_WIDTHS)

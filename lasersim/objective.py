@@ -1,0 +1,102 @@
+r"""Orientation objective over an ablated contour (paper eq. 6) and its analytic gradient.
+
+For surface points :math:`q_i`, ablation centre :math:`q_c` and incidence angles
+:math:`\theta` (radians):
+
+.. math::
+
+    f(\theta) = \sum_i C\big(\phi(Q_i(\theta))\big), \qquad
+    \nabla f = \sum_i C'(\phi_i)\, \nabla\phi(Q_i)^\top \frac{\partial Q_i}{\partial\theta}.
+
+The gradient is a vector-Jacobian product: the per-point cotangents
+:math:`w_i = C'(\phi_i) \nabla\phi(Q_i)` go through
+:meth:`~lasersim.beam.GaussianBeam.ablate_vjp`'s pull-back, never through
+(N, 3, 3) Jacobians. :meth:`ContourObjective.evaluate` also hands out the
+per-point costs and a gradient of any weighted sum of them, which is what the
+paper's data selection needs (the gradient of the selected points only).
+Costs are metres; gradients metres per radian.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+
+from lasersim.beam import GaussianBeam
+from lasersim.obstacle_cost import PAPER_THRESHOLD, ObstacleCost
+from lasersim.rotation import PERPENDICULAR, incident_vector
+from lasersim.sdf import SignedDistanceField
+from lasersim.validation import as_array, as_direction, as_points, as_vector3
+
+
+class ContourObjective:
+    """f(theta) = sum_i C(phi(Q_i(theta))) for one pulse at ``center`` over ``points``.
+
+    Args:
+        beam: the Gaussian ablation model.
+        field: signed distance of the obstacle boundary (> 0 target), metres.
+        points: (N, 3) surface points before the pulse, metres.
+        center: (3,) ablation centre q_c, metres.
+        eps: collision threshold of the cost, metres.
+        v0: (3,) incident vector at theta = 0 (perpendicular pulse by default).
+    """
+
+    def __init__(
+        self,
+        beam: GaussianBeam,
+        field: SignedDistanceField,
+        points,
+        center,
+        eps: float = PAPER_THRESHOLD,
+        v0=PERPENDICULAR,
+    ) -> None:
+        self.beam = beam
+        self.field = field
+        self.points = as_points(points).copy()
+        self.center = as_vector3(center, "center").copy()
+        self.cost = ObstacleCost(eps)
+        self.v0 = as_direction(v0, "v0")
+
+    @property
+    def n_points(self) -> int:
+        """Number of contour points N."""
+        return len(self.points)
+
+    def ablated(self, theta) -> np.ndarray:
+        """Return the points after a pulse at angles ``theta``, Q_i(theta), (N, 3)."""
+        return self.beam.ablate(self.points, self.center, incident_vector(theta, self.v0))
+
+    def point_costs(self, theta) -> np.ndarray:
+        """Return C(phi(Q_i(theta))) per point, (N,), metres."""
+        return self.cost._unchecked(self.field.value(self.ablated(theta)))[0]
+
+    def value(self, theta) -> float:
+        """Return f(theta), metres."""
+        return float(self.point_costs(theta).sum())
+
+    def evaluate(self, theta) -> tuple[np.ndarray, Callable[[np.ndarray], np.ndarray]]:
+        r"""Return the per-point costs (N,) and ``gradient(weights (N,)) -> (3,)`` of :math:`\sum_i w_i C_i`."""
+        ablated, pullback = self.beam.ablate_vjp(self.points, self.center, theta, self.v0)
+        phi, grad_phi = self.field.value_and_gradient(ablated)
+        costs, slope = self.cost._unchecked(phi)
+
+        def gradient(weights) -> np.ndarray:
+            scale = as_array(weights, "weights", (len(costs),)) * slope
+            return pullback(scale[:, None] * grad_phi)
+
+        return costs, gradient
+
+    def value_and_grad(self, theta) -> tuple[float, np.ndarray]:
+        """Return f(theta) (metres) and its gradient (3,), metres per radian."""
+        costs, gradient = self.evaluate(theta)
+        return float(costs.sum()), gradient(np.ones(len(costs)))
+
+    def values(self, thetas) -> np.ndarray:
+        """Return f at each row of ``thetas`` (M, 3), (M,): one field lookup for all M x N points."""
+        angles = as_array(thetas, "thetas", (None, 3))
+        ablated = [self.ablated(theta) for theta in angles]
+        if not ablated:
+            return np.zeros(0)
+        phi = self.field.value(np.concatenate(ablated))
+        return self.cost._unchecked(phi)[0].reshape(len(angles), -1).sum(axis=1)

@@ -1,0 +1,62 @@
+"""Gaussian bowls: height, target region, and the signed distance against dense sampling."""
+
+import numpy as np
+import pytest
+
+from lasersim import NonFiniteError, ParameterError, ShapeError, default_beam
+from lasersim.boundaries import PAPER_BOWL_WIDTHS, GaussianBowl, paper_bowls
+
+MM = 1e-3
+
+
+def _dense_distance(bowl, points):
+    """Distance to the surface by brute force over a dense sampling of the whole (x, y) plane's meridians."""
+    rho0 = np.hypot(points[:, 0] - bowl.center_xy[0], points[:, 1] - bowl.center_xy[1])
+    rho = np.linspace(0.0, 12 * MM, 48001)
+    xy = np.column_stack((bowl.center_xy[0] + rho, np.full_like(rho, bowl.center_xy[1])))
+    z = bowl.height(xy)
+    return np.array([np.sqrt(((rho - r) ** 2 + (z - h) ** 2).min()) for r, h in zip(rho0, points[:, 2])])
+
+
+@pytest.mark.parametrize("bowl", paper_bowls() + (GaussianBowl(3 * MM, 0.2 * MM, (-0.4 * MM, 1 * MM), 0.7 * MM),))
+def test_signed_distance_is_the_euclidean_distance_with_the_right_sign(bowl):
+    rng = np.random.default_rng(11)
+    points = rng.uniform([-3 * MM, -3 * MM, -3.5 * MM], [3 * MM, 3 * MM, 1 * MM], (600, 3))
+    points[:, :2] += bowl.center_xy
+    points[:, 2] += bowl.surface_z
+    distance = bowl.signed_distance(points)
+    np.testing.assert_allclose(np.abs(distance), _dense_distance(bowl, points), rtol=0, atol=1e-6)
+    above = points[:, 2] > bowl.height(points[:, :2])
+    assert (np.sign(distance) == np.where(above, 1.0, -1.0)).all()
+    # a point on the surface has distance zero
+    on = np.column_stack((points[:, :2], bowl.height(points[:, :2])))
+    np.testing.assert_allclose(bowl.signed_distance(on), 0.0, atol=1e-12)
+
+
+def test_height_contains_and_field():
+    bowl = GaussianBowl(2 * MM, 1 * MM, (0.5 * MM, 0.0), 0.0)
+    assert bowl.height([[0.5 * MM, 0.0]])[0] == pytest.approx(-2 * MM)
+    assert bowl.height([[1.5 * MM, 0.0]])[0] == pytest.approx(-2 * MM * np.exp(-0.5))
+    inside = bowl.contains([[0.5 * MM, 0.0, -1.9 * MM], [0.5 * MM, 0.0, -2.1 * MM], [0.5 * MM, 0.0, 0.1 * MM]])
+    assert inside.tolist() == [True, False, False]
+    field = bowl.field((-1 * MM, -1.5 * MM, -3 * MM), (2 * MM, 1.5 * MM, 0.5 * MM), 0.05 * MM)
+    points = np.random.default_rng(2).uniform((-1 * MM, -1.5 * MM, -3 * MM), (2 * MM, 1.5 * MM, 0.5 * MM), (300, 3))
+    np.testing.assert_allclose(field.value(points), bowl.signed_distance(points), atol=0.05 * MM)
+
+
+def test_paper_bowls_range_from_narrower_than_the_beam_to_much_wider():
+    sigma = default_beam().sigma
+    widths = [bowl.width for bowl in paper_bowls()]
+    assert widths == sorted(widths) and widths == list(PAPER_BOWL_WIDTHS) and len(widths) == 6
+    assert widths[0] < sigma and widths[-1] > 5 * sigma
+
+
+def test_bad_parameters_raise():
+    with pytest.raises(ParameterError, match="width"):
+        GaussianBowl(1 * MM, 0.0)
+    with pytest.raises(NonFiniteError, match="depth"):
+        GaussianBowl(np.nan, 1 * MM)
+    with pytest.raises(ShapeError, match="center_xy"):
+        GaussianBowl(1 * MM, 1 * MM, (0.0, 0.0, 0.0))
+    with pytest.raises(NonFiniteError, match="points"):
+        GaussianBowl(1 * MM, 1 * MM).signed_distance([[0.0, 0.0, np.inf]])
