@@ -19,6 +19,7 @@ from lasersim.rotation import (
     PERPENDICULAR,
     angles_from_direction,
     incident_vector,
+    incident_vector_and_jacobian,
     incident_vector_jacobian,
     rotation_matrix,
 )
@@ -46,6 +47,7 @@ __all__ = [
     "heron_axis_distance",
     "incident_plane_samples",
     "incident_vector",
+    "incident_vector_and_jacobian",
     "incident_vector_jacobian",
     "laser_parameters",
     "laser_table",

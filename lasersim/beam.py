@@ -41,7 +41,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from lasersim.rotation import PERPENDICULAR, incident_vector, incident_vector_jacobian
+from lasersim.rotation import PERPENDICULAR, incident_vector_and_jacobian
 from lasersim.validation import as_array, as_direction, as_points, as_positive, as_vector3
 
 
@@ -141,8 +141,7 @@ class GaussianBeam:
 
     def jacobian(self, points, center, theta, v0=PERPENDICULAR) -> np.ndarray:
         """Return dQ_i/dtheta (eq. 8, corrected), (N, 3, 3); row = component of Q, column = angle."""
-        unit = incident_vector(theta, v0)
-        dv = incident_vector_jacobian(theta, v0)
+        unit, dv = incident_vector_and_jacobian(theta, v0)
         _, projections = _project(points, center, np.column_stack((_plane_basis(unit), unit, dv)))
         depth = self._depth(_squared_axis_distance(projections))
         # Rows 2..5 become [d, g^T dv] with g^T dv = d (r.v) / sigma^2 (r^T dv).
@@ -165,8 +164,7 @@ class GaussianBeam:
         :math:`\sum_i w_i^\top J_i = \big(\sum_i d_i w_i + (w_i\cdot v)\,
         \tfrac{d_i (r_i\cdot v)}{\sigma^2} r_i\big)^\top \partial v/\partial\theta`.
         """
-        unit = incident_vector(theta, v0)
-        dv = incident_vector_jacobian(theta, v0)
+        unit, dv = incident_vector_and_jacobian(theta, v0)
         center = as_vector3(center, "center")
         q, projections = _project(points, center, np.column_stack((_plane_basis(unit), unit)))
         depth = self._depth(_squared_axis_distance(projections))

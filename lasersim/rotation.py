@@ -11,6 +11,8 @@ rank 2; that is expected.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from lasersim.validation import as_direction, as_vector3
@@ -19,36 +21,48 @@ PERPENDICULAR = np.array([0.0, 0.0, -1.0])
 """The perpendicular pulse: straight down into a surface facing +z."""
 
 
-def _rotations(theta: np.ndarray) -> tuple[np.ndarray, ...]:
-    """Return Rx, Ry, Rz and their derivatives with respect to their own angle."""
-    cx, cy, cz = np.cos(theta)
-    sx, sy, sz = np.sin(theta)
-    rx = np.array([[1.0, 0.0, 0.0], [0.0, cx, -sx], [0.0, sx, cx]])
-    ry = np.array([[cy, 0.0, sy], [0.0, 1.0, 0.0], [-sy, 0.0, cy]])
-    rz = np.array([[cz, -sz, 0.0], [sz, cz, 0.0], [0.0, 0.0, 1.0]])
-    drx = np.array([[0.0, 0.0, 0.0], [0.0, -sx, -cx], [0.0, cx, -sx]])
-    dry = np.array([[-sy, 0.0, cy], [0.0, 0.0, 0.0], [-cy, 0.0, -sy]])
-    drz = np.array([[-sz, -cz, 0.0], [cz, -sz, 0.0], [0.0, 0.0, 0.0]])
-    return rx, ry, rz, drx, dry, drz
-
-
 def rotation_matrix(theta) -> np.ndarray:
     """Return ``Rx(theta_x) @ Ry(theta_y) @ Rz(theta_z)``, shape (3, 3)."""
-    rx, ry, rz, *_ = _rotations(as_vector3(theta, "theta"))
-    return rx @ ry @ rz
+    return np.column_stack([incident_vector(theta, axis) for axis in np.eye(3)])
+
+
+def incident_vector_and_jacobian(theta, v0=PERPENDICULAR) -> tuple[np.ndarray, np.ndarray]:
+    r"""Return ``v(theta)`` (3,) and :math:`\partial v / \partial \theta` (3, 3) in one pass.
+
+    With :math:`u = v_0/\lVert v_0\rVert`, :math:`w = R_z u`, :math:`p = R_y w`,
+    :math:`v = R_x p`: column x is :math:`R_x' p`, column y :math:`R_x R_y' w`,
+    column z :math:`R_x R_y R_z' u`. Scalar arithmetic: a planner calls this once
+    per iteration, where numpy's per-call overhead would dominate.
+    """
+    tx, ty, tz = as_vector3(theta, "theta")
+    ux, uy, uz = as_direction(v0, "v0")
+    cx, sx, cy, sy, cz, sz = (
+        math.cos(tx), math.sin(tx), math.cos(ty), math.sin(ty), math.cos(tz), math.sin(tz)
+    )
+    w0, w1, w2 = cz * ux - sz * uy, sz * ux + cz * uy, uz
+    p0, p1, p2 = cy * w0 + sy * w2, w1, -sy * w0 + cy * w2
+    vector = np.array([p0, cx * p1 - sx * p2, sx * p1 + cx * p2])
+    dy0, dy2 = -sy * w0 + cy * w2, -cy * w0 - sy * w2  # R_y' w (middle entry 0)
+    dz0, dz1 = -sz * ux - cz * uy, cz * ux - sz * uy  # R_z' u (last entry 0)
+    ry_dz0, ry_dz2 = cy * dz0, -sy * dz0  # R_y R_z' u (middle entry dz1)
+    jacobian = np.array(
+        [
+            [0.0, dy0, ry_dz0],
+            [-sx * p1 - cx * p2, -sx * dy2, cx * dz1 - sx * ry_dz2],
+            [cx * p1 - sx * p2, cx * dy2, sx * dz1 + cx * ry_dz2],
+        ]
+    )
+    return vector, jacobian
 
 
 def incident_vector(theta, v0=PERPENDICULAR) -> np.ndarray:
     """Return the unit incident vector ``v(theta)``, shape (3,)."""
-    rx, ry, rz, *_ = _rotations(as_vector3(theta, "theta"))
-    return rx @ ry @ rz @ as_direction(v0, "v0")
+    return incident_vector_and_jacobian(theta, v0)[0]
 
 
 def incident_vector_jacobian(theta, v0=PERPENDICULAR) -> np.ndarray:
     r"""Return :math:`\partial v / \partial \theta`, shape (3, 3), column j = d v / d theta_j."""
-    rx, ry, rz, drx, dry, drz = _rotations(as_vector3(theta, "theta"))
-    unit = as_direction(v0, "v0")
-    return np.column_stack((drx @ ry @ rz @ unit, rx @ dry @ rz @ unit, rx @ ry @ drz @ unit))
+    return incident_vector_and_jacobian(theta, v0)[1]
 
 
 def angles_from_direction(v) -> np.ndarray:
