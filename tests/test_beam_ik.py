@@ -1,0 +1,132 @@
+"""Tests of lasersim.planners.beam_ik: mink IK for a laser beam pose."""
+
+import mujoco
+import numpy as np
+import pytest
+
+from lasersim.envs.scene import build_scene
+from lasersim.errors import NonFiniteError, ParameterError, ShapeError, UnreachablePoseError
+from lasersim.planners.beam_ik import BeamIK
+from lasersim.rotation import incident_vector
+
+
+@pytest.fixture(scope="module")
+def scene():
+    return build_scene()
+
+
+@pytest.fixture(scope="module")
+def ik(scene):
+    return scene.beam_ik()
+
+
+def _site_pose(model, q):
+    """Forward kinematics on a fresh MjData (independent of the solver's own data)."""
+    data = mujoco.MjData(model)
+    data.qpos[:] = q
+    mujoco.mj_kinematics(model, data)
+    site = model.site("laser").id
+    return data.site_xpos[site].copy(), data.site_xmat[site].reshape(3, 3)[:, 2].copy()
+
+
+def _poses(scene):
+    center = np.asarray(scene.config.tissue_center)
+    half = 0.4 * np.asarray(scene.config.tissue_size)
+    for dx, dy in [(0.0, 0.0), (half[0], half[1]), (-half[0], half[1]), (half[0], -half[1]), (-half[0], -half[1])]:
+        for theta in [(0.0, 0.0, 0.0), (0.3, 0.0, 0.0), (0.0, -0.3, 0.0), (-0.2, 0.25, 0.0)]:
+            yield center + [dx, dy, -0.001], incident_vector(np.array(theta))
+
+
+def test_reaches_beam_poses_over_the_tissue(scene, ik):
+    q = scene.home_qpos
+    lower, upper = scene.model.jnt_range.T
+    for center, direction in _poses(scene):
+        result = ik.solve(center, direction, q)
+        assert result.converged, (center, direction, result)
+        position, axis = _site_pose(scene.model, result.q)
+        position_error = np.linalg.norm(position - (center - ik.standoff * direction))
+        angle_error = np.degrees(np.arctan2(np.linalg.norm(np.cross(axis, direction)), axis @ direction))
+        assert position_error < 5e-5 and angle_error < 0.02  # the required check: 0.05 mm, 0.02 deg
+        assert position_error <= ik.position_tol + 1e-12  # and the solver's own, far tighter, tolerance
+        assert result.position_error_m == pytest.approx(position_error, abs=1e-12)
+        assert np.all(result.q >= lower) and np.all(result.q <= upper)
+        q = result.q  # warm start, as along a raster
+
+
+def test_warm_started_raster_steps_need_few_iterations(scene, ik):
+    q = scene.home_qpos
+    center = np.asarray(scene.config.tissue_center)
+    iterations = []
+    for step in range(10):
+        result = ik.solve(center + [0.0005 * step, 0.0, 0.0], incident_vector(np.array([0.01 * step, 0.0, 0.0])), q)
+        assert result.converged
+        iterations.append(result.iterations)
+        q = result.q
+    assert max(iterations[1:]) <= 5
+
+
+def test_roll_about_the_beam_is_free(scene, ik):
+    """Rolling the flange (wrist 3 turns about the beam axis) keeps a solved pose solved."""
+    center = np.asarray(scene.config.tissue_center)
+    rolled = scene.home_qpos.copy()
+    rolled[5] += 0.5
+    result = ik.solve(center, [0.0, 0.0, -1.0], rolled)
+    assert result.converged and result.iterations == 0
+    np.testing.assert_array_equal(result.q, rolled)
+    # once the beam tasks move, the roll goes wherever the posture task asks
+    nearby = (center + [0.001, 0.0, 0.0], incident_vector(np.array([0.05, 0.0, 0.0])))
+    to_home = ik.solve(*nearby, rolled)
+    to_rolled = scene.beam_ik(posture=rolled).solve(*nearby, scene.home_qpos)
+    assert to_home.converged and to_rolled.converged
+    assert to_home.q[5] == pytest.approx(scene.home_qpos[5], abs=0.05)
+    assert to_rolled.q[5] == pytest.approx(rolled[5], abs=0.05)
+
+
+def test_unreachable_pose_is_reported_not_accepted(scene, ik):
+    far = np.array([2.0, 0.0, 0.8])
+    result = ik.solve(far, [0.0, 0.0, -1.0], scene.home_qpos)
+    assert not result.converged
+    position, axis = _site_pose(scene.model, result.q)
+    assert result.position_error_m == pytest.approx(np.linalg.norm(position - (far + [0.0, 0.0, ik.standoff])))
+    assert result.position_error_m > 0.5
+    assert result.iterations < ik.max_iterations  # the stall test ends it early
+    with pytest.raises(UnreachablePoseError, match="out of reach") as info:
+        ik.solve_or_raise(far, [0.0, 0.0, -1.0], scene.home_qpos)
+    assert info.value.position_error_m == pytest.approx(result.position_error_m)
+    assert info.value.angle_error_rad == pytest.approx(result.angle_error_rad)
+
+
+def test_collision_avoidance_keeps_the_tool_out_of_the_tissue(scene, ik):
+    """A beam pointing up would need the laser inside the block: refused, tool kept clear."""
+    center = np.asarray(scene.config.tissue_center)
+    result = ik.solve(center, [0.0, 0.0, 1.0], scene.home_qpos)
+    assert not result.converged
+    data = mujoco.MjData(scene.model)
+    data.qpos[:] = result.q
+    mujoco.mj_forward(scene.model, data)
+    proxy = scene.model.geom("tissue_proxy").id
+    for name in ("laser_nozzle", "laser_housing", "laser_flange"):
+        distance = mujoco.mj_geomDistance(scene.model, data, scene.model.geom(name).id, proxy, 0.1, None)
+        assert distance > 0.0, name
+
+
+def test_same_inputs_same_answer(scene, ik):
+    center = np.asarray(scene.config.tissue_center) + [0.003, 0.002, 0.0]
+    direction = incident_vector(np.array([0.1, -0.2, 0.0]))
+    first = ik.solve(center, direction, scene.home_qpos)
+    second = ik.solve(center, direction, scene.home_qpos)
+    np.testing.assert_array_equal(first.q, second.q)
+
+
+def test_bad_input(scene, ik):
+    center = np.asarray(scene.config.tissue_center)
+    with pytest.raises(ParameterError, match="zero length"):
+        ik.solve(center, [0.0, 0.0, 0.0], scene.home_qpos)
+    with pytest.raises(NonFiniteError):
+        ik.solve([np.nan, 0.0, 0.0], [0.0, 0.0, -1.0], scene.home_qpos)
+    with pytest.raises(ShapeError):
+        ik.solve(center, [0.0, 0.0, -1.0], scene.home_qpos[:5])
+    with pytest.raises(ParameterError, match="no site"):
+        BeamIK(scene.model, site="scalpel")
+    with pytest.raises(ParameterError):
+        BeamIK(scene.model, standoff=0.0)

@@ -1,0 +1,85 @@
+"""Tests of lasersim.envs.heightfield: world heights <-> model.hfield_data."""
+
+import mujoco
+import numpy as np
+import pytest
+
+from lasersim.envs.heightfield import hfield_geom, read_heights, visual_twin, write_heights
+from lasersim.envs.scene import TISSUE_GROUP, build_scene
+from lasersim.errors import NonFiniteError, ParameterError, ShapeError
+
+
+@pytest.fixture(scope="module")
+def scene():
+    return build_scene()
+
+
+@pytest.fixture
+def fresh(scene):
+    scene.reset()
+    yield scene
+    scene.reset()
+
+
+def _ray_down(scene, x, y):
+    """World z where a vertical ray at (x, y) meets the tissue geom (independent of the module)."""
+    groups = np.zeros(mujoco.mjNGROUP, dtype=np.uint8)
+    groups[TISSUE_GROUP] = 1
+    geom = np.array([-1], dtype=np.int32)
+    start = np.array([x, y, scene.config.tissue_center[2] + 0.05])
+    distance = mujoco.mj_ray(scene.model, scene.data, start, np.array([0.0, 0.0, -1.0]), groups, 1, -1, geom)
+    assert geom[0] == scene.tissue_geom_id
+    return start[2] - distance
+
+
+def test_round_trip_within_float32_resolution(fresh):
+    rng = np.random.default_rng(0)
+    top = fresh.config.tissue_center[2]
+    heights = top - rng.uniform(0.0, fresh.config.max_depth, fresh.pristine_heights.shape)
+    write_heights(fresh.model, fresh.hfield_id, heights)
+    np.testing.assert_allclose(read_heights(fresh.model, fresh.hfield_id), heights, atol=1e-9)
+
+
+def test_row_is_y_and_column_is_x(fresh):
+    """A pit at node (row, col) is where a ray at (grid_x[col], grid_y[row]) finds it."""
+    row, col = 40, 250  # y below the centre, x above: an asymmetric node
+    heights = fresh.pristine_heights.copy()
+    heights[row, col] -= 0.002
+    write_heights(fresh.model, fresh.hfield_id, heights)
+    assert _ray_down(fresh, fresh.grid_x[col], fresh.grid_y[row]) == pytest.approx(heights[row, col], abs=1e-8)
+    # the transposed node is untouched
+    assert _ray_down(fresh, fresh.grid_x[row], fresh.grid_y[col]) == pytest.approx(fresh.pristine_heights[0, 0], abs=1e-8)
+
+
+def test_visual_twin_is_the_subsampled_field(fresh):
+    twin = visual_twin(fresh.model, fresh.hfield_id)
+    assert twin == fresh.visual_hfield_id
+    rng = np.random.default_rng(1)
+    heights = fresh.pristine_heights - rng.uniform(0.0, 0.005, fresh.pristine_heights.shape)
+    write_heights(fresh.model, fresh.hfield_id, heights)
+    stride = (fresh.config.hfield_shape[0] - 1) // (fresh.config.visual_shape[0] - 1)
+    np.testing.assert_allclose(read_heights(fresh.model, twin), heights[::stride, ::stride], atol=1e-9)
+    assert visual_twin(fresh.model, twin) is None
+
+
+def test_bad_heights_are_rejected_and_leave_the_field_alone(fresh):
+    model, hfield = fresh.model, fresh.hfield_id
+    before = model.hfield_data.copy()
+    too_deep = fresh.pristine_heights - fresh.config.max_depth - 1e-4
+    with pytest.raises(ParameterError, match="range"):
+        write_heights(model, hfield, too_deep)
+    with pytest.raises(ParameterError, match="range"):
+        write_heights(model, hfield, fresh.pristine_heights + 1e-4)
+    with pytest.raises(ShapeError):
+        write_heights(model, hfield, fresh.pristine_heights[:-1])
+    nan = fresh.pristine_heights.copy()
+    nan[3, 3] = np.nan
+    with pytest.raises(NonFiniteError):
+        write_heights(model, hfield, nan)
+    np.testing.assert_array_equal(model.hfield_data, before)
+
+
+def test_hfield_geom_lookup(fresh):
+    assert hfield_geom(fresh.model, fresh.hfield_id) == fresh.tissue_geom_id
+    with pytest.raises(ParameterError):
+        hfield_geom(fresh.model, 99)

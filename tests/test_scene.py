@@ -1,0 +1,113 @@
+"""Tests of lasersim.envs.scene: the work cell built from the real UR5 URDF."""
+
+import mujoco
+import numpy as np
+import pytest
+
+from lasersim.envs.scene import (
+    ARM_JOINTS,
+    PROXY_GROUP,
+    TISSUE_GROUP,
+    SceneConfig,
+    build_scene,
+    scene_from_dict,
+    ur5_urdf_path,
+)
+from lasersim.errors import ConfigError, ParameterError
+
+
+@pytest.fixture(scope="module")
+def scene():
+    return build_scene()
+
+
+def test_urdf_comes_from_the_installed_package():
+    path = ur5_urdf_path()
+    assert path.name == "ur5_robot.urdf" and path.is_file()
+    assert "example-robot-data" in str(path) or "example_robot_data" in str(path)
+    assert (path.parents[1] / "meshes" / "ur5" / "collision" / "base.stl").is_file()
+
+
+def test_model_holds_the_ur5_tool_tissue_and_cameras(scene):
+    model = scene.model
+    assert model.njnt == 6 and model.nq == 6 and model.nu == 6
+    assert [model.joint(j).name for j in scene.joint_ids] == list(ARM_JOINTS)
+    assert model.nmesh == 7  # the seven collision STLs
+    assert all(model.mesh_vertnum[i] > 100 for i in range(model.nmesh))
+    assert model.site(scene.laser_site_id).name == "laser"
+    assert model.body(model.site_bodyid[scene.laser_site_id]).name == "laser_tool"
+    assert {model.camera(i).name for i in range(model.ncam)} == {"wide", "closeup"}
+    assert model.geom_group[scene.tissue_geom_id] == TISSUE_GROUP
+    assert model.geom_group[model.geom("tissue_proxy").id] == PROXY_GROUP
+    assert model.opt.disableflags & mujoco.mjtDisableBit.mjDSBL_CONTACT
+    # UR5 link lengths of the URDF: upper arm 0.425 m, forearm 0.39225 m.
+    assert model.body("forearm_link").pos[2] == pytest.approx(0.425)
+    assert model.body("wrist_1_link").pos[2] == pytest.approx(0.39225)
+
+
+def test_heightfield_grid_geometry(scene):
+    config = scene.config
+    nrow, ncol = config.hfield_shape
+    assert (scene.model.hfield_nrow[scene.hfield_id], scene.model.hfield_ncol[scene.hfield_id]) == (nrow, ncol)
+    assert scene.grid_x.shape == (ncol,) and scene.grid_y.shape == (nrow,)
+    np.testing.assert_allclose(np.diff(scene.grid_x), config.spacing[0], rtol=1e-9)
+    np.testing.assert_allclose(np.diff(scene.grid_y), config.spacing[1], rtol=1e-9)
+    assert config.spacing[0] <= 1e-4 + 1e-12  # 0.1 mm or finer
+    assert scene.grid_x.mean() == pytest.approx(config.tissue_center[0])
+    assert scene.grid_y.mean() == pytest.approx(config.tissue_center[1])
+    np.testing.assert_array_equal(scene.pristine_heights, config.tissue_center[2])
+
+
+def test_home_pose_aims_a_perpendicular_beam_at_the_tissue_centre(scene):
+    scene.reset()
+    data = scene.data
+    expected = np.asarray(scene.config.tissue_center) + [0.0, 0.0, scene.config.standoff]
+    np.testing.assert_allclose(data.site_xpos[scene.laser_site_id], expected, atol=1e-6)
+    axis = data.site_xmat[scene.laser_site_id].reshape(3, 3)[:, 2]
+    np.testing.assert_allclose(axis, [0.0, 0.0, -1.0], atol=1e-5)
+    np.testing.assert_array_equal(data.qpos, scene.home_qpos)
+
+
+def test_gravity_compensated_servos_hold_the_pose_without_sag(scene):
+    scene.reset()
+    for _ in range(300):
+        mujoco.mj_step(scene.model, scene.data)
+    np.testing.assert_allclose(scene.data.qpos, scene.home_qpos, atol=1e-9)
+    assert scene.data.ncon == 0
+
+
+def test_reset_restores_heightfield_and_arm(scene):
+    start = scene.model.hfield_data.copy()
+    scene.model.hfield_data[:] = 0.25
+    scene.data.qpos[:] += 0.1
+    scene.reset()
+    np.testing.assert_array_equal(scene.model.hfield_data, start)
+    np.testing.assert_array_equal(scene.data.qpos, scene.home_qpos)
+
+
+@pytest.mark.parametrize(
+    "changes",
+    [
+        {"tissue_center": (0.45, 0.1, 0.76)},  # block would sink into the table
+        {"max_depth": 0.03},  # deeper than the block
+        {"visual_shape": (100, 101)},  # not a subsampling of 301
+        {"hfield_shape": (1, 301)},
+        {"tissue_center": (0.9, 0.1, 0.8)},  # off the table
+        {"standoff": -0.05},
+    ],
+)
+def test_bad_config_is_rejected(changes):
+    with pytest.raises(ConfigError if "standoff" not in changes else ParameterError):
+        SceneConfig(**changes)
+
+
+def test_unreachable_tissue_is_a_config_error():
+    with pytest.raises(ConfigError, match="cannot aim"):
+        build_scene(SceneConfig(tissue_center=(0.1, 0.0, 1.70), thickness=0.95, table_size=(1.2, 0.8)))
+
+
+def test_scene_from_dict():
+    config = scene_from_dict({"tissue_center": [0.4, 0.0, 0.8], "standoff": 0.06})
+    assert config.tissue_center == (0.4, 0.0, 0.8) and config.standoff == 0.06
+    with pytest.raises(ConfigError, match="unknown scene key"):
+        scene_from_dict({"colour": "red"})
