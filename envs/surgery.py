@@ -47,6 +47,7 @@ from lasersim.envs.firing import delivered_beam
 from lasersim.envs.heightfield import write_heights
 from lasersim.envs.scene import Scene, SceneConfig, build_scene, scene_from_dict
 from lasersim.errors import ConfigError, LasersimError
+from lasersim.objective import ContourObjective
 from lasersim.parameters import laser_parameters
 from lasersim.planners.beam_ik import IKResult
 from lasersim.rotation import incident_vector
@@ -66,7 +67,7 @@ _FOOTPRINT_SIGMAS = 4.0  # a pulse's cut reaches about 4 sigma from its centre
 
 @dataclass(frozen=True)
 class EpisodeConfig:
-    """An episode: tissue, target boundary, raster, laser and planner settings (SI units).
+    r"""An episode: tissue, target boundary, raster, laser and planner settings (SI units).
 
     Positions in the tissue are offsets (x, y) from the centre of the block's top surface.
 
@@ -425,16 +426,12 @@ class LaserSurgery:
         return self.tissue.surface_points(xy, self.config.contour_radius, spacing=self.config.contour_spacing)
 
     # -- planning ------------------------------------------------------------------------------
-    def _objective(self):
-        from lasersim.objective import ContourObjective
-
-        return ContourObjective(
-            self.contour_points(), self.next_center(), self.field, self.beam, eps=self.config.eps
-        )
+    def _objective(self) -> ContourObjective:
+        return ContourObjective(self.beam, self.field, self.contour_points(), self.next_center(), eps=self.config.eps)
 
     def contour_cost(self, theta) -> float:
-        """The paper's contour cost of firing ``theta`` now, m (mean obstacle cost of the contour)."""
-        return float(self._objective().cost(as_array(theta, "theta", (3,))))
+        """The paper's contour cost of firing ``theta`` now, m: sum of C(phi(Q_i)) over :meth:`contour_points`."""
+        return self._objective().value(as_array(theta, "theta", (3,)))
 
     def plan(self, policy: str) -> np.ndarray:
         """Incidence angle theta (3,) rad for the next pulse: ``"planner"`` or ``"perpendicular"``.

@@ -60,6 +60,8 @@ def build_parser() -> argparse.ArgumentParser:
     episode.add_argument("--policy", choices=["perpendicular", "planner"], default="planner")
     episode.add_argument("--out", required=True, help="output folder")
     episode.add_argument("--video", action="store_true", help="write DIR/video.mp4")
+    episode.add_argument("--compare", action="store_true",
+                         help="also run the other policy: DIR/comparison.json and comparison.png")
     episode.add_argument("--seed", type=int, default=0)
     episode.set_defaults(target="lasersim.envs.episode:run")
 

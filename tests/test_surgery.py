@@ -1,0 +1,190 @@
+"""Tests of lasersim.envs.surgery: configuration, the per-pulse pipeline, reset, determinism, the default episode."""
+
+from __future__ import annotations
+
+import json
+
+import mujoco
+import numpy as np
+import pytest
+
+from lasersim.envs.episode import run_episode
+from lasersim.envs.rendering import project
+from lasersim.envs.surgery import EpisodeConfig, LaserSurgery
+from lasersim.errors import ConfigError
+from lasersim.rotation import incident_vector
+
+SMALL = {"raster_size": [0.0024, 0.0012], "raster_spacing": 0.0012}  # 3 x 2 pulses
+
+
+def ray_down(surgery: LaserSurgery, xy) -> float:
+    """World z where a vertical ray at ``xy`` meets the tissue (MuJoCo's collision geometry)."""
+    groups = np.zeros(mujoco.mjNGROUP, dtype=np.uint8)
+    groups[surgery.model.geom_group[surgery.scene.tissue_geom_id]] = 1
+    start = np.array([xy[0], xy[1], surgery.raster[0, 2] + 0.01])
+    hit = np.array([-1], dtype=np.int32)
+    distance = mujoco.mj_ray(surgery.model, surgery.data, start, np.array([0.0, 0.0, -1.0]), groups, 1, -1, hit)
+    assert hit[0] == surgery.scene.tissue_geom_id
+    return float(start[2] - distance)
+
+
+@pytest.fixture(scope="module")
+def filmed():
+    surgery = LaserSurgery(EpisodeConfig.from_dict(SMALL), render=(320, 240))
+    yield surgery
+    surgery.close()
+
+
+def test_a_pulse_changes_physics_and_picture_and_reset_restores_both(filmed):
+    surgery = filmed
+    surgery.reset()
+    target = surgery.next_center()
+    before_z = ray_down(surgery, target[:2])
+    before = surgery.render("closeup")
+    record = surgery.fire(np.zeros(3))
+    after_z = ray_down(surgery, record.delivered_center[:2])
+    after = surgery.render("closeup")
+    # the ray sees the crater: lower by the carved depth at its centre (float32 heightfield, ~nm)
+    carved = surgery.tissue.height_at(record.delivered_center[:2])
+    assert after_z < before_z - 1e-3
+    assert after_z == pytest.approx(carved, abs=2e-6)
+    # the picture changes, and where the crater is
+    changed = np.abs(after.astype(int) - before.astype(int)).sum(axis=2) > 12
+    assert changed.any()
+    rows, cols = np.nonzero(changed)
+    pixel = project(surgery.model, surgery.data, "closeup", record.delivered_center[None], 320, 240)[0]
+    assert np.hypot(np.median(cols) - pixel[0], np.median(rows) - pixel[1]) < 15
+    surgery.reset()
+    assert ray_down(surgery, target[:2]) == pytest.approx(before_z, abs=1e-9)
+    assert np.array_equal(surgery.render("closeup"), before)
+    assert np.array_equal(surgery.tissue.heights, surgery.tissue.pristine) and surgery.pulse_index == 0
+
+
+def test_side_by_side_frames_and_the_drawn_beam(filmed):
+    filmed.reset()
+    frame = filmed.render("side_by_side")
+    assert frame.shape == (240, 640, 3) and frame.dtype == np.uint8
+    assert not np.array_equal(filmed.render("wide", firing=True), filmed.render("wide"))
+    depth = filmed.render("closeup", depth=True)
+    assert depth.shape == (240, 320) and np.isfinite(depth).all() and depth.min() > 0
+
+
+def test_delivered_beam_follows_a_tilted_plan_and_volumes_are_booked():
+    surgery = LaserSurgery(EpisodeConfig.from_dict(SMALL))
+    theta = np.array([0.3, -0.4, 0.0])
+    record = surgery.fire(theta)
+    assert record.ik.converged
+    np.testing.assert_allclose(record.planned_direction, incident_vector(theta))
+    assert np.degrees(record.beam_angle_error_rad) < 0.01 and record.center_error_m < 1e-5
+    totals = surgery.tissue.totals
+    assert record.removed_m3 == totals.removed and record.overcut_m3 == totals.overcut
+    assert record.removed_target_m3 == pytest.approx(record.removed_m3 - record.overcut_m3)
+    assert set(record.timings) == {"plan_s", "ik_s", "settle_s", "ablate_s"} and record.settle_steps > 0
+    assert record.contour_cost_m >= 0.0 and surgery.pulse_index == 1
+
+
+def test_same_seed_is_bit_identical_and_the_seed_drives_the_jitter():
+    config = EpisodeConfig.from_dict({**SMALL, "raster_jitter": 2e-4})
+    surgery = LaserSurgery(config, arm="kinematic")
+    runs = []
+    for seed in (7, 7, 8):
+        result = run_episode(surgery, "perpendicular", seed)
+        runs.append((surgery.raster.copy(), result.heights, [r.overcut_m3 for r in result.records],
+                     [r.delivered_center.tolist() for r in result.records]))
+    assert np.array_equal(runs[0][0], runs[1][0]) and np.array_equal(runs[0][1], runs[1][1])
+    assert runs[0][2] == runs[1][2] and runs[0][3] == runs[1][3]
+    assert not np.array_equal(runs[0][0], runs[2][0])
+    assert np.abs(runs[0][0] - runs[2][0]).max() <= 4e-4  # each centre moves at most 0.2 mm per axis
+
+
+def test_kinematic_and_physics_arms_carve_the_same_tissue():
+    config = EpisodeConfig.from_dict(SMALL)
+    heights = [run_episode(LaserSurgery(config, arm=arm), "perpendicular").heights for arm in ("physics", "kinematic")]
+    assert np.abs(heights[0] - heights[1]).max() < 1e-6
+
+
+def test_episode_state_and_policy_errors():
+    surgery = LaserSurgery(EpisodeConfig.from_dict({"raster_size": [0.0, 0.0]}), arm="kinematic")
+    assert surgery.n_pulses == 1
+    with pytest.raises(ConfigError, match="unknown policy"):
+        surgery.plan("random")
+    np.testing.assert_array_equal(surgery.plan("perpendicular"), np.zeros(3))
+    surgery.fire(np.zeros(3))
+    assert surgery.done
+    with pytest.raises(ConfigError, match="episode is over"):
+        surgery.next_center()
+    with pytest.raises(ConfigError, match="arm"):
+        LaserSurgery(arm="teleport")
+
+
+def test_config_round_trip_and_bad_configs(tmp_path):
+    default = EpisodeConfig.default()
+    assert EpisodeConfig.from_dict(default.to_dict()) == default
+    path = tmp_path / "episode.json"
+    path.write_text(json.dumps({"raster_spacing": 0.0015}))
+    assert EpisodeConfig.from_json(path).raster_spacing == 0.0015
+    assert EpisodeConfig.from_json(path).boundary == default.boundary  # missing keys from the default
+    with pytest.raises(ConfigError, match="unknown episode config key"):
+        EpisodeConfig.from_dict({"raster_spacin": 0.001})
+    with pytest.raises(ConfigError, match="unknown scene key"):
+        EpisodeConfig.from_dict({"scene": {"tissue_centre": [0, 0, 0]}})
+    with pytest.raises(ConfigError, match="boundary"):
+        EpisodeConfig.from_dict({"boundary": {"kind": "gaussian_bowl", "depth": 0.003}})
+    with pytest.raises(ConfigError, match="raster_spacing"):
+        EpisodeConfig.from_dict({"raster_spacing": -1.0})
+    with pytest.raises(ConfigError, match="theta_lower"):
+        EpisodeConfig.from_dict({"theta_lower": [0.1, 0.0, 0.0], "theta_upper": [0.0, 0.0, 0.0]})
+    path.write_text("{not json")
+    with pytest.raises(ConfigError, match="not valid JSON"):
+        EpisodeConfig.from_json(path)
+    with pytest.raises(ConfigError, match="cannot read"):
+        EpisodeConfig.from_json(tmp_path / "missing.json")
+    with pytest.raises(ConfigError, match="target outside the tissue"):
+        LaserSurgery(EpisodeConfig.from_dict({"raster_center": [0.02, 0.0]}))
+    bowl_aside = {"kind": "tilted_plane", "slope": 0.5, "azimuth": 0.0, "offset": 0.002}
+    with pytest.raises(ConfigError, match="over healthy tissue"):
+        LaserSurgery(EpisodeConfig.from_dict({"boundary": bowl_aside}))
+
+
+# -- the default episode, one run per policy ---------------------------------------------------
+@pytest.fixture(scope="module")
+def default_runs():
+    surgery = LaserSurgery()
+    runs = {policy: run_episode(surgery, policy) for policy in ("perpendicular", "planner")}
+    runs["planner_again"] = run_episode(surgery, "planner")
+    return surgery, runs
+
+
+def _totals(result):
+    return (sum(r.removed_target_m3 for r in result.records), sum(r.overcut_m3 for r in result.records))
+
+
+def test_default_episode_perpendicular_pulses_damage_healthy_tissue(default_runs):
+    _, runs = default_runs
+    target, overcut = _totals(runs["perpendicular"])
+    assert overcut > 0.02 * target  # the comparison means something
+
+
+def test_default_episode_planner_cuts_at_most_a_tenth_of_the_overcut(default_runs):
+    _, runs = default_runs
+    perpendicular_target, perpendicular_overcut = _totals(runs["perpendicular"])
+    planner_target, planner_overcut = _totals(runs["planner"])
+    assert planner_overcut <= 0.10 * perpendicular_overcut
+    assert planner_target >= 0.90 * perpendicular_target
+
+
+def test_default_episode_delivers_the_planned_beams(default_runs):
+    _, runs = default_runs
+    for result in (runs["planner"], runs["perpendicular"]):
+        assert np.median([np.degrees(r.beam_angle_error_rad) for r in result.records]) <= 0.1
+        assert np.median([r.center_error_m for r in result.records]) <= 1e-4
+        assert all(r.ik.converged for r in result.records)
+    assert max(np.degrees(np.arccos(-r.planned_direction[2])) for r in runs["planner"].records) > 5.0
+
+
+def test_default_episode_same_seed_same_result_bit_for_bit(default_runs):
+    _, runs = default_runs
+    first, again = runs["planner"], runs["planner_again"]
+    assert np.array_equal(first.heights, again.heights)
+    assert [r.overcut_m3 for r in first.records] == [r.overcut_m3 for r in again.records]
+    assert [r.planned_theta.tolist() for r in first.records] == [r.planned_theta.tolist() for r in again.records]
