@@ -11,7 +11,7 @@
   <visual>
     <global offwidth="640" offheight="480"/>
     <quality shadowsize="0" offsamples="0"/>
-    <headlight ambient="0.35 0.35 0.35" diffuse="0.5 0.5 0.5" specular="0.1 0.1 0.1"/>
+    <headlight ambient="0.3 0.3 0.3" diffuse="0.25 0.25 0.25" specular="0.05 0.05 0.05"/>
     <rgba haze="0.15 0.25 0.35 1"/>
   </visual>
   <asset>
@@ -25,7 +25,10 @@
   </asset>
   <worldbody>
     <light name="key" directional="true" pos="0.5 -0.5 2.5" dir="-0.2 0.2 -1" castshadow="false"
-           diffuse="0.6 0.6 0.6"/>
+           diffuse="0.45 0.45 0.45"/>
+    <!-- A low, raking light so that craters in the tissue show their relief. -->
+    <light name="rake" directional="true" pos="0 0 2" dir="0.6 -0.8 -0.45" castshadow="false"
+           diffuse="0.5 0.5 0.5" specular="0.2 0.2 0.2"/>
     <geom name="floor" type="plane" size="2 2 0.05" material="floor" group="0"/>
   </worldbody>
 </mujoco>

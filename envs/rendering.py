@@ -100,7 +100,9 @@ class OffscreenRenderer:
         self._site_id = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, laser_site)
         self._tissue_id = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, tissue_geom)
         self._texture_id = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_TEXTURE, damage_texture)
+        # The texture as the GL context receives it now: the undamaged look.
         self._pristine_texture = None if self._texture_id < 0 else self._texture().copy()
+        self._damage = None if self._texture_id < 0 else np.zeros(self._pristine_texture.shape[:2], dtype=bool)
         self._renderer = mujoco.Renderer(model, self.height, self.width)
         flags = self._renderer.scene.flags
         for flag in (mujoco.mjtRndFlag.mjRND_SHADOW, mujoco.mjtRndFlag.mjRND_REFLECTION, mujoco.mjtRndFlag.mjRND_SKYBOX):
@@ -129,16 +131,20 @@ class OffscreenRenderer:
     def set_damage(self, mask) -> None:
         """Colour the over-cut cells: ``mask`` (nrow, ncol) bool (row = y, column = x); ``None`` clears.
 
-        Writes the model's ``tissue_damage`` texture and uploads it.
+        Writes the model's ``tissue_damage`` texture and uploads it (skipped when the
+        mask is the one shown already).
         """
         if self._texture_id < 0:
             raise ParameterError("the model has no damage texture")
         texture = self._texture()
+        shape = texture.shape[:2]
+        mask = np.zeros(shape, dtype=bool) if mask is None else as_array(mask, "mask", shape).astype(bool)
+        if np.array_equal(mask, self._damage):
+            return  # what the GL texture already shows
         texture[...] = self._pristine_texture
-        if mask is not None:
-            mask = as_array(mask, "mask", texture.shape[:2]).astype(bool)
-            texture[mask[::-1]] = np.round(np.asarray(DAMAGE_RGB) * 255).astype(np.uint8)
+        texture[mask[::-1]] = np.round(np.asarray(DAMAGE_RGB) * 255).astype(np.uint8)
         mujoco.mjr_uploadTexture(self.model, self._context(), self._texture_id)
+        self._damage = mask
 
     def _add_beam(self, data: mujoco.MjData) -> None:
         if self._site_id < 0:

@@ -350,8 +350,8 @@ def _add_table_and_cameras(spec: mujoco.MjSpec, config: SceneConfig) -> None:
     world.add_camera(name="wide", pos=wide_pos, quat=_look_at_quat(wide_pos, wide_target), fovy=50.0)
     # Close-up: 45 degrees above the surface from the far side, under the laser nozzle.
     size = max(config.tissue_size)
-    close_pos = center + 1.7 * size * outward + 0.4 * size * side + [0.0, 0.0, 1.7 * size]
-    world.add_camera(name="closeup", pos=close_pos, quat=_look_at_quat(close_pos, center), fovy=40.0)
+    close_pos = center + 1.1 * size * outward + 0.3 * size * side + [0.0, 0.0, 1.4 * size]
+    world.add_camera(name="closeup", pos=close_pos, quat=_look_at_quat(close_pos, center), fovy=32.0)
 
 
 def _add_arm_dynamics(spec: mujoco.MjSpec) -> None:
