@@ -155,14 +155,16 @@ class OffscreenRenderer:
         except (BeamMissError, ParameterError):
             end = start + 0.1 * data.site_xmat[self._site_id].reshape(3, 3)[:, 2]
         scene = self._renderer.scene
-        if scene.ngeom >= scene.maxgeom:
-            return
-        geom = scene.geoms[scene.ngeom]
-        mujoco.mjv_initGeom(geom, mujoco.mjtGeom.mjGEOM_CAPSULE, np.zeros(3), np.zeros(3), np.eye(3).ravel(),
-                            np.asarray(BEAM_RGBA, dtype=np.float32))
-        mujoco.mjv_connector(geom, mujoco.mjtGeom.mjGEOM_CAPSULE, BEAM_RADIUS, start, end)
-        geom.emission = 1.0
-        scene.ngeom += 1
+        # A capsule of the spot's size (close views) and a 2-pixel line (visible from afar).
+        for kind, width in ((mujoco.mjtGeom.mjGEOM_CAPSULE, BEAM_RADIUS), (mujoco.mjtGeom.mjGEOM_LINE, 2.0)):
+            if scene.ngeom >= scene.maxgeom:
+                return
+            geom = scene.geoms[scene.ngeom]
+            rgba = np.asarray(BEAM_RGBA, dtype=np.float32)
+            mujoco.mjv_initGeom(geom, kind, np.zeros(3), np.zeros(3), np.eye(3).ravel(), rgba)
+            mujoco.mjv_connector(geom, kind, width, start, end)
+            geom.emission = 1.0
+            scene.ngeom += 1
 
     def render(self, data: mujoco.MjData, camera: str | int = "wide", *, depth: bool = False, firing: bool = False) -> np.ndarray:
         """One frame from a model camera.

@@ -345,9 +345,9 @@ def _add_table_and_cameras(spec: mujoco.MjSpec, config: SceneConfig) -> None:
     outward /= max(np.linalg.norm(outward), 1e-9)
     side = np.cross([0.0, 0.0, 1.0], outward)
     # Wide: from the far side of the tissue, up and to the side, framing arm and block.
-    wide_target = 0.5 * (center + base) + [0.0, 0.0, 0.25]
-    wide_pos = center + 0.9 * outward + 0.9 * side + [0.0, 0.0, 0.55]
-    world.add_camera(name="wide", pos=wide_pos, quat=_look_at_quat(wide_pos, wide_target), fovy=50.0)
+    wide_target = 0.5 * (center + base) + [0.0, 0.0, 0.2]
+    wide_pos = center + 0.75 * outward + 0.8 * side + [0.0, 0.0, 0.8]
+    world.add_camera(name="wide", pos=wide_pos, quat=_look_at_quat(wide_pos, wide_target), fovy=45.0)
     # Close-up: 45 degrees above the surface from the far side, under the laser nozzle.
     size = max(config.tissue_size)
     close_pos = center + 1.1 * size * outward + 0.3 * size * side + [0.0, 0.0, 1.4 * size]
