@@ -10,8 +10,37 @@ from lasersim.envs.firing import BeamMissError, delivered_beam
 from lasersim.envs.heightfield import read_heights, upload_heightfield, write_heights
 from lasersim.envs.rendering import OffscreenRenderer, measure_fps, project
 from lasersim.envs.scene import Scene, SceneConfig, build_scene
+from lasersim.envs.ablation_task import AblationTask
+from lasersim.envs.dm_env_task import LaserAblationEnvironment, LaserAblationTask, SurgeryPhysics, make_dm_env
+from lasersim.envs.gym_env import ENV_ID, LaserAblationEnv
+from lasersim.envs.policies import (
+    PerpendicularPolicy,
+    PlannerPolicy,
+    Policy,
+    PPOPolicy,
+    RandomPolicy,
+    make_policy,
+)
+
+import gymnasium as _gymnasium
+
+if ENV_ID not in _gymnasium.registry:
+    _gymnasium.register(ENV_ID, entry_point="lasersim.envs.gym_env:LaserAblationEnv", max_episode_steps=1000)
 
 __all__ = [
+    "ENV_ID",
+    "AblationTask",
+    "LaserAblationEnv",
+    "LaserAblationEnvironment",
+    "LaserAblationTask",
+    "PPOPolicy",
+    "PerpendicularPolicy",
+    "PlannerPolicy",
+    "Policy",
+    "RandomPolicy",
+    "SurgeryPhysics",
+    "make_dm_env",
+    "make_policy",
     "BeamMissError",
     "OffscreenRenderer",
     "Scene",

@@ -5,12 +5,14 @@ independently of any RL API, what a step is (one pulse), what a policy sees, wha
 action means and what it earns. :class:`~lasersim.envs.gym_env.LaserAblationEnv` and
 :mod:`lasersim.envs.dm_env_task` only translate these into their own conventions.
 
-Action (float64 after :meth:`AblationTask.decode_action`): the incidence angle
-:math:`\theta = (\theta_x, \theta_y, \theta_z)` in radians inside the planner's box
-``[theta_lower, theta_upper]`` (with :math:`v_0 = (0, 0, -1)`, :math:`\theta_z` rolls
-the beam about its own axis and changes nothing), optionally followed by an amplitude
+Action: the incidence angles :math:`(\theta_x, \theta_y)` in radians inside the
+planner's box ``[theta_lower[:2], theta_upper[:2]]``, optionally followed by an amplitude
 component :math:`a \in [0, 1]` that scales the pulse depth amplitude to
-:math:`L = L_G\,(a_{min} + (1 - a_{min})\,a)`.
+:math:`L = L_G\,(a_{min} + (1 - a_{min})\,a)`. The third angle is not an action: with
+:math:`v_0 = (0, 0, -1)`, :math:`\theta_z` rolls the beam about its own axis and changes
+nothing (DESIGN.md), so :meth:`AblationTask.decode_action` fires
+:math:`\theta_z` = the point of the box's ``[theta_lower[2], theta_upper[2]]`` nearest 0
+(the default box fixes it at 0, which as an action would be a zero-width dimension).
 
 Observation (float32, every value clipped into finite bounds), around the next
 ablation centre :math:`q_c` on the current surface, on an ``n x n`` lattice of
@@ -26,16 +28,21 @@ horizontal offsets :math:`\delta \in [-r, r]^2`:
 After the last pulse the patch is taken around the last raster centre.
 
 Reward of a pulse (mm^3): :math:`r = V_{target} - w\,V_{overcut}`, the removed target
-volume minus ``overcut_weight`` times the removed healthy volume.
+volume minus ``overcut_weight`` times the removed healthy volume. A pulse whose delivered
+beam misses the tissue (an unreachable pose) removes nothing and earns 0; the same raster
+pulse is next.
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
+from lasersim.envs.firing import BeamMissError
 from lasersim.errors import ParameterError
+from lasersim.rotation import incident_vector
 from lasersim.validation import as_array, as_positive
 
 _MM = 1e3
@@ -49,13 +56,28 @@ CENTER_LIMIT_MM = 50.0
 """Bound of ``center_mm`` (the tissue block is a few cm across)."""
 
 
+@dataclass(frozen=True)
+class PulseOutcome:
+    """What a step did: the surgery's :class:`~lasersim.envs.surgery.PulseRecord`, or None for a miss.
+
+    Attributes:
+        index: The raster pulse the step fired (or tried to).
+        record: The pulse's record; None when the delivered beam missed the tissue.
+        miss: For a miss, the IK errors at the reached pose and the angle's contour cost.
+    """
+
+    index: int
+    record: Any
+    miss: dict[str, float] | None = None
+
+
 class AblationTask:
     """Observation, action decoding and reward of one pulse per step on a shared surgery.
 
     Args:
         surgery: the :class:`~lasersim.envs.surgery.LaserSurgery` stepped by the task.
         overcut_weight: weight :math:`w \\ge 0` of the over-cut volume in the reward.
-        control_amplitude: whether the action has a fourth, amplitude component in [0, 1].
+        control_amplitude: whether the action has a third, amplitude component in [0, 1].
         amplitude_min_fraction: :math:`a_{min} \\in (0, 1]`, the amplitude fraction at a = 0.
         patch_size: lattice nodes per side of the observation patches, >= 2.
         patch_radius: half-width r of the patches, metres.
@@ -94,14 +116,15 @@ class AblationTask:
         self._raster_centroid = np.asarray(surgery.raster, dtype=np.float64).mean(axis=0)
         theta_lower = np.asarray(surgery.theta_lower, dtype=np.float64)
         theta_upper = np.asarray(surgery.theta_upper, dtype=np.float64)
+        self.theta_z = float(np.clip(0.0, theta_lower[2], theta_upper[2]))
         extra = ([0.0], [1.0]) if self.control_amplitude else ([], [])
-        self.action_low = np.concatenate((theta_lower, extra[0]))
-        self.action_high = np.concatenate((theta_upper, extra[1]))
+        self.action_low = np.concatenate((theta_lower[:2], extra[0]))
+        self.action_high = np.concatenate((theta_upper[:2], extra[1]))
 
     # -- action ------------------------------------------------------------------------------
     @property
     def action_dim(self) -> int:
-        """Length of an action: 3, or 4 with the amplitude component."""
+        """Length of an action: 2, or 3 with the amplitude component."""
         return self.action_low.size
 
     def decode_action(self, action) -> tuple[np.ndarray, float | None]:
@@ -115,16 +138,17 @@ class AblationTask:
             NonFiniteError: NaN or infinity in the action.
         """
         clipped = np.clip(as_array(action, "action", (self.action_dim,)), self.action_low, self.action_high)
+        theta = np.array([clipped[0], clipped[1], self.theta_z])
         if not self.control_amplitude:
-            return clipped, None
-        scale = self.amplitude_min_fraction + (1.0 - self.amplitude_min_fraction) * clipped[3]
-        return clipped[:3], float(scale * self.surgery.beam.amplitude)
+            return theta, None
+        scale = self.amplitude_min_fraction + (1.0 - self.amplitude_min_fraction) * clipped[2]
+        return theta, float(scale * self.surgery.beam.amplitude)
 
     def encode_theta(self, theta) -> np.ndarray:
-        """Return the action (float32) that fires ``theta`` at full amplitude."""
+        """Return the action (float32) that fires ``theta`` (3,) at full amplitude (theta_z is dropped)."""
         theta = as_array(theta, "theta", (3,))
         full = (1.0,) if self.control_amplitude else ()
-        return np.concatenate((theta, full)).astype(np.float32)
+        return np.concatenate((theta[:2], full)).astype(np.float32)
 
     # -- observation ---------------------------------------------------------------------------
     def observation_bounds(self) -> dict[str, tuple[np.ndarray, np.ndarray]]:
@@ -177,19 +201,68 @@ class AblationTask:
         bounds = self.observation_bounds()
         return {key: np.clip(value.astype(np.float32), *bounds[key]) for key, value in raw.items()}
 
-    # -- reward --------------------------------------------------------------------------------
-    def reward(self, record) -> float:
-        """Return :math:`V_{target} - w V_{overcut}` of a fired pulse, mm^3."""
+    # -- firing and reward -----------------------------------------------------------------------
+    def fire(self, theta: np.ndarray, amplitude: float | None) -> PulseOutcome:
+        """Fire the next pulse at a decoded action (see :meth:`decode_action`).
+
+        A delivered beam that misses the tissue (the IK did not reach the pose and the arm
+        points off the block) removes nothing: the outcome has no record, the raster pulse
+        stays next, and the arm stays where the IK left it.
+        """
+        index = self.surgery.pulse_index
+        try:
+            return PulseOutcome(index, self.surgery.fire(theta, amplitude))
+        except BeamMissError:
+            return PulseOutcome(index, None, self._miss_info(theta))
+
+    def _miss_info(self, theta: np.ndarray) -> dict[str, float]:
+        """IK errors of the pose the arm reached, from the site itself, and the angle's contour cost."""
+        surgery = self.surgery
+        goal, direction = surgery.ik.target(surgery.next_center(), incident_vector(theta))
+        site = surgery.scene.laser_site_id
+        axis = self.beam_axis()
+        return {
+            "contour_cost_mm": surgery.contour_cost(theta) * _MM,
+            "ik_position_error_mm": float(np.linalg.norm(surgery.data.site_xpos[site] - goal)) * _MM,
+            "ik_angle_error_deg": float(np.degrees(np.arctan2(np.linalg.norm(np.cross(axis, direction)), axis @ direction))),
+        }
+
+    def reward(self, outcome: PulseOutcome) -> float:
+        """Return :math:`V_{target} - w V_{overcut}` of a pulse, mm^3 (0 for a miss)."""
+        record = outcome.record
+        if record is None:
+            return 0.0
         return float(record.removed_target_m3 * _MM3 - self.overcut_weight * record.overcut_m3 * _MM3)
 
-    def info(self, record) -> dict[str, Any]:
-        """Return the reward components, the paper's contour cost and the IK outcome of a pulse."""
+    def info(self, outcome: PulseOutcome) -> dict[str, Any]:
+        """Return the reward components, the paper's contour cost and the IK outcome of a pulse.
+
+        The keys are the same for every pulse (vector envs stack them); a miss has zero
+        volumes, ``beam_missed`` True, ``ik_converged`` False and NaN-free errors measured
+        at the reached pose.
+        """
+        record = outcome.record
+        if record is None:
+            miss = outcome.miss
+            return {
+                "pulse_index": outcome.index,
+                "beam_missed": True,
+                "reward_removed_target": 0.0,
+                "reward_overcut": 0.0,
+                "removed_mm3": 0.0,
+                "removed_target_mm3": 0.0,
+                "overcut_mm3": 0.0,
+                "contour_cost_mm": miss["contour_cost_mm"],
+                "ik_converged": False,
+                "ik_position_error_mm": miss["ik_position_error_mm"],
+                "ik_angle_error_deg": miss["ik_angle_error_deg"],
+                "beam_angle_error_deg": miss["ik_angle_error_deg"],
+                "center_error_mm": 0.0,
+            }
         ik = record.ik
-        delivered = np.asarray(record.delivered_direction, dtype=np.float64)
-        planned = np.asarray(record.planned_direction, dtype=np.float64)
-        cos_error = float(np.clip(delivered @ planned, -1.0, 1.0))
         return {
-            "pulse_index": int(record.index),
+            "pulse_index": outcome.index,
+            "beam_missed": False,
             "reward_removed_target": float(record.removed_target_m3 * _MM3),
             "reward_overcut": float(-self.overcut_weight * record.overcut_m3 * _MM3),
             "removed_mm3": float(record.removed_m3 * _MM3),
@@ -199,10 +272,8 @@ class AblationTask:
             "ik_converged": bool(ik.converged),
             "ik_position_error_mm": float(ik.position_error_m * _MM),
             "ik_angle_error_deg": float(np.degrees(ik.angle_error_rad)),
-            "beam_angle_error_deg": float(np.degrees(np.arccos(cos_error))),
-            "center_error_mm": float(
-                np.linalg.norm(np.asarray(record.delivered_center) - np.asarray(record.planned_center)) * _MM
-            ),
+            "beam_angle_error_deg": float(np.degrees(record.beam_angle_error_rad)),
+            "center_error_mm": float(record.center_error_m * _MM),
         }
 
     def reset_info(self) -> dict[str, Any]:

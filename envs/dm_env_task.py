@@ -6,7 +6,7 @@ The same task as :class:`~lasersim.envs.gym_env.LaserAblationEnv`, built from th
 - :class:`SurgeryPhysics` is a ``dm_control.mujoco.Physics`` that wraps the surgery's own
   ``MjData`` (no copy of the model or the state: ``wrapper.MjData(surgery.data)``). Its
   control is the pulse's action: ``set_control(action)`` aims, ``step()`` fires one
-  pulse (IK, arm drive or kinematic set, ray cast, carving) through the surgery.
+  pulse (IK, arm drive or kinematic set, ray cast, carving) through the shared task.
 - :class:`LaserAblationTask` is a ``control.Task``: it validates and clips actions,
   starts episodes from its ``numpy.random.RandomState``, and reports the observation
   (a dict of float32 arrays, bounded specs), the reward (mm^3) and the end of the raster
@@ -14,10 +14,10 @@ The same task as :class:`~lasersim.envs.gym_env.LaserAblationEnv`, built from th
 
 Example::
 
-    env = load(arm="kinematic", random=0)
+    env = make_dm_env(arm="kinematic", random=0)
     timestep = env.reset()
     while not timestep.last():
-        timestep = env.step(np.zeros(3))
+        timestep = env.step(np.zeros(2))
 """
 
 from __future__ import annotations
@@ -32,7 +32,7 @@ from dm_control.mujoco import wrapper
 from dm_control.rl import control
 from dm_env import specs
 
-from lasersim.envs.ablation_task import AblationTask
+from lasersim.envs.ablation_task import AblationTask, PulseOutcome
 from lasersim.envs.gym_env import episode_config
 from lasersim.envs.surgery import EpisodeConfig, LaserSurgery
 
@@ -40,20 +40,26 @@ from lasersim.envs.surgery import EpisodeConfig, LaserSurgery
 class SurgeryPhysics(mujoco.Physics):
     """A dm_control ``Physics`` over a :class:`LaserSurgery`'s MjData whose step is one pulse.
 
-    Build it with :meth:`from_surgery`. ``set_control`` stores the decoded action;
-    ``step`` fires it. ``reset`` restores the surgery (tissue, arm, pulse counter).
+    Build it with :meth:`from_task`. ``set_control`` stores the decoded action; ``step``
+    fires it through :meth:`AblationTask.fire`. ``reset`` restores the surgery (tissue,
+    arm, pulse counter).
     """
 
-    surgery: LaserSurgery
-    last_record: Any = None
+    task: AblationTask
+    outcome: PulseOutcome | None = None
 
     @classmethod
-    def from_surgery(cls, surgery: LaserSurgery) -> SurgeryPhysics:
-        """Return a physics sharing ``surgery.model`` and ``surgery.data`` (no copies)."""
-        physics = cls(wrapper.MjData(surgery.data))
-        physics.surgery = surgery
+    def from_task(cls, task: AblationTask) -> SurgeryPhysics:
+        """Return a physics sharing ``task.surgery.model`` and ``.data`` (no copies)."""
+        physics = cls(wrapper.MjData(task.surgery.data))
+        physics.task = task
         physics._aim = (np.zeros(3), None)
         return physics
+
+    @property
+    def surgery(self) -> LaserSurgery:
+        """The shared surgery."""
+        return self.task.surgery
 
     def set_control(self, control: tuple[np.ndarray, float | None]) -> None:
         """Aim the next pulse: ``(theta (3,) rad, amplitude m or None)``, already validated."""
@@ -62,12 +68,12 @@ class SurgeryPhysics(mujoco.Physics):
     def step(self, nstep: int = 1) -> None:
         """Fire ``nstep`` pulses at the current aim."""
         for _ in range(nstep):
-            self.last_record = self.surgery.fire(*self._aim)
+            self.outcome = self.task.fire(*self._aim)
 
     def reset(self, keyframe_id: int | None = None, seed: int | None = None) -> None:
         """Restore the pristine tissue and the home pose (``keyframe_id`` is not supported)."""
         self.surgery.reset(seed=seed)
-        self.last_record = None
+        self.outcome = None
 
     def after_reset(self) -> None:
         """Nothing to recompute: :meth:`LaserSurgery.reset` leaves the data forward-computed."""
@@ -106,7 +112,7 @@ class LaserAblationTask(control.Task):
         return self.task.observation()
 
     def get_reward(self, physics: SurgeryPhysics) -> float:
-        return self.task.reward(physics.last_record)
+        return self.task.reward(physics.outcome)
 
     def get_termination(self, physics: SurgeryPhysics) -> float | None:
         return 0.0 if physics.surgery.done else None
@@ -119,7 +125,7 @@ class LaserAblationEnvironment(control.Environment):
         self.physics.surgery.close()
 
 
-def load(
+def make_dm_env(
     config: EpisodeConfig | Mapping[str, Any] | str | os.PathLike | None = None,
     *,
     arm: str = "physics",
@@ -134,7 +140,5 @@ def load(
         random: seed or ``RandomState`` of the task.
         **task_kwargs: :class:`AblationTask` options (``overcut_weight``, ``control_amplitude``, ...).
     """
-    surgery = LaserSurgery(episode_config(config), arm=arm)
-    physics = SurgeryPhysics.from_surgery(surgery)
-    task = LaserAblationTask(AblationTask(surgery, **task_kwargs), random=random)
-    return LaserAblationEnvironment(physics, task)
+    task = AblationTask(LaserSurgery(episode_config(config), arm=arm), **task_kwargs)
+    return LaserAblationEnvironment(SurgeryPhysics.from_task(task), LaserAblationTask(task, random=random))

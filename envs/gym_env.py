@@ -53,19 +53,21 @@ class LaserAblationEnv(Env, EzPickle):
     (over-cut) that a perpendicular pulse would do; the paper's planner is the reference.
 
     ## Action Space
-    `Box(theta_lower, theta_upper, (3,), float32)`, the planner's box (radians), or with
-    `control_amplitude=True` a `Box` of shape (4,) whose last component is in [0, 1].
+    `Box(theta_lower[:2], theta_upper[:2], (2,), float32)`: the planner's box (radians;
+    default [-0.7, 0.7]^2, i.e. +-40 deg), or with `control_amplitude=True` a `Box` of shape
+    (3,) whose last component is in [0, 1].
 
-    | Num | Action                                                   | Min              | Max              | Unit     |
-    |-----|----------------------------------------------------------|------------------|------------------|----------|
-    | 0   | incidence angle theta_x (rotation about world x)         | theta_lower[0]   | theta_upper[0]   | rad      |
-    | 1   | incidence angle theta_y (rotation about world y)         | theta_lower[1]   | theta_upper[1]   | rad      |
-    | 2   | incidence angle theta_z (roll about the beam: no effect) | theta_lower[2]   | theta_upper[2]   | rad      |
-    | 3   | amplitude a (only with `control_amplitude`)              | 0                | 1                | unitless |
+    | Num | Action                                           | Min            | Max            | Unit     |
+    |-----|--------------------------------------------------|----------------|----------------|----------|
+    | 0   | incidence angle theta_x (rotation about world x) | theta_lower[0] | theta_upper[0] | rad      |
+    | 1   | incidence angle theta_y (rotation about world y) | theta_lower[1] | theta_upper[1] | rad      |
+    | 2   | amplitude a (only with `control_amplitude`)      | 0              | 1              | unitless |
 
-    The beam direction is :math:`v = R_x(\theta_x) R_y(\theta_y) R_z(\theta_z)\,(0, 0, -1)`;
-    the amplitude scales the pulse depth amplitude to
-    :math:`L = L_G (a_{min} + (1 - a_{min})\,a)`.
+    The beam direction is :math:`v = R_x(\theta_x) R_y(\theta_y) R_z(\theta_z)\,(0, 0, -1)`.
+    :math:`\theta_z` rolls the beam about its own axis and changes nothing (the laser's roll is
+    left free by the IK), so it is not an action: it is fired at the value of the box's
+    third interval nearest 0 (the default box fixes it at 0). The amplitude scales the
+    pulse depth amplitude to :math:`L = L_G (a_{min} + (1 - a_{min})\,a)`.
 
     Bad actions follow gymnasium's Box convention: a finite action of the right shape
     outside the box is **clipped** into it; an action with NaN or infinity raises
@@ -98,7 +100,11 @@ class LaserAblationEnv(Env, EzPickle):
     paper's contour cost of the fired angle on the surface before the pulse
     (`contour_cost_mm`), the IK outcome (`ik_converged`, `ik_position_error_mm`,
     `ik_angle_error_deg`), the delivered-versus-planned beam errors
-    (`beam_angle_error_deg`, `center_error_mm`) and `pulse_index`.
+    (`beam_angle_error_deg`, `center_error_mm`), `pulse_index` and `beam_missed`.
+
+    An action the arm cannot reach is still fired from the pose the IK ended at (what a
+    real robot would deliver); if that beam misses the tissue, the pulse removes nothing,
+    the reward is 0, `beam_missed` is True, and the same raster pulse is next.
 
     ## Starting State
     Pristine tissue (the heightfield is restored in the physics and the renderer), the
@@ -142,6 +148,9 @@ class LaserAblationEnv(Env, EzPickle):
     """
 
     metadata = {"render_modes": ["rgb_array", "depth_array"], "render_fps": 10}
+
+    last_record = None
+    """The :class:`~lasersim.envs.surgery.PulseRecord` of the last step (None after a reset or a miss)."""
 
     def __init__(
         self,
@@ -202,6 +211,7 @@ class LaserAblationEnv(Env, EzPickle):
     ) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
         """Restore the pristine tissue and the home pose; the episode's seed comes from ``self.np_random``."""
         super().reset(seed=seed)
+        self.last_record = None
         self.surgery.reset(seed=int(self.np_random.integers(2**31 - 1)))
         return self.task.observation(), self.task.reset_info()
 
@@ -216,9 +226,10 @@ class LaserAblationEnv(Env, EzPickle):
         theta, amplitude = self.task.decode_action(action)
         if self.surgery.done:
             raise ResetNeeded("every pulse of the raster has been fired; call reset()")
-        record = self.surgery.fire(theta, amplitude)
+        outcome = self.task.fire(theta, amplitude)
+        self.last_record = outcome.record
         observation = self.task.observation()
-        return observation, self.task.reward(record), bool(self.surgery.done), False, self.task.info(record)
+        return observation, self.task.reward(outcome), bool(self.surgery.done), False, self.task.info(outcome)
 
     def render(self) -> np.ndarray | None:
         """Return the current frame: RGB (H, W, 3) uint8, or depth (H, W) float32 in metres."""

@@ -1,0 +1,306 @@
+"""Tests of lasersim.envs.gym_env: the registered gymnasium env LaserAblation-v0."""
+
+from __future__ import annotations
+
+import os
+import pickle
+import warnings
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+import gymnasium
+import numpy as np
+import pytest
+from gymnasium.error import ResetNeeded
+from gymnasium.utils.env_checker import check_env
+
+import lasersim.envs  # noqa: F401  (registers the env)
+from lasersim.envs.gym_env import ENV_ID, LaserAblationEnv
+from lasersim.errors import NonFiniteError, ShapeError
+
+SHORT = {"raster_size": [2.4e-3, 1.2e-3]}
+"""A 6-pulse raster of the default configuration: whole episodes in well under a second."""
+
+
+def _actions(env: LaserAblationEnv, n: int, seed: int = 7) -> list[np.ndarray]:
+    rng = np.random.default_rng(seed)
+    return [rng.uniform(env.action_space.low, env.action_space.high).astype(np.float32) for _ in range(n)]
+
+
+@pytest.fixture(scope="module")
+def env():
+    env = LaserAblationEnv(SHORT, arm="kinematic")
+    yield env
+    env.close()
+
+
+def test_registered_env_passes_check_env():
+    env = gymnasium.make(ENV_ID, config=SHORT, arm="kinematic")
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        check_env(env.unwrapped)
+    env.close()
+    assert [str(w.message) for w in caught] == []
+
+
+def test_spaces_are_float32_and_finite(env):
+    assert env.action_space.dtype == np.float32
+    assert env.action_space.shape == (2,)
+    np.testing.assert_allclose(env.action_space.low, env.surgery.theta_lower[:2], rtol=1e-6)
+    np.testing.assert_allclose(env.action_space.high, env.surgery.theta_upper[:2], rtol=1e-6)
+    for space in env.observation_space.values():
+        assert space.dtype == np.float32
+        assert np.isfinite(space.low).all() and np.isfinite(space.high).all()
+
+
+def test_same_seed_same_actions_give_identical_episodes(env):
+    def episode(seed):
+        observations, rewards, heights = [], [], []
+        observation, _ = env.reset(seed=seed)
+        observations.append(observation)
+        terminated = False
+        for action in _actions(env, 30):  # in-box actions; an unreachable one repeats its pulse
+            observation, reward, terminated, truncated, _ = env.step(action)
+            observations.append(observation)
+            rewards.append(reward)
+            heights.append(np.array(env.surgery.tissue.heights))
+            if terminated:
+                break
+        assert terminated and not truncated
+        return observations, rewards, heights
+
+    first, second = episode(11), episode(11)
+    for a, b in zip(first[0], second[0]):
+        for key in a:
+            np.testing.assert_array_equal(a[key], b[key])
+    assert first[1] == second[1]
+    for a, b in zip(first[2], second[2]):
+        np.testing.assert_array_equal(a, b)
+    assert any(r > 0 for r in first[1])
+
+
+def test_reset_restores_pristine_tissue(env):
+    env.reset(seed=0)
+    hfield = env.surgery.model.hfield_data.copy()
+    observation, _ = env.reset(seed=0)
+    for action in _actions(env, 3):
+        env.step(action)
+    assert not np.array_equal(env.surgery.tissue.heights, env.surgery.tissue.pristine)
+    assert not np.array_equal(env.surgery.model.hfield_data, hfield)
+    again, _ = env.reset(seed=0)
+    np.testing.assert_array_equal(env.surgery.tissue.heights, env.surgery.tissue.pristine)
+    np.testing.assert_array_equal(env.surgery.model.hfield_data, hfield)
+    assert env.surgery.pulse_index == 0
+    for key in observation:
+        np.testing.assert_array_equal(again[key], observation[key])
+
+
+def test_reward_is_target_minus_weighted_overcut_and_sums_to_tissue_totals(env):
+    env.reset(seed=1)
+    total_target = total_overcut = 0.0
+    for action in _actions(env, env.surgery.n_pulses, seed=3):
+        _, reward, _, _, info = env.step(action)
+        assert reward == pytest.approx(info["reward_removed_target"] + info["reward_overcut"], abs=1e-12)
+        assert reward == pytest.approx(info["removed_target_mm3"] - env.task.overcut_weight * info["overcut_mm3"])
+        assert info["removed_mm3"] == pytest.approx(info["removed_target_mm3"] + info["overcut_mm3"])
+        assert info["contour_cost_mm"] >= 0.0
+        total_target += info["removed_target_mm3"]
+        total_overcut += info["overcut_mm3"]
+    totals = env.surgery.tissue.totals
+    assert total_target == pytest.approx(totals.removed_target_mm3, rel=1e-12)
+    assert total_overcut == pytest.approx(totals.overcut_mm3, rel=1e-12, abs=1e-15)
+
+
+def test_fresh_arrays_every_step(env):
+    first, _ = env.reset(seed=2)
+    kept = {key: value.copy() for key, value in first.items()}
+    second, *_ = env.step(np.zeros(2, np.float32))
+    for key in first:
+        assert first[key] is not second[key]
+        np.testing.assert_array_equal(first[key], kept[key])
+
+
+@pytest.mark.parametrize(
+    ("action", "error"),
+    [
+        (np.array([np.nan, 0.0], np.float32), NonFiniteError),
+        (np.array([0.0, np.inf], np.float32), NonFiniteError),
+        (np.zeros(3, np.float32), ShapeError),
+        (np.zeros((1, 2), np.float32), ShapeError),
+        ("perpendicular", ShapeError),
+    ],
+)
+def test_bad_actions_raise_and_leave_the_tissue_untouched(env, action, error):
+    env.reset(seed=4)
+    env.step(np.zeros(2, np.float32))
+    heights = np.array(env.surgery.tissue.heights)
+    hfield = env.surgery.model.hfield_data.copy()
+    qpos = env.surgery.data.qpos.copy()
+    with pytest.raises(error):
+        env.step(action)
+    assert env.surgery.pulse_index == 1
+    np.testing.assert_array_equal(env.surgery.tissue.heights, heights)
+    np.testing.assert_array_equal(env.surgery.model.hfield_data, hfield)
+    np.testing.assert_array_equal(env.surgery.data.qpos, qpos)
+
+
+def test_out_of_box_actions_are_clipped(env):
+    outside = np.array([10.0, -10.0])
+    clipped = np.clip(outside, env.surgery.theta_lower[:2], env.surgery.theta_upper[:2])
+    results = []
+    for action in (outside, clipped):
+        env.reset(seed=5)
+        _, reward, *_ = env.step(action)
+        results.append((reward, np.array(env.surgery.tissue.heights)))
+    assert results[0][0] == results[1][0]
+    np.testing.assert_array_equal(results[0][1], results[1][1])
+
+
+def test_a_beam_that_misses_the_tissue_removes_nothing_and_repeats_the_pulse():
+    """86 deg of tilt towards -y: the tool would lie in the tissue, the IK cannot reach it."""
+    env = LaserAblationEnv({**SHORT, "theta_lower": [-1.5, -1.5, 0.0], "theta_upper": [1.5, 1.5, 0.0]}, arm="kinematic")
+    env.reset(seed=0)
+    _, _, _, _, hit = env.step(np.zeros(2, np.float32))
+    heights = np.array(env.surgery.tissue.heights)
+    observation, reward, terminated, truncated, info = env.step(np.array([0.0, -1.5], np.float32))
+    assert info["beam_missed"] and not info["ik_converged"] and info["ik_position_error_mm"] > 1.0
+    assert reward == 0.0 and not terminated and not truncated
+    assert info.keys() == hit.keys() and env.last_record is None
+    assert env.surgery.pulse_index == 1 and info["pulse_index"] == 1
+    np.testing.assert_array_equal(env.surgery.tissue.heights, heights)
+    assert env.observation_space.contains(observation)
+    _, reward, *_ = env.step(np.zeros(2, np.float32))  # the same pulse, now reachable
+    assert reward > 0.0 and env.surgery.pulse_index == 2
+    env.close()
+
+
+def test_step_after_the_raster_needs_reset(env):
+    env.reset(seed=6)
+    for _ in range(env.surgery.n_pulses):
+        *_, terminated, _, _ = env.step(np.zeros(2, np.float32))
+    assert terminated
+    with pytest.raises(ResetNeeded):
+        env.step(np.zeros(2, np.float32))
+
+
+def test_truncation_through_max_episode_steps():
+    env = gymnasium.make(ENV_ID, config=SHORT, arm="kinematic", max_episode_steps=2)
+    env.reset(seed=0)
+    _, _, terminated, truncated, _ = env.step(np.zeros(2, np.float32))
+    assert not terminated and not truncated
+    _, _, terminated, truncated, _ = env.step(np.zeros(2, np.float32))
+    assert not terminated and truncated
+    env.close()
+
+
+def test_registration_default_episode_fits_the_time_limit():
+    spec = gymnasium.spec(ENV_ID)
+    env = LaserAblationEnv(arm="kinematic")
+    assert spec.max_episode_steps >= env.surgery.n_pulses
+    env.close()
+
+
+def _arm_episodes(limit: float) -> dict[str, LaserAblationEnv]:
+    """Both arm modes through the same seeded episode of actions uniform in [-limit, limit]^2."""
+    envs = {arm: LaserAblationEnv(SHORT, arm=arm) for arm in ("physics", "kinematic")}
+    actions = np.random.default_rng(9).uniform(-limit, limit, size=(envs["physics"].surgery.n_pulses, 2))
+    for env in envs.values():
+        env.reset(seed=8)
+        env.records = []
+        for action in actions.astype(np.float32):
+            _, _, _, _, info = env.step(action)
+            assert info["ik_converged"]
+            env.records.append(env.last_record)
+    return envs
+
+
+def test_physics_and_kinematic_arms_carve_the_same_tissue():
+    """Both arms fire from the IK solution; the physics one differs by its settle error only.
+
+    Bound: a pulse's depth d(s) = L exp(-s^2 / 2 sigma^2) has slope at most
+    L / sigma * exp(-1/2) (1.34 for the fitted beam), so a delivered centre shifted by dc
+    moves the carved surface by at most 1.34 dc, and a direction off by dv by about L dv;
+    the differences add up over the pulses. The settle tolerance (1e-6 rad per joint, about
+    1 um at the nozzle) keeps the bound at a few micrometres: < 1 um is not attainable.
+    Tilts are kept to 20 deg here; at steeper tilts into a crater wall the carved surface
+    has a step (a flattened overhang) and a micrometre moves a node across it, see the next test.
+    """
+    envs = _arm_episodes(0.35)
+    physics, kinematic = envs["physics"], envs["kinematic"]
+    beam = physics.surgery.beam
+    slope = beam.amplitude / beam.sigma * np.exp(-0.5)
+    bound = 0.0
+    for p, k in zip(physics.records, kinematic.records):
+        bound += slope * np.linalg.norm(p.delivered_center - k.delivered_center)
+        bound += beam.amplitude * np.linalg.norm(p.delivered_direction - k.delivered_direction)
+    difference = np.abs(physics.surgery.tissue.heights - kinematic.surgery.tissue.heights).max()
+    assert 0.0 < bound < 1e-5
+    assert difference <= bound
+    assert np.abs(kinematic.surgery.tissue.heights - kinematic.surgery.tissue.pristine).max() > 1e-3
+    for env in envs.values():
+        env.close()
+
+
+def test_physics_and_kinematic_arms_remove_the_same_volumes_over_the_whole_box():
+    envs = _arm_episodes(0.7)
+    totals = {arm: env.surgery.tissue.totals for arm, env in envs.items()}
+    assert totals["physics"].removed == pytest.approx(totals["kinematic"].removed, rel=1e-3)
+    assert totals["physics"].removed_target == pytest.approx(totals["kinematic"].removed_target, rel=1e-3)
+    # the over-cut is a small difference of volumes: compare it to the removed volume
+    assert abs(totals["physics"].overcut - totals["kinematic"].overcut) < 1e-3 * totals["kinematic"].removed
+    for env in envs.values():
+        env.close()
+
+
+def test_amplitude_component_scales_the_pulse():
+    env = LaserAblationEnv(SHORT, arm="kinematic", control_amplitude=True)
+    assert env.action_space.shape == (3,)
+    removed = []
+    for amplitude in (0.0, 1.0):
+        env.reset(seed=0)
+        _, _, _, _, info = env.step(np.array([0.0, 0.0, amplitude], np.float32))
+        removed.append(info["removed_mm3"])
+    assert 0.0 < removed[0] < removed[1]
+    env.close()
+
+
+def test_env_pickles_by_its_arguments(env):
+    copy = pickle.loads(pickle.dumps(env))
+    try:
+        a, _ = env.reset(seed=12)
+        b, _ = copy.reset(seed=12)
+        for key in a:
+            np.testing.assert_array_equal(a[key], b[key])
+        action = np.full(2, 0.1, np.float32)
+        assert env.step(action)[1] == copy.step(action)[1]
+    finally:
+        copy.close()
+
+
+@pytest.mark.parametrize("mode", ["sync", "async"])
+def test_vector_envs_run_an_episode(mode):
+    envs = gymnasium.make_vec(ENV_ID, num_envs=2, vectorization_mode=mode, config=SHORT, arm="kinematic")
+    try:
+        envs.reset(seed=0)
+        finished = np.zeros(2, bool)
+        returns = np.zeros(2)
+        for _ in range(20):
+            _, rewards, terminated, truncated, _ = envs.step(np.zeros((2, 2), np.float32))
+            returns += np.where(finished, 0.0, rewards)
+            finished |= terminated | truncated
+            if finished.all():
+                break
+        assert finished.all()
+        assert (returns > 0).all()
+    finally:
+        envs.close()
+
+
+def test_render_modes_give_images():
+    for mode, shape, dtype in (("rgb_array", (64, 80, 3), np.uint8), ("depth_array", (64, 80), np.float32)):
+        env = LaserAblationEnv(SHORT, arm="kinematic", render_mode=mode, width=80, height=64)
+        env.reset(seed=0)
+        frame = env.render()
+        assert frame.shape == shape and frame.dtype == dtype
+        assert np.isfinite(frame).all() and frame.std() > 0
+        env.close()

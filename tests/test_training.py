@@ -1,0 +1,62 @@
+"""Tests of lasersim.envs.training: a PPO smoke run that saves and reloads its model."""
+
+from __future__ import annotations
+
+import argparse
+import json
+
+import numpy as np
+import pytest
+
+pytest.importorskip("stable_baselines3", reason="PPO needs the optional extra lasersim[rl] (stable-baselines3)")
+
+from lasersim.envs import training
+from lasersim.envs.gym_env import LaserAblationEnv
+from lasersim.envs.policies import PPOPolicy, make_policy
+from lasersim.errors import ParameterError
+
+SHORT = {"raster_size": [2.4e-3, 1.2e-3]}
+
+
+def test_ppo_smoke_run_saves_and_reloads(tmp_path, monkeypatch):
+    monkeypatch.setattr(training, "ENV_KWARGS", {"arm": "kinematic", "config": SHORT})
+    trained = {}
+    original = training.train
+
+    def keep_model(*args, **kwargs):
+        model, summary = original(*args, **kwargs)
+        trained["model"] = model
+        return model, summary
+
+    monkeypatch.setattr(training, "train", keep_model)
+    out = tmp_path / "ppo"
+    args = argparse.Namespace(algorithm="ppo", timesteps=300, out=str(out), seed=0)
+    assert training.run(args) == 0
+    assert sorted(p.name for p in out.iterdir()) == ["model.zip", "summary.json"]
+    assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]  # no temporary folder left
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["timesteps"] >= 300 and summary["episodes_finished"] >= 1
+    assert summary["env_kwargs"]["arm"] == "kinematic"
+
+    policy = make_policy(f"ppo:{out / 'model.zip'}")
+    assert isinstance(policy, PPOPolicy)
+    env = LaserAblationEnv(SHORT, arm="kinematic")
+    observation, _ = env.reset(seed=0)
+    action = policy.act(observation, env)
+    assert env.action_space.contains(action)
+    # the reloaded network is the one that was trained: same weights, same deterministic action
+    saved = trained["model"].policy.state_dict()
+    loaded = policy.model.policy.state_dict()
+    assert saved.keys() == loaded.keys()
+    for key in saved:
+        np.testing.assert_array_equal(saved[key].numpy(), loaded[key].numpy())
+    expected, _ = trained["model"].predict(observation, deterministic=True)
+    np.testing.assert_array_equal(action, expected)
+    env.close()
+
+
+def test_bad_timesteps_write_nothing(tmp_path):
+    out = tmp_path / "ppo"
+    with pytest.raises(ParameterError):
+        training.run(argparse.Namespace(algorithm="ppo", timesteps=0, out=str(out), seed=0))
+    assert list(tmp_path.iterdir()) == []
