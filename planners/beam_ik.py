@@ -24,8 +24,8 @@ Iteration stops when both remaining errors are below tolerance,
     \angle\big(z(q), v\big) = \operatorname{atan2}(\lVert z \times v\rVert, z\cdot v)
     \le \text{angle\_tol},
 
-or when ``max_iterations`` ran out or the errors stopped improving (an unreachable
-pose): then :attr:`IKResult.converged` is ``False`` and the remaining errors are
+or when ``max_iterations`` ran out, the errors stopped improving (1 % in 20
+iterations) or a step's QP had no solution (an unreachable pose): then :attr:`IKResult.converged` is ``False`` and the remaining errors are
 reported. The posture cost is weak enough that its pull on the beam pose is far below
 the tolerances (its steady-state bias scales with ``posture_cost**2``).
 """
@@ -185,7 +185,10 @@ class BeamIK:
         while iterations < self.max_iterations:
             if position_error <= self.position_tol and angle_error <= self.angle_tol:
                 break
-            velocity = mink.solve_ik(configuration, self.tasks, self.dt, "daqp", damping=1e-9, limits=self.limits)
+            try:
+                velocity = mink.solve_ik(configuration, self.tasks, self.dt, "daqp", damping=1e-9, limits=self.limits)
+            except mink.NoSolutionFound:
+                break  # infeasible step (limits): report the remaining errors
             configuration.integrate_inplace(velocity, self.dt)
             iterations += 1
             position_error, angle_error = self._errors(goal, direction)
