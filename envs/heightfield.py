@@ -38,7 +38,8 @@ def hfield_geom(model: mujoco.MjModel, hfield_id: int) -> int:
     """
     if not 0 <= hfield_id < model.nhfield:
         raise ParameterError(f"hfield_id {hfield_id} out of range (model has {model.nhfield})")
-    geoms = np.flatnonzero((model.geom_type == mujoco.mjtGeom.mjGEOM_HFIELD) & (model.geom_dataid == hfield_id))
+    is_hfield = model.geom_type == mujoco.mjtGeom.mjGEOM_HFIELD
+    geoms = np.flatnonzero(is_hfield & (model.geom_dataid == hfield_id))
     if geoms.size != 1:
         raise ParameterError(f"heightfield {hfield_id} is shown by {geoms.size} geoms, expected 1")
     geom_id = int(geoms[0])

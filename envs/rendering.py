@@ -46,13 +46,19 @@ BEAM_RADIUS = 0.0004
 
 
 def _camera_id(model: mujoco.MjModel, camera: str | int) -> int:
-    camera_id = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_CAMERA, camera) if isinstance(camera, str) else camera
+    if isinstance(camera, str):
+        camera_id = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_CAMERA, camera)
+    else:
+        camera_id = camera
     if not 0 <= camera_id < model.ncam:
-        raise ParameterError(f"unknown camera {camera!r}; the model has {[model.camera(i).name for i in range(model.ncam)]}")
+        names = [model.camera(i).name for i in range(model.ncam)]
+        raise ParameterError(f"unknown camera {camera!r}; the model has {names}")
     return int(camera_id)
 
 
-def project(model: mujoco.MjModel, data: mujoco.MjData, camera: str | int, points, width: int, height: int) -> np.ndarray:
+def project(
+    model: mujoco.MjModel, data: mujoco.MjData, camera: str | int, points, width: int, height: int
+) -> np.ndarray:
     r"""Pixel coordinates ``(N, 2)`` (column, row) of world ``points`` in a fixed camera's image.
 
     With the camera frame :math:`(R, p)` (looking along its -z, +y up) and
@@ -65,7 +71,9 @@ def project(model: mujoco.MjModel, data: mujoco.MjData, camera: str | int, point
     local = (points - data.cam_xpos[camera_id]) @ rotation
     focal = 0.5 * height / np.tan(np.radians(model.cam_fovy[camera_id]) / 2)
     depth = -local[:, 2]
-    return np.column_stack([width / 2 + focal * local[:, 0] / depth, height / 2 - focal * local[:, 1] / depth])
+    columns = width / 2 + focal * local[:, 0] / depth
+    rows = height / 2 - focal * local[:, 1] / depth
+    return np.column_stack([columns, rows])
 
 
 class OffscreenRenderer:
@@ -102,11 +110,13 @@ class OffscreenRenderer:
         self._texture_id = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_TEXTURE, damage_texture)
         # The texture as the GL context receives it now: the undamaged look.
         self._pristine_texture = None if self._texture_id < 0 else self._texture().copy()
-        self._damage = None if self._texture_id < 0 else np.zeros(self._pristine_texture.shape[:2], dtype=bool)
+        self._damage = None
+        if self._pristine_texture is not None:
+            self._damage = np.zeros(self._pristine_texture.shape[:2], dtype=bool)
         self._renderer = mujoco.Renderer(model, self.height, self.width)
         flags = self._renderer.scene.flags
-        for flag in (mujoco.mjtRndFlag.mjRND_SHADOW, mujoco.mjtRndFlag.mjRND_REFLECTION, mujoco.mjtRndFlag.mjRND_SKYBOX):
-            flags[flag] = False
+        for flag in ("mjRND_SHADOW", "mjRND_REFLECTION", "mjRND_SKYBOX"):
+            flags[getattr(mujoco.mjtRndFlag, flag)] = False
         self._option = mujoco.MjvOption()
 
     # GL context access: mujoco.Renderer keeps its MjrContext and GL context private.
@@ -166,7 +176,9 @@ class OffscreenRenderer:
             geom.emission = 1.0
             scene.ngeom += 1
 
-    def render(self, data: mujoco.MjData, camera: str | int = "wide", *, depth: bool = False, firing: bool = False) -> np.ndarray:
+    def render(
+        self, data: mujoco.MjData, camera: str | int = "wide", *, depth: bool = False, firing: bool = False
+    ) -> np.ndarray:
         """One frame from a model camera.
 
         Args:
@@ -191,7 +203,9 @@ class OffscreenRenderer:
                 renderer.disable_depth_rendering()
         return renderer.render()
 
-    def side_by_side(self, data: mujoco.MjData, cameras=("wide", "closeup"), *, firing: bool = False) -> np.ndarray:
+    def side_by_side(
+        self, data: mujoco.MjData, cameras=("wide", "closeup"), *, firing: bool = False
+    ) -> np.ndarray:
         """RGB frames of ``cameras`` next to each other: (H, W * len(cameras), 3) uint8."""
         return np.concatenate([self.render(data, camera, firing=firing) for camera in cameras], axis=1)
 

@@ -131,7 +131,10 @@ class SceneConfig:
             if len(shape) != 2 or any(int(n) != n or n < 2 for n in shape):
                 raise ConfigError(f"{name} must be two integers >= 2, got {shape}")
         if any((n - 1) % (v - 1) for n, v in zip(self.hfield_shape, self.visual_shape)):
-            raise ConfigError(f"hfield_shape {self.hfield_shape} - 1 must be a multiple of visual_shape {self.visual_shape} - 1")
+            raise ConfigError(
+                f"hfield_shape {self.hfield_shape} - 1 must be a multiple of "
+                f"visual_shape {self.visual_shape} - 1"
+            )
         if (size <= 0).any() or (table <= 0).any():
             raise ConfigError("tissue_size and table_size must be > 0")
         if self.max_depth >= self.thickness:
@@ -218,7 +221,7 @@ def ur5_urdf_path() -> Path:
     try:
         distribution = importlib.metadata.distribution("example-robot-data")
     except importlib.metadata.PackageNotFoundError as exc:
-        raise ConfigError("the UR5 model needs the 'example-robot-data' package (pip install example-robot-data)") from exc
+        raise ConfigError("the UR5 model needs the package 'example-robot-data' (pip install it)") from exc
     for file in distribution.files or ():
         if str(file).endswith(_URDF):
             path = Path(distribution.locate_file(file))
@@ -239,11 +242,11 @@ def _ur5_spec() -> mujoco.MjSpec:
             raise ConfigError(f"UR5 mesh missing: {stl}")
         return f'filename="{stl}"'
 
-    text = re.sub(r'filename="package://[^"]*/ur5/(?:visual|collision)/(\w+)\.(?:dae|stl)"', collision_stl, text)
+    mesh_uri = r'filename="package://[^"]*/ur5/(?:visual|collision)/(\w+)\.(?:dae|stl)"'
+    text = re.sub(mesh_uri, collision_stl, text)
     # Keep tool0 (the flange frame) as a body; drop the duplicated visual geoms.
-    text = re.sub(
-        r"(<robot[^>]*>)", r'\1<mujoco><compiler fusestatic="false" discardvisual="true"/></mujoco>', text, count=1
-    )
+    compiler = r'\1<mujoco><compiler fusestatic="false" discardvisual="true"/></mujoco>'
+    text = re.sub(r"(<robot[^>]*>)", compiler, text, count=1)
     return mujoco.MjSpec.from_string(text)
 
 
@@ -259,7 +262,8 @@ def _strip_prefix(spec: mujoco.MjSpec) -> None:
 
 
 def _asset_spec(name: str) -> mujoco.MjSpec:
-    return mujoco.MjSpec.from_string(resources.files("lasersim.assets").joinpath(name).read_text(encoding="utf-8"))
+    text = resources.files("lasersim.assets").joinpath(name).read_text(encoding="utf-8")
+    return mujoco.MjSpec.from_string(text)
 
 
 def _look_at_quat(position: np.ndarray, target: np.ndarray) -> np.ndarray:
@@ -294,7 +298,11 @@ def _add_tissue(spec: mujoco.MjSpec, config: SceneConfig) -> None:
         nchannel=3,
     )
     spec.add_material(
-        name="tissue_textured", textures=["", "tissue_damage"], texrepeat=[1.0, 1.0], specular=0.3, shininess=0.4
+        name="tissue_textured",
+        textures=["", "tissue_damage"],
+        texrepeat=[1.0, 1.0],
+        specular=0.3,
+        shininess=0.4,
     )
     for name, (rows, cols), group, material in (
         ("tissue", config.hfield_shape, TISSUE_GROUP, "tissue"),
@@ -472,4 +480,4 @@ def scene_from_dict(values: dict) -> SceneConfig:
     unknown = sorted(set(values) - known)
     if unknown:
         raise ConfigError(f"unknown scene key(s) {unknown}; known: {sorted(known)}")
-    return SceneConfig(**{key: tuple(value) if isinstance(value, list) else value for key, value in values.items()})
+    return SceneConfig(**{key: tuple(v) if isinstance(v, list) else v for key, v in values.items()})

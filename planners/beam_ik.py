@@ -25,7 +25,8 @@ Iteration stops when both remaining errors are below tolerance,
     \le \text{angle\_tol},
 
 or when ``max_iterations`` ran out, the errors stopped improving (1 % in 20
-iterations) or a step's QP had no solution (an unreachable pose): then :attr:`IKResult.converged` is ``False`` and the remaining errors are
+iterations) or a step's QP had no solution (an unreachable pose): then
+:attr:`IKResult.converged` is ``False`` and the remaining errors are
 reported. The posture cost is weak enough that its pull on the beam pose is far below
 the tolerances (its steady-state bias scales with ``posture_cost**2``).
 """
@@ -130,10 +131,10 @@ class BeamIK:
         self.tasks = [self.position_task, self.axis_task, self.posture_task]
 
         velocity = np.broadcast_to(np.asarray(max_velocity, dtype=float), (model.nv,))
-        joint_names = [model.joint(j).name for j in range(model.njnt)]
+        names = [model.joint(j).name for j in range(model.njnt)]
         self.limits: list[mink.Limit] = [
             mink.ConfigurationLimit(model),
-            mink.VelocityLimit(model, {name: velocity[model.jnt_dofadr[j]] for j, name in enumerate(joint_names)}),
+            mink.VelocityLimit(model, {name: velocity[model.jnt_dofadr[j]] for j, name in enumerate(names)}),
         ]
         pairs = [(list(a), list(b)) for a, b in collision_pairs]
         if pairs:
@@ -186,7 +187,9 @@ class BeamIK:
             if position_error <= self.position_tol and angle_error <= self.angle_tol:
                 break
             try:
-                velocity = mink.solve_ik(configuration, self.tasks, self.dt, "daqp", damping=1e-9, limits=self.limits)
+                velocity = mink.solve_ik(
+                    configuration, self.tasks, self.dt, "daqp", damping=1e-9, limits=self.limits
+                )
             except mink.NoSolutionFound:
                 break  # infeasible step (limits): report the remaining errors
             configuration.integrate_inplace(velocity, self.dt)

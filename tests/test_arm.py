@@ -29,7 +29,11 @@ def _angle_deg(a, b):
 
 @pytest.mark.parametrize(
     ("offset", "theta"),
-    [((0.0005, 0.0, -0.0002), (0.0, 0.0, 0.0)), ((0.004, -0.003, 0.0), (0.2, -0.15, 0.0)), ((-0.01, 0.01, 0.0), (-0.3, 0.3, 0.0))],
+    [
+        ((0.0005, 0.0, -0.0002), (0.0, 0.0, 0.0)),
+        ((0.004, -0.003, 0.0), (0.2, -0.15, 0.0)),
+        ((-0.01, 0.01, 0.0), (-0.3, 0.3, 0.0)),
+    ],
 )
 def test_physics_settles_on_the_ik_target_and_delivers_the_planned_beam(fresh, offset, theta):
     center = np.asarray(fresh.config.tissue_center) + offset
@@ -49,7 +53,8 @@ def test_physics_settles_on_the_ik_target_and_delivers_the_planned_beam(fresh, o
 
 def test_physics_and_kinematic_modes_agree(fresh):
     center = np.asarray(fresh.config.tissue_center) + [0.002, 0.002, 0.0]
-    target = fresh.beam_ik().solve_or_raise(center, incident_vector(np.array([0.1, 0.1, 0.0])), fresh.home_qpos)
+    direction = incident_vector(np.array([0.1, 0.1, 0.0]))
+    target = fresh.beam_ik().solve_or_raise(center, direction, fresh.home_qpos)
     drive_to(fresh.model, fresh.data, target.q)
     physics = delivered_beam(fresh.model, fresh.data, fresh.laser_site_id, fresh.tissue_geom_id)
     set_kinematic(fresh.model, fresh.data, target.q)
@@ -62,7 +67,7 @@ def test_physics_and_kinematic_modes_agree(fresh):
 def test_on_frame_is_called_every_k_steps_and_after_the_last(fresh):
     q = fresh.home_qpos + [0.01, -0.01, 0.01, 0.0, 0.0, 0.0]
     times = []
-    result = drive_to(fresh.model, fresh.data, q, on_frame=lambda data: times.append(data.time), frame_every=10)
+    result = drive_to(fresh.model, fresh.data, q, on_frame=lambda d: times.append(d.time), frame_every=10)
     expected = result.steps // 10 + (1 if result.steps % 10 else 0)
     assert len(times) == expected
     assert times[-1] == pytest.approx(fresh.data.time)

@@ -32,7 +32,8 @@ def _site_pose(model, q):
 def _poses(scene):
     center = np.asarray(scene.config.tissue_center)
     half = 0.4 * np.asarray(scene.config.tissue_size)
-    for dx, dy in [(0.0, 0.0), (half[0], half[1]), (-half[0], half[1]), (half[0], -half[1]), (-half[0], -half[1])]:
+    for sx, sy in [(0, 0), (1, 1), (-1, 1), (1, -1), (-1, -1)]:
+        dx, dy = sx * half[0], sy * half[1]
         for theta in [(0.0, 0.0, 0.0), (0.3, 0.0, 0.0), (0.0, -0.3, 0.0), (-0.2, 0.25, 0.0)]:
             yield center + [dx, dy, -0.001], incident_vector(np.array(theta))
 
@@ -58,7 +59,8 @@ def test_warm_started_raster_steps_need_few_iterations(scene, ik):
     center = np.asarray(scene.config.tissue_center)
     iterations = []
     for step in range(10):
-        result = ik.solve(center + [0.0005 * step, 0.0, 0.0], incident_vector(np.array([0.01 * step, 0.0, 0.0])), q)
+        direction = incident_vector(np.array([0.01 * step, 0.0, 0.0]))
+        result = ik.solve(center + [0.0005 * step, 0.0, 0.0], direction, q)
         assert result.converged
         iterations.append(result.iterations)
         q = result.q
@@ -87,7 +89,8 @@ def test_unreachable_pose_is_reported_not_accepted(scene, ik):
     result = ik.solve(far, [0.0, 0.0, -1.0], scene.home_qpos)
     assert not result.converged
     position, axis = _site_pose(scene.model, result.q)
-    assert result.position_error_m == pytest.approx(np.linalg.norm(position - (far + [0.0, 0.0, ik.standoff])))
+    expected = np.linalg.norm(position - (far + [0.0, 0.0, ik.standoff]))
+    assert result.position_error_m == pytest.approx(expected)
     assert result.position_error_m > 0.5
     assert result.iterations < ik.max_iterations  # the stall test ends it early
     with pytest.raises(UnreachablePoseError, match="out of reach") as info:

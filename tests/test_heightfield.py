@@ -46,9 +46,10 @@ def test_row_is_y_and_column_is_x(fresh):
     heights = fresh.pristine_heights.copy()
     heights[row, col] -= 0.002
     write_heights(fresh.model, fresh.hfield_id, heights)
-    assert _ray_down(fresh, fresh.grid_x[col], fresh.grid_y[row]) == pytest.approx(heights[row, col], abs=1e-8)
+    x, y = fresh.grid_x, fresh.grid_y
+    assert _ray_down(fresh, x[col], y[row]) == pytest.approx(heights[row, col], abs=1e-8)
     # the transposed node is untouched
-    assert _ray_down(fresh, fresh.grid_x[row], fresh.grid_y[col]) == pytest.approx(fresh.pristine_heights[0, 0], abs=1e-8)
+    assert _ray_down(fresh, x[row], y[col]) == pytest.approx(fresh.pristine_heights[0, 0], abs=1e-8)
 
 
 def test_visual_twin_is_the_subsampled_field(fresh):

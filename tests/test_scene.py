@@ -48,7 +48,8 @@ def test_model_holds_the_ur5_tool_tissue_and_cameras(scene):
 def test_heightfield_grid_geometry(scene):
     config = scene.config
     nrow, ncol = config.hfield_shape
-    assert (scene.model.hfield_nrow[scene.hfield_id], scene.model.hfield_ncol[scene.hfield_id]) == (nrow, ncol)
+    model, hfield = scene.model, scene.hfield_id
+    assert (model.hfield_nrow[hfield], model.hfield_ncol[hfield]) == (nrow, ncol)
     assert scene.grid_x.shape == (ncol,) and scene.grid_y.shape == (nrow,)
     np.testing.assert_allclose(np.diff(scene.grid_x), config.spacing[0], rtol=1e-9)
     np.testing.assert_allclose(np.diff(scene.grid_y), config.spacing[1], rtol=1e-9)
