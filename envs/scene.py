@@ -111,7 +111,7 @@ class SceneConfig:
     tissue_center: tuple[float, float, float] = (0.45, 0.10, 0.80)
     tissue_size: tuple[float, float] = (0.03, 0.03)
     hfield_shape: tuple[int, int] = (301, 301)
-    visual_shape: tuple[int, int] = (101, 101)
+    visual_shape: tuple[int, int] = (76, 76)
     thickness: float = 0.02
     max_depth: float = 0.008
     standoff: float = 0.05
