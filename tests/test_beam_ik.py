@@ -1,5 +1,6 @@
 """Tests of lasersim.planners.beam_ik: mink IK for a laser beam pose."""
 
+import mink
 import mujoco
 import numpy as np
 import pytest
@@ -133,3 +134,27 @@ def test_bad_input(scene, ik):
         BeamIK(scene.model, site="scalpel")
     with pytest.raises(ParameterError):
         BeamIK(scene.model, standoff=0.0)
+
+
+def test_beam_axis_jacobian_matches_finite_differences(scene, ik):
+    """The roll-free axis task's analytic Jacobian on the UR5 agrees with central differences."""
+    configuration = mink.Configuration(scene.model)
+    task = ik.axis_task
+    task.set_target(incident_vector(np.array([0.2, -0.1, 0.0])))
+    q = scene.home_qpos + np.array([0.05, -0.03, 0.04, 0.02, -0.05, 0.3])
+    configuration.update(q)
+    jacobian = task.compute_jacobian(configuration)
+    step = 1e-6
+    numeric = np.empty_like(jacobian)
+    for j in range(scene.model.nv):
+        offset = np.zeros(scene.model.nv)
+        offset[j] = step
+        configuration.update(q + offset)
+        plus = task.compute_error(configuration)
+        configuration.update(q - offset)
+        minus = task.compute_error(configuration)
+        numeric[:, j] = (plus - minus) / (2 * step)
+    np.testing.assert_allclose(jacobian, numeric, atol=1e-8)
+    # rank two: rolling about the beam (here the last joint, on the flange axis) changes nothing
+    assert np.linalg.matrix_rank(jacobian, tol=1e-9) == 2
+    np.testing.assert_allclose(jacobian[:, 5], 0.0, atol=1e-12)
