@@ -60,8 +60,9 @@ POLICIES = ("perpendicular", "planner")
 
 _BOUNDARY_KEYS = {
     "gaussian_bowl": {"kind", "depth", "width", "center"},
-    "tilted_plane": {"kind", "slope", "azimuth", "offset"},
+    "tilted_plane": {"kind", "slope", "azimuth", "offset", "floor"},
 }
+_OPTIONAL_BOUNDARY_KEYS = {"floor"}
 _FOOTPRINT_SIGMAS = 4.0  # a pulse's cut reaches about 4 sigma from its centre
 
 
@@ -78,10 +79,12 @@ class EpisodeConfig:
             as controllable through the laser settings.
         boundary: ``{"kind": "gaussian_bowl", "depth", "width", "center": [dx, dy]}``: the bowl
             :math:`z = z_s - D e^{-r^2/2w^2}` of :class:`lasersim.boundaries.GaussianBowl`; or
-            ``{"kind": "tilted_plane", "slope", "azimuth", "offset"}``: a plane through the surface
-            line at ``offset`` from the centre along the azimuth direction
+            ``{"kind": "tilted_plane", "slope", "azimuth", "offset", "floor" (optional)}``: a plane
+            through the surface line at ``offset`` from the centre along the azimuth direction
             :math:`a = (\cos\psi, \sin\psi)`, descending at ``slope`` (rad) into the tissue along
-            :math:`a` (target above it: :math:`\phi = \sin(\alpha)\,(a\cdot p - o) + \cos(\alpha)\,(z - z_s)`).
+            :math:`a`, target above it: :math:`\phi_p = \sin(\alpha)\,(a\cdot p - o) + \cos(\alpha)\,(z - z_s)`;
+            with ``floor`` F > 0 the target also holds the layer :math:`z > z_s - F` everywhere,
+            :math:`\phi = \max(\phi_p, z - z_s + F)` (the union; exact in healthy tissue).
         field_spacing: Pitch of the signed-field grid, m.
         field_margin: The field grid covers the raster plus this margin on each side, m.
         raster_center: (dx, dy) of the raster's centre, m.
@@ -160,7 +163,7 @@ class EpisodeConfig:
         kind = self.boundary.get("kind") if isinstance(self.boundary, dict) else None
         if kind not in _BOUNDARY_KEYS:
             raise ConfigError(f"boundary kind must be one of {sorted(_BOUNDARY_KEYS)}, got {kind!r}")
-        missing = _BOUNDARY_KEYS[kind] - set(self.boundary)
+        missing = _BOUNDARY_KEYS[kind] - set(self.boundary) - _OPTIONAL_BOUNDARY_KEYS
         unknown = set(self.boundary) - _BOUNDARY_KEYS[kind]
         if missing or unknown:
             raise ConfigError(
@@ -266,15 +269,17 @@ class PulseRecord:
 
 
 def _plane_field(boundary: dict, top: np.ndarray):
-    """phi of the tilted-plane boundary, a linear function of the world point."""
+    """phi of the tilted-plane boundary (with its optional floor), a function of world points."""
     slope, azimuth, offset = (float(boundary[k]) for k in ("slope", "azimuth", "offset"))
-    if not 0.0 < slope < np.pi / 2:
-        raise ConfigError(f"tilted_plane slope must be in (0, pi/2) rad, got {slope}")
+    floor = float(boundary.get("floor", 0.0))
+    if not 0.0 < slope < np.pi / 2 or floor < 0.0:
+        raise ConfigError(f"tilted_plane needs a slope in (0, pi/2) rad and a floor >= 0 m, got {slope}, {floor}")
     normal = np.array([np.sin(slope) * np.cos(azimuth), np.sin(slope) * np.sin(azimuth), np.cos(slope)])
     anchor = top + offset * np.array([np.cos(azimuth), np.sin(azimuth), 0.0])
 
     def phi(points: np.ndarray) -> np.ndarray:
-        return (points - anchor) @ normal
+        plane = (points - anchor) @ normal
+        return plane if floor == 0.0 else np.maximum(plane, points[:, 2] - (top[2] - floor))
 
     return phi
 
@@ -445,7 +450,7 @@ class LaserSurgery:
         if policy == "perpendicular":
             theta = np.zeros(3)
         else:
-            from lasersim.planners import plan
+            from lasersim.planners.plan import plan
 
             result = plan(self._objective(), np.zeros(3), self.theta_lower, self.theta_upper, **self.config.planner)
             theta = np.asarray(result.theta, dtype=np.float64)
