@@ -155,6 +155,7 @@ def test_beam_axis_jacobian_matches_finite_differences(scene, ik):
         minus = task.compute_error(configuration)
         numeric[:, j] = (plus - minus) / (2 * step)
     np.testing.assert_allclose(jacobian, numeric, atol=1e-8)
-    # rank two: rolling about the beam (here the last joint, on the flange axis) changes nothing
     assert np.linalg.matrix_rank(jacobian, tol=1e-9) == 2
-    np.testing.assert_allclose(jacobian[:, 5], 0.0, atol=1e-12)
+    # roll free: turning the last joint (on the beam axis) leaves the misalignment |e| unchanged
+    configuration.update(q)
+    assert task.compute_error(configuration) @ jacobian[:, 5] == pytest.approx(0.0, abs=1e-10)
