@@ -1,0 +1,46 @@
+"""``lasersim bench episode``: pulses per second of the default episode, frames per second of the renderer.
+
+The default episode (:meth:`lasersim.envs.surgery.EpisodeConfig.default`) is fired
+headless, without video, with the physics arm, once per policy and repeat; the figure
+is the best of the repeats (:func:`lasersim.benchmarking.best_of`), with the mean
+per-pulse time of each stage of that policy's pulses: planning (``plan``), beam IK
+(``ik``), driving the arm and letting it settle (``settle``), and the ray cast, carving
+and heightfield write-back (``ablate``). The renderer figure is
+:func:`lasersim.envs.rendering.measure_fps`: RGB frames of the close-up camera at
+640 x 480. Aims on the 2-core CPU machine: >= 30 pulses/s, >= 60 frames/s.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from lasersim.benchmarking import best_of, print_report
+from lasersim.envs.episode import run_episode
+from lasersim.envs.rendering import measure_fps
+from lasersim.envs.surgery import POLICIES, LaserSurgery
+
+REPEATS = 3
+
+
+def episode_figures(surgery: LaserSurgery, policy: str, repeats: int = REPEATS) -> dict[str, float]:
+    """Pulses per second (best of ``repeats``) and mean per-pulse stage times (ms) of one policy."""
+    runs = []
+    seconds = best_of(lambda: runs.append(run_episode(surgery, policy)), repeats=repeats, warmup=0)
+    records = runs[-1].records
+    figures = {f"{policy}_pulses_per_s": len(records) / seconds}
+    for stage in ("plan", "ik", "settle", "ablate"):
+        figures[f"{policy}_{stage}_ms_mean"] = float(np.mean([r.timings[f"{stage}_s"] for r in records]) * 1e3)
+    figures[f"{policy}_settle_steps_mean"] = float(np.mean([r.settle_steps for r in records]))
+    return figures
+
+
+def run(args) -> int:
+    """The ``lasersim bench episode`` command; prints the figures (``--json``: one JSON object)."""
+    surgery = LaserSurgery()
+    figures: dict[str, float | int] = {"n_pulses": surgery.n_pulses}
+    for policy in reversed(POLICIES):  # the planner first: the headline figure
+        figures.update(episode_figures(surgery, policy))
+    surgery.reset()
+    figures["render_640x480_fps"] = measure_fps(surgery.model, surgery.data, width=640, height=480)
+    print_report("episode", figures, as_json=getattr(args, "json", False))
+    return 0
