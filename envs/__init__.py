@@ -10,6 +10,9 @@ from lasersim.envs.firing import BeamMissError, delivered_beam
 from lasersim.envs.heightfield import read_heights, upload_heightfield, write_heights
 from lasersim.envs.rendering import OffscreenRenderer, measure_fps, project
 from lasersim.envs.scene import Scene, SceneConfig, build_scene
+from lasersim.envs.surgery import EpisodeConfig, LaserSurgery, PulseRecord
+from lasersim.envs.episode import EpisodeResult, episode_metrics, run_episode
+from lasersim.envs.video import VideoWriter
 from lasersim.envs.ablation_task import AblationTask
 from lasersim.envs.dm_env_task import LaserAblationEnvironment, LaserAblationTask, SurgeryPhysics, make_dm_env
 from lasersim.envs.gym_env import ENV_ID, LaserAblationEnv
@@ -28,6 +31,13 @@ if ENV_ID not in _gymnasium.registry:
     _gymnasium.register(ENV_ID, entry_point="lasersim.envs.gym_env:LaserAblationEnv", max_episode_steps=1000)
 
 __all__ = [
+    "EpisodeConfig",
+    "EpisodeResult",
+    "LaserSurgery",
+    "PulseRecord",
+    "VideoWriter",
+    "episode_metrics",
+    "run_episode",
     "ENV_ID",
     "AblationTask",
     "LaserAblationEnv",

@@ -23,8 +23,11 @@ from lasersim.rotation import (
     incident_vector_jacobian,
     rotation_matrix,
 )
+from lasersim.tissue import PulseVolumes, TissueState
 
 __all__ = [
+    "PulseVolumes",
+    "TissueState",
     "PERPENDICULAR",
     "BeamFit",
     "CavityCloud",
