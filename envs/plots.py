@@ -72,16 +72,30 @@ def boundary_depth(surgery, x: np.ndarray, y: np.ndarray, samples: int = 161) ->
     return depth.reshape(gx.shape)
 
 
-def _section(axes, surgery, result, row: int, label: str, color: str) -> None:
+def _section(axes, surgery, result, row: int, label: str, color: str):
+    """Draw one policy's surface and over-cut on the cross-section at grid ``row``; z in mm from the surface."""
     tissue = surgery.tissue
     x = (tissue.x - surgery.raster[:, 0].mean()) * _MM
-    top = result.pristine[row] * _MM
-    surface = result.heights[row] * _MM
-    bound = top - boundary_depth(surgery, tissue.x, tissue.y[row : row + 1])[0] * _MM
-    axes.plot(x, surface, color=color, lw=1.4, label=f"{label} surface")
-    axes.fill_between(x, surface, np.minimum(bound, top), where=surface < bound, color="crimson", alpha=0.55,
-                      label=f"{label} over-cut" if label else "over-cut", interpolate=True)
-    return x, top, bound
+    top = result.pristine[row]
+    surface = (result.heights[row] - top) * _MM
+    bound = -boundary_depth(surgery, tissue.x, tissue.y[row : row + 1])[0] * _MM
+    axes.plot(x, surface, color=color, lw=1.4, label=f"{label} surface".strip())
+    axes.fill_between(x, surface, np.minimum(bound, 0.0), where=surface < bound, color=color, alpha=0.45,
+                      hatch="///", label=f"{label} over-cut".strip(), interpolate=True)
+    return x, bound
+
+
+def _finish_section(axes, surgery, x, bound, row: int) -> None:
+    axes.axhline(0.0, color="0.5", lw=1, ls="--", label="pristine surface")
+    axes.plot(x, bound, color="k", lw=1.2, label="boundary (phi = 0)")
+    _, cols = _window(surgery)
+    axes.set_xlim(x[cols][0], x[cols][-1])
+    axes.set_ylim(-0.75 * surgery.scene.config.max_depth * _MM, 0.4)
+    axes.set_xlabel("x (mm, from the raster centre)")
+    axes.set_ylabel("z (mm, from the surface)")
+    offset = (surgery.tissue.y[row] - surgery.raster[:, 1].mean()) * _MM
+    axes.set_title(f"cross-section at y = {offset:.1f} mm: healthy tissue lies below the boundary", fontsize=9)
+    axes.legend(fontsize=7, loc="lower right", ncol=2)
 
 
 def _depth_map(axes, surgery, result, title: str):
@@ -100,7 +114,12 @@ def _depth_map(axes, surgery, result, title: str):
     damaged = result.damage[rows, cols] > _DAMAGE_M
     if damaged.any():
         axes.contourf(damaged.astype(float), levels=[0.5, 1.5], colors=["crimson"], alpha=0.6, extent=extent)
-    axes.plot((surgery.raster[:, 0] - cx) * _MM, (surgery.raster[:, 1] - cy) * _MM, ".", color="k", ms=2)
+    centers = np.array([r.planned_center[:2] for r in result.records])
+    tilts = np.array([r.planned_direction[:2] for r in result.records])
+    axes.plot((centers[:, 0] - cx) * _MM, (centers[:, 1] - cy) * _MM, ".", color="k", ms=2)
+    if np.abs(tilts).max() > 1e-6:  # beam tilts: arrows along v_xy, 1 mm per unit sin(tilt)
+        axes.quiver((centers[:, 0] - cx) * _MM, (centers[:, 1] - cy) * _MM, tilts[:, 0], tilts[:, 1],
+                    angles="xy", scale_units="xy", scale=1.0, color="white", width=0.004)
     axes.set_title(title, fontsize=9)
     axes.set_xlabel("x (mm)")
     axes.set_ylabel("y (mm)")
@@ -112,22 +131,13 @@ def _middle_row(surgery) -> int:
 
 
 def plot_cavity(path: Path, surgery, result) -> None:
-    """Depth map (boundary depth contours in white, over-cut in red) and the middle cross-section."""
+    """Depth map (boundary depth contours in white, over-cut in red, beam tilts as arrows) and the middle section."""
     plt = _pyplot()
-    figure, (left, right) = plt.subplots(1, 2, figsize=(11, 4.2))
-    _depth_map(left, surgery, result, f"{result.policy}: cut depth, boundary depth (white, mm), over-cut (red)")
+    figure, (left, right) = plt.subplots(1, 2, figsize=(12, 4.4), layout="constrained")
+    _depth_map(left, surgery, result, f"{result.policy}: cut depth; boundary depth (white, mm); over-cut (red)")
     row = _middle_row(surgery)
-    x, top, bound = _section(right, surgery, result, row, "", "tab:blue")
-    right.plot(x, top, color="0.5", lw=1, ls="--", label="pristine surface")
-    right.plot(x, bound, color="k", lw=1.2, label="boundary (phi = 0)")
-    rows, cols = _window(surgery)
-    right.set_xlim(x[cols][0], x[cols][-1])
-    right.set_ylim(top.max() - surgery.scene.config.max_depth * _MM * 0.75, top.max() + 0.3)
-    right.set_xlabel("x (mm)")
-    right.set_ylabel("z (mm)")
-    right.set_title(f"cross-section at y = {(surgery.tissue.y[row] - surgery.raster[:, 1].mean()) * _MM:.1f} mm",
-                    fontsize=9)
-    right.legend(fontsize=7, loc="lower right")
+    x, bound = _section(right, surgery, result, row, "", "crimson")
+    _finish_section(right, surgery, x, bound, row)
     _save(figure, path)
 
 
@@ -139,11 +149,12 @@ def plot_pulses(path: Path, result) -> None:
     target = np.array([r.removed_target_m3 for r in records]) * _MM3
     overcut = np.array([r.overcut_m3 for r in records]) * _MM3
     tilt = np.degrees(np.arccos(np.clip([-r.planned_direction[2] for r in records], -1, 1)))
-    figure, axes = plt.subplots(figsize=(9, 3.6))
+    figure, axes = plt.subplots(figsize=(9, 3.6), layout="constrained")
     axes.bar(index, target, color="tab:green", label="removed target")
     axes.bar(index, overcut, bottom=target, color="crimson", label="over-cut")
     axes.set_xlabel("pulse")
     axes.set_ylabel("volume (mm$^3$)")
+    axes.set_ylim(0.0, 1.35 * max(float((target + overcut).max(initial=0.0)), 1e-9))
     twin = axes.twinx()
     twin.plot(index, tilt, "k.-", lw=0.8, ms=3, label="tilt")
     twin.set_ylabel("beam tilt from vertical (deg)")
@@ -151,47 +162,43 @@ def plot_pulses(path: Path, result) -> None:
                    fontsize=9)
     handles = axes.get_legend_handles_labels()
     more = twin.get_legend_handles_labels()
-    axes.legend(handles[0] + more[0], handles[1] + more[1], fontsize=7, loc="upper right")
+    axes.legend(handles[0] + more[0], handles[1] + more[1], fontsize=7, loc="upper right", ncol=3)
     _save(figure, path)
 
 
 def plot_comparison(path: Path, surgery, planner, perpendicular) -> None:
     """Planner versus perpendicular: both depth maps, both cross-sections, the volume totals."""
     plt = _pyplot()
-    figure = plt.figure(figsize=(13, 7.5))
-    grid = figure.add_gridspec(2, 3)
+    figure = plt.figure(figsize=(12, 8.5), layout="constrained")
+    grid = figure.add_gridspec(2, 2, width_ratios=(1.6, 1.0))
+    maps = grid[0, :].subgridspec(1, 2)
     for column, result in enumerate((perpendicular, planner)):
-        _depth_map(figure.add_subplot(grid[0, column]), surgery, result, f"{result.policy}: cut depth (mm)")
-    section = figure.add_subplot(grid[1, :2])
+        _depth_map(figure.add_subplot(maps[0, column]), surgery, result,
+                   f"{result.policy}: cut depth; over-cut (red); tilt (arrows)")
+    section = figure.add_subplot(grid[1, 0])
     row = _middle_row(surgery)
     _section(section, surgery, perpendicular, row, "perpendicular", "tab:orange")
-    x, top, bound = _section(section, surgery, planner, row, "planner", "tab:blue")
-    section.plot(x, top, color="0.5", lw=1, ls="--", label="pristine surface")
-    section.plot(x, bound, color="k", lw=1.2, label="boundary (phi = 0)")
-    rows, cols = _window(surgery)
-    section.set_xlim(x[cols][0], x[cols][-1])
-    section.set_ylim(top.max() - surgery.scene.config.max_depth * _MM * 0.75, top.max() + 0.3)
-    section.set_xlabel("x (mm)")
-    section.set_ylabel("z (mm)")
-    section.set_title(f"cross-section at y = {(surgery.tissue.y[row] - surgery.raster[:, 1].mean()) * _MM:.1f} mm",
-                      fontsize=9)
-    section.legend(fontsize=7, loc="lower right", ncol=2)
-    bars = figure.add_subplot(grid[1, 2])
+    x, bound = _section(section, surgery, planner, row, "planner", "tab:blue")
+    _finish_section(section, surgery, x, bound, row)
+    bars = figure.add_subplot(grid[1, 1])
     names = ("perpendicular", "planner")
-    totals = {
-        name: (sum(r.removed_target_m3 for r in res.records) * _MM3, sum(r.overcut_m3 for r in res.records) * _MM3)
-        for name, res in zip(names, (perpendicular, planner))
-    }
+    totals = [
+        (sum(r.removed_target_m3 for r in res.records) * _MM3, sum(r.overcut_m3 for r in res.records) * _MM3)
+        for res in (perpendicular, planner)
+    ]
     positions = np.arange(2)
-    bars.bar(positions - 0.2, [totals[n][0] for n in names], 0.4, color="tab:green", label="removed target")
+    bars.bar(positions - 0.2, [t[0] for t in totals], 0.4, color="tab:green", label="removed target")
     over = bars.twinx()
-    over.bar(positions + 0.2, [totals[n][1] for n in names], 0.4, color="crimson", label="over-cut")
+    over.bar(positions + 0.2, [t[1] for t in totals], 0.4, color="crimson", label="over-cut")
     bars.set_xticks(positions, names)
     bars.set_ylabel("removed target (mm$^3$)", color="tab:green")
-    over.set_ylabel("over-cut (mm$^3$)", color="crimson")
-    for k, name in enumerate(names):
-        over.annotate(f"{totals[name][1]:.3f}", (k + 0.2, totals[name][1]), ha="center", va="bottom", fontsize=8)
-        bars.annotate(f"{totals[name][0]:.1f}", (k - 0.2, totals[name][0]), ha="center", va="bottom", fontsize=8)
-    bars.set_title("totals over the episode", fontsize=9)
-    figure.suptitle("planner versus perpendicular pulses, same raster and seed", fontsize=11)
+    over.set_ylabel("over-cut: healthy tissue removed (mm$^3$)", color="crimson")
+    for k, (target, overcut) in enumerate(totals):
+        bars.annotate(f"{target:.1f}", (k - 0.2, target), ha="center", va="bottom", fontsize=8)
+        over.annotate(f"{overcut:.3f}", (k + 0.2, overcut), ha="center", va="bottom", fontsize=8)
+    ratio = totals[1][1] / totals[0][1] if totals[0][1] > 0 else float("nan")
+    bars.set_title(f"{len(planner.records)} pulses each; planner over-cut = {100 * ratio:.1f} % of perpendicular",
+                   fontsize=9)
+    figure.suptitle("Orientation planner versus perpendicular pulses: same raster, same pulses, same seed",
+                    fontsize=11)
     _save(figure, path)

@@ -471,7 +471,8 @@ class LaserSurgery:
             arm still goes to the IK's best configuration and fires from there.
 
         Raises:
-            ConfigError: the episode is over. BeamMissError: the beam misses the tissue.
+            ConfigError: the episode is over, or the cavity outgrew the heightfield's depth.
+            BeamMissError: the beam misses the tissue.
         """
         index = self._current_index()
         theta = as_array(theta, "theta", (3,))
@@ -498,6 +499,12 @@ class LaserSurgery:
             self.model, self.data, self.scene.laser_site_id, self.scene.tissue_geom_id
         )
         volumes = self.tissue.apply_pulse(center, direction, beam)
+        floor = self._top[2] - self.scene.config.max_depth
+        if self.tissue.heights.min() < floor:
+            raise ConfigError(
+                f"pulse {index} cut deeper than the heightfield holds ({self.scene.config.max_depth * 1e3:g} mm "
+                f"below the surface, scene max_depth): fewer passes, a wider raster pitch or a smaller amplitude"
+            )
         self._upload()
         timings["ablate_s"] = time.perf_counter() - start
         self.pulse_index += 1

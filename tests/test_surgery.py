@@ -188,3 +188,9 @@ def test_default_episode_same_seed_same_result_bit_for_bit(default_runs):
     assert np.array_equal(first.heights, again.heights)
     assert [r.overcut_m3 for r in first.records] == [r.overcut_m3 for r in again.records]
     assert [r.planned_theta.tolist() for r in first.records] == [r.planned_theta.tolist() for r in again.records]
+
+
+def test_a_cavity_deeper_than_the_heightfield_is_a_clear_error():
+    surgery = LaserSurgery(EpisodeConfig.from_dict({"raster_size": [0.0, 0.0], "raster_passes": 8}), arm="kinematic")
+    with pytest.raises(ConfigError, match="deeper than the heightfield"):
+        run_episode(surgery, "perpendicular")
