@@ -33,11 +33,15 @@ from lasersim.sdf import SignedDistanceField
 from lasersim.validation import as_array, as_points, as_positive
 
 _MM = 1e-3
-PAPER_BOWL_WIDTHS = (0.4 * _MM, 0.65 * _MM, 1.0 * _MM, 1.5 * _MM, 2.25 * _MM, 3.5 * _MM)
-"""Bowl widths w of the experiments, metres: 0.62, 1.0, 1.5, 2.3, 3.5 and 5.4 sigma_G of the paper's beam."""
-PAPER_BOWL_DEPTH = 2.5 * _MM
-"""Bowl depth D, metres: room for the 1.44 mm deep pulse plus the 0.6 mm threshold at the bottom."""
-PAPER_BOWL_CENTER = (0.3 * _MM, 0.2 * _MM)
+PAPER_BOWL_WIDTHS = (0.5 * _MM, 0.65 * _MM, 0.85 * _MM, 1.2 * _MM, 1.7 * _MM, 2.5 * _MM)
+"""Bowl widths w of the experiments, metres: 0.77, 1.0, 1.3, 1.9, 2.6 and 3.9 sigma_G of the paper's beam.
+
+The narrow ones cannot hold the cavity at any angle (the paper's "contour smaller than the
+sample surface", cost stays above zero), the middle ones need a tilted pulse, the wide ones
+are safe from most angles."""
+PAPER_BOWL_DEPTH = 2.0 * _MM
+"""Bowl depth D, metres: about the 1.44 mm deep pulse plus the 0.6 mm threshold."""
+PAPER_BOWL_CENTER = (0.5 * _MM, 0.3 * _MM)
 """Bowl centre (x, y) relative to the ablation centre, metres: off-axis, so the best pulse is tilted."""
 
 _SAMPLES = 24  # samples of the bracket and of the curved part before Newton refinement

@@ -1,0 +1,135 @@
+r"""Test 3 (paper section III.D): one incidence angle for the whole surface, every planner.
+
+For every boundary (6) and initial angle (9), every planner of
+:data:`~lasersim.planners.plan.METHODS` minimises the summed cost of all 49
+point robots from the same initial angle (54 cases). A case's cost is reported
+as the mean cost per point robot, in mm. A plan is within 5 % of the grid
+optimum when its cost is at most 1.05 times the grid search's plus 1e-4 mm
+(the slack keeps floating-point dust from failing a zero optimum).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from matplotlib.figure import Figure
+
+from lasersim.objective import ContourObjective
+from lasersim.planners.plan import METHODS, plan
+from lasersim.planners.protocol import GRID_SIZE, MM, Protocol
+
+PAPER = "proj_gd_selection"
+OURS = "multistart"
+SLACK = 1e-4 * MM
+
+
+def run_test3(protocol: Protocol) -> tuple[dict, dict, dict[str, Figure]]:
+    """Run Test 3; return the JSON summary, the full results and the figures."""
+    cases = []
+    for b, field in enumerate(protocol.fields):
+        objective = ContourObjective(protocol.beam, field, protocol.points, protocol.center, protocol.eps)
+        for a, theta0 in enumerate(protocol.initial_angles[b]):
+            results = {name: plan(objective, theta0, protocol.lower, protocol.upper, method=name) for name in METHODS}
+            cases.append({"boundary": b, "angle": a, "objective": objective, "results": results})
+    n = len(protocol.points)
+    per = {name: [case["results"][name] for case in cases] for name in METHODS}
+    initial = np.array([case["results"][PAPER].initial_cost for case in cases]) / n
+    grid = np.array([result.cost for result in per["grid"]]) / n
+    final = {name: np.array([result.cost for result in results]) / n for name, results in per.items()}
+    reduced = {name: (cost < initial) | ((initial == 0.0) & (cost == 0.0)) for name, cost in final.items()}
+    within = {name: cost <= 1.05 * grid + SLACK for name, cost in final.items()}
+    summary = {
+        "test": "test3",
+        "n_cases": len(cases),
+        "initial_cost_mm_mean": float(initial.mean() / MM),
+        "fraction_cost_reduced_or_zero": {name: float(flag.mean()) for name, flag in reduced.items()},
+        "fraction_within_5pct_of_grid_optimum": {name: float(flag.mean()) for name, flag in within.items()},
+        "final_cost_mm_mean": {name: float(cost.mean() / MM) for name, cost in final.items()},
+        "gap_to_grid_mm_mean": {name: float((cost - grid).mean() / MM) for name, cost in final.items()},
+        "iterations_median": {name: float(np.median([r.iterations for r in rs])) for name, rs in per.items()},
+        "wall_ms_median": {name: float(np.median([r.wall_time for r in rs]) * 1e3) for name, rs in per.items()},
+    }
+    results = {
+        **summary,
+        "cases": [
+            {
+                "boundary": case["boundary"],
+                "bowl_width_mm": protocol.bowls[case["boundary"]].width / MM,
+                "initial_angle_deg": np.degrees(protocol.initial_angles[case["boundary"], case["angle"]]).tolist(),
+                "initial_cost_mm": case["results"][PAPER].initial_cost / n / MM,
+                "planners": {
+                    name: {
+                        "final_cost_mm": result.cost / n / MM,
+                        "theta_deg": np.degrees(result.theta).tolist(),
+                        "iterations": result.iterations,
+                        "evaluations": result.evaluations,
+                        "wall_ms": result.wall_time * 1e3,
+                        "selected_per_iteration": list(result.selected),
+                        "cost_history_mm": [c / n / MM for c in result.cost_history],
+                    }
+                    for name, result in case["results"].items()
+                },
+            }
+            for case in cases
+        ],
+    }
+    figures = {
+        "cost_distribution": _distribution(cases),
+        "cost_trend": _trend(cases, n),
+        "cavities_before_after": _cavities(cases, protocol),
+    }
+    return summary, results, figures
+
+
+def _distribution(cases: list[dict]) -> Figure:
+    figure = Figure(figsize=(7, 4), layout="constrained")
+    axes = figure.add_subplot()
+    first = cases[0]["objective"]
+    initial = np.concatenate([c["objective"].point_costs(c["results"][PAPER].theta_history[0]) for c in cases])
+    bins = np.linspace(0.0, initial.max() / MM + 1e-9, 40)
+    axes.hist(initial / MM, bins=bins, color="tab:gray", alpha=0.5, label="initial")
+    for name, colour in ((PAPER, "tab:blue"), (OURS, "tab:green")):
+        costs = np.concatenate([c["objective"].point_costs(c["results"][name].theta) for c in cases])
+        axes.hist(costs / MM, bins=bins, histtype="step", lw=1.8, color=colour, label=f"after {name}")
+    axes.set(xlabel="obstacle cost per point robot (mm)", ylabel="point robots",
+             title=f"Test 3: cost distribution, {len(cases)} cases x {first.n_points} point robots")
+    axes.legend()
+    return figure
+
+
+def _trend(cases: list[dict], n: int) -> Figure:
+    figure = Figure(figsize=(11, 4), layout="constrained")
+    colours = [f"C{k}" for k in range(10)]
+    for panel, name in enumerate((PAPER, "proj_gd", OURS)):
+        axes = figure.add_subplot(1, 3, panel + 1)
+        for case in cases:
+            history = np.array(case["results"][name].cost_history) / n / MM
+            axes.plot(history, color=colours[case["boundary"]], lw=0.8)
+        axes.set(xlabel="iteration", ylabel="mean cost per point (mm)", title=name, yscale="symlog")
+        axes.set_yscale("symlog", linthresh=1e-3)
+    figure.suptitle("Test 3: cost trend per case (colour = boundary, narrow C0 to wide C5)")
+    return figure
+
+
+def _cavities(cases: list[dict], protocol: Protocol) -> Figure:
+    figure = Figure(figsize=(11, 9), layout="constrained")
+    chosen = [next(c for c in cases if c["boundary"] == b) for b in (1, 3)]
+    axis = np.linspace(-1.6 * MM, 1.6 * MM, 33)
+    x, y = np.meshgrid(axis, axis, indexing="ij")
+    for row, case in enumerate(chosen):
+        bowl = protocol.bowls[case["boundary"]]
+        z = bowl.height(np.column_stack((x.ravel(), y.ravel()))).reshape(x.shape)
+        result = case["results"][PAPER]
+        for column, (label, theta) in enumerate((("before", result.theta_history[0]), ("after", result.theta))):
+            objective = case["objective"]
+            ablated = objective.ablated(theta).reshape(GRID_SIZE, GRID_SIZE, 3) / MM
+            cost = objective.point_costs(theta) / MM
+            axes = figure.add_subplot(2, 2, 2 * row + column + 1, projection="3d")
+            axes.plot_wireframe(x / MM, y / MM, z / MM, color="tab:gray", lw=0.4, alpha=0.5)
+            axes.plot_surface(ablated[..., 0], ablated[..., 1], ablated[..., 2], color="tab:orange", alpha=0.5)
+            dots = axes.scatter(*ablated.reshape(-1, 3).T, c=cost, cmap="viridis_r", vmin=0.0, vmax=0.6, s=8)
+            angles = np.degrees(theta[:2])
+            axes.set(xlabel="x (mm)", ylabel="y (mm)", zlabel="z (mm)",
+                     title=f"bowl w = {bowl.width / MM:g} mm, {label}\ntheta = ({angles[0]:.0f}, {angles[1]:.0f}) deg, "
+                     f"mean cost {cost.mean():.3f} mm")
+        figure.colorbar(dots, ax=axes, shrink=0.6, label="cost (mm)")
+    return figure

@@ -1,0 +1,53 @@
+"""One entry point for every orientation planner: :func:`plan`."""
+
+from __future__ import annotations
+
+import time
+from dataclasses import replace
+
+from lasersim.errors import ParameterError
+from lasersim.objective import ContourObjective
+from lasersim.planners.baselines import grid_search, lbfgsb
+from lasersim.planners.box import DEFAULT_LOWER, DEFAULT_UPPER, check_box
+from lasersim.planners.multistart import multistart_descent
+from lasersim.planners.projected_gradient import projected_gradient_descent
+from lasersim.planners.result import PlanResult
+
+METHODS = {
+    "proj_gd_selection": projected_gradient_descent,
+    "proj_gd": lambda *args, **options: projected_gradient_descent(*args, selection=None, **options),
+    "lbfgsb": lbfgsb,
+    "grid": grid_search,
+    "multistart": multistart_descent,
+}
+"""Planner keys: the paper's Proj-GD with data selection, Proj-GD on all points, scipy L-BFGS-B,
+exhaustive grid search (ground truth), and this project's multi-start projected BB descent."""
+
+
+def plan(
+    objective: ContourObjective,
+    theta0,
+    lower=DEFAULT_LOWER,
+    upper=DEFAULT_UPPER,
+    method: str = "proj_gd_selection",
+    **options,
+) -> PlanResult:
+    """Minimise ``objective`` over the box ``lower <= theta <= upper`` (radians) from ``theta0``.
+
+    Args:
+        objective: the contour cost f(theta) and its gradient.
+        theta0: (3,) initial incidence angles inside the box, radians.
+        lower, upper: (3,) box bounds, radians (default: +-30 degrees about x and y, theta_z = 0).
+        method: a key of :data:`METHODS`.
+        **options: passed to the method (step sizes, iteration limits, grid resolution...).
+
+    Raises:
+        ParameterError: unknown method, inverted bounds, ``theta0`` outside the box.
+        NonFiniteError: NaN or infinity in ``theta0`` or the bounds.
+    """
+    if method not in METHODS:
+        raise ParameterError(f"unknown planner {method!r}; known: {', '.join(METHODS)}")
+    start, low, high = check_box(theta0, lower, upper)
+    begin = time.perf_counter()
+    result = METHODS[method](objective, start, low, high, **options)
+    return replace(result, wall_time=time.perf_counter() - begin)

@@ -1,0 +1,96 @@
+r"""The paper's simulation protocol (section III), shared by Tests 1-3.
+
+- Beam: the fitted CO2 parameters of the parameter table (:func:`~lasersim.parameters.default_beam`).
+- Collision threshold :math:`\epsilon` = 0.6 mm.
+- Obstacle boundaries: the six Gaussian bowls of :func:`~lasersim.boundaries.paper_bowls`
+  (depth 2 mm, widths 0.4 to 2.4 mm against the beam's 0.65 mm, centred 0.5 mm / 0.3 mm off
+  the ablation centre so that the best pulse is tilted), each sampled as a signed distance
+  field on a 0.075 mm grid around the worked region.
+- Point robots: a 7 x 7 grid of surface points 1/3 mm apart (2 mm square) around the
+  ablation centre at the origin, tissue surface z = 0.
+- Nine seeded random initial angles per boundary, uniform over the default box
+  (+-30 degrees about x and y, theta_z = 0).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from lasersim.beam import GaussianBeam
+from lasersim.boundaries import GaussianBowl, paper_bowls
+from lasersim.errors import ConfigError
+from lasersim.obstacle_cost import PAPER_THRESHOLD
+from lasersim.parameters import default_beam
+from lasersim.planners.box import DEFAULT_LOWER, DEFAULT_UPPER
+from lasersim.sdf import SignedDistanceField
+
+MM = 1e-3
+GRID_SIZE = 7
+GRID_HALF_WIDTH = 1.0 * MM
+INITIAL_ANGLES_PER_BOUNDARY = 9
+FIELD_SPACING = 0.075 * MM
+FIELD_LOWER = np.array([-2.2, -2.2, -2.8]) * MM
+FIELD_UPPER = np.array([2.2, 2.2, 0.4]) * MM
+
+
+@dataclass(frozen=True)
+class Protocol:
+    """Everything the experiments share; build it with :func:`paper_protocol`."""
+
+    beam: GaussianBeam
+    eps: float
+    bowls: tuple[GaussianBowl, ...]
+    fields: tuple[SignedDistanceField, ...]
+    points: np.ndarray
+    center: np.ndarray
+    initial_angles: np.ndarray  # (boundaries, angles per boundary, 3), radians
+    lower: np.ndarray
+    upper: np.ndarray
+    seed: int
+
+    def to_json(self) -> dict:
+        """The protocol's parameters for ``results.json``, in mm and degrees."""
+        return {
+            "beam_amplitude_mm": self.beam.amplitude / MM,
+            "beam_sigma_mm": self.beam.sigma / MM,
+            "eps_mm": self.eps / MM,
+            "bowl_depth_mm": [bowl.depth / MM for bowl in self.bowls],
+            "bowl_width_mm": [bowl.width / MM for bowl in self.bowls],
+            "bowl_center_xy_mm": [list(np.asarray(bowl.center_xy) / MM) for bowl in self.bowls],
+            "point_grid": f"{GRID_SIZE} x {GRID_SIZE}, {2 * GRID_HALF_WIDTH / MM:g} mm square",
+            "field_spacing_mm": FIELD_SPACING / MM,
+            "box_lower_deg": np.degrees(self.lower).tolist(),
+            "box_upper_deg": np.degrees(self.upper).tolist(),
+            "initial_angles_deg": np.degrees(self.initial_angles).tolist(),
+            "seed": self.seed,
+        }
+
+
+def surface_grid(size: int = GRID_SIZE, half_width: float = GRID_HALF_WIDTH) -> np.ndarray:
+    """Return the size x size grid of surface points (size^2, 3) on z = 0, metres."""
+    axis = np.linspace(-half_width, half_width, size)
+    return np.stack(np.meshgrid(axis, axis, [0.0], indexing="ij"), axis=-1).reshape(-1, 3)
+
+
+def paper_protocol(seed: int = 0) -> Protocol:
+    """Return the protocol with its initial angles drawn from ``numpy.random.default_rng(seed)``."""
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise ConfigError(f"seed must be a non-negative integer, got {seed!r}")
+    bowls = paper_bowls()
+    fields = tuple(bowl.field(FIELD_LOWER, FIELD_UPPER, FIELD_SPACING) for bowl in bowls)
+    rng = np.random.default_rng(int(seed))
+    angles = rng.uniform(DEFAULT_LOWER, DEFAULT_UPPER, (len(bowls), INITIAL_ANGLES_PER_BOUNDARY, 3))
+    return Protocol(
+        beam=default_beam(),
+        eps=PAPER_THRESHOLD,
+        bowls=bowls,
+        fields=fields,
+        points=surface_grid(),
+        center=np.zeros(3),
+        initial_angles=angles,
+        lower=DEFAULT_LOWER.copy(),
+        upper=DEFAULT_UPPER.copy(),
+        seed=int(seed),
+    )
