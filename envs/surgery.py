@@ -71,6 +71,9 @@ class EpisodeConfig:
     r"""An episode: tissue, target boundary, raster, laser and planner settings (SI units).
 
     Positions in the tissue are offsets (x, y) from the centre of the block's top surface.
+    The field defaults are the default episode, ``assets/default_episode.json`` (kept equal
+    by a test). :meth:`from_dict` and :meth:`from_json` replace top-level keys of the
+    default; a nested object (``boundary``, ``scene``, ``planner``) is replaced whole.
 
     Attributes:
         scene: Overrides of :class:`lasersim.envs.scene.SceneConfig` fields.
@@ -107,7 +110,8 @@ class EpisodeConfig:
     laser: str = "co2_paper"
     amplitude: float | None = None
     boundary: dict = field(
-        default_factory=lambda: {"kind": "gaussian_bowl", "depth": 3e-3, "width": 3e-3, "center": [0.0, 0.0]}
+        default_factory=lambda: {"kind": "tilted_plane", "slope": 0.5236, "azimuth": 0.0, "offset": -0.006,
+                                 "floor": 0.0005}
     )
     field_spacing: float = 2e-4
     field_margin: float = 5e-3
@@ -122,7 +126,7 @@ class EpisodeConfig:
     eps: float = 6e-4
     contour_radius: float = 2.6e-3
     contour_spacing: float = 2.5e-4
-    planner: dict = field(default_factory=dict)
+    planner: dict = field(default_factory=lambda: {"method": "proj_gd_selection"})
     settle_steps: int = 400
 
     def __post_init__(self) -> None:
@@ -215,7 +219,7 @@ class EpisodeConfig:
         text = resources.files("lasersim.assets").joinpath("default_episode.json").read_text(encoding="utf-8")
         values = json.loads(text)
         values.pop("_comment", None)
-        return cls(**{**cls().to_dict(), **values})
+        return cls(**values)
 
     def to_dict(self) -> dict[str, Any]:
         """The configuration as JSON-ready data."""
@@ -484,8 +488,7 @@ class LaserSurgery:
         self._plan_s = 0.0
 
         start = time.perf_counter()
-        q0 = self.data.qpos[self.scene.qpos_adr].copy()
-        ik = self.ik.solve(planned_center, planned_direction, self._full_q(q0))
+        ik = self.ik.solve(planned_center, planned_direction, self.data.qpos.copy())
         q = ik.q[self.scene.qpos_adr]
         timings["ik_s"] = (middle := time.perf_counter()) - start
         if self.arm == "physics":
@@ -523,11 +526,6 @@ class LaserSurgery:
             settle_steps=steps,
             timings=timings,
         )
-
-    def _full_q(self, q_arm: np.ndarray) -> np.ndarray:
-        q = self.data.qpos.copy()
-        q[self.scene.qpos_adr] = q_arm
-        return q
 
     # -- rendering -----------------------------------------------------------------------------
     def render(self, camera: str = "wide", depth: bool = False, *, firing: bool = False) -> np.ndarray:

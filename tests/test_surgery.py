@@ -119,6 +119,7 @@ def test_episode_state_and_policy_errors():
 
 def test_config_round_trip_and_bad_configs(tmp_path):
     default = EpisodeConfig.default()
+    assert EpisodeConfig() == default  # the dataclass defaults are assets/default_episode.json
     assert EpisodeConfig.from_dict(default.to_dict()) == default
     path = tmp_path / "episode.json"
     path.write_text(json.dumps({"raster_spacing": 0.0015}))
