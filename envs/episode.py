@@ -281,6 +281,9 @@ def run(args) -> int:
         raise ConfigError(f"--out {out} exists and is not a folder")
     out.parent.mkdir(parents=True, exist_ok=True)
     staging = Path(tempfile.mkdtemp(prefix=f".{out.name}.", suffix=".partial", dir=out.parent))
+    umask = os.umask(0)
+    os.umask(umask)
+    staging.chmod(0o777 & ~umask)  # mkdtemp makes it private; the published folder is an ordinary one
     try:
         surgery = LaserSurgery(config, render=FRAME_SIZE if args.video else False)
         try:
