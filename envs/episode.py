@@ -21,6 +21,10 @@ with one policy (``"planner"``: the paper's orientation planner on the current s
 * with ``--compare``: the other policy is run too (headless, same seed):
   ``comparison.json`` and ``comparison.png`` (planner versus perpendicular).
 
+``ik_failures`` counts pulses whose IK stopped short of its tight tolerance (1 um, 1e-5 rad)
+but within the delivery tolerance (:data:`DELIVERY_POSITION_TOL`, :data:`DELIVERY_ANGLE_TOL`:
+0.1 mm, 0.1 deg); a pulse beyond it is out of reach and ends the episode with an error.
+
 Everything is written into a temporary folder next to ``DIR`` and moved in only when the
 episode succeeded: on an error (unknown config key, target off the tissue, a beam pose
 out of reach: exit code 2) nothing is left in ``DIR``.
@@ -158,7 +162,6 @@ def episode_metrics(result: EpisodeResult, config: EpisodeConfig, cell_area_m2: 
     center_mm = [r.center_error_m * _MM for r in records]
     tilt_deg = [np.degrees(np.arccos(np.clip(-r.planned_direction[2], -1.0, 1.0))) for r in records]
     timings = {key: [r.timings[key] for r in records] for key in ("plan_s", "ik_s", "settle_s", "ablate_s")}
-    busy = sum(sum(values) for values in timings.values())
     return {
         "policy": result.policy,
         "seed": result.seed,
@@ -179,7 +182,7 @@ def episode_metrics(result: EpisodeResult, config: EpisodeConfig, cell_area_m2: 
         "ik_iterations_mean": float(np.mean([r.ik.iterations for r in records])) if records else 0.0,
         "settle_steps_mean": float(np.mean([r.settle_steps for r in records])) if records else 0.0,
         **{f"{key[:-2]}_ms_mean": float(np.mean(values) * 1e3) if values else 0.0 for key, values in timings.items()},
-        "pulses_per_s": len(records) / busy if busy > 0 else 0.0,
+        "pulses_per_s": len(records) / result.wall_s if result.wall_s > 0 else 0.0,
         "wall_s": result.wall_s,
         "video_frames": result.frames,
         "config": config.to_dict(),
