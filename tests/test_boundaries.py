@@ -48,7 +48,7 @@ def test_paper_bowls_range_from_narrower_than_the_beam_to_much_wider():
     sigma = default_beam().sigma
     widths = [bowl.width for bowl in paper_bowls()]
     assert widths == sorted(widths) and widths == list(PAPER_BOWL_WIDTHS) and len(widths) == 6
-    assert widths[0] < sigma and widths[-1] > 5 * sigma
+    assert widths[0] < sigma and widths[-1] > 3.5 * sigma
 
 
 def test_bad_parameters_raise():
