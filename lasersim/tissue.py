@@ -6,16 +6,19 @@ as MuJoCo's heightfield). A pulse with centre :math:`q_c` and unit direction
 :math:`v` (into the tissue, :math:`v_z < 0`) moves every surface point
 :math:`q = (p, h(p))` to :math:`Q = q + v\,d(q)`. The new surface is that image
 re-sampled onto the grid: for each node :math:`X` the source point :math:`p` whose
-image lands on it solves the fixed point
+image lands on it solves
 
 .. math::
 
-    p = X - v_{xy}\, d\big(p, h(p)\big),
+    F(p) = p + v_{xy}\, d\big(p, h(p)\big) - X = 0,
 
-found by a few iterations from :math:`p_0 = X` with bilinear interpolation of the
-current surface (a contraction while :math:`\lVert v_{xy}\rVert\,\lVert\nabla d\rVert < 1`,
-true for the fitted beam at any tilt on smooth surfaces). The new height is
-:math:`\min\big(h(X),\ h(p) + v_z\, d(p)\big)`: ablation only removes tissue.
+with :math:`h` the bilinear interpolant of the current surface. Newton's method from
+:math:`p_0 = X` with :math:`J = I + v_{xy}\, g^\top`, :math:`g = \nabla_p d`, inverted by
+Sherman-Morrison (:math:`J^{-1}F = F - v_{xy}\,(g\cdot F)/(1 + g\cdot v_{xy})`), runs per
+node until the step is below 1e-11 m (at most 8 iterations; 3-5 in practice). The new
+height is :math:`\min\big(h(X),\ h(p) + v_z\, d(p)\big)`: ablation only removes tissue.
+Where the image folds over (a grazing beam on a steep wall) the heightfield keeps one
+sheet: the one Newton's method reaches from :math:`X`.
 
 Work is restricted to the nodes whose source can lie within the cut-off radius
 :math:`s_{max} = \sigma\sqrt{2\ln(L/\delta)}` of the beam axis (depth below
