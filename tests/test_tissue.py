@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from scipy.interpolate import griddata
+from scipy.optimize import fsolve
 
 from lasersim.beam import GaussianBeam
 from lasersim.errors import ParameterError, ShapeError
@@ -57,16 +58,40 @@ def test_tilted_pulse_conserves_volume(theta):
 
 
 def test_tilted_pulse_matches_scattered_image_resampling():
+    # second formulation: move every node by the kinematic model, then interpolate the scattered image
     tissue = flat(Constant(1.0), n=121, half=0.006)
     v = incident_vector([0.45, 0.3, 0.0])
     center = np.array([0.0005, 0.0, 0.0])
     gx, gy = np.meshgrid(tissue.x, tissue.y)
     nodes = np.column_stack((gx.ravel(), gy.ravel(), np.zeros(gx.size)))
-    image = BEAM.ablate(nodes, center, v)  # the kinematic model applied point by point
+    image = BEAM.ablate(nodes, center, v)
     expected = griddata(image[:, :2], image[:, 2], nodes[:, :2], method="linear").reshape(gx.shape)
     tissue.apply_pulse(center, v, BEAM)
     inner = np.s_[10:-10, 10:-10]
     np.testing.assert_allclose(tissue.heights[inner], np.minimum(expected[inner], 0.0), atol=1e-5)
+
+
+def test_pulse_on_a_crater_wall_solves_the_image_equation_exactly():
+    # on a curved surface, each new height is h(p) + v_z d(p) where p + v_xy d(p) = X: checked node by node
+    # with scipy's root finder on the same bilinear surface
+    tissue = flat(Constant(1.0), n=121, half=0.006)
+    tissue.apply_pulse([-0.0008, 0.0, 0.0], [0.0, 0.0, -1.0], BEAM)
+    v = incident_vector([0.45, 0.3, 0.0])
+    center = np.array([0.0005, 0.0, tissue.height_at([0.0005, 0.0])])
+    (rows, cols), new = tissue.carve(center, v, BEAM)
+    rng = np.random.default_rng(1)
+    for i, j in zip(rng.integers(rows.start, rows.stop, 40), rng.integers(cols.start, cols.stop, 40)):
+        node = np.array([tissue.x[j], tissue.y[i]])
+
+        def residual(p, node=node):
+            depth = BEAM.depth([[p[0], p[1], tissue.height_at(p)]], center, v)[0]
+            return p + v[:2] * depth - node
+
+        source = fsolve(residual, node, xtol=1e-13)
+        assert np.abs(residual(source)).max() < 1e-10
+        depth = BEAM.depth([[*source, tissue.height_at(source)]], center, v)[0]
+        want = min(tissue.heights[i, j], tissue.height_at(source) + v[2] * depth)
+        assert new[i - rows.start, j - cols.start] == pytest.approx(want, abs=1e-9)
 
 
 def test_all_target_has_no_overcut_and_all_healthy_is_all_overcut():
