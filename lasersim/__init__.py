@@ -1,6 +1,7 @@
 """lasersim: a MuJoCo simulator for robotic laser surgery (core layer: numpy and scipy only)."""
 
 from lasersim.beam import GaussianBeam, axis_distance, heron_axis_distance
+from lasersim.boundaries import GaussianBowl, paper_bowls
 from lasersim.clouds import CavityCloud, read_cavity_csv, synthetic_cavity_clouds, write_cavity_csv
 from lasersim.errors import (
     ConfigError,
@@ -14,6 +15,8 @@ from lasersim.errors import (
     UnreachablePoseError,
 )
 from lasersim.fitting import BeamFit, IncidentPlaneSamples, fit_beam, incident_plane_samples
+from lasersim.objective import ContourObjective
+from lasersim.obstacle_cost import PAPER_THRESHOLD, ObstacleCost
 from lasersim.parameters import LaserParameters, default_beam, laser_parameters, laser_table
 from lasersim.rotation import (
     PERPENDICULAR,
@@ -23,9 +26,16 @@ from lasersim.rotation import (
     incident_vector_jacobian,
     rotation_matrix,
 )
+from lasersim.sdf import SignedDistanceField
 from lasersim.tissue import PulseVolumes, TissueState
 
 __all__ = [
+    "ContourObjective",
+    "GaussianBowl",
+    "ObstacleCost",
+    "PAPER_THRESHOLD",
+    "SignedDistanceField",
+    "paper_bowls",
     "PulseVolumes",
     "TissueState",
     "PERPENDICULAR",

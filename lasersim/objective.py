@@ -75,11 +75,16 @@ class ContourObjective:
         """Return f(theta), metres."""
         return float(self.point_costs(theta).sum())
 
-    def evaluate(self, theta) -> tuple[np.ndarray, Callable[[np.ndarray], np.ndarray]]:
-        r"""Return the per-point costs (N,) and ``gradient(weights (N,)) -> (3,)`` of :math:`\sum_i w_i C_i`."""
+    def _evaluate(self, theta) -> tuple[np.ndarray, np.ndarray, np.ndarray, Callable[[np.ndarray], np.ndarray]]:
+        """Return C_i, C'(phi_i), grad phi(Q_i) and the beam's pull-back at ``theta``."""
         ablated, pullback = self.beam.ablate_vjp(self.points, self.center, theta, self.v0)
         phi, grad_phi = self.field.value_and_gradient(ablated)
         costs, slope = self.cost._unchecked(phi)
+        return costs, slope, grad_phi, pullback
+
+    def evaluate(self, theta) -> tuple[np.ndarray, Callable[[np.ndarray], np.ndarray]]:
+        r"""Return the per-point costs (N,) and ``gradient(weights (N,)) -> (3,)`` of :math:`\sum_i w_i C_i`."""
+        costs, slope, grad_phi, pullback = self._evaluate(theta)
 
         def gradient(weights) -> np.ndarray:
             scale = as_array(weights, "weights", (len(costs),)) * slope
@@ -89,8 +94,9 @@ class ContourObjective:
 
     def value_and_grad(self, theta) -> tuple[float, np.ndarray]:
         """Return f(theta) (metres) and its gradient (3,), metres per radian."""
-        costs, gradient = self.evaluate(theta)
-        return float(costs.sum()), gradient(np.ones(len(costs)))
+        costs, slope, grad_phi, pullback = self._evaluate(theta)
+        grad_phi *= slope[:, None]  # the cotangents w_i = C'(phi_i) grad phi_i, in place
+        return float(costs.sum()), pullback(grad_phi)
 
     def values(self, thetas) -> np.ndarray:
         """Return f at each row of ``thetas`` (M, 3), (M,): one field lookup for all M x N points."""
