@@ -181,6 +181,7 @@ def episode_metrics(result: EpisodeResult, config: EpisodeConfig, cell_area_m2: 
         "ik_failures": sum(not r.ik.converged for r in records),
         "ik_iterations_mean": float(np.mean([r.ik.iterations for r in records])) if records else 0.0,
         "settle_steps_mean": float(np.mean([r.settle_steps for r in records])) if records else 0.0,
+        "unsettled_moves": sum(not r.settled for r in records),
         **{f"{key[:-2]}_ms_mean": float(np.mean(values) * 1e3) if values else 0.0 for key, values in timings.items()},
         "pulses_per_s": len(records) / result.wall_s if result.wall_s > 0 else 0.0,
         "wall_s": result.wall_s,

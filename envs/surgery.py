@@ -243,7 +243,9 @@ class PulseRecord:
 
     ``timings`` holds ``plan_s`` (the last :meth:`LaserSurgery.plan` call, 0 without one),
     ``ik_s``, ``settle_s`` (physics drive, or the kinematic set) and ``ablate_s`` (ray cast,
-    carving, heightfield write-back and upload), seconds.
+    carving, heightfield write-back and upload), seconds. ``settle_steps`` physics steps were
+    taken and ``settled`` tells whether the arm met :func:`~lasersim.envs.arm.drive_to`'s
+    settle criterion within ``EpisodeConfig.settle_steps`` (always True for the kinematic arm).
     """
 
     index: int
@@ -258,6 +260,7 @@ class PulseRecord:
     overcut_m3: float
     contour_cost_m: float
     settle_steps: int
+    settled: bool
     timings: dict[str, float]
 
     @property
@@ -492,10 +495,11 @@ class LaserSurgery:
         q = ik.q[self.scene.qpos_adr]
         timings["ik_s"] = (middle := time.perf_counter()) - start
         if self.arm == "physics":
-            steps = drive_to(self.model, self.data, q, max_steps=self.config.settle_steps, on_frame=on_frame).steps
+            move = drive_to(self.model, self.data, q, max_steps=self.config.settle_steps, on_frame=on_frame)
+            steps, settled = move.steps, move.settled
         else:
             set_kinematic(self.model, self.data, q)
-            steps = 0
+            steps, settled = 0, True
         timings["settle_s"] = (start := time.perf_counter()) - middle
 
         center, direction = delivered_beam(
@@ -524,6 +528,7 @@ class LaserSurgery:
             overcut_m3=volumes.overcut,
             contour_cost_m=contour_cost,
             settle_steps=steps,
+            settled=settled,
             timings=timings,
         )
 
