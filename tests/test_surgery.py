@@ -179,7 +179,7 @@ def test_default_episode_delivers_the_planned_beams(default_runs):
     for result in (runs["planner"], runs["perpendicular"]):
         assert np.median([np.degrees(r.beam_angle_error_rad) for r in result.records]) <= 0.1
         assert np.median([r.center_error_m for r in result.records]) <= 1e-4
-        assert all(r.ik.converged for r in result.records)
+        assert all(r.ik.converged and r.settled for r in result.records)
     assert max(np.degrees(np.arccos(-r.planned_direction[2])) for r in runs["planner"].records) > 5.0
 
 
