@@ -7,7 +7,7 @@ crawl. This planner
 
 1. evaluates f on a coarse grid over the box (``seeds`` nodes per free axis,
    corners included) and at ``theta0``, in one batched field lookup;
-2. from the ``starts`` best of those runs projected gradient descent with a
+2. from the ``starts`` best of those (default: the best one) runs projected gradient descent with a
    Barzilai-Borwein step :math:`\alpha = s^\top s / s^\top y` and Armijo backtracking
    along the projection arc, :math:`f(P(\theta - \alpha g)) \le f(\theta) + c\, g^\top (P(\theta - \alpha g) - \theta)`,
    which makes every accepted step a descent step;
@@ -64,7 +64,7 @@ def multistart_descent(
     upper: np.ndarray,
     *,
     seeds: int = 5,
-    starts: int = 2,
+    starts: int = 1,
     max_iterations: int = 25,
     tolerance: float = 1e-6,
     first_step: float = 0.05,
