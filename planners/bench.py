@@ -40,7 +40,9 @@ MASK_SIZE = 256
 GRID_CASES = 9
 
 
-def reference_value_and_grad(objective: ContourObjective, gradients: list[np.ndarray], theta) -> tuple[float, np.ndarray]:
+def reference_value_and_grad(
+    objective: ContourObjective, gradients: list[np.ndarray], theta
+) -> tuple[float, np.ndarray]:
     """f and its gradient with four ``map_coordinates`` lookups and explicit per-point Jacobians."""
     field = objective.field
     ablated = objective.beam.ablate(objective.points, objective.center, incident_vector(theta, objective.v0))

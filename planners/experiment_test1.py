@@ -78,7 +78,8 @@ def run_test1(protocol: Protocol) -> tuple[dict, dict, dict[str, Figure]]:
         "reference_vectors": references.tolist(),
         "orientation_error_deg_per_case_mean": errors.mean(axis=2).tolist(),
     }
-    return summary, results, {"orientation_error_histogram": _histogram(errors), "trajectories_3d": _paths(trajectories, references)}
+    figures = {"orientation_error_histogram": _histogram(errors), "trajectories_3d": _paths(trajectories, references)}
+    return summary, results, figures
 
 
 def _histogram(errors: np.ndarray) -> Figure:
@@ -87,7 +88,8 @@ def _histogram(errors: np.ndarray) -> Figure:
     axes.hist(errors.ravel(), bins=60, color="tab:blue")
     axes.axvline(np.median(errors), color="k", ls="--", label=f"median {np.median(errors):.2f} deg")
     axes.axvline(np.percentile(errors, 95), color="tab:red", ls=":", label=f"95 % {np.percentile(errors, 95):.2f} deg")
-    axes.set(xlabel="orientation error in the xy plane (deg)", ylabel="steps", title="Test 1: following reference vectors")
+    axes.set(xlabel="orientation error in the xy plane (deg)", ylabel="steps",
+             title="Test 1: following reference vectors")
     axes.legend()
     return figure
 

@@ -28,7 +28,13 @@ _BACKTRACKS = 20
 
 
 def _descend(
-    objective: ContourObjective, theta: np.ndarray, lower, upper, max_iterations: int, tolerance: float, first_step: float
+    objective: ContourObjective,
+    theta: np.ndarray,
+    lower: np.ndarray,
+    upper: np.ndarray,
+    max_iterations: int,
+    tolerance: float,
+    first_step: float,
 ) -> tuple[np.ndarray, float, list[float], list[np.ndarray], int, int]:
     """Projected BB descent with Armijo backtracking; returns theta, f, histories, iterations, evaluations."""
     value, grad = objective.value_and_grad(theta)
@@ -79,7 +85,9 @@ def multistart_descent(
         first_step: largest angle change of the first step, radians.
     """
     if seeds < 2 or starts < 1 or max_iterations < 1:
-        raise ParameterError(f"need seeds >= 2, starts >= 1, max_iterations >= 1; got {seeds}, {starts}, {max_iterations}")
+        raise ParameterError(
+            f"need seeds >= 2, starts >= 1, max_iterations >= 1; got {seeds}, {starts}, {max_iterations}"
+        )
     axes = [np.linspace(lo, hi, seeds if hi > lo else 1) for lo, hi in zip(lower, upper)]
     candidates = np.vstack((theta0, np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)))
     seed_costs = objective.values(candidates)

@@ -86,4 +86,5 @@ def projected_gradient_descent(
         if history[-1] < best_cost:
             best_cost, best_theta = history[-1], theta
     method = "proj_gd" if selection is None else "proj_gd_selection"
-    return PlanResult.of(method, objective, best_theta, best_cost, history, thetas, iterations, iterations + 1, selected)
+    evaluations = iterations + 1
+    return PlanResult.of(method, objective, best_theta, best_cost, history, thetas, iterations, evaluations, selected)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -46,11 +47,11 @@ class PlanResult:
         objective,
         theta: np.ndarray,
         cost: float,
-        history: list[float],
-        thetas: list[np.ndarray],
+        history: Sequence[float],
+        thetas: Sequence[np.ndarray],
         iterations: int,
         evaluations: int,
-        selected: list[int] = (),
+        selected: Sequence[int] = (),
     ) -> PlanResult:
         """Assemble a result (``wall_time`` 0: :func:`~lasersim.planners.plan.plan` fills it in)."""
         return cls(
