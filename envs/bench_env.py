@@ -1,12 +1,14 @@
 """``lasersim bench env``: steps per second of ``lasersim/LaserAblation-v0``.
 
 For ``arm="physics"`` and ``arm="kinematic"``: one environment, and a 2-environment
-``gymnasium.make_vec`` vector env (``async``: one worker process per env, i.e. per
-core here), stepped with the perpendicular action (theta = 0, so the figure is the
-env's own cost: IK, arm, ray cast, carving, observation; no planner). Each figure is
-the best of :data:`REPEATS` timed runs of :data:`STEPS` steps (``lasersim.benchmarking.best_of``),
-through episode ends (a reset every raster). Aims on the 2-core machine: >= 30 steps/s
-with physics, >= 300 kinematic.
+``gymnasium.make_vec`` vector env (``async``: one worker process per env, i.e. per core
+here; ``AutoresetMode.SAME_STEP`` so that every step fires a pulse), stepped with the
+perpendicular action (theta = 0: the figure is the env's own cost, i.e. IK, arm, ray
+cast, carving, contour cost and observation, without a planner). A timed run is
+:data:`EPISODES` whole episodes of the default raster per env (resets included, so every
+run holds the same mix of long first moves and short raster steps); each figure is the
+best of :data:`REPEATS` runs (``lasersim.benchmarking.best_of``) and counts the steps of
+all envs. Aims on the 2-core machine: >= 30 steps/s with physics, >= 300 kinematic.
 """
 
 from __future__ import annotations
@@ -19,8 +21,8 @@ import numpy as np
 from lasersim.benchmarking import best_of, print_report
 from lasersim.envs.gym_env import ENV_ID
 
-STEPS = {"physics": 60, "kinematic": 300}
-"""Env steps per timed run, per arm mode."""
+EPISODES = {"physics": 2, "kinematic": 4}
+"""Whole episodes per env in one timed run, per arm mode."""
 REPEATS = 3
 """Timed runs per figure (the best counts)."""
 
@@ -44,10 +46,18 @@ def steps_per_second(arm: str, num_envs: int = 1) -> float:
     """Return env steps per second (all envs counted) for ``arm`` with ``num_envs`` envs."""
     if num_envs == 1:
         env = gymnasium.make(ENV_ID, arm=arm)
+        n_pulses = env.unwrapped.surgery.n_pulses
     else:
-        env = gymnasium.make_vec(ENV_ID, num_envs=num_envs, vectorization_mode="async", arm=arm)
+        env = gymnasium.make_vec(
+            ENV_ID,
+            num_envs=num_envs,
+            vectorization_mode="async",
+            vector_kwargs={"autoreset_mode": gymnasium.vector.AutoresetMode.SAME_STEP},
+            arm=arm,
+        )
+        n_pulses = env.get_attr("n_pulses")[0]
     try:
-        n_steps = STEPS[arm] // num_envs
+        n_steps = EPISODES[arm] * n_pulses
         seconds = best_of(_stepper(env, n_steps), repeats=REPEATS, warmup=1)
     finally:
         env.close()

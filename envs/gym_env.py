@@ -206,6 +206,11 @@ class LaserAblationEnv(Env, EzPickle):
             }
         )
 
+    @property
+    def n_pulses(self) -> int:
+        """Pulses in the episode's raster (steps to termination when every pose is reachable)."""
+        return self.surgery.n_pulses
+
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
