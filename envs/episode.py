@@ -21,7 +21,9 @@ with one policy (``"planner"``: the paper's orientation planner on the current s
 * with ``--compare``: the other policy is run too (headless, same seed):
   ``comparison.json`` and ``comparison.png`` (planner versus perpendicular).
 
-``ik_failures`` counts pulses whose IK stopped short of its tight tolerance (1 um, 1e-5 rad)
+``pulses_off_center`` counts pulses delivered more than 0.1 mm from their planned centre: a
+steeply tilted beam can meet a crater ridge before the centre (what is carved is what was
+delivered). ``ik_failures`` counts pulses whose IK stopped short of its tight tolerance (1 um, 1e-5 rad)
 but within the delivery tolerance (:data:`DELIVERY_POSITION_TOL`, :data:`DELIVERY_ANGLE_TOL`:
 0.1 mm, 0.1 deg); a pulse beyond it is out of reach and ends the episode with an error.
 
@@ -170,6 +172,7 @@ def episode_metrics(result: EpisodeResult, config: EpisodeConfig, cell_area_m2: 
         "beam_angle_error_deg_max": float(max(angle_deg, default=0.0)),
         "center_error_mm_median": _median(center_mm),
         "center_error_mm_max": float(max(center_mm, default=0.0)),
+        "pulses_off_center": sum(error > DELIVERY_POSITION_TOL * _MM for error in center_mm),
         "removed_mm3": sum(r.removed_m3 for r in records) * _MM3,
         "removed_target_mm3": sum(r.removed_target_m3 for r in records) * _MM3,
         "overcut_mm3": sum(r.overcut_m3 for r in records) * _MM3,
@@ -329,7 +332,8 @@ def run(args) -> int:
 def comparison_summary(planner: dict, perpendicular: dict) -> dict:
     """Planner versus perpendicular on the same episode: volumes and their ratios."""
     keys = ("n_pulses", "removed_mm3", "removed_target_mm3", "overcut_mm3", "damaged_area_mm2",
-            "beam_angle_error_deg_median", "center_error_mm_median", "ik_failures", "tilt_deg_median")
+            "beam_angle_error_deg_median", "center_error_mm_median", "pulses_off_center", "ik_failures",
+            "tilt_deg_median")
     return {
         "planner": {key: planner[key] for key in keys},
         "perpendicular": {key: perpendicular[key] for key in keys},
