@@ -140,8 +140,12 @@ class LaserAblationEnv(Env, EzPickle):
     | `width`, `height`        | int                              | `480`, `480`  | rendered image size, pixels                                         |
     | `camera`                 | str                              | `"closeup"`   | `"wide"`, `"closeup"` (or `"side_by_side"` for `rgb_array`)         |
 
-    The environment pickles by its constructor arguments (`gymnasium.utils.EzPickle`):
-    an unpickled copy is a fresh environment that needs `reset`.
+    `render()` returns the frame of the current state (after the last pulse), RGB
+    (H, W, 3) uint8 or depth (H, W) float32 in metres; `render_fps` (10) is the playback
+    rate of one frame per pulse.
+
+    The environment pickles by its constructor arguments (`gymnasium.utils.EzPickle`): an
+    unpickled copy is a fresh environment that needs `reset`.
 
     ## Version History
     * v0: initial version.
@@ -183,6 +187,9 @@ class LaserAblationEnv(Env, EzPickle):
         )
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ConfigError(f"render_mode must be None or one of {self.metadata['render_modes']}, got {render_mode!r}")
+        cameras = ("wide", "closeup") if render_mode == "depth_array" else ("wide", "closeup", "side_by_side")
+        if camera not in cameras:
+            raise ConfigError(f"camera must be one of {cameras} for render_mode {render_mode!r}, got {camera!r}")
         self.render_mode = render_mode
         self.camera = camera
         self.surgery = LaserSurgery(

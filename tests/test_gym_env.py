@@ -16,7 +16,7 @@ from gymnasium.utils.env_checker import check_env
 
 import lasersim.envs  # noqa: F401  (registers the env)
 from lasersim.envs.gym_env import ENV_ID, LaserAblationEnv
-from lasersim.errors import NonFiniteError, ShapeError
+from lasersim.errors import ConfigError, NonFiniteError, ParameterError, ShapeError
 
 SHORT = {"raster_size": [2.4e-3, 1.2e-3]}
 """A 6-pulse raster of the default configuration: whole episodes in well under a second."""
@@ -294,6 +294,19 @@ def test_vector_envs_run_an_episode(mode):
         assert (returns > 0).all()
     finally:
         envs.close()
+
+
+def test_bad_constructor_arguments_are_config_errors():
+    for kwargs, error in (
+        ({"render_mode": "human"}, ConfigError),
+        ({"render_mode": "depth_array", "camera": "side_by_side"}, ConfigError),
+        ({"camera": "top"}, ConfigError),
+        ({"arm": "teleport"}, ConfigError),
+        ({"overcut_weight": -1.0}, ParameterError),
+        ({"config": {"raster_rows": 2}}, ConfigError),
+    ):
+        with pytest.raises(error):
+            LaserAblationEnv(**kwargs)
 
 
 def test_render_modes_give_images():
