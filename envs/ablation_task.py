@@ -221,10 +221,11 @@ class AblationTask:
         goal, direction = surgery.ik.target(surgery.next_center(), incident_vector(theta))
         site = surgery.scene.laser_site_id
         axis = self.beam_axis()
+        angle = np.arctan2(np.linalg.norm(np.cross(axis, direction)), axis @ direction)
         return {
             "contour_cost_mm": surgery.contour_cost(theta) * _MM,
             "ik_position_error_mm": float(np.linalg.norm(surgery.data.site_xpos[site] - goal)) * _MM,
-            "ik_angle_error_deg": float(np.degrees(np.arctan2(np.linalg.norm(np.cross(axis, direction)), axis @ direction))),
+            "ik_angle_error_deg": float(np.degrees(angle)),
         }
 
     def reward(self, outcome: PulseOutcome) -> float:

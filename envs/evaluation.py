@@ -105,8 +105,9 @@ def run(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps(results))
     else:
-        episodes = next(iter(results.values()))
-        print(f"lasersim evaluate: {args.episodes} episodes per policy, seeds {args.seed}..{args.seed + args.episodes - 1}, "
-              f"{episodes['n_pulses']} pulses each")
+        n_pulses = next(iter(results.values()))["n_pulses"]
+        last = args.seed + args.episodes - 1
+        print(f"lasersim evaluate: {args.episodes} episodes per policy, seeds {args.seed}..{last}, "
+              f"{n_pulses} pulses each")
         print(format_table(results))
     return 0

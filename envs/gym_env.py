@@ -80,13 +80,13 @@ class LaserAblationEnv(Env, EzPickle):
     sampled around the next ablation centre :math:`q_c` on the current surface, on an
     `n x n` lattice (`patch_size`) of horizontal offsets in `[-r, r]^2` (`patch_radius`):
 
-    | Key               | Shape     | Min  | Max | Meaning                                                                  | Unit     |
-    |-------------------|-----------|------|-----|--------------------------------------------------------------------------|----------|
-    | `height_patch_mm` | (n, n)    | -10  | 10  | surface height minus the height of q_c (row = y, column = x)             | mm       |
-    | `phi_patch_mm`    | (2, n, n) | -10  | 10  | signed field at those surface points, and one nominal depth L_G below    | mm       |
-    | `beam`            | (3,)      | -1   | 1   | the laser's current axis (world frame)                                   | unitless |
-    | `center_mm`       | (3,)      | -50  | 50  | q_c relative to the centroid of the raster                               | mm       |
-    | `progress`        | (1,)      | 0    | 1   | pulses fired / pulses in the raster                                      | unitless |
+    | Key               | Shape     | Min | Max | Meaning                                                     | Unit |
+    |-------------------|-----------|-----|-----|-------------------------------------------------------------|------|
+    | `height_patch_mm` | (n, n)    | -10 | 10  | surface height minus the height of q_c (row y, column x)    | mm   |
+    | `phi_patch_mm`    | (2, n, n) | -10 | 10  | signed field at those surface points, and L_G below them    | mm   |
+    | `beam`            | (3,)      | -1  | 1   | the laser's current axis (world frame)                      | -    |
+    | `center_mm`       | (3,)      | -50 | 50  | q_c relative to the centroid of the raster                  | mm   |
+    | `progress`        | (1,)      | 0   | 1   | pulses fired / pulses in the raster                         | -    |
 
     ## Rewards
     The reward of a pulse is ***reward*** *=* *reward_removed_target + reward_overcut*,
@@ -127,18 +127,18 @@ class LaserAblationEnv(Env, EzPickle):
     env = gym.make("lasersim/LaserAblation-v0", arm="kinematic", overcut_weight=5.0)
     ```
 
-    | Parameter                | Type                             | Default       | Description                                                         |
-    |--------------------------|----------------------------------|---------------|---------------------------------------------------------------------|
-    | `config`                 | EpisodeConfig, dict, path, None  | `None`        | episode configuration (None: `EpisodeConfig.default()`)             |
-    | `arm`                    | str                              | `"physics"`   | `"physics"` (drive and settle) or `"kinematic"` (set the IK pose)   |
-    | `overcut_weight`         | float                            | `5.0`         | weight w of the over-cut volume in the reward                       |
-    | `control_amplitude`      | bool                             | `False`       | add the amplitude component to the action                           |
-    | `amplitude_min_fraction` | float                            | `0.25`        | a_min: amplitude fraction at a = 0                                  |
-    | `patch_size`             | int                              | `9`           | lattice nodes per side of the observation patches                   |
-    | `patch_radius`           | float                            | `0.002`       | half-width of the observation patches, metres                       |
-    | `render_mode`            | str or None                      | `None`        | `"rgb_array"` or `"depth_array"` (offscreen, EGL)                   |
-    | `width`, `height`        | int                              | `480`, `480`  | rendered image size, pixels                                         |
-    | `camera`                 | str                              | `"closeup"`   | `"wide"`, `"closeup"` (or `"side_by_side"` for `rgb_array`)         |
+    | Parameter                | Type                    | Default      | Description                                  |
+    |--------------------------|-------------------------|--------------|----------------------------------------------|
+    | `config`                 | EpisodeConfig/dict/path | `None`       | episode configuration (None: the default)    |
+    | `arm`                    | str                     | `"physics"`  | `"physics"` (drive, settle), `"kinematic"`   |
+    | `overcut_weight`         | float                   | `5.0`        | weight w of the over-cut volume (reward)     |
+    | `control_amplitude`      | bool                    | `False`      | add the amplitude component to the action    |
+    | `amplitude_min_fraction` | float                   | `0.25`       | a_min: amplitude fraction at a = 0           |
+    | `patch_size`             | int                     | `9`          | lattice nodes per side of the patches        |
+    | `patch_radius`           | float                   | `0.002`      | half-width of the patches, metres            |
+    | `render_mode`            | str or None             | `None`       | `"rgb_array"`, `"depth_array"` (EGL)         |
+    | `width`, `height`        | int                     | `480`, `480` | rendered image size, pixels                  |
+    | `camera`                 | str                     | `"closeup"`  | `"wide"`, `"closeup"`, `"side_by_side"`      |
 
     `render()` returns the frame of the current state (after the last pulse), RGB
     (H, W, 3) uint8 or depth (H, W) float32 in metres; `render_fps` (10) is the playback
@@ -185,8 +185,9 @@ class LaserAblationEnv(Env, EzPickle):
             height=height,
             camera=camera,
         )
-        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise ConfigError(f"render_mode must be None or one of {self.metadata['render_modes']}, got {render_mode!r}")
+        modes = self.metadata["render_modes"]
+        if render_mode is not None and render_mode not in modes:
+            raise ConfigError(f"render_mode must be None or one of {modes}, got {render_mode!r}")
         cameras = ("wide", "closeup") if render_mode == "depth_array" else ("wide", "closeup", "side_by_side")
         if camera not in cameras:
             raise ConfigError(f"camera must be one of {cameras} for render_mode {render_mode!r}, got {camera!r}")
