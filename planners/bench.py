@@ -61,6 +61,8 @@ def _objective_figures(protocol) -> dict:
     objective = ContourObjective(protocol.beam, protocol.fields[2], points, protocol.center, protocol.eps)
     fast_s = best_of(lambda: objective.value_and_grad(THETA), repeats=5)
     field = objective.field
+    ablated = objective.ablated(THETA)
+    lookup_s = best_of(lambda: field.value_and_gradient(ablated), repeats=5)
     gradients = list(np.gradient(field.values, *field.spacing))
     reference_s = best_of(lambda: reference_value_and_grad(objective, gradients, THETA), repeats=3)
     value, grad = objective.value_and_grad(THETA)
@@ -70,6 +72,7 @@ def _objective_figures(protocol) -> dict:
         "openblas_num_threads": os.environ.get("OPENBLAS_NUM_THREADS", "default"),
         "objective_grad_ms": 1e3 * fast_s,
         "objective_grad_points_per_s": N_POINTS / fast_s,
+        "field_lookup_value_grad_points_per_s": N_POINTS / lookup_s,
         "reference_map_coordinates_ms": 1e3 * reference_s,
         "reference_points_per_s": N_POINTS / reference_s,
         "speedup": reference_s / fast_s,
