@@ -126,13 +126,14 @@ class SignedDistanceField:
     def _evaluate(self, points: np.ndarray, gradient: bool) -> tuple[np.ndarray, np.ndarray | None]:
         n = len(points)
         value = np.empty(n)
-        grad = np.empty((n, 3)) if gradient else None
+        rows = np.empty((3, n)) if gradient else None  # gradient as rows: contiguous writes, returned as (n, 3)
         for start in range(0, n, _CHUNK):
             block = slice(start, start + _CHUNK)
-            self._evaluate_block(points[block], value[block], None if grad is None else grad[block])
-        return value, grad
+            self._evaluate_block(points[block], value[block], None if rows is None else rows[:, block])
+        return value, None if rows is None else rows.T
 
     def _evaluate_block(self, points: np.ndarray, value: np.ndarray, grad: np.ndarray | None) -> None:
+        """Fill ``value`` (n,) and, unless None, ``grad`` (3, n) for one block of points (n, 3)."""
         # coordinates as rows (3, n): row-wise arithmetic is several times faster than on (n, 3)
         index = np.ascontiguousarray(points.T)
         index -= self._origin[:, None]
@@ -140,7 +141,10 @@ class SignedDistanceField:
         clamped = np.clip(index, 0.0, self._last[:, None])
         cell = np.minimum(clamped.astype(np.intp), self._shape[:, None] - 2)
         tx, ty, tz = clamped - cell
-        corner = np.take(self._flat, self._strides @ cell + self._corners[:, None])  # (8, n)
+        base = cell[0] * self._strides[0]
+        base += cell[1] * self._strides[1]
+        base += cell[2]
+        corner = np.take(self._flat, base + self._corners[:, None])  # (8, n)
         low, high = corner[0::2], corner[1::2]  # dz = 0, 1; rows (dx, dy) = 00, 01, 10, 11
         step_z = high - low
         along_z = low + tz * step_z
@@ -156,15 +160,16 @@ class SignedDistanceField:
             value[outside] -= distance
         if grad is None:
             return
-        grad[:, 0] = step_x
-        grad[:, 1] = step_y[0] + tx * (step_y[1] - step_y[0])
+        np.multiply(step_x, self._inv_spacing[0], out=grad[0])
+        np.add(step_y[0], tx * (step_y[1] - step_y[0]), out=grad[1])
+        grad[1] *= self._inv_spacing[1]
         dz_y = step_z[0::2] + ty * (step_z[1::2] - step_z[0::2])
-        grad[:, 2] = dz_y[0] + tx * (dz_y[1] - dz_y[0])
-        grad *= self._inv_spacing
+        np.add(dz_y[0], tx * (dz_y[1] - dz_y[0]), out=grad[2])
+        grad[2] *= self._inv_spacing[2]
         if outside is not None:
-            inner = grad[outside]
+            inner = grad[:, outside].T
             inner[offset != 0.0] = 0.0  # along clamped axes the clamped point does not move
-            grad[outside] = inner - offset / distance[:, None]
+            grad[:, outside] = (inner - offset / distance[:, None]).T
 
     @classmethod
     def from_mask(cls, mask, spacing, origin=(0.0, 0.0, 0.0)) -> SignedDistanceField:
