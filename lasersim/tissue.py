@@ -22,8 +22,10 @@ sheet: the one Newton's method reaches from :math:`X`.
 
 Work is restricted to the nodes whose source can lie within the cut-off radius
 :math:`s_{max} = \sigma\sqrt{2\ln(L/\delta)}` of the beam axis (depth below
-``cutoff`` = :math:`\delta` is dropped; 0.1 um by default), stretched by
-:math:`1/|v_z|` along the tilt and shifted by :math:`L\,|v_{xy}|`.
+``cutoff`` = :math:`\delta` is dropped; 0.1 um by default): the axis's footprint stretched
+by :math:`1/|v_z|` along the tilt, swept over the heights of the current surface (a
+tilted axis crosses a lower or higher surface off :math:`q_c`) and widened by the
+image shift :math:`L\,|v_{xy}|`.
 
 Volumes (m^3, with mm^3 properties). Each grid cell is a column of area
 :math:`\Delta x \Delta y` cut from the old height :math:`h_0` down to the new
@@ -252,6 +254,25 @@ class TissueState:
         return slice(lo, max(lo, hi))
 
     # -- carving -------------------------------------------------------------------------------
+    def _window(self, q_c: np.ndarray, v: np.ndarray, beam: GaussianBeam) -> tuple[slice, slice]:
+        r"""Grid rows and columns whose nodes a pulse can change (module docstring).
+
+        A surface point at height :math:`z` is within :math:`s_{max}` of the axis only inside
+        the ellipse of semi-axes :math:`s_{max}\sqrt{1 + v_i^2/v_z^2}` centred where the axis
+        crosses that height, :math:`(z - z_c)\,v_{xy}/v_z` from :math:`q_c`; the heights span
+        the current surface's range, and images land up to :math:`L\,|v_{xy}|` from their sources.
+        """
+        s_max = beam.sigma * np.sqrt(2.0 * np.log(beam.amplitude / self.cutoff))
+        rise = np.array([self._heights.min(), self._heights.max(), q_c[2]]) - q_c[2]
+        ranges = []
+        for k, (axis, step) in enumerate(((self.y, self._dy), (self.x, self._dx))):
+            i = 1 - k  # row range from y, column range from x
+            offsets = rise * v[i] / v[2]
+            reach = s_max * np.sqrt(1.0 + v[i] ** 2 / v[2] ** 2) + beam.amplitude * abs(v[i])
+            low, high = q_c[i] + offsets.min() - reach, q_c[i] + offsets.max() + reach
+            ranges.append(self._index_range(axis, step, 0.5 * (low + high), 0.5 * (high - low)))
+        return ranges[0], ranges[1]
+
     def carve(self, center, direction, beam: GaussianBeam) -> tuple[tuple[slice, slice], np.ndarray]:
         """Return the window (row slice, col slice) a pulse changes and its new heights there.
 
@@ -263,12 +284,7 @@ class TissueState:
             raise ParameterError(f"direction must point into the tissue (v_z < 0), got v = {v.tolist()}")
         if beam.amplitude <= self.cutoff:
             return (slice(0, 0), slice(0, 0)), np.empty((0, 0))
-        s_max = beam.sigma * np.sqrt(2.0 * np.log(beam.amplitude / self.cutoff))
-        shift = beam.amplitude * np.abs(v[:2])
-        half_x = s_max * np.sqrt(1.0 + v[0] ** 2 / v[2] ** 2) + shift[0]
-        half_y = s_max * np.sqrt(1.0 + v[1] ** 2 / v[2] ** 2) + shift[1]
-        rows = self._index_range(self.y, self._dy, q_c[1], half_y)
-        cols = self._index_range(self.x, self._dx, q_c[0], half_x)
+        rows, cols = self._window(q_c, v, beam)
         gx, gy = np.meshgrid(self.x[cols], self.y[rows])
         old = self._heights[rows, cols]
         nx, ny = gx.ravel(), gy.ravel()

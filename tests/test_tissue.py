@@ -87,7 +87,7 @@ def test_pulse_on_a_crater_wall_solves_the_image_equation_exactly():
             depth = BEAM.depth([[p[0], p[1], tissue.height_at(p)]], center, v)[0]
             return p + v[:2] * depth - node
 
-        source = fsolve(residual, node, xtol=1e-13)
+        source = fsolve(residual, node, xtol=1e-12)
         assert np.abs(residual(source)).max() < 1e-10
         depth = BEAM.depth([[*source, tissue.height_at(source)]], center, v)[0]
         want = min(tissue.heights[i, j], tissue.height_at(source) + v[2] * depth)
@@ -197,3 +197,19 @@ def test_a_beam_weaker_than_the_cutoff_changes_nothing():
     tissue = flat(Constant(1.0), cutoff=1e-6)
     assert tissue.apply_pulse([0.0, 0.0, 0.0], [0.0, 0.0, -1.0], GaussianBeam(5e-7, 6e-4)).removed == 0.0
     assert not tissue.heights.any()
+
+
+def test_the_work_window_holds_every_node_a_tilted_pulse_reaches_from_a_deep_crater():
+    # at the bottom of a 4 mm crater a 50 deg beam's axis crosses the pristine surface ~5 mm away
+    tissue = flat(Constant(1.0), n=241, half=0.012, cutoff=1e-6)
+    for _ in range(3):
+        tissue.apply_pulse([0.0, 0.0, tissue.height_at([0.0, 0.0])], [0.0, 0.0, -1.0], GaussianBeam(1.5e-3, 1.2e-3))
+    v = incident_vector([0.0, -np.radians(50.0), 0.0])
+    center = np.array([0.0, 0.0, tissue.height_at([0.0, 0.0])])
+    (rows, cols), _ = tissue.carve(center, v, BEAM)
+    gx, gy = np.meshgrid(tissue.x, tissue.y)
+    depth = BEAM.depth(np.column_stack((gx.ravel(), gy.ravel(), tissue.heights.ravel())), center, v)
+    outside = np.ones(gx.shape, bool)
+    outside[rows, cols] = False
+    assert depth.reshape(gx.shape)[~outside].max() > 1e-3  # the window holds the cut ...
+    assert depth.reshape(gx.shape)[outside].max() < tissue.cutoff  # ... and nothing the beam reaches is left out
