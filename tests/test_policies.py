@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import sys
+
 import numpy as np
 import pytest
 
@@ -14,6 +16,7 @@ from lasersim.envs.policies import (
     PPOPolicy,
     RandomPolicy,
     make_policy,
+    require_stable_baselines3,
 )
 from lasersim.errors import ConfigError
 
@@ -79,3 +82,12 @@ def test_planner_beats_random_and_perpendicular_over_five_seeded_episodes():
 def test_ppo_policy_needs_a_model_file(tmp_path):
     with pytest.raises(ConfigError, match="no PPO model"):
         PPOPolicy(tmp_path)
+
+
+def test_missing_extra_is_a_clear_config_error(monkeypatch, tmp_path):
+    (tmp_path / "model.zip").write_bytes(b"not a model")
+    monkeypatch.setitem(sys.modules, "stable_baselines3", None)  # what an absent package looks like to import
+    with pytest.raises(ConfigError, match=r"lasersim\[rl\]"):
+        require_stable_baselines3()
+    with pytest.raises(ConfigError, match=r"lasersim\[rl\]"):
+        make_policy(f"ppo:{tmp_path / 'model.zip'}")

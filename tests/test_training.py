@@ -13,7 +13,7 @@ pytest.importorskip("stable_baselines3", reason="PPO needs the optional extra la
 from lasersim.envs import training
 from lasersim.envs.gym_env import LaserAblationEnv
 from lasersim.envs.policies import PPOPolicy, make_policy
-from lasersim.errors import ParameterError
+from lasersim.errors import ConfigError, ParameterError
 
 SHORT = {"raster_size": [2.4e-3, 1.2e-3]}
 
@@ -60,3 +60,9 @@ def test_bad_timesteps_write_nothing(tmp_path):
     with pytest.raises(ParameterError):
         training.run(argparse.Namespace(algorithm="ppo", timesteps=0, out=str(out), seed=0))
     assert list(tmp_path.iterdir()) == []
+
+
+def test_a_corrupt_model_file_is_a_config_error(tmp_path):
+    (tmp_path / "model.zip").write_bytes(b"not a zip")
+    with pytest.raises(ConfigError, match="cannot load"):
+        PPOPolicy(tmp_path / "model.zip")
