@@ -5,7 +5,8 @@ For every boundary (6) and initial angle (9), every planner of
 point robots from the same initial angle (54 cases). A case's cost is reported
 as the mean cost per point robot, in mm. A plan is within 5 % of the grid
 optimum when its cost is at most 1.05 times the grid search's plus 1e-4 mm
-(the slack keeps floating-point dust from failing a zero optimum).
+(the slack keeps floating-point dust from failing a zero optimum). Also reported:
+the share of point robots at a low cost (<= 0.5 mm) before and after planning.
 """
 
 from __future__ import annotations
@@ -20,6 +21,7 @@ from lasersim.planners.protocol import GRID_SIZE, MM, Protocol
 PAPER = "proj_gd_selection"
 OURS = "multistart"
 SLACK = 1e-4 * MM
+LOW_COST = 0.5 * MM
 
 
 def run_test3(protocol: Protocol) -> tuple[dict, dict, dict[str, Figure]]:
@@ -37,6 +39,13 @@ def run_test3(protocol: Protocol) -> tuple[dict, dict, dict[str, Figure]]:
     final = {name: np.array([result.cost for result in results]) / n for name, results in per.items()}
     reduced = {name: (cost < initial) | ((initial == 0.0) & (cost == 0.0)) for name, cost in final.items()}
     within = {name: cost <= 1.05 * grid + SLACK for name, cost in final.items()}
+    low = {
+        name: np.mean([case["objective"].point_costs(case["results"][name].theta) <= LOW_COST for case in cases])
+        for name in METHODS
+    }
+    initial_low = np.mean(
+        [case["objective"].point_costs(case["results"][PAPER].theta_history[0]) <= LOW_COST for case in cases]
+    )
     summary = {
         "test": "test3",
         "n_cases": len(cases),
@@ -45,6 +54,8 @@ def run_test3(protocol: Protocol) -> tuple[dict, dict, dict[str, Figure]]:
         "fraction_within_5pct_of_grid_optimum": {name: float(flag.mean()) for name, flag in within.items()},
         "final_cost_mm_mean": {name: float(cost.mean() / MM) for name, cost in final.items()},
         "gap_to_grid_mm_mean": {name: float((cost - grid).mean() / MM) for name, cost in final.items()},
+        "initial_fraction_point_cost_le_0p5mm": float(initial_low),
+        "fraction_point_cost_le_0p5mm": {name: float(share) for name, share in low.items()},
         "iterations_median": {name: float(np.median([r.iterations for r in rs])) for name, rs in per.items()},
         "wall_ms_median": {name: float(np.median([r.wall_time for r in rs]) * 1e3) for name, rs in per.items()},
     }
