@@ -30,12 +30,12 @@ def test_ppo_smoke_run_saves_and_reloads(tmp_path, monkeypatch):
 
     monkeypatch.setattr(training, "train", keep_model)
     out = tmp_path / "ppo"
-    args = argparse.Namespace(algorithm="ppo", timesteps=300, out=str(out), seed=0)
+    args = argparse.Namespace(algorithm="ppo", timesteps=256, out=str(out), seed=0)
     assert training.run(args) == 0
     assert sorted(p.name for p in out.iterdir()) == ["model.zip", "summary.json"]
     assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]  # no temporary folder left
     summary = json.loads((out / "summary.json").read_text())
-    assert summary["timesteps"] >= 300 and summary["episodes_finished"] >= 1
+    assert summary["timesteps"] == 256 and summary["episodes_finished"] >= 1
     assert summary["env_kwargs"]["arm"] == "kinematic"
 
     policy = make_policy(f"ppo:{out / 'model.zip'}")
@@ -66,3 +66,14 @@ def test_a_corrupt_model_file_is_a_config_error(tmp_path):
     (tmp_path / "model.zip").write_bytes(b"not a zip")
     with pytest.raises(ConfigError, match="cannot load"):
         PPOPolicy(tmp_path / "model.zip")
+
+
+def test_training_is_deterministic_under_a_seed(monkeypatch):
+    monkeypatch.setitem(training.HYPERPARAMETERS, "n_steps", 64)  # one short rollout and update
+    weights = []
+    for _ in range(2):
+        model, summary = training.train(64, seed=3, config=SHORT)
+        weights.append({key: value.numpy().copy() for key, value in model.policy.state_dict().items()})
+        assert summary["timesteps"] == 64
+    for key in weights[0]:
+        np.testing.assert_array_equal(weights[0][key], weights[1][key])
