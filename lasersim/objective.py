@@ -25,9 +25,20 @@ import numpy as np
 
 from lasersim.beam import GaussianBeam
 from lasersim.obstacle_cost import PAPER_THRESHOLD, ObstacleCost
-from lasersim.rotation import PERPENDICULAR, incident_vector
+from lasersim.rotation import PERPENDICULAR, incident_vector, rotation_matrix
 from lasersim.sdf import SignedDistanceField
 from lasersim.validation import as_array, as_direction, as_points, as_vector3
+
+
+def _rotation_matrices(angles: np.ndarray) -> np.ndarray:
+    """Return R(theta) = Rx Ry Rz for each row of ``angles`` (M, 3), from one matrix per distinct angle."""
+    factors = []
+    for axis in range(3):
+        distinct, inverse = np.unique(angles[:, axis], return_inverse=True)
+        single = np.zeros((len(distinct), 3))
+        single[:, axis] = distinct
+        factors.append(np.array([rotation_matrix(theta) for theta in single])[inverse])
+    return factors[0] @ factors[1] @ factors[2]
 
 
 class ContourObjective:
@@ -99,10 +110,17 @@ class ContourObjective:
         return float(costs.sum()), pullback(grad_phi)
 
     def values(self, thetas) -> np.ndarray:
-        """Return f at each row of ``thetas`` (M, 3), (M,): one field lookup for all M x N points."""
+        r"""Return f at each row of ``thetas`` (M, 3), (M,), with one depth and one field call for all M x N points.
+
+        The depth only depends on the point's distance from the beam axis, which a common
+        rotation keeps: :math:`d(r_i, R_m v_0) = d(R_m^\top r_i, v_0)` with :math:`R_m = R(\theta_m)`.
+        """
         angles = as_array(thetas, "thetas", (None, 3))
-        ablated = [self.ablated(theta) for theta in angles]
-        if not ablated:
+        if len(angles) == 0:
             return np.zeros(0)
-        phi = self.field.value(np.concatenate(ablated))
+        rotations = _rotation_matrices(angles)  # (M, 3, 3)
+        local = (self.points - self.center) @ rotations  # (M, N, 3): rows R_m^T r_i
+        depth = self.beam.depth(local.reshape(-1, 3), np.zeros(3), self.v0).reshape(len(angles), -1)
+        ablated = self.points + (rotations @ self.v0)[:, None, :] * depth[:, :, None]
+        phi = self.field.value(ablated.reshape(-1, 3))
         return self.cost._unchecked(phi)[0].reshape(len(angles), -1).sum(axis=1)
