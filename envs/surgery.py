@@ -126,7 +126,7 @@ class EpisodeConfig:
     eps: float = 6e-4
     contour_radius: float = 2.6e-3
     contour_spacing: float = 2.5e-4
-    planner: dict = field(default_factory=lambda: {"method": "proj_gd_selection"})
+    planner: dict = field(default_factory=lambda: {"method": "proj_gd_selection", "step": 1000.0})
     settle_steps: int = 400
 
     def __post_init__(self) -> None:

@@ -5,20 +5,22 @@ The tissue surface is a height :math:`h(x, y)` (metres, z up) on a regular grid:
 as MuJoCo's heightfield). A pulse with centre :math:`q_c` and unit direction
 :math:`v` (into the tissue, :math:`v_z < 0`) moves every surface point
 :math:`q = (p, h(p))` to :math:`Q = q + v\,d(q)`. The new surface is that image
-re-sampled onto the grid: for each node :math:`X` the source point :math:`p` whose
-image lands on it solves
+re-sampled onto the grid. The surface is the grid's triangle mesh (each cell split
+along its (i, j)-(i+1, j+1) diagonal); every node moves by the kinematic model and the
+moved mesh is sampled back at the nodes: a node :math:`X` covered by moved triangles
+:math:`k` of orientation :math:`s_k = \pm 1` (a triangle flips where the image folds over,
+a grazing beam on a steep crater wall) gets the winding-weighted height
 
 .. math::
 
-    F(p) = p + v_{xy}\, d\big(p, h(p)\big) - X = 0,
+    H(X) = \frac{\sum_k s_k\, z_k(X)}{\sum_k s_k},
 
-with :math:`h` the bilinear interpolant of the current surface. Newton's method from
-:math:`p_0 = X` with :math:`J = I + v_{xy}\, g^\top`, :math:`g = \nabla_p d`, inverted by
-Sherman-Morrison (:math:`J^{-1}F = F - v_{xy}\,(g\cdot F)/(1 + g\cdot v_{xy})`), runs per
-node until the step is below 1e-11 m (at most 8 iterations; 3-5 in practice). The new
-height is :math:`\min\big(h(X),\ h(p) + v_z\, d(p)\big)`: ablation only removes tissue.
-Where the image folds over (a grazing beam on a steep wall) the heightfield keeps one
-sheet: the one Newton's method reaches from :math:`X`.
+the plain interpolated image height where :math:`X` is covered once, and
+:math:`z_3 + (z_1 - z_2)` under a fold with sheets :math:`z_1 > z_2 > z_3`: the overhang a
+heightfield cannot hold settles on the lowest sheet, so each column keeps the volume the
+model predicts. The new height is :math:`\min(h(X), H(X))`: ablation only removes tissue.
+A vertical beam moves no node sideways and needs no re-sampling. Height queries
+(:meth:`TissueState.height_at`, :meth:`TissueState.surface_points`) interpolate bilinearly.
 
 Work is restricted to the nodes whose source can lie within the cut-off radius
 :math:`s_{max} = \sigma\sqrt{2\ln(L/\delta)}` of the beam axis (depth below
@@ -50,8 +52,6 @@ from lasersim.errors import ParameterError, ShapeError
 from lasersim.validation import as_array, as_direction, as_positive, as_vector3
 
 _MM3 = 1e9
-_NEWTON_MAX_ITERATIONS = 8
-_NEWTON_TOLERANCE = 1e-11  # m
 
 
 class SignedField(Protocol):
@@ -105,12 +105,63 @@ def _regular_axis(values, name: str) -> tuple[np.ndarray, float]:
     return axis, step
 
 
-def _depth_terms(beam: GaussianBeam, q_c: np.ndarray, v: np.ndarray, px, py, pz):
-    """Return d (eq. 2), r = q - q_c as three arrays and r.v, with s^2 = |r|^2 - (r.v)^2 (DESIGN.md)."""
-    rx, ry, rz = px - q_c[0], py - q_c[1], pz - q_c[2]
-    along = rx * v[0] + ry * v[1] + rz * v[2]
-    s_sq = rx * rx + ry * ry + rz * rz - along * along
-    return beam.amplitude * np.exp(s_sq * (-0.5 / beam.sigma**2)), (rx, ry, rz), along
+_QUERY_OFFSET = (0.3183098861837907e-6, 0.2718281828459045e-6)
+"""Offset of the query points from the grid nodes, in grid steps: no query lies on a mesh edge."""
+
+
+def _winding_heights(ix, iy, iz, x0: float, y0: float, dx: float, dy: float) -> tuple[np.ndarray, np.ndarray]:
+    r"""Column heights of an image mesh at the grid nodes, counted with the mesh's winding number.
+
+    ``(ix, iy, iz)`` (m, n) are the images of the nodes of an m x n grid (origin ``(x0, y0)``,
+    steps ``(dx, dy)``); each grid cell is split into two triangles. At a node :math:`X`
+    covered by image triangles :math:`k` with orientations :math:`s_k = \pm 1` and
+    interpolated heights :math:`z_k`, returns :math:`H = \sum_k s_k z_k / W` with the winding
+    number :math:`W = \sum_k s_k` (``W`` = 1 wherever the node is covered once, and where the
+    surface folds over, sheets :math:`z_1 > z_2 > z_3` with signs +, -, +, so
+    :math:`H = z_3 + (z_1 - z_2)`: the overhang's tissue settles on the lowest sheet and the
+    column keeps the volume the kinematic model predicts). Returns ``(H, W)``; H is
+    meaningful where ``W > 0.5``.
+    """
+    m, n = iz.shape
+    qx0, qy0 = x0 + _QUERY_OFFSET[0] * dx, y0 + _QUERY_OFFSET[1] * dy
+    index = np.arange(m * n).reshape(m, n)
+    corner = index[:-1, :-1].ravel()
+    a = np.concatenate((corner, corner))
+    b = np.concatenate((index[:-1, 1:].ravel(), index[1:, 1:].ravel()))
+    c = np.concatenate((index[1:, 1:].ravel(), index[1:, :-1].ravel()))
+    X, Y, Z = ix.ravel(), iy.ravel(), iz.ravel()
+    area = (X[b] - X[a]) * (Y[c] - Y[a]) - (Y[b] - Y[a]) * (X[c] - X[a])  # twice the signed area
+    keep = area != 0.0
+    a, b, c, area = a[keep], b[keep], c[keep], area[keep]
+    # candidate nodes: the grid nodes inside each triangle's bounding box
+    lo_x = np.minimum(np.minimum(X[a], X[b]), X[c])
+    hi_x = np.maximum(np.maximum(X[a], X[b]), X[c])
+    lo_y = np.minimum(np.minimum(Y[a], Y[b]), Y[c])
+    hi_y = np.maximum(np.maximum(Y[a], Y[b]), Y[c])
+    j0 = np.maximum(np.ceil((lo_x - qx0) / dx), 0).astype(np.intp)
+    j1 = np.minimum(np.floor((hi_x - qx0) / dx), n - 1).astype(np.intp)
+    i0 = np.maximum(np.ceil((lo_y - qy0) / dy), 0).astype(np.intp)
+    i1 = np.minimum(np.floor((hi_y - qy0) / dy), m - 1).astype(np.intp)
+    width = np.maximum(j1 - j0 + 1, 0)
+    count = width * np.maximum(i1 - i0 + 1, 0)
+    triangle = np.repeat(np.arange(count.size), count)
+    offset = np.arange(triangle.size) - np.repeat(np.cumsum(count) - count, count)
+    cols = j0[triangle] + offset % width[triangle]
+    rows = i0[triangle] + offset // width[triangle]
+    qx, qy = qx0 + cols * dx, qy0 + rows * dy
+    a, b, c, area = a[triangle], b[triangle], c[triangle], area[triangle]
+    # barycentric coordinates of the query in its candidate triangle
+    weight_a = ((X[b] - qx) * (Y[c] - qy) - (Y[b] - qy) * (X[c] - qx)) / area
+    weight_b = ((X[c] - qx) * (Y[a] - qy) - (Y[c] - qy) * (X[a] - qx)) / area
+    weight_c = 1.0 - weight_a - weight_b
+    inside = (weight_a >= 0.0) & (weight_b >= 0.0) & (weight_c >= 0.0)
+    sign = np.sign(area[inside])
+    z = weight_a[inside] * Z[a[inside]] + weight_b[inside] * Z[b[inside]] + weight_c[inside] * Z[c[inside]]
+    node = rows[inside] * n + cols[inside]
+    total = np.bincount(node, weights=sign * z, minlength=m * n)
+    winding = np.bincount(node, weights=sign, minlength=m * n)
+    heights = total / np.where(winding > 0.5, winding, 1.0)
+    return heights.reshape(m, n), winding.reshape(m, n)
 
 
 class TissueState:
@@ -185,13 +236,8 @@ class TissueState:
         return self._overcut_depth > self.damage_threshold
 
     # -- queries -------------------------------------------------------------------------------
-    def _interpolate(
-        self, heights: np.ndarray, px: np.ndarray, py: np.ndarray, gradient: bool = False
-    ) -> np.ndarray | tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Bilinear interpolation of ``heights`` at (px, py), clamped to the grid's edge.
-
-        With ``gradient`` also return dh/dx and dh/dy of the interpolant (of its cell).
-        """
+    def _interpolate(self, heights: np.ndarray, px: np.ndarray, py: np.ndarray) -> np.ndarray:
+        """Bilinear interpolation of ``heights`` at (px, py), clamped to the grid's edge."""
         fx = np.clip((px - self.x[0]) / self._dx, 0.0, self.x.size - 1.0)
         fy = np.clip((py - self.y[0]) / self._dy, 0.0, self.y.size - 1.0)
         ix = np.minimum(fx.astype(np.intp), self.x.size - 2)
@@ -204,11 +250,7 @@ class TissueState:
         h10, h11 = flat.take(corner + self.x.size), flat.take(corner + self.x.size + 1)
         low = h00 + tx * (h01 - h00)
         high = h10 + tx * (h11 - h10)
-        value = low + ty * (high - low)
-        if not gradient:
-            return value
-        slope_x = ((h01 - h00) + ty * ((h11 - h10) - (h01 - h00))) / self._dx
-        return value, slope_x, (high - low) / self._dy
+        return low + ty * (high - low)
 
     def height_at(self, xy) -> np.ndarray | float:
         """Return the current surface height at ``xy`` ((2,) -> float, (N, 2) -> (N,)), metres, bilinear."""
@@ -287,31 +329,13 @@ class TissueState:
         rows, cols = self._window(q_c, v, beam)
         gx, gy = np.meshgrid(self.x[cols], self.y[rows])
         old = self._heights[rows, cols]
-        nx, ny = gx.ravel(), gy.ravel()
-        px, py = nx.copy(), ny.copy()
-        active = np.arange(nx.size)
-        for _ in range(_NEWTON_MAX_ITERATIONS):
-            # Newton on F(p) = p + v_xy d(p) - X with J = I + v_xy g^T (Sherman-Morrison);
-            # nodes whose step is below _NEWTON_TOLERANCE leave the active set.
-            ax, ay = px[active], py[active]
-            pz, hx, hy = self._interpolate(self._heights, ax, ay, gradient=True)
-            depth, (rx, ry, rz), along = _depth_terms(beam, q_c, v, ax, ay, pz)
-            # g = grad_p d = -(d / sigma^2) (r + r_z grad h - (r.v)(v_xy + v_z grad h))
-            gain = -depth / beam.sigma**2
-            g_x = gain * (rx + rz * hx - along * (v[0] + v[2] * hx))
-            g_y = gain * (ry + rz * hy - along * (v[1] + v[2] * hy))
-            res_x = ax + v[0] * depth - nx[active]
-            res_y = ay + v[1] * depth - ny[active]
-            scale = (g_x * res_x + g_y * res_y) / np.maximum(1.0 + g_x * v[0] + g_y * v[1], 0.2)
-            step_x = res_x - v[0] * scale
-            step_y = res_y - v[1] * scale
-            px[active] = ax - step_x
-            py[active] = ay - step_y
-            active = active[np.abs(step_x) + np.abs(step_y) > _NEWTON_TOLERANCE]
-            if active.size == 0:
-                break
-        pz = self._interpolate(self._heights, px, py)
-        image = (pz + v[2] * _depth_terms(beam, q_c, v, px, py, pz)[0]).reshape(old.shape)
+        depth = beam.depth(np.column_stack((gx.ravel(), gy.ravel(), old.ravel())), q_c, v).reshape(old.shape)
+        if v[0] == 0.0 and v[1] == 0.0:  # vertical beam: every node is its own source
+            return (rows, cols), old + v[2] * depth
+        image, winding = _winding_heights(
+            gx + v[0] * depth, gy + v[1] * depth, old + v[2] * depth, self.x[cols][0], self.y[rows][0], self._dx, self._dy
+        )
+        image = np.where(winding > 0.5, image, old)  # uncovered nodes (the window's rim): d < cutoff there
         return (rows, cols), np.minimum(old, image)
 
     def _overcut_columns(self, gx: np.ndarray, gy: np.ndarray, top: np.ndarray, bottom: np.ndarray) -> np.ndarray:

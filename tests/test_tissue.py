@@ -11,7 +11,7 @@ from lasersim.beam import GaussianBeam
 from lasersim.errors import ParameterError, ShapeError
 from lasersim.parameters import default_beam
 from lasersim.rotation import incident_vector
-from lasersim.tissue import PulseVolumes, TissueState
+from lasersim.tissue import PulseVolumes, TissueState, _winding_heights
 
 BEAM = default_beam()
 PULSE_VOLUME = 2.0 * np.pi * BEAM.amplitude * BEAM.sigma**2  # integral of d over a flat surface
@@ -71,27 +71,62 @@ def test_tilted_pulse_matches_scattered_image_resampling():
     np.testing.assert_allclose(tissue.heights[inner], np.minimum(expected[inner], 0.0), atol=1e-5)
 
 
-def test_pulse_on_a_crater_wall_solves_the_image_equation_exactly():
-    # on a curved surface, each new height is h(p) + v_z d(p) where p + v_xy d(p) = X: checked node by node
-    # with scipy's root finder on the same bilinear surface
+def _triangle_height(tissue: TissueState, heights: np.ndarray, p) -> float:
+    """Height of the grid's triangle mesh (cells split along (i, j)-(i+1, j+1)) at p, written out here."""
+    fx = (p[0] - tissue.x[0]) / (tissue.x[1] - tissue.x[0])
+    fy = (p[1] - tissue.y[0]) / (tissue.y[1] - tissue.y[0])
+    j, i = int(np.floor(fx)), int(np.floor(fy))
+    tx, ty = fx - j, fy - i
+    h00, h01, h10, h11 = heights[i, j], heights[i, j + 1], heights[i + 1, j], heights[i + 1, j + 1]
+    if tx >= ty:  # lower triangle (i, j), (i, j+1), (i+1, j+1)
+        return h00 + tx * (h01 - h00) + ty * (h11 - h01)
+    return h00 + ty * (h10 - h00) + tx * (h11 - h10)
+
+
+def test_pulse_on_a_crater_wall_solves_the_image_equation():
+    # on a curved surface each new height is h(p) + v_z d(p) where p + v_xy d(p) = X, h the triangle mesh:
+    # checked node by node with scipy's root finder (no fold at this tilt)
     tissue = flat(Constant(1.0), n=121, half=0.006)
     tissue.apply_pulse([-0.0008, 0.0, 0.0], [0.0, 0.0, -1.0], BEAM)
-    v = incident_vector([0.45, 0.3, 0.0])
+    heights = tissue.heights.copy()
+    v = incident_vector([0.35, 0.25, 0.0])
     center = np.array([0.0005, 0.0, tissue.height_at([0.0005, 0.0])])
     (rows, cols), new = tissue.carve(center, v, BEAM)
     rng = np.random.default_rng(1)
-    for i, j in zip(rng.integers(rows.start, rows.stop, 40), rng.integers(cols.start, cols.stop, 40)):
+    for i, j in zip(rng.integers(rows.start + 5, rows.stop - 5, 40), rng.integers(cols.start + 5, cols.stop - 5, 40)):
         node = np.array([tissue.x[j], tissue.y[i]])
 
         def residual(p, node=node):
-            depth = BEAM.depth([[p[0], p[1], tissue.height_at(p)]], center, v)[0]
+            depth = BEAM.depth([[p[0], p[1], _triangle_height(tissue, heights, p)]], center, v)[0]
             return p + v[:2] * depth - node
 
         source = fsolve(residual, node, xtol=1e-12)
         assert np.abs(residual(source)).max() < 1e-10
-        depth = BEAM.depth([[*source, tissue.height_at(source)]], center, v)[0]
-        want = min(tissue.heights[i, j], tissue.height_at(source) + v[2] * depth)
-        assert new[i - rows.start, j - cols.start] == pytest.approx(want, abs=1e-9)
+        z = _triangle_height(tissue, heights, source)
+        want = min(heights[i, j], z + v[2] * BEAM.depth([[*source, z]], center, v)[0])
+        # the moved mesh is re-sampled linearly: exact up to the map's curvature over a cell (~dx^2 L / 8 sigma^2)
+        assert new[i - rows.start, j - cols.start] == pytest.approx(want, abs=1e-5)
+
+
+def test_a_folded_image_keeps_the_column_volume():
+    # a 1D fold: x' = x - 3 (x - 20) exp(-(x - 20)^2 / 18) runs backwards near x = 20, so nodes there
+    # have three preimages; the winding-weighted height is z1 - z2 + z3 (signs of dx'/dx)
+    x = np.arange(41.0)
+    image_x = x - 3.0 * (x - 20) * np.exp(-((x - 20) ** 2) / 18)
+    image_z = 0.1 * x + 0.02 * (x - 20) ** 2
+    ix, iy = np.tile(image_x, (3, 1)), np.tile([0.0, 1.0, 2.0], (41, 1)).T
+    heights, winding = _winding_heights(ix, iy, np.tile(image_z, (3, 1)), 0.0, 0.0, 1.0, 1.0)
+    for node in range(5, 36):
+        expected = 0.0
+        for k in range(40):  # segments of the piecewise-linear image
+            lo, hi = image_x[k], image_x[k + 1]
+            if min(lo, hi) <= node < max(lo, hi):
+                t = (node - lo) / (hi - lo)
+                expected += np.sign(hi - lo) * (image_z[k] + t * (image_z[k + 1] - image_z[k]))
+        assert winding[1, node] == pytest.approx(1.0)
+        assert heights[1, node] == pytest.approx(expected, abs=1e-6)
+    folded = [node for node in range(41) if np.sum((image_x[:-1] - node) * (image_x[1:] - node) < 0) == 3]
+    assert folded  # the test does exercise a fold
 
 
 def test_all_target_has_no_overcut_and_all_healthy_is_all_overcut():
