@@ -79,7 +79,7 @@ class SignedDistanceField:
         grid = as_array(values, "values", (None, None, None))
         if min(grid.shape) < 2:
             raise ShapeError(f"values needs at least 2 nodes along every axis, got {grid.shape}")
-        self._values = np.ascontiguousarray(grid)
+        self._values = np.array(grid, order="C")  # an own copy: the caller's array stays writable and unshared
         self._values.setflags(write=False)
         self._origin = as_vector3(origin, "origin").copy()
         self._spacing = _as_spacing(spacing)
@@ -119,7 +119,10 @@ class SignedDistanceField:
         return self._evaluate(as_points(points), gradient=False)[0]
 
     def value_and_gradient(self, points) -> tuple[np.ndarray, np.ndarray]:
-        """Return phi (N,) and its exact gradient (N, 3) at ``points`` (N, 3)."""
+        """Return phi (N,) and its exact gradient (N, 3) at ``points`` (N, 3).
+
+        The gradient is the transposed view of a row-major (3, N) array (column-major (N, 3)).
+        """
         value, grad = self._evaluate(as_points(points), gradient=True)
         return value, grad
 
