@@ -138,10 +138,10 @@ class SignedDistanceField:
     def _evaluate_block(self, points: np.ndarray, value: np.ndarray, grad: np.ndarray | None) -> None:
         """Fill ``value`` (n,) and, unless None, ``grad`` (3, n) for one block of points (n, 3)."""
         # coordinates as rows (3, n): row-wise arithmetic is several times faster than on (n, 3)
-        index = np.ascontiguousarray(points.T)
+        index = np.array(points.T, order="C")  # always a copy: the caller's points are never written
         index -= self._origin[:, None]
         index *= self._inv_spacing[:, None]  # fractional node index
-        clamped = np.clip(index, 0.0, self._last[:, None])
+        clamped = np.minimum(np.maximum(index, 0.0), self._last[:, None])  # np.clip's wrapper costs more
         cell = np.minimum(clamped.astype(np.intp), self._shape[:, None] - 2)
         tx, ty, tz = clamped - cell
         base = cell[0] * self._strides[0]
@@ -156,7 +156,7 @@ class SignedDistanceField:
         step_x = along_y[1] - along_y[0]
         np.add(along_y[0], tx * step_x, out=value)
         outside = None
-        if index.min() < 0.0 or (index > self._last[:, None]).any():
+        if (index != clamped).any():
             outside = np.flatnonzero((index != clamped).any(axis=0))
             offset = ((index[:, outside] - clamped[:, outside]) * self._spacing[:, None]).T  # p - p_c, metres
             distance = np.sqrt(np.einsum("ij,ij->i", offset, offset))

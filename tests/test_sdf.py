@@ -157,6 +157,16 @@ def test_bad_masks_and_parameters_raise_clear_errors():
         SignedDistanceField.from_function(lambda p: p, ORIGIN, -ORIGIN, H)
 
 
+@pytest.mark.parametrize("n", [1, 2, (1 << 14) + 1])
+def test_lookup_leaves_the_points_untouched(sphere_field, n):
+    points = np.random.default_rng(n).uniform(2 * ORIGIN, -2 * ORIGIN, (n, 3))
+    before = points.copy()
+    value, grad = sphere_field.value_and_gradient(points)
+    np.testing.assert_array_equal(points, before)
+    np.testing.assert_array_equal(sphere_field.value(points), value)
+    np.testing.assert_array_equal(points, before)
+
+
 def test_bad_points_raise_clear_errors(sphere_field):
     with pytest.raises(NonFiniteError, match="points"):
         sphere_field.value([[0.0, np.nan, 0.0]])
