@@ -17,6 +17,7 @@ from lasersim.planners.plan import plan
 from lasersim.planners.protocol import MM, Protocol
 
 LOW_COST = 0.5 * MM
+EXAMPLE_BOUNDARY = 2
 
 
 def run_test2(protocol: Protocol) -> tuple[dict, dict, dict[str, Figure]]:
@@ -25,17 +26,15 @@ def run_test2(protocol: Protocol) -> tuple[dict, dict, dict[str, Figure]]:
     n = len(protocol.points)
     initial = np.empty((boundaries, angles, n))
     final = np.empty((boundaries, angles, n))
-    example = None
+    example = []  # point robot trajectories of the case drawn in the figure
     for b, field in enumerate(protocol.fields):
         for a, theta0 in enumerate(protocol.initial_angles[b]):
-            paths = []
             for i, point in enumerate(protocol.points):
                 robot = ContourObjective(protocol.beam, field, point[None, :], protocol.center, protocol.eps)
                 result = plan(robot, theta0, protocol.lower, protocol.upper, method="proj_gd")
                 initial[b, a, i], final[b, a, i] = result.initial_cost, result.cost
-                paths.append(np.array([robot.ablated(theta)[0] for theta in result.theta_history]))
-            if (b, a) == (2, 0):
-                example = paths
+                if (b, a) == (EXAMPLE_BOUNDARY, 0):
+                    example.append(np.array([robot.ablated(theta)[0] for theta in result.theta_history]))
     low = final <= LOW_COST
     summary = {
         "test": "test2",
@@ -53,7 +52,7 @@ def run_test2(protocol: Protocol) -> tuple[dict, dict, dict[str, Figure]]:
     }
     figures = {
         "final_cost_histogram": _histogram(initial, final),
-        "trajectories_3d": _paths(example, protocol, 2),
+        "trajectories_3d": _paths(example, protocol, EXAMPLE_BOUNDARY),
     }
     return summary, results, figures
 
