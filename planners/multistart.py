@@ -12,6 +12,8 @@ crawl. This planner
    along the projection arc, :math:`f(P(\theta - \alpha g)) \le f(\theta) + c\, g^\top (P(\theta - \alpha g) - \theta)`,
    which makes every accepted step a descent step;
 3. returns the best end point, never worse than ``theta0``.
+
+Its cost history is f(theta0), then the refined seed's descent (its first entry the seed's cost).
 """
 
 from __future__ import annotations
