@@ -220,10 +220,11 @@ def test_physics_and_kinematic_arms_carve_the_same_tissue():
     Bound: a pulse's depth d(s) = L exp(-s^2 / 2 sigma^2) has slope at most
     L / sigma * exp(-1/2) (1.34 for the fitted beam), so a delivered centre shifted by dc
     moves the carved surface by at most 1.34 dc, and a direction off by dv by about L dv;
-    the differences add up over the pulses. The settle tolerance (1e-6 rad per joint, about
-    1 um at the nozzle) keeps the bound at a few micrometres: < 1 um is not attainable.
-    Tilts are kept to 20 deg here; at steeper tilts into a crater wall the carved surface
-    has a step (a flattened overhang) and a micrometre moves a node across it, see the next test.
+    to first order the differences add up over the pulses. The settle tolerance (1e-6 rad
+    per joint, about 1 um at the nozzle) keeps the bound at a few micrometres, so < 1 um is
+    not attainable. At moderate tilts (here up to 20 deg) the first-order sum bounds the
+    difference; at steep ones a pulse on a crater wall can amplify an earlier difference
+    (its image moves with the wall's slope), see the next test.
     """
     envs = _arm_episodes(0.35)
     physics, kinematic = envs["physics"], envs["kinematic"]
@@ -241,8 +242,11 @@ def test_physics_and_kinematic_arms_carve_the_same_tissue():
         env.close()
 
 
-def test_physics_and_kinematic_arms_remove_the_same_volumes_over_the_whole_box():
+def test_physics_and_kinematic_arms_agree_over_the_whole_box():
+    """Tilts up to 40 deg: heights within 10 um (0.7 % of one pulse's depth), volumes within 0.1 %."""
     envs = _arm_episodes(0.7)
+    heights = {arm: env.surgery.tissue.heights for arm, env in envs.items()}
+    assert np.abs(heights["physics"] - heights["kinematic"]).max() < 1e-5
     totals = {arm: env.surgery.tissue.totals for arm, env in envs.items()}
     assert totals["physics"].removed == pytest.approx(totals["kinematic"].removed, rel=1e-3)
     assert totals["physics"].removed_target == pytest.approx(totals["kinematic"].removed_target, rel=1e-3)
