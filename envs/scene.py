@@ -111,7 +111,7 @@ class SceneConfig:
     tissue_center: tuple[float, float, float] = (0.45, 0.10, 0.80)
     tissue_size: tuple[float, float] = (0.03, 0.03)
     hfield_shape: tuple[int, int] = (301, 301)
-    visual_shape: tuple[int, int] = (76, 76)
+    visual_shape: tuple[int, int] = (101, 101)
     thickness: float = 0.02
     max_depth: float = 0.008
     standoff: float = 0.05
@@ -356,10 +356,11 @@ def _add_table_and_cameras(spec: mujoco.MjSpec, config: SceneConfig) -> None:
     wide_target = 0.5 * (center + base) + [0.0, 0.0, 0.2]
     wide_pos = center + 0.75 * outward + 0.8 * side + [0.0, 0.0, 0.8]
     world.add_camera(name="wide", pos=wide_pos, quat=_look_at_quat(wide_pos, wide_target), fovy=45.0)
-    # Close-up: 45 degrees above the surface from the far side, under the laser nozzle.
+    # Close-up: 50 degrees above the surface from the far side, under the laser nozzle,
+    # framing the central ~2 cm of the block where episodes work.
     size = max(config.tissue_size)
-    close_pos = center + 1.1 * size * outward + 0.3 * size * side + [0.0, 0.0, 1.4 * size]
-    world.add_camera(name="closeup", pos=close_pos, quat=_look_at_quat(close_pos, center), fovy=32.0)
+    close_pos = center + 0.7 * size * outward + 0.2 * size * side + [0.0, 0.0, 0.9 * size]
+    world.add_camera(name="closeup", pos=close_pos, quat=_look_at_quat(close_pos, center), fovy=30.0)
 
 
 def _add_arm_dynamics(spec: mujoco.MjSpec) -> None:

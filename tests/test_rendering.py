@@ -92,8 +92,9 @@ def test_the_beam_is_drawn_only_while_firing(fresh, renderer):
     idle = renderer.render(fresh.data, "closeup")
     firing = renderer.render(fresh.data, "closeup", firing=True)
     site = fresh.data.site_xpos[fresh.laser_site_id]
-    middle = 0.5 * (site + np.asarray(fresh.config.tissue_center))
-    col, row = _pixel(fresh, "closeup", middle)
+    center = np.asarray(fresh.config.tissue_center)
+    on_beam = center + 0.2 * (site - center)  # 1 cm above the surface, inside the close-up frame
+    col, row = _pixel(fresh, "closeup", on_beam)
     assert not np.array_equal(idle, firing)
     red = firing[row - 1 : row + 2, col - 1 : col + 2].astype(int)
     assert (red[..., 0] > red[..., 1] + 80).any()
