@@ -35,6 +35,13 @@ def env():
 
 
 def test_registered_env_passes_check_env():
+    """No warning is whitelisted: every one check_env emits fails the test.
+
+    Two would be expected with a naive design and are avoided: "maximum and minimum values
+    are equal" (theta_z, fixed at 0 by the planner's box, is not an action component) and
+    "we recommend using a symmetric and normalized space" (the default box is +-0.7 rad, and
+    the amplitude component is [0, 1]). The render-mode check builds both offscreen modes.
+    """
     env = gymnasium.make(ENV_ID, config=SHORT, arm="kinematic")
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
