@@ -34,7 +34,8 @@ def env():
     env.close()
 
 
-def test_registered_env_passes_check_env():
+@pytest.mark.parametrize("control_amplitude", [False, True])
+def test_registered_env_passes_check_env(control_amplitude):
     """No warning is whitelisted: every one check_env emits fails the test.
 
     Two would be expected with a naive design and are avoided: "maximum and minimum values
@@ -42,7 +43,7 @@ def test_registered_env_passes_check_env():
     "we recommend using a symmetric and normalized space" (the default box is +-0.7 rad, and
     the amplitude component is [0, 1]). The render-mode check builds both offscreen modes.
     """
-    env = gymnasium.make(ENV_ID, config=SHORT, arm="kinematic")
+    env = gymnasium.make(ENV_ID, config=SHORT, arm="kinematic", control_amplitude=control_amplitude)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         check_env(env.unwrapped)
