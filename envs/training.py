@@ -9,8 +9,8 @@ observation with rollouts of :data:`N_STEPS` pulses. It needs the optional extra
 Output, written whole or not at all (into a temporary folder beside ``--out``, then
 moved into place): ``DIR/model.zip`` (``PPO.load``-able, and ``lasersim evaluate
 --policy ppo:DIR/model.zip``) and ``DIR/summary.json`` (algorithm, timesteps, seed,
-env id and options, hyper-parameters, wall time, episodes finished and their mean
-return, library versions).
+env id and options, hyper-parameters, wall time, episodes finished, the mean return of
+the first and of the last 10 training episodes (stochastic actions), library versions).
 
 Example::
 
@@ -90,8 +90,8 @@ def train(timesteps: int, seed: int = 0, **env_kwargs):
         "hyperparameters": HYPERPARAMETERS,
         "wall_s": time.perf_counter() - start,
         "episodes_finished": len(returns),
-        "episode_return_mean": float(np.mean(returns)) if returns else None,
-        "episode_return_last": float(returns[-1]) if returns else None,
+        "episode_return_first10_mean": float(np.mean(returns[:10])) if returns else None,
+        "episode_return_last10_mean": float(np.mean(returns[-10:])) if returns else None,
         "stable_baselines3_version": sb3.__version__,
         "torch_version": torch.__version__,
     }
