@@ -120,6 +120,7 @@ class AblationTask:
         extra = ([0.0], [1.0]) if self.control_amplitude else ([], [])
         self.action_low = np.concatenate((theta_lower[:2], extra[0]))
         self.action_high = np.concatenate((theta_upper[:2], extra[1]))
+        self._bounds = self.observation_bounds()
 
     # -- action ------------------------------------------------------------------------------
     @property
@@ -198,8 +199,7 @@ class AblationTask:
             "center_mm": (center - self._raster_centroid) * _MM,
             "progress": np.array([surgery.pulse_index / surgery.n_pulses]),
         }
-        bounds = self.observation_bounds()
-        return {key: np.clip(value.astype(np.float32), *bounds[key]) for key, value in raw.items()}
+        return {key: np.clip(value.astype(np.float32), *self._bounds[key]) for key, value in raw.items()}
 
     # -- firing and reward -----------------------------------------------------------------------
     def fire(self, theta: np.ndarray, amplitude: float | None) -> PulseOutcome:
