@@ -6,21 +6,8 @@ import pytest
 
 from lasersim.envs.arm import arm_addresses, drive_to, set_kinematic
 from lasersim.envs.firing import delivered_beam
-from lasersim.envs.scene import build_scene
 from lasersim.errors import ParameterError, ShapeError
 from lasersim.rotation import incident_vector
-
-
-@pytest.fixture(scope="module")
-def scene():
-    return build_scene()
-
-
-@pytest.fixture
-def fresh(scene):
-    scene.reset()
-    yield scene
-    scene.reset()
 
 
 def _angle_deg(a, b):

@@ -5,15 +5,9 @@ import mujoco
 import numpy as np
 import pytest
 
-from lasersim.envs.scene import build_scene
 from lasersim.errors import NonFiniteError, ParameterError, ShapeError, UnreachablePoseError
 from lasersim.planners.beam_ik import BeamIK
 from lasersim.rotation import incident_vector
-
-
-@pytest.fixture(scope="module")
-def scene():
-    return build_scene()
 
 
 @pytest.fixture(scope="module")

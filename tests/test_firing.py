@@ -6,20 +6,7 @@ import pytest
 from lasersim.envs.arm import set_kinematic
 from lasersim.envs.firing import BeamMissError, delivered_beam
 from lasersim.envs.heightfield import write_heights
-from lasersim.envs.scene import build_scene
 from lasersim.errors import LasersimError, ParameterError
-
-
-@pytest.fixture(scope="module")
-def scene():
-    return build_scene()
-
-
-@pytest.fixture
-def fresh(scene):
-    scene.reset()
-    yield scene
-    scene.reset()
 
 
 def _fire(scene):

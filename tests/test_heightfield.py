@@ -5,20 +5,8 @@ import numpy as np
 import pytest
 
 from lasersim.envs.heightfield import hfield_geom, read_heights, visual_twin, write_heights
-from lasersim.envs.scene import TISSUE_GROUP, build_scene
+from lasersim.envs.scene import TISSUE_GROUP
 from lasersim.errors import NonFiniteError, ParameterError, ShapeError
-
-
-@pytest.fixture(scope="module")
-def scene():
-    return build_scene()
-
-
-@pytest.fixture
-def fresh(scene):
-    scene.reset()
-    yield scene
-    scene.reset()
 
 
 def _ray_down(scene, x, y):

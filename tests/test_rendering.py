@@ -5,15 +5,9 @@ import pytest
 
 from lasersim.envs.heightfield import write_heights
 from lasersim.envs.rendering import OffscreenRenderer, project
-from lasersim.envs.scene import build_scene
 from lasersim.errors import ParameterError
 
 W, H = 320, 240
-
-
-@pytest.fixture(scope="module")
-def scene():
-    return build_scene()
 
 
 @pytest.fixture(scope="module")

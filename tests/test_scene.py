@@ -16,11 +16,6 @@ from lasersim.envs.scene import (
 from lasersim.errors import ConfigError, ParameterError
 
 
-@pytest.fixture(scope="module")
-def scene():
-    return build_scene()
-
-
 def test_urdf_comes_from_the_installed_package():
     path = ur5_urdf_path()
     assert path.name == "ur5_robot.urdf" and path.is_file()
