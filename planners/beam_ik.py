@@ -27,7 +27,14 @@ Iteration stops when both remaining errors are below tolerance,
 or when ``max_iterations`` ran out, the errors stopped improving (1 % in 20
 iterations) or a step's QP had no solution (an unreachable pose): then
 :attr:`IKResult.converged` is ``False`` and the remaining errors are
-reported. The posture cost is weak enough that its pull on the beam pose is far below
+reported.
+
+The collision limit constrains the whole differential-IK path, not just its end:
+a large re-orientation can stall against the tissue block although the goal itself
+is clear. The arm is driven to the returned configuration by joint servos, not
+along the IK path, so when the constrained solve stalls the pose is solved again
+without the collision limit and accepted if its end configuration keeps every
+collision pair at least ``minimum_distance`` apart (:meth:`BeamIK.clearance`). The posture cost is weak enough that its pull on the beam pose is far below
 the tolerances (its steady-state bias scales with ``posture_cost**2``).
 """
 
@@ -136,11 +143,19 @@ class BeamIK:
             mink.ConfigurationLimit(model),
             mink.VelocityLimit(model, {name: velocity[model.jnt_dofadr[j]] for j, name in enumerate(names)}),
         ]
+        self.joint_limits = list(self.limits)
         pairs = [(list(a), list(b)) for a, b in collision_pairs]
+        self.minimum_distance = 0.005
+        self.geom_pairs = [
+            (model.geom(a).id, model.geom(b).id) for names_a, names_b in pairs for a in names_a for b in names_b
+        ]
         if pairs:
             self.limits.append(
                 mink.CollisionAvoidanceLimit(
-                    model, pairs, minimum_distance_from_collisions=0.005, collision_detection_distance=0.02
+                    model,
+                    pairs,
+                    minimum_distance_from_collisions=self.minimum_distance,
+                    collision_detection_distance=0.02,
                 )
             )
 
@@ -176,6 +191,27 @@ class BeamIK:
         q = np.clip(q0, lower, upper) if self.model.jnt_limited.all() else q0
         self.position_task.set_target(mink.SE3.from_translation(goal))
         self.axis_task.set_target(direction)
+        result = self._descend(goal, direction, q, self.limits)
+        if not result.converged and self.geom_pairs:
+            free = self._descend(goal, direction, q, self.joint_limits)
+            if free.converged and self.clearance(free.q) >= self.minimum_distance:
+                return free
+        return result
+
+    def clearance(self, q) -> float:
+        """Smallest distance between the collision pairs at configuration ``q``, m (inf without pairs)."""
+        configuration = self.configuration
+        configuration.update(as_array(q, "q", (self.model.nq,)))
+        return min(
+            (
+                mujoco.mj_geomDistance(self.model, configuration.data, a, b, 1.0, None)
+                for a, b in self.geom_pairs
+            ),
+            default=np.inf,
+        )
+
+    def _descend(self, goal: np.ndarray, direction: np.ndarray, q: np.ndarray, limits) -> IKResult:
+        """Differential IK from ``q`` under ``limits`` until converged or stalled."""
         configuration = self.configuration
         configuration.update(q)
 
@@ -188,7 +224,7 @@ class BeamIK:
                 break
             try:
                 velocity = mink.solve_ik(
-                    configuration, self.tasks, self.dt, "daqp", damping=1e-9, limits=self.limits
+                    configuration, self.tasks, self.dt, "daqp", damping=1e-9, limits=limits
                 )
             except mink.NoSolutionFound:
                 break  # infeasible step (limits): report the remaining errors

@@ -108,6 +108,21 @@ def test_collision_avoidance_keeps_the_tool_out_of_the_tissue(scene, ik):
         assert distance > 0.0, name
 
 
+def test_a_large_reorientation_blocked_on_the_way_still_reaches_a_clear_pose(scene, ik):
+    """From a pose tilted one way to one tilted ~60 deg the other way, the collision-limited
+    path stalls against the block; the goal itself is clear, so it is solved and accepted."""
+    center = np.asarray(scene.config.tissue_center) + [0.0012, -0.0006, -0.0003]
+    start = ik.solve(center, incident_vector(np.array([0.386, -0.385, 0.0])), scene.home_qpos)
+    assert start.converged
+    direction = incident_vector(np.array([-0.280, 0.523, 0.0]))
+    result = ik.solve(center, direction, start.q)
+    assert result.converged
+    assert ik.clearance(result.q) >= ik.minimum_distance
+    position, axis = _site_pose(scene.model, result.q)
+    np.testing.assert_allclose(position, center - ik.standoff * direction, atol=2e-6)
+    assert np.degrees(np.arccos(min(1.0, axis @ direction))) < 1e-3
+
+
 def test_same_inputs_same_answer(scene, ik):
     center = np.asarray(scene.config.tissue_center) + [0.003, 0.002, 0.0]
     direction = incident_vector(np.array([0.1, -0.2, 0.0]))
