@@ -41,7 +41,7 @@ from typing import Any
 import numpy as np
 
 from lasersim.beam import GaussianBeam
-from lasersim.boundaries import GaussianBowl
+from lasersim.boundaries import GaussianBowl, SlopedMargin
 from lasersim.envs.arm import drive_to, set_kinematic
 from lasersim.envs.firing import delivered_beam
 from lasersim.envs.heightfield import write_heights
@@ -275,31 +275,18 @@ class PulseRecord:
         return float(np.linalg.norm(self.delivered_center - self.planned_center))
 
 
-def _plane_field(boundary: dict, top: np.ndarray):
-    """phi of the tilted-plane boundary (with its optional floor), a function of world points."""
-    slope, azimuth, offset = (float(boundary[k]) for k in ("slope", "azimuth", "offset"))
-    floor = float(boundary.get("floor", 0.0))
-    if not 0.0 < slope < np.pi / 2 or floor < 0.0:
-        raise ConfigError(f"tilted_plane needs a slope in (0, pi/2) rad and a floor >= 0 m, got {slope}, {floor}")
-    normal = np.array([np.sin(slope) * np.cos(azimuth), np.sin(slope) * np.sin(azimuth), np.cos(slope)])
-    anchor = top + offset * np.array([np.cos(azimuth), np.sin(azimuth), 0.0])
-
-    def phi(points: np.ndarray) -> np.ndarray:
-        plane = (points - anchor) @ normal
-        return plane if floor == 0.0 else np.maximum(plane, points[:, 2] - (top[2] - floor))
-
-    return phi
-
-
 def _boundary_function(boundary: dict, top: np.ndarray):
     """The boundary's signed distance, a function of world points (N, 3) -> (N,)."""
-    if boundary["kind"] == "tilted_plane":
-        return _plane_field(boundary, top)
     try:
+        if boundary["kind"] == "tilted_plane":
+            keys = ("slope", "azimuth", "offset")
+            slope, azimuth, offset = (float(boundary[key]) for key in keys)
+            floor = float(boundary.get("floor", 0.0))
+            return SlopedMargin(slope, azimuth, offset, floor, tuple(top[:2]), float(top[2])).signed_distance
         center = top[:2] + as_array(boundary["center"], "boundary center", (2,))
         bowl = GaussianBowl(float(boundary["depth"]), float(boundary["width"]), tuple(center), float(top[2]))
     except (LasersimError, TypeError, ValueError) as exc:
-        raise ConfigError(f"bad gaussian_bowl boundary {boundary}: {exc}") from exc
+        raise ConfigError(f"bad {boundary['kind']} boundary {boundary}: {exc}") from exc
     return bowl.signed_distance
 
 

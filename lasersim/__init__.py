@@ -1,7 +1,7 @@
 """lasersim: a MuJoCo simulator for robotic laser surgery (core layer: numpy and scipy only)."""
 
 from lasersim.beam import GaussianBeam, axis_distance, heron_axis_distance
-from lasersim.boundaries import GaussianBowl, paper_bowls
+from lasersim.boundaries import GaussianBowl, SlopedMargin, paper_bowls
 from lasersim.clouds import CavityCloud, read_cavity_csv, synthetic_cavity_clouds, write_cavity_csv
 from lasersim.errors import (
     ConfigError,
@@ -52,6 +52,7 @@ __all__ = [
     "NonFiniteError",
     "ParameterError",
     "ShapeError",
+    "SlopedMargin",
     "UnreachablePoseError",
     "angles_from_direction",
     "axis_distance",

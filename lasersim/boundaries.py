@@ -21,6 +21,9 @@ about 0.5 um where two basins are nearly equidistant (a hundredth of a voxel).
 
 :func:`paper_bowls` returns the six bowls of the experiments, from narrower
 than the beam (:math:`w < \sigma_G = 0.6486` mm) to much wider.
+
+:class:`SlopedMargin` is the default episode's boundary: a lesion margin that
+descends into the tissue along a plane, optionally with a superficial target layer.
 """
 
 from __future__ import annotations
@@ -30,6 +33,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from lasersim.sdf import SignedDistanceField
+from lasersim.errors import ParameterError
 from lasersim.validation import as_array, as_points, as_positive
 
 _MM = 1e-3
@@ -133,6 +137,56 @@ class GaussianBowl:
 
     def field(self, lower, upper, spacing) -> SignedDistanceField:
         """Return the bowl's signed distance sampled on the grid from ``lower`` to ``upper`` (3,), metres."""
+        return SignedDistanceField.from_function(self.signed_distance, lower, upper, spacing)
+
+
+@dataclass(frozen=True)
+class SlopedMargin:
+    r"""A lesion margin descending into the tissue along a plane (lengths in metres, angles in radians).
+
+    The plane meets the surface :math:`z = z_s` on the line :math:`a \cdot (x, y) = o`, with
+    :math:`a = (\cos\psi, \sin\psi)`, and descends at ``slope`` :math:`\alpha` along
+    :math:`a`; the target lies above it:
+    :math:`\phi_p = \sin\alpha\,(a \cdot (x, y) - o) + \cos\alpha\,(z - z_s)`, the exact
+    signed distance to the plane. With ``floor`` :math:`F > 0` the target also holds the
+    layer :math:`z > z_s - F` everywhere: :math:`\phi = \max(\phi_p, z - z_s + F)`, the
+    union, exact in healthy tissue (a lower bound of the distance inside the target).
+
+    Args:
+        slope: alpha in (0, pi/2).
+        azimuth: psi, direction of descent in the surface plane.
+        offset: o, signed distance of the surface line from ``origin_xy`` along a.
+        floor: F >= 0, thickness of the superficial target layer.
+        origin_xy: (x, y) the offset is measured from.
+        surface_z: z_s, height of the tissue surface.
+    """
+
+    slope: float
+    azimuth: float = 0.0
+    offset: float = 0.0
+    floor: float = 0.0
+    origin_xy: tuple[float, float] = (0.0, 0.0)
+    surface_z: float = 0.0
+
+    def __post_init__(self) -> None:
+        values = as_array([self.slope, self.azimuth, self.offset, self.floor, self.surface_z], "margin", (5,))
+        if not 0.0 < values[0] < np.pi / 2:
+            raise ParameterError(f"slope must be in (0, pi/2) rad, got {self.slope}")
+        if values[3] < 0.0:
+            raise ParameterError(f"floor must be >= 0 m, got {self.floor}")
+        origin = as_array(self.origin_xy, "origin_xy", (2,))
+        object.__setattr__(self, "origin_xy", (float(origin[0]), float(origin[1])))
+
+    def signed_distance(self, points) -> np.ndarray:
+        """Return phi at points (N, 3), metres, (N,); > 0 in the target."""
+        q = as_points(points)
+        along = np.array([np.cos(self.azimuth), np.sin(self.azimuth)])
+        plane = np.sin(self.slope) * ((q[:, :2] - self.origin_xy) @ along - self.offset)
+        plane += np.cos(self.slope) * (q[:, 2] - self.surface_z)
+        return plane if self.floor == 0.0 else np.maximum(plane, q[:, 2] - (self.surface_z - self.floor))
+
+    def field(self, lower, upper, spacing) -> SignedDistanceField:
+        """Return phi sampled on the grid from ``lower`` to ``upper`` (3,), metres."""
         return SignedDistanceField.from_function(self.signed_distance, lower, upper, spacing)
 
 

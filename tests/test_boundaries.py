@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from lasersim import NonFiniteError, ParameterError, ShapeError, default_beam
-from lasersim.boundaries import PAPER_BOWL_WIDTHS, GaussianBowl, paper_bowls
+from lasersim.boundaries import PAPER_BOWL_WIDTHS, GaussianBowl, SlopedMargin, paper_bowls
 
 MM = 1e-3
 
@@ -60,3 +60,36 @@ def test_bad_parameters_raise():
         GaussianBowl(1 * MM, 1 * MM, (0.0, 0.0, 0.0))
     with pytest.raises(NonFiniteError, match="points"):
         GaussianBowl(1 * MM, 1 * MM).signed_distance([[0.0, 0.0, np.inf]])
+
+
+def _distance_to_plane(points, anchor, normal):
+    """Signed distance to the plane through ``anchor`` with unit ``normal`` (second formulation)."""
+    return (points - anchor) @ normal
+
+
+@pytest.mark.parametrize("slope, azimuth", [(0.5236, 0.0), (1.2, 2.0), (0.1, -0.7)])
+def test_sloped_margin_is_the_plane_distance_and_the_floor_a_union(slope, azimuth):
+    origin, surface = np.array([0.01, -0.02]), 0.8
+    margin = SlopedMargin(slope, azimuth, -0.006, 0.0, tuple(origin), surface)
+    floored = SlopedMargin(slope, azimuth, -0.006, 5e-4, tuple(origin), surface)
+    rng = np.random.default_rng(3)
+    points = np.column_stack((origin + rng.uniform(-0.01, 0.01, (500, 2)), surface - rng.uniform(0, 0.006, 500)))
+    # The plane holds the surface line o along a and the direction of descent (a cos, -sin): its normal.
+    a = np.array([np.cos(azimuth), np.sin(azimuth), 0.0])
+    anchor = np.array([*origin, surface]) - 0.006 * a
+    normal = np.cross(np.cross(a, [0.0, 0.0, 1.0]), np.cos(slope) * a - [0.0, 0.0, np.sin(slope)])
+    normal *= np.sign(normal[2]) / np.linalg.norm(normal)
+    plane = _distance_to_plane(points, anchor, normal)
+    np.testing.assert_allclose(margin.signed_distance(points), plane, atol=1e-15)
+    layer = points[:, 2] - (surface - 5e-4)
+    np.testing.assert_allclose(floored.signed_distance(points), np.maximum(plane, layer), atol=1e-15)
+    assert (floored.signed_distance(points) >= margin.signed_distance(points)).all()
+
+
+def test_sloped_margin_rejects_bad_parameters():
+    with pytest.raises(ParameterError, match="slope"):
+        SlopedMargin(0.0)
+    with pytest.raises(ParameterError, match="floor"):
+        SlopedMargin(0.5, floor=-1e-3)
+    with pytest.raises(NonFiniteError):
+        SlopedMargin(0.5, offset=float("nan"))
