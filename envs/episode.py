@@ -36,10 +36,7 @@ from __future__ import annotations
 
 import csv
 import json
-import os
-import shutil
 import sys
-import tempfile
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -47,6 +44,7 @@ from pathlib import Path
 
 import numpy as np
 
+from lasersim.envs.output_folder import staged_output_folder
 from lasersim.envs.surgery import POLICIES, EpisodeConfig, LaserSurgery, PulseRecord
 from lasersim.errors import ConfigError, UnreachablePoseError
 
@@ -264,18 +262,6 @@ class _Film:
         self.video.append(self._caption(frame, firing))
 
 
-def _publish(staging: Path, out: Path) -> None:
-    """Move the finished files of ``staging`` into ``out`` (a fresh folder: one rename)."""
-    if not out.exists():
-        os.replace(staging, out)
-        return
-    if not out.is_dir():
-        raise ConfigError(f"--out {out} exists and is not a folder")
-    for item in sorted(staging.iterdir()):
-        os.replace(item, out / item.name)
-    staging.rmdir()
-
-
 def run(args) -> int:
     """The ``lasersim episode`` command (arguments in :mod:`lasersim.cli`); returns the exit code."""
     from lasersim.envs.plots import plot_cavity, plot_comparison, plot_pulses
@@ -284,14 +270,7 @@ def run(args) -> int:
     if args.policy not in POLICIES:
         raise ConfigError(f"unknown policy {args.policy!r}; known: {', '.join(POLICIES)}")
     out = Path(args.out)
-    if out.exists() and not out.is_dir():
-        raise ConfigError(f"--out {out} exists and is not a folder")
-    out.parent.mkdir(parents=True, exist_ok=True)
-    staging = Path(tempfile.mkdtemp(prefix=f".{out.name}.", suffix=".partial", dir=out.parent))
-    umask = os.umask(0)
-    os.umask(umask)
-    staging.chmod(0o777 & ~umask)  # mkdtemp makes it private; the published folder is an ordinary one
-    try:
+    with staged_output_folder(out) as staging:
         surgery = LaserSurgery(config, render=FRAME_SIZE if args.video else False)
         try:
             film = _Film(surgery, staging / "video.mp4", args.policy) if args.video else None
@@ -319,10 +298,6 @@ def run(args) -> int:
                 plot_comparison(staging / "comparison.png", surgery, results["planner"][0], results["perpendicular"][0])
         finally:
             surgery.close()
-        _publish(staging, out)
-    except BaseException:
-        shutil.rmtree(staging, ignore_errors=True)
-        raise
     print(_summary_line(metrics, out))
     if getattr(args, "compare", False):
         print(json.dumps(summary))

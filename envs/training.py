@@ -22,9 +22,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
-import shutil
-import tempfile
 import time
 from pathlib import Path
 
@@ -32,6 +29,7 @@ import gymnasium
 import numpy as np
 
 from lasersim.envs.gym_env import ENV_ID
+from lasersim.envs.output_folder import staged_output_folder
 from lasersim.envs.policies import require_stable_baselines3
 from lasersim.errors import ConfigError, ParameterError
 
@@ -41,20 +39,6 @@ HYPERPARAMETERS = {"n_steps": N_STEPS, "batch_size": 64, "n_epochs": 10, "learni
 """PPO options (the rest are stable-baselines3's defaults)."""
 ENV_KWARGS = {"arm": "kinematic"}
 """Environment options used for training."""
-
-
-def publish(folder: Path, out: Path) -> None:
-    """Move the finished files of ``folder`` into ``out`` (created if absent), then remove ``folder``.
-
-    ``out`` is renamed into place in one step when it does not exist; otherwise each file
-    replaces its namesake with ``os.replace`` (never a half-written file).
-    """
-    if not out.exists():
-        os.rename(folder, out)
-        return
-    for item in sorted(folder.iterdir()):
-        os.replace(item, out / item.name)
-    folder.rmdir()
 
 
 def train(timesteps: int, seed: int = 0, **env_kwargs):
@@ -103,18 +87,10 @@ def run(args: argparse.Namespace) -> int:
     if args.algorithm != "ppo":
         raise ConfigError(f"unknown algorithm {args.algorithm!r}; only ppo")
     out = Path(args.out)
-    if out.exists() and not out.is_dir():
-        raise ConfigError(f"--out {str(out)!r} exists and is not a folder")
-    model, summary = train(args.timesteps, args.seed)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    folder = Path(tempfile.mkdtemp(prefix=f".{out.name}.tmp-", dir=out.parent))
-    try:
+    with staged_output_folder(out) as folder:
+        model, summary = train(args.timesteps, args.seed)
         model.save(folder / "model.zip")
         (folder / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
-        publish(folder, out)
-    except BaseException:
-        shutil.rmtree(folder, ignore_errors=True)
-        raise
     print(f"lasersim train ppo: {summary['timesteps']} steps in {summary['wall_s']:.1f} s, "
           f"{summary['episodes_finished']} episodes; wrote {out / 'model.zip'} and {out / 'summary.json'}")
     return 0
