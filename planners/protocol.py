@@ -3,7 +3,7 @@ r"""The paper's simulation protocol (section III), shared by Tests 1-3.
 - Beam: the fitted CO2 parameters of the parameter table (:func:`~lasersim.parameters.default_beam`).
 - Collision threshold :math:`\epsilon` = 0.6 mm.
 - Obstacle boundaries: the six Gaussian bowls of :func:`~lasersim.boundaries.paper_bowls`
-  (depth 2 mm, widths 0.4 to 2.4 mm against the beam's 0.65 mm, centred 0.5 mm / 0.3 mm off
+  (depth 2 mm, widths 0.5 to 2.5 mm against the beam's 0.65 mm, centred 0.5 mm / 0.3 mm off
   the ablation centre so that the best pulse is tilted), each sampled as a signed distance
   field on a 0.075 mm grid around the worked region.
 - Point robots: a 7 x 7 grid of surface points 1/3 mm apart (2 mm square) around the
