@@ -25,6 +25,7 @@ import numpy as np
 from lasersim.benchmarking import best_of, print_report
 from lasersim.parameters import default_beam
 from lasersim.rotation import PERPENDICULAR, incident_vector, incident_vector_jacobian
+from lasersim.units import MM_PER_M
 
 N_POINTS = 1_000_000
 NAIVE_SAMPLE = 2_000
@@ -100,7 +101,7 @@ def run(args: argparse.Namespace) -> int:
             "naive_ablate_jacobian_points_per_s": naive_rate,
             "naive_extrapolated_s": N_POINTS / naive_rate,
             "speedup": vectorised_rate / naive_rate,
-            "naive_max_abs_diff_mm": 1e3 * difference,
+            "naive_max_abs_diff_mm": difference * MM_PER_M,
         },
         as_json=args.json,
     )

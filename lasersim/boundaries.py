@@ -34,18 +34,18 @@ import numpy as np
 
 from lasersim.sdf import SignedDistanceField
 from lasersim.errors import ParameterError
+from lasersim.units import M_PER_MM
 from lasersim.validation import as_array, as_points, as_positive
 
-_MM = 1e-3
-PAPER_BOWL_WIDTHS = (0.5 * _MM, 0.65 * _MM, 0.85 * _MM, 1.2 * _MM, 1.7 * _MM, 2.5 * _MM)
+PAPER_BOWL_WIDTHS = tuple(width * M_PER_MM for width in (0.5, 0.65, 0.85, 1.2, 1.7, 2.5))
 """Bowl widths w of the experiments, metres: 0.77, 1.0, 1.3, 1.9, 2.6 and 3.9 sigma_G of the paper's beam.
 
 The narrow ones cannot hold the cavity at any angle (the paper's "contour smaller than the
 sample surface", cost stays above zero), the middle ones need a tilted pulse, the wide ones
 are safe from most angles."""
-PAPER_BOWL_DEPTH = 2.0 * _MM
+PAPER_BOWL_DEPTH = 2.0 * M_PER_MM
 """Bowl depth D, metres: about the 1.44 mm deep pulse plus the 0.6 mm threshold."""
-PAPER_BOWL_CENTER = (0.5 * _MM, 0.3 * _MM)
+PAPER_BOWL_CENTER = (0.5 * M_PER_MM, 0.3 * M_PER_MM)
 """Bowl centre (x, y) relative to the ablation centre, metres: off-axis, so the best pulse is tilted."""
 
 _SAMPLES = 24  # samples of the bracket and of the curved part before Newton refinement

@@ -46,6 +46,7 @@ from lasersim.beam import GaussianBeam
 from lasersim.errors import DataFormatError, EmptyInputError, NonFiniteError, ParameterError, ShapeError
 from lasersim.parameters import laser_parameters
 from lasersim.rotation import incident_vector
+from lasersim.units import M_PER_MM
 from lasersim.validation import as_array, as_points
 
 COLUMNS = ("theta_x", "theta_y", "theta_z", "x", "y", "z")
@@ -53,8 +54,6 @@ COLUMNS = ("theta_x", "theta_y", "theta_z", "x", "y", "z")
 
 DEFAULT_ANGLES_DEG = ((0.0, 0.0, 0.0), (15.0, 0.0, 0.0), (0.0, -30.0, 0.0), (30.0, 30.0, 0.0))
 """Synthetic incidence angles (deg): 0, 15, 30 and 41.4 deg off the normal, in different planes."""
-
-_MM = 1e-3
 
 
 @dataclass(frozen=True)
@@ -143,7 +142,7 @@ def read_cavity_csv(path: str | os.PathLike) -> CavityCloud:
     if not rows:
         raise EmptyInputError(f"{path}: no data rows")
     table = np.array(rows)
-    return CavityCloud(np.radians(table[:, :3]), table[:, 3:] * _MM)
+    return CavityCloud(np.radians(table[:, :3]), table[:, 3:] * M_PER_MM)
 
 
 def write_cavity_csv(path: str | os.PathLike, cloud: CavityCloud) -> None:
@@ -152,7 +151,7 @@ def write_cavity_csv(path: str | os.PathLike, cloud: CavityCloud) -> None:
     The file is written to a temporary name in the same folder, then renamed.
     """
     path = Path(path)
-    table = np.hstack((np.degrees(cloud.angles), cloud.points / _MM))
+    table = np.hstack((np.degrees(cloud.angles), cloud.points / M_PER_MM))
     handle = tempfile.NamedTemporaryFile(
         "w", dir=path.parent, prefix=f".{path.name}.", suffix=".tmp", delete=False, encoding="utf-8"
     )

@@ -16,27 +16,26 @@ import numpy as np
 from lasersim.clouds import CavityCloud, read_cavity_csv, synthetic_cavity_clouds
 from lasersim.errors import ConfigError, EmptyInputError
 from lasersim.fitting import BeamFit, fit_beam
-
-_MM = 1e3
+from lasersim.units import MM_PER_M
 
 
 def fit_summary(fit: BeamFit, source: str) -> dict:
     """Return the fit as a JSON-ready dict, lengths in mm and angles in degrees."""
     return {
         "source": source,
-        "amplitude_mm": fit.amplitude * _MM,
-        "sigma_mm": fit.sigma * _MM,
-        "rmse_mm": fit.rmse * _MM,
+        "amplitude_mm": fit.amplitude * MM_PER_M,
+        "sigma_mm": fit.sigma * MM_PER_M,
+        "rmse_mm": fit.rmse * MM_PER_M,
         "rmse_pct_of_amplitude": 100.0 * fit.rmse / fit.amplitude,
         "n_points": fit.n_points,
         "n_angles": fit.n_angles,
-        "initial_amplitude_mm": fit.initial_amplitude * _MM,
-        "initial_sigma_mm": fit.initial_sigma * _MM,
+        "initial_amplitude_mm": fit.initial_amplitude * MM_PER_M,
+        "initial_sigma_mm": fit.initial_sigma * MM_PER_M,
         "per_angle": [
             {
                 "theta_deg": np.round(np.degrees(theta), 9).tolist(),
                 "n_points": int(count),
-                "rmse_mm": rmse * _MM,
+                "rmse_mm": rmse * MM_PER_M,
             }
             for theta, count, rmse in zip(fit.angles, fit.angle_points, fit.angle_rmse)
         ],

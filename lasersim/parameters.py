@@ -13,9 +13,9 @@ from importlib import resources
 
 from lasersim.beam import GaussianBeam
 from lasersim.errors import ConfigError
+from lasersim.units import M_PER_MM
 
 DEFAULT_LASER = "co2_paper"
-_MM = 1e-3
 
 
 @dataclass(frozen=True)
@@ -40,10 +40,10 @@ def laser_table() -> dict[str, LaserParameters]:
             name=row["name"],
             laser=row["laser"],
             wavelength=float(row["wavelength_um"]) * 1e-6,
-            spot_diameter=float(row["spot_1e2_mm"]) * _MM,
+            spot_diameter=float(row["spot_1e2_mm"]) * M_PER_MM,
             tissue=row["tissue"],
-            beam=GaussianBeam(float(row["amplitude_mm"]) * _MM, float(row["sigma_mm"]) * _MM),
-            fit_rmse=float(row["fit_rmse_mm"]) * _MM,
+            beam=GaussianBeam(float(row["amplitude_mm"]) * M_PER_MM, float(row["sigma_mm"]) * M_PER_MM),
+            fit_rmse=float(row["fit_rmse_mm"]) * M_PER_MM,
             source=row["source"],
         )
         for row in csv.DictReader(text.splitlines())

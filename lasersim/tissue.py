@@ -49,9 +49,8 @@ import numpy as np
 
 from lasersim.beam import GaussianBeam
 from lasersim.errors import ParameterError, ShapeError
+from lasersim.units import MM3_PER_M3
 from lasersim.validation import as_array, as_direction, as_positive, as_vector3
-
-_MM3 = 1e9
 
 
 class SignedField(Protocol):
@@ -71,17 +70,17 @@ class PulseVolumes:
     @property
     def removed_mm3(self) -> float:
         """Removed volume, mm^3."""
-        return self.removed * _MM3
+        return self.removed * MM3_PER_M3
 
     @property
     def removed_target_mm3(self) -> float:
         """Removed target (phi > 0) volume, mm^3."""
-        return self.removed_target * _MM3
+        return self.removed_target * MM3_PER_M3
 
     @property
     def overcut_mm3(self) -> float:
         """Removed healthy (phi < 0) volume, mm^3."""
-        return self.overcut * _MM3
+        return self.overcut * MM3_PER_M3
 
     def __add__(self, other: PulseVolumes) -> PulseVolumes:
         return PulseVolumes(
