@@ -7,7 +7,7 @@ r"""``lasersim bench planner``: objective throughput, plan latency, experiment t
    central-difference gradient grid) and the explicit (N, 3, 3) Jacobians of
    :meth:`~lasersim.beam.GaussianBeam.jacobian` contracted point by point.
 2. Median wall time of one Test 3 plan (49 points) per planner, over the 54 cases
-   (the grid search over its first 9).
+   (the grid search over the first initial angle of each boundary: 6 cases).
 3. Wall time of ``lasersim experiment all`` (written to a temporary folder, then removed).
 4. Signed distance field of a 256^3 mask (a sphere), :meth:`SignedDistanceField.from_mask`
    (its two distance transforms run on two threads).
@@ -37,7 +37,7 @@ from lasersim.sdf import SignedDistanceField
 N_POINTS = 1_000_000
 THETA = np.radians([12.0, -18.0, 0.0])
 MASK_SIZE = 256
-GRID_CASES = 9
+GRID_ANGLES_PER_BOUNDARY = 1
 
 
 def reference_value_and_grad(
@@ -88,7 +88,7 @@ def _plan_figures(protocol) -> dict:
         for b, field in enumerate(protocol.fields):
             objective = ContourObjective(protocol.beam, field, protocol.points, protocol.center, protocol.eps)
             angles = protocol.initial_angles[b]
-            for theta0 in angles[: max(1, GRID_CASES // len(protocol.fields))] if name == "grid" else angles:
+            for theta0 in angles[:GRID_ANGLES_PER_BOUNDARY] if name == "grid" else angles:
                 times.append(plan(objective, theta0, protocol.lower, protocol.upper, method=name).wall_time)
         figures[f"plan_ms_median_{name}"] = 1e3 * float(np.median(times))
     return figures
