@@ -73,7 +73,7 @@ class EpisodeResult:
         records: One :class:`PulseRecord` per pulse.
         heights: (nrow, ncol) final surface, m.
         pristine: (nrow, ncol) surface before the first pulse, m.
-        damage: (nrow, ncol) accumulated over-cut depth per cell, m.
+        damaged: (nrow, ncol) cells whose accumulated over-cut exceeds the tissue's damage threshold.
         wall_s: Wall time of the pulses (planning, IK, arm, ablation; and filming), s.
         frames: Video frames written.
     """
@@ -83,7 +83,7 @@ class EpisodeResult:
     records: list[PulseRecord]
     heights: np.ndarray
     pristine: np.ndarray
-    damage: np.ndarray
+    damaged: np.ndarray
     wall_s: float
     frames: int = 0
 
@@ -146,7 +146,7 @@ def run_episode(
         records=records,
         heights=tissue.heights.copy(),
         pristine=tissue.pristine.copy(),
-        damage=tissue.overcut_depth.copy(),
+        damaged=tissue.damage_mask,
         wall_s=time.perf_counter() - start,
     )
 
@@ -174,7 +174,7 @@ def episode_metrics(result: EpisodeResult, config: EpisodeConfig, cell_area_m2: 
         "removed_mm3": sum(r.removed_m3 for r in records) * _MM3,
         "removed_target_mm3": sum(r.removed_target_m3 for r in records) * _MM3,
         "overcut_mm3": sum(r.overcut_m3 for r in records) * _MM3,
-        "damaged_area_mm2": float((result.damage > 1e-5).sum() * cell_area_m2 * _MM**2),
+        "damaged_area_mm2": float(result.damaged.sum() * cell_area_m2 * _MM**2),
         "max_depth_mm": float((result.pristine - result.heights).max() * _MM),
         "tilt_deg_median": _median(tilt_deg),
         "tilt_deg_max": float(max(tilt_deg, default=0.0)),

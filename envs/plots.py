@@ -15,7 +15,6 @@ from pathlib import Path
 import numpy as np
 
 _MM, _MM3 = 1e3, 1e9
-_DAMAGE_M = 1e-5  # over-cut depth drawn as damage, m (the tissue's damage threshold)
 
 
 def _pyplot():
@@ -111,7 +110,7 @@ def _depth_map(axes, surgery, result, title: str):
     lines = axes.contour((tissue.x[cols][::3] - cx) * _MM, (tissue.y[rows][::3] - cy) * _MM, bound,
                          colors="white", linewidths=0.7, levels=6)
     axes.clabel(lines, fontsize=6, fmt="%.1f")
-    damaged = result.damage[rows, cols] > _DAMAGE_M
+    damaged = result.damaged[rows, cols]
     if damaged.any():
         axes.contourf(damaged.astype(float), levels=[0.5, 1.5], colors=["crimson"], alpha=0.6, extent=extent)
     centers = np.array([r.planned_center[:2] for r in result.records])
