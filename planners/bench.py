@@ -21,7 +21,6 @@ from __future__ import annotations
 import argparse
 import os
 import tempfile
-import time
 
 import numpy as np
 from scipy.ndimage import map_coordinates
@@ -107,9 +106,8 @@ def run(args: argparse.Namespace) -> int:
     protocol = paper_protocol(0)
     figures = {**_objective_figures(protocol), **_plan_figures(protocol)}
     with tempfile.TemporaryDirectory() as folder:
-        begin = time.perf_counter()
-        run_experiments(list(TESTS), os.path.join(folder, "out"), seed=0)
-        figures["experiment_all_s"] = time.perf_counter() - begin
+        out = os.path.join(folder, "out")
+        figures["experiment_all_s"] = best_of(lambda: run_experiments(list(TESTS), out, seed=0), repeats=1, warmup=0)
     figures.update(_mask_figures())
     print_report("planner", figures, as_json=args.json)
     return 0
