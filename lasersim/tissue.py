@@ -299,8 +299,9 @@ class TissueState:
         r"""Grid rows and columns whose nodes a pulse can change (module docstring).
 
         A surface point at height :math:`z` is within :math:`s_{max}` of the axis only inside
-        the ellipse of semi-axes :math:`s_{max}\sqrt{1 + v_i^2/v_z^2}` centred where the axis
-        crosses that height, :math:`(z - z_c)\,v_{xy}/v_z` from :math:`q_c`; the heights span
+        an ellipse centred where the axis crosses that height, :math:`(z - z_c)\,v_{xy}/v_z` from
+        :math:`q_c`, whose extent along axis :math:`i` is :math:`\pm s_{max}\sqrt{1 + v_i^2/v_z^2}`
+        (semi-axes :math:`s_{max}` and :math:`s_{max}/|v_z|`, the latter along the tilt); the heights span
         the current surface's range, and images land up to :math:`L\,|v_{xy}|` from their sources.
         """
         s_max = beam.sigma * np.sqrt(2.0 * np.log(beam.amplitude / self.cutoff))
