@@ -37,7 +37,7 @@ from lasersim.rotation import PERPENDICULAR, incident_vector
 
 MIN_POINTS = 3
 MAX_TILT_DEG = 89.0
-"""Beams closer than this to grazing make d = P_z / v_z meaningless."""
+"""Largest tilt of the beam from the surface normal, deg: nearer grazing, d = P_z / v_z is meaningless."""
 
 
 @dataclass(frozen=True)
