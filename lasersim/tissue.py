@@ -253,9 +253,8 @@ class TissueState:
 
     def height_at(self, xy) -> np.ndarray | float:
         """Return the current surface height at ``xy`` ((2,) -> float, (N, 2) -> (N,)), metres, bilinear."""
-        points = np.asarray(xy, dtype=np.float64)
-        single = points.shape == (2,)
-        points = as_array(points.reshape(1, 2) if single else points, "xy", (None, 2))
+        single = np.ndim(xy) == 1
+        points = as_array(xy, "xy", (2,) if single else (None, 2)).reshape(-1, 2)
         z = self._interpolate(self._heights, points[:, 0], points[:, 1])
         return float(z[0]) if single else z
 
