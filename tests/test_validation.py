@@ -1,0 +1,64 @@
+"""The shared input checks: accepted values come back as float64, bad ones raise named LasersimErrors."""
+
+import numpy as np
+import pytest
+
+from lasersim import EmptyInputError, LasersimError, NonFiniteError, ParameterError, ShapeError
+from lasersim.validation import as_array, as_direction, as_points, as_positive, as_vector3
+
+
+def test_as_array_converts_once_and_checks_every_fixed_axis():
+    floats = np.arange(6.0).reshape(2, 3)
+    assert as_array(floats, "a", (None, 3)) is floats  # already float64: no copy
+    ints = as_array([[1, 2, 3]], "a", (1, None))
+    assert ints.dtype == np.float64 and ints.tolist() == [[1.0, 2.0, 3.0]]
+    assert as_array(2, "scalar", ()).shape == ()
+    with pytest.raises(ShapeError, match=r"a must have shape \(N, 3\), got \(3, 2\)"):
+        as_array(floats.T, "a", (None, 3))
+    with pytest.raises(ShapeError, match=r"got \(6,\)"):
+        as_array(floats.ravel(), "a", (None, 3))
+    with pytest.raises(ShapeError, match="a must be numeric, got list"):
+        as_array([["x", "y", "z"]], "a", (None, 3))
+    with pytest.raises(ShapeError, match="numeric"):
+        as_array([[1.0, 2.0], [3.0]], "a", (None, 2))  # ragged
+    for bad in (np.nan, np.inf, -np.inf):
+        with pytest.raises(NonFiniteError, match="a contains NaN or infinity"):
+            as_array([[0.0, bad, 0.0]], "a", (None, 3))
+
+
+def test_points_vectors_and_directions():
+    assert as_points([[1, 2, 3]]).shape == (1, 3)
+    with pytest.raises(EmptyInputError, match="cloud is empty"):
+        as_points(np.zeros((0, 3)), "cloud")
+    with pytest.raises(ShapeError, match="points"):
+        as_points(np.zeros(3))
+    assert as_vector3([1, 2, 3], "v").tolist() == [1.0, 2.0, 3.0]
+    with pytest.raises(ShapeError, match="v"):
+        as_vector3([1.0, 2.0], "v")
+    unit = as_direction([3.0, 0.0, -4.0], "v")
+    np.testing.assert_array_equal(unit, [0.6, 0.0, -0.8])
+    tiny = as_direction([0.0, 1e-11, 0.0], "v")
+    np.testing.assert_array_equal(tiny, [0.0, 1.0, 0.0])
+    with pytest.raises(ParameterError, match="v has zero length"):
+        as_direction([0.0, 1e-13, 0.0], "v")
+
+
+def test_as_positive():
+    assert as_positive(np.float32(0.5), "sigma") == 0.5
+    assert type(as_positive(3, "sigma")) is float
+    assert as_positive(5e-324, "sigma") == 5e-324
+    for bad, error, words in [
+        (0.0, ParameterError, "sigma must be > 0, got 0.0"),
+        (-1e-3, ParameterError, "> 0"),
+        ("wide", ParameterError, "sigma must be a number, got 'wide'"),
+        (None, ParameterError, "a number"),
+        (np.nan, NonFiniteError, "sigma must be finite"),
+        (np.inf, NonFiniteError, "finite"),
+    ]:
+        with pytest.raises(error, match=words):
+            as_positive(bad, "sigma")
+
+
+def test_every_error_is_a_lasersim_error_and_a_value_error():
+    for error in (ShapeError, NonFiniteError, ParameterError, EmptyInputError):
+        assert issubclass(error, LasersimError) and issubclass(error, ValueError)
