@@ -14,7 +14,7 @@ from matplotlib.figure import Figure
 
 from lasersim.objective import ContourObjective
 from lasersim.planners.plan import plan
-from lasersim.planners.protocol import MM, Protocol
+from lasersim.planners.protocol import MM, Protocol, draw_bowl
 
 LOW_COST = 0.5 * MM
 EXAMPLE_BOUNDARY = 2
@@ -72,10 +72,7 @@ def _histogram(initial: np.ndarray, final: np.ndarray) -> Figure:
 def _paths(paths: list[np.ndarray], protocol: Protocol, boundary: int) -> Figure:
     figure = Figure(figsize=(7, 6), layout="constrained")
     axes = figure.add_subplot(projection="3d")
-    axis = np.linspace(-1.6 * MM, 1.6 * MM, 33)
-    x, y = np.meshgrid(axis, axis, indexing="ij")
-    z = protocol.bowls[boundary].height(np.column_stack((x.ravel(), y.ravel()))).reshape(x.shape)
-    axes.plot_wireframe(x / MM, y / MM, z / MM, color="tab:gray", lw=0.4, alpha=0.6)
+    draw_bowl(axes, protocol.bowls[boundary], alpha=0.6)
     for path in paths:
         path = path / MM
         axes.plot(path[:, 0], path[:, 1], path[:, 2], color="tab:blue", lw=0.9)

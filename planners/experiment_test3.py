@@ -16,7 +16,7 @@ from matplotlib.figure import Figure
 
 from lasersim.objective import ContourObjective
 from lasersim.planners.plan import METHODS, plan
-from lasersim.planners.protocol import GRID_SIZE, MM, Protocol
+from lasersim.planners.protocol import GRID_SIZE, MM, Protocol, draw_bowl
 
 PAPER = "proj_gd_selection"
 OURS = "multistart"
@@ -124,18 +124,15 @@ def _trend(cases: list[dict], n: int) -> Figure:
 def _cavities(cases: list[dict], protocol: Protocol) -> Figure:
     figure = Figure(figsize=(11, 9), layout="constrained")
     chosen = [next(c for c in cases if c["boundary"] == b) for b in (1, 3)]
-    axis = np.linspace(-1.6 * MM, 1.6 * MM, 33)
-    x, y = np.meshgrid(axis, axis, indexing="ij")
     for row, case in enumerate(chosen):
         bowl = protocol.bowls[case["boundary"]]
-        z = bowl.height(np.column_stack((x.ravel(), y.ravel()))).reshape(x.shape)
         result = case["results"][PAPER]
         for column, (label, theta) in enumerate((("before", result.theta_history[0]), ("after", result.theta))):
             objective = case["objective"]
             ablated = objective.ablated(theta).reshape(GRID_SIZE, GRID_SIZE, 3) / MM
             cost = objective.point_costs(theta) / MM
             axes = figure.add_subplot(2, 2, 2 * row + column + 1, projection="3d")
-            axes.plot_wireframe(x / MM, y / MM, z / MM, color="tab:gray", lw=0.4, alpha=0.5)
+            draw_bowl(axes, bowl, alpha=0.5)
             axes.plot_surface(ablated[..., 0], ablated[..., 1], ablated[..., 2], color="tab:orange", alpha=0.5)
             dots = axes.scatter(*ablated.reshape(-1, 3).T, c=cost, cmap="viridis_r", vmin=0.0, vmax=0.6, s=8)
             angles = np.degrees(theta[:2])

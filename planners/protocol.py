@@ -74,6 +74,14 @@ def surface_grid(size: int = GRID_SIZE, half_width: float = GRID_HALF_WIDTH) -> 
     return np.stack(np.meshgrid(axis, axis, [0.0], indexing="ij"), axis=-1).reshape(-1, 3)
 
 
+def draw_bowl(axes, bowl: GaussianBowl, alpha: float) -> None:
+    """Draw ``bowl``'s surface as a grey wireframe over the worked +-1.6 mm square on 3D ``axes``, in mm."""
+    axis = np.linspace(-1.6 * MM, 1.6 * MM, 33)
+    x, y = np.meshgrid(axis, axis, indexing="ij")
+    z = bowl.height(np.column_stack((x.ravel(), y.ravel()))).reshape(x.shape)
+    axes.plot_wireframe(x / MM, y / MM, z / MM, color="tab:gray", lw=0.4, alpha=alpha)
+
+
 def paper_protocol(seed: int = 0) -> Protocol:
     """Return the protocol with its initial angles drawn from ``numpy.random.default_rng(seed)``."""
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
