@@ -33,7 +33,6 @@ from concurrent.futures import ThreadPoolExecutor
 from functools import partial
 
 import numpy as np
-from scipy import ndimage
 
 from lasersim.errors import DegenerateDataError, ParameterError, ShapeError
 from lasersim.validation import as_array, as_points, as_vector3
@@ -56,6 +55,8 @@ def _distance_to_other(selected: np.ndarray, sampling: np.ndarray) -> np.ndarray
     nearest False voxel of a True one always lies in it (a False voxel further out
     could step towards the box and stay False), which makes small targets cheap.
     """
+    from scipy import ndimage  # lazily, as fitting imports scipy.optimize: keeps ``import lasersim`` light
+
     box = []
     for axis in range(3):
         hit = np.flatnonzero(selected.any(axis=tuple(k for k in range(3) if k != axis)))
