@@ -160,7 +160,7 @@ def episode_metrics(result: EpisodeResult, config: EpisodeConfig, cell_area_m2: 
     records = result.records
     angle_deg = [np.degrees(r.beam_angle_error_rad) for r in records]
     center_mm = [r.center_error_m * _MM for r in records]
-    tilt_deg = [np.degrees(np.arccos(np.clip(-r.planned_direction[2], -1.0, 1.0))) for r in records]
+    tilt_deg = [np.degrees(r.tilt_rad) for r in records]
     timings = {key: [r.timings[key] for r in records] for key in ("plan_s", "ik_s", "settle_s", "ablate_s")}
     return {
         "policy": result.policy,
@@ -209,7 +209,7 @@ def write_pulses_csv(path: Path, records: list[PulseRecord]) -> None:
             theta = np.degrees(r.planned_theta)
             writer.writerow([
                 r.index, *(r.planned_center * _MM), *theta,
-                np.degrees(np.arccos(np.clip(-r.planned_direction[2], -1.0, 1.0))),
+                np.degrees(r.tilt_rad),
                 *(r.delivered_center * _MM), np.degrees(r.beam_angle_error_rad), r.center_error_m * _MM,
                 int(r.ik.converged), r.ik.iterations, r.ik.position_error_mm, r.ik.angle_error_deg, r.settle_steps,
                 r.removed_m3 * _MM3, r.removed_target_m3 * _MM3, r.overcut_m3 * _MM3, r.contour_cost_m * _MM,

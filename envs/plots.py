@@ -147,7 +147,7 @@ def plot_pulses(path: Path, result) -> None:
     index = np.array([r.index for r in records])
     target = np.array([r.removed_target_m3 for r in records]) * _MM3
     overcut = np.array([r.overcut_m3 for r in records]) * _MM3
-    tilt = np.degrees(np.arccos(np.clip([-r.planned_direction[2] for r in records], -1, 1)))
+    tilt = np.degrees([r.tilt_rad for r in records])
     figure, axes = plt.subplots(figsize=(9, 3.6), layout="constrained")
     axes.bar(index, target, color="tab:green", label="removed target")
     axes.bar(index, overcut, bottom=target, color="crimson", label="over-cut")

@@ -270,6 +270,11 @@ class PulseRecord:
         return float(np.arctan2(cross, self.delivered_direction @ self.planned_direction))
 
     @property
+    def tilt_rad(self) -> float:
+        """Angle of the planned beam from straight down, :math:`\\arccos(-v_z)`, rad."""
+        return float(np.arccos(np.clip(-self.planned_direction[2], -1.0, 1.0)))
+
+    @property
     def center_error_m(self) -> float:
         """Distance of the delivered from the planned ablation centre, m."""
         return float(np.linalg.norm(self.delivered_center - self.planned_center))
