@@ -39,13 +39,16 @@ def run_test3(protocol: Protocol) -> tuple[dict, dict, dict[str, Figure]]:
     final = {name: np.array([result.cost for result in results]) / n for name, results in per.items()}
     reduced = {name: (cost < initial) | ((initial == 0.0) & (cost == 0.0)) for name, cost in final.items()}
     within = {name: cost <= 1.05 * grid + SLACK for name, cost in final.items()}
-    low = {
-        name: np.mean([case["objective"].point_costs(case["results"][name].theta) <= LOW_COST for case in cases])
+    # per-point costs of every case, before (the shared initial angle) and after each planner
+    initial_points = np.concatenate(
+        [case["objective"].point_costs(case["results"][PAPER].theta_history[0]) for case in cases]
+    )
+    final_points = {
+        name: np.concatenate([case["objective"].point_costs(case["results"][name].theta) for case in cases])
         for name in METHODS
     }
-    initial_low = np.mean(
-        [case["objective"].point_costs(case["results"][PAPER].theta_history[0]) <= LOW_COST for case in cases]
-    )
+    low = {name: np.mean(costs <= LOW_COST) for name, costs in final_points.items()}
+    initial_low = np.mean(initial_points <= LOW_COST)
     summary = {
         "test": "test3",
         "n_cases": len(cases),
@@ -84,25 +87,22 @@ def run_test3(protocol: Protocol) -> tuple[dict, dict, dict[str, Figure]]:
         ],
     }
     figures = {
-        "cost_distribution": _distribution(cases),
+        "cost_distribution": _distribution(initial_points, final_points, len(cases), n),
         "cost_trend": _trend(cases, n),
         "cavities_before_after": _cavities(cases, protocol),
     }
     return summary, results, figures
 
 
-def _distribution(cases: list[dict]) -> Figure:
+def _distribution(initial: np.ndarray, final: dict[str, np.ndarray], n_cases: int, n_points: int) -> Figure:
     figure = Figure(figsize=(7, 4), layout="constrained")
     axes = figure.add_subplot()
-    first = cases[0]["objective"]
-    initial = np.concatenate([c["objective"].point_costs(c["results"][PAPER].theta_history[0]) for c in cases])
     bins = np.linspace(0.0, initial.max() / MM + 1e-9, 40)
     axes.hist(initial / MM, bins=bins, color="tab:gray", alpha=0.5, label="initial")
     for name, colour in ((PAPER, "tab:blue"), (OURS, "tab:green")):
-        costs = np.concatenate([c["objective"].point_costs(c["results"][name].theta) for c in cases])
-        axes.hist(costs / MM, bins=bins, histtype="step", lw=1.8, color=colour, label=f"after {name}")
+        axes.hist(final[name] / MM, bins=bins, histtype="step", lw=1.8, color=colour, label=f"after {name}")
     axes.set(xlabel="obstacle cost per point robot (mm)", ylabel="point robots",
-             title=f"Test 3: cost distribution, {len(cases)} cases x {first.n_points} point robots")
+             title=f"Test 3: cost distribution, {n_cases} cases x {n_points} point robots")
     axes.legend()
     return figure
 
