@@ -4,8 +4,9 @@ Times :meth:`GaussianBeam.ablate` plus :meth:`GaussianBeam.jacobian` on
 N = 10^6 random surface points under a tilted pulse, and a naive reference
 written as the paper describes it, one point at a time in Python on a sample
 (extrapolated per point): the triangle ``(p_c, q_c, q_i)`` with
-:math:`p_c = q_c - v L_{ref}`, :math:`s^2 = 4 p (p-a)(p-b)(p-c) / c^2` by
-Heron's formula, :math:`\partial s^2/\partial v = \frac{b (a^2 + c^2 - b^2)}{c^2}
+:math:`p_c = q_c - v L_{ref}` (the paper's :math:`L_{ref}` = 1 mm),
+:math:`s^2 = 4 p (p-a)(p-b)(p-c) / c^2` by Heron's formula,
+:math:`\partial s^2/\partial v = \frac{b (a^2 + c^2 - b^2)}{c^2}
 \frac{(q_i - p_c) L_{ref}}{b}` (only side b depends on v), a 3x3
 :math:`\partial Q/\partial v = d I + v (\partial d/\partial v)^\top` per point,
 times :math:`\partial v/\partial\theta`. The two agree on the sample (reported
@@ -25,7 +26,7 @@ import numpy as np
 from lasersim.benchmarking import best_of, print_report
 from lasersim.parameters import default_beam
 from lasersim.rotation import PERPENDICULAR, incident_vector, incident_vector_jacobian
-from lasersim.units import MM_PER_M
+from lasersim.units import M_PER_MM, MM_PER_M
 
 N_POINTS = 1_000_000
 NAIVE_SAMPLE = 2_000
@@ -39,7 +40,7 @@ def naive_ablate_jacobian(
     """Return Q (N, 3) and dQ/dtheta (N, 3, 3) the paper's way, one point at a time."""
     v = incident_vector(theta, PERPENDICULAR)
     dv_dtheta = incident_vector_jacobian(theta, PERPENDICULAR)
-    reference = 1.0
+    reference = 1.0 * M_PER_MM  # the paper's L_ref = 1 mm, as heron_axis_distance
     incident_center = center - v * reference
     ablated = np.empty_like(points)
     jacobians = np.empty((len(points), 3, 3))
