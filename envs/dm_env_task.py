@@ -33,7 +33,6 @@ from dm_control.rl import control
 from dm_env import specs
 
 from lasersim.envs.ablation_task import AblationTask, PulseOutcome
-from lasersim.envs.gym_env import episode_config
 from lasersim.envs.surgery import EpisodeConfig, LaserSurgery
 
 
@@ -140,5 +139,5 @@ def make_dm_env(
         random: seed or ``RandomState`` of the task.
         **task_kwargs: :class:`AblationTask` options (``overcut_weight``, ``control_amplitude``, ...).
     """
-    task = AblationTask(LaserSurgery(episode_config(config), arm=arm), **task_kwargs)
+    task = AblationTask(LaserSurgery(config, arm=arm), **task_kwargs)
     return LaserAblationEnvironment(SurgeryPhysics.from_task(task), LaserAblationTask(task, random=random))

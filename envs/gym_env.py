@@ -19,23 +19,6 @@ ENV_ID = "lasersim/LaserAblation-v0"
 """The id under which :mod:`lasersim.envs` registers :class:`LaserAblationEnv`."""
 
 
-def episode_config(config: EpisodeConfig | Mapping[str, Any] | str | os.PathLike | None) -> EpisodeConfig:
-    """Return ``config`` as an :class:`EpisodeConfig` (None: the default; a mapping or a JSON path: parsed).
-
-    Raises:
-        ConfigError: an unknown key, a bad value, or a target off the tissue.
-    """
-    if config is None:
-        return EpisodeConfig.default()
-    if isinstance(config, EpisodeConfig):
-        return config
-    if isinstance(config, Mapping):
-        return EpisodeConfig.from_dict(dict(config))
-    if isinstance(config, (str, os.PathLike)):
-        return EpisodeConfig.from_json(config)
-    raise ConfigError(f"config must be an EpisodeConfig, a mapping or a JSON path, got {type(config).__name__}")
-
-
 class LaserAblationEnv(Env, EzPickle):
     r"""
     ## Description
@@ -193,9 +176,7 @@ class LaserAblationEnv(Env, EzPickle):
             raise ConfigError(f"camera must be one of {cameras} for render_mode {render_mode!r}, got {camera!r}")
         self.render_mode = render_mode
         self.camera = camera
-        self.surgery = LaserSurgery(
-            episode_config(config), arm=arm, render=(int(width), int(height)) if render_mode else False
-        )
+        self.surgery = LaserSurgery(config, arm=arm, render=(int(width), int(height)) if render_mode else False)
         self.task = AblationTask(
             self.surgery,
             overcut_weight=overcut_weight,

@@ -34,6 +34,7 @@ import dataclasses
 import json
 import os
 import time
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -237,6 +238,23 @@ class EpisodeConfig:
         return fitted if self.amplitude is None else GaussianBeam(self.amplitude, fitted.sigma)
 
 
+def episode_config(config: EpisodeConfig | Mapping[str, Any] | str | os.PathLike | None) -> EpisodeConfig:
+    """Return ``config`` as an :class:`EpisodeConfig` (None: the default; a mapping or a JSON path: parsed).
+
+    Raises:
+        ConfigError: an unknown key, a bad value, an unreadable file or a value of another type.
+    """
+    if config is None:
+        return EpisodeConfig.default()
+    if isinstance(config, EpisodeConfig):
+        return config
+    if isinstance(config, Mapping):
+        return EpisodeConfig.from_dict(dict(config))
+    if isinstance(config, (str, os.PathLike)):
+        return EpisodeConfig.from_json(config)
+    raise ConfigError(f"config must be an EpisodeConfig, a mapping or a JSON path, got {type(config).__name__}")
+
+
 @dataclass(frozen=True)
 class PulseRecord:
     """What one :meth:`LaserSurgery.fire` did (SI units; world frame).
@@ -299,19 +317,25 @@ class LaserSurgery:
     """The scene, tissue, raster and per-pulse pipeline of one episode (see the module docstring).
 
     Args:
-        config: The episode (default: :meth:`EpisodeConfig.default`).
+        config: The episode, as :func:`episode_config` takes it (None: :meth:`EpisodeConfig.default`).
         arm: ``"physics"`` (drive through the actuators and settle) or ``"kinematic"``
             (set the IK solution directly; the same tissue result when the IK converges).
         render: False, or ``(width, height)`` of an offscreen renderer for :meth:`render`.
 
     Raises:
-        ConfigError: a bad arm mode, a raster off the tissue or off the target.
+        ConfigError: a bad configuration or arm mode, a raster off the tissue or off the target.
     """
 
-    def __init__(self, config: EpisodeConfig | None = None, *, arm: str = "physics", render=False) -> None:
+    def __init__(
+        self,
+        config: EpisodeConfig | Mapping[str, Any] | str | os.PathLike | None = None,
+        *,
+        arm: str = "physics",
+        render=False,
+    ) -> None:
         if arm not in ("physics", "kinematic"):
             raise ConfigError(f"arm must be 'physics' or 'kinematic', got {arm!r}")
-        self.config = EpisodeConfig.default() if config is None else config
+        self.config = episode_config(config)
         self.arm = arm
         self.beam = self.config.beam()
         self.scene: Scene = build_scene(self.config.scene_config())
