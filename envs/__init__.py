@@ -10,10 +10,10 @@ from lasersim.envs.firing import BeamMissError, delivered_beam
 from lasersim.envs.heightfield import read_heights, upload_heightfield, write_heights
 from lasersim.envs.rendering import OffscreenRenderer, measure_fps, project
 from lasersim.envs.scene import Scene, SceneConfig, build_scene
-from lasersim.envs.surgery import EpisodeConfig, LaserSurgery, PulseRecord
+from lasersim.envs.surgery import EpisodeConfig, LaserSurgery, PulseRecord, episode_config
 from lasersim.envs.episode import EpisodeResult, episode_metrics, run_episode
 from lasersim.envs.video import VideoWriter
-from lasersim.envs.ablation_task import AblationTask
+from lasersim.envs.ablation_task import AblationTask, PulseOutcome
 from lasersim.envs.dm_env_task import LaserAblationEnvironment, LaserAblationTask, SurgeryPhysics, make_dm_env
 from lasersim.envs.gym_env import ENV_ID, LaserAblationEnv
 from lasersim.envs.policies import (
@@ -34,8 +34,10 @@ __all__ = [
     "EpisodeConfig",
     "EpisodeResult",
     "LaserSurgery",
+    "PulseOutcome",
     "PulseRecord",
     "VideoWriter",
+    "episode_config",
     "episode_metrics",
     "run_episode",
     "ENV_ID",
