@@ -1,4 +1,4 @@
-"""Shared pytest set-up: headless rendering and the default work cell.
+"""Shared pytest set-up: headless rendering, the default work cell and a vertical ray probe.
 
 MuJoCo picks its OpenGL backend once, when it is first imported, so ``MUJOCO_GL``
 must be set before any test module imports mujoco.
@@ -8,6 +8,8 @@ import os
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
+import mujoco  # noqa: E402
+import numpy as np  # noqa: E402
 import pytest  # noqa: E402  (after MUJOCO_GL, see above)
 
 from lasersim.envs.scene import build_scene  # noqa: E402
@@ -25,3 +27,20 @@ def fresh(scene):
     scene.reset()
     yield scene
     scene.reset()
+
+
+def _ray_down(scene, x: float, y: float) -> float:
+    """World z where a vertical ray at (x, y) meets the tissue geom (MuJoCo's collision geometry)."""
+    groups = np.zeros(mujoco.mjNGROUP, dtype=np.uint8)
+    groups[scene.model.geom_group[scene.tissue_geom_id]] = 1
+    hit = np.array([-1], dtype=np.int32)
+    start = np.array([x, y, scene.config.tissue_center[2] + 0.05])
+    distance = mujoco.mj_ray(scene.model, scene.data, start, np.array([0.0, 0.0, -1.0]), groups, 1, -1, hit)
+    assert hit[0] == scene.tissue_geom_id
+    return float(start[2] - distance)
+
+
+@pytest.fixture
+def ray_down():
+    """``ray_down(scene, x, y)``: the tissue height a vertical ray meets, independent of lasersim's readers."""
+    return _ray_down

@@ -1,23 +1,10 @@
 """Tests of lasersim.envs.heightfield: world heights <-> model.hfield_data."""
 
-import mujoco
 import numpy as np
 import pytest
 
 from lasersim.envs.heightfield import hfield_geom, read_heights, visual_twin, write_heights
-from lasersim.envs.scene import TISSUE_GROUP
 from lasersim.errors import NonFiniteError, ParameterError, ShapeError
-
-
-def _ray_down(scene, x, y):
-    """World z where a vertical ray at (x, y) meets the tissue geom (independent of the module)."""
-    groups = np.zeros(mujoco.mjNGROUP, dtype=np.uint8)
-    groups[TISSUE_GROUP] = 1
-    geom = np.array([-1], dtype=np.int32)
-    start = np.array([x, y, scene.config.tissue_center[2] + 0.05])
-    distance = mujoco.mj_ray(scene.model, scene.data, start, np.array([0.0, 0.0, -1.0]), groups, 1, -1, geom)
-    assert geom[0] == scene.tissue_geom_id
-    return start[2] - distance
 
 
 def test_round_trip_within_float32_resolution(fresh):
@@ -28,16 +15,16 @@ def test_round_trip_within_float32_resolution(fresh):
     np.testing.assert_allclose(read_heights(fresh.model, fresh.hfield_id), heights, atol=1e-9)
 
 
-def test_row_is_y_and_column_is_x(fresh):
+def test_row_is_y_and_column_is_x(fresh, ray_down):
     """A pit at node (row, col) is where a ray at (grid_x[col], grid_y[row]) finds it."""
     row, col = 40, 250  # y below the centre, x above: an asymmetric node
     heights = fresh.pristine_heights.copy()
     heights[row, col] -= 0.002
     write_heights(fresh.model, fresh.hfield_id, heights)
     x, y = fresh.grid_x, fresh.grid_y
-    assert _ray_down(fresh, x[col], y[row]) == pytest.approx(heights[row, col], abs=1e-8)
+    assert ray_down(fresh, x[col], y[row]) == pytest.approx(heights[row, col], abs=1e-8)
     # the transposed node is untouched
-    assert _ray_down(fresh, x[row], y[col]) == pytest.approx(fresh.pristine_heights[0, 0], abs=1e-8)
+    assert ray_down(fresh, x[row], y[col]) == pytest.approx(fresh.pristine_heights[0, 0], abs=1e-8)
 
 
 def test_visual_twin_is_the_subsampled_field(fresh):

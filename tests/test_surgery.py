@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import json
 
-import mujoco
 import numpy as np
 import pytest
 
@@ -17,17 +16,6 @@ from lasersim.rotation import incident_vector
 SMALL = {"raster_size": [0.0024, 0.0012], "raster_spacing": 0.0012}  # 3 x 2 pulses
 
 
-def ray_down(surgery: LaserSurgery, xy) -> float:
-    """World z where a vertical ray at ``xy`` meets the tissue (MuJoCo's collision geometry)."""
-    groups = np.zeros(mujoco.mjNGROUP, dtype=np.uint8)
-    groups[surgery.model.geom_group[surgery.scene.tissue_geom_id]] = 1
-    start = np.array([xy[0], xy[1], surgery.raster[0, 2] + 0.01])
-    hit = np.array([-1], dtype=np.int32)
-    distance = mujoco.mj_ray(surgery.model, surgery.data, start, np.array([0.0, 0.0, -1.0]), groups, 1, -1, hit)
-    assert hit[0] == surgery.scene.tissue_geom_id
-    return float(start[2] - distance)
-
-
 @pytest.fixture(scope="module")
 def filmed():
     surgery = LaserSurgery(EpisodeConfig.from_dict(SMALL), render=(320, 240))
@@ -35,14 +23,14 @@ def filmed():
     surgery.close()
 
 
-def test_a_pulse_changes_physics_and_picture_and_reset_restores_both(filmed):
+def test_a_pulse_changes_physics_and_picture_and_reset_restores_both(filmed, ray_down):
     surgery = filmed
     surgery.reset()
     target = surgery.next_center()
-    before_z = ray_down(surgery, target[:2])
+    before_z = ray_down(surgery.scene, *target[:2])
     before = surgery.render("closeup")
     record = surgery.fire(np.zeros(3))
-    after_z = ray_down(surgery, record.delivered_center[:2])
+    after_z = ray_down(surgery.scene, *record.delivered_center[:2])
     after = surgery.render("closeup")
     # the ray sees the crater: lower by the carved depth at its centre (float32 heightfield, ~nm)
     carved = surgery.tissue.height_at(record.delivered_center[:2])
@@ -55,7 +43,7 @@ def test_a_pulse_changes_physics_and_picture_and_reset_restores_both(filmed):
     pixel = project(surgery.model, surgery.data, "closeup", record.delivered_center[None], 320, 240)[0]
     assert np.hypot(np.median(cols) - pixel[0], np.median(rows) - pixel[1]) < 15
     surgery.reset()
-    assert ray_down(surgery, target[:2]) == pytest.approx(before_z, abs=1e-9)
+    assert ray_down(surgery.scene, *target[:2]) == pytest.approx(before_z, abs=1e-9)
     assert np.array_equal(surgery.render("closeup"), before)
     assert np.array_equal(surgery.tissue.heights, surgery.tissue.pristine) and surgery.pulse_index == 0
 
