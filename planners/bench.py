@@ -57,7 +57,7 @@ def _objective_figures(protocol) -> dict:
     rng = np.random.default_rng(0)
     half = 1.5e-3
     points = np.column_stack((rng.uniform(-half, half, (N_POINTS, 2)), np.zeros(N_POINTS)))
-    objective = ContourObjective(protocol.beam, protocol.fields[2], points, protocol.center, protocol.eps)
+    objective = protocol.objective(2, points)
     fast_s = best_of(lambda: objective.value_and_grad(THETA), repeats=5)
     field = objective.field
     ablated = objective.ablated(THETA)
@@ -84,8 +84,8 @@ def _plan_figures(protocol) -> dict:
     figures = {}
     for name in METHODS:
         times = []
-        for b, field in enumerate(protocol.fields):
-            objective = ContourObjective(protocol.beam, field, protocol.points, protocol.center, protocol.eps)
+        for b in range(len(protocol.fields)):
+            objective = protocol.objective(b)
             angles = protocol.initial_angles[b]
             for theta0 in angles[:GRID_ANGLES_PER_BOUNDARY] if name == "grid" else angles:
                 times.append(plan(objective, theta0, protocol.lower, protocol.upper, method=name).wall_time)

@@ -12,7 +12,6 @@ from __future__ import annotations
 import numpy as np
 from matplotlib.figure import Figure
 
-from lasersim.objective import ContourObjective
 from lasersim.planners.plan import plan
 from lasersim.planners.protocol import MM, Protocol, draw_bowl
 
@@ -27,10 +26,10 @@ def run_test2(protocol: Protocol) -> tuple[dict, dict, dict[str, Figure]]:
     initial = np.empty((boundaries, angles, n))
     final = np.empty((boundaries, angles, n))
     example = []  # point robot trajectories of the case drawn in the figure
-    for b, field in enumerate(protocol.fields):
+    for b in range(boundaries):
         for a, theta0 in enumerate(protocol.initial_angles[b]):
             for i, point in enumerate(protocol.points):
-                robot = ContourObjective(protocol.beam, field, point[None, :], protocol.center, protocol.eps)
+                robot = protocol.objective(b, point[None, :])
                 result = plan(robot, theta0, protocol.lower, protocol.upper, method="proj_gd")
                 initial[b, a, i], final[b, a, i] = result.initial_cost, result.cost
                 if (b, a) == (EXAMPLE_BOUNDARY, 0):

@@ -14,7 +14,6 @@ from __future__ import annotations
 import numpy as np
 from matplotlib.figure import Figure
 
-from lasersim.objective import ContourObjective
 from lasersim.planners.plan import METHODS, plan
 from lasersim.planners.protocol import GRID_SIZE, MM, Protocol, draw_bowl
 
@@ -27,8 +26,8 @@ LOW_COST = 0.5 * MM
 def run_test3(protocol: Protocol) -> tuple[dict, dict, dict[str, Figure]]:
     """Run Test 3; return the JSON summary, the full results and the figures."""
     cases = []
-    for b, field in enumerate(protocol.fields):
-        objective = ContourObjective(protocol.beam, field, protocol.points, protocol.center, protocol.eps)
+    for b in range(len(protocol.fields)):
+        objective = protocol.objective(b)
         for a, theta0 in enumerate(protocol.initial_angles[b]):
             results = {name: plan(objective, theta0, protocol.lower, protocol.upper, method=name) for name in METHODS}
             cases.append({"boundary": b, "angle": a, "objective": objective, "results": results})

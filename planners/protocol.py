@@ -21,6 +21,7 @@ import numpy as np
 from lasersim.beam import GaussianBeam
 from lasersim.boundaries import GaussianBowl, paper_bowls
 from lasersim.errors import ConfigError
+from lasersim.objective import ContourObjective
 from lasersim.obstacle_cost import PAPER_THRESHOLD
 from lasersim.parameters import default_beam
 from lasersim.planners.box import DEFAULT_LOWER, DEFAULT_UPPER
@@ -49,6 +50,11 @@ class Protocol:
     lower: np.ndarray
     upper: np.ndarray
     seed: int
+
+    def objective(self, boundary: int, points=None) -> ContourObjective:
+        """The contour cost of pulsing ``points`` (default: the point grid) against boundary ``boundary``."""
+        points = self.points if points is None else points
+        return ContourObjective(self.beam, self.fields[boundary], points, self.center, self.eps)
 
     def to_json(self) -> dict:
         """The protocol's parameters for ``results.json``, in mm and degrees."""

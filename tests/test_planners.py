@@ -6,7 +6,6 @@ import numpy as np
 import pytest
 
 from lasersim import NonFiniteError, ParameterError, incident_vector
-from lasersim.objective import ContourObjective
 from lasersim.planners.box import DEFAULT_LOWER, DEFAULT_UPPER
 from lasersim.planners.plan import METHODS, plan
 from lasersim.planners.projected_gradient import DEFAULT_STEP
@@ -19,7 +18,7 @@ def protocol():
 
 
 def _objective(protocol, boundary):
-    return ContourObjective(protocol.beam, protocol.fields[boundary], protocol.points, protocol.center, protocol.eps)
+    return protocol.objective(boundary)
 
 
 @pytest.mark.parametrize("method", list(METHODS))
