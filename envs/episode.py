@@ -107,11 +107,9 @@ def run_episode(
         progress: Show a tqdm progress bar on stderr.
 
     Raises:
-        ConfigError: an unknown policy.
+        ConfigError: an unknown policy (from :meth:`LaserSurgery.plan`, at the first pulse).
         UnreachablePoseError: a pulse the arm cannot deliver within 0.1 mm and 0.1 deg.
     """
-    if policy not in POLICIES:
-        raise ConfigError(f"unknown policy {policy!r}; known: {', '.join(POLICIES)}")
     from tqdm import tqdm
 
     surgery.reset(seed=seed)
