@@ -59,6 +59,11 @@ def grid_axes(lower: np.ndarray, upper: np.ndarray, resolution: float) -> list[n
     return [np.linspace(lo, hi, count) for lo, hi, count in zip(lower, upper, counts)]
 
 
+def grid_nodes(theta0: np.ndarray, axes: list[np.ndarray]) -> np.ndarray:
+    """Return ``theta0`` then every node of the grid of per-axis samples ``axes`` (first axis slowest), (M, 3)."""
+    return np.vstack((theta0, np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)))
+
+
 def grid_search(
     objective: ContourObjective,
     theta0: np.ndarray,
@@ -73,9 +78,7 @@ def grid_search(
     ``theta0`` is evaluated too, so the plan never ends above its start.
     """
     resolution = as_positive(resolution, "resolution")
-    axes = grid_axes(lower, upper, resolution)
-    thetas = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
-    thetas = np.vstack((theta0, thetas))
+    thetas = grid_nodes(theta0, grid_axes(lower, upper, resolution))
     costs = np.concatenate([objective.values(thetas[i : i + batch]) for i in range(0, len(thetas), batch)])
     best = int(np.argmin(costs))
     history = [float(costs[0]), float(costs[best])]

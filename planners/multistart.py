@@ -22,6 +22,7 @@ import numpy as np
 
 from lasersim.errors import ParameterError
 from lasersim.objective import ContourObjective
+from lasersim.planners.baselines import grid_nodes
 from lasersim.planners.box import project
 from lasersim.planners.result import PlanResult
 
@@ -91,7 +92,7 @@ def multistart_descent(
             f"need seeds >= 2, starts >= 1, max_iterations >= 1; got {seeds}, {starts}, {max_iterations}"
         )
     axes = [np.linspace(lo, hi, seeds if hi > lo else 1) for lo, hi in zip(lower, upper)]
-    candidates = np.vstack((theta0, np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)))
+    candidates = grid_nodes(theta0, axes)
     seed_costs = objective.values(candidates)
     evaluations, iterations = len(candidates), 0
     best = None
