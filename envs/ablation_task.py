@@ -43,10 +43,9 @@ import numpy as np
 from lasersim.envs.firing import BeamMissError
 from lasersim.errors import ParameterError
 from lasersim.rotation import incident_vector
+from lasersim.units import MM3_PER_M3, MM_PER_M
 from lasersim.validation import as_array, as_positive
 
-_MM = 1e3
-_MM3 = 1e9
 
 HEIGHT_LIMIT_MM = 10.0
 """Bound of ``height_patch_mm`` (the tissue block is a few mm deep; larger values are clipped)."""
@@ -193,10 +192,10 @@ class AblationTask:
         below = surface - np.array([0.0, 0.0, surgery.beam.amplitude])
         phi = surgery.tissue.field.value(np.concatenate((surface, below)))
         raw = {
-            "height_patch_mm": (z - center[2]).reshape(n, n) * _MM,
-            "phi_patch_mm": np.asarray(phi).reshape(2, n, n) * _MM,
+            "height_patch_mm": (z - center[2]).reshape(n, n) * MM_PER_M,
+            "phi_patch_mm": np.asarray(phi).reshape(2, n, n) * MM_PER_M,
             "beam": self.beam_axis(),
-            "center_mm": (center - self._raster_centroid) * _MM,
+            "center_mm": (center - self._raster_centroid) * MM_PER_M,
             "progress": np.array([surgery.pulse_index / surgery.n_pulses]),
         }
         return {key: np.clip(value.astype(np.float32), *self._bounds[key]) for key, value in raw.items()}
@@ -223,8 +222,8 @@ class AblationTask:
         axis = self.beam_axis()
         angle = np.arctan2(np.linalg.norm(np.cross(axis, direction)), axis @ direction)
         return {
-            "contour_cost_mm": surgery.contour_cost(theta) * _MM,
-            "ik_position_error_mm": float(np.linalg.norm(surgery.data.site_xpos[site] - goal)) * _MM,
+            "contour_cost_mm": surgery.contour_cost(theta) * MM_PER_M,
+            "ik_position_error_mm": float(np.linalg.norm(surgery.data.site_xpos[site] - goal)) * MM_PER_M,
             "ik_angle_error_deg": float(np.degrees(angle)),
         }
 
@@ -233,7 +232,7 @@ class AblationTask:
         record = outcome.record
         if record is None:
             return 0.0
-        return float(record.removed_target_m3 * _MM3 - self.overcut_weight * record.overcut_m3 * _MM3)
+        return float(record.removed_target_m3 * MM3_PER_M3 - self.overcut_weight * record.overcut_m3 * MM3_PER_M3)
 
     def info(self, outcome: PulseOutcome) -> dict[str, Any]:
         """Return the reward components, the paper's contour cost and the IK outcome of a pulse.
@@ -264,17 +263,17 @@ class AblationTask:
         return {
             "pulse_index": outcome.index,
             "beam_missed": False,
-            "reward_removed_target": float(record.removed_target_m3 * _MM3),
-            "reward_overcut": float(-self.overcut_weight * record.overcut_m3 * _MM3),
-            "removed_mm3": float(record.removed_m3 * _MM3),
-            "removed_target_mm3": float(record.removed_target_m3 * _MM3),
-            "overcut_mm3": float(record.overcut_m3 * _MM3),
-            "contour_cost_mm": float(record.contour_cost_m * _MM),
+            "reward_removed_target": float(record.removed_target_m3 * MM3_PER_M3),
+            "reward_overcut": float(-self.overcut_weight * record.overcut_m3 * MM3_PER_M3),
+            "removed_mm3": float(record.removed_m3 * MM3_PER_M3),
+            "removed_target_mm3": float(record.removed_target_m3 * MM3_PER_M3),
+            "overcut_mm3": float(record.overcut_m3 * MM3_PER_M3),
+            "contour_cost_mm": float(record.contour_cost_m * MM_PER_M),
             "ik_converged": bool(ik.converged),
-            "ik_position_error_mm": float(ik.position_error_m * _MM),
+            "ik_position_error_mm": float(ik.position_error_m * MM_PER_M),
             "ik_angle_error_deg": float(np.degrees(ik.angle_error_rad)),
             "beam_angle_error_deg": float(np.degrees(record.beam_angle_error_rad)),
-            "center_error_mm": float(record.center_error_m * _MM),
+            "center_error_mm": float(record.center_error_m * MM_PER_M),
         }
 
     def reset_info(self) -> dict[str, Any]:

@@ -47,6 +47,7 @@ import numpy as np
 from lasersim.envs.output_folder import staged_output_folder
 from lasersim.envs.surgery import POLICIES, EpisodeConfig, LaserSurgery, PulseRecord
 from lasersim.errors import ConfigError, UnreachablePoseError
+from lasersim.units import MM3_PER_M3, MM_PER_M
 
 FRAME_SIZE = (640, 480)
 """Size of each of the two views in the video, pixels (the frame is twice as wide)."""
@@ -60,7 +61,6 @@ DELIVERY_POSITION_TOL = 1e-4
 DELIVERY_ANGLE_TOL = np.radians(0.1)
 """... or whose beam is off by more than this, rad (0.1 deg)."""
 
-_MM, _MM3 = 1e3, 1e9
 
 
 @dataclass
@@ -126,7 +126,7 @@ def run_episode(
             ):
                 raise UnreachablePoseError(
                     f"beam pose of pulse {record.index} out of reach: centre "
-                    f"{np.round(record.planned_center * _MM, 3).tolist()} mm, direction "
+                    f"{np.round(record.planned_center * MM_PER_M, 3).tolist()} mm, direction "
                     f"{np.round(record.planned_direction, 4).tolist()}; the IK leaves "
                     f"{ik.position_error_mm:.3f} mm and {ik.angle_error_deg:.3f} deg",
                     ik.position_error_m,
@@ -157,7 +157,7 @@ def episode_metrics(result: EpisodeResult, config: EpisodeConfig, cell_area_m2: 
     """Summary of an episode: the keys of the module docstring (mm, mm^3, deg, s)."""
     records = result.records
     angle_deg = [np.degrees(r.beam_angle_error_rad) for r in records]
-    center_mm = [r.center_error_m * _MM for r in records]
+    center_mm = [r.center_error_m * MM_PER_M for r in records]
     tilt_deg = [np.degrees(r.tilt_rad) for r in records]
     timings = {key: [r.timings[key] for r in records] for key in ("plan_s", "ik_s", "settle_s", "ablate_s")}
     return {
@@ -168,15 +168,15 @@ def episode_metrics(result: EpisodeResult, config: EpisodeConfig, cell_area_m2: 
         "beam_angle_error_deg_max": float(max(angle_deg, default=0.0)),
         "center_error_mm_median": _median(center_mm),
         "center_error_mm_max": float(max(center_mm, default=0.0)),
-        "pulses_off_center": sum(error > DELIVERY_POSITION_TOL * _MM for error in center_mm),
-        "removed_mm3": sum(r.removed_m3 for r in records) * _MM3,
-        "removed_target_mm3": sum(r.removed_target_m3 for r in records) * _MM3,
-        "overcut_mm3": sum(r.overcut_m3 for r in records) * _MM3,
-        "damaged_area_mm2": float(result.damaged.sum() * cell_area_m2 * _MM**2),
-        "max_depth_mm": float((result.pristine - result.heights).max() * _MM),
+        "pulses_off_center": sum(error > DELIVERY_POSITION_TOL * MM_PER_M for error in center_mm),
+        "removed_mm3": sum(r.removed_m3 for r in records) * MM3_PER_M3,
+        "removed_target_mm3": sum(r.removed_target_m3 for r in records) * MM3_PER_M3,
+        "overcut_mm3": sum(r.overcut_m3 for r in records) * MM3_PER_M3,
+        "damaged_area_mm2": float(result.damaged.sum() * cell_area_m2 * MM_PER_M**2),
+        "max_depth_mm": float((result.pristine - result.heights).max() * MM_PER_M),
         "tilt_deg_median": _median(tilt_deg),
         "tilt_deg_max": float(max(tilt_deg, default=0.0)),
-        "contour_cost_mm_mean": float(np.mean([r.contour_cost_m for r in records]) * _MM) if records else 0.0,
+        "contour_cost_mm_mean": float(np.mean([r.contour_cost_m for r in records]) * MM_PER_M) if records else 0.0,
         "ik_failures": sum(not r.ik.converged for r in records),
         "ik_iterations_mean": float(np.mean([r.ik.iterations for r in records])) if records else 0.0,
         "settle_steps_mean": float(np.mean([r.settle_steps for r in records])) if records else 0.0,
@@ -206,11 +206,12 @@ def write_pulses_csv(path: Path, records: list[PulseRecord]) -> None:
         for r in records:
             theta = np.degrees(r.planned_theta)
             writer.writerow([
-                r.index, *(r.planned_center * _MM), *theta,
+                r.index, *(r.planned_center * MM_PER_M), *theta,
                 np.degrees(r.tilt_rad),
-                *(r.delivered_center * _MM), np.degrees(r.beam_angle_error_rad), r.center_error_m * _MM,
+                *(r.delivered_center * MM_PER_M), np.degrees(r.beam_angle_error_rad), r.center_error_m * MM_PER_M,
                 int(r.ik.converged), r.ik.iterations, r.ik.position_error_mm, r.ik.angle_error_deg, r.settle_steps,
-                r.removed_m3 * _MM3, r.removed_target_m3 * _MM3, r.overcut_m3 * _MM3, r.contour_cost_m * _MM,
+                r.removed_m3 * MM3_PER_M3, r.removed_target_m3 * MM3_PER_M3, r.overcut_m3 * MM3_PER_M3,
+                r.contour_cost_m * MM_PER_M,
                 *(r.timings[key] * 1e3 for key in ("plan_s", "ik_s", "settle_s", "ablate_s")),
             ])
 

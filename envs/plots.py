@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-_MM, _MM3 = 1e3, 1e9
+from lasersim.units import MM3_PER_M3, MM_PER_M
 
 
 def _pyplot():
@@ -74,10 +74,10 @@ def boundary_depth(surgery, x: np.ndarray, y: np.ndarray, samples: int = 161) ->
 def _section(axes, surgery, result, row: int, label: str, color: str):
     """Draw one policy's surface and over-cut on the cross-section at grid ``row``; z in mm from the surface."""
     tissue = surgery.tissue
-    x = (tissue.x - surgery.raster[:, 0].mean()) * _MM
+    x = (tissue.x - surgery.raster[:, 0].mean()) * MM_PER_M
     top = result.pristine[row]
-    surface = (result.heights[row] - top) * _MM
-    bound = -boundary_depth(surgery, tissue.x, tissue.y[row : row + 1])[0] * _MM
+    surface = (result.heights[row] - top) * MM_PER_M
+    bound = -boundary_depth(surgery, tissue.x, tissue.y[row : row + 1])[0] * MM_PER_M
     axes.plot(x, surface, color=color, lw=1.4, label=f"{label} surface".strip())
     axes.fill_between(x, surface, np.minimum(bound, 0.0), where=surface < bound, color=color, alpha=0.45,
                       hatch="///", label=f"{label} over-cut".strip(), interpolate=True)
@@ -89,10 +89,10 @@ def _finish_section(axes, surgery, x, bound, row: int) -> None:
     axes.plot(x, bound, color="k", lw=1.2, label="boundary (phi = 0)")
     _, cols = _window(surgery)
     axes.set_xlim(x[cols][0], x[cols][-1])
-    axes.set_ylim(-0.75 * surgery.scene.config.max_depth * _MM, 0.4)
+    axes.set_ylim(-0.75 * surgery.scene.config.max_depth * MM_PER_M, 0.4)
     axes.set_xlabel("x (mm, from the raster centre)")
     axes.set_ylabel("z (mm, from the surface)")
-    offset = (surgery.tissue.y[row] - surgery.raster[:, 1].mean()) * _MM
+    offset = (surgery.tissue.y[row] - surgery.raster[:, 1].mean()) * MM_PER_M
     axes.set_title(f"cross-section at y = {offset:.1f} mm: healthy tissue lies below the boundary", fontsize=9)
     axes.legend(fontsize=7, loc="lower right", ncol=2)
 
@@ -102,12 +102,12 @@ def _depth_map(axes, surgery, result, title: str):
     rows, cols = _window(surgery)
     tissue = surgery.tissue
     cx, cy = surgery.raster[:, :2].mean(axis=0)
-    extent = [(tissue.x[cols][0] - cx) * _MM, (tissue.x[cols][-1] - cx) * _MM,
-              (tissue.y[rows][0] - cy) * _MM, (tissue.y[rows][-1] - cy) * _MM]
-    depth = (result.pristine - result.heights)[rows, cols] * _MM
+    extent = [(tissue.x[cols][0] - cx) * MM_PER_M, (tissue.x[cols][-1] - cx) * MM_PER_M,
+              (tissue.y[rows][0] - cy) * MM_PER_M, (tissue.y[rows][-1] - cy) * MM_PER_M]
+    depth = (result.pristine - result.heights)[rows, cols] * MM_PER_M
     image = axes.imshow(depth, origin="lower", extent=extent, cmap="viridis")
-    bound = boundary_depth(surgery, tissue.x[cols][::3], tissue.y[rows][::3]) * _MM
-    lines = axes.contour((tissue.x[cols][::3] - cx) * _MM, (tissue.y[rows][::3] - cy) * _MM, bound,
+    bound = boundary_depth(surgery, tissue.x[cols][::3], tissue.y[rows][::3]) * MM_PER_M
+    lines = axes.contour((tissue.x[cols][::3] - cx) * MM_PER_M, (tissue.y[rows][::3] - cy) * MM_PER_M, bound,
                          colors="white", linewidths=0.7, levels=6)
     axes.clabel(lines, fontsize=6, fmt="%.1f")
     damaged = result.damaged[rows, cols]
@@ -115,9 +115,9 @@ def _depth_map(axes, surgery, result, title: str):
         axes.contourf(damaged.astype(float), levels=[0.5, 1.5], colors=["crimson"], alpha=0.6, extent=extent)
     centers = np.array([r.planned_center[:2] for r in result.records])
     tilts = np.array([r.planned_direction[:2] for r in result.records])
-    axes.plot((centers[:, 0] - cx) * _MM, (centers[:, 1] - cy) * _MM, ".", color="k", ms=2)
+    axes.plot((centers[:, 0] - cx) * MM_PER_M, (centers[:, 1] - cy) * MM_PER_M, ".", color="k", ms=2)
     if np.abs(tilts).max() > 1e-6:  # beam tilts: arrows along v_xy, 1 mm per unit sin(tilt)
-        axes.quiver((centers[:, 0] - cx) * _MM, (centers[:, 1] - cy) * _MM, tilts[:, 0], tilts[:, 1],
+        axes.quiver((centers[:, 0] - cx) * MM_PER_M, (centers[:, 1] - cy) * MM_PER_M, tilts[:, 0], tilts[:, 1],
                     angles="xy", scale_units="xy", scale=1.0, color="white", width=0.004)
     axes.set_title(title, fontsize=9)
     axes.set_xlabel("x (mm)")
@@ -145,8 +145,8 @@ def plot_pulses(path: Path, result) -> None:
     plt = _pyplot()
     records = result.records
     index = np.array([r.index for r in records])
-    target = np.array([r.removed_target_m3 for r in records]) * _MM3
-    overcut = np.array([r.overcut_m3 for r in records]) * _MM3
+    target = np.array([r.removed_target_m3 for r in records]) * MM3_PER_M3
+    overcut = np.array([r.overcut_m3 for r in records]) * MM3_PER_M3
     tilt = np.degrees([r.tilt_rad for r in records])
     figure, axes = plt.subplots(figsize=(9, 3.6), layout="constrained")
     axes.bar(index, target, color="tab:green", label="removed target")
@@ -182,7 +182,8 @@ def plot_comparison(path: Path, surgery, planner, perpendicular) -> None:
     bars = figure.add_subplot(grid[1, 1])
     names = ("perpendicular", "planner")
     totals = [
-        (sum(r.removed_target_m3 for r in res.records) * _MM3, sum(r.overcut_m3 for r in res.records) * _MM3)
+        (sum(r.removed_target_m3 for r in res.records) * MM3_PER_M3,
+         sum(r.overcut_m3 for r in res.records) * MM3_PER_M3)
         for res in (perpendicular, planner)
     ]
     positions = np.arange(2)
