@@ -108,13 +108,12 @@ def _distribution(initial: np.ndarray, final: dict[str, np.ndarray], n_cases: in
 
 def _trend(cases: list[dict], n: int) -> Figure:
     figure = Figure(figsize=(11, 4), layout="constrained")
-    colours = [f"C{k}" for k in range(10)]
     for panel, name in enumerate((PAPER, "proj_gd", OURS)):
         axes = figure.add_subplot(1, 3, panel + 1)
         for case in cases:
             history = np.array(case["results"][name].cost_history) / n / MM
-            axes.plot(history, color=colours[case["boundary"]], lw=0.8)
-        axes.set(xlabel="iteration", ylabel="mean cost per point (mm)", title=name, yscale="symlog")
+            axes.plot(history, color=f"C{case['boundary']}", lw=0.8)
+        axes.set(xlabel="iteration", ylabel="mean cost per point (mm)", title=name)
         axes.set_yscale("symlog", linthresh=1e-3)
     figure.suptitle("Test 3: cost trend per case (colour = boundary, narrow C0 to wide C5)")
     return figure
