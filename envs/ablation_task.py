@@ -40,7 +40,7 @@ from typing import Any
 
 import numpy as np
 
-from lasersim.envs.firing import BeamMissError
+from lasersim.envs.firing import BeamMissError, beam_axis
 from lasersim.errors import ParameterError
 from lasersim.rotation import incident_vector
 from lasersim.units import MM3_PER_M3, MM_PER_M
@@ -175,12 +175,6 @@ class AblationTask:
         xy = np.asarray(surgery.raster, dtype=np.float64)[-1, :2]
         return np.array([xy[0], xy[1], surgery.tissue.height_at(xy)])
 
-    def beam_axis(self) -> np.ndarray:
-        """Return the laser site's +z axis in the world frame (3,)."""
-        surgery = self.surgery
-        site = surgery.scene.laser_site_id
-        return surgery.data.site_xmat[site].reshape(3, 3)[:, 2].copy()
-
     def observation(self) -> dict[str, np.ndarray]:
         """Return a fresh observation dict (float32 arrays, clipped into :meth:`observation_bounds`)."""
         surgery = self.surgery
@@ -194,7 +188,7 @@ class AblationTask:
         raw = {
             "height_patch_mm": (z - center[2]).reshape(n, n) * MM_PER_M,
             "phi_patch_mm": np.asarray(phi).reshape(2, n, n) * MM_PER_M,
-            "beam": self.beam_axis(),
+            "beam": beam_axis(surgery.data, surgery.scene.laser_site_id),
             "center_mm": (center - self._raster_centroid) * MM_PER_M,
             "progress": np.array([surgery.pulse_index / surgery.n_pulses]),
         }
@@ -219,7 +213,7 @@ class AblationTask:
         surgery = self.surgery
         goal, direction = surgery.ik.target(surgery.next_center(), incident_vector(theta))
         site = surgery.scene.laser_site_id
-        axis = self.beam_axis()
+        axis = beam_axis(surgery.data, site)
         angle = np.arctan2(np.linalg.norm(np.cross(axis, direction)), axis @ direction)
         return {
             "contour_cost_mm": surgery.contour_cost(theta) * MM_PER_M,

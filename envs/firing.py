@@ -20,6 +20,11 @@ class BeamMissError(LasersimError):
     """The beam from the laser site does not hit the tissue."""
 
 
+def beam_axis(data: mujoco.MjData, site_id: int) -> np.ndarray:
+    """The laser site's +z axis in the world, :math:`R_{site}\\,e_z`: the beam direction, (3,) (a copy)."""
+    return data.site_xmat[site_id].reshape(3, 3)[:, 2].copy()
+
+
 def delivered_beam(
     model: mujoco.MjModel, data: mujoco.MjData, site_id: int, geom_id: int
 ) -> tuple[np.ndarray, np.ndarray]:
@@ -42,7 +47,7 @@ def delivered_beam(
     if not 0 <= geom_id < model.ngeom:
         raise ParameterError(f"geom_id {geom_id} out of range (model has {model.ngeom})")
     origin = data.site_xpos[site_id].copy()
-    direction = data.site_xmat[site_id].reshape(3, 3)[:, 2].copy()
+    direction = beam_axis(data, site_id)
     groups = np.zeros(mujoco.mjNGROUP, dtype=np.uint8)
     groups[model.geom_group[geom_id]] = 1
     hit = np.array([-1], dtype=np.int32)

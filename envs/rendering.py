@@ -163,7 +163,7 @@ class OffscreenRenderer:
         try:
             end, _ = delivered_beam(self.model, data, self._site_id, self._tissue_id)
         except (BeamMissError, ParameterError):
-            end = start + 0.1 * data.site_xmat[self._site_id].reshape(3, 3)[:, 2]
+            end = start + 0.1 * beam_axis(data, self._site_id)
         scene = self._renderer.scene
         # A capsule of the spot's size (close views) and a 2-pixel line (visible from afar).
         for kind, width in ((mujoco.mjtGeom.mjGEOM_CAPSULE, BEAM_RADIUS), (mujoco.mjtGeom.mjGEOM_LINE, 2.0)):
