@@ -9,7 +9,8 @@ iteration, ``daqp``):
 * position: a :class:`mink.FrameTask` on the site with zero orientation cost;
 * beam axis: :class:`mink.AxisAlignTask` (error :math:`a - R^T v`, rank two: roll free);
 * posture: a weak :class:`mink.PostureTask` that picks the roll and keeps the arm
-  near its home configuration;
+  near its home configuration (weak enough that its pull on the beam pose is far
+  below the tolerances: its steady-state bias scales with ``posture_cost**2``);
 
 under :class:`mink.ConfigurationLimit`, :class:`mink.VelocityLimit` (the step per
 iteration is at most ``velocity * dt``) and, when collision pairs are given,
@@ -34,8 +35,7 @@ a large re-orientation can stall against the tissue block although the goal itse
 is clear. The arm is driven to the returned configuration by joint servos, not
 along the IK path, so when the constrained solve stalls the pose is solved again
 without the collision limit and accepted if its end configuration keeps every
-collision pair at least ``minimum_distance`` apart (:meth:`BeamIK.clearance`). The posture cost is weak enough that its pull on the beam pose is far below
-the tolerances (its steady-state bias scales with ``posture_cost**2``).
+collision pair at least ``minimum_distance`` apart (:meth:`BeamIK.clearance`).
 """
 
 from __future__ import annotations
