@@ -18,7 +18,8 @@ import numpy as np
 from lasersim.validation import as_direction, as_vector3
 
 PERPENDICULAR = np.array([0.0, 0.0, -1.0])
-"""The perpendicular pulse: straight down into a surface facing +z."""
+"""The perpendicular pulse: straight down into a surface facing +z (read-only, shared by every default)."""
+PERPENDICULAR.setflags(write=False)
 
 
 def rotation_matrix(theta) -> np.ndarray:

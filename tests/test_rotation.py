@@ -56,6 +56,9 @@ def test_zero_angles_give_v0_and_theta_z_is_inert_for_v0_along_z():
     assert np.linalg.matrix_rank(jacobian) == 2
     # Every column is orthogonal to v: the angles only turn a unit vector.
     np.testing.assert_allclose(incident_vector(theta) @ jacobian, 0.0, atol=1e-15)
+    # The shared default is read-only: no caller can turn every later default pulse.
+    with pytest.raises(ValueError):
+        PERPENDICULAR[2] = 1.0
 
 
 @settings(max_examples=60, deadline=None)
