@@ -12,10 +12,8 @@ and heightfield write-back (``ablate``). The renderer figure is
 
 from __future__ import annotations
 
-import numpy as np
-
 from lasersim.benchmarking import best_of, print_report
-from lasersim.envs.episode import run_episode
+from lasersim.envs.episode import episode_metrics, run_episode
 from lasersim.envs.rendering import measure_fps
 from lasersim.envs.surgery import POLICIES, LaserSurgery
 
@@ -26,11 +24,10 @@ def episode_figures(surgery: LaserSurgery, policy: str, repeats: int = REPEATS) 
     """Pulses per second (best of ``repeats``) and mean per-pulse stage times (ms) of one policy."""
     runs = []
     seconds = best_of(lambda: runs.append(run_episode(surgery, policy)), repeats=repeats, warmup=0)
-    records = runs[-1].records
-    figures = {f"{policy}_pulses_per_s": len(records) / seconds}
-    for stage in ("plan", "ik", "settle", "ablate"):
-        figures[f"{policy}_{stage}_ms_mean"] = float(np.mean([r.timings[f"{stage}_s"] for r in records]) * 1e3)
-    figures[f"{policy}_settle_steps_mean"] = float(np.mean([r.settle_steps for r in records]))
+    metrics = episode_metrics(runs[-1], surgery.config, surgery.tissue.cell_area)
+    figures = {f"{policy}_pulses_per_s": metrics["n_pulses"] / seconds}
+    for key in ("plan_ms_mean", "ik_ms_mean", "settle_ms_mean", "ablate_ms_mean", "settle_steps_mean"):
+        figures[f"{policy}_{key}"] = metrics[key]
     return figures
 
 
