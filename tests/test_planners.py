@@ -17,14 +17,10 @@ def protocol():
     return paper_protocol(0)
 
 
-def _objective(protocol, boundary):
-    return protocol.objective(boundary)
-
-
 @pytest.mark.parametrize("method", list(METHODS))
 @pytest.mark.parametrize("boundary", [0, 2, 5])
 def test_every_method_reduces_or_keeps_zero_cost_and_reports_consistently(protocol, method, boundary):
-    objective = _objective(protocol, boundary)
+    objective = protocol.objective(boundary)
     theta0 = protocol.initial_angles[boundary, 0]
     result = plan(objective, theta0, method=method)
     assert result.method == method
@@ -39,7 +35,7 @@ def test_every_method_reduces_or_keeps_zero_cost_and_reports_consistently(protoc
 
 
 def test_first_projected_gradient_step_is_the_clipped_mean_gradient_step(protocol):
-    objective = _objective(protocol, 1)
+    objective = protocol.objective(1)
     theta0 = protocol.initial_angles[1, 3]
     result = plan(objective, theta0, method="proj_gd", max_iterations=1)
     _, grad = objective.value_and_grad(theta0)
@@ -48,7 +44,7 @@ def test_first_projected_gradient_step_is_the_clipped_mean_gradient_step(protoco
 
 
 def test_data_selection_keeps_the_top_30_percent_after_the_first_iteration(protocol):
-    objective = _objective(protocol, 1)
+    objective = protocol.objective(1)
     result = plan(objective, protocol.initial_angles[1, 2], method="proj_gd_selection", max_iterations=8, patience=8)
     keep = math.ceil(0.3 * objective.n_points)
     assert result.selected[0] == objective.n_points
@@ -64,7 +60,7 @@ def test_data_selection_keeps_the_top_30_percent_after_the_first_iteration(proto
 
 
 def test_grid_search_returns_the_best_node_of_its_lattice(protocol):
-    objective = _objective(protocol, 2)
+    objective = protocol.objective(2)
     result = plan(objective, np.zeros(3), method="grid", resolution=np.radians(5.0))
     axis = np.radians(np.arange(-30.0, 30.1, 5.0))
     brute = min(objective.value([x, y, 0.0]) for x in axis for y in axis)
@@ -75,7 +71,7 @@ def test_grid_search_returns_the_best_node_of_its_lattice(protocol):
 def test_multistart_matches_the_grid_optimum_on_every_boundary(protocol):
     """One case per boundary here; all 54 Test-3 cases are checked in test_experiments.py."""
     for boundary in range(len(protocol.fields)):
-        objective = _objective(protocol, boundary)
+        objective = protocol.objective(boundary)
         theta0 = protocol.initial_angles[boundary, 4]
         ours = plan(objective, theta0, method="multistart").cost
         grid = plan(objective, theta0, method="grid").cost
@@ -83,7 +79,7 @@ def test_multistart_matches_the_grid_optimum_on_every_boundary(protocol):
 
 
 def test_bad_input_raises_clear_errors(protocol):
-    objective = _objective(protocol, 0)
+    objective = protocol.objective(0)
     with pytest.raises(ParameterError, match="inverted"):
         plan(objective, np.zeros(3), DEFAULT_UPPER, DEFAULT_LOWER - 0.1)
     with pytest.raises(NonFiniteError, match="lower"):
