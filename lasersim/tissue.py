@@ -94,7 +94,9 @@ _NO_VOLUME = PulseVolumes(0.0, 0.0, 0.0)
 
 
 def _regular_axis(values, name: str) -> tuple[np.ndarray, float]:
-    axis = as_array(values, name, (None,))
+    """Return a read-only copy of an evenly spaced, increasing axis and its step."""
+    axis = as_array(values, name, (None,)).copy()
+    axis.flags.writeable = False
     if axis.size < 2:
         raise ShapeError(f"{name} needs at least 2 nodes, got {axis.size}")
     steps = np.diff(axis)

@@ -248,3 +248,16 @@ def test_the_work_window_holds_every_node_a_tilted_pulse_reaches_from_a_deep_cra
     outside[rows, cols] = False
     assert depth.reshape(gx.shape)[~outside].max() > 1e-3  # the window holds the cut ...
     assert depth.reshape(gx.shape)[outside].max() < tissue.cutoff  # ... and nothing the beam reaches is left out
+
+
+def test_the_grid_is_an_own_read_only_copy():
+    axis = np.linspace(0.0, 0.01, 11)
+    heights = np.zeros((11, 11))
+    tissue = TissueState(axis, axis, heights, Constant(1.0))
+    axis[:] = 0.0  # the caller's arrays stay theirs: the grid and the surface do not follow
+    heights[:] = 1.0
+    np.testing.assert_array_equal(tissue.x, np.linspace(0.0, 0.01, 11))
+    assert not tissue.pristine.any()
+    for array in (tissue.x, tissue.y, tissue.pristine):
+        with pytest.raises(ValueError):
+            array[0] = 1.0
