@@ -13,9 +13,8 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from lasersim.planners.plan import plan
-from lasersim.planners.protocol import MM, Protocol, draw_bowl
+from lasersim.planners.protocol import LOW_COST, MM, Protocol, draw_bowl
 
-LOW_COST = 0.5 * MM
 EXAMPLE_BOUNDARY = 2
 
 

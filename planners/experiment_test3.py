@@ -15,12 +15,11 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from lasersim.planners.plan import METHODS, plan
-from lasersim.planners.protocol import GRID_SIZE, MM, Protocol, draw_bowl
+from lasersim.planners.protocol import GRID_SIZE, LOW_COST, MM, Protocol, draw_bowl
 
 PAPER = "proj_gd_selection"
 OURS = "multistart"
 SLACK = 1e-4 * MM
-LOW_COST = 0.5 * MM
 
 
 def run_test3(protocol: Protocol) -> tuple[dict, dict, dict[str, Figure]]:

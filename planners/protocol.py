@@ -10,6 +10,7 @@ r"""The paper's simulation protocol (section III), shared by Tests 1-3.
   ablation centre at the origin, tissue surface z = 0.
 - Nine seeded random initial angles per boundary, uniform over the default box
   (+-30 degrees about x and y, theta_z = 0).
+- Low cost: a point robot's cost :math:`\le` 0.5 mm (Tests 2-3 report the share of such robots).
 """
 
 from __future__ import annotations
@@ -34,6 +35,7 @@ INITIAL_ANGLES_PER_BOUNDARY = 9
 FIELD_SPACING = 0.075 * MM
 FIELD_LOWER = np.array([-2.2, -2.2, -2.8]) * MM
 FIELD_UPPER = np.array([2.2, 2.2, 0.4]) * MM
+LOW_COST = 0.5 * MM
 
 
 @dataclass(frozen=True)
