@@ -23,6 +23,7 @@ def check_box(theta0, lower=DEFAULT_LOWER, upper=DEFAULT_UPPER) -> tuple[np.ndar
     """Return ``theta0``, ``lower``, ``upper`` as finite (3,) arrays after checking lower <= theta0 <= upper.
 
     Raises:
+        ShapeError: a bound or ``theta0`` is not a (3,) array of numbers.
         NonFiniteError: a bound or ``theta0`` is NaN or infinite.
         ParameterError: the bounds are inverted, or ``theta0`` lies outside the box.
     """

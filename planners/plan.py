@@ -43,6 +43,7 @@ def plan(
 
     Raises:
         ParameterError: unknown method, inverted bounds, ``theta0`` outside the box.
+        ShapeError: ``theta0`` or a bound is not a (3,) array of numbers.
         NonFiniteError: NaN or infinity in ``theta0`` or the bounds.
     """
     if method not in METHODS:
