@@ -44,7 +44,7 @@ import numpy as np
 from lasersim.beam import GaussianBeam
 from lasersim.boundaries import GaussianBowl, SlopedMargin
 from lasersim.envs.arm import drive_to, set_kinematic
-from lasersim.envs.firing import delivered_beam
+from lasersim.envs.firing import beam_angle_rad, delivered_beam
 from lasersim.envs.heightfield import write_heights
 from lasersim.envs.scene import Scene, SceneConfig, build_scene, scene_from_dict
 from lasersim.errors import ConfigError, LasersimError
@@ -284,8 +284,7 @@ class PulseRecord:
     @property
     def beam_angle_error_rad(self) -> float:
         """Angle between the delivered and the planned beam, rad."""
-        cross = np.linalg.norm(np.cross(self.delivered_direction, self.planned_direction))
-        return float(np.arctan2(cross, self.delivered_direction @ self.planned_direction))
+        return beam_angle_rad(self.delivered_direction, self.planned_direction)
 
     @property
     def tilt_rad(self) -> float:
