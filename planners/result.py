@@ -24,7 +24,7 @@ class PlanResult:
         theta_history: (K + 1, 3) angles after each iteration, starting with theta0, radians.
         iterations: iterations of the method (grid: angles evaluated).
         evaluations: objective evaluations (value, or value and gradient).
-        selected: points whose gradient was used, per iteration (empty for gradient-free methods).
+        selected: how many points' gradients each iteration used (empty for gradient-free methods).
         wall_time: seconds spent in :func:`~lasersim.planners.plan.plan`.
     """
 
