@@ -51,6 +51,7 @@ from lasersim.errors import ConfigError, LasersimError
 from lasersim.objective import ContourObjective
 from lasersim.parameters import laser_parameters
 from lasersim.planners.beam_ik import IKResult
+from lasersim.planners.plan import METHODS, method_options, plan
 from lasersim.rotation import incident_vector
 from lasersim.sdf import SignedDistanceField
 from lasersim.tissue import TissueState
@@ -165,6 +166,15 @@ class EpisodeConfig:
                 raise ConfigError(f"{name} must be an integer >= 1, got {value!r}")
         if not isinstance(self.planner, dict) or not isinstance(self.scene, dict):
             raise ConfigError("planner and scene must be JSON objects")
+        method = self.planner.get("method", "proj_gd_selection")
+        if method not in METHODS:
+            raise ConfigError(f"unknown planner method {method!r}; known: {', '.join(METHODS)}")
+        unknown_options = sorted(set(self.planner) - {"method"} - set(method_options(method)))
+        if unknown_options:
+            raise ConfigError(
+                f"planner {method!r} has no option {', '.join(unknown_options)}; "
+                f"its options: {', '.join(method_options(method))}"
+            )
         kind = self.boundary.get("kind") if isinstance(self.boundary, dict) else None
         if kind not in _BOUNDARY_KEYS:
             raise ConfigError(f"boundary kind must be one of {sorted(_BOUNDARY_KEYS)}, got {kind!r}")
@@ -472,8 +482,6 @@ class LaserSurgery:
         if policy == "perpendicular":
             theta = np.zeros(3)
         else:
-            from lasersim.planners.plan import plan
-
             result = plan(self._objective(), np.zeros(3), self.theta_lower, self.theta_upper, **self.config.planner)
             theta = np.asarray(result.theta, dtype=np.float64)
         self._plan_s = time.perf_counter() - start

@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import inspect
 import time
 from dataclasses import replace
+from functools import partial
 
 from lasersim.errors import ParameterError
 from lasersim.objective import ContourObjective
@@ -15,7 +17,7 @@ from lasersim.planners.result import PlanResult
 
 METHODS = {
     "proj_gd_selection": projected_gradient_descent,
-    "proj_gd": lambda *args, **options: projected_gradient_descent(*args, selection=None, **options),
+    "proj_gd": partial(projected_gradient_descent, selection=None),
     "lbfgsb": lbfgsb,
     "grid": grid_search,
     "multistart": multistart_descent,
@@ -42,13 +44,26 @@ def plan(
         **options: passed to the method (step sizes, iteration limits, grid resolution...).
 
     Raises:
-        ParameterError: unknown method, inverted bounds, ``theta0`` outside the box.
+        ParameterError: unknown method or option, inverted bounds, ``theta0`` outside the box.
         ShapeError: ``theta0`` or a bound is not a (3,) array of numbers.
         NonFiniteError: NaN or infinity in ``theta0`` or the bounds.
     """
     if method not in METHODS:
         raise ParameterError(f"unknown planner {method!r}; known: {', '.join(METHODS)}")
+    unknown = sorted(set(options) - set(method_options(method)))
+    if unknown:
+        raise ParameterError(
+            f"planner {method!r} has no option {', '.join(unknown)}; its options: {', '.join(method_options(method))}"
+        )
     start, low, high = check_box(theta0, lower, upper)
     begin = time.perf_counter()
     result = METHODS[method](objective, start, low, high, **options)
     return replace(result, wall_time=time.perf_counter() - begin)
+
+
+def method_options(method: str) -> tuple[str, ...]:
+    """Names of the keyword options planner ``method`` takes (those :func:`plan` passes on)."""
+    function = METHODS[method]
+    fixed = function.keywords if isinstance(function, partial) else {}
+    parameters = inspect.signature(function).parameters.values()
+    return tuple(p.name for p in parameters if p.kind is p.KEYWORD_ONLY and p.name not in fixed)

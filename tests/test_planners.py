@@ -92,6 +92,10 @@ def test_bad_input_raises_clear_errors(protocol):
         plan(objective, [np.nan, 0.0, 0.0])
     with pytest.raises(ParameterError, match="unknown planner"):
         plan(objective, np.zeros(3), method="simplex")
+    with pytest.raises(ParameterError, match="no option selection"):
+        plan(objective, np.zeros(3), method="proj_gd", selection=0.3)
+    with pytest.raises(ParameterError, match="no option stepsize"):
+        plan(objective, np.zeros(3), method="lbfgsb", stepsize=1.0)
     with pytest.raises(ParameterError, match="selection"):
         plan(objective, np.zeros(3), method="proj_gd_selection", selection=1.5)
     with pytest.raises(ParameterError, match="seeds"):
