@@ -6,7 +6,7 @@ import os
 os.environ.setdefault("MUJOCO_GL", "egl")
 
 from lasersim.envs.arm import SettleResult, drive_to, set_kinematic
-from lasersim.envs.firing import BeamMissError, beam_angle_rad, beam_axis, delivered_beam
+from lasersim.envs.firing import BeamMissError, beam_axis, delivered_beam
 from lasersim.envs.heightfield import read_heights, upload_heightfield, write_heights
 from lasersim.envs.rendering import OffscreenRenderer, measure_fps, project
 from lasersim.envs.scene import Scene, SceneConfig, build_scene
@@ -58,7 +58,6 @@ __all__ = [
     "Scene",
     "SceneConfig",
     "SettleResult",
-    "beam_angle_rad",
     "beam_axis",
     "build_scene",
     "delivered_beam",

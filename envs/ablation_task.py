@@ -40,9 +40,9 @@ from typing import Any
 
 import numpy as np
 
-from lasersim.envs.firing import BeamMissError, beam_angle_rad, beam_axis
+from lasersim.envs.firing import BeamMissError, beam_axis
 from lasersim.errors import ParameterError
-from lasersim.rotation import incident_vector
+from lasersim.rotation import angle_between, incident_vector
 from lasersim.units import MM3_PER_M3, MM_PER_M
 from lasersim.validation import as_array, as_positive
 
@@ -213,7 +213,7 @@ class AblationTask:
         surgery = self.surgery
         goal, direction = surgery.ik.target(surgery.next_center(), incident_vector(theta))
         site = surgery.scene.laser_site_id
-        angle = beam_angle_rad(beam_axis(surgery.data, site), direction)
+        angle = angle_between(beam_axis(surgery.data, site), direction)
         return {
             "contour_cost_mm": surgery.contour_cost(theta) * MM_PER_M,
             "ik_position_error_mm": float(np.linalg.norm(surgery.data.site_xpos[site] - goal)) * MM_PER_M,

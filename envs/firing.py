@@ -25,14 +25,6 @@ def beam_axis(data: mujoco.MjData, site_id: int) -> np.ndarray:
     return data.site_xmat[site_id].reshape(3, 3)[:, 2].copy()
 
 
-def beam_angle_rad(a: np.ndarray, b: np.ndarray) -> float:
-    """Angle between beam directions ``a`` and ``b`` (3,), rad: :math:`\\mathrm{atan2}(|a \\times b|, a \\cdot b)`.
-
-    Accurate for small angles, where :math:`\\arccos(a \\cdot b)` loses its digits.
-    """
-    return float(np.arctan2(np.linalg.norm(np.cross(a, b)), a @ b))
-
-
 def delivered_beam(
     model: mujoco.MjModel, data: mujoco.MjData, site_id: int, geom_id: int
 ) -> tuple[np.ndarray, np.ndarray]:

@@ -44,7 +44,7 @@ import numpy as np
 from lasersim.beam import GaussianBeam
 from lasersim.boundaries import GaussianBowl, SlopedMargin
 from lasersim.envs.arm import drive_to, set_kinematic
-from lasersim.envs.firing import beam_angle_rad, delivered_beam
+from lasersim.envs.firing import delivered_beam
 from lasersim.envs.heightfield import write_heights
 from lasersim.envs.scene import Scene, SceneConfig, build_scene, scene_from_dict
 from lasersim.errors import ConfigError, LasersimError
@@ -52,7 +52,7 @@ from lasersim.objective import ContourObjective
 from lasersim.parameters import laser_parameters
 from lasersim.planners.beam_ik import IKResult
 from lasersim.planners.plan import METHODS, method_options, plan
-from lasersim.rotation import incident_vector
+from lasersim.rotation import angle_between, incident_vector
 from lasersim.sdf import SignedDistanceField
 from lasersim.tissue import TissueState
 from lasersim.validation import as_array
@@ -294,7 +294,7 @@ class PulseRecord:
     @property
     def beam_angle_error_rad(self) -> float:
         """Angle between the delivered and the planned beam, rad."""
-        return beam_angle_rad(self.delivered_direction, self.planned_direction)
+        return angle_between(self.delivered_direction, self.planned_direction)
 
     @property
     def tilt_rad(self) -> float:

@@ -20,6 +20,7 @@ from lasersim.obstacle_cost import PAPER_THRESHOLD, ObstacleCost
 from lasersim.parameters import LaserParameters, default_beam, laser_parameters, laser_table
 from lasersim.rotation import (
     PERPENDICULAR,
+    angle_between,
     angles_from_direction,
     incident_vector,
     incident_vector_and_jacobian,
@@ -54,6 +55,7 @@ __all__ = [
     "SlopedMargin",
     "TissueState",
     "UnreachablePoseError",
+    "angle_between",
     "angles_from_direction",
     "axis_distance",
     "default_beam",

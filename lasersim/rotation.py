@@ -66,6 +66,16 @@ def incident_vector_jacobian(theta, v0=PERPENDICULAR) -> np.ndarray:
     return incident_vector_and_jacobian(theta, v0)[1]
 
 
+def angle_between(a, b) -> float:
+    """Angle between directions ``a`` and ``b`` (3,), rad: :math:`\\mathrm{atan2}(|a \\times b|, a \\cdot b)`.
+
+    Accurate for small angles, where :math:`\\arccos(a \\cdot b)` loses its digits; neither
+    vector needs to be unit length.
+    """
+    a, b = as_vector3(a, "a"), as_vector3(b, "b")
+    return float(np.arctan2(np.linalg.norm(np.cross(a, b)), a @ b))
+
+
 def angles_from_direction(v) -> np.ndarray:
     r"""Return ``theta = (tx, ty, 0)`` with ``incident_vector(theta) == v`` for ``v0 = (0, 0, -1)``.
 

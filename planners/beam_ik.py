@@ -48,6 +48,7 @@ import mujoco
 import numpy as np
 
 from lasersim.errors import ParameterError, UnreachablePoseError
+from lasersim.rotation import angle_between
 from lasersim.validation import as_array, as_direction, as_positive, as_vector3
 
 
@@ -169,7 +170,7 @@ class BeamIK:
         data = self.configuration.data
         axis = data.site_xmat[self.site_id].reshape(3, 3)[:, 2]
         position_error = float(np.linalg.norm(data.site_xpos[self.site_id] - goal))
-        angle_error = float(np.arctan2(np.linalg.norm(np.cross(axis, direction)), axis @ direction))
+        angle_error = angle_between(axis, direction)
         return position_error, angle_error
 
     def solve(self, center, direction, q0) -> IKResult:

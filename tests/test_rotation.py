@@ -11,6 +11,7 @@ from lasersim import (
     NonFiniteError,
     ParameterError,
     ShapeError,
+    angle_between,
     angles_from_direction,
     incident_vector,
     incident_vector_jacobian,
@@ -95,3 +96,16 @@ def test_angles_from_zero_direction_is_rejected():
         angles_from_direction(np.zeros(3))
     with pytest.raises(ShapeError):
         rotation_matrix([1.0])
+
+
+def test_angle_between_matches_arccos_and_stays_exact_for_tiny_angles():
+    rng = np.random.default_rng(5)
+    for _ in range(100):
+        a, b = rng.normal(size=3), rng.normal(size=3)
+        expected = np.arccos(a @ b / (np.linalg.norm(a) * np.linalg.norm(b)))
+        assert abs(angle_between(3.0 * a, b) - expected) < 1e-12
+    tiny = 1e-9
+    assert abs(angle_between([0.0, 0.0, -1.0], [np.sin(tiny), 0.0, -np.cos(tiny)]) - tiny) < 1e-20
+    assert angle_between([0.0, 0.0, 1.0], [0.0, 0.0, -2.0]) == np.pi
+    with pytest.raises(NonFiniteError):
+        angle_between([np.nan, 0.0, 1.0], [0.0, 0.0, 1.0])
