@@ -75,7 +75,9 @@ def _block(model: mujoco.MjModel, hfield_id: int) -> np.ndarray:
     return model.hfield_data[start : start + nrow * ncol].reshape(nrow, ncol)
 
 
-def write_heights(model: mujoco.MjModel, hfield_id: int, heights_m) -> None:
+def write_heights(
+    model: mujoco.MjModel, hfield_id: int, heights_m, window: tuple[slice, slice] | None = None
+) -> None:
     """Write world heights into ``model.hfield_data`` (in place, float32).
 
     Args:
@@ -83,6 +85,8 @@ def write_heights(model: mujoco.MjModel, hfield_id: int, heights_m) -> None:
         hfield_id: Heightfield to overwrite.
         heights_m: (nrow, ncol) world z of the surface nodes, m; each within
             ``[z_g, z_g + size[2]]`` (the heightfield's elevation range).
+        window: (row slice, column slice) of unit-step slices: only these nodes (and the
+            twin's nodes among them) are written, e.g. the window a pulse changed; None: all.
 
     Raises:
         ShapeError: Wrong grid shape. NonFiniteError: NaN or infinity.
@@ -91,6 +95,13 @@ def write_heights(model: mujoco.MjModel, hfield_id: int, heights_m) -> None:
     """
     block = _block(model, hfield_id)
     heights = as_array(heights_m, "heights_m", block.shape)
+    rows, cols = (slice(None), slice(None)) if window is None else window
+    rows, cols = slice(*rows.indices(block.shape[0])), slice(*cols.indices(block.shape[1]))
+    if rows.step != 1 or cols.step != 1:
+        raise ParameterError(f"window slices must have unit steps, got {window}")
+    heights = heights[rows, cols]
+    if heights.size == 0:
+        return  # an empty window (e.g. a pulse too weak to cut)
     z_frame, scale = _frame_and_scale(model, hfield_id)
     normalised = (heights - z_frame) / scale
     tolerance = 1e-9 / scale
@@ -99,13 +110,19 @@ def write_heights(model: mujoco.MjModel, hfield_id: int, heights_m) -> None:
             f"heights must lie in [{z_frame}, {z_frame + scale}] m (the heightfield's range), "
             f"got [{heights.min()}, {heights.max()}]"
         )
-    block[...] = np.clip(normalised, 0.0, 1.0)
+    block[rows, cols] = np.clip(normalised, 0.0, 1.0)
     twin = visual_twin(model, hfield_id)
     if twin is not None:
         if not np.array_equal(model.hfield_size[twin], model.hfield_size[hfield_id]):
             raise ParameterError(f"visual twin {twin} must have the size of heightfield {hfield_id}")
         row_stride, col_stride = _strides(model, hfield_id, twin)
-        _block(model, twin)[...] = block[::row_stride, ::col_stride]
+        # Twin node (i, j) shows node (i * row_stride, j * col_stride): those inside the window.
+        twin_rows = slice(-(-rows.start // row_stride), -(-rows.stop // row_stride))
+        twin_cols = slice(-(-cols.start // col_stride), -(-cols.stop // col_stride))
+        _block(model, twin)[twin_rows, twin_cols] = block[
+            twin_rows.start * row_stride : twin_rows.stop * row_stride : row_stride,
+            twin_cols.start * col_stride : twin_cols.stop * col_stride : col_stride,
+        ]
 
 
 def read_heights(model: mujoco.MjModel, hfield_id: int) -> np.ndarray:

@@ -441,8 +441,8 @@ class LaserSurgery:
         self.pulse_index = 0
         self._plan_s = 0.0
 
-    def _upload(self) -> None:
-        write_heights(self.model, self.scene.hfield_id, self.tissue.heights)
+    def _upload(self, window: tuple[slice, slice] | None = None) -> None:
+        write_heights(self.model, self.scene.hfield_id, self.tissue.heights, window)
         if self.renderer is not None:
             self.renderer.upload_heightfield(self.scene.hfield_id)
             self.renderer.set_damage(self.tissue.damage_mask)
@@ -535,7 +535,7 @@ class LaserSurgery:
                 f"pulse {index} cut deeper than the heightfield holds ({self.scene.config.max_depth * 1e3:g} mm "
                 f"below the surface, scene max_depth): fewer passes, a wider raster pitch or a smaller amplitude"
             )
-        self._upload()
+        self._upload(self.tissue.changed_window)
         timings["ablate_s"] = time.perf_counter() - start
         self.pulse_index += 1
         return PulseRecord(

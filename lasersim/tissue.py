@@ -211,6 +211,7 @@ class TissueState:
         self._overcut_depth = np.zeros_like(self._pristine)
         self.totals = _NO_VOLUME
         self.n_pulses = 0
+        self.changed_window: tuple[slice, slice] = (slice(0, 0), slice(0, 0))
 
     @property
     def heights(self) -> np.ndarray:
@@ -359,8 +360,12 @@ class TissueState:
             center: ablation centre q_c on the surface, world metres (3,).
             direction: beam direction v (3,), into the tissue (normalised here).
             beam: the pulse's Gaussian profile.
+
+        Every node it changes lies in :attr:`changed_window` (row slice, column slice)
+        afterwards, so a copy of the surface elsewhere only needs that window refreshed.
         """
         (rows, cols), new = self.carve(center, direction, beam)
+        self.changed_window = (rows, cols)
         if new.size == 0:
             self.n_pulses += 1
             return _NO_VOLUME

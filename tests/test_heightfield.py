@@ -38,6 +38,33 @@ def test_visual_twin_is_the_subsampled_field(fresh):
     assert visual_twin(fresh.model, twin) is None
 
 
+@pytest.mark.parametrize(
+    "rows, cols", [(slice(100, 131), slice(7, 40)), (slice(0, 2), slice(299, 301)), (slice(5, 5), slice(0, 9))]
+)
+def test_a_window_write_equals_the_full_write_there_and_leaves_the_rest(fresh, rows, cols):
+    """Writing only a window gives the field and its twin the bits a full write would, there only."""
+    twin = visual_twin(fresh.model, fresh.hfield_id)
+    rng = np.random.default_rng(2)
+    heights = fresh.pristine_heights - rng.uniform(0.0, 0.005, fresh.pristine_heights.shape)
+    write_heights(fresh.model, fresh.hfield_id, heights)
+    full = read_heights(fresh.model, fresh.hfield_id), read_heights(fresh.model, twin)
+    fresh.reset()
+    before = read_heights(fresh.model, fresh.hfield_id), read_heights(fresh.model, twin)
+    write_heights(fresh.model, fresh.hfield_id, heights, window=(rows, cols))
+    after = read_heights(fresh.model, fresh.hfield_id), read_heights(fresh.model, twin)
+    inside = np.zeros(heights.shape, bool)
+    inside[rows, cols] = True
+    stride = (fresh.config.hfield_shape[0] - 1) // (fresh.config.visual_shape[0] - 1)
+    for field, whole, pristine, mask in zip(after, full, before, (inside, inside[::stride, ::stride])):
+        np.testing.assert_array_equal(field[mask], whole[mask])
+        np.testing.assert_array_equal(field[~mask], pristine[~mask])
+
+
+def test_a_strided_window_is_rejected(fresh):
+    with pytest.raises(ParameterError, match="unit steps"):
+        write_heights(fresh.model, fresh.hfield_id, fresh.pristine_heights, window=(slice(0, 10, 2), slice(0, 5)))
+
+
 def test_bad_heights_are_rejected_and_leave_the_field_alone(fresh):
     model, hfield = fresh.model, fresh.hfield_id
     before = model.hfield_data.copy()

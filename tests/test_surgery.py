@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from lasersim.envs.episode import run_episode
+from lasersim.envs.heightfield import read_heights, visual_twin, write_heights
 from lasersim.envs.rendering import project
 from lasersim.envs.surgery import EpisodeConfig, LaserSurgery
 from lasersim.errors import ConfigError
@@ -46,6 +47,19 @@ def test_a_pulse_changes_physics_and_picture_and_reset_restores_both(filmed, ray
     assert ray_down(surgery.scene, *target[:2]) == pytest.approx(before_z, abs=1e-9)
     assert np.array_equal(surgery.render("closeup"), before)
     assert np.array_equal(surgery.tissue.heights, surgery.tissue.pristine) and surgery.pulse_index == 0
+
+
+def test_the_model_heightfield_is_the_tissue_after_tilted_pulses(filmed):
+    """Each pulse writes only the window it changed; the model must still hold the whole surface."""
+    filmed.reset()
+    for theta in ([0.3, -0.2, 0.0], [-0.4, 0.1, 0.0], [0.0, 0.5, 0.0]):
+        filmed.fire(np.array(theta))
+    hfield, twin = filmed.scene.hfield_id, visual_twin(filmed.model, filmed.scene.hfield_id)
+    windowed = read_heights(filmed.model, hfield), read_heights(filmed.model, twin)
+    write_heights(filmed.model, hfield, filmed.tissue.heights)
+    np.testing.assert_array_equal(windowed[0], read_heights(filmed.model, hfield))
+    np.testing.assert_array_equal(windowed[1], read_heights(filmed.model, twin))
+    assert not np.array_equal(windowed[0], filmed.scene.pristine_heights)
 
 
 def test_side_by_side_frames_and_the_drawn_beam(filmed):
