@@ -47,11 +47,11 @@ from lasersim.envs.arm import drive_to, set_kinematic
 from lasersim.envs.firing import delivered_beam
 from lasersim.envs.heightfield import write_heights
 from lasersim.envs.scene import Scene, SceneConfig, build_scene, scene_from_dict
-from lasersim.errors import ConfigError, LasersimError
+from lasersim.errors import ConfigError, LasersimError, ParameterError
 from lasersim.objective import ContourObjective
 from lasersim.parameters import laser_parameters
 from lasersim.planners.beam_ik import IKResult
-from lasersim.planners.plan import METHODS, method_options, plan
+from lasersim.planners.plan import check_method, plan
 from lasersim.rotation import angle_between, incident_vector
 from lasersim.sdf import SignedDistanceField
 from lasersim.tissue import TissueState
@@ -166,15 +166,10 @@ class EpisodeConfig:
                 raise ConfigError(f"{name} must be an integer >= 1, got {value!r}")
         if not isinstance(self.planner, dict) or not isinstance(self.scene, dict):
             raise ConfigError("planner and scene must be JSON objects")
-        method = self.planner.get("method", "proj_gd_selection")
-        if method not in METHODS:
-            raise ConfigError(f"unknown planner method {method!r}; known: {', '.join(METHODS)}")
-        unknown_options = sorted(set(self.planner) - {"method"} - set(method_options(method)))
-        if unknown_options:
-            raise ConfigError(
-                f"planner {method!r} has no option {', '.join(unknown_options)}; "
-                f"its options: {', '.join(method_options(method))}"
-            )
+        try:
+            check_method(self.planner.get("method", "proj_gd_selection"), set(self.planner) - {"method"})
+        except ParameterError as exc:
+            raise ConfigError(f"planner: {exc}") from exc
         kind = self.boundary.get("kind") if isinstance(self.boundary, dict) else None
         if kind not in _BOUNDARY_KEYS:
             raise ConfigError(f"boundary kind must be one of {sorted(_BOUNDARY_KEYS)}, got {kind!r}")

@@ -48,13 +48,7 @@ def plan(
         ShapeError: ``theta0`` or a bound is not a (3,) array of numbers.
         NonFiniteError: NaN or infinity in ``theta0`` or the bounds.
     """
-    if method not in METHODS:
-        raise ParameterError(f"unknown planner {method!r}; known: {', '.join(METHODS)}")
-    unknown = sorted(set(options) - set(method_options(method)))
-    if unknown:
-        raise ParameterError(
-            f"planner {method!r} has no option {', '.join(unknown)}; its options: {', '.join(method_options(method))}"
-        )
+    check_method(method, options)
     start, low, high = check_box(theta0, lower, upper)
     begin = time.perf_counter()
     result = METHODS[method](objective, start, low, high, **options)
@@ -67,3 +61,14 @@ def method_options(method: str) -> tuple[str, ...]:
     fixed = function.keywords if isinstance(function, partial) else {}
     parameters = inspect.signature(function).parameters.values()
     return tuple(p.name for p in parameters if p.kind is p.KEYWORD_ONLY and p.name not in fixed)
+
+
+def check_method(method: str, options) -> None:
+    """Raise :class:`ParameterError` unless ``method`` is a planner and takes every name in ``options``."""
+    if method not in METHODS:
+        raise ParameterError(f"unknown planner {method!r}; known: {', '.join(METHODS)}")
+    unknown = sorted(set(options) - set(method_options(method)))
+    if unknown:
+        raise ParameterError(
+            f"planner {method!r} has no option {', '.join(unknown)}; its options: {', '.join(method_options(method))}"
+        )

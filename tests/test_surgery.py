@@ -137,7 +137,7 @@ def test_config_round_trip_and_bad_configs(tmp_path):
         EpisodeConfig.from_dict({"raster_spacing": -1.0})
     with pytest.raises(ConfigError, match="theta_lower"):
         EpisodeConfig.from_dict({"theta_lower": [0.1, 0.0, 0.0], "theta_upper": [0.0, 0.0, 0.0]})
-    with pytest.raises(ConfigError, match="unknown planner method 'newton'"):
+    with pytest.raises(ConfigError, match="unknown planner 'newton'"):
         EpisodeConfig.from_dict({"planner": {"method": "newton"}})
     with pytest.raises(ConfigError, match="no option stepsize"):
         EpisodeConfig.from_dict({"planner": {"method": "proj_gd_selection", "stepsize": 10.0}})
