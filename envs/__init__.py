@@ -10,8 +10,12 @@ from lasersim.envs.firing import BeamMissError, beam_axis, delivered_beam
 from lasersim.envs.heightfield import read_heights, upload_heightfield, write_heights
 from lasersim.envs.rendering import OffscreenRenderer, measure_fps, project
 from lasersim.envs.scene import Scene, SceneConfig, build_scene
-from lasersim.envs.surgery import EpisodeConfig, LaserSurgery, PulseRecord, episode_config
-from lasersim.envs.episode import EpisodeResult, episode_metrics, run_episode
+from lasersim.envs.episode_config import EpisodeConfig, episode_config
+from lasersim.envs.pulse_record import PulseRecord
+from lasersim.envs.surgery import LaserSurgery
+from lasersim.envs.episode import EpisodeResult, run_episode
+from lasersim.envs.metrics import comparison_summary, episode_metrics
+from lasersim.envs.pulses_csv import write_pulses_csv
 from lasersim.envs.video import VideoWriter
 from lasersim.envs.ablation_task import AblationTask, PulseOutcome
 from lasersim.envs.dm_env_task import LaserAblationEnvironment, LaserAblationTask, SurgeryPhysics, make_dm_env
@@ -37,6 +41,7 @@ __all__ = [
     "PulseOutcome",
     "PulseRecord",
     "VideoWriter",
+    "comparison_summary",
     "episode_config",
     "episode_metrics",
     "run_episode",
@@ -68,4 +73,5 @@ __all__ = [
     "set_kinematic",
     "upload_heightfield",
     "write_heights",
+    "write_pulses_csv",
 ]

@@ -13,12 +13,10 @@ all envs. Aims on the 2-core machine: >= 30 steps/s with physics, >= 300 kinemat
 
 from __future__ import annotations
 
-import argparse
-
 import gymnasium
 import numpy as np
 
-from lasersim.benchmarking import best_of, print_report
+from lasersim.benchmarking import best_of
 from lasersim.envs.gym_env import ENV_ID
 
 EPISODES = {"physics": 2, "kinematic": 4}
@@ -62,13 +60,3 @@ def steps_per_second(arm: str, num_envs: int = 1) -> float:
     finally:
         env.close()
     return n_steps * num_envs / seconds
-
-
-def run(args: argparse.Namespace) -> int:
-    """Entry point of ``lasersim bench env [--json]``."""
-    figures: dict[str, float] = {}
-    for arm in ("physics", "kinematic"):
-        figures[f"{arm}_steps_per_s"] = steps_per_second(arm)
-        figures[f"{arm}_vec2_async_steps_per_s"] = steps_per_second(arm, num_envs=2)
-    print_report("env", figures, as_json=args.json)
-    return 0

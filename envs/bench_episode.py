@@ -12,10 +12,10 @@ and heightfield write-back (``ablate``). The renderer figure is
 
 from __future__ import annotations
 
-from lasersim.benchmarking import best_of, print_report
-from lasersim.envs.episode import episode_metrics, run_episode
-from lasersim.envs.rendering import measure_fps
-from lasersim.envs.surgery import POLICIES, LaserSurgery
+from lasersim.benchmarking import best_of
+from lasersim.envs.episode import run_episode
+from lasersim.envs.metrics import episode_metrics
+from lasersim.envs.surgery import LaserSurgery
 
 REPEATS = 3
 
@@ -29,15 +29,3 @@ def episode_figures(surgery: LaserSurgery, policy: str, repeats: int = REPEATS) 
     for key in ("plan_ms_mean", "ik_ms_mean", "settle_ms_mean", "ablate_ms_mean", "settle_steps_mean"):
         figures[f"{policy}_{key}"] = metrics[key]
     return figures
-
-
-def run(args) -> int:
-    """The ``lasersim bench episode`` command; prints the figures (``--json``: one JSON object)."""
-    surgery = LaserSurgery()
-    figures: dict[str, float | int] = {"n_pulses": surgery.n_pulses}
-    for policy in reversed(POLICIES):  # the planner first: the headline figure
-        figures.update(episode_figures(surgery, policy))
-    surgery.reset()
-    figures["render_640x480_fps"] = measure_fps(surgery.model, surgery.data, width=640, height=480)
-    print_report("episode", figures, as_json=getattr(args, "json", False))
-    return 0

@@ -14,8 +14,6 @@ Example::
 
 from __future__ import annotations
 
-import argparse
-import json
 import time
 from collections.abc import Sequence
 
@@ -97,17 +95,3 @@ def format_table(results: dict[str, dict[str, object]]) -> str:
         rows.append(cells)
     widths = [max(len(row[i]) for row in rows) for i in range(len(header))]
     return "\n".join("  ".join(cell.ljust(width) for cell, width in zip(row, widths)).rstrip() for row in rows)
-
-
-def run(args: argparse.Namespace) -> int:
-    """Entry point of ``lasersim evaluate``."""
-    results = compare(args.policy, args.episodes, args.seed)
-    if args.json:
-        print(json.dumps(results))
-    else:
-        n_pulses = next(iter(results.values()))["n_pulses"]
-        last = args.seed + args.episodes - 1
-        print(f"lasersim evaluate: {args.episodes} episodes per policy, seeds {args.seed}..{last}, "
-              f"{n_pulses} pulses each")
-        print(format_table(results))
-    return 0

@@ -33,6 +33,24 @@ from typing import Protocol, runtime_checkable
 import numpy as np
 
 from lasersim.errors import ConfigError
+from lasersim.planners.plan import plan
+
+POLICIES = ("perpendicular", "planner")
+"""Policies :meth:`LaserSurgery.plan <lasersim.envs.surgery.LaserSurgery.plan>` knows."""
+
+
+def plan_theta(surgery, policy: str) -> np.ndarray:
+    """Incidence angle theta (3,) rad of ``policy`` (``"planner"`` or ``"perpendicular"``) for the surgery's next pulse.
+
+    Raises:
+        ConfigError: an unknown policy.
+    """
+    if policy not in POLICIES:
+        raise ConfigError(f"unknown policy {policy!r}; known: {', '.join(POLICIES)}")
+    if policy == "perpendicular":
+        return np.zeros(3)
+    result = plan(surgery.objective(), np.zeros(3), surgery.theta_lower, surgery.theta_upper, **surgery.config.planner)
+    return np.asarray(result.theta, dtype=np.float64)
 
 
 @runtime_checkable

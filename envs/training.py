@@ -20,18 +20,14 @@ Example::
 
 from __future__ import annotations
 
-import argparse
-import json
 import time
-from pathlib import Path
 
 import gymnasium
 import numpy as np
 
 from lasersim.envs.gym_env import ENV_ID
-from lasersim.envs.output_folder import staged_output_folder
 from lasersim.envs.policies import require_stable_baselines3
-from lasersim.errors import ConfigError, ParameterError
+from lasersim.errors import ParameterError
 
 N_STEPS = 256
 """Pulses per PPO rollout (PPO's ``n_steps``)."""
@@ -80,17 +76,3 @@ def train(timesteps: int, seed: int = 0, **env_kwargs):
         "torch_version": torch.__version__,
     }
     return model, summary
-
-
-def run(args: argparse.Namespace) -> int:
-    """Entry point of ``lasersim train ppo --timesteps N --out DIR [--seed S]``."""
-    if args.algorithm != "ppo":
-        raise ConfigError(f"unknown algorithm {args.algorithm!r}; only ppo")
-    out = Path(args.out)
-    with staged_output_folder(out) as folder:
-        model, summary = train(args.timesteps, args.seed)
-        model.save(folder / "model.zip")
-        (folder / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
-    print(f"lasersim train ppo: {summary['timesteps']} steps in {summary['wall_s']:.1f} s, "
-          f"{summary['episodes_finished']} episodes; wrote {out / 'model.zip'} and {out / 'summary.json'}")
-    return 0

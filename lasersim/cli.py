@@ -1,7 +1,10 @@
 """The ``lasersim`` command line.
 
-Each sub-command lives with the layer it drives and is imported lazily, so that
-``lasersim fit`` never loads MuJoCo. Every :class:`~lasersim.errors.LasersimError`
+This module is the argument parser; each sub-command's entry point is named here as
+``module:function`` and imported lazily. The entry points live in one module per layer
+(:mod:`lasersim.fit_command` and :mod:`lasersim.bench_model`, :mod:`lasersim.planners.experiments`
+and :mod:`lasersim.planners.bench`, :mod:`lasersim.envs.commands`), so that ``lasersim fit``
+never loads MuJoCo. Every :class:`~lasersim.errors.LasersimError`
 becomes a one-line message on stderr and exit code 2.
 """
 
@@ -17,8 +20,8 @@ from lasersim.errors import LasersimError
 BENCH_TARGETS = {
     "model": "lasersim.bench_model:run",
     "planner": "lasersim.planners.bench:run",
-    "episode": "lasersim.envs.bench_episode:run",
-    "env": "lasersim.envs.bench_env:run",
+    "episode": "lasersim.envs.commands:bench_episode_command",
+    "env": "lasersim.envs.commands:bench_env_command",
 }
 
 
@@ -63,14 +66,14 @@ def build_parser() -> argparse.ArgumentParser:
     episode.add_argument("--compare", action="store_true",
                          help="also run the other policy: DIR/comparison.json and comparison.png")
     episode.add_argument("--seed", type=int, default=0)
-    episode.set_defaults(target="lasersim.envs.episode:run")
+    episode.set_defaults(target="lasersim.envs.commands:episode_command")
 
     train = commands.add_parser("train", help="train an RL policy on LaserAblation-v0")
     train.add_argument("algorithm", choices=["ppo"])
     train.add_argument("--timesteps", type=int, required=True)
     train.add_argument("--out", required=True, help="output folder")
     train.add_argument("--seed", type=int, default=0)
-    train.set_defaults(target="lasersim.envs.training:run")
+    train.set_defaults(target="lasersim.envs.commands:train_command")
 
     evaluate = commands.add_parser("evaluate", help="compare policies on LaserAblation-v0")
     evaluate.add_argument("--policy", action="append", required=True,
@@ -78,7 +81,7 @@ def build_parser() -> argparse.ArgumentParser:
     evaluate.add_argument("--episodes", type=int, default=5)
     evaluate.add_argument("--seed", type=int, default=0)
     evaluate.add_argument("--json", action="store_true")
-    evaluate.set_defaults(target="lasersim.envs.evaluation:run")
+    evaluate.set_defaults(target="lasersim.envs.commands:evaluate_command")
     return parser
 
 

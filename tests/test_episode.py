@@ -11,7 +11,8 @@ import numpy as np
 import pytest
 
 from lasersim.cli import main
-from lasersim.envs.episode import FIRING_FRAMES, FRAME_SIZE
+from lasersim.envs.episode import FIRING_FRAMES
+from lasersim.envs.film import FRAME_SIZE
 
 SMALL = {"raster_size": [0.0024, 0.0012], "raster_spacing": 0.0012}  # 3 x 2 pulses on the default target
 REQUIRED = ("n_pulses", "beam_angle_error_deg_median", "center_error_mm_median", "removed_target_mm3",

@@ -11,6 +11,7 @@ import pytest
 pytest.importorskip("stable_baselines3", reason="PPO needs the optional extra lasersim[rl] (stable-baselines3)")
 
 from lasersim.envs import training
+from lasersim.envs.commands import train_command
 from lasersim.envs.gym_env import LaserAblationEnv
 from lasersim.envs.policies import PPOPolicy, make_policy
 from lasersim.errors import ConfigError, ParameterError
@@ -31,7 +32,7 @@ def test_ppo_smoke_run_saves_and_reloads(tmp_path, monkeypatch):
     monkeypatch.setattr(training, "train", keep_model)
     out = tmp_path / "ppo"
     args = argparse.Namespace(algorithm="ppo", timesteps=256, out=str(out), seed=0)
-    assert training.run(args) == 0
+    assert train_command(args) == 0
     assert sorted(p.name for p in out.iterdir()) == ["model.zip", "summary.json"]
     assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]  # no temporary folder left
     summary = json.loads((out / "summary.json").read_text())
@@ -58,7 +59,7 @@ def test_ppo_smoke_run_saves_and_reloads(tmp_path, monkeypatch):
 def test_bad_timesteps_write_nothing(tmp_path):
     out = tmp_path / "ppo"
     with pytest.raises(ParameterError):
-        training.run(argparse.Namespace(algorithm="ppo", timesteps=0, out=str(out), seed=0))
+        train_command(argparse.Namespace(algorithm="ppo", timesteps=0, out=str(out), seed=0))
     assert list(tmp_path.iterdir()) == []
 
 

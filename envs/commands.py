@@ -1,0 +1,147 @@
+r"""The command-line entry points of the envs layer: ``lasersim episode``, ``train``, ``evaluate``, ``bench episode|env``.
+
+:mod:`lasersim.cli` holds the argument parser and imports each entry point lazily by
+``module:function``. The entry points live in one module per layer -- this one for the
+commands that need MuJoCo, :mod:`lasersim.planners.experiments` (and
+:mod:`lasersim.planners.bench`) for the planner's, :mod:`lasersim.fit_command` (and
+:mod:`lasersim.bench_model`) for the core's -- rather than all in one module, because
+layers point down: a single module holding every command would sit in ``envs/`` and make
+``lasersim fit`` import MuJoCo, gymnasium and dm_control. Each function here only parses
+its arguments, runs the layer's library functions and writes or prints the result.
+
+``lasersim episode [--config FILE] [--policy perpendicular|planner] --out DIR [--video]
+[--compare] [--seed N]`` writes into ``DIR``
+
+* ``metrics.json`` (:func:`lasersim.envs.metrics.episode_metrics`);
+* ``pulses.csv``: one row per pulse (planned and delivered beam, errors, volumes, timings);
+* ``cavity.png`` (cross-section and depth map with the boundary and the damage) and
+  ``pulses.png`` (per-pulse volumes and tilt);
+* with ``--video``: ``video.mp4``, H.264 at 30 fps, the wide and close-up views side by
+  side (:class:`lasersim.envs.film.EpisodeFilm`): the arm moving between pulses (frames
+  every 17 physics steps, ~30 per simulated second), then the beam drawn over the fresh
+  crater, over-cut coloured;
+* with ``--compare``: the other policy is run too (headless, same seed):
+  ``comparison.json`` and ``comparison.png`` (planner versus perpendicular).
+
+Everything is written into a temporary folder next to ``DIR`` and moved in only when the
+episode succeeded: on an error (unknown config key, target off the tissue, a beam pose
+out of reach: exit code 2) nothing is left in ``DIR``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+from lasersim.benchmarking import print_report
+from lasersim.envs.episode import run_episode
+from lasersim.envs.episode_config import EpisodeConfig
+from lasersim.envs.film import FRAME_SIZE, EpisodeFilm
+from lasersim.envs.metrics import comparison_summary, episode_metrics, summary_line
+from lasersim.envs.output_folder import staged_output_folder
+from lasersim.envs.policies import POLICIES
+from lasersim.envs.pulses_csv import write_pulses_csv
+from lasersim.envs.surgery import LaserSurgery
+from lasersim.errors import ConfigError
+
+
+def episode_command(args: argparse.Namespace) -> int:
+    """The ``lasersim episode`` command (arguments in :mod:`lasersim.cli`); returns the exit code."""
+    from lasersim.envs.plots import plot_cavity, plot_comparison, plot_pulses
+
+    config = EpisodeConfig.from_json(args.config) if args.config else EpisodeConfig.default()
+    if args.policy not in POLICIES:
+        raise ConfigError(f"unknown policy {args.policy!r}; known: {', '.join(POLICIES)}")
+    out = Path(args.out)
+    with staged_output_folder(out) as staging:
+        surgery = LaserSurgery(config, render=FRAME_SIZE if args.video else False)
+        try:
+            film = EpisodeFilm(surgery, staging / "video.mp4", args.policy) if args.video else None
+            try:
+                result = run_episode(surgery, args.policy, args.seed, frame=film, progress=True)
+            except BaseException:
+                if film is not None:
+                    film.video.abort()
+                raise
+            if film is not None:
+                film.video.close()
+                result.frames = film.video.frames
+            metrics = episode_metrics(result, config, surgery.tissue.cell_area)
+            (staging / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n", encoding="utf-8")
+            write_pulses_csv(staging / "pulses.csv", result.records)
+            plot_cavity(staging / "cavity.png", surgery, result)
+            plot_pulses(staging / "pulses.png", result)
+            results = {args.policy: (result, metrics)}
+            if getattr(args, "compare", False):
+                other = POLICIES[1 - POLICIES.index(args.policy)]
+                other_result = run_episode(surgery, other, args.seed, progress=True)
+                results[other] = (other_result, episode_metrics(other_result, config, surgery.tissue.cell_area))
+                summary = comparison_summary(results["planner"][1], results["perpendicular"][1])
+                (staging / "comparison.json").write_text(json.dumps(summary, indent=2) + "\n", encoding="utf-8")
+                plot_comparison(staging / "comparison.png", surgery, results["planner"][0], results["perpendicular"][0])
+        finally:
+            surgery.close()
+    print(summary_line(metrics, out))
+    if getattr(args, "compare", False):
+        print(json.dumps(summary))
+    return 0
+
+
+def train_command(args: argparse.Namespace) -> int:
+    """``lasersim train ppo --timesteps N --out DIR [--seed S]`` (:mod:`lasersim.envs.training`)."""
+    from lasersim.envs.training import train
+
+    if args.algorithm != "ppo":
+        raise ConfigError(f"unknown algorithm {args.algorithm!r}; only ppo")
+    out = Path(args.out)
+    with staged_output_folder(out) as folder:
+        model, summary = train(args.timesteps, args.seed)
+        model.save(folder / "model.zip")
+        (folder / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    print(f"lasersim train ppo: {summary['timesteps']} steps in {summary['wall_s']:.1f} s, "
+          f"{summary['episodes_finished']} episodes; wrote {out / 'model.zip'} and {out / 'summary.json'}")
+    return 0
+
+
+def evaluate_command(args: argparse.Namespace) -> int:
+    """``lasersim evaluate --policy P [--policy Q ...] [--episodes K] [--seed S] [--json]`` (:mod:`lasersim.envs.evaluation`)."""
+    from lasersim.envs.evaluation import compare, format_table
+
+    results = compare(args.policy, args.episodes, args.seed)
+    if args.json:
+        print(json.dumps(results))
+    else:
+        n_pulses = next(iter(results.values()))["n_pulses"]
+        last = args.seed + args.episodes - 1
+        print(f"lasersim evaluate: {args.episodes} episodes per policy, seeds {args.seed}..{last}, "
+              f"{n_pulses} pulses each")
+        print(format_table(results))
+    return 0
+
+
+def bench_episode_command(args: argparse.Namespace) -> int:
+    """``lasersim bench episode [--json]`` (:mod:`lasersim.envs.bench_episode`)."""
+    from lasersim.envs.bench_episode import episode_figures
+    from lasersim.envs.rendering import measure_fps
+
+    surgery = LaserSurgery()
+    figures: dict[str, float | int] = {"n_pulses": surgery.n_pulses}
+    for policy in reversed(POLICIES):  # the planner first: the headline figure
+        figures.update(episode_figures(surgery, policy))
+    surgery.reset()
+    figures["render_640x480_fps"] = measure_fps(surgery.model, surgery.data, width=640, height=480)
+    print_report("episode", figures, as_json=getattr(args, "json", False))
+    return 0
+
+
+def bench_env_command(args: argparse.Namespace) -> int:
+    """``lasersim bench env [--json]`` (:mod:`lasersim.envs.bench_env`)."""
+    from lasersim.envs.bench_env import steps_per_second
+
+    figures: dict[str, float] = {}
+    for arm in ("physics", "kinematic"):
+        figures[f"{arm}_steps_per_s"] = steps_per_second(arm)
+        figures[f"{arm}_vec2_async_steps_per_s"] = steps_per_second(arm, num_envs=2)
+    print_report("env", figures, as_json=args.json)
+    return 0

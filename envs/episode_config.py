@@ -1,0 +1,212 @@
+r"""The episode configuration: tissue, target boundary, raster, laser and planner settings, as plain data.
+
+:class:`EpisodeConfig` is SI data (metres, radians), loadable from JSON
+(``assets/default_episode.json`` is the default; a file only needs the keys it changes);
+:func:`episode_config` takes any of the forms the envs accept (None, a config, a mapping,
+a JSON path). The target region is the tissue above an obstacle boundary
+(:mod:`lasersim.boundaries`' Gaussian bowl, or a tilted plane); the boundary's keys are
+checked and turned into the signed field by :mod:`lasersim.envs.target_field`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import os
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from lasersim.beam import GaussianBeam
+from lasersim.envs.scene import SceneConfig, scene_from_dict
+from lasersim.envs.target_field import check_boundary
+from lasersim.errors import ConfigError, LasersimError, ParameterError
+from lasersim.parameters import laser_parameters
+from lasersim.planners.plan import check_method
+from lasersim.validation import as_array
+
+
+@dataclass(frozen=True)
+class EpisodeConfig:
+    r"""An episode: tissue, target boundary, raster, laser and planner settings (SI units).
+
+    Positions in the tissue are offsets (x, y) from the centre of the block's top surface.
+    The field defaults are the default episode, ``assets/default_episode.json`` (kept equal
+    by a test). :meth:`from_dict` and :meth:`from_json` replace top-level keys of the
+    default; a nested object (``boundary``, ``scene``, ``planner``) is replaced whole.
+
+    Attributes:
+        scene: Overrides of :class:`lasersim.envs.scene.SceneConfig` fields.
+        laser: Row of the laser parameter table (``assets/lasers.csv``).
+        amplitude: Pulse depth amplitude L, m (None: the table's L_G); the paper treats it
+            as controllable through the laser settings.
+        boundary: ``{"kind": "gaussian_bowl", "depth", "width", "center": [dx, dy]}``: the bowl
+            :math:`z = z_s - D e^{-r^2/2w^2}` of :class:`lasersim.boundaries.GaussianBowl`; or
+            ``{"kind": "tilted_plane", "slope", "azimuth", "offset", "floor" (optional)}``: a plane
+            through the surface line at ``offset`` from the centre along the azimuth direction
+            :math:`a = (\cos\psi, \sin\psi)`, descending at ``slope`` (rad) into the tissue along
+            :math:`a`, target above it: :math:`\phi_p = \sin(\alpha)\,(a\cdot p - o) + \cos(\alpha)\,(z - z_s)`;
+            with ``floor`` F > 0 the target also holds the layer :math:`z > z_s - F` everywhere,
+            :math:`\phi = \max(\phi_p, z - z_s + F)` (the union; exact in healthy tissue).
+        field_spacing: Pitch of the signed-field grid, m.
+        field_margin: The field grid covers the raster plus this margin on each side, m.
+        raster_center: (dx, dy) of the raster's centre, m.
+        raster_size: (sx, sy) full extent of the raster, m; ``raster_shape`` ``"rectangle"``
+            keeps every lattice node in it, ``"ellipse"`` those inside the inscribed ellipse.
+        raster_spacing: Pitch of the raster lattice, m.
+        raster_shape: ``"rectangle"`` or ``"ellipse"``.
+        raster_passes: Times the raster is fired (rows alternate direction).
+        raster_jitter: Uniform jitter of each centre in [-j, j]^2 drawn from the reset seed, m.
+        theta_lower, theta_upper: The planner's box for (tx, ty, tz), rad.
+        eps: Collision threshold epsilon of the contour cost, m (paper: 0.6 mm).
+        contour_radius: Contour points (the planner's point robots) lie within this
+            horizontal radius of the centre, m.
+        contour_spacing: Pitch of the contour points' lattice, m.
+        planner: Keyword options passed to :func:`lasersim.planners.plan`.
+        settle_steps: Physics step bound of one arm move.
+    """
+
+    scene: dict = field(default_factory=dict)
+    laser: str = "co2_paper"
+    amplitude: float | None = None
+    boundary: dict = field(
+        default_factory=lambda: {"kind": "tilted_plane", "slope": 0.5236, "azimuth": 0.0, "offset": -0.006,
+                                 "floor": 0.0005}
+    )
+    field_spacing: float = 2e-4
+    field_margin: float = 5e-3
+    raster_center: tuple[float, float] = (0.0, 0.0)
+    raster_size: tuple[float, float] = (6e-3, 6e-3)
+    raster_spacing: float = 1.2e-3
+    raster_shape: str = "rectangle"
+    raster_passes: int = 1
+    raster_jitter: float = 0.0
+    theta_lower: tuple[float, float, float] = (-0.7, -0.7, 0.0)
+    theta_upper: tuple[float, float, float] = (0.7, 0.7, 0.0)
+    eps: float = 6e-4
+    contour_radius: float = 2.6e-3
+    contour_spacing: float = 2.5e-4
+    planner: dict = field(default_factory=lambda: {"method": "proj_gd_selection", "step": 1000.0})
+    settle_steps: int = 400
+
+    def __post_init__(self) -> None:
+        def positive(name: str) -> float:
+            value = getattr(self, name)
+            if not isinstance(value, (int, float)) or not np.isfinite(value) or value <= 0:
+                raise ConfigError(f"{name} must be a number > 0, got {value!r}")
+            return float(value)
+
+        def vector(name: str, size: int) -> tuple[float, ...]:
+            try:
+                return tuple(float(v) for v in as_array(getattr(self, name), name, (size,)))
+            except LasersimError as exc:
+                raise ConfigError(str(exc)) from exc
+
+        for name in ("field_spacing", "field_margin", "raster_spacing", "eps", "contour_radius", "contour_spacing"):
+            object.__setattr__(self, name, positive(name))
+        if self.amplitude is not None:
+            object.__setattr__(self, "amplitude", positive("amplitude"))
+        if not isinstance(self.raster_jitter, (int, float)) or not 0 <= self.raster_jitter < np.inf:
+            raise ConfigError(f"raster_jitter must be a number >= 0, got {self.raster_jitter!r}")
+        for name, size in (("raster_center", 2), ("raster_size", 2), ("theta_lower", 3), ("theta_upper", 3)):
+            object.__setattr__(self, name, vector(name, size))
+        if min(self.raster_size) < 0:
+            raise ConfigError(f"raster_size must be >= 0, got {self.raster_size}")
+        if (np.array(self.theta_lower) > np.array(self.theta_upper)).any():
+            raise ConfigError(f"theta_lower {self.theta_lower} exceeds theta_upper {self.theta_upper}")
+        if max(np.abs(self.theta_lower + self.theta_upper)) >= np.pi / 2:
+            raise ConfigError("the theta box must stay within (-pi/2, pi/2) rad")
+        if self.raster_shape not in ("rectangle", "ellipse"):
+            raise ConfigError(f"raster_shape must be 'rectangle' or 'ellipse', got {self.raster_shape!r}")
+        for name in ("raster_passes", "settle_steps"):
+            value = getattr(self, name)
+            if not isinstance(value, int) or isinstance(value, bool) or value < 1:
+                raise ConfigError(f"{name} must be an integer >= 1, got {value!r}")
+        if not isinstance(self.planner, dict) or not isinstance(self.scene, dict):
+            raise ConfigError("planner and scene must be JSON objects")
+        try:
+            check_method(self.planner.get("method", "proj_gd_selection"), set(self.planner) - {"method"})
+        except ParameterError as exc:
+            raise ConfigError(f"planner: {exc}") from exc
+        check_boundary(self.boundary)
+        laser_parameters(self.laser)  # unknown laser -> ConfigError
+        scene_from_dict(self.scene)  # unknown scene key or bad geometry -> ConfigError
+
+    # -- construction ------------------------------------------------------------------------
+    @classmethod
+    def from_dict(cls, values: dict[str, Any], base: EpisodeConfig | None = None) -> EpisodeConfig:
+        """Return ``base`` (default: :meth:`default`) with the keys of ``values`` replaced.
+
+        Raises:
+            ConfigError: an unknown key or a bad value.
+        """
+        if not isinstance(values, dict):
+            raise ConfigError(f"an episode configuration must be a JSON object, got {type(values).__name__}")
+        known = {f.name for f in dataclasses.fields(cls)}
+        unknown = sorted(set(values) - known)
+        if unknown:
+            raise ConfigError(f"unknown episode config key(s) {unknown}; known: {sorted(known)}")
+        base = cls.default() if base is None else base
+        merged = {**base.to_dict(), **values}
+        try:
+            return cls(**merged)
+        except TypeError as exc:  # e.g. a list where a number is expected
+            raise ConfigError(f"bad episode configuration: {exc}") from exc
+
+    @classmethod
+    def from_json(cls, path: str | os.PathLike) -> EpisodeConfig:
+        """Read a configuration file (JSON object; missing keys take the default's values)."""
+        try:
+            text = Path(path).read_text(encoding="utf-8")
+        except OSError as exc:
+            raise ConfigError(f"cannot read episode config {path}: {exc.strerror}") from exc
+        try:
+            values = json.loads(text)
+        except json.JSONDecodeError as exc:
+            raise ConfigError(f"episode config {path} is not valid JSON: {exc}") from exc
+        return cls.from_dict(values)
+
+    @classmethod
+    def default(cls) -> EpisodeConfig:
+        """The default episode, ``assets/default_episode.json``."""
+        from importlib import resources
+
+        text = resources.files("lasersim.assets").joinpath("default_episode.json").read_text(encoding="utf-8")
+        values = json.loads(text)
+        values.pop("_comment", None)
+        return cls(**values)
+
+    def to_dict(self) -> dict[str, Any]:
+        """The configuration as JSON-ready data."""
+        return {
+            f.name: (list(v) if isinstance(v := getattr(self, f.name), tuple) else v) for f in dataclasses.fields(self)
+        }
+
+    def scene_config(self) -> SceneConfig:
+        """The :class:`SceneConfig` (defaults with :attr:`scene`'s overrides)."""
+        return scene_from_dict(self.scene)
+
+    def beam(self) -> GaussianBeam:
+        """The pulse's beam: the laser's fitted profile, with :attr:`amplitude` if set."""
+        fitted = laser_parameters(self.laser).beam
+        return fitted if self.amplitude is None else GaussianBeam(self.amplitude, fitted.sigma)
+
+
+def episode_config(config: EpisodeConfig | Mapping[str, Any] | str | os.PathLike | None) -> EpisodeConfig:
+    """Return ``config`` as an :class:`EpisodeConfig` (None: the default; a mapping or a JSON path: parsed).
+
+    Raises:
+        ConfigError: an unknown key, a bad value, an unreadable file or a value of another type.
+    """
+    if config is None:
+        return EpisodeConfig.default()
+    if isinstance(config, EpisodeConfig):
+        return config
+    if isinstance(config, Mapping):
+        return EpisodeConfig.from_dict(dict(config))
+    if isinstance(config, (str, os.PathLike)):
+        return EpisodeConfig.from_json(config)
+    raise ConfigError(f"config must be an EpisodeConfig, a mapping or a JSON path, got {type(config).__name__}")

@@ -1,0 +1,52 @@
+"""What one fired pulse did: :class:`PulseRecord`, planned versus delivered beam, volumes, IK, timings."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from lasersim.planners.beam_ik import IKResult
+from lasersim.rotation import angle_between
+
+
+@dataclass(frozen=True)
+class PulseRecord:
+    """What one :meth:`LaserSurgery.fire` did (SI units; world frame).
+
+    ``timings`` holds ``plan_s`` (the last :meth:`LaserSurgery.plan` call, 0 without one),
+    ``ik_s``, ``settle_s`` (physics drive, or the kinematic set) and ``ablate_s`` (ray cast,
+    carving, heightfield write-back and upload), seconds. ``settle_steps`` physics steps were
+    taken and ``settled`` tells whether the arm met :func:`~lasersim.envs.arm.drive_to`'s
+    settle criterion within ``EpisodeConfig.settle_steps`` (always True for the kinematic arm).
+    """
+
+    index: int
+    planned_theta: np.ndarray
+    planned_direction: np.ndarray
+    delivered_direction: np.ndarray
+    planned_center: np.ndarray
+    delivered_center: np.ndarray
+    ik: IKResult
+    removed_m3: float
+    removed_target_m3: float
+    overcut_m3: float
+    contour_cost_m: float
+    settle_steps: int
+    settled: bool
+    timings: dict[str, float]
+
+    @property
+    def beam_angle_error_rad(self) -> float:
+        """Angle between the delivered and the planned beam, rad."""
+        return angle_between(self.delivered_direction, self.planned_direction)
+
+    @property
+    def tilt_rad(self) -> float:
+        """Angle of the planned beam from straight down, :math:`\\arccos(-v_z)`, rad."""
+        return float(np.arccos(np.clip(-self.planned_direction[2], -1.0, 1.0)))
+
+    @property
+    def center_error_m(self) -> float:
+        """Distance of the delivered from the planned ablation centre, m."""
+        return float(np.linalg.norm(self.delivered_center - self.planned_center))
