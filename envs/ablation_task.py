@@ -35,16 +35,22 @@ pulse is next.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
 from lasersim.envs.firing import BeamMissError, beam_axis
+from lasersim.envs.task_config import AblationTaskConfig, task_config
 from lasersim.errors import ParameterError
+from lasersim.policy import PulseCommand
 from lasersim.rotation import angle_between, incident_vector
+from lasersim.tissue import PulseVolumes
 from lasersim.units import MM3_PER_M3, MM_PER_M
-from lasersim.validation import as_array, as_positive
+from lasersim.validation import as_array
+
+_NO_VOLUMES = PulseVolumes(0.0, 0.0, 0.0)
 
 
 HEIGHT_LIMIT_MM = 10.0
@@ -57,15 +63,17 @@ CENTER_LIMIT_MM = 50.0
 
 @dataclass(frozen=True)
 class PulseOutcome:
-    """What a step did: the surgery's :class:`~lasersim.envs.surgery.PulseRecord`, or None for a miss.
+    """What a step did: the command fired and the surgery's :class:`~lasersim.envs.surgery.PulseRecord`, or None for a miss.
 
     Attributes:
         index: The raster pulse the step fired (or tried to).
+        command: The :class:`~lasersim.policy.PulseCommand` fired.
         record: The pulse's record; None when the delivered beam missed the tissue.
         miss: For a miss, the IK errors at the reached pose and the angle's contour cost.
     """
 
     index: int
+    command: PulseCommand
     record: Any
     miss: dict[str, float] | None = None
 
@@ -75,50 +83,33 @@ class AblationTask:
 
     Args:
         surgery: the :class:`~lasersim.envs.surgery.LaserSurgery` stepped by the task.
-        overcut_weight: weight :math:`w \\ge 0` of the over-cut volume in the reward.
-        control_amplitude: whether the action has a third, amplitude component in [0, 1].
-        amplitude_min_fraction: :math:`a_{min} \\in (0, 1]`, the amplitude fraction at a = 0.
-        patch_size: lattice nodes per side of the observation patches, >= 2.
-        patch_radius: half-width r of the patches, metres.
+        config: the task's options, as :func:`~lasersim.envs.task_config.task_config` takes
+            them (an :class:`~lasersim.envs.task_config.AblationTaskConfig`, a mapping, or
+            None for the defaults).
 
     Raises:
-        ParameterError: a negative weight, a non-positive radius or fraction, a patch below 2 x 2.
+        ConfigError: an unknown option.
+        ParameterError: a bad option value (named in the message).
     """
 
-    def __init__(
-        self,
-        surgery,
-        *,
-        overcut_weight: float = 5.0,
-        control_amplitude: bool = False,
-        amplitude_min_fraction: float = 0.25,
-        patch_size: int = 9,
-        patch_radius: float = 2e-3,
-    ) -> None:
-        weight = float(overcut_weight)
-        if not np.isfinite(weight) or weight < 0.0:
-            raise ParameterError(f"overcut_weight must be finite and >= 0, got {overcut_weight}")
-        fraction = as_positive(amplitude_min_fraction, "amplitude_min_fraction")
-        if fraction > 1.0:
-            raise ParameterError(f"amplitude_min_fraction must be <= 1, got {fraction}")
-        if int(patch_size) < 2:
-            raise ParameterError(f"patch_size must be >= 2, got {patch_size}")
+    def __init__(self, surgery, config: AblationTaskConfig | Mapping[str, Any] | None = None) -> None:
+        self.config = task_config(config)
         self.surgery = surgery
-        self.overcut_weight = weight
-        self.control_amplitude = bool(control_amplitude)
-        self.amplitude_min_fraction = fraction
-        self.patch_size = int(patch_size)
-        self.patch_radius = as_positive(patch_radius, "patch_radius")
+        self.overcut_weight = self.config.overcut_weight
+        self.control_amplitude = self.config.control_amplitude
+        self.amplitude_min_fraction = self.config.amplitude_min_fraction
+        self.patch_size = self.config.patch_size
+        self.patch_radius = self.config.patch_radius
         offsets = np.linspace(-self.patch_radius, self.patch_radius, self.patch_size)
         ox, oy = np.meshgrid(offsets, offsets)
         self._offsets = np.column_stack((ox.ravel(), oy.ravel()))
         self._raster_centroid = np.asarray(surgery.raster, dtype=np.float64).mean(axis=0)
-        theta_lower = np.asarray(surgery.theta_lower, dtype=np.float64)
-        theta_upper = np.asarray(surgery.theta_upper, dtype=np.float64)
-        self.theta_z = float(np.clip(0.0, theta_lower[2], theta_upper[2]))
+        self.theta_lower = np.asarray(surgery.theta_lower, dtype=np.float64)
+        self.theta_upper = np.asarray(surgery.theta_upper, dtype=np.float64)
+        self.theta_z = float(np.clip(0.0, self.theta_lower[2], self.theta_upper[2]))
         extra = ([0.0], [1.0]) if self.control_amplitude else ([], [])
-        self.action_low = np.concatenate((theta_lower[:2], extra[0]))
-        self.action_high = np.concatenate((theta_upper[:2], extra[1]))
+        self.action_low = np.concatenate((self.theta_lower[:2], extra[0]))
+        self.action_high = np.concatenate((self.theta_upper[:2], extra[1]))
         self._bounds = self.observation_bounds()
 
     # -- action ------------------------------------------------------------------------------
@@ -127,8 +118,8 @@ class AblationTask:
         """Length of an action: 2, or 3 with the amplitude component."""
         return self.action_low.size
 
-    def decode_action(self, action) -> tuple[np.ndarray, float | None]:
-        """Return ``(theta (3,) rad, amplitude m or None)`` for an action.
+    def decode_action(self, action) -> PulseCommand:
+        """Return the :class:`~lasersim.policy.PulseCommand` an action stands for.
 
         The action is validated first (so a bad one never reaches the tissue), then
         clipped into the box.
@@ -136,19 +127,27 @@ class AblationTask:
         Raises:
             ShapeError: not numeric or not of shape (action_dim,).
             NonFiniteError: NaN or infinity in the action.
+            ParameterError: a complex action.
         """
+        if np.iscomplexobj(action):
+            raise ParameterError("action must be real, got a complex array")
         clipped = np.clip(as_array(action, "action", (self.action_dim,)), self.action_low, self.action_high)
         theta = np.array([clipped[0], clipped[1], self.theta_z])
         if not self.control_amplitude:
-            return theta, None
+            return PulseCommand(theta)
         scale = self.amplitude_min_fraction + (1.0 - self.amplitude_min_fraction) * clipped[2]
-        return theta, float(scale * self.surgery.beam.amplitude)
+        return PulseCommand(theta, float(scale * self.surgery.beam.amplitude))
 
-    def encode_theta(self, theta) -> np.ndarray:
-        """Return the action (float32) that fires ``theta`` (3,) at full amplitude (theta_z is dropped)."""
-        theta = as_array(theta, "theta", (3,))
-        full = (1.0,) if self.control_amplitude else ()
-        return np.concatenate((theta[:2], full)).astype(np.float32)
+    def command(self, action) -> PulseCommand:
+        """The command of a step: a policy's :class:`~lasersim.policy.PulseCommand` (its angle clipped into the box), or an action.
+
+        Raises:
+            ShapeError, NonFiniteError, ParameterError: a bad action (see :meth:`decode_action`).
+        """
+        if isinstance(action, PulseCommand):
+            theta = np.clip(action.theta, self.theta_lower, self.theta_upper)
+            return PulseCommand(theta, action.amplitude, action.center)
+        return self.decode_action(action)
 
     # -- observation ---------------------------------------------------------------------------
     def observation_bounds(self) -> dict[str, tuple[np.ndarray, np.ndarray]]:
@@ -195,8 +194,8 @@ class AblationTask:
         return {key: np.clip(value.astype(np.float32), *self._bounds[key]) for key, value in raw.items()}
 
     # -- firing and reward -----------------------------------------------------------------------
-    def fire(self, theta: np.ndarray, amplitude: float | None) -> PulseOutcome:
-        """Fire the next pulse at a decoded action (see :meth:`decode_action`).
+    def fire(self, command: PulseCommand) -> PulseOutcome:
+        """Fire the next pulse as commanded (see :meth:`command`).
 
         A delivered beam that misses the tissue (the IK did not reach the pose and the arm
         points off the block) removes nothing: the outcome has no record, the raster pulse
@@ -204,31 +203,37 @@ class AblationTask:
         """
         index = self.surgery.pulse_index
         try:
-            return PulseOutcome(index, self.surgery.fire(theta, amplitude))
+            return PulseOutcome(index, command, self.surgery.fire_command(command))
         except BeamMissError:
-            return PulseOutcome(index, None, self._miss_info(theta))
+            return PulseOutcome(index, command, None, self._miss_info(command))
 
-    def _miss_info(self, theta: np.ndarray) -> dict[str, float]:
+    def _miss_info(self, command: PulseCommand) -> dict[str, float]:
         """IK errors of the pose the arm reached, from the site itself, and the angle's contour cost."""
         surgery = self.surgery
-        goal, direction = surgery.ik.target(surgery.next_center(), incident_vector(theta))
+        goal, direction = surgery.ik.target(surgery.pulse_center(command.center), incident_vector(command.theta))
         site = surgery.scene.laser_site_id
         angle = angle_between(beam_axis(surgery.data, site), direction)
         return {
-            "contour_cost_mm": surgery.contour_cost(theta) * MM_PER_M,
+            "contour_cost_mm": surgery.contour_cost(command.theta, command.center) * MM_PER_M,
             "ik_position_error_mm": float(np.linalg.norm(surgery.data.site_xpos[site] - goal)) * MM_PER_M,
             "ik_angle_error_deg": float(np.degrees(angle)),
         }
 
-    def reward(self, outcome: PulseOutcome) -> float:
-        """Return :math:`V_{target} - w V_{overcut}` of a pulse, mm^3 (0 for a miss)."""
-        record = outcome.record
-        if record is None:
-            return 0.0
-        return float(record.removed_target_m3 * MM3_PER_M3 - self.overcut_weight * record.overcut_m3 * MM3_PER_M3)
+    def reward(self, outcome: PulseOutcome) -> tuple[float, dict[str, float]]:
+        """Return the reward :math:`V_{target} - w V_{overcut}` of a pulse (mm^3; 0 for a miss) and its components.
 
-    def info(self, outcome: PulseOutcome) -> dict[str, Any]:
-        """Return the reward components, the paper's contour cost and the IK outcome of a pulse.
+        The components (``reward_removed_target``, ``reward_overcut``) sum to the reward, as
+        gymnasium's MuJoCo v5 envs' ``_get_rew`` returns them.
+        """
+        volumes = _NO_VOLUMES if outcome.record is None else outcome.record.volumes
+        components = {
+            "reward_removed_target": float(volumes.removed_target_mm3),
+            "reward_overcut": float(-self.overcut_weight * volumes.overcut * MM3_PER_M3),
+        }
+        return components["reward_removed_target"] + components["reward_overcut"], components
+
+    def info(self, outcome: PulseOutcome, reward_info: dict[str, float]) -> dict[str, Any]:
+        """Return the reward components, the volumes, the paper's contour cost and the IK outcome of a pulse.
 
         The keys are the same for every pulse (vector envs stack them); a miss has zero
         volumes, ``beam_missed`` True, ``ik_converged`` False and NaN-free errors measured
@@ -240,8 +245,7 @@ class AblationTask:
             return {
                 "pulse_index": outcome.index,
                 "beam_missed": True,
-                "reward_removed_target": 0.0,
-                "reward_overcut": 0.0,
+                **reward_info,
                 "removed_mm3": 0.0,
                 "removed_target_mm3": 0.0,
                 "overcut_mm3": 0.0,
@@ -256,11 +260,10 @@ class AblationTask:
         return {
             "pulse_index": outcome.index,
             "beam_missed": False,
-            "reward_removed_target": float(record.removed_target_m3 * MM3_PER_M3),
-            "reward_overcut": float(-self.overcut_weight * record.overcut_m3 * MM3_PER_M3),
-            "removed_mm3": float(record.removed_m3 * MM3_PER_M3),
-            "removed_target_mm3": float(record.removed_target_m3 * MM3_PER_M3),
-            "overcut_mm3": float(record.overcut_m3 * MM3_PER_M3),
+            **reward_info,
+            "removed_mm3": float(record.volumes.removed_mm3),
+            "removed_target_mm3": float(record.volumes.removed_target_mm3),
+            "overcut_mm3": float(record.volumes.overcut_mm3),
             "contour_cost_mm": float(record.contour_cost_m * MM_PER_M),
             "ik_converged": bool(ik.converged),
             "ik_position_error_mm": float(ik.position_error_m * MM_PER_M),

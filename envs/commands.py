@@ -9,8 +9,10 @@ layers point down: a single module holding every command would sit in ``envs/`` 
 ``lasersim fit`` import MuJoCo, gymnasium and dm_control. Each function here only parses
 its arguments, runs the layer's library functions and writes or prints the result.
 
-``lasersim episode [--config FILE] [--policy perpendicular|planner] --out DIR [--video]
-[--compare] [--seed N]`` writes into ``DIR``
+``lasersim episode [--config FILE] [--policy P] --out DIR [--video] [--compare [Q]] [--seed N]``
+runs policy ``P`` (any spec of :func:`lasersim.policy_registry.make_policy`: ``planner``,
+the default, ``perpendicular``, ``random``, ``ppo:PATH``, ``module.path:ClassName``) and writes
+into ``DIR``
 
 * ``metrics.json`` (:func:`lasersim.envs.metrics.episode_metrics`);
 * ``pulses.csv``: one row per pulse (planned and delivered beam, errors, volumes, timings);
@@ -20,8 +22,10 @@ its arguments, runs the layer's library functions and writes or prints the resul
   side (:class:`lasersim.envs.film.EpisodeFilm`): the arm moving between pulses (frames
   every 17 physics steps, ~30 per simulated second), then the beam drawn over the fresh
   crater, over-cut coloured;
-* with ``--compare``: the other policy is run too (headless, same seed):
-  ``comparison.json`` and ``comparison.png`` (planner versus perpendicular).
+* with ``--compare Q``: policy ``Q`` is run too (headless, same seed): ``comparison.json``
+  (:func:`lasersim.envs.metrics.comparison_summary`, ratios P / Q) and ``comparison.png``.
+  A bare ``--compare`` is ``--compare perpendicular`` (with ``--policy perpendicular``:
+  the planner, with ratios perpendicular / planner).
 
 Everything is written into a temporary folder next to ``DIR`` and moved in only when the
 episode succeeded: on an error (unknown config key, target off the tissue, a beam pose
@@ -40,10 +44,10 @@ from lasersim.envs.episode_config import EpisodeConfig
 from lasersim.envs.film import FRAME_SIZE, EpisodeFilm
 from lasersim.envs.metrics import comparison_summary, episode_metrics, summary_line
 from lasersim.envs.output_folder import staged_output_folder
-from lasersim.envs.policies import POLICIES
 from lasersim.envs.pulses_csv import write_pulses_csv
 from lasersim.envs.surgery import LaserSurgery
 from lasersim.errors import ConfigError
+from lasersim.policy_registry import make_policy
 
 
 def episode_command(args: argparse.Namespace) -> int:
@@ -51,15 +55,15 @@ def episode_command(args: argparse.Namespace) -> int:
     from lasersim.envs.plots import plot_cavity, plot_comparison, plot_pulses
 
     config = EpisodeConfig.from_json(args.config) if args.config else EpisodeConfig.default()
-    if args.policy not in POLICIES:
-        raise ConfigError(f"unknown policy {args.policy!r}; known: {', '.join(POLICIES)}")
+    policy = make_policy(args.policy)
+    baseline = _baseline(policy, getattr(args, "compare", None))
     out = Path(args.out)
     with staged_output_folder(out) as staging:
         surgery = LaserSurgery(config, render=FRAME_SIZE if args.video else False)
         try:
-            film = EpisodeFilm(surgery, staging / "video.mp4", args.policy) if args.video else None
+            film = EpisodeFilm(surgery, staging / "video.mp4", policy.name) if args.video else None
             try:
-                result = run_episode(surgery, args.policy, args.seed, frame=film, progress=True)
+                result = run_episode(surgery, policy, args.seed, frame=film, progress=True)
             except BaseException:
                 if film is not None:
                     film.video.abort()
@@ -72,20 +76,33 @@ def episode_command(args: argparse.Namespace) -> int:
             write_pulses_csv(staging / "pulses.csv", result.records)
             plot_cavity(staging / "cavity.png", surgery, result)
             plot_pulses(staging / "pulses.png", result)
-            results = {args.policy: (result, metrics)}
-            if getattr(args, "compare", False):
-                other = POLICIES[1 - POLICIES.index(args.policy)]
-                other_result = run_episode(surgery, other, args.seed, progress=True)
-                results[other] = (other_result, episode_metrics(other_result, config, surgery.tissue.cell_area))
-                summary = comparison_summary(results["planner"][1], results["perpendicular"][1])
+            if baseline is not None:
+                other = run_episode(surgery, baseline, args.seed, progress=True)
+                summary = comparison_summary(metrics, episode_metrics(other, config, surgery.tissue.cell_area))
                 (staging / "comparison.json").write_text(json.dumps(summary, indent=2) + "\n", encoding="utf-8")
-                plot_comparison(staging / "comparison.png", surgery, results["planner"][0], results["perpendicular"][0])
+                plot_comparison(staging / "comparison.png", surgery, result, other)
         finally:
             surgery.close()
     print(summary_line(metrics, out))
-    if getattr(args, "compare", False):
+    if baseline is not None:
         print(json.dumps(summary))
     return 0
+
+
+def _baseline(policy, compare: str | None):
+    """The policy ``--compare`` names (bare ``--compare``: perpendicular, or the planner against perpendicular).
+
+    Raises:
+        ConfigError: an unknown policy, or the same policy twice.
+    """
+    if compare is None:
+        return None
+    if compare == "":
+        compare = "planner" if policy.name == "perpendicular" else "perpendicular"
+    baseline = make_policy(compare)
+    if baseline.name == policy.name:
+        raise ConfigError(f"--compare needs another policy than --policy; both are {policy.name!r}")
+    return baseline
 
 
 def train_command(args: argparse.Namespace) -> int:
@@ -127,7 +144,7 @@ def bench_episode_command(args: argparse.Namespace) -> int:
 
     surgery = LaserSurgery()
     figures: dict[str, float | int] = {"n_pulses": surgery.n_pulses}
-    for policy in reversed(POLICIES):  # the planner first: the headline figure
+    for policy in ("planner", "perpendicular"):  # the planner first: the headline figure
         figures.update(episode_figures(surgery, policy))
     surgery.reset()
     figures["render_640x480_fps"] = measure_fps(surgery.model, surgery.data, width=640, height=480)

@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import os
 from collections.abc import Mapping
+from numbers import Integral
 from typing import Any
 
 import numpy as np
@@ -34,6 +35,9 @@ from dm_env import specs
 
 from lasersim.envs.ablation_task import AblationTask, PulseOutcome
 from lasersim.envs.surgery import EpisodeConfig, LaserSurgery
+from lasersim.envs.task_config import task_config
+from lasersim.errors import ParameterError
+from lasersim.policy import PulseCommand
 
 
 class SurgeryPhysics(mujoco.Physics):
@@ -52,7 +56,7 @@ class SurgeryPhysics(mujoco.Physics):
         """Return a physics sharing ``task.surgery.model`` and ``.data`` (no copies)."""
         physics = cls(wrapper.MjData(task.surgery.data))
         physics.task = task
-        physics._aim = (np.zeros(3), None)
+        physics._aim = PulseCommand(np.zeros(3))
         return physics
 
     @property
@@ -60,14 +64,14 @@ class SurgeryPhysics(mujoco.Physics):
         """The shared surgery."""
         return self.task.surgery
 
-    def set_control(self, control: tuple[np.ndarray, float | None]) -> None:
-        """Aim the next pulse: ``(theta (3,) rad, amplitude m or None)``, already validated."""
+    def set_control(self, control: PulseCommand) -> None:
+        """Aim the next pulse: a :class:`~lasersim.policy.PulseCommand`, already validated."""
         self._aim = control
 
     def step(self, nstep: int = 1) -> None:
         """Fire ``nstep`` pulses at the current aim."""
         for _ in range(nstep):
-            self.outcome = self.task.fire(*self._aim)
+            self.outcome = self.task.fire(self._aim)
 
     def reset(self, keyframe_id: int | None = None, seed: int | None = None) -> None:
         """Restore the pristine tissue and the home pose (``keyframe_id`` is not supported)."""
@@ -76,6 +80,19 @@ class SurgeryPhysics(mujoco.Physics):
 
     def after_reset(self) -> None:
         """Nothing to recompute: :meth:`LaserSurgery.reset` leaves the data forward-computed."""
+
+
+def _random_state(random) -> np.random.RandomState:
+    """``random`` as a ``RandomState``: one as is, a seed (an integer in [0, 2**32)) or None.
+
+    Raises:
+        ParameterError: anything else (named ``random``).
+    """
+    if random is None or isinstance(random, np.random.RandomState):
+        return random if random is not None else np.random.RandomState()
+    if isinstance(random, (bool, np.bool_)) or not isinstance(random, Integral) or not 0 <= random < 2**32:
+        raise ParameterError(f"random must be a RandomState, an integer seed in [0, 2**32) or None, got {random!r}")
+    return np.random.RandomState(int(random))
 
 
 class LaserAblationTask(control.Task):
@@ -88,13 +105,13 @@ class LaserAblationTask(control.Task):
 
     def __init__(self, task: AblationTask, random: np.random.RandomState | int | None = None) -> None:
         self.task = task
-        self.random = random if isinstance(random, np.random.RandomState) else np.random.RandomState(random)
+        self.random = _random_state(random)
 
     def initialize_episode(self, physics: SurgeryPhysics) -> None:
         physics.reset(seed=int(self.random.randint(2**31 - 1)))
 
     def before_step(self, action, physics: SurgeryPhysics) -> None:
-        physics.set_control(self.task.decode_action(action))
+        physics.set_control(self.task.command(action))
 
     def action_spec(self, physics: SurgeryPhysics) -> specs.BoundedArray:
         return specs.BoundedArray(
@@ -111,7 +128,7 @@ class LaserAblationTask(control.Task):
         return self.task.observation()
 
     def get_reward(self, physics: SurgeryPhysics) -> float:
-        return self.task.reward(physics.outcome)
+        return self.task.reward(physics.outcome)[0]
 
     def get_termination(self, physics: SurgeryPhysics) -> float | None:
         return 0.0 if physics.surgery.done else None
@@ -137,7 +154,13 @@ def make_dm_env(
         config: episode configuration (as for :class:`~lasersim.envs.gym_env.LaserAblationEnv`).
         arm: ``"physics"`` or ``"kinematic"``.
         random: seed or ``RandomState`` of the task.
-        **task_kwargs: :class:`AblationTask` options (``overcut_weight``, ``control_amplitude``, ...).
+        **task_kwargs: :class:`~lasersim.envs.task_config.AblationTaskConfig` options
+            (``overcut_weight``, ``control_amplitude``, ...).
+
+    Raises:
+        ConfigError: a bad episode config or an unknown task option.
+        ParameterError: a bad task option or ``random``.
     """
-    task = AblationTask(LaserSurgery(config, arm=arm), **task_kwargs)
+    options, random = task_config(**task_kwargs), _random_state(random)  # checked before the scene is built
+    task = AblationTask(LaserSurgery(config, arm=arm), options)
     return LaserAblationEnvironment(SurgeryPhysics.from_task(task), LaserAblationTask(task, random=random))

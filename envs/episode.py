@@ -1,8 +1,9 @@
 r"""The episode loop: fire the whole raster of a surgery with one policy, optionally filming it.
 
 :func:`run_episode` fires the raster of a :class:`~lasersim.envs.surgery.LaserSurgery`
-with one policy (``"planner"``: the paper's orientation planner on the current surface;
-``"perpendicular"``: :math:`\theta = 0`) and returns an :class:`EpisodeResult`;
+with one policy (:mod:`lasersim.policy`; e.g. ``"planner"``: the paper's orientation
+planner on the current surface, ``"perpendicular"``: :math:`\theta = 0`) and returns an
+:class:`EpisodeResult`;
 :func:`lasersim.envs.metrics.episode_metrics` summarises it, and
 :func:`lasersim.envs.commands.episode_command` is ``lasersim episode``.
 
@@ -23,6 +24,8 @@ import numpy as np
 
 from lasersim.envs.surgery import LaserSurgery, PulseRecord
 from lasersim.errors import UnreachablePoseError
+from lasersim.policy import Policy
+from lasersim.policy_registry import make_policy
 from lasersim.units import MM_PER_M
 
 FIRING_FRAMES = 3
@@ -40,7 +43,7 @@ class EpisodeResult:
     """A finished episode: its pulses, final surface and cost.
 
     Attributes:
-        policy: ``"planner"`` or ``"perpendicular"``.
+        policy: The policy's name.
         seed: The reset seed.
         records: One :class:`PulseRecord` per pulse.
         heights: (nrow, ncol) final surface, m.
@@ -62,36 +65,45 @@ class EpisodeResult:
 
 def run_episode(
     surgery: LaserSurgery,
-    policy: str,
+    policy: str | Policy,
     seed: int = 0,
     *,
     frame: Callable[[bool], None] | None = None,
     progress: bool = False,
 ) -> EpisodeResult:
-    """Reset ``surgery`` with ``seed`` and fire its whole raster with ``policy``.
+    """Reset ``surgery`` and ``policy`` with ``seed`` and fire the whole raster as the policy commands.
+
+    Per pulse the policy acts on the surgery's read-only view
+    (:meth:`LaserSurgery.view`); the time it takes is the pulse's ``plan_s``.
 
     Args:
         surgery: The episode's surgery (reset here).
-        policy: ``"planner"`` or ``"perpendicular"``.
-        seed: Reset seed.
+        policy: A policy, or its spec for :func:`lasersim.policy_registry.make_policy`
+            (``"planner"``, ``"perpendicular"``, ``"random"``, ``"module.path:ClassName"``, ...).
+        seed: Reset seed of the surgery and the policy.
         frame: Called with ``firing`` (False while the arm moves, True for
             :data:`FIRING_FRAMES` calls after each pulse) to grab a video frame.
         progress: Show a tqdm progress bar on stderr.
 
     Raises:
-        ConfigError: an unknown policy (from :meth:`LaserSurgery.plan`, at the first pulse).
+        ConfigError: an unknown policy.
         UnreachablePoseError: a pulse the arm cannot deliver within 0.1 mm and 0.1 deg.
     """
     from tqdm import tqdm
 
+    policy = make_policy(policy)
     surgery.reset(seed=seed)
+    policy.reset(seed=seed)
+    view = surgery.view()
     on_frame = None if frame is None else (lambda data: frame(False))
     records: list[PulseRecord] = []
     start = time.perf_counter()
-    with tqdm(total=surgery.n_pulses, desc=f"episode ({policy})", unit="pulse", file=sys.stderr,
+    with tqdm(total=surgery.n_pulses, desc=f"episode ({policy.name})", unit="pulse", file=sys.stderr,
               disable=not progress, leave=False) as bar:
         while not surgery.done:
-            record = surgery.fire(surgery.plan(policy), on_frame=on_frame)
+            planning = time.perf_counter()
+            command = policy.act(view)
+            record = surgery.fire_command(command, plan_s=time.perf_counter() - planning, on_frame=on_frame)
             ik = record.ik
             if not ik.converged and (
                 ik.position_error_m > DELIVERY_POSITION_TOL or ik.angle_error_rad > DELIVERY_ANGLE_TOL
@@ -111,7 +123,7 @@ def run_episode(
             bar.update()
     tissue = surgery.tissue
     return EpisodeResult(
-        policy=policy,
+        policy=policy.name,
         seed=seed,
         records=records,
         heights=tissue.heights.copy(),

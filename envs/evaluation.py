@@ -1,6 +1,9 @@
 """``lasersim evaluate``: compare policies on ``lasersim/LaserAblation-v0``.
 
-Every policy runs the same ``--episodes K`` episodes, seeded ``seed, seed + 1, ...``
+A policy is any spec :func:`lasersim.policy_registry.make_policy` takes (a registered
+name, ``ppo:PATH``, or ``module.path:ClassName``); it acts on the env's read-only view of
+the surgery (``env.unwrapped.view``) and its command is fired as is. Every policy runs
+the same ``--episodes K`` episodes, seeded ``seed, seed + 1, ...``
 (the env's ``reset(seed=...)`` and the policy's ``reset(seed=...)``), on one
 environment with the default configuration and ``arm="physics"``. Per policy it
 reports the mean and standard deviation (over episodes, ddof = 0) of the return,
@@ -22,7 +25,8 @@ import numpy as np
 
 from lasersim.benchmarking import format_figure
 from lasersim.envs.gym_env import ENV_ID
-from lasersim.envs.policies import Policy, make_policy
+from lasersim.policy import Policy
+from lasersim.policy_registry import make_policy
 from lasersim.errors import ConfigError, ParameterError
 
 METRICS = ("return", "removed_target_mm3", "overcut_mm3", "wall_s")
@@ -36,8 +40,9 @@ def run_episode(policy: Policy, env: gymnasium.Env, seed: int) -> dict[str, floa
     policy.reset(seed=seed)
     figures = {"return": 0.0, "removed_target_mm3": 0.0, "overcut_mm3": 0.0, "n_pulses": 0}
     done = False
+    view = env.unwrapped.view
     while not done:
-        observation, reward, terminated, truncated, info = env.step(policy.act(observation, env))
+        observation, reward, terminated, truncated, info = env.step(policy.act(view))
         figures["return"] += reward
         figures["removed_target_mm3"] += info["removed_target_mm3"]
         figures["overcut_mm3"] += info["overcut_mm3"]
@@ -65,21 +70,24 @@ def evaluate(policy: Policy, env: gymnasium.Env, episodes: int, seed: int = 0) -
     return summary
 
 
-def compare(specs: Sequence[str], episodes: int, seed: int = 0, **env_kwargs) -> dict[str, dict[str, object]]:
-    """Evaluate each policy spec (``random``, ``perpendicular``, ``planner``, ``ppo:PATH``) on one env.
+def compare(specs: Sequence[str | Policy], episodes: int, seed: int = 0, **env_kwargs) -> dict[str, dict[str, object]]:
+    """Evaluate each policy (a spec for :func:`~lasersim.policy_registry.make_policy`, or a policy) on one env.
+
+    The results are keyed by the spec (a policy object: by its name).
 
     Raises:
         ConfigError: an unknown or repeated policy, or a PPO model that cannot be loaded.
         ParameterError: ``episodes < 1``.
     """
-    if len(set(specs)) != len(specs):
-        raise ConfigError(f"each --policy may be given once, got {list(specs)}")
+    names = [spec if isinstance(spec, str) else str(getattr(spec, "name", type(spec).__name__)) for spec in specs]
+    if len(set(names)) != len(names):
+        raise ConfigError(f"each --policy may be given once, got {names}")
     if episodes < 1:
         raise ParameterError(f"episodes must be >= 1, got {episodes}")
-    policies = {spec: make_policy(spec) for spec in specs}
+    policies = {name: make_policy(spec) for name, spec in zip(names, specs)}
     env = gymnasium.make(ENV_ID, **env_kwargs)
     try:
-        return {spec: evaluate(policy, env, episodes, seed) for spec, policy in policies.items()}
+        return {name: evaluate(policy, env, episodes, seed) for name, policy in policies.items()}
     finally:
         env.close()
 

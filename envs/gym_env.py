@@ -13,6 +13,8 @@ from gymnasium.utils import EzPickle
 
 from lasersim.envs.ablation_task import AblationTask
 from lasersim.envs.surgery import EpisodeConfig, LaserSurgery
+from lasersim.envs.surgery_view import LaserSurgeryView
+from lasersim.envs.task_config import task_config
 from lasersim.errors import ConfigError
 
 ENV_ID = "lasersim/LaserAblation-v0"
@@ -55,8 +57,14 @@ class LaserAblationEnv(Env, EzPickle):
     Bad actions follow gymnasium's Box convention: a finite action of the right shape
     outside the box is **clipped** into it; an action with NaN or infinity raises
     :class:`~lasersim.errors.NonFiniteError`, one of the wrong shape or not numeric
-    raises :class:`~lasersim.errors.ShapeError` (both `ValueError` subclasses). Either
-    error is raised before anything moves: the tissue, arm and pulse counter are unchanged.
+    raises :class:`~lasersim.errors.ShapeError`, a complex one
+    :class:`~lasersim.errors.ParameterError` (all `ValueError` subclasses). Any error is
+    raised before anything changes: the tissue, heightfield, arm, totals and pulse counter
+    are unchanged (a pulse is a transaction, :meth:`LaserSurgery.fire`).
+
+    `step` also takes a policy's :class:`~lasersim.policy.PulseCommand` (angle, and
+    optionally amplitude and centre): `policy.act(env.unwrapped.view)` is fired without
+    a round trip through the float32 action.
 
     ## Observation Space
     A `Dict` of float32 `Box`es with finite bounds (values are clipped into them),
@@ -127,6 +135,11 @@ class LaserAblationEnv(Env, EzPickle):
     (H, W, 3) uint8 or depth (H, W) float32 in metres; `render_fps` (10) is the playback
     rate of one frame per pulse.
 
+    The task options (`overcut_weight` to `patch_radius`) are one
+    :class:`~lasersim.envs.task_config.AblationTaskConfig`, checked by type and range: a
+    bad one is a :class:`~lasersim.errors.ParameterError` naming it, an unknown one a
+    :class:`~lasersim.errors.ConfigError`.
+
     The environment pickles by its constructor arguments (`gymnasium.utils.EzPickle`): an
     unpickled copy is a fresh environment that needs `reset`.
 
@@ -144,29 +157,14 @@ class LaserAblationEnv(Env, EzPickle):
         config: EpisodeConfig | Mapping[str, Any] | str | os.PathLike | None = None,
         *,
         arm: str = "physics",
-        overcut_weight: float = 5.0,
-        control_amplitude: bool = False,
-        amplitude_min_fraction: float = 0.25,
-        patch_size: int = 9,
-        patch_radius: float = 2e-3,
         render_mode: str | None = None,
         width: int = 480,
         height: int = 480,
         camera: str = "closeup",
+        **task_options: Any,
     ) -> None:
         EzPickle.__init__(
-            self,
-            config,
-            arm=arm,
-            overcut_weight=overcut_weight,
-            control_amplitude=control_amplitude,
-            amplitude_min_fraction=amplitude_min_fraction,
-            patch_size=patch_size,
-            patch_radius=patch_radius,
-            render_mode=render_mode,
-            width=width,
-            height=height,
-            camera=camera,
+            self, config, arm=arm, render_mode=render_mode, width=width, height=height, camera=camera, **task_options
         )
         modes = self.metadata["render_modes"]
         if render_mode is not None and render_mode not in modes:
@@ -174,17 +172,11 @@ class LaserAblationEnv(Env, EzPickle):
         cameras = ("wide", "closeup") if render_mode == "depth_array" else ("wide", "closeup", "side_by_side")
         if camera not in cameras:
             raise ConfigError(f"camera must be one of {cameras} for render_mode {render_mode!r}, got {camera!r}")
+        options = task_config(**task_options)  # checked before the scene is built
         self.render_mode = render_mode
         self.camera = camera
         self.surgery = LaserSurgery(config, arm=arm, render=(int(width), int(height)) if render_mode else False)
-        self.task = AblationTask(
-            self.surgery,
-            overcut_weight=overcut_weight,
-            control_amplitude=control_amplitude,
-            amplitude_min_fraction=amplitude_min_fraction,
-            patch_size=patch_size,
-            patch_radius=patch_radius,
-        )
+        self.task = AblationTask(self.surgery, options)
         self.action_space = spaces.Box(
             self.task.action_low.astype(np.float32), self.task.action_high.astype(np.float32), dtype=np.float32
         )
@@ -194,6 +186,11 @@ class LaserAblationEnv(Env, EzPickle):
                 for key, (low, high) in self.task.observation_bounds().items()
             }
         )
+
+    @property
+    def view(self) -> LaserSurgeryView:
+        """The read-only view of the surgery that a :class:`~lasersim.policy.Policy` acts on."""
+        return self.surgery.view(self.task)
 
     @property
     def n_pulses(self) -> int:
@@ -210,20 +207,22 @@ class LaserAblationEnv(Env, EzPickle):
         return self.task.observation(), self.task.reset_info()
 
     def step(self, action) -> tuple[dict[str, np.ndarray], float, bool, bool, dict[str, Any]]:
-        """Fire one pulse at the action's incidence angle (see the class docstring for bad actions).
+        """Fire one pulse: an action of the box, or a policy's :class:`~lasersim.policy.PulseCommand` (fired as is, its angle clipped into the box).
 
         Raises:
             ShapeError: the action has the wrong shape or is not numeric.
             NonFiniteError: the action holds NaN or infinity.
+            ParameterError: the action is complex.
             gymnasium.error.ResetNeeded: the raster is finished.
         """
-        theta, amplitude = self.task.decode_action(action)
+        command = self.task.command(action)
         if self.surgery.done:
             raise ResetNeeded("every pulse of the raster has been fired; call reset()")
-        outcome = self.task.fire(theta, amplitude)
+        outcome = self.task.fire(command)
         self.last_record = outcome.record
         observation = self.task.observation()
-        return observation, self.task.reward(outcome), bool(self.surgery.done), False, self.task.info(outcome)
+        reward, reward_info = self.task.reward(outcome)
+        return observation, reward, bool(self.surgery.done), False, self.task.info(outcome, reward_info)
 
     def render(self) -> np.ndarray | None:
         """Return the current frame: RGB (H, W, 3) uint8, or depth (H, W) float32 in metres."""

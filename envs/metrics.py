@@ -18,7 +18,8 @@ import numpy as np
 
 from lasersim.envs.episode import DELIVERY_POSITION_TOL, EpisodeResult
 from lasersim.envs.episode_config import EpisodeConfig
-from lasersim.units import MM3_PER_M3, MM_PER_M
+from lasersim.tissue import PulseVolumes
+from lasersim.units import MM_PER_M
 
 
 def _median(values) -> float:
@@ -32,6 +33,7 @@ def episode_metrics(result: EpisodeResult, config: EpisodeConfig, cell_area_m2: 
     center_mm = [r.center_error_m * MM_PER_M for r in records]
     tilt_deg = [np.degrees(r.tilt_rad) for r in records]
     timings = {key: [r.timings[key] for r in records] for key in ("plan_s", "ik_s", "settle_s", "ablate_s")}
+    volumes = sum((r.volumes for r in records), PulseVolumes(0.0, 0.0, 0.0))
     return {
         "policy": result.policy,
         "seed": result.seed,
@@ -41,9 +43,9 @@ def episode_metrics(result: EpisodeResult, config: EpisodeConfig, cell_area_m2: 
         "center_error_mm_median": _median(center_mm),
         "center_error_mm_max": float(max(center_mm, default=0.0)),
         "pulses_off_center": sum(error > DELIVERY_POSITION_TOL * MM_PER_M for error in center_mm),
-        "removed_mm3": sum(r.removed_m3 for r in records) * MM3_PER_M3,
-        "removed_target_mm3": sum(r.removed_target_m3 for r in records) * MM3_PER_M3,
-        "overcut_mm3": sum(r.overcut_m3 for r in records) * MM3_PER_M3,
+        "removed_mm3": volumes.removed_mm3,
+        "removed_target_mm3": volumes.removed_target_mm3,
+        "overcut_mm3": volumes.overcut_mm3,
         "damaged_area_mm2": float(result.damaged.sum() * cell_area_m2 * MM_PER_M**2),
         "max_depth_mm": float((result.pristine - result.heights).max() * MM_PER_M),
         "tilt_deg_median": _median(tilt_deg),
@@ -61,18 +63,23 @@ def episode_metrics(result: EpisodeResult, config: EpisodeConfig, cell_area_m2: 
     }
 
 
-def comparison_summary(planner: dict, perpendicular: dict) -> dict:
-    """Planner versus perpendicular on the same episode: volumes and their ratios."""
+def comparison_summary(policy: dict, baseline: dict) -> dict:
+    """One policy versus a baseline on the same episode (the planner versus perpendicular): volumes and their ratios.
+
+    Args:
+        policy, baseline: :func:`episode_metrics` of the two episodes; keyed by their ``policy``
+            names in the summary, the ratios are ``policy / baseline``.
+    """
     keys = ("n_pulses", "removed_mm3", "removed_target_mm3", "overcut_mm3", "damaged_area_mm2",
             "beam_angle_error_deg_median", "center_error_mm_median", "pulses_off_center", "ik_failures",
             "tilt_deg_median")
     return {
-        "planner": {key: planner[key] for key in keys},
-        "perpendicular": {key: perpendicular[key] for key in keys},
-        "overcut_ratio": planner["overcut_mm3"] / perpendicular["overcut_mm3"]
-        if perpendicular["overcut_mm3"] > 0 else float("inf"),
-        "removed_target_ratio": planner["removed_target_mm3"] / perpendicular["removed_target_mm3"]
-        if perpendicular["removed_target_mm3"] > 0 else float("inf"),
+        policy["policy"]: {key: policy[key] for key in keys},
+        baseline["policy"]: {key: baseline[key] for key in keys},
+        "overcut_ratio": policy["overcut_mm3"] / baseline["overcut_mm3"]
+        if baseline["overcut_mm3"] > 0 else float("inf"),
+        "removed_target_ratio": policy["removed_target_mm3"] / baseline["removed_target_mm3"]
+        if baseline["removed_target_mm3"] > 0 else float("inf"),
     }
 
 

@@ -4,7 +4,7 @@
   raster's middle row, with the obstacle boundary (depth below the pristine surface where
   :math:`\\phi = 0`) and the over-cut (healthy tissue removed) in colour;
 * :func:`plot_pulses`: per-pulse removed-target and over-cut volumes and beam tilt;
-* :func:`plot_comparison`: planner versus perpendicular on the same episode.
+* :func:`plot_comparison`: one policy versus another (the planner versus perpendicular) on the same episode.
 """
 
 from __future__ import annotations
@@ -145,8 +145,8 @@ def plot_pulses(path: Path, result) -> None:
     plt = _pyplot()
     records = result.records
     index = np.array([r.index for r in records])
-    target = np.array([r.removed_target_m3 for r in records]) * MM3_PER_M3
-    overcut = np.array([r.overcut_m3 for r in records]) * MM3_PER_M3
+    target = np.array([r.volumes.removed_target for r in records]) * MM3_PER_M3
+    overcut = np.array([r.volumes.overcut for r in records]) * MM3_PER_M3
     tilt = np.degrees([r.tilt_rad for r in records])
     figure, axes = plt.subplots(figsize=(9, 3.6), layout="constrained")
     axes.bar(index, target, color="tab:green", label="removed target")
@@ -166,7 +166,7 @@ def plot_pulses(path: Path, result) -> None:
 
 
 def plot_comparison(path: Path, surgery, planner, perpendicular) -> None:
-    """Planner versus perpendicular: both depth maps, both cross-sections, the volume totals."""
+    """One policy's episode (``planner``) versus a baseline's (``perpendicular``): both depth maps, cross-sections, volume totals."""
     plt = _pyplot()
     figure = plt.figure(figsize=(12, 8.5), layout="constrained")
     grid = figure.add_gridspec(2, 2, width_ratios=(1.6, 1.0))
@@ -176,14 +176,14 @@ def plot_comparison(path: Path, surgery, planner, perpendicular) -> None:
                    f"{result.policy}: cut depth; over-cut (red); tilt (arrows)")
     section = figure.add_subplot(grid[1, 0])
     row = _middle_row(surgery)
-    _section(section, surgery, perpendicular, row, "perpendicular", "tab:orange")
-    x, bound = _section(section, surgery, planner, row, "planner", "tab:blue")
+    _section(section, surgery, perpendicular, row, perpendicular.policy, "tab:orange")
+    x, bound = _section(section, surgery, planner, row, planner.policy, "tab:blue")
     _finish_section(section, surgery, x, bound, row)
     bars = figure.add_subplot(grid[1, 1])
-    names = ("perpendicular", "planner")
+    names = (perpendicular.policy, planner.policy)
     totals = [
-        (sum(r.removed_target_m3 for r in res.records) * MM3_PER_M3,
-         sum(r.overcut_m3 for r in res.records) * MM3_PER_M3)
+        (sum(r.volumes.removed_target for r in res.records) * MM3_PER_M3,
+         sum(r.volumes.overcut for r in res.records) * MM3_PER_M3)
         for res in (perpendicular, planner)
     ]
     positions = np.arange(2)
@@ -197,8 +197,8 @@ def plot_comparison(path: Path, surgery, planner, perpendicular) -> None:
         bars.annotate(f"{target:.1f}", (k - 0.2, target), ha="center", va="bottom", fontsize=8)
         over.annotate(f"{overcut:.3f}", (k + 0.2, overcut), ha="center", va="bottom", fontsize=8)
     ratio = totals[1][1] / totals[0][1] if totals[0][1] > 0 else float("nan")
-    bars.set_title(f"{len(planner.records)} pulses each; planner over-cut = {100 * ratio:.1f} % of perpendicular",
-                   fontsize=9)
-    figure.suptitle("Orientation planner versus perpendicular pulses: same raster, same pulses, same seed",
+    bars.set_title(f"{len(planner.records)} pulses each; {planner.policy} over-cut = {100 * ratio:.1f} % of "
+                   f"{perpendicular.policy}", fontsize=9)
+    figure.suptitle(f"{planner.policy} versus {perpendicular.policy}: same raster, same pulses, same seed",
                     fontsize=11)
     _save(figure, path)

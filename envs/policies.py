@@ -1,19 +1,16 @@
-"""Policies for :class:`~lasersim.envs.gym_env.LaserAblationEnv` under one interface.
+"""The policies of the envs layer, and every policy by its old import path.
 
-A :class:`Policy` has a ``name``, ``reset(seed)`` (called at the start of each episode)
-and ``act(observation, env) -> action``, where ``env`` is the (unwrapped or wrapped)
-:class:`~lasersim.envs.gym_env.LaserAblationEnv` the observation came from, so that
-policies that need the simulator (the planner) can query its
-:class:`~lasersim.envs.surgery.LaserSurgery`.
+:class:`PPOPolicy` acts with a stable-baselines3 PPO model saved by ``lasersim train ppo``
+(optional extra ``pip install 'lasersim[rl]'``; imported lazily) on the env's observation
+of the surgery view (:meth:`lasersim.envs.surgery_view.LaserSurgeryView.observation`); it is
+registered as ``ppo:PATH``. The protocol (:class:`~lasersim.policy.Policy`), the registry
+(:func:`~lasersim.policy_registry.make_policy`) and the other built-in policies live in
+the layer each needs (re-exported here):
 
-- :class:`RandomPolicy`: uniform over the action box (seeded).
-- :class:`PerpendicularPolicy`: theta = 0, the beam straight down.
-- :class:`PlannerPolicy`: the paper's orientation planner on the current surface
-  (``LaserSurgery.plan("planner")``).
-- :class:`PPOPolicy`: a stable-baselines3 PPO model saved by ``lasersim train ppo``
-  (optional extra ``pip install 'lasersim[rl]'``; imported lazily).
-
-:func:`make_policy` parses the CLI's ``random | perpendicular | planner | ppo:PATH``.
+- :class:`~lasersim.perpendicular_policy.PerpendicularPolicy`: theta = 0, the beam straight down;
+- :class:`~lasersim.random_policy.RandomPolicy`: uniform over the planner's box (seeded);
+- :class:`~lasersim.planners.planner_policy.PlannerPolicy`: the paper's orientation planner
+  on the current surface.
 
 Example::
 
@@ -21,90 +18,32 @@ Example::
     policy = make_policy("planner")
     observation, _ = env.reset(seed=0)
     policy.reset(seed=0)
-    action = policy.act(observation, env)
+    observation, reward, terminated, truncated, info = env.step(policy.act(env.unwrapped.view))
 """
 
 from __future__ import annotations
 
 import os
 from types import ModuleType
-from typing import Protocol, runtime_checkable
 
 import numpy as np
 
 from lasersim.errors import ConfigError
-from lasersim.planners.plan import plan
+from lasersim.perpendicular_policy import PerpendicularPolicy
+from lasersim.planners.planner_policy import PlannerPolicy
+from lasersim.policy import Policy, PulseCommand
+from lasersim.policy_registry import make_policy
+from lasersim.random_policy import RandomPolicy
 
-POLICIES = ("perpendicular", "planner")
-"""Policies :meth:`LaserSurgery.plan <lasersim.envs.surgery.LaserSurgery.plan>` knows."""
-
-
-def plan_theta(surgery, policy: str) -> np.ndarray:
-    """Incidence angle theta (3,) rad of ``policy`` (``"planner"`` or ``"perpendicular"``) for the surgery's next pulse.
-
-    Raises:
-        ConfigError: an unknown policy.
-    """
-    if policy not in POLICIES:
-        raise ConfigError(f"unknown policy {policy!r}; known: {', '.join(POLICIES)}")
-    if policy == "perpendicular":
-        return np.zeros(3)
-    result = plan(surgery.objective(), np.zeros(3), surgery.theta_lower, surgery.theta_upper, **surgery.config.planner)
-    return np.asarray(result.theta, dtype=np.float64)
-
-
-@runtime_checkable
-class Policy(Protocol):
-    """What :mod:`lasersim.envs.evaluation` runs: ``reset(seed)`` then ``act(observation, env)`` per step."""
-
-    name: str
-
-    def reset(self, seed: int | None = None) -> None:
-        """Start an episode; all of the policy's randomness comes from ``seed``."""
-
-    def act(self, observation: dict[str, np.ndarray], env) -> np.ndarray:
-        """Return the action (float32, in ``env.action_space``) for ``observation``."""
-
-
-class RandomPolicy:
-    """Uniform actions over the env's action box, from a generator seeded in :meth:`reset`."""
-
-    name = "random"
-
-    def __init__(self) -> None:
-        self._rng = np.random.default_rng()
-
-    def reset(self, seed: int | None = None) -> None:
-        self._rng = np.random.default_rng(seed)
-
-    def act(self, observation: dict[str, np.ndarray], env) -> np.ndarray:
-        space = env.action_space
-        return self._rng.uniform(space.low, space.high).astype(np.float32)
-
-
-class _SurgeryPolicy:
-    """Fires the angle ``LaserSurgery.plan(<name>)`` returns, at full amplitude."""
-
-    name = ""
-
-    def reset(self, seed: int | None = None) -> None:
-        """Deterministic: nothing to seed."""
-
-    def act(self, observation: dict[str, np.ndarray], env) -> np.ndarray:
-        base = env.unwrapped
-        return base.task.encode_theta(base.surgery.plan(self.name))
-
-
-class PerpendicularPolicy(_SurgeryPolicy):
-    """Every pulse perpendicular to the tissue block (theta = 0, v = (0, 0, -1))."""
-
-    name = "perpendicular"
-
-
-class PlannerPolicy(_SurgeryPolicy):
-    """The paper's orientation planner on the current surface around the next centre."""
-
-    name = "planner"
+__all__ = [
+    "PPOPolicy",
+    "PerpendicularPolicy",
+    "PlannerPolicy",
+    "Policy",
+    "RandomPolicy",
+    "make_policy",
+    "require_stable_baselines3",
+]
 
 
 def require_stable_baselines3() -> ModuleType:
@@ -150,22 +89,7 @@ class PPOPolicy:
     def reset(self, seed: int | None = None) -> None:
         """Deterministic actions: nothing to seed."""
 
-    def act(self, observation: dict[str, np.ndarray], env) -> np.ndarray:
-        action, _ = self.model.predict(observation, deterministic=True)
-        return np.asarray(action, dtype=np.float32)
-
-
-_BY_NAME = {"random": RandomPolicy, "perpendicular": PerpendicularPolicy, "planner": PlannerPolicy}
-
-
-def make_policy(spec: str) -> Policy:
-    """Return the policy named by ``spec``: ``random``, ``perpendicular``, ``planner`` or ``ppo:PATH``.
-
-    Raises:
-        ConfigError: an unknown name, or ``ppo:`` without a loadable model.
-    """
-    if spec.startswith("ppo:"):
-        return PPOPolicy(spec[len("ppo:"):])
-    if spec not in _BY_NAME:
-        raise ConfigError(f"unknown policy {spec!r}; choose random, perpendicular, planner or ppo:PATH")
-    return _BY_NAME[spec]()
+    def act(self, view) -> PulseCommand:
+        """The model's mean action on the env's observation of ``view``, decoded by the view's task."""
+        action, _ = self.model.predict(view.observation(), deterministic=True)
+        return view.decode_action(np.asarray(action, dtype=np.float32))

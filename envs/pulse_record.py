@@ -8,13 +8,16 @@ import numpy as np
 
 from lasersim.planners.beam_ik import IKResult
 from lasersim.rotation import angle_between
+from lasersim.tissue import PulseVolumes
 
 
 @dataclass(frozen=True)
 class PulseRecord:
     """What one :meth:`LaserSurgery.fire` did (SI units; world frame).
 
-    ``timings`` holds ``plan_s`` (the last :meth:`LaserSurgery.plan` call, 0 without one),
+    ``volumes`` are the pulse's removed, target and over-cut volumes (m^3, with ``*_mm3``
+    properties). ``timings`` holds ``plan_s`` (the policy's time to choose the pulse, as
+    passed to :meth:`LaserSurgery.fire`; 0 without one),
     ``ik_s``, ``settle_s`` (physics drive, or the kinematic set) and ``ablate_s`` (ray cast,
     carving, heightfield write-back and upload), seconds. ``settle_steps`` physics steps were
     taken and ``settled`` tells whether the arm met :func:`~lasersim.envs.arm.drive_to`'s
@@ -28,9 +31,7 @@ class PulseRecord:
     planned_center: np.ndarray
     delivered_center: np.ndarray
     ik: IKResult
-    removed_m3: float
-    removed_target_m3: float
-    overcut_m3: float
+    volumes: PulseVolumes
     contour_cost_m: float
     settle_steps: int
     settled: bool

@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 
 from lasersim.envs.pulse_record import PulseRecord
-from lasersim.units import MM3_PER_M3, MM_PER_M
+from lasersim.units import MM_PER_M
 
 _CSV_COLUMNS = (
     "index", "planned_x_mm", "planned_y_mm", "planned_z_mm", "theta_x_deg", "theta_y_deg", "theta_z_deg",
@@ -31,7 +31,7 @@ def write_pulses_csv(path: Path, records: list[PulseRecord]) -> None:
                 np.degrees(r.tilt_rad),
                 *(r.delivered_center * MM_PER_M), np.degrees(r.beam_angle_error_rad), r.center_error_m * MM_PER_M,
                 int(r.ik.converged), r.ik.iterations, r.ik.position_error_mm, r.ik.angle_error_deg, r.settle_steps,
-                r.removed_m3 * MM3_PER_M3, r.removed_target_m3 * MM3_PER_M3, r.overcut_m3 * MM3_PER_M3,
+                r.volumes.removed_mm3, r.volumes.removed_target_mm3, r.volumes.overcut_mm3,
                 r.contour_cost_m * MM_PER_M,
                 *(r.timings[key] * 1e3 for key in ("plan_s", "ik_s", "settle_s", "ablate_s")),
             ])

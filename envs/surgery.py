@@ -34,6 +34,7 @@ import time
 from collections.abc import Mapping
 from typing import Any
 
+import mujoco
 import numpy as np
 
 from lasersim.beam import GaussianBeam
@@ -41,18 +42,22 @@ from lasersim.envs.arm import drive_to, set_kinematic
 from lasersim.envs.episode_config import EpisodeConfig, episode_config
 from lasersim.envs.firing import delivered_beam
 from lasersim.envs.heightfield import write_heights
-from lasersim.envs.policies import POLICIES, plan_theta
 from lasersim.envs.pulse_record import PulseRecord
 from lasersim.envs.raster import check_raster, raster_lattice
 from lasersim.envs.scene import Scene, build_scene
+from lasersim.envs.surgery_view import LaserSurgeryView
 from lasersim.envs.target_field import boundary_function, sample_field
-from lasersim.errors import ConfigError
+from lasersim.errors import ConfigError, ParameterError
 from lasersim.objective import ContourObjective
+from lasersim.policy import PulseCommand
+from lasersim.policy_registry import make_policy
 from lasersim.rotation import incident_vector
 from lasersim.tissue import TissueState
 from lasersim.validation import as_array
 
-__all__ = ["POLICIES", "EpisodeConfig", "LaserSurgery", "PulseRecord", "episode_config"]
+__all__ = ["EpisodeConfig", "LaserSurgery", "PulseRecord", "episode_config"]
+
+_ARM_STATE = mujoco.mjtState.mjSTATE_INTEGRATION
 
 
 class LaserSurgery:
@@ -98,7 +103,6 @@ class LaserSurgery:
 
             width, height = render
             self.renderer = OffscreenRenderer(self.model, int(width), int(height))
-        self._plan_s = 0.0
         self.reset()
 
     # -- episode state -------------------------------------------------------------------------
@@ -127,13 +131,22 @@ class LaserSurgery:
         self.tissue.reset()
         self._upload()
         self.pulse_index = 0
-        self._plan_s = 0.0
 
     def _upload(self, window: tuple[slice, slice] | None = None) -> None:
         write_heights(self.model, self.scene.hfield_id, self.tissue.heights, window)
         if self.renderer is not None:
             self.renderer.upload_heightfield(self.scene.hfield_id)
             self.renderer.set_damage(self.tissue.damage_mask)
+
+    def _arm_state(self) -> np.ndarray:
+        """The MjData's integration state (time, qpos, qvel, act, warm start, controls, ...)."""
+        state = np.empty(mujoco.mj_stateSize(self.model, _ARM_STATE))
+        mujoco.mj_getState(self.model, self.data, state, _ARM_STATE)
+        return state
+
+    def _restore_arm_state(self, state: np.ndarray) -> None:
+        mujoco.mj_setState(self.model, self.data, state, _ARM_STATE)
+        mujoco.mj_forward(self.model, self.data)
 
     def _current_index(self) -> int:
         if self.done:
@@ -142,41 +155,74 @@ class LaserSurgery:
 
     def next_center(self) -> np.ndarray:
         """Where the next pulse is aimed: its raster (x, y) on the current surface, (3,) m."""
-        xy = self.raster[self._current_index(), :2]
+        return self.pulse_center(None)
+
+    def pulse_center(self, center=None) -> np.ndarray:
+        """The next pulse's ablation centre (3,) m on the current surface: at ``center`` (x, y), or the raster's next (None).
+
+        Raises:
+            ConfigError: the episode is over.
+            ParameterError: ``center`` lies off the tissue grid.
+        """
+        if center is None:
+            xy = self.raster[self._current_index(), :2]
+        else:
+            self._current_index()
+            xy = as_array(center, "center", (2,))
+            if not self.tissue.contains(xy):
+                raise ParameterError(f"center {np.round(xy * 1e3, 3).tolist()} mm lies off the tissue grid")
         return np.array([xy[0], xy[1], self.tissue.height_at(xy)])
 
-    def contour_points(self) -> np.ndarray:
-        """Current surface points around the next centre, the planner's point robots, (N, 3) m."""
-        xy = self.raster[self._current_index(), :2]
+    def contour_points(self, center=None) -> np.ndarray:
+        """Current surface points around the next centre (or ``center`` (x, y)), the planner's point robots, (N, 3) m."""
+        xy = self.pulse_center(center)[:2]
         return self.tissue.surface_points(xy, self.config.contour_radius, spacing=self.config.contour_spacing)
 
     # -- planning ------------------------------------------------------------------------------
-    def objective(self) -> ContourObjective:
-        """The paper's contour objective of the next pulse: its contour points, centre, beam and field."""
-        return ContourObjective(self.beam, self.field, self.contour_points(), self.next_center(), eps=self.config.eps)
+    def objective(self, center=None) -> ContourObjective:
+        """The paper's contour objective of the next pulse (at ``center`` (x, y) if given): its contour points, centre, beam and field."""
+        q_c = self.pulse_center(center)
+        return ContourObjective(self.beam, self.field, self.contour_points(q_c[:2]), q_c, eps=self.config.eps)
 
-    def contour_cost(self, theta) -> float:
+    def contour_cost(self, theta, center=None) -> float:
         """The paper's contour cost of firing ``theta`` now, m: sum of C(phi(Q_i)) over :meth:`contour_points`."""
-        return self.objective().value(as_array(theta, "theta", (3,)))
+        return self.objective(center).value(as_array(theta, "theta", (3,)))
 
-    def plan(self, policy: str) -> np.ndarray:
-        """Incidence angle theta (3,) rad for the next pulse: ``"planner"`` or ``"perpendicular"``.
+    def view(self, task=None) -> LaserSurgeryView:
+        """The read-only view policies act on (:class:`~lasersim.envs.surgery_view.LaserSurgeryView`)."""
+        return LaserSurgeryView(self, task)
+
+    def plan(self, policy) -> np.ndarray:
+        """Incidence angle theta (3,) rad that ``policy`` (a registered name or a policy) commands for the next pulse.
+
+        A convenience for one pulse: the policy is reset with seed 0 first.
 
         Raises:
             ConfigError: an unknown policy.
         """
-        start = time.perf_counter()
-        theta = plan_theta(self, policy)
-        self._plan_s = time.perf_counter() - start
-        return theta
+        policy = make_policy(policy)
+        policy.reset(seed=0)
+        return np.array(policy.act(self.view()).theta)
 
     # -- firing --------------------------------------------------------------------------------
-    def fire(self, theta, amplitude: float | None = None, *, on_frame=None) -> PulseRecord:
-        """Fire the next raster pulse at incidence ``theta`` and carve it.
+    def fire_command(self, command: PulseCommand, *, plan_s: float = 0.0, on_frame=None) -> PulseRecord:
+        """Fire a policy's :class:`~lasersim.policy.PulseCommand` (see :meth:`fire`)."""
+        return self.fire(command.theta, command.amplitude, center=command.center, plan_s=plan_s, on_frame=on_frame)
+
+    def fire(self, theta, amplitude: float | None = None, *, center=None, plan_s: float = 0.0,
+             on_frame=None) -> PulseRecord:
+        """Fire the next pulse at incidence ``theta`` and carve it.
+
+        A pulse is a transaction: everything is checked before the tissue, the MuJoCo
+        heightfield, the totals and the pulse counter change; a pulse rejected after the
+        arm moved (a cut deeper than the heightfield holds) also puts the arm back. A beam
+        that misses the tissue leaves the arm where the IK left it and carves nothing.
 
         Args:
             theta: (3,) incidence angle, rad (not clipped: callers keep it in the box).
             amplitude: Pulse depth amplitude L, m (None: the configured beam's).
+            center: (2,) (x, y) of the ablation centre, m (None: the raster's next centre).
+            plan_s: Time the caller spent choosing the pulse, s (recorded as ``timings["plan_s"]``).
             on_frame: Called with ``data`` during the arm's move (physics mode), for video.
 
         Returns:
@@ -184,22 +230,23 @@ class LaserSurgery:
             arm still goes to the IK's best configuration and fires from there.
 
         Raises:
-            ConfigError: the episode is over, or the cavity outgrew the heightfield's depth.
+            ConfigError: the episode is over, or the cavity would outgrow the heightfield's depth.
+            ParameterError, ShapeError, NonFiniteError: a bad theta, amplitude, center or plan_s.
             BeamMissError: the beam misses the tissue.
         """
         index = self._current_index()
         theta = as_array(theta, "theta", (3,))
         beam = self.beam if amplitude is None else GaussianBeam(amplitude, self.beam.sigma)
-        planned_center = self.next_center()
+        planned_center = self.pulse_center(center)
         planned_direction = incident_vector(theta)
-        contour_cost = self.contour_cost(theta)
-        timings = {"plan_s": self._plan_s}
-        self._plan_s = 0.0
+        contour_cost = self.contour_cost(theta, None if center is None else planned_center[:2])
+        timings = {"plan_s": float(as_array(plan_s, "plan_s", ()))}
 
         start = time.perf_counter()
         ik = self.ik.solve(planned_center, planned_direction, self.data.qpos.copy())
         q = ik.q[self.scene.qpos_adr]
         timings["ik_s"] = (middle := time.perf_counter()) - start
+        arm_state = self._arm_state()
         if self.arm == "physics":
             move = drive_to(self.model, self.data, q, max_steps=self.config.settle_steps, on_frame=on_frame)
             steps, settled = move.steps, move.settled
@@ -211,14 +258,15 @@ class LaserSurgery:
         center, direction = delivered_beam(
             self.model, self.data, self.scene.laser_site_id, self.scene.tissue_geom_id
         )
-        volumes = self.tissue.apply_pulse(center, direction, beam)
-        floor = self._top[2] - self.scene.config.max_depth
-        if self.tissue.heights.min() < floor:
+        result = self.tissue.predict_pulse(center, direction, beam)
+        if result.lowest < self._top[2] - self.scene.config.max_depth:
+            self._restore_arm_state(arm_state)
             raise ConfigError(
                 f"pulse {index} cut deeper than the heightfield holds ({self.scene.config.max_depth * 1e3:g} mm "
                 f"below the surface, scene max_depth): fewer passes, a wider raster pitch or a smaller amplitude"
             )
-        self._upload(self.tissue.changed_window)
+        self.tissue.commit(result)
+        self._upload(result.window)
         timings["ablate_s"] = time.perf_counter() - start
         self.pulse_index += 1
         return PulseRecord(
@@ -229,9 +277,7 @@ class LaserSurgery:
             planned_center=planned_center,
             delivered_center=center,
             ik=ik,
-            removed_m3=volumes.removed,
-            removed_target_m3=volumes.removed_target,
-            overcut_m3=volumes.overcut,
+            volumes=result.volumes,
             contour_cost_m=contour_cost,
             settle_steps=steps,
             settled=settled,

@@ -18,6 +18,8 @@ from lasersim.fitting import BeamFit, IncidentPlaneSamples, fit_beam, incident_p
 from lasersim.objective import ContourObjective
 from lasersim.obstacle_cost import PAPER_THRESHOLD, ObstacleCost
 from lasersim.parameters import LaserParameters, default_beam, laser_parameters, laser_table
+from lasersim.policy import Policy, PulseCommand, SurgeryView
+from lasersim.policy_registry import make_policy, policy_names, register_policy
 from lasersim.rotation import (
     PERPENDICULAR,
     angle_between,
@@ -28,7 +30,7 @@ from lasersim.rotation import (
     rotation_matrix,
 )
 from lasersim.sdf import SignedDistanceField
-from lasersim.tissue import PulseVolumes, SignedField, TissueState
+from lasersim.tissue import PulseResult, PulseVolumes, SignedField, TissueState
 
 __all__ = [
     "BeamFit",
@@ -47,12 +49,16 @@ __all__ = [
     "ObstacleCost",
     "PAPER_THRESHOLD",
     "PERPENDICULAR",
+    "Policy",
+    "PulseCommand",
     "ParameterError",
+    "PulseResult",
     "PulseVolumes",
     "ShapeError",
     "SignedDistanceField",
     "SignedField",
     "SlopedMargin",
+    "SurgeryView",
     "TissueState",
     "UnreachablePoseError",
     "angle_between",
@@ -67,8 +73,11 @@ __all__ = [
     "incident_vector_jacobian",
     "laser_parameters",
     "laser_table",
+    "make_policy",
     "paper_bowls",
+    "policy_names",
     "read_cavity_csv",
+    "register_policy",
     "rotation_matrix",
     "synthetic_cavity_clouds",
     "write_cavity_csv",

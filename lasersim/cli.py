@@ -24,6 +24,8 @@ BENCH_TARGETS = {
     "env": "lasersim.envs.commands:bench_env_command",
 }
 
+POLICY_HELP = "perpendicular | planner | random | ppo:PATH | module.path:ClassName (a user's policy class)"
+
 
 def _call(target: str, args: argparse.Namespace) -> int:
     module, function = target.split(":")
@@ -60,11 +62,12 @@ def build_parser() -> argparse.ArgumentParser:
 
     episode = commands.add_parser("episode", help="one headless surgical episode in MuJoCo")
     episode.add_argument("--config", help="JSON episode configuration (defaults for missing keys)")
-    episode.add_argument("--policy", choices=["perpendicular", "planner"], default="planner")
+    episode.add_argument("--policy", default="planner", help=POLICY_HELP)
     episode.add_argument("--out", required=True, help="output folder")
     episode.add_argument("--video", action="store_true", help="write DIR/video.mp4")
-    episode.add_argument("--compare", action="store_true",
-                         help="also run the other policy: DIR/comparison.json and comparison.png")
+    episode.add_argument("--compare", nargs="?", const="", metavar="POLICY",
+                         help="also run POLICY (bare: perpendicular, or the planner for --policy perpendicular): "
+                              "DIR/comparison.json and comparison.png")
     episode.add_argument("--seed", type=int, default=0)
     episode.set_defaults(target="lasersim.envs.commands:episode_command")
 
@@ -77,7 +80,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     evaluate = commands.add_parser("evaluate", help="compare policies on LaserAblation-v0")
     evaluate.add_argument("--policy", action="append", required=True,
-                          help="random | perpendicular | planner | ppo:PATH (repeatable)")
+                          help=POLICY_HELP + " (repeatable)")
     evaluate.add_argument("--episodes", type=int, default=5)
     evaluate.add_argument("--seed", type=int, default=0)
     evaluate.add_argument("--json", action="store_true")

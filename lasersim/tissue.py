@@ -93,6 +93,35 @@ class PulseVolumes:
 _NO_VOLUME = PulseVolumes(0.0, 0.0, 0.0)
 
 
+def _frozen(array: np.ndarray) -> np.ndarray:
+    array.flags.writeable = False
+    return array
+
+
+@dataclass(frozen=True)
+class PulseResult:
+    """What one pulse does to the tissue (:meth:`TissueState.predict_pulse`).
+
+    Attributes:
+        volumes: Its removed, target and over-cut volumes, m^3.
+        window: (row slice, column slice) of the grid nodes it may change.
+        heights: New heights in the window, (rows, cols) m (read-only; empty for a pulse below the cutoff).
+        overcut_depth: Healthy depth it removes at each node of the window, m (read-only).
+        generation: The tissue state it was predicted on.
+    """
+
+    volumes: PulseVolumes
+    window: tuple[slice, slice]
+    heights: np.ndarray
+    overcut_depth: np.ndarray
+    generation: int
+
+    @property
+    def lowest(self) -> float:
+        """The lowest new height in the window, m (inf for an empty window)."""
+        return float(self.heights.min()) if self.heights.size else np.inf
+
+
 def _regular_axis(values, name: str) -> tuple[np.ndarray, float]:
     """Return a read-only copy of an evenly spaced, increasing axis and its step."""
     axis = as_array(values, name, (None,)).copy()
@@ -202,6 +231,7 @@ class TissueState:
         self.depth_samples = int(depth_samples)
         self.damage_threshold = as_positive(damage_threshold, "damage_threshold")
         self.cell_area = self._dx * self._dy
+        self._generation = 0
         self.reset()
 
     # -- state ---------------------------------------------------------------------------------
@@ -211,7 +241,7 @@ class TissueState:
         self._overcut_depth = np.zeros_like(self._pristine)
         self.totals = _NO_VOLUME
         self.n_pulses = 0
-        self.changed_window: tuple[slice, slice] = (slice(0, 0), slice(0, 0))
+        self._generation += 1
 
     @property
     def heights(self) -> np.ndarray:
@@ -353,22 +383,20 @@ class TissueState:
         fraction = np.minimum(1.0, np.maximum(0.0, -np.minimum(a, b)) / np.maximum(np.abs(a - b), 1e-300))
         return (top - bottom) * fraction.sum(axis=1) / k
 
-    def apply_pulse(self, center, direction, beam: GaussianBeam) -> PulseVolumes:
-        """Carve one pulse into the surface and return its volumes (m^3).
+    def predict_pulse(self, center, direction, beam: GaussianBeam) -> PulseResult:
+        """Return what one pulse would do to the current surface, without changing the state.
 
         Args:
             center: ablation centre q_c on the surface, world metres (3,).
             direction: beam direction v (3,), into the tissue (normalised here).
             beam: the pulse's Gaussian profile.
 
-        Every node it changes lies in :attr:`changed_window` (row slice, column slice)
-        afterwards, so a copy of the surface elsewhere only needs that window refreshed.
+        The result is valid for this state only: :meth:`commit` rejects it after any other
+        commit or a reset.
         """
         (rows, cols), new = self.carve(center, direction, beam)
-        self.changed_window = (rows, cols)
         if new.size == 0:
-            self.n_pulses += 1
-            return _NO_VOLUME
+            return PulseResult(_NO_VOLUME, (rows, cols), _frozen(new), _frozen(new), self._generation)
         old = self._heights[rows, cols]
         cut = old - new
         changed = cut > 0.0
@@ -378,8 +406,30 @@ class TissueState:
         removed = float(cut.sum()) * self.cell_area
         overcut = float(healthy.sum()) * self.cell_area
         volumes = PulseVolumes(removed, removed - overcut, overcut)
-        self._heights[rows, cols] = new
-        self._overcut_depth[rows, cols] += healthy
-        self.totals = self.totals + volumes
+        return PulseResult(volumes, (rows, cols), _frozen(new), _frozen(healthy), self._generation)
+
+    def commit(self, result: PulseResult) -> None:
+        """Write a :meth:`predict_pulse` result into the state: heights, damage record, totals, pulse count.
+
+        Raises:
+            ParameterError: ``result`` was predicted on another state (before a commit or a reset).
+        """
+        if result.generation != self._generation:
+            raise ParameterError("this pulse result was predicted on an earlier tissue state; predict it again")
+        rows, cols = result.window
+        if result.heights.size:
+            self._heights[rows, cols] = result.heights
+            self._overcut_depth[rows, cols] += result.overcut_depth
+            self.totals = self.totals + result.volumes
         self.n_pulses += 1
-        return volumes
+        self._generation += 1
+
+    def apply_pulse(self, center, direction, beam: GaussianBeam) -> PulseResult:
+        """Carve one pulse into the surface (:meth:`predict_pulse`, then :meth:`commit`) and return its result.
+
+        Every node it changes lies in the result's ``window`` (row slice, column slice), so a
+        copy of the surface elsewhere only needs that window refreshed.
+        """
+        result = self.predict_pulse(center, direction, beam)
+        self.commit(result)
+        return result

@@ -122,8 +122,77 @@ def test_bad_input_exits_2_and_leaves_nothing(tmp_path, capsys, values, message)
     assert sorted(p.name for p in tmp_path.iterdir()) == ["episode.json", "out"]
 
 
-def test_unknown_policy_is_an_argument_error(tmp_path, capsys):
-    with pytest.raises(SystemExit) as exit_info:
-        main(["episode", "--policy", "random", "--out", str(tmp_path / "out")])
-    assert exit_info.value.code == 2 and "invalid choice" in capsys.readouterr().err
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["--policy", "greedy"], "unknown policy 'greedy'"),
+        (["--policy", "no_such_module_xyz:Policy"], "cannot import policy module"),
+        (["--policy", "planner", "--compare", "planner"], "another policy"),
+        (["--policy", "planner", "--compare", "greedy"], "unknown policy 'greedy'"),
+    ],
+)
+def test_bad_policy_exits_2_before_anything_runs(tmp_path, capsys, argv, message):
+    assert main(["episode", *argv, "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err
+    assert message in err and len(err.strip().splitlines()) == 1
     assert list(tmp_path.iterdir()) == []
+
+
+USER_POLICY = """
+import numpy as np
+from lasersim.policy import PulseCommand
+
+
+class TiltAway:
+    \"\"\"A user's policy: a fixed tilt of -0.3 rad about y, away from the default sloped margin.\"\"\"
+
+    name = "tilt_away"
+
+    def reset(self, seed=None):
+        self.pulses = 0
+
+    def act(self, view):
+        assert not view.heights.flags.writeable and view.pulse_index == self.pulses
+        self.pulses += 1
+        return PulseCommand(np.array([0.0, -0.3, 0.0]))
+"""
+
+
+def _run_cli(tmp_path, *argv):
+    import os
+    import subprocess
+    import sys
+
+    (tmp_path / "my_policies.py").write_text(USER_POLICY)
+    env = {**os.environ, "PYTHONPATH": str(tmp_path)}
+    return subprocess.run([sys.executable, "-m", "lasersim.cli", *argv], capture_output=True, text=True,
+                          env=env, cwd="/", timeout=600)
+
+
+def test_a_user_policy_class_runs_under_episode_and_compares(tmp_path):
+    config = write_config(tmp_path, SMALL)
+    out = tmp_path / "out"
+    done = _run_cli(tmp_path, "episode", "--config", config, "--policy", "my_policies:TiltAway",
+                    "--compare", "perpendicular", "--out", str(out))
+    assert done.returncode == 0, done.stderr
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert metrics["policy"] == "tilt_away" and metrics["n_pulses"] == 6
+    with open(out / "pulses.csv", newline="") as handle:
+        assert {round(float(row["theta_y_deg"]), 9) for row in csv.DictReader(handle)} == {
+            round(math.degrees(-0.3), 9)}
+    comparison = json.loads((out / "comparison.json").read_text())
+    assert set(comparison) == {"tilt_away", "perpendicular", "overcut_ratio", "removed_target_ratio"}
+    assert comparison["removed_target_ratio"] == pytest.approx(
+        comparison["tilt_away"]["removed_target_mm3"] / comparison["perpendicular"]["removed_target_mm3"])
+    assert comparison["tilt_away"]["tilt_deg_median"] == pytest.approx(math.degrees(0.3))
+
+
+def test_a_user_policy_class_runs_under_evaluate(tmp_path):
+    done = _run_cli(tmp_path, "evaluate", "--policy", "my_policies:TiltAway", "--policy", "perpendicular",
+                    "--episodes", "1", "--json")
+    assert done.returncode == 0, done.stderr
+    results = json.loads(done.stdout)
+    assert list(results) == ["my_policies:TiltAway", "perpendicular"]
+    assert results["my_policies:TiltAway"]["n_pulses"] == 36
+    # tilting away from the sloped margin cuts less healthy tissue than firing straight down
+    assert results["my_policies:TiltAway"]["overcut_mm3_mean"] < results["perpendicular"]["overcut_mm3_mean"]

@@ -1,4 +1,4 @@
-"""Tests of lasersim.envs.policies: the comparison policies under one interface."""
+"""Tests of the built-in policies under one protocol (lasersim.envs.policies re-exports them) on the gym env's view."""
 
 from __future__ import annotations
 
@@ -41,27 +41,52 @@ def test_make_policy_names_and_interface():
 
 
 def test_random_policy_is_seeded_and_inside_the_box(env):
-    observation, _ = env.reset(seed=0)
+    env.reset(seed=0)
+    view = env.view
     policy = RandomPolicy()
     draws = []
     for _ in range(2):
         policy.reset(seed=3)
-        draws.append(np.array([policy.act(observation, env) for _ in range(50)]))
+        draws.append(np.array([policy.act(view).theta for _ in range(50)]))
     np.testing.assert_array_equal(draws[0], draws[1])
-    assert all(env.action_space.contains(a) for a in draws[0])
+    assert (draws[0] >= view.theta_lower).all() and (draws[0] <= view.theta_upper).all()
+    assert np.unique(draws[0][:, 0]).size == 50 and (draws[0][:, 2] == 0.0).all()
+    # the same draws as a uniform sample of the env's float32 action box under the same seed
+    expected = np.random.default_rng(3).uniform(env.action_space.low, env.action_space.high).astype(np.float32)
+    np.testing.assert_array_equal(draws[0][0, :2], expected)
     policy.reset(seed=4)
-    assert not np.array_equal(policy.act(observation, env), draws[0][0])
+    assert not np.array_equal(policy.act(view).theta, draws[0][0])
 
 
-def test_perpendicular_and_planner_actions(env):
-    observation, _ = env.reset(seed=0)
-    np.testing.assert_array_equal(PerpendicularPolicy().act(observation, env), np.zeros(2, np.float32))
-    action = PlannerPolicy().act(observation, env)
-    assert env.action_space.contains(action)
+def test_perpendicular_and_planner_commands(env):
+    env.reset(seed=0)
+    view = env.view
+    command = PerpendicularPolicy().act(view)
+    np.testing.assert_array_equal(command.theta, np.zeros(3))
+    assert command.amplitude is None and command.center is None
+    theta = PlannerPolicy().act(view).theta
+    assert (theta >= view.theta_lower).all() and (theta <= view.theta_upper).all()
     surgery = env.surgery
     # the planner's angle costs no more than the perpendicular one (the paper's objective)
-    theta = env.task.decode_action(action)[0]
     assert surgery.contour_cost(theta) <= surgery.contour_cost(np.zeros(3)) + 1e-12
+    # and is the planner's own answer on the episode's options, fired as is (no float32 round trip)
+    np.testing.assert_array_equal(theta, surgery.plan("planner"))
+    env.step(PlannerPolicy().act(view))
+    np.testing.assert_array_equal(env.unwrapped.last_record.planned_theta, theta)
+
+
+def test_the_view_is_read_only_and_current(env):
+    env.reset(seed=0)
+    view = env.view
+    for name in ("heights", "next_center", "theta_lower", "theta_upper", "grid_x", "grid_y"):
+        with pytest.raises(ValueError):
+            getattr(view, name)[...] = 0.0
+    with pytest.raises(TypeError):
+        view.planner_options["step"] = 1.0
+    first = view.next_center
+    env.step(np.zeros(2))
+    assert view.pulse_index == 1 and not np.array_equal(view.next_center, first)
+    np.testing.assert_array_equal(view.heights, env.surgery.tissue.heights)
 
 
 def test_planner_beats_random_and_perpendicular_over_five_seeded_episodes():

@@ -79,8 +79,8 @@ def test_delivered_beam_follows_a_tilted_plan_and_volumes_are_booked():
     np.testing.assert_allclose(record.planned_direction, incident_vector(theta))
     assert np.degrees(record.beam_angle_error_rad) < 0.01 and record.center_error_m < 1e-5
     totals = surgery.tissue.totals
-    assert record.removed_m3 == totals.removed and record.overcut_m3 == totals.overcut
-    assert record.removed_target_m3 == pytest.approx(record.removed_m3 - record.overcut_m3)
+    assert record.volumes.removed == totals.removed and record.volumes.overcut == totals.overcut
+    assert record.volumes.removed_target == pytest.approx(record.volumes.removed - record.volumes.overcut)
     assert set(record.timings) == {"plan_s", "ik_s", "settle_s", "ablate_s"} and record.settle_steps > 0
     assert record.contour_cost_m >= 0.0 and surgery.pulse_index == 1
 
@@ -91,7 +91,7 @@ def test_same_seed_is_bit_identical_and_the_seed_drives_the_jitter():
     runs = []
     for seed in (7, 7, 8):
         result = run_episode(surgery, "perpendicular", seed)
-        runs.append((surgery.raster.copy(), result.heights, [r.overcut_m3 for r in result.records],
+        runs.append((surgery.raster.copy(), result.heights, [r.volumes.overcut for r in result.records],
                      [r.delivered_center.tolist() for r in result.records]))
     assert np.array_equal(runs[0][0], runs[1][0]) and np.array_equal(runs[0][1], runs[1][1])
     assert runs[0][2] == runs[1][2] and runs[0][3] == runs[1][3]
@@ -109,7 +109,7 @@ def test_episode_state_and_policy_errors():
     surgery = LaserSurgery(EpisodeConfig.from_dict({"raster_size": [0.0, 0.0]}), arm="kinematic")
     assert surgery.n_pulses == 1
     with pytest.raises(ConfigError, match="unknown policy"):
-        surgery.plan("random")
+        surgery.plan("greedy")
     np.testing.assert_array_equal(surgery.plan("perpendicular"), np.zeros(3))
     surgery.fire(np.zeros(3))
     assert surgery.done
@@ -163,7 +163,7 @@ def default_runs():
 
 
 def _totals(result):
-    return (sum(r.removed_target_m3 for r in result.records), sum(r.overcut_m3 for r in result.records))
+    return (sum(r.volumes.removed_target for r in result.records), sum(r.volumes.overcut for r in result.records))
 
 
 def test_default_episode_perpendicular_pulses_damage_healthy_tissue(default_runs):
@@ -193,7 +193,7 @@ def test_default_episode_same_seed_same_result_bit_for_bit(default_runs):
     _, runs = default_runs
     first, again = runs["planner"], runs["planner_again"]
     assert np.array_equal(first.heights, again.heights)
-    assert [r.overcut_m3 for r in first.records] == [r.overcut_m3 for r in again.records]
+    assert [r.volumes.overcut for r in first.records] == [r.volumes.overcut for r in again.records]
     assert [r.planned_theta.tolist() for r in first.records] == [r.planned_theta.tolist() for r in again.records]
 
 

@@ -42,7 +42,7 @@ def flat(field, n: int = 201, half: float = 0.01, **kwargs) -> TissueState:
 
 def test_perpendicular_pulse_on_flat_surface_removes_the_gaussian_volume():
     tissue = flat(Constant(1.0))
-    volumes = tissue.apply_pulse([0.0, 0.0, 0.0], [0.0, 0.0, -1.0], BEAM)
+    volumes = tissue.apply_pulse([0.0, 0.0, 0.0], [0.0, 0.0, -1.0], BEAM).volumes
     assert volumes.removed == pytest.approx(PULSE_VOLUME, rel=1e-4)
     assert volumes.removed_mm3 == pytest.approx(volumes.removed * 1e9)
     centre = tissue.heights[100, 100]
@@ -53,7 +53,7 @@ def test_perpendicular_pulse_on_flat_surface_removes_the_gaussian_volume():
 def test_tilted_pulse_conserves_volume(theta):
     # On a flat surface the image volume is |v_z| * integral(d) = 2 pi L sigma^2 at any tilt.
     tissue = flat(Constant(1.0))
-    volumes = tissue.apply_pulse([0.001, -0.0005, 0.0], incident_vector(theta), BEAM)
+    volumes = tissue.apply_pulse([0.001, -0.0005, 0.0], incident_vector(theta), BEAM).volumes
     assert volumes.removed == pytest.approx(PULSE_VOLUME, rel=1e-4)
 
 
@@ -131,12 +131,12 @@ def test_a_folded_image_keeps_the_column_volume():
 
 def test_all_target_has_no_overcut_and_all_healthy_is_all_overcut():
     target = flat(Constant(1.0))
-    target_volumes = target.apply_pulse([0.0, 0.0, 0.0], incident_vector([0.4, 0.2, 0.0]), BEAM)
+    target_volumes = target.apply_pulse([0.0, 0.0, 0.0], incident_vector([0.4, 0.2, 0.0]), BEAM).volumes
     assert target_volumes.overcut == 0.0
     assert target_volumes.removed_target == target_volumes.removed
     assert not target.damage_mask.any()
     healthy = flat(Constant(-1.0))
-    healthy_volumes = healthy.apply_pulse([0.0, 0.0, 0.0], incident_vector([0.4, 0.2, 0.0]), BEAM)
+    healthy_volumes = healthy.apply_pulse([0.0, 0.0, 0.0], incident_vector([0.4, 0.2, 0.0]), BEAM).volumes
     assert healthy_volumes.overcut == pytest.approx(healthy_volumes.removed, rel=1e-12)
     assert healthy_volumes.removed_target == pytest.approx(0.0, abs=1e-20)
     assert healthy_volumes.removed == pytest.approx(target_volumes.removed, rel=1e-12)
@@ -148,7 +148,7 @@ def test_overcut_below_a_plane_boundary_matches_closed_form(depth):
     amplitude, sigma = BEAM.amplitude, BEAM.sigma
     expected = 2.0 * np.pi * sigma**2 * ((amplitude - depth) - depth * np.log(amplitude / depth))
     tissue = flat(Plane(depth), n=401)
-    volumes = tissue.apply_pulse([0.0, 0.0, 0.0], [0.0, 0.0, -1.0], BEAM)
+    volumes = tissue.apply_pulse([0.0, 0.0, 0.0], [0.0, 0.0, -1.0], BEAM).volumes
     assert volumes.overcut == pytest.approx(expected, rel=2e-3)
     assert volumes.removed_target == pytest.approx(volumes.removed - volumes.overcut)
     radius = sigma * np.sqrt(2.0 * np.log(amplitude / (depth + tissue.damage_threshold)))
@@ -164,7 +164,7 @@ def test_pulses_only_remove_tissue_and_totals_add_up():
         xy = rng.uniform(-0.002, 0.002, 2)
         before = tissue.heights.copy()
         center = np.array([*xy, tissue.height_at(xy)])
-        total = total + tissue.apply_pulse(center, incident_vector([*rng.uniform(-0.5, 0.5, 2), 0.0]), BEAM)
+        total = total + tissue.apply_pulse(center, incident_vector([*rng.uniform(-0.5, 0.5, 2), 0.0]), BEAM).volumes
         assert (tissue.heights <= before).all()
     removed = float((tissue.pristine - tissue.heights).sum()) * tissue.cell_area
     assert tissue.totals.removed == pytest.approx(removed, rel=1e-12)
@@ -230,7 +230,7 @@ def test_bad_input_is_rejected_with_named_errors():
 
 def test_a_beam_weaker_than_the_cutoff_changes_nothing():
     tissue = flat(Constant(1.0), cutoff=1e-6)
-    assert tissue.apply_pulse([0.0, 0.0, 0.0], [0.0, 0.0, -1.0], GaussianBeam(5e-7, 6e-4)).removed == 0.0
+    assert tissue.apply_pulse([0.0, 0.0, 0.0], [0.0, 0.0, -1.0], GaussianBeam(5e-7, 6e-4)).volumes.removed == 0.0
     assert not tissue.heights.any()
 
 
@@ -261,3 +261,28 @@ def test_the_grid_is_an_own_read_only_copy():
     for array in (tissue.x, tissue.y, tissue.pristine):
         with pytest.raises(ValueError):
             array[0] = 1.0
+
+
+def test_a_pulse_is_predicted_without_changing_the_state_then_committed_once():
+    tissue = flat(Plane(3e-4))
+    tissue.apply_pulse([0.002, 0.0, 0.0], [0.0, 0.0, -1.0], BEAM)
+    before = tissue.heights.copy(), tissue.overcut_depth.copy(), tissue.totals, tissue.n_pulses
+    result = tissue.predict_pulse([0.0, 0.0, tissue.height_at([0.0, 0.0])], incident_vector([0.4, 0.1, 0.0]), BEAM)
+    after = tissue.heights, tissue.overcut_depth, tissue.totals, tissue.n_pulses
+    np.testing.assert_array_equal(after[0], before[0])
+    np.testing.assert_array_equal(after[1], before[1])
+    assert after[2:] == before[2:]
+    assert not result.heights.flags.writeable and result.lowest == result.heights.min()
+    tissue.commit(result)
+    changed = tissue.heights != before[0]
+    rows, cols = result.window
+    assert changed.any() and not np.delete(np.delete(changed, np.r_[rows], 0), np.r_[cols], 1).any()
+    cut = float((before[0] - tissue.heights).sum()) * tissue.cell_area  # an independent volume count
+    assert result.volumes.removed == pytest.approx(cut, rel=1e-12)
+    assert tissue.totals == before[2] + result.volumes and tissue.n_pulses == before[3] + 1
+    with pytest.raises(ParameterError, match="earlier tissue state"):
+        tissue.commit(result)  # stale: predicted before the commit
+    stale = tissue.predict_pulse([0.0, 0.0, 0.0], [0.0, 0.0, -1.0], BEAM)
+    tissue.reset()
+    with pytest.raises(ParameterError, match="earlier tissue state"):
+        tissue.commit(stale)

@@ -43,8 +43,10 @@ def test_ppo_smoke_run_saves_and_reloads(tmp_path, monkeypatch):
     assert isinstance(policy, PPOPolicy)
     env = LaserAblationEnv(SHORT, arm="kinematic")
     observation, _ = env.reset(seed=0)
-    action = policy.act(observation, env)
+    command = policy.act(env.view)  # acts on the env's observation of the view
+    action = np.asarray(policy.model.predict(observation, deterministic=True)[0], dtype=np.float32)
     assert env.action_space.contains(action)
+    np.testing.assert_array_equal(command.theta, env.task.decode_action(action).theta)
     # the reloaded network is the one that was trained: same weights, same deterministic action
     saved = trained["model"].policy.state_dict()
     loaded = policy.model.policy.state_dict()
