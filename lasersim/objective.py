@@ -80,7 +80,7 @@ class ContourObjective:
 
     def point_costs(self, theta) -> np.ndarray:
         """Return C(phi(Q_i(theta))) per point, (N,), metres."""
-        return self.cost._unchecked(self.field.value(self.ablated(theta)))[0]
+        return self.cost.value_and_derivative(self.field.value(self.ablated(theta)))[0]
 
     def value(self, theta) -> float:
         """Return f(theta), metres."""
@@ -90,7 +90,7 @@ class ContourObjective:
         """Return C_i, C'(phi_i), grad phi(Q_i) and the beam's pull-back at ``theta``."""
         ablated, pullback = self.beam.ablate_vjp(self.points, self.center, theta, self.v0)
         phi, grad_phi = self.field.value_and_gradient(ablated)
-        costs, slope = self.cost._unchecked(phi)
+        costs, slope = self.cost.value_and_derivative(phi)
         return costs, slope, grad_phi, pullback
 
     def evaluate(self, theta) -> tuple[np.ndarray, Callable[[np.ndarray], np.ndarray]]:
@@ -123,4 +123,4 @@ class ContourObjective:
         depth = self.beam.depth(local.reshape(-1, 3), np.zeros(3), self.v0).reshape(len(angles), -1)
         ablated = self.points + (rotations @ self.v0)[:, None, :] * depth[:, :, None]
         phi = self.field.value(ablated.reshape(-1, 3))
-        return self.cost._unchecked(phi)[0].reshape(len(angles), -1).sum(axis=1)
+        return self.cost.value_and_derivative(phi)[0].reshape(len(angles), -1).sum(axis=1)

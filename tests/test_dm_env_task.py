@@ -69,3 +69,17 @@ def test_dm_env_and_gym_env_give_the_same_episode():
     np.testing.assert_array_equal(gym_env.surgery.tissue.heights, dm.physics.surgery.tissue.heights)
     gym_env.close()
     dm.close()
+
+
+def test_a_bad_random_or_task_option_is_a_named_error_before_the_scene_is_built():
+    import pytest
+
+    from lasersim.errors import ConfigError, ParameterError
+
+    for random in ("abc", -1, 2**32, 1.5, True):
+        with pytest.raises(ParameterError, match="random"):
+            make_dm_env(SHORT, arm="kinematic", random=random)
+    with pytest.raises(ParameterError, match="control_amplitude"):
+        make_dm_env(SHORT, arm="kinematic", control_amplitude="no")
+    with pytest.raises(ConfigError, match="unknown task option"):
+        make_dm_env(SHORT, arm="kinematic", overcut=1.0)

@@ -17,6 +17,7 @@ from gymnasium.utils.env_checker import check_env
 import lasersim.envs  # noqa: F401  (registers the env)
 from lasersim.envs.gym_env import ENV_ID, LaserAblationEnv
 from lasersim.errors import ConfigError, NonFiniteError, ParameterError, ShapeError
+from lasersim.policy import PulseCommand
 
 SHORT = {"raster_size": [2.4e-3, 1.2e-3]}
 """A 6-pulse raster of the default configuration: whole episodes in well under a second."""
@@ -136,20 +137,60 @@ def test_fresh_arrays_every_step(env):
         (np.zeros(3, np.float32), ShapeError),
         (np.zeros((1, 2), np.float32), ShapeError),
         ("perpendicular", ShapeError),
+        (np.array([0.1 + 0.2j, 0.0]), ParameterError),
+        ([0.0, 1j], ParameterError),
+        (PulseCommand(np.zeros(3), center=[0.5, 0.0]), ParameterError),  # off the tissue
     ],
 )
 def test_bad_actions_raise_and_leave_the_tissue_untouched(env, action, error):
     env.reset(seed=4)
     env.step(np.zeros(2, np.float32))
-    heights = np.array(env.surgery.tissue.heights)
-    hfield = env.surgery.model.hfield_data.copy()
-    qpos = env.surgery.data.qpos.copy()
+    before = _state(env)
     with pytest.raises(error):
         env.step(action)
-    assert env.surgery.pulse_index == 1
-    np.testing.assert_array_equal(env.surgery.tissue.heights, heights)
-    np.testing.assert_array_equal(env.surgery.model.hfield_data, hfield)
-    np.testing.assert_array_equal(env.surgery.data.qpos, qpos)
+    _assert_state(env, before)
+
+
+def _state(env) -> dict:
+    """Everything a step may change: tissue, heightfield, totals, damage, counters, arm."""
+    surgery = env.unwrapped.surgery
+    return {
+        "heights": np.array(surgery.tissue.heights),
+        "overcut_depth": np.array(surgery.tissue.overcut_depth),
+        "hfield": surgery.model.hfield_data.copy(),
+        "qpos": surgery.data.qpos.copy(),
+        "qvel": surgery.data.qvel.copy(),
+        "ctrl": surgery.data.ctrl.copy(),
+        "site": surgery.data.site_xpos.copy(),
+        "time": surgery.data.time,
+        "totals": surgery.tissue.totals,
+        "tissue_pulses": surgery.tissue.n_pulses,
+        "pulse_index": surgery.pulse_index,
+    }
+
+
+def _assert_state(env, before: dict) -> None:
+    after = _state(env)
+    for key, value in before.items():
+        if isinstance(value, np.ndarray):
+            np.testing.assert_array_equal(after[key], value, err_msg=key)
+        else:
+            assert after[key] == value, key
+
+
+@pytest.mark.parametrize("arm", ["kinematic", "physics"])
+def test_a_pulse_too_deep_for_the_heightfield_is_rejected_and_changes_nothing(arm):
+    """Issue 9: 12 passes of the short raster outgrow the 8 mm heightfield at pulse 18; each retry must fail alike."""
+    env = LaserAblationEnv({**SHORT, "raster_passes": 12}, arm=arm)
+    env.reset(seed=0)
+    for _ in range(18):
+        env.step(np.zeros(2, np.float32))
+    before = _state(env)
+    for _ in range(3):
+        with pytest.raises(ConfigError, match="deeper than the heightfield"):
+            env.step(np.zeros(2, np.float32))
+        _assert_state(env, before)
+    env.close()
 
 
 def test_out_of_box_actions_are_clipped(env):
@@ -316,9 +357,31 @@ def test_bad_constructor_arguments_are_config_errors():
         ({"arm": "teleport"}, ConfigError),
         ({"overcut_weight": -1.0}, ParameterError),
         ({"config": {"raster_rows": 2}}, ConfigError),
+        ({"patch_sizes": 9}, ConfigError),
     ):
         with pytest.raises(error):
             LaserAblationEnv(**kwargs)
+
+
+@pytest.mark.parametrize(
+    "kwargs",
+    [
+        {"control_amplitude": "no"},
+        {"overcut_weight": None},
+        {"overcut_weight": "5"},
+        {"patch_size": float("nan")},
+        {"patch_size": 9.0},
+        {"patch_size": 10**5},
+        {"patch_radius": float("inf")},
+        {"amplitude_min_fraction": True},
+    ],
+)
+def test_loose_types_are_parameter_errors_naming_the_option(kwargs):
+    (name,) = kwargs
+    with pytest.raises(ParameterError, match=name):
+        LaserAblationEnv(**kwargs)
+    with pytest.raises(ParameterError, match=name):
+        gymnasium.make(ENV_ID, **kwargs)
 
 
 def test_render_modes_give_images():

@@ -11,7 +11,7 @@ from lasersim.envs.episode import run_episode
 from lasersim.envs.heightfield import read_heights, visual_twin, write_heights
 from lasersim.envs.rendering import project
 from lasersim.envs.surgery import EpisodeConfig, LaserSurgery
-from lasersim.errors import ConfigError
+from lasersim.errors import ConfigError, NonFiniteError, ParameterError, ShapeError
 from lasersim.rotation import incident_vector
 
 SMALL = {"raster_size": [0.0024, 0.0012], "raster_spacing": 0.0012}  # 3 x 2 pulses
@@ -201,3 +201,24 @@ def test_a_cavity_deeper_than_the_heightfield_is_a_clear_error():
     surgery = LaserSurgery(EpisodeConfig.from_dict({"raster_size": [0.0, 0.0], "raster_passes": 8}), arm="kinematic")
     with pytest.raises(ConfigError, match="deeper than the heightfield"):
         run_episode(surgery, "perpendicular")
+
+
+def test_fire_is_a_transaction_and_takes_a_commanded_centre():
+    surgery = LaserSurgery(EpisodeConfig.from_dict(SMALL), arm="kinematic")
+    surgery.fire(np.zeros(3))
+    heights, qpos, totals = np.array(surgery.tissue.heights), surgery.data.qpos.copy(), surgery.tissue.totals
+    for kwargs, error in (
+        ({"theta": [0.0, 0.0]}, ShapeError),
+        ({"theta": np.zeros(3), "amplitude": -1e-3}, ParameterError),
+        ({"theta": np.zeros(3), "center": [1.0, 0.0]}, ParameterError),
+        ({"theta": np.zeros(3), "plan_s": np.nan}, NonFiniteError),
+    ):
+        with pytest.raises(error):
+            surgery.fire(**kwargs)
+        assert surgery.pulse_index == 1 and surgery.tissue.totals == totals
+        np.testing.assert_array_equal(surgery.tissue.heights, heights)
+        np.testing.assert_array_equal(surgery.data.qpos, qpos)
+    xy = surgery.raster[3, :2] + [2e-4, -1e-4]  # off the raster's next centre
+    record = surgery.fire(np.zeros(3), center=xy, plan_s=0.25)
+    np.testing.assert_allclose(record.delivered_center[:2], xy, atol=1e-6)
+    assert record.timings["plan_s"] == 0.25 and record.index == 1 and surgery.pulse_index == 2
