@@ -1,10 +1,10 @@
-"""lasersim.envs: the MuJoCo work cell, firing, arm driving, episodes and RL environments."""
+"""lasersim.envs: the MuJoCo work cell, firing, arm driving, episodes and RL environments.
 
-import os
+Importing the package registers ``lasersim/LaserAblation-v0`` with gymnasium; the dm_env
+environment (:mod:`lasersim.envs.dm_env_task`, dm_control) is imported when first used.
+"""
 
-# Headless offscreen rendering by default; MuJoCo reads this once, when it is first imported.
-os.environ.setdefault("MUJOCO_GL", "egl")
-
+import lasersim.headless  # noqa: F401  (MUJOCO_GL before MuJoCo is first imported)
 from lasersim.envs.arm import SettleResult, drive_to, set_kinematic
 from lasersim.envs.firing import BeamMissError, beam_axis, delivered_beam
 from lasersim.envs.heightfield import read_heights, upload_heightfield, write_heights
@@ -18,7 +18,6 @@ from lasersim.envs.metrics import comparison_summary, episode_metrics
 from lasersim.envs.pulses_csv import write_pulses_csv
 from lasersim.envs.video import VideoWriter
 from lasersim.envs.ablation_task import AblationTask, PulseOutcome
-from lasersim.envs.dm_env_task import LaserAblationEnvironment, LaserAblationTask, SurgeryPhysics, make_dm_env
 from lasersim.envs.gym_env import ENV_ID, LaserAblationEnv
 from lasersim.envs.policies import (
     PerpendicularPolicy,
@@ -28,6 +27,8 @@ from lasersim.envs.policies import (
     RandomPolicy,
     make_policy,
 )
+from lasersim.envs.surgery_view import LaserSurgeryView
+from lasersim.envs.task_config import AblationTaskConfig, task_config
 
 import gymnasium as _gymnasium
 
@@ -47,9 +48,11 @@ __all__ = [
     "run_episode",
     "ENV_ID",
     "AblationTask",
+    "AblationTaskConfig",
     "LaserAblationEnv",
     "LaserAblationEnvironment",
     "LaserAblationTask",
+    "LaserSurgeryView",
     "PPOPolicy",
     "PerpendicularPolicy",
     "PlannerPolicy",
@@ -58,6 +61,7 @@ __all__ = [
     "SurgeryPhysics",
     "make_dm_env",
     "make_policy",
+    "task_config",
     "BeamMissError",
     "OffscreenRenderer",
     "Scene",
@@ -75,3 +79,19 @@ __all__ = [
     "write_heights",
     "write_pulses_csv",
 ]
+
+_LAZY = {
+    name: "lasersim.envs.dm_env_task"
+    for name in ("LaserAblationEnvironment", "LaserAblationTask", "SurgeryPhysics", "make_dm_env")
+}
+
+
+def __getattr__(name: str):
+    """Import :data:`_LAZY`'s names (dm_control) on first use."""
+    if name in _LAZY:
+        import importlib
+
+        value = getattr(importlib.import_module(_LAZY[name]), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

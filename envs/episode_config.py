@@ -28,6 +28,9 @@ from lasersim.parameters import laser_parameters
 from lasersim.planners.plan import check_method
 from lasersim.validation import as_array
 
+COMMENT_KEY = "_comment"
+"""A key of a config file that holds a comment and is ignored (``assets/default_episode.json`` has one)."""
+
 
 @dataclass(frozen=True)
 class EpisodeConfig:
@@ -138,13 +141,14 @@ class EpisodeConfig:
     # -- construction ------------------------------------------------------------------------
     @classmethod
     def from_dict(cls, values: dict[str, Any], base: EpisodeConfig | None = None) -> EpisodeConfig:
-        """Return ``base`` (default: :meth:`default`) with the keys of ``values`` replaced.
+        """Return ``base`` (default: :meth:`default`) with the keys of ``values`` replaced (``_comment`` is ignored).
 
         Raises:
             ConfigError: an unknown key or a bad value.
         """
         if not isinstance(values, dict):
             raise ConfigError(f"an episode configuration must be a JSON object, got {type(values).__name__}")
+        values = {key: value for key, value in values.items() if key != COMMENT_KEY}
         known = {f.name for f in dataclasses.fields(cls)}
         unknown = sorted(set(values) - known)
         if unknown:
@@ -176,7 +180,7 @@ class EpisodeConfig:
 
         text = resources.files("lasersim.assets").joinpath("default_episode.json").read_text(encoding="utf-8")
         values = json.loads(text)
-        values.pop("_comment", None)
+        values.pop(COMMENT_KEY, None)
         return cls(**values)
 
     def to_dict(self) -> dict[str, Any]:

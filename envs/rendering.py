@@ -1,7 +1,7 @@
 r"""Offscreen frames of the work cell: cameras, the beam while firing, the damage colours.
 
-``MUJOCO_GL`` defaults to ``egl`` (headless Mesa) here, at import, before MuJoCo
-creates any GL context; set it beforehand to choose another backend.
+``MUJOCO_GL`` defaults to ``egl`` (headless Mesa; :mod:`lasersim.headless`, imported by
+:mod:`lasersim.envs` before MuJoCo); set it beforehand to choose another backend.
 
 One :class:`OffscreenRenderer` owns one GL context (a :class:`mujoco.Renderer`),
 re-used for every frame: shadows, reflections and the skybox are off. What it draws:
@@ -22,18 +22,14 @@ with MuJoCo's vertical field of view), for locating a crater in a frame.
 
 from __future__ import annotations
 
-import os
+import mujoco
+import numpy as np
 
-os.environ.setdefault("MUJOCO_GL", "egl")
-
-import mujoco  # noqa: E402
-import numpy as np  # noqa: E402
-
-from lasersim.benchmarking import best_of  # noqa: E402
-from lasersim.envs.firing import BeamMissError, delivered_beam  # noqa: E402
-from lasersim.envs.heightfield import upload_heightfield  # noqa: E402
-from lasersim.errors import ParameterError  # noqa: E402
-from lasersim.validation import as_array, as_points  # noqa: E402
+from lasersim.benchmarking import best_of
+from lasersim.envs.firing import BeamMissError, beam_axis, delivered_beam
+from lasersim.envs.heightfield import upload_heightfield
+from lasersim.errors import ParameterError
+from lasersim.validation import as_array, as_points
 
 DAMAGE_RGB = (0.98, 0.86, 0.10)
 """Colour of over-cut (healthy tissue removed) cells."""

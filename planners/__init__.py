@@ -1,15 +1,14 @@
-"""lasersim.planners: orientation planning and beam inverse kinematics."""
+"""lasersim.planners: orientation planning and beam inverse kinematics.
 
-import os
-
-# Headless offscreen rendering by default; MuJoCo reads this once, when it is first imported.
-os.environ.setdefault("MUJOCO_GL", "egl")
+Importing the package loads numpy and scipy only: :class:`BeamIK` and :class:`IKResult`
+(mink and MuJoCo) are imported from :mod:`lasersim.planners.beam_ik` when first used.
+"""
 
 from lasersim.planners.baselines import grid_search, lbfgsb
-from lasersim.planners.beam_ik import BeamIK, IKResult
 from lasersim.planners.box import DEFAULT_LOWER, DEFAULT_UPPER, check_box, project
 from lasersim.planners.multistart import multistart_descent
 from lasersim.planners.plan import METHODS, plan
+from lasersim.planners.planner_policy import PlannerPolicy
 from lasersim.planners.projected_gradient import projected_gradient_descent
 from lasersim.planners.protocol import Protocol, paper_protocol
 from lasersim.planners.result import PlanResult
@@ -19,6 +18,7 @@ __all__ = [
     "DEFAULT_UPPER",
     "METHODS",
     "PlanResult",
+    "PlannerPolicy",
     "Protocol",
     "check_box",
     "grid_search",
@@ -31,3 +31,16 @@ __all__ = [
     "BeamIK",
     "IKResult",
 ]
+
+_LAZY = {"BeamIK": "lasersim.planners.beam_ik", "IKResult": "lasersim.planners.beam_ik"}
+
+
+def __getattr__(name: str):
+    """Import :data:`_LAZY`'s names (mink, MuJoCo) on first use."""
+    if name in _LAZY:
+        import importlib
+
+        value = getattr(importlib.import_module(_LAZY[name]), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

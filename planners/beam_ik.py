@@ -43,6 +43,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass
 
+import lasersim.headless  # noqa: F401  (MUJOCO_GL before MuJoCo is first imported)
 import mink
 import mujoco
 import numpy as np

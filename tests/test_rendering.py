@@ -3,6 +3,8 @@
 import numpy as np
 import pytest
 
+from lasersim.envs.arm import set_kinematic
+from lasersim.envs.firing import BeamMissError, beam_axis, delivered_beam
 from lasersim.envs.heightfield import write_heights
 from lasersim.envs.rendering import OffscreenRenderer, project
 from lasersim.errors import ParameterError
@@ -93,6 +95,23 @@ def test_the_beam_is_drawn_only_while_firing(fresh, renderer):
     red = firing[row - 1 : row + 2, col - 1 : col + 2].astype(int)
     assert (red[..., 0] > red[..., 1] + 80).any()
     np.testing.assert_array_equal(renderer.render(fresh.data, "closeup"), idle)
+
+
+def test_a_beam_that_misses_the_tissue_is_drawn_as_a_stub(fresh, renderer):
+    """Issue 8: the miss branch called beam_axis without importing it (NameError on every miss)."""
+    q = fresh.home_qpos.copy()
+    q[0] += 1.5  # the base turned a quarter: the laser points beside the tissue block
+    set_kinematic(fresh.model, fresh.data, q)
+    with pytest.raises(BeamMissError):
+        delivered_beam(fresh.model, fresh.data, fresh.laser_site_id, fresh.tissue_geom_id)
+    idle = renderer.render(fresh.data, "wide")
+    firing = renderer.render(fresh.data, "wide", firing=True)
+    assert not np.array_equal(idle, firing)  # the 10 cm stub along the laser's axis is drawn
+    site = fresh.data.site_xpos[fresh.laser_site_id]
+    col, row = _pixel(fresh, "wide", site + 0.05 * beam_axis(fresh.data, fresh.laser_site_id))
+    assert 0 <= col < W and 0 <= row < H
+    red = firing[max(row - 2, 0) : row + 3, max(col - 2, 0) : col + 3].astype(int)
+    assert (red[..., 0] > red[..., 1] + 80).any()
 
 
 def test_depth_is_finite_and_metric(fresh, renderer):
