@@ -5,6 +5,7 @@ environment (:mod:`lasersim.envs.dm_env_task`, dm_control) is imported when firs
 """
 
 import lasersim.headless  # noqa: F401  (MUJOCO_GL before MuJoCo is first imported)
+from lasersim.lazy_import import lazy_getattr
 from lasersim.envs.arm import SettleResult, drive_to, set_kinematic
 from lasersim.envs.firing import BeamMissError, beam_axis, delivered_beam
 from lasersim.envs.heightfield import read_heights, upload_heightfield, write_heights
@@ -80,18 +81,9 @@ __all__ = [
     "write_pulses_csv",
 ]
 
+
 _LAZY = {
     name: "lasersim.envs.dm_env_task"
     for name in ("LaserAblationEnvironment", "LaserAblationTask", "SurgeryPhysics", "make_dm_env")
 }
-
-
-def __getattr__(name: str):
-    """Import :data:`_LAZY`'s names (dm_control) on first use."""
-    if name in _LAZY:
-        import importlib
-
-        value = getattr(importlib.import_module(_LAZY[name]), name)
-        globals()[name] = value
-        return value
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+__getattr__ = lazy_getattr(globals(), _LAZY)

@@ -4,6 +4,7 @@ Importing the package loads numpy and scipy only: :class:`BeamIK` and :class:`IK
 (mink and MuJoCo) are imported from :mod:`lasersim.planners.beam_ik` when first used.
 """
 
+from lasersim.lazy_import import lazy_getattr
 from lasersim.planners.baselines import grid_search, lbfgsb
 from lasersim.planners.box import DEFAULT_LOWER, DEFAULT_UPPER, check_box, project
 from lasersim.planners.multistart import multistart_descent
@@ -32,15 +33,6 @@ __all__ = [
     "IKResult",
 ]
 
+
 _LAZY = {"BeamIK": "lasersim.planners.beam_ik", "IKResult": "lasersim.planners.beam_ik"}
-
-
-def __getattr__(name: str):
-    """Import :data:`_LAZY`'s names (mink, MuJoCo) on first use."""
-    if name in _LAZY:
-        import importlib
-
-        value = getattr(importlib.import_module(_LAZY[name]), name)
-        globals()[name] = value
-        return value
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+__getattr__ = lazy_getattr(globals(), _LAZY)
