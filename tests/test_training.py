@@ -12,7 +12,9 @@ pytest.importorskip("stable_baselines3", reason="PPO needs the optional extra la
 
 from lasersim.envs import training
 from lasersim.envs.commands import train_command
+from lasersim.envs.episode import run_episode
 from lasersim.envs.gym_env import LaserAblationEnv
+from lasersim.envs.surgery import LaserSurgery
 from lasersim.envs.policies import PPOPolicy, make_policy
 from lasersim.errors import ConfigError, ParameterError
 
@@ -56,6 +58,12 @@ def test_ppo_smoke_run_saves_and_reloads(tmp_path, monkeypatch):
     expected, _ = trained["model"].predict(observation, deterministic=True)
     np.testing.assert_array_equal(action, expected)
     env.close()
+    # the same policy runs under the episode loop (lasersim episode) on the view's default task
+    surgery = LaserSurgery(SHORT, arm="kinematic")
+    result = run_episode(surgery, f"ppo:{out}", seed=0)
+    assert result.policy == "ppo" and len(result.records) == surgery.n_pulses
+    np.testing.assert_array_equal(result.records[0].planned_theta, command.theta)
+    surgery.close()
 
 
 def test_bad_timesteps_write_nothing(tmp_path):
