@@ -24,10 +24,22 @@ than the data proves. The value is continuous across the box faces and
 this extension (the interpolant's gradient with clamped axes removed, minus the
 unit vector pointing away from the box), so planners are pushed back into the
 scanned volume.
+
+:meth:`SignedDistanceField.from_mask` runs two Euclidean distance transforms. It uses
+the ``edt`` package (seung-lab), which earns its place as a dependency by speed: its
+transform is multi-threaded and anisotropic, and on a 256^3 mask it builds the field
+about 5 times faster than ``scipy.ndimage.distance_transform_edt`` (single-threaded;
+``lasersim bench planner`` times both in one run). ``edt`` works in float32; squared
+distances are taken in units of the smallest spacing, so on isotropic grids and for
+integer spacing ratios they are integers and exact, and the root, the half-voxel
+offset and the field are float64 (differences of node values make the gradient, so
+they are not left in float32). ``scipy`` stays available as ``transform="scipy"``, the
+reference. Both are imported where the transform runs, so ``import lasersim`` stays light.
 """
 
 from __future__ import annotations
 
+import os
 from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
 from functools import partial
@@ -48,22 +60,66 @@ def _as_spacing(spacing) -> np.ndarray:
     return array.copy()
 
 
-def _distance_to_other(selected: np.ndarray, sampling: np.ndarray) -> np.ndarray:
-    """Return, for each True voxel, the Euclidean distance to the nearest False voxel centre (0 elsewhere).
+TRANSFORMS = ("edt", "scipy")
+"""Distance transforms :meth:`SignedDistanceField.from_mask` can use: ``edt`` (default) and ``scipy`` (the reference)."""
+
+
+def _distance_to_other(selected: np.ndarray, spacing: np.ndarray, transform: str) -> np.ndarray:
+    """Return, for each True voxel, the Euclidean distance (metres) to the nearest False voxel centre (0 elsewhere).
 
     Only the bounding box of the True voxels padded by one voxel is transformed: the
     nearest False voxel of a True one always lies in it (a False voxel further out
     could step towards the box and stay False), which makes small targets cheap.
-    """
-    from scipy import ndimage  # lazily, as fitting imports scipy.optimize: keeps ``import lasersim`` light
 
+    ``edt`` squares distances in units of the smallest spacing in float32: for an isotropic
+    grid or integer spacing ratios these are integers below 2^24 (exact) up to 2364 voxels
+    per axis; otherwise rounded to 6e-8 relative. The root is taken in float64.
+    """
     box = []
     for axis in range(3):
         hit = np.flatnonzero(selected.any(axis=tuple(k for k in range(3) if k != axis)))
         box.append(slice(max(int(hit[0]) - 1, 0), int(hit[-1]) + 2))
+    box = tuple(box)
+    inner = np.ascontiguousarray(selected[box])
     distance = np.zeros(selected.shape)
-    distance[tuple(box)] = ndimage.distance_transform_edt(selected[tuple(box)], sampling=sampling)
+    if transform == "edt":
+        import edt  # lazily, like scipy.ndimage below: keeps ``import lasersim`` light
+
+        unit = float(spacing.min())
+        squared = edt.edtsq(inner, anisotropy=tuple(spacing / unit), parallel=os.cpu_count() or 1)
+        np.sqrt(squared, out=distance[box], dtype=np.float64)
+        distance[box] *= unit
+    else:
+        from scipy import ndimage  # lazily, as fitting imports scipy.optimize
+
+        distance[box] = ndimage.distance_transform_edt(inner, sampling=spacing)
     return distance
+
+
+def _half_voxel(raw: np.ndarray, spacing: np.ndarray) -> np.ndarray | float:
+    r"""Return half a voxel along the direction of :math:`\nabla` ``raw``, metres (a scalar on an isotropic grid).
+
+    The voxel is taken as the ellipsoid inscribed in its box (semi-axes :math:`h_k/2`); its
+    radius along the unit vector :math:`u` is :math:`\tfrac12 (\sum_k u_k^2 / h_k^2)^{-1/2}`:
+    :math:`h_k/2` along axis k, :math:`h/2` in every direction when isotropic. :math:`u` is the
+    direction of the central-difference gradient of ``raw``; where that gradient vanishes,
+    :math:`h_\text{min}/2`.
+    """
+    if (spacing == spacing[0]).all():
+        return 0.5 * float(spacing[0])
+    length = np.zeros(raw.shape)  # sum_k g_k^2
+    weighted = np.zeros(raw.shape)  # sum_k g_k^2 / h_k^2
+    for axis in range(3):
+        slope = np.gradient(raw, axis=axis)  # per node index; g_k = slope / h_k
+        slope *= slope
+        slope *= float(spacing[axis] ** -2)
+        length += slope
+        slope *= float(spacing[axis] ** -2)
+        weighted += slope
+    np.divide(length, weighted, out=length, where=weighted > 0.0)  # 0 where the gradient vanishes
+    half = np.sqrt(length, out=length)
+    half *= 0.5
+    return np.maximum(half, 0.5 * float(spacing.min()), out=half)  # the radius is never below h_min / 2
 
 
 class SignedDistanceField:
@@ -176,36 +232,58 @@ class SignedDistanceField:
             grad[:, outside] = (inner - offset / distance[:, None]).T
 
     @classmethod
-    def from_mask(cls, mask, spacing, origin=(0.0, 0.0, 0.0)) -> SignedDistanceField:
+    def from_mask(cls, mask, spacing, origin=(0.0, 0.0, 0.0), *, transform: str = "edt") -> SignedDistanceField:
         r"""Build phi from a voxel mask of the target region (True = target), as a CT or OCT scan gives.
 
         Voxel centres are the grid nodes. With :math:`d_\text{in}` the Euclidean
-        distance (``scipy.ndimage.distance_transform_edt``, anisotropic
-        ``spacing``) from a target voxel centre to the nearest healthy one, and
-        :math:`d_\text{out}` the converse, the boundary lies half a voxel from
-        either centre: :math:`\phi = d_\text{in} - h/2` in the target,
-        :math:`-(d_\text{out} - h/2)` in healthy tissue, :math:`h` = the smallest
-        spacing. Exact for grid-aligned planes; within half a voxel diagonal otherwise.
+        distance (anisotropic ``spacing``) from a target voxel centre to the nearest
+        healthy one, and :math:`d_\text{out}` the converse, the boundary is put half a
+        voxel from either centre: :math:`\phi = d_\text{in} - r` in the target,
+        :math:`-(d_\text{out} - r)` in healthy tissue, where :math:`r` is the radius of
+        the voxel's inscribed ellipsoid (semi-axes :math:`h_k / 2`) along the direction
+        of :math:`\nabla(d_\text{in} - d_\text{out})` (:func:`_half_voxel`): :math:`h/2`
+        on an isotropic grid, :math:`h_k/2` across a plane normal to axis k. So a
+        grid-aligned plane along any axis is exact at the nodes, also on an
+        anisotropic grid; other surfaces are within about a voxel diagonal.
+
+        Args:
+            mask: (nx, ny, nz) bool, True = target, at least 2 voxels per axis.
+            spacing: (3,) voxel spacing along x, y, z (or one number), metres, > 0.
+            origin: (3,) centre of voxel (0, 0, 0), metres.
+            transform: ``"edt"`` (the ``edt`` package's multi-threaded transform, the
+                default) or ``"scipy"`` (``scipy.ndimage.distance_transform_edt``, float64,
+                one thread per side: the reference of ``lasersim bench planner``). Both give
+                the same distances to float32 rounding (exactly equal for integer spacing ratios).
 
         Raises:
+            ShapeError: ``mask`` is not a 3D bool array of at least 2 voxels per axis.
             DegenerateDataError: the mask is all target or all healthy (no boundary).
+            ParameterError: a non-positive spacing or an unknown ``transform``.
         """
         array = np.asarray(mask)
         if array.ndim != 3 or min(array.shape) < 2:
             raise ShapeError(f"mask must be 3D with at least 2 voxels per axis, got shape {array.shape}")
         if array.dtype != np.bool_:
             raise ShapeError(f"mask must be boolean, got dtype {array.dtype}")
+        if transform not in TRANSFORMS:
+            raise ParameterError(f"transform must be one of {list(TRANSFORMS)}, got {transform!r}")
         step = _as_spacing(spacing)
         count = int(np.count_nonzero(array))
         if count == 0:
             raise DegenerateDataError("mask has no target voxel: every voxel is healthy, there is no boundary")
         if count == array.size:
             raise DegenerateDataError("mask has no healthy voxel: every voxel is target, there is no boundary")
-        half = 0.5 * float(step.min())
-        with ThreadPoolExecutor(max_workers=2) as pool:  # scipy releases the GIL: both transforms at once
-            inside, outside = pool.map(partial(_distance_to_other, sampling=step), (array, ~array))
+        sides = (array, ~array)
+        distance = partial(_distance_to_other, spacing=step, transform=transform)
+        if transform == "scipy":  # one thread per transform, the GIL released: both sides at once
+            with ThreadPoolExecutor(max_workers=2) as pool:
+                inside, outside = pool.map(distance, sides)
+        else:  # edt threads each transform itself
+            inside, outside = map(distance, sides)
         inside -= outside  # = d_in in the target, -d_out in healthy tissue
-        inside -= np.where(array, half, -half)
+        half = _half_voxel(inside, step)
+        np.subtract(inside, half, out=inside, where=array)
+        np.add(inside, half, out=inside, where=~array)
         return cls(inside, origin, step)
 
     @classmethod

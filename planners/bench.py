@@ -9,8 +9,11 @@ r"""``lasersim bench planner``: objective throughput, plan latency, experiment t
 2. Median wall time of one Test 3 plan (49 points) per planner, over the 54 cases
    (the grid search over the first initial angle of each boundary: 6 cases).
 3. Wall time of ``lasersim experiment all`` (written to a temporary folder, then removed).
-4. Signed distance field of a 256^3 mask (a sphere), :meth:`SignedDistanceField.from_mask`
-   (its two distance transforms run on two threads).
+4. Signed distance field of a 256^3 mask (a sphere), :meth:`SignedDistanceField.from_mask`,
+   on an isotropic and an anisotropic grid: with the ``edt`` package's multi-threaded transform
+   (the default) and with ``scipy.ndimage.distance_transform_edt`` (the float64 reference, one
+   thread per side), timed in the same run, and the largest difference of the two fields
+   (metres and voxels of the smallest spacing).
 
 The lookup is numpy code on one core; BLAS products are small (run with
 ``OPENBLAS_NUM_THREADS=1`` for a strict one-core figure; the value in effect is printed).
@@ -21,6 +24,7 @@ from __future__ import annotations
 import argparse
 import os
 import tempfile
+import time
 
 import numpy as np
 from scipy.ndimage import map_coordinates
@@ -36,6 +40,10 @@ from lasersim.sdf import SignedDistanceField
 N_POINTS = 1_000_000
 THETA = np.radians([12.0, -18.0, 0.0])
 MASK_SIZE = 256
+MASK_SPACING = 1e-4
+"""Voxel pitch of the benchmark mask, m (isotropic, 0.1 mm)."""
+MASK_ANISOTROPIC_SPACING = (5e-5, 5e-5, 2e-4)
+"""A second, OCT-like pitch (0.05 x 0.05 x 0.2 mm), m: the anisotropic half-voxel offset costs a gradient pass."""
 GRID_ANGLES_PER_BOUNDARY = 1
 
 
@@ -93,12 +101,31 @@ def _plan_figures(protocol) -> dict:
     return figures
 
 
+def _timed_field(mask: np.ndarray, spacing, transform: str, repeats: int) -> tuple[float, SignedDistanceField]:
+    """The least wall time of ``repeats`` :meth:`SignedDistanceField.from_mask` builds, s, and the last field."""
+    seconds = np.inf
+    for _ in range(repeats):
+        start = time.perf_counter()
+        field = SignedDistanceField.from_mask(mask, spacing, transform=transform)
+        seconds = min(seconds, time.perf_counter() - start)
+    return seconds, field
+
+
 def _mask_figures() -> dict:
     axis = np.arange(MASK_SIZE) - (MASK_SIZE - 1) / 2
     x, y, z = np.meshgrid(axis, axis, axis, indexing="ij", sparse=True)
     mask = x**2 + y**2 + z**2 < (0.35 * MASK_SIZE) ** 2
-    seconds = best_of(lambda: SignedDistanceField.from_mask(mask, 1e-4), repeats=2, warmup=0)
-    return {"mask_voxels": int(mask.size), "sdf_from_mask_256_s": seconds}
+    figures = {"mask_voxels": int(mask.size)}
+    for grid, spacing in (("", MASK_SPACING), ("_anisotropic", MASK_ANISOTROPIC_SPACING)):
+        fast_s, fast = _timed_field(mask, spacing, "edt", repeats=2)
+        reference_s, reference = _timed_field(mask, spacing, "scipy", repeats=1)
+        difference = float(np.abs(fast.values - reference.values).max())
+        figures[f"sdf_from_mask_256{grid}_s"] = fast_s
+        figures[f"sdf_from_mask_256{grid}_scipy_s"] = reference_s
+        figures[f"sdf_from_mask_256{grid}_speedup"] = reference_s / fast_s
+        figures[f"sdf_edt_vs_scipy{grid}_max_abs_diff_m"] = difference
+        figures[f"sdf_edt_vs_scipy{grid}_max_abs_diff_voxels"] = difference / float(np.min(spacing))
+    return figures
 
 
 def run(args: argparse.Namespace) -> int:

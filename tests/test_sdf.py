@@ -53,13 +53,49 @@ def test_mask_field_matches_analytic_distance_within_voxel_diagonal(name, sphere
     assert np.abs(field.value(points) - exact(points)).max() < DIAGONAL
 
 
-def test_grid_aligned_plane_is_exact_at_nodes():
-    mask = np.zeros((6, 5, 7), bool)
-    mask[:, :, :3] = True  # boundary half-way between z index 2 and 3
-    spacing = (2e-4, 3e-4, 1e-4)
+ANISOTROPIC = (5e-5, 5e-5, 2e-4)  # 0.05 x 0.05 x 0.2 mm voxels, an OCT-like grid
+
+
+@pytest.mark.parametrize("spacing", [(2e-4, 3e-4, 1e-4), ANISOTROPIC, (3e-4, 1e-4, 1e-4), H])
+@pytest.mark.parametrize("axis", [0, 1, 2])
+def test_grid_aligned_plane_is_exact_at_nodes_along_every_axis(axis, spacing):
+    shape = [6, 5, 7]
+    shape[axis] = 9
+    index = np.indices(shape)[axis]
+    mask = index < 4  # the boundary half-way between index 3 and 4 along ``axis``
     field = SignedDistanceField.from_mask(mask, spacing, (0.0, 0.0, 0.0))
-    z = np.arange(7) * 1e-4
-    np.testing.assert_allclose(field.values[2, 3], 2.5e-4 - z, atol=1e-15)
+    h = np.broadcast_to(spacing, (3,))[axis]
+    np.testing.assert_allclose(field.values, (3.5 - index) * h, rtol=0, atol=1e-15)
+
+
+def _anisotropic_nodes(shape=(61, 61, 19), spacing=ANISOTROPIC):
+    origin = -(np.array(shape) - 1) / 2 * spacing
+    axes = [origin[k] + spacing[k] * np.arange(shape[k]) for k in range(3)]
+    return np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1), origin
+
+
+def test_anisotropic_sphere_is_within_a_voxel_diagonal_and_beats_the_smallest_spacing_offset():
+    nodes, origin = _anisotropic_nodes()
+    exact = _sphere_distance(nodes, radius=1.1e-3)
+    field = SignedDistanceField.from_mask(exact > 0, ANISOTROPIC, origin)
+    error = np.abs(field.values - exact)
+    assert error.max() < np.linalg.norm(ANISOTROPIC)
+    # near the poles the boundary runs across z: the offset is h_z / 2 there, not h_x / 2
+    poles = (np.abs(nodes[..., 0]) < 2e-4) & (np.abs(nodes[..., 1]) < 2e-4) & (np.abs(exact) < 6e-4)
+    legacy = field.values + np.where(exact > 0, 1.0, -1.0) * (0.5 * np.array(ANISOTROPIC) - 0.5 * min(ANISOTROPIC))[2]
+    assert error[poles].mean() < 0.5 * np.abs(legacy - exact)[poles].mean()
+    assert (np.sign(field.values) == np.where(exact > 0, 1.0, -1.0)).all()
+
+
+@pytest.mark.parametrize("spacing", [ANISOTROPIC, (1e-4, 1.37e-4, 2.71e-4), H])
+def test_edt_transform_agrees_with_the_scipy_reference(spacing, rng):
+    mask = rng.random((30, 25, 20)) < 0.4
+    fast = SignedDistanceField.from_mask(mask, spacing, transform="edt")
+    reference = SignedDistanceField.from_mask(mask, spacing, transform="scipy")
+    assert fast.values.dtype == np.float64
+    # float32 squared distances in units of the smallest spacing: exact for integer ratios
+    tolerance = 1e-6 * min(np.broadcast_to(spacing, (3,)))
+    np.testing.assert_allclose(fast.values, reference.values, rtol=0, atol=tolerance)
 
 
 @pytest.mark.parametrize("name", ["sphere", "plane"])
@@ -147,6 +183,8 @@ def test_bad_masks_and_parameters_raise_clear_errors():
         SignedDistanceField.from_mask(mask.astype(int), H)
     with pytest.raises(ShapeError, match="3D"):
         SignedDistanceField.from_mask(mask[0], H)
+    with pytest.raises(ParameterError, match="transform"):
+        SignedDistanceField.from_mask(mask, H, transform="fmm")
     with pytest.raises(NonFiniteError, match="values"):
         SignedDistanceField(np.full((2, 2, 2), np.nan), (0, 0, 0), H)
     with pytest.raises(ShapeError, match="values"):
