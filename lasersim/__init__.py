@@ -15,6 +15,7 @@ from lasersim.errors import (
     UnreachablePoseError,
 )
 from lasersim.fitting import BeamFit, IncidentPlaneSamples, fit_beam, incident_plane_samples
+from lasersim.lesion import LESIONS, Lesion, lesion_from_config, register_lesion
 from lasersim.objective import ContourObjective
 from lasersim.obstacle_cost import PAPER_THRESHOLD, ObstacleCost
 from lasersim.parameters import LaserParameters, default_beam, laser_parameters, laser_table
@@ -27,6 +28,7 @@ from lasersim.rotation import (
     incident_vector_jacobian,
     rotation_matrix,
 )
+from lasersim.scan import LesionScan, ScanLesion, load_scan, save_scan
 from lasersim.sdf import SignedDistanceField
 from lasersim.tissue import PulseVolumes, SignedField, TissueState
 
@@ -41,14 +43,18 @@ __all__ = [
     "GaussianBeam",
     "GaussianBowl",
     "IncidentPlaneSamples",
+    "LESIONS",
     "LaserParameters",
     "LasersimError",
+    "Lesion",
+    "LesionScan",
     "NonFiniteError",
     "ObstacleCost",
     "PAPER_THRESHOLD",
     "PERPENDICULAR",
     "ParameterError",
     "PulseVolumes",
+    "ScanLesion",
     "ShapeError",
     "SignedDistanceField",
     "SignedField",
@@ -67,9 +73,13 @@ __all__ = [
     "incident_vector_jacobian",
     "laser_parameters",
     "laser_table",
+    "lesion_from_config",
+    "load_scan",
     "paper_bowls",
     "read_cavity_csv",
+    "register_lesion",
     "rotation_matrix",
+    "save_scan",
     "synthetic_cavity_clouds",
     "write_cavity_csv",
 ]

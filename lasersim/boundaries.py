@@ -24,6 +24,11 @@ than the beam (:math:`w < \sigma_G = 0.6486` mm) to much wider.
 
 :class:`SlopedMargin` is the default episode's boundary: a lesion margin that
 descends into the tissue along a plane, optionally with a superficial target layer.
+
+Both are :class:`~lasersim.lesion.Lesion` s registered as ``gaussian_bowl`` and
+``tilted_plane``: an episode config names them by kind with their fields as keys
+(:func:`~lasersim.lesion.lesion_from_config`); :meth:`~lasersim.lesion.Lesion.field`
+samples their signed distance on a grid.
 """
 
 from __future__ import annotations
@@ -32,8 +37,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from lasersim.sdf import SignedDistanceField
 from lasersim.errors import ParameterError
+from lasersim.lesion import Lesion, register_lesion
 from lasersim.units import M_PER_MM
 from lasersim.validation import as_array, as_points, as_positive
 
@@ -53,8 +58,9 @@ _CHUNK = 1 << 14
 _NEWTON_STEPS = 12
 
 
+@register_lesion("gaussian_bowl")
 @dataclass(frozen=True)
-class GaussianBowl:
+class GaussianBowl(Lesion):
     """Gaussian-shaped bowl boundary under a flat tissue surface (lengths in metres).
 
     Args:
@@ -135,13 +141,10 @@ class GaussianBowl:
         distance = np.minimum(distance, reach)
         return np.where(vertical >= 0.0, distance, -distance)
 
-    def field(self, lower, upper, spacing) -> SignedDistanceField:
-        """Return the bowl's signed distance sampled on the grid from ``lower`` to ``upper`` (3,), metres."""
-        return SignedDistanceField.from_function(self.signed_distance, lower, upper, spacing)
 
-
+@register_lesion("tilted_plane")
 @dataclass(frozen=True)
-class SlopedMargin:
+class SlopedMargin(Lesion):
     r"""A lesion margin descending into the tissue along a plane (lengths in metres, angles in radians).
 
     The plane meets the surface :math:`z = z_s` on the line :math:`a \cdot (x, y) = o`, with
@@ -184,10 +187,6 @@ class SlopedMargin:
         plane = np.sin(self.slope) * ((q[:, :2] - self.origin_xy) @ along - self.offset)
         plane += np.cos(self.slope) * (q[:, 2] - self.surface_z)
         return plane if self.floor == 0.0 else np.maximum(plane, q[:, 2] - (self.surface_z - self.floor))
-
-    def field(self, lower, upper, spacing) -> SignedDistanceField:
-        """Return phi sampled on the grid from ``lower`` to ``upper`` (3,), metres."""
-        return SignedDistanceField.from_function(self.signed_distance, lower, upper, spacing)
 
 
 def paper_bowls(
