@@ -3,9 +3,9 @@ r"""The episode configuration: tissue, target boundary, raster, laser and planne
 :class:`EpisodeConfig` is SI data (metres, radians), loadable from JSON
 (``assets/default_episode.json`` is the default; a file only needs the keys it changes);
 :func:`episode_config` takes any of the forms the envs accept (None, a config, a mapping,
-a JSON path). The target region is the tissue above an obstacle boundary
-(:mod:`lasersim.boundaries`' Gaussian bowl, or a tilted plane); the boundary's keys are
-checked and turned into the signed field by :mod:`lasersim.envs.target_field`.
+a JSON path). The target region is a lesion of the core registry
+(:func:`lasersim.lesion.lesion_from_config`), built when the config is; it is placed on
+the tissue and turned into the signed field by :mod:`lasersim.envs.target_field`.
 """
 
 from __future__ import annotations
@@ -22,8 +22,8 @@ import numpy as np
 
 from lasersim.beam import GaussianBeam
 from lasersim.envs.scene import SceneConfig, scene_from_dict
-from lasersim.envs.target_field import check_boundary
 from lasersim.errors import ConfigError, LasersimError, ParameterError
+from lasersim.lesion import Lesion, lesion_from_config
 from lasersim.parameters import laser_parameters
 from lasersim.planners.plan import check_method
 from lasersim.validation import as_array
@@ -33,7 +33,9 @@ from lasersim.validation import as_array
 class EpisodeConfig:
     r"""An episode: tissue, target boundary, raster, laser and planner settings (SI units).
 
-    Positions in the tissue are offsets (x, y) from the centre of the block's top surface.
+    ``raster_center`` is an offset (x, y) from the centre of the block's top surface; the
+    lesion (``boundary``) is in the tissue frame, whose origin is the raster centre on the
+    pristine surface.
     The field defaults are the default episode, ``assets/default_episode.json`` (kept equal
     by a test). :meth:`from_dict` and :meth:`from_json` replace top-level keys of the
     default; a nested object (``boundary``, ``scene``, ``planner``) is replaced whole.
@@ -43,14 +45,13 @@ class EpisodeConfig:
         laser: Row of the laser parameter table (``assets/lasers.csv``).
         amplitude: Pulse depth amplitude L, m (None: the table's L_G); the paper treats it
             as controllable through the laser settings.
-        boundary: ``{"kind": "gaussian_bowl", "depth", "width", "center": [dx, dy]}``: the bowl
-            :math:`z = z_s - D e^{-r^2/2w^2}` of :class:`lasersim.boundaries.GaussianBowl`; or
-            ``{"kind": "tilted_plane", "slope", "azimuth", "offset", "floor" (optional)}``: a plane
-            through the surface line at ``offset`` from the centre along the azimuth direction
-            :math:`a = (\cos\psi, \sin\psi)`, descending at ``slope`` (rad) into the tissue along
-            :math:`a`, target above it: :math:`\phi_p = \sin(\alpha)\,(a\cdot p - o) + \cos(\alpha)\,(z - z_s)`;
-            with ``floor`` F > 0 the target also holds the layer :math:`z > z_s - F` everywhere,
-            :math:`\phi = \max(\phi_p, z - z_s + F)` (the union; exact in healthy tissue).
+        boundary: The lesion, ``{"kind": name, **its fields}`` (:mod:`lasersim.lesion`):
+            ``gaussian_bowl`` (:class:`~lasersim.boundaries.GaussianBowl`: ``depth``, ``width``,
+            ``center_xy``), ``tilted_plane`` (:class:`~lasersim.boundaries.SlopedMargin`:
+            ``slope``, ``azimuth``, ``offset``, ``floor``), ``scan``
+            (:class:`~lasersim.scan.ScanLesion`: ``path`` of a scan NPZ; relative to the
+            config file when read by :meth:`from_json`, else to the working directory), or a
+            user's ``"module:Class"``.
         field_spacing: Pitch of the signed-field grid, m.
         field_margin: The field grid covers the raster plus this margin on each side, m.
         raster_center: (dx, dy) of the raster's centre, m.
@@ -131,7 +132,7 @@ class EpisodeConfig:
             check_method(self.planner.get("method", "proj_gd_selection"), set(self.planner) - {"method"})
         except ParameterError as exc:
             raise ConfigError(f"planner: {exc}") from exc
-        check_boundary(self.boundary)
+        object.__setattr__(self, "_lesion", lesion_from_config(self.boundary))  # bad boundary -> ConfigError
         laser_parameters(self.laser)  # unknown laser -> ConfigError
         scene_from_dict(self.scene)  # unknown scene key or bad geometry -> ConfigError
 
@@ -167,6 +168,9 @@ class EpisodeConfig:
             values = json.loads(text)
         except json.JSONDecodeError as exc:
             raise ConfigError(f"episode config {path} is not valid JSON: {exc}") from exc
+        boundary = values.get("boundary") if isinstance(values, dict) else None
+        if isinstance(boundary, dict) and isinstance(boundary.get("path"), str):  # a file beside the config
+            values["boundary"] = {**boundary, "path": str(Path(path).parent / boundary["path"])}
         return cls.from_dict(values)
 
     @classmethod
@@ -184,6 +188,10 @@ class EpisodeConfig:
         return {
             f.name: (list(v) if isinstance(v := getattr(self, f.name), tuple) else v) for f in dataclasses.fields(self)
         }
+
+    def lesion(self) -> Lesion:
+        """The lesion :attr:`boundary` names (built, and checked, with the config)."""
+        return self._lesion
 
     def scene_config(self) -> SceneConfig:
         """The :class:`SceneConfig` (defaults with :attr:`scene`'s overrides)."""

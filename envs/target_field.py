@@ -1,62 +1,39 @@
-r"""The target region of an episode: the boundary named by the config, and its signed field sampled on a grid.
+r"""The target region of an episode: the lesion its config names, placed on the tissue, and its signed field.
 
-The target is the tissue above an obstacle boundary (:mod:`lasersim.boundaries`' Gaussian
-bowl, or a tilted plane), as a signed field :math:`\phi` (> 0 target, < 0 healthy)
-sampled on a grid around the raster (:class:`lasersim.sdf.SignedDistanceField`).
+The config's ``boundary`` object is a lesion of the core registry
+(:func:`lasersim.lesion.lesion_from_config`: ``kind`` plus the class's own fields):
+``gaussian_bowl``, ``tilted_plane``, ``scan`` (a voxel scan NPZ) or a user's class. The
+lesion lives in the tissue frame, whose origin is put at the raster centre on the
+pristine surface (:func:`lesion_frame`); its signed field :math:`\phi` (> 0 target,
+< 0 healthy) is sampled on a grid around the raster (an analytic lesion) or is the
+scan's own voxel grid (:class:`lasersim.sdf.SignedDistanceField`).
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 
-from lasersim.boundaries import GaussianBowl, SlopedMargin
-from lasersim.errors import ConfigError, LasersimError
+from lasersim.lesion import Lesion
 from lasersim.sdf import SignedDistanceField
-from lasersim.validation import as_array
-
-_BOUNDARY_KEYS = {
-    "gaussian_bowl": {"kind", "depth", "width", "center"},
-    "tilted_plane": {"kind", "slope", "azimuth", "offset", "floor"},
-}
-_OPTIONAL_BOUNDARY_KEYS = {"floor"}
 
 
-def check_boundary(boundary) -> None:
-    """Check the config's ``boundary`` object: a known ``kind`` and exactly its keys.
-
-    Raises:
-        ConfigError: an unknown kind, a missing or an unknown key.
-    """
-    kind = boundary.get("kind") if isinstance(boundary, dict) else None
-    if kind not in _BOUNDARY_KEYS:
-        raise ConfigError(f"boundary kind must be one of {sorted(_BOUNDARY_KEYS)}, got {kind!r}")
-    missing = _BOUNDARY_KEYS[kind] - set(boundary) - _OPTIONAL_BOUNDARY_KEYS
-    unknown = set(boundary) - _BOUNDARY_KEYS[kind]
-    if missing or unknown:
-        raise ConfigError(
-            f"boundary {kind!r} needs keys {sorted(_BOUNDARY_KEYS[kind])}; "
-            f"missing {sorted(missing)}, unknown {sorted(unknown)}"
-        )
+def lesion_frame(config, top: np.ndarray) -> np.ndarray:
+    """The world position (3,) of the tissue frame's origin: the raster centre on the pristine top surface."""
+    return np.array([top[0] + config.raster_center[0], top[1] + config.raster_center[1], top[2]])
 
 
-def boundary_function(boundary: dict, top: np.ndarray):
-    """The boundary's signed distance, a function of world points (N, 3) -> (N,)."""
-    try:
-        if boundary["kind"] == "tilted_plane":
-            keys = ("slope", "azimuth", "offset")
-            slope, azimuth, offset = (float(boundary[key]) for key in keys)
-            floor = float(boundary.get("floor", 0.0))
-            return SlopedMargin(slope, azimuth, offset, floor, tuple(top[:2]), float(top[2])).signed_distance
-        center = top[:2] + as_array(boundary["center"], "boundary center", (2,))
-        bowl = GaussianBowl(float(boundary["depth"]), float(boundary["width"]), tuple(center), float(top[2]))
-    except (LasersimError, TypeError, ValueError) as exc:
-        raise ConfigError(f"bad {boundary['kind']} boundary {boundary}: {exc}") from exc
-    return bowl.signed_distance
+def boundary_function(lesion: Lesion, frame: np.ndarray) -> Callable[[np.ndarray], np.ndarray]:
+    """The lesion's signed distance as a function of world points (N, 3) -> (N,)."""
+    return lambda points: lesion.signed_distance(points - frame)
 
 
-def sample_field(phi, raster: np.ndarray, config, top: np.ndarray, max_depth: float) -> SignedDistanceField:
-    """phi sampled on a grid covering the raster centres (P, 2), the cut depth and the margin."""
+def sample_field(
+    lesion: Lesion, frame: np.ndarray, raster: np.ndarray, config, top: np.ndarray, max_depth: float
+) -> SignedDistanceField:
+    """phi in the world on a grid covering the raster centres (P, 2), the cut depth and the margin."""
     margin = config.field_margin + config.raster_jitter
     lower = np.array([*(raster.min(axis=0) - margin), top[2] - max_depth])
     upper = np.array([*(raster.max(axis=0) + margin), top[2] + config.field_spacing])
-    return SignedDistanceField.from_function(phi, lower, upper, config.field_spacing)
+    return lesion.field(lower, upper, config.field_spacing, offset=frame)
