@@ -154,11 +154,13 @@ def load_scan(path: str | os.PathLike) -> LesionScan:
                               f"missing {missing}, unknown {unknown}")
         for key in keys:
             _check_header(archive, key, source)
+    arrays = {}
     with np.load(path, allow_pickle=False) as npz:
-        try:
-            arrays = {key: npz[key] for key in keys}
-        except ValueError as exc:  # object arrays need pickles
-            raise ConfigError(f"{source}: {exc}") from exc
+        for key in keys:
+            try:
+                arrays[key] = npz[key]
+            except ValueError as exc:  # object arrays need pickles
+                raise ConfigError(f"{source}: '{key}' cannot be read: {exc}") from exc
     return LesionScan(arrays["target"], arrays["spacing"], arrays["origin"], arrays.get("critical"), source)
 
 
