@@ -33,9 +33,8 @@ from lasersim.validation import as_array
 class EpisodeConfig:
     r"""An episode: tissue, target boundary, raster, laser and planner settings (SI units).
 
-    ``raster_center`` is an offset (x, y) from the centre of the block's top surface; the
-    lesion (``boundary``) is in the tissue frame, whose origin is the raster centre on the
-    pristine surface.
+    Positions in the tissue are offsets (x, y) from the centre of the block's top surface,
+    the origin of the tissue frame the lesion (``boundary``) is given in.
     The field defaults are the default episode, ``assets/default_episode.json`` (kept equal
     by a test). :meth:`from_dict` and :meth:`from_json` replace top-level keys of the
     default; a nested object (``boundary``, ``scene``, ``planner``) is replaced whole.

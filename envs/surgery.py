@@ -45,7 +45,7 @@ from lasersim.envs.policies import POLICIES, plan_theta
 from lasersim.envs.pulse_record import PulseRecord
 from lasersim.envs.raster import check_raster, raster_lattice
 from lasersim.envs.scene import Scene, build_scene
-from lasersim.envs.target_field import boundary_function, lesion_frame, sample_field
+from lasersim.envs.target_field import boundary_function, sample_field
 from lasersim.errors import ConfigError
 from lasersim.objective import ContourObjective
 from lasersim.rotation import incident_vector
@@ -86,12 +86,9 @@ class LaserSurgery:
         self._top = np.asarray(scene_config.tissue_center, dtype=np.float64)
         self._base_raster = raster_lattice(self.config, self._top)
         self.lesion = self.config.lesion()
-        frame = lesion_frame(self.config, self._top)
-        phi = boundary_function(self.lesion, frame)
+        phi = boundary_function(self.lesion, self._top)
         check_raster(self._base_raster, phi, self.config, self.beam, self.scene.grid_x, self.scene.grid_y, self._top)
-        self.field = sample_field(
-            self.lesion, frame, self._base_raster, self.config, self._top, scene_config.max_depth
-        )
+        self.field = sample_field(self.lesion, self._base_raster, self.config, self._top, scene_config.max_depth)
         self.tissue = TissueState(self.scene.grid_x, self.scene.grid_y, self.scene.pristine_heights, self.field)
         self.theta_lower = np.array(self.config.theta_lower)
         self.theta_upper = np.array(self.config.theta_upper)

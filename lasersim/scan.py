@@ -18,7 +18,9 @@ The signed field is :meth:`lasersim.sdf.SignedDistanceField.from_mask` of that m
 outside the scanned box :math:`\phi` falls off as the field's outside policy says (tissue
 the scan did not see is presumed healthy). In an episode config a scan is
 ``{"kind": "scan", "path": "lesion.npz"}``; a relative ``path`` is relative to the config
-file when the config is read from JSON, else to the working directory.
+file when the config is read from JSON, else to the working directory; the tissue frame's
+origin is the centre of the block's top surface, where the raster is centred unless the
+config's ``raster_center`` moves it.
 """
 
 from __future__ import annotations

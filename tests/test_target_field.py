@@ -9,7 +9,7 @@ from lasersim import ConfigError, GaussianBowl, SlopedMargin, save_scan
 from lasersim.cli import main
 from lasersim.envs.episode_config import EpisodeConfig
 from lasersim.envs.raster import raster_lattice
-from lasersim.envs.target_field import boundary_function, lesion_frame, sample_field
+from lasersim.envs.target_field import boundary_function, sample_field
 from lasersim.scan import ScanLesion
 from lasersim.sdf import SignedDistanceField
 
@@ -34,17 +34,15 @@ def _write_scan(path, margin=MARGIN) -> None:
 
 def _episode_field(config: EpisodeConfig) -> SignedDistanceField:
     raster = raster_lattice(config, TOP)
-    return sample_field(config.lesion(), lesion_frame(config, TOP), raster, config, TOP, MAX_DEPTH)
+    return sample_field(config.lesion(), raster, config, TOP, MAX_DEPTH)
 
 
-def test_analytic_lesions_are_placed_with_the_tissue_frame_at_the_raster_centre():
-    config = EpisodeConfig.from_dict({"raster_center": [1e-3, -2e-3], "boundary": MARGIN})
-    frame = lesion_frame(config, TOP)
-    np.testing.assert_array_equal(frame, TOP + [1e-3, -2e-3, 0.0])
-    placed = SlopedMargin(0.5236, 0.0, -0.003, 0.0005, tuple(frame[:2]), float(frame[2]))
+def test_analytic_lesions_are_placed_with_the_tissue_frame_at_the_block_top_centre():
+    config = EpisodeConfig.from_dict({"raster_center": [1e-3, -2e-3], "boundary": MARGIN})  # moves the raster only
+    placed = SlopedMargin(0.5236, 0.0, -0.003, 0.0005, tuple(TOP[:2]), float(TOP[2]))
     field = _episode_field(config)
-    points = frame + np.random.default_rng(1).uniform([-3e-3, -3e-3, -3e-3], [3e-3, 3e-3, 0.0], (500, 3))
-    np.testing.assert_allclose(boundary_function(config.lesion(), frame)(points), placed.signed_distance(points),
+    points = TOP + np.random.default_rng(1).uniform([-3e-3, -3e-3, -3e-3], [3e-3, 3e-3, 0.0], (500, 3))
+    np.testing.assert_allclose(boundary_function(config.lesion(), TOP)(points), placed.signed_distance(points),
                                rtol=0, atol=1e-15)
     axes = [field.origin[k] + field.spacing[k] * np.arange(field.values.shape[k]) for k in range(3)]
     nodes = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
