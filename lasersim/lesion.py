@@ -15,6 +15,8 @@ Every implementation is a :class:`Lesion` subclass registered under a name with
 a voxel scan NPZ). A user adds one file::
 
     from dataclasses import dataclass
+
+    import numpy as np
     from lasersim.lesion import Lesion, register_lesion
 
     @register_lesion("slab")
@@ -93,7 +95,7 @@ def lesion_class(kind: str) -> type[Lesion]:
         ConfigError: an unknown name, a module that does not import, or not a Lesion class.
     """
     if not isinstance(kind, str) or ":" not in kind:
-        if kind not in LESIONS:
+        if not isinstance(kind, str) or kind not in LESIONS:
             raise ConfigError(f"boundary kind must be one of {sorted(LESIONS)} or 'module:Class', got {kind!r}")
         return LESIONS[kind]
     module_name, _, class_name = kind.partition(":")

@@ -43,6 +43,7 @@ def test_config_keys_are_the_class_fields():
         ({"kind": "gaussian_bowl", "depth": 2e-3, "width": -1e-3}, "gaussian_bowl.*width must be > 0"),
         ({"kind": "tilted_plane", "slope": "steep"}, "tilted_plane"),
         ({"kind": "cube"}, "boundary kind must be one of"),
+        ({"kind": ["gaussian_bowl"]}, "boundary kind must be one of"),
         ({"depth": 1.0}, "with a 'kind'"),
         ({"kind": "no_such_module_xyz:Blob"}, "cannot import"),
         ({"kind": "numpy:ndarray"}, "not a lasersim.lesion.Lesion subclass"),
