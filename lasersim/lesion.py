@@ -94,14 +94,14 @@ def lesion_class(kind: str) -> type[Lesion]:
     Raises:
         ConfigError: an unknown name, a module that does not import, or not a Lesion class.
     """
-    if not isinstance(kind, str) or ":" not in kind:
-        if not isinstance(kind, str) or kind not in LESIONS:
-            raise ConfigError(f"boundary kind must be one of {sorted(LESIONS)} or 'module:Class', got {kind!r}")
+    if isinstance(kind, str) and kind in LESIONS:
         return LESIONS[kind]
+    if not (isinstance(kind, str) and ":" in kind):
+        raise ConfigError(f"boundary kind must be one of {sorted(LESIONS)} or 'module:Class', got {kind!r}")
     module_name, _, class_name = kind.partition(":")
     try:
         cls = getattr(importlib.import_module(module_name), class_name)
-    except (ImportError, AttributeError, ValueError) as exc:
+    except (ImportError, AttributeError, ValueError, SyntaxError) as exc:
         raise ConfigError(f"boundary kind {kind!r}: cannot import it ({exc})") from exc
     if not (isinstance(cls, type) and issubclass(cls, Lesion)):
         raise ConfigError(f"boundary kind {kind!r} is not a lasersim.lesion.Lesion subclass")

@@ -28,8 +28,8 @@ scanned volume.
 :meth:`SignedDistanceField.from_mask` runs two Euclidean distance transforms. It uses
 the ``edt`` package (seung-lab), which earns its place as a dependency by speed: its
 transform is multi-threaded and anisotropic, and on a 256^3 mask it builds the field
-about 5 times faster than ``scipy.ndimage.distance_transform_edt`` (single-threaded;
-``lasersim bench planner`` times both in one run). ``edt`` works in float32; squared
+4 to 6 times faster than ``scipy.ndimage.distance_transform_edt`` (single-threaded;
+``lasersim bench planner`` times both in one run, on a shared 2-core machine). ``edt`` works in float32; squared
 distances are taken in units of the smallest spacing, so on isotropic grids and for
 integer spacing ratios they are integers and exact, and the root, the half-voxel
 offset and the field are float64 (differences of node values make the gradient, so
