@@ -5,12 +5,13 @@ Parts:
 * ``assets/workcell.xml``: options (2 ms steps, ``implicitfast``, contacts off: the arm
   never touches anything, the IK keeps it clear), visual settings (no shadows, no
   multisampling), materials, light and floor.
-* The UR5 of the installed ``example-robot-data`` package: its URDF with the collision
-  STL meshes (the ``.dae`` visuals are not loadable), static links kept (``tool0`` is
-  the flange frame), mounted on a table. Every arm body has ``gravcomp=1`` so that the
-  position actuators (one per joint, critically damped) settle exactly on their target.
-* ``assets/laser_tool.xml``: the laser on ``tool0``; site ``laser`` at the nozzle, its
-  +z is the beam.
+* The arm named by ``SceneConfig.robot`` (a :class:`~lasersim.envs.robots.RobotSpec`: the
+  UR5 by default, or the Franka Panda; both from ``example-robot-data``), loaded by
+  :mod:`lasersim.envs.robots.loading` with its collision meshes and mounted on a table
+  at :attr:`SceneConfig.mount`. Every arm body has ``gravcomp=1`` so that the position actuators
+  (one per joint, critically damped) settle exactly on their target.
+* ``assets/laser_tool.xml``: the laser on the arm's flange; site ``laser`` at the nozzle,
+  its +z is the beam.
 * The tissue block: heightfield ``tissue`` (geom ``tissue``, the only geom in group
   :data:`TISSUE_GROUP`, hidden in renders, hit by rays) on a pedestal; its coarser
   visual twin ``tissue_visual`` (every ``stride``-th node, group 0, textured with
@@ -32,31 +33,19 @@ surface is ``hfield_data = 1`` and heights may be carved down to
 from __future__ import annotations
 
 import dataclasses
-import importlib.metadata
-import re
 from dataclasses import dataclass, field
 from importlib import resources
-from pathlib import Path
 
 import mujoco
 import numpy as np
 
-from lasersim.envs.arm import arm_addresses, set_kinematic
+from lasersim.envs.arm import set_kinematic
 from lasersim.envs.heightfield import write_heights
+from lasersim.envs.robots import RobotSpec, collision_geoms, mount_robot, robot_spec, tune_servos
 from lasersim.errors import ConfigError
 from lasersim.planners.beam_ik import BeamIK
 from lasersim.rotation import PERPENDICULAR
 from lasersim.validation import as_array, as_positive
-
-ARM_JOINTS = (
-    "shoulder_pan_joint",
-    "shoulder_lift_joint",
-    "elbow_joint",
-    "wrist_1_joint",
-    "wrist_2_joint",
-    "wrist_3_joint",
-)
-"""The UR5's joints, base to flange (also the actuator names)."""
 
 TISSUE_GROUP = 4
 """Geom group holding only the physics tissue heightfield (the ray-cast target; not drawn)."""
@@ -67,26 +56,8 @@ TISSUE_RGB = (0.86, 0.52, 0.50)
 PROXY_GROUP = 3
 """Geom group of invisible collision proxies (hidden by the default render options)."""
 
-_URDF = "ur_description/urdf/ur5_robot.urdf"
-_PREFIX = "attached/"
-_UR5_SEED = np.array([0.0, -2.0, 2.0, -1.5708, -1.5708, 0.0])
-"""Elbow-up, flange-down configuration the home pose is solved from."""
-
-_OMEGA = 100.0
-"""Natural frequency of every joint's position servo at the home pose, rad/s (see _tune_servos)."""
-
-_ARMATURE = np.array([0.2, 0.2, 0.1, 0.05, 0.05, 0.05])
-"""Reflected rotor inertia per joint, kg m^2 (stabilises the stiff actuators)."""
-
-_ARM_BODIES = (
-    "shoulder_link",
-    "upper_arm_link",
-    "forearm_link",
-    "wrist_1_link",
-    "wrist_2_link",
-    "wrist_3_link",
-    "laser_tool",
-)
+_TOOL = "laser_tool"
+"""Body of the laser tool (``assets/laser_tool.xml``), attached to the arm's flange."""
 
 
 @dataclass(frozen=True)
@@ -104,8 +75,11 @@ class SceneConfig:
         max_depth: Deepest carving below the pristine surface the heightfield can hold, m.
         standoff: Distance from the laser nozzle (site ``laser``) to the ablation centre, m.
         table_height: Height of the table top, m (the robot stands on it).
-        robot_base: World (x, y) of the robot's base on the table, m.
+        robot_base: World (x, y) of the robot's base on the table, m; None (the default):
+            the arm's own ``RobotSpec.mount`` ((0, 0) for the UR5).
         table_size: Table top extent along x and y, m.
+        robot: Name of the arm (:func:`lasersim.envs.robots.robot_spec`): ``"ur5"`` or
+            ``"panda"``, or one registered with :func:`~lasersim.envs.robots.register_robot`.
     """
 
     tissue_center: tuple[float, float, float] = (0.45, 0.10, 0.80)
@@ -116,15 +90,17 @@ class SceneConfig:
     max_depth: float = 0.008
     standoff: float = 0.05
     table_height: float = 0.75
-    robot_base: tuple[float, float] = (0.0, 0.0)
+    robot_base: tuple[float, float] | None = None
     table_size: tuple[float, float] = (1.2, 0.8)
+    robot: str = "ur5"
 
     def __post_init__(self) -> None:
         center = as_array(self.tissue_center, "tissue_center", (3,))
         size = as_array(self.tissue_size, "tissue_size", (2,))
         for name in ("thickness", "max_depth", "standoff", "table_height"):
             as_positive(getattr(self, name), name)
-        as_array(self.robot_base, "robot_base", (2,))
+        if self.robot_base is not None:
+            as_array(self.robot_base, "robot_base", (2,))
         table = as_array(self.table_size, "table_size", (2,))
         for name in ("hfield_shape", "visual_shape"):
             shape = tuple(getattr(self, name))
@@ -146,6 +122,12 @@ class SceneConfig:
             )
         if (np.abs(center[:2]) + size / 2 > table / 2).any():
             raise ConfigError(f"the tissue block at {center[:2]} is not on the {table} m table")
+        robot_spec(self.robot)  # unknown arm -> ConfigError naming the key
+
+    @property
+    def mount(self) -> tuple[float, float]:
+        """World (x, y) of the robot's base: :attr:`robot_base`, or the arm's ``RobotSpec.mount``, m."""
+        return robot_spec(self.robot).mount if self.robot_base is None else tuple(self.robot_base)
 
     @property
     def spacing(self) -> tuple[float, float]:
@@ -160,6 +142,7 @@ class Scene:
 
     Attributes:
         config: The :class:`SceneConfig` it was built from.
+        robot: The arm (``config.robot``'s :class:`~lasersim.envs.robots.RobotSpec`).
         model: Compiled MuJoCo model.
         data: Its data, at the home pose after :func:`build_scene`.
         laser_site_id: Site ``laser`` (+z = beam).
@@ -167,7 +150,7 @@ class Scene:
         tissue_geom_id: Geom of the heightfield (group :data:`TISSUE_GROUP`, ray target).
         visual_hfield_id: The drawn twin ``tissue_visual``.
         damage_texture_id: Texture ``tissue_damage`` (nrow x ncol RGB) on the twin.
-        joint_ids, actuator_ids: The six arm joints and their position actuators.
+        joint_ids, actuator_ids: The arm's joints (``robot.joints``) and their position actuators.
         qpos_adr, dof_adr: The arm joints' ``qpos`` and ``qvel`` addresses.
         home_qpos: Arm configuration aiming a perpendicular beam at the tissue centre.
         grid_x: (ncol,) world x of the heightfield columns, m.
@@ -177,6 +160,7 @@ class Scene:
     """
 
     config: SceneConfig
+    robot: RobotSpec
     model: mujoco.MjModel
     data: mujoco.MjData
     laser_site_id: int
@@ -210,55 +194,6 @@ class Scene:
         mujoco.mj_resetData(self.model, self.data)
         write_heights(self.model, self.hfield_id, self.pristine_heights)
         set_kinematic(self.model, self.data, self.home_qpos)
-
-
-def ur5_urdf_path() -> Path:
-    """Path of the UR5 URDF inside the installed ``example-robot-data`` distribution.
-
-    Raises:
-        ConfigError: The package or the file is missing.
-    """
-    try:
-        distribution = importlib.metadata.distribution("example-robot-data")
-    except importlib.metadata.PackageNotFoundError as exc:
-        raise ConfigError("the UR5 model needs the package 'example-robot-data' (pip install it)") from exc
-    for file in distribution.files or ():
-        if str(file).endswith(_URDF):
-            path = Path(distribution.locate_file(file))
-            if path.is_file():
-                return path
-    raise ConfigError(f"example-robot-data {distribution.version} has no {_URDF}")
-
-
-def _ur5_spec() -> mujoco.MjSpec:
-    """The UR5 URDF as an MjSpec: collision STLs as absolute paths, static links kept."""
-    path = ur5_urdf_path()
-    root = path.parents[1]  # .../ur_description
-    text = path.read_text(encoding="utf-8")
-
-    def collision_stl(match: re.Match) -> str:
-        stl = root / "meshes" / "ur5" / "collision" / f"{match.group(1)}.stl"
-        if not stl.is_file():
-            raise ConfigError(f"UR5 mesh missing: {stl}")
-        return f'filename="{stl}"'
-
-    mesh_uri = r'filename="package://[^"]*/ur5/(?:visual|collision)/(\w+)\.(?:dae|stl)"'
-    text = re.sub(mesh_uri, collision_stl, text)
-    # Keep tool0 (the flange frame) as a body; drop the duplicated visual geoms.
-    compiler = r'\1<mujoco><compiler fusestatic="false" discardvisual="true"/></mujoco>'
-    text = re.sub(r"(<robot[^>]*>)", compiler, text, count=1)
-    return mujoco.MjSpec.from_string(text)
-
-
-def _strip_prefix(spec: mujoco.MjSpec) -> None:
-    """Remove the attachment prefix from attached bodies, joints, geoms and sites.
-
-    Attaching needs a prefix to keep names unique; this work cell has no clashes, and
-    the plain names (``laser``, ``shoulder_pan_joint``) are the public contract.
-    """
-    for element in (*spec.bodies, *spec.joints, *spec.geoms, *spec.sites):
-        while element.name.startswith(_PREFIX):
-            element.name = element.name[len(_PREFIX) :]
 
 
 def _asset_spec(name: str) -> mujoco.MjSpec:
@@ -348,7 +283,7 @@ def _add_table_and_cameras(spec: mujoco.MjSpec, config: SceneConfig) -> None:
         material="table",
     )
     center = np.asarray(config.tissue_center, dtype=float)
-    base = np.array([*config.robot_base, config.table_height])
+    base = np.array([*config.mount, config.table_height])
     outward = np.append(center[:2] - base[:2], 0.0)
     outward /= max(np.linalg.norm(outward), 1e-9)
     side = np.cross([0.0, 0.0, 1.0], outward)
@@ -363,47 +298,6 @@ def _add_table_and_cameras(spec: mujoco.MjSpec, config: SceneConfig) -> None:
     world.add_camera(name="closeup", pos=close_pos, quat=_look_at_quat(close_pos, center), fovy=30.0)
 
 
-def _add_arm_dynamics(spec: mujoco.MjSpec) -> None:
-    for name in _ARM_BODIES:
-        spec.body(name).gravcomp = 1.0
-    for index, name in enumerate(ARM_JOINTS):
-        joint = spec.joint(name)
-        joint.armature = _ARMATURE[index]
-        actuator = spec.add_actuator(name=name, target=name, trntype=mujoco.mjtTrn.mjTRN_JOINT)
-        actuator.set_to_position(kp=1.0, kv=0.0, inheritrange=True)  # gains: _tune_servos
-    for geom in spec.geoms:
-        if geom.group == 0 and geom.parent.name in _ARM_BODIES[:-1]:
-            geom.material = "arm"
-
-
-def _tune_servos(model: mujoco.MjModel, data: mujoco.MjData, q: np.ndarray) -> None:
-    r"""Critically damped servos of natural frequency :data:`_OMEGA` at configuration ``q``.
-
-    With :math:`M_{jj}` the diagonal of the joint-space inertia (armature included) at
-    ``q``: :math:`k_p = \omega^2 M_{jj}`, :math:`k_v = 2\omega M_{jj}`. Torques stay
-    clamped to the URDF effort limits (the joints' ``actfrcrange``), so large moves
-    are slower than small ones.
-    """
-    set_kinematic(model, data, q)
-    inertia = np.zeros((model.nv, model.nv))
-    mujoco.mj_fullM(model, data, inertia)
-    _, dof_adr = arm_addresses(model)
-    diagonal = np.diag(inertia)[dof_adr]
-    model.actuator_gainprm[:, 0] = _OMEGA**2 * diagonal
-    model.actuator_biasprm[:, 1] = -(_OMEGA**2) * diagonal
-    model.actuator_biasprm[:, 2] = -2.0 * _OMEGA * diagonal
-
-
-def _robot_geoms(model: mujoco.MjModel) -> list[str]:
-    names = []
-    for geom_id in range(model.ngeom):
-        body = model.body(model.geom_bodyid[geom_id]).name
-        name = model.geom(geom_id).name
-        if body in _ARM_BODIES[1:] and model.geom_group[geom_id] == 0 and name:
-            names.append(name)
-    return names
-
-
 def build_scene(config: SceneConfig | None = None) -> Scene:
     """Assemble and compile the work cell; the arm starts at rest at ``home_qpos``.
 
@@ -414,28 +308,21 @@ def build_scene(config: SceneConfig | None = None) -> Scene:
         The :class:`Scene`.
 
     Raises:
-        ConfigError: Bad geometry, missing robot package, or a tissue the arm cannot
-            aim a perpendicular beam at.
+        ConfigError: Bad geometry, an unknown arm or its missing package, or a tissue the
+            arm cannot aim a perpendicular beam at from its seed posture.
     """
     config = SceneConfig() if config is None else config
     spec = _asset_spec("workcell.xml")
     _add_table_and_cameras(spec, config)
     _add_tissue(spec, config)
 
-    robot = _ur5_spec()
-    tool = _asset_spec("laser_tool.xml")
-    robot.body("tool0").add_frame().attach_body(tool.body("laser_tool"), _PREFIX, "")
-    for geom_id, geom in enumerate(robot.geoms):  # URDF geoms are unnamed; mink needs names.
-        if not geom.name:
-            geom.name = f"{geom.parent.name}_collision_{geom_id}"
-    mount = spec.worldbody.add_frame(pos=[*config.robot_base, config.table_height])
-    mount.attach_body(robot.body("base_link"), _PREFIX, "")
-    _strip_prefix(spec)
-    _add_arm_dynamics(spec)
+    robot = robot_spec(config.robot)
+    tool = _asset_spec("laser_tool.xml")  # kept alive while its body is attached
+    mount_robot(spec, robot, [*config.mount, config.table_height], tool.body(_TOOL))
     model = spec.compile()
     data = mujoco.MjData(model)
 
-    joint_ids = np.array([model.joint(name).id for name in ARM_JOINTS])
+    joint_ids = np.array([model.joint(name).id for name in robot.joints])
     nrow, ncol = config.hfield_shape
     center = np.asarray(config.tissue_center, dtype=float)
     grid_x = center[0] + np.linspace(-config.tissue_size[0] / 2, config.tissue_size[0] / 2, ncol)
@@ -446,6 +333,7 @@ def build_scene(config: SceneConfig | None = None) -> Scene:
 
     scene = Scene(
         config=config,
+        robot=robot,
         model=model,
         data=data,
         laser_site_id=model.site("laser").id,
@@ -454,23 +342,23 @@ def build_scene(config: SceneConfig | None = None) -> Scene:
         visual_hfield_id=model.hfield("tissue_visual").id,
         damage_texture_id=model.texture("tissue_damage").id,
         joint_ids=joint_ids,
-        actuator_ids=np.array([model.actuator(name).id for name in ARM_JOINTS]),
+        actuator_ids=np.array([model.actuator(name).id for name in robot.joints]),
         qpos_adr=model.jnt_qposadr[joint_ids].copy(),
         dof_adr=model.jnt_dofadr[joint_ids].copy(),
-        home_qpos=_UR5_SEED.copy(),
+        home_qpos=np.array(robot.seed),
         grid_x=grid_x,
         grid_y=grid_y,
         pristine_heights=pristine,
-        collision_pairs=[(_robot_geoms(model), ["tissue_proxy", "table"])],
+        collision_pairs=[(collision_geoms(model, (*robot.collision_links, _TOOL)), ["tissue_proxy", "table"])],
     )
-    home = scene.beam_ik(posture=_UR5_SEED).solve(center, PERPENDICULAR, _UR5_SEED)
+    home = scene.beam_ik().solve(center, PERPENDICULAR, scene.home_qpos)
     if not home.converged:
         raise ConfigError(
-            f"the arm cannot aim a perpendicular beam at the tissue centre {center.tolist()} "
+            f"the {robot.name} arm cannot aim a perpendicular beam at the tissue centre {center.tolist()} "
             f"(remaining {home.position_error_m * 1e3:.3f} mm, {np.degrees(home.angle_error_rad):.3f} deg)"
         )
     scene.home_qpos = home.q
-    _tune_servos(model, data, home.q)
+    tune_servos(model, data, home.q)
     scene.reset()
     return scene
 

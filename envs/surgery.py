@@ -78,7 +78,8 @@ class EpisodeConfig:
     default; a nested object (``boundary``, ``scene``, ``planner``) is replaced whole.
 
     Attributes:
-        scene: Overrides of :class:`lasersim.envs.scene.SceneConfig` fields.
+        scene: Overrides of :class:`lasersim.envs.scene.SceneConfig` fields (but ``robot``).
+        robot: The arm, by registered name (:func:`lasersim.envs.robots.robot_spec`).
         laser: Row of the laser parameter table (``assets/lasers.csv``).
         amplitude: Pulse depth amplitude L, m (None: the table's L_G); the paper treats it
             as controllable through the laser settings.
@@ -109,6 +110,7 @@ class EpisodeConfig:
     """
 
     scene: dict = field(default_factory=dict)
+    robot: str = "ur5"
     laser: str = "co2_paper"
     amplitude: float | None = None
     boundary: dict = field(
@@ -181,7 +183,7 @@ class EpisodeConfig:
                 f"missing {sorted(missing)}, unknown {sorted(unknown)}"
             )
         laser_parameters(self.laser)  # unknown laser -> ConfigError
-        scene_from_dict(self.scene)  # unknown scene key or bad geometry -> ConfigError
+        self.scene_config()  # unknown scene key or arm, bad geometry -> ConfigError
 
     # -- construction ------------------------------------------------------------------------
     @classmethod
@@ -234,8 +236,10 @@ class EpisodeConfig:
         }
 
     def scene_config(self) -> SceneConfig:
-        """The :class:`SceneConfig` (defaults with :attr:`scene`'s overrides)."""
-        return scene_from_dict(self.scene)
+        """The :class:`SceneConfig` (defaults with :attr:`scene`'s overrides and the arm :attr:`robot`)."""
+        if "robot" in self.scene:
+            raise ConfigError("scene: set the arm with the top-level key 'robot', not scene.robot")
+        return scene_from_dict({**self.scene, "robot": self.robot})
 
     def beam(self) -> GaussianBeam:
         """The pulse's beam: the laser's fitted profile, with :attr:`amplitude` if set."""

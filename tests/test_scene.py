@@ -4,29 +4,15 @@ import mujoco
 import numpy as np
 import pytest
 
-from lasersim.envs.scene import (
-    ARM_JOINTS,
-    PROXY_GROUP,
-    TISSUE_GROUP,
-    SceneConfig,
-    build_scene,
-    scene_from_dict,
-    ur5_urdf_path,
-)
+from lasersim.envs.robots import UR5
+from lasersim.envs.scene import PROXY_GROUP, TISSUE_GROUP, SceneConfig, build_scene, scene_from_dict
 from lasersim.errors import ConfigError, ParameterError
-
-
-def test_urdf_comes_from_the_installed_package():
-    path = ur5_urdf_path()
-    assert path.name == "ur5_robot.urdf" and path.is_file()
-    assert "example-robot-data" in str(path) or "example_robot_data" in str(path)
-    assert (path.parents[1] / "meshes" / "ur5" / "collision" / "base.stl").is_file()
 
 
 def test_model_holds_the_ur5_tool_tissue_and_cameras(scene):
     model = scene.model
     assert model.njnt == 6 and model.nq == 6 and model.nu == 6
-    assert [model.joint(j).name for j in scene.joint_ids] == list(ARM_JOINTS)
+    assert [model.joint(j).name for j in scene.joint_ids] == list(UR5.joints)
     assert model.nmesh == 7  # the seven collision STLs
     assert all(model.mesh_vertnum[i] > 100 for i in range(model.nmesh))
     assert model.site(scene.laser_site_id).name == "laser"
