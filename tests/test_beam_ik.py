@@ -1,10 +1,11 @@
-"""Tests of lasersim.planners.beam_ik: mink IK for a laser beam pose."""
+"""Tests of lasersim.planners.beam_ik: mink IK for a laser beam pose, on the UR5 and the Panda."""
 
 import mink
 import mujoco
 import numpy as np
 import pytest
 
+from lasersim.envs.scene import SceneConfig, build_scene
 from lasersim.errors import NonFiniteError, ParameterError, ShapeError, UnreachablePoseError
 from lasersim.planners.beam_ik import BeamIK
 from lasersim.rotation import incident_vector
@@ -13,6 +14,22 @@ from lasersim.rotation import incident_vector
 @pytest.fixture(scope="module")
 def ik(scene):
     return scene.beam_ik()
+
+
+@pytest.fixture(scope="module")
+def panda():
+    return build_scene(SceneConfig(robot="panda"))
+
+
+@pytest.fixture(scope="module", params=["ur5", "panda"])
+def arm(request, scene, panda):
+    """The work cell with each built-in arm (the UR5's is the shared default scene)."""
+    return scene if request.param == "ur5" else panda
+
+
+@pytest.fixture(scope="module")
+def arm_ik(arm):
+    return arm.beam_ik()
 
 
 def _site_pose(model, q):
@@ -33,7 +50,8 @@ def _poses(scene):
             yield center + [dx, dy, -0.001], incident_vector(np.array(theta))
 
 
-def test_reaches_beam_poses_over_the_tissue(scene, ik):
+def test_reaches_beam_poses_over_the_tissue(arm, arm_ik):
+    scene, ik = arm, arm_ik
     q = scene.home_qpos
     lower, upper = scene.model.jnt_range.T
     for center, direction in _poses(scene):
@@ -49,7 +67,8 @@ def test_reaches_beam_poses_over_the_tissue(scene, ik):
         q = result.q  # warm start, as along a raster
 
 
-def test_warm_started_raster_steps_need_few_iterations(scene, ik):
+def test_warm_started_raster_steps_need_few_iterations(arm, arm_ik):
+    scene, ik = arm, arm_ik
     q = scene.home_qpos
     center = np.asarray(scene.config.tissue_center)
     iterations = []
@@ -62,11 +81,12 @@ def test_warm_started_raster_steps_need_few_iterations(scene, ik):
     assert max(iterations[1:]) <= 5
 
 
-def test_roll_about_the_beam_is_free(scene, ik):
-    """Rolling the flange (wrist 3 turns about the beam axis) keeps a solved pose solved."""
+def test_roll_about_the_beam_is_free(arm, arm_ik):
+    """Rolling the flange (the last joint turns about the beam axis) keeps a solved pose solved."""
+    scene, ik = arm, arm_ik
     center = np.asarray(scene.config.tissue_center)
     rolled = scene.home_qpos.copy()
-    rolled[5] += 0.5
+    rolled[-1] += 0.5
     result = ik.solve(center, [0.0, 0.0, -1.0], rolled)
     assert result.converged and result.iterations == 0
     np.testing.assert_array_equal(result.q, rolled)
@@ -75,11 +95,36 @@ def test_roll_about_the_beam_is_free(scene, ik):
     to_home = ik.solve(*nearby, rolled)
     to_rolled = scene.beam_ik(posture=rolled).solve(*nearby, scene.home_qpos)
     assert to_home.converged and to_rolled.converged
-    assert to_home.q[5] == pytest.approx(scene.home_qpos[5], abs=0.05)
-    assert to_rolled.q[5] == pytest.approx(rolled[5], abs=0.05)
+    assert to_home.q[-1] == pytest.approx(scene.home_qpos[-1], abs=0.05)
+    assert to_rolled.q[-1] == pytest.approx(rolled[-1], abs=0.05)
 
 
-def test_unreachable_pose_is_reported_not_accepted(scene, ik):
+def test_posture_task_picks_the_pandas_elbow_in_the_null_space(panda):
+    """Seven joints for a five-dimensional beam pose: besides the roll, the elbow can swivel
+    (joint 3 with its neighbours) without moving the beam. The posture task decides where
+    it goes while the beam tasks converge: a posture with joint 3 turned either way drags the
+    solution's joint 3 that way (from the same start), and every solution delivers the beam."""
+    scene = panda
+    center = np.asarray(scene.config.tissue_center) + [0.002, -0.001, 0.0]
+    direction = incident_vector(np.array([0.1, -0.2, 0.0]))
+    at_home = scene.beam_ik().solve(center, direction, scene.home_qpos)
+    solutions = [at_home.q]
+    for turn in (0.3, -0.3):
+        swivelled = scene.home_qpos.copy()
+        swivelled[2] += turn
+        turned = scene.beam_ik(posture=swivelled).solve(center, direction, scene.home_qpos)
+        assert turned.converged
+        assert (turned.q[2] - at_home.q[2]) * np.sign(turn) > 0.08
+        solutions.append(turned.q)
+    assert at_home.converged and abs(at_home.q[2] - scene.home_qpos[2]) < 0.1
+    for q in solutions:
+        position, axis = _site_pose(scene.model, q)
+        np.testing.assert_allclose(position, center - scene.config.standoff * direction, atol=2e-6)
+        assert np.degrees(np.arccos(min(1.0, axis @ direction))) < 1e-3
+
+
+def test_unreachable_pose_is_reported_not_accepted(arm, arm_ik):
+    scene, ik = arm, arm_ik
     far = np.array([2.0, 0.0, 0.8])
     result = ik.solve(far, [0.0, 0.0, -1.0], scene.home_qpos)
     assert not result.converged
@@ -94,8 +139,9 @@ def test_unreachable_pose_is_reported_not_accepted(scene, ik):
     assert info.value.angle_error_rad == pytest.approx(result.angle_error_rad)
 
 
-def test_collision_avoidance_keeps_the_tool_out_of_the_tissue(scene, ik):
+def test_collision_avoidance_keeps_the_tool_out_of_the_tissue(arm, arm_ik):
     """A beam pointing up would need the laser inside the block: refused, tool kept clear."""
+    scene, ik = arm, arm_ik
     center = np.asarray(scene.config.tissue_center)
     result = ik.solve(center, [0.0, 0.0, 1.0], scene.home_qpos)
     assert not result.converged
@@ -123,7 +169,8 @@ def test_a_large_reorientation_blocked_on_the_way_still_reaches_a_clear_pose(sce
     assert np.degrees(np.arccos(min(1.0, axis @ direction))) < 1e-3
 
 
-def test_same_inputs_same_answer(scene, ik):
+def test_same_inputs_same_answer(arm, arm_ik):
+    scene, ik = arm, arm_ik
     center = np.asarray(scene.config.tissue_center) + [0.003, 0.002, 0.0]
     direction = incident_vector(np.array([0.1, -0.2, 0.0]))
     first = ik.solve(center, direction, scene.home_qpos)
@@ -145,12 +192,14 @@ def test_bad_input(scene, ik):
         BeamIK(scene.model, standoff=0.0)
 
 
-def test_beam_axis_jacobian_matches_finite_differences(scene, ik):
-    """The roll-free axis task's analytic Jacobian on the UR5 agrees with central differences."""
+def test_beam_axis_jacobian_matches_finite_differences(arm, arm_ik):
+    """The roll-free axis task's analytic Jacobian on each arm agrees with central differences."""
+    scene, ik = arm, arm_ik
     configuration = mink.Configuration(scene.model)
     task = ik.axis_task
     task.set_target(incident_vector(np.array([0.2, -0.1, 0.0])))
-    q = scene.home_qpos + np.array([0.05, -0.03, 0.04, 0.02, -0.05, 0.3])
+    q = scene.home_qpos + np.resize([0.05, -0.03, 0.04, 0.02, -0.05], scene.model.nq)
+    q[-1] += 0.3
     configuration.update(q)
     jacobian = task.compute_jacobian(configuration)
     step = 1e-6
@@ -167,4 +216,4 @@ def test_beam_axis_jacobian_matches_finite_differences(scene, ik):
     assert np.linalg.matrix_rank(jacobian, tol=1e-9) == 2
     # roll free: turning the last joint (on the beam axis) leaves the misalignment |e| unchanged
     configuration.update(q)
-    assert task.compute_error(configuration) @ jacobian[:, 5] == pytest.approx(0.0, abs=1e-10)
+    assert task.compute_error(configuration) @ jacobian[:, -1] == pytest.approx(0.0, abs=1e-10)
