@@ -1,10 +1,10 @@
-"""Tests of lasersim.envs.scene: the work cell built from the real UR5 URDF."""
+"""Tests of lasersim.envs.scene: the work cell built around the real UR5 and Panda URDFs."""
 
 import mujoco
 import numpy as np
 import pytest
 
-from lasersim.envs.robots import UR5
+from lasersim.envs.robots import PANDA, UR5
 from lasersim.envs.scene import PROXY_GROUP, TISSUE_GROUP, SceneConfig, build_scene, scene_from_dict
 from lasersim.errors import ConfigError, ParameterError
 
@@ -26,6 +26,39 @@ def test_model_holds_the_ur5_tool_tissue_and_cameras(scene):
     assert model.body("wrist_1_link").pos[2] == pytest.approx(0.39225)
 
 
+@pytest.fixture(scope="module")
+def panda():
+    return build_scene(SceneConfig(robot="panda"))
+
+
+@pytest.fixture(scope="module", params=["ur5", "panda"])
+def arm(request, scene, panda):
+    return scene if request.param == "ur5" else panda
+
+
+def test_panda_scene_holds_the_arm_without_its_hand(panda):
+    model = panda.model
+    assert panda.robot is PANDA
+    assert model.njnt == 7 and model.nq == 7 and model.nu == 7  # the finger joints went with the hand
+    assert [model.joint(j).name for j in panda.joint_ids] == list(PANDA.joints)
+    assert [model.actuator(a).name for a in panda.actuator_ids] == list(PANDA.joints)
+    assert model.nmesh == 8  # the collision STLs of links 0-7; no hand, no fingers
+    assert all(model.mesh_vertnum[i] > 100 for i in range(model.nmesh))
+    bodies = {model.body(b).name for b in range(model.nbody)}
+    assert not bodies & {"panda_hand", "panda_leftfinger", "panda_rightfinger", "panda_hand_tcp"}
+    tool = model.body("laser_tool").id
+    assert model.body(model.body_parentid[tool]).name == "panda_link8"
+    # the flange frame: 0.107 m past joint 7 along link 7's z (the URDF's panda_joint8)
+    np.testing.assert_allclose(model.body("panda_link8").pos, [0.0, 0.0, 0.107])
+    # the base stands at the spec's mount on the table top
+    base = model.body("panda_link0").id
+    np.testing.assert_allclose(panda.data.xpos[base], [*PANDA.mount, panda.config.table_height])
+    assert panda.config.mount == PANDA.mount
+    # gravity compensation on every moving body, so the servos settle on their targets
+    assert all(model.body_gravcomp[b] == 1.0 for b in range(model.nbody) if model.body_dofnum[b] or b == tool)
+    np.testing.assert_array_equal(model.dof_armature, PANDA.armature)
+
+
 def test_heightfield_grid_geometry(scene):
     config = scene.config
     nrow, ncol = config.hfield_shape
@@ -40,7 +73,8 @@ def test_heightfield_grid_geometry(scene):
     np.testing.assert_array_equal(scene.pristine_heights, config.tissue_center[2])
 
 
-def test_home_pose_aims_a_perpendicular_beam_at_the_tissue_centre(scene):
+def test_home_pose_aims_a_perpendicular_beam_at_the_tissue_centre(arm):
+    scene = arm
     scene.reset()
     data = scene.data
     expected = np.asarray(scene.config.tissue_center) + [0.0, 0.0, scene.config.standoff]
@@ -50,7 +84,8 @@ def test_home_pose_aims_a_perpendicular_beam_at_the_tissue_centre(scene):
     np.testing.assert_array_equal(data.qpos, scene.home_qpos)
 
 
-def test_gravity_compensated_servos_hold_the_pose_without_sag(scene):
+def test_gravity_compensated_servos_hold_the_pose_without_sag(arm):
+    scene = arm
     scene.reset()
     for _ in range(300):
         mujoco.mj_step(scene.model, scene.data)
@@ -81,6 +116,31 @@ def test_reset_restores_heightfield_and_arm(scene):
 def test_bad_config_is_rejected(changes):
     with pytest.raises(ConfigError if "standoff" not in changes else ParameterError):
         SceneConfig(**changes)
+
+
+def test_the_arm_is_chosen_by_name():
+    assert SceneConfig().robot == "ur5" and SceneConfig().mount == UR5.mount
+    with pytest.raises(ConfigError, match=r"robot: unknown robot 'kuka'; known: panda, ur5"):
+        SceneConfig(robot="kuka")
+    with pytest.raises(ConfigError, match="robot: unknown robot"):
+        scene_from_dict({"robot": ["ur5"]})
+    # an explicit robot_base overrides the arm's own mount
+    assert SceneConfig(robot="panda", robot_base=(-0.2, 0.1)).mount == (-0.2, 0.1)
+
+
+def test_servos_are_critically_damped_at_the_home_pose(arm):
+    """kp = omega^2 M_jj and kv = 2 omega M_jj with M the joint-space inertia at home."""
+    scene = arm
+    data = mujoco.MjData(scene.model)
+    data.qpos[scene.qpos_adr] = scene.home_qpos
+    mujoco.mj_forward(scene.model, data)
+    inertia = np.zeros((scene.model.nv, scene.model.nv))
+    mujoco.mj_fullM(scene.model, data, inertia)
+    diagonal = np.diag(inertia)[scene.dof_adr]
+    kp, kv = scene.model.actuator_gainprm[:, 0], -scene.model.actuator_biasprm[:, 2]
+    np.testing.assert_allclose(kp, 100.0**2 * diagonal, rtol=1e-12)
+    np.testing.assert_allclose(kv**2, 4 * kp * diagonal, rtol=1e-12)  # critical: kv^2 = 4 kp M
+    np.testing.assert_array_equal(-scene.model.actuator_biasprm[:, 1], kp)
 
 
 def test_unreachable_tissue_is_a_config_error():

@@ -93,6 +93,9 @@ def load_robot(spec: RobotSpec) -> mujoco.MjSpec:
         if robot.body(link) is None:
             raise ConfigError(f"robot {spec.name!r}: drop_links: the URDF has no link {link!r}")
         robot.delete(robot.body(link))
+    used = {geom.meshname for geom in robot.geoms}
+    for mesh in [mesh for mesh in robot.meshes if mesh.name not in used]:  # the dropped links' meshes
+        robot.delete(mesh)
     for key, links in (("base", [spec.base]), ("flange", [spec.flange]), ("collision_links", spec.collision_links)):
         for link in links:
             if robot.body(link) is None:
