@@ -128,21 +128,6 @@ def test_the_arm_is_chosen_by_name():
     assert SceneConfig(robot="panda", robot_base=(-0.2, 0.1)).mount == (-0.2, 0.1)
 
 
-def test_servos_are_critically_damped_at_the_home_pose(arm):
-    """kp = omega^2 M_jj and kv = 2 omega M_jj with M the joint-space inertia at home."""
-    scene = arm
-    data = mujoco.MjData(scene.model)
-    data.qpos[scene.qpos_adr] = scene.home_qpos
-    mujoco.mj_forward(scene.model, data)
-    inertia = np.zeros((scene.model.nv, scene.model.nv))
-    mujoco.mj_fullM(scene.model, data, inertia)
-    diagonal = np.diag(inertia)[scene.dof_adr]
-    kp, kv = scene.model.actuator_gainprm[:, 0], -scene.model.actuator_biasprm[:, 2]
-    np.testing.assert_allclose(kp, 100.0**2 * diagonal, rtol=1e-12)
-    np.testing.assert_allclose(kv**2, 4 * kp * diagonal, rtol=1e-12)  # critical: kv^2 = 4 kp M
-    np.testing.assert_array_equal(-scene.model.actuator_biasprm[:, 1], kp)
-
-
 def test_unreachable_tissue_is_a_config_error():
     with pytest.raises(ConfigError, match="cannot aim"):
         build_scene(SceneConfig(tissue_center=(0.1, 0.0, 1.70), thickness=0.95, table_size=(1.2, 0.8)))

@@ -5,13 +5,14 @@ r"""Loading a :class:`RobotSpec` into a work cell: URDF to :class:`mujoco.MjSpec
   links are kept as bodies (the flange is usually one), ``drop_links`` removed, every
   geom named (mink's collision pairs are by name).
 * :func:`mount_robot`: the arm attached to the work cell at a point, the laser tool on
-  its flange, ``gravcomp=1`` on every arm body and one position actuator per joint.
+  its flange, ``gravcomp=1`` on every body it moves and one position actuator per joint.
 * :func:`tune_servos`: critically damped servo gains at a configuration, after compiling.
 """
 
 from __future__ import annotations
 
 import importlib.metadata
+import os
 import re
 from pathlib import Path
 
@@ -63,7 +64,7 @@ def _mesh_path(uri: str, urdf: Path) -> Path:
                 return folder / package / rest
         return Path(uri)  # unresolved: reported as missing
     path = Path(uri.removeprefix("file://"))
-    return path if path.is_absolute() else urdf.parent / path
+    return path if path.is_absolute() else Path(os.path.normpath(urdf.parent / path))
 
 
 def load_robot(spec: RobotSpec) -> mujoco.MjSpec:
@@ -130,8 +131,8 @@ def mount_robot(
 ) -> None:
     """Attach the arm to ``workcell``'s world at ``position`` with ``tool`` on its flange.
 
-    Every arm and tool body gets ``gravcomp=1`` (with contacts off, a position servo then
-    settles exactly on its target), every joint its armature and a position actuator
+    Every arm body below the base and the tool get ``gravcomp=1`` (with contacts off, a
+    position servo then settles exactly on its target), every joint its armature and a position actuator
     named after it (unit gains until :func:`tune_servos`; control range the joint's),
     every arm geom the work cell's material ``material``.
 
