@@ -1,7 +1,8 @@
 r"""Moving the arm: through the physics (position actuators) or kinematically.
 
 The arm is whatever the model's joint-transmission actuators drive, in actuator order
-(the six UR5 joints of :mod:`lasersim.envs.scene`). With ``gravcomp`` on the arm bodies
+(the joints of the scene's :class:`~lasersim.envs.robots.RobotSpec`: six on the UR5,
+seven on the Panda). With ``gravcomp`` on the arm bodies
 and no contacts, a position actuator's steady state is its target exactly, so
 :func:`drive_to` can demand a tight settle criterion:
 

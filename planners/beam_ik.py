@@ -10,7 +10,10 @@ iteration, ``daqp``):
 * beam axis: :class:`mink.AxisAlignTask` (error :math:`a - R^T v`, rank two: roll free);
 * posture: a weak :class:`mink.PostureTask` that picks the roll and keeps the arm
   near its home configuration (weak enough that its pull on the beam pose is far
-  below the tolerances: its steady-state bias scales with ``posture_cost**2``);
+  below the tolerances: its steady-state bias scales with ``posture_cost**2``); on an
+  arm with more than five joints the beam tasks leave a null space (the roll, and on
+  a seven-joint arm such as the Panda also the elbow swivel), which only the posture
+  task steers;
 
 under :class:`mink.ConfigurationLimit`, :class:`mink.VelocityLimit` (the step per
 iteration is at most ``velocity * dt``) and, when collision pairs are given,
