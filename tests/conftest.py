@@ -1,4 +1,4 @@
-"""Shared pytest set-up: headless rendering, the default work cell and a vertical ray probe.
+"""Shared pytest set-up: headless rendering, the work cells (UR5, Panda) and a vertical ray probe.
 
 MuJoCo picks its OpenGL backend once, when it is first imported, so ``MUJOCO_GL``
 must be set before any test module imports mujoco.
@@ -12,13 +12,25 @@ import mujoco  # noqa: E402
 import numpy as np  # noqa: E402
 import pytest  # noqa: E402  (after MUJOCO_GL, see above)
 
-from lasersim.envs.scene import build_scene  # noqa: E402
+from lasersim.envs.scene import SceneConfig, build_scene  # noqa: E402
 
 
 @pytest.fixture(scope="module")
 def scene():
     """The default work cell, built once per test module."""
     return build_scene()
+
+
+@pytest.fixture(scope="module")
+def panda():
+    """The work cell with the Franka Panda, built once per test module."""
+    return build_scene(SceneConfig(robot="panda"))
+
+
+@pytest.fixture(scope="module", params=["ur5", "panda"])
+def arm(request, scene, panda):
+    """The work cell with each built-in arm in turn (the UR5's is :func:`scene`)."""
+    return scene if request.param == "ur5" else panda
 
 
 @pytest.fixture

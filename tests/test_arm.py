@@ -1,4 +1,4 @@
-"""Tests of lasersim.envs.arm: physics drive to an IK target, kinematic placement."""
+"""Tests of lasersim.envs.arm: physics drive to an IK target, kinematic placement (UR5 and Panda)."""
 
 import mujoco
 import numpy as np
@@ -8,6 +8,14 @@ from lasersim.envs.arm import arm_addresses, drive_to, set_kinematic
 from lasersim.envs.firing import delivered_beam
 from lasersim.errors import ParameterError, ShapeError
 from lasersim.rotation import incident_vector
+
+
+@pytest.fixture
+def fresh_arm(arm):
+    """Each built-in arm's work cell, reset to pristine before and after the test."""
+    arm.reset()
+    yield arm
+    arm.reset()
 
 
 def _angle_deg(a, b):
@@ -22,7 +30,8 @@ def _angle_deg(a, b):
         ((-0.01, 0.01, 0.0), (-0.3, 0.3, 0.0)),
     ],
 )
-def test_physics_settles_on_the_ik_target_and_delivers_the_planned_beam(fresh, offset, theta):
+def test_physics_settles_on_the_ik_target_and_delivers_the_planned_beam(fresh_arm, offset, theta):
+    fresh = fresh_arm
     center = np.asarray(fresh.config.tissue_center) + offset
     direction = incident_vector(np.array(theta))
     target = fresh.beam_ik().solve_or_raise(center, direction, fresh.home_qpos)
@@ -38,7 +47,8 @@ def test_physics_settles_on_the_ik_target_and_delivers_the_planned_beam(fresh, o
     assert np.linalg.norm(hit - planned_hit) < 1e-4
 
 
-def test_physics_and_kinematic_modes_agree(fresh):
+def test_physics_and_kinematic_modes_agree(fresh_arm):
+    fresh = fresh_arm
     center = np.asarray(fresh.config.tissue_center) + [0.002, 0.002, 0.0]
     direction = incident_vector(np.array([0.1, 0.1, 0.0]))
     target = fresh.beam_ik().solve_or_raise(center, direction, fresh.home_qpos)
@@ -81,7 +91,8 @@ def test_set_kinematic_places_the_arm_at_rest(fresh):
     np.testing.assert_array_equal(fresh.data.site_xpos, check.site_xpos)
 
 
-def test_addresses_follow_the_actuators(fresh):
+def test_addresses_follow_the_actuators(fresh_arm):
+    fresh = fresh_arm
     qpos_adr, dof_adr = arm_addresses(fresh.model)
     np.testing.assert_array_equal(qpos_adr, fresh.qpos_adr)
     np.testing.assert_array_equal(dof_adr, fresh.dof_adr)

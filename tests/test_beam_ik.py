@@ -5,7 +5,6 @@ import mujoco
 import numpy as np
 import pytest
 
-from lasersim.envs.scene import SceneConfig, build_scene
 from lasersim.errors import NonFiniteError, ParameterError, ShapeError, UnreachablePoseError
 from lasersim.planners.beam_ik import BeamIK
 from lasersim.rotation import incident_vector
@@ -14,17 +13,6 @@ from lasersim.rotation import incident_vector
 @pytest.fixture(scope="module")
 def ik(scene):
     return scene.beam_ik()
-
-
-@pytest.fixture(scope="module")
-def panda():
-    return build_scene(SceneConfig(robot="panda"))
-
-
-@pytest.fixture(scope="module", params=["ur5", "panda"])
-def arm(request, scene, panda):
-    """The work cell with each built-in arm (the UR5's is the shared default scene)."""
-    return scene if request.param == "ur5" else panda
 
 
 @pytest.fixture(scope="module")

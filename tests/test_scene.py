@@ -26,16 +26,6 @@ def test_model_holds_the_ur5_tool_tissue_and_cameras(scene):
     assert model.body("wrist_1_link").pos[2] == pytest.approx(0.39225)
 
 
-@pytest.fixture(scope="module")
-def panda():
-    return build_scene(SceneConfig(robot="panda"))
-
-
-@pytest.fixture(scope="module", params=["ur5", "panda"])
-def arm(request, scene, panda):
-    return scene if request.param == "ur5" else panda
-
-
 def test_panda_scene_holds_the_arm_without_its_hand(panda):
     model = panda.model
     assert panda.robot is PANDA
