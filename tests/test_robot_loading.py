@@ -7,7 +7,16 @@ import mujoco
 import numpy as np
 import pytest
 
-from lasersim.envs.robots import PANDA, UR5, RobotSpec, collision_geoms, load_robot, mount_robot, tune_servos, urdf_path
+from lasersim.envs.robots import (
+    PANDA,
+    UR5,
+    RobotSpec,
+    collision_geoms,
+    load_robot,
+    mount_robot,
+    tune_servos,
+    urdf_path,
+)
 from lasersim.errors import ConfigError
 
 _INERTIAL = '<inertial><mass value="1"/><inertia ixx="0.01" iyy="0.01" izz="0.01" ixy="0" ixz="0" iyz="0"/></inertial>'
@@ -37,7 +46,9 @@ _TOY = f"""<?xml version="1.0"?>
   <link name="flange"/>
   <joint name="grip" type="prismatic"><parent link="flange"/><child link="finger"/>
     <axis xyz="1 0 0"/><limit lower="0" upper="0.04" effort="10" velocity="0.1"/></joint>
-  <link name="finger"><collision>{_mesh("package://toy_description/meshes/collision/finger.stl")}</collision>{_INERTIAL}</link>
+  <link name="finger">
+    <collision>{_mesh("package://toy_description/meshes/collision/finger.stl")}</collision>{_INERTIAL}
+  </link>
 </robot>
 """
 

@@ -35,6 +35,7 @@ def test_builtin_specs_have_one_seed_and_armature_per_joint():
         ({"armature": (-0.1,) * 6}, "armature"),
         ({"mount": (0.0, 0.0, 0.0)}, "mount"),
         ({"collision_links": ("shoulder_link", 3)}, "collision_links"),
+        ({"drop_links": "gripper"}, "drop_links"),  # a string, not a sequence of names
         ({"package": ""}, "package"),
     ],
 )

@@ -59,19 +59,21 @@ class RobotSpec:
             if not isinstance(getattr(self, key), str) or not getattr(self, key):
                 raise ConfigError(f"robot {key} must be a non-empty string, got {getattr(self, key)!r}")
         for key in ("joints", "collision_links", "drop_links"):
-            names = tuple(getattr(self, key))
-            if not all(isinstance(name, str) and name for name in names):
-                raise ConfigError(f"robot {key} must be link or joint names, got {names!r}")
-            object.__setattr__(self, key, names)
+            names = getattr(self, key)
+            if not isinstance(names, (list, tuple)) or not all(isinstance(name, str) and name for name in names):
+                raise ConfigError(f"robot {key} must be a sequence of link or joint names, got {names!r}")
+            object.__setattr__(self, key, tuple(names))
         if not self.joints or len(set(self.joints)) != len(self.joints):
             raise ConfigError(f"robot joints must be distinct names, at least one, got {self.joints!r}")
-        for key, size, what in (("seed", len(self.joints), "one per joint"), ("armature", len(self.joints), "one per joint"), ("mount", 2, "x and y")):
+        per_joint = (len(self.joints), "one per joint")
+        for key, (size, what) in (("seed", per_joint), ("armature", per_joint), ("mount", (2, "x and y"))):
+            value = getattr(self, key)
             try:
-                values = np.asarray(getattr(self, key), dtype=float)
+                values = np.asarray(value, dtype=float)
             except (TypeError, ValueError) as exc:
-                raise ConfigError(f"robot {key} must be numbers, got {getattr(self, key)!r}") from exc
+                raise ConfigError(f"robot {key} must be numbers, got {value!r}") from exc
             if values.shape != (size,) or not np.isfinite(values).all():
-                raise ConfigError(f"robot {key} must hold {size} finite numbers ({what}), got {getattr(self, key)!r}")
+                raise ConfigError(f"robot {key} must hold {size} finite numbers ({what}), got {value!r}")
             object.__setattr__(self, key, tuple(float(v) for v in values))
         if min(self.armature) < 0:
             raise ConfigError(f"robot armature must be >= 0 kg m^2, got {self.armature}")
