@@ -115,6 +115,8 @@ def test_load_errors_name_what_is_wrong(toy, tmp_path):
         load_robot(dataclasses.replace(toy, drop_links=()))
     with pytest.raises(ConfigError, match=r"not in the URDF \['j3'\]"):
         load_robot(dataclasses.replace(toy, joints=("j1", "j2", "j3"), seed=(0,) * 3, armature=(0,) * 3))
+    with pytest.raises(ConfigError, match=r"list joints base to flange, as the URDF does: \['j1', 'j2'\]"):
+        load_robot(dataclasses.replace(toy, joints=("j2", "j1")))
     with pytest.raises(ConfigError, match="flange: no link 'tool0'"):
         load_robot(dataclasses.replace(toy, flange="tool0"))
     with pytest.raises(ConfigError, match="collision_links: no link 'finger'"):

@@ -72,7 +72,8 @@ def load_robot(spec: RobotSpec) -> mujoco.MjSpec:
 
     Raises:
         ConfigError: Missing URDF or mesh; a base, flange, joint or drop link the URDF lacks;
-            a movable joint that is neither in ``spec.joints`` nor dropped.
+            a movable joint that is neither in ``spec.joints`` nor dropped; joints listed
+            in another order than the URDF's (base to flange).
     """
     path = urdf_path(spec)
     text = re.sub(r"<visual\b.*?</visual>", "", path.read_text(encoding="utf-8"), flags=re.DOTALL)
@@ -109,6 +110,8 @@ def load_robot(spec: RobotSpec) -> mujoco.MjSpec:
             f"robot {spec.name!r}: joints must be the URDF's movable joints; not in the URDF {missing}, "
             f"not in joints (add them or drop their links) {extra}"
         )
+    if list(spec.joints) != movable:  # qpos, the seed and the actuators share one order
+        raise ConfigError(f"robot {spec.name!r}: list joints base to flange, as the URDF does: {movable}")
     for index, geom in enumerate(robot.geoms):  # URDF geoms are unnamed; mink needs names.
         if not geom.name:
             geom.name = f"{geom.parent.name}_collision_{index}"
