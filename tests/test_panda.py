@@ -5,6 +5,7 @@ The scene and the IK on the Panda are tested in test_scene and test_beam_ik besi
 
 import json
 
+import numpy as np
 import pytest
 
 from lasersim.cli import main
@@ -37,3 +38,21 @@ def test_panda_planner_cuts_at_most_a_tenth_of_the_perpendicular_overcut(compari
     assert perpendicular > 1.0  # the raster does break through: the comparison means something
     assert comparison["planner"]["overcut_mm3"] <= 0.1 * perpendicular
     assert comparison["planner"]["tilt_deg_median"] > 10.0
+
+
+def test_the_rl_envs_take_the_panda_from_the_episode_config():
+    import gymnasium as gym
+
+    from lasersim.envs import ENV_ID, make_dm_env
+
+    config = {"robot": "panda", "raster_size": [0.0012, 0.0]}
+    env = gym.make(ENV_ID, config=config, arm="kinematic")
+    env.reset(seed=0)
+    _, _, _, _, info = env.step(np.array([0.2, -0.3]))
+    assert info["ik_converged"] and info["beam_angle_error_deg"] < 0.1 and info["center_error_mm"] < 0.1
+    assert env.unwrapped.surgery.model.nu == 7
+    env.close()
+    dm = make_dm_env(config, arm="kinematic")
+    dm.reset()
+    assert dm.physics.model.nu == 7 and dm.physics.model.joint(0).name == "panda_joint1"
+    assert np.isfinite(dm.step(np.array([0.0, 0.0])).reward)
