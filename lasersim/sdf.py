@@ -61,7 +61,7 @@ def _as_spacing(spacing) -> np.ndarray:
 
 
 TRANSFORMS = ("edt", "scipy")
-"""Distance transforms :meth:`SignedDistanceField.from_mask` can use: ``edt`` (default) and ``scipy`` (the reference)."""
+"""Transforms :meth:`SignedDistanceField.from_mask` can use: ``edt`` (default), ``scipy`` (the reference)."""
 
 
 def _distance_to_other(selected: np.ndarray, spacing: np.ndarray, transform: str) -> np.ndarray:

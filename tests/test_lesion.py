@@ -87,4 +87,5 @@ def test_field_samples_the_signed_distance_with_the_frame_offset():
     points = offset + np.random.default_rng(0).uniform(-2e-3, 2e-3, (200, 3))
     np.testing.assert_allclose(field.value(points), points[:, 2] - offset[2] + 1e-3, rtol=0, atol=1e-15)
     # no offset: the tissue frame itself
-    np.testing.assert_allclose(slab.field(np.full(3, -2e-3), np.full(3, 2e-3), 5e-4).values[0, 0], np.arange(9) * 5e-4 - 1e-3, atol=1e-15)
+    own = slab.field(np.full(3, -2e-3), np.full(3, 2e-3), 5e-4)
+    np.testing.assert_allclose(own.values[0, 0], np.arange(9) * 5e-4 - 1e-3, rtol=0, atol=1e-15)

@@ -62,7 +62,8 @@ def test_scan_field_agrees_with_the_analytic_boundary_to_a_voxel(tmp_path, lesio
     path = tmp_path / "lesion.npz"
     save_scan(path, _voxelise(lesion), (H, H, H), LOWER)
     scanned = ScanLesion(str(path))
-    points = np.random.default_rng(5).uniform(LOWER + 5e-4, LOWER + H * (np.array(SHAPE) - 1) - [5e-4, 5e-4, 0], (4000, 3))
+    upper = LOWER + H * (np.array(SHAPE) - 1)
+    points = np.random.default_rng(5).uniform(LOWER + 5e-4, upper - [5e-4, 5e-4, 0.0], (4000, 3))
     error = np.abs(scanned.signed_distance(points) - lesion.signed_distance(points))
     assert error.max() < np.sqrt(3.0) * H
     assert error.mean() < 0.5 * H
