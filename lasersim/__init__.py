@@ -1,4 +1,4 @@
-"""lasersim: a MuJoCo simulator for robotic laser surgery (core layer: numpy and scipy; edt, imported lazily, for mask transforms)."""
+"""lasersim: a MuJoCo simulator for robotic laser surgery (core layer: numpy, scipy; edt lazily for masks)."""
 
 from lasersim.beam import GaussianBeam, axis_distance, heron_axis_distance
 from lasersim.boundaries import GaussianBowl, SlopedMargin, paper_bowls
