@@ -1,7 +1,8 @@
 """Shared pytest set-up: headless rendering, the work cells (UR5, Panda) and a vertical ray probe.
 
 MuJoCo picks its OpenGL backend once, when it is first imported, so ``MUJOCO_GL``
-must be set before any test module imports mujoco.
+must be set before any test module imports mujoco. Under CI (``CI`` set) hypothesis runs
+derandomized, so a CI run is reproducible; locally it explores new examples every run.
 """
 
 import os
@@ -11,8 +12,13 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 import mujoco  # noqa: E402
 import numpy as np  # noqa: E402
 import pytest  # noqa: E402  (after MUJOCO_GL, see above)
+from hypothesis import settings  # noqa: E402
 
 from lasersim.envs.scene import SceneConfig, build_scene  # noqa: E402
+
+settings.register_profile("ci", derandomize=True)
+if os.environ.get("CI"):
+    settings.load_profile("ci")
 
 
 @pytest.fixture(scope="module")

@@ -50,11 +50,14 @@ def test_gradient_matches_central_differences(index, tx, ty, tz, cx, cy):
     value, grad = objective.value_and_grad(theta)
     assert value == pytest.approx(objective.value(theta), rel=1e-12)
     step = 1e-7
-    central = np.array(
-        [(objective.value(theta + step * e) - objective.value(theta - step * e)) / (2 * step) for e in np.eye(3)]
-    )
+    forward = np.array([(objective.value(theta + step * e) - value) / step for e in np.eye(3)])
+    backward = np.array([(value - objective.value(theta - step * e)) / step for e in np.eye(3)])
+    central = 0.5 * (forward + backward)
     scale = max(np.abs(central).max(), 1e-6)
-    np.testing.assert_allclose(grad, central, rtol=0, atol=1e-4 * scale)
+    # The trilinear field has kinks on its cell faces; where one lies within the step the one-sided
+    # differences disagree and no difference quotient is the derivative: compare the smooth components.
+    smooth = np.abs(forward - backward) <= 1e-4 * scale
+    np.testing.assert_allclose(grad[smooth], central[smooth], rtol=0, atol=1e-4 * scale)
 
 
 def test_weighted_gradient_matches_the_explicit_jacobian_contraction():
