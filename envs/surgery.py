@@ -90,9 +90,10 @@ class LaserSurgery:
         scene_config = self.scene.config
         self._top = np.asarray(scene_config.tissue_center, dtype=np.float64)
         self._base_raster = raster_lattice(self.config, self._top)
-        phi = boundary_function(self.config.boundary, self._top)
+        self.lesion = self.config.lesion()
+        phi = boundary_function(self.lesion, self._top)
         check_raster(self._base_raster, phi, self.config, self.beam, self.scene.grid_x, self.scene.grid_y, self._top)
-        self.field = sample_field(phi, self._base_raster, self.config, self._top, scene_config.max_depth)
+        self.field = sample_field(self.lesion, self._base_raster, self.config, self._top, scene_config.max_depth)
         self.tissue = TissueState(self.scene.grid_x, self.scene.grid_y, self.scene.pristine_heights, self.field)
         self.theta_lower = np.array(self.config.theta_lower)
         self.theta_upper = np.array(self.config.theta_upper)
