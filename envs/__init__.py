@@ -7,7 +7,7 @@ environment (:mod:`lasersim.envs.dm_env_task`, dm_control) is imported when firs
 import lasersim.headless  # noqa: F401  (MUJOCO_GL before MuJoCo is first imported)
 from lasersim.lazy_import import lazy_getattr
 from lasersim.envs.arm import SettleResult, drive_to, set_kinematic
-from lasersim.envs.firing import BeamMissError, beam_axis, delivered_beam
+from lasersim.envs.firing import BeamMissError, beam_axis, delivered_beam, planned_beam
 from lasersim.envs.heightfield import read_heights, upload_heightfield, write_heights
 from lasersim.envs.rendering import OffscreenRenderer, measure_fps, project
 from lasersim.envs.scene import Scene, SceneConfig, build_scene
@@ -73,6 +73,7 @@ __all__ = [
     "delivered_beam",
     "drive_to",
     "measure_fps",
+    "planned_beam",
     "project",
     "read_heights",
     "set_kinematic",

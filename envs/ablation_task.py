@@ -187,7 +187,7 @@ class AblationTask:
         raw = {
             "height_patch_mm": (z - center[2]).reshape(n, n) * MM_PER_M,
             "phi_patch_mm": np.asarray(phi).reshape(2, n, n) * MM_PER_M,
-            "beam": beam_axis(surgery.data, surgery.scene.laser_site_id),
+            "beam": surgery.laser_axis(),
             "center_mm": (center - self._raster_centroid) * MM_PER_M,
             "progress": np.array([surgery.pulse_index / surgery.n_pulses]),
         }
@@ -208,13 +208,16 @@ class AblationTask:
             return PulseOutcome(index, command, None, self._miss_info(command))
 
     def _miss_info(self, command: PulseCommand) -> dict[str, float]:
-        """IK errors of the pose the arm reached, from the site itself, and the angle's contour cost."""
+        """IK errors of the pose the arm reached, from the site itself (0 without an arm), and the angle's contour cost."""
         surgery = self.surgery
+        cost = surgery.contour_cost(command.theta, command.center) * MM_PER_M
+        if surgery.arm == "none":
+            return {"contour_cost_mm": cost, "ik_position_error_mm": 0.0, "ik_angle_error_deg": 0.0}
         goal, direction = surgery.ik.target(surgery.pulse_center(command.center), incident_vector(command.theta))
         site = surgery.scene.laser_site_id
         angle = angle_between(beam_axis(surgery.data, site), direction)
         return {
-            "contour_cost_mm": surgery.contour_cost(command.theta, command.center) * MM_PER_M,
+            "contour_cost_mm": cost,
             "ik_position_error_mm": float(np.linalg.norm(surgery.data.site_xpos[site] - goal)) * MM_PER_M,
             "ik_angle_error_deg": float(np.degrees(angle)),
         }

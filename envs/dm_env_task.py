@@ -152,7 +152,7 @@ def make_dm_env(
 
     Args:
         config: episode configuration (as for :class:`~lasersim.envs.gym_env.LaserAblationEnv`).
-        arm: ``"physics"`` or ``"kinematic"``.
+        arm: ``"physics"``, ``"kinematic"`` or ``"none"`` (:class:`~lasersim.envs.surgery.LaserSurgery`).
         random: seed or ``RandomState`` of the task.
         **task_kwargs: :class:`~lasersim.envs.task_config.AblationTaskConfig` options
             (``overcut_weight``, ``control_amplitude``, ...).

@@ -6,6 +6,13 @@ The delivered direction is the laser site's +z axis in the world,
 restricted to the tissue geom's group, static geoms included). What is carved is
 what the arm delivered, not what was planned. ``data`` must be up to date
 (``mj_forward`` or :func:`lasersim.envs.arm.drive_to`, which ends with one).
+
+Without an arm (``arm="none"``, the paper's point robot) :func:`planned_beam` delivers the
+planned beam exactly: the ray from a virtual laser at the stand-off point :math:`q_c - s\,v`
+along the planned :math:`v` onto the tissue heightfield alone (``mujoco.mj_rayHfield``). It is
+the ray the arm modes cast from a perfectly placed site, so it meets the same (triangulated)
+surface they carve from; a ray rather than the bilinear centre :math:`q_c` itself, because
+MuJoCo's heightfield triangles and the bilinear interpolant differ inside a non-planar cell.
 """
 
 from __future__ import annotations
@@ -58,3 +65,33 @@ def delivered_beam(
             f"misses the tissue"
         )
     return origin + distance * direction, direction
+
+
+def planned_beam(
+    model: mujoco.MjModel, data: mujoco.MjData, geom_id: int, center: np.ndarray, direction: np.ndarray,
+    standoff: float,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Ablation centre and direction of the planned beam itself, no arm (module docstring).
+
+    Args:
+        model, data: The scene (the tissue geom's frame current in ``data``).
+        geom_id: Tissue heightfield geom.
+        center: (3,) planned ablation centre, m.
+        direction: (3,) planned unit beam direction.
+        standoff: Distance of the virtual laser from ``center`` along ``-direction``, m.
+
+    Returns:
+        ``(center (3,), direction (3,))``: where the ray from ``center - standoff * direction``
+        along ``direction`` meets the heightfield, m, and a copy of ``direction``.
+
+    Raises:
+        BeamMissError: The ray misses the heightfield.
+    """
+    origin = center - standoff * direction
+    distance = mujoco.mj_rayHfield(model, data, geom_id, origin, direction)
+    if distance < 0:
+        raise BeamMissError(
+            f"the planned beam from {np.round(origin, 4).tolist()} along {np.round(direction, 4).tolist()} "
+            f"misses the tissue"
+        )
+    return origin + distance * direction, direction.copy()

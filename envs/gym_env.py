@@ -33,7 +33,9 @@ class LaserAblationEnv(Env, EzPickle):
     pulse; the environment solves the beam IK with mink, drives the arm through the
     MuJoCo physics until it settles (or, with ``arm="kinematic"``, sets the IK solution
     directly), casts a ray from the laser site to find where the delivered beam hits the
-    tissue, carves the heightfield there and writes it back into the MuJoCo model.
+    tissue, carves the heightfield there and writes it back into the MuJoCo model. With
+    ``arm="none"`` (the paper's point robot) there is no IK and no arm motion: the planned
+    beam is delivered (the ray from the stand-off point along the planned direction).
     Tilting the beam away from a sloped boundary avoids healthy-tissue damage
     (over-cut) that a perpendicular pulse would do; the paper's planner is the reference.
 
@@ -121,7 +123,7 @@ class LaserAblationEnv(Env, EzPickle):
     | Parameter                | Type                    | Default      | Description                                  |
     |--------------------------|-------------------------|--------------|----------------------------------------------|
     | `config`                 | EpisodeConfig/dict/path | `None`       | episode configuration (None: the default)    |
-    | `arm`                    | str                     | `"physics"`  | `"physics"` (drive, settle), `"kinematic"`   |
+    | `arm`                    | str                     | `"physics"`  | `"physics"`, `"kinematic"`, `"none"`         |
     | `overcut_weight`         | float                   | `5.0`        | weight w of the over-cut volume (reward)     |
     | `control_amplitude`      | bool                    | `False`      | add the amplitude component to the action    |
     | `amplitude_min_fraction` | float                   | `0.25`       | a_min: amplitude fraction at a = 0           |

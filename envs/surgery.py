@@ -14,6 +14,12 @@ gymnasium env and the dm_env env share. Per pulse (:meth:`LaserSurgery.fire`):
 4. the *delivered* beam is the ray from the laser site along its +z onto the tissue
    heightfield (:func:`lasersim.envs.firing.delivered_beam`): what is carved is what the arm
    delivered;
+
+   with ``arm="none"`` (the paper's point robot) steps 2-4 are one: no IK, no arm motion (the
+   MjData's state is never touched after a reset), and the delivered beam is the planned one,
+   the ray from the virtual stand-off point :math:`q_c - s\,v` along :math:`v` onto the
+   heightfield (:func:`lasersim.envs.firing.planned_beam`), i.e. what ``"kinematic"`` delivers
+   from a perfectly converged IK;
 5. :class:`lasersim.tissue.TissueState` carves the pulse and books its removed, target and
    over-cut volumes; the heights go back into ``model.hfield_data`` (physics and rays see
    them at once) and, when rendering, to the renderer.
@@ -40,7 +46,7 @@ import numpy as np
 from lasersim.beam import GaussianBeam
 from lasersim.envs.arm import drive_to, set_kinematic
 from lasersim.envs.episode_config import EpisodeConfig, episode_config
-from lasersim.envs.firing import delivered_beam
+from lasersim.envs.firing import beam_axis, delivered_beam, planned_beam
 from lasersim.envs.heightfield import write_heights
 from lasersim.envs.pulse_record import PulseRecord
 from lasersim.envs.raster import check_raster, raster_lattice
@@ -49,13 +55,17 @@ from lasersim.envs.surgery_view import LaserSurgeryView
 from lasersim.envs.target_field import boundary_function, sample_field
 from lasersim.errors import ConfigError, ParameterError
 from lasersim.objective import ContourObjective
+from lasersim.planners.beam_ik import IKResult
 from lasersim.policy import PulseCommand
 from lasersim.policy_registry import make_policy
 from lasersim.rotation import incident_vector
 from lasersim.tissue import TissueState
 from lasersim.validation import as_array
 
-__all__ = ["EpisodeConfig", "LaserSurgery", "PulseRecord", "episode_config"]
+__all__ = ["ARM_MODES", "EpisodeConfig", "LaserSurgery", "PulseRecord", "episode_config"]
+
+ARM_MODES = ("physics", "kinematic", "none")
+"""The arm modes of :class:`LaserSurgery` (module docstring)."""
 
 _ARM_STATE = mujoco.mjtState.mjSTATE_INTEGRATION
 
@@ -65,8 +75,9 @@ class LaserSurgery:
 
     Args:
         config: The episode, as :func:`episode_config` takes it (None: :meth:`EpisodeConfig.default`).
-        arm: ``"physics"`` (drive through the actuators and settle) or ``"kinematic"``
-            (set the IK solution directly; the same tissue result when the IK converges).
+        arm: ``"physics"`` (drive through the actuators and settle), ``"kinematic"``
+            (set the IK solution directly; the same tissue result when the IK converges) or
+            ``"none"`` (no arm: the planned beam is delivered, the paper's point robot).
         render: False, or ``(width, height)`` of an offscreen renderer for :meth:`render`.
 
     Raises:
@@ -80,8 +91,8 @@ class LaserSurgery:
         arm: str = "physics",
         render=False,
     ) -> None:
-        if arm not in ("physics", "kinematic"):
-            raise ConfigError(f"arm must be 'physics' or 'kinematic', got {arm!r}")
+        if arm not in ARM_MODES:
+            raise ConfigError(f"arm must be one of {list(ARM_MODES)}, got {arm!r}")
         self.config = episode_config(config)
         self.arm = arm
         self.beam = self.config.beam()
@@ -132,6 +143,16 @@ class LaserSurgery:
         self.tissue.reset()
         self._upload()
         self.pulse_index = 0
+        self._axis = beam_axis(self.data, self.scene.laser_site_id)
+
+    def laser_axis(self) -> np.ndarray:
+        """The laser's current beam direction (3,): the site's +z, or with ``arm="none"`` the last pulse's (a copy).
+
+        With ``arm="none"`` the arm stays at home: before the first pulse this is the home pose's axis.
+        """
+        if self.arm == "none":
+            return self._axis.copy()
+        return beam_axis(self.data, self.scene.laser_site_id)
 
     def _upload(self, window: tuple[slice, slice] | None = None) -> None:
         write_heights(self.model, self.scene.hfield_id, self.tissue.heights, window)
@@ -244,30 +265,38 @@ class LaserSurgery:
         timings = {"plan_s": float(as_array(plan_s, "plan_s", ()))}
 
         start = time.perf_counter()
-        ik = self.ik.solve(planned_center, planned_direction, self.data.qpos.copy())
-        q = ik.q[self.scene.qpos_adr]
-        timings["ik_s"] = (middle := time.perf_counter()) - start
-        arm_state = self._arm_state()
-        if self.arm == "physics":
-            move = drive_to(self.model, self.data, q, max_steps=self.config.settle_steps, on_frame=on_frame)
-            steps, settled = move.steps, move.settled
+        if self.arm == "none":
+            ik, arm_state, steps, settled = self._point_robot(), None, 0, True
+            timings["ik_s"] = timings["settle_s"] = 0.0
+            center, direction = planned_beam(
+                self.model, self.data, self.scene.tissue_geom_id, planned_center, planned_direction, self.ik.standoff
+            )
         else:
-            set_kinematic(self.model, self.data, q)
-            steps, settled = 0, True
-        timings["settle_s"] = (start := time.perf_counter()) - middle
-
-        center, direction = delivered_beam(
-            self.model, self.data, self.scene.laser_site_id, self.scene.tissue_geom_id
-        )
+            ik = self.ik.solve(planned_center, planned_direction, self.data.qpos.copy())
+            q = ik.q[self.scene.qpos_adr]
+            timings["ik_s"] = (middle := time.perf_counter()) - start
+            arm_state = self._arm_state()
+            if self.arm == "physics":
+                move = drive_to(self.model, self.data, q, max_steps=self.config.settle_steps, on_frame=on_frame)
+                steps, settled = move.steps, move.settled
+            else:
+                set_kinematic(self.model, self.data, q)
+                steps, settled = 0, True
+            timings["settle_s"] = (start := time.perf_counter()) - middle
+            center, direction = delivered_beam(
+                self.model, self.data, self.scene.laser_site_id, self.scene.tissue_geom_id
+            )
         result = self.tissue.predict_pulse(center, direction, beam)
         if result.lowest < self._top[2] - self.scene.config.max_depth:
-            self._restore_arm_state(arm_state)
+            if arm_state is not None:
+                self._restore_arm_state(arm_state)
             raise ConfigError(
                 f"pulse {index} cut deeper than the heightfield holds ({self.scene.config.max_depth * 1e3:g} mm "
                 f"below the surface, scene max_depth): fewer passes, a wider raster pitch or a smaller amplitude"
             )
         self.tissue.commit(result)
         self._upload(result.window)
+        self._axis = direction
         timings["ablate_s"] = time.perf_counter() - start
         self.pulse_index += 1
         return PulseRecord(
@@ -284,6 +313,11 @@ class LaserSurgery:
             settled=settled,
             timings=timings,
         )
+
+    def _point_robot(self) -> IKResult:
+        """The record's pose outcome without an arm: exact by construction, the joints where they are."""
+        return IKResult(q=self.data.qpos.copy(), converged=True, position_error_m=0.0, angle_error_rad=0.0,
+                        iterations=0)
 
     # -- rendering -----------------------------------------------------------------------------
     def render(self, camera: str = "wide", depth: bool = False, *, firing: bool = False) -> np.ndarray:

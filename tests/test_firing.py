@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from lasersim.envs.arm import set_kinematic
-from lasersim.envs.firing import BeamMissError, delivered_beam
+from lasersim.envs.firing import BeamMissError, delivered_beam, planned_beam
 from lasersim.envs.heightfield import write_heights
 from lasersim.errors import LasersimError, ParameterError
 
@@ -73,3 +73,32 @@ def test_ray_ignores_everything_but_the_tissue_group(fresh):
     write_heights(fresh.model, fresh.hfield_id, fresh.pristine_heights - 0.001)
     lower, _ = _fire(fresh)
     assert lower[2] == pytest.approx(center[2] - 0.001, abs=1e-8)
+
+
+def test_the_planned_beam_meets_the_flat_surface_where_its_line_meets_the_plane(fresh):
+    top = np.asarray(fresh.config.tissue_center)
+    planned = top + [0.004, -0.003, 0.0]
+    direction = np.array([0.25, -0.15, -1.0]) / np.linalg.norm([0.25, -0.15, -1.0])
+    center, delivered = planned_beam(fresh.model, fresh.data, fresh.tissue_geom_id, planned, direction, 0.05)
+    np.testing.assert_allclose(center, planned, atol=1e-9)  # the pristine surface is the plane z = top
+    np.testing.assert_array_equal(delivered, direction)
+    # a point above the surface: the ray goes on along the same line down to the plane
+    above = planned + 1e-3 * np.array([0.0, 0.0, 1.0])
+    center, _ = planned_beam(fresh.model, fresh.data, fresh.tissue_geom_id, above, direction, 0.05)
+    np.testing.assert_allclose(center, above + (1e-3 / -direction[2]) * direction, atol=1e-9)
+
+
+def test_the_planned_beam_sees_a_crater_as_the_arm_ray_does_and_a_miss_raises(fresh):
+    x, y = np.meshgrid(fresh.grid_x, fresh.grid_y)
+    c = np.asarray(fresh.config.tissue_center)
+    crater = fresh.pristine_heights - 0.0014 * np.exp(-((x - c[0]) ** 2 + (y - c[1]) ** 2) / (2 * 0.00065**2))
+    write_heights(fresh.model, fresh.hfield_id, crater)
+    arm_center, arm_direction = _fire(fresh)  # the home site's ray, straight down onto the crater
+    site = fresh.data.site_xpos[fresh.laser_site_id]
+    standoff = float(np.linalg.norm(arm_center - site))
+    center, _ = planned_beam(fresh.model, fresh.data, fresh.tissue_geom_id, arm_center, arm_direction, standoff)
+    np.testing.assert_allclose(center, arm_center, atol=1e-9)
+    write_heights(fresh.model, fresh.hfield_id, fresh.pristine_heights)
+    off = c + [1.0, 0.0, 0.0]  # a metre beside the block
+    with pytest.raises(BeamMissError, match="misses the tissue"):
+        planned_beam(fresh.model, fresh.data, fresh.tissue_geom_id, off, np.array([0.0, 0.0, -1.0]), 0.05)

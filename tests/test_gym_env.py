@@ -249,10 +249,10 @@ def test_registration_default_episode_fits_the_time_limit():
     env.close()
 
 
-def _arm_episodes(limit: float) -> dict[str, LaserAblationEnv]:
-    """Both arm modes through the same seeded episode of actions uniform in [-limit, limit]^2."""
-    envs = {arm: LaserAblationEnv(SHORT, arm=arm) for arm in ("physics", "kinematic")}
-    actions = np.random.default_rng(9).uniform(-limit, limit, size=(envs["physics"].surgery.n_pulses, 2))
+def _arm_episodes(limit: float, arms=("physics", "kinematic")) -> dict[str, LaserAblationEnv]:
+    """The arm modes through the same seeded episode of actions uniform in [-limit, limit]^2."""
+    envs = {arm: LaserAblationEnv(SHORT, arm=arm) for arm in arms}
+    actions = np.random.default_rng(9).uniform(-limit, limit, size=(envs[arms[0]].surgery.n_pulses, 2))
     for env in envs.values():
         env.reset(seed=8)
         env.records = []
@@ -287,6 +287,21 @@ def test_physics_and_kinematic_arms_carve_the_same_tissue():
     assert 0.0 < bound < 1e-5
     assert difference <= bound
     assert np.abs(kinematic.surgery.tissue.heights - kinematic.surgery.tissue.pristine).max() > 1e-3
+    for env in envs.values():
+        env.close()
+
+
+def test_no_arm_and_the_kinematic_arm_agree_over_the_whole_box():
+    """Without an arm the planned beam is delivered; the kinematic arm differs by its IK error (1 um, 1e-5 rad)."""
+    envs = _arm_episodes(0.7, ("none", "kinematic"))
+    none, kinematic = envs["none"], envs["kinematic"]
+    for n, k in zip(none.records, kinematic.records):
+        assert np.linalg.norm(n.delivered_center - k.delivered_center) < 2e-6
+        assert np.linalg.norm(n.delivered_direction - k.delivered_direction) < 2e-5
+    assert np.abs(none.surgery.tissue.heights - kinematic.surgery.tissue.heights).max() < 1e-5
+    assert none.surgery.tissue.totals.removed == pytest.approx(kinematic.surgery.tissue.totals.removed, rel=1e-3)
+    observation = none.task.observation()
+    np.testing.assert_allclose(observation["beam"], kinematic.task.observation()["beam"], atol=1e-4)
     for env in envs.values():
         env.close()
 

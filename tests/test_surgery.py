@@ -105,6 +105,28 @@ def test_kinematic_and_physics_arms_carve_the_same_tissue():
     assert np.abs(heights[0] - heights[1]).max() < 1e-6
 
 
+def test_the_point_robot_never_touches_the_arm_and_carves_as_the_kinematic_arm(monkeypatch):
+    config = EpisodeConfig.from_dict(SMALL)
+    surgery = LaserSurgery(config, arm="none")
+    monkeypatch.setattr(surgery.ik, "solve", lambda *args: pytest.fail("arm='none' ran the IK"))
+    thetas = np.random.default_rng(3).uniform(-0.5, 0.5, (surgery.n_pulses, 3)) * [1.0, 1.0, 0.0]
+    surgery.reset()
+    state = surgery._arm_state(), surgery.data.qpos.copy(), surgery.data.ctrl.copy()
+    records = [surgery.fire(theta) for theta in thetas]
+    np.testing.assert_array_equal(surgery._arm_state(), state[0])
+    np.testing.assert_array_equal(surgery.data.qpos, state[1])
+    np.testing.assert_array_equal(surgery.data.ctrl, state[2])
+    for record in records:
+        np.testing.assert_array_equal(record.delivered_direction, record.planned_direction)
+        assert record.center_error_m < 1e-6 and record.ik.converged and record.settle_steps == 0
+    np.testing.assert_array_equal(surgery.laser_axis(), records[-1].planned_direction)
+    kinematic = LaserSurgery(config, arm="kinematic")
+    for theta in thetas:
+        assert kinematic.fire(theta).ik.converged
+    difference = np.abs(surgery.tissue.heights - kinematic.tissue.heights).max()
+    assert difference < 1e-5 and np.abs(surgery.tissue.heights - surgery.tissue.pristine).max() > 1e-3
+
+
 def test_episode_state_and_policy_errors():
     surgery = LaserSurgery(EpisodeConfig.from_dict({"raster_size": [0.0, 0.0]}), arm="kinematic")
     assert surgery.n_pulses == 1
