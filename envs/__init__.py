@@ -30,11 +30,17 @@ from lasersim.envs.policies import (
 )
 from lasersim.envs.surgery_view import LaserSurgeryView
 from lasersim.envs.task_config import AblationTaskConfig, task_config
+from lasersim.envs.vector_env import TaskVectorEnv, make_ablation_vector_env
 
 import gymnasium as _gymnasium
 
 if ENV_ID not in _gymnasium.registry:
-    _gymnasium.register(ENV_ID, entry_point="lasersim.envs.gym_env:LaserAblationEnv", max_episode_steps=1000)
+    _gymnasium.register(
+        ENV_ID,
+        entry_point="lasersim.envs.gym_env:LaserAblationEnv",
+        vector_entry_point="lasersim.envs.vector_env:make_ablation_vector_env",
+        max_episode_steps=1000,
+    )
 
 __all__ = [
     "EpisodeConfig",
@@ -63,6 +69,8 @@ __all__ = [
     "make_dm_env",
     "make_policy",
     "task_config",
+    "TaskVectorEnv",
+    "make_ablation_vector_env",
     "BeamMissError",
     "OffscreenRenderer",
     "Scene",

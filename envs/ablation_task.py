@@ -176,6 +176,14 @@ class AblationTask:
 
     def observation(self) -> dict[str, np.ndarray]:
         """Return a fresh observation dict (float32 arrays, clipped into :meth:`observation_bounds`)."""
+        return self.clip_observation(self.observation_parts())
+
+    def clip_observation(self, parts: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+        """Return :meth:`observation_parts` (or a stack of them along a leading axis) as float32, clipped into the bounds."""
+        return {key: np.clip(value.astype(np.float32), *self._bounds[key]) for key, value in parts.items()}
+
+    def observation_parts(self) -> dict[str, np.ndarray]:
+        """Return the observation's values before the float32 cast and the clipping (float64, fresh arrays)."""
         surgery = self.surgery
         n = self.patch_size
         center = self.aim_point()
@@ -184,14 +192,13 @@ class AblationTask:
         surface = np.column_stack((xy, z))
         below = surface - np.array([0.0, 0.0, surgery.beam.amplitude])
         phi = surgery.tissue.field.value(np.concatenate((surface, below)))
-        raw = {
+        return {
             "height_patch_mm": (z - center[2]).reshape(n, n) * MM_PER_M,
             "phi_patch_mm": np.asarray(phi).reshape(2, n, n) * MM_PER_M,
             "beam": surgery.laser_axis(),
             "center_mm": (center - self._raster_centroid) * MM_PER_M,
             "progress": np.array([surgery.pulse_index / surgery.n_pulses]),
         }
-        return {key: np.clip(value.astype(np.float32), *self._bounds[key]) for key, value in raw.items()}
 
     # -- firing and reward -----------------------------------------------------------------------
     def fire(self, command: PulseCommand) -> PulseOutcome:
@@ -206,6 +213,12 @@ class AblationTask:
             return PulseOutcome(index, command, self.surgery.fire_command(command))
         except BeamMissError:
             return PulseOutcome(index, command, None, self._miss_info(command))
+
+    def transition(self, command: PulseCommand) -> tuple[PulseOutcome, float, bool, dict[str, Any]]:
+        """Fire ``command`` (:meth:`fire`); return the outcome, its reward, whether the raster is done, and the info."""
+        outcome = self.fire(command)
+        reward, reward_info = self.reward(outcome)
+        return outcome, reward, bool(self.surgery.done), self.info(outcome, reward_info)
 
     def _miss_info(self, command: PulseCommand) -> dict[str, float]:
         """IK errors of the pose the arm reached, from the site itself (0 without an arm), and the angle's contour cost."""

@@ -220,11 +220,9 @@ class LaserAblationEnv(Env, EzPickle):
         command = self.task.command(action)
         if self.surgery.done:
             raise ResetNeeded("every pulse of the raster has been fired; call reset()")
-        outcome = self.task.fire(command)
+        outcome, reward, terminated, info = self.task.transition(command)
         self.last_record = outcome.record
-        observation = self.task.observation()
-        reward, reward_info = self.task.reward(outcome)
-        return observation, reward, bool(self.surgery.done), False, self.task.info(outcome, reward_info)
+        return self.task.observation(), reward, terminated, False, info
 
     def render(self) -> np.ndarray | None:
         """Return the current frame: RGB (H, W, 3) uint8, or depth (H, W) float32 in metres."""

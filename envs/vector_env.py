@@ -1,0 +1,162 @@
+r"""A batched ``gymnasium.vector.VectorEnv`` of ``lasersim/LaserAblation-v0``: N tissues in one call.
+
+:class:`TaskVectorEnv` steps N single environments of one task class (the ablation env here,
+any env with the same ``task`` / ``surgery`` shape, such as a resection env, by passing its
+class) in one :meth:`~TaskVectorEnv.step` call, in this process, without gymnasium's per-env
+wrapper stack (``PassiveEnvChecker``, ``OrderEnforcing``, ``TimeLimit``) and without
+``SyncVectorEnv``'s per-step ``concatenate`` and ``deepcopy`` of the observations:
+
+- all N actions are decoded and checked before any pulse is fired (a bad action in the
+  batch rejects the whole call and changes nothing);
+- each env fires its pulse on its own tissue (IK, arm, ray, carving, volumes): this part is
+  per env, in a Python loop, because each pulse's carving window has its own size and place
+  on its own heightfield (see the README's benchmark notes);
+- the observation of the N envs is assembled once: each env's float64 parts
+  (:meth:`~lasersim.envs.ablation_task.AblationTask.observation_parts`) are stacked and cast
+  and clipped in one call per key into the batched arrays;
+- rewards, terminations and truncations are (N,) arrays; ``info`` follows gymnasium's vector
+  convention (every key an (N,) array with its ``_key`` mask), built by
+  ``VectorEnv._add_info`` as ``SyncVectorEnv`` builds it.
+
+Semantics are gymnasium 1.x's default, ``AutoresetMode.NEXT_STEP``: the step after an env
+terminates or truncates resets it (its action is ignored, its reward is 0, both flags False,
+its ``info`` the reset's). ``reset(seed=s)`` seeds env i with ``s + i`` (a list gives one seed
+per env); truncation is ``TimeLimit``'s (``max_episode_steps``, from the registration through
+``gymnasium.make_vec``). Per env the results are bit for bit those of
+``gymnasium.make_vec(..., vectorization_mode="sync")`` with the same seeds and actions.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from gymnasium.error import ResetNeeded
+from gymnasium.vector import AutoresetMode, VectorEnv
+from gymnasium.vector.utils import batch_space
+
+from lasersim.envs.gym_env import LaserAblationEnv
+from lasersim.errors import ConfigError, ParameterError
+
+
+class TaskVectorEnv(VectorEnv):
+    """N single task envs stepped in one call (module docstring).
+
+    Args:
+        num_envs: Number of environments N >= 1.
+        env_class: The single environment class (its instances have ``task`` and ``surgery``).
+        max_episode_steps: Truncation after this many steps of an episode (None: never).
+        **kwargs: Passed to every ``env_class(**kwargs)`` (``config``, ``arm``, task options);
+            ``render_mode`` must be None.
+
+    Raises:
+        ParameterError: a bad ``num_envs`` or ``max_episode_steps``.
+        ConfigError: a ``render_mode`` (not supported by the batched env).
+    """
+
+    metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": []}
+
+    def __init__(
+        self, num_envs: int, env_class=LaserAblationEnv, *, max_episode_steps: int | None = None, **kwargs: Any
+    ) -> None:
+        for name, value, low in (("num_envs", num_envs, 1), ("max_episode_steps", max_episode_steps, 1)):
+            if name == "max_episode_steps" and value is None:
+                continue
+            if isinstance(value, bool) or int(value) != value or value < low:
+                raise ParameterError(f"{name} must be an integer >= {low}, got {value!r}")
+        if kwargs.get("render_mode") is not None:
+            raise ConfigError("the batched vector env does not render; use vectorization_mode='sync' to render")
+        self.num_envs = int(num_envs)
+        self.max_episode_steps = None if max_episode_steps is None else int(max_episode_steps)
+        self.envs = [env_class(**kwargs) for _ in range(self.num_envs)]
+        first = self.envs[0]
+        self.single_observation_space = first.observation_space
+        self.single_action_space = first.action_space
+        self.observation_space = batch_space(self.single_observation_space, self.num_envs)
+        self.action_space = batch_space(self.single_action_space, self.num_envs)
+        self._elapsed = np.zeros(self.num_envs, dtype=np.int64)
+        self._autoreset = np.zeros(self.num_envs, dtype=np.bool_)
+        self._needs_reset = True
+
+    def reset(
+        self, *, seed: int | list[int | None] | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
+        """Reset every env: seed ``s + i`` for an int ``s``, one seed per env for a list, None: fresh entropy.
+
+        Raises:
+            ParameterError: a seed list of the wrong length.
+        """
+        if seed is None or isinstance(seed, (int, np.integer)):
+            seeds = [None if seed is None else int(seed) + i for i in range(self.num_envs)]
+        else:
+            seeds = list(seed)
+            if len(seeds) != self.num_envs:
+                raise ParameterError(f"seed must be an int, None or a list of {self.num_envs} seeds, got {len(seeds)}")
+        infos: dict[str, Any] = {}
+        observations = []
+        for i, (env, env_seed) in enumerate(zip(self.envs, seeds)):
+            observation, info = env.reset(seed=env_seed, options=options)
+            observations.append(observation)
+            infos = self._add_info(infos, info, i)
+        self._elapsed[:] = 0
+        self._autoreset[:] = False
+        self._needs_reset = False
+        return self._stack(observations), infos
+
+    def step(self, actions) -> tuple[dict[str, np.ndarray], np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
+        """Fire one pulse in every env (reset those that ended at the last step; module docstring).
+
+        Raises:
+            gymnasium.error.ResetNeeded: before the first :meth:`reset`.
+            ShapeError, NonFiniteError, ParameterError: a bad action (nothing fired).
+        """
+        if self._needs_reset:
+            raise ResetNeeded("call reset() before step()")
+        actions = np.asarray(actions)
+        if actions.shape[:1] != (self.num_envs,):
+            raise ParameterError(f"actions must have {self.num_envs} rows, got shape {actions.shape}")
+        commands = [None if reset else env.task.command(action)
+                    for env, action, reset in zip(self.envs, actions, self._autoreset)]
+        for i, (env, command) in enumerate(zip(self.envs, commands)):
+            if command is not None and env.surgery.done:
+                raise ResetNeeded(f"env {i}: every pulse of the raster has been fired; call reset()")
+        rewards = np.zeros(self.num_envs)
+        terminations = np.zeros(self.num_envs, dtype=np.bool_)
+        truncations = np.zeros(self.num_envs, dtype=np.bool_)
+        observations = {name: np.empty((self.num_envs, *space.shape), space.dtype)
+                        for name, space in self.single_observation_space.spaces.items()}
+        parts: dict[int, dict[str, np.ndarray]] = {}
+        infos: dict[str, Any] = {}
+        for i, (env, command) in enumerate(zip(self.envs, commands)):
+            if command is None:
+                observation, info = env.reset()
+                for name, value in observation.items():
+                    observations[name][i] = value
+                self._elapsed[i] = 0
+            else:
+                outcome, rewards[i], terminations[i], info = env.task.transition(command)
+                env.last_record = outcome.record
+                parts[i] = env.task.observation_parts()
+                self._elapsed[i] += 1
+                truncations[i] = self.max_episode_steps is not None and self._elapsed[i] >= self.max_episode_steps
+            infos = self._add_info(infos, info, i)
+        if parts:
+            rows = list(parts)
+            stacked = {name: np.stack([parts[i][name] for i in rows]) for name in observations}
+            for name, value in self.envs[rows[0]].task.clip_observation(stacked).items():
+                observations[name][rows] = value
+        self._autoreset = terminations | truncations
+        return observations, rewards, terminations, truncations, infos
+
+    def _stack(self, observations: list[dict[str, np.ndarray]]) -> dict[str, np.ndarray]:
+        return {name: np.stack([o[name] for o in observations]) for name in observations[0]}
+
+    def close_extras(self, **kwargs: Any) -> None:
+        """Close every env (safe to call twice)."""
+        for env in self.envs:
+            env.close()
+
+
+def make_ablation_vector_env(num_envs: int = 1, **kwargs: Any) -> TaskVectorEnv:
+    """The ``vector_entry_point`` of ``lasersim/LaserAblation-v0``: a :class:`TaskVectorEnv` of :class:`LaserAblationEnv`."""
+    return TaskVectorEnv(num_envs, LaserAblationEnv, **kwargs)
