@@ -42,8 +42,8 @@ def _save(figure, path: Path) -> None:
 def _window(surgery) -> tuple[slice, slice]:
     """Grid rows and columns around the raster (its footprint plus 2 mm)."""
     tissue = surgery.tissue
-    low = surgery.raster[:, :2].min(axis=0) - 2e-3 - 4 * surgery.beam.sigma
-    high = surgery.raster[:, :2].max(axis=0) + 2e-3 + 4 * surgery.beam.sigma
+    low = surgery.raster[:, :2].min(axis=0) - 2e-3 - surgery.beam.footprint_radius()
+    high = surgery.raster[:, :2].max(axis=0) + 2e-3 + surgery.beam.footprint_radius()
     cols = np.flatnonzero((tissue.x >= low[0]) & (tissue.x <= high[0]))
     rows = np.flatnonzero((tissue.y >= low[1]) & (tissue.y <= high[1]))
     return slice(rows[0], rows[-1] + 1), slice(cols[0], cols[-1] + 1)

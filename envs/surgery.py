@@ -41,7 +41,7 @@ from typing import Any
 
 import numpy as np
 
-from lasersim.beam import GaussianBeam
+from lasersim.beam_profile import BeamProfile
 from lasersim.boundaries import GaussianBowl, SlopedMargin
 from lasersim.envs.arm import drive_to, set_kinematic
 from lasersim.envs.firing import delivered_beam
@@ -65,7 +65,6 @@ _BOUNDARY_KEYS = {
     "tilted_plane": {"kind", "slope", "azimuth", "offset", "floor"},
 }
 _OPTIONAL_BOUNDARY_KEYS = {"floor"}
-_FOOTPRINT_SIGMAS = 4.0  # a pulse's cut reaches about 4 sigma from its centre
 
 
 @dataclass(frozen=True)
@@ -237,10 +236,10 @@ class EpisodeConfig:
         """The :class:`SceneConfig` (defaults with :attr:`scene`'s overrides)."""
         return scene_from_dict(self.scene)
 
-    def beam(self) -> GaussianBeam:
+    def beam(self) -> BeamProfile:
         """The pulse's beam: the laser's fitted profile, with :attr:`amplitude` if set."""
         fitted = laser_parameters(self.laser).beam
-        return fitted if self.amplitude is None else GaussianBeam(self.amplitude, fitted.sigma)
+        return fitted if self.amplitude is None else fitted.with_amplitude(self.amplitude)
 
 
 def episode_config(config: EpisodeConfig | Mapping[str, Any] | str | os.PathLike | None) -> EpisodeConfig:
@@ -385,7 +384,7 @@ class LaserSurgery:
     def _check_raster(self, phi) -> None:
         """Raster footprints must lie on the tissue block, and its centres over the target."""
         grid_x, grid_y = self.scene.grid_x, self.scene.grid_y
-        reach = max(_FOOTPRINT_SIGMAS * self.beam.sigma, self.config.contour_radius) + self.config.raster_jitter
+        reach = max(self.beam.footprint_radius(), self.config.contour_radius) + self.config.raster_jitter
         low, high = self._base_raster.min(axis=0) - reach, self._base_raster.max(axis=0) + reach
         if low[0] < grid_x[0] or low[1] < grid_y[0] or high[0] > grid_x[-1] or high[1] > grid_y[-1]:
             raise ConfigError(
@@ -501,7 +500,7 @@ class LaserSurgery:
         """
         index = self._current_index()
         theta = as_array(theta, "theta", (3,))
-        beam = self.beam if amplitude is None else GaussianBeam(amplitude, self.beam.sigma)
+        beam = self.beam if amplitude is None else self.beam.with_amplitude(amplitude)
         planned_center = self.next_center()
         planned_direction = incident_vector(theta)
         contour_cost = self.contour_cost(theta)

@@ -1,6 +1,7 @@
 """lasersim: a MuJoCo simulator for robotic laser surgery (core layer: numpy and scipy only)."""
 
-from lasersim.beam import GaussianBeam, axis_distance, heron_axis_distance
+from lasersim.beam import GaussianBeam
+from lasersim.beam_profile import BeamProfile, axis_distance, heron_axis_distance
 from lasersim.boundaries import GaussianBowl, SlopedMargin, paper_bowls
 from lasersim.clouds import CavityCloud, read_cavity_csv, synthetic_cavity_clouds, write_cavity_csv
 from lasersim.errors import (
@@ -17,7 +18,9 @@ from lasersim.errors import (
 from lasersim.fitting import BeamFit, IncidentPlaneSamples, fit_beam, incident_plane_samples
 from lasersim.objective import ContourObjective
 from lasersim.obstacle_cost import PAPER_THRESHOLD, ObstacleCost
-from lasersim.parameters import LaserParameters, default_beam, laser_parameters, laser_table
+from lasersim.parameters import LaserParameters, append_laser_row, default_beam, laser_parameters, laser_table
+from lasersim.profiles import PROFILES, make_profile, profile_class, profile_name, register_profile
+from lasersim.radial_beam import RadialBeam
 from lasersim.rotation import (
     PERPENDICULAR,
     angle_between,
@@ -28,10 +31,12 @@ from lasersim.rotation import (
     rotation_matrix,
 )
 from lasersim.sdf import SignedDistanceField
+from lasersim.super_gaussian import SuperGaussianBeam
 from lasersim.tissue import PulseVolumes, SignedField, TissueState
 
 __all__ = [
     "BeamFit",
+    "BeamProfile",
     "CavityCloud",
     "ConfigError",
     "ContourObjective",
@@ -47,16 +52,20 @@ __all__ = [
     "ObstacleCost",
     "PAPER_THRESHOLD",
     "PERPENDICULAR",
+    "PROFILES",
     "ParameterError",
     "PulseVolumes",
+    "RadialBeam",
     "ShapeError",
     "SignedDistanceField",
     "SignedField",
     "SlopedMargin",
+    "SuperGaussianBeam",
     "TissueState",
     "UnreachablePoseError",
     "angle_between",
     "angles_from_direction",
+    "append_laser_row",
     "axis_distance",
     "default_beam",
     "fit_beam",
@@ -67,8 +76,12 @@ __all__ = [
     "incident_vector_jacobian",
     "laser_parameters",
     "laser_table",
+    "make_profile",
     "paper_bowls",
+    "profile_class",
+    "profile_name",
     "read_cavity_csv",
+    "register_profile",
     "rotation_matrix",
     "synthetic_cavity_clouds",
     "write_cavity_csv",

@@ -10,7 +10,7 @@ For surface points :math:`q_i`, ablation centre :math:`q_c` and incidence angles
 
 The gradient is a vector-Jacobian product: the per-point cotangents
 :math:`w_i = C'(\phi_i) \nabla\phi(Q_i)` go through
-:meth:`~lasersim.beam.GaussianBeam.ablate_vjp`'s pull-back, never through
+:meth:`~lasersim.beam_profile.BeamProfile.ablate_vjp`'s pull-back, never through
 (N, 3, 3) Jacobians. :meth:`ContourObjective.evaluate` also hands out the
 per-point costs and a gradient of any weighted sum of them, which is what the
 paper's data selection needs (the gradient of the selected points only).
@@ -23,7 +23,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from lasersim.beam import GaussianBeam
+from lasersim.beam_profile import BeamProfile
 from lasersim.obstacle_cost import PAPER_THRESHOLD, ObstacleCost
 from lasersim.rotation import PERPENDICULAR, incident_vector, rotation_matrix
 from lasersim.sdf import SignedDistanceField
@@ -55,7 +55,7 @@ class ContourObjective:
 
     def __init__(
         self,
-        beam: GaussianBeam,
+        beam: BeamProfile,
         field: SignedDistanceField,
         points,
         center,

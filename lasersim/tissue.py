@@ -23,8 +23,9 @@ A vertical beam moves no node sideways and needs no re-sampling. Height queries
 (:meth:`TissueState.height_at`, :meth:`TissueState.surface_points`) interpolate bilinearly.
 
 Work is restricted to the nodes whose source can lie within the cut-off radius
-:math:`s_{max} = \sigma\sqrt{2\ln(L/\delta)}` of the beam axis (depth below
-``cutoff`` = :math:`\delta` is dropped; 0.1 um by default): the axis's footprint stretched
+:math:`s_{max}` of the beam axis, the profile's support radius at depth :math:`\delta`
+(:math:`\sigma\sqrt{2\ln(L/\delta)}` for the Gaussian; depth below ``cutoff`` = :math:`\delta`
+is dropped; 0.1 um by default): the axis's footprint stretched
 by :math:`1/|v_z|` along the tilt, swept over the heights of the current surface (a
 tilted axis crosses a lower or higher surface off :math:`q_c`) and widened by the
 image shift :math:`L\,|v_{xy}|`.
@@ -47,7 +48,7 @@ from typing import Protocol
 
 import numpy as np
 
-from lasersim.beam import GaussianBeam
+from lasersim.beam_profile import BeamProfile
 from lasersim.errors import ParameterError, ShapeError
 from lasersim.units import MM3_PER_M3
 from lasersim.validation import as_array, as_direction, as_positive, as_vector3
@@ -297,7 +298,7 @@ class TissueState:
         return slice(lo, max(lo, hi))
 
     # -- carving -------------------------------------------------------------------------------
-    def _window(self, q_c: np.ndarray, v: np.ndarray, beam: GaussianBeam) -> tuple[slice, slice]:
+    def _window(self, q_c: np.ndarray, v: np.ndarray, beam: BeamProfile) -> tuple[slice, slice]:
         r"""Grid rows and columns whose nodes a pulse can change (module docstring).
 
         A surface point at height :math:`z` is within :math:`s_{max}` of the axis only inside
@@ -306,7 +307,7 @@ class TissueState:
         (semi-axes :math:`s_{max}` and :math:`s_{max}/|v_z|`, the latter along the tilt); the heights span
         the current surface's range, and images land up to :math:`L\,|v_{xy}|` from their sources.
         """
-        s_max = beam.sigma * np.sqrt(2.0 * np.log(beam.amplitude / self.cutoff))
+        s_max = beam.support_radius(self.cutoff)
         rise = np.array([self._heights.min(), self._heights.max(), q_c[2]]) - q_c[2]
         ranges = []
         for k, (axis, step) in enumerate(((self.y, self._dy), (self.x, self._dx))):
@@ -317,7 +318,7 @@ class TissueState:
             ranges.append(self._index_range(axis, step, 0.5 * (low + high), 0.5 * (high - low)))
         return ranges[0], ranges[1]
 
-    def carve(self, center, direction, beam: GaussianBeam) -> tuple[tuple[slice, slice], np.ndarray]:
+    def carve(self, center, direction, beam: BeamProfile) -> tuple[tuple[slice, slice], np.ndarray]:
         """Return the window (row slice, col slice) a pulse changes and its new heights there.
 
         Pure: the state is not modified (see :meth:`apply_pulse`).
@@ -353,13 +354,13 @@ class TissueState:
         fraction = np.minimum(1.0, np.maximum(0.0, -np.minimum(a, b)) / np.maximum(np.abs(a - b), 1e-300))
         return (top - bottom) * fraction.sum(axis=1) / k
 
-    def apply_pulse(self, center, direction, beam: GaussianBeam) -> PulseVolumes:
+    def apply_pulse(self, center, direction, beam: BeamProfile) -> PulseVolumes:
         """Carve one pulse into the surface and return its volumes (m^3).
 
         Args:
             center: ablation centre q_c on the surface, world metres (3,).
             direction: beam direction v (3,), into the tissue (normalised here).
-            beam: the pulse's Gaussian profile.
+            beam: the pulse's crater profile.
 
         Every node it changes lies in :attr:`changed_window` (row slice, column slice)
         afterwards, so a copy of the surface elsewhere only needs that window refreshed.

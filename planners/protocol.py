@@ -19,13 +19,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from lasersim.beam import GaussianBeam
+from lasersim.beam_profile import BeamProfile
 from lasersim.boundaries import GaussianBowl, paper_bowls
 from lasersim.errors import ConfigError
 from lasersim.objective import ContourObjective
 from lasersim.obstacle_cost import PAPER_THRESHOLD
 from lasersim.parameters import default_beam
 from lasersim.planners.box import DEFAULT_LOWER, DEFAULT_UPPER
+from lasersim.profiles import profile_name
 from lasersim.sdf import SignedDistanceField
 
 MM = 1e-3
@@ -42,7 +43,7 @@ LOW_COST = 0.5 * MM
 class Protocol:
     """Everything the experiments share; build it with :func:`paper_protocol`."""
 
-    beam: GaussianBeam
+    beam: BeamProfile
     eps: float
     bowls: tuple[GaussianBowl, ...]
     fields: tuple[SignedDistanceField, ...]
@@ -61,8 +62,8 @@ class Protocol:
     def to_json(self) -> dict:
         """The protocol's parameters for ``results.json``, in mm and degrees."""
         return {
-            "beam_amplitude_mm": self.beam.amplitude / MM,
-            "beam_sigma_mm": self.beam.sigma / MM,
+            "beam_model": profile_name(self.beam),
+            "beam": self.beam.parameters_mm(),
             "eps_mm": self.eps / MM,
             "bowl_depth_mm": [bowl.depth / MM for bowl in self.bowls],
             "bowl_width_mm": [bowl.width / MM for bowl in self.bowls],

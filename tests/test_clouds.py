@@ -50,7 +50,8 @@ def test_write_then_read_round_trips(tmp_path):
     again = read_cavity_csv(path)
     np.testing.assert_allclose(again.angles, cloud.angles, rtol=1e-15, atol=1e-18)
     np.testing.assert_allclose(again.points, cloud.points, rtol=1e-15, atol=1e-21)
-    assert path.read_text().splitlines()[0] == HEADER
+    np.testing.assert_array_equal(again.pulses, cloud.pulses)
+    assert path.read_text().splitlines()[0] == f"{HEADER},pulse"
     # Written whole under its own name: no temporary file left, an old file replaced.
     write_cavity_csv(path, CavityCloud(cloud.angles[:1], cloud.points[:1]))
     assert [p.name for p in tmp_path.iterdir()] == ["out.csv"]
