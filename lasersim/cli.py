@@ -39,8 +39,11 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="lasersim", description=__doc__.splitlines()[0])
     commands = parser.add_subparsers(dest="command", required=True)
 
-    fit = commands.add_parser("fit", help="fit (L_G, sigma_G) to cavity point clouds")
-    fit.add_argument("csv", nargs="*", help="CSV files theta_x,theta_y,theta_z,x,y,z (deg, mm)")
+    fit = commands.add_parser("fit", help="fit a crater profile to cavity point clouds")
+    fit.add_argument("csv", nargs="*", help="cloud files: CSV theta_x,theta_y,theta_z,x,y,z[,pulse] (deg, mm), PLY, NPY/NPZ")
+    fit.add_argument("--model", default="gaussian", help="gaussian (default) | super_gaussian | radial | auto")
+    fit.add_argument("--save-row", metavar="NAME", help="append the fitted profile to the laser table as row NAME")
+    fit.add_argument("--table", help="laser table for --save-row (default: the packaged assets/lasers.csv)")
     fit.add_argument("--synthetic", action="store_true", help="fit the synthetic Micro-CT-like clouds")
     fit.add_argument("--seed", type=int, default=0, help="seed of the synthetic clouds")
     fit.add_argument("--json", action="store_true", help="print one JSON object")
