@@ -3,7 +3,15 @@
 from lasersim.beam import GaussianBeam
 from lasersim.beam_profile import BeamProfile, axis_distance, heron_axis_distance
 from lasersim.boundaries import GaussianBowl, SlopedMargin, paper_bowls
-from lasersim.clouds import CavityCloud, read_cavity_csv, synthetic_cavity_clouds, write_cavity_csv
+from lasersim.clouds import (
+    CavityCloud,
+    read_cavity_array,
+    read_cavity_cloud,
+    read_cavity_csv,
+    read_cavity_ply,
+    synthetic_cavity_clouds,
+    write_cavity_csv,
+)
 from lasersim.errors import (
     ConfigError,
     DataFormatError,
@@ -15,7 +23,7 @@ from lasersim.errors import (
     ShapeError,
     UnreachablePoseError,
 )
-from lasersim.fitting import BeamFit, IncidentPlaneSamples, fit_beam, incident_plane_samples
+from lasersim.fitting import BeamFit, IncidentPlaneSamples, ModelFit, fit_beam, fit_profile, incident_plane_samples
 from lasersim.objective import ContourObjective
 from lasersim.obstacle_cost import PAPER_THRESHOLD, ObstacleCost
 from lasersim.parameters import LaserParameters, append_laser_row, default_beam, laser_parameters, laser_table
@@ -48,6 +56,7 @@ __all__ = [
     "IncidentPlaneSamples",
     "LaserParameters",
     "LasersimError",
+    "ModelFit",
     "NonFiniteError",
     "ObstacleCost",
     "PAPER_THRESHOLD",
@@ -69,6 +78,7 @@ __all__ = [
     "axis_distance",
     "default_beam",
     "fit_beam",
+    "fit_profile",
     "heron_axis_distance",
     "incident_plane_samples",
     "incident_vector",
@@ -80,7 +90,10 @@ __all__ = [
     "paper_bowls",
     "profile_class",
     "profile_name",
+    "read_cavity_array",
+    "read_cavity_cloud",
     "read_cavity_csv",
+    "read_cavity_ply",
     "register_profile",
     "rotation_matrix",
     "synthetic_cavity_clouds",

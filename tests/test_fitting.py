@@ -1,4 +1,4 @@
-"""fit_beam: recovery of (L_G, sigma_G) from synthetic clouds, residuals, optimality, degenerate data."""
+"""fit_beam and fit_profile: recovery from synthetic clouds, residuals, optimality, model selection, degenerate data."""
 
 import numpy as np
 import pytest
@@ -9,8 +9,12 @@ from lasersim import (
     DegenerateDataError,
     EmptyInputError,
     GaussianBeam,
+    ParameterError,
+    RadialBeam,
+    SuperGaussianBeam,
     default_beam,
     fit_beam,
+    fit_profile,
     incident_plane_samples,
     incident_vector,
     laser_parameters,
@@ -117,3 +121,73 @@ def test_degenerate_clouds_raise():
         fit_beam(_cloud(deep, theta_deg=(180.0, 0.0, 0.0)))
     with pytest.raises(EmptyInputError):
         fit_beam(_cloud(np.zeros((0, 3))))
+
+
+# -- model selection (issue 10's checks) ------------------------------------------------------
+SMALL = {"repeats": 5, "points_per_cloud": 300}
+"""4 angles x 5 pulses x 300 points at the paper's noise: small enough for the suite, large enough to decide."""
+
+
+@pytest.mark.parametrize("p", [0.6, 1.5, 2.5])
+def test_auto_chooses_the_super_gaussian_and_recovers_its_parameters(p):
+    truth = SuperGaussianBeam(PAPER.beam.amplitude, PAPER.beam.sigma, p)
+    fit = fit_profile(synthetic_cavity_clouds(truth, seed=1, **SMALL), "auto")
+    assert fit.model == "super_gaussian"
+    assert fit.beam.shape_exponent == pytest.approx(p, rel=0.05)
+    assert fit.amplitude == pytest.approx(truth.amplitude, rel=0.03)
+    assert fit.sigma == pytest.approx(truth.sigma, rel=0.03)
+    assert [c.model for c in fit.candidates] == ["gaussian", "super_gaussian", "radial"]
+    errors = fit.candidates[1].standard_errors
+    assert 0.0 < errors["shape_exponent"] < 0.05 * p
+    assert abs(fit.beam.shape_exponent - p) < 4 * errors["shape_exponent"]
+
+
+def test_auto_keeps_the_gaussian_for_gaussian_clouds():
+    fit = fit_profile(synthetic_cavity_clouds(seed=2, **SMALL), "auto")
+    assert fit.model == "gaussian" or abs(fit.beam.shape_exponent - 1.0) <= 0.05
+    super_gaussian = next(c for c in fit.candidates if c.model == "super_gaussian")
+    assert super_gaussian.beam.shape_exponent == pytest.approx(1.0, abs=0.05)
+
+
+def test_a_flat_topped_terraced_crater_is_best_held_out_by_the_radial_profile():
+    terrace = RadialBeam(np.array([0.0, 0.3, 0.5, 0.8, 1.0, 1.3, 2.0]) * 1e-3,
+                         np.array([1.2, 1.19, 0.62, 0.6, 0.05, 0.0, 0.0]) * 1e-3)
+    fit = fit_profile(synthetic_cavity_clouds(terrace, seed=3, **SMALL), "auto")
+    heldout = {c.model: c.heldout_rmse for c in fit.candidates}
+    assert min(heldout, key=heldout.get) == "radial" == fit.model
+    assert heldout["radial"] < 0.9 * heldout["super_gaussian"]
+    assert fit.candidates[2].heldout_rmse == pytest.approx(PAPER.fit_rmse, rel=0.05)
+
+
+def test_noise_free_radial_fit_reproduces_a_smooth_profile():
+    fit = fit_profile(synthetic_cavity_clouds(noise=0.0, repeats=2, points_per_cloud=400), "radial")
+    s = np.linspace(0.0, 1.8e-3, 50)
+    np.testing.assert_allclose(fit.beam.radial_depth(s**2), PAPER.beam.radial_depth(s**2), atol=0.01e-3)
+    assert fit.rmse < 0.005e-3
+
+
+def test_gaussian_standard_errors_match_the_spread_over_seeds():
+    fits = [fit_profile(synthetic_cavity_clouds(seed=seed, repeats=2, points_per_cloud=300), "gaussian")
+            for seed in range(12)]
+    spread = np.std([fit.amplitude for fit in fits], ddof=1) * 1e3
+    reported = np.mean([fit.candidates[0].standard_errors["amplitude_mm"] for fit in fits])
+    assert 0.5 < spread / reported < 2.0
+
+
+def test_held_out_error_is_by_pulse_and_absent_for_a_single_pulse():
+    cloud = synthetic_cavity_clouds(repeats=1, points_per_cloud=400, angles_deg=[(0.0, 0.0, 0.0)])
+    fit = fit_profile(cloud, "auto")
+    assert all(c.heldout_rmse is None for c in fit.candidates)
+    assert fit.model == min(fit.candidates, key=lambda c: c.bic).model
+
+
+def test_fit_beam_keeps_the_papers_numbers():
+    fit = fit_beam(synthetic_cavity_clouds(seed=0))
+    assert (round(fit.amplitude * 1e3, 4), round(fit.sigma * 1e3, 4), round(fit.rmse * 1e3, 4)) == (
+        1.4309, 0.6508, 0.1466)
+    assert fit.model == "gaussian" and fit.beam == GaussianBeam(fit.amplitude, fit.sigma)
+
+
+def test_unknown_model_is_a_parameter_error():
+    with pytest.raises(ParameterError, match="unknown model 'lorentz'"):
+        fit_profile(synthetic_cavity_clouds(repeats=1, points_per_cloud=50), "lorentz")
