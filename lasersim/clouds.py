@@ -205,7 +205,7 @@ def read_cavity_csv(path: str | os.PathLike) -> CavityCloud:
             rows.append([_parse_cell(row[i], path, reader.line_num, names[i]) for i in order])
             lines.append(reader.line_num)
     except csv.Error as exc:
-        raise DataFormatError(f"{path}: line {reader.line_num + 1}: not a valid CSV row: {exc}") from None
+        raise DataFormatError(f"{path}: line {reader.line_num}: not a valid CSV row: {exc}") from None
     if not rows:
         raise EmptyInputError(f"{path}: no data rows")
     return _cloud_from_table(np.array(rows), path, lambda i: f"line {lines[i]}")

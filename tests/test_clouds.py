@@ -181,3 +181,131 @@ def test_synthetic_bad_parameters(kwargs):
 def test_synthetic_bad_angle_array_shape():
     with pytest.raises(ShapeError):
         synthetic_cavity_clouds(angles_deg=[[0.0, 0.0]])
+
+
+# -- PLY and NPY/NPZ readers, pulses, physical range (issue 9 item 7) ----------------------------
+def _table(cloud):
+    return np.column_stack((np.degrees(cloud.angles), cloud.points * 1e3))
+
+
+def _write_ply(path, table, names=("theta_x", "theta_y", "theta_z", "x", "y", "z"), text=False):
+    from plyfile import PlyData, PlyElement
+
+    vertex = np.empty(len(table), dtype=[(name, "f8") for name in names])
+    for i, name in enumerate(names):
+        vertex[name] = table[:, i]
+    PlyData([PlyElement.describe(vertex, "vertex")], text=text).write(str(path))
+
+
+@pytest.mark.parametrize("text", [False, True])
+def test_ply_reader_matches_the_csv_reader(tmp_path, text):
+    cloud = synthetic_cavity_clouds(repeats=1, points_per_cloud=40, seed=2)
+    write_cavity_csv(tmp_path / "c.csv", cloud)
+    _write_ply(tmp_path / "c.ply", _table(cloud), text=text)
+    from lasersim import read_cavity_ply
+
+    ply, csv = read_cavity_ply(tmp_path / "c.ply"), read_cavity_csv(tmp_path / "c.csv")
+    np.testing.assert_allclose(ply.points, csv.points, rtol=1e-15, atol=1e-21)
+    np.testing.assert_allclose(ply.angles, csv.angles, rtol=1e-15, atol=1e-18)
+
+
+def test_ply_missing_a_property_is_a_named_error(tmp_path):
+    from lasersim import read_cavity_ply
+
+    _write_ply(tmp_path / "c.ply", np.zeros((3, 5)), names=("theta_x", "theta_y", "x", "y", "z"))
+    with pytest.raises(DataFormatError, match=r"vertex property\(ies\) theta_z missing"):
+        read_cavity_ply(tmp_path / "c.ply")
+    (tmp_path / "junk.ply").write_bytes(b"not a ply file")
+    with pytest.raises(DataFormatError, match="cannot read as PLY"):
+        read_cavity_ply(tmp_path / "junk.ply")
+
+
+def test_npy_and_npz_readers_match_the_csv_reader_and_keep_pulses(tmp_path):
+    from lasersim import read_cavity_cloud
+
+    cloud = synthetic_cavity_clouds(repeats=2, points_per_cloud=30, seed=4)
+    table = np.column_stack((_table(cloud), cloud.pulses))
+    np.save(tmp_path / "c.npy", table)
+    np.savez(tmp_path / "c.npz", cloud=table[:, :6], other=np.zeros(2))
+    write_cavity_csv(tmp_path / "c.csv", cloud)
+    reference = read_cavity_cloud(tmp_path / "c.csv")
+    for name in ("c.npy", "c.npz"):
+        again = read_cavity_cloud(tmp_path / name)
+        np.testing.assert_allclose(again.points, reference.points, rtol=1e-15, atol=1e-21)
+    np.testing.assert_array_equal(read_cavity_cloud(tmp_path / "c.npy").pulses, reference.pulses)
+    assert len(np.unique(reference.pulses)) == 8
+
+
+@pytest.mark.parametrize(
+    ("array", "error", "message"),
+    [
+        (np.zeros((4, 5)), ShapeError, r"\(M, 6\)"),
+        (np.zeros((0, 6)), EmptyInputError, "no rows"),
+        (np.array([[0, 0, 0, np.nan, 0, 0]]), NonFiniteError, "row 0, column 'x': not finite"),
+        (np.array([[0, 0, 0, 0, 0, -2e3]]), DataFormatError, "row 0, column 'z'.*outside the physical range"),
+        (np.array([[0, 0, 0, 0, 0, -1, 0.5]]), DataFormatError, "'pulse': 0.5 is not an integer"),
+    ],
+)
+def test_bad_arrays_are_named_errors(tmp_path, array, error, message):
+    from lasersim import read_cavity_array
+
+    np.save(tmp_path / "bad.npy", array)
+    with pytest.raises(error, match=message):
+        read_cavity_array(tmp_path / "bad.npy")
+
+
+def test_unknown_suffix_and_npz_without_a_cloud(tmp_path):
+    from lasersim import read_cavity_cloud
+
+    with pytest.raises(DataFormatError, match="unknown cloud format '.xyz'"):
+        read_cavity_cloud(tmp_path / "c.xyz")
+    np.savez(tmp_path / "two.npz", a=np.zeros((2, 6)), b=np.zeros((2, 6)))
+    with pytest.raises(DataFormatError, match="one named 'cloud'"):
+        read_cavity_cloud(tmp_path / "two.npz")
+
+
+@pytest.mark.parametrize(
+    ("row", "message"),
+    [
+        ("0,0,0,1e160,2e160,-1e160", "column 'x': 1e\\+160 mm is outside the physical range \\+-1000 mm"),
+        ("0,0,0,1e300,0,-1e300", "column 'x': 1e\\+300 mm is outside the physical range"),
+        ("1e300,0,0,0.1,0,-1", "column 'theta_x': 1e\\+300 deg is outside the physical range \\+-360 deg"),
+    ],
+)
+def test_coordinates_outside_the_physical_range_are_rejected(tmp_path, row, message):
+    path = _write(tmp_path, f"{HEADER}\n0,0,0,0.1,0,-1\n{row}\n")
+    with pytest.raises(DataFormatError, match=f"line 3, {message}"):
+        read_cavity_csv(path)
+
+
+def test_a_200_kb_cell_is_a_data_format_error(tmp_path):
+    path = _write(tmp_path, f"{HEADER}\n0,0,0,{'1' * 200_000},0,-1\n")
+    with pytest.raises(DataFormatError, match="line 2"):
+        read_cavity_csv(path)
+    quoted = _write(tmp_path, f'{HEADER}\n0,0,0,"{"1" * 200_000}",0,-1\n', name="quoted.csv")
+    with pytest.raises(DataFormatError, match="line 2"):
+        read_cavity_csv(quoted)
+
+
+def test_pulse_column_and_concatenation_keep_pulses_apart(tmp_path):
+    path = _write(tmp_path, f"{HEADER},pulse\n0,0,0,0.1,0,-1,7\n0,0,0,0.2,0,-1,3\n0,0,0,0.3,0,-1,7\n")
+    cloud = read_cavity_csv(path)
+    assert cloud.pulses.tolist() == [1, 0, 1]
+    both = CavityCloud.concatenate([cloud, cloud])
+    assert both.pulses.tolist() == [1, 0, 1, 3, 2, 3]
+    default = CavityCloud(np.radians([[0, 0, 0], [15, 0, 0], [0, 0, 0]]), np.zeros((3, 3)))
+    assert default.pulses.tolist() == [0, 1, 0]  # one pulse per angle without ids
+
+
+def test_synthetic_clouds_take_any_profile():
+    from lasersim import SuperGaussianBeam
+
+    beam = SuperGaussianBeam(1.0e-3, 0.5e-3, 2.0)
+    cloud = synthetic_cavity_clouds(beam, repeats=2, points_per_cloud=100, noise=0.0)
+    v = np.array([incident_vector(theta) for theta in cloud.angles])
+    depth = cloud.points[:, 2] / v[:, 2]
+    s = np.linalg.norm(np.cross(cloud.points, v), axis=1)
+    np.testing.assert_allclose(depth, beam.radial_depth(s**2), atol=1e-15)
+    rim = beam.support_radius(beam.amplitude * np.exp(-4.5))  # the disc covers the crater to 1.1 % of its peak
+    assert 0.95 * rim < s.max() <= rim / (-v[:, 2]).min() * (1 + 1e-12)
+    assert len(np.unique(cloud.pulses)) == 8
