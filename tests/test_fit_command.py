@@ -83,3 +83,82 @@ def test_console_script_exits_2_without_traceback(tmp_path):
     assert result.returncode == 2
     assert "Traceback" not in result.stderr
     assert result.stderr.strip() == f"lasersim fit: error: {bad}: line 2, column 'x': 'nan' is not finite"
+
+
+def test_auto_json_has_the_model_keys_and_every_candidate(tmp_path, capsys):
+    from lasersim import SuperGaussianBeam
+
+    truth = SuperGaussianBeam(1.4e-3, 0.65e-3, 2.0)
+    write_cavity_csv(tmp_path / "sg.csv", synthetic_cavity_clouds(truth, repeats=5, points_per_cloud=200, seed=1))
+    summary = _json(capsys, ["fit", str(tmp_path / "sg.csv"), "--model", "auto", "--json"])
+    assert summary["model"] == "super_gaussian"
+    assert summary["shape_exponent"] == pytest.approx(2.0, rel=0.05)
+    for key in ("amplitude_mm", "sigma_mm", "rmse_mm", "n_points", "n_angles", "heldout_rmse_mm", "standard_errors"):
+        assert key in summary
+    assert [c["model"] for c in summary["candidates"]] == ["gaussian", "super_gaussian", "radial"]
+    for candidate in summary["candidates"]:
+        assert set(candidate) >= {"rmse_mm", "heldout_rmse_mm", "n_parameters", "bic", "parameters"}
+    assert [c["n_parameters"] for c in summary["candidates"]] == [2, 3, 12]
+    assert summary["amplitude_mm"] == summary["parameters"]["amplitude_mm"]
+
+
+def test_ply_and_npz_inputs(tmp_path, capsys):
+    import numpy as np
+
+    cloud = synthetic_cavity_clouds(repeats=2, points_per_cloud=200, seed=6)
+    table = np.column_stack((np.degrees(cloud.angles), cloud.points * 1e3, cloud.pulses))
+    np.savez(tmp_path / "c.npz", cloud=table)
+    write_cavity_csv(tmp_path / "c.csv", cloud)
+    from_npz = _json(capsys, ["fit", str(tmp_path / "c.npz"), "--json"])
+    from_csv = _json(capsys, ["fit", str(tmp_path / "c.csv"), "--json"])
+    assert from_npz["amplitude_mm"] == pytest.approx(from_csv["amplitude_mm"], rel=1e-12)
+
+
+def test_save_row_appends_the_fitted_profile_once(tmp_path, capsys):
+    from lasersim.parameters import default_table_path, laser_table
+
+    table = tmp_path / "lasers.csv"
+    table.write_text(default_table_path().read_text(encoding="utf-8"))
+    summary = _json(capsys, ["fit", "--synthetic", "--model", "super_gaussian", "--save-row", "mine",
+                             "--table", str(table), "--json"])
+    row = laser_table(table)["mine"]
+    assert row.beam.parameters_mm()["shape_exponent"] == pytest.approx(summary["shape_exponent"], rel=1e-15)
+    assert row.fit_rmse * 1e3 == pytest.approx(summary["rmse_mm"], rel=1e-15)
+    before = table.read_bytes()
+    assert main(["fit", "--synthetic", "--save-row", "mine", "--table", str(table)]) == 2
+    assert "'mine' already exists" in capsys.readouterr().err
+    assert table.read_bytes() == before
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["fit", "--synthetic", "--model", "lorentz"], "unknown model 'lorentz'"),
+        (["fit", "--synthetic", "--table", "t.csv"], "--table only goes with --save-row"),
+        (["fit", "{ply}"], "theta_z missing"),
+    ],
+)
+def test_bad_model_table_or_ply_gives_one_line_and_exit_code_2(tmp_path, capsys, argv, message):
+    import numpy as np
+    from plyfile import PlyData, PlyElement
+
+    vertex = np.zeros(3, dtype=[(name, "f8") for name in ("theta_x", "theta_y", "x", "y", "z")])
+    PlyData([PlyElement.describe(vertex, "vertex")]).write(str(tmp_path / "c.ply"))
+    assert main([arg.format(ply=tmp_path / "c.ply") for arg in argv]) == 2
+    captured = capsys.readouterr()
+    assert captured.out == "" and captured.err.count("\n") == 1 and message in captured.err
+
+
+@pytest.mark.parametrize("scale", [1e160, 1e300])
+def test_huge_coordinates_leave_stdout_empty_under_json(tmp_path, scale):
+    import numpy as np
+
+    cloud = synthetic_cavity_clouds(repeats=1, points_per_cloud=100, seed=0)
+    path = tmp_path / "huge.csv"
+    table = np.column_stack((np.degrees(cloud.angles), cloud.points * 1e3 * scale))
+    np.savetxt(path, table, fmt="%.17g", delimiter=",", header="theta_x,theta_y,theta_z,x,y,z", comments="")
+    result = subprocess.run([sys.executable, "-m", "lasersim.cli", "fit", str(path), "--json"],
+                            capture_output=True, text=True, timeout=60)
+    assert result.returncode == 2
+    assert result.stdout == ""
+    assert "outside the physical range" in result.stderr and result.stderr.count("\n") == 1
