@@ -38,10 +38,14 @@ class GaussianBeam(BeamProfile):
 
     def radial_depth(self, s_sq: np.ndarray) -> np.ndarray:
         """Return d = L_G exp(-s^2 / (2 sigma_G^2)), (N,)."""
-        depth = s_sq * (-0.5 / self.sigma**2)
-        np.exp(depth, out=depth)
-        depth *= self.amplitude
-        return depth
+        return self.depth_into(s_sq, np.empty_like(s_sq))
+
+    def depth_into(self, s_sq: np.ndarray, out: np.ndarray) -> np.ndarray:
+        """Write L_G exp(-s^2 / (2 sigma_G^2)) into ``out`` without a temporary."""
+        np.multiply(s_sq, -0.5 / self.sigma**2, out=out)
+        np.exp(out, out=out)
+        out *= self.amplitude
+        return out
 
     def radial_slope(self, s_sq: np.ndarray) -> np.ndarray:
         """Return dd/d(s^2) = -d / (2 sigma_G^2), (N,)."""

@@ -164,6 +164,15 @@ class BeamProfile(abc.ABC):
         """Build the profile from :meth:`parameters_mm`'s keys; a missing or extra key is a ParameterError."""
 
     # -- derived -------------------------------------------------------------------------------
+    def depth_into(self, s_sq: np.ndarray, out: np.ndarray) -> np.ndarray:
+        """Write d(s^2) into ``out`` (N,), which does not alias ``s_sq``, and return it.
+
+        The model passes a spent row of its projections, so a profile that overrides this
+        (the Gaussian does) allocates no temporary.
+        """
+        out[...] = self.radial_depth(s_sq)
+        return out
+
     def gradient_factor(self, s_sq: np.ndarray, depth: np.ndarray, along: np.ndarray) -> np.ndarray:
         r"""Return :math:`c_i = -2\,d'(s_i^2)\,(r_i\cdot v)`, so that :math:`\partial d_i/\partial v = c_i r_i`.
 
@@ -186,20 +195,20 @@ class BeamProfile(abc.ABC):
     def depth(self, points, center, v) -> np.ndarray:
         """Return the depth of cut d_i along the beam (eq. 2), metres, (N,)."""
         _, projections = _project(points, center, _plane_basis(as_direction(v, "v")))
-        return self.radial_depth(_squared_axis_distance(projections))
+        return self.depth_into(_squared_axis_distance(projections), projections[0])
 
     def ablate(self, points, center, v) -> np.ndarray:
         """Return the points after the pulse, Q_i = q_i + v d_i (eq. 4), (N, 3)."""
         unit = as_direction(v, "v")
         q, projections = _project(points, center, _plane_basis(unit))
-        return _move(q, self.radial_depth(_squared_axis_distance(projections)), unit)
+        return _move(q, self.depth_into(_squared_axis_distance(projections), projections[0]), unit)
 
     def jacobian(self, points, center, theta, v0=PERPENDICULAR) -> np.ndarray:
         """Return dQ_i/dtheta (eq. 8, corrected), (N, 3, 3); row = component of Q, column = angle."""
         unit, dv = incident_vector_and_jacobian(theta, v0)
         _, projections = _project(points, center, np.column_stack((_plane_basis(unit), unit, dv)))
         s_sq = _squared_axis_distance(projections)
-        depth = self.radial_depth(s_sq)
+        depth = self.depth_into(s_sq, projections[0])
         # Rows 2..5 become [d, g^T dv] with g^T dv = c (r^T dv).
         factors = projections[2:]
         factors[1:] *= self.gradient_factor(s_sq, depth, factors[0])
@@ -224,7 +233,7 @@ class BeamProfile(abc.ABC):
         center = as_vector3(center, "center")
         q, projections = _project(points, center, np.column_stack((_plane_basis(unit), unit)))
         s_sq = _squared_axis_distance(projections)
-        depth = self.radial_depth(s_sq)
+        depth = self.depth_into(s_sq, projections[0])
         scale = self.gradient_factor(s_sq, depth, projections[2])
         ablated = _move(q, depth, unit)
 

@@ -11,8 +11,11 @@ written as the paper describes it, one point at a time in Python on a sample
 :math:`\partial Q/\partial v = d I + v (\partial d/\partial v)^\top` per point,
 times :math:`\partial v/\partial\theta`. The two agree on the sample (reported
 as ``naive_max_abs_diff_mm``), which is a check that both compute the same thing.
-The model uses a few BLAS products; run with ``OPENBLAS_NUM_THREADS=1`` for a
-one-core figure (the value in effect is printed).
+It also times the objective's path, :meth:`~lasersim.beam_profile.BeamProfile.ablate_vjp`
+plus one pull-back, for the Gaussian and, on the same points, for a super-Gaussian
+(p = 2) and a radial profile of the same peak and width (``profile_vjp_ms``): the
+shared model's cost per profile. The model uses a few BLAS products; run with
+``OPENBLAS_NUM_THREADS=1`` for a one-core figure (the value in effect is printed).
 """
 
 from __future__ import annotations
@@ -25,6 +28,8 @@ import numpy as np
 
 from lasersim.benchmarking import best_of, print_report
 from lasersim.parameters import default_beam
+from lasersim.radial_beam import RadialBeam
+from lasersim.super_gaussian import SuperGaussianBeam
 from lasersim.rotation import PERPENDICULAR, incident_vector, incident_vector_jacobian
 from lasersim.units import M_PER_MM, MM_PER_M
 
@@ -66,6 +71,28 @@ def surface_points(n: int, sigma: float, seed: int = 0) -> np.ndarray:
     return np.column_stack((rng.uniform(-3.0 * sigma, 3.0 * sigma, (n, 2)), np.zeros(n)))
 
 
+def _vjp_seconds(beam, points: np.ndarray, center: np.ndarray, cotangent: np.ndarray) -> float:
+    """Best time of ablate_vjp plus one pull-back."""
+
+    def once() -> None:
+        _, pullback = beam.ablate_vjp(points, center, THETA)
+        pullback(cotangent)
+
+    return best_of(once, repeats=5)
+
+
+def comparison_profiles(beam) -> dict:
+    """The Gaussian ``beam``, and a super-Gaussian (p = 2) and a radial profile of its peak and width."""
+    knots = np.linspace(0.0, 3.0 * beam.sigma, 13)
+    depths = beam.radial_depth(knots**2)
+    depths[-1] = 0.0
+    return {
+        "gaussian": beam,
+        "super_gaussian": SuperGaussianBeam(beam.amplitude, beam.sigma, 2.0),
+        "radial": RadialBeam(knots, depths),
+    }
+
+
 def run(args: argparse.Namespace) -> int:
     """Time both implementations and print the figures (``args.json``: one JSON object)."""
     beam = default_beam()
@@ -85,6 +112,9 @@ def run(args: argparse.Namespace) -> int:
         float(np.abs(naive_j - beam.jacobian(sample, center, THETA)).max()),
     )
 
+    cotangent = np.random.default_rng(1).normal(size=points.shape)
+    vjp_ms = {name: 1e3 * _vjp_seconds(profile, points, center, cotangent)
+              for name, profile in comparison_profiles(beam).items()}
     vectorised_rate = N_POINTS / (ablate_s + jacobian_s)
     naive_rate = NAIVE_SAMPLE / naive_s
     print_report(
@@ -103,6 +133,9 @@ def run(args: argparse.Namespace) -> int:
             "naive_extrapolated_s": N_POINTS / naive_rate,
             "speedup": vectorised_rate / naive_rate,
             "naive_max_abs_diff_mm": difference * MM_PER_M,
+            "vjp_ms": vjp_ms["gaussian"],
+            "vjp_points_per_s": N_POINTS / (1e-3 * vjp_ms["gaussian"]),
+            "profile_vjp_ms": vjp_ms,
         },
         as_json=args.json,
     )
