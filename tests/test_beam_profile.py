@@ -36,6 +36,12 @@ def _points(rng, n=32):
     return np.column_stack((rng.uniform(-2.5e-3, 2.5e-3, (n, 2)), rng.uniform(-1e-3, 0.3e-3, n)))
 
 
+def _case(name, seed):
+    """Return the profile ``name``, seeded points and centre, and the generator."""
+    rng = np.random.default_rng(seed)
+    return PROFILES[name], _points(rng), rng.normal(size=3) * 2e-4, rng
+
+
 def _old_depth(beam, projections):
     s_sq = projections[0] * projections[0]
     s_sq += projections[1] * projections[1]
@@ -108,9 +114,8 @@ def test_gaussian_ablate_jacobian_and_vjp_are_bit_identical_to_the_old_formulas(
 @settings(max_examples=25, deadline=None)
 @given(theta=ANGLES, seed=SEEDS)
 def test_jacobian_equals_central_differences_of_ablate(name, theta, seed):
-    beam = PROFILES[name]
-    rng = np.random.default_rng(seed)
-    points, center, theta = _points(rng), rng.normal(size=3) * 2e-4, np.array(theta)
+    beam, points, center, _ = _case(name, seed)
+    theta = np.array(theta)
     step = 1e-7
     numeric = np.stack([
         (beam.ablate(points, center, incident_vector(theta + step * e))
@@ -125,9 +130,7 @@ def test_jacobian_equals_central_differences_of_ablate(name, theta, seed):
 @settings(max_examples=20, deadline=None)
 @given(theta=ANGLES, seed=SEEDS)
 def test_vjp_pullback_equals_cotangent_contracted_with_jacobian(name, theta, seed):
-    beam = PROFILES[name]
-    rng = np.random.default_rng(seed)
-    points, center = _points(rng), rng.normal(size=3) * 2e-4
+    beam, points, center, rng = _case(name, seed)
     ablated, pullback = beam.ablate_vjp(points, center, theta)
     np.testing.assert_allclose(ablated, beam.ablate(points, center, incident_vector(theta)), rtol=1e-14, atol=1e-18)
     w = rng.normal(size=(len(points), 3))

@@ -1,14 +1,16 @@
 """The profile registry, and the BeamProfile seam end to end with a profile that is not Gaussian.
 
-A cosine bump (a test double written the way a user adds a profile: one class) runs
-through a pulse on the tissue, the planner, a whole episode and the gym env.
+A cosine bump (the test double: the profile of docs/examples/custom_profile.py, one class
+written the way a user adds a profile) runs through a pulse on the tissue, the planner, a
+whole episode and the gym env.
 """
 
 from __future__ import annotations
 
-import math
+import importlib.util
 import os
-from dataclasses import dataclass, replace
+import sys
+from pathlib import Path
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
@@ -31,7 +33,6 @@ from lasersim import (
     register_profile,
 )
 from lasersim import parameters as parameters_module
-from lasersim.beam_profile import take_parameters
 from lasersim.envs.episode import run_episode
 from lasersim.envs.gym_env import ENV_ID
 from lasersim.envs.surgery import LaserSurgery
@@ -40,41 +41,18 @@ from lasersim.planners import plan
 from lasersim.rotation import incident_vector
 
 
-@dataclass(frozen=True)
-class CosineBump(BeamProfile):
-    """d(s) = L (1 + cos(pi s / R)) / 2 for s < R, 0 beyond: a compact, flat-shouldered crater."""
+def _example(name: str):
+    """Import ``docs/examples/NAME.py`` as a module."""
+    path = Path(__file__).resolve().parents[1] / "docs" / "examples" / f"{name}.py"
+    spec = importlib.util.spec_from_file_location(name, path)
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[name] = module
+    spec.loader.exec_module(module)
+    return module
 
-    amplitude: float
-    radius: float
 
-    def radial_depth(self, s_sq):
-        s = np.sqrt(s_sq)
-        return np.where(s < self.radius, 0.5 * self.amplitude * (1.0 + np.cos(np.pi * np.minimum(s / self.radius, 1.0))), 0.0)
-
-    def radial_slope(self, s_sq):
-        s = np.sqrt(s_sq)
-        k = np.pi / self.radius
-        on_axis = -0.25 * self.amplitude * k * k
-        slope = np.divide(-0.25 * self.amplitude * k * np.sin(k * np.minimum(s, self.radius)), s,
-                          out=np.full_like(s, on_axis), where=s > 0.0)
-        return np.where(s < self.radius, slope, 0.0)
-
-    def support_radius(self, depth):
-        return 0.0 if depth >= self.amplitude else self.radius / np.pi * math.acos(2.0 * depth / self.amplitude - 1.0)
-
-    def with_amplitude(self, amplitude):
-        return replace(self, amplitude=amplitude)
-
-    def plane_integral(self):
-        return self.amplitude * self.radius**2 * (np.pi / 2.0 - 2.0 / np.pi)
-
-    def parameters_mm(self):
-        return {"amplitude_mm": self.amplitude * 1e3, "radius_mm": self.radius * 1e3}
-
-    @classmethod
-    def from_parameters_mm(cls, parameters):
-        amplitude, radius = take_parameters(cls.__name__, parameters, ("amplitude_mm", "radius_mm"))
-        return cls(amplitude * 1e-3, radius * 1e-3)
+CosineBump = _example("custom_profile").CosineBump
+"""The test double: the documented example's profile, d = L (1 + cos(pi s / R)) / 2 inside R."""
 
 
 class AllTarget:
