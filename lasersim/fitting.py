@@ -57,7 +57,6 @@ from lasersim.model_selection import DEFAULT_FOLDS, bic, choose_model, pulse_fol
 from lasersim.radial_beam import RadialBeam, hermite_depth, pchip_slopes
 from lasersim.rotation import PERPENDICULAR, incident_vector
 from lasersim.super_gaussian import SHAPE_EXPONENT_RANGE, SuperGaussianBeam
-from lasersim.units import MM_PER_M
 
 MIN_POINTS = 3
 MAX_TILT_DEG = 89.0

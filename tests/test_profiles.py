@@ -21,7 +21,6 @@ import pytest
 import lasersim.envs  # noqa: F401  (registers the env)
 from lasersim import (
     PROFILES,
-    BeamProfile,
     GaussianBeam,
     ParameterError,
     RadialBeam,
