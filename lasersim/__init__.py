@@ -1,4 +1,4 @@
-"""lasersim: a MuJoCo simulator for robotic laser surgery (core layer: numpy and scipy only)."""
+"""lasersim: a MuJoCo simulator for robotic laser surgery (core layer: numpy, scipy; edt lazily for masks)."""
 
 from lasersim.beam import GaussianBeam
 from lasersim.beam_profile import BeamProfile, axis_distance, heron_axis_distance
@@ -24,6 +24,7 @@ from lasersim.errors import (
     UnreachablePoseError,
 )
 from lasersim.fitting import BeamFit, IncidentPlaneSamples, ModelFit, fit_beam, fit_profile, incident_plane_samples
+from lasersim.lesion import LESIONS, Lesion, lesion_from_config, register_lesion
 from lasersim.objective import ContourObjective
 from lasersim.obstacle_cost import PAPER_THRESHOLD, ObstacleCost
 from lasersim.parameters import LaserParameters, append_laser_row, default_beam, laser_parameters, laser_table
@@ -38,6 +39,7 @@ from lasersim.rotation import (
     incident_vector_jacobian,
     rotation_matrix,
 )
+from lasersim.scan import LesionScan, ScanLesion, load_scan, save_scan
 from lasersim.sdf import SignedDistanceField
 from lasersim.super_gaussian import SuperGaussianBeam
 from lasersim.tissue import PulseVolumes, SignedField, TissueState
@@ -54,8 +56,11 @@ __all__ = [
     "GaussianBeam",
     "GaussianBowl",
     "IncidentPlaneSamples",
+    "LESIONS",
     "LaserParameters",
     "LasersimError",
+    "Lesion",
+    "LesionScan",
     "ModelFit",
     "NonFiniteError",
     "ObstacleCost",
@@ -65,6 +70,7 @@ __all__ = [
     "ParameterError",
     "PulseVolumes",
     "RadialBeam",
+    "ScanLesion",
     "ShapeError",
     "SignedDistanceField",
     "SignedField",
@@ -86,6 +92,8 @@ __all__ = [
     "incident_vector_jacobian",
     "laser_parameters",
     "laser_table",
+    "lesion_from_config",
+    "load_scan",
     "make_profile",
     "paper_bowls",
     "profile_class",
@@ -94,8 +102,10 @@ __all__ = [
     "read_cavity_cloud",
     "read_cavity_csv",
     "read_cavity_ply",
+    "register_lesion",
     "register_profile",
     "rotation_matrix",
+    "save_scan",
     "synthetic_cavity_clouds",
     "write_cavity_csv",
 ]

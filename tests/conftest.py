@@ -1,7 +1,8 @@
-"""Shared pytest set-up: headless rendering, the default work cell and a vertical ray probe.
+"""Shared pytest set-up: headless rendering, the work cells (UR5, Panda) and a vertical ray probe.
 
 MuJoCo picks its OpenGL backend once, when it is first imported, so ``MUJOCO_GL``
-must be set before any test module imports mujoco.
+must be set before any test module imports mujoco. Under CI (``CI`` set) hypothesis runs
+derandomized, so a CI run is reproducible; locally it explores new examples every run.
 """
 
 import os
@@ -11,14 +12,31 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 import mujoco  # noqa: E402
 import numpy as np  # noqa: E402
 import pytest  # noqa: E402  (after MUJOCO_GL, see above)
+from hypothesis import settings  # noqa: E402
 
-from lasersim.envs.scene import build_scene  # noqa: E402
+from lasersim.envs.scene import SceneConfig, build_scene  # noqa: E402
+
+settings.register_profile("ci", derandomize=True)
+if os.environ.get("CI"):
+    settings.load_profile("ci")
 
 
 @pytest.fixture(scope="module")
 def scene():
     """The default work cell, built once per test module."""
     return build_scene()
+
+
+@pytest.fixture(scope="module")
+def panda():
+    """The work cell with the Franka Panda, built once per test module."""
+    return build_scene(SceneConfig(robot="panda"))
+
+
+@pytest.fixture(scope="module", params=["ur5", "panda"])
+def arm(request, scene, panda):
+    """The work cell with each built-in arm in turn (the UR5's is :func:`scene`)."""
+    return scene if request.param == "ur5" else panda
 
 
 @pytest.fixture

@@ -1,32 +1,18 @@
-"""Tests of lasersim.envs.scene: the work cell built from the real UR5 URDF."""
+"""Tests of lasersim.envs.scene: the work cell built around the real UR5 and Panda URDFs."""
 
 import mujoco
 import numpy as np
 import pytest
 
-from lasersim.envs.scene import (
-    ARM_JOINTS,
-    PROXY_GROUP,
-    TISSUE_GROUP,
-    SceneConfig,
-    build_scene,
-    scene_from_dict,
-    ur5_urdf_path,
-)
+from lasersim.envs.robots import PANDA, UR5
+from lasersim.envs.scene import PROXY_GROUP, TISSUE_GROUP, SceneConfig, build_scene, scene_from_dict
 from lasersim.errors import ConfigError, ParameterError
-
-
-def test_urdf_comes_from_the_installed_package():
-    path = ur5_urdf_path()
-    assert path.name == "ur5_robot.urdf" and path.is_file()
-    assert "example-robot-data" in str(path) or "example_robot_data" in str(path)
-    assert (path.parents[1] / "meshes" / "ur5" / "collision" / "base.stl").is_file()
 
 
 def test_model_holds_the_ur5_tool_tissue_and_cameras(scene):
     model = scene.model
     assert model.njnt == 6 and model.nq == 6 and model.nu == 6
-    assert [model.joint(j).name for j in scene.joint_ids] == list(ARM_JOINTS)
+    assert [model.joint(j).name for j in scene.joint_ids] == list(UR5.joints)
     assert model.nmesh == 7  # the seven collision STLs
     assert all(model.mesh_vertnum[i] > 100 for i in range(model.nmesh))
     assert model.site(scene.laser_site_id).name == "laser"
@@ -38,6 +24,29 @@ def test_model_holds_the_ur5_tool_tissue_and_cameras(scene):
     # UR5 link lengths of the URDF: upper arm 0.425 m, forearm 0.39225 m.
     assert model.body("forearm_link").pos[2] == pytest.approx(0.425)
     assert model.body("wrist_1_link").pos[2] == pytest.approx(0.39225)
+
+
+def test_panda_scene_holds_the_arm_without_its_hand(panda):
+    model = panda.model
+    assert panda.robot is PANDA
+    assert model.njnt == 7 and model.nq == 7 and model.nu == 7  # the finger joints went with the hand
+    assert [model.joint(j).name for j in panda.joint_ids] == list(PANDA.joints)
+    assert [model.actuator(a).name for a in panda.actuator_ids] == list(PANDA.joints)
+    assert model.nmesh == 8  # the collision STLs of links 0-7; no hand, no fingers
+    assert all(model.mesh_vertnum[i] > 100 for i in range(model.nmesh))
+    bodies = {model.body(b).name for b in range(model.nbody)}
+    assert not bodies & {"panda_hand", "panda_leftfinger", "panda_rightfinger", "panda_hand_tcp"}
+    tool = model.body("laser_tool").id
+    assert model.body(model.body_parentid[tool]).name == "panda_link8"
+    # the flange frame: 0.107 m past joint 7 along link 7's z (the URDF's panda_joint8)
+    np.testing.assert_allclose(model.body("panda_link8").pos, [0.0, 0.0, 0.107])
+    # the base stands at the spec's mount on the table top
+    base = model.body("panda_link0").id
+    np.testing.assert_allclose(panda.data.xpos[base], [*PANDA.mount, panda.config.table_height])
+    assert panda.config.mount == PANDA.mount
+    # gravity compensation on every moving body, so the servos settle on their targets
+    assert all(model.body_gravcomp[b] == 1.0 for b in range(model.nbody) if model.body_dofnum[b] or b == tool)
+    np.testing.assert_array_equal(model.dof_armature, PANDA.armature)
 
 
 def test_heightfield_grid_geometry(scene):
@@ -54,7 +63,8 @@ def test_heightfield_grid_geometry(scene):
     np.testing.assert_array_equal(scene.pristine_heights, config.tissue_center[2])
 
 
-def test_home_pose_aims_a_perpendicular_beam_at_the_tissue_centre(scene):
+def test_home_pose_aims_a_perpendicular_beam_at_the_tissue_centre(arm):
+    scene = arm
     scene.reset()
     data = scene.data
     expected = np.asarray(scene.config.tissue_center) + [0.0, 0.0, scene.config.standoff]
@@ -64,7 +74,8 @@ def test_home_pose_aims_a_perpendicular_beam_at_the_tissue_centre(scene):
     np.testing.assert_array_equal(data.qpos, scene.home_qpos)
 
 
-def test_gravity_compensated_servos_hold_the_pose_without_sag(scene):
+def test_gravity_compensated_servos_hold_the_pose_without_sag(arm):
+    scene = arm
     scene.reset()
     for _ in range(300):
         mujoco.mj_step(scene.model, scene.data)
@@ -95,6 +106,16 @@ def test_reset_restores_heightfield_and_arm(scene):
 def test_bad_config_is_rejected(changes):
     with pytest.raises(ConfigError if "standoff" not in changes else ParameterError):
         SceneConfig(**changes)
+
+
+def test_the_arm_is_chosen_by_name():
+    assert SceneConfig().robot == "ur5" and SceneConfig().mount == UR5.mount
+    with pytest.raises(ConfigError, match=r"robot: unknown robot 'kuka'; known: panda, ur5"):
+        SceneConfig(robot="kuka")
+    with pytest.raises(ConfigError, match="robot: unknown robot"):
+        scene_from_dict({"robot": ["ur5"]})
+    # an explicit robot_base overrides the arm's own mount
+    assert SceneConfig(robot="panda", robot_base=(-0.2, 0.1)).mount == (-0.2, 0.1)
 
 
 def test_unreachable_tissue_is_a_config_error():
