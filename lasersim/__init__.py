@@ -28,6 +28,8 @@ from lasersim.lesion import LESIONS, Lesion, lesion_from_config, register_lesion
 from lasersim.objective import ContourObjective
 from lasersim.obstacle_cost import PAPER_THRESHOLD, ObstacleCost
 from lasersim.parameters import LaserParameters, append_laser_row, default_beam, laser_parameters, laser_table
+from lasersim.policy import Policy, PulseCommand, SurgeryView
+from lasersim.policy_registry import make_policy, policy_names, register_policy
 from lasersim.profiles import PROFILES, make_profile, profile_class, profile_name, register_profile
 from lasersim.radial_beam import RadialBeam
 from lasersim.rotation import (
@@ -42,7 +44,7 @@ from lasersim.rotation import (
 from lasersim.scan import LesionScan, ScanLesion, load_scan, save_scan
 from lasersim.sdf import SignedDistanceField
 from lasersim.super_gaussian import SuperGaussianBeam
-from lasersim.tissue import PulseVolumes, SignedField, TissueState
+from lasersim.tissue import PulseResult, PulseVolumes, SignedField, TissueState
 
 __all__ = [
     "BeamFit",
@@ -68,6 +70,9 @@ __all__ = [
     "PERPENDICULAR",
     "PROFILES",
     "ParameterError",
+    "Policy",
+    "PulseCommand",
+    "PulseResult",
     "PulseVolumes",
     "RadialBeam",
     "ScanLesion",
@@ -76,6 +81,7 @@ __all__ = [
     "SignedField",
     "SlopedMargin",
     "SuperGaussianBeam",
+    "SurgeryView",
     "TissueState",
     "UnreachablePoseError",
     "angle_between",
@@ -94,8 +100,10 @@ __all__ = [
     "laser_table",
     "lesion_from_config",
     "load_scan",
+    "make_policy",
     "make_profile",
     "paper_bowls",
+    "policy_names",
     "profile_class",
     "profile_name",
     "read_cavity_array",
@@ -103,6 +111,7 @@ __all__ = [
     "read_cavity_csv",
     "read_cavity_ply",
     "register_lesion",
+    "register_policy",
     "register_profile",
     "rotation_matrix",
     "save_scan",

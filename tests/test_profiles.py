@@ -105,9 +105,10 @@ def test_test_double_slope_matches_finite_differences():
 def test_the_test_double_carves_the_tissue_with_its_own_footprint():
     axis = np.linspace(-4e-3, 4e-3, 161)
     tissue = TissueState(axis, axis, np.zeros((161, 161)), AllTarget())
-    volumes = tissue.apply_pulse(np.zeros(3), [0.0, 0.0, -1.0], BUMP)
+    result = tissue.apply_pulse(np.zeros(3), [0.0, 0.0, -1.0], BUMP)
+    volumes = result.volumes
     depth = -tissue.heights
-    rows, cols = tissue.changed_window
+    rows, cols = result.window
     r = np.hypot(*np.meshgrid(axis, axis))
     np.testing.assert_allclose(depth, BUMP.radial_depth(r**2), atol=1e-15)
     assert depth[r > BUMP.radius].max() == 0.0 and depth.max() == pytest.approx(BUMP.amplitude)
@@ -173,7 +174,7 @@ def test_the_gym_env_runs_on_the_test_double(bump_table):
     task = env.unwrapped.task
     assert task.surgery.beam == BUMP
     # Half the amplitude range: the profile's with_amplitude scales the bump, whose volume scales alike.
-    _, amplitude = task.decode_action(np.array([0.1, -0.1, 0.5]))
+    amplitude = task.decode_action(np.array([0.1, -0.1, 0.5])).amplitude
     _, reward, *_, info = env.step(np.array([0.1, -0.1, 0.5], dtype=np.float32))
     assert np.isfinite(reward)
     expected = BUMP.with_amplitude(amplitude).plane_integral() * 1e9

@@ -71,7 +71,7 @@ def main() -> None:
             return np.ones(len(points))
 
     tissue = TissueState(axis, axis, np.zeros((axis.size, axis.size)), Everywhere())
-    volumes = tissue.apply_pulse(np.zeros(3), incident_vector([0.3, 0.0, 0.0]), beam)
+    volumes = tissue.apply_pulse(np.zeros(3), incident_vector([0.3, 0.0, 0.0]), beam).volumes
     print(f"pulse: removed {volumes.removed_mm3:.3f} mm^3 (plane integral {beam.plane_integral() * 1e9:.3f} mm^3), "
           f"deepest {-tissue.heights.min() * 1e3:.3f} mm")
 
