@@ -6,8 +6,6 @@ import numpy as np
 
 from lasersim.errors import ConfigError
 
-_FOOTPRINT_SIGMAS = 4.0  # a pulse's cut reaches about 4 sigma from its centre
-
 
 def raster_lattice(config, top: np.ndarray) -> np.ndarray:
     """Raster centres (P, 2) in the world, boustrophedon rows, repeated per pass.
@@ -38,7 +36,7 @@ def check_raster(raster: np.ndarray, phi, config, beam, grid_x: np.ndarray, grid
     Raises:
         ConfigError: a footprint off the tissue grid (``grid_x``, ``grid_y``), or a centre over healthy tissue.
     """
-    reach = max(_FOOTPRINT_SIGMAS * beam.sigma, config.contour_radius) + config.raster_jitter
+    reach = max(beam.footprint_radius(), config.contour_radius) + config.raster_jitter
     low, high = raster.min(axis=0) - reach, raster.max(axis=0) + reach
     if low[0] < grid_x[0] or low[1] < grid_y[0] or high[0] > grid_x[-1] or high[1] > grid_y[-1]:
         raise ConfigError(
