@@ -1,17 +1,40 @@
-"""``lasersim bench env``: steps per second of ``lasersim/LaserAblation-v0``.
+"""``lasersim bench env``: steps per second of ``lasersim/LaserAblation-v0``, and where a step's time goes.
 
-For ``arm="physics"`` and ``arm="kinematic"``: one environment, and a 2-environment
-``gymnasium.make_vec`` vector env (``async``: one worker process per env, i.e. per core
-here; ``AutoresetMode.SAME_STEP`` so that every step fires a pulse), stepped with the
-perpendicular action (theta = 0: the figure is the env's own cost, i.e. IK, arm, ray
-cast, carving, contour cost and observation, without a planner). A timed run is
-:data:`EPISODES` whole episodes of the default raster per env (resets included, so every
-run holds the same mix of long first moves and short raster steps); each figure is the
-best of :data:`REPEATS` runs (``lasersim.benchmarking.best_of``) and counts the steps of
-all envs. Aims on the 2-core machine: >= 30 steps/s with physics, >= 300 kinematic.
+Figures, all from one run (the machine may be shared: compare the ratios, not the absolute rates):
+
+- ``{arm}_steps_per_s`` for ``arm`` in ``none``, ``kinematic``, ``physics``: one
+  ``gymnasium.make`` environment (with gymnasium's wrappers), stepped with the perpendicular
+  action (theta = 0: the figure is the env's own cost, i.e. IK, arm, ray cast, carving,
+  contour cost and observation, without a planner); ``{arm}_tilted_steps_per_s`` for ``none``
+  and ``kinematic``: the same with seeded actions uniform in the box (a tilted pulse takes the
+  carving's winding-number path, a vertical one does not);
+- ``{arm}_vec16_steps_per_s`` for ``none`` and ``kinematic``: the batched
+  :class:`~lasersim.envs.vector_env.TaskVectorEnv` of 16 envs (``vectorization_mode=
+  "vector_entry_point"``, one process), perpendicular action, all envs' steps counted, and its
+  ratio to the single env (``{arm}_vec16_speedup``);
+- ``kinematic_vec2_async_steps_per_s``: gymnasium's ``AsyncVectorEnv`` of 2 envs (one worker
+  process per env, i.e. per core here; ``AutoresetMode.SAME_STEP`` so every step fires a pulse).
+
+A timed run is whole episodes of the default raster per env (:data:`EPISODES`, resets
+included); each figure is the best of :data:`REPEATS` runs (``lasersim.benchmarking.best_of``).
+
+The per-stage breakdown ``{arm}_ms_{stage}`` (mean ms per step, single env, perpendicular
+action, one untimed-for-the-figure episode) splits a step into: ``contour`` (the paper's contour
+cost of the fired angle, in ``info``), ``ik``, ``settle`` (physics drive or kinematic set),
+``ray``, ``carve_kernel`` (:meth:`~lasersim.tissue.TissueState.carve`: the new heights),
+``carve_volumes`` (the rest of ``predict_pulse``: the removed, target and over-cut volumes),
+``write`` (commit, heightfield write-back), ``observation``, ``fire_rest`` (the surgery's
+remaining bookkeeping and the task's reward and info) and ``wrappers`` (gymnasium's wrapper
+stack and the env's ``step`` itself); the stages sum to ``{arm}_ms_step``.
+
+Aims (issue 13): ``none`` >= 3000 steps/s, ``kinematic`` >= 1000, ``physics`` >= 300; the
+16-env batched ``none`` >= 4 x the single env.
 """
 
 from __future__ import annotations
+
+import time
+from collections import defaultdict
 
 import gymnasium
 import numpy as np
@@ -19,20 +42,35 @@ import numpy as np
 from lasersim.benchmarking import best_of
 from lasersim.envs.gym_env import ENV_ID
 
-EPISODES = {"physics": 2, "kinematic": 4}
-"""Whole episodes per env in one timed run, per arm mode."""
+ARMS = ("none", "kinematic", "physics")
+"""Arm modes of the single-env figures."""
+EPISODES = {"none": 4, "kinematic": 4, "physics": 2}
+"""Whole episodes per env in one timed run, per arm mode (the 16-env runs: one episode per env)."""
 REPEATS = 3
 """Timed runs per figure (the best counts)."""
+VECTOR_ENVS = 16
+"""Envs of the batched vector env figure."""
+STAGES = ("contour", "ik", "settle", "ray", "carve_kernel", "carve_volumes", "write", "observation",
+          "fire_rest", "wrappers")
+"""The per-stage breakdown of a step (module docstring)."""
 
 
-def _stepper(env, n_steps: int):
+def _actions(env, n_steps: int, tilted: bool) -> np.ndarray:
+    """``n_steps`` actions for ``env``: zeros, or seeded uniform in the box (float32)."""
+    space = env.action_space
+    if not tilted:
+        return np.zeros((n_steps, *space.shape), dtype=np.float32)
+    return np.random.default_rng(0).uniform(space.low, space.high, (n_steps, *space.shape)).astype(np.float32)
+
+
+def _stepper(env, n_steps: int, tilted: bool = False):
     """Return a callable that steps ``env`` (single or vector) ``n_steps`` times, resetting at episode ends."""
-    action = np.zeros(env.action_space.shape, dtype=np.float32)
+    actions = _actions(env, n_steps, tilted)
     vector = isinstance(env, gymnasium.vector.VectorEnv)
     env.reset(seed=0)
 
     def run() -> None:
-        for _ in range(n_steps):
+        for action in actions:
             _, _, terminated, truncated, _ = env.step(action)
             if not vector and (terminated or truncated):
                 env.reset()
@@ -40,23 +78,99 @@ def _stepper(env, n_steps: int):
     return run
 
 
-def steps_per_second(arm: str, num_envs: int = 1) -> float:
-    """Return env steps per second (all envs counted) for ``arm`` with ``num_envs`` envs."""
+def _make(arm: str, num_envs: int, mode: str):
     if num_envs == 1:
         env = gymnasium.make(ENV_ID, arm=arm)
-        n_pulses = env.unwrapped.surgery.n_pulses
-    else:
-        env = gymnasium.make_vec(
-            ENV_ID,
-            num_envs=num_envs,
-            vectorization_mode="async",
-            vector_kwargs={"autoreset_mode": gymnasium.vector.AutoresetMode.SAME_STEP},
-            arm=arm,
-        )
-        n_pulses = env.get_attr("n_pulses")[0]
+        return env, env.unwrapped.surgery.n_pulses
+    kwargs = {"vector_kwargs": {"autoreset_mode": gymnasium.vector.AutoresetMode.SAME_STEP}} if mode == "async" else {}
+    env = gymnasium.make_vec(ENV_ID, num_envs=num_envs, vectorization_mode=mode, arm=arm, **kwargs)
+    n_pulses = env.envs[0].n_pulses if mode == "vector_entry_point" else env.get_attr("n_pulses")[0]
+    return env, n_pulses
+
+
+def steps_per_second(arm: str, num_envs: int = 1, mode: str = "async", tilted: bool = False) -> float:
+    """Return env steps per second (all envs counted) for ``arm`` with ``num_envs`` envs.
+
+    Args:
+        arm: The arm mode.
+        num_envs: 1 (``gymnasium.make``) or more (``gymnasium.make_vec``).
+        mode: The vectorization mode for ``num_envs > 1``: ``"async"`` or ``"vector_entry_point"``.
+        tilted: Seeded actions uniform in the box instead of the perpendicular one.
+    """
+    env, n_pulses = _make(arm, num_envs, mode)
+    episodes = EPISODES[arm] if num_envs == 1 or mode == "async" else 1
     try:
-        n_steps = EPISODES[arm] * n_pulses
-        seconds = best_of(_stepper(env, n_steps), repeats=REPEATS, warmup=1)
+        n_steps = episodes * n_pulses
+        seconds = best_of(_stepper(env, n_steps, tilted), repeats=REPEATS, warmup=1)
     finally:
         env.close()
     return n_steps * num_envs / seconds
+
+
+def _timed(owner, name: str, totals: dict[str, float]) -> None:
+    """Replace ``owner.name`` by a wrapper that adds its wall time to ``totals[name]``."""
+    method = getattr(owner, name)
+
+    def timed(*args, **kwargs):
+        start = time.perf_counter()
+        try:
+            return method(*args, **kwargs)
+        finally:
+            totals[name] += time.perf_counter() - start
+
+    setattr(owner, name, timed)
+
+
+def stage_breakdown(arm: str) -> dict[str, float]:
+    """Return the mean ms per step of each of :data:`STAGES` and of the whole step, single env, one episode."""
+    env = gymnasium.make(ENV_ID, arm=arm)
+    surgery, task = env.unwrapped.surgery, env.unwrapped.task
+    totals: dict[str, float] = defaultdict(float)
+    for owner, name in ((surgery.tissue, "carve"), (surgery, "fire"), (task, "transition"), (task, "observation")):
+        _timed(owner, name, totals)
+    stages: dict[str, float] = defaultdict(float)
+    action = np.zeros(env.action_space.shape, dtype=np.float32)
+    try:
+        env.reset(seed=0)
+        env.step(action)  # warm-up
+        env.reset(seed=0)
+        totals.clear()
+        step_s, n_steps = 0.0, 0
+        while True:
+            start = time.perf_counter()
+            _, _, terminated, truncated, _ = env.step(action)
+            step_s += time.perf_counter() - start
+            n_steps += 1
+            timings = env.unwrapped.last_record.timings
+            for stage in ("contour", "ik", "settle", "ray", "write"):
+                stages[stage] += timings[f"{stage}_s"]
+            stages["carve_volumes"] += timings["carve_s"]
+            if terminated or truncated:
+                break
+    finally:
+        env.close()
+    stages["carve_volumes"] -= totals["carve"]
+    stages["carve_kernel"] = totals["carve"]
+    stages["observation"] = totals["observation"]
+    fired = sum(stages[stage] for stage in ("contour", "ik", "settle", "ray", "carve_kernel", "carve_volumes", "write"))
+    stages["fire_rest"] = totals["transition"] - fired
+    stages["wrappers"] = step_s - totals["transition"] - totals["observation"]
+    figures = {f"{arm}_ms_{stage}": stages[stage] * 1e3 / n_steps for stage in STAGES}
+    figures[f"{arm}_ms_step"] = step_s * 1e3 / n_steps
+    return figures
+
+
+def env_figures() -> dict[str, float]:
+    """Every figure of the module docstring, from one run."""
+    figures: dict[str, float] = {}
+    for arm in ARMS:
+        figures[f"{arm}_steps_per_s"] = steps_per_second(arm)
+    for arm in ("none", "kinematic"):
+        figures[f"{arm}_tilted_steps_per_s"] = steps_per_second(arm, tilted=True)
+        vector = steps_per_second(arm, VECTOR_ENVS, mode="vector_entry_point")
+        figures[f"{arm}_vec{VECTOR_ENVS}_steps_per_s"] = vector
+        figures[f"{arm}_vec{VECTOR_ENVS}_speedup"] = vector / figures[f"{arm}_steps_per_s"]
+    figures["kinematic_vec2_async_steps_per_s"] = steps_per_second("kinematic", num_envs=2)
+    for arm in ARMS:
+        figures.update(stage_breakdown(arm))
+    return figures

@@ -154,11 +154,7 @@ def bench_episode_command(args: argparse.Namespace) -> int:
 
 def bench_env_command(args: argparse.Namespace) -> int:
     """``lasersim bench env [--json]`` (:mod:`lasersim.envs.bench_env`)."""
-    from lasersim.envs.bench_env import steps_per_second
+    from lasersim.envs.bench_env import env_figures
 
-    figures: dict[str, float] = {}
-    for arm in ("physics", "kinematic"):
-        figures[f"{arm}_steps_per_s"] = steps_per_second(arm)
-        figures[f"{arm}_vec2_async_steps_per_s"] = steps_per_second(arm, num_envs=2)
-    print_report("env", figures, as_json=args.json)
+    print_report("env", env_figures(), as_json=args.json)
     return 0

@@ -18,8 +18,10 @@ class PulseRecord:
     ``volumes`` are the pulse's removed, target and over-cut volumes (m^3, with ``*_mm3``
     properties). ``timings`` holds ``plan_s`` (the policy's time to choose the pulse, as
     passed to :meth:`LaserSurgery.fire`; 0 without one),
-    ``ik_s``, ``settle_s`` (physics drive, or the kinematic set) and ``ablate_s`` (ray cast,
-    carving, heightfield write-back and upload), seconds. ``settle_steps`` physics steps were
+    ``contour_s`` (the paper's contour cost of the fired angle), ``ik_s``, ``settle_s`` (physics
+    drive, or the kinematic set) and ``ablate_s`` (ray cast, carving, heightfield write-back and
+    upload; split into ``ray_s``, ``carve_s`` (:meth:`~lasersim.tissue.TissueState.predict_pulse`:
+    the new heights and the volumes) and ``write_s`` (commit, write-back, upload)), seconds. ``settle_steps`` physics steps were
     taken and ``settled`` tells whether the arm met :func:`~lasersim.envs.arm.drive_to`'s
     settle criterion within ``EpisodeConfig.settle_steps`` (always True for the kinematic arm).
     """

@@ -196,14 +196,18 @@ class LaserSurgery:
 
     def contour_points(self, center=None) -> np.ndarray:
         """Current surface points around the next centre (or ``center`` (x, y)), the planner's point robots, (N, 3) m."""
-        xy = self.pulse_center(center)[:2]
-        return self.tissue.surface_points(xy, self.config.contour_radius, spacing=self.config.contour_spacing)
+        return self._contour_points(self.pulse_center(center))
+
+    def _contour_points(self, q_c: np.ndarray) -> np.ndarray:
+        return self.tissue.surface_points(q_c[:2], self.config.contour_radius, spacing=self.config.contour_spacing)
 
     # -- planning ------------------------------------------------------------------------------
     def objective(self, center=None) -> ContourObjective:
         """The paper's contour objective of the next pulse (at ``center`` (x, y) if given): its contour points, centre, beam and field."""
-        q_c = self.pulse_center(center)
-        return ContourObjective(self.beam, self.field, self.contour_points(q_c[:2]), q_c, eps=self.config.eps)
+        return self._objective(self.pulse_center(center))
+
+    def _objective(self, q_c: np.ndarray) -> ContourObjective:
+        return ContourObjective(self.beam, self.field, self._contour_points(q_c), q_c, eps=self.config.eps)
 
     def contour_cost(self, theta, center=None) -> float:
         """The paper's contour cost of firing ``theta`` now, m: sum of C(phi(Q_i)) over :meth:`contour_points`."""
@@ -260,10 +264,12 @@ class LaserSurgery:
         beam = self.beam if amplitude is None else self.beam.with_amplitude(amplitude)
         planned_center = self.pulse_center(center)
         planned_direction = incident_vector(theta)
-        contour_cost = self.contour_cost(theta, None if center is None else planned_center[:2])
         timings = {"plan_s": float(as_array(plan_s, "plan_s", ()))}
-
         start = time.perf_counter()
+        contour_cost = self._objective(planned_center).value(theta)
+        timings["contour_s"] = (middle := time.perf_counter()) - start
+
+        start = middle
         if self.arm == "none":
             ik, arm_state, steps, settled = self._point_robot(), None, 0, True
             timings["ik_s"] = timings["settle_s"] = 0.0
@@ -285,7 +291,9 @@ class LaserSurgery:
             center, direction = delivered_beam(
                 self.model, self.data, self.scene.laser_site_id, self.scene.tissue_geom_id
             )
+        timings["ray_s"] = (middle := time.perf_counter()) - start
         result = self.tissue.predict_pulse(center, direction, beam)
+        timings["carve_s"] = (carved := time.perf_counter()) - middle
         if result.lowest < self._top[2] - self.scene.config.max_depth:
             if arm_state is not None:
                 self._restore_arm_state(arm_state)
@@ -296,7 +304,8 @@ class LaserSurgery:
         self.tissue.commit(result)
         self._upload(result.window)
         self._axis = direction
-        timings["ablate_s"] = time.perf_counter() - start
+        timings["ablate_s"] = (end := time.perf_counter()) - start
+        timings["write_s"] = end - carved
         self.pulse_index += 1
         return PulseRecord(
             index=index,

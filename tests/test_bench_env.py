@@ -6,27 +6,52 @@ import json
 
 import gymnasium
 import numpy as np
+import pytest
 
 from lasersim.cli import main
 from lasersim.envs import bench_env
 from lasersim.envs.gym_env import ENV_ID
 
+SHORT = {"raster_size": [2.4e-3, 1.2e-3]}
 
-def test_stepper_runs_whole_episodes_through_resets():
-    env = gymnasium.make(ENV_ID, arm="kinematic", config={"raster_size": [2.4e-3, 1.2e-3]})
-    run = bench_env._stepper(env, 2 * env.unwrapped.n_pulses + 1)
+
+@pytest.mark.parametrize("tilted", [False, True])
+def test_stepper_runs_whole_episodes_through_resets(tilted):
+    env = gymnasium.make(ENV_ID, arm="kinematic", config=SHORT)
+    run = bench_env._stepper(env, 2 * env.unwrapped.n_pulses + 1, tilted)
     run()  # 2 episodes and one step: needs the reset after each termination (else ResetNeeded)
     assert env.unwrapped.surgery.pulse_index == 1
+    theta = env.unwrapped.last_record.planned_theta
+    assert (np.abs(theta[:2]).max() > 0.01) == tilted
     env.close()
 
 
+def test_the_stage_breakdown_sums_to_the_step(monkeypatch):
+    monkeypatch.setattr(bench_env, "ENV_ID", "lasersim/ShortAblation-v0")
+    gymnasium.register("lasersim/ShortAblation-v0", entry_point="lasersim.envs.gym_env:LaserAblationEnv",
+                       kwargs={"config": SHORT})
+    try:
+        for arm in ("none", "kinematic"):
+            figures = bench_env.stage_breakdown(arm)
+            stages = [figures[f"{arm}_ms_{stage}"] for stage in bench_env.STAGES]
+            assert sum(stages) == pytest.approx(figures[f"{arm}_ms_step"], rel=1e-9)
+            assert min(stages[1:]) >= 0.0 if arm == "kinematic" else figures["none_ms_ik"] == 0.0
+            assert figures[f"{arm}_ms_carve_kernel"] > 0.0 and figures[f"{arm}_ms_observation"] > 0.0
+    finally:
+        del gymnasium.registry["lasersim/ShortAblation-v0"]
+
+
 def test_bench_env_prints_one_json_object(capsys, monkeypatch):
-    monkeypatch.setattr(bench_env, "EPISODES", {"physics": 1, "kinematic": 1})
+    monkeypatch.setattr(bench_env, "EPISODES", {"none": 1, "physics": 1, "kinematic": 1})
     monkeypatch.setattr(bench_env, "REPEATS", 1)
+    monkeypatch.setattr(bench_env, "VECTOR_ENVS", 2)
     assert main(["bench", "env", "--json"]) == 0
     report = json.loads(capsys.readouterr().out)
     assert report.pop("benchmark") == "env"
-    assert sorted(report) == sorted(
-        f"{arm}{kind}_steps_per_s" for arm in ("physics", "kinematic") for kind in ("", "_vec2_async")
-    )
-    assert all(np.isfinite(value) and value > 0 for value in report.values())
+    expected = {f"{arm}_steps_per_s" for arm in bench_env.ARMS} | {"kinematic_vec2_async_steps_per_s"}
+    expected |= {f"{arm}_{kind}" for arm in ("none", "kinematic")
+                 for kind in ("tilted_steps_per_s", "vec2_steps_per_s", "vec2_speedup")}
+    expected |= {f"{arm}_ms_{stage}" for arm in bench_env.ARMS for stage in (*bench_env.STAGES, "step")}
+    assert set(report) == expected
+    assert all(np.isfinite(value) for value in report.values())
+    assert report["none_vec2_speedup"] == pytest.approx(report["none_vec2_steps_per_s"] / report["none_steps_per_s"])
