@@ -35,8 +35,8 @@ def env():
     env.close()
 
 
-@pytest.mark.parametrize("control_amplitude", [False, True])
-def test_registered_env_passes_check_env(control_amplitude):
+@pytest.mark.parametrize(("arm", "control_amplitude"), [("kinematic", False), ("kinematic", True), ("none", False)])
+def test_registered_env_passes_check_env(arm, control_amplitude):
     """No warning is whitelisted: every one check_env emits fails the test.
 
     Two would be expected with a naive design and are avoided: "maximum and minimum values
@@ -44,7 +44,7 @@ def test_registered_env_passes_check_env(control_amplitude):
     "we recommend using a symmetric and normalized space" (the default box is +-0.7 rad, and
     the amplitude component is [0, 1]). The render-mode check builds both offscreen modes.
     """
-    env = gymnasium.make(ENV_ID, config=SHORT, arm="kinematic", control_amplitude=control_amplitude)
+    env = gymnasium.make(ENV_ID, config=SHORT, arm=arm, control_amplitude=control_amplitude)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         check_env(env.unwrapped)
@@ -178,7 +178,7 @@ def _assert_state(env, before: dict) -> None:
             assert after[key] == value, key
 
 
-@pytest.mark.parametrize("arm", ["kinematic", "physics"])
+@pytest.mark.parametrize("arm", ["none", "kinematic", "physics"])
 def test_a_pulse_too_deep_for_the_heightfield_is_rejected_and_changes_nothing(arm):
     """Issue 9: 12 passes of the short raster outgrow the 8 mm heightfield at pulse 18; each retry must fail alike."""
     env = LaserAblationEnv({**SHORT, "raster_passes": 12}, arm=arm)
