@@ -110,7 +110,9 @@ _QUERY_OFFSET = (0.3183098861837907e-6, 0.2718281828459045e-6)
 """Offset of the query points from the grid nodes, in grid steps: no query lies on a mesh edge."""
 
 
-def _winding_heights(ix, iy, iz, x0: float, y0: float, dx: float, dy: float) -> tuple[np.ndarray, np.ndarray]:
+def _winding_heights(
+    ix, iy, iz, x0: float, y0: float, dx: float, dy: float, ceiling: np.ndarray | None = None
+) -> tuple[np.ndarray, np.ndarray]:
     r"""Column heights of an image mesh at the grid nodes, counted with the mesh's winding number.
 
     ``(ix, iy, iz)`` (m, n) are the images of the nodes of an m x n grid (origin ``(x0, y0)``,
@@ -120,8 +122,11 @@ def _winding_heights(ix, iy, iz, x0: float, y0: float, dx: float, dy: float) -> 
     number :math:`W = \sum_k s_k` (``W`` = 1 wherever the node is covered once, and where the
     surface folds over, sheets :math:`z_1 > z_2 > z_3` with signs +, -, +, so
     :math:`H = z_3 + (z_1 - z_2)`: the overhang's tissue settles on the lowest sheet and the
-    column keeps the volume the kinematic model predicts). Returns ``(H, W)``; H is
-    meaningful where ``W > 0.5``.
+    column keeps the volume the kinematic model predicts). With ``ceiling`` (m, n) each sheet
+    counts as :math:`\min(c, z_k)`, :math:`c` the ceiling at the node: :math:`H = \sum_k s_k
+    \min(c, z_k) / W` is then the top of the tissue below :math:`c` and below the image, the
+    overhangs settled (the pieces between :math:`z_2` and :math:`z_1` stay where they lie under
+    :math:`c`). Returns ``(H, W)``; H is meaningful where ``W > 0.5``.
     """
     m, n = iz.shape
     qx0, qy0 = x0 + _QUERY_OFFSET[0] * dx, y0 + _QUERY_OFFSET[1] * dy
@@ -159,10 +164,81 @@ def _winding_heights(ix, iy, iz, x0: float, y0: float, dx: float, dy: float) -> 
     sign = np.sign(area[inside])
     z = weight_a[inside] * Z[a[inside]] + weight_b[inside] * Z[b[inside]] + weight_c[inside] * Z[c[inside]]
     node = rows[inside] * n + cols[inside]
+    if ceiling is not None:
+        z = np.minimum(z, ceiling.ravel()[node])
     total = np.bincount(node, weights=sign * z, minlength=m * n)
     winding = np.bincount(node, weights=sign, minlength=m * n)
     heights = total / np.where(winding > 0.5, winding, 1.0)
     return heights.reshape(m, n), winding.reshape(m, n)
+
+
+_AIR_DROP = 1.0
+"""How far below the lowest node the shadow test puts the ground beyond the grid, metres: air there."""
+
+
+def _ray_breakpoints(step_x: float, step_y: float, length: float) -> np.ndarray:
+    r"""Distances along a ray from a grid node to its crossings of the triangle mesh's edges, (K,), metres.
+
+    The ray runs :math:`(j + \tau a, i + \tau b)` in index units (``step_x`` = :math:`a`,
+    ``step_y`` = :math:`b` per metre): it crosses columns at :math:`\tau = m/|a|`, rows at
+    :math:`m/|b|` and cell diagonals (:math:`x - y` integer) at :math:`m/|a - b|`, m = 1, 2, ...
+    Returns the crossings below ``length`` and the first one at or beyond it, sorted.
+    """
+    rates = [rate for rate in (abs(step_x), abs(step_y), abs(step_x - step_y)) if rate > 0.0]
+    tau = np.unique(np.concatenate([np.arange(1.0, np.floor(length * rate) + 2.0) / rate for rate in rates]))
+    return tau[: np.searchsorted(tau, length) + 1]
+
+
+def _lit_heights(heights: np.ndarray, rows: slice, cols: slice, v: np.ndarray, dx: float, dy: float) -> np.ndarray:
+    r"""Height of the lit region's floor at the nodes of a window, (rows, cols) of the window, metres.
+
+    The tissue lies below the grid's triangle mesh :math:`h` (cells split along the
+    (i, j)-(i+1, j+1) diagonal); beyond the grid is air. A point is *lit* when the ray from it
+    back to the laser, :math:`p - \tau v` (:math:`\tau \ge 0`), meets no tissue; the lit region
+    is everything above
+
+    .. math::
+
+        Z_L(x) = \max_{\tau \ge 0}\; h(x - \tau v_{xy}) + \tau v_z \;\ge\; h(x),
+
+    equal to :math:`h` where the surface is lit and above it in the shadow of a ridge (the
+    shadow's boundary, a surface of rays grazing the ridge). Every line along the beam meets
+    :math:`Z_L` once, where it first meets tissue. Along each ray the mesh is linear between
+    its edge crossings (:func:`_ray_breakpoints`, the same offsets from every node), so the
+    maximum is taken over those crossings: exact for the mesh. Rays are followed until they
+    rise above the highest node they can pass.
+    """
+    m, n = heights.shape
+    window = heights[rows, cols]
+    step_x, step_y = -v[0] / dx, -v[1] / dy  # index units per metre of ray, back towards the laser
+    length = (float(heights.max()) - float(window.min())) / -v[2]
+    if length <= 0.0:  # a flat surface: everything is lit
+        return window.copy()
+    tau = _ray_breakpoints(step_x, step_y, length)
+    px, py = tau * step_x, tau * step_y
+    cj, ci = np.floor(px).astype(np.intp), np.floor(py).astype(np.intp)
+    tx, ty = px - cj, py - ci
+    lower = tx >= ty  # triangle (i, j), (i, j+1), (i+1, j+1); else (i, j), (i+1, j+1), (i+1, j)
+    weights = (
+        np.where(lower, 1.0 - tx, 1.0 - ty),
+        np.where(lower, tx - ty, 0.0),
+        np.where(lower, 0.0, ty - tx),
+        np.where(lower, ty, tx),
+    )
+    # the window and every node its rays pass, in an array padded with air
+    pad_x, pad_y = int(np.ceil(length * abs(step_x))) + 2, int(np.ceil(length * abs(step_y))) + 2
+    r0, c0 = rows.start - pad_y, cols.start - pad_x
+    local = np.full((window.shape[0] + 2 * pad_y, window.shape[1] + 2 * pad_x), float(heights.min()) - _AIR_DROP)
+    src_r, src_c = slice(max(r0, 0), min(rows.stop + pad_y, m)), slice(max(c0, 0), min(cols.stop + pad_x, n))
+    local[src_r.start - r0 : src_r.stop - r0, src_c.start - c0 : src_c.stop - c0] = heights[src_r, src_c]
+    width = local.shape[1]
+    node = ((np.arange(window.shape[0]) + pad_y)[:, None] * width + np.arange(window.shape[1]) + pad_x).ravel()
+    index = node[None, :] + (ci * width + cj)[:, None]
+    flat = local.ravel()
+    along = v[2] * tau[:, None]  # the ray's drop towards the node
+    for weight, shift in zip(weights, (0, 1, width, width + 1)):
+        along = along + weight[:, None] * flat.take(index + shift)
+    return np.maximum(window, along.max(axis=0).reshape(window.shape))
 
 
 class TissueState:
@@ -331,11 +407,13 @@ class TissueState:
         rows, cols = self._window(q_c, v, beam)
         gx, gy = np.meshgrid(self.x[cols], self.y[rows])
         old = self._heights[rows, cols]
-        depth = beam.depth(np.column_stack((gx.ravel(), gy.ravel(), old.ravel())), q_c, v).reshape(old.shape)
-        if v[0] == 0.0 and v[1] == 0.0:  # vertical beam: every node is its own source
+        vertical = v[0] == 0.0 and v[1] == 0.0  # every node is lit and its own source
+        lit = old if vertical else _lit_heights(self._heights, rows, cols, v, self._dx, self._dy)
+        depth = beam.depth(np.column_stack((gx.ravel(), gy.ravel(), lit.ravel())), q_c, v).reshape(old.shape)
+        if vertical:
             return (rows, cols), old + v[2] * depth
         image, winding = _winding_heights(
-            gx + v[0] * depth, gy + v[1] * depth, old + v[2] * depth, self.x[cols][0], self.y[rows][0], self._dx, self._dy
+            gx + v[0] * depth, gy + v[1] * depth, lit + v[2] * depth, gx[0, 0], gy[0, 0], self._dx, self._dy, old
         )
         image = np.where(winding > 0.5, image, old)  # uncovered nodes (the window's rim): d < cutoff there
         return (rows, cols), np.minimum(old, image)
