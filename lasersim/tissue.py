@@ -176,17 +176,48 @@ _AIR_DROP = 1.0
 """How far below the lowest node the shadow test puts the ground beyond the grid, metres: air there."""
 
 
-def _ray_breakpoints(step_x: float, step_y: float, length: float) -> np.ndarray:
-    r"""Distances along a ray from a grid node to its crossings of the triangle mesh's edges, (K,), metres.
+def _ray_crossings(step_x: float, step_y: float, length: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    r"""Where a ray from a grid node crosses the triangle mesh's edges, up to ``length`` (metres) and one beyond.
 
     The ray runs :math:`(j + \tau a, i + \tau b)` in index units (``step_x`` = :math:`a`,
     ``step_y`` = :math:`b` per metre): it crosses columns at :math:`\tau = m/|a|`, rows at
     :math:`m/|b|` and cell diagonals (:math:`x - y` integer) at :math:`m/|a - b|`, m = 1, 2, ...
-    Returns the crossings below ``length`` and the first one at or beyond it, sorted.
+    Each crossing lies on a mesh edge between two nodes. Returns ``tau`` (K,), the (row, col)
+    offsets from the ray's node of each edge's first and second node, (K, 2) each, and the
+    weight of the second (K,): the mesh height there is :math:`(1 - w) h_1 + w h_2`.
     """
-    rates = [rate for rate in (abs(step_x), abs(step_y), abs(step_x - step_y)) if rate > 0.0]
-    tau = np.unique(np.concatenate([np.arange(1.0, np.floor(length * rate) + 2.0) / rate for rate in rates]))
-    return tau[: np.searchsorted(tau, length) + 1]
+    taus, firsts, seconds, weights = [], [], [], []
+    for rate, kind in ((abs(step_x), "col"), (abs(step_y), "row"), (abs(step_x - step_y), "diagonal")):
+        if rate == 0.0:
+            continue
+        m = np.arange(1.0, np.floor(length * rate) + 2.0)
+        tau = m / rate
+        if kind == "col":  # on the column j + sign(a) m, between rows floor(y) and floor(y) + 1
+            free, fixed = tau * step_y, np.copysign(m, step_x)
+        elif kind == "row":
+            free, fixed = tau * step_x, np.copysign(m, step_y)
+        else:  # on the diagonal x - y = sign(a - b) m, between (floor(y), floor(y) + D) and one cell on
+            free, fixed = tau * step_y, np.copysign(m, step_x - step_y)
+        low = np.floor(free)
+        first = np.column_stack((low, fixed + (low if kind == "diagonal" else 0.0)))
+        step = np.array([1.0, 1.0]) if kind == "diagonal" else np.array([1.0, 0.0])
+        if kind == "row":  # (row, col): the row is fixed, the column runs
+            first, step = first[:, ::-1], step[::-1]
+        taus.append(tau)
+        firsts.append(first)
+        seconds.append(first + step)
+        weights.append(free - low)
+    return (np.concatenate(taus), np.concatenate(firsts).astype(np.intp),
+            np.concatenate(seconds).astype(np.intp), np.concatenate(weights))
+
+
+def _all_facing(heights: np.ndarray, v: np.ndarray, dx: float, dy: float) -> bool:
+    r"""Whether every mesh triangle faces the beam, :math:`v_z - \nabla h \cdot v_{xy} < 0`: then each line
+    along the beam meets the mesh once (the ray's height above it falls monotonically) and all of it is lit."""
+    h00, h01, h10, h11 = heights[:-1, :-1], heights[:-1, 1:], heights[1:, :-1], heights[1:, 1:]
+    lower = ((h01 - h00) * v[0] / dx + (h11 - h01) * v[1] / dy).min(initial=np.inf)
+    upper = ((h11 - h10) * v[0] / dx + (h10 - h00) * v[1] / dy).min(initial=np.inf)
+    return bool(min(lower, upper) > v[2])
 
 
 def _lit_heights(heights: np.ndarray, rows: slice, cols: slice, v: np.ndarray, dx: float, dy: float) -> np.ndarray:
@@ -204,41 +235,34 @@ def _lit_heights(heights: np.ndarray, rows: slice, cols: slice, v: np.ndarray, d
     equal to :math:`h` where the surface is lit and above it in the shadow of a ridge (the
     shadow's boundary, a surface of rays grazing the ridge). Every line along the beam meets
     :math:`Z_L` once, where it first meets tissue. Along each ray the mesh is linear between
-    its edge crossings (:func:`_ray_breakpoints`, the same offsets from every node), so the
+    its edge crossings (:func:`_ray_crossings`, the same offsets from every node), so the
     maximum is taken over those crossings: exact for the mesh. Rays are followed until they
-    rise above the highest node they can pass.
+    rise above the highest node they can pass; where every triangle they can pass faces the
+    beam (:func:`_all_facing`) nothing is in shadow and :math:`Z_L = h`.
     """
     m, n = heights.shape
     window = heights[rows, cols]
     step_x, step_y = -v[0] / dx, -v[1] / dy  # index units per metre of ray, back towards the laser
     length = (float(heights.max()) - float(window.min())) / -v[2]
-    if length <= 0.0:  # a flat surface: everything is lit
-        return window.copy()
-    tau = _ray_breakpoints(step_x, step_y, length)
-    px, py = tau * step_x, tau * step_y
-    cj, ci = np.floor(px).astype(np.intp), np.floor(py).astype(np.intp)
-    tx, ty = px - cj, py - ci
-    lower = tx >= ty  # triangle (i, j), (i, j+1), (i+1, j+1); else (i, j), (i+1, j+1), (i+1, j)
-    weights = (
-        np.where(lower, 1.0 - tx, 1.0 - ty),
-        np.where(lower, tx - ty, 0.0),
-        np.where(lower, 0.0, ty - tx),
-        np.where(lower, ty, tx),
-    )
-    # the window and every node its rays pass, in an array padded with air
     pad_x, pad_y = int(np.ceil(length * abs(step_x))) + 2, int(np.ceil(length * abs(step_y))) + 2
     r0, c0 = rows.start - pad_y, cols.start - pad_x
-    local = np.full((window.shape[0] + 2 * pad_y, window.shape[1] + 2 * pad_x), float(heights.min()) - _AIR_DROP)
     src_r, src_c = slice(max(r0, 0), min(rows.stop + pad_y, m)), slice(max(c0, 0), min(cols.stop + pad_x, n))
+    if length <= 0.0 or _all_facing(heights[src_r, src_c], v, dx, dy):
+        return window.copy()
+    tau, first, second, weight = _ray_crossings(step_x, step_y, length)
+    # the window and every node its rays pass, in an array padded with air
+    local = np.full((window.shape[0] + 2 * pad_y, window.shape[1] + 2 * pad_x), float(heights.min()) - _AIR_DROP)
     local[src_r.start - r0 : src_r.stop - r0, src_c.start - c0 : src_c.stop - c0] = heights[src_r, src_c]
     width = local.shape[1]
     node = ((np.arange(window.shape[0]) + pad_y)[:, None] * width + np.arange(window.shape[1]) + pad_x).ravel()
-    index = node[None, :] + (ci * width + cj)[:, None]
     flat = local.ravel()
-    along = v[2] * tau[:, None]  # the ray's drop towards the node
-    for weight, shift in zip(weights, (0, 1, width, width + 1)):
-        along = along + weight[:, None] * flat.take(index + shift)
-    return np.maximum(window, along.max(axis=0).reshape(window.shape))
+    h1 = flat.take(node[None, :] + (first @ [width, 1])[:, None])
+    h2 = flat.take(node[None, :] + (second @ [width, 1])[:, None])
+    h2 -= h1
+    h2 *= weight[:, None]
+    h2 += h1
+    h2 += (v[2] * tau)[:, None]  # the ray's drop from the crossing to the node
+    return np.maximum(window, h2.max(axis=0).reshape(window.shape))
 
 
 class TissueState:
