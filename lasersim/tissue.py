@@ -177,7 +177,7 @@ _AIR_DROP = 1.0
 
 
 def _ray_crossings(step_x: float, step_y: float, length: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    r"""Where a ray from a grid node crosses the triangle mesh's edges, up to ``length`` (metres) and one beyond.
+    r"""Where a ray from a grid node crosses the triangle mesh's edges within ``length`` of it (metres).
 
     The ray runs :math:`(j + \tau a, i + \tau b)` in index units (``step_x`` = :math:`a`,
     ``step_y`` = :math:`b` per metre): it crosses columns at :math:`\tau = m/|a|`, rows at
@@ -190,7 +190,7 @@ def _ray_crossings(step_x: float, step_y: float, length: float) -> tuple[np.ndar
     for rate, kind in ((abs(step_x), "col"), (abs(step_y), "row"), (abs(step_x - step_y), "diagonal")):
         if rate == 0.0:
             continue
-        m = np.arange(1.0, np.floor(length * rate) + 2.0)
+        m = np.arange(1.0, np.floor(length * rate) + 1.0)
         tau = m / rate
         if kind == "col":  # on the column j + sign(a) m, between rows floor(y) and floor(y) + 1
             free, fixed = tau * step_y, np.copysign(m, step_x)
@@ -207,8 +207,8 @@ def _ray_crossings(step_x: float, step_y: float, length: float) -> tuple[np.ndar
         firsts.append(first)
         seconds.append(first + step)
         weights.append(free - low)
-    return (np.concatenate(taus), np.concatenate(firsts).astype(np.intp),
-            np.concatenate(seconds).astype(np.intp), np.concatenate(weights))
+    first, second = np.concatenate(firsts).astype(np.intp), np.concatenate(seconds).astype(np.intp)
+    return np.concatenate(taus), first, second, np.concatenate(weights)
 
 
 def _all_facing(heights: np.ndarray, v: np.ndarray, dx: float, dy: float) -> bool:
@@ -237,7 +237,7 @@ def _lit_heights(heights: np.ndarray, rows: slice, cols: slice, v: np.ndarray, d
     :math:`Z_L` once, where it first meets tissue. Along each ray the mesh is linear between
     its edge crossings (:func:`_ray_crossings`, the same offsets from every node), so the
     maximum is taken over those crossings: exact for the mesh. Rays are followed until they
-    rise above the highest node they can pass; where every triangle they can pass faces the
+    rise above the highest node (beyond, :math:`h + \tau v_z` is below the node they start from); where every triangle they can pass faces the
     beam (:func:`_all_facing`) nothing is in shadow and :math:`Z_L = h`.
     """
     m, n = heights.shape
@@ -250,6 +250,8 @@ def _lit_heights(heights: np.ndarray, rows: slice, cols: slice, v: np.ndarray, d
     if length <= 0.0 or _all_facing(heights[src_r, src_c], v, dx, dy):
         return window.copy()
     tau, first, second, weight = _ray_crossings(step_x, step_y, length)
+    if tau.size == 0:  # the rays rise above every node within the first cell
+        return window.copy()
     # the window and every node its rays pass, in an array padded with air
     local = np.full((window.shape[0] + 2 * pad_y, window.shape[1] + 2 * pad_x), float(heights.min()) - _AIR_DROP)
     local[src_r.start - r0 : src_r.stop - r0, src_c.start - c0 : src_c.stop - c0] = heights[src_r, src_c]
