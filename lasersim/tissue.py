@@ -5,8 +5,15 @@ The tissue surface is a height :math:`h(x, y)` (metres, z up) on a regular grid:
 as MuJoCo's heightfield). A pulse with centre :math:`q_c` and unit direction
 :math:`v` (into the tissue, :math:`v_z < 0`) moves every surface point
 :math:`q = (p, h(p))` to :math:`Q = q + v\,d(q)`. The new surface is that image
-re-sampled onto the grid. The surface is the grid's triangle mesh (each cell split
-along its (i, j)-(i+1, j+1) diagonal); every node moves by the kinematic model and the
+re-sampled onto the grid.
+
+Shadowing: the beam removes the segment :math:`[t_1, t_1 + d]` of each line along :math:`v`,
+from where the line first meets tissue (a ridge in its path is cut first). The points whose
+ray back to the laser meets no tissue lie above the lit floor :math:`Z_L \ge h`
+(:func:`_lit_heights`), which every line meets once, where it first meets tissue; the model
+moves :math:`Z_L` (:math:`= h` wherever the surface is lit), and each column keeps the tissue
+below both :math:`h` and the image. The surface is the grid's triangle mesh (each cell split
+along its (i, j)-(i+1, j+1) diagonal); every node of :math:`Z_L` moves by the kinematic model and the
 moved mesh is sampled back at the nodes: a node :math:`X` covered by moved triangles
 :math:`k` of orientation :math:`s_k = \pm 1` (a triangle flips where the image folds over,
 a grazing beam on a steep crater wall) gets the winding-weighted height
@@ -16,9 +23,12 @@ a grazing beam on a steep crater wall) gets the winding-weighted height
     H(X) = \frac{\sum_k s_k\, z_k(X)}{\sum_k s_k},
 
 the plain interpolated image height where :math:`X` is covered once, and
-:math:`z_3 + (z_1 - z_2)` under a fold with sheets :math:`z_1 > z_2 > z_3`: the overhang a
-heightfield cannot hold settles on the lowest sheet, so each column keeps the volume the
-model predicts. The new height is :math:`\min(h(X), H(X))`: ablation only removes tissue.
+:math:`z_3 + (z_1 - z_2)` under a fold with sheets :math:`z_1 > z_2 > z_3`, each sheet
+clamped to the old height :math:`h(X)`: the overhang a heightfield cannot hold (a tunnel
+under a ridge's rim, a fold on a grazed crater wall) settles on the lowest sheet, so each
+column loses exactly the length the beam removed from it, never the overhang as well (its
+over-cut is then booked at the top of the column). The new height is :math:`\min(h(X), H(X))`:
+ablation only removes tissue.
 A vertical beam moves no node sideways and needs no re-sampling. Height queries
 (:meth:`TissueState.height_at`, :meth:`TissueState.surface_points`) interpolate bilinearly.
 
