@@ -265,16 +265,15 @@ def _lit_heights(heights: np.ndarray, rows: slice, cols: slice, v: np.ndarray, d
     # the window and every node its rays pass, in an array padded with air
     local = np.full((window.shape[0] + 2 * pad_y, window.shape[1] + 2 * pad_x), float(heights.min()) - _AIR_DROP)
     local[src_r.start - r0 : src_r.stop - r0, src_c.start - c0 : src_c.stop - c0] = heights[src_r, src_c]
-    width = local.shape[1]
-    node = ((np.arange(window.shape[0]) + pad_y)[:, None] * width + np.arange(window.shape[1]) + pad_x).ravel()
-    flat = local.ravel()
-    h1 = flat.take(node[None, :] + (first @ [width, 1])[:, None])
-    h2 = flat.take(node[None, :] + (second @ [width, 1])[:, None])
-    h2 -= h1
-    h2 *= weight[:, None]
-    h2 += h1
-    h2 += (v[2] * tau)[:, None]  # the ray's drop from the crossing to the node
-    return np.maximum(window, h2.max(axis=0).reshape(window.shape))
+    shape = window.shape
+    lit = window.copy()
+    seen = np.empty(shape)
+    for drop, (r1, c1), (r2, c2), w in zip(v[2] * tau, first + (pad_y, pad_x), second + (pad_y, pad_x), weight):
+        np.multiply(local[r1 : r1 + shape[0], c1 : c1 + shape[1]], 1.0 - w, out=seen)
+        seen += w * local[r2 : r2 + shape[0], c2 : c2 + shape[1]]
+        seen += drop  # the ray's drop from the crossing to the node
+        np.maximum(lit, seen, out=lit)
+    return lit
 
 
 class TissueState:
