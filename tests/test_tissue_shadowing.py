@@ -92,7 +92,7 @@ def test_where_every_line_meets_the_surface_once_a_pulse_removes_the_integral(pa
     state = tissue(heights)
     center = np.array([0.0, 0.0, state.height_at([0.0, 0.0])])
     unshadowed = unshadowed_removal(state, center, v)
-    removed = state.apply_pulse(center, v, BEAM).removed
+    removed = state.apply_pulse(center, v, BEAM).volumes.removed
     assert removed == pytest.approx(unshadowed, rel=1e-9)  # nothing in shadow: the model as before
     assert removed == pytest.approx(PULSE_VOLUME, rel=SINGLE_HIT_TOLERANCE)
 
@@ -103,7 +103,7 @@ def test_a_pulse_into_craters_never_removes_more_than_the_integral(craters, tilt
     state = tissue(np.zeros((AXIS.size, AXIS.size)))
     for x, y, crater_tilt, azimuth, scale in craters:
         pulse_at(state, [x, y], direction(crater_tilt, azimuth), GaussianBeam(scale * BEAM.amplitude, BEAM.sigma))
-    removed = pulse_at(state, xy, direction(*tilt)).removed
+    removed = pulse_at(state, xy, direction(*tilt)).volumes.removed
     assert removed <= PULSE_VOLUME * (1.0 + OVERSHOOT_TOLERANCE)
 
 
