@@ -5,8 +5,15 @@ The tissue surface is a height :math:`h(x, y)` (metres, z up) on a regular grid:
 as MuJoCo's heightfield). A pulse with centre :math:`q_c` and unit direction
 :math:`v` (into the tissue, :math:`v_z < 0`) moves every surface point
 :math:`q = (p, h(p))` to :math:`Q = q + v\,d(q)`. The new surface is that image
-re-sampled onto the grid. The surface is the grid's triangle mesh (each cell split
-along its (i, j)-(i+1, j+1) diagonal); every node moves by the kinematic model and the
+re-sampled onto the grid.
+
+Shadowing: the beam removes the segment :math:`[t_1, t_1 + d]` of each line along :math:`v`,
+from where the line first meets tissue (a ridge in its path is cut first). The points whose
+ray back to the laser meets no tissue lie above the lit floor :math:`Z_L \ge h`
+(:func:`_lit_heights`), which every line meets once, where it first meets tissue; the model
+moves :math:`Z_L` (:math:`= h` wherever the surface is lit), and each column keeps the tissue
+below both :math:`h` and the image. The surface is the grid's triangle mesh (each cell split
+along its (i, j)-(i+1, j+1) diagonal); every node of :math:`Z_L` moves by the kinematic model and the
 moved mesh is sampled back at the nodes: a node :math:`X` covered by moved triangles
 :math:`k` of orientation :math:`s_k = \pm 1` (a triangle flips where the image folds over,
 a grazing beam on a steep crater wall) gets the winding-weighted height
@@ -16,9 +23,12 @@ a grazing beam on a steep crater wall) gets the winding-weighted height
     H(X) = \frac{\sum_k s_k\, z_k(X)}{\sum_k s_k},
 
 the plain interpolated image height where :math:`X` is covered once, and
-:math:`z_3 + (z_1 - z_2)` under a fold with sheets :math:`z_1 > z_2 > z_3`: the overhang a
-heightfield cannot hold settles on the lowest sheet, so each column keeps the volume the
-model predicts. The new height is :math:`\min(h(X), H(X))`: ablation only removes tissue.
+:math:`z_3 + (z_1 - z_2)` under a fold with sheets :math:`z_1 > z_2 > z_3`, each sheet
+clamped to the old height :math:`h(X)`: the overhang a heightfield cannot hold (a tunnel
+under a ridge's rim, a fold on a grazed crater wall) settles on the lowest sheet, so each
+column loses exactly the length the beam removed from it, never the overhang as well (its
+over-cut is then booked at the top of the column). The new height is :math:`\min(h(X), H(X))`:
+ablation only removes tissue.
 A vertical beam moves no node sideways and needs no re-sampling. Height queries
 (:meth:`TissueState.height_at`, :meth:`TissueState.surface_points`) interpolate bilinearly.
 
@@ -140,7 +150,9 @@ _QUERY_OFFSET = (0.3183098861837907e-6, 0.2718281828459045e-6)
 """Offset of the query points from the grid nodes, in grid steps: no query lies on a mesh edge."""
 
 
-def _winding_heights(ix, iy, iz, x0: float, y0: float, dx: float, dy: float) -> tuple[np.ndarray, np.ndarray]:
+def _winding_heights(
+    ix, iy, iz, x0: float, y0: float, dx: float, dy: float, ceiling: np.ndarray | None = None
+) -> tuple[np.ndarray, np.ndarray]:
     r"""Column heights of an image mesh at the grid nodes, counted with the mesh's winding number.
 
     ``(ix, iy, iz)`` (m, n) are the images of the nodes of an m x n grid (origin ``(x0, y0)``,
@@ -150,8 +162,11 @@ def _winding_heights(ix, iy, iz, x0: float, y0: float, dx: float, dy: float) -> 
     number :math:`W = \sum_k s_k` (``W`` = 1 wherever the node is covered once, and where the
     surface folds over, sheets :math:`z_1 > z_2 > z_3` with signs +, -, +, so
     :math:`H = z_3 + (z_1 - z_2)`: the overhang's tissue settles on the lowest sheet and the
-    column keeps the volume the kinematic model predicts). Returns ``(H, W)``; H is
-    meaningful where ``W > 0.5``.
+    column keeps the volume the kinematic model predicts). With ``ceiling`` (m, n) each sheet
+    counts as :math:`\min(c, z_k)`, :math:`c` the ceiling at the node: :math:`H = \sum_k s_k
+    \min(c, z_k) / W` is then the top of the tissue below :math:`c` and below the image, the
+    overhangs settled (the pieces between :math:`z_2` and :math:`z_1` stay where they lie under
+    :math:`c`). Returns ``(H, W)``; H is meaningful where ``W > 0.5``.
     """
     m, n = iz.shape
     qx0, qy0 = x0 + _QUERY_OFFSET[0] * dx, y0 + _QUERY_OFFSET[1] * dy
@@ -189,10 +204,106 @@ def _winding_heights(ix, iy, iz, x0: float, y0: float, dx: float, dy: float) -> 
     sign = np.sign(area[inside])
     z = weight_a[inside] * Z[a[inside]] + weight_b[inside] * Z[b[inside]] + weight_c[inside] * Z[c[inside]]
     node = rows[inside] * n + cols[inside]
+    if ceiling is not None:
+        z = np.minimum(z, ceiling.ravel()[node])
     total = np.bincount(node, weights=sign * z, minlength=m * n)
     winding = np.bincount(node, weights=sign, minlength=m * n)
     heights = total / np.where(winding > 0.5, winding, 1.0)
     return heights.reshape(m, n), winding.reshape(m, n)
+
+
+_AIR_DROP = 1.0
+"""How far below the lowest node the shadow test puts the ground beyond the grid, metres: air there."""
+
+
+def _ray_crossings(step_x: float, step_y: float, length: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    r"""Where a ray from a grid node crosses the triangle mesh's edges within ``length`` of it (metres).
+
+    The ray runs :math:`(j + \tau a, i + \tau b)` in index units (``step_x`` = :math:`a`,
+    ``step_y`` = :math:`b` per metre): it crosses columns at :math:`\tau = m/|a|`, rows at
+    :math:`m/|b|` and cell diagonals (:math:`x - y` integer) at :math:`m/|a - b|`, m = 1, 2, ...
+    Each crossing lies on a mesh edge between two nodes. Returns ``tau`` (K,), the (row, col)
+    offsets from the ray's node of each edge's first and second node, (K, 2) each, and the
+    weight of the second (K,): the mesh height there is :math:`(1 - w) h_1 + w h_2`.
+    """
+    taus, firsts, seconds, weights = [], [], [], []
+    for rate, kind in ((abs(step_x), "col"), (abs(step_y), "row"), (abs(step_x - step_y), "diagonal")):
+        if rate == 0.0:
+            continue
+        m = np.arange(1.0, np.floor(length * rate) + 1.0)
+        tau = m / rate
+        if kind == "col":  # on the column j + sign(a) m, between rows floor(y) and floor(y) + 1
+            free, fixed = tau * step_y, np.copysign(m, step_x)
+        elif kind == "row":
+            free, fixed = tau * step_x, np.copysign(m, step_y)
+        else:  # on the diagonal x - y = sign(a - b) m, between (floor(y), floor(y) + D) and one cell on
+            free, fixed = tau * step_y, np.copysign(m, step_x - step_y)
+        low = np.floor(free)
+        first = np.column_stack((low, fixed + (low if kind == "diagonal" else 0.0)))
+        step = np.array([1.0, 1.0]) if kind == "diagonal" else np.array([1.0, 0.0])
+        if kind == "row":  # (row, col): the row is fixed, the column runs
+            first, step = first[:, ::-1], step[::-1]
+        taus.append(tau)
+        firsts.append(first)
+        seconds.append(first + step)
+        weights.append(free - low)
+    first, second = np.concatenate(firsts).astype(np.intp), np.concatenate(seconds).astype(np.intp)
+    return np.concatenate(taus), first, second, np.concatenate(weights)
+
+
+def _all_facing(heights: np.ndarray, v: np.ndarray, dx: float, dy: float) -> bool:
+    r"""Whether every mesh triangle faces the beam, :math:`v_z - \nabla h \cdot v_{xy} < 0`: then each line
+    along the beam meets the mesh once (the ray's height above it falls monotonically) and all of it is lit."""
+    h00, h01, h10, h11 = heights[:-1, :-1], heights[:-1, 1:], heights[1:, :-1], heights[1:, 1:]
+    lower = ((h01 - h00) * v[0] / dx + (h11 - h01) * v[1] / dy).min(initial=np.inf)
+    upper = ((h11 - h10) * v[0] / dx + (h10 - h00) * v[1] / dy).min(initial=np.inf)
+    return bool(min(lower, upper) > v[2])
+
+
+def _lit_heights(heights: np.ndarray, rows: slice, cols: slice, v: np.ndarray, dx: float, dy: float) -> np.ndarray:
+    r"""Height of the lit region's floor at the nodes of a window, (rows, cols) of the window, metres.
+
+    The tissue lies below the grid's triangle mesh :math:`h` (cells split along the
+    (i, j)-(i+1, j+1) diagonal); beyond the grid is air. A point is *lit* when the ray from it
+    back to the laser, :math:`p - \tau v` (:math:`\tau \ge 0`), meets no tissue; the lit region
+    is everything above
+
+    .. math::
+
+        Z_L(x) = \max_{\tau \ge 0}\; h(x - \tau v_{xy}) + \tau v_z \;\ge\; h(x),
+
+    equal to :math:`h` where the surface is lit and above it in the shadow of a ridge (the
+    shadow's boundary, a surface of rays grazing the ridge). Every line along the beam meets
+    :math:`Z_L` once, where it first meets tissue. Along each ray the mesh is linear between
+    its edge crossings (:func:`_ray_crossings`, the same offsets from every node), so the
+    maximum is taken over those crossings: exact for the mesh. Rays are followed until they
+    rise above the highest node (beyond, :math:`h + \tau v_z` is below the node they start from); where every triangle they can pass faces the
+    beam (:func:`_all_facing`) nothing is in shadow and :math:`Z_L = h`.
+    """
+    m, n = heights.shape
+    window = heights[rows, cols]
+    step_x, step_y = -v[0] / dx, -v[1] / dy  # index units per metre of ray, back towards the laser
+    length = (float(heights.max()) - float(window.min())) / -v[2]
+    pad_x, pad_y = int(np.ceil(length * abs(step_x))) + 2, int(np.ceil(length * abs(step_y))) + 2
+    r0, c0 = rows.start - pad_y, cols.start - pad_x
+    src_r, src_c = slice(max(r0, 0), min(rows.stop + pad_y, m)), slice(max(c0, 0), min(cols.stop + pad_x, n))
+    if length <= 0.0 or _all_facing(heights[src_r, src_c], v, dx, dy):
+        return window.copy()
+    tau, first, second, weight = _ray_crossings(step_x, step_y, length)
+    if tau.size == 0:  # the rays rise above every node within the first cell
+        return window.copy()
+    # the window and every node its rays pass, in an array padded with air
+    local = np.full((window.shape[0] + 2 * pad_y, window.shape[1] + 2 * pad_x), float(heights.min()) - _AIR_DROP)
+    local[src_r.start - r0 : src_r.stop - r0, src_c.start - c0 : src_c.stop - c0] = heights[src_r, src_c]
+    shape = window.shape
+    lit = window.copy()
+    seen = np.empty(shape)
+    for drop, (r1, c1), (r2, c2), w in zip(v[2] * tau, first + (pad_y, pad_x), second + (pad_y, pad_x), weight):
+        np.multiply(local[r1 : r1 + shape[0], c1 : c1 + shape[1]], 1.0 - w, out=seen)
+        seen += w * local[r2 : r2 + shape[0], c2 : c2 + shape[1]]
+        seen += drop  # the ray's drop from the crossing to the node
+        np.maximum(lit, seen, out=lit)
+    return lit
 
 
 class TissueState:
@@ -362,11 +473,13 @@ class TissueState:
         rows, cols = self._window(q_c, v, beam)
         gx, gy = np.meshgrid(self.x[cols], self.y[rows])
         old = self._heights[rows, cols]
-        depth = beam.depth(np.column_stack((gx.ravel(), gy.ravel(), old.ravel())), q_c, v).reshape(old.shape)
-        if v[0] == 0.0 and v[1] == 0.0:  # vertical beam: every node is its own source
+        vertical = v[0] == 0.0 and v[1] == 0.0  # every node is lit and its own source
+        lit = old if vertical else _lit_heights(self._heights, rows, cols, v, self._dx, self._dy)
+        depth = beam.depth(np.column_stack((gx.ravel(), gy.ravel(), lit.ravel())), q_c, v).reshape(old.shape)
+        if vertical:
             return (rows, cols), old + v[2] * depth
         image, winding = _winding_heights(
-            gx + v[0] * depth, gy + v[1] * depth, old + v[2] * depth, self.x[cols][0], self.y[rows][0], self._dx, self._dy
+            gx + v[0] * depth, gy + v[1] * depth, lit + v[2] * depth, gx[0, 0], gy[0, 0], self._dx, self._dy, old
         )
         image = np.where(winding > 0.5, image, old)  # uncovered nodes (the window's rim): d < cutoff there
         return (rows, cols), np.minimum(old, image)
