@@ -25,6 +25,7 @@ from lasersim.envs.scene import SceneConfig, scene_from_dict
 from lasersim.errors import ConfigError, LasersimError, ParameterError
 from lasersim.lesion import Lesion, lesion_from_config
 from lasersim.parameters import laser_parameters
+from lasersim.profiles import make_profile
 from lasersim.planners.plan import check_method
 from lasersim.validation import as_array
 
@@ -48,6 +49,12 @@ class EpisodeConfig:
         laser: Row of the laser parameter table (``assets/lasers.csv``).
         amplitude: Pulse depth amplitude L, m (None: the table's L_G); the paper treats it
             as controllable through the laser settings.
+        tissue_profile: The crater profile the tissue is really carved with, when it differs
+            from the nominal one (:attr:`laser`, :attr:`amplitude`) that the policies and the
+            planner see: a laser table row name, or ``{"kind": profile name, **its parameters
+            in mm}`` (:func:`lasersim.profiles.make_profile`); None: the nominal profile.
+            :attr:`amplitude` and a commanded amplitude scale its peak by the same factor as
+            the nominal profile's.
         boundary: The lesion, ``{"kind": name, **its fields}`` (:mod:`lasersim.lesion`):
             ``gaussian_bowl`` (:class:`~lasersim.boundaries.GaussianBowl`: ``depth``, ``width``,
             ``center_xy``), ``tilted_plane`` (:class:`~lasersim.boundaries.SlopedMargin`:
@@ -77,6 +84,7 @@ class EpisodeConfig:
     robot: str = "ur5"
     laser: str = "co2_paper"
     amplitude: float | None = None
+    tissue_profile: str | dict | None = None
     boundary: dict = field(
         default_factory=lambda: {"kind": "tilted_plane", "slope": 0.5236, "azimuth": 0.0, "offset": -0.006,
                                  "floor": 0.0005}
@@ -138,6 +146,7 @@ class EpisodeConfig:
             raise ConfigError(f"planner: {exc}") from exc
         object.__setattr__(self, "_lesion", lesion_from_config(self.boundary))  # bad boundary -> ConfigError
         laser_parameters(self.laser)  # unknown laser -> ConfigError
+        self.tissue_beam()  # unknown row or profile, bad parameters -> ConfigError
         self.scene_config()  # unknown scene key or arm, bad geometry -> ConfigError
 
     # -- construction ------------------------------------------------------------------------
@@ -208,6 +217,29 @@ class EpisodeConfig:
         """The pulse's beam: the laser's fitted profile, with :attr:`amplitude` if set."""
         fitted = laser_parameters(self.laser).beam
         return fitted if self.amplitude is None else fitted.with_amplitude(self.amplitude)
+
+    def tissue_beam(self) -> BeamProfile:
+        """The profile the tissue is carved with (:attr:`tissue_profile`; None: :meth:`beam`).
+
+        Raises:
+            ConfigError: an unknown laser row or profile kind, or bad profile parameters.
+        """
+        spec = self.tissue_profile
+        if spec is None:
+            return self.beam()
+        if isinstance(spec, str):
+            true = laser_parameters(spec).beam
+        elif isinstance(spec, dict) and isinstance(spec.get("kind"), str):
+            try:
+                true = make_profile(spec["kind"], {key: value for key, value in spec.items() if key != "kind"})
+            except LasersimError as exc:
+                raise ConfigError(f"tissue_profile: {exc}") from None
+        else:
+            raise ConfigError(f"tissue_profile must be a laser row name or {{'kind': profile, ...}}, got {spec!r}")
+        if self.amplitude is None:
+            return true
+        # The amplitude setting scales the true peak as it scales the nominal one (exact when the peaks agree).
+        return true.with_amplitude(self.amplitude * (true.amplitude / laser_parameters(self.laser).beam.amplitude))
 
 
 def episode_config(config: EpisodeConfig | Mapping[str, Any] | str | os.PathLike | None) -> EpisodeConfig:

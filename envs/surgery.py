@@ -14,9 +14,15 @@ gymnasium env and the dm_env env share. Per pulse (:meth:`LaserSurgery.fire`):
 4. the *delivered* beam is the ray from the laser site along its +z onto the tissue
    heightfield (:func:`lasersim.envs.firing.delivered_beam`): what is carved is what the arm
    delivered;
-5. :class:`lasersim.tissue.TissueState` carves the pulse and books its removed, target and
-   over-cut volumes; the heights go back into ``model.hfield_data`` (physics and rays see
+5. :class:`lasersim.tissue.TissueState` carves the pulse with the tissue's true profile
+   (:attr:`LaserSurgery.tissue_beam`) and books its removed, target and over-cut volumes; the heights go back into ``model.hfield_data`` (physics and rays see
    them at once) and, when rendering, to the renderer.
+
+Model mismatch: the policies, the planner and the recorded contour cost see the nominal
+profile :attr:`LaserSurgery.beam` (the config's ``laser`` and ``amplitude``), while the
+tissue is carved with :attr:`LaserSurgery.tissue_beam` (the config's ``tissue_profile``;
+by default the nominal profile itself). A caller may assign another profile to
+``tissue_beam`` between episodes (domain randomisation).
 
 The configuration (:class:`~lasersim.envs.episode_config.EpisodeConfig`) is plain data in
 SI units; the raster comes from :mod:`lasersim.envs.raster`, the target's signed field from
@@ -52,7 +58,7 @@ from lasersim.policy import PulseCommand
 from lasersim.policy_registry import make_policy
 from lasersim.rotation import incident_vector
 from lasersim.tissue import TissueState
-from lasersim.validation import as_array
+from lasersim.validation import as_array, as_positive
 
 __all__ = ["EpisodeConfig", "LaserSurgery", "PulseRecord", "episode_config"]
 
@@ -84,6 +90,7 @@ class LaserSurgery:
         self.config = episode_config(config)
         self.arm = arm
         self.beam = self.config.beam()
+        self.tissue_beam = self.beam if self.config.tissue_profile is None else self.config.tissue_beam()
         self.scene: Scene = build_scene(self.config.scene_config())
         self.model, self.data = self.scene.model, self.scene.data
         scene_config = self.scene.config
@@ -91,7 +98,8 @@ class LaserSurgery:
         self._base_raster = raster_lattice(self.config, self._top)
         self.lesion = self.config.lesion()
         phi = boundary_function(self.lesion, self._top)
-        check_raster(self._base_raster, phi, self.config, self.beam, self.scene.grid_x, self.scene.grid_y, self._top)
+        widest = max((self.beam, self.tissue_beam), key=lambda beam: beam.footprint_radius())
+        check_raster(self._base_raster, phi, self.config, widest, self.scene.grid_x, self.scene.grid_y, self._top)
         self.field = sample_field(self.lesion, self._base_raster, self.config, self._top, scene_config.max_depth)
         self.tissue = TissueState(self.scene.grid_x, self.scene.grid_y, self.scene.pristine_heights, self.field)
         self.theta_lower = np.array(self.config.theta_lower)
@@ -205,6 +213,14 @@ class LaserSurgery:
         return np.array(policy.act(self.view()).theta)
 
     # -- firing --------------------------------------------------------------------------------
+    def _carving_beam(self, amplitude: float | None):
+        """The tissue's profile for a pulse of nominal amplitude ``amplitude`` (m; None: the configured one)."""
+        if amplitude is None:
+            return self.tissue_beam
+        # amplitude * (L_true / L_nominal): exactly ``amplitude`` when the two peaks agree.
+        ratio = self.tissue_beam.amplitude / self.beam.amplitude
+        return self.tissue_beam.with_amplitude(as_positive(amplitude, "amplitude") * ratio)
+
     def fire_command(self, command: PulseCommand, *, plan_s: float = 0.0, on_frame=None) -> PulseRecord:
         """Fire a policy's :class:`~lasersim.policy.PulseCommand` (see :meth:`fire`)."""
         return self.fire(command.theta, command.amplitude, center=command.center, plan_s=plan_s, on_frame=on_frame)
@@ -220,7 +236,8 @@ class LaserSurgery:
 
         Args:
             theta: (3,) incidence angle, rad (not clipped: callers keep it in the box).
-            amplitude: Pulse depth amplitude L, m (None: the configured beam's).
+            amplitude: Pulse depth amplitude L of the nominal profile, m (None: the configured
+                beam's); the tissue's profile is scaled by the same factor.
             center: (2,) (x, y) of the ablation centre, m (None: the raster's next centre).
             plan_s: Time the caller spent choosing the pulse, s (recorded as ``timings["plan_s"]``).
             on_frame: Called with ``data`` during the arm's move (physics mode), for video.
@@ -236,7 +253,7 @@ class LaserSurgery:
         """
         index = self._current_index()
         theta = as_array(theta, "theta", (3,))
-        beam = self.beam if amplitude is None else self.beam.with_amplitude(amplitude)
+        beam = self._carving_beam(amplitude)
         planned_center = self.pulse_center(center)
         planned_direction = incident_vector(theta)
         contour_cost = self.contour_cost(theta, None if center is None else planned_center[:2])

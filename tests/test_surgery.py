@@ -12,7 +12,10 @@ from lasersim.envs.heightfield import read_heights, visual_twin, write_heights
 from lasersim.envs.rendering import project
 from lasersim.envs.surgery import EpisodeConfig, LaserSurgery
 from lasersim.errors import ConfigError, NonFiniteError, ParameterError, ShapeError
+from lasersim.objective import ContourObjective
+from lasersim.parameters import laser_parameters
 from lasersim.rotation import incident_vector
+from lasersim.super_gaussian import SuperGaussianBeam
 
 SMALL = {"raster_size": [0.0024, 0.0012], "raster_spacing": 0.0012}  # 3 x 2 pulses
 
@@ -222,3 +225,47 @@ def test_fire_is_a_transaction_and_takes_a_commanded_centre():
     record = surgery.fire(np.zeros(3), center=xy, plan_s=0.25)
     np.testing.assert_allclose(record.delivered_center[:2], xy, atol=1e-6)
     assert record.timings["plan_s"] == 0.25 and record.index == 1 and surgery.pulse_index == 2
+
+
+# -- model mismatch: the tissue's true profile versus the nominal one ---------------------------
+FLAT_TOPPED = {"kind": "super_gaussian", "amplitude_mm": 1.2, "sigma_mm": 0.8, "shape_exponent": 2.0}
+
+
+def test_an_explicit_tissue_profile_equal_to_the_nominal_one_is_bit_identical(default_runs):
+    surgery, runs = default_runs
+    assert surgery.tissue_beam is surgery.beam  # no tissue_profile: the nominal profile itself
+    same = LaserSurgery({"tissue_profile": "co2_paper"})
+    assert same.tissue_beam is not same.beam
+    result = run_episode(same, "planner")
+    np.testing.assert_array_equal(result.heights, runs["planner"].heights)
+    assert [r.volumes for r in result.records] == [r.volumes for r in runs["planner"].records]
+    assert [r.contour_cost_m for r in result.records] == [r.contour_cost_m for r in runs["planner"].records]
+
+
+def test_a_commanded_amplitude_scales_an_equal_tissue_profile_bit_identically():
+    surgeries = [LaserSurgery(EpisodeConfig.from_dict({**SMALL, **extra}), arm="kinematic")
+                 for extra in ({}, {"tissue_profile": "co2_paper"})]
+    records = [s.fire([0.2, -0.1, 0.0], amplitude=0.7 * s.beam.amplitude) for s in surgeries]
+    assert records[0].volumes == records[1].volumes
+    np.testing.assert_array_equal(surgeries[0].tissue.heights, surgeries[1].tissue.heights)
+
+
+def test_the_tissue_is_carved_by_its_true_profile_and_the_planner_sees_the_nominal_one():
+    surgery = LaserSurgery(EpisodeConfig.from_dict({**SMALL, "tissue_profile": FLAT_TOPPED}), arm="kinematic")
+    true, nominal = surgery.tissue_beam, surgery.beam
+    assert true == SuperGaussianBeam(1.2e-3, 0.8e-3, 2.0) and nominal == laser_parameters("co2_paper").beam
+    assert surgery.view().beam is nominal and surgery.objective().beam is nominal
+    assert true.plane_integral() > 1.1 * nominal.plane_integral()
+    # A perpendicular pulse moves every surface point straight down by d(s): it removes the plane integral.
+    record = surgery.fire(np.zeros(3))  # on the flat pristine surface
+    assert record.volumes.removed == pytest.approx(true.plane_integral(), rel=1e-4)
+    record = surgery.fire(np.zeros(3), amplitude=0.5 * nominal.amplitude)  # the true profile at half its peak
+    assert record.volumes.removed == pytest.approx(0.5 * true.plane_integral(), rel=1e-4)
+    # The recorded contour cost is the nominal (Gaussian) model's, not the true one's.
+    xy = surgery.raster[2, :2] + [-2e-3, 0.0]  # 0.8 mm left of the raster's centre: near the sloped margin
+    theta = np.array([0.3, 0.0, 0.0])
+    points, center = surgery.contour_points(xy), surgery.pulse_center(xy)
+    costs = [ContourObjective(beam, surgery.field, points, center, eps=surgery.config.eps).value(theta)
+             for beam in (laser_parameters("co2_paper").beam, true)]
+    record = surgery.fire(theta, center=xy)
+    assert record.contour_cost_m == costs[0] and costs[0] > 1.1 * costs[1] > 0.0
