@@ -84,7 +84,10 @@ def test_delivered_beam_follows_a_tilted_plan_and_volumes_are_booked():
     totals = surgery.tissue.totals
     assert record.volumes.removed == totals.removed and record.volumes.overcut == totals.overcut
     assert record.volumes.removed_target == pytest.approx(record.volumes.removed - record.volumes.overcut)
-    assert set(record.timings) == {"plan_s", "ik_s", "settle_s", "ablate_s"} and record.settle_steps > 0
+    timings = record.timings
+    assert set(timings) == {"plan_s", "contour_s", "ik_s", "settle_s", "ablate_s", "ray_s", "carve_s", "write_s"}
+    assert timings["ablate_s"] == pytest.approx(timings["ray_s"] + timings["carve_s"] + timings["write_s"])
+    assert min(timings.values()) >= 0.0 and record.settle_steps > 0
     assert record.contour_cost_m >= 0.0 and surgery.pulse_index == 1
 
 
