@@ -19,7 +19,7 @@ A timed run is whole episodes of the default raster per env (:data:`EPISODES`, r
 included); each figure is the best of :data:`REPEATS` runs (``lasersim.benchmarking.best_of``).
 
 The per-stage breakdown ``{arm}_ms_{stage}`` (mean ms per step, single env, perpendicular
-action, one untimed-for-the-figure episode) splits a step into: ``contour`` (the paper's contour
+action, a separate run of :data:`EPISODES` episodes, resets outside the means) splits a step into: ``contour`` (the paper's contour
 cost of the fired angle, in ``info``), ``ik``, ``settle`` (physics drive or kinematic set),
 ``ray``, ``carve_kernel`` (:meth:`~lasersim.tissue.TissueState.carve`: the new heights),
 ``carve_volumes`` (the rest of ``predict_pulse``: the removed, target and over-cut volumes),
@@ -122,7 +122,7 @@ def _timed(owner, name: str, totals: dict[str, float]) -> None:
 
 
 def stage_breakdown(arm: str) -> dict[str, float]:
-    """Return the mean ms per step of each of :data:`STAGES` and of the whole step, single env, one episode."""
+    """Return the mean ms per step of each of :data:`STAGES` and of the whole step, single env, :data:`EPISODES` episodes."""
     env = gymnasium.make(ENV_ID, arm=arm)
     surgery, task = env.unwrapped.surgery, env.unwrapped.task
     totals: dict[str, float] = defaultdict(float)
@@ -135,8 +135,8 @@ def stage_breakdown(arm: str) -> dict[str, float]:
         env.step(action)  # warm-up
         env.reset(seed=0)
         totals.clear()
-        step_s, n_steps = 0.0, 0
-        while True:
+        step_s, n_steps, episodes = 0.0, 0, 0
+        while episodes < EPISODES[arm]:
             start = time.perf_counter()
             _, _, terminated, truncated, _ = env.step(action)
             step_s += time.perf_counter() - start
@@ -146,7 +146,10 @@ def stage_breakdown(arm: str) -> dict[str, float]:
                 stages[stage] += timings[f"{stage}_s"]
             stages["carve_volumes"] += timings["carve_s"]
             if terminated or truncated:
-                break
+                episodes += 1
+                observation_s = totals["observation"]
+                env.reset()
+                totals["observation"] = observation_s  # the reset's observation is not a step's
     finally:
         env.close()
     stages["carve_volumes"] -= totals["carve"]
