@@ -145,6 +145,10 @@ class LaserAblationEnv(Env, EzPickle):
     The environment pickles by its constructor arguments (`gymnasium.utils.EzPickle`): an
     unpickled copy is a fresh environment that needs `reset`.
 
+    `gymnasium.make_vec(ENV_ID, num_envs=N, vectorization_mode="vector_entry_point", ...)` (the
+    default mode) gives the batched :class:`~lasersim.envs.vector_env.TaskVectorEnv` (no
+    rendering; `"sync"` and `"async"` wrap single envs as usual).
+
     ## Version History
     * v0: initial version.
     """
