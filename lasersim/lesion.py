@@ -9,7 +9,8 @@ pushes points into, counts with the target).
 Every implementation is a :class:`Lesion` subclass registered under a name with
 :func:`register_lesion`; :func:`lesion_from_config` builds one from a mapping whose
 ``kind`` is that name and whose other keys are the class's own constructor arguments
-(its dataclass fields), nothing else. Built in: ``gaussian_bowl``
+(its dataclass fields), nothing else. A lesion may also have a critical region
+(:meth:`Lesion.critical_distance`, > 0 inside it). Built in: ``gaussian_bowl``
 (:class:`~lasersim.boundaries.GaussianBowl`), ``tilted_plane``
 (:class:`~lasersim.boundaries.SlopedMargin`) and ``scan`` (:class:`~lasersim.scan.ScanLesion`,
 a voxel scan NPZ). A user adds one file::
@@ -56,6 +57,14 @@ class Lesion(ABC):
     @abstractmethod
     def signed_distance(self, points) -> np.ndarray:
         """Return phi at tissue-frame ``points`` (N, 3), metres, (N,); > 0 in the target."""
+
+    def critical_distance(self, points) -> np.ndarray | None:
+        """Return the signed distance to the critical region at ``points`` (N, 3), metres, (N,), or None.
+
+        > 0 inside a structure that must never be cut (a vessel, a nerve), < 0 outside; None
+        (the default) when the lesion has no critical region.
+        """
+        return None
 
     def field(self, lower, upper, spacing, offset=(0.0, 0.0, 0.0)) -> SignedDistanceField:
         """Return phi on a grid from ``lower`` to ``upper`` (3,) in steps of ``spacing``, metres.

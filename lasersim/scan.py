@@ -210,6 +210,18 @@ class ScanLesion(Lesion):
         """Return phi of the scan's field at tissue-frame ``points`` (N, 3), metres, (N,)."""
         return self.signed_field.value(points)
 
+    @cached_property
+    def critical_field(self) -> SignedDistanceField | None:
+        """The signed field of the scan's ``critical`` mask (> 0 inside), built once; None without one."""
+        critical = self.scan.critical
+        if critical is None or not critical.any():
+            return None
+        return SignedDistanceField.from_mask(critical, self.scan.spacing, self.scan.origin)
+
+    def critical_distance(self, points) -> np.ndarray | None:
+        """Return the critical mask's signed field at tissue-frame ``points`` (N, 3), metres, or None."""
+        return None if self.critical_field is None else self.critical_field.value(points)
+
     def field(self, lower, upper, spacing, offset=(0.0, 0.0, 0.0)) -> SignedDistanceField:
         """Return the scan's own field moved to where the tissue frame's origin is ``offset`` (3,).
 

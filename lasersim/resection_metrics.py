@@ -1,0 +1,245 @@
+r"""Metrics of a resection: how much of a lesion a carved heightfield removed, and what else it cut.
+
+The tissue is a heightfield on a regular grid (x, y axes, heights (len(y), len(x)), metres, as
+:class:`~lasersim.tissue.TissueState` keeps it); each column (i, j) stands for a cell of area
+:math:`\Delta x \Delta y`. Every column is split once, from its pristine height down a
+``depth`` (default :data:`DEFAULT_DEPTH`), into segments of three classes: *critical*
+(:meth:`~lasersim.lesion.Lesion.critical_distance` > 0), else *target* (:math:`\phi > 0`),
+else *healthy*. The split samples both fields every ``step`` along the column and puts each
+class change at the zero of their linear interpolant, refined by :data:`REFINE_STEPS` steps of
+regula falsi on the fields themselves (exact for planes; a segment thinner than ``step`` can
+be missed). A carved surface removes the interval [current, pristine] of each column, whose
+lengths per class are then a sum over segments (cuts below the table are split the same way
+on the fly). Volumes, mm^3:
+
+- ``target_mm3``: the *reachable* target, per column the target from the pristine surface
+  down to the first healthy or critical tissue (its length is the column's reach :math:`\rho`);
+- ``unreachable_target_mm3``: target deeper than that (a heightfield cannot remove it without
+  cutting healthy tissue first);
+- ``removed_mm3`` = ``removed_target_mm3`` + ``overcut_mm3`` + ``critical_mm3``: all removed
+  tissue, split by class (over-cut is the remainder, so the sum holds to rounding);
+- ``completeness``: removed reachable target / ``target_mm3`` (removed reachable target per
+  column is :math:`\min(\text{cut}, \rho)`), ``residual_target_mm3`` = ``target_mm3`` - that;
+- ``overcut_fraction`` = ``overcut_mm3`` / ``target_mm3``; ``iou`` = removed reachable target /
+  (``removed_mm3`` + ``target_mm3`` - removed reachable target), the removed region against the
+  reachable target region.
+
+Surface deviation over the *footprint*, the columns whose reach exceeds ``footprint_depth``
+(default :data:`~lasersim.lesion_generators.FOOTPRINT_DEPTH`): :math:`e = h - (h_0 - \rho)`, the
+final surface's height above the boundary (> 0: residual target left, < 0: cut below the
+boundary); ``surface_rmse_mm`` = :math:`\sqrt{\overline{e^2}}` and ``surface_p95_mm`` the 95th
+percentile of :math:`|e|`, over the footprint's columns (0 on an empty footprint).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from lasersim.errors import ParameterError
+from lasersim.lesion import Lesion
+from lasersim.lesion_generators import FOOTPRINT_DEPTH
+from lasersim.units import M_PER_MM, MM3_PER_M3, MM_PER_M
+from lasersim.validation import as_array, as_vector3
+
+HEALTHY, TARGET, CRITICAL = 0, 1, 2
+"""Classes of a column segment."""
+DEFAULT_DEPTH = 6.0 * M_PER_MM
+"""Depth of the column table under the pristine surface, metres (the deepest lesion plus a tube below it)."""
+DEFAULT_STEP = 0.05 * M_PER_MM
+"""Sampling step along a column, metres."""
+COARSE_FACTOR = 8
+"""Fine steps per coarse cell of the column sampling."""
+REFINE_STEPS = 4
+"""Regula falsi steps on each class change."""
+METRIC_KEYS = (
+    "target_mm3", "unreachable_target_mm3", "removed_mm3", "removed_target_mm3", "completeness",
+    "residual_target_mm3", "overcut_mm3", "overcut_fraction", "critical_mm3", "surface_rmse_mm",
+    "surface_p95_mm", "iou",
+)
+"""Keys of :meth:`ResectionGrid.metrics`, in order."""
+_CHUNK_POINTS = 1 << 19
+
+
+def _axis(values, name: str) -> np.ndarray:
+    axis = as_array(values, name, (None,))
+    if len(axis) < 2 or not (np.diff(axis) > 0.0).all():
+        raise ParameterError(f"{name} must hold at least 2 increasing values")
+    return axis
+
+
+class _Fields:
+    """phi and the critical field at world points, the lesion's tissue frame at ``offset``."""
+
+    def __init__(self, lesion: Lesion, offset: np.ndarray) -> None:
+        self.lesion, self.offset = lesion, offset
+        self.has_critical = lesion.critical_distance(np.zeros((1, 3))) is not None
+
+    def __call__(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        local = points - self.offset
+        phi = np.asarray(self.lesion.signed_distance(local), dtype=np.float64)
+        critical = self.lesion.critical_distance(local) if self.has_critical else None
+        return phi, (np.full(len(local), -np.inf) if critical is None else np.asarray(critical, dtype=np.float64))
+
+
+def _crossings(fields: _Fields, xy, top, length, values, which: int):
+    """Return (column, depth below top) of the class changes of field ``which`` along sampled columns."""
+    fraction = np.linspace(0.0, 1.0, values.shape[1])
+    positive = values > 0.0
+    column, cell = np.nonzero(positive[:, :-1] != positive[:, 1:])
+    s_lo, s_hi = fraction[cell] * length[column], fraction[cell + 1] * length[column]
+    v_lo, v_hi = values[column, cell], values[column, cell + 1]
+    for _ in range(REFINE_STEPS):
+        s = s_lo + (s_hi - s_lo) * v_lo / (v_lo - v_hi)
+        points = np.column_stack((xy[column], top[column] - s))
+        v = fields(points)[which] if len(points) else np.empty(0)
+        same = (v > 0.0) == (v_lo > 0.0)
+        s_lo, v_lo = np.where(same, s, s_lo), np.where(same, v, v_lo)
+        s_hi, v_hi = np.where(same, s_hi, s), np.where(same, v_hi, v)
+    return column, s_lo + (s_hi - s_lo) * v_lo / (v_lo - v_hi)
+
+
+def _sample(fields: _Fields, xy, top, length, count: int) -> tuple[np.ndarray, np.ndarray]:
+    """Return phi and the critical field at ``count`` points evenly from each column's top down ``length``."""
+    z = top[:, None] - length[:, None] * np.linspace(0.0, 1.0, count)
+    points = np.column_stack((np.repeat(xy, count, axis=0), z.ravel()))
+    return tuple(v.reshape(z.shape) for v in fields(points))
+
+
+def _column_events(fields: _Fields, xy, top, length, step: float):
+    """Return (column, depth below top, field) of every class change along the columns.
+
+    Coarse samples every :data:`COARSE_FACTOR` steps first; a coarse cell is resampled every
+    ``step`` only where a field changes sign in it or could (|a| + |b| < 1.5 x its length: two
+    zeros of a distance field need |a| + |b| <= the length between them), then each sign change
+    is refined (:func:`_crossings`).
+    """
+    cells = max(1, int(np.ceil(length.max(initial=0.0) / (COARSE_FACTOR * step))))
+    coarse = _sample(fields, xy, top, length, cells + 1)
+    cell_length = length / cells
+    fields_used = (0, 1) if fields.has_critical else (0,)
+    suspect = np.zeros((len(xy), cells), dtype=bool)
+    for which in fields_used:
+        a, b = coarse[which][:, :-1], coarse[which][:, 1:]
+        suspect |= ((a > 0.0) != (b > 0.0)) | (np.abs(a) + np.abs(b) < 1.5 * cell_length[:, None])
+    column, cell = np.nonzero(suspect)
+    sub_top = top[column] - cell * cell_length[column]
+    fine = _sample(fields, xy[column], sub_top, cell_length[column], COARSE_FACTOR + 1)
+    events = []
+    for which in fields_used:
+        sub, depth = _crossings(fields, xy[column], sub_top, cell_length[column], fine[which], which)
+        events.append((column[sub], depth + cell[sub] * cell_length[column[sub]], np.full(len(sub), which)))
+    first = np.column_stack((coarse[0][:, 0] > 0.0, coarse[1][:, 0] > 0.0))
+    return first, [np.concatenate(parts) for parts in zip(*events)]
+
+
+def _segments(fields: _Fields, xy, top, bottom, step: float) -> tuple[np.ndarray, np.ndarray]:
+    """Split columns [bottom, top] into class segments: starts (N, M) below top (inf: none) and classes (N, M)."""
+    first = np.empty((len(xy), 2), dtype=bool)
+    parts = []
+    per_chunk = max(1, _CHUNK_POINTS // max(1, int(np.ceil((top - bottom).max(initial=0.0) / step))))
+    for begin in range(0, len(xy), per_chunk):
+        rows = slice(begin, begin + per_chunk)
+        first[rows], (column, depth, which) = _column_events(fields, xy[rows], top[rows], top[rows] - bottom[rows], step)
+        parts.append((column + begin, depth, which))
+    column, depth, which = (np.concatenate(part) for part in zip(*parts))
+    order = np.lexsort((depth, column))
+    column, depth, which = column[order], depth[order], which[order]
+    rank = np.arange(len(column)) - np.searchsorted(column, column)
+    width = 1 + (int(rank.max()) + 1 if len(rank) else 0)
+    starts = np.full((len(xy), width), np.inf)
+    starts[:, 0] = 0.0
+    states = np.repeat(first[:, None, :], width, axis=1)
+    for k in (0, 1):  # each event toggles one field's sign: the state after it is the parity of the toggles so far
+        toggles = np.zeros((len(xy), width), dtype=np.int64)
+        toggles[column[which == k], rank[which == k] + 1] = 1
+        states[:, :, k] ^= (np.cumsum(toggles, axis=1) % 2).astype(bool)
+    starts[column, rank + 1] = depth
+    classes = np.where(states[:, :, 1], CRITICAL, np.where(states[:, :, 0], TARGET, HEALTHY)).astype(np.int8)
+    return starts, classes
+
+
+def _lengths(starts: np.ndarray, classes: np.ndarray, cut: np.ndarray) -> np.ndarray:
+    """Return the length of each class (N, 3) in the top ``cut`` (N,) of each column, metres."""
+    ends = np.concatenate((starts[:, 1:], np.full((len(starts), 1), np.inf)), axis=1)
+    overlap = np.maximum(np.minimum(cut[:, None], ends) - starts, 0.0)
+    return np.column_stack([np.where(classes == c, overlap, 0.0).sum(axis=1) for c in (HEALTHY, TARGET, CRITICAL)])
+
+
+class ResectionGrid:
+    """The column table of a lesion on a heightfield grid; :meth:`metrics` scores a carved surface.
+
+    Args:
+        x: (nx,) increasing x of the grid's columns, metres.
+        y: (ny,) increasing y.
+        pristine: (ny, nx) pristine heights, metres.
+        lesion: the lesion, in its tissue frame.
+        offset: (3,) where the tissue frame's origin sits in the grid's frame, metres.
+        depth: depth of the table under the pristine surface, metres, > 0.
+        step: sampling step along the columns, metres, > 0.
+        footprint_depth: reach above which a column is in the footprint, metres, >= 0.
+
+    Raises:
+        ParameterError, ShapeError: bad axes, heights or options.
+    """
+
+    def __init__(self, x, y, pristine, lesion: Lesion, offset=(0.0, 0.0, 0.0), *, depth: float = DEFAULT_DEPTH,
+                 step: float = DEFAULT_STEP, footprint_depth: float = FOOTPRINT_DEPTH) -> None:
+        self.x, self.y = _axis(x, "x"), _axis(y, "y")
+        self.pristine = as_array(pristine, "pristine", (len(self.y), len(self.x))).copy()
+        if not (depth > 0.0 and step > 0.0 and footprint_depth >= 0.0):
+            raise ParameterError(f"need depth > 0, step > 0, footprint_depth >= 0; got {depth}, {step}, {footprint_depth}")
+        self.depth, self.step, self.footprint_depth = float(depth), float(step), float(footprint_depth)
+        self.cell_area = float(np.mean(np.diff(self.x)) * np.mean(np.diff(self.y)))
+        self._fields = _Fields(lesion, as_vector3(offset, "offset"))
+        gx, gy = np.meshgrid(self.x, self.y)
+        self._xy = np.column_stack((gx.ravel(), gy.ravel()))
+        top = self.pristine.ravel()
+        self._starts, self._classes = _segments(self._fields, self._xy, top, top - self.depth, self.step)
+        table = _lengths(self._starts, self._classes, np.full(len(top), self.depth))
+        first_end = np.minimum(self._starts[:, 1] if self._starts.shape[1] > 1 else np.inf, self.depth)
+        self.reach = np.where(self._classes[:, 0] == TARGET, first_end, 0.0).reshape(self.pristine.shape)
+        """Reachable target thickness per column, metres, (ny, nx)."""
+        self.footprint = self.reach > self.footprint_depth
+        """Columns of the footprint, (ny, nx) bool."""
+        self.target_mm3 = float(self.reach.sum()) * self.cell_area * MM3_PER_M3
+        self.unreachable_target_mm3 = float(table[:, TARGET].sum()) * self.cell_area * MM3_PER_M3 - self.target_mm3
+
+    def metrics(self, heights) -> dict[str, float]:
+        """Return the metrics (:data:`METRIC_KEYS`, see the module docstring) of the surface ``heights`` (ny, nx)."""
+        current = as_array(heights, "heights", self.pristine.shape).ravel()
+        cut = np.maximum(self.pristine.ravel() - current, 0.0)
+        lengths = _lengths(self._starts, self._classes, np.minimum(cut, self.depth))
+        deep = np.flatnonzero(cut > self.depth)
+        if len(deep):  # below the table: split [current, pristine - depth] now
+            top = self.pristine.ravel()[deep] - self.depth
+            starts, classes = _segments(self._fields, self._xy[deep], top, current[deep], self.step)
+            lengths[deep] += _lengths(starts, classes, top - current[deep])
+        to_mm3 = self.cell_area * MM3_PER_M3
+        removed = float(cut.sum()) * to_mm3
+        removed_target = float(lengths[:, TARGET].sum()) * to_mm3
+        critical = float(lengths[:, CRITICAL].sum()) * to_mm3
+        overcut = removed - removed_target - critical
+        reach = self.reach.ravel()
+        reached = float(np.minimum(cut, reach).sum()) * to_mm3
+        error = (current - (self.pristine.ravel() - reach))[self.footprint.ravel()] * MM_PER_M
+        target = self.target_mm3
+        union = removed + target - reached
+        return {
+            "target_mm3": target,
+            "unreachable_target_mm3": self.unreachable_target_mm3,
+            "removed_mm3": removed,
+            "removed_target_mm3": removed_target,
+            "completeness": reached / target if target > 0.0 else 1.0,
+            "residual_target_mm3": target - reached,
+            "overcut_mm3": overcut,
+            "overcut_fraction": overcut / target if target > 0.0 else 0.0,
+            "critical_mm3": critical,
+            "surface_rmse_mm": float(np.sqrt(np.mean(error**2))) if error.size else 0.0,
+            "surface_p95_mm": float(np.percentile(np.abs(error), 95.0)) if error.size else 0.0,
+            "iou": reached / union if union > 0.0 else 1.0,
+        }
+
+
+def resection_metrics(x, y, pristine, heights, lesion: Lesion, offset=(0.0, 0.0, 0.0), **options) -> dict[str, float]:
+    """Return :meth:`ResectionGrid.metrics` of ``heights`` (one call; keep a :class:`ResectionGrid` to score many)."""
+    return ResectionGrid(x, y, pristine, lesion, offset, **options).metrics(heights)
