@@ -82,6 +82,13 @@ def build_parser() -> argparse.ArgumentParser:
     evaluate.add_argument("--seed", type=int, default=0)
     evaluate.add_argument("--json", action="store_true")
     evaluate.set_defaults(target="lasersim.envs.commands:evaluate_command")
+
+    lesions = commands.add_parser("lesions", help="draw the lesions of a split: a PNG each and a gallery")
+    lesions.add_argument("--split", choices=["train", "test"], default="test")
+    lesions.add_argument("--count", type=int, default=None, help="train lesions to draw (train split only)")
+    lesions.add_argument("--seed", type=int, default=0, help="first train seed")
+    lesions.add_argument("--out", required=True, help="output folder")
+    lesions.set_defaults(target="lasersim.lesion_figures:run")
     return parser
 
 

@@ -204,6 +204,12 @@ class ResectionGrid:
         self.target_mm3 = float(self.reach.sum()) * self.cell_area * MM3_PER_M3
         self.unreachable_target_mm3 = float(table[:, TARGET].sum()) * self.cell_area * MM3_PER_M3 - self.target_mm3
 
+    def critical_depth(self) -> np.ndarray:
+        """Return the depth of the first critical tissue under the pristine surface per column, metres (ny, nx); nan: none."""
+        critical = self._classes == CRITICAL
+        first = np.where(critical.any(axis=1), self._starts[np.arange(len(critical)), critical.argmax(axis=1)], np.nan)
+        return first.reshape(self.pristine.shape)
+
     def metrics(self, heights) -> dict[str, float]:
         """Return the metrics (:data:`METRIC_KEYS`, see the module docstring) of the surface ``heights`` (ny, nx)."""
         current = as_array(heights, "heights", self.pristine.shape).ravel()
