@@ -75,6 +75,8 @@ class _Fields:
         self.has_critical = lesion.critical_distance(np.zeros((1, 3))) is not None
 
     def __call__(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        if len(points) == 0:
+            return np.empty(0), np.empty(0)
         local = points - self.offset
         phi = np.asarray(self.lesion.signed_distance(local), dtype=np.float64)
         critical = self.lesion.critical_distance(local) if self.has_critical else None
@@ -91,7 +93,7 @@ def _crossings(fields: _Fields, xy, top, length, values, which: int):
     for _ in range(REFINE_STEPS):
         s = s_lo + (s_hi - s_lo) * v_lo / (v_lo - v_hi)
         points = np.column_stack((xy[column], top[column] - s))
-        v = fields(points)[which] if len(points) else np.empty(0)
+        v = fields(points)[which]
         same = (v > 0.0) == (v_lo > 0.0)
         s_lo, v_lo = np.where(same, s, s_lo), np.where(same, v, v_lo)
         s_hi, v_hi = np.where(same, s_hi, s), np.where(same, v_hi, v)

@@ -1,0 +1,199 @@
+"""Resection metrics against closed forms (plane, bowl, tube) and independent voxel counts."""
+
+import numpy as np
+import pytest
+
+from lasersim import GaussianBowl, ShapeError, SlopedMargin, save_scan
+from lasersim.critical_lesion import NearCritical
+from lasersim.lesion_generators import generate
+from lasersim.lesion_splits import train_config  # noqa: F401  (registers the generators)
+from lasersim.resection_metrics import METRIC_KEYS, ResectionGrid, resection_metrics
+from lasersim.scan import ScanLesion
+
+MM = 1e-3
+D, W = 1.5 * MM, 0.5 * MM
+
+
+def grid(half, pitch):
+    axis = np.arange(-half, half + 0.5 * pitch, pitch)
+    return axis, np.meshgrid(axis, axis)
+
+
+@pytest.fixture(scope="module")
+def bowl():
+    axis, _ = grid(3.5 * MM, 0.05 * MM)  # +-7 w: the Gaussian's tail beyond it is below 1e-10 of its volume
+    lesion = GaussianBowl(D, W, (0.1 * MM, -0.05 * MM))
+    return axis, lesion, ResectionGrid(axis, axis, np.zeros((len(axis), len(axis))), lesion, depth=3 * MM)
+
+
+def check_identity(m):
+    assert m["removed_mm3"] == pytest.approx(m["removed_target_mm3"] + m["overcut_mm3"] + m["critical_mm3"], abs=1e-9)
+
+
+def test_bowl_target_volume_is_2_pi_d_w2(bowl):
+    _, _, table = bowl
+    assert table.target_mm3 == pytest.approx(2 * np.pi * D * W**2 * 1e9, rel=1e-6)
+    assert table.unreachable_target_mm3 == pytest.approx(0.0, abs=1e-9)
+
+
+def test_bowl_flat_cut_against_closed_form_and_exact_column_sum(bowl):
+    # A flat cut at depth c removes min(c, d) per column: integral 2 pi w^2 c (1 + ln(D / c)) over the plane.
+    axis, lesion, table = bowl
+    c = 0.6 * MM
+    gx, gy = np.meshgrid(axis, axis)
+    m = table.metrics(np.full(gx.shape, -c))
+    depth = -lesion.height(np.column_stack((gx.ravel(), gy.ravel()))).reshape(gx.shape)
+    area = (axis[1] - axis[0]) ** 2 * 1e9
+    exact = np.minimum(c, depth).sum() * area
+    assert m["removed_target_mm3"] == pytest.approx(exact, rel=1e-7)
+    assert m["removed_target_mm3"] == pytest.approx(2 * np.pi * W**2 * c * (1 + np.log(D / c)) * 1e9, rel=2e-3)
+    assert m["overcut_mm3"] == pytest.approx(np.maximum(c - depth, 0).sum() * area, rel=1e-7)
+    assert m["critical_mm3"] == 0.0
+    check_identity(m)
+    assert m["completeness"] == pytest.approx(exact / table.target_mm3)
+    assert m["residual_target_mm3"] == pytest.approx(table.target_mm3 - exact)
+    assert m["iou"] == pytest.approx(exact / (m["removed_mm3"] + table.target_mm3 - exact))
+    error = (-c + depth)[depth > 1e-5] * 1e3  # footprint: boundary deeper than 0.01 mm
+    assert m["surface_rmse_mm"] == pytest.approx(np.sqrt(np.mean(error**2)), rel=1e-6)
+    assert m["surface_p95_mm"] == pytest.approx(np.percentile(np.abs(error), 95), rel=1e-5)
+
+
+def test_untouched_surface_and_full_resection(bowl):
+    axis, lesion, table = bowl
+    gx, gy = np.meshgrid(axis, axis)
+    untouched = table.metrics(np.zeros(gx.shape))
+    assert untouched["removed_mm3"] == 0.0 and untouched["completeness"] == 0.0
+    assert untouched["residual_target_mm3"] == pytest.approx(table.target_mm3)
+    exact = lesion.height(np.column_stack((gx.ravel(), gy.ravel()))).reshape(gx.shape)
+    done = table.metrics(exact)
+    assert done["completeness"] == pytest.approx(1.0, abs=1e-6)
+    assert done["overcut_fraction"] == pytest.approx(0.0, abs=1e-6)
+    assert done["surface_rmse_mm"] < 1e-6 and done["iou"] == pytest.approx(1.0, abs=1e-6)
+
+
+def test_plane_with_floor_against_closed_form():
+    # d(x) = max(F, tan(a) (x - o)) along x; a flat cut to depth c removes min(c, d) per column.
+    slope, offset, floor, c = np.deg2rad(30), -2 * MM, 0.4 * MM, 1.0 * MM
+    lesion = SlopedMargin(slope, 0.0, offset, floor)
+    axis, (gx, _) = grid(2 * MM, 0.04 * MM)
+    table = ResectionGrid(axis, axis, np.zeros(gx.shape), lesion, depth=4 * MM)
+    depth = np.maximum(floor, np.tan(slope) * (gx - offset))
+    area = 0.04**2
+    assert table.target_mm3 == pytest.approx(depth.sum() * 1e3 * area, rel=1e-9)
+    m = table.metrics(np.full(gx.shape, -c))
+    assert m["removed_target_mm3"] == pytest.approx(np.minimum(c, depth).sum() * 1e3 * area, rel=1e-9)
+    assert m["overcut_mm3"] == pytest.approx(np.maximum(c - depth, 0).sum() * 1e3 * area, rel=1e-9)
+    check_identity(m)
+
+
+def test_critical_tube_segment_against_closed_form():
+    # A tube along y of radius r centred at depth -z_c under a 0.3 mm layer; a cut to depth c, h below the centre,
+    # removes per unit length the circle less the segment under the chord: pi r^2 - (r^2 acos(h / r) - h sqrt(r^2 - h^2)).
+    r, z_c, c = 0.4 * MM, -1.0 * MM, 1.2 * MM
+    base = {"kind": "tilted_plane", "slope": 0.5, "offset": 50 * MM, "floor": 0.3 * MM}
+    lesion = NearCritical(base, (0.0, -20 * MM, z_c), (0.0, 20 * MM, z_c), 2 * r)
+    pitch = 0.01 * MM
+    x = np.arange(-0.6 * MM, 0.6 * MM + 0.5 * pitch, pitch)
+    y = np.arange(-1 * MM, 1 * MM + 0.5 * pitch, 0.1 * MM)
+    heights = np.full((len(y), len(x)), -c)
+    table = ResectionGrid(x, y, np.zeros(heights.shape), lesion, depth=2 * MM)
+    m = table.metrics(heights)
+    h = c + z_c
+    segment = np.pi * r**2 - (r**2 * np.arccos(h / r) - h * np.sqrt(r**2 - h**2))
+    length = len(y) * 0.1 * MM
+    assert m["critical_mm3"] == pytest.approx(segment * length * 1e9, rel=2e-3)
+    column = np.sqrt(np.maximum(r**2 - x**2, 0.0))  # exact per-column chord length inside the tube above -c
+    exact = np.clip(np.minimum(-z_c + column, c) - np.maximum(-z_c - column, 0.0), 0.0, None)
+    assert m["critical_mm3"] == pytest.approx(exact.sum() * pitch * length * 1e9, rel=1e-6)
+    assert m["removed_target_mm3"] == pytest.approx(0.3 * MM * x.size * pitch * length * 1e9, rel=1e-9)
+    check_identity(m)
+    top = table.critical_depth()[0]
+    inside = np.abs(x) < r - 1e-9
+    assert np.isnan(top[np.abs(x) > r + 1e-9]).all()
+    np.testing.assert_allclose(top[inside], -z_c - column[inside], atol=1e-9)
+
+
+def craters(gx, gy, rng, count=40):
+    """A random carved surface: overlapping Gaussian craters, some through the margin."""
+    heights = np.zeros(gx.shape)
+    for cx, cy, depth, sigma in zip(rng.uniform(-4 * MM, 4 * MM, (2, count)).T[:, 0],
+                                   rng.uniform(-4 * MM, 4 * MM, count), rng.uniform(0.2, 1.8, count) * MM,
+                                   rng.uniform(0.3, 1.0, count) * MM):
+        heights -= depth * np.exp(-((gx - cx) ** 2 + (gy - cy) ** 2) / (2 * sigma**2))
+    return heights
+
+
+def voxel_volumes(lesion, axis, heights, count):
+    """Independent count: ``count`` voxel centres between each column's surface and 0, classified by sign."""
+    gx, gy = np.meshgrid(axis, axis)
+    cut = -heights.ravel()
+    z = -cut[:, None] * (np.arange(count) + 0.5) / count
+    p = np.column_stack((np.repeat(gx.ravel(), count), np.repeat(gy.ravel(), count), z.ravel()))
+    critical = lesion.critical_distance(p) > 0
+    target = (lesion.signed_distance(p) > 0) & ~critical
+    voxel = np.repeat(cut / count, count) * (axis[1] - axis[0]) ** 2 * 1e9
+    return voxel[target].sum(), voxel[critical].sum(), voxel[~target & ~critical].sum()
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_voxel_count_of_a_near_critical_lesion(seed):
+    lesion = generate("near_critical", (3, 6)[seed])
+    axis, (gx, gy) = grid(5 * MM, 0.25 * MM)
+    heights = craters(gx, gy, np.random.default_rng(seed)) - 0.3 * MM
+    start, end = np.array(lesion.start), np.array(lesion.end)
+    m = resection_metrics(axis, axis, np.zeros(gx.shape), heights, lesion)
+    target, critical, healthy = voxel_volumes(lesion, axis, heights, 500)
+    assert set(m) == set(METRIC_KEYS)
+    assert critical > 0.1 and healthy > 1.0  # the craters reach both the tube and healthy tissue
+    check_identity(m)
+    assert m["removed_target_mm3"] == pytest.approx(target, rel=2e-3, abs=1e-3)
+    assert m["critical_mm3"] == pytest.approx(critical, rel=1e-2, abs=1e-3)
+    assert m["overcut_mm3"] == pytest.approx(healthy, rel=2e-3, abs=1e-3)
+    assert start[2] < 0 and end[2] < 0
+
+
+def test_cut_below_the_table_is_split_on_the_fly():
+    lesion = generate("blob", 2)
+    axis, (gx, gy) = grid(5 * MM, 0.2 * MM)
+    heights = craters(gx, gy, np.random.default_rng(5)) * 3.0
+    assert heights.min() < -2 * MM
+    shallow = resection_metrics(axis, axis, np.zeros(gx.shape), heights, lesion, depth=1 * MM)
+    deep = resection_metrics(axis, axis, np.zeros(gx.shape), heights, lesion, depth=8 * MM)
+    for key in ("removed_target_mm3", "overcut_mm3", "removed_mm3"):
+        assert shallow[key] == pytest.approx(deep[key], rel=1e-9, abs=1e-9)
+
+
+def test_scan_lesion_counts_target_under_healthy_tissue_as_unreachable(tmp_path):
+    # Voxels of 0.1 mm, centres at z = 0, -0.1, ...: a 0.5 mm layer at the surface over a 2 x 2 mm square,
+    # healthy below it, then a pocket 0.6 mm thick deeper down, and a critical slab below that.
+    h = 0.1 * MM
+    nx, nz = 40, 30
+    z = -h * np.arange(nz)[::-1]  # increasing, top voxel at z = 0
+    target = np.zeros((nx, nx, nz), bool)
+    square = slice(10, 30)
+    target[square, square, (z > -0.45 * MM)] = True
+    target[square, square, (z < -0.95 * MM) & (z > -1.55 * MM)] = True
+    critical = np.zeros_like(target)
+    critical[:, :, (z < -2.05 * MM) & (z > -2.45 * MM)] = True
+    path = tmp_path / "scan.npz"
+    save_scan(path, target, (h, h, h), (-2 * MM, -2 * MM, z[0]), critical)
+    lesion = ScanLesion(str(path))
+    assert lesion.critical_distance(np.array([[0.0, 0.0, -2.25 * MM]]))[0] > 0
+    axis = -2 * MM + h * np.arange(nx)
+    table = ResectionGrid(axis, axis, np.zeros((nx, nx)), lesion, depth=2.8 * MM, footprint_depth=0.0)
+    area_mm2 = (20 * 0.1) ** 2
+    # The field's boundary lies half a voxel beyond the last target centre: layer 0.45 mm below the pristine
+    # surface z = 0 (the top centre), pocket 0.6 mm thick, critical slab 0.4 mm.
+    assert table.target_mm3 == pytest.approx(0.45 * area_mm2, rel=0.02)
+    assert table.unreachable_target_mm3 == pytest.approx(0.6 * area_mm2, rel=0.05)
+    m = table.metrics(np.full((nx, nx), -2.6 * MM))
+    check_identity(m)
+    assert m["critical_mm3"] == pytest.approx(0.4 * nx * nx * 0.01, rel=0.05)
+    assert m["completeness"] == pytest.approx(1.0)
+    assert m["removed_target_mm3"] == pytest.approx(table.target_mm3 + table.unreachable_target_mm3, rel=1e-9)
+
+
+def test_bad_heights_are_rejected_by_name(bowl):
+    _, _, table = bowl
+    with pytest.raises(ShapeError, match="heights"):
+        table.metrics(np.zeros((3, 3)))
