@@ -1,0 +1,60 @@
+"""near_critical: a 0.3-1 mm tube 0.2-1.5 mm from the margin, measured on the generated geometry."""
+
+import numpy as np
+import pytest
+
+from lasersim.critical_lesion import NearCritical
+from lasersim.errors import ConfigError, ParameterError
+from lasersim.lesion import lesion_from_config
+from lasersim.lesion_generators import generate
+from lasersim.resection_metrics import ResectionGrid
+
+MM = 1e-3
+
+
+def clearance(lesion):
+    """Tube wall to target: the boundary's zero crossings found from phi on fine columns, against the tube axis."""
+    pitch = 0.2 * MM
+    axis = np.arange(-8 * MM, 8 * MM + 0.5 * pitch, pitch)
+    coarse = ResectionGrid(axis, axis, np.zeros((len(axis),) * 2), lesion.base)
+    gx, gy = np.meshgrid(axis, axis)
+    bottom = np.column_stack((gx.ravel(), gy.ravel(), -coarse.reach.ravel()))[coarse.footprint.ravel()]
+    nearest = bottom[np.argmin(lesion.axis_distance(bottom))]
+    fine_pitch = 0.02 * MM
+    fx = nearest[0] + np.arange(-1 * MM, 1 * MM + 1e-9, fine_pitch)
+    fy = nearest[1] + np.arange(-1 * MM, 1 * MM + 1e-9, fine_pitch)
+    fine = ResectionGrid(fx, fy, np.zeros((len(fy), len(fx))), lesion.base, step=0.01 * MM)
+    hx, hy = np.meshgrid(fx, fy)
+    points = np.column_stack((hx.ravel(), hy.ravel(), -fine.reach.ravel()))[fine.footprint.ravel()]
+    return float(lesion.axis_distance(np.vstack((points, bottom))).min()) - 0.5 * lesion.diameter
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_tube_diameter_and_clearance_are_in_range(seed):
+    lesion = generate("near_critical", seed)
+    assert 0.3 * MM <= lesion.diameter <= 1.0 * MM
+    gap = clearance(lesion)
+    assert 0.2 * MM <= gap <= 1.5 * MM
+    assert max(lesion.start[2], lesion.end[2]) + 0.5 * lesion.diameter < 0.0  # under the surface
+    rng = np.random.default_rng(seed)
+    inside = np.array(lesion.start) + rng.uniform(0, 1, (500, 1)) * (np.array(lesion.end) - lesion.start)
+    inside += rng.normal(0, 1, (500, 3)) * 0.1 * lesion.diameter
+    in_tube = lesion.critical_distance(inside) > 0
+    assert in_tube.any() and (lesion.signed_distance(inside[in_tube]) < 0).all()  # the tube spares the target
+
+
+def test_critical_distance_is_radius_minus_axis_distance():
+    lesion = NearCritical({"kind": "gaussian_bowl", "depth": 1 * MM, "width": 1 * MM},
+                          (-5 * MM, 0.0, -2 * MM), (5 * MM, 0.0, -2 * MM), 0.6 * MM)
+    points = np.array([[0.0, 0.0, -2 * MM], [1 * MM, 0.3 * MM, -2 * MM], [7 * MM, 0.0, -2 * MM]])
+    np.testing.assert_allclose(lesion.critical_distance(points), [0.3 * MM, 0.0, -1.7 * MM], atol=1e-15)
+    np.testing.assert_array_equal(lesion.signed_distance(points), lesion.base.signed_distance(points))
+
+
+def test_bad_tubes_are_named_errors():
+    base = {"kind": "gaussian_bowl", "depth": 1 * MM, "width": 1 * MM}
+    with pytest.raises(ParameterError, match="start and end"):
+        NearCritical(base, (0, 0, -1), (0, 0, -1), 0.5 * MM)
+    with pytest.raises(ConfigError, match="diameter"):
+        lesion_from_config({"kind": "near_critical", "lesion": base, "start": [0, 0, -1], "end": [1, 0, -1],
+                            "diameter": -1.0})
