@@ -203,8 +203,11 @@ class ResectionGrid:
         """Reachable target thickness per column, metres, (ny, nx)."""
         self.footprint = self.reach > self.footprint_depth
         """Columns of the footprint, (ny, nx) bool."""
+        self._footprint_nodes = np.flatnonzero(self.footprint)
         self.target_mm3 = float(self.reach.sum()) * self.cell_area * MM3_PER_M3
         self.unreachable_target_mm3 = float(table[:, TARGET].sum()) * self.cell_area * MM3_PER_M3 - self.target_mm3
+        self._cut: np.ndarray | None = None
+        self._lengths: np.ndarray | None = None
 
     def critical_depth(self) -> np.ndarray:
         """Return the depth of the first critical tissue under the pristine surface per column, metres (ny, nx); nan: none."""
@@ -212,16 +215,35 @@ class ResectionGrid:
         first = np.where(critical.any(axis=1), self._starts[np.arange(len(critical)), critical.argmax(axis=1)], np.nan)
         return first.reshape(self.pristine.shape)
 
-    def metrics(self, heights) -> dict[str, float]:
-        """Return the metrics (:data:`METRIC_KEYS`, see the module docstring) of the surface ``heights`` (ny, nx)."""
-        current = as_array(heights, "heights", self.pristine.shape).ravel()
-        cut = np.maximum(self.pristine.ravel() - current, 0.0)
-        lengths = _lengths(self._starts, self._classes, np.minimum(cut, self.depth))
+    def metrics(self, heights, window: tuple[slice, slice] | None = None) -> dict[str, float]:
+        """Return the metrics (:data:`METRIC_KEYS`, see the module docstring) of the surface ``heights`` (ny, nx).
+
+        Args:
+            heights: (ny, nx) current heights, metres.
+            window: (row slice, column slice) holding every node changed since the previous call
+                (as :attr:`~lasersim.tissue.TissueState.changed_window` after a pulse): only those
+                columns are split again. None (the default, and always on the first call) splits all.
+        """
+        current = as_array(heights, "heights", self.pristine.shape)
+        if window is None or self._lengths is None:
+            self._cut, self._lengths = self._split(current.ravel(), np.arange(current.size))
+        else:
+            nodes = np.arange(current.size).reshape(current.shape)[window].ravel()
+            self._cut[nodes], self._lengths[nodes] = self._split(current.ravel()[nodes], nodes)
+        return self._summary(current.ravel(), self._cut, self._lengths)
+
+    def _split(self, current: np.ndarray, nodes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Return the cut depth (n,) and its length per class (n, 3) of the columns ``nodes``, metres."""
+        cut = np.maximum(self.pristine.ravel()[nodes] - current, 0.0)
+        lengths = _lengths(self._starts[nodes], self._classes[nodes], np.minimum(cut, self.depth))
         deep = np.flatnonzero(cut > self.depth)
         if len(deep):  # below the table: split [current, pristine - depth] now
-            top = self.pristine.ravel()[deep] - self.depth
-            starts, classes = _segments(self._fields, self._xy[deep], top, current[deep], self.step)
+            top = self.pristine.ravel()[nodes[deep]] - self.depth
+            starts, classes = _segments(self._fields, self._xy[nodes[deep]], top, current[deep], self.step)
             lengths[deep] += _lengths(starts, classes, top - current[deep])
+        return cut, lengths
+
+    def _summary(self, current: np.ndarray, cut: np.ndarray, lengths: np.ndarray) -> dict[str, float]:
         to_mm3 = self.cell_area * MM3_PER_M3
         removed = float(cut.sum()) * to_mm3
         removed_target = float(lengths[:, TARGET].sum()) * to_mm3
@@ -229,7 +251,7 @@ class ResectionGrid:
         overcut = removed - removed_target - critical
         reach = self.reach.ravel()
         reached = float(np.minimum(cut, reach).sum()) * to_mm3
-        error = (current - (self.pristine.ravel() - reach))[self.footprint.ravel()] * MM_PER_M
+        error = (current - (self.pristine.ravel() - reach))[self._footprint_nodes] * MM_PER_M
         target = self.target_mm3
         union = removed + target - reached
         return {

@@ -197,3 +197,20 @@ def test_bad_heights_are_rejected_by_name(bowl):
     _, _, table = bowl
     with pytest.raises(ShapeError, match="heights"):
         table.metrics(np.zeros((3, 3)))
+
+
+def test_window_updates_equal_a_full_split_after_each_pulse():
+    from lasersim import TissueState, default_beam
+
+    lesion = generate("near_critical", 3)
+    axis, (gx, gy) = grid(4 * MM, 0.1 * MM)
+    pristine = np.zeros(gx.shape)
+    tissue = TissueState(axis, axis, pristine, lesion.field([-5 * MM] * 2 + [-5 * MM], [5 * MM] * 2 + [1 * MM], 0.1 * MM))
+    incremental, full = (ResectionGrid(axis, axis, pristine, lesion) for _ in range(2))
+    incremental.metrics(tissue.heights)
+    rng = np.random.default_rng(2)
+    for _ in range(4):
+        xy = rng.uniform(-2 * MM, 2 * MM, 2)
+        tissue.apply_pulse(np.array([*xy, tissue.height_at(xy)]), np.array([0.0, 0.0, -1.0]), default_beam())
+        assert incremental.metrics(tissue.heights, tissue.changed_window) == full.metrics(tissue.heights)
+    assert full.metrics(tissue.heights)["removed_mm3"] == pytest.approx(tissue.totals.removed_mm3, rel=1e-12)
