@@ -22,6 +22,7 @@ BENCH_TARGETS = {
     "planner": "lasersim.planners.bench:run",
     "episode": "lasersim.envs.commands:bench_episode_command",
     "env": "lasersim.envs.commands:bench_env_command",
+    "resection": "lasersim.bench_resection:run",
 }
 
 
