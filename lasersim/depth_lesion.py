@@ -53,14 +53,20 @@ class DepthLesion(Lesion):
         """Return the boundary depth d >= 0 under tissue-frame ``xy`` (N, 2), metres, (N,); 0 outside."""
 
     def signed_distance(self, points) -> np.ndarray:
-        """Return phi = (z + d) / sqrt(1 + |grad d|^2) at tissue-frame ``points`` (N, 3), metres, (N,)."""
+        """Return phi = (z + d) / sqrt(1 + |grad d|^2) at tissue-frame ``points`` (N, 3), metres, (N,).
+
+        d and its gradient are evaluated once per run of consecutive points with equal (x, y) (the
+        samples of a column, as :mod:`lasersim.resection_metrics` orders them).
+        """
         q = as_points(points)
-        xy = q[:, :2]
+        starts = np.flatnonzero(np.concatenate(([True], (q[1:, :2] != q[:-1, :2]).any(axis=1))))
+        xy = q[starts, :2]
         h = GRADIENT_STEP
         steps = (np.array([h, 0.0]), np.array([0.0, h]))
         slope = [(self.boundary_depth(xy + step) - self.boundary_depth(xy - step)) / (2.0 * h) for step in steps]
-        return (q[:, 2] + self.boundary_depth(xy)) / np.sqrt(1.0 + slope[0] ** 2 + slope[1] ** 2)
-
+        runs = np.diff(np.append(starts, len(q)))
+        depth = np.repeat(self.boundary_depth(xy), runs)
+        return (q[:, 2] + depth) / np.repeat(np.sqrt(1.0 + slope[0] ** 2 + slope[1] ** 2), runs)
 
 def as_xy(xy) -> np.ndarray:
     """Return ``xy`` as a float (N, 2) array (ShapeError otherwise)."""

@@ -41,3 +41,12 @@ def test_sign_and_zero_set_follow_the_boundary_depth():
 def test_tapers():
     np.testing.assert_allclose(smooth_step([-1.0, 0.0, 0.5, 1.0, 2.0]), [0.0, 0.0, 0.5, 1.0, 1.0])
     np.testing.assert_allclose(rim_window([-1 * MM, 0.25 * MM, 1 * MM], 0.5 * MM), [0.0, 0.5, 1.0])
+
+
+def test_runs_of_equal_xy_give_the_same_phi_as_any_order():
+    lesion = generate("terraced", 1)
+    rng = np.random.default_rng(4)
+    xy = np.repeat(rng.uniform(-4 * MM, 4 * MM, (50, 2)), 7, axis=0)
+    points = np.column_stack((xy, rng.uniform(-3 * MM, 0.0, len(xy))))
+    order = rng.permutation(len(points))
+    np.testing.assert_array_equal(lesion.signed_distance(points)[order], lesion.signed_distance(points[order]))
