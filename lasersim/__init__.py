@@ -1,8 +1,11 @@
 """lasersim: a MuJoCo simulator for robotic laser surgery (core layer: numpy and scipy only)."""
 
 from lasersim.beam import GaussianBeam, axis_distance, heron_axis_distance
+from lasersim.blob_lesion import Blob
 from lasersim.boundaries import GaussianBowl, SlopedMargin, paper_bowls
 from lasersim.clouds import CavityCloud, read_cavity_csv, synthetic_cavity_clouds, write_cavity_csv
+from lasersim.critical_lesion import NearCritical
+from lasersim.depth_lesion import DepthLesion
 from lasersim.errors import (
     ConfigError,
     DataFormatError,
@@ -16,9 +19,12 @@ from lasersim.errors import (
 )
 from lasersim.fitting import BeamFit, IncidentPlaneSamples, fit_beam, incident_plane_samples
 from lasersim.lesion import LESIONS, Lesion, lesion_from_config, register_lesion
+from lasersim.lesion_generators import GENERATORS, generate, register_generator
+from lasersim.lesion_splits import read_manifest, split_lesions, train_lesion
 from lasersim.objective import ContourObjective
 from lasersim.obstacle_cost import PAPER_THRESHOLD, ObstacleCost
 from lasersim.parameters import LaserParameters, default_beam, laser_parameters, laser_table
+from lasersim.resection_metrics import METRIC_KEYS, ResectionGrid, resection_metrics
 from lasersim.rotation import (
     PERPENDICULAR,
     angle_between,
@@ -30,16 +36,21 @@ from lasersim.rotation import (
 )
 from lasersim.scan import LesionScan, ScanLesion, load_scan, save_scan
 from lasersim.sdf import SignedDistanceField
+from lasersim.sloped_lesion import SlopedPocket
+from lasersim.terraced_lesion import Terraced
 from lasersim.tissue import PulseVolumes, SignedField, TissueState
 
 __all__ = [
     "BeamFit",
+    "Blob",
     "CavityCloud",
     "ConfigError",
     "ContourObjective",
     "DataFormatError",
     "DegenerateDataError",
+    "DepthLesion",
     "EmptyInputError",
+    "GENERATORS",
     "GaussianBeam",
     "GaussianBowl",
     "IncidentPlaneSamples",
@@ -48,17 +59,22 @@ __all__ = [
     "LasersimError",
     "Lesion",
     "LesionScan",
+    "METRIC_KEYS",
+    "NearCritical",
     "NonFiniteError",
     "ObstacleCost",
     "PAPER_THRESHOLD",
     "PERPENDICULAR",
     "ParameterError",
     "PulseVolumes",
+    "ResectionGrid",
     "ScanLesion",
     "ShapeError",
     "SignedDistanceField",
     "SignedField",
     "SlopedMargin",
+    "SlopedPocket",
+    "Terraced",
     "TissueState",
     "UnreachablePoseError",
     "angle_between",
@@ -66,6 +82,7 @@ __all__ = [
     "axis_distance",
     "default_beam",
     "fit_beam",
+    "generate",
     "heron_axis_distance",
     "incident_plane_samples",
     "incident_vector",
@@ -77,9 +94,14 @@ __all__ = [
     "load_scan",
     "paper_bowls",
     "read_cavity_csv",
+    "read_manifest",
+    "register_generator",
     "register_lesion",
+    "resection_metrics",
     "rotation_matrix",
     "save_scan",
+    "split_lesions",
     "synthetic_cavity_clouds",
+    "train_lesion",
     "write_cavity_csv",
 ]

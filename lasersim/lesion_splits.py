@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-import lasersim.blob_lesion  # noqa: F401  (registers the generators and lesion kinds)
+import lasersim.blob_lesion  # noqa: F401  (the built-in generators register themselves on import)
 import lasersim.bowl_lesion  # noqa: F401
 import lasersim.critical_lesion  # noqa: F401
 import lasersim.sloped_lesion  # noqa: F401

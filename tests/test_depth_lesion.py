@@ -6,7 +6,6 @@ import numpy as np
 
 from lasersim.depth_lesion import DepthLesion, rim_window, smooth_step
 from lasersim.lesion_generators import generate
-from lasersim.lesion_splits import SPLIT_GENERATORS  # noqa: F401  (registers the lesion kinds)
 
 MM = 1e-3
 

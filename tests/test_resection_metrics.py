@@ -6,7 +6,6 @@ import pytest
 from lasersim import GaussianBowl, ShapeError, SlopedMargin, save_scan
 from lasersim.critical_lesion import NearCritical
 from lasersim.lesion_generators import generate
-from lasersim.lesion_splits import train_config  # noqa: F401  (registers the generators)
 from lasersim.resection_metrics import METRIC_KEYS, ResectionGrid, resection_metrics
 from lasersim.scan import ScanLesion
 
