@@ -1,4 +1,4 @@
-r"""The ``bowl`` generator: the paper's Gaussian bowls (:class:`~lasersim.boundaries.GaussianBowl`), any centre, depth, width.
+r"""The ``bowl`` generator: the paper's Gaussian bowls (:class:`~lasersim.boundaries.GaussianBowl`), any size.
 
 It draws the depth :math:`D` and the footprint diameter :math:`F` (the disc where the bowl is
 deeper than :data:`~lasersim.lesion_generators.FOOTPRINT_DEPTH` :math:`t`) and sets the width
@@ -15,7 +15,7 @@ from lasersim.units import MM_PER_M
 
 @register_generator("bowl")
 def sample_bowl(rng: np.random.Generator) -> dict:
-    """Draw a ``gaussian_bowl`` config: D in [0.25, 2.9] mm, footprint 3.5-11.5 mm, centre within 1.5 mm of the origin."""
+    """Draw a ``gaussian_bowl`` config: D 0.25-2.9 mm, footprint 3.5-11.5 mm, centre within 1.5 mm of the origin."""
     depth = uniform_mm(rng, 0.25, 2.9)
     across = uniform_mm(rng, *(MM_PER_M * np.array(SAMPLE_ACROSS)))
     width = across / (2.0 * np.sqrt(2.0 * np.log(depth / FOOTPRINT_DEPTH)))

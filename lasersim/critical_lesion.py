@@ -88,7 +88,7 @@ def boundary_depth(lesion: Lesion, xy) -> np.ndarray:
         return lesion.boundary_depth(xy)
     if isinstance(lesion, GaussianBowl):
         return lesion.surface_z - lesion.height(xy)
-    raise ParameterError(f"near_critical needs a depth lesion or a Gaussian bowl as its base, got {type(lesion).__name__}")
+    raise ParameterError(f"near_critical needs a depth lesion or a Gaussian bowl as base, got {type(lesion).__name__}")
 
 
 def boundary_samples(lesion: Lesion, half_extent: float = 8.0 * M_PER_MM, pitch: float = CLEARANCE_PITCH) -> np.ndarray:

@@ -71,11 +71,13 @@ def split_lesions(split: str, count: int | None = None, seed: int = 0) -> list[t
     """Return (name, lesion) pairs: the whole test manifest, or ``count`` train lesions from ``seed`` on.
 
     Raises:
-        ConfigError: an unknown split.
+        ConfigError: an unknown split, or a count < 1.
     """
     if split == "test":
         return [(entry["name"], lesion_from_config(entry["lesion"])) for entry in read_manifest()]
     if split == "train":
+        if count is not None and count < 1:
+            raise ConfigError(f"count must be >= 1, got {count}")
         return [(f"train_{s}", train_lesion(s)) for s in range(seed, seed + (count or len(SPLIT_GENERATORS)))]
     raise ConfigError(f"split must be one of {list(SPLITS)}, got {split!r}")
 
@@ -89,7 +91,8 @@ def draw_manifest() -> dict:
         for k in range(count)
     ]
     return {"_comment": f"lasersim test lesions: drawn once by `python -m lasersim.lesion_splits --write` "
-                        f"(stream [{TEST_STREAM}, {TEST_SEED}]); metres, radians. Held out: no training or tuning reads it.",
+                        f"(stream [{TEST_STREAM}, {TEST_SEED}]); metres, radians. "
+                        "Held out: no training or tuning reads it.",
             "lesions": entries}
 
 

@@ -5,19 +5,21 @@ The tissue is a heightfield on a regular grid (x, y axes, heights (len(y), len(x
 :math:`\Delta x \Delta y`. Every column is split once, from its pristine height down a
 ``depth`` (default :data:`DEFAULT_DEPTH`), into segments of three classes: *critical*
 (:meth:`~lasersim.lesion.Lesion.critical_distance` > 0), else *target* (:math:`\phi > 0`),
-else *healthy*. The split samples both fields every ``step`` along the column and puts each
-class change at the zero of their linear interpolant, refined by :data:`REFINE_STEPS` steps of
-regula falsi on the fields themselves (exact for planes; a segment thinner than ``step`` can
-be missed). A carved surface removes the interval [current, pristine] of each column, whose
-lengths per class are then a sum over segments (cuts below the table are split the same way
-on the fly). Volumes, mm^3:
+else *healthy*. The split samples both fields every :data:`COARSE_FACTOR` ``step`` along the
+column, resamples every ``step`` the coarse cells where a field changes sign or could (see
+:func:`_column_events`: for distance fields no thin segment is missed), and puts each class
+change at the zero of the linear interpolant, refined by :data:`REFINE_STEPS` steps of regula
+falsi on the fields themselves (exact for planes). A carved surface removes the interval
+[current, pristine] of each column, whose lengths per class are then a sum over segments
+(cuts below the table are split the same way on the fly). Volumes, mm^3:
 
 - ``target_mm3``: the *reachable* target, per column the target from the pristine surface
   down to the first healthy or critical tissue (its length is the column's reach :math:`\rho`);
 - ``unreachable_target_mm3``: target deeper than that (a heightfield cannot remove it without
   cutting healthy tissue first);
 - ``removed_mm3`` = ``removed_target_mm3`` + ``overcut_mm3`` + ``critical_mm3``: all removed
-  tissue, split by class (over-cut is the remainder, so the sum holds to rounding);
+  tissue, split by class (``removed_target_mm3`` counts unreachable target a cut went through
+  too; over-cut is the remainder, so the sum holds to rounding);
 - ``completeness``: removed reachable target / ``target_mm3`` (removed reachable target per
   column is :math:`\min(\text{cut}, \rho)`), ``residual_target_mm3`` = ``target_mm3`` - that;
 - ``overcut_fraction`` = ``overcut_mm3`` / ``target_mm3``; ``iou`` = removed reachable target /
@@ -141,7 +143,8 @@ def _segments(fields: _Fields, xy, top, bottom, step: float) -> tuple[np.ndarray
     per_chunk = max(1, _CHUNK_POINTS // max(1, int(np.ceil((top - bottom).max(initial=0.0) / step))))
     for begin in range(0, len(xy), per_chunk):
         rows = slice(begin, begin + per_chunk)
-        first[rows], (column, depth, which) = _column_events(fields, xy[rows], top[rows], top[rows] - bottom[rows], step)
+        length = top[rows] - bottom[rows]
+        first[rows], (column, depth, which) = _column_events(fields, xy[rows], top[rows], length, step)
         parts.append((column + begin, depth, which))
     column, depth, which = (np.concatenate(part) for part in zip(*parts))
     order = np.lexsort((depth, column))
@@ -189,7 +192,8 @@ class ResectionGrid:
         self.x, self.y = _axis(x, "x"), _axis(y, "y")
         self.pristine = as_array(pristine, "pristine", (len(self.y), len(self.x))).copy()
         if not (depth > 0.0 and step > 0.0 and footprint_depth >= 0.0):
-            raise ParameterError(f"need depth > 0, step > 0, footprint_depth >= 0; got {depth}, {step}, {footprint_depth}")
+            raise ParameterError(
+                f"need depth > 0, step > 0, footprint_depth >= 0; got {depth}, {step}, {footprint_depth}")
         self.depth, self.step, self.footprint_depth = float(depth), float(step), float(footprint_depth)
         self.cell_area = float(np.mean(np.diff(self.x)) * np.mean(np.diff(self.y)))
         self._fields = _Fields(lesion, as_vector3(offset, "offset"))
@@ -210,7 +214,7 @@ class ResectionGrid:
         self._lengths: np.ndarray | None = None
 
     def critical_depth(self) -> np.ndarray:
-        """Return the depth of the first critical tissue under the pristine surface per column, metres (ny, nx); nan: none."""
+        """Return the depth of the first critical tissue under each pristine node, metres (ny, nx); nan: none."""
         critical = self._classes == CRITICAL
         first = np.where(critical.any(axis=1), self._starts[np.arange(len(critical)), critical.argmax(axis=1)], np.nan)
         return first.reshape(self.pristine.shape)

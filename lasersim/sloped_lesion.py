@@ -65,7 +65,7 @@ class SlopedPocket(DepthLesion):
         half = as_array(self.half_size, "half_size", (2,))
         values = as_array([self.slope, self.floor, self.depth, self.rim, self.offset, self.azimuth], "margin", (6,))
         if (half <= 0.0).any() or not 0.0 < values[0] < np.pi / 2 or values[1] <= 0.0 or values[3] <= 0.0:
-            raise ParameterError(f"sloped_margin needs half_size > 0, slope in (0, pi/2), floor > 0, rim > 0; got {self}")
+            raise ParameterError(f"sloped_margin needs half_size, floor, rim > 0 and slope in (0, pi/2); got {self}")
         if values[2] < values[1]:
             raise ParameterError(f"sloped_margin depth {self.depth} must be >= floor {self.floor}")
         object.__setattr__(self, "half_size", tuple(half.tolist()))

@@ -51,7 +51,7 @@ class Terraced(DepthLesion):
         axes = as_array(self.semi_axes, "semi_axes", (2,))
         values = as_array([self.thickness, self.rim, self.pocket_radius, self.pocket_depth], "terraced", (4,))
         if (axes <= 0.0).any() or (values <= 0.0).any():
-            raise ParameterError(f"terraced needs semi_axes, thickness, rim, pocket_radius, pocket_depth > 0; got {self}")
+            raise ParameterError(f"terraced needs semi_axes, thickness, rim, pocket_radius, pocket_depth > 0: {self}")
         object.__setattr__(self, "semi_axes", tuple(axes.tolist()))
         object.__setattr__(self, "center_xy", tuple(as_array(self.center_xy, "center_xy", (2,)).tolist()))
 

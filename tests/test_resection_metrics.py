@@ -87,7 +87,8 @@ def test_plane_with_floor_against_closed_form():
 
 def test_critical_tube_segment_against_closed_form():
     # A tube along y of radius r centred at depth -z_c under a 0.3 mm layer; a cut to depth c, h below the centre,
-    # removes per unit length the circle less the segment under the chord: pi r^2 - (r^2 acos(h / r) - h sqrt(r^2 - h^2)).
+    # removes per unit length the circle less the segment under the chord:
+    # pi r^2 - (r^2 acos(h / r) - h sqrt(r^2 - h^2)).
     r, z_c, c = 0.4 * MM, -1.0 * MM, 1.2 * MM
     base = {"kind": "tilted_plane", "slope": 0.5, "offset": 50 * MM, "floor": 0.3 * MM}
     lesion = NearCritical(base, (0.0, -20 * MM, z_c), (0.0, 20 * MM, z_c), 2 * r)
@@ -204,7 +205,8 @@ def test_window_updates_equal_a_full_split_after_each_pulse():
     lesion = generate("near_critical", 3)
     axis, (gx, gy) = grid(4 * MM, 0.1 * MM)
     pristine = np.zeros(gx.shape)
-    tissue = TissueState(axis, axis, pristine, lesion.field([-5 * MM] * 2 + [-5 * MM], [5 * MM] * 2 + [1 * MM], 0.1 * MM))
+    field = lesion.field([-5 * MM, -5 * MM, -5 * MM], [5 * MM, 5 * MM, 1 * MM], 0.1 * MM)
+    tissue = TissueState(axis, axis, pristine, field)
     incremental, full = (ResectionGrid(axis, axis, pristine, lesion) for _ in range(2))
     incremental.metrics(tissue.heights)
     rng = np.random.default_rng(2)
