@@ -46,7 +46,7 @@ class NearCritical(Lesion):
         diameter: the tube's diameter, > 0.
     """
 
-    lesion: dict[str, Any]
+    lesion: dict[str, Any] = field(hash=False)  # a dict: left out of the hash, still compared
     start: tuple[float, float, float]
     end: tuple[float, float, float]
     diameter: float

@@ -58,3 +58,8 @@ def test_bad_tubes_are_named_errors():
     with pytest.raises(ConfigError, match="diameter"):
         lesion_from_config({"kind": "near_critical", "lesion": base, "start": [0, 0, -1], "end": [1, 0, -1],
                             "diameter": -1.0})
+
+
+def test_equal_draws_are_equal_and_hash_alike():
+    first, second = generate("near_critical", 1), generate("near_critical", 1)
+    assert first == second and hash(first) == hash(second) and first != generate("near_critical", 2)
