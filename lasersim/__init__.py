@@ -1,4 +1,4 @@
-"""lasersim: a MuJoCo simulator for robotic laser surgery (core layer: numpy and scipy; edt, imported lazily, for mask transforms)."""
+"""lasersim: a MuJoCo simulator for robotic laser surgery (core layer: numpy, scipy; edt lazily for masks)."""
 
 from lasersim.beam import GaussianBeam, axis_distance, heron_axis_distance
 from lasersim.blob_lesion import Blob
@@ -25,6 +25,8 @@ from lasersim.objective import ContourObjective
 from lasersim.obstacle_cost import PAPER_THRESHOLD, ObstacleCost
 from lasersim.parameters import LaserParameters, default_beam, laser_parameters, laser_table
 from lasersim.resection_metrics import METRIC_KEYS, ResectionGrid, resection_metrics
+from lasersim.policy import Policy, PulseCommand, SurgeryView
+from lasersim.policy_registry import make_policy, policy_names, register_policy
 from lasersim.rotation import (
     PERPENDICULAR,
     angle_between,
@@ -38,7 +40,7 @@ from lasersim.scan import LesionScan, ScanLesion, load_scan, save_scan
 from lasersim.sdf import SignedDistanceField
 from lasersim.sloped_lesion import SlopedPocket
 from lasersim.terraced_lesion import Terraced
-from lasersim.tissue import PulseVolumes, SignedField, TissueState
+from lasersim.tissue import PulseResult, PulseVolumes, SignedField, TissueState
 
 __all__ = [
     "BeamFit",
@@ -65,7 +67,10 @@ __all__ = [
     "ObstacleCost",
     "PAPER_THRESHOLD",
     "PERPENDICULAR",
+    "Policy",
+    "PulseCommand",
     "ParameterError",
+    "PulseResult",
     "PulseVolumes",
     "ResectionGrid",
     "ScanLesion",
@@ -75,6 +80,7 @@ __all__ = [
     "SlopedMargin",
     "SlopedPocket",
     "Terraced",
+    "SurgeryView",
     "TissueState",
     "UnreachablePoseError",
     "angle_between",
@@ -92,12 +98,15 @@ __all__ = [
     "laser_table",
     "lesion_from_config",
     "load_scan",
+    "make_policy",
     "paper_bowls",
+    "policy_names",
     "read_cavity_csv",
     "read_manifest",
     "register_generator",
     "register_lesion",
     "resection_metrics",
+    "register_policy",
     "rotation_matrix",
     "save_scan",
     "split_lesions",

@@ -44,10 +44,10 @@ def run(args: argparse.Namespace) -> int:
     for _ in range(N_PULSES):
         xy = rng.uniform(-3 * M_PER_MM, 3 * M_PER_MM, 2)
         start = time.perf_counter()
-        tissue.apply_pulse(np.array([*xy, tissue.height_at(xy)]), np.array([0.0, 0.0, -1.0]), beam)
+        pulse = tissue.apply_pulse(np.array([*xy, tissue.height_at(xy)]), np.array([0.0, 0.0, -1.0]), beam)
         pulse_s.append(time.perf_counter() - start)
         start = time.perf_counter()
-        metrics = grid.metrics(tissue.heights, tissue.changed_window)
+        metrics = grid.metrics(tissue.heights, pulse.window)
         update_s.append(time.perf_counter() - start)
     print_report("resection", {
         "grid_nodes": f"{GRID_NODES} x {GRID_NODES}",

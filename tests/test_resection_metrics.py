@@ -212,6 +212,6 @@ def test_window_updates_equal_a_full_split_after_each_pulse():
     rng = np.random.default_rng(2)
     for _ in range(4):
         xy = rng.uniform(-2 * MM, 2 * MM, 2)
-        tissue.apply_pulse(np.array([*xy, tissue.height_at(xy)]), np.array([0.0, 0.0, -1.0]), default_beam())
-        assert incremental.metrics(tissue.heights, tissue.changed_window) == full.metrics(tissue.heights)
+        pulse = tissue.apply_pulse(np.array([*xy, tissue.height_at(xy)]), np.array([0.0, 0.0, -1.0]), default_beam())
+        assert incremental.metrics(tissue.heights, pulse.window) == full.metrics(tissue.heights)
     assert full.metrics(tissue.heights)["removed_mm3"] == pytest.approx(tissue.totals.removed_mm3, rel=1e-12)
