@@ -15,7 +15,8 @@ import pytest
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
-from lasersim.beam import GaussianBeam, _plane_basis
+from lasersim.beam import GaussianBeam
+from lasersim.beam_profile import _plane_basis
 from lasersim.parameters import default_beam
 from lasersim.rotation import incident_vector
 from lasersim.tissue import TissueState, _all_facing, _lit_heights, _winding_heights
