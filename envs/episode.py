@@ -104,7 +104,8 @@ def run_episode(
         seed: Reset seed.
         frame: Called with ``firing`` (False while the arm moves, True for
             :data:`FIRING_FRAMES` calls after each pulse) to grab a video frame.
-        progress: Show a tqdm progress bar on stderr.
+        progress: Show a tqdm progress bar on stderr, if stderr is a terminal (in a log
+            the bar would share its line with the next message).
 
     Raises:
         ConfigError: an unknown policy (from :meth:`LaserSurgery.plan`, at the first pulse).
@@ -117,7 +118,7 @@ def run_episode(
     records: list[PulseRecord] = []
     start = time.perf_counter()
     with tqdm(total=surgery.n_pulses, desc=f"episode ({policy})", unit="pulse", file=sys.stderr,
-              disable=not progress, leave=False) as bar:
+              disable=not (progress and sys.stderr.isatty()), leave=False) as bar:
         while not surgery.done:
             record = surgery.fire(surgery.plan(policy), on_frame=on_frame)
             ik = record.ik

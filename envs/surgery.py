@@ -31,12 +31,10 @@ gives the same pulses, volumes and heightfield bit for bit.
 from __future__ import annotations
 
 import dataclasses
-import json
 import os
 import time
 from collections.abc import Mapping
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -48,6 +46,7 @@ from lasersim.envs.firing import delivered_beam
 from lasersim.envs.heightfield import write_heights
 from lasersim.envs.scene import Scene, SceneConfig, build_scene, scene_from_dict
 from lasersim.errors import ConfigError, LasersimError, ParameterError
+from lasersim.json_file import load_json, parse_json
 from lasersim.objective import ContourObjective
 from lasersim.parameters import laser_parameters
 from lasersim.planners.beam_ik import IKResult
@@ -55,7 +54,7 @@ from lasersim.planners.plan import check_method, plan
 from lasersim.rotation import angle_between, incident_vector
 from lasersim.sdf import SignedDistanceField
 from lasersim.tissue import TissueState
-from lasersim.validation import as_array
+from lasersim.validation import as_array, is_number
 
 POLICIES = ("perpendicular", "planner")
 """Policies :meth:`LaserSurgery.plan` knows."""
@@ -134,7 +133,7 @@ class EpisodeConfig:
     def __post_init__(self) -> None:
         def positive(name: str) -> float:
             value = getattr(self, name)
-            if not isinstance(value, (int, float)) or not np.isfinite(value) or value <= 0:
+            if not is_number(value) or not np.isfinite(value) or value <= 0:
                 raise ConfigError(f"{name} must be a number > 0, got {value!r}")
             return float(value)
 
@@ -148,7 +147,7 @@ class EpisodeConfig:
             object.__setattr__(self, name, positive(name))
         if self.amplitude is not None:
             object.__setattr__(self, "amplitude", positive("amplitude"))
-        if not isinstance(self.raster_jitter, (int, float)) or not 0 <= self.raster_jitter < np.inf:
+        if not is_number(self.raster_jitter) or not 0 <= self.raster_jitter < np.inf:
             raise ConfigError(f"raster_jitter must be a number >= 0, got {self.raster_jitter!r}")
         for name, size in (("raster_center", 2), ("raster_size", 2), ("theta_lower", 3), ("theta_upper", 3)):
             object.__setattr__(self, name, vector(name, size))
@@ -207,14 +206,7 @@ class EpisodeConfig:
     @classmethod
     def from_json(cls, path: str | os.PathLike) -> EpisodeConfig:
         """Read a configuration file (JSON object; missing keys take the default's values)."""
-        try:
-            text = Path(path).read_text(encoding="utf-8")
-        except OSError as exc:
-            raise ConfigError(f"cannot read episode config {path}: {exc.strerror}") from exc
-        try:
-            values = json.loads(text)
-        except json.JSONDecodeError as exc:
-            raise ConfigError(f"episode config {path} is not valid JSON: {exc}") from exc
+        values = load_json(path, "episode config")
         return cls.from_dict(values)
 
     @classmethod
@@ -223,7 +215,7 @@ class EpisodeConfig:
         from importlib import resources
 
         text = resources.files("lasersim.assets").joinpath("default_episode.json").read_text(encoding="utf-8")
-        values = json.loads(text)
+        values = parse_json(text, "default episode config")
         values.pop("_comment", None)
         return cls(**values)
 

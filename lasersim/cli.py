@@ -2,17 +2,22 @@
 
 Each sub-command lives with the layer it drives and is imported lazily, so that
 ``lasersim fit`` never loads MuJoCo. Every :class:`~lasersim.errors.LasersimError`
-becomes a one-line message on stderr and exit code 2.
+becomes a one-line message on stderr and exit code 2; SIGTERM, SIGHUP and SIGINT end a
+command with one line and the exit code 143, 129 or 130, after its staged output is removed
+(:mod:`lasersim.signals`).
 """
 
 from __future__ import annotations
 
 import argparse
 import importlib
+import signal
 import sys
 from collections.abc import Sequence
 
 from lasersim.errors import LasersimError
+from lasersim.signals import Interrupted, signals_as_exceptions
+from lasersim.validation import as_seed
 
 BENCH_TARGETS = {
     "model": "lasersim.bench_model:run",
@@ -39,7 +44,7 @@ def build_parser() -> argparse.ArgumentParser:
     fit = commands.add_parser("fit", help="fit (L_G, sigma_G) to cavity point clouds")
     fit.add_argument("csv", nargs="*", help="CSV files theta_x,theta_y,theta_z,x,y,z (deg, mm)")
     fit.add_argument("--synthetic", action="store_true", help="fit the synthetic Micro-CT-like clouds")
-    fit.add_argument("--seed", type=int, default=0, help="seed of the synthetic clouds")
+    fit.add_argument("--seed", default="0", help="seed of the synthetic clouds")
     fit.add_argument("--json", action="store_true", help="print one JSON object")
     fit.set_defaults(target="lasersim.fit_command:run")
 
@@ -51,7 +56,7 @@ def build_parser() -> argparse.ArgumentParser:
     experiment = commands.add_parser("experiment", help="the paper's simulation experiments")
     experiment.add_argument("test", choices=["test1", "test2", "test3", "all"])
     experiment.add_argument("--out", required=True, help="output folder")
-    experiment.add_argument("--seed", type=int, default=0)
+    experiment.add_argument("--seed", default="0")
     experiment.add_argument("--json", action="store_true", help="print one JSON object per test")
     experiment.set_defaults(target="lasersim.planners.experiments:run")
 
@@ -62,21 +67,21 @@ def build_parser() -> argparse.ArgumentParser:
     episode.add_argument("--video", action="store_true", help="write DIR/video.mp4")
     episode.add_argument("--compare", action="store_true",
                          help="also run the other policy: DIR/comparison.json and comparison.png")
-    episode.add_argument("--seed", type=int, default=0)
+    episode.add_argument("--seed", default="0")
     episode.set_defaults(target="lasersim.envs.episode:run")
 
     train = commands.add_parser("train", help="train an RL policy on LaserAblation-v0")
     train.add_argument("algorithm", choices=["ppo"])
     train.add_argument("--timesteps", type=int, required=True)
     train.add_argument("--out", required=True, help="output folder")
-    train.add_argument("--seed", type=int, default=0)
+    train.add_argument("--seed", default="0")
     train.set_defaults(target="lasersim.envs.training:run")
 
     evaluate = commands.add_parser("evaluate", help="compare policies on LaserAblation-v0")
     evaluate.add_argument("--policy", action="append", required=True,
                           help="random | perpendicular | planner | ppo:PATH (repeatable)")
     evaluate.add_argument("--episodes", type=int, default=5)
-    evaluate.add_argument("--seed", type=int, default=0)
+    evaluate.add_argument("--seed", default="0")
     evaluate.add_argument("--json", action="store_true")
     evaluate.set_defaults(target="lasersim.envs.evaluation:run")
     return parser
@@ -85,14 +90,20 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``lasersim`` console script; returns the exit code."""
     args = build_parser().parse_args(argv)
-    try:
-        if hasattr(args, "handler"):
-            return args.handler(args)
-        return _call(args.target, args)
-    except LasersimError as exc:
-        print(f"lasersim {args.command}: error: {exc}", file=sys.stderr)
-        return 2
-
+    with signals_as_exceptions():
+        try:
+            if hasattr(args, "seed"):
+                args.seed = as_seed(args.seed, "--seed")
+            if hasattr(args, "handler"):
+                return args.handler(args)
+            return _call(args.target, args)
+        except LasersimError as exc:
+            print(f"lasersim {args.command}: error: {exc}", file=sys.stderr)
+            return 2
+        except (Interrupted, KeyboardInterrupt) as exc:
+            interrupted = exc if isinstance(exc, Interrupted) else Interrupted(signal.SIGINT)
+            print(f"lasersim {args.command}: {interrupted}", file=sys.stderr)
+            return interrupted.exit_code
 
 if __name__ == "__main__":
     sys.exit(main())

@@ -11,8 +11,29 @@ import numpy as np
 from lasersim.errors import EmptyInputError, NonFiniteError, ParameterError, ShapeError
 
 
+MAX_SEED = 2**63 - 1
+"""Largest seed accepted (any integer in [0, MAX_SEED] seeds :func:`numpy.random.default_rng`)."""
+
+
+def _holds_bool(value) -> bool:
+    """Whether ``value`` is a boolean or a (nested) list or tuple holding one: booleans are not numbers.
+
+    (Boolean NumPy arrays, such as masks, are the caller's choice and pass.)
+    """
+    if isinstance(value, (bool, np.bool_)):
+        return True
+    return isinstance(value, (list, tuple)) and any(_holds_bool(item) for item in value)
+
+
+def is_number(value) -> bool:
+    """Whether ``value`` is a real Python or NumPy number (int or float, not a boolean)."""
+    return isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(value, (bool, np.bool_))
+
+
 def as_array(value, name: str, shape: tuple[int | None, ...]) -> np.ndarray:
-    """Return ``value`` as a finite float64 array of ``shape`` (``None`` = any length)."""
+    """Return ``value`` as a finite float64 array of ``shape`` (``None`` = any length); booleans are refused."""
+    if _holds_bool(value):
+        raise ShapeError(f"{name} must be numeric, got a boolean in {value!r}")
     try:
         array = np.asarray(value, dtype=np.float64)
     except (TypeError, ValueError) as exc:
@@ -50,7 +71,9 @@ def as_direction(vector, name: str) -> np.ndarray:
 
 
 def as_positive(value, name: str) -> float:
-    """Return ``value`` as a finite float > 0."""
+    """Return ``value`` as a finite float > 0 (a boolean is not a number)."""
+    if _holds_bool(value):
+        raise ParameterError(f"{name} must be a number, got {value!r}")
     try:
         number = float(value)
     except (TypeError, ValueError) as exc:
@@ -60,3 +83,15 @@ def as_positive(value, name: str) -> float:
     if number <= 0.0:
         raise ParameterError(f"{name} must be > 0, got {number}")
     return number
+
+
+def as_seed(value, name: str = "seed") -> int:
+    """Return ``value`` (an int, or its decimal text) as a seed in [0, :data:`MAX_SEED`]."""
+    if isinstance(value, str):
+        text = value.strip()
+        if not (text.isascii() and text.isdigit()) or len(text) > len(str(MAX_SEED)):
+            raise ParameterError(f"{name} must be an integer in [0, {MAX_SEED}], got {value!r}")
+        value = int(text)
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)) or not 0 <= value <= MAX_SEED:
+        raise ParameterError(f"{name} must be an integer in [0, {MAX_SEED}], got {value!r}")
+    return int(value)

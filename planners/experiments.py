@@ -1,8 +1,9 @@
 """``lasersim experiment test1|test2|test3|all --out DIR [--seed N] [--json]``: the paper's Tests 1-3.
 
 Each test writes ``DIR/<test>/results.json`` and its PNG figures. Everything is
-first written to a temporary folder next to ``DIR`` and moved into place only
-when every requested test has finished, so a failure leaves ``DIR`` untouched.
+first written to a staging folder next to ``DIR``, which replaces ``DIR`` whole only
+when every requested test has finished (:func:`lasersim.output_folder.staged_output_folder`):
+``DIR`` holds one run, and a failure or a termination signal leaves it untouched.
 With ``--json`` each test prints one JSON object (one line); otherwise a short
 summary. Results are deterministic under ``--seed`` (wall times aside).
 """
@@ -11,13 +12,10 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
-import shutil
-import tempfile
 import time
 from pathlib import Path
 
-from lasersim.errors import ConfigError
+from lasersim.output_folder import staged_output_folder
 from lasersim.planners.experiment_test1 import run_test1
 from lasersim.planners.experiment_test2 import run_test2
 from lasersim.planners.experiment_test3 import run_test3
@@ -26,36 +24,11 @@ from lasersim.planners.protocol import paper_protocol
 TESTS = {"test1": run_test1, "test2": run_test2, "test3": run_test3}
 
 
-def _output_folder(out: str) -> Path:
-    folder = Path(out)
-    if folder.exists() and not folder.is_dir():
-        raise ConfigError(f"--out {out!r} exists and is not a folder")
-    parent = folder.resolve().parent
-    if not parent.is_dir():
-        raise ConfigError(f"--out {out!r}: parent folder {str(parent)!r} does not exist")
-    if not os.access(parent if not folder.exists() else folder, os.W_OK):
-        raise ConfigError(f"--out {out!r} is not writable")
-    return folder
-
-
-def _install(staged: Path, target: Path) -> None:
-    """Move ``staged`` to ``target``, replacing an older ``target`` only once the new one is in place."""
-    old = None
-    if target.exists():
-        old = target.with_name(f".{target.name}.old-{os.getpid()}")
-        os.replace(target, old)
-    os.replace(staged, target)
-    if old is not None:
-        shutil.rmtree(old)
-
-
 def run_experiments(names: list[str], out: str, seed: int = 0) -> dict[str, dict]:
     """Run the named tests, write their folders under ``out``; return each test's summary."""
-    folder = _output_folder(out)
     protocol = paper_protocol(seed)
-    staging = Path(tempfile.mkdtemp(prefix=f".{folder.name}.tmp-", dir=folder.resolve().parent))
     summaries = {}
-    try:
+    with staged_output_folder(out) as staging:
         for name in names:
             begin = time.perf_counter()
             summary, results, figures = TESTS[name](protocol)
@@ -66,11 +39,6 @@ def run_experiments(names: list[str], out: str, seed: int = 0) -> dict[str, dict
             for figure_name, figure in figures.items():
                 figure.savefig(staging / name / f"{figure_name}.png", dpi=110)
             summaries[name] = summary
-        folder.mkdir(exist_ok=True)
-        for name in names:
-            _install(staging / name, folder / name)
-    finally:
-        shutil.rmtree(staging, ignore_errors=True)
     return summaries
 
 

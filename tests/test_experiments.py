@@ -75,7 +75,7 @@ def test_bad_input_writes_nothing(tmp_path, capsys):
     assert "not a folder" in capsys.readouterr().err
     assert main(["experiment", "test1", "--out", str(tmp_path / "neg"), "--seed", "-1"]) == 2
     assert "seed" in capsys.readouterr().err
-    assert main(["experiment", "test1", "--out", str(tmp_path / "missing" / "out")]) == 2
+    assert main(["experiment", "test1", "--out", str(existing / "out")]) == 2
     assert sorted(p.name for p in tmp_path.iterdir()) == ["file"]
 
 

@@ -1,0 +1,118 @@
+"""Output folders written whole or not at all, and replaced whole: one run per folder.
+
+:func:`staged_output_folder` is used by every command that writes a folder (``lasersim
+episode``, ``experiment``, ``train``). Before the work starts it creates the staging folder
+``.NAME.XXXX.partial`` beside the target ``NAME``: that is the writability check, and it
+fails for every reason the final rename could (a parent that is a regular file, a read-only
+file system, ``/proc``, a dangling symlink). When the block succeeds the staging folder
+replaces the target whole (the old folder is renamed aside, the new one renamed in, the old
+one deleted; signals are held back over that swap), so the target never holds files of two
+runs. On an error or a termination signal (:mod:`lasersim.signals`) the staging folder and
+any parent folder created for it are deleted; the target is left as it was.
+
+Example::
+
+    with staged_output_folder(Path(args.out)) as staging:
+        (staging / "metrics.json").write_text(text)
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import tempfile
+from collections.abc import Iterator
+from contextlib import contextmanager
+from pathlib import Path
+
+from lasersim.errors import ConfigError
+from lasersim.signals import deferred_signals
+
+
+def default_mode(mode: int = 0o666) -> int:
+    """``mode`` with the process umask applied: the permissions of an ordinary new file (or 0o777: folder)."""
+    umask = os.umask(0)
+    os.umask(umask)
+    return mode & ~umask
+
+
+def _target(out: Path) -> Path:
+    """The folder to replace: ``out`` with symlinks resolved; checks that it is (or can become) a folder."""
+    if out.is_symlink() and not out.exists():
+        raise ConfigError(f"--out {out} is a dangling symlink (to {os.readlink(out)})")
+    target = out.resolve()
+    if target.exists() and not target.is_dir():
+        raise ConfigError(f"--out {out} exists and is not a folder")
+    if target.parent == target:
+        raise ConfigError(f"--out {out} is the root folder")
+    return target
+
+
+def _make_parents(folder: Path, out: Path) -> list[Path]:
+    """Create ``folder`` and its missing parents; return those created, deepest first."""
+    missing = []
+    while not folder.exists():
+        missing.append(folder)
+        folder = folder.parent
+    created: list[Path] = []
+    try:
+        for path in reversed(missing):
+            path.mkdir()
+            created.insert(0, path)
+    except OSError as exc:
+        _remove(created)
+        raise ConfigError(f"--out {out}: cannot create folder {path}: {exc.strerror}") from exc
+    return created
+
+
+def _remove(folders: list[Path]) -> None:
+    for path in folders:
+        try:
+            path.rmdir()
+        except OSError:  # no longer empty: someone else wrote there
+            return
+
+
+def _swap(staging: Path, target: Path) -> None:
+    """Put ``staging`` in the place of ``target`` (which may exist), old folder deleted after."""
+    if not target.exists():
+        os.replace(staging, target)
+        return
+    old = staging.with_suffix(".old")
+    os.replace(target, old)
+    try:
+        os.replace(staging, target)
+    except BaseException:
+        os.replace(old, target)
+        raise
+    shutil.rmtree(old, ignore_errors=True)
+
+
+@contextmanager
+def staged_output_folder(out: str | os.PathLike) -> Iterator[Path]:
+    """Yield a fresh folder beside ``out`` that replaces ``out`` whole if the block succeeds.
+
+    Missing parents of ``out`` are created (and removed again on failure); the staged folder
+    gets the permissions of an ordinary new folder (``mkdtemp`` would make it private).
+
+    Raises:
+        ConfigError: ``out`` exists and is not a folder, is a dangling symlink, or cannot be
+            created or written (checked before the block runs).
+    """
+    out = Path(out)
+    target = _target(out)
+    created = _make_parents(target.parent, out)
+    try:
+        staging = Path(tempfile.mkdtemp(prefix=f".{target.name}.", suffix=".partial", dir=target.parent))
+    except OSError as exc:
+        _remove(created)
+        raise ConfigError(f"--out {out} is not writable: {exc.strerror}") from exc
+    try:
+        staging.chmod(default_mode(0o777))
+        yield staging
+        with deferred_signals():
+            _swap(staging, target)
+    except BaseException:
+        shutil.rmtree(staging, ignore_errors=True)
+        _remove(created)
+        raise

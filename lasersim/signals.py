@@ -1,0 +1,86 @@
+"""Termination signals as an exception, so that staged output is cleaned up before the process ends.
+
+Inside :func:`signals_as_exceptions` (the ``lasersim`` command runs in one), SIGTERM, SIGHUP and
+SIGINT raise :class:`Interrupted` in the main thread instead of killing the process (SIGTERM,
+SIGHUP) or raising ``KeyboardInterrupt`` (SIGINT). ``finally`` blocks and context managers then
+run as for any error: a staged output folder is deleted and the previous output left as it was.
+The conventional exit status is ``128 + signal number``: 143 (SIGTERM), 129 (SIGHUP), 130 (SIGINT).
+
+Only the first signal raises; later ones are ignored until the block ends, so that the clean-up
+itself cannot be interrupted. :func:`deferred_signals` holds a signal back over a short critical
+section (the swap of an output folder) and raises it at the end of the section.
+"""
+
+from __future__ import annotations
+
+import signal
+import threading
+from collections.abc import Iterator
+from contextlib import contextmanager
+
+SIGNALS = (signal.SIGTERM, signal.SIGHUP, signal.SIGINT)
+"""The signals turned into :class:`Interrupted`."""
+
+
+class Interrupted(BaseException):
+    """The process received a termination signal (a ``BaseException``, like ``KeyboardInterrupt``).
+
+    Attributes:
+        signum: The signal number.
+        exit_code: ``128 + signum``, the shell's convention.
+    """
+
+    def __init__(self, signum: int) -> None:
+        self.signum = int(signum)
+        self.exit_code = 128 + self.signum
+        super().__init__(f"interrupted by {signal.Signals(self.signum).name}")
+
+
+class _State:
+    active = False  # inside signals_as_exceptions
+    raised = False  # the first signal has been raised: ignore the rest
+    deferring = 0  # depth of deferred_signals blocks
+    pending: int | None = None
+
+
+def _handler(signum: int, frame) -> None:
+    if _State.raised:
+        return
+    if _State.deferring:
+        _State.pending = _State.pending or signum
+        return
+    _State.raised = True
+    raise Interrupted(signum)
+
+
+@contextmanager
+def signals_as_exceptions() -> Iterator[None]:
+    """Raise :class:`Interrupted` on SIGTERM, SIGHUP and SIGINT inside the block (main thread only).
+
+    Outside the main thread (where Python cannot install handlers) the block runs unchanged.
+    """
+    if threading.current_thread() is not threading.main_thread() or _State.active:
+        yield
+        return
+    previous = {signum: signal.signal(signum, _handler) for signum in SIGNALS}
+    _State.active, _State.raised, _State.pending = True, False, None
+    try:
+        yield
+    finally:
+        for signum, handler in previous.items():
+            signal.signal(signum, handler)
+        _State.active, _State.raised, _State.pending = False, False, None
+
+
+@contextmanager
+def deferred_signals() -> Iterator[None]:
+    """Hold back a signal received inside the block; raise it as :class:`Interrupted` when the block ends."""
+    _State.deferring += 1
+    try:
+        yield
+    finally:
+        _State.deferring -= 1
+        if not _State.deferring and _State.pending is not None and not _State.raised:
+            signum, _State.pending = _State.pending, None
+            _State.raised = True
+            raise Interrupted(signum)

@@ -1,0 +1,105 @@
+"""Termination signals: in-process semantics of lasersim.signals, and real commands killed mid-run.
+
+A killed ``lasersim episode --video`` or ``lasersim experiment`` must end with one line on
+stderr and the exit status 128 + signal, leaving the previous output folder untouched and
+no staging folder (``.DIR.*.partial``) behind.
+"""
+
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+
+from lasersim.output_folder import staged_output_folder
+from lasersim.signals import Interrupted, deferred_signals, signals_as_exceptions
+
+
+def test_a_signal_becomes_interrupted_with_the_shell_exit_code():
+    for signum, code in ((signal.SIGTERM, 143), (signal.SIGHUP, 129), (signal.SIGINT, 130)):
+        with signals_as_exceptions():
+            with pytest.raises(Interrupted) as caught:
+                os.kill(os.getpid(), signum)
+                time.sleep(5)  # the handler interrupts the sleep
+        assert caught.value.exit_code == code and caught.value.signum == signum
+    assert signal.getsignal(signal.SIGTERM) is signal.SIG_DFL  # handlers restored
+
+
+def test_deferred_signals_hold_the_signal_until_the_section_ends_and_later_ones_are_ignored():
+    steps = []
+    with signals_as_exceptions():
+        with pytest.raises(Interrupted, match="SIGHUP"):
+            with deferred_signals():
+                os.kill(os.getpid(), signal.SIGHUP)
+                steps.append("section finished")
+        os.kill(os.getpid(), signal.SIGTERM)  # during clean-up: ignored
+        steps.append("clean-up finished")
+    assert steps == ["section finished", "clean-up finished"]
+
+
+def test_an_interrupt_inside_a_staged_folder_leaves_the_old_folder(tmp_path):
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "old.txt").write_text("previous run")
+    with signals_as_exceptions(), pytest.raises(Interrupted):
+        with staged_output_folder(out) as staging:
+            (staging / "new.txt").write_text("half")
+            os.kill(os.getpid(), signal.SIGTERM)
+            time.sleep(5)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["out"]
+    assert [p.name for p in out.iterdir()] == ["old.txt"]
+
+
+def _kill_mid_run(tmp_path, command, signum, started):
+    """Run ``lasersim COMMAND --out DIR`` over an older DIR, send ``signum`` once ``started(tmp_path)``."""
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "old.txt").write_text("previous run")
+    process = subprocess.Popen(
+        [sys.executable, "-m", "lasersim.cli", *command, "--out", str(out)],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+        env={**os.environ, "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl")},
+    )
+    try:
+        deadline = time.monotonic() + 300
+        while not started(tmp_path):
+            assert process.poll() is None, process.communicate()
+            assert time.monotonic() < deadline, "the command never started its work"
+            time.sleep(0.05)
+        process.send_signal(signum)
+        _, stderr = process.communicate(timeout=120)
+    finally:
+        if process.poll() is None:
+            process.kill()
+            process.communicate()
+    assert process.returncode == 128 + signum, stderr
+    assert "Traceback" not in stderr and len(stderr.strip().splitlines()) == 1, stderr
+    assert signal.Signals(signum).name in stderr
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["out"]  # no .out.*.partial or .old
+    assert [p.name for p in out.iterdir()] == ["old.txt"]
+    assert (out / "old.txt").read_text() == "previous run"
+
+
+def _staging(tmp_path):
+    return [p for p in tmp_path.iterdir() if p.name.endswith(".partial")]
+
+
+def test_sigterm_during_episode_video_leaves_the_previous_folder(tmp_path):
+    def filming(path):  # the partial MP4 has frames in it
+        return any(f.suffix == ".mp4" and f.stat().st_size > 0 for s in _staging(path) for f in s.iterdir())
+
+    _kill_mid_run(tmp_path, ["episode", "--video", "--policy", "perpendicular"], signal.SIGTERM, filming)
+
+
+@pytest.mark.parametrize("signum", [signal.SIGTERM, signal.SIGHUP, signal.SIGINT])
+def test_a_signal_during_experiment_leaves_the_previous_folder(tmp_path, signum):
+    begun = []
+
+    def running(path):  # staging folder made, tests under way for half a second
+        if _staging(path) and not begun:
+            begun.append(time.monotonic())
+        return bool(begun) and time.monotonic() - begun[0] > 0.5
+
+    _kill_mid_run(tmp_path, ["experiment", "all"], signum, running)
