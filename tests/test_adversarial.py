@@ -15,7 +15,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from lasersim.cli import main
-from lasersim.envs import episode, training
+from lasersim.envs import commands, training
 from lasersim.envs.surgery import EpisodeConfig
 from lasersim.errors import LasersimError
 from lasersim.planners import experiments
@@ -27,7 +27,7 @@ def tripwire(monkeypatch):
     def reached(*args, **kwargs):
         raise AssertionError("the command started its work before rejecting the input")
 
-    monkeypatch.setattr(episode, "LaserSurgery", reached)
+    monkeypatch.setattr(commands, "LaserSurgery", reached)
     monkeypatch.setattr(training, "train", reached)
     for name in experiments.TESTS:
         monkeypatch.setitem(experiments.TESTS, name, reached)
