@@ -87,6 +87,12 @@ def build_parser() -> argparse.ArgumentParser:
     evaluate.add_argument("--seed", default="0")
     evaluate.add_argument("--json", action="store_true")
     evaluate.set_defaults(target="lasersim.envs.commands:evaluate_command")
+    soak = commands.add_parser("soak", help="step the gym env N times: speed, memory, NaN/inf counts")
+    soak.add_argument("--steps", type=int, required=True)
+    soak.add_argument("--arm", choices=["kinematic", "physics"], default="kinematic")
+    soak.add_argument("--seed", default="0")
+    soak.add_argument("--json", action="store_true", help="print one JSON object")
+    soak.set_defaults(target="lasersim.envs.soak:run")
     return parser
 
 

@@ -44,6 +44,7 @@ import numpy as np
 
 from lasersim.beam import GaussianBeam
 from lasersim.errors import DataFormatError, EmptyInputError, NonFiniteError, ParameterError, ShapeError
+from lasersim.output_folder import default_mode
 from lasersim.parameters import laser_parameters
 from lasersim.rotation import incident_vector
 from lasersim.units import M_PER_MM
@@ -148,7 +149,8 @@ def read_cavity_csv(path: str | os.PathLike) -> CavityCloud:
 def write_cavity_csv(path: str | os.PathLike, cloud: CavityCloud) -> None:
     """Write ``cloud`` as a cavity CSV (deg, mm, 17 significant digits), whole or not at all.
 
-    The file is written to a temporary name in the same folder, then renamed.
+    The file is written to a temporary name in the same folder, then renamed; it gets the
+    permissions of an ordinary new file (0o666 less the umask).
     """
     path = Path(path)
     table = np.hstack((np.degrees(cloud.angles), cloud.points / M_PER_MM))
@@ -158,6 +160,7 @@ def write_cavity_csv(path: str | os.PathLike, cloud: CavityCloud) -> None:
     try:
         with handle:
             np.savetxt(handle, table, fmt="%.17g", delimiter=",", header=",".join(COLUMNS), comments="")
+        os.chmod(handle.name, default_mode())  # NamedTemporaryFile makes it private
         os.replace(handle.name, path)
     except BaseException:
         os.unlink(handle.name)

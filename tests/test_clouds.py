@@ -180,3 +180,17 @@ def test_synthetic_bad_parameters(kwargs):
 def test_synthetic_bad_angle_array_shape():
     with pytest.raises(ShapeError):
         synthetic_cavity_clouds(angles_deg=[[0.0, 0.0]])
+
+
+def test_written_csv_gets_ordinary_permissions(tmp_path):
+    import os
+    import stat
+
+    from lasersim.clouds import synthetic_cavity_clouds, write_cavity_csv
+
+    old = os.umask(0o022)
+    try:
+        write_cavity_csv(tmp_path / "c.csv", synthetic_cavity_clouds(repeats=1, points_per_cloud=5))
+    finally:
+        os.umask(old)
+    assert stat.S_IMODE((tmp_path / "c.csv").stat().st_mode) == 0o644  # not 0o600 (owner only)
