@@ -40,6 +40,7 @@ from typing import Any
 
 import numpy as np
 
+from lasersim.budget import check_budget
 from lasersim.envs.firing import BeamMissError, beam_axis
 from lasersim.errors import ParameterError
 from lasersim.rotation import angle_between, incident_vector
@@ -103,6 +104,7 @@ class AblationTask:
             raise ParameterError(f"amplitude_min_fraction must be <= 1, got {fraction}")
         if int(patch_size) < 2:
             raise ParameterError(f"patch_size must be >= 2, got {patch_size}")
+        check_budget("patch_size", patch_size, (2, int(patch_size), int(patch_size)), item_bytes=24)
         self.surgery = surgery
         self.overcut_weight = weight
         self.control_amplitude = bool(control_amplitude)

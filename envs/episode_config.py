@@ -19,12 +19,13 @@ from typing import Any
 import numpy as np
 
 from lasersim.beam import GaussianBeam
+from lasersim.envs.episode_budget import check_episode_budget
 from lasersim.envs.scene import SceneConfig, scene_from_dict
 from lasersim.envs.target_field import check_boundary
 from lasersim.errors import ConfigError, LasersimError, ParameterError
 from lasersim.json_file import load_json, parse_json
 from lasersim.parameters import laser_parameters
-from lasersim.planners.plan import check_method
+from lasersim.planners.plan import check_options
 from lasersim.validation import as_array, is_number
 
 
@@ -126,13 +127,16 @@ class EpisodeConfig:
                 raise ConfigError(f"{name} must be an integer >= 1, got {value!r}")
         if not isinstance(self.planner, dict) or not isinstance(self.scene, dict):
             raise ConfigError("planner and scene must be JSON objects")
-        try:
-            check_method(self.planner.get("method", "proj_gd_selection"), set(self.planner) - {"method"})
-        except ParameterError as exc:
+        try:  # every option value, through the planner's own checks, before anything runs
+            options = {key: value for key, value in self.planner.items() if key != "method"}
+            check_options(self.planner.get("method", "proj_gd_selection"), options,
+                          np.array(self.theta_lower), np.array(self.theta_upper))
+        except LasersimError as exc:
             raise ConfigError(f"planner: {exc}") from exc
         check_boundary(self.boundary)
         laser_parameters(self.laser)  # unknown laser -> ConfigError
-        scene_from_dict(self.scene)  # unknown scene key or bad geometry -> ConfigError
+        scene = scene_from_dict(self.scene)  # unknown scene key or bad geometry -> ConfigError
+        check_episode_budget(self, scene.max_depth)  # no size key implies an array over the memory budget
 
     # -- construction ------------------------------------------------------------------------
     @classmethod

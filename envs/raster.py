@@ -19,16 +19,15 @@ def raster_lattice(config, top: np.ndarray) -> np.ndarray:
     half = np.array(config.raster_size) / 2
     counts = np.floor(2 * half / config.raster_spacing + 1e-9).astype(int) + 1
     axes = [(np.arange(n) - (n - 1) / 2) * config.raster_spacing for n in counts]
-    rows = []
-    for j, y in enumerate(axes[1]):
-        xs = axes[0] if j % 2 == 0 else axes[0][::-1]
-        if config.raster_shape == "ellipse":
-            inside = (xs / max(half[0], 1e-12)) ** 2 + (y / max(half[1], 1e-12)) ** 2 <= 1 + 1e-9
-            xs = xs[inside]
-        rows.extend((x, y) for x in xs)
-    if not rows:
+    xs, ys = np.meshgrid(*axes)  # row j at y = axes[1][j]
+    xs[1::2] = xs[1::2, ::-1]  # boustrophedon: odd rows run backwards
+    keep = np.ones(xs.shape, dtype=bool)
+    if config.raster_shape == "ellipse":
+        keep = (xs / max(half[0], 1e-12)) ** 2 + (ys / max(half[1], 1e-12)) ** 2 <= 1 + 1e-9
+    rows = np.column_stack((xs[keep], ys[keep]))  # row-major: row by row, in firing order
+    if not len(rows):
         raise ConfigError("the raster holds no pulse centre")
-    centres = top[:2] + np.array(config.raster_center) + np.array(rows)
+    centres = top[:2] + np.array(config.raster_center) + rows
     return np.tile(centres, (config.raster_passes, 1))
 
 
@@ -36,8 +35,15 @@ def check_raster(raster: np.ndarray, phi, config, beam, grid_x: np.ndarray, grid
     """Raster footprints must lie on the tissue block, and its centres over the target.
 
     Raises:
-        ConfigError: a footprint off the tissue grid (``grid_x``, ``grid_y``), or a centre over healthy tissue.
+        ConfigError: a heightfield coarser than half the beam's sigma, a footprint off the tissue grid
+            (``grid_x``, ``grid_y``), or a centre over healthy tissue.
     """
+    pitch = max(grid_x[1] - grid_x[0], grid_y[1] - grid_y[0])
+    if pitch > beam.sigma / 2:
+        raise ConfigError(
+            f"scene hfield_shape: the heightfield's node pitch {pitch * 1e3:.3g} mm is coarser than half the beam's "
+            f"sigma ({beam.sigma * 1e3 / 2:.3g} mm), so a pulse would carve no node; use more nodes"
+        )
     reach = max(_FOOTPRINT_SIGMAS * beam.sigma, config.contour_radius) + config.raster_jitter
     low, high = raster.min(axis=0) - reach, raster.max(axis=0) + reach
     if low[0] < grid_x[0] or low[1] < grid_y[0] or high[0] > grid_x[-1] or high[1] > grid_y[-1]:

@@ -85,6 +85,13 @@ def as_positive(value, name: str) -> float:
     return number
 
 
+def as_count(value, name: str, minimum: int = 1) -> int:
+    """Return ``value`` as an int >= ``minimum`` (an integral int or NumPy integer; not a boolean or a float)."""
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)) or value < minimum:
+        raise ParameterError(f"{name} must be an integer >= {minimum}, got {value!r}")
+    return int(value)
+
+
 def as_seed(value, name: str = "seed") -> int:
     """Return ``value`` (an int, or its decimal text) as a seed in [0, :data:`MAX_SEED`]."""
     if isinstance(value, str):

@@ -5,9 +5,10 @@ from __future__ import annotations
 import numpy as np
 from scipy.optimize import minimize
 
+from lasersim.budget import check_budget
 from lasersim.objective import ContourObjective
 from lasersim.planners.result import PlanResult
-from lasersim.validation import as_positive
+from lasersim.validation import as_count, as_positive
 
 _MM = 1e-3
 
@@ -25,6 +26,7 @@ def lbfgsb(
     f is handed over in millimetres so that scipy's absolute gradient tolerance
     is meaningful; the result is reported in metres.
     """
+    max_iterations = as_count(max_iterations, "max_iterations")
     history, thetas = [objective.value(theta0)], [theta0]
     evaluations = [0]
 
@@ -54,8 +56,14 @@ def lbfgsb(
 
 
 def grid_axes(lower: np.ndarray, upper: np.ndarray, resolution: float) -> list[np.ndarray]:
-    """Return per-axis samples from ``lower`` to ``upper`` at most ``resolution`` apart (one where they meet)."""
-    counts = np.ceil((upper - lower) / resolution - 1e-9).astype(int) + 1
+    """Return per-axis samples from ``lower`` to ``upper`` at most ``resolution`` apart (one where they meet).
+
+    Raises:
+        ConfigError: the grid's nodes (M, 3) would exceed :data:`lasersim.budget.ARRAY_BUDGET_BYTES`.
+    """
+    spans = np.ceil((upper - lower) / resolution - 1e-9) + 1
+    check_budget("resolution", float(resolution), spans, item_bytes=24)
+    counts = spans.astype(int)
     return [np.linspace(lo, hi, count) for lo, hi, count in zip(lower, upper, counts)]
 
 
@@ -77,7 +85,7 @@ def grid_search(
 
     ``theta0`` is evaluated too, so the plan never ends above its start.
     """
-    resolution = as_positive(resolution, "resolution")
+    resolution, batch = as_positive(resolution, "resolution"), as_count(batch, "batch")
     thetas = grid_nodes(theta0, grid_axes(lower, upper, resolution))
     costs = np.concatenate([objective.values(thetas[i : i + batch]) for i in range(0, len(thetas), batch)])
     best = int(np.argmin(costs))

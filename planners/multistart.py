@@ -20,11 +20,12 @@ from __future__ import annotations
 
 import numpy as np
 
-from lasersim.errors import ParameterError
+from lasersim.budget import check_budget
 from lasersim.objective import ContourObjective
 from lasersim.planners.baselines import grid_nodes
 from lasersim.planners.box import project
 from lasersim.planners.result import PlanResult
+from lasersim.validation import as_count
 
 _ARMIJO = 1e-4
 _BACKTRACKS = 20
@@ -87,10 +88,9 @@ def multistart_descent(
         tolerance: stop when a step moves theta less than this, radians.
         first_step: largest angle change of the first step, radians.
     """
-    if seeds < 2 or starts < 1 or max_iterations < 1:
-        raise ParameterError(
-            f"need seeds >= 2, starts >= 1, max_iterations >= 1; got {seeds}, {starts}, {max_iterations}"
-        )
+    seeds, starts = as_count(seeds, "seeds", 2), as_count(starts, "starts")
+    max_iterations = as_count(max_iterations, "max_iterations")
+    check_budget("seeds", seeds, (seeds, seeds), item_bytes=24)  # the seed grid over two free axes
     axes = [np.linspace(lo, hi, seeds if hi > lo else 1) for lo, hi in zip(lower, upper)]
     candidates = grid_nodes(theta0, axes)
     seed_costs = objective.values(candidates)

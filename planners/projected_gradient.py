@@ -29,7 +29,7 @@ from lasersim.errors import ParameterError
 from lasersim.objective import ContourObjective
 from lasersim.planners.box import project
 from lasersim.planners.result import PlanResult
-from lasersim.validation import as_positive
+from lasersim.validation import as_count, as_positive
 
 DEFAULT_STEP = 150.0
 """Step alpha on the mean cost gradient, rad^2 per metre: about 8.6 degrees per step at 1 mm/rad."""
@@ -53,8 +53,7 @@ def projected_gradient_descent(
     """Run Proj-GD from ``theta0`` in the box; ``selection`` = share of points kept, or None for all."""
     step = as_positive(step, "step")
     tolerance = as_positive(tolerance, "tolerance")
-    if max_iterations < 1 or patience < 1:
-        raise ParameterError(f"max_iterations and patience must be >= 1, got {max_iterations}, {patience}")
+    max_iterations, patience = as_count(max_iterations, "max_iterations"), as_count(patience, "patience")
     n = objective.n_points
     if selection is not None:
         fraction = as_positive(selection, "selection")

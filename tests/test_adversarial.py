@@ -49,11 +49,13 @@ def _snapshot(root):
 
 
 def _rejected(argv, workspace, capsys, needle):
+    """Run ``lasersim ARGV``: exit 2, one line naming ``needle``, ``workspace`` unchanged; return the line."""
     before = _snapshot(workspace)
     assert main(argv) == 2
     err = capsys.readouterr().err
     assert len(err.strip().splitlines()) == 1 and needle in err, err
     assert _snapshot(workspace) == before
+    return err
 
 
 COMMANDS = {
@@ -171,3 +173,53 @@ def test_any_json_config_is_accepted_or_a_named_error(values, tmp_path_factory):
         EpisodeConfig.from_json(path)
     except LasersimError:
         pass
+
+
+# -- sizes: every size a user controls is refused before anything is allocated -------------------------
+
+@pytest.mark.parametrize("config, key", [
+    ({"raster_size": [1000, 1000]}, "raster_size"),
+    ({"raster_spacing": 1e-7}, "raster_spacing"),
+    ({"raster_passes": 10**17}, "raster_passes"),
+    ({"field_spacing": 2e-5}, "field_spacing"),
+    ({"contour_spacing": 1e-7}, "contour_spacing"),
+    ({"scene": {"hfield_shape": [30001, 30001]}}, "hfield_shape"),
+    ({"planner": {"method": "grid", "resolution": 1e-7}}, "resolution"),
+    ({"planner": {"method": "multistart", "seeds": 10**9}}, "seeds"),
+])
+def test_oversized_configs_exit_2_naming_key_and_limit(config, key, workspace, capsys, tripwire):
+    (workspace / "config.json").write_text(json.dumps(config))
+    line = _rejected(["episode", "--config", str(workspace / "config.json"), "--out", str(workspace / "old")],
+                     workspace, capsys, key)
+    assert "256 MiB" in line
+
+
+@pytest.mark.parametrize("planner, needle", [
+    ({"method": "proj_gd_selection", "step": -1.0}, "step"),
+    ({"method": "proj_gd_selection", "step": True}, "step"),
+    ({"method": "lbfgsb", "max_iterations": 2.5}, "max_iterations"),
+    ({"method": "grid", "batch": 0}, "batch"),
+    ({"method": "multistart", "starts": "2"}, "starts"),
+])
+@pytest.mark.parametrize("flags", [["--policy", "perpendicular"], ["--compare"]])
+def test_bad_planner_option_values_are_refused_before_the_episode(planner, needle, flags, workspace, capsys,
+                                                                   tripwire):
+    (workspace / "config.json").write_text(json.dumps({"planner": planner}))
+    _rejected(["episode", *flags, "--config", str(workspace / "config.json"), "--out", str(workspace / "old")],
+              workspace, capsys, needle)
+
+
+def test_a_coarse_heightfield_gets_a_real_message():
+    from lasersim.envs.surgery import LaserSurgery
+
+    with pytest.raises(LasersimError, match="hfield_shape.*coarser than half the beam's sigma"):
+        LaserSurgery({"scene": {"hfield_shape": [3, 3], "visual_shape": [3, 3]}}, arm="kinematic")
+
+
+def test_the_env_refuses_a_huge_patch_before_allocating_it():
+    import gymnasium
+
+    import lasersim.envs  # noqa: F401  (registers the env)
+
+    with pytest.raises(LasersimError, match=r"patch_size = 100000 implies .* over the limit"):
+        gymnasium.make("lasersim/LaserAblation-v0", arm="kinematic", patch_size=10**5)
