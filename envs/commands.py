@@ -45,6 +45,12 @@ from lasersim.envs.pulses_csv import write_pulses_csv
 from lasersim.envs.surgery import LaserSurgery
 from lasersim.errors import ConfigError
 
+EPISODE_OUTPUTS = ("metrics.json", "pulses.csv", "cavity.png", "pulses.png", "video.mp4", "comparison.json",
+                   "comparison.png")
+"""Files ``lasersim episode`` writes; an older ``--out`` folder holding only these is replaced whole."""
+TRAIN_OUTPUTS = ("model.zip", "summary.json")
+"""Files ``lasersim train`` writes."""
+
 
 def episode_command(args: argparse.Namespace) -> int:
     """The ``lasersim episode`` command (arguments in :mod:`lasersim.cli`); returns the exit code."""
@@ -54,7 +60,7 @@ def episode_command(args: argparse.Namespace) -> int:
     if args.policy not in POLICIES:
         raise ConfigError(f"unknown policy {args.policy!r}; known: {', '.join(POLICIES)}")
     out = Path(args.out)
-    with staged_output_folder(out) as staging:
+    with staged_output_folder(out, EPISODE_OUTPUTS) as staging:
         surgery = LaserSurgery(config, render=FRAME_SIZE if args.video else False)
         try:
             film = EpisodeFilm(surgery, staging / "video.mp4", args.policy) if args.video else None
@@ -95,7 +101,7 @@ def train_command(args: argparse.Namespace) -> int:
     if args.algorithm != "ppo":
         raise ConfigError(f"unknown algorithm {args.algorithm!r}; only ppo")
     out = Path(args.out)
-    with staged_output_folder(out) as folder:
+    with staged_output_folder(out, TRAIN_OUTPUTS) as folder:
         model, summary = train(args.timesteps, args.seed)
         model.save(folder / "model.zip")
         (folder / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")

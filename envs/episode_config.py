@@ -26,7 +26,7 @@ from lasersim.errors import ConfigError, LasersimError, ParameterError
 from lasersim.json_file import load_json, parse_json
 from lasersim.parameters import laser_parameters
 from lasersim.planners.plan import check_options
-from lasersim.validation import as_array, is_number
+from lasersim.validation import as_array, is_finite_number
 
 
 @dataclass(frozen=True)
@@ -95,7 +95,7 @@ class EpisodeConfig:
     def __post_init__(self) -> None:
         def positive(name: str) -> float:
             value = getattr(self, name)
-            if not is_number(value) or not np.isfinite(value) or value <= 0:
+            if not is_finite_number(value) or value <= 0:
                 raise ConfigError(f"{name} must be a number > 0, got {value!r}")
             return float(value)
 
@@ -109,7 +109,7 @@ class EpisodeConfig:
             object.__setattr__(self, name, positive(name))
         if self.amplitude is not None:
             object.__setattr__(self, "amplitude", positive("amplitude"))
-        if not is_number(self.raster_jitter) or not 0 <= self.raster_jitter < np.inf:
+        if not is_finite_number(self.raster_jitter) or self.raster_jitter < 0:
             raise ConfigError(f"raster_jitter must be a number >= 0, got {self.raster_jitter!r}")
         for name, size in (("raster_center", 2), ("raster_size", 2), ("theta_lower", 3), ("theta_upper", 3)):
             object.__setattr__(self, name, vector(name, size))

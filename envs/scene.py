@@ -47,7 +47,7 @@ from lasersim.envs.heightfield import write_heights
 from lasersim.errors import ConfigError
 from lasersim.planners.beam_ik import BeamIK
 from lasersim.rotation import PERPENDICULAR
-from lasersim.validation import as_array, as_positive, is_number
+from lasersim.validation import as_array, as_positive, is_finite_number
 
 ARM_JOINTS = (
     "shoulder_pan_joint",
@@ -129,7 +129,7 @@ class SceneConfig:
         table = as_array(self.table_size, "table_size", (2,))
         for name in ("hfield_shape", "visual_shape"):
             shape = tuple(getattr(self, name))
-            if len(shape) != 2 or any(not is_number(n) or not np.isfinite(n) or int(n) != n or n < 2 for n in shape):
+            if len(shape) != 2 or any(not is_finite_number(n) or int(n) != n or n < 2 for n in shape):
                 raise ConfigError(f"{name} must be two integers >= 2, got {shape}")
             check_budget(name, list(shape), shape)  # float64 heights, before MuJoCo allocates them
         if any((n - 1) % (v - 1) for n, v in zip(self.hfield_shape, self.visual_shape)):

@@ -7,12 +7,13 @@ fails for every reason the final rename could (a parent that is a regular file, 
 file system, ``/proc``, a dangling symlink). When the block succeeds the staging folder
 replaces the target whole (the old folder is renamed aside, the new one renamed in, the old
 one deleted; signals are held back over that swap), so the target never holds files of two
-runs. On an error or a termination signal (:mod:`lasersim.signals`) the staging folder and
+runs; a target holding anything but the command's own outputs is refused rather than deleted.
+On an error or a termination signal (:mod:`lasersim.signals`) the staging folder and
 any parent folder created for it are deleted; the target is left as it was.
 
 Example::
 
-    with staged_output_folder(Path(args.out)) as staging:
+    with staged_output_folder(Path(args.out), outputs={"metrics.json"}) as staging:
         (staging / "metrics.json").write_text(text)
 """
 
@@ -21,7 +22,7 @@ from __future__ import annotations
 import os
 import shutil
 import tempfile
-from collections.abc import Iterator
+from collections.abc import Collection, Iterator
 from contextlib import contextmanager
 from pathlib import Path
 
@@ -36,8 +37,9 @@ def default_mode(mode: int = 0o666) -> int:
     return mode & ~umask
 
 
-def _target(out: Path) -> Path:
-    """The folder to replace: ``out`` with symlinks resolved; checks that it is (or can become) a folder."""
+def _target(out: Path, outputs: Collection[str]) -> Path:
+    """The folder to replace: ``out`` with symlinks resolved; checks that it is (or can become) a folder
+    and holds nothing but ``outputs`` (so that replacing it whole deletes no one else's files)."""
     if out.is_symlink() and not out.exists():
         raise ConfigError(f"--out {out} is a dangling symlink (to {os.readlink(out)})")
     target = out.resolve()
@@ -45,6 +47,13 @@ def _target(out: Path) -> Path:
         raise ConfigError(f"--out {out} exists and is not a folder")
     if target.parent == target:
         raise ConfigError(f"--out {out} is the root folder")
+    if target.is_dir():
+        foreign = sorted(entry.name for entry in target.iterdir() if entry.name not in outputs)
+        if foreign:
+            raise ConfigError(
+                f"--out {out} holds {', '.join(foreign[:3])}{' ...' if len(foreign) > 3 else ''}, which this command "
+                f"does not write; the folder is replaced whole, so give a new or empty folder"
+            )
     return target
 
 
@@ -89,18 +98,24 @@ def _swap(staging: Path, target: Path) -> None:
 
 
 @contextmanager
-def staged_output_folder(out: str | os.PathLike) -> Iterator[Path]:
+def staged_output_folder(out: str | os.PathLike, outputs: Collection[str]) -> Iterator[Path]:
     """Yield a fresh folder beside ``out`` that replaces ``out`` whole if the block succeeds.
 
     Missing parents of ``out`` are created (and removed again on failure); the staged folder
     gets the permissions of an ordinary new folder (``mkdtemp`` would make it private).
 
+    Args:
+        out: The output folder.
+        outputs: The names the command writes into it. An existing ``out`` is replaced only if
+            it holds nothing else (an older run of the command); ``--out .`` or a folder of the
+            user's files is refused, never deleted.
+
     Raises:
-        ConfigError: ``out`` exists and is not a folder, is a dangling symlink, or cannot be
-            created or written (checked before the block runs).
+        ConfigError: ``out`` exists and is not a folder or holds other files, is a dangling
+            symlink, or cannot be created or written (checked before the block runs).
     """
     out = Path(out)
-    target = _target(out)
+    target = _target(out, outputs)
     created = _make_parents(target.parent, out)
     try:
         staging = Path(tempfile.mkdtemp(prefix=f".{target.name}.", suffix=".partial", dir=target.parent))

@@ -6,6 +6,8 @@ raises a :class:`~lasersim.errors.LasersimError` subclass naming the argument.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from lasersim.errors import EmptyInputError, NonFiniteError, ParameterError, ShapeError
@@ -15,14 +17,15 @@ MAX_SEED = 2**63 - 1
 """Largest seed accepted (any integer in [0, MAX_SEED] seeds :func:`numpy.random.default_rng`)."""
 
 
-def _holds_bool(value) -> bool:
-    """Whether ``value`` is a boolean or a (nested) list or tuple holding one: booleans are not numbers.
+def _holds_non_number(value) -> bool:
+    """Whether ``value`` is a boolean or text, or a (nested) list or tuple holding one: neither is a number.
 
-    (Boolean NumPy arrays, such as masks, are the caller's choice and pass.)
+    (NumPy would read ``True`` as 1 and ``"0.5"`` as 0.5. Boolean NumPy arrays, such as masks,
+    are the caller's choice and pass.)
     """
-    if isinstance(value, (bool, np.bool_)):
+    if isinstance(value, (bool, np.bool_, str, bytes)):
         return True
-    return isinstance(value, (list, tuple)) and any(_holds_bool(item) for item in value)
+    return isinstance(value, (list, tuple)) and any(_holds_non_number(item) for item in value)
 
 
 def is_number(value) -> bool:
@@ -30,13 +33,21 @@ def is_number(value) -> bool:
     return isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(value, (bool, np.bool_))
 
 
+def is_finite_number(value) -> bool:
+    """Whether ``value`` is a number (:func:`is_number`) that is finite as a float (not NaN, inf or > 1.8e308)."""
+    try:
+        return is_number(value) and math.isfinite(value)
+    except OverflowError:  # an int too large for a float
+        return False
+
+
 def as_array(value, name: str, shape: tuple[int | None, ...]) -> np.ndarray:
-    """Return ``value`` as a finite float64 array of ``shape`` (``None`` = any length); booleans are refused."""
-    if _holds_bool(value):
-        raise ShapeError(f"{name} must be numeric, got a boolean in {value!r}")
+    """Return ``value`` as a finite float64 array of ``shape`` (``None`` = any length); booleans and text are refused."""
+    if _holds_non_number(value):
+        raise ShapeError(f"{name} must be numeric, got {type(value).__name__} {repr(value)[:60]}")
     try:
         array = np.asarray(value, dtype=np.float64)
-    except (TypeError, ValueError) as exc:
+    except (TypeError, ValueError, OverflowError) as exc:
         raise ShapeError(f"{name} must be numeric, got {type(value).__name__}") from exc
     if array.ndim != len(shape) or any(
         want is not None and got != want for got, want in zip(array.shape, shape)
@@ -71,12 +82,12 @@ def as_direction(vector, name: str) -> np.ndarray:
 
 
 def as_positive(value, name: str) -> float:
-    """Return ``value`` as a finite float > 0 (a boolean is not a number)."""
-    if _holds_bool(value):
-        raise ParameterError(f"{name} must be a number, got {value!r}")
+    """Return ``value`` as a finite float > 0 (a boolean or text is not a number)."""
+    if _holds_non_number(value):
+        raise ParameterError(f"{name} must be a number, got {repr(value)[:60]}")
     try:
         number = float(value)
-    except (TypeError, ValueError) as exc:
+    except (TypeError, ValueError, OverflowError) as exc:
         raise ParameterError(f"{name} must be a number, got {value!r}") from exc
     if not np.isfinite(number):
         raise NonFiniteError(f"{name} must be finite, got {number}")

@@ -28,7 +28,7 @@ def run_experiments(names: list[str], out: str, seed: int = 0) -> dict[str, dict
     """Run the named tests, write their folders under ``out``; return each test's summary."""
     protocol = paper_protocol(seed)
     summaries = {}
-    with staged_output_folder(out) as staging:
+    with staged_output_folder(out, outputs=TESTS) as staging:
         for name in names:
             begin = time.perf_counter()
             summary, results, figures = TESTS[name](protocol)

@@ -76,9 +76,10 @@ def test_bad_seeds_exit_2(command, seed, workspace, capsys, tripwire):
     _rejected(argv, workspace, capsys, "--seed")
 
 
-@pytest.mark.parametrize("out", ["file/out", "file", "dangling", "/proc/lasersim-test/out", "/sys/lasersim-test"])
+@pytest.mark.parametrize("out", ["file/out", "file", "dangling", "/proc/lasersim-test/out", "/sys/lasersim-test", "."])
 @pytest.mark.parametrize("command", list(COMMANDS))
 def test_unwritable_out_exits_2_before_the_work(command, out, workspace, capsys, tripwire):
+    """... and a folder of other files (here the workspace itself), which replacing whole would delete."""
     target = out if out.startswith("/") else str(workspace / out)
     _rejected([*COMMANDS[command], "--out", target], workspace, capsys, "--out")
 
@@ -158,8 +159,7 @@ def test_integer_keys_refuse_bad_values(key, value):
 
 JSON_VALUES = st.recursive(
     st.one_of(st.none(), st.booleans(), st.integers(), st.floats(allow_nan=False), st.text(max_size=4)),
-    lambda children: st.one_of(st.lists(children, max_size=3), st.dictionaries(st.text(max_size=4), children,
-                                                                                 max_size=3)),
+    lambda children: st.lists(children, max_size=3) | st.dictionaries(st.text(max_size=4), children, max_size=3),
     max_leaves=8,
 )
 

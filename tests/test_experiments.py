@@ -81,8 +81,8 @@ def test_bad_input_writes_nothing(tmp_path, capsys):
 
 def test_a_failing_test_leaves_the_output_folder_untouched(tmp_path, monkeypatch):
     out = tmp_path / "out"
-    out.mkdir()
-    (out / "keep.txt").write_text("old")
+    (out / "test3").mkdir(parents=True)
+    (out / "test3" / "results.json").write_text("old")
 
     def quick(protocol):
         return {"test": "test1"}, {"test": "test1"}, {}
@@ -95,4 +95,4 @@ def test_a_failing_test_leaves_the_output_folder_untouched(tmp_path, monkeypatch
     with pytest.raises(RuntimeError, match="boom"):
         experiments.run_experiments(["test1", "test2"], str(out))
     assert sorted(p.name for p in tmp_path.iterdir()) == ["out"]
-    assert sorted(p.name for p in out.iterdir()) == ["keep.txt"]
+    assert sorted(p.name for p in out.iterdir()) == ["test3"] and (out / "test3" / "results.json").read_text() == "old"

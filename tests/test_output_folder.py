@@ -13,7 +13,7 @@ def test_an_existing_folder_is_replaced_whole(tmp_path):
     out = tmp_path / "out"
     out.mkdir()
     (out / "comparison.json").write_text("an older run")
-    with staged_output_folder(out) as staging:
+    with staged_output_folder(out, {"metrics.json", "comparison.json"}) as staging:
         assert staging.parent == tmp_path and staging.name.startswith(".out.")
         (staging / "metrics.json").write_text("new")
     assert [p.name for p in out.iterdir()] == ["metrics.json"]
@@ -23,19 +23,19 @@ def test_an_existing_folder_is_replaced_whole(tmp_path):
 def test_a_failure_leaves_the_folder_and_removes_the_parents_it_made(tmp_path):
     out = tmp_path / "a" / "b" / "c" / "o"
     with pytest.raises(RuntimeError):
-        with staged_output_folder(out):
+        with staged_output_folder(out, ()):
             raise RuntimeError("the work failed")
     assert list(tmp_path.iterdir()) == []
     kept = tmp_path / "kept"
     kept.mkdir()
     (kept / "x").write_text("old")
-    with pytest.raises(RuntimeError), staged_output_folder(kept):
+    with pytest.raises(RuntimeError), staged_output_folder(kept, {"x"}):
         raise RuntimeError("again")
     assert sorted(p.name for p in tmp_path.iterdir()) == ["kept"] and (kept / "x").read_text() == "old"
 
 
 def test_the_folder_gets_ordinary_permissions(tmp_path):
-    with staged_output_folder(tmp_path / "out") as staging:
+    with staged_output_folder(tmp_path / "out", ()):
         pass
     assert stat.S_IMODE((tmp_path / "out").stat().st_mode) == default_mode(0o777)
     old = os.umask(0o027)
@@ -51,7 +51,7 @@ def test_a_symlink_to_a_folder_is_followed(tmp_path):
     (real / "old").write_text("x")
     link = tmp_path / "link"
     link.symlink_to(real)
-    with staged_output_folder(link) as staging:
+    with staged_output_folder(link, {"old", "new"}) as staging:
         (staging / "new").write_text("y")
     assert link.is_symlink() and [p.name for p in real.iterdir()] == ["new"]
 
@@ -70,7 +70,21 @@ def test_unwritable_targets_fail_before_the_block_runs(tmp_path, case):
     }[case]
     ran = []
     with pytest.raises(ConfigError, match="--out"):
-        with staged_output_folder(out):
+        with staged_output_folder(out, ()):
             ran.append(True)
     assert not ran
     assert sorted(p.name for p in tmp_path.iterdir()) == ["dangling", "file"]
+
+
+def test_a_folder_with_files_the_command_does_not_write_is_refused_not_deleted(tmp_path, monkeypatch):
+    (tmp_path / "notes.txt").write_text("the user's")
+    monkeypatch.chdir(tmp_path)
+    for out in (".", tmp_path):
+        with pytest.raises(ConfigError, match="holds notes.txt, which this command does not write"):
+            with staged_output_folder(out, {"metrics.json"}):
+                raise AssertionError("the work must not start")
+    assert [p.name for p in tmp_path.iterdir()] == ["notes.txt"]
+    (tmp_path / "empty").mkdir()
+    with staged_output_folder(tmp_path / "empty", {"metrics.json"}) as staging:
+        (staging / "metrics.json").write_text("{}")
+    assert [p.name for p in (tmp_path / "empty").iterdir()] == ["metrics.json"]

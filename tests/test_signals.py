@@ -44,7 +44,7 @@ def test_an_interrupt_inside_a_staged_folder_leaves_the_old_folder(tmp_path):
     out.mkdir()
     (out / "old.txt").write_text("previous run")
     with signals_as_exceptions(), pytest.raises(Interrupted):
-        with staged_output_folder(out) as staging:
+        with staged_output_folder(out, {"old.txt", "new.txt"}) as staging:
             (staging / "new.txt").write_text("half")
             os.kill(os.getpid(), signal.SIGTERM)
             time.sleep(5)
@@ -52,11 +52,11 @@ def test_an_interrupt_inside_a_staged_folder_leaves_the_old_folder(tmp_path):
     assert [p.name for p in out.iterdir()] == ["old.txt"]
 
 
-def _kill_mid_run(tmp_path, command, signum, started):
-    """Run ``lasersim COMMAND --out DIR`` over an older DIR, send ``signum`` once ``started(tmp_path)``."""
+def _kill_mid_run(tmp_path, command, signum, started, previous):
+    """Run ``lasersim COMMAND --out DIR`` over an older DIR holding ``previous``, send ``signum`` once ``started``."""
     out = tmp_path / "out"
-    out.mkdir()
-    (out / "old.txt").write_text("previous run")
+    (out / previous).parent.mkdir(parents=True)
+    (out / previous).write_text("previous run")
     process = subprocess.Popen(
         [sys.executable, "-m", "lasersim.cli", *command, "--out", str(out)],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
@@ -78,8 +78,8 @@ def _kill_mid_run(tmp_path, command, signum, started):
     assert "Traceback" not in stderr and len(stderr.strip().splitlines()) == 1, stderr
     assert signal.Signals(signum).name in stderr
     assert sorted(p.name for p in tmp_path.iterdir()) == ["out"]  # no .out.*.partial or .old
-    assert [p.name for p in out.iterdir()] == ["old.txt"]
-    assert (out / "old.txt").read_text() == "previous run"
+    assert [str(p.relative_to(out)) for p in sorted(out.rglob("*")) if p.is_file()] == [previous]
+    assert (out / previous).read_text() == "previous run"
 
 
 def _staging(tmp_path):
@@ -90,7 +90,7 @@ def test_sigterm_during_episode_video_leaves_the_previous_folder(tmp_path):
     def filming(path):  # the partial MP4 has frames in it
         return any(f.suffix == ".mp4" and f.stat().st_size > 0 for s in _staging(path) for f in s.iterdir())
 
-    _kill_mid_run(tmp_path, ["episode", "--video", "--policy", "perpendicular"], signal.SIGTERM, filming)
+    _kill_mid_run(tmp_path, ["episode", "--video", "--policy", "perpendicular"], signal.SIGTERM, filming, "metrics.json")
 
 
 @pytest.mark.parametrize("signum", [signal.SIGTERM, signal.SIGHUP, signal.SIGINT])
@@ -102,4 +102,4 @@ def test_a_signal_during_experiment_leaves_the_previous_folder(tmp_path, signum)
             begun.append(time.monotonic())
         return bool(begun) and time.monotonic() - begun[0] > 0.5
 
-    _kill_mid_run(tmp_path, ["experiment", "all"], signum, running)
+    _kill_mid_run(tmp_path, ["experiment", "all"], signum, running, "test2/results.json")

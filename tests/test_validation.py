@@ -62,3 +62,29 @@ def test_as_positive():
 def test_every_error_is_a_lasersim_error_and_a_value_error():
     for error in (ShapeError, NonFiniteError, ParameterError, EmptyInputError):
         assert issubclass(error, LasersimError) and issubclass(error, ValueError)
+
+
+def test_booleans_and_text_are_not_numbers():
+    from lasersim.validation import is_number
+
+    for value in (True, np.True_, [1.0, False], ((0.0,), (True,)), "0.5", ["0", 1.0]):
+        with pytest.raises(ShapeError, match="a must be numeric"):
+            as_array(value, "a", (None,) * np.ndim(value))
+    with pytest.raises(ParameterError, match="eps must be a number, got True"):
+        as_positive(True, "eps")
+    assert as_array(np.zeros(3, dtype=bool), "mask", (3,)).tolist() == [0.0, 0.0, 0.0]  # a mask array passes
+    assert [is_number(v) for v in (1, 2.5, np.int64(3), np.float32(1), True, np.bool_(0), "1", None)] == [
+        True, True, True, True, False, False, False, False]
+
+
+def test_seeds_and_counts():
+    from lasersim.validation import MAX_SEED, as_count, as_seed
+
+    assert as_seed("0") == 0 and as_seed(" 42 ") == 42 and as_seed(MAX_SEED) == MAX_SEED and as_seed(np.int64(7)) == 7
+    for bad in ("-1", "1.5", "abc", "", "\u00b2", str(MAX_SEED + 1), -1, 1.0, True, None):
+        with pytest.raises(ParameterError, match=r"--seed must be an integer in \[0, "):
+            as_seed(bad, "--seed")
+    assert as_count(3, "n") == 3 and as_count(np.int32(2), "seeds", 2) == 2
+    for bad in (0, 2.0, True, "3", None):
+        with pytest.raises(ParameterError, match="n must be an integer >= 1"):
+            as_count(bad, "n")
