@@ -22,7 +22,7 @@ import numpy as np
 from lasersim.beam import GaussianBeam
 from lasersim.envs.episode_budget import check_episode_budget
 from lasersim.envs.scene import SceneConfig, scene_from_dict
-from lasersim.errors import ConfigError, LasersimError, ParameterError
+from lasersim.errors import ConfigError, LasersimError
 from lasersim.json_file import load_json, parse_json
 from lasersim.lesion import Lesion, lesion_from_config
 from lasersim.parameters import laser_parameters
