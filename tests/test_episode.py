@@ -114,11 +114,11 @@ def test_same_seed_same_metrics(tmp_path):
 def test_bad_input_exits_2_and_leaves_nothing(tmp_path, capsys, values, message):
     out = tmp_path / "out"
     out.mkdir()
-    (out / "keep.txt").write_text("earlier results")
+    (out / "metrics.json").write_text("earlier results")  # an earlier run (a folder of other files is refused)
     code = main(["episode", "--config", write_config(tmp_path, values), "--out", str(out), "--video"])
     assert code == 2
     assert message in capsys.readouterr().err
-    assert sorted(p.name for p in out.iterdir()) == ["keep.txt"]
+    assert sorted(p.name for p in out.iterdir()) == ["metrics.json"]
     assert sorted(p.name for p in tmp_path.iterdir()) == ["episode.json", "out"]
 
 
