@@ -1,15 +1,15 @@
-"""lasersim.planners: orientation planning and beam inverse kinematics."""
+"""lasersim.planners: orientation planning and beam inverse kinematics.
 
-import os
+Importing the package loads numpy and scipy only: :class:`BeamIK` and :class:`IKResult`
+(mink and MuJoCo) are imported from :mod:`lasersim.planners.beam_ik` when first used.
+"""
 
-# Headless offscreen rendering by default; MuJoCo reads this once, when it is first imported.
-os.environ.setdefault("MUJOCO_GL", "egl")
-
+from lasersim.lazy_import import lazy_getattr
 from lasersim.planners.baselines import grid_search, lbfgsb
-from lasersim.planners.beam_ik import BeamIK, IKResult
 from lasersim.planners.box import DEFAULT_LOWER, DEFAULT_UPPER, check_box, project
 from lasersim.planners.multistart import multistart_descent
 from lasersim.planners.plan import METHODS, plan
+from lasersim.planners.planner_policy import PlannerPolicy
 from lasersim.planners.projected_gradient import projected_gradient_descent
 from lasersim.planners.protocol import Protocol, paper_protocol
 from lasersim.planners.result import PlanResult
@@ -19,6 +19,7 @@ __all__ = [
     "DEFAULT_UPPER",
     "METHODS",
     "PlanResult",
+    "PlannerPolicy",
     "Protocol",
     "check_box",
     "grid_search",
@@ -31,3 +32,7 @@ __all__ = [
     "BeamIK",
     "IKResult",
 ]
+
+
+_LAZY = {"BeamIK": "lasersim.planners.beam_ik", "IKResult": "lasersim.planners.beam_ik"}
+__getattr__ = lazy_getattr(globals(), _LAZY)

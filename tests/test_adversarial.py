@@ -221,5 +221,5 @@ def test_the_env_refuses_a_huge_patch_before_allocating_it():
 
     import lasersim.envs  # noqa: F401  (registers the env)
 
-    with pytest.raises(LasersimError, match=r"patch_size = 100000 implies .* over the limit"):
+    with pytest.raises(LasersimError, match=r"patch_size must be in \[2, 256\], got 100000"):  # PATCH_SIZE_MAX
         gymnasium.make("lasersim/LaserAblation-v0", arm="kinematic", patch_size=10**5)
