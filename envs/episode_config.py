@@ -19,7 +19,7 @@ from typing import Any
 
 import numpy as np
 
-from lasersim.beam import GaussianBeam
+from lasersim.beam_profile import BeamProfile
 from lasersim.envs.episode_budget import check_episode_budget
 from lasersim.envs.scene import SceneConfig, scene_from_dict
 from lasersim.errors import ConfigError, LasersimError
@@ -201,10 +201,10 @@ class EpisodeConfig:
             raise ConfigError("scene: set the arm with the top-level key 'robot', not scene.robot")
         return scene_from_dict({**self.scene, "robot": self.robot})
 
-    def beam(self) -> GaussianBeam:
+    def beam(self) -> BeamProfile:
         """The pulse's beam: the laser's fitted profile, with :attr:`amplitude` if set."""
         fitted = laser_parameters(self.laser).beam
-        return fitted if self.amplitude is None else GaussianBeam(self.amplitude, fitted.sigma)
+        return fitted if self.amplitude is None else fitted.with_amplitude(self.amplitude)
 
 
 def episode_config(config: EpisodeConfig | Mapping[str, Any] | str | os.PathLike | None) -> EpisodeConfig:

@@ -6,8 +6,6 @@ import numpy as np
 
 from lasersim.errors import ConfigError
 
-_FOOTPRINT_SIGMAS = 4.0  # a pulse's cut reaches about 4 sigma from its centre
-
 
 def raster_lattice(config, top: np.ndarray) -> np.ndarray:
     """Raster centres (P, 2) in the world, boustrophedon rows, repeated per pass.
@@ -35,16 +33,17 @@ def check_raster(raster: np.ndarray, phi, config, beam, grid_x: np.ndarray, grid
     """Raster footprints must lie on the tissue block, and its centres over the target.
 
     Raises:
-        ConfigError: a heightfield coarser than half the beam's sigma, a footprint off the tissue grid
+        ConfigError: a heightfield coarser than an eighth of the footprint radius, a footprint off the tissue grid
             (``grid_x``, ``grid_y``), or a centre over healthy tissue.
     """
     pitch = max(grid_x[1] - grid_x[0], grid_y[1] - grid_y[0])
-    if pitch > beam.sigma / 2:
+    if pitch > beam.footprint_radius() / 8:
         raise ConfigError(
-            f"scene hfield_shape: the heightfield's node pitch {pitch * 1e3:.3g} mm is coarser than half the beam's "
-            f"sigma ({beam.sigma * 1e3 / 2:.3g} mm), so a pulse would carve no node; use more nodes"
+            f"scene hfield_shape: the heightfield's node pitch {pitch * 1e3:.3g} mm is coarser than an eighth of a "
+            f"pulse's footprint radius ({beam.footprint_radius() * 1e3 / 8:.3g} mm), so a pulse would carve too few "
+            f"nodes; use more nodes"
         )
-    reach = max(_FOOTPRINT_SIGMAS * beam.sigma, config.contour_radius) + config.raster_jitter
+    reach = max(beam.footprint_radius(), config.contour_radius) + config.raster_jitter
     low, high = raster.min(axis=0) - reach, raster.max(axis=0) + reach
     if low[0] < grid_x[0] or low[1] < grid_y[0] or high[0] > grid_x[-1] or high[1] > grid_y[-1]:
         raise ConfigError(

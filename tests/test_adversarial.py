@@ -212,7 +212,7 @@ def test_bad_planner_option_values_are_refused_before_the_episode(planner, needl
 def test_a_coarse_heightfield_gets_a_real_message():
     from lasersim.envs.surgery import LaserSurgery
 
-    with pytest.raises(LasersimError, match="hfield_shape.*coarser than half the beam's sigma"):
+    with pytest.raises(LasersimError, match="hfield_shape.*coarser than an eighth of a pulse's footprint radius"):
         LaserSurgery({"scene": {"hfield_shape": [3, 3], "visual_shape": [3, 3]}}, arm="kinematic")
 
 
