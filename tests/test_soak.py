@@ -20,7 +20,7 @@ def test_a_short_soak_reports_finite_figures_and_resets(capsys):
     assert np.isfinite(report["rss_slope_mb_per_1000_steps"])
 
 
-@pytest.mark.filterwarnings("ignore:.*NaN:UserWarning")  # gymnasium's env checker sees the injected NaNs too
+@pytest.mark.filterwarnings("ignore::UserWarning")  # gymnasium's env checker sees the injected NaNs too
 def test_the_counters_see_non_finite_values(monkeypatch, capsys):
     step = LaserAblationEnv.step
     corrupt_heights = []
