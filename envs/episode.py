@@ -83,7 +83,8 @@ def run_episode(
         seed: Reset seed of the surgery and the policy.
         frame: Called with ``firing`` (False while the arm moves, True for
             :data:`FIRING_FRAMES` calls after each pulse) to grab a video frame.
-        progress: Show a tqdm progress bar on stderr.
+        progress: Show a tqdm progress bar on stderr, if stderr is a terminal (in a log
+            the bar would share its line with the next message).
 
     Raises:
         ConfigError: an unknown policy.
@@ -99,7 +100,7 @@ def run_episode(
     records: list[PulseRecord] = []
     start = time.perf_counter()
     with tqdm(total=surgery.n_pulses, desc=f"episode ({policy.name})", unit="pulse", file=sys.stderr,
-              disable=not progress, leave=False) as bar:
+              disable=not (progress and sys.stderr.isatty()), leave=False) as bar:
         while not surgery.done:
             planning = time.perf_counter()
             command = policy.act(view)
