@@ -1,7 +1,7 @@
 """lasersim: a MuJoCo simulator for robotic laser surgery (core layer: numpy and scipy only)."""
 
 from lasersim.beam import GaussianBeam, axis_distance, heron_axis_distance
-from lasersim.boundaries import GaussianBowl, SlopedMargin, paper_bowls
+from lasersim.boundaries import GaussianBowl, SlopedMargin, project_bowls
 from lasersim.clouds import CavityCloud, read_cavity_csv, synthetic_cavity_clouds, write_cavity_csv
 from lasersim.errors import (
     ConfigError,
@@ -67,7 +67,7 @@ __all__ = [
     "incident_vector_jacobian",
     "laser_parameters",
     "laser_table",
-    "paper_bowls",
+    "project_bowls",
     "read_cavity_csv",
     "rotation_matrix",
     "synthetic_cavity_clouds",

@@ -19,8 +19,10 @@ bracket and the curved part :math:`\rho < 4w`, then safeguarded Newton from the 
 sample of each. Checked against dense sampling: typically within 1e-9 m, at worst
 about 0.5 um where two basins are nearly equidistant (a hundredth of a voxel).
 
-:func:`paper_bowls` returns the six bowls of the experiments, from narrower
-than the beam (:math:`w < \sigma_G = 0.6486` mm) to much wider.
+:func:`project_bowls` returns the six bowls of the experiments, from narrower
+than the beam (:math:`w < \sigma_G = 0.6486` mm) to much wider. The paper uses six
+Gaussian-shaped boundaries of various widths but gives no widths, depth or centre:
+those (``PROJECT_BOWL_*``) are this project's choice.
 
 :class:`SlopedMargin` is the default episode's boundary: a lesion margin that
 descends into the tissue along a plane, optionally with a superficial target layer.
@@ -37,16 +39,16 @@ from lasersim.errors import ParameterError
 from lasersim.units import M_PER_MM
 from lasersim.validation import as_array, as_points, as_positive
 
-PAPER_BOWL_WIDTHS = tuple(width * M_PER_MM for width in (0.5, 0.65, 0.85, 1.2, 1.7, 2.5))
-"""Bowl widths w of the experiments, metres: 0.77, 1.0, 1.3, 1.9, 2.6 and 3.9 sigma_G of the paper's beam.
+PROJECT_BOWL_WIDTHS = tuple(width * M_PER_MM for width in (0.5, 0.65, 0.85, 1.2, 1.7, 2.5))
+"""Bowl widths w of the experiments, metres (ours): 0.77, 1.0, 1.3, 1.9, 2.6 and 3.9 sigma_G of the paper's beam.
 
 The narrow ones cannot hold the cavity at any angle (the paper's "contour smaller than the
 sample surface", cost stays above zero), the middle ones need a tilted pulse, the wide ones
 are safe from most angles."""
-PAPER_BOWL_DEPTH = 2.0 * M_PER_MM
-"""Bowl depth D, metres: about the 1.44 mm deep pulse plus the 0.6 mm threshold."""
-PAPER_BOWL_CENTER = (0.5 * M_PER_MM, 0.3 * M_PER_MM)
-"""Bowl centre (x, y) relative to the ablation centre, metres: off-axis, so the best pulse is tilted."""
+PROJECT_BOWL_DEPTH = 2.0 * M_PER_MM
+"""Bowl depth D, metres (ours): about the 1.44 mm deep pulse plus the 0.6 mm threshold."""
+PROJECT_BOWL_CENTER = (0.5 * M_PER_MM, 0.3 * M_PER_MM)
+"""Bowl centre (x, y) from the ablation centre, metres (ours): off-axis, so the best pulse is tilted."""
 
 _SAMPLES = 24  # samples of the bracket and of the curved part before Newton refinement
 _CHUNK = 1 << 14
@@ -190,8 +192,8 @@ class SlopedMargin:
         return SignedDistanceField.from_function(self.signed_distance, lower, upper, spacing)
 
 
-def paper_bowls(
-    center_xy=PAPER_BOWL_CENTER, surface_z: float = 0.0, depth: float = PAPER_BOWL_DEPTH
+def project_bowls(
+    center_xy=PROJECT_BOWL_CENTER, surface_z: float = 0.0, depth: float = PROJECT_BOWL_DEPTH
 ) -> tuple[GaussianBowl, ...]:
-    """Return the six bowls of Tests 2-3, narrowest first (widths :data:`PAPER_BOWL_WIDTHS`)."""
-    return tuple(GaussianBowl(depth, width, tuple(center_xy), surface_z) for width in PAPER_BOWL_WIDTHS)
+    """Return the six bowls of Tests 2-3, narrowest first (widths :data:`PROJECT_BOWL_WIDTHS`)."""
+    return tuple(GaussianBowl(depth, width, tuple(center_xy), surface_z) for width in PROJECT_BOWL_WIDTHS)

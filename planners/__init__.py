@@ -11,7 +11,7 @@ from lasersim.planners.box import DEFAULT_LOWER, DEFAULT_UPPER, check_box, proje
 from lasersim.planners.multistart import multistart_descent
 from lasersim.planners.plan import METHODS, plan
 from lasersim.planners.projected_gradient import projected_gradient_descent
-from lasersim.planners.protocol import Protocol, paper_protocol
+from lasersim.planners.protocol import Protocol, project_protocol
 from lasersim.planners.result import PlanResult
 
 __all__ = [
@@ -24,7 +24,7 @@ __all__ = [
     "grid_search",
     "lbfgsb",
     "multistart_descent",
-    "paper_protocol",
+    "project_protocol",
     "plan",
     "project",
     "projected_gradient_descent",

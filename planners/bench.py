@@ -29,7 +29,7 @@ from lasersim.benchmarking import best_of, print_report
 from lasersim.objective import ContourObjective
 from lasersim.planners.experiments import TESTS, run_experiments
 from lasersim.planners.plan import METHODS, plan
-from lasersim.planners.protocol import paper_protocol
+from lasersim.planners.protocol import project_protocol
 from lasersim.rotation import incident_vector
 from lasersim.sdf import SignedDistanceField
 
@@ -103,7 +103,7 @@ def _mask_figures() -> dict:
 
 def run(args: argparse.Namespace) -> int:
     """Run the planner benchmarks and print the figures (``args.json``: one JSON object)."""
-    protocol = paper_protocol(0)
+    protocol = project_protocol(0)
     figures = {**_objective_figures(protocol), **_plan_figures(protocol)}
     with tempfile.TemporaryDirectory() as folder:
         out = os.path.join(folder, "out")

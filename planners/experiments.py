@@ -21,7 +21,7 @@ from lasersim.errors import ConfigError
 from lasersim.planners.experiment_test1 import run_test1
 from lasersim.planners.experiment_test2 import run_test2
 from lasersim.planners.experiment_test3 import run_test3
-from lasersim.planners.protocol import paper_protocol
+from lasersim.planners.protocol import project_protocol
 
 TESTS = {"test1": run_test1, "test2": run_test2, "test3": run_test3}
 
@@ -52,7 +52,7 @@ def _install(staged: Path, target: Path) -> None:
 def run_experiments(names: list[str], out: str, seed: int = 0) -> dict[str, dict]:
     """Run the named tests, write their folders under ``out``; return each test's summary."""
     folder = _output_folder(out)
-    protocol = paper_protocol(seed)
+    protocol = project_protocol(seed)
     staging = Path(tempfile.mkdtemp(prefix=f".{folder.name}.tmp-", dir=folder.resolve().parent))
     summaries = {}
     try:

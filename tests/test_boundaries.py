@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from lasersim import NonFiniteError, ParameterError, ShapeError, default_beam
-from lasersim.boundaries import PAPER_BOWL_WIDTHS, GaussianBowl, SlopedMargin, paper_bowls
+from lasersim.boundaries import PROJECT_BOWL_WIDTHS, GaussianBowl, SlopedMargin, project_bowls
 
 MM = 1e-3
 
@@ -18,7 +18,7 @@ def _dense_distance(bowl, points):
     return np.array([np.sqrt(((rho - r) ** 2 + (z - h) ** 2).min()) for r, h in zip(rho0, points[:, 2])])
 
 
-@pytest.mark.parametrize("bowl", paper_bowls() + (GaussianBowl(3 * MM, 0.2 * MM, (-0.4 * MM, 1 * MM), 0.7 * MM),))
+@pytest.mark.parametrize("bowl", project_bowls() + (GaussianBowl(3 * MM, 0.2 * MM, (-0.4 * MM, 1 * MM), 0.7 * MM),))
 def test_signed_distance_is_the_euclidean_distance_with_the_right_sign(bowl):
     rng = np.random.default_rng(11)
     points = rng.uniform([-3 * MM, -3 * MM, -3.5 * MM], [3 * MM, 3 * MM, 1 * MM], (600, 3))
@@ -44,10 +44,10 @@ def test_height_contains_and_field():
     np.testing.assert_allclose(field.value(points), bowl.signed_distance(points), atol=0.05 * MM)
 
 
-def test_paper_bowls_range_from_narrower_than_the_beam_to_much_wider():
+def test_project_bowls_range_from_narrower_than_the_beam_to_much_wider():
     sigma = default_beam().sigma
-    widths = [bowl.width for bowl in paper_bowls()]
-    assert widths == sorted(widths) and widths == list(PAPER_BOWL_WIDTHS) and len(widths) == 6
+    widths = [bowl.width for bowl in project_bowls()]
+    assert widths == sorted(widths) and widths == list(PROJECT_BOWL_WIDTHS) and len(widths) == 6
     assert widths[0] < sigma and widths[-1] > 3.5 * sigma
 
 

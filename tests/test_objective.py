@@ -6,7 +6,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from lasersim import EmptyInputError, NonFiniteError, ShapeError, default_beam
-from lasersim.boundaries import paper_bowls
+from lasersim.boundaries import project_bowls
 from lasersim.objective import ContourObjective
 from lasersim.obstacle_cost import PAPER_THRESHOLD, ObstacleCost
 
@@ -16,7 +16,7 @@ GRID = 1e-3 * np.linspace(-1.0, 1.0, 7)
 POINTS = np.stack(np.meshgrid(GRID, GRID, [0.0], indexing="ij"), axis=-1).reshape(-1, 3)
 # grid nodes off the round numbers of the points, so that finite differences do not straddle cell faces
 LOWER = np.array([-2.5137, -2.4871, -3.0213]) * MM
-FIELDS = [bowl.field(LOWER, LOWER + 5.5 * MM, 0.1 * MM) for bowl in paper_bowls()]
+FIELDS = [bowl.field(LOWER, LOWER + 5.5 * MM, 0.1 * MM) for bowl in project_bowls()]
 
 
 def _objective(index, center=(0.0, 0.0, 0.0)):

@@ -9,12 +9,12 @@ from lasersim import NonFiniteError, ParameterError, incident_vector
 from lasersim.planners.box import DEFAULT_LOWER, DEFAULT_UPPER
 from lasersim.planners.plan import METHODS, plan
 from lasersim.planners.projected_gradient import DEFAULT_STEP
-from lasersim.planners.protocol import paper_protocol
+from lasersim.planners.protocol import project_protocol
 
 
 @pytest.fixture(scope="module")
 def protocol():
-    return paper_protocol(0)
+    return project_protocol(0)
 
 
 @pytest.mark.parametrize("method", list(METHODS))
