@@ -4,7 +4,8 @@ For every boundary (6) and initial angle (9), each of the 49 point robots
 minimises its own cost :math:`C(\phi(Q_i(\theta)))` by projected gradient descent
 on the box (the paper's update, eqs. 9-10, with one point there is nothing to
 select), from the case's initial angle. Reported: the final cost of every point
-robot (2646 in all) and the share that ends at a low cost, :math:`\le 0.5` mm.
+robot (2646 in all) and the share that ends at a low cost, :math:`\le 0.5` mm, next to
+the share already at a low cost at the initial angles (the baseline the planning improves on).
 """
 
 from __future__ import annotations
@@ -33,10 +34,11 @@ def run_test2(protocol: Protocol) -> tuple[dict, dict, dict[str, Figure]]:
                 initial[b, a, i], final[b, a, i] = result.initial_cost, result.cost
                 if (b, a) == (EXAMPLE_BOUNDARY, 0):
                     example.append(np.array([robot.ablated(theta)[0] for theta in result.theta_history]))
-    low = final <= LOW_COST
+    low, initially_low = final <= LOW_COST, initial <= LOW_COST
     summary = {
         "test": "test2",
         "n_points": int(final.size),
+        "fraction_initial_cost_le_0p5mm": float(initially_low.mean()),
         "fraction_final_cost_le_0p5mm": float(low.mean()),
         "final_cost_mm_median": float(np.median(final) / MM),
         "final_cost_mm_mean": float(final.mean() / MM),
@@ -44,6 +46,7 @@ def run_test2(protocol: Protocol) -> tuple[dict, dict, dict[str, Figure]]:
     }
     results = {
         **summary,
+        "fraction_initial_cost_le_0p5mm_per_boundary": initially_low.mean(axis=(1, 2)).tolist(),
         "fraction_final_cost_le_0p5mm_per_boundary": low.mean(axis=(1, 2)).tolist(),
         "initial_cost_mm": (initial / MM).tolist(),
         "final_cost_mm": (final / MM).tolist(),
@@ -59,8 +62,10 @@ def _histogram(initial: np.ndarray, final: np.ndarray) -> Figure:
     figure = Figure(figsize=(6, 4), layout="constrained")
     axes = figure.add_subplot()
     bins = np.linspace(0.0, max(initial.max(), final.max()) / MM, 40)
-    axes.hist(initial.ravel() / MM, bins=bins, alpha=0.5, color="tab:gray", label="initial")
-    axes.hist(final.ravel() / MM, bins=bins, alpha=0.8, color="tab:blue", label="after planning")
+    for costs, label, colour, alpha in ((initial, "initial angles", "tab:gray", 0.5),
+                                        (final, "after planning", "tab:blue", 0.8)):
+        share = np.mean(costs <= LOW_COST)
+        axes.hist(costs.ravel() / MM, bins=bins, alpha=alpha, color=colour, label=f"{label}: {share:.1%} <= 0.5 mm")
     axes.axvline(LOW_COST / MM, color="tab:red", ls="--", label="low cost, 0.5 mm")
     axes.set(xlabel="obstacle cost per point robot (mm)", ylabel="point robots", title="Test 2: final costs")
     axes.legend()

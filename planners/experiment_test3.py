@@ -96,9 +96,11 @@ def _distribution(initial: np.ndarray, final: dict[str, np.ndarray], n_cases: in
     figure = Figure(figsize=(7, 4), layout="constrained")
     axes = figure.add_subplot()
     bins = np.linspace(0.0, initial.max() / MM + 1e-9, 40)
-    axes.hist(initial / MM, bins=bins, color="tab:gray", alpha=0.5, label="initial")
+    axes.hist(initial / MM, bins=bins, color="tab:gray", alpha=0.5,
+              label=f"initial angles: {np.mean(initial <= LOW_COST):.1%} <= 0.5 mm")
     for name, colour in ((PAPER, "tab:blue"), (OURS, "tab:green")):
-        axes.hist(final[name] / MM, bins=bins, histtype="step", lw=1.8, color=colour, label=f"after {name}")
+        axes.hist(final[name] / MM, bins=bins, histtype="step", lw=1.8, color=colour,
+                  label=f"after {name}: {np.mean(final[name] <= LOW_COST):.1%} <= 0.5 mm")
     axes.set(xlabel="obstacle cost per point robot (mm)", ylabel="point robots",
              title=f"Test 3: cost distribution, {n_cases} cases x {n_points} point robots")
     axes.legend()
