@@ -4,10 +4,10 @@ Each reference vector :math:`v_R = v_H + v_G` (horizontal angle uniform in [-180
 elevation in [-80, 80] deg: the paper's ranges) defines a linear field :math:`u \cdot x`.
 Every point robot :math:`Q_i(\theta)` climbs it alone from the perpendicular pulse by
 normalised gradient ascent, :math:`\theta^{k+1} = \theta^k + \delta\, g / \lVert g\rVert`,
-:math:`g = \nabla_\theta\, u \cdot Q_i(\theta^k)` (the analytic vector-Jacobian product; no
-box: the test checks the Jacobian, not the constraints). The orientation error is the angle
-in the xy plane between each step :math:`Q^{k+1} - Q^k` and :math:`v_H` (the paper: "we only
-need to consider the vector offset in XY-plane"). This project's choices: 54 reference
+:math:`g = \nabla_\theta\, u \cdot Q_i(\theta^k)` (the analytic Jacobian's rows from the
+vector-Jacobian product; no box: the test checks the Jacobian, not the constraints). The
+orientation error is the angle in the xy plane between each step :math:`Q^{k+1} - Q^k` and
+:math:`v_H` (the paper: "we only need to consider the vector offset in XY-plane"). This project's choices: 54 reference
 vectors (as many as the Test 2-3 cases), 1.5 degrees per step, 15 steps, the 49 point robots
 of the protocol. Two setups, in the JSON and the figures:
 
@@ -29,15 +29,17 @@ With :math:`u = v_H` the step deviates from :math:`v_H` only through the anisotr
 :math:`J_{xy} J_{xy}^\top` (a tilt moves a point differently along and across its radius):
 the ablation's small errors. With :math:`u = v_R` the vertical part adds :math:`v_{R,z}\nabla h`:
 the robot also climbs (or descends) its sloped reachable surface, and in the plane it moves along
-:math:`v_H + v_{R,z} \nabla h`. The deviation grows with the coupling
+:math:`v_H + v_{R,z} \nabla h`. The slope is zero at the perpendicular pulse (every
+:math:`r_i` lies in the surface, perpendicular to :math:`v`, so :math:`\partial d_i/\partial\theta = 0`)
+and grows as the beam tilts (the point moves along the Gaussian's flank); over Test 1's steps it is
+about 10 degrees (median) and up to about 38. The deviation grows with the coupling
 :math:`\kappa = |v_{R,z}|\,\lVert\nabla h\rVert / \lVert v_H\rVert = |\tan(\text{elevation})|\,
-\lVert\nabla h\rVert`; the reachable surfaces here slope about 10 degrees (median) and up to
-about 38, and :math:`\tan 80^\circ = 5.7`, so a steep reference vector over a sloped patch steers
-the robot up or down the slope, at worst nearly against :math:`v_H`. The vertical part is not
-inert, as the paper assumes: it cannot be followed, but it does steer. ``results.json`` shows
-this per setup: the errors binned by :math:`\kappa`, and the angle between each step and the
-linear prediction above (from the explicit Jacobian, independent of the VJP that drives the
-ascent), which stays below a degree.
+\lVert\nabla h\rVert`, and :math:`\tan 80^\circ = 5.7`: a steep reference vector steers the
+robot up or down the slope, at worst nearly against :math:`v_H`. The vertical part is not inert,
+as the paper assumes: it cannot be followed, but it does steer. (No box or obstacle is involved:
+Test 1 has neither.) ``results.json`` shows this per setup: the errors binned by
+:math:`\kappa`, and the angle between each (finite) step and the linear prediction above, which
+stays below a degree, so the prediction accounts for the errors.
 """
 
 from __future__ import annotations
@@ -227,7 +229,8 @@ def _coupling_figure(runs: dict[str, dict], references: np.ndarray) -> Figure:
     for setup, label, colour in (("paper", PAPER_LABEL, "tab:blue"), ("horizontal", ABLATION_LABEL, "tab:orange")):
         errors = runs[setup]["errors"]
         inside = [errors[(elevation >= lo) & (elevation < hi)] for lo, hi in zip(edges[:-1], edges[1:])]
-        right.plot(centres, [np.median(e) if e.size else np.nan for e in inside], color=colour, label=f"{label}, median")
+        right.plot(centres, [np.median(e) if e.size else np.nan for e in inside], color=colour,
+                   label=f"{label}, median")
         right.plot(centres, [np.percentile(e, 95) if e.size else np.nan for e in inside], color=colour, ls="--",
                    label=f"{label}, 95 %")
     right.set(yscale="log", xlabel="|elevation of v_R| (deg)", ylabel="orientation error (deg)",
