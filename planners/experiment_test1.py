@@ -47,6 +47,7 @@ from __future__ import annotations
 import numpy as np
 from matplotlib.figure import Figure
 
+from lasersim.errors import ConfigError
 from lasersim.planners.protocol import MM, Protocol
 
 STEPS = 15
@@ -56,8 +57,11 @@ SETUPS = {
     "horizontal": "ablation (ours): steer with the horizontal part v_H only; error in the xy plane",
 }
 """Test 1's setups: ``paper`` is the primary result, ``horizontal`` a named ablation."""
+PAPER_LABEL = "paper's setup: steer with v_R"
+ABLATION_LABEL = "ablation: steer with v_H only"
 COUPLING_BINS = (0.0, 0.05, 0.2, 0.5, 1.0, np.inf)
-"""Edges of the bins of the coupling kappa = |tan(elevation)| |grad h| the errors are reported in."""
+"""Edges of the bins of the coupling kappa = |u_z| / |u_H| |grad h| the errors are reported in
+(|tan(elevation)| |grad h| for the paper's setup, 0 for the ablation)."""
 _UNITS = tuple(row[None, :] for row in np.eye(3))
 
 
@@ -73,6 +77,8 @@ def reference_vectors(count: int, seed: int) -> np.ndarray:
 
 def steering(setup: str, reference: np.ndarray) -> np.ndarray:
     """Return the vector u whose field u . x the point robots climb in ``setup`` (3,)."""
+    if setup not in SETUPS:
+        raise ConfigError(f"setup must be one of {sorted(SETUPS)}, got {setup!r}")
     if setup == "paper":
         return np.asarray(reference, dtype=float)
     return np.array([reference[0], reference[1], 0.0])
@@ -137,8 +143,9 @@ def _run_setup(protocol: Protocol, setup: str, references: np.ndarray) -> dict:
             )
     steps = np.diff(trajectories[..., :2], axis=2)
     errors = _angle_xy(steps, references[:, None, None, :2])
-    tangent = np.abs(references[:, 2] / np.hypot(references[:, 0], references[:, 1]))
-    coupling = tangent[:, None, None] * slopes if setup == "paper" else np.zeros_like(slopes)
+    steered = np.array([steering(setup, reference) for reference in references])
+    tangent = np.abs(steered[:, 2]) / np.hypot(steered[:, 0], steered[:, 1])  # |u_z| / |u_H|: 0 for v_H
+    coupling = tangent[:, None, None] * slopes
     return {
         "trajectories": trajectories, "errors": errors, "coupling": coupling,
         "residual": _angle_xy(steps, predicted),
@@ -195,9 +202,6 @@ def run_test1(protocol: Protocol) -> tuple[dict, dict, dict[str, Figure]]:
     }
     return summary, results, figures
 
-
-PAPER_LABEL = "paper's setup: steer with v_R"
-ABLATION_LABEL = "ablation: steer with v_H only"
 
 
 def _histogram(paper: np.ndarray, horizontal: np.ndarray) -> Figure:

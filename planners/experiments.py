@@ -4,7 +4,9 @@ Each test writes ``DIR/<test>/results.json`` and its PNG figures. Everything is
 first written to a temporary folder next to ``DIR`` and moved into place only
 when every requested test has finished, so a failure leaves ``DIR`` untouched.
 With ``--json`` each test prints one JSON object (one line); otherwise a short
-summary. Results are deterministic under ``--seed`` (wall times aside).
+summary. Results are deterministic under ``--seed`` (wall times aside). Test 1 reports the
+paper's setup first and the horizontal-steering ablation under ``ablation_horizontal``; the
+protocol's values are labelled the paper's or this project's (:mod:`lasersim.planners.protocol`).
 """
 
 from __future__ import annotations

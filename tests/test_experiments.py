@@ -5,7 +5,7 @@ import json
 import numpy as np
 import pytest
 
-from lasersim import ObstacleCost, incident_vector
+from lasersim import ConfigError, ObstacleCost, incident_vector
 from lasersim.cli import main
 from lasersim.planners import experiment_test1, experiments
 from lasersim.planners.protocol import LOW_COST, project_protocol
@@ -118,6 +118,11 @@ def test_test1_point_robot_climbs_the_steering_vector_of_its_setup(protocol, set
     horizontal = jacobian[:2] @ jacobian[:2].T @ reference[:2]
     apart = np.degrees(np.arccos(direction @ horizontal / np.linalg.norm(direction) / np.linalg.norm(horizontal)))
     assert (apart > 10.0) == (setup == "paper")
+
+
+def test_test1_unknown_setup_is_a_named_error():
+    with pytest.raises(ConfigError, match="setup must be one of"):
+        experiment_test1.steering("vertical", np.array([1.0, 0.0, 0.0]))
 
 
 def test_test2_most_point_robots_end_at_low_cost(run_all):
