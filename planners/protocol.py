@@ -27,13 +27,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from lasersim.beam import GaussianBeam
+from lasersim.beam_profile import BeamProfile
 from lasersim.boundaries import GaussianBowl, project_bowls
 from lasersim.errors import ConfigError
 from lasersim.objective import ContourObjective
 from lasersim.obstacle_cost import PAPER_THRESHOLD
 from lasersim.parameters import default_beam
 from lasersim.planners.box import DEFAULT_LOWER, DEFAULT_UPPER
+from lasersim.profiles import profile_name
 from lasersim.sdf import SignedDistanceField
 
 MM = 1e-3
@@ -45,7 +46,7 @@ FIELD_LOWER = np.array([-2.2, -2.2, -2.8]) * MM
 FIELD_UPPER = np.array([2.2, 2.2, 0.4]) * MM
 LOW_COST = 0.5 * MM
 
-PAPER_VALUES = ("beam_amplitude_mm", "beam_sigma_mm", "eps_mm", "low_cost_mm", "n_boundaries", "n_point_robots",
+PAPER_VALUES = ("beam_model", "beam", "eps_mm", "low_cost_mm", "n_boundaries", "n_point_robots",
                 "n_initial_angles_per_boundary")
 """Keys of :meth:`Protocol.to_json` whose values the paper gives."""
 PROJECT_VALUES = ("bowl_depth_mm", "bowl_width_mm", "bowl_center_xy_mm", "point_grid", "field_spacing_mm",
@@ -57,7 +58,7 @@ PROJECT_VALUES = ("bowl_depth_mm", "bowl_width_mm", "bowl_center_xy_mm", "point_
 class Protocol:
     """Everything the experiments share; build it with :func:`project_protocol`."""
 
-    beam: GaussianBeam
+    beam: BeamProfile
     eps: float
     bowls: tuple[GaussianBowl, ...]
     fields: tuple[SignedDistanceField, ...]
@@ -76,8 +77,8 @@ class Protocol:
     def to_json(self) -> dict:
         """The protocol's parameters for ``results.json``, in mm and degrees."""
         return {
-            "beam_amplitude_mm": self.beam.amplitude / MM,
-            "beam_sigma_mm": self.beam.sigma / MM,
+            "beam_model": profile_name(self.beam),
+            "beam": self.beam.parameters_mm(),
             "eps_mm": self.eps / MM,
             "low_cost_mm": LOW_COST / MM,
             "n_boundaries": len(self.bowls),
