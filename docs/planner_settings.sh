@@ -32,12 +32,16 @@ def volume(x):
     return f"{x:.4f}" if x >= 1e-3 else f"{x:.1e}"
 
 
+def share(x):
+    return f"{100 * x:.1f} %" if x >= 1e-3 else f"{100 * x:.1e} %"
+
+
 print("| seed 0, physics arm | `planner` of the episode config | removed target (mm^3) | over-cut (mm^3) "
       "| over-cut / perpendicular | tilt, median (deg) | contour cost, mean (mm) | pulses off centre |")
 print("|---|---|---|---|---|---|---|---|")
 for name, m in metrics.items():
     option = "" if m["policy"] == "perpendicular" else f"`{json.dumps(m['config']['planner'])}`"
     print(f"| {name} | {option} | {m['removed_target_mm3']:.2f} | {volume(m['overcut_mm3'])} "
-          f"| {m['overcut_mm3'] / reference:.1%} | {m['tilt_deg_median']:.1f} | {m['contour_cost_mm_mean']:.2f} "
+          f"| {share(m['overcut_mm3'] / reference)} | {m['tilt_deg_median']:.1f} | {m['contour_cost_mm_mean']:.2f} "
           f"| {m['pulses_off_center']} |")
 EOF
