@@ -5,7 +5,9 @@ first written to a staging folder next to ``DIR``, which replaces ``DIR`` whole 
 when every requested test has finished (:func:`lasersim.output_folder.staged_output_folder`):
 ``DIR`` holds one run, and a failure or a termination signal leaves it untouched.
 With ``--json`` each test prints one JSON object (one line); otherwise a short
-summary. Results are deterministic under ``--seed`` (wall times aside).
+summary. Results are deterministic under ``--seed`` (wall times aside). Test 1 reports the
+paper's setup first and the horizontal-steering ablation under ``ablation_horizontal``; the
+protocol's values are labelled the paper's or this project's (:mod:`lasersim.planners.protocol`).
 """
 
 from __future__ import annotations
@@ -19,14 +21,14 @@ from lasersim.output_folder import staged_output_folder
 from lasersim.planners.experiment_test1 import run_test1
 from lasersim.planners.experiment_test2 import run_test2
 from lasersim.planners.experiment_test3 import run_test3
-from lasersim.planners.protocol import paper_protocol
+from lasersim.planners.protocol import project_protocol
 
 TESTS = {"test1": run_test1, "test2": run_test2, "test3": run_test3}
 
 
 def run_experiments(names: list[str], out: str, seed: int = 0) -> dict[str, dict]:
     """Run the named tests, write their folders under ``out``; return each test's summary."""
-    protocol = paper_protocol(seed)
+    protocol = project_protocol(seed)
     summaries = {}
     with staged_output_folder(out, outputs=TESTS) as staging:
         for name in names:
