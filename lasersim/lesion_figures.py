@@ -17,6 +17,7 @@ import numpy as np
 
 from lasersim.lesion import Lesion
 from lasersim.lesion_splits import split_lesions
+from lasersim.output_folder import staged_output_folder
 from lasersim.resection_metrics import ResectionGrid
 from lasersim.units import M_PER_MM, MM_PER_M
 
@@ -57,13 +58,12 @@ def run(args: argparse.Namespace) -> int:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from lasersim.envs.output_folder import staged_output_folder  # the one atomic-folder helper
-
     lesions = split_lesions(args.split, args.count, args.seed)
     summary = []
     gallery, cells = plt.subplots(int(np.ceil(len(lesions) / 6)), 6, figsize=(15, 2.6 * np.ceil(len(lesions) / 6)),
                                   squeeze=False)
-    with staged_output_folder(Path(args.out)) as staging:
+    outputs = {f"{name}.png" for name, _ in lesions} | {"gallery.png", "lesions.json"}
+    with staged_output_folder(Path(args.out), outputs) as staging:
         for k, (name, lesion) in enumerate(lesions):
             axis_mm, grid = lesion_maps(lesion)
             figure, row = plt.subplots(1, 3, figsize=(11, 3.2))
