@@ -1,4 +1,4 @@
-<!-- Fixed parts of the lasersim work cell: options, visual settings, materials, lights, floor.
+<!-- Fixed parts of the lasersim work cell: options, visual settings, materials, key light, floor.
      The table, the tissue block, the cameras and the robot mount are placed in code
      (lasersim.envs.scene) from a SceneConfig. -->
 <mujoco model="lasersim_workcell">
@@ -11,8 +11,10 @@
   <visual>
     <global offwidth="640" offheight="480"/>
     <quality shadowsize="0" offsamples="0"/>
-    <headlight ambient="0.3 0.3 0.3" diffuse="0.25 0.25 0.25" specular="0.05 0.05 0.05"/>
+    <headlight ambient="0.22 0.22 0.22" diffuse="0.1 0.1 0.1" specular="0.05 0.05 0.05"/>
     <rgba haze="0.15 0.25 0.35 1"/>
+    <!-- near clipping at 1 mm (0.0007 x the ~1.4 m extent): the close-up sits 2-3 cm from the tissue -->
+    <map znear="0.0007"/>
   </visual>
   <asset>
     <texture name="floor_checker" type="2d" builtin="checker" rgb1="0.32 0.34 0.36" rgb2="0.26 0.28 0.30"
@@ -25,10 +27,8 @@
   </asset>
   <worldbody>
     <light name="key" directional="true" pos="0.5 -0.5 2.5" dir="-0.2 0.2 -1" castshadow="false"
-           diffuse="0.45 0.45 0.45"/>
-    <!-- A low, raking light so that craters in the tissue show their relief. -->
-    <light name="rake" directional="true" pos="0 0 2" dir="0.6 -0.8 -0.45" castshadow="false"
-           diffuse="0.5 0.5 0.5" specular="0.2 0.2 0.2"/>
+           diffuse="0.3 0.3 0.3"/>
+    <!-- The low, raking light that shows the craters' relief is placed in code (lasersim.envs.scene). -->
     <geom name="floor" type="plane" size="2 2 0.05" material="floor" group="0"/>
   </worldbody>
 </mujoco>

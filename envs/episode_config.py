@@ -28,6 +28,12 @@ from lasersim.parameters import laser_parameters
 from lasersim.planners.plan import check_method
 from lasersim.validation import as_array
 
+WORK_MARGIN = 2e-3
+"""Margin of the work box about the raster, m: a crater reaches ~3 sigma (2 mm) from its centre."""
+
+WORK_TWIN_SHAPE = (31, 31)
+"""The episodes' visual twin (1 mm on the default block): outside the work box the tissue stays flat."""
+
 
 @dataclass(frozen=True)
 class EpisodeConfig:
@@ -188,10 +194,22 @@ class EpisodeConfig:
         }
 
     def scene_config(self) -> SceneConfig:
-        """The :class:`SceneConfig` (defaults with :attr:`scene`'s overrides and the arm :attr:`robot`)."""
+        """The :class:`SceneConfig`: defaults, the work box (:meth:`work_box`) on a
+        :data:`WORK_TWIN_SHAPE` twin, :attr:`scene`'s overrides and the arm :attr:`robot`."""
         if "robot" in self.scene:
             raise ConfigError("scene: set the arm with the top-level key 'robot', not scene.robot")
-        return scene_from_dict({**self.scene, "robot": self.robot})
+        work = {"work_box": self.work_box(), "visual_shape": WORK_TWIN_SHAPE}
+        return scene_from_dict({**work, **self.scene, "robot": self.robot})
+
+    def work_box(self) -> list[float]:
+        """The raster's bounding box plus :data:`WORK_MARGIN` and the jitter, about the tissue centre, m.
+
+        The scene draws it at the physics resolution and frames the close-up on it
+        (:attr:`lasersim.envs.scene.SceneConfig.work_box`; a ``scene.work_box`` key overrides it).
+        """
+        margin = WORK_MARGIN + self.raster_jitter
+        (cx, cy), (sx, sy) = self.raster_center, self.raster_size
+        return [cx - sx / 2 - margin, cx + sx / 2 + margin, cy - sy / 2 - margin, cy + sy / 2 + margin]
 
     def beam(self) -> GaussianBeam:
         """The pulse's beam: the laser's fitted profile, with :attr:`amplitude` if set."""

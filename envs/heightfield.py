@@ -19,6 +19,14 @@ of the same size and placement with ``(nrow - 1) / (nrow_v - 1)`` and
 ``(ncol - 1) / (ncol_v - 1)`` integer strides: :func:`write_heights` keeps it equal to
 every stride-th node of the field, and :func:`upload_heightfield` uploads the twin
 (what is drawn) instead of the field.
+
+Work patch. A heightfield ``name + "_work"`` of the same spacing and elevation scale,
+placed over a block of the field's nodes (rows ``r0 .. r1``, columns ``c0 .. c1``, whose
+corners are twin nodes), draws that block at the full resolution: :func:`write_heights`
+keeps it equal to the field's nodes there, and keeps the twin's nodes strictly inside
+the block at the floor (elevation 0), so that the coarse surface ducks under the fine one
+(its slopes down from the block's edge lie within the block, below the fine surface
+unless a cut reaches the edge). :func:`work_patch` finds the block from the geoms' placement.
 """
 
 from __future__ import annotations
@@ -75,6 +83,43 @@ def _block(model: mujoco.MjModel, hfield_id: int) -> np.ndarray:
     return model.hfield_data[start : start + nrow * ncol].reshape(nrow, ncol)
 
 
+def work_patch(model: mujoco.MjModel, hfield_id: int) -> tuple[int, slice, slice] | None:
+    r"""The work patch of heightfield ``hfield_id``: (its id, field rows, field columns), or ``None``.
+
+    The block's first node is found from the geoms: column :math:`c_0 = (x_w - s_{w,0} - x_f
+    + s_{f,0}) / \Delta x` with the geoms' x positions, the half sizes and the field's
+    spacing :math:`\Delta x = 2 s_{f,0} / (n_{col} - 1)` (rows alike, along y).
+
+    Raises:
+        ParameterError: a patch whose spacing, elevation scale or placement does not match
+            nodes of the field.
+    """
+    patch = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_HFIELD, f"{model.hfield(hfield_id).name}_work")
+    if patch < 0:
+        return None
+    field_geom, patch_geom = hfield_geom(model, hfield_id), hfield_geom(model, patch)
+    spans = []
+    for axis, counts in ((1, model.hfield_nrow), (0, model.hfield_ncol)):
+        step = 2 * model.hfield_size[hfield_id, axis] / (counts[hfield_id] - 1)
+        patch_step = 2 * model.hfield_size[patch, axis] / (counts[patch] - 1)
+        low = model.geom_pos[patch_geom, axis] - model.hfield_size[patch, axis]
+        start = (low - model.geom_pos[field_geom, axis] + model.hfield_size[hfield_id, axis]) / step
+        first = int(round(start))
+        if abs(patch_step - step) > 1e-9 * step or abs(start - first) > 1e-6 or first < 0:
+            raise ParameterError(f"work patch {patch} does not lie on nodes of heightfield {hfield_id}")
+        spans.append(slice(first, first + int(counts[patch])))
+    if spans[0].stop > model.hfield_nrow[hfield_id] or spans[1].stop > model.hfield_ncol[hfield_id]:
+        raise ParameterError(f"work patch {patch} reaches beyond heightfield {hfield_id}")
+    if _frame_and_scale(model, patch) != _frame_and_scale(model, hfield_id):
+        raise ParameterError(f"work patch {patch} must have the elevation frame and scale of heightfield {hfield_id}")
+    return int(patch), spans[0], spans[1]
+
+
+def _interior(span: slice, stride: int) -> slice:
+    """Coarse (twin) indices strictly inside the fine index range ``span`` (its last node is ``stop - 1``)."""
+    return slice(span.start // stride + 1, -(-(span.stop - 1) // stride))
+
+
 def write_heights(
     model: mujoco.MjModel, hfield_id: int, heights_m, window: tuple[slice, slice] | None = None
 ) -> None:
@@ -123,6 +168,12 @@ def write_heights(
             twin_rows.start * row_stride : twin_rows.stop * row_stride : row_stride,
             twin_cols.start * col_stride : twin_cols.stop * col_stride : col_stride,
         ]
+    patch = work_patch(model, hfield_id)
+    if patch is not None:
+        patch_id, patch_rows, patch_cols = patch
+        _block(model, patch_id)[...] = block[patch_rows, patch_cols]
+        if twin is not None:
+            _block(model, twin)[_interior(patch_rows, row_stride), _interior(patch_cols, col_stride)] = 0.0
 
 
 def read_heights(model: mujoco.MjModel, hfield_id: int) -> np.ndarray:
@@ -132,7 +183,7 @@ def read_heights(model: mujoco.MjModel, hfield_id: int) -> np.ndarray:
 
 
 def upload_heightfield(model: mujoco.MjModel, context: mujoco.MjrContext, hfield_id: int) -> None:
-    """Send ``model.hfield_data`` of ``hfield_id`` (or of its visual twin) to a GL context.
+    """Send ``model.hfield_data`` of ``hfield_id`` (or of its visual twin, and its work patch) to a GL context.
 
     The context must be current (a :class:`mujoco.Renderer` makes its own current
     when created; :class:`lasersim.envs.rendering.OffscreenRenderer` does it for you).
@@ -143,3 +194,6 @@ def upload_heightfield(model: mujoco.MjModel, context: mujoco.MjrContext, hfield
         raise ParameterError(f"hfield_id {hfield_id} out of range (model has {model.nhfield})")
     twin = visual_twin(model, hfield_id)
     mujoco.mjr_uploadHField(model, context, hfield_id if twin is None else twin)
+    patch = work_patch(model, hfield_id)
+    if patch is not None:
+        mujoco.mjr_uploadHField(model, context, patch[0])

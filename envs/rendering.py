@@ -6,12 +6,16 @@ creates any GL context; set it beforehand to choose another backend.
 One :class:`OffscreenRenderer` owns one GL context (a :class:`mujoco.Renderer`),
 re-used for every frame: shadows, reflections and the skybox are off. What it draws:
 
-* the visual twin of the tissue heightfield (see :mod:`lasersim.envs.heightfield`),
-  current only after :meth:`OffscreenRenderer.upload_heightfield`;
-* over-cut (healthy tissue removed) as colour: :meth:`OffscreenRenderer.set_damage`
-  paints a boolean ``(nrow, ncol)`` mask into the ``tissue_damage`` texture that
-  spans the heightfield (texture row 0 is the +y edge, hence a row flip) and
-  uploads it;
+* the visual twin of the tissue heightfield and its work patch at the full resolution
+  (see :mod:`lasersim.envs.heightfield`), current only after
+  :meth:`OffscreenRenderer.upload_heightfield`;
+* the tissue's colours (:func:`lasersim.envs.tissue_colours.tissue_colours`: cut depth on
+  viridis, over-cut, critical structures): :meth:`OffscreenRenderer.paint_tissue` takes the
+  ``(nrow, ncol)`` cut depth and over-cut mask (:meth:`~OffscreenRenderer.set_damage` the
+  mask alone, :meth:`~OffscreenRenderer.set_critical` an optional critical-structure map),
+  writes the ``tissue_damage`` texture that spans the twin and the ``tissue_work_colour``
+  texture that spans the patch (texture row 0 is the +y edge, hence a row flip) and
+  uploads them;
 * the beam while firing (``firing=True``): a capsule of the spot's diameter from the
   laser site along its +z to where the ray meets the tissue
   (:func:`lasersim.envs.firing.delivered_beam`).
@@ -30,13 +34,11 @@ import mujoco  # noqa: E402
 import numpy as np  # noqa: E402
 
 from lasersim.benchmarking import best_of  # noqa: E402
-from lasersim.envs.firing import BeamMissError, delivered_beam  # noqa: E402
-from lasersim.envs.heightfield import upload_heightfield  # noqa: E402
+from lasersim.envs.firing import BeamMissError, beam_axis, delivered_beam  # noqa: E402
+from lasersim.envs.heightfield import upload_heightfield, work_patch  # noqa: E402
+from lasersim.envs.tissue_colours import DEPTH_RANGE, tissue_colours  # noqa: E402
 from lasersim.errors import ParameterError  # noqa: E402
 from lasersim.validation import as_array, as_points  # noqa: E402
-
-DAMAGE_RGB = (0.98, 0.86, 0.10)
-"""Colour of over-cut (healthy tissue removed) cells."""
 
 BEAM_RGBA = (1.0, 0.15, 0.05, 0.85)
 """Colour of the drawn beam."""
@@ -84,7 +86,10 @@ class OffscreenRenderer:
         width, height: Frame size, pixels.
         laser_site: Site the beam starts from (+z = beam).
         tissue_geom: Geom the beam ends on.
-        damage_texture: The texture :meth:`set_damage` paints.
+        tissue_hfield: The physics heightfield (its work patch, if any, is painted too).
+        damage_texture: The texture spanning the whole heightfield that :meth:`paint_tissue` writes.
+        work_texture: The texture of the work patch.
+        depth_range_m: Cut depth at the top of the colormap, m.
     """
 
     def __init__(
@@ -95,24 +100,36 @@ class OffscreenRenderer:
         *,
         laser_site: str = "laser",
         tissue_geom: str = "tissue",
+        tissue_hfield: str = "tissue",
         damage_texture: str = "tissue_damage",
+        work_texture: str = "tissue_work_colour",
+        depth_range_m: float = DEPTH_RANGE,
     ) -> None:
         for name, value in (("width", width), ("height", height)):
             if int(value) != value or not 16 <= value <= 4096:
                 raise ParameterError(f"{name} must be an integer in [16, 4096], got {value}")
         self.model = model
         self.width, self.height = int(width), int(height)
+        self.depth_range_m = float(depth_range_m)
         global_ = model.vis.global_
         global_.offwidth = max(global_.offwidth, self.width)
         global_.offheight = max(global_.offheight, self.height)
         self._site_id = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, laser_site)
         self._tissue_id = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, tissue_geom)
-        self._texture_id = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_TEXTURE, damage_texture)
-        # The texture as the GL context receives it now: the undamaged look.
-        self._pristine_texture = None if self._texture_id < 0 else self._texture().copy()
-        self._damage = None
-        if self._pristine_texture is not None:
-            self._damage = np.zeros(self._pristine_texture.shape[:2], dtype=bool)
+        # Painted textures: (id, field rows, field columns) they span.
+        self._textures = []
+        texture = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_TEXTURE, damage_texture)
+        if texture >= 0:
+            self._textures.append((texture, slice(None), slice(None)))
+            self._shape = (int(model.tex_height[texture]), int(model.tex_width[texture]))
+        hfield = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_HFIELD, tissue_hfield)
+        patch = None if hfield < 0 else work_patch(model, hfield)
+        texture = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_TEXTURE, work_texture)
+        if patch is not None and texture >= 0 and self._textures:
+            self._textures.append((texture, patch[1], patch[2]))
+        self._depth = self._damage = self._critical = None
+        if self._textures:
+            self._depth, self._damage = np.zeros(self._shape), np.zeros(self._shape, dtype=bool)
         self._renderer = mujoco.Renderer(model, self.height, self.width)
         flags = self._renderer.scene.flags
         for flag in ("mjRND_SHADOW", "mjRND_REFLECTION", "mjRND_SKYBOX"):
@@ -128,33 +145,57 @@ class OffscreenRenderer:
             renderer._gl_context.make_current()
         return renderer._mjr_context
 
-    def _texture(self) -> np.ndarray:
-        model, tex = self.model, self._texture_id
-        start = model.tex_adr[tex]
-        shape = (model.tex_height[tex], model.tex_width[tex], model.tex_nchannel[tex])
+    def texture(self, texture_id: int) -> np.ndarray:
+        """The model's data of a texture, (height, width, nchannel) uint8: a view, what was last uploaded."""
+        model = self.model
+        start = model.tex_adr[texture_id]
+        shape = (model.tex_height[texture_id], model.tex_width[texture_id], model.tex_nchannel[texture_id])
         return model.tex_data[start : start + int(np.prod(shape))].reshape(shape)
 
     def upload_heightfield(self, hfield_id: int) -> None:
         """Make the drawn tissue match ``model.hfield_data`` of ``hfield_id`` (after a write or reset)."""
         upload_heightfield(self.model, self._context(), hfield_id)
 
-    def set_damage(self, mask) -> None:
-        """Colour the over-cut cells: ``mask`` (nrow, ncol) bool (row = y, column = x); ``None`` clears.
-
-        Writes the model's ``tissue_damage`` texture and uploads it (skipped when the
-        mask is the one shown already).
-        """
-        if self._texture_id < 0:
+    def _check_paintable(self) -> None:
+        if not self._textures:
             raise ParameterError("the model has no damage texture")
-        texture = self._texture()
-        shape = texture.shape[:2]
-        mask = np.zeros(shape, dtype=bool) if mask is None else as_array(mask, "mask", shape).astype(bool)
-        if np.array_equal(mask, self._damage):
-            return  # what the GL texture already shows
-        texture[...] = self._pristine_texture
-        texture[mask[::-1]] = np.round(np.asarray(DAMAGE_RGB) * 255).astype(np.uint8)
-        mujoco.mjr_uploadTexture(self.model, self._context(), self._texture_id)
-        self._damage = mask
+
+    def paint_tissue(self, depth_m, damage=None) -> None:
+        """Colour the tissue by cut depth and over-cut, and upload the textures.
+
+        Args:
+            depth_m: (nrow, ncol) cut depth below the pristine surface, m (row = y, column = x).
+            damage: (nrow, ncol) bool over-cut mask; None: none.
+        """
+        self._check_paintable()
+        depth = as_array(depth_m, "depth_m", self._shape)
+        mask = np.zeros(self._shape, dtype=bool) if damage is None else as_array(damage, "damage", self._shape) > 0
+        self._depth, self._damage = depth, mask
+        self._paint()
+
+    def set_damage(self, mask) -> None:
+        """Colour the over-cut cells ``mask`` (nrow, ncol) bool; ``None`` clears; the depth shown stays."""
+        self._check_paintable()
+        self.paint_tissue(self._depth, mask)
+
+    def set_critical(self, critical_depth_m) -> None:
+        """Show critical structures: (nrow, ncol) depth of their top below the pristine surface, m
+        (``inf`` where there is none); ``None`` removes them. Kept until changed."""
+        self._check_paintable()
+        if critical_depth_m is not None:
+            critical = np.asarray(critical_depth_m, dtype=float)
+            if critical.shape != self._shape:
+                raise ParameterError(f"critical_depth_m must have shape {self._shape}, got {critical.shape}")
+            critical_depth_m = critical.copy()
+        self._critical = critical_depth_m
+        self._paint()
+
+    def _paint(self) -> None:
+        image = tissue_colours(self._depth, self._damage, self._critical, self.depth_range_m)
+        context = self._context()
+        for texture_id, rows, cols in self._textures:
+            self.texture(texture_id)[...] = image[rows, cols][::-1]
+            mujoco.mjr_uploadTexture(self.model, context, texture_id)
 
     def _add_beam(self, data: mujoco.MjData) -> None:
         if self._site_id < 0:

@@ -17,9 +17,13 @@ Parts:
   visual twin ``tissue_visual`` (every ``stride``-th node, group 0, textured with
   ``tissue_damage`` so that over-cut cells can be coloured, see
   :mod:`lasersim.envs.rendering`): a 301 x 301 heightfield is too many triangles for
-  60 fps on a CPU renderer; and an invisible box proxy ``tissue_proxy`` (group
+  60 fps on a CPU renderer; with :attr:`SceneConfig.work_box`, the work patch
+  ``tissue_work`` (the field's nodes under the box at the full 0.1 mm resolution, textured
+  with ``tissue_work_colour``; the twin ducks under it, see :mod:`lasersim.envs.heightfield`);
+  and an invisible box proxy ``tissue_proxy`` (group
   :data:`PROXY_GROUP`) for the IK's collision avoidance.
-* Cameras ``wide`` (arm and tissue) and ``closeup`` (the tissue surface).
+* Cameras ``wide`` (arm and tissue) and ``closeup`` (the tissue surface; framed on the
+  work box when there is one, :func:`closeup_pose`).
 
 Heightfield geometry. The tissue surface is a height :math:`h(x, y)` in world metres on
 an ``(nrow, ncol)`` grid: node ``[row, col]`` is at ``(grid_x[col], grid_y[row])``
@@ -56,6 +60,12 @@ TISSUE_RGB = (0.86, 0.52, 0.50)
 PROXY_GROUP = 3
 """Geom group of invisible collision proxies (hidden by the default render options)."""
 
+RAKE_ELEVATION = 15.0
+"""Elevation of the raking light above the tissue surface, degrees."""
+
+CLOSEUP_FOVY = 30.0
+"""Vertical field of view of the ``closeup`` camera, degrees."""
+
 _TOOL = "laser_tool"
 """Body of the laser tool (``assets/laser_tool.xml``), attached to the arm's flange."""
 
@@ -80,6 +90,10 @@ class SceneConfig:
         table_size: Table top extent along x and y, m.
         robot: Name of the arm (:func:`lasersim.envs.robots.robot_spec`): ``"ur5"`` or
             ``"panda"``, or one registered with :func:`~lasersim.envs.robots.register_robot`.
+        work_box: ``(x_min, x_max, y_min, y_max)`` about the tissue centre, m: where the
+            surgery works (episodes: the raster plus a margin). It is drawn at the
+            physics resolution (snapped outward to the twin's nodes, clipped to the block)
+            and the close-up is framed on it. None: no work patch, today's close-up.
     """
 
     tissue_center: tuple[float, float, float] = (0.45, 0.10, 0.80)
@@ -93,6 +107,7 @@ class SceneConfig:
     robot_base: tuple[float, float] | None = None
     table_size: tuple[float, float] = (1.2, 0.8)
     robot: str = "ur5"
+    work_box: tuple[float, float, float, float] | None = None
 
     def __post_init__(self) -> None:
         center = as_array(self.tissue_center, "tissue_center", (3,))
@@ -123,7 +138,32 @@ class SceneConfig:
         if (np.abs(center[:2]) + size / 2 > table / 2).any():
             raise ConfigError(f"the tissue block at {center[:2]} is not on the {table} m table")
         robot_spec(self.robot)  # unknown arm -> ConfigError naming the key
+        if self.work_box is not None:
+            box = as_array(self.work_box, "work_box", (4,))
+            if not (box[0] < box[1] and box[2] < box[3]):
+                raise ConfigError(f"work_box must be (x_min, x_max, y_min, y_max) with min < max, got {self.work_box}")
+            self.work_nodes()  # a box off the block -> ConfigError
 
+    def work_nodes(self) -> tuple[slice, slice] | None:
+        """Field (rows, columns) of the work patch: :attr:`work_box` snapped outward to twin nodes, clipped.
+
+        Raises:
+            ConfigError: the box does not overlap the block.
+        """
+        if self.work_box is None:
+            return None
+        spans = []
+        # rows run along y (index 0 of the shapes, 1 of the sizes), columns along x
+        for shape_axis, (low, high) in ((0, self.work_box[2:]), (1, self.work_box[:2])):
+            nodes, coarse = self.hfield_shape[shape_axis], self.visual_shape[shape_axis]
+            stride, extent = (nodes - 1) // (coarse - 1), self.tissue_size[1 - shape_axis]
+            step = extent / (nodes - 1)
+            first = max(0, int(np.floor((low + extent / 2) / step / stride + 1e-9)) * stride)
+            last = min(nodes - 1, int(np.ceil((high + extent / 2) / step / stride - 1e-9)) * stride)
+            if last <= first:
+                raise ConfigError(f"work_box {self.work_box} does not overlap the {self.tissue_size} m block")
+            spans.append(slice(first, last + 1))
+        return spans[0], spans[1]
     @property
     def mount(self) -> tuple[float, float]:
         """World (x, y) of the robot's base: :attr:`robot_base`, or the arm's ``RobotSpec.mount``, m."""
@@ -239,17 +279,38 @@ def _add_tissue(spec: mujoco.MjSpec, config: SceneConfig) -> None:
         specular=0.3,
         shininess=0.4,
     )
-    for name, (rows, cols), group, material in (
-        ("tissue", config.hfield_shape, TISSUE_GROUP, "tissue"),
-        ("tissue_visual", config.visual_shape, 0, "tissue_textured"),
-    ):
+    views = [
+        ("tissue", config.hfield_shape, TISSUE_GROUP, "tissue", size, center[:2]),
+        ("tissue_visual", config.visual_shape, 0, "tissue_textured", size, center[:2]),
+    ]
+    work = config.work_nodes()
+    if work is not None:
+        # The field's nodes [rows, cols] at full resolution: node j of the field is at
+        # -half + j * spacing about the centre; the patch spans its first to last node.
+        dx, dy = config.spacing
+        (rows, cols), low = work, center[:2] - [half_x, half_y]
+        patch_half = [(cols.stop - 1 - cols.start) * dx / 2, (rows.stop - 1 - rows.start) * dy / 2]
+        patch_center = low + [cols.start * dx + patch_half[0], rows.start * dy + patch_half[1]]
+        shape = (rows.stop - rows.start, cols.stop - cols.start)
+        spec.add_texture(
+            name="tissue_work_colour",
+            type=mujoco.mjtTexture.mjTEXTURE_2D,
+            builtin=mujoco.mjtBuiltin.mjBUILTIN_FLAT,
+            rgb1=TISSUE_RGB,
+            width=shape[1],
+            height=shape[0],
+            nchannel=3,
+        )
+        spec.add_material(name="tissue_work", textures=["", "tissue_work_colour"], specular=0.3, shininess=0.4)
+        views.append(("tissue_work", shape, 0, "tissue_work", [*patch_half, *size[2:]], patch_center))
+    for name, (rows, cols), group, material, hsize, xy in views:
         # Placeholder elevations (the compiler rescales them); build_scene writes the real surface.
-        spec.add_hfield(name=name, size=size, nrow=rows, ncol=cols, userdata=np.ones(rows * cols))
+        spec.add_hfield(name=name, size=hsize, nrow=rows, ncol=cols, userdata=np.ones(rows * cols))
         world.add_geom(
             name=name,
             type=mujoco.mjtGeom.mjGEOM_HFIELD,
             hfieldname=name,
-            pos=[center[0], center[1], center[2] - config.max_depth],
+            pos=[xy[0], xy[1], center[2] - config.max_depth],
             material=material,
             group=group,
         )
@@ -291,11 +352,44 @@ def _add_table_and_cameras(spec: mujoco.MjSpec, config: SceneConfig) -> None:
     wide_target = 0.5 * (center + base) + [0.0, 0.0, 0.2]
     wide_pos = center + 0.75 * outward + 0.8 * side + [0.0, 0.0, 0.8]
     world.add_camera(name="wide", pos=wide_pos, quat=_look_at_quat(wide_pos, wide_target), fovy=45.0)
-    # Close-up: 50 degrees above the surface from the far side, under the laser nozzle,
-    # framing the central ~2 cm of the block where episodes work.
+    # The raking light: RAKE_ELEVATION above the surface, across the close-up's view
+    # (from its left) and a little towards it, so that slopes facing it light up and
+    # slopes facing away fall dark at the crater's scale.
+    elevation = np.radians(RAKE_ELEVATION)
+    across = (side - 0.4 * outward) / np.linalg.norm(side - 0.4 * outward)
+    rake = [*(np.cos(elevation) * -across[:2]), -np.sin(elevation)]
+    world.add_light(
+        name="rake",
+        type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL,
+        pos=center + [0.0, 0.0, 1.0],
+        dir=rake,
+        castshadow=False,
+        diffuse=[0.6, 0.6, 0.6],
+        specular=[0.15, 0.15, 0.15],
+    )
+    close_pos, close_target = closeup_pose(config, outward, side)
+    world.add_camera(name="closeup", pos=close_pos, quat=_look_at_quat(close_pos, close_target), fovy=CLOSEUP_FOVY)
+
+
+def closeup_pose(config: SceneConfig, outward: np.ndarray, side: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    r"""Position and target of the ``closeup`` camera, m.
+
+    It looks from the far side of the tissue (``outward``, horizontal unit vector from the
+    robot's base), a little to the ``side``, about 50 degrees above the surface. Without a
+    work box it frames the central ~2 cm of the block; with one it looks at the box's
+    centre from the distance :math:`d = 1.1\, r / \tan(\text{fovy}/2)` at which the
+    box's larger half-side :math:`r` fits the vertical field of view.
+    """
+    center = np.asarray(config.tissue_center, dtype=float)
     size = max(config.tissue_size)
-    close_pos = center + 0.7 * size * outward + 0.2 * size * side + [0.0, 0.0, 0.9 * size]
-    world.add_camera(name="closeup", pos=close_pos, quat=_look_at_quat(close_pos, center), fovy=30.0)
+    offset = size * (0.7 * outward + 0.2 * side + [0.0, 0.0, 0.9])
+    if config.work_box is None:
+        return center + offset, center
+    x_min, x_max, y_min, y_max = config.work_box
+    target = center + [(x_min + x_max) / 2, (y_min + y_max) / 2, 0.0]
+    radius = 0.5 * max(x_max - x_min, y_max - y_min)
+    distance = 1.1 * radius / np.tan(np.radians(CLOSEUP_FOVY) / 2)
+    return target + distance * offset / np.linalg.norm(offset), target
 
 
 def build_scene(config: SceneConfig | None = None) -> Scene:

@@ -133,7 +133,7 @@ class LaserSurgery:
         write_heights(self.model, self.scene.hfield_id, self.tissue.heights, window)
         if self.renderer is not None:
             self.renderer.upload_heightfield(self.scene.hfield_id)
-            self.renderer.set_damage(self.tissue.damage_mask)
+            self.renderer.paint_tissue(self.tissue.pristine - self.tissue.heights, self.tissue.damage_mask)
 
     def _current_index(self) -> int:
         if self.done:
