@@ -1,4 +1,10 @@
-"""The episode video: side-by-side frames of a surgery with a caption banner, into an MP4."""
+"""The episode video: side-by-side frames of a surgery with a caption banner and a cross-section inset, into an MP4.
+
+Reusable by any episode runner built on :class:`~lasersim.envs.surgery.LaserSurgery`:
+:class:`EpisodeFilm` is called with ``firing`` for every frame; :func:`pulse_section`
+(the section through a pulse), :func:`caption` (the banner's text) and
+:mod:`lasersim.envs.cross_section` (the inset) are the pieces.
+"""
 
 from __future__ import annotations
 
@@ -6,52 +12,124 @@ from pathlib import Path
 
 import numpy as np
 
+from lasersim.envs.cross_section import paste, section_inset
 from lasersim.envs.surgery import LaserSurgery
+from lasersim.envs.tissue_colours import colormap_table
 
 FRAME_SIZE = (640, 480)
 """Size of each of the two views in the video, pixels (the frame is twice as wide)."""
 
+INSET_SIZE = (112, 256)
+"""Cross-section inset (height, width) in the close-up view, pixels."""
+
+
+def pulse_section(
+    surgery: LaserSurgery, index: int, boundaries: dict[int, np.ndarray] | None = None
+) -> tuple[float, np.ndarray, np.ndarray, np.ndarray]:
+    """The section along x through raster pulse ``index``, over the work patch's columns (all without one).
+
+    Args:
+        surgery: The surgery.
+        index: Raster pulse.
+        boundaries: Cache of boundary depths by grid row (the target field does not change).
+
+    Returns:
+        (the section's y, x (n,) m, surface cut depth (n,) m, boundary depth (n,) m or NaN).
+    """
+    from lasersim.envs.plots import boundary_depth
+
+    tissue = surgery.tissue
+    row = int(np.argmin(np.abs(tissue.y - surgery.raster[index, 1])))
+    work = surgery.scene.config.work_nodes()
+    cols = slice(None) if work is None else work[1]
+    x = tissue.x[cols]
+    boundaries = {} if boundaries is None else boundaries
+    if row not in boundaries:
+        boundaries[row] = boundary_depth(surgery, x, tissue.y[row : row + 1])[0]
+    return tissue.y[row], x, tissue.pristine[row, cols] - tissue.heights[row, cols], boundaries[row]
+
+
+def caption(surgery: LaserSurgery, policy: str, firing: bool, target_m3: float | None = None) -> str:
+    """The banner's text: policy, pulse count, removed target (share of all removed; completeness
+    against ``target_m3`` when known) and over-cut."""
+    totals = surgery.tissue.totals
+    shown = min(surgery.pulse_index if firing else surgery.pulse_index + 1, surgery.n_pulses)
+    share = 100 * totals.removed_target / totals.removed if totals.removed > 0 else 0.0
+    complete = "" if target_m3 is None else f" = {100 * totals.removed_target / target_m3:5.1f} % of the target"
+    return (
+        f"{policy}  pulse {shown}/{surgery.n_pulses}{'  FIRING' if firing else '  moving'}"
+        f"   removed target {totals.removed_target_mm3:6.2f} mm3 ({share:4.1f} % of removed){complete}"
+        f"   over-cut {totals.overcut_mm3:6.3f} mm3"
+    )
+
 
 class EpisodeFilm:
-    """Video frames of a surgery into a :class:`~lasersim.envs.video.VideoWriter`, with a caption banner.
+    """Video frames of a surgery into a :class:`~lasersim.envs.video.VideoWriter`.
 
-    The banner (top 22 px) names the policy, the pulse and the running removed-target and
-    over-cut volumes; drawn with Pillow (a dependency of imageio and matplotlib).
+    Each frame: wide | close-up (:meth:`LaserSurgery.render`), a banner (top
+    :attr:`BANNER` px: :func:`caption`, the cut-depth colour bar, the section's y), and in
+    the close-up's lower left the cross-section through the current pulse (the one fired
+    while ``firing``, else the next). Text drawn with Pillow (a dependency of imageio and
+    matplotlib); the inset with numpy.
+
+    Args:
+        surgery: The surgery being filmed (made with ``render=FRAME_SIZE``).
+        path: The MP4 to write.
+        policy: Named in the banner.
+        target_m3: Target volume for the completeness figure; None: not shown.
     """
 
-    BANNER = 22
+    BANNER = 40
 
-    def __init__(self, surgery: LaserSurgery, path: Path, policy: str) -> None:
+    def __init__(self, surgery: LaserSurgery, path: Path, policy: str, target_m3: float | None = None) -> None:
         from PIL import ImageFont
 
         from lasersim.envs.video import VideoWriter
 
         self.surgery = surgery
         self.policy = policy
+        self.target_m3 = target_m3
         self.video = VideoWriter(path, (2 * FRAME_SIZE[0], FRAME_SIZE[1]))
+        self._boundaries: dict[int, np.ndarray] = {}  # grid row -> boundary depth (the field is fixed)
         try:
-            self.font = ImageFont.load_default(size=15)
+            self.font = ImageFont.load_default(size=13)
         except (TypeError, OSError):  # Pillow without FreeType: the small bitmap font
             self.font = ImageFont.load_default()
 
-    def _caption(self, frame: np.ndarray, firing: bool) -> np.ndarray:
+    def inset(self, firing: bool) -> tuple[np.ndarray, float]:
+        """The cross-section inset of the current pulse and the section's y about the raster centre, m."""
+        surgery = self.surgery
+        index = min(max(surgery.pulse_index - 1 if firing else surgery.pulse_index, 0), surgery.n_pulses - 1)
+        y, x, surface, boundary = pulse_section(surgery, index, self._boundaries)
+        image = section_inset(
+            x, surface, boundary, depth_range_m=surgery.renderer.depth_range_m, size=INSET_SIZE,
+            pulse_x_m=surgery.raster[index, 0],
+        )
+        return image, y - surgery.raster[:, 1].mean()
+
+    def frame(self, firing: bool) -> np.ndarray:
+        """One video frame, (FRAME_SIZE[1], 2 * FRAME_SIZE[0], 3) uint8."""
         from PIL import Image, ImageDraw
 
-        surgery = self.surgery
-        totals = surgery.tissue.totals
-        shown = surgery.pulse_index if firing else surgery.pulse_index + 1
-        text = (
-            f"{self.policy}   pulse {min(shown, surgery.n_pulses)}/{surgery.n_pulses}"
-            f"{'  FIRING' if firing else '  moving'}   removed target {totals.removed_target_mm3:7.2f} mm3"
-            f"   over-cut (healthy) {totals.overcut_mm3:6.3f} mm3"
-        )
+        frame = self.surgery.render("side_by_side", firing=firing)
+        inset, section_y = self.inset(firing)
+        height, width = inset.shape[:2]
+        paste(frame, inset, FRAME_SIZE[1] - height - 8, FRAME_SIZE[0] + 8)
         banner = Image.new("RGB", (frame.shape[1], self.BANNER), (16, 16, 16))
         draw = ImageDraw.Draw(banner)
+        text = caption(self.surgery, self.policy, firing, self.target_m3)
         draw.text((8, 3), text, font=self.font, fill=(255, 235, 120) if firing else (235, 235, 235))
-        draw.text((FRAME_SIZE[0] + FRAME_SIZE[0] - 150, 3), "close-up", font=self.font, fill=(170, 170, 170))
+        depth_mm = self.surgery.renderer.depth_range_m * 1e3
+        legend = (
+            f"0-{depth_mm:g} mm deep | crimson over-cut | white critical | "
+            f"inset: y {section_y * 1e3:+.1f} mm, surface, boundary"
+        )
+        draw.text((FRAME_SIZE[0] + 112, 21), legend, font=self.font, fill=(190, 190, 190))
+        draw.text((8, 21), "wide", font=self.font, fill=(150, 150, 150))
         frame[: self.BANNER] = np.asarray(banner)
+        bar = colormap_table()[np.linspace(0, 255, 96).astype(int)]
+        frame[24:34, FRAME_SIZE[0] + 8 : FRAME_SIZE[0] + 8 + bar.shape[0]] = bar
         return frame
 
     def __call__(self, firing: bool) -> None:
-        frame = self.surgery.render("side_by_side", firing=firing)
-        self.video.append(self._caption(frame, firing))
+        self.video.append(self.frame(firing))
