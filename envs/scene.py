@@ -377,8 +377,10 @@ def closeup_pose(config: SceneConfig, outward: np.ndarray, side: np.ndarray) -> 
     It looks from the far side of the tissue (``outward``, horizontal unit vector from the
     robot's base), a little to the ``side``, about 50 degrees above the surface. Without a
     work box it frames the central ~2 cm of the block; with one it looks at the box's
-    centre from the distance :math:`d = 1.1\, r / \tan(\text{fovy}/2)` at which the
-    box's larger half-side :math:`r` fits the vertical field of view.
+    centre from the nearest distance :math:`d` at which every corner :math:`c` (about the
+    centre) fits a 4:3 frame with a 10 % margin: with the camera's right, up and backward
+    axes :math:`(r, u, b)` and :math:`t_v = \tan(\text{fovy}/2)`, :math:`t_h = 4 t_v / 3`,
+    :math:`d = 1.1 \max_c \max(|c \cdot r| / t_h, |c \cdot u| / t_v) + c \cdot b`.
     """
     center = np.asarray(config.tissue_center, dtype=float)
     size = max(config.tissue_size)
@@ -387,9 +389,15 @@ def closeup_pose(config: SceneConfig, outward: np.ndarray, side: np.ndarray) -> 
         return center + offset, center
     x_min, x_max, y_min, y_max = config.work_box
     target = center + [(x_min + x_max) / 2, (y_min + y_max) / 2, 0.0]
-    radius = 0.5 * max(x_max - x_min, y_max - y_min)
-    distance = 1.1 * radius / np.tan(np.radians(CLOSEUP_FOVY) / 2)
-    return target + distance * offset / np.linalg.norm(offset), target
+    back = offset / np.linalg.norm(offset)
+    right = np.cross(-back, [0.0, 0.0, 1.0])
+    right /= np.linalg.norm(right)
+    up = np.cross(back, right)
+    corners = np.array([[x, y, 0.0] for x in (x_min, x_max) for y in (y_min, y_max)]) + center - target
+    vertical = np.tan(np.radians(CLOSEUP_FOVY) / 2)
+    reach = np.maximum(np.abs(corners @ right) / (4 / 3 * vertical), np.abs(corners @ up) / vertical)
+    distance = np.max(1.1 * reach + corners @ back)
+    return target + distance * back, target
 
 
 def build_scene(config: SceneConfig | None = None) -> Scene:

@@ -1,10 +1,14 @@
 """Tests of lasersim.envs.rendering: offscreen frames that follow the physics."""
 
+import mujoco
 import numpy as np
 import pytest
 
+from lasersim.envs.episode_config import EpisodeConfig
 from lasersim.envs.heightfield import write_heights
 from lasersim.envs.rendering import OffscreenRenderer, project
+from lasersim.envs.scene import build_scene
+from lasersim.envs.tissue_colours import CRITICAL_RGB, OVERCUT_RGB, tissue_colours
 from lasersim.errors import ParameterError
 
 W, H = 320, 240
@@ -59,8 +63,9 @@ def test_the_close_up_shows_a_crater_where_it_was_cut_and_reset_restores_the_pic
     col, row = _pixel(fresh, "closeup", center)
     assert changed[row - 4 : row + 5, col - 4 : col + 5].any()
     rows, cols = np.nonzero(changed)
-    # every changed pixel is near the crater's image (3 sigma = 3 mm at ~7 cm: tens of pixels)
-    assert np.hypot(rows - row, cols - col).max() < 0.25 * W
+    # every changed pixel is near the crater's image (the raking light shades its slopes out to
+    # ~3.5 sigma = 3.5 mm at ~7 cm: tens of pixels)
+    assert np.hypot(rows - row, cols - col).max() < 0.3 * W
     write_heights(fresh.model, fresh.hfield_id, fresh.pristine_heights)
     renderer.upload_heightfield(fresh.hfield_id)
     np.testing.assert_array_equal(renderer.render(fresh.data, "closeup"), before)
@@ -73,7 +78,7 @@ def test_damage_is_coloured_where_the_mask_is(fresh, renderer):
     after = renderer.render(fresh.data, "closeup")
     col, row = _pixel(fresh, "closeup", center)
     pixel = after[row, col].astype(int)
-    assert pixel[1] > before[row, col, 1] + 40  # the damage colour is yellow on pink tissue
+    assert pixel[1] < before[row, col, 1] - 40  # the damage colour is crimson on pink tissue
     far_col, far_row = _pixel(fresh, "closeup", center - [0.012, 0.012, 0.0])
     np.testing.assert_array_equal(after[far_row, far_col], before[far_row, far_col])
     renderer.set_damage(None)
@@ -114,3 +119,131 @@ def test_bad_camera_and_closed_renderer(scene):
         small.render(scene.data, "wide")
     with pytest.raises(ParameterError):
         OffscreenRenderer(scene.model, 0, 48)
+
+
+# -- the default episode's work cell: work patch at full resolution, close-up framed on it ---------------
+
+
+@pytest.fixture(scope="module")
+def work():
+    """The default episode's scene (work box around the raster) and a renderer of it."""
+    scene = build_scene(EpisodeConfig.default().scene_config())
+    with OffscreenRenderer(scene.model, W, H) as renderer:
+        yield scene, renderer
+
+
+@pytest.fixture
+def fresh_work(work):
+    scene, renderer = work
+    scene.reset()
+    renderer.upload_heightfield(scene.hfield_id)
+    renderer.paint_tissue(np.zeros(scene.pristine_heights.shape))
+    renderer.set_critical(None)
+    yield scene, renderer
+    scene.reset()
+    renderer.upload_heightfield(scene.hfield_id)
+    renderer.paint_tissue(np.zeros(scene.pristine_heights.shape))
+    renderer.set_critical(None)
+
+
+def _rays(scene, camera, pixels):
+    """Distance along the camera axis to where each pixel's ray meets the physics tissue geom, m."""
+    camera_id = scene.model.camera(camera).id
+    rotation = scene.data.cam_xmat[camera_id].reshape(3, 3)
+    origin = scene.data.cam_xpos[camera_id]
+    focal = 0.5 * H / np.tan(np.radians(scene.model.cam_fovy[camera_id]) / 2)
+    groups = np.zeros(mujoco.mjNGROUP, dtype=np.uint8)
+    groups[scene.model.geom_group[scene.tissue_geom_id]] = 1
+    out = []
+    for col, row in pixels:
+        local = np.array([col + 0.5 - W / 2, H / 2 - row - 0.5, -focal])
+        direction = rotation @ (local / np.linalg.norm(local))
+        hit = np.array([-1], dtype=np.int32)
+        distance = mujoco.mj_ray(scene.model, scene.data, origin, direction, groups, 1, -1, hit)
+        assert hit[0] == scene.tissue_geom_id
+        out.append(distance * (direction @ -rotation[:, 2]))
+    return np.array(out)
+
+
+def test_the_drawn_surface_is_the_physics_surface_in_the_work_window(fresh_work, fresh, renderer):
+    """Depth rendered over a crater equals ray casts on the 0.1 mm physics field; a coarse twin alone does not."""
+    errors = {}
+    for name, (scene, view) in (("patch", fresh_work), ("twin", (fresh, renderer))):
+        center, heights, _ = _crater(scene, dx=0.001, dy=-0.001, depth=0.002, sigma=0.0006)
+        write_heights(scene.model, scene.hfield_id, heights)
+        view.upload_heightfield(scene.hfield_id)
+        depth = view.render(scene.data, "closeup", depth=True)
+        col, row = _pixel(scene, "closeup", center) if name == "twin" else np.round(
+            project(scene.model, scene.data, "closeup", [center], W, H)[0]).astype(int)
+        pixels = [(c, r) for r in range(row - 12, row + 13, 3) for c in range(col - 12, col + 13, 3)]
+        drawn = np.array([depth[r, c] for c, r in pixels])
+        errors[name] = np.abs(drawn - _rays(scene, "closeup", pixels)).max()
+    assert errors["patch"] < 2e-5  # 20 um: the same triangles (GL rasterises at pixel centres)
+    assert errors["twin"] > 5 * errors["patch"]
+
+
+def test_the_close_up_frames_the_work_box(fresh_work):
+    scene, _ = fresh_work
+    x0, x1, y0, y1 = scene.config.work_box
+    center = np.asarray(scene.config.tissue_center)
+    corners = center + np.array([[x, y, 0.0] for x in (x0, x1) for y in (y0, y1)])
+    pixels = project(scene.model, scene.data, "closeup", corners, W, H)
+    assert (pixels >= 0).all() and (pixels[:, 0] < W).all() and (pixels[:, 1] < H).all()
+    assert np.ptp(pixels[:, 0]) > 0.6 * W  # the box fills the view, not a corner of it
+
+
+def test_depth_colours_the_cut_and_overcut_only_where_the_mask_is(fresh_work):
+    scene, renderer = fresh_work
+    before = renderer.render(scene.data, "closeup")
+    center, heights, r2 = _crater(scene, dx=0.0, dy=0.0, depth=0.002, sigma=0.0008)
+    depth = scene.pristine_heights - heights
+    damage = (r2 < 0.0015**2) & ((scene.grid_x - center[0]) > 0.0005)[None, :]  # the crater's +x side
+    write_heights(scene.model, scene.hfield_id, heights)
+    renderer.upload_heightfield(scene.hfield_id)
+    renderer.paint_tissue(depth, damage)
+    # the textures hold the colours of the field's nodes (whole field; the patch its block), rows flipped
+    full, patch = renderer._textures
+    image = tissue_colours(depth, damage)
+    np.testing.assert_array_equal(renderer.texture(full[0]), image[::-1])
+    np.testing.assert_array_equal(renderer.texture(patch[0]), image[patch[1], patch[2]][::-1])
+    after = renderer.render(scene.data, "closeup").astype(int)
+    # cut, uncut: the crater's rim (1 mm deep, not over-cut) is coloured; far tissue is not
+    rim = center + [-0.0012, 0.0, heights[150, 138] - center[2]]
+    col, row = np.round(project(scene.model, scene.data, "closeup", [rim], W, H)[0]).astype(int)
+    assert np.abs(after[row, col] - before[row, col]).sum() > 80
+    far = np.round(project(scene.model, scene.data, "closeup", [center + [0.0045, 0.0045, 0.0]], W, H)[0]).astype(int)
+    np.testing.assert_array_equal(after[far[1], far[0]], before[far[1], far[0]])
+    # crimson pixels: only on the image of the damage mask (within 2 px), and there
+    red, green, blue = after[..., 0], after[..., 1], after[..., 2]
+    crimson = (green < 0.3 * red) & (blue < 0.6 * red) & (red > 60)
+    rows, cols = np.nonzero(damage)
+    points = np.column_stack([scene.grid_x[cols], scene.grid_y[rows], heights[rows, cols]])
+    mask_pixels = np.round(project(scene.model, scene.data, "closeup", points, W, H)).astype(int)
+    on_mask = np.zeros((H, W), bool)
+    for dr in range(-2, 3):
+        for dc in range(-2, 3):
+            on_mask[np.clip(mask_pixels[:, 1] + dr, 0, H - 1), np.clip(mask_pixels[:, 0] + dc, 0, W - 1)] = True
+    assert crimson.sum() > 20 and not (crimson & ~on_mask).any()
+    assert OVERCUT_RGB[0] > 2 * OVERCUT_RGB[1]  # the colour the test looks for
+
+
+def test_a_critical_map_shows_where_the_cut_exposed_it(fresh_work):
+    scene, renderer = fresh_work
+    center, heights, r2 = _crater(scene, dx=0.0, dy=0.0, depth=0.002, sigma=0.0008)
+    critical = np.full(heights.shape, np.inf)
+    critical[:, scene.grid_x < center[0] - 0.0025] = 0.0  # a structure at the surface, 2.5 mm left: exposed
+    critical[r2 < 0.001**2] = 1.5e-3  # one 1.5 mm under the crater's centre: exposed by the 2 mm cut
+    write_heights(scene.model, scene.hfield_id, heights)
+    renderer.upload_heightfield(scene.hfield_id)
+    renderer.paint_tissue(scene.pristine_heights - heights)
+    plain = renderer.render(scene.data, "closeup").astype(int)
+    renderer.set_critical(critical)
+    shown = renderer.render(scene.data, "closeup").astype(int)
+    bottom = center + [0.0, 0.0, heights[150, 150] - center[2]]
+    col, row = np.round(project(scene.model, scene.data, "closeup", [bottom], W, H)[0]).astype(int)
+    white = np.asarray(CRITICAL_RGB) * 255
+    assert np.abs(shown[row, col] - white).max() < np.abs(plain[row, col] - white).max() - 60
+    far = np.round(project(scene.model, scene.data, "closeup", [center + [0.004, 0.004, 0.0]], W, H)[0]).astype(int)
+    np.testing.assert_array_equal(shown[far[1], far[0]], plain[far[1], far[0]])
+    with pytest.raises(ParameterError, match="critical_depth_m"):
+        renderer.set_critical(np.zeros((3, 3)))
