@@ -34,6 +34,9 @@ WORK_MARGIN = 2e-3
 WORK_TWIN_SHAPE = (31, 31)
 """The episodes' visual twin (1 mm on the default block): outside the work box the tissue stays flat."""
 
+COMMENT_KEY = "_comment"
+"""A key of a config file that holds a comment and is ignored (``assets/default_episode.json`` has one)."""
+
 
 @dataclass(frozen=True)
 class EpisodeConfig:
@@ -146,13 +149,14 @@ class EpisodeConfig:
     # -- construction ------------------------------------------------------------------------
     @classmethod
     def from_dict(cls, values: dict[str, Any], base: EpisodeConfig | None = None) -> EpisodeConfig:
-        """Return ``base`` (default: :meth:`default`) with the keys of ``values`` replaced.
+        """Return ``base`` (default: :meth:`default`) with the keys of ``values`` replaced (``_comment`` is ignored).
 
         Raises:
             ConfigError: an unknown key or a bad value.
         """
         if not isinstance(values, dict):
             raise ConfigError(f"an episode configuration must be a JSON object, got {type(values).__name__}")
+        values = {key: value for key, value in values.items() if key != COMMENT_KEY}
         known = {f.name for f in dataclasses.fields(cls)}
         unknown = sorted(set(values) - known)
         if unknown:
@@ -187,7 +191,7 @@ class EpisodeConfig:
 
         text = resources.files("lasersim.assets").joinpath("default_episode.json").read_text(encoding="utf-8")
         values = json.loads(text)
-        values.pop("_comment", None)
+        values.pop(COMMENT_KEY, None)
         return cls(**values)
 
     def to_dict(self) -> dict[str, Any]:

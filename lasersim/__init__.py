@@ -19,6 +19,8 @@ from lasersim.lesion import LESIONS, Lesion, lesion_from_config, register_lesion
 from lasersim.objective import ContourObjective
 from lasersim.obstacle_cost import PAPER_THRESHOLD, ObstacleCost
 from lasersim.parameters import LaserParameters, default_beam, laser_parameters, laser_table
+from lasersim.policy import Policy, PulseCommand, SurgeryView
+from lasersim.policy_registry import make_policy, policy_names, register_policy
 from lasersim.rotation import (
     PERPENDICULAR,
     angle_between,
@@ -30,7 +32,7 @@ from lasersim.rotation import (
 )
 from lasersim.scan import LesionScan, ScanLesion, load_scan, save_scan
 from lasersim.sdf import SignedDistanceField
-from lasersim.tissue import PulseVolumes, SignedField, TissueState
+from lasersim.tissue import PulseResult, PulseVolumes, SignedField, TissueState
 
 __all__ = [
     "BeamFit",
@@ -52,13 +54,17 @@ __all__ = [
     "ObstacleCost",
     "PAPER_THRESHOLD",
     "PERPENDICULAR",
+    "Policy",
+    "PulseCommand",
     "ParameterError",
+    "PulseResult",
     "PulseVolumes",
     "ScanLesion",
     "ShapeError",
     "SignedDistanceField",
     "SignedField",
     "SlopedMargin",
+    "SurgeryView",
     "TissueState",
     "UnreachablePoseError",
     "angle_between",
@@ -75,9 +81,12 @@ __all__ = [
     "laser_table",
     "lesion_from_config",
     "load_scan",
+    "make_policy",
     "paper_bowls",
+    "policy_names",
     "read_cavity_csv",
     "register_lesion",
+    "register_policy",
     "rotation_matrix",
     "save_scan",
     "synthetic_cavity_clouds",
