@@ -72,11 +72,21 @@ class SurgeryPhysics(mujoco.Physics):
         """Fire ``nstep`` pulses at the current aim."""
         for _ in range(nstep):
             self.outcome = self.task.fire(self._aim)
+        self._upload_tissue()
+
+    def _upload_tissue(self) -> None:
+        """Send the carved heightfield to :meth:`render`'s GL context, once it exists."""
+        if self._contexts is not None:
+            from lasersim.envs.heightfield import upload_heightfield
+
+            with self.contexts.gl.make_current() as gl:
+                gl.call(upload_heightfield, self.surgery.model, self.contexts.mujoco.ptr, self.surgery.scene.hfield_id)
 
     def reset(self, keyframe_id: int | None = None, seed: int | None = None) -> None:
         """Restore the pristine tissue and the home pose (``keyframe_id`` is not supported)."""
         self.surgery.reset(seed=seed)
         self.outcome = None
+        self._upload_tissue()
 
     def after_reset(self) -> None:
         """Nothing to recompute: :meth:`LaserSurgery.reset` leaves the data forward-computed."""

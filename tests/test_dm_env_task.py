@@ -83,3 +83,21 @@ def test_a_bad_random_or_task_option_is_a_named_error_before_the_scene_is_built(
         make_dm_env(SHORT, arm="kinematic", control_amplitude="no")
     with pytest.raises(ConfigError, match="unknown task option"):
         make_dm_env(SHORT, arm="kinematic", overcut=1.0)
+
+
+def test_physics_render_draws_the_work_cell_and_the_carved_tissue():
+    """dm_control's ``physics.render`` gives a real frame, and after a pulse it shows the crater."""
+    env = make_dm_env(SHORT, arm="kinematic", random=0)
+    env.reset()
+    physics = env.physics
+    before = physics.render(240, 320, camera_id="closeup")
+    assert before.shape == (240, 320, 3) and before.dtype == np.uint8 and before.std() > 10
+    wide = physics.render(240, 320, camera_id="wide")
+    assert np.abs(wide.astype(int) - before.astype(int)).mean() > 10  # another view, not a blank
+    env.step(np.zeros(2))
+    after = physics.render(240, 320, camera_id="closeup")
+    changed = np.abs(after.astype(int) - before.astype(int)).sum(axis=2) > 30
+    assert 50 < changed.sum() < 0.5 * changed.size  # a crater's worth of pixels, not the whole frame
+    env.reset()
+    np.testing.assert_array_equal(physics.render(240, 320, camera_id="closeup"), before)
+    env.close()

@@ -86,3 +86,34 @@ def test_hfield_geom_lookup(fresh):
     assert hfield_geom(fresh.model, fresh.hfield_id) == fresh.tissue_geom_id
     with pytest.raises(ParameterError):
         hfield_geom(fresh.model, 99)
+
+
+@pytest.fixture(scope="module")
+def worked():
+    """A scene with a work patch over field rows 90..150 and columns 120..210 (twin stride 10)."""
+    from lasersim.envs.scene import SceneConfig, build_scene
+
+    return build_scene(SceneConfig(visual_shape=(31, 31), work_box=(-0.0025, 0.006, -0.006, 0.0)))
+
+
+def test_the_work_patch_copies_its_block_and_the_twin_ducks_under_it(worked):
+    from lasersim.envs.heightfield import work_patch
+
+    patch, rows, cols = work_patch(worked.model, worked.hfield_id)
+    assert (rows, cols) == (slice(90, 151), slice(120, 211))  # the box snapped outward to 1 mm twin nodes
+    rng = np.random.default_rng(2)
+    heights = worked.pristine_heights - rng.uniform(0.0, 0.005, worked.pristine_heights.shape)
+    write_heights(worked.model, worked.hfield_id, heights)
+    np.testing.assert_allclose(read_heights(worked.model, patch), heights[rows, cols], atol=1e-9)
+    twin = read_heights(worked.model, visual_twin(worked.model, worked.hfield_id))
+    floor = worked.config.tissue_center[2] - worked.config.max_depth
+    inside = np.zeros(twin.shape, bool)
+    inside[10:15, 13:21] = True  # twin nodes strictly inside rows 9..15 and columns 12..21
+    np.testing.assert_allclose(twin[inside], floor, atol=1e-12)
+    np.testing.assert_allclose(twin[~inside], heights[::10, ::10][~inside], atol=1e-9)
+    # a window write updates the patch there too
+    cut = heights.copy()
+    cut[100:110, 130:140] -= 0.001
+    write_heights(worked.model, worked.hfield_id, cut, (slice(100, 110), slice(130, 140)))
+    np.testing.assert_allclose(read_heights(worked.model, patch), cut[rows, cols], atol=1e-9)
+    worked.reset()

@@ -128,3 +128,15 @@ def test_scene_from_dict():
     assert config.tissue_center == (0.4, 0.0, 0.8) and config.standoff == 0.06
     with pytest.raises(ConfigError, match="unknown scene key"):
         scene_from_dict({"colour": "red"})
+
+
+def test_the_work_box_snaps_outward_to_twin_nodes_and_off_block_boxes_are_refused():
+    config = SceneConfig(visual_shape=(31, 31), work_box=(-0.0025, 0.006, -0.006, 0.0))
+    assert config.work_nodes() == (slice(90, 151), slice(120, 211))  # rows: y, columns: x; 1 mm twin nodes
+    assert SceneConfig().work_nodes() is None
+    clipped = SceneConfig(work_box=(0.01, 0.02, -0.02, 0.0)).work_nodes()  # clipped to the 3 cm block
+    assert clipped == (slice(0, 151), slice(249, 301))
+    with pytest.raises(ConfigError, match="work_box"):
+        SceneConfig(work_box=(0.02, 0.03, 0.0, 0.001))
+    with pytest.raises(ConfigError, match="work_box"):
+        SceneConfig(work_box=(0.001, -0.001, 0.0, 0.001))
