@@ -5,12 +5,17 @@ headless, without video, with the physics arm, once per policy and repeat; the f
 is the best of the repeats (:func:`lasersim.benchmarking.best_of`), with the mean
 per-pulse time of each stage of that policy's pulses: planning (``plan``), beam IK
 (``ik``), driving the arm and letting it settle (``settle``), and the ray cast, carving
-and heightfield write-back (``ablate``). The renderer figure is
-:func:`lasersim.envs.rendering.measure_fps`: RGB frames of the close-up camera at
-640 x 480. Aims on the 2-core CPU machine: >= 30 pulses/s, >= 60 frames/s.
+and heightfield write-back (``ablate``). The renderer figures (:func:`render_figures`)
+are :func:`lasersim.envs.rendering.measure_fps`: RGB frames of the close-up camera at
+640 x 480 of the episode's scene (the work patch at the physics resolution over a 1 mm
+twin), next to the references measured in the same run: the renderer before the work
+patch (the 0.3 mm twin everywhere, the old close-up) and the full 0.1 mm grid drawn
+whole. Aims on the 2-core CPU machine: >= 30 pulses/s, >= 60 frames/s.
 """
 
 from __future__ import annotations
+
+import dataclasses
 
 from lasersim.benchmarking import best_of
 from lasersim.envs.episode import run_episode
@@ -28,4 +33,18 @@ def episode_figures(surgery: LaserSurgery, policy: str, repeats: int = REPEATS) 
     figures = {f"{policy}_pulses_per_s": metrics["n_pulses"] / seconds}
     for key in ("plan_ms_mean", "ik_ms_mean", "settle_ms_mean", "ablate_ms_mean", "settle_steps_mean"):
         figures[f"{policy}_{key}"] = metrics[key]
+    return figures
+
+
+def render_figures(surgery: LaserSurgery, frames: int = 30) -> dict[str, float]:
+    """Close-up frames per second at 640 x 480: the episode's scene and two references, and the ratio."""
+    from lasersim.envs.rendering import measure_fps
+    from lasersim.envs.scene import build_scene
+
+    config = surgery.scene.config
+    figures = {"render_640x480_fps": measure_fps(surgery.model, surgery.data, frames=frames)}
+    for key, shape in (("render_twin_0.3mm_640x480_fps", (101, 101)), ("render_full_grid_640x480_fps", None)):
+        reference = build_scene(dataclasses.replace(config, work_box=None, visual_shape=shape or config.hfield_shape))
+        figures[key] = measure_fps(reference.model, reference.data, frames=frames if shape else max(1, frames // 3))
+    figures["render_vs_twin_0.3mm_ratio"] = figures["render_640x480_fps"] / figures["render_twin_0.3mm_640x480_fps"]
     return figures

@@ -139,15 +139,14 @@ def evaluate_command(args: argparse.Namespace) -> int:
 
 def bench_episode_command(args: argparse.Namespace) -> int:
     """``lasersim bench episode [--json]`` (:mod:`lasersim.envs.bench_episode`)."""
-    from lasersim.envs.bench_episode import episode_figures
-    from lasersim.envs.rendering import measure_fps
+    from lasersim.envs.bench_episode import episode_figures, render_figures
 
     surgery = LaserSurgery()
     figures: dict[str, float | int] = {"n_pulses": surgery.n_pulses}
     for policy in ("planner", "perpendicular"):  # the planner first: the headline figure
         figures.update(episode_figures(surgery, policy))
     surgery.reset()
-    figures["render_640x480_fps"] = measure_fps(surgery.model, surgery.data, width=640, height=480)
+    figures.update(render_figures(surgery))
     print_report("episode", figures, as_json=getattr(args, "json", False))
     return 0
 

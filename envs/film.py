@@ -3,7 +3,8 @@
 Reusable by any episode runner built on :class:`~lasersim.envs.surgery.LaserSurgery`:
 :class:`EpisodeFilm` is called with ``firing`` for every frame; :func:`pulse_section`
 (the section through a pulse), :func:`caption` (the banner's text) and
-:mod:`lasersim.envs.cross_section` (the inset) are the pieces.
+:mod:`lasersim.envs.cross_section` (the inset) are the pieces; :func:`episode_still` is one
+frame of an episode's video (the README's stills).
 """
 
 from __future__ import annotations
@@ -15,6 +16,7 @@ import numpy as np
 from lasersim.envs.cross_section import paste, section_inset
 from lasersim.envs.surgery import LaserSurgery
 from lasersim.envs.tissue_colours import colormap_table
+from lasersim.errors import ConfigError
 
 FRAME_SIZE = (640, 480)
 """Size of each of the two views in the video, pixels (the frame is twice as wide)."""
@@ -74,14 +76,16 @@ class EpisodeFilm:
 
     Args:
         surgery: The surgery being filmed (made with ``render=FRAME_SIZE``).
-        path: The MP4 to write.
+        path: The MP4 to write; None: no video (:meth:`frame` only).
         policy: Named in the banner.
         target_m3: Target volume for the completeness figure; None: not shown.
     """
 
     BANNER = 40
 
-    def __init__(self, surgery: LaserSurgery, path: Path, policy: str, target_m3: float | None = None) -> None:
+    def __init__(
+        self, surgery: LaserSurgery, path: Path | None, policy: str, target_m3: float | None = None
+    ) -> None:
         from PIL import ImageFont
 
         from lasersim.envs.video import VideoWriter
@@ -89,7 +93,7 @@ class EpisodeFilm:
         self.surgery = surgery
         self.policy = policy
         self.target_m3 = target_m3
-        self.video = VideoWriter(path, (2 * FRAME_SIZE[0], FRAME_SIZE[1]))
+        self.video = None if path is None else VideoWriter(path, (2 * FRAME_SIZE[0], FRAME_SIZE[1]))
         self._boundaries: dict[int, np.ndarray] = {}  # grid row -> boundary depth (the field is fixed)
         try:
             self.font = ImageFont.load_default(size=13)
@@ -133,3 +137,31 @@ class EpisodeFilm:
 
     def __call__(self, firing: bool) -> None:
         self.video.append(self.frame(firing))
+
+
+def episode_still(config=None, policy: str = "planner", pulse: int = 31, seed: int = 0, arm: str = "physics") -> np.ndarray:
+    """The first frame of an episode's video showing ``pulse`` (1-based, as the banner counts) firing.
+
+    Args:
+        config: The episode (:func:`~lasersim.envs.episode_config.episode_config`; None: the default).
+        policy: Its policy. pulse: Which pulse. seed: Reset seed. arm: ``"physics"`` or ``"kinematic"``.
+
+    Returns:
+        (FRAME_SIZE[1], 2 * FRAME_SIZE[0], 3) uint8.
+    """
+    from lasersim.envs.episode import run_episode
+
+    surgery = LaserSurgery(config, arm=arm, render=FRAME_SIZE)
+    try:
+        film, stills = EpisodeFilm(surgery, None, policy), []
+
+        def grab(firing: bool) -> None:
+            if firing and surgery.pulse_index == pulse and not stills:
+                stills.append(film.frame(True))
+
+        run_episode(surgery, policy, seed, frame=grab)
+    finally:
+        surgery.close()
+    if not stills:
+        raise ConfigError(f"pulse must be in 1..{surgery.n_pulses}, got {pulse}")
+    return stills[0]

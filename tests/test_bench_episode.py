@@ -27,3 +27,5 @@ def test_bench_episode_prints_one_json_object(capsys):
     report = json.loads(capsys.readouterr().out)
     assert report["benchmark"] == "episode" and report["n_pulses"] == 36
     assert report["planner_pulses_per_s"] > 0 and report["render_640x480_fps"] > 0
+    ratio = report["render_640x480_fps"] / report["render_twin_0.3mm_640x480_fps"]
+    assert report["render_vs_twin_0.3mm_ratio"] == ratio and report["render_full_grid_640x480_fps"] > 0
