@@ -38,6 +38,10 @@ from lasersim.errors import ParameterError
 from lasersim.validation import as_array
 
 
+_IDENTITY = np.array([1.0, 0.0, 0.0, 0.0])
+_HFIELD = int(mujoco.mjtGeom.mjGEOM_HFIELD)
+
+
 def hfield_geom(model: mujoco.MjModel, hfield_id: int) -> int:
     """Id of the one world-body, unrotated geom that shows heightfield ``hfield_id``.
 
@@ -46,18 +50,18 @@ def hfield_geom(model: mujoco.MjModel, hfield_id: int) -> int:
     """
     if not 0 <= hfield_id < model.nhfield:
         raise ParameterError(f"hfield_id {hfield_id} out of range (model has {model.nhfield})")
-    is_hfield = model.geom_type == mujoco.mjtGeom.mjGEOM_HFIELD
+    is_hfield = model.geom_type == _HFIELD
     geoms = np.flatnonzero(is_hfield & (model.geom_dataid == hfield_id))
     if geoms.size != 1:
         raise ParameterError(f"heightfield {hfield_id} is shown by {geoms.size} geoms, expected 1")
     geom_id = int(geoms[0])
-    if model.geom_bodyid[geom_id] != 0 or not np.allclose(model.geom_quat[geom_id], [1.0, 0.0, 0.0, 0.0]):
+    if model.geom_bodyid[geom_id] != 0 or np.abs(model.geom_quat[geom_id] - _IDENTITY).max() > 1e-8:
         raise ParameterError("the heightfield geom must be an unrotated geom of the world body")
     return geom_id
 
 
-def _frame_and_scale(model: mujoco.MjModel, hfield_id: int) -> tuple[float, float]:
-    geom_id = hfield_geom(model, hfield_id)
+def _frame_and_scale(model: mujoco.MjModel, hfield_id: int, geom_id: int | None = None) -> tuple[float, float]:
+    geom_id = hfield_geom(model, hfield_id) if geom_id is None else geom_id
     return float(model.geom_pos[geom_id, 2]), float(model.hfield_size[hfield_id, 2])
 
 
@@ -110,7 +114,7 @@ def work_patch(model: mujoco.MjModel, hfield_id: int) -> tuple[int, slice, slice
         spans.append(slice(first, first + int(counts[patch])))
     if spans[0].stop > model.hfield_nrow[hfield_id] or spans[1].stop > model.hfield_ncol[hfield_id]:
         raise ParameterError(f"work patch {patch} reaches beyond heightfield {hfield_id}")
-    if _frame_and_scale(model, patch) != _frame_and_scale(model, hfield_id):
+    if _frame_and_scale(model, patch, patch_geom) != _frame_and_scale(model, hfield_id, field_geom):
         raise ParameterError(f"work patch {patch} must have the elevation frame and scale of heightfield {hfield_id}")
     return int(patch), spans[0], spans[1]
 
@@ -118,6 +122,12 @@ def work_patch(model: mujoco.MjModel, hfield_id: int) -> tuple[int, slice, slice
 def _interior(span: slice, stride: int) -> slice:
     """Coarse (twin) indices strictly inside the fine index range ``span`` (its last node is ``stop - 1``)."""
     return slice(span.start // stride + 1, -(-(span.stop - 1) // stride))
+
+
+def _overlap(a: slice, b: slice) -> slice:
+    """The unit-step slice of the indices in both ``a`` and ``b`` (possibly empty)."""
+    start = max(a.start, b.start)
+    return slice(start, max(start, min(a.stop, b.stop)))
 
 
 def write_heights(
@@ -171,9 +181,14 @@ def write_heights(
     patch = work_patch(model, hfield_id)
     if patch is not None:
         patch_id, patch_rows, patch_cols = patch
-        _block(model, patch_id)[...] = block[patch_rows, patch_cols]
-        if twin is not None:
-            _block(model, twin)[_interior(patch_rows, row_stride), _interior(patch_cols, col_stride)] = 0.0
+        # the window's nodes inside the patch, in field and in patch indices
+        inside = [slice(max(w.start, p.start), min(w.stop, p.stop)) for w, p in ((rows, patch_rows), (cols, patch_cols))]
+        if inside[0].start < inside[0].stop and inside[1].start < inside[1].stop:
+            local = [slice(i.start - p.start, i.stop - p.start) for i, p in zip(inside, (patch_rows, patch_cols))]
+            _block(model, patch_id)[local[0], local[1]] = block[inside[0], inside[1]]
+        if twin is not None:  # the hole again where the window rewrote twin nodes
+            hole = (_interior(patch_rows, row_stride), _interior(patch_cols, col_stride))
+            _block(model, twin)[_overlap(hole[0], twin_rows), _overlap(hole[1], twin_cols)] = 0.0
 
 
 def read_heights(model: mujoco.MjModel, hfield_id: int) -> np.ndarray:
