@@ -8,7 +8,9 @@ import lasersim.headless  # noqa: F401  (MUJOCO_GL before MuJoCo is first import
 from lasersim.lazy_import import lazy_getattr
 from lasersim.envs.arm import SettleResult, drive_to, set_kinematic
 from lasersim.envs.firing import BeamMissError, beam_axis, delivered_beam
-from lasersim.envs.heightfield import read_heights, upload_heightfield, write_heights
+from lasersim.envs.heightfield import read_heights, upload_heightfield, work_patch, write_heights
+from lasersim.envs.tissue_colours import tissue_colours
+from lasersim.envs.cross_section import section_inset
 from lasersim.envs.rendering import OffscreenRenderer, measure_fps, project
 from lasersim.envs.scene import Scene, SceneConfig, build_scene
 from lasersim.envs.episode_config import EpisodeConfig, episode_config
@@ -18,6 +20,7 @@ from lasersim.envs.episode import EpisodeResult, run_episode
 from lasersim.envs.metrics import comparison_summary, episode_metrics
 from lasersim.envs.pulses_csv import write_pulses_csv
 from lasersim.envs.video import VideoWriter
+from lasersim.envs.film import EpisodeFilm, episode_still
 from lasersim.envs.ablation_task import AblationTask, PulseOutcome
 from lasersim.envs.gym_env import ENV_ID, LaserAblationEnv
 from lasersim.envs.policies import (
@@ -43,6 +46,8 @@ __all__ = [
     "PulseOutcome",
     "PulseRecord",
     "VideoWriter",
+    "EpisodeFilm",
+    "episode_still",
     "comparison_summary",
     "episode_config",
     "episode_metrics",
@@ -75,8 +80,11 @@ __all__ = [
     "measure_fps",
     "project",
     "read_heights",
+    "section_inset",
     "set_kinematic",
+    "tissue_colours",
     "upload_heightfield",
+    "work_patch",
     "write_heights",
     "write_pulses_csv",
 ]
