@@ -28,7 +28,9 @@ from lasersim.errors import ParameterError
 from lasersim.validation import as_array
 
 UNCUT_DEPTH = 2e-6
-"""Cut depth below which a node counts as uncut, m (well under one pulse's smallest carving)."""
+"""Cut depth below which a node counts as uncut, m (well under one pulse's smallest carving). The
+close-up thereby also shows the 3-15 um grooves the carving leaves along diagonals 4-7 mm from the
+default episode's craters (nodes the Gaussian crater itself would not move)."""
 
 DEPTH_RANGE = 3e-3
 """Default cut depth at the top of the colormap, m (the default episode digs about 2.6 mm)."""
