@@ -206,11 +206,19 @@ class EpisodeConfig:
 
     def scene_config(self) -> SceneConfig:
         """The :class:`SceneConfig`: defaults, the work box (:meth:`work_box`) on a
-        :data:`WORK_TWIN_SHAPE` twin, :attr:`scene`'s overrides and the arm :attr:`robot`."""
+        :data:`WORK_TWIN_SHAPE` twin, :attr:`scene`'s overrides and the arm :attr:`robot`.
+
+        A work box off the block is left out (the raster check then names the problem).
+        """
         if "robot" in self.scene:
             raise ConfigError("scene: set the arm with the top-level key 'robot', not scene.robot")
-        work = {"work_box": self.work_box(), "visual_shape": WORK_TWIN_SHAPE}
-        return scene_from_dict({**work, **self.scene, "robot": self.robot})
+        scene = scene_from_dict({"visual_shape": WORK_TWIN_SHAPE, **self.scene, "robot": self.robot})
+        if "work_box" in self.scene:
+            return scene
+        box, half = np.asarray(self.work_box()), np.asarray(scene.tissue_size) / 2
+        if (box[[0, 2]] >= half).any() or (box[[1, 3]] <= -half).any():
+            return scene
+        return dataclasses.replace(scene, work_box=tuple(box.tolist()))
 
     def work_box(self) -> list[float]:
         """The raster's bounding box plus :data:`WORK_MARGIN` and the jitter, about the tissue centre, m.
