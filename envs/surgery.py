@@ -123,7 +123,23 @@ class LaserSurgery:
 
             width, height = render
             self.renderer = OffscreenRenderer(self.model, int(width), int(height))
+            self.renderer.set_critical(self._critical_depth())
         self.reset()
+
+    def _critical_depth(self) -> np.ndarray | None:
+        """The lesion's critical tissue as the renderer shows it: (nrow, ncol) depth of its top, m, over the
+        drawn work patch (``inf`` elsewhere); None without a critical region."""
+        from lasersim.envs.tissue_colours import critical_depth
+
+        if self.lesion.critical_distance(np.zeros((1, 3))) is None:
+            return None
+        tissue, config = self.tissue, self.scene.config
+        rows, cols = config.work_nodes() or (slice(None), slice(None))
+        depth = np.full(tissue.heights.shape, np.inf)
+        depth[rows, cols] = critical_depth(
+            self.lesion.critical_distance, tissue.x[cols] - self._top[0], tissue.y[rows] - self._top[1], config.max_depth
+        )
+        return depth
 
     # -- episode state -------------------------------------------------------------------------
     @property

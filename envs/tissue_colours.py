@@ -94,3 +94,32 @@ def tissue_colours(
     if critical_depth_m is not None:
         image[depth >= critical] = _rgb(CRITICAL_RGB)
     return image
+
+
+def critical_depth(critical_distance, x, y, max_depth: float, samples: int = 81) -> np.ndarray:
+    r"""Depth below the pristine surface of the first critical tissue under each node, m: (ny, nx).
+
+    Args:
+        critical_distance: Signed distance to the critical region at (N, 3) points of the tissue
+            frame (pristine surface at z = 0), > 0 inside (:meth:`lasersim.lesion.Lesion.critical_distance`).
+        x, y: (nx,), (ny,) node coordinates in the tissue frame, m.
+        max_depth: Deepest depth looked at, m.
+        samples: Depths sampled per column, ``0 .. max_depth``; the crossing is refined linearly
+            between the two samples around it.
+
+    Returns:
+        The depths, 0 where the column starts inside, ``inf`` where it meets none.
+    """
+    depths = np.linspace(0.0, max_depth, samples)
+    gx, gy = np.meshgrid(np.asarray(x, float), np.asarray(y, float))
+    count = gx.size
+    points = np.column_stack((np.repeat(gx.ravel(), samples), np.repeat(gy.ravel(), samples), np.tile(-depths, count)))
+    values = np.asarray(critical_distance(points), dtype=float).reshape(count, samples)
+    inside = values > 0.0
+    first = np.argmax(inside, axis=1)
+    rows = np.arange(count)
+    below, above = values[rows, first - 1], values[rows, first]
+    refined = depths[first - 1] + (depths[1] - depths[0]) * -below / np.where(first > 0, above - below, 1.0)
+    depth = np.where(first > 0, refined, 0.0)
+    depth[~inside.any(axis=1)] = np.inf
+    return depth.reshape(gx.shape)

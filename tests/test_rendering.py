@@ -266,3 +266,26 @@ def test_a_critical_map_shows_where_the_cut_exposed_it(fresh_work):
     np.testing.assert_array_equal(shown[far[1], far[0]], plain[far[1], far[0]])
     with pytest.raises(ParameterError, match="critical_depth_m"):
         renderer.set_critical(np.zeros((3, 3)))
+
+
+def test_a_near_critical_lesion_paints_its_tube_where_it_lies():
+    """LaserSurgery hands the lesion's critical tube to the renderer: striped over the tube's footprint only."""
+    from lasersim.envs.surgery import LaserSurgery
+
+    default = EpisodeConfig.default()
+    tube = {"kind": "near_critical", "lesion": default.boundary, "start": [-0.004, 0.0015, -0.0014],
+            "end": [0.004, 0.0015, -0.0014], "diameter": 0.00085}
+    surgery = LaserSurgery(EpisodeConfig.from_dict({"boundary": tube, "raster_size": [0.0012, 0.0]}),
+                           arm="kinematic", render=(W, H))
+    try:
+        critical = surgery.renderer._critical
+        rows, cols = surgery.scene.config.work_nodes()
+        y = surgery.tissue.y[rows] - surgery.config.scene_config().tissue_center[1]
+        x = surgery.tissue.x[cols] - surgery.config.scene_config().tissue_center[0]
+        finite = np.isfinite(critical[rows, cols])
+        footprint = (np.abs(y - 0.0015) < 0.000425)[:, None] & (np.abs(x) <= 0.004 + 1e-9)[None, :]
+        np.testing.assert_array_equal(finite, footprint)
+        assert np.isinf(critical[: rows.start]).all()  # outside the work patch: none drawn
+        np.testing.assert_allclose(critical[rows, cols][footprint].min(), 0.0014 - 0.000425, atol=5e-6)
+    finally:
+        surgery.close()

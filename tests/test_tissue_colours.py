@@ -73,3 +73,18 @@ def test_bad_inputs_are_named():
         tissue_colours(np.zeros((2, 2)), critical_depth_m=np.zeros((3, 2)))
     with pytest.raises(ValueError, match="damage"):
         tissue_colours(np.zeros((2, 2)), np.zeros((2, 3)))
+
+
+def test_critical_depth_of_a_tube_is_its_top_in_closed_form():
+    from lasersim.envs.tissue_colours import critical_depth
+
+    c, r = 1.5e-3, 0.5e-3  # a tube along x, axis 1.5 mm down at y = 0.2 mm, radius 0.5 mm
+    tube = lambda p: r - np.hypot(p[:, 1] - 2e-4, p[:, 2] + c)  # noqa: E731
+    x, y = np.linspace(-2e-3, 2e-3, 5), np.linspace(-1e-3, 1e-3, 41)
+    depth = critical_depth(tube, x, y, max_depth=4e-3, samples=161)
+    assert depth.shape == (41, 5)
+    over = np.abs(y - 2e-4) < r - 1e-9
+    want = c - np.sqrt(r**2 - (y[over] - 2e-4) ** 2)
+    np.testing.assert_allclose(depth[over], np.repeat(want[:, None], 5, axis=1), atol=2e-6)  # linear refinement
+    assert np.isinf(depth[np.abs(y - 2e-4) > r + 1e-9]).all()
+    assert (critical_depth(lambda p: np.ones(len(p)), x, y, 4e-3) == 0).all()  # starts inside
