@@ -53,8 +53,12 @@ gives the damage mask.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Protocol
+from typing import NamedTuple, Protocol
+
+import functools
+import importlib.util
 
 import numpy as np
 
@@ -151,7 +155,8 @@ _QUERY_OFFSET = (0.3183098861837907e-6, 0.2718281828459045e-6)
 
 
 def _winding_heights(
-    ix, iy, iz, x0: float, y0: float, dx: float, dy: float, ceiling: np.ndarray | None = None
+    ix, iy, iz, x0: float, y0: float, dx: float, dy: float, ceiling: np.ndarray | None = None,
+    query_offset: tuple[float, float] = _QUERY_OFFSET,
 ) -> tuple[np.ndarray, np.ndarray]:
     r"""Column heights of an image mesh at the grid nodes, counted with the mesh's winding number.
 
@@ -166,10 +171,11 @@ def _winding_heights(
     counts as :math:`\min(c, z_k)`, :math:`c` the ceiling at the node: :math:`H = \sum_k s_k
     \min(c, z_k) / W` is then the top of the tissue below :math:`c` and below the image, the
     overhangs settled (the pieces between :math:`z_2` and :math:`z_1` stay where they lie under
-    :math:`c`). Returns ``(H, W)``; H is meaningful where ``W > 0.5``.
+    :math:`c`). The nodes are queried ``query_offset`` grid steps off the nodes, so that none lies on
+    an edge of the image mesh. Returns ``(H, W)``; H is meaningful where ``W > 0.5``.
     """
     m, n = iz.shape
-    qx0, qy0 = x0 + _QUERY_OFFSET[0] * dx, y0 + _QUERY_OFFSET[1] * dy
+    qx0, qy0 = x0 + query_offset[0] * dx, y0 + query_offset[1] * dy
     index = np.arange(m * n).reshape(m, n)
     corner = index[:-1, :-1].ravel()
     a = np.concatenate((corner, corner))
@@ -210,6 +216,20 @@ def _winding_heights(
     winding = np.bincount(node, weights=sign, minlength=m * n)
     heights = total / np.where(winding > 0.5, winding, 1.0)
     return heights.reshape(m, n), winding.reshape(m, n)
+
+
+def _image_heights(xs, ys, lit, depth, v, old, dx: float, dy: float, query_offset: tuple[float, float]) -> np.ndarray:
+    r"""New heights of a window (m, n) after its lit-floor nodes move by :math:`v\,d`, metres (numpy reference).
+
+    Node (i, j) at ``(xs[j], ys[i], lit[i, j])`` moves to :math:`Q = q + v\,d_{ij}` (``depth``
+    (m, n), m); the moved mesh is re-sampled with :func:`_winding_heights`, each sheet clamped to
+    ``old``. Nodes it does not cover (the window's rim, where :math:`d` is below the cutoff) keep
+    ``old``; no node rises above ``old``. ``query_offset``: as :func:`_winding_heights`'.
+    """
+    gx, gy = np.meshgrid(xs, ys)
+    ix, iy, iz = gx + v[0] * depth, gy + v[1] * depth, lit + v[2] * depth
+    image, winding = _winding_heights(ix, iy, iz, xs[0], ys[0], dx, dy, old, query_offset)
+    return np.minimum(old, np.where(winding > 0.5, image, old))
 
 
 _AIR_DROP = 1.0
@@ -260,7 +280,63 @@ def _all_facing(heights: np.ndarray, v: np.ndarray, dx: float, dy: float) -> boo
     return bool(min(lower, upper) > v[2])
 
 
-def _lit_heights(heights: np.ndarray, rows: slice, cols: slice, v: np.ndarray, dx: float, dy: float) -> np.ndarray:
+def _sweep_crossings(
+    local: np.ndarray, lit: np.ndarray, drops: np.ndarray, first: np.ndarray, second: np.ndarray, weight: np.ndarray
+) -> None:
+    """Raise ``lit`` (rows, cols) in place to the highest point its rays cross, metres (numpy reference).
+
+    Crossing k of node (i, j) lies between ``local[first[k] + (i, j)]`` and ``local[second[k] + (i, j)]``
+    (``local`` the padded neighbourhood), at weight ``weight[k]`` of the second, ``drops[k]`` = :math:`v_z\tau_k`
+    below it: one pass over the whole window per crossing.
+    """
+    shape = lit.shape
+    seen = np.empty(shape)
+    for drop, (r1, c1), (r2, c2), w in zip(drops, first, second, weight):
+        np.multiply(local[r1 : r1 + shape[0], c1 : c1 + shape[1]], 1.0 - w, out=seen)
+        seen += w * local[r2 : r2 + shape[0], c2 : c2 + shape[1]]
+        seen += drop  # the ray's drop from the crossing to the node
+        np.maximum(lit, seen, out=lit)
+
+
+class _Carving(NamedTuple):
+    """The geometric steps of a tilted pulse's carve: the numpy reference, or :mod:`lasersim.carving_kernel`'s."""
+
+    all_facing: Callable[[np.ndarray, np.ndarray, float, float], bool]
+    sweep_crossings: Callable[..., None]
+    image_heights: Callable[..., np.ndarray]
+
+
+_NUMPY_CARVING = _Carving(_all_facing, _sweep_crossings, _image_heights)
+
+KERNELS = ("auto", "numba", "numpy")
+"""The values of :class:`TissueState`'s ``kernel``."""
+
+
+def _resolve_kernel(kernel: str) -> str:
+    """Return ``"numba"`` or ``"numpy"`` for a ``kernel`` of :data:`KERNELS`, without importing numba."""
+    if kernel not in KERNELS:
+        raise ParameterError(f"kernel must be one of {list(KERNELS)}, got {kernel!r}")
+    has_numba = importlib.util.find_spec("numba") is not None
+    if kernel == "numba" and not has_numba:
+        raise ParameterError("kernel 'numba' needs the numba package (pip install numba), or use kernel 'numpy'")
+    if kernel == "auto":
+        return "numba" if has_numba else "numpy"
+    return kernel
+
+
+@functools.cache
+def _carving(kernel: str) -> _Carving:
+    """The carving steps of a resolved ``kernel``; the compiled ones import (and on first use compile) numba."""
+    if kernel == "numpy":
+        return _NUMPY_CARVING
+    from lasersim import carving_kernel
+
+    return _Carving(carving_kernel.all_facing, carving_kernel.sweep_crossings, carving_kernel.image_heights)
+
+
+def _lit_heights(
+    heights: np.ndarray, rows: slice, cols: slice, v: np.ndarray, dx: float, dy: float, carving: _Carving = _NUMPY_CARVING
+) -> np.ndarray:
     r"""Height of the lit region's floor at the nodes of a window, (rows, cols) of the window, metres.
 
     The tissue lies below the grid's triangle mesh :math:`h` (cells split along the
@@ -276,9 +352,10 @@ def _lit_heights(heights: np.ndarray, rows: slice, cols: slice, v: np.ndarray, d
     shadow's boundary, a surface of rays grazing the ridge). Every line along the beam meets
     :math:`Z_L` once, where it first meets tissue. Along each ray the mesh is linear between
     its edge crossings (:func:`_ray_crossings`, the same offsets from every node), so the
-    maximum is taken over those crossings: exact for the mesh. Rays are followed until they
-    rise above the highest node (beyond, :math:`h + \tau v_z` is below the node they start from); where every triangle they can pass faces the
-    beam (:func:`_all_facing`) nothing is in shadow and :math:`Z_L = h`.
+    maximum is taken over those crossings (in order of :math:`\tau`, by ``carving.sweep_crossings``):
+    exact for the mesh. Rays are followed until they rise above the highest node (beyond,
+    :math:`h + \tau v_z` is below the node they start from); where every triangle they can pass
+    faces the beam (``carving.all_facing``) nothing is in shadow and :math:`Z_L = h`.
     """
     m, n = heights.shape
     window = heights[rows, cols]
@@ -287,22 +364,18 @@ def _lit_heights(heights: np.ndarray, rows: slice, cols: slice, v: np.ndarray, d
     pad_x, pad_y = int(np.ceil(length * abs(step_x))) + 2, int(np.ceil(length * abs(step_y))) + 2
     r0, c0 = rows.start - pad_y, cols.start - pad_x
     src_r, src_c = slice(max(r0, 0), min(rows.stop + pad_y, m)), slice(max(c0, 0), min(cols.stop + pad_x, n))
-    if length <= 0.0 or _all_facing(heights[src_r, src_c], v, dx, dy):
+    if length <= 0.0 or carving.all_facing(heights[src_r, src_c], v, dx, dy):
         return window.copy()
     tau, first, second, weight = _ray_crossings(step_x, step_y, length)
     if tau.size == 0:  # the rays rise above every node within the first cell
         return window.copy()
+    order = np.argsort(tau, kind="stable")
     # the window and every node its rays pass, in an array padded with air
     local = np.full((window.shape[0] + 2 * pad_y, window.shape[1] + 2 * pad_x), float(heights.min()) - _AIR_DROP)
     local[src_r.start - r0 : src_r.stop - r0, src_c.start - c0 : src_c.stop - c0] = heights[src_r, src_c]
-    shape = window.shape
     lit = window.copy()
-    seen = np.empty(shape)
-    for drop, (r1, c1), (r2, c2), w in zip(v[2] * tau, first + (pad_y, pad_x), second + (pad_y, pad_x), weight):
-        np.multiply(local[r1 : r1 + shape[0], c1 : c1 + shape[1]], 1.0 - w, out=seen)
-        seen += w * local[r2 : r2 + shape[0], c2 : c2 + shape[1]]
-        seen += drop  # the ray's drop from the crossing to the node
-        np.maximum(lit, seen, out=lit)
+    pad = np.array([pad_y, pad_x])
+    carving.sweep_crossings(local, lit, v[2] * tau[order], first[order] + pad, second[order] + pad, weight[order])
     return lit
 
 
@@ -317,6 +390,12 @@ class TissueState:
         cutoff: depths below this are not carved, metres (sets the work window).
         depth_samples: sub-intervals per column for the over-cut integral, >= 1.
         damage_threshold: accumulated over-cut depth that marks a cell damaged, metres.
+        kernel: the carving's geometry: ``"numba"`` (:mod:`lasersim.carving_kernel`, compiled),
+            ``"numpy"`` (the reference) or ``"auto"``: numba when it can be imported, else numpy.
+            Both give the same heights bit for bit.
+
+    Raises:
+        ParameterError: a parameter is out of range; ``kernel`` is unknown, or ``"numba"`` without numba.
     """
 
     def __init__(
@@ -329,6 +408,7 @@ class TissueState:
         cutoff: float = 1e-7,
         depth_samples: int = 2,
         damage_threshold: float = 1e-5,
+        kernel: str = "auto",
     ) -> None:
         self.x, self._dx = _regular_axis(x, "x")
         self.y, self._dy = _regular_axis(y, "y")
@@ -342,6 +422,7 @@ class TissueState:
         self.cutoff = as_positive(cutoff, "cutoff")
         self.depth_samples = int(depth_samples)
         self.damage_threshold = as_positive(damage_threshold, "damage_threshold")
+        self._kernel = _resolve_kernel(kernel)
         self.cell_area = self._dx * self._dy
         self._generation = 0
         self.reset()
@@ -354,6 +435,11 @@ class TissueState:
         self.totals = _NO_VOLUME
         self.n_pulses = 0
         self._generation += 1
+
+    @property
+    def kernel(self) -> str:
+        """The carving kernel in use, ``"numba"`` or ``"numpy"`` (``"auto"`` resolved)."""
+        return self._kernel
 
     @property
     def heights(self) -> np.ndarray:
@@ -471,18 +557,17 @@ class TissueState:
         if beam.amplitude <= self.cutoff:
             return (slice(0, 0), slice(0, 0)), np.empty((0, 0))
         rows, cols = self._window(q_c, v, beam)
-        gx, gy = np.meshgrid(self.x[cols], self.y[rows])
-        old = self._heights[rows, cols]
+        xs, ys = self.x[cols], self.y[rows]
+        gx, gy = np.meshgrid(xs, ys)
+        old = np.ascontiguousarray(self._heights[rows, cols])
         vertical = v[0] == 0.0 and v[1] == 0.0  # every node is lit and its own source
-        lit = old if vertical else _lit_heights(self._heights, rows, cols, v, self._dx, self._dy)
+        carving = None if vertical else _carving(self._kernel)
+        lit = old if vertical else _lit_heights(self._heights, rows, cols, v, self._dx, self._dy, carving)
+        # the profile seam: the depths come from the profile's own vectorised method, whichever kernel
         depth = beam.depth(np.column_stack((gx.ravel(), gy.ravel(), lit.ravel())), q_c, v).reshape(old.shape)
         if vertical:
             return (rows, cols), old + v[2] * depth
-        image, winding = _winding_heights(
-            gx + v[0] * depth, gy + v[1] * depth, lit + v[2] * depth, gx[0, 0], gy[0, 0], self._dx, self._dy, old
-        )
-        image = np.where(winding > 0.5, image, old)  # uncovered nodes (the window's rim): d < cutoff there
-        return (rows, cols), np.minimum(old, image)
+        return (rows, cols), carving.image_heights(xs, ys, lit, depth, v, old, self._dx, self._dy, _QUERY_OFFSET)
 
     def _overcut_columns(self, gx: np.ndarray, gy: np.ndarray, top: np.ndarray, bottom: np.ndarray) -> np.ndarray:
         """Healthy length of each column [bottom, top] from the linear interpolant of phi, metres."""

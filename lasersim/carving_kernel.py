@@ -1,0 +1,156 @@
+r"""The carving geometry compiled with numba: lit-floor test and sweep, kinematic update and winding re-sampling.
+
+The same three steps as :mod:`lasersim.tissue`'s numpy reference, written as loops over the
+pulse's window and compiled (``numba.njit``, no ``fastmath``, single-threaded), with the same
+floating-point operations in the same order, so that both give the same heights bit for bit:
+
+- :func:`all_facing`: whether every mesh triangle of the rays' neighbourhood faces the beam
+  (``tissue._all_facing``), stopping at the first one that does not;
+- :func:`sweep_crossings`: the lit floor :math:`Z_L = \max_k (1 - w_k) h_{1k} + w_k h_{2k} + v_z\tau_k`
+  over the rays' edge crossings sorted by :math:`\tau` (``tissue._sweep_crossings``). A row's
+  sweep stops once :math:`\max h + v_z\tau_k` (plus a rounding slack) is below the row's lowest
+  lit height: no later crossing can raise it, so the maximum, an exact operation, is unchanged;
+- :func:`image_heights`: the kinematic update :math:`Q = q + v\,d` of the window's lit-floor nodes
+  and the winding-weighted re-sampling of the moved mesh, each sheet clamped to the old height
+  (``tissue._image_heights``): triangle by triangle, lower ones then upper ones, candidate nodes
+  row by row, the sums accumulated in the order of the reference's ``np.bincount``.
+
+The depths :math:`d(s^2)` are not computed here: the profile (any
+:class:`~lasersim.beam_profile.BeamProfile`) evaluates them with its vectorised numpy method
+over the window and they are passed in, so a user's profile needs no compiled code.
+
+numba earns its place here: the numpy reference pays for K whole-window temporaries per ray
+crossing and for (triangle, candidate node) index arrays, while the loops touch each node's
+few crossings and each triangle's few nodes (``lasersim bench tissue`` times both in one run).
+Importing this module imports numba (about 0.5 s); :mod:`lasersim.tissue` imports it on a
+state's first carve, never on ``import lasersim``. The functions compile on their first call
+(a few seconds, reported by ``lasersim bench tissue`` as ``kernel_first_call_s``) and are cached
+on disk (``cache=True``, numba's ``__pycache__``), so later processes load them in well under a
+second.
+"""
+
+from __future__ import annotations
+
+import numba
+import numpy as np
+
+_EPS = float(np.finfo(np.float64).eps)
+
+
+@numba.njit(cache=True)
+def all_facing(heights: np.ndarray, v: np.ndarray, dx: float, dy: float) -> bool:
+    r"""Whether every triangle of the mesh faces the beam, :math:`v_z - \nabla h\cdot v_{xy} < 0`."""
+    m, n = heights.shape
+    v0, v1, v2 = v[0], v[1], v[2]
+    for i in range(m - 1):
+        for j in range(n - 1):
+            h00, h01, h10, h11 = heights[i, j], heights[i, j + 1], heights[i + 1, j], heights[i + 1, j + 1]
+            if not (h01 - h00) * v0 / dx + (h11 - h01) * v1 / dy > v2:
+                return False
+            if not (h11 - h10) * v0 / dx + (h10 - h00) * v1 / dy > v2:
+                return False
+    return True
+
+
+@numba.njit(cache=True)
+def sweep_crossings(
+    local: np.ndarray, lit: np.ndarray, drops: np.ndarray, first: np.ndarray, second: np.ndarray, weight: np.ndarray
+) -> None:
+    r"""Raise ``lit`` (rows, cols) in place to the highest point its rays cross, metres.
+
+    ``local`` is the padded neighbourhood, crossing k of node (i, j) lies between
+    ``local[first[k] + (i, j)]`` and ``local[second[k] + (i, j)]`` at weight ``weight[k]`` of
+    the second, ``drops[k]`` = :math:`v_z\tau_k` below it, sorted by decreasing drop (increasing
+    :math:`\tau`). Row by row, crossing by crossing, the row's nodes in the innermost loop
+    (contiguous, vectorised); a row stops at the first crossing where :math:`\max h + v_z\tau_k`
+    is below the row's lowest lit height.
+    """
+    rows, cols = lit.shape
+    if drops.size == 0:
+        return
+    top, low = local.max(), local.min()
+    # bound of the rounding of (1 - w) h1 + w h2 + drop above max(h) + drop: a few ulps of its terms
+    slack = 8.0 * _EPS * (2.0 * max(abs(top), abs(low)) + abs(drops[-1]))
+    for i in range(rows):
+        row = lit[i]
+        floor = row.min()
+        for k in range(drops.size):
+            drop = drops[k]
+            if top + drop + slack < floor:
+                break
+            w = weight[k]
+            near = local[first[k, 0] + i, first[k, 1] : first[k, 1] + cols]
+            far = local[second[k, 0] + i, second[k, 1] : second[k, 1] + cols]
+            for j in range(cols):
+                seen = near[j] * (1.0 - w)
+                seen = seen + w * far[j]
+                seen = seen + drop
+                if seen > row[j]:
+                    row[j] = seen
+
+
+@numba.njit(cache=True)
+def image_heights(
+    xs: np.ndarray,
+    ys: np.ndarray,
+    lit: np.ndarray,
+    depth: np.ndarray,
+    v: np.ndarray,
+    old: np.ndarray,
+    dx: float,
+    dy: float,
+    query_offset: tuple[float, float],
+) -> np.ndarray:
+    r"""New heights (m, n) of a window after its lit-floor nodes move by :math:`v\,d`, metres.
+
+    Node (i, j) at ``(xs[j], ys[i], lit[i, j])`` moves to :math:`Q = q + v\,d_{ij}`; the moved
+    mesh's height at each node (queried ``query_offset`` grid steps off it) is the winding-weighted
+    sum of its sheets, each clamped to ``old``; nodes it does not cover keep ``old``, and no node
+    rises above ``old``.
+    """
+    m, n = lit.shape
+    v0, v1, v2 = v[0], v[1], v[2]
+    qx0, qy0 = xs[0] + query_offset[0] * dx, ys[0] + query_offset[1] * dy
+    X = np.empty((m, n))
+    Y = np.empty((m, n))
+    Z = np.empty((m, n))
+    for i in range(m):
+        for j in range(n):
+            X[i, j] = xs[j] + v0 * depth[i, j]
+            Y[i, j] = ys[i] + v1 * depth[i, j]
+            Z[i, j] = lit[i, j] + v2 * depth[i, j]
+    total = np.zeros((m, n))
+    winding = np.zeros((m, n))
+    for upper in range(2):  # the reference lists every lower triangle, then every upper one
+        for i in range(m - 1):
+            for j in range(n - 1):
+                ib, jb = (i + 1, j + 1) if upper else (i, j + 1)
+                ic, jc = (i + 1, j) if upper else (i + 1, j + 1)
+                xa, ya, za = X[i, j], Y[i, j], Z[i, j]
+                xb, yb, zb = X[ib, jb], Y[ib, jb], Z[ib, jb]
+                xc, yc, zc = X[ic, jc], Y[ic, jc], Z[ic, jc]
+                area = (xb - xa) * (yc - ya) - (yb - ya) * (xc - xa)  # twice the signed area
+                if area == 0.0:
+                    continue
+                sign = 1.0 if area > 0.0 else -1.0
+                j0 = max(int(np.ceil((min(min(xa, xb), xc) - qx0) / dx)), 0)
+                j1 = min(int(np.floor((max(max(xa, xb), xc) - qx0) / dx)), n - 1)
+                i0 = max(int(np.ceil((min(min(ya, yb), yc) - qy0) / dy)), 0)
+                i1 = min(int(np.floor((max(max(ya, yb), yc) - qy0) / dy)), m - 1)
+                for row in range(i0, i1 + 1):
+                    qy = qy0 + row * dy
+                    for col in range(j0, j1 + 1):
+                        qx = qx0 + col * dx
+                        weight_a = ((xb - qx) * (yc - qy) - (yb - qy) * (xc - qx)) / area
+                        weight_b = ((xc - qx) * (ya - qy) - (yc - qy) * (xa - qx)) / area
+                        weight_c = 1.0 - weight_a - weight_b
+                        if weight_a >= 0.0 and weight_b >= 0.0 and weight_c >= 0.0:
+                            z = min(weight_a * za + weight_b * zb + weight_c * zc, old[row, col])
+                            total[row, col] += sign * z
+                            winding[row, col] += sign
+    new = old.copy()
+    for i in range(m):
+        for j in range(n):
+            if winding[i, j] > 0.5:
+                new[i, j] = min(old[i, j], total[i, j] / winding[i, j])
+    return new
