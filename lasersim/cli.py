@@ -5,17 +5,22 @@ This module is the argument parser; each sub-command's entry point is named here
 (:mod:`lasersim.fit_command` and :mod:`lasersim.bench_model`, :mod:`lasersim.planners.experiments`
 and :mod:`lasersim.planners.bench`, :mod:`lasersim.envs.commands`), so that ``lasersim fit``
 never loads MuJoCo. Every :class:`~lasersim.errors.LasersimError`
-becomes a one-line message on stderr and exit code 2.
+becomes a one-line message on stderr and exit code 2; SIGTERM, SIGHUP and SIGINT end a
+command with one line and the exit code 143, 129 or 130, after its staged output is removed
+(:mod:`lasersim.signals`).
 """
 
 from __future__ import annotations
 
 import argparse
 import importlib
+import signal
 import sys
 from collections.abc import Sequence
 
 from lasersim.errors import LasersimError
+from lasersim.signals import Interrupted, signals_as_exceptions
+from lasersim.validation import as_seed
 
 BENCH_TARGETS = {
     "model": "lasersim.bench_model:run",
@@ -48,7 +53,7 @@ def build_parser() -> argparse.ArgumentParser:
     fit.add_argument("--save-row", metavar="NAME", help="append the fitted profile to the laser table as row NAME")
     fit.add_argument("--table", help="laser table for --save-row (default: the packaged assets/lasers.csv)")
     fit.add_argument("--synthetic", action="store_true", help="fit the synthetic Micro-CT-like clouds")
-    fit.add_argument("--seed", type=int, default=0, help="seed of the synthetic clouds")
+    fit.add_argument("--seed", default="0", help="seed of the synthetic clouds")
     fit.add_argument("--json", action="store_true", help="print one JSON object")
     fit.set_defaults(target="lasersim.fit_command:run")
 
@@ -60,7 +65,7 @@ def build_parser() -> argparse.ArgumentParser:
     experiment = commands.add_parser("experiment", help="the paper's simulation experiments")
     experiment.add_argument("test", choices=["test1", "test2", "test3", "all"])
     experiment.add_argument("--out", required=True, help="output folder")
-    experiment.add_argument("--seed", type=int, default=0)
+    experiment.add_argument("--seed", default="0")
     experiment.add_argument("--json", action="store_true", help="print one JSON object per test")
     experiment.set_defaults(target="lasersim.planners.experiments:run")
 
@@ -72,21 +77,21 @@ def build_parser() -> argparse.ArgumentParser:
     episode.add_argument("--compare", nargs="?", const="", metavar="POLICY",
                          help="also run POLICY (bare: perpendicular, or the planner for --policy perpendicular): "
                               "DIR/comparison.json and comparison.png")
-    episode.add_argument("--seed", type=int, default=0)
+    episode.add_argument("--seed", default="0")
     episode.set_defaults(target="lasersim.envs.commands:episode_command")
 
     train = commands.add_parser("train", help="train an RL policy on LaserAblation-v0")
     train.add_argument("algorithm", choices=["ppo"])
     train.add_argument("--timesteps", type=int, required=True)
     train.add_argument("--out", required=True, help="output folder")
-    train.add_argument("--seed", type=int, default=0)
+    train.add_argument("--seed", default="0")
     train.set_defaults(target="lasersim.envs.commands:train_command")
 
     evaluate = commands.add_parser("evaluate", help="compare policies on LaserAblation-v0")
     evaluate.add_argument("--policy", action="append", required=True,
                           help=POLICY_HELP + " (repeatable)")
     evaluate.add_argument("--episodes", type=int, default=5)
-    evaluate.add_argument("--seed", type=int, default=0)
+    evaluate.add_argument("--seed", default="0")
     evaluate.add_argument("--json", action="store_true")
     evaluate.set_defaults(target="lasersim.envs.commands:evaluate_command")
 
@@ -96,20 +101,33 @@ def build_parser() -> argparse.ArgumentParser:
     lesions.add_argument("--seed", type=int, default=0, help="first train seed")
     lesions.add_argument("--out", required=True, help="output folder")
     lesions.set_defaults(target="lasersim.lesion_figures:run")
+
+    soak = commands.add_parser("soak", help="step the gym env N times: speed, memory, NaN/inf counts")
+    soak.add_argument("--steps", type=int, required=True)
+    soak.add_argument("--arm", choices=["kinematic", "physics"], default="kinematic")
+    soak.add_argument("--seed", default="0")
+    soak.add_argument("--json", action="store_true", help="print one JSON object")
+    soak.set_defaults(target="lasersim.envs.soak:run")
     return parser
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``lasersim`` console script; returns the exit code."""
     args = build_parser().parse_args(argv)
-    try:
-        if hasattr(args, "handler"):
-            return args.handler(args)
-        return _call(args.target, args)
-    except LasersimError as exc:
-        print(f"lasersim {args.command}: error: {exc}", file=sys.stderr)
-        return 2
-
+    with signals_as_exceptions():
+        try:
+            if hasattr(args, "seed"):
+                args.seed = as_seed(args.seed, "--seed")
+            if hasattr(args, "handler"):
+                return args.handler(args)
+            return _call(args.target, args)
+        except LasersimError as exc:
+            print(f"lasersim {args.command}: error: {exc}", file=sys.stderr)
+            return 2
+        except (Interrupted, KeyboardInterrupt) as exc:
+            interrupted = exc if isinstance(exc, Interrupted) else Interrupted(signal.SIGINT)
+            print(f"lasersim {args.command}: {interrupted}", file=sys.stderr)
+            return interrupted.exit_code
 
 if __name__ == "__main__":
     sys.exit(main())
