@@ -364,7 +364,7 @@ def _lit_heights(
     pad_x, pad_y = int(np.ceil(length * abs(step_x))) + 2, int(np.ceil(length * abs(step_y))) + 2
     r0, c0 = rows.start - pad_y, cols.start - pad_x
     src_r, src_c = slice(max(r0, 0), min(rows.stop + pad_y, m)), slice(max(c0, 0), min(cols.stop + pad_x, n))
-    if length <= 0.0 or carving.all_facing(heights[src_r, src_c], v, dx, dy):
+    if length <= 0.0 or carving.all_facing(np.ascontiguousarray(heights[src_r, src_c]), v, dx, dy):
         return window.copy()
     tau, first, second, weight = _ray_crossings(step_x, step_y, length)
     if tau.size == 0:  # the rays rise above every node within the first cell

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import importlib.util
+
 import numpy as np
 import pytest
 from scipy.interpolate import griddata
@@ -226,6 +228,22 @@ def test_bad_input_is_rejected_with_named_errors():
     with pytest.raises(ValueError, match="NaN"):
         tissue.apply_pulse([np.nan, 0.005, 0.0], [0.0, 0.0, -1.0], BEAM)
     assert tissue.n_pulses == 0 and not tissue.heights.any()
+
+
+def test_the_kernel_is_chosen_by_name_and_falls_back_to_numpy_without_numba(monkeypatch):
+    axis = np.linspace(0.0, 0.01, 11)
+
+    def make(kernel: str) -> TissueState:
+        return TissueState(axis, axis, np.zeros((11, 11)), Constant(1.0), kernel=kernel)
+
+    assert make("auto").kernel == "numba" and make("numpy").kernel == "numpy"
+    with pytest.raises(ParameterError, match="kernel must be one of"):
+        make("fortran")
+    real_find_spec = importlib.util.find_spec
+    monkeypatch.setattr(importlib.util, "find_spec", lambda name: None if name == "numba" else real_find_spec(name))
+    assert make("auto").kernel == "numpy"  # the documented fallback: the reference, the same heights
+    with pytest.raises(ParameterError, match="kernel 'numba' needs the numba package"):
+        make("numba")
 
 
 def test_a_beam_weaker_than_the_cutoff_changes_nothing():

@@ -1,0 +1,199 @@
+"""The compiled carving kernel (lasersim.carving_kernel) gives the numpy reference's heights, bit for bit.
+
+Random surfaces (Gaussian bumps and dips on a plane), tilts, peak depths and crater sequences at the
+default 0.1 mm pitch, grazed crater walls whose lit floor rises above the surface and whose image folds,
+and non-Gaussian profiles (the documented example's cosine bump, a super-Gaussian, a radial table): two
+states, ``kernel="numpy"`` and ``kernel="numba"``, carve the same pulses; their heights, volumes and
+damage records must be equal (the documented tolerance is 1e-12 m; the kernel keeps the reference's
+operations in their order, so the test asks for equality). Each step is also checked on its own
+against the reference function it replaces.
+"""
+
+from __future__ import annotations
+
+import json
+import runpy
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from lasersim import carving_kernel
+from lasersim.beam import GaussianBeam
+from lasersim.bench_model import comparison_profiles
+from lasersim.parameters import default_beam
+from lasersim.rotation import incident_vector
+from lasersim.tissue import (
+    _QUERY_OFFSET,
+    TissueState,
+    _all_facing,
+    _carving,
+    _image_heights,
+    _lit_heights,
+)
+
+ROOT = Path(__file__).resolve().parents[1]
+BEAM = default_beam()
+PITCH = 1e-4
+AXIS = np.arange(-70, 71) * PITCH  # 14 mm square at 0.1 mm
+CosineBump = runpy.run_path(str(ROOT / "docs" / "examples" / "custom_profile.py"))["CosineBump"]
+SETTINGS = settings(max_examples=30, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+
+
+class Plane:
+    """Healthy below z = -1 mm: phi = z + 1 mm, so that volumes and damage records are booked too."""
+
+    def value(self, points):
+        return np.asarray(points)[:, 2] + 1e-3
+
+
+def pair(heights: np.ndarray) -> dict[str, TissueState]:
+    return {kernel: TissueState(AXIS, AXIS, heights, Plane(), kernel=kernel) for kernel in ("numpy", "numba")}
+
+
+def bumps(params) -> np.ndarray:
+    """Gaussian bumps and dips (amplitude, width, centre x, centre y; metres) on a plane (slopes x, y)."""
+    gx, gy = np.meshgrid(AXIS, AXIS)
+    *gaussians, (slope_x, slope_y) = params
+    heights = slope_x * gx + slope_y * gy
+    for amplitude, width, cx, cy in gaussians:
+        heights += amplitude * np.exp(-((gx - cx) ** 2 + (gy - cy) ** 2) / (2.0 * width**2))
+    return heights
+
+
+def direction(tilt: float, azimuth: float) -> np.ndarray:
+    return np.array([np.sin(tilt) * np.cos(azimuth), np.sin(tilt) * np.sin(azimuth), -np.cos(tilt)])
+
+
+def assert_same_state(states: dict[str, TissueState]) -> None:
+    reference, kernel = states["numpy"], states["numba"]
+    np.testing.assert_array_equal(kernel.heights, reference.heights)
+    np.testing.assert_array_equal(kernel.overcut_depth, reference.overcut_depth)
+    assert kernel.totals == reference.totals
+
+
+def pulse(states: dict[str, TissueState], xy, v, beam) -> None:
+    for state in states.values():
+        state.apply_pulse([xy[0], xy[1], state.height_at(xy)], v, beam)
+
+
+gaussian = st.tuples(st.floats(-2e-3, 2e-3), st.floats(0.6e-3, 3e-3), st.floats(-3e-3, 3e-3), st.floats(-3e-3, 3e-3))
+surfaces = st.tuples(gaussian, gaussian, gaussian, st.tuples(st.floats(-0.4, 0.4), st.floats(-0.4, 0.4)))
+tilts = st.tuples(st.floats(0.0, 1.0), st.floats(0.0, 2.0 * np.pi))
+pulses = st.tuples(
+    st.floats(-2e-3, 2e-3), st.floats(-2e-3, 2e-3), st.floats(0.0, 0.9), st.floats(0.0, 2.0 * np.pi), st.floats(0.3, 2.5)
+)
+
+
+@SETTINGS
+@given(surfaces, tilts, st.floats(0.3, 2.5), st.tuples(st.floats(-2e-3, 2e-3), st.floats(-2e-3, 2e-3)))
+def test_one_pulse_on_a_random_surface_carves_the_same_heights(params, tilt, scale, xy):
+    states = pair(bumps(params))
+    pulse(states, xy, direction(*tilt), GaussianBeam(scale * BEAM.amplitude, BEAM.sigma))
+    assert_same_state(states)
+
+
+@SETTINGS
+@given(st.lists(pulses, min_size=2, max_size=6))
+def test_crater_sequences_carve_the_same_heights_after_every_pulse(craters):
+    states = pair(np.zeros((AXIS.size, AXIS.size)))
+    for x, y, tilt, azimuth, scale in craters:
+        pulse(states, [x, y], direction(tilt, azimuth), GaussianBeam(scale * BEAM.amplitude, BEAM.sigma))
+        assert_same_state(states)
+
+
+def trench_states() -> dict[str, TissueState]:
+    """Three stacked craters at the origin: a pit 4.3 mm deep whose walls a tilted beam grazes."""
+    states = pair(np.zeros((AXIS.size, AXIS.size)))
+    for _ in range(3):
+        pulse(states, [0.0, 0.0], [0.0, 0.0, -1.0], BEAM)
+    return states
+
+
+def flipped_triangles(ix: np.ndarray, iy: np.ndarray) -> int:
+    """Image triangles (cells split along (i, j)-(i+1, j+1)) whose orientation the map reversed: the image folds."""
+    ax, ay = ix[:-1, :-1], iy[:-1, :-1]
+    lower = (ix[:-1, 1:] - ax) * (iy[1:, 1:] - ay) - (iy[:-1, 1:] - ay) * (ix[1:, 1:] - ax)
+    upper = (ix[1:, 1:] - ax) * (iy[1:, :-1] - ay) - (iy[1:, 1:] - ay) * (ix[1:, :-1] - ax)
+    return int((lower < 0.0).sum() + (upper < 0.0).sum())
+
+
+@pytest.mark.parametrize("theta", [(0.0, 0.7, 0.0), (0.5, -0.6, 0.0), (0.9, 0.3, 0.0), (0.0, 1.0, 0.0)])
+def test_a_pulse_grazing_a_pit_is_shadowed_folds_and_carves_the_same_heights(theta):
+    states = trench_states()
+    v, beam = incident_vector(theta), GaussianBeam(2.0 * BEAM.amplitude, BEAM.sigma)
+    center = np.array([1.2e-3, 0.4e-3, states["numpy"].height_at([1.2e-3, 0.4e-3])])
+    heights = states["numpy"].heights.copy()
+    (rows, cols), _ = states["numpy"].carve(center, v, beam)
+    lit = {kernel: _lit_heights(heights, rows, cols, v, PITCH, PITCH, _carving(kernel)) for kernel in states}
+    old = np.ascontiguousarray(heights[rows, cols])
+    assert (lit["numpy"] > old + 1e-4).sum() > 50  # part of the window lies in the pit's shadow
+    np.testing.assert_array_equal(lit["numba"], lit["numpy"])
+    xs, ys = AXIS[cols], AXIS[rows]
+    gx, gy = np.meshgrid(xs, ys)
+    floor = lit["numpy"]
+    depth = beam.depth(np.column_stack((gx.ravel(), gy.ravel(), floor.ravel())), center, v).reshape(old.shape)
+    assert flipped_triangles(gx + v[0] * depth, gy + v[1] * depth) > 0  # the image folds over the grazed wall
+    reference = _image_heights(xs, ys, floor, depth, v, old, PITCH, PITCH, _QUERY_OFFSET)
+    kernel = carving_kernel.image_heights(xs, ys, floor, depth, v, old, PITCH, PITCH, _QUERY_OFFSET)
+    np.testing.assert_array_equal(kernel, reference)
+    assert (reference < old - 1e-4).any() and (reference <= old).all()
+    for state in states.values():
+        state.apply_pulse(center, v, beam)
+    assert_same_state(states)
+
+
+@SETTINGS
+@given(surfaces, tilts)
+def test_the_facing_test_agrees(params, tilt):
+    heights = bumps(params)
+    v = direction(*tilt)
+    assert carving_kernel.all_facing(heights, v, PITCH, PITCH) == _all_facing(heights, v, PITCH, PITCH)
+
+
+@pytest.mark.parametrize("name", ["cosine_bump", "super_gaussian", "radial"])
+def test_non_gaussian_profiles_carve_the_same_heights(name):
+    # the depths come from the profile's own numpy method under both kernels: the seam holds for any profile
+    profiles = comparison_profiles(BEAM)
+    profiles["cosine_bump"] = CosineBump(BEAM.amplitude, 2.5 * BEAM.sigma)
+    profile = profiles[name]
+    states = pair(np.zeros((AXIS.size, AXIS.size)))
+    rng = np.random.default_rng(3)
+    for _ in range(8):
+        xy = rng.uniform(-1.5e-3, 1.5e-3, 2)
+        pulse(states, xy, direction(rng.uniform(0.0, 0.8), rng.uniform(0.0, 2.0 * np.pi)),
+              profile.with_amplitude(rng.uniform(0.5, 2.0) * profile.amplitude))
+        assert_same_state(states)
+    assert states["numpy"].heights.min() < -2.0 * BEAM.amplitude  # the craters stack: later pulses graze walls
+
+
+def test_the_kernel_is_deterministic_run_to_run():
+    runs = []
+    for _ in range(2):
+        state = trench_states()["numba"]
+        for theta in ([0.0, 0.7, 0.0], [0.4, -0.5, 0.0]):
+            state.apply_pulse([1e-3, 0.0, state.height_at([1e-3, 0.0])], incident_vector(theta), BEAM)
+        runs.append(state.heights.copy())
+    np.testing.assert_array_equal(runs[0], runs[1])
+
+
+def test_numba_is_imported_on_the_first_tilted_carve_only():
+    code = (
+        "import json, sys\nimport numpy as np\nimport lasersim\nfrom lasersim import TissueState, default_beam\n"
+        "class F:\n    def value(self, p): return np.ones(len(p))\n"
+        "axis = np.linspace(-3e-3, 3e-3, 61)\nloaded = ['numba' in sys.modules]\n"
+        "for kernel in ('numpy', 'numba'):\n"
+        "    state = TissueState(axis, axis, np.zeros((61, 61)), F(), kernel=kernel)\n"
+        "    state.apply_pulse([0, 0, 0], [0, 0, -1], default_beam())\n"
+        "    state.apply_pulse([0, 0, 0], [0.3, 0, -0.95], default_beam())\n"
+        "    loaded.append('numba' in sys.modules)\n"
+        "print(json.dumps(loaded))\n"
+    )
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300, cwd=ROOT)
+    assert done.returncode == 0, done.stderr
+    # not by import lasersim, nor by a numpy-kernel state's tilted pulse; by the numba state's
+    assert json.loads(done.stdout.strip().splitlines()[-1]) == [False, False, True]
