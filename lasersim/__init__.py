@@ -1,4 +1,4 @@
-"""lasersim: a MuJoCo simulator for robotic laser surgery (core layer: numpy, scipy; edt lazily for masks)."""
+"""lasersim: a MuJoCo simulator for robotic laser surgery (core: numpy, scipy; edt lazily for masks, numba to carve)."""
 
 from lasersim.beam import GaussianBeam
 from lasersim.beam_profile import BeamProfile, axis_distance, heron_axis_distance

@@ -49,6 +49,20 @@ fraction is that of the linear interpolant of :math:`\phi` (exact for a plane
 boundary, second order otherwise). ``overcut`` is the healthy part, and
 ``removed_target = removed - overcut``. The per-cell accumulated over-cut depth
 gives the damage mask.
+
+Kernels. A tilted pulse's geometry (the facing test, the lit floor's sweep over the rays' edge
+crossings, the kinematic update and the winding re-sampling) runs either as the numpy reference
+here (:func:`_all_facing`, :func:`_sweep_crossings`, :func:`_image_heights`) or compiled by numba
+(:mod:`lasersim.carving_kernel`): ``TissueState(..., kernel="auto" | "numba" | "numpy")``. The
+compiled steps keep the reference's floating-point operations in their order (no ``fastmath``), so
+both give the same heights bit for bit (tested, and checked by ``lasersim bench tissue``, which
+times both in one run). The depths :math:`d(s^2)` come from the profile's own vectorised method
+under either kernel, so any :class:`~lasersim.beam_profile.BeamProfile` works with both. numba is a
+dependency (pyproject) because it makes the carve about 5x faster; ``"auto"`` (the default) uses
+it when it can be imported and falls back to the reference otherwise, which changes the speed and
+never a result. numba is imported on a state's first tilted carve, never by ``import lasersim``;
+its first compilation takes a few seconds (about 9 s on the shared 2-core machine) and is cached
+on disk, so later processes only load it (1-2 s with numba's own import).
 """
 
 from __future__ import annotations
@@ -335,7 +349,8 @@ def _carving(kernel: str) -> _Carving:
 
 
 def _lit_heights(
-    heights: np.ndarray, rows: slice, cols: slice, v: np.ndarray, dx: float, dy: float, carving: _Carving = _NUMPY_CARVING
+    heights: np.ndarray, rows: slice, cols: slice, v: np.ndarray, dx: float, dy: float,
+    carving: _Carving = _NUMPY_CARVING,
 ) -> np.ndarray:
     r"""Height of the lit region's floor at the nodes of a window, (rows, cols) of the window, metres.
 

@@ -85,7 +85,8 @@ gaussian = st.tuples(st.floats(-2e-3, 2e-3), st.floats(0.6e-3, 3e-3), st.floats(
 surfaces = st.tuples(gaussian, gaussian, gaussian, st.tuples(st.floats(-0.4, 0.4), st.floats(-0.4, 0.4)))
 tilts = st.tuples(st.floats(0.0, 1.0), st.floats(0.0, 2.0 * np.pi))
 pulses = st.tuples(
-    st.floats(-2e-3, 2e-3), st.floats(-2e-3, 2e-3), st.floats(0.0, 0.9), st.floats(0.0, 2.0 * np.pi), st.floats(0.3, 2.5)
+    st.floats(-2e-3, 2e-3), st.floats(-2e-3, 2e-3), st.floats(0.0, 0.9), st.floats(0.0, 2.0 * np.pi),
+    st.floats(0.3, 2.5),
 )
 
 
