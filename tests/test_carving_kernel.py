@@ -27,19 +27,11 @@ from lasersim.beam import GaussianBeam
 from lasersim.bench_model import comparison_profiles
 from lasersim.parameters import default_beam
 from lasersim.rotation import incident_vector
-from lasersim.tissue import (
-    _QUERY_OFFSET,
-    TissueState,
-    _all_facing,
-    _carving,
-    _image_heights,
-    _lit_heights,
-)
+from lasersim.tissue import _QUERY_OFFSET, TissueState, _all_facing, _carving, _image_heights, _lit_heights
+from test_tissue_shadowing import AXIS, PITCH, bumps, direction  # the surfaces of the shadowing properties
 
 ROOT = Path(__file__).resolve().parents[1]
 BEAM = default_beam()
-PITCH = 1e-4
-AXIS = np.arange(-70, 71) * PITCH  # 14 mm square at 0.1 mm
 CosineBump = runpy.run_path(str(ROOT / "docs" / "examples" / "custom_profile.py"))["CosineBump"]
 SETTINGS = settings(max_examples=30, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 
@@ -53,20 +45,6 @@ class Plane:
 
 def pair(heights: np.ndarray) -> dict[str, TissueState]:
     return {kernel: TissueState(AXIS, AXIS, heights, Plane(), kernel=kernel) for kernel in ("numpy", "numba")}
-
-
-def bumps(params) -> np.ndarray:
-    """Gaussian bumps and dips (amplitude, width, centre x, centre y; metres) on a plane (slopes x, y)."""
-    gx, gy = np.meshgrid(AXIS, AXIS)
-    *gaussians, (slope_x, slope_y) = params
-    heights = slope_x * gx + slope_y * gy
-    for amplitude, width, cx, cy in gaussians:
-        heights += amplitude * np.exp(-((gx - cx) ** 2 + (gy - cy) ** 2) / (2.0 * width**2))
-    return heights
-
-
-def direction(tilt: float, azimuth: float) -> np.ndarray:
-    return np.array([np.sin(tilt) * np.cos(azimuth), np.sin(tilt) * np.sin(azimuth), -np.cos(tilt)])
 
 
 def assert_same_state(states: dict[str, TissueState]) -> None:
