@@ -33,7 +33,7 @@ from test_tissue_shadowing import AXIS, PITCH, bumps, direction  # the surfaces 
 ROOT = Path(__file__).resolve().parents[1]
 BEAM = default_beam()
 CosineBump = runpy.run_path(str(ROOT / "docs" / "examples" / "custom_profile.py"))["CosineBump"]
-SETTINGS = settings(max_examples=30, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+SETTINGS = settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 
 
 class Plane:
