@@ -22,11 +22,12 @@ over the window and they are passed in, so a user's profile needs no compiled co
 numba earns its place here: the numpy reference pays for K whole-window temporaries per ray
 crossing and for (triangle, candidate node) index arrays, while the loops touch each node's
 few crossings and each triangle's few nodes (``lasersim bench tissue`` times both in one run).
-Importing this module imports numba (about 0.5 s); :mod:`lasersim.tissue` imports it on a
-state's first carve, never on ``import lasersim``. The functions compile on their first call
-(a few seconds, reported by ``lasersim bench tissue`` as ``kernel_first_call_s``) and are cached
-on disk (``cache=True``, numba's ``__pycache__``), so later processes load them in well under a
-second.
+Importing this module imports numba (0.3-1 s); :mod:`lasersim.tissue` imports it on a state's
+first tilted carve, never on ``import lasersim``. The functions compile on their first call
+(about 9 s on the shared 2-core machine; ``lasersim bench tissue`` reports the first call as
+``kernel_first_call_s``) and are cached on disk (``cache=True``, numba's ``__pycache__``), so
+later processes only load them (about 1 s with numba's import). Single-threaded on purpose: the
+environments parallelise across processes.
 """
 
 from __future__ import annotations

@@ -67,12 +67,11 @@ on disk, so later processes only load it (1-2 s with numba's own import).
 
 from __future__ import annotations
 
+import functools
+import importlib.util
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import NamedTuple, Protocol
-
-import functools
-import importlib.util
 
 import numpy as np
 
