@@ -30,11 +30,17 @@ from lasersim.envs.policies import (
 )
 from lasersim.envs.surgery_view import LaserSurgeryView
 from lasersim.envs.task_config import AblationTaskConfig, task_config
+from lasersim.envs.resection_config import ResectionConfig, resection_config
+from lasersim.envs.resection_task import ResectionTask, ResectionView
+from lasersim.envs.resection_env import ENV_ID as RESECTION_ENV_ID
+from lasersim.envs.resection_env import LaserResectionEnv
 
 import gymnasium as _gymnasium
 
 if ENV_ID not in _gymnasium.registry:
     _gymnasium.register(ENV_ID, entry_point="lasersim.envs.gym_env:LaserAblationEnv", max_episode_steps=1000)
+if RESECTION_ENV_ID not in _gymnasium.registry:  # truncated by its own pulse budget
+    _gymnasium.register(RESECTION_ENV_ID, entry_point="lasersim.envs.resection_env:LaserResectionEnv")
 
 __all__ = [
     "EpisodeConfig",
@@ -79,6 +85,14 @@ __all__ = [
     "upload_heightfield",
     "write_heights",
     "write_pulses_csv",
+    "RESECTION_ENV_ID",
+    "LaserResectionEnv",
+    "LaserResectionEnvironment",
+    "ResectionConfig",
+    "ResectionTask",
+    "ResectionView",
+    "make_resection_dm_env",
+    "resection_config",
 ]
 
 
@@ -86,4 +100,5 @@ _LAZY = {
     name: "lasersim.envs.dm_env_task"
     for name in ("LaserAblationEnvironment", "LaserAblationTask", "SurgeryPhysics", "make_dm_env")
 }
+_LAZY.update(dict.fromkeys(("LaserResectionEnvironment", "make_resection_dm_env"), "lasersim.envs.resection_dm_env"))
 __getattr__ = lazy_getattr(globals(), _LAZY)

@@ -117,6 +117,19 @@ class LaserSurgery:
         """Whether every raster pulse has been fired."""
         return self.pulse_index >= self.n_pulses
 
+    def set_target(self, lesion, field, raster, beam: GaussianBeam) -> None:
+        """Operate on another target from the next :meth:`reset` on (the resection env's episodes).
+
+        Args:
+            lesion: The lesion (tissue frame), kept as :attr:`lesion`.
+            field: Its signed field in the world, carved against (a fresh :class:`TissueState`).
+            raster: (P, 2) world (x, y) of the centres :meth:`next_center` walks, m.
+            beam: The beam carved with (its sigma; an amplitude when a command gives none).
+        """
+        self.lesion, self.field, self.beam = lesion, field, beam
+        self._base_raster = np.asarray(raster, dtype=np.float64)
+        self.tissue = TissueState(self.scene.grid_x, self.scene.grid_y, self.scene.pristine_heights, field)
+
     def reset(self, seed: int | None = None) -> None:
         """Pristine tissue (state, model and renderer), arm at rest at home, pulse 0.
 

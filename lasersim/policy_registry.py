@@ -3,7 +3,7 @@
 :func:`make_policy` is what ``lasersim episode``, ``lasersim evaluate``, the envs and the
 Python API call. A spec is
 
-- a registered name: ``perpendicular``, ``random``, ``planner``, or one added with
+- a registered name: ``perpendicular``, ``random``, ``raster_perpendicular``, ``planner``, or one added with
   :func:`register_policy`;
 - a registered name with an argument, ``NAME:ARG``, passed to the factory (``ppo:PATH``);
 - ``module.path:ClassName``: a class imported from a module on ``sys.path`` (the
@@ -29,6 +29,7 @@ from lasersim.policy import Policy
 _REGISTRY: dict[str, str | Callable[..., Any]] = {
     "perpendicular": "lasersim.perpendicular_policy:PerpendicularPolicy",
     "random": "lasersim.random_policy:RandomPolicy",
+    "raster_perpendicular": "lasersim.raster_policy:RasterPerpendicularPolicy",
     "planner": "lasersim.planners.planner_policy:PlannerPolicy",
     "ppo": "lasersim.envs.policies:PPOPolicy",
 }

@@ -1,0 +1,369 @@
+r"""The resection task: remove a whole lesion to its margin, one pulse per step (``lasersim/LaserResection-v0``).
+
+:class:`ResectionTask` wraps a :class:`~lasersim.envs.surgery.LaserSurgery` (scene, arm, firing,
+carving by :class:`~lasersim.tissue.TissueState`) and defines, independently of any RL API, an
+episode on a lesion (:class:`~lasersim.envs.resection_target.ResectionTarget`), the action, the
+observation, the reward and the episode's end; the gym env
+(:class:`~lasersim.envs.resection_env.LaserResectionEnv`) and the dm_env env
+(:mod:`lasersim.envs.resection_dm_env`) translate them.
+
+Action :math:`a \in [-1, 1]^5`: the pulse centre :math:`c = m + a_{0:2} \odot h` over the centre
+box (middle m, half-sizes h), the incidence angles :math:`\theta_{x,y}` mapped linearly from
+[-1, 1] onto the planner's box, and the amplitude :math:`L = \tfrac{1 + a_4}{2} L_G` of the
+nominal profile's peak :math:`L_G` (fractions below :data:`MIN_AMPLITUDE_FRACTION` fire that
+fraction, which cuts nothing). ``step`` also takes a policy's :class:`~lasersim.policy.PulseCommand`.
+
+Observation (float32): three maps over the centre box on an ``n x n`` lattice (row = y, column
+= x; node (0, 0) is action (-1, -1)), flattened row-major to (n^2,) Boxes (the form
+stable-baselines3 takes without a custom extractor), mm, clipped to [-:data:`MAP_LIMIT_MM`,
+:data:`MAP_LIMIT_MM`]: ``surface_depth_mm`` (the cut so far, pristine minus current height),
+``target_thickness_mm`` (the reachable target left under each column, from the pre-operative
+scan as registered) and ``critical_depth_mm`` (depth of the first critical tissue under the
+current surface, from the scan; :data:`MAP_LIMIT_MM` where none); and ``budget`` (pulses used /
+budget) and ``completeness`` (1 - remaining / initial scan target on the map), (1,) each.
+
+Reward of a pulse (mm^3): :math:`r = \Delta T - w_h \Delta O - w_c \Delta C - c`, the changes in
+removed target, over-cut and critical volumes of :mod:`lasersim.resection_metrics` on the true
+lesion, minus the pulse cost. Terminated when completeness reaches the threshold or (by
+default) a critical structure is cut; truncated when the budget is spent.
+
+Domain randomisation (:class:`~lasersim.envs.resection_config.ResectionConfig`; seeded by the
+reset): per episode the true profile's amplitude and width and the scan's rigid registration
+error, per pulse the amplitude and the pointing (centre, angles). Policies see the nominal
+profile and the scan as registered: the view's ``beam`` and ``field``.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from lasersim.beam import GaussianBeam
+from lasersim.envs.firing import BeamMissError
+from lasersim.envs.resection_config import ResectionConfig, resection_config
+from lasersim.envs.resection_target import (
+    FIELD_DEPTH,
+    REACH_SIGMAS,
+    ResectionTarget,
+    SampledLesion,
+    draw_lesion,
+    lesion_spec,
+)
+from lasersim.envs.surgery_view import LaserSurgeryView
+from lasersim.errors import ConfigError, ParameterError
+from lasersim.policy import PulseCommand
+from lasersim.resection_metrics import METRIC_KEYS, ResectionGrid
+from lasersim.sdf import SignedDistanceField
+from lasersim.units import MM3_PER_M3, MM_PER_M
+from lasersim.validation import as_array
+
+MAP_LIMIT_MM = 10.0
+"""Bound of the observation maps, mm."""
+MIN_AMPLITUDE_FRACTION = 1e-6
+"""Smallest amplitude fraction fired (PulseCommand amplitudes are > 0); it cuts nothing."""
+CACHE_SIZE = 8
+"""Placed lesions an env keeps (their sampled fields and column tables), by config."""
+REWARD_KEYS = ("reward_removed_target", "reward_overcut", "reward_critical", "reward_pulse")
+
+
+@dataclass(frozen=True)
+class EpisodeDraw:
+    """What the reset seed drew for an episode: the true profile and the scan's registration error.
+
+    Attributes:
+        beam: The true profile (nominal when the randomisation is off).
+        registration: (3,) rigid shift of the scan as registered against the true lesion, m.
+        seed: The episode seed (per-pulse noise comes from ``[seed, pulse]``).
+    """
+
+    beam: GaussianBeam
+    registration: np.ndarray
+    seed: int
+
+
+class ResectionView(LaserSurgeryView):
+    """The policies' view of a resection: the nominal profile, the scan as registered, the lattice and budget."""
+
+    @property
+    def field(self):
+        """The scan's signed target field as registered (world), ``value(points)``."""
+        return self.task.observed.target
+
+    @property
+    def beam(self):
+        """The nominal profile."""
+        return self.task.nominal_beam
+
+    @property
+    def n_pulses(self) -> int:
+        """The episode's pulse budget."""
+        return self.task.target.budget
+
+    @property
+    def pulse_index(self) -> int:
+        """Pulses fired so far (misses included)."""
+        return self.task.steps
+
+    def observation(self) -> dict[str, np.ndarray]:
+        """The env's observation of the current state."""
+        return self.task.observation()
+
+    def decode_action(self, action) -> PulseCommand:
+        """The command an env action stands for."""
+        return self.task.decode_action(action)
+
+
+class ResectionTask:
+    """Episode, action, observation and reward of the resection task on a shared surgery (module docstring).
+
+    Args:
+        surgery: The :class:`~lasersim.envs.surgery.LaserSurgery` (built once; its target is set per episode).
+        config: A :class:`ResectionConfig`, a mapping of its options, or None.
+        split: ``"train"`` or ``"test"``: where lesions are drawn from when a reset names none.
+        lesion: A lesion spec (:func:`~lasersim.envs.resection_target.lesion_spec`) used by every reset
+            that names none (None: drawn from the split by the reset seed).
+
+    Raises:
+        ConfigError: an unknown option, split or lesion.
+        ParameterError: a bad option value.
+    """
+
+    def __init__(self, surgery, config: ResectionConfig | Mapping[str, Any] | None = None, *,
+                 split: str = "train", lesion=None) -> None:
+        self.config = resection_config(config)
+        draw_lesion(split, np.random.default_rng(0))  # checks the split
+        self.split, self.default_lesion = split, None if lesion is None else lesion_spec(lesion)
+        self.surgery = surgery
+        self.nominal_beam = surgery.beam
+        self.randomized = self.config.randomized(split)
+        self.theta_lower = np.asarray(surgery.theta_lower, dtype=np.float64)
+        self.theta_upper = np.asarray(surgery.theta_upper, dtype=np.float64)
+        self.theta_z = float(np.clip(0.0, self.theta_lower[2], self.theta_upper[2]))
+        self._top = np.asarray(surgery.scene.config.tissue_center, dtype=np.float64)
+        self._cache: dict[str, ResectionTarget] = {}
+        self.target: ResectionTarget | None = None
+        self.steps = 0
+
+    # -- episodes ------------------------------------------------------------------------------
+    def _place(self, name: str, config: dict) -> ResectionTarget:
+        key = repr(sorted(config.items()))
+        if key not in self._cache:
+            c = self.config
+            widest = self.nominal_beam.sigma * (1.0 + (c.sigma_spread if self.randomized else 0.0))
+            reach = REACH_SIGMAS * widest + FIELD_DEPTH * np.tan(max(np.abs(self.theta_lower).max(),
+                                                                     np.abs(self.theta_upper).max()))
+            if len(self._cache) >= CACHE_SIZE:
+                self._cache.pop(next(iter(self._cache)))
+            surgery = self.surgery
+            self._cache[key] = ResectionTarget(
+                name, config, surgery.tissue.x, surgery.tissue.y, surgery.scene.pristine_heights, self._top,
+                self.nominal_beam, margin=c.center_margin, reach=reach, budget_factor=c.budget_factor)
+        return self._cache[key]
+
+    def _draw(self, seed: int) -> EpisodeDraw:
+        c, beam = self.config, self.nominal_beam
+        if not self.randomized:
+            return EpisodeDraw(beam, np.zeros(3), seed)
+        rng = np.random.default_rng([seed, 1])
+        amplitude = beam.amplitude * rng.uniform(1.0 - c.amplitude_spread, 1.0 + c.amplitude_spread)
+        sigma = beam.sigma * rng.uniform(1.0 - c.sigma_spread, 1.0 + c.sigma_spread)
+        direction = rng.normal(size=3)
+        direction /= np.linalg.norm(direction)
+        return EpisodeDraw(GaussianBeam(amplitude, sigma), direction * rng.uniform(*c.registration_range), seed)
+
+    def reset(self, seed: int, lesion=None) -> dict[str, Any]:
+        """Start an episode on ``lesion`` (a spec; None: the task's, else drawn by ``seed``); return the reset info.
+
+        Raises:
+            ConfigError: an unknown lesion, or one that does not fit on the tissue.
+        """
+        rng = np.random.default_rng([seed, 0])
+        if lesion is not None:
+            name, config = lesion_spec(lesion)
+        elif self.default_lesion is not None:
+            name, config = self.default_lesion
+        else:
+            name, config = draw_lesion(self.split, rng)
+        self.target = target = self._place(name, config)
+        self.draw = self._draw(seed)
+        raster = np.tile(target.lattice, (int(np.ceil(target.budget / len(target.lattice))), 1))[: target.budget]
+        self.surgery.set_target(target.lesion, target.sampled.target, raster, self.draw.beam)
+        self.surgery.reset(seed=seed)
+        self._observed_maps()
+        self.steps = 0
+        self._start = time.perf_counter()
+        self.metrics = self._metrics()
+        return self.reset_info()
+
+    def _observed_maps(self) -> None:
+        """The scan as registered on the observation lattice: reach and critical depth (static per episode)."""
+        n = self.config.map_size
+        (low, high), target = self.target.box, self.target
+        self.map_x, self.map_y = np.linspace(low[0], high[0], n), np.linspace(low[1], high[1], n)
+        gx, gy = np.meshgrid(self.map_x, self.map_y)
+        self._map_xy = np.column_stack((gx.ravel(), gy.ravel()))
+        shift = self.draw.registration
+        sampled = target.sampled
+        self.observed = SampledLesion(_shifted(sampled.target, shift),
+                                      None if sampled.critical is None else _shifted(sampled.critical, shift))
+        pristine = np.full((n, n), self._top[2])
+        grid = ResectionGrid(self.map_x, self.map_y, pristine, self.observed, depth=FIELD_DEPTH)
+        self._map_reach = grid.reach.ravel()
+        self._map_critical = grid.critical_depth().ravel()
+        self._map_target = float(self._map_reach.sum())
+
+    # -- action --------------------------------------------------------------------------------
+    action_dim = 5
+
+    def decode_action(self, action) -> PulseCommand:
+        """Return the :class:`~lasersim.policy.PulseCommand` of an action (validated, then clipped into [-1, 1]).
+
+        Raises:
+            ShapeError: not numeric or not of shape (5,).
+            NonFiniteError: NaN or infinity.
+            ParameterError: a complex action.
+        """
+        if np.iscomplexobj(action):
+            raise ParameterError("action must be real, got a complex array")
+        a = np.clip(as_array(action, "action", (self.action_dim,)), -1.0, 1.0)
+        low, high = self.target.box
+        center = (low + high) / 2 + a[:2] * (high - low) / 2
+        mid, half = (self.theta_lower[:2] + self.theta_upper[:2]) / 2, (self.theta_upper[:2] - self.theta_lower[:2]) / 2
+        theta = np.array([*(mid + a[2:4] * half), self.theta_z])
+        fraction = max((1.0 + a[4]) / 2, MIN_AMPLITUDE_FRACTION)
+        return PulseCommand(theta, float(fraction * self.nominal_beam.amplitude), center)
+
+    def command(self, action) -> PulseCommand:
+        """A policy's command (angle clipped into the box, centre into the centre box) or an action's."""
+        if not isinstance(action, PulseCommand):
+            return self.decode_action(action)
+        center = self.surgery.next_center()[:2] if action.center is None else action.center
+        return PulseCommand(np.clip(action.theta, self.theta_lower, self.theta_upper), action.amplitude,
+                            np.clip(center, *self.target.box))
+
+    # -- firing --------------------------------------------------------------------------------
+    def fire(self, command: PulseCommand):
+        """Fire a command with this pulse's noise on the true profile; return (record, metrics before it).
+
+        The record is None for a void pulse, which carves nothing but counts against the budget:
+        a beam that misses the tissue, or a cut deeper than the heightfield holds.
+        """
+        c, draw = self.config, self.draw
+        amplitude = self.nominal_beam.amplitude if command.amplitude is None else command.amplitude
+        amplitude *= draw.beam.amplitude / self.nominal_beam.amplitude
+        theta, center = np.array(command.theta), np.array(command.center)
+        if self.randomized:
+            rng = np.random.default_rng([draw.seed, 2, self.steps])
+            amplitude *= max(1.0 + c.pulse_amplitude_cv * rng.normal(), MIN_AMPLITUDE_FRACTION)
+            center += c.pointing_sd * rng.normal(size=2)
+            theta[:2] += c.pointing_angle_sd * rng.normal(size=2)
+        try:
+            record = self.surgery.fire(theta, amplitude, center=center)
+        except (BeamMissError, ConfigError):  # a miss, or a cut deeper than the heightfield holds: nothing carved
+            record = None
+        self.steps += 1
+        previous = self.metrics
+        self.metrics = self._metrics()
+        return record, previous
+
+    def _metrics(self) -> dict[str, float]:
+        """The true metrics, plus any cut outside the metrics window booked as over-cut."""
+        rows, cols = self.target.window
+        heights = self.surgery.tissue.heights
+        metrics = self.target.grid.metrics(heights[rows, cols])
+        cut = self.surgery.tissue.pristine - heights
+        outside = (float(cut.sum()) - float(cut[rows, cols].sum())) * self.surgery.tissue.cell_area * MM3_PER_M3
+        if outside > 0.0:
+            metrics["removed_mm3"] += outside
+            metrics["overcut_mm3"] += outside
+            target = metrics["target_mm3"]
+            metrics["overcut_fraction"] = metrics["overcut_mm3"] / target if target > 0.0 else 0.0
+        metrics["n_pulses"] = self.steps
+        metrics["wall_s"] = time.perf_counter() - self._start
+        return metrics
+
+    # -- observation ---------------------------------------------------------------------------
+    def observation_bounds(self) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+        """Return ``name -> (low, high)`` float32 arrays of the observation's shapes."""
+        cells = self.config.map_size**2
+
+        def box(size: int, low: float, high: float):
+            return np.full(size, low, np.float32), np.full(size, high, np.float32)
+
+        return {
+            "surface_depth_mm": box(cells, -MAP_LIMIT_MM, MAP_LIMIT_MM),
+            "target_thickness_mm": box(cells, 0.0, MAP_LIMIT_MM),
+            "critical_depth_mm": box(cells, -MAP_LIMIT_MM, MAP_LIMIT_MM),
+            "budget": box(1, 0.0, 1.0),
+            "completeness": box(1, 0.0, 1.0),
+        }
+
+    def observation(self) -> dict[str, np.ndarray]:
+        """Return a fresh observation (float32, clipped into :meth:`observation_bounds`)."""
+        cut = self._top[2] - self.surgery.tissue.height_at(self._map_xy)
+        remaining = np.maximum(self._map_reach - np.maximum(cut, 0.0), 0.0)
+        critical = np.where(np.isnan(self._map_critical), np.inf, self._map_critical - cut)
+        done = 1.0 - float(remaining.sum()) / self._map_target if self._map_target > 0.0 else 1.0
+        raw = {
+            "surface_depth_mm": cut * MM_PER_M,
+            "target_thickness_mm": remaining * MM_PER_M,
+            "critical_depth_mm": critical * MM_PER_M,
+            "budget": np.array([self.steps / self.target.budget]),
+            "completeness": np.array([done]),
+        }
+        bounds = self.observation_bounds()
+        return {key: np.clip(value, *bounds[key]).astype(np.float32) for key, value in raw.items()}
+
+    # -- reward and episode end ----------------------------------------------------------------
+    def reward(self, previous: dict[str, float]) -> tuple[float, dict[str, float]]:
+        """Return the reward of the last pulse (mm^3) and its components (they sum to it)."""
+        c, now = self.config, self.metrics
+        components = {
+            "reward_removed_target": now["removed_target_mm3"] - previous["removed_target_mm3"],
+            "reward_overcut": -c.overcut_weight * (now["overcut_mm3"] - previous["overcut_mm3"]),
+            "reward_critical": -c.critical_weight * (now["critical_mm3"] - previous["critical_mm3"]),
+            "reward_pulse": -c.pulse_cost,
+        }
+        return float(sum(components.values())), components
+
+    @property
+    def terminated(self) -> bool:
+        """Completeness reached the threshold, or a critical structure was cut (when that ends the episode)."""
+        m = self.metrics
+        return m["completeness"] >= self.config.completeness_threshold or (
+            self.config.terminate_on_critical and m["critical_mm3"] > 0.0)
+
+    @property
+    def truncated(self) -> bool:
+        """The pulse budget is spent."""
+        return self.steps >= self.target.budget
+
+    def info(self, record, reward_info: dict[str, float]) -> dict[str, Any]:
+        """The reward components, the metrics (:data:`~lasersim.resection_metrics.METRIC_KEYS`, n_pulses, wall_s)."""
+        return {**reward_info, **self.metrics, "pulse_void": record is None, "budget": self.target.budget}
+
+    def reset_info(self) -> dict[str, Any]:
+        """The info of a reset: the lesion, the budget, the zero reward components and the metrics."""
+        return {
+            "lesion": self.target.name,
+            **dict.fromkeys(REWARD_KEYS, 0.0),
+            **self.metrics,
+            "pulse_void": False,
+            "budget": self.target.budget,
+        }
+
+    def view(self) -> ResectionView:
+        """The read-only view policies act on."""
+        return ResectionView(self.surgery, self)
+
+
+def _shifted(field: SignedDistanceField, shift: np.ndarray) -> SignedDistanceField:
+    """``field`` moved by ``shift`` (3,), m."""
+    return SignedDistanceField(field.values, field.origin + shift, field.spacing)
+
+
+__all__ = ["METRIC_KEYS", "ResectionTask", "ResectionView"]
