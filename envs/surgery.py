@@ -37,7 +37,6 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from lasersim.beam import GaussianBeam
 from lasersim.envs.arm import drive_to, set_kinematic
 from lasersim.envs.episode_config import EpisodeConfig, episode_config
 from lasersim.envs.firing import delivered_beam
@@ -250,7 +249,7 @@ class LaserSurgery:
         """
         index = self._current_index()
         theta = as_array(theta, "theta", (3,))
-        beam = self.beam if amplitude is None else GaussianBeam(amplitude, self.beam.sigma)
+        beam = self.beam if amplitude is None else self.beam.with_amplitude(amplitude)
         planned_center = self.pulse_center(center)
         planned_direction = incident_vector(theta)
         contour_cost = self.contour_cost(theta, None if center is None else planned_center[:2])
