@@ -14,9 +14,11 @@ block's pristine top surface):
   pulse's reach, :data:`FIELD_DEPTH` deep (the carving and the metrics use the same fields: a
   :class:`SampledLesion`);
 - the *lattice* holds the nodes of a square lattice at pitch :math:`\sigma_{eq}` (the nominal
-  profile's width) over the footprint, in boustrophedon rows;
+  profile's :meth:`~lasersim.beam_profile.BeamProfile.equivalent_sigma`, sigma for the Gaussian)
+  over the footprint, in boustrophedon rows;
 - the pulse budget is :math:`B = f\,(\lceil V / V_p\rceil + N)` with V the reachable target
-  volume, :math:`V_p` one full pulse's volume (the profile's plane integral,
+  volume, :math:`V_p` one full pulse's volume (the profile's
+  :meth:`~lasersim.beam_profile.BeamProfile.plane_integral`,
   :math:`2\pi\sigma^2 L_G` for the Gaussian), N the lattice sites and f the config's
   ``budget_factor`` (2: twice the volume-based minimum, plus twice the sites, since the margin
   is shaved by many shallow pulses).
@@ -39,13 +41,12 @@ from lasersim.lesion_generators import FOOTPRINT_DEPTH
 from lasersim.lesion_splits import SPLITS, read_manifest, train_config
 from lasersim.resection_metrics import ResectionGrid
 from lasersim.sdf import SignedDistanceField
+from lasersim.units import MM3_PER_M3
 
 FIELD_DEPTH = 5e-3
 """Depth of the sampled fields under the pristine surface, m (the deepest lesion, 3 mm, a tube below it and a margin)."""
 FIELD_SPACING = 2e-4
 """Pitch of the sampled fields, m."""
-REACH_SIGMAS = 5.0
-"""A pulse's cut is taken to reach this many widths (of the widest randomised profile) from its centre."""
 
 
 def lesion_spec(spec) -> tuple[str, dict]:
@@ -113,11 +114,6 @@ def sample_lesion(lesion: Lesion, lower, upper, offset) -> SampledLesion:
     return SampledLesion(target, critical)
 
 
-def plane_integral(beam) -> float:
-    """Volume of one full pulse, the profile's integral over the plane normal to the beam, m^3 (2 pi sigma^2 L)."""
-    return 2.0 * math.pi * beam.sigma**2 * beam.amplitude
-
-
 class ResectionTarget:
     """A lesion placed on a tissue grid (see the module docstring).
 
@@ -163,10 +159,9 @@ class ResectionTarget:
         self.grid = ResectionGrid(grid_x[cols], grid_y[rows], np.asarray(pristine)[rows, cols], self.sampled,
                                   depth=FIELD_DEPTH)
         """The metrics' column table over :attr:`window` (the true lesion)."""
-        pitch = math.sqrt(plane_integral(beam) / (2.0 * math.pi * beam.amplitude))
-        self.lattice = _lattice(inside, gx, gy, low, high, pitch)
+        self.lattice = _lattice(inside, gx, gy, low, high, beam.equivalent_sigma())
         """(N, 2) lattice sites over the footprint, m (world), boustrophedon rows."""
-        pulses = math.ceil(self.grid.target_mm3 * 1e-9 / plane_integral(beam))
+        pulses = math.ceil(self.grid.target_mm3 / (beam.plane_integral() * MM3_PER_M3))
         self.budget = max(1, int(math.ceil(budget_factor * (pulses + len(self.lattice)))))
         """The pulse budget of an episode."""
 

@@ -42,12 +42,11 @@ from typing import Any
 
 import numpy as np
 
-from lasersim.beam import GaussianBeam
+from lasersim.beam_profile import BeamProfile
 from lasersim.envs.firing import BeamMissError
 from lasersim.envs.resection_config import ResectionConfig, resection_config
 from lasersim.envs.resection_target import (
     FIELD_DEPTH,
-    REACH_SIGMAS,
     ResectionTarget,
     SampledLesion,
     draw_lesion,
@@ -80,7 +79,7 @@ class EpisodeDraw:
         seed: The episode seed (per-pulse noise comes from ``[seed, pulse]``).
     """
 
-    beam: GaussianBeam
+    beam: BeamProfile
     registration: np.ndarray
     seed: int
 
@@ -153,9 +152,11 @@ class ResectionTask:
         key = repr(sorted(config.items()))
         if key not in self._cache:
             c = self.config
-            widest = self.nominal_beam.sigma * (1.0 + (c.sigma_spread if self.randomized else 0.0))
-            reach = REACH_SIGMAS * widest + FIELD_DEPTH * np.tan(max(np.abs(self.theta_lower).max(),
-                                                                     np.abs(self.theta_upper).max()))
+            spread = (c.amplitude_spread, c.sigma_spread) if self.randomized else (0.0, 0.0)
+            widest = self.nominal_beam.with_amplitude(self.nominal_beam.amplitude * (1.0 + spread[0]))
+            widest = widest.with_width_scale(1.0 + spread[1]) if spread[1] > 0.0 else widest
+            tilt = np.tan(max(np.abs(self.theta_lower).max(), np.abs(self.theta_upper).max()))
+            reach = widest.footprint_radius() / np.cos(np.arctan(tilt)) + FIELD_DEPTH * tilt + 5 * c.pointing_sd
             if len(self._cache) >= CACHE_SIZE:
                 self._cache.pop(next(iter(self._cache)))
             surgery = self.surgery
@@ -169,11 +170,12 @@ class ResectionTask:
         if not self.randomized:
             return EpisodeDraw(beam, np.zeros(3), seed)
         rng = np.random.default_rng([seed, 1])
-        amplitude = beam.amplitude * rng.uniform(1.0 - c.amplitude_spread, 1.0 + c.amplitude_spread)
-        sigma = beam.sigma * rng.uniform(1.0 - c.sigma_spread, 1.0 + c.sigma_spread)
+        true = beam.with_amplitude(beam.amplitude * rng.uniform(1.0 - c.amplitude_spread, 1.0 + c.amplitude_spread))
+        width = rng.uniform(1.0 - c.sigma_spread, 1.0 + c.sigma_spread)
+        true = true.with_width_scale(width) if c.sigma_spread > 0.0 else true
         direction = rng.normal(size=3)
         direction /= np.linalg.norm(direction)
-        return EpisodeDraw(GaussianBeam(amplitude, sigma), direction * rng.uniform(*c.registration_range), seed)
+        return EpisodeDraw(true, direction * rng.uniform(*c.registration_range), seed)
 
     def reset(self, seed: int, lesion=None) -> dict[str, Any]:
         """Start an episode on ``lesion`` (a spec; None: the task's, else drawn by ``seed``); return the reset info.

@@ -116,14 +116,14 @@ class LaserSurgery:
         """Whether every raster pulse has been fired."""
         return self.pulse_index >= self.n_pulses
 
-    def set_target(self, lesion, field, raster, beam: GaussianBeam) -> None:
+    def set_target(self, lesion, field, raster, beam) -> None:
         """Operate on another target from the next :meth:`reset` on (the resection env's episodes).
 
         Args:
             lesion: The lesion (tissue frame), kept as :attr:`lesion`.
             field: Its signed field in the world, carved against (a fresh :class:`TissueState`).
             raster: (P, 2) world (x, y) of the centres :meth:`next_center` walks, m.
-            beam: The beam carved with (its sigma; an amplitude when a command gives none).
+            beam: The profile carved with (scaled to a command's amplitude, if it gives one).
         """
         self.lesion, self.field, self.beam = lesion, field, beam
         self._base_raster = np.asarray(raster, dtype=np.float64)

@@ -66,6 +66,10 @@ class GaussianBeam(BeamProfile):
         """Return the beam with peak depth ``amplitude`` (m) and the same sigma."""
         return replace(self, amplitude=amplitude)
 
+    def with_width_scale(self, factor: float) -> GaussianBeam:
+        """Return the beam with width ``factor`` x sigma_G (> 0) and the same peak depth."""
+        return replace(self, sigma=self.sigma * as_positive(factor, "factor"))
+
     def plane_integral(self) -> float:
         """Return 2 pi sigma_G^2 L_G, m^3."""
         return 2.0 * math.pi * self.sigma**2 * self.amplitude

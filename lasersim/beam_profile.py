@@ -150,6 +150,15 @@ class BeamProfile(abc.ABC):
     def with_amplitude(self, amplitude: float) -> BeamProfile:
         """Return the same shape scaled to peak depth ``amplitude`` (m): d -> d * amplitude / L."""
 
+    def with_width_scale(self, factor: float) -> BeamProfile:
+        """Return the same profile widened about its axis by ``factor`` > 0: d(s) -> d(s / factor).
+
+        Raises:
+            ParameterError: this profile offers no width scaling (the base class has no generic
+                parameterisation of the width; a profile overrides this to offer one).
+        """
+        raise ParameterError(f"{type(self).__name__} offers no width scaling (with_width_scale)")
+
     @abc.abstractmethod
     def plane_integral(self) -> float:
         r"""Return :math:`\int d\, dA = \pi \int_0^\infty d(u)\, du` over the plane normal to the beam, m^3."""

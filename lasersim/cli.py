@@ -90,6 +90,16 @@ def build_parser() -> argparse.ArgumentParser:
     evaluate.add_argument("--json", action="store_true")
     evaluate.set_defaults(target="lasersim.envs.commands:evaluate_command")
 
+    resect = commands.add_parser("resect", help="one resection episode of a policy on a lesion")
+    resect.add_argument("--lesion", required=True, help="test lesion name, train_SEED, or a scan FILE.npz")
+    resect.add_argument("--policy", default="raster_perpendicular", help=POLICY_HELP + " | raster_perpendicular")
+    resect.add_argument("--seed", type=int, default=0)
+    resect.add_argument("--randomize", choices=["on", "off"], default="off", help="domain randomisation")
+    resect.add_argument("--video", action="store_true", help="write DIR/video.mp4")
+    resect.add_argument("--out", required=True, help="output folder")
+    resect.add_argument("--json", action="store_true", help="print the metrics as one JSON object")
+    resect.set_defaults(target="lasersim.envs.resect_command:resect_command")
+
     lesions = commands.add_parser("lesions", help="draw the lesions of a split: a PNG each and a gallery")
     lesions.add_argument("--split", choices=["train", "test"], default="test")
     lesions.add_argument("--count", type=int, default=None, help="train lesions to draw (train split only)")

@@ -1,0 +1,124 @@
+"""``lasersim resect``: one resection episode of a policy on a lesion, written whole or not at all.
+
+``lasersim resect --lesion NAME|FILE.npz --policy P [--seed N] [--randomize on|off] [--video] --out DIR
+[--json]`` runs :class:`~lasersim.envs.resection_task.ResectionTask` (the env's task; the arm is
+kinematic, randomisation off by default) until it terminates or the budget is spent, and writes
+into DIR: ``metrics.json`` (the resection metrics of :mod:`lasersim.resection_metrics`, the
+lesion, policy, seed, budget and the episode's reward), ``pulses.csv`` (one row per carved pulse),
+``resection.png`` (cross-section through the lesion's middle before and after against the
+boundary; residual target and over-cut maps) and, with ``--video``, ``video.mp4``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+import numpy as np
+
+from lasersim.envs.film import FRAME_SIZE, EpisodeFilm
+from lasersim.envs.output_folder import staged_output_folder
+from lasersim.envs.pulses_csv import write_pulses_csv
+from lasersim.envs.resection_task import ResectionTask
+from lasersim.envs.surgery import LaserSurgery
+from lasersim.policy_registry import make_policy
+from lasersim.resection_metrics import METRIC_KEYS
+from lasersim.units import MM_PER_M
+
+
+def run_resection(task: ResectionTask, policy, seed: int, lesion, film=None) -> tuple[dict, list]:
+    """Run one episode of ``policy`` on ``lesion``; return (summary, the carved pulses' records)."""
+    task.reset(seed, lesion)
+    policy.reset(seed=seed)
+    records, total = [], 0.0
+    while True:
+        if film is not None:
+            film(False)
+        record, previous = task.fire(task.command(policy.act(task.view())))
+        total += task.reward(previous)[0]
+        if record is not None:
+            records.append(record)
+        if film is not None:
+            film(True)
+        if task.terminated or task.truncated:
+            break
+    summary = {
+        "lesion": task.target.name, "policy": policy.name, "seed": seed, "randomized": task.randomized,
+        "budget": task.target.budget, "terminated": task.terminated, "truncated": task.truncated,
+        "reward_mm3": total, **{key: task.metrics[key] for key in (*METRIC_KEYS, "n_pulses", "wall_s")},
+    }
+    return summary, records
+
+
+def plot_resection(path: Path, task: ResectionTask) -> None:
+    """Cross-section (pristine, final surface, boundary) through the box's middle row; residual and over-cut maps."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    target, tissue = task.target, task.surgery.tissue
+    rows, cols = target.window
+    x, y = tissue.x[cols] * MM_PER_M, tissue.y[rows] * MM_PER_M
+    pristine, heights = tissue.pristine[rows, cols], tissue.heights[rows, cols]
+    boundary = pristine - target.grid.reach
+    residual = np.maximum(heights - boundary, 0.0) * target.grid.footprint
+    overcut = tissue.overcut_depth[rows, cols]
+    middle = len(y) // 2
+    top = task.surgery.scene.config.tissue_center[2]
+    figure, axes = plt.subplots(1, 3, figsize=(15, 4.2))
+    section = axes[0]
+    section.plot(x, (pristine[middle] - top) * MM_PER_M, color="0.5", label="before (pristine)")
+    section.plot(x, (boundary[middle] - top) * MM_PER_M, "k--", label="boundary (reachable target)")
+    section.plot(x, (heights[middle] - top) * MM_PER_M, color="tab:red", label="after")
+    section.set(xlabel="x (mm)", ylabel="z (mm)", title=f"cross-section at y = {y[middle]:.2f} mm")
+    section.legend(fontsize=8)
+    extent = (x[0], x[-1], y[0], y[-1])
+    for ax, values, title, cmap in ((axes[1], residual, "residual target (mm)", "viridis"),
+                                    (axes[2], overcut, "over-cut depth (mm)", "magma")):
+        image = ax.imshow(values * MM_PER_M, origin="lower", extent=extent, cmap=cmap)
+        ax.set(xlabel="x (mm)", ylabel="y (mm)", title=title)
+        figure.colorbar(image, ax=ax)
+    metrics = task.metrics
+    figure.suptitle(f"{target.name}: completeness {metrics['completeness']:.3f}, over-cut "
+                    f"{metrics['overcut_mm3']:.3f} mm3, critical {metrics['critical_mm3']:.3f} mm3, "
+                    f"{metrics['n_pulses']} pulses")
+    figure.tight_layout()
+    figure.savefig(path, dpi=110)
+    plt.close(figure)
+
+
+def resect_command(args: argparse.Namespace) -> int:
+    """The ``lasersim resect`` command (arguments in :mod:`lasersim.cli`); returns the exit code."""
+    policy = make_policy(args.policy)
+    randomize = args.randomize == "on"
+    out = Path(args.out)
+    with staged_output_folder(out) as staging:
+        surgery = LaserSurgery(arm="kinematic", render=FRAME_SIZE if args.video else False)
+        try:
+            task = ResectionTask(surgery, {"randomize": randomize}, split="test")
+            film = None
+            if args.video:
+                task.reset(args.seed, args.lesion)
+                film = EpisodeFilm(surgery, staging / "video.mp4", policy.name)
+            try:
+                summary, records = run_resection(task, policy, args.seed, args.lesion, film)
+            except BaseException:
+                if film is not None:
+                    film.video.abort()
+                raise
+            if film is not None:
+                film.video.close()
+            (staging / "metrics.json").write_text(json.dumps(summary, indent=2) + "\n", encoding="utf-8")
+            write_pulses_csv(staging / "pulses.csv", records)
+            plot_resection(staging / "resection.png", task)
+        finally:
+            surgery.close()
+    if args.json:
+        print(json.dumps(summary))
+    else:
+        print(f"{summary['lesion']} / {summary['policy']}: completeness {summary['completeness']:.3f}, over-cut "
+              f"{summary['overcut_mm3']:.3f} mm3, critical {summary['critical_mm3']:.3f} mm3, "
+              f"{summary['n_pulses']} pulses -> {out}")
+    return 0
