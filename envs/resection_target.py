@@ -125,11 +125,11 @@ class ResectionTarget:
         top: (3,) world centre of the pristine top surface (the lesion's frame origin).
         beam: The nominal profile (lattice pitch, pulse volume).
         margin: The centre box's margin around the footprint, m.
-        reach: How far a pulse cuts from its centre, m (the fields' and metrics' margin).
+        reach: How far a pulse cuts from its centre, m (the fields' and metrics' margin, clipped to the grid).
         budget_factor: f of the budget.
 
     Raises:
-        ConfigError: a bad lesion config, an empty footprint, or a box off the tissue.
+        ConfigError: a bad lesion config, an empty footprint, or a centre box off the tissue.
     """
 
     def __init__(self, name: str, config: dict, grid_x, grid_y, pristine, top, beam, *, margin: float,
@@ -146,9 +146,10 @@ class ResectionTarget:
         high = np.array([gx[inside].max(), gy[inside].max()]) + margin
         self.box = (low, high)
         """Lower and upper (x, y) corners of the centre box, m (world)."""
-        outer_low, outer_high = low - reach, high + reach
-        if (outer_low < [grid_x[0], grid_y[0]]).any() or (outer_high > [grid_x[-1], grid_y[-1]]).any():
-            raise ConfigError(f"lesion {name!r} with its pulses' reach does not fit on the tissue grid")
+        corner_low, corner_high = np.array([grid_x[0], grid_y[0]]), np.array([grid_x[-1], grid_y[-1]])
+        if (low < corner_low).any() or (high > corner_high).any():
+            raise ConfigError(f"lesion {name!r}: its centre box does not fit on the tissue grid")
+        outer_low, outer_high = np.maximum(low - reach, corner_low), np.minimum(high + reach, corner_high)
         cols = slice(int(np.searchsorted(grid_x, outer_low[0])), int(np.searchsorted(grid_x, outer_high[0])) + 1)
         rows = slice(int(np.searchsorted(grid_y, outer_low[1])), int(np.searchsorted(grid_y, outer_high[1])) + 1)
         self.window = (rows, cols)

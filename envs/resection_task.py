@@ -54,6 +54,7 @@ from lasersim.envs.resection_target import (
 )
 from lasersim.envs.surgery_view import LaserSurgeryView
 from lasersim.errors import ConfigError, ParameterError
+from lasersim.lesion_generators import DEPTH_RANGE
 from lasersim.policy import PulseCommand
 from lasersim.resection_metrics import METRIC_KEYS, ResectionGrid
 from lasersim.sdf import SignedDistanceField
@@ -156,7 +157,7 @@ class ResectionTask:
             widest = self.nominal_beam.with_amplitude(self.nominal_beam.amplitude * (1.0 + spread[0]))
             widest = widest.with_width_scale(1.0 + spread[1]) if spread[1] > 0.0 else widest
             tilt = np.tan(max(np.abs(self.theta_lower).max(), np.abs(self.theta_upper).max()))
-            reach = widest.footprint_radius() / np.cos(np.arctan(tilt)) + FIELD_DEPTH * tilt + 5 * c.pointing_sd
+            reach = widest.footprint_radius() / np.cos(np.arctan(tilt)) + DEPTH_RANGE[1] * tilt + 5 * c.pointing_sd
             if len(self._cache) >= CACHE_SIZE:
                 self._cache.pop(next(iter(self._cache)))
             surgery = self.surgery
@@ -345,15 +346,19 @@ class ResectionTask:
         return self.steps >= self.target.budget
 
     def info(self, record, reward_info: dict[str, float]) -> dict[str, Any]:
-        """The reward components, the metrics (:data:`~lasersim.resection_metrics.METRIC_KEYS`, n_pulses, wall_s)."""
-        return {**reward_info, **self.metrics, "pulse_void": record is None, "budget": self.target.budget}
+        """The reward components, the metrics (:data:`~lasersim.resection_metrics.METRIC_KEYS`, n_pulses).
+
+        ``wall_s`` (the episode's wall time so far, in :attr:`metrics` and ``lasersim resect``'s
+        metrics.json) is left out: an info must be the same for the same seed and actions.
+        """
+        return {**reward_info, **_seeded(self.metrics), "pulse_void": record is None, "budget": self.target.budget}
 
     def reset_info(self) -> dict[str, Any]:
         """The info of a reset: the lesion, the budget, the zero reward components and the metrics."""
         return {
             "lesion": self.target.name,
             **dict.fromkeys(REWARD_KEYS, 0.0),
-            **self.metrics,
+            **_seeded(self.metrics),
             "pulse_void": False,
             "budget": self.target.budget,
         }
@@ -361,6 +366,11 @@ class ResectionTask:
     def view(self) -> ResectionView:
         """The read-only view policies act on."""
         return ResectionView(self.surgery, self)
+
+
+def _seeded(metrics: dict[str, float]) -> dict[str, float]:
+    """The metrics without the wall time (what the seed fixes)."""
+    return {key: value for key, value in metrics.items() if key != "wall_s"}
 
 
 def _shifted(field: SignedDistanceField, shift: np.ndarray) -> SignedDistanceField:
