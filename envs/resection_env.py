@@ -64,7 +64,7 @@ class LaserResectionEnv(Env, EzPickle):
 
     ## Arguments
     `config` (episode config: scene, laser, arm's box), `split` ("train"), `lesion` (None),
-    `arm` ("physics", "kinematic"), and the :class:`~lasersim.envs.resection_config.ResectionConfig`
+    `arm` ("physics", "kinematic", or "none": the planned beam is delivered, no IK), and the :class:`~lasersim.envs.resection_config.ResectionConfig`
     options (`overcut_weight`, `critical_weight`, `pulse_cost`, `randomize`, ...).
 
     ## Version History

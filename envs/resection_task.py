@@ -139,6 +139,8 @@ class ResectionTask:
         self.split, self.default_lesion = split, None if lesion is None else lesion_spec(lesion)
         self.surgery = surgery
         self.nominal_beam = surgery.beam
+        self.tissue_base = surgery.tissue_beam
+        """The true profile without randomisation (the episode config's ``tissue_profile``, else the nominal)."""
         self.randomized = self.config.randomized(split)
         self.theta_lower = np.asarray(surgery.theta_lower, dtype=np.float64)
         self.theta_upper = np.asarray(surgery.theta_upper, dtype=np.float64)
@@ -154,7 +156,8 @@ class ResectionTask:
         if key not in self._cache:
             c = self.config
             spread = (c.amplitude_spread, c.sigma_spread) if self.randomized else (0.0, 0.0)
-            widest = self.nominal_beam.with_amplitude(self.nominal_beam.amplitude * (1.0 + spread[0]))
+            widest = max((self.nominal_beam, self.tissue_base), key=lambda beam: beam.footprint_radius())
+            widest = widest.with_amplitude(widest.amplitude * (1.0 + spread[0]))
             widest = widest.with_width_scale(1.0 + spread[1]) if spread[1] > 0.0 else widest
             tilt = np.tan(max(np.abs(self.theta_lower).max(), np.abs(self.theta_upper).max()))
             reach = widest.footprint_radius() / np.cos(np.arctan(tilt)) + DEPTH_RANGE[1] * tilt + 5 * c.pointing_sd
@@ -167,7 +170,7 @@ class ResectionTask:
         return self._cache[key]
 
     def _draw(self, seed: int) -> EpisodeDraw:
-        c, beam = self.config, self.nominal_beam
+        c, beam = self.config, self.tissue_base
         if not self.randomized:
             return EpisodeDraw(beam, np.zeros(3), seed)
         rng = np.random.default_rng([seed, 1])
@@ -194,7 +197,8 @@ class ResectionTask:
         self.target = target = self._place(name, config)
         self.draw = self._draw(seed)
         raster = np.tile(target.lattice, (int(np.ceil(target.budget / len(target.lattice))), 1))[: target.budget]
-        self.surgery.set_target(target.lesion, target.sampled.target, raster, self.draw.beam)
+        self.surgery.set_target(target.lesion, target.sampled.target, raster)
+        self.surgery.tissue_beam = self.draw.beam
         self.surgery.reset(seed=seed)
         self._observed_maps()
         self.steps = 0
@@ -250,14 +254,13 @@ class ResectionTask:
 
     # -- firing --------------------------------------------------------------------------------
     def fire(self, command: PulseCommand):
-        """Fire a command with this pulse's noise on the true profile; return (record, metrics before it).
+        """Fire a command (nominal amplitude) with this pulse's noise on the true profile; return (record, metrics before).
 
         The record is None for a void pulse, which carves nothing but counts against the budget:
         a beam that misses the tissue, or a cut deeper than the heightfield holds.
         """
         c, draw = self.config, self.draw
         amplitude = self.nominal_beam.amplitude if command.amplitude is None else command.amplitude
-        amplitude *= draw.beam.amplitude / self.nominal_beam.amplitude
         theta, center = np.array(command.theta), np.array(command.center)
         if self.randomized:
             rng = np.random.default_rng([draw.seed, 2, self.steps])

@@ -136,16 +136,15 @@ class LaserSurgery:
         """Whether every raster pulse has been fired."""
         return self.pulse_index >= self.n_pulses
 
-    def set_target(self, lesion, field, raster, beam) -> None:
+    def set_target(self, lesion, field, raster) -> None:
         """Operate on another target from the next :meth:`reset` on (the resection env's episodes).
 
         Args:
             lesion: The lesion (tissue frame), kept as :attr:`lesion`.
             field: Its signed field in the world, carved against (a fresh :class:`TissueState`).
             raster: (P, 2) world (x, y) of the centres :meth:`next_center` walks, m.
-            beam: The profile carved with (scaled to a command's amplitude, if it gives one).
         """
-        self.lesion, self.field, self.beam = lesion, field, beam
+        self.lesion, self.field = lesion, field
         self._base_raster = np.asarray(raster, dtype=np.float64)
         self.tissue = TissueState(self.scene.grid_x, self.scene.grid_y, self.scene.pristine_heights, field)
 
