@@ -139,7 +139,7 @@ class ResectionTask:
         self.split, self.default_lesion = split, None if lesion is None else lesion_spec(lesion)
         self.surgery = surgery
         self.nominal_beam = surgery.beam
-        self.tissue_base = surgery.tissue_beam
+        self.tissue_base = surgery.config.tissue_beam()
         """The true profile without randomisation (the episode config's ``tissue_profile``, else the nominal)."""
         self.randomized = self.config.randomized(split)
         self.theta_lower = np.asarray(surgery.theta_lower, dtype=np.float64)

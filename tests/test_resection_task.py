@@ -1,0 +1,107 @@
+"""Tests of lasersim.envs.resection_task: actions, observation maps, randomisation, episode end."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from lasersim.envs.resection_task import MIN_AMPLITUDE_FRACTION, ResectionTask
+from lasersim.envs.surgery import LaserSurgery
+from lasersim.errors import ConfigError, ParameterError
+from lasersim.resection_metrics import ResectionGrid
+from lasersim.units import MM_PER_M
+
+LESION = "train_3"
+
+
+@pytest.fixture(scope="module")
+def surgery():
+    return LaserSurgery(arm="kinematic")
+
+
+def test_action_maps_onto_the_centre_box_the_planner_box_and_the_nominal_amplitude(surgery):
+    task = ResectionTask(surgery, {"map_size": 8}, lesion=LESION)
+    task.reset(0)
+    low, high = task.target.box
+    corner = task.decode_action(np.array([-1.0, 1.0, -1.0, 1.0, 1.0]))
+    np.testing.assert_allclose(corner.center, [low[0], high[1]], rtol=0, atol=1e-15)
+    np.testing.assert_allclose(corner.theta, [surgery.theta_lower[0], surgery.theta_upper[1], 0.0])
+    assert corner.amplitude == task.nominal_beam.amplitude
+    middle = task.decode_action(np.zeros(5))
+    np.testing.assert_allclose(middle.center, (low + high) / 2, atol=1e-15)
+    assert middle.amplitude == pytest.approx(0.5 * task.nominal_beam.amplitude, rel=1e-15)
+    assert task.decode_action(np.array([0, 0, 0, 0, -1.0])).amplitude == MIN_AMPLITUDE_FRACTION * task.nominal_beam.amplitude
+    np.testing.assert_allclose(task.decode_action(np.full(5, 7.0)).center, high, atol=1e-15)  # clipped into the box
+    with pytest.raises(ParameterError, match="complex"):
+        task.decode_action(np.zeros(5) + 1j)
+
+
+def test_the_box_holds_the_footprint_and_the_maps_read_the_scan(surgery):
+    task = ResectionTask(surgery, {"map_size": 8, "randomize": False}, lesion=LESION)
+    task.reset(0)
+    footprint = task.target.grid.footprint
+    rows, cols = task.target.window
+    gx, gy = np.meshgrid(surgery.tissue.x[cols], surgery.tissue.y[rows])
+    low, high = task.target.box
+    assert (gx[footprint] >= low[0]).all() and (gx[footprint] <= high[0]).all()
+    assert (gy[footprint] >= low[1]).all() and (gy[footprint] <= high[1]).all()
+    obs = task.observation()
+    # an independent column table of the lesion on the map nodes gives the thickness map at the start
+    grid = ResectionGrid(task.map_x, task.map_y, np.full((8, 8), task._top[2]), task.target.sampled, depth=5e-3)
+    np.testing.assert_allclose(obs["target_thickness_mm"], (grid.reach.ravel() * MM_PER_M).astype(np.float32))
+    np.testing.assert_array_equal(obs["surface_depth_mm"], 0.0)
+    assert obs["completeness"][0] == 0.0 and obs["budget"][0] == 0.0
+
+
+def test_randomisation_draws_per_episode_and_each_term_switches_off(surgery):
+    task = ResectionTask(surgery, {"map_size": 8}, lesion=LESION)  # train split: on
+    shifts, amplitudes = [], []
+    for seed in range(4):
+        task.reset(seed)
+        assert task.view().beam is task.nominal_beam  # policies see the nominal profile
+        assert surgery.tissue_beam is task.draw.beam
+        shifts.append(np.linalg.norm(task.draw.registration))
+        amplitudes.append(task.draw.beam.amplitude / task.nominal_beam.amplitude)
+        np.testing.assert_array_equal(task.view().field.origin, task.target.sampled.target.origin + task.draw.registration)
+    assert all(1e-4 <= s <= 3e-4 for s in shifts) and len(set(amplitudes)) == 4
+    assert all(0.85 <= a <= 1.15 for a in amplitudes)
+    off = ResectionTask(surgery, {"map_size": 8, "amplitude_spread": 0.0, "sigma_spread": 0.0,
+                                  "registration_range": (0.0, 0.0)}, lesion=LESION)
+    off.reset(3)
+    assert off.draw.beam == off.nominal_beam and not off.draw.registration.any()
+    test_split = ResectionTask(surgery, {"map_size": 8}, split="test", lesion=LESION)
+    assert not test_split.randomized
+
+
+def test_cutting_the_critical_structure_terminates(surgery):
+    task = ResectionTask(surgery, {"map_size": 16, "randomize": False}, lesion="train_2")  # near_critical
+    task.reset(0)
+    critical = task.observation()["critical_depth_mm"].reshape(16, 16)
+    row, col = np.unravel_index(np.argmin(critical), critical.shape)
+    action = np.array([2 * col / 15 - 1, 2 * row / 15 - 1, 0.0, 0.0, 1.0])
+    while not (task.terminated or task.truncated):
+        task.fire(task.decode_action(action))
+    assert task.terminated and task.metrics["critical_mm3"] > 0.0
+    assert task.reward(dict(task.metrics, critical_mm3=0.0))[1]["reward_critical"] < 0.0
+
+
+def test_arm_none_fires_the_planned_beam():
+    task = ResectionTask(LaserSurgery(arm="none"), {"map_size": 8, "randomize": False}, lesion=LESION)
+    task.reset(0)
+    command = task.decode_action(np.array([0.2, -0.3, 0.0, 0.0, 1.0]))
+    record, _ = task.fire(command)
+    np.testing.assert_allclose(record.delivered_center[:2], command.center, atol=1e-9)
+    assert task.metrics["removed_mm3"] > 0.0
+
+
+def test_bad_options_split_and_lesion_are_named_errors(surgery):
+    with pytest.raises(ConfigError, match="split"):
+        ResectionTask(surgery, split="validation")
+    with pytest.raises(ConfigError, match="unknown resection option"):
+        ResectionTask(surgery, {"overcut": 1.0})
+    with pytest.raises(ParameterError, match="completeness_threshold"):
+        ResectionTask(surgery, {"completeness_threshold": 0.0})
+    with pytest.raises(ParameterError, match="map_size"):
+        ResectionTask(surgery, {"map_size": 2})
+    with pytest.raises(ConfigError, match="lesion"):
+        ResectionTask(surgery, lesion="nowhere")
