@@ -184,3 +184,20 @@ def test_bad_cotangent_and_parameters():
             GaussianBeam(amplitude, sigma)
     with pytest.raises(ParameterError, match="reference_length"):
         heron_axis_distance(np.zeros((1, 3)), np.zeros(3), PERPENDICULAR, reference_length=0.0)
+
+
+def test_with_width_scale_widens_about_the_axis():
+    """d_k(s) = d(s / k): the same depth at k times the distance; the plane integral grows by k^2."""
+    from lasersim.super_gaussian import SuperGaussianBeam
+
+    wide = BEAM.with_width_scale(1.1)
+    s = np.linspace(0.0, 3e-3, 7)
+    points = np.column_stack((s, np.zeros_like(s), np.zeros_like(s)))
+    np.testing.assert_allclose(wide.depth(points * 1.1, np.zeros(3), PERPENDICULAR),
+                               BEAM.depth(points, np.zeros(3), PERPENDICULAR), rtol=1e-12)
+    assert wide.plane_integral() == pytest.approx(1.21 * BEAM.plane_integral(), rel=1e-12)
+    assert wide.amplitude == BEAM.amplitude
+    with pytest.raises(ParameterError, match="factor"):
+        BEAM.with_width_scale(0.0)
+    with pytest.raises(ParameterError, match="width scaling"):
+        SuperGaussianBeam(1e-3, 5e-4, 4.0).with_width_scale(1.1)
