@@ -52,7 +52,7 @@ def run_resection(task: ResectionTask, policy, seed: int, lesion, film=None) -> 
 
 
 def plot_resection(path: Path, task: ResectionTask) -> None:
-    """Cross-section (pristine, final surface, boundary) through the box's middle row; residual and over-cut maps."""
+    """Cross-section (pristine, final surface, boundary) through the box's middle row; residual and over-cut maps (tissue frame, mm)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -60,13 +60,14 @@ def plot_resection(path: Path, task: ResectionTask) -> None:
 
     target, tissue = task.target, task.surgery.tissue
     rows, cols = target.window
-    x, y = tissue.x[cols] * MM_PER_M, tissue.y[rows] * MM_PER_M
+    centre = target.top  # plotted in the tissue frame
+    x, y = (tissue.x[cols] - centre[0]) * MM_PER_M, (tissue.y[rows] - centre[1]) * MM_PER_M
     pristine, heights = tissue.pristine[rows, cols], tissue.heights[rows, cols]
     boundary = pristine - target.grid.reach
     residual = np.maximum(heights - boundary, 0.0) * target.grid.footprint
     overcut = tissue.overcut_depth[rows, cols]
     middle = len(y) // 2
-    top = task.surgery.scene.config.tissue_center[2]
+    top = centre[2]
     figure, axes = plt.subplots(1, 3, figsize=(15, 4.2))
     section = axes[0]
     section.plot(x, (pristine[middle] - top) * MM_PER_M, color="0.5", label="before (pristine)")
