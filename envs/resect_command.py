@@ -12,6 +12,7 @@ boundary; residual target and over-cut maps) and, with ``--video``, ``video.mp4`
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 from pathlib import Path
 
@@ -103,14 +104,8 @@ def resect_command(args: argparse.Namespace) -> int:
             if args.video:
                 task.reset(args.seed, args.lesion)
                 film = EpisodeFilm(surgery, staging / "video.mp4", policy.name)
-            try:
+            with film.video if film is not None else contextlib.nullcontext():  # closed, or aborted on an error
                 summary, records = run_resection(task, policy, args.seed, args.lesion, film)
-            except BaseException:
-                if film is not None:
-                    film.video.abort()
-                raise
-            if film is not None:
-                film.video.close()
             (staging / "metrics.json").write_text(json.dumps(summary, indent=2) + "\n", encoding="utf-8")
             write_pulses_csv(staging / "pulses.csv", records)
             plot_resection(staging / "resection.png", task)

@@ -17,8 +17,8 @@ from typing import Any
 
 import numpy as np
 
-from lasersim.envs.task_config import _real
-from lasersim.errors import ConfigError, ParameterError
+from lasersim.envs.task_config import _real, options_config
+from lasersim.errors import ParameterError
 
 MAP_SIZE_MAX = 128
 """Largest ``map_size``: the observation holds 3 n^2 float32 values per step."""
@@ -110,15 +110,4 @@ def resection_config(config: ResectionConfig | Mapping[str, Any] | None = None, 
         ConfigError: an unknown option, or a config of another type.
         ParameterError: a bad value.
     """
-    if config is None:
-        config = ResectionConfig()
-    elif isinstance(config, Mapping):
-        options = {**config, **options}
-        config = ResectionConfig()
-    elif not isinstance(config, ResectionConfig):
-        raise ConfigError(f"task must be a ResectionConfig or a mapping, got {type(config).__name__}")
-    known = {f.name for f in dataclasses.fields(ResectionConfig)}
-    unknown = sorted(set(options) - known)
-    if unknown:
-        raise ConfigError(f"unknown resection option(s) {unknown}; known: {sorted(known)}")
-    return dataclasses.replace(config, **options) if options else config
+    return options_config(ResectionConfig, config, options, "resection option")

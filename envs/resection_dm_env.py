@@ -20,10 +20,9 @@ from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
-from dm_control.rl import control
 from dm_env import specs
 
-from lasersim.envs.dm_env_task import LaserAblationEnvironment, SurgeryPhysics, _random_state
+from lasersim.envs.dm_env_task import LaserAblationEnvironment, LaserAblationTask, SurgeryPhysics, _random_state
 from lasersim.envs.resection_config import resection_config
 from lasersim.envs.resection_task import ResectionTask
 from lasersim.envs.surgery import EpisodeConfig, LaserSurgery
@@ -47,35 +46,22 @@ class ResectionPhysics(SurgeryPhysics):
         self.outcome = self.previous = None
 
 
-class LaserResectionTask(control.Task):
+class LaserResectionTask(LaserAblationTask):
     """One pulse per step of a :class:`ResectionTask` (see it for the maths).
+
+    The ablation env's ``control.Task`` (episode seeds from its ``RandomState``, validated
+    actions, the task's observation and its bounded specs) with the resection task's action
+    spec, reward and episode end.
 
     Args:
         task: The shared task.
         random: A ``numpy.random.RandomState``, a seed, or None; episode seeds come from it.
     """
 
-    def __init__(self, task: ResectionTask, random: np.random.RandomState | int | None = None) -> None:
-        self.task = task
-        self.random = _random_state(random)
-
-    def initialize_episode(self, physics: ResectionPhysics) -> None:
-        physics.reset(seed=int(self.random.randint(2**31 - 1)))
-
-    def before_step(self, action, physics: ResectionPhysics) -> None:
-        physics.set_control(self.task.command(action))
+    task: ResectionTask
 
     def action_spec(self, physics: ResectionPhysics) -> specs.BoundedArray:
         return specs.BoundedArray((ResectionTask.action_dim,), np.float64, -1.0, 1.0, name="action")
-
-    def observation_spec(self, physics: ResectionPhysics) -> dict[str, specs.BoundedArray]:
-        return {
-            key: specs.BoundedArray(low.shape, np.float32, low, high, name=key)
-            for key, (low, high) in self.task.observation_bounds().items()
-        }
-
-    def get_observation(self, physics: ResectionPhysics) -> dict[str, np.ndarray]:
-        return self.task.observation()
 
     def get_reward(self, physics: ResectionPhysics) -> float:
         return self.task.reward(physics.previous)[0]

@@ -82,6 +82,27 @@ class AblationTaskConfig:
         return dataclasses.asdict(self)
 
 
+def options_config(cls: type, config, options: Mapping[str, Any], what: str):
+    """Return a ``cls`` (a frozen dataclass of options) from a ``cls``, a mapping or None, ``options`` replaced.
+
+    Raises:
+        ConfigError: an unknown option (``what`` names the kind in the message), or a config of another type.
+        ParameterError: a bad value.
+    """
+    if config is None:
+        config = cls()
+    elif isinstance(config, Mapping):
+        options = {**config, **options}
+        config = cls()
+    elif not isinstance(config, cls):
+        raise ConfigError(f"task must be an {cls.__name__} or a mapping, got {type(config).__name__}")
+    known = {f.name for f in dataclasses.fields(cls)}
+    unknown = sorted(set(options) - known)
+    if unknown:
+        raise ConfigError(f"unknown {what}(s) {unknown}; known: {sorted(known)}")
+    return dataclasses.replace(config, **options) if options else config
+
+
 def task_config(config: AblationTaskConfig | Mapping[str, Any] | None = None, **options: Any) -> AblationTaskConfig:
     """Return an :class:`AblationTaskConfig` from a config or a mapping (None: the defaults), with ``options`` replaced.
 
@@ -89,15 +110,4 @@ def task_config(config: AblationTaskConfig | Mapping[str, Any] | None = None, **
         ConfigError: an unknown option, or a config of another type.
         ParameterError: a bad value.
     """
-    if config is None:
-        config = AblationTaskConfig()
-    elif isinstance(config, Mapping):
-        options = {**config, **options}
-        config = AblationTaskConfig()
-    elif not isinstance(config, AblationTaskConfig):
-        raise ConfigError(f"task must be an AblationTaskConfig or a mapping, got {type(config).__name__}")
-    known = {f.name for f in dataclasses.fields(AblationTaskConfig)}
-    unknown = sorted(set(options) - known)
-    if unknown:
-        raise ConfigError(f"unknown task option(s) {unknown}; known: {sorted(known)}")
-    return dataclasses.replace(config, **options) if options else config
+    return options_config(AblationTaskConfig, config, options, "task option")
