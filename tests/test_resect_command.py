@@ -46,6 +46,17 @@ def test_resect_on_a_fresh_scan_writes_consistent_volumes(tmp_path, capsys):
     assert (out / "resection.png").stat().st_size > 0
 
 
+def test_resect_with_randomisation_keeps_the_volumes_consistent(tmp_path, capsys):
+    scan = tmp_path / "unseen.npz"
+    _fresh_scan(scan, np.random.default_rng(7))
+    assert main(["resect", "--lesion", str(scan), "--randomize", "on", "--seed", "3", "--out", str(tmp_path / "r"),
+                 "--json"]) == 0
+    metrics = json.loads(capsys.readouterr().out)
+    assert metrics["randomized"] is True
+    assert abs(metrics["removed_mm3"] - (metrics["removed_target_mm3"] + metrics["overcut_mm3"]
+                                         + metrics["critical_mm3"])) <= 1e-9
+
+
 def test_resect_with_a_bad_lesion_exits_2_and_writes_nothing(tmp_path, capsys):
     out = tmp_path / "run"
     assert main(["resect", "--lesion", str(tmp_path / "missing.npz"), "--out", str(out)]) == 2
