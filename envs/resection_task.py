@@ -54,7 +54,6 @@ from lasersim.envs.resection_target import (
 )
 from lasersim.envs.surgery_view import LaserSurgeryView
 from lasersim.errors import ConfigError, ParameterError
-from lasersim.lesion_generators import DEPTH_RANGE
 from lasersim.policy import PulseCommand
 from lasersim.resection_metrics import METRIC_KEYS, ResectionGrid
 from lasersim.sdf import SignedDistanceField
@@ -159,8 +158,7 @@ class ResectionTask:
             widest = max((self.nominal_beam, self.tissue_base), key=lambda beam: beam.footprint_radius())
             widest = widest.with_amplitude(widest.amplitude * (1.0 + spread[0]))
             widest = widest.with_width_scale(1.0 + spread[1]) if spread[1] > 0.0 else widest
-            tilt = np.tan(max(np.abs(self.theta_lower).max(), np.abs(self.theta_upper).max()))
-            reach = widest.footprint_radius() / np.cos(np.arctan(tilt)) + DEPTH_RANGE[1] * tilt + 5 * c.pointing_sd
+            reach = widest.footprint_radius() + 5 * c.pointing_sd  # beyond: healthy, booked by _metrics
             if len(self._cache) >= CACHE_SIZE:
                 self._cache.pop(next(iter(self._cache)))
             surgery = self.surgery
@@ -277,7 +275,12 @@ class ResectionTask:
         return record, previous
 
     def _metrics(self) -> dict[str, float]:
-        """The true metrics, plus any cut outside the metrics window booked as over-cut."""
+        """The true metrics, plus any cut outside the metrics window booked as over-cut.
+
+        The window holds the centre box (the footprint and a margin) and a perpendicular pulse's
+        footprint radius around it: outside it all tissue is healthy (a critical structure there
+        is not scored), so a tilted pulse's cut beyond it is over-cut.
+        """
         rows, cols = self.target.window
         heights = self.surgery.tissue.heights
         metrics = self.target.grid.metrics(heights[rows, cols])
