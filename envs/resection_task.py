@@ -54,6 +54,7 @@ from lasersim.envs.resection_target import (
 )
 from lasersim.envs.surgery_view import LaserSurgeryView
 from lasersim.errors import ConfigError, ParameterError
+from lasersim.objective import ContourObjective
 from lasersim.policy import PulseCommand
 from lasersim.resection_metrics import METRIC_KEYS, ResectionGrid
 from lasersim.sdf import SignedDistanceField
@@ -106,6 +107,12 @@ class ResectionView(LaserSurgeryView):
     def pulse_index(self) -> int:
         """Pulses fired so far (misses included)."""
         return self.task.steps
+
+    def objective(self) -> ContourObjective:
+        """The paper's contour objective of the next pulse on the registered scan and the nominal profile."""
+        surgery = self._surgery
+        return ContourObjective(self.beam, self.field, surgery.contour_points(), surgery.next_center(),
+                                eps=surgery.config.eps)
 
     def observation(self) -> dict[str, np.ndarray]:
         """The env's observation of the current state."""

@@ -63,6 +63,8 @@ def test_randomisation_draws_per_episode_and_each_term_switches_off(surgery):
         shifts.append(np.linalg.norm(task.draw.registration))
         amplitudes.append(task.draw.beam.amplitude / task.nominal_beam.amplitude)
         np.testing.assert_array_equal(task.view().field.origin, task.target.sampled.target.origin + task.draw.registration)
+        objective = task.view().objective()  # the planner's objective sees the same scan and profile
+        assert objective.field is task.view().field and objective.beam is task.nominal_beam
     assert all(1e-4 <= s <= 3e-4 for s in shifts) and len(set(amplitudes)) == 4
     assert all(0.85 <= a <= 1.15 for a in amplitudes)
     off = ResectionTask(surgery, {"map_size": 8, "amplitude_spread": 0.0, "sigma_spread": 0.0,
