@@ -272,25 +272,35 @@ class ResectionTask:
             amplitude *= max(1.0 + c.pulse_amplitude_cv * rng.normal(), MIN_AMPLITUDE_FRACTION)
             center += c.pointing_sd * rng.normal(size=2)
             theta[:2] += c.pointing_angle_sd * rng.normal(size=2)
+        rows, cols = self.target.window
+        before = self.surgery.tissue.heights[rows, cols].copy()
         try:
             record = self.surgery.fire(theta, amplitude, center=center)
         except (BeamMissError, ConfigError):  # a miss, or a cut deeper than the heightfield holds: nothing carved
             record = None
         self.steps += 1
         previous = self.metrics
-        self.metrics = self._metrics()
+        self.metrics = self._metrics(before)
         return record, previous
 
-    def _metrics(self) -> dict[str, float]:
+    def _metrics(self, before: np.ndarray | None = None) -> dict[str, float]:
         """The true metrics, plus any cut outside the metrics window booked as over-cut.
 
         The window holds the centre box (the footprint and a margin) and a perpendicular pulse's
         footprint radius around it: outside it all tissue is healthy (a critical structure there
-        is not scored), so a tilted pulse's cut beyond it is over-cut.
+        is not scored), so a tilted pulse's cut beyond it is over-cut. Given the window's heights
+        ``before`` the pulse, only the columns it changed are split again (the same numbers as a
+        full split); None splits every column (a reset).
         """
         rows, cols = self.target.window
         heights = self.surgery.tissue.heights
-        metrics = self.target.grid.metrics(heights[rows, cols])
+        current = heights[rows, cols]
+        changed = None
+        if before is not None:
+            r, c = np.nonzero(current != before)
+            changed = (slice(0, 1), slice(0, 1)) if r.size == 0 else (
+                slice(int(r.min()), int(r.max()) + 1), slice(int(c.min()), int(c.max()) + 1))
+        metrics = self.target.grid.metrics(current, changed)
         cut = self.surgery.tissue.pristine - heights
         outside = (float(cut.sum()) - float(cut[rows, cols].sum())) * self.surgery.tissue.cell_area * MM3_PER_M3
         if outside > 0.0:

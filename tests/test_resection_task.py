@@ -107,3 +107,20 @@ def test_bad_options_split_and_lesion_are_named_errors(surgery):
         ResectionTask(surgery, {"map_size": 2})
     with pytest.raises(ConfigError, match="lesion"):
         ResectionTask(surgery, lesion="nowhere")
+
+
+def test_per_pulse_metrics_equal_a_fresh_full_split(surgery):
+    """The windowed update after each pulse gives the numbers of a new column table scoring the surface once."""
+    task = ResectionTask(surgery, {"map_size": 8}, lesion=LESION)
+    task.reset(4)
+    rng = np.random.default_rng(4)
+    for _ in range(4):
+        task.fire(task.decode_action(rng.uniform(-1, 1, 5)))
+    rows, cols = task.target.window
+    fresh = ResectionGrid(surgery.tissue.x[cols], surgery.tissue.y[rows], surgery.tissue.pristine[rows, cols],
+                          task.target.sampled, depth=5e-3)
+    full = fresh.metrics(surgery.tissue.heights[rows, cols])
+    for key, value in full.items():
+        if key not in ("removed_mm3", "overcut_mm3", "overcut_fraction"):  # those add the cut beyond the window
+            assert task.metrics[key] == value, key
+    assert task.metrics["removed_mm3"] == pytest.approx(surgery.tissue.totals.removed_mm3, rel=1e-12)
