@@ -11,7 +11,6 @@ the tissue and turned into the signed field by :mod:`lasersim.envs.target_field`
 from __future__ import annotations
 
 import dataclasses
-import json
 import os
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -21,13 +20,15 @@ from typing import Any
 import numpy as np
 
 from lasersim.beam_profile import BeamProfile
+from lasersim.envs.episode_budget import check_episode_budget
 from lasersim.envs.scene import SceneConfig, scene_from_dict
-from lasersim.errors import ConfigError, LasersimError, ParameterError
+from lasersim.errors import ConfigError, LasersimError
+from lasersim.json_file import load_json, parse_json
 from lasersim.lesion import Lesion, lesion_from_config
 from lasersim.parameters import laser_parameters
 from lasersim.profiles import make_profile
-from lasersim.planners.plan import check_method
-from lasersim.validation import as_array
+from lasersim.planners.plan import check_options
+from lasersim.validation import as_array, is_finite_number
 
 COMMENT_KEY = "_comment"
 """A key of a config file that holds a comment and is ignored (``assets/default_episode.json`` has one)."""
@@ -108,7 +109,7 @@ class EpisodeConfig:
     def __post_init__(self) -> None:
         def positive(name: str) -> float:
             value = getattr(self, name)
-            if not isinstance(value, (int, float)) or not np.isfinite(value) or value <= 0:
+            if not is_finite_number(value) or value <= 0:
                 raise ConfigError(f"{name} must be a number > 0, got {value!r}")
             return float(value)
 
@@ -122,7 +123,7 @@ class EpisodeConfig:
             object.__setattr__(self, name, positive(name))
         if self.amplitude is not None:
             object.__setattr__(self, "amplitude", positive("amplitude"))
-        if not isinstance(self.raster_jitter, (int, float)) or not 0 <= self.raster_jitter < np.inf:
+        if not is_finite_number(self.raster_jitter) or self.raster_jitter < 0:
             raise ConfigError(f"raster_jitter must be a number >= 0, got {self.raster_jitter!r}")
         for name, size in (("raster_center", 2), ("raster_size", 2), ("theta_lower", 3), ("theta_upper", 3)):
             object.__setattr__(self, name, vector(name, size))
@@ -140,14 +141,17 @@ class EpisodeConfig:
                 raise ConfigError(f"{name} must be an integer >= 1, got {value!r}")
         if not isinstance(self.planner, dict) or not isinstance(self.scene, dict):
             raise ConfigError("planner and scene must be JSON objects")
-        try:
-            check_method(self.planner.get("method", "proj_gd_selection"), set(self.planner) - {"method"})
-        except ParameterError as exc:
+        try:  # every option value, through the planner's own checks, before anything runs
+            options = {key: value for key, value in self.planner.items() if key != "method"}
+            check_options(self.planner.get("method", "proj_gd_selection"), options,
+                          np.array(self.theta_lower), np.array(self.theta_upper))
+        except LasersimError as exc:
             raise ConfigError(f"planner: {exc}") from exc
         object.__setattr__(self, "_lesion", lesion_from_config(self.boundary))  # bad boundary -> ConfigError
         laser_parameters(self.laser)  # unknown laser -> ConfigError
         self.tissue_beam()  # unknown row or profile, bad parameters -> ConfigError
-        self.scene_config()  # unknown scene key or arm, bad geometry -> ConfigError
+        scene = self.scene_config()  # unknown scene key or arm, bad geometry -> ConfigError
+        check_episode_budget(self, scene.max_depth)  # no size key implies an array over the memory budget
 
     # -- construction ------------------------------------------------------------------------
     @classmethod
@@ -174,14 +178,7 @@ class EpisodeConfig:
     @classmethod
     def from_json(cls, path: str | os.PathLike) -> EpisodeConfig:
         """Read a configuration file (JSON object; missing keys take the default's values)."""
-        try:
-            text = Path(path).read_text(encoding="utf-8")
-        except OSError as exc:
-            raise ConfigError(f"cannot read episode config {path}: {exc.strerror}") from exc
-        try:
-            values = json.loads(text)
-        except json.JSONDecodeError as exc:
-            raise ConfigError(f"episode config {path} is not valid JSON: {exc}") from exc
+        values = load_json(path, "episode config")
         boundary = values.get("boundary") if isinstance(values, dict) else None
         if isinstance(boundary, dict) and isinstance(boundary.get("path"), str):  # a file beside the config
             values["boundary"] = {**boundary, "path": str(Path(path).parent / boundary["path"])}
@@ -193,7 +190,7 @@ class EpisodeConfig:
         from importlib import resources
 
         text = resources.files("lasersim.assets").joinpath("default_episode.json").read_text(encoding="utf-8")
-        values = json.loads(text)
+        values = parse_json(text, "default episode config")
         values.pop(COMMENT_KEY, None)
         return cls(**values)
 

@@ -19,13 +19,16 @@ from pathlib import Path
 import numpy as np
 
 from lasersim.envs.film import FRAME_SIZE, EpisodeFilm
-from lasersim.envs.output_folder import staged_output_folder
 from lasersim.envs.pulses_csv import write_pulses_csv
 from lasersim.envs.resection_task import ResectionTask
 from lasersim.envs.surgery import LaserSurgery
+from lasersim.output_folder import staged_output_folder
 from lasersim.policy_registry import make_policy
 from lasersim.resection_metrics import METRIC_KEYS
 from lasersim.units import MM_PER_M
+
+RESECT_OUTPUTS = ("metrics.json", "pulses.csv", "resection.png", "video.mp4")
+"""The files ``lasersim resect`` writes (an existing ``--out`` holding anything else is refused)."""
 
 
 def run_resection(task: ResectionTask, policy, seed: int, lesion, film=None) -> tuple[dict, list]:
@@ -96,7 +99,7 @@ def resect_command(args: argparse.Namespace) -> int:
     policy = make_policy(args.policy)
     randomize = args.randomize == "on"
     out = Path(args.out)
-    with staged_output_folder(out) as staging:
+    with staged_output_folder(out, RESECT_OUTPUTS) as staging:
         surgery = LaserSurgery(arm="kinematic", render=FRAME_SIZE if args.video else False)
         try:
             task = ResectionTask(surgery, {"randomize": randomize}, split="test")

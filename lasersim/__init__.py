@@ -3,7 +3,7 @@
 from lasersim.beam import GaussianBeam
 from lasersim.beam_profile import BeamProfile, axis_distance, heron_axis_distance
 from lasersim.blob_lesion import Blob
-from lasersim.boundaries import GaussianBowl, SlopedMargin, paper_bowls
+from lasersim.boundaries import GaussianBowl, SlopedMargin, project_bowls
 from lasersim.clouds import (
     CavityCloud,
     read_cavity_array,
@@ -119,10 +119,10 @@ __all__ = [
     "load_scan",
     "make_policy",
     "make_profile",
-    "paper_bowls",
     "policy_names",
     "profile_class",
     "profile_name",
+    "project_bowls",
     "read_cavity_array",
     "read_cavity_cloud",
     "read_cavity_csv",
