@@ -87,13 +87,21 @@ def test_cutting_the_critical_structure_terminates(surgery):
     assert task.reward(dict(task.metrics, critical_mm3=0.0))[1]["reward_critical"] < 0.0
 
 
-def test_arm_none_fires_the_planned_beam():
-    task = ResectionTask(LaserSurgery(arm="none"), {"map_size": 8, "randomize": False}, lesion=LESION)
-    task.reset(0)
-    command = task.decode_action(np.array([0.2, -0.3, 0.0, 0.0, 1.0]))
-    record, _ = task.fire(command)
-    np.testing.assert_allclose(record.delivered_center[:2], command.center, atol=1e-9)
-    assert task.metrics["removed_mm3"] > 0.0
+def test_the_three_arms_carve_the_same_pulse(surgery):
+    """physics, kinematic and none deliver the commanded beam to within the IK's and the settle's error."""
+    removed = {}
+    for arm in ("physics", "kinematic", "none"):
+        own = surgery if arm == "kinematic" else LaserSurgery(arm=arm)
+        task = ResectionTask(own, {"map_size": 8, "randomize": False}, lesion=LESION)
+        task.reset(0)
+        command = task.decode_action(np.array([0.1, -0.2, 0.3, -0.2, 0.6]))
+        record, _ = task.fire(command)
+        tolerance = {"physics": 2e-6, "kinematic": 1e-6, "none": 1e-12}[arm]  # settle, IK, exact
+        np.testing.assert_allclose(record.delivered_center[:2], command.center, rtol=0, atol=tolerance)
+        removed[arm] = task.metrics["removed_mm3"]
+    assert removed["none"] > 0.0
+    assert removed["physics"] == pytest.approx(removed["none"], rel=1e-4)
+    assert removed["kinematic"] == pytest.approx(removed["none"], rel=1e-6)
 
 
 def test_bad_options_split_and_lesion_are_named_errors(surgery):
