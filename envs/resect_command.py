@@ -56,7 +56,7 @@ def run_resection(task: ResectionTask, policy, seed: int, lesion, film=None) -> 
 
 
 def plot_resection(path: Path, task: ResectionTask) -> None:
-    """Cross-section (pristine, final surface, boundary) through the box's middle row; residual and over-cut maps (tissue frame, mm)."""
+    """Cross-section (pristine, final, boundary) through the middle row; residual and over-cut maps (tissue frame)."""
     import matplotlib
 
     matplotlib.use("Agg")

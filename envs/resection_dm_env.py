@@ -1,4 +1,4 @@
-"""The resection task as a dm_control environment, through the same :class:`~lasersim.envs.resection_task.ResectionTask`.
+"""The resection task as a dm_control environment, through the same task object as the gym env.
 
 :class:`ResectionPhysics` is the ablation env's :class:`~lasersim.envs.dm_env_task.SurgeryPhysics`
 (the surgery's own MjData, a step is one pulse) whose reset starts a resection episode;

@@ -64,7 +64,8 @@ class LaserResectionEnv(Env, EzPickle):
 
     ## Arguments
     `config` (episode config: scene, laser, arm's box), `split` ("train"), `lesion` (None),
-    `arm` ("physics", "kinematic", or "none": the planned beam is delivered, no IK), and the :class:`~lasersim.envs.resection_config.ResectionConfig`
+    `arm` ("physics", "kinematic", or "none": the planned beam is delivered, no IK), and the
+    :class:`~lasersim.envs.resection_config.ResectionConfig`
     options (`overcut_weight`, `critical_weight`, `pulse_cost`, `randomize`, ...).
 
     ## Version History
@@ -88,7 +89,8 @@ class LaserResectionEnv(Env, EzPickle):
         self.task = ResectionTask(self.surgery, options, split=split, lesion=lesion)
         self.action_space = spaces.Box(-1.0, 1.0, (ResectionTask.action_dim,), dtype=np.float32)
         self.observation_space = spaces.Dict(
-            {key: spaces.Box(low, high, dtype=np.float32) for key, (low, high) in self.task.observation_bounds().items()}
+            {key: spaces.Box(low, high, dtype=np.float32)
+             for key, (low, high) in self.task.observation_bounds().items()}
         )
         self._needs_reset = True
 

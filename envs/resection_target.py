@@ -26,7 +26,6 @@ block's pristine top surface):
 
 from __future__ import annotations
 
-import json
 import math
 import os
 from collections.abc import Mapping
@@ -44,7 +43,7 @@ from lasersim.sdf import SignedDistanceField
 from lasersim.units import MM3_PER_M3
 
 FIELD_DEPTH = 5e-3
-"""Depth of the sampled fields under the pristine surface, m (the deepest lesion, 3 mm, a tube below it and a margin)."""
+"""Depth of the sampled fields, m (the deepest lesion, 3 mm, a tube below it, a margin)."""
 FIELD_SPACING = 2e-4
 """Pitch of the sampled fields, m."""
 
@@ -166,13 +165,9 @@ class ResectionTarget:
         self.budget = max(1, int(math.ceil(budget_factor * (pulses + len(self.lattice)))))
         """The pulse budget of an episode."""
 
-    def key(self) -> str:
-        """A string naming the placed lesion (cache key)."""
-        return json.dumps(self.config, sort_keys=True)
-
 
 def _lattice(inside: np.ndarray, gx: np.ndarray, gy: np.ndarray, low, high, pitch: float) -> np.ndarray:
-    """Nodes at ``pitch`` centred in the box [low, high] whose nearest grid node is in the footprint, rows alternating."""
+    """Nodes at ``pitch`` centred in [low, high] whose nearest grid node is in the footprint (rows alternate)."""
     centre, half = (low + high) / 2, (high - low) / 2
     axes = [centre[k] + pitch * np.arange(-np.floor(half[k] / pitch), np.floor(half[k] / pitch) + 1) for k in (0, 1)]
     dx, dy = gx[0, 1] - gx[0, 0], gy[1, 0] - gy[0, 0]

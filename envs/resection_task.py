@@ -56,7 +56,7 @@ from lasersim.envs.surgery_view import LaserSurgeryView
 from lasersim.errors import ConfigError, ParameterError
 from lasersim.objective import ContourObjective
 from lasersim.policy import PulseCommand
-from lasersim.resection_metrics import METRIC_KEYS, ResectionGrid
+from lasersim.resection_metrics import ResectionGrid
 from lasersim.sdf import SignedDistanceField
 from lasersim.units import MM3_PER_M3, MM_PER_M
 from lasersim.validation import as_array
@@ -259,7 +259,7 @@ class ResectionTask:
 
     # -- firing --------------------------------------------------------------------------------
     def fire(self, command: PulseCommand):
-        """Fire a command (nominal amplitude) with this pulse's noise on the true profile; return (record, metrics before).
+        """Fire a command (nominal amplitude) with the pulse's noise; return (record, metrics before).
 
         The record is None for a void pulse, which carves nothing but counts against the budget:
         a beam that misses the tissue, or a cut deeper than the heightfield holds.
@@ -369,7 +369,7 @@ class ResectionTask:
         return self.steps >= self.target.budget
 
     def info(self, record, reward_info: dict[str, float]) -> dict[str, Any]:
-        """The reward components, the metrics (:data:`~lasersim.resection_metrics.METRIC_KEYS`, n_pulses).
+        """The reward components, the metrics (``METRIC_KEYS`` of :mod:`lasersim.resection_metrics`, n_pulses).
 
         ``wall_s`` (the episode's wall time so far, in :attr:`metrics` and ``lasersim resect``'s
         metrics.json) is left out: an info must be the same for the same seed and actions.
@@ -401,4 +401,4 @@ def _shifted(field: SignedDistanceField, shift: np.ndarray) -> SignedDistanceFie
     return SignedDistanceField(field.values, field.origin + shift, field.spacing)
 
 
-__all__ = ["METRIC_KEYS", "ResectionTask", "ResectionView"]
+__all__ = ["ResectionTask", "ResectionView"]

@@ -5,7 +5,6 @@ from __future__ import annotations
 from types import SimpleNamespace
 
 import numpy as np
-import pytest
 
 from lasersim.beam import GaussianBeam
 from lasersim.policy_registry import make_policy

@@ -30,7 +30,8 @@ def test_action_maps_onto_the_centre_box_the_planner_box_and_the_nominal_amplitu
     middle = task.decode_action(np.zeros(5))
     np.testing.assert_allclose(middle.center, (low + high) / 2, atol=1e-15)
     assert middle.amplitude == pytest.approx(0.5 * task.nominal_beam.amplitude, rel=1e-15)
-    assert task.decode_action(np.array([0, 0, 0, 0, -1.0])).amplitude == MIN_AMPLITUDE_FRACTION * task.nominal_beam.amplitude
+    smallest = task.decode_action(np.array([0, 0, 0, 0, -1.0])).amplitude
+    assert smallest == MIN_AMPLITUDE_FRACTION * task.nominal_beam.amplitude
     np.testing.assert_allclose(task.decode_action(np.full(5, 7.0)).center, high, atol=1e-15)  # clipped into the box
     with pytest.raises(ParameterError, match="complex"):
         task.decode_action(np.zeros(5) + 1j)
@@ -62,7 +63,8 @@ def test_randomisation_draws_per_episode_and_each_term_switches_off(surgery):
         assert surgery.tissue_beam is task.draw.beam
         shifts.append(np.linalg.norm(task.draw.registration))
         amplitudes.append(task.draw.beam.amplitude / task.nominal_beam.amplitude)
-        np.testing.assert_array_equal(task.view().field.origin, task.target.sampled.target.origin + task.draw.registration)
+        shifted = task.target.sampled.target.origin + task.draw.registration
+        np.testing.assert_array_equal(task.view().field.origin, shifted)
         objective = task.view().objective()  # the planner's objective sees the same scan and profile
         assert objective.field is task.view().field and objective.beam is task.nominal_beam
     assert all(1e-4 <= s <= 3e-4 for s in shifts) and len(set(amplitudes)) == 4
