@@ -8,7 +8,9 @@ import lasersim.headless  # noqa: F401  (MUJOCO_GL before MuJoCo is first import
 from lasersim.lazy_import import lazy_getattr
 from lasersim.envs.arm import SettleResult, drive_to, set_kinematic
 from lasersim.envs.firing import BeamMissError, beam_axis, delivered_beam, planned_beam
-from lasersim.envs.heightfield import read_heights, upload_heightfield, write_heights
+from lasersim.envs.heightfield import read_heights, upload_heightfield, work_patch, write_heights
+from lasersim.envs.tissue_colours import tissue_colours
+from lasersim.envs.cross_section import section_inset
 from lasersim.envs.rendering import OffscreenRenderer, measure_fps, project
 from lasersim.envs.scene import Scene, SceneConfig, build_scene
 from lasersim.envs.episode_config import EpisodeConfig, episode_config
@@ -18,6 +20,7 @@ from lasersim.envs.episode import EpisodeResult, run_episode
 from lasersim.envs.metrics import comparison_summary, episode_metrics
 from lasersim.envs.pulses_csv import write_pulses_csv
 from lasersim.envs.video import VideoWriter
+from lasersim.envs.film import EpisodeFilm, episode_still
 from lasersim.envs.ablation_task import AblationTask, PulseOutcome
 from lasersim.envs.gym_env import ENV_ID, LaserAblationEnv
 from lasersim.envs.policies import (
@@ -30,11 +33,17 @@ from lasersim.envs.policies import (
 )
 from lasersim.envs.surgery_view import LaserSurgeryView
 from lasersim.envs.task_config import AblationTaskConfig, task_config
+from lasersim.envs.resection_config import ResectionConfig, resection_config
+from lasersim.envs.resection_task import ResectionTask, ResectionView
+from lasersim.envs.resection_env import ENV_ID as RESECTION_ENV_ID
+from lasersim.envs.resection_env import LaserResectionEnv
 
 import gymnasium as _gymnasium
 
 if ENV_ID not in _gymnasium.registry:
     _gymnasium.register(ENV_ID, entry_point="lasersim.envs.gym_env:LaserAblationEnv", max_episode_steps=1000)
+if RESECTION_ENV_ID not in _gymnasium.registry:  # truncated by its own pulse budget
+    _gymnasium.register(RESECTION_ENV_ID, entry_point="lasersim.envs.resection_env:LaserResectionEnv")
 
 __all__ = [
     "EpisodeConfig",
@@ -43,6 +52,8 @@ __all__ = [
     "PulseOutcome",
     "PulseRecord",
     "VideoWriter",
+    "EpisodeFilm",
+    "episode_still",
     "comparison_summary",
     "episode_config",
     "episode_metrics",
@@ -76,10 +87,21 @@ __all__ = [
     "planned_beam",
     "project",
     "read_heights",
+    "section_inset",
     "set_kinematic",
+    "tissue_colours",
     "upload_heightfield",
+    "work_patch",
     "write_heights",
     "write_pulses_csv",
+    "RESECTION_ENV_ID",
+    "LaserResectionEnv",
+    "LaserResectionEnvironment",
+    "ResectionConfig",
+    "ResectionTask",
+    "ResectionView",
+    "make_resection_dm_env",
+    "resection_config",
 ]
 
 
@@ -87,4 +109,5 @@ _LAZY = {
     name: "lasersim.envs.dm_env_task"
     for name in ("LaserAblationEnvironment", "LaserAblationTask", "SurgeryPhysics", "make_dm_env")
 }
+_LAZY.update(dict.fromkeys(("LaserResectionEnvironment", "make_resection_dm_env"), "lasersim.envs.resection_dm_env"))
 __getattr__ = lazy_getattr(globals(), _LAZY)

@@ -30,6 +30,12 @@ from lasersim.profiles import make_profile
 from lasersim.planners.plan import check_options
 from lasersim.validation import as_array, is_finite_number
 
+WORK_MARGIN = 2e-3
+"""Margin of the work box about the raster, m: a crater reaches ~3 sigma (2 mm) from its centre."""
+
+WORK_TWIN_SHAPE = (31, 31)
+"""The episodes' visual twin (1 mm on the default block): outside the work box the tissue stays flat."""
+
 COMMENT_KEY = "_comment"
 """A key of a config file that holds a comment and is ignored (``assets/default_episode.json`` has one)."""
 
@@ -205,10 +211,30 @@ class EpisodeConfig:
         return self._lesion
 
     def scene_config(self) -> SceneConfig:
-        """The :class:`SceneConfig` (defaults with :attr:`scene`'s overrides and the arm :attr:`robot`)."""
+        """The :class:`SceneConfig`: defaults, the work box (:meth:`work_box`) on a
+        :data:`WORK_TWIN_SHAPE` twin, :attr:`scene`'s overrides and the arm :attr:`robot`.
+
+        A work box off the block is left out (the raster check then names the problem).
+        """
         if "robot" in self.scene:
             raise ConfigError("scene: set the arm with the top-level key 'robot', not scene.robot")
-        return scene_from_dict({**self.scene, "robot": self.robot})
+        scene = scene_from_dict({"visual_shape": WORK_TWIN_SHAPE, **self.scene, "robot": self.robot})
+        if "work_box" in self.scene:
+            return scene
+        box, half = np.asarray(self.work_box()), np.asarray(scene.tissue_size) / 2
+        if (box[[0, 2]] >= half).any() or (box[[1, 3]] <= -half).any():
+            return scene
+        return dataclasses.replace(scene, work_box=tuple(box.tolist()))
+
+    def work_box(self) -> list[float]:
+        """The raster's bounding box plus :data:`WORK_MARGIN` and the jitter, about the tissue centre, m.
+
+        The scene draws it at the physics resolution and frames the close-up on it
+        (:attr:`lasersim.envs.scene.SceneConfig.work_box`; a ``scene.work_box`` key overrides it).
+        """
+        margin = WORK_MARGIN + self.raster_jitter
+        (cx, cy), (sx, sy) = self.raster_center, self.raster_size
+        return [cx - sx / 2 - margin, cx + sx / 2 + margin, cy - sy / 2 - margin, cy + sy / 2 + margin]
 
     def beam(self) -> BeamProfile:
         """The pulse's beam: the laser's fitted profile, with :attr:`amplitude` if set."""
