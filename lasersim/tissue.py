@@ -58,7 +58,7 @@ compiled steps keep the reference's floating-point operations in their order (no
 both give the same heights bit for bit (tested, and checked by ``lasersim bench tissue``, which
 times both in one run). The depths :math:`d(s^2)` come from the profile's own vectorised method
 under either kernel, so any :class:`~lasersim.beam_profile.BeamProfile` works with both. numba is a
-dependency (pyproject) because it makes the carve about 5x faster; ``"auto"`` (the default) uses
+dependency (pyproject) because it makes the carve 4-5x faster; ``"auto"`` (the default) uses
 it when it can be imported and falls back to the reference otherwise, which changes the speed and
 never a result. numba is imported on a state's first tilted carve, never by ``import lasersim``;
 its first compilation takes a few seconds (about 9 s on the shared 2-core machine) and is cached
