@@ -15,14 +15,15 @@ gymnasium env and the dm_env env share. Per pulse (:meth:`LaserSurgery.fire`):
    heightfield (:func:`lasersim.envs.firing.delivered_beam`): what is carved is what the arm
    delivered;
 5. :class:`lasersim.tissue.TissueState` carves the pulse with the tissue's true profile
-   (:attr:`LaserSurgery.tissue_beam`) and books its removed, target and over-cut volumes; the heights go back into ``model.hfield_data`` (physics and rays see
-   them at once) and, when rendering, to the renderer.
+   (:attr:`LaserSurgery.tissue_beam`) and books its removed, target and over-cut volumes;
+   the heights go back into ``model.hfield_data`` (physics and rays see them at once) and,
+   when rendering, to the renderer.
 
 Model mismatch: the policies, the planner and the recorded contour cost see the nominal
 profile :attr:`LaserSurgery.beam` (the config's ``laser`` and ``amplitude``), while the
 tissue is carved with :attr:`LaserSurgery.tissue_beam` (the config's ``tissue_profile``;
-by default the nominal profile itself). A caller may assign another profile to
-``tissue_beam`` between episodes (domain randomisation).
+by default the nominal profile itself). :meth:`LaserSurgery.use_profiles` replaces either
+between episodes (e.g. a randomised true profile per episode).
 
 The configuration (:class:`~lasersim.envs.episode_config.EpisodeConfig`) is plain data in
 SI units; the raster comes from :mod:`lasersim.envs.raster`, the target's signed field from
@@ -43,6 +44,7 @@ from typing import Any
 import mujoco
 import numpy as np
 
+from lasersim.beam_profile import BeamProfile
 from lasersim.envs.arm import drive_to, set_kinematic
 from lasersim.envs.episode_config import EpisodeConfig, episode_config
 from lasersim.envs.firing import delivered_beam
@@ -89,17 +91,16 @@ class LaserSurgery:
             raise ConfigError(f"arm must be 'physics' or 'kinematic', got {arm!r}")
         self.config = episode_config(config)
         self.arm = arm
-        self.beam = self.config.beam()
-        self.tissue_beam = self.beam if self.config.tissue_profile is None else self.config.tissue_beam()
         self.scene: Scene = build_scene(self.config.scene_config())
         self.model, self.data = self.scene.model, self.scene.data
         scene_config = self.scene.config
         self._top = np.asarray(scene_config.tissue_center, dtype=np.float64)
         self._base_raster = raster_lattice(self.config, self._top)
         self.lesion = self.config.lesion()
-        phi = boundary_function(self.lesion, self._top)
-        widest = max((self.beam, self.tissue_beam), key=lambda beam: beam.footprint_radius())
-        check_raster(self._base_raster, phi, self.config, widest, self.scene.grid_x, self.scene.grid_y, self._top)
+        self._phi = boundary_function(self.lesion, self._top)
+        nominal = self.config.beam()
+        self.beam = self.tissue_beam = nominal
+        self.use_profiles(tissue_beam=None if self.config.tissue_profile is None else self.config.tissue_beam())
         self.field = sample_field(self.lesion, self._base_raster, self.config, self._top, scene_config.max_depth)
         self.tissue = TissueState(self.scene.grid_x, self.scene.grid_y, self.scene.pristine_heights, self.field)
         self.theta_lower = np.array(self.config.theta_lower)
@@ -139,6 +140,25 @@ class LaserSurgery:
         self.tissue.reset()
         self._upload()
         self.pulse_index = 0
+
+    def use_profiles(self, beam: BeamProfile | None = None, tissue_beam: BeamProfile | None = None) -> None:
+        """Replace the nominal profile :attr:`beam` and/or the tissue's true :attr:`tissue_beam` (None: keep it).
+
+        Meant for between episodes; a change applies from the next pulse.
+
+        Raises:
+            ParameterError: a profile that is not a :class:`~lasersim.beam_profile.BeamProfile`.
+            ConfigError: a profile whose footprint reaches off the tissue from the raster.
+        """
+        beam = self.beam if beam is None else beam
+        tissue_beam = self.tissue_beam if tissue_beam is None else tissue_beam
+        for name, profile in (("beam", beam), ("tissue_beam", tissue_beam)):
+            if not isinstance(profile, BeamProfile):
+                raise ParameterError(f"{name} must be a BeamProfile, got {type(profile).__name__}")
+        widest = max((beam, tissue_beam), key=lambda profile: profile.footprint_radius())
+        check_raster(self._base_raster, self._phi, self.config, widest, self.scene.grid_x, self.scene.grid_y,
+                     self._top)
+        self.beam, self.tissue_beam = beam, tissue_beam
 
     def _upload(self, window: tuple[slice, slice] | None = None) -> None:
         write_heights(self.model, self.scene.hfield_id, self.tissue.heights, window)

@@ -269,3 +269,20 @@ def test_the_tissue_is_carved_by_its_true_profile_and_the_planner_sees_the_nomin
              for beam in (laser_parameters("co2_paper").beam, true)]
     record = surgery.fire(theta, center=xy)
     assert record.contour_cost_m == costs[0] and costs[0] > 1.1 * costs[1] > 0.0
+
+
+def test_use_profiles_swaps_either_profile_between_episodes_and_checks_it():
+    surgery = LaserSurgery(EpisodeConfig.from_dict(SMALL), arm="kinematic")
+    nominal, true = surgery.beam, SuperGaussianBeam(1.2e-3, 0.8e-3, 2.0)
+    surgery.use_profiles(tissue_beam=true)
+    assert surgery.beam is nominal and surgery.tissue_beam is true
+    assert run_episode(surgery, "perpendicular").records[0].volumes.removed == pytest.approx(true.plane_integral(),
+                                                                                              rel=1e-4)
+    surgery.use_profiles(beam=true)
+    surgery.reset()
+    assert surgery.view().beam is true and surgery.objective().beam is true
+    for bad, error in (({"tissue_beam": "co2_paper"}, ParameterError),
+                       ({"beam": SuperGaussianBeam(1.2e-3, 0.02, 2.0)}, ConfigError)):  # a 10 cm wide footprint
+        with pytest.raises(error):
+            surgery.use_profiles(**bad)
+        assert surgery.beam is true and surgery.tissue_beam is true
