@@ -25,7 +25,7 @@ from lasersim.envs.scene import SceneConfig, scene_from_dict
 from lasersim.errors import ConfigError, LasersimError, ParameterError
 from lasersim.lesion import Lesion, lesion_from_config
 from lasersim.parameters import laser_parameters
-from lasersim.profiles import make_profile
+from lasersim.profiles import profile_from_spec
 from lasersim.planners.plan import check_method
 from lasersim.validation import as_array
 
@@ -52,7 +52,7 @@ class EpisodeConfig:
         tissue_profile: The crater profile the tissue is really carved with, when it differs
             from the nominal one (:attr:`laser`, :attr:`amplitude`) that the policies and the
             planner see: a laser table row name, or ``{"kind": profile name, **its parameters
-            in mm}`` (:func:`lasersim.profiles.make_profile`); None: the nominal profile.
+            in mm}`` (:func:`lasersim.profiles.profile_from_spec`); None: the nominal profile.
             :attr:`amplitude` and a commanded amplitude scale its peak by the same factor as
             the nominal profile's.
         boundary: The lesion, ``{"kind": name, **its fields}`` (:mod:`lasersim.lesion`):
@@ -229,13 +229,11 @@ class EpisodeConfig:
             return self.beam()
         if isinstance(spec, str):
             true = laser_parameters(spec).beam
-        elif isinstance(spec, dict) and isinstance(spec.get("kind"), str):
-            try:
-                true = make_profile(spec["kind"], {key: value for key, value in spec.items() if key != "kind"})
-            except LasersimError as exc:
-                raise ConfigError(f"tissue_profile: {exc}") from None
         else:
-            raise ConfigError(f"tissue_profile must be a laser row name or {{'kind': profile, ...}}, got {spec!r}")
+            try:
+                true = profile_from_spec(spec)
+            except LasersimError as exc:
+                raise ConfigError(f"tissue_profile (a laser row name or a profile spec): {exc}") from None
         if self.amplitude is None:
             return true
         # The amplitude setting scales the true peak as it scales the nominal one (exact when the peaks agree).

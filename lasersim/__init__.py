@@ -30,7 +30,7 @@ from lasersim.obstacle_cost import PAPER_THRESHOLD, ObstacleCost
 from lasersim.parameters import LaserParameters, append_laser_row, default_beam, laser_parameters, laser_table
 from lasersim.policy import Policy, PulseCommand, SurgeryView
 from lasersim.policy_registry import make_policy, policy_names, register_policy
-from lasersim.profiles import PROFILES, make_profile, profile_class, profile_name, register_profile
+from lasersim.profiles import PROFILES, make_profile, profile_class, profile_from_spec, profile_name, register_profile
 from lasersim.radial_beam import RadialBeam
 from lasersim.rotation import (
     PERPENDICULAR,
@@ -102,6 +102,7 @@ __all__ = [
     "load_scan",
     "make_policy",
     "make_profile",
+    "profile_from_spec",
     "paper_bowls",
     "policy_names",
     "profile_class",

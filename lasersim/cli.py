@@ -47,6 +47,8 @@ def build_parser() -> argparse.ArgumentParser:
     fit.add_argument("--save-row", metavar="NAME", help="append the fitted profile to the laser table as row NAME")
     fit.add_argument("--table", help="laser table for --save-row (default: the packaged assets/lasers.csv)")
     fit.add_argument("--synthetic", action="store_true", help="fit the synthetic Micro-CT-like clouds")
+    fit.add_argument("--synthetic-profile", metavar="JSON",
+                     help='true profile of the synthetic clouds, {"kind": ..., **parameters in mm} (default: the paper\'s)')
     fit.add_argument("--seed", type=int, default=0, help="seed of the synthetic clouds")
     fit.add_argument("--json", action="store_true", help="print one JSON object")
     fit.set_defaults(target="lasersim.fit_command:run")

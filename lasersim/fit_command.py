@@ -1,11 +1,12 @@
-"""``lasersim fit [FILE ...] [--synthetic] [--model M] [--save-row NAME] [--json]``: fit a crater profile.
+"""``lasersim fit [FILE ...] [--synthetic [--synthetic-profile JSON]] [--model M] [--save-row NAME] [--json]``.
 
-Reads the cloud files (CSV, PLY, NPY/NPZ; all of them together form one data set) or
-generates the synthetic Micro-CT-like clouds, fits the ``--model`` with
-:func:`~lasersim.fitting.fit_profile` (``auto``: all three, chosen by held-out RMSE by
-pulse) and prints the result in millimetres and degrees: one JSON object with ``--json``,
-a short table otherwise. ``--save-row NAME`` appends the fitted profile to the laser
-parameter table (atomically; an existing NAME is refused).
+Fits a crater profile. Reads the cloud files (CSV, PLY, NPY/NPZ; all of them together form
+one data set) or generates the synthetic Micro-CT-like clouds (of the paper's Gaussian, or
+of the profile ``--synthetic-profile`` specifies, ``{"kind": name, **parameters in mm}``),
+fits the ``--model`` with :func:`~lasersim.fitting.fit_profile` (``auto``: all three,
+chosen by held-out RMSE by pulse) and prints the result in millimetres and degrees: one
+JSON object with ``--json``, a short table otherwise. ``--save-row NAME`` appends the
+fitted profile to the laser parameter table (atomically; an existing NAME is refused).
 """
 
 from __future__ import annotations
@@ -15,10 +16,12 @@ import json
 
 import numpy as np
 
+from lasersim.beam_profile import BeamProfile
 from lasersim.clouds import CavityCloud, read_cavity_cloud, synthetic_cavity_clouds
-from lasersim.errors import ConfigError, EmptyInputError
+from lasersim.errors import ConfigError, EmptyInputError, LasersimError
 from lasersim.fitting import BeamFit, ModelFit, fit_profile
 from lasersim.parameters import append_laser_row
+from lasersim.profiles import profile_from_spec
 from lasersim.units import MM_PER_M
 
 
@@ -86,13 +89,30 @@ def _print_table(summary: dict) -> None:
         print(f"  {row['model']:<16}{row['n_parameters']:>7}{row['rmse_mm']:>10.5f}{heldout:>12}{row['bic']:>14.1f}")
 
 
+def _synthetic_profile(text: str) -> BeamProfile:
+    """The profile of ``--synthetic-profile``: a JSON profile spec (:func:`lasersim.profiles.profile_from_spec`)."""
+    try:
+        spec = json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise ConfigError(f"--synthetic-profile is not valid JSON: {exc}") from None
+    try:
+        return profile_from_spec(spec)
+    except LasersimError as exc:
+        raise ConfigError(f"--synthetic-profile: {exc}") from None
+
+
 def run(args: argparse.Namespace) -> int:
     """Run the sub-command; bad input raises a LasersimError (exit code 2 in ``cli.main``)."""
     if args.csv and args.synthetic:
         raise ConfigError("give cloud files or --synthetic, not both")
+    if args.synthetic_profile is not None and not args.synthetic:
+        raise ConfigError("--synthetic-profile only goes with --synthetic")
     if args.synthetic:
-        cloud = synthetic_cavity_clouds(seed=args.seed)
+        beam = None if args.synthetic_profile is None else _synthetic_profile(args.synthetic_profile)
+        cloud = synthetic_cavity_clouds(beam, seed=args.seed)
         source = f"synthetic, seed {args.seed}"
+        if beam is not None:
+            source = f"ours, synthetic clouds of {args.synthetic_profile} (paper's angles and noise), seed {args.seed}"
     elif args.csv:
         cloud = CavityCloud.concatenate([read_cavity_cloud(path) for path in args.csv])
         source = ", ".join(args.csv)

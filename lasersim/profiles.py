@@ -9,6 +9,7 @@ file: a subclass of :class:`BeamProfile`, named either after :func:`register_pro
 from __future__ import annotations
 
 import importlib
+from collections.abc import Mapping
 
 from lasersim.beam import GaussianBeam
 from lasersim.beam_profile import BeamProfile
@@ -60,3 +61,14 @@ def profile_name(profile: BeamProfile) -> str:
 def make_profile(name: str, parameters_mm: dict) -> BeamProfile:
     """Return the profile ``name`` built from its parameters in mm (:meth:`BeamProfile.parameters_mm`'s keys)."""
     return profile_class(name).from_parameters_mm(parameters_mm)
+
+
+def profile_from_spec(spec: Mapping) -> BeamProfile:
+    """Return the profile a spec ``{"kind": name, **its parameters in mm}`` describes (as in an episode config).
+
+    Raises:
+        ParameterError: not a mapping with a string ``kind``, an unknown kind or bad parameters.
+    """
+    if not isinstance(spec, Mapping) or not isinstance(spec.get("kind"), str):
+        raise ParameterError(f"a profile spec is {{'kind': profile name, **parameters in mm}}, got {spec!r}")
+    return make_profile(spec["kind"], {key: value for key, value in spec.items() if key != "kind"})

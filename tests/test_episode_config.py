@@ -47,10 +47,10 @@ def test_the_tissue_profile_is_a_laser_row_or_a_profile_and_defaults_to_the_nomi
     assert EpisodeConfig.from_dict(config.to_dict()) == config
     for bad, match in (
         ("no_such_row", "unknown laser 'no_such_row'"),
-        ({"kind": "cosine"}, "tissue_profile: unknown beam profile 'cosine'"),
-        ({**spec, "shape_exponent": -1.0}, "tissue_profile: shape_exponent must be > 0"),
-        ({"amplitude_mm": 1.0}, "tissue_profile must be a laser row name"),
-        (3.0, "tissue_profile must be a laser row name"),
+        ({"kind": "cosine"}, "tissue_profile .*: unknown beam profile 'cosine'"),
+        ({**spec, "shape_exponent": -1.0}, "tissue_profile .*: shape_exponent must be > 0"),
+        ({"amplitude_mm": 1.0}, "tissue_profile .*a profile spec is"),
+        (3.0, "tissue_profile .*a profile spec is"),
     ):
         with pytest.raises(ConfigError, match=match):
             EpisodeConfig.from_dict({"tissue_profile": bad})

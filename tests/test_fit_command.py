@@ -6,7 +6,7 @@ import sys
 
 import pytest
 
-from lasersim import CavityCloud, fit_beam, synthetic_cavity_clouds, write_cavity_csv
+from lasersim import CavityCloud, SuperGaussianBeam, fit_beam, fit_profile, synthetic_cavity_clouds, write_cavity_csv
 from lasersim.cli import main
 
 
@@ -61,6 +61,11 @@ def test_table_output(capsys):
         (["fit", "{missing}"], "cannot read"),
         (["fit", "{bad}"], "line 3, column 'x'"),
         (["fit", "{flat}"], "zero depth"),
+        (["fit", "--synthetic-profile", '{{"kind": "gaussian"}}'], "only goes with --synthetic"),
+        (["fit", "--synthetic", "--synthetic-profile", "{{kind"], "--synthetic-profile is not valid JSON"),
+        (["fit", "--synthetic", "--synthetic-profile", '{{"kind": "lorentz"}}'], "unknown beam profile 'lorentz'"),
+        (["fit", "--synthetic", "--synthetic-profile", '{{"kind": "super_gaussian", "amplitude_mm": 1, '
+          '"sigma_mm": 0.7, "shape_exponent": 0}}'], "shape_exponent must be > 0"),
     ],
 )
 def test_bad_input_gives_one_line_and_exit_code_2(tmp_path, capsys, argv, message):
@@ -162,3 +167,13 @@ def test_huge_coordinates_leave_stdout_empty_under_json(tmp_path, scale):
     assert result.returncode == 2
     assert result.stdout == ""
     assert "outside the physical range" in result.stderr and result.stderr.count("\n") == 1
+
+
+def test_synthetic_clouds_of_a_given_profile_are_the_librarys_and_refit_to_it(capsys):
+    spec = {"kind": "super_gaussian", "amplitude_mm": 1.4, "sigma_mm": 0.7, "shape_exponent": 1.8}
+    summary = _json(capsys, ["fit", "--synthetic", "--synthetic-profile", json.dumps(spec), "--seed", "3",
+                             "--model", "super_gaussian", "--json"])
+    truth = SuperGaussianBeam(1.4e-3, 0.7e-3, 1.8)
+    fit = fit_profile(synthetic_cavity_clouds(truth, seed=3), "super_gaussian")
+    assert summary["parameters"] == fit.beam.parameters_mm() and summary["shape_exponent"] == pytest.approx(1.8, rel=0.02)
+    assert summary["source"].startswith("ours, synthetic clouds of") and json.dumps(spec) in summary["source"]

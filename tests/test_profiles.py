@@ -28,6 +28,7 @@ from lasersim import (
     TissueState,
     make_profile,
     profile_class,
+    profile_from_spec,
     profile_name,
     register_profile,
 )
@@ -71,6 +72,9 @@ def test_registry_names_the_built_in_profiles():
     assert profile_class("radial") is RadialBeam
     assert profile_name(GaussianBeam(1e-3, 1e-3)) == "gaussian"
     assert make_profile("gaussian", {"amplitude_mm": 1.0, "sigma_mm": 0.5}) == GaussianBeam(1e-3, 0.5e-3)
+    spec = {"kind": "super_gaussian", "amplitude_mm": 1.0, "sigma_mm": 0.5, "shape_exponent": 2.0}
+    assert profile_from_spec(spec) == SuperGaussianBeam(1e-3, 0.5e-3, 2.0)
+    assert profile_from_spec({"kind": "gaussian", **GaussianBeam(1e-3, 2e-4).parameters_mm()}) == GaussianBeam(1e-3, 2e-4)
 
 
 def test_unknown_or_bad_profiles_are_named_errors(monkeypatch):
@@ -86,6 +90,9 @@ def test_unknown_or_bad_profiles_are_named_errors(monkeypatch):
         register_profile("x", dict)
     with pytest.raises(ParameterError, match=r"missing \['sigma_mm'\]"):
         make_profile("gaussian", {"amplitude_mm": 1.0})
+    for spec in ({"amplitude_mm": 1.0}, {"kind": 3}, "gaussian"):
+        with pytest.raises(ParameterError, match="a profile spec is"):
+            profile_from_spec(spec)
 
 
 def test_a_registered_profile_is_named_and_loaded_by_module_path(monkeypatch):
