@@ -16,6 +16,7 @@ from lasersim.envs.pulse_record import PulseRecord
 from lasersim.envs.surgery import LaserSurgery
 from lasersim.envs.episode import EpisodeResult, run_episode
 from lasersim.envs.metrics import comparison_summary, episode_metrics
+from lasersim.envs.mismatch import equal_volume_super_gaussian, mismatch_experiment
 from lasersim.envs.pulses_csv import write_pulses_csv
 from lasersim.envs.video import VideoWriter
 from lasersim.envs.ablation_task import AblationTask, PulseOutcome
@@ -46,6 +47,8 @@ __all__ = [
     "comparison_summary",
     "episode_config",
     "episode_metrics",
+    "equal_volume_super_gaussian",
+    "mismatch_experiment",
     "run_episode",
     "ENV_ID",
     "AblationTask",

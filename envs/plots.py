@@ -4,7 +4,9 @@
   raster's middle row, with the obstacle boundary (depth below the pristine surface where
   :math:`\\phi = 0`) and the over-cut (healthy tissue removed) in colour;
 * :func:`plot_pulses`: per-pulse removed-target and over-cut volumes and beam tilt;
-* :func:`plot_comparison`: one policy versus another (the planner versus perpendicular) on the same episode.
+* :func:`plot_comparison`: one policy versus another (the planner versus perpendicular) on the same episode;
+* :func:`plot_mismatch`: ``lasersim experiment mismatch``: crater profiles, over-cut and contour cost per true
+  profile, and the cross-sections of the primary case.
 """
 
 from __future__ import annotations
@@ -201,4 +203,58 @@ def plot_comparison(path: Path, surgery, planner, perpendicular) -> None:
                    f"{perpendicular.policy}", fontsize=9)
     figure.suptitle(f"{planner.policy} versus {perpendicular.policy}: same raster, same pulses, same seed",
                     fontsize=11)
+    _save(figure, path)
+
+
+def plot_mismatch(path: Path, surgery, document: dict, results: dict) -> None:
+    """The model-mismatch experiment (:mod:`lasersim.envs.mismatch`).
+
+    Args:
+        path: The PNG to write.
+        surgery: The experiment's surgery (its grid, raster and field).
+        document: The experiment's ``metrics.json`` document.
+        results: The :class:`~lasersim.envs.episode.EpisodeResult` of each run of the primary true profile.
+    """
+    from lasersim.profiles import make_profile
+
+    plt = _pyplot()
+    figure, ((profiles, overcut), (section, cost)) = plt.subplots(2, 2, figsize=(12, 8.5), layout="constrained")
+    cases = document["sensitivity"]
+    s = np.linspace(0.0, 2.5, 251)
+    for case in cases:
+        true = case["true"]
+        beam = make_profile(true["model"], true["parameters_mm"])
+        profiles.plot(s, -beam.radial_depth((s / MM_PER_M) ** 2) * MM_PER_M, lw=1.3,
+                      label=f"p = {case['shape_exponent']:.2f}: {true['source']}")
+    profiles.set_xlabel("distance from the beam axis s (mm)")
+    profiles.set_ylabel("crater depth d(s) (mm)")
+    profiles.set_title("true crater profiles (the planner's nominal is p = 1); same peak and pulse volume",
+                       fontsize=9)
+    profiles.legend(fontsize=7)
+    positions = np.arange(len(cases))
+    colors = {"planner_nominal": "tab:red", "planner_true": "tab:blue", "perpendicular": "tab:orange"}
+    labels = [f"p = {case['shape_exponent']:.2f}" for case in cases]
+    for k, (name, color) in enumerate(colors.items()):
+        offset = (k - 1) * 0.27
+        volumes = [case[name]["overcut_mm3"] for case in cases]
+        overcut.bar(positions + offset, volumes, 0.27, color=color, label=name)
+        cost.bar(positions + offset, [case[name]["contour_cost_mm_mean"] for case in cases], 0.27, color=color,
+                 label=name)
+        for x, volume in zip(positions + offset, volumes):
+            overcut.annotate(f"{volume:.3g}", (x, volume), ha="center", va="bottom", fontsize=6)
+    overcut.set_yscale("symlog", linthresh=1e-3)
+    overcut.set_ylabel("over-cut: healthy tissue removed (mm$^3$, symlog)")
+    cost.set_ylabel("mean contour cost under the true profile (mm)")
+    for axes, title in ((overcut, "over-cut per true profile"), (cost, "contour cost of the commanded angles")):
+        axes.set_xticks(positions, labels)
+        axes.set_title(title, fontsize=9)
+        axes.legend(fontsize=7)
+    row = _middle_row(surgery)
+    for name, color in colors.items():
+        x, bound = _section(section, surgery, results[name], row, name, color)
+    _finish_section(section, surgery, x, bound, row)
+    true = document["true"]
+    figure.suptitle(f"planning on the Gaussian while the tissue is a super-Gaussian ({true['source']}, p = "
+                    f"{true['parameters_mm']['shape_exponent']:.2f}): {document['planner_nominal']['n_pulses']} "
+                    "pulses, same raster and seed", fontsize=11)
     _save(figure, path)

@@ -254,8 +254,12 @@ class LaserSurgery:
         return np.array(policy.act(self.view()).theta)
 
     # -- firing --------------------------------------------------------------------------------
-    def _carving_beam(self, amplitude: float | None):
-        """The tissue's profile for a pulse of nominal amplitude ``amplitude`` (m; None: the configured one)."""
+    def carving_beam(self, amplitude: float | None = None) -> BeamProfile:
+        """The tissue's true profile for a pulse of nominal amplitude ``amplitude`` (m; None: the configured one).
+
+        Raises:
+            ParameterError, NonFiniteError: an amplitude that is not a finite number > 0.
+        """
         if amplitude is None:
             return self.tissue_beam
         # amplitude * (L_true / L_nominal): exactly ``amplitude`` when the two peaks agree.
@@ -294,7 +298,7 @@ class LaserSurgery:
         """
         index = self._current_index()
         theta = as_array(theta, "theta", (3,))
-        beam = self._carving_beam(amplitude)
+        beam = self.carving_beam(amplitude)
         planned_center = self.pulse_center(center)
         planned_direction = incident_vector(theta)
         contour_cost = self.contour_cost(theta, None if center is None else planned_center[:2])

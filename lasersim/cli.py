@@ -3,8 +3,8 @@
 This module is the argument parser; each sub-command's entry point is named here as
 ``module:function`` and imported lazily. The entry points live in one module per layer
 (:mod:`lasersim.fit_command` and :mod:`lasersim.bench_model`, :mod:`lasersim.planners.experiments`
-and :mod:`lasersim.planners.bench`, :mod:`lasersim.envs.commands`), so that ``lasersim fit``
-never loads MuJoCo. Every :class:`~lasersim.errors.LasersimError`
+and :mod:`lasersim.planners.bench`, :mod:`lasersim.envs.commands` and
+:mod:`lasersim.envs.mismatch`), so that ``lasersim fit`` never loads MuJoCo. Every :class:`~lasersim.errors.LasersimError`
 becomes a one-line message on stderr and exit code 2.
 """
 
@@ -15,7 +15,7 @@ import importlib
 import sys
 from collections.abc import Sequence
 
-from lasersim.errors import LasersimError
+from lasersim.errors import ConfigError, LasersimError
 
 BENCH_TARGETS = {
     "model": "lasersim.bench_model:run",
@@ -24,12 +24,21 @@ BENCH_TARGETS = {
     "env": "lasersim.envs.commands:bench_env_command",
 }
 
+EXPERIMENT_TARGETS = {"mismatch": "lasersim.envs.mismatch:mismatch_command"}
+"""Experiments run by the envs layer (the paper's Tests 1-3 are :mod:`lasersim.planners.experiments`')."""
+
 POLICY_HELP = "perpendicular | planner | random | ppo:PATH | module.path:ClassName (a user's policy class)"
 
 
 def _call(target: str, args: argparse.Namespace) -> int:
     module, function = target.split(":")
     return int(getattr(importlib.import_module(module), function)(args) or 0)
+
+
+def _run_experiment(args: argparse.Namespace) -> int:
+    if args.test not in EXPERIMENT_TARGETS and args.config is not None:
+        raise ConfigError(f"--config only goes with {' or '.join(EXPERIMENT_TARGETS)}")
+    return _call(EXPERIMENT_TARGETS.get(args.test, "lasersim.planners.experiments:run"), args)
 
 
 def _run_bench(args: argparse.Namespace) -> int:
@@ -48,7 +57,7 @@ def build_parser() -> argparse.ArgumentParser:
     fit.add_argument("--table", help="laser table for --save-row (default: the packaged assets/lasers.csv)")
     fit.add_argument("--synthetic", action="store_true", help="fit the synthetic Micro-CT-like clouds")
     fit.add_argument("--synthetic-profile", metavar="JSON",
-                     help='true profile of the synthetic clouds, {"kind": ..., **parameters in mm} (default: the paper\'s)')
+                     help='true profile of the --synthetic clouds, {"kind": ..., **parameters in mm}')
     fit.add_argument("--seed", type=int, default=0, help="seed of the synthetic clouds")
     fit.add_argument("--json", action="store_true", help="print one JSON object")
     fit.set_defaults(target="lasersim.fit_command:run")
@@ -58,12 +67,13 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("--json", action="store_true", help="print JSON")
     bench.set_defaults(handler=_run_bench)
 
-    experiment = commands.add_parser("experiment", help="the paper's simulation experiments")
-    experiment.add_argument("test", choices=["test1", "test2", "test3", "all"])
+    experiment = commands.add_parser("experiment", help="the paper's simulation experiments, and model mismatch")
+    experiment.add_argument("test", choices=["test1", "test2", "test3", "all", *EXPERIMENT_TARGETS])
     experiment.add_argument("--out", required=True, help="output folder")
     experiment.add_argument("--seed", type=int, default=0)
+    experiment.add_argument("--config", help="JSON episode configuration (mismatch only; default: the default episode)")
     experiment.add_argument("--json", action="store_true", help="print one JSON object per test")
-    experiment.set_defaults(target="lasersim.planners.experiments:run")
+    experiment.set_defaults(handler=_run_experiment)
 
     episode = commands.add_parser("episode", help="one headless surgical episode in MuJoCo")
     episode.add_argument("--config", help="JSON episode configuration (defaults for missing keys)")

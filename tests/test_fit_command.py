@@ -175,5 +175,6 @@ def test_synthetic_clouds_of_a_given_profile_are_the_librarys_and_refit_to_it(ca
                              "--model", "super_gaussian", "--json"])
     truth = SuperGaussianBeam(1.4e-3, 0.7e-3, 1.8)
     fit = fit_profile(synthetic_cavity_clouds(truth, seed=3), "super_gaussian")
-    assert summary["parameters"] == fit.beam.parameters_mm() and summary["shape_exponent"] == pytest.approx(1.8, rel=0.02)
+    assert summary["parameters"] == fit.beam.parameters_mm()
+    assert summary["shape_exponent"] == pytest.approx(1.8, rel=0.02)
     assert summary["source"].startswith("ours, synthetic clouds of") and json.dumps(spec) in summary["source"]

@@ -74,7 +74,8 @@ def test_registry_names_the_built_in_profiles():
     assert make_profile("gaussian", {"amplitude_mm": 1.0, "sigma_mm": 0.5}) == GaussianBeam(1e-3, 0.5e-3)
     spec = {"kind": "super_gaussian", "amplitude_mm": 1.0, "sigma_mm": 0.5, "shape_exponent": 2.0}
     assert profile_from_spec(spec) == SuperGaussianBeam(1e-3, 0.5e-3, 2.0)
-    assert profile_from_spec({"kind": "gaussian", **GaussianBeam(1e-3, 2e-4).parameters_mm()}) == GaussianBeam(1e-3, 2e-4)
+    gaussian = GaussianBeam(1e-3, 2e-4)
+    assert profile_from_spec({"kind": "gaussian", **gaussian.parameters_mm()}) == gaussian
 
 
 def test_unknown_or_bad_profiles_are_named_errors(monkeypatch):
