@@ -22,6 +22,7 @@ BENCH_TARGETS = {
     "planner": "lasersim.planners.bench:run",
     "episode": "lasersim.envs.commands:bench_episode_command",
     "env": "lasersim.envs.commands:bench_env_command",
+    "resection": "lasersim.bench_resection:run",
 }
 
 EXPERIMENT_TARGETS = {"mismatch": "lasersim.envs.mismatch:mismatch_command"}
@@ -100,6 +101,13 @@ def build_parser() -> argparse.ArgumentParser:
     evaluate.add_argument("--seed", type=int, default=0)
     evaluate.add_argument("--json", action="store_true")
     evaluate.set_defaults(target="lasersim.envs.commands:evaluate_command")
+
+    lesions = commands.add_parser("lesions", help="draw the lesions of a split: a PNG each and a gallery")
+    lesions.add_argument("--split", choices=["train", "test"], default="test")
+    lesions.add_argument("--count", type=int, default=None, help="train lesions to draw (train split only)")
+    lesions.add_argument("--seed", type=int, default=0, help="first train seed")
+    lesions.add_argument("--out", required=True, help="output folder")
+    lesions.set_defaults(target="lasersim.lesion_figures:run")
     return parser
 
 
