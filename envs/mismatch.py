@@ -21,7 +21,7 @@ over-cut), damaged area, and two mean contour costs of the commanded angles:
 ``contour_cost_mm_mean`` under :math:`T` (what the tissue incurs) and
 ``nominal_contour_cost_mm_mean`` under the profile the policy planned on (what its model
 predicted). ``DIR`` receives ``metrics.json`` and ``mismatch.png``, whole or not at all
-(:func:`~lasersim.envs.output_folder.staged_output_folder`).
+(:func:`lasersim.output_folder.staged_output_folder`).
 """
 
 from __future__ import annotations
@@ -37,9 +37,9 @@ from lasersim.beam_profile import BeamProfile
 from lasersim.envs.episode import run_episode
 from lasersim.envs.episode_config import EpisodeConfig, episode_config
 from lasersim.envs.metrics import episode_metrics
-from lasersim.envs.output_folder import staged_output_folder
 from lasersim.envs.surgery import LaserSurgery
 from lasersim.objective import ContourObjective
+from lasersim.output_folder import staged_output_folder
 from lasersim.policy import PulseCommand, SurgeryView
 from lasersim.policy_registry import make_policy
 from lasersim.profiles import profile_name
@@ -54,6 +54,9 @@ SWEEP_EXPONENTS = (1.5, 2.0)
 
 RUNS = {"planner_nominal": "planner", "planner_true": "planner", "perpendicular": "perpendicular"}
 """The three runs per true profile and their policies."""
+
+MISMATCH_OUTPUTS = ("metrics.json", "mismatch.png")
+"""The files the command writes into ``--out``."""
 
 RUN_KEYS = ("removed_mm3", "removed_target_mm3", "overcut_mm3", "damaged_area_mm2", "max_depth_mm",
             "tilt_deg_median", "contour_cost_mm_mean", "nominal_contour_cost_mm_mean", "ik_failures", "n_pulses")
@@ -130,28 +133,36 @@ def _ratio(numerator: float, denominator: float) -> float | None:
     return numerator / denominator if denominator > 0 else None
 
 
-def mismatch_experiment(config=None, seed: int = 0, out: Path | None = None) -> dict:
-    """Run the experiment (module docstring); write ``metrics.json`` and ``mismatch.png`` into ``out`` if given.
+def mismatch_experiment(config=None, seed: int = 0, out: str | Path | None = None) -> dict:
+    """Run the experiment (module docstring); write :data:`MISMATCH_OUTPUTS` into ``out`` if given.
 
     Args:
         config: The episode, as :func:`~lasersim.envs.episode_config.episode_config` takes it (None: the default);
             its ``tissue_profile`` is ignored (the experiment sets the true profiles).
         seed: Reset seed of every run.
-        out: Output folder, written whole or not at all (None: nothing is written).
+        out: Output folder, checked before the runs and written whole or not at all (None: nothing is written).
 
     Returns:
         The ``metrics.json`` document: ``nominal`` and ``true`` (the profiles), the primary
         runs ``planner_nominal``, ``planner_true``, ``perpendicular``, ``overcut_ratio``
-        (planner_nominal / planner_true; None if the latter is 0), ``sensitivity`` (per p: the profile and the three
-        runs), ``seed``, ``config``, ``wall_s``.
+        (planner_nominal / planner_true; None if the latter is 0), ``sensitivity`` (per p: the
+        profile and the three runs), ``seed``, ``config``, ``wall_s``.
 
     Raises:
-        ConfigError: a bad configuration.
+        ConfigError: a bad configuration or output folder.
     """
+    config = episode_config(config)
+    if out is None:
+        return _experiment(config, seed, None)
+    with staged_output_folder(out, MISMATCH_OUTPUTS) as staging:
+        return _experiment(config, seed, staging)
+
+
+def _experiment(config: EpisodeConfig, seed: int, staging: Path | None) -> dict:
+    """The runs of :func:`mismatch_experiment`; the files go into ``staging`` if given."""
     from lasersim.envs.plots import plot_mismatch
 
     begin = time.perf_counter()
-    config = episode_config(config)
     nominal = config.beam()
     surgery = LaserSurgery(dataclasses.replace(config, tissue_profile=None))
     sensitivity, primary = [], {}
@@ -176,16 +187,15 @@ def mismatch_experiment(config=None, seed: int = 0, out: Path | None = None) -> 
         "config": config.to_dict(),
         "wall_s": time.perf_counter() - begin,
     }
-    if out is not None:
-        with staged_output_folder(Path(out)) as staging:
-            (staging / "metrics.json").write_text(json.dumps(document, indent=2) + "\n", encoding="utf-8")
-            plot_mismatch(staging / "mismatch.png", surgery, document, primary)
+    if staging is not None:
+        (staging / "metrics.json").write_text(json.dumps(document, indent=2) + "\n", encoding="utf-8")
+        plot_mismatch(staging / "mismatch.png", surgery, document, primary)
     return document
 
 
 def mismatch_command(args: argparse.Namespace) -> int:
     """The ``lasersim experiment mismatch`` command (arguments in :mod:`lasersim.cli`); returns the exit code."""
-    document = mismatch_experiment(args.config, args.seed, Path(args.out))
+    document = mismatch_experiment(args.config, args.seed, args.out)
     if args.json:
         print(json.dumps({key: value for key, value in document.items() if key != "config"}))
         return 0

@@ -98,4 +98,6 @@ def test_bad_input_leaves_no_folder_and_exits_2(tmp_path, capsys):
     assert "unknown episode config key" in capsys.readouterr().err and not out.exists()
     assert main(["experiment", "test1", "--config", str(bad), "--out", str(out)]) == 2
     assert "--config only goes with mismatch" in capsys.readouterr().err and not out.exists()
+    assert main(["experiment", "mismatch", "--out", str(bad)]) == 2  # checked before the runs
+    assert "not a folder" in capsys.readouterr().err
     assert list(tmp_path.iterdir()) == [bad]
