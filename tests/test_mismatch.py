@@ -18,7 +18,7 @@ from lasersim.fitting import fit_profile
 from lasersim.parameters import laser_parameters
 from lasersim.super_gaussian import SuperGaussianBeam
 
-SHORT = {"raster_size": [0.0012, 0.0], "raster_spacing": 0.0012, "raster_center": [-0.0025, 0.0]}  # 2 pulses by the margin
+SHORT = {"raster_size": [0.0012, 0.0], "raster_spacing": 0.0012, "raster_center": [-0.0025, 0.0]}  # 2, by the margin
 
 
 @pytest.mark.parametrize("p", [0.7, 1.5, 2.0])
