@@ -18,6 +18,7 @@ from lasersim.envs.pulse_record import PulseRecord
 from lasersim.envs.surgery import LaserSurgery
 from lasersim.envs.episode import EpisodeResult, run_episode
 from lasersim.envs.metrics import comparison_summary, episode_metrics
+from lasersim.envs.mismatch import equal_volume_super_gaussian, mismatch_experiment
 from lasersim.envs.pulses_csv import write_pulses_csv
 from lasersim.envs.video import VideoWriter
 from lasersim.envs.film import EpisodeFilm, episode_still
@@ -34,6 +35,10 @@ from lasersim.envs.policies import (
 from lasersim.envs.surgery_view import LaserSurgeryView
 from lasersim.envs.task_config import AblationTaskConfig, task_config
 from lasersim.envs.vector_env import TaskVectorEnv, make_ablation_vector_env
+from lasersim.envs.resection_config import ResectionConfig, resection_config
+from lasersim.envs.resection_task import ResectionTask, ResectionView
+from lasersim.envs.resection_env import ENV_ID as RESECTION_ENV_ID
+from lasersim.envs.resection_env import LaserResectionEnv
 
 import gymnasium as _gymnasium
 
@@ -44,6 +49,8 @@ if ENV_ID not in _gymnasium.registry:
         vector_entry_point="lasersim.envs.vector_env:make_ablation_vector_env",
         max_episode_steps=1000,
     )
+if RESECTION_ENV_ID not in _gymnasium.registry:  # truncated by its own pulse budget
+    _gymnasium.register(RESECTION_ENV_ID, entry_point="lasersim.envs.resection_env:LaserResectionEnv")
 
 __all__ = [
     "EpisodeConfig",
@@ -57,6 +64,8 @@ __all__ = [
     "comparison_summary",
     "episode_config",
     "episode_metrics",
+    "equal_volume_super_gaussian",
+    "mismatch_experiment",
     "run_episode",
     "ENV_ID",
     "AblationTask",
@@ -96,6 +105,14 @@ __all__ = [
     "work_patch",
     "write_heights",
     "write_pulses_csv",
+    "RESECTION_ENV_ID",
+    "LaserResectionEnv",
+    "LaserResectionEnvironment",
+    "ResectionConfig",
+    "ResectionTask",
+    "ResectionView",
+    "make_resection_dm_env",
+    "resection_config",
 ]
 
 
@@ -103,4 +120,5 @@ _LAZY = {
     name: "lasersim.envs.dm_env_task"
     for name in ("LaserAblationEnvironment", "LaserAblationTask", "SurgeryPhysics", "make_dm_env")
 }
+_LAZY.update(dict.fromkeys(("LaserResectionEnvironment", "make_resection_dm_env"), "lasersim.envs.resection_dm_env"))
 __getattr__ = lazy_getattr(globals(), _LAZY)

@@ -3,11 +3,11 @@
 This module is the argument parser; each sub-command's entry point is named here as
 ``module:function`` and imported lazily. The entry points live in one module per layer
 (:mod:`lasersim.fit_command` and :mod:`lasersim.bench_model`, :mod:`lasersim.planners.experiments`
-and :mod:`lasersim.planners.bench`, :mod:`lasersim.envs.commands`), so that ``lasersim fit``
-never loads MuJoCo. Every :class:`~lasersim.errors.LasersimError`
-becomes a one-line message on stderr and exit code 2; SIGTERM, SIGHUP and SIGINT end a
-command with one line and the exit code 143, 129 or 130, after its staged output is removed
-(:mod:`lasersim.signals`).
+and :mod:`lasersim.planners.bench`, :mod:`lasersim.envs.commands` and
+:mod:`lasersim.envs.mismatch`), so that ``lasersim fit`` never loads MuJoCo. Every
+:class:`~lasersim.errors.LasersimError` becomes a one-line message on stderr and exit code 2;
+SIGTERM, SIGHUP and SIGINT end a command with one line and the exit code 143, 129 or 130,
+after its staged output is removed (:mod:`lasersim.signals`).
 """
 
 from __future__ import annotations
@@ -18,7 +18,7 @@ import signal
 import sys
 from collections.abc import Sequence
 
-from lasersim.errors import LasersimError
+from lasersim.errors import ConfigError, LasersimError
 from lasersim.signals import Interrupted, signals_as_exceptions
 from lasersim.validation import as_seed
 
@@ -28,7 +28,11 @@ BENCH_TARGETS = {
     "episode": "lasersim.envs.commands:bench_episode_command",
     "env": "lasersim.envs.commands:bench_env_command",
     "resection": "lasersim.bench_resection:run",
+    "tissue": "lasersim.bench_tissue:run",
 }
+
+EXPERIMENT_TARGETS = {"mismatch": "lasersim.envs.mismatch:mismatch_command"}
+"""Experiments run by the envs layer (the paper's Tests 1-3 are :mod:`lasersim.planners.experiments`')."""
 
 POLICY_HELP = "perpendicular | planner | random | ppo:PATH | module.path:ClassName (a user's policy class)"
 
@@ -36,6 +40,12 @@ POLICY_HELP = "perpendicular | planner | random | ppo:PATH | module.path:ClassNa
 def _call(target: str, args: argparse.Namespace) -> int:
     module, function = target.split(":")
     return int(getattr(importlib.import_module(module), function)(args) or 0)
+
+
+def _run_experiment(args: argparse.Namespace) -> int:
+    if args.test not in EXPERIMENT_TARGETS and args.config is not None:
+        raise ConfigError(f"--config only goes with {' or '.join(EXPERIMENT_TARGETS)}")
+    return _call(EXPERIMENT_TARGETS.get(args.test, "lasersim.planners.experiments:run"), args)
 
 
 def _run_bench(args: argparse.Namespace) -> int:
@@ -53,6 +63,8 @@ def build_parser() -> argparse.ArgumentParser:
     fit.add_argument("--save-row", metavar="NAME", help="append the fitted profile to the laser table as row NAME")
     fit.add_argument("--table", help="laser table for --save-row (default: the packaged assets/lasers.csv)")
     fit.add_argument("--synthetic", action="store_true", help="fit the synthetic Micro-CT-like clouds")
+    fit.add_argument("--synthetic-profile", metavar="JSON",
+                     help='true profile of the --synthetic clouds, {"kind": ..., **parameters in mm}')
     fit.add_argument("--seed", default="0", help="seed of the synthetic clouds")
     fit.add_argument("--json", action="store_true", help="print one JSON object")
     fit.set_defaults(target="lasersim.fit_command:run")
@@ -62,12 +74,13 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("--json", action="store_true", help="print JSON")
     bench.set_defaults(handler=_run_bench)
 
-    experiment = commands.add_parser("experiment", help="the paper's simulation experiments")
-    experiment.add_argument("test", choices=["test1", "test2", "test3", "all"])
+    experiment = commands.add_parser("experiment", help="the paper's simulation experiments, and model mismatch")
+    experiment.add_argument("test", choices=["test1", "test2", "test3", "all", *EXPERIMENT_TARGETS])
     experiment.add_argument("--out", required=True, help="output folder")
     experiment.add_argument("--seed", default="0")
+    experiment.add_argument("--config", help="JSON episode configuration (mismatch only; default: the default episode)")
     experiment.add_argument("--json", action="store_true", help="print one JSON object per test")
-    experiment.set_defaults(target="lasersim.planners.experiments:run")
+    experiment.set_defaults(handler=_run_experiment)
 
     episode = commands.add_parser("episode", help="one headless surgical episode in MuJoCo")
     episode.add_argument("--config", help="JSON episode configuration (defaults for missing keys)")
@@ -94,6 +107,16 @@ def build_parser() -> argparse.ArgumentParser:
     evaluate.add_argument("--seed", default="0")
     evaluate.add_argument("--json", action="store_true")
     evaluate.set_defaults(target="lasersim.envs.commands:evaluate_command")
+
+    resect = commands.add_parser("resect", help="one resection episode of a policy on a lesion")
+    resect.add_argument("--lesion", required=True, help="test lesion name, train_SEED, or a scan FILE.npz")
+    resect.add_argument("--policy", default="raster_perpendicular", help=POLICY_HELP + " | raster_perpendicular")
+    resect.add_argument("--seed", type=int, default=0)
+    resect.add_argument("--randomize", choices=["on", "off"], default="off", help="domain randomisation")
+    resect.add_argument("--video", action="store_true", help="write DIR/video.mp4")
+    resect.add_argument("--out", required=True, help="output folder")
+    resect.add_argument("--json", action="store_true", help="print the metrics as one JSON object")
+    resect.set_defaults(target="lasersim.envs.resect_command:resect_command")
 
     lesions = commands.add_parser("lesions", help="draw the lesions of a split: a PNG each and a gallery")
     lesions.add_argument("--split", choices=["train", "test"], default="test")
