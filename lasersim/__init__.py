@@ -50,8 +50,8 @@ from lasersim.rotation import (
 from lasersim.scan import LesionScan, ScanLesion, load_scan, save_scan
 from lasersim.sdf import SignedDistanceField
 from lasersim.sloped_lesion import SlopedPocket
-from lasersim.terraced_lesion import Terraced
 from lasersim.super_gaussian import SuperGaussianBeam
+from lasersim.terraced_lesion import Terraced
 from lasersim.tissue import PulseResult, PulseVolumes, SignedField, TissueState
 
 __all__ = [

@@ -225,7 +225,7 @@ class ResectionGrid:
         Args:
             heights: (ny, nx) current heights, metres.
             window: (row slice, column slice) holding every node changed since the previous call
-                (as the ``window`` of the :class:`~lasersim.tissue.PulseResult` of a pulse): only those
+                (as :attr:`~lasersim.tissue.PulseResult.window` of a pulse): only those
                 columns are split again. None (the default, and always on the first call) splits all.
         """
         current = as_array(heights, "heights", self.pristine.shape)
