@@ -41,7 +41,7 @@ def run_resection(task: ResectionTask, policy, seed: int, lesion, film=None) -> 
             records.append(record)
         if film is not None:
             film(True)
-        if task.terminated or task.truncated:
+        if task.terminated or task.truncated or getattr(policy, "finished", False):
             break
     summary = {
         "lesion": task.target.name, "policy": policy.name, "seed": seed, "randomized": task.randomized,

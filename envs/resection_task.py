@@ -99,6 +99,11 @@ class ResectionView(LaserSurgeryView):
         return self.task.nominal_beam
 
     @property
+    def critical(self):
+        """The scan's signed critical field as registered (world, > 0 inside a structure), or None."""
+        return self.task.observed.critical
+
+    @property
     def n_pulses(self) -> int:
         """The episode's pulse budget."""
         return self.task.target.budget

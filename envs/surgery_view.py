@@ -95,13 +95,13 @@ class LaserSurgeryView:
         """The episode configuration's planner options (read-only mapping)."""
         return MappingProxyType(self._surgery.config.planner)
 
-    def contour_points(self) -> np.ndarray:
-        """Current surface points around the next centre (the planner's point robots), (N, 3) m."""
-        return self._surgery.contour_points()
+    def contour_points(self, center=None) -> np.ndarray:
+        """Current surface points around the next centre (or ``center`` (x, y)), the planner's point robots, (N, 3) m."""
+        return self._surgery.contour_points(center)
 
-    def objective(self):
-        """The paper's contour objective of the next pulse."""
-        return self._surgery.objective()
+    def objective(self, center=None):
+        """The paper's contour objective of the next pulse (at ``center`` (x, y) m if given)."""
+        return self._surgery.objective(center)
 
     # -- the env's observation and action, for policies trained on the env ---------------------
     @property

@@ -101,11 +101,12 @@ class SurgeryView(Protocol):
     n_pulses: int
     planner_options: Mapping[str, Any]
 
-    def contour_points(self) -> np.ndarray:
-        """Current surface points around the next centre (the planner's point robots), (N, 3) m."""
+    def contour_points(self, center=None) -> np.ndarray:
+        """Current surface points around the next centre (or ``center`` (x, y)), the planner's point robots, (N, 3) m."""
 
-    def objective(self):
-        """The paper's contour objective of the next pulse (:class:`lasersim.objective.ContourObjective`)."""
+    def objective(self, center=None):
+        """The paper's contour objective of the next pulse, at ``center`` (x, y) m if given
+        (:class:`lasersim.objective.ContourObjective`)."""
 
 
 @runtime_checkable

@@ -3,7 +3,8 @@
 :func:`make_policy` is what ``lasersim episode``, ``lasersim evaluate``, the envs and the
 Python API call. A spec is
 
-- a registered name: ``perpendicular``, ``random``, ``raster_perpendicular``, ``planner``, or one added with
+- a registered name: ``perpendicular``, ``random``, ``raster_perpendicular``, ``planner``, ``resect``,
+  ``resect_open``, ``raster_planner``, or one added with
   :func:`register_policy`;
 - a registered name with an argument, ``NAME:ARG``, passed to the factory (``ppo:PATH``);
 - ``module.path:ClassName``: a class imported from a module on ``sys.path`` (the
@@ -31,6 +32,9 @@ _REGISTRY: dict[str, str | Callable[..., Any]] = {
     "random": "lasersim.random_policy:RandomPolicy",
     "raster_perpendicular": "lasersim.raster_policy:RasterPerpendicularPolicy",
     "planner": "lasersim.planners.planner_policy:PlannerPolicy",
+    "resect": "lasersim.planners.resect_policy:ResectPolicy",
+    "resect_open": "lasersim.planners.resect_policy:ResectOpenPolicy",
+    "raster_planner": "lasersim.planners.raster_planner:RasterPlannerPolicy",
     "ppo": "lasersim.envs.policies:PPOPolicy",
 }
 

@@ -1,0 +1,124 @@
+r"""``resect`` (closed loop) and ``resect_open`` (its plan executed blind): issue 12's resection policies.
+
+Both drive a :class:`~lasersim.planners.resection_planner.ResectionPlanner` (where and how deep
+by deconvolution, the safe amplitude, when to stop) and fire perpendicular pulses
+(:math:`\theta = 0`: the pulses superpose column by column, the model the plan inverts; a
+vertical beam onto a heightfield always reaches its centre first, so the line-of-sight
+constraint holds by construction).
+
+- ``resect`` re-plans before every pulse on the surface the view shows, and learns the delivered
+  gain and width from the craters it observes.
+- ``resect_open`` runs the same planner once, at the first pulse, on a simulated copy of the
+  surface carved by the nominal model (without adaptation: the simulation follows the model), and
+  then fires that sequence whatever the tissue does: the open-loop plan.
+
+When the planner is finished the policies fire a no-op pulse (:data:`IDLE_AMPLITUDE`: the protocol
+has no "stop"; the env ends the episode at its completeness threshold or budget) and set
+``finished``, which ``lasersim resect`` reads to stop early.
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+
+from lasersim.planners.resection_planner import ResectionPlanner, ResectSettings
+from lasersim.policy import PulseCommand, SurgeryView
+
+IDLE_AMPLITUDE = 1e-9
+"""Amplitude of the no-op pulse fired once the planner is finished, m (cuts nothing measurable)."""
+
+
+def _setup(planner: ResectionPlanner, view: SurgeryView) -> None:
+    planner.setup(view.heights, view.grid_x, view.grid_y, view.field, getattr(view, "critical", None), view.beam)
+
+
+class ResectPolicy:
+    """The closed-loop resection policy (module docstring).
+
+    Args:
+        **settings: :class:`~lasersim.planners.resection_planner.ResectSettings` fields (SI units).
+    """
+
+    name = "resect"
+
+    def __init__(self, **settings) -> None:
+        self.settings = ResectSettings(**settings)
+        self.reset()
+
+    def reset(self, seed: int | None = None) -> None:
+        """Forget the episode (deterministic: nothing to seed)."""
+        self.planner = ResectionPlanner(self.settings)
+        self._started = False
+
+    @property
+    def finished(self) -> bool:
+        """No safe pulse with a planned amplitude is left."""
+        return self._started and self.planner.finished
+
+    def act(self, view: SurgeryView) -> PulseCommand:
+        planner = self.planner
+        if not self._started:
+            _setup(planner, view)
+            self._started = True
+        pulse = None if planner.finished else planner.next_pulse(view.heights[planner.window])
+        return _command(planner, view, pulse)
+
+
+def _command(planner: ResectionPlanner, view: SurgeryView, pulse) -> PulseCommand:
+    if pulse is None:
+        center = planner.idle_center() if hasattr(planner, "floor") else np.asarray(view.next_center)[:2]
+        return PulseCommand(np.zeros(3), IDLE_AMPLITUDE, center)
+    return PulseCommand(np.zeros(3), float(pulse[1]), pulse[0])
+
+
+def carve_perpendicular(heights, x, y, beam, center, amplitude: float) -> None:
+    """Lower ``heights`` (ny, nx) on axes ``x``, ``y`` in place by a perpendicular pulse of ``beam`` at ``center``, m."""
+    s_sq = (x[None, :] - center[0]) ** 2 + (y[:, None] - center[1]) ** 2
+    heights -= beam.with_amplitude(amplitude).radial_depth(s_sq)
+
+
+class ResectOpenPolicy:
+    """The open-loop plan: ``resect``'s planner run once on the nominal model, then executed blind.
+
+    Args:
+        **settings: :class:`~lasersim.planners.resection_planner.ResectSettings` fields (``adapt`` is off).
+    """
+
+    name = "resect_open"
+
+    def __init__(self, **settings) -> None:
+        self.settings = replace(ResectSettings(**settings), adapt=False)
+        self.reset()
+
+    def reset(self, seed: int | None = None) -> None:
+        """Forget the plan (deterministic: nothing to seed)."""
+        self.planner = ResectionPlanner(self.settings)
+        self.sequence: list | None = None
+        self._next = 0
+
+    @property
+    def finished(self) -> bool:
+        """The planned sequence has been fired."""
+        return self.sequence is not None and self._next >= len(self.sequence)
+
+    def act(self, view: SurgeryView) -> PulseCommand:
+        planner = self.planner
+        if self.sequence is None:
+            _setup(planner, view)
+            self.sequence = []
+            if not planner.finished:
+                simulated = np.array(view.heights[planner.window])
+                while len(self.sequence) < view.n_pulses:
+                    pulse = planner.next_pulse(simulated)
+                    if pulse is None:
+                        break
+                    self.sequence.append(pulse)
+                    carve_perpendicular(simulated, planner.x, planner.y, view.beam, *pulse)
+        pulse = self.sequence[self._next] if self._next < len(self.sequence) else None
+        self._next += 1
+        return _command(planner, view, pulse)
+
+
+__all__ = ["IDLE_AMPLITUDE", "ResectOpenPolicy", "ResectPolicy", "carve_perpendicular"]

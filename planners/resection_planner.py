@@ -1,0 +1,259 @@
+r"""The resection planner's loop state: floor, lattice, plan, and the next perpendicular pulse.
+
+Set up once per episode from the first view (the pre-operative scan and the surface before any
+pulse, :meth:`ResectionPlanner.setup`):
+
+- the *window*: the columns where the scan has target :data:`~lasersim.lesion_generators.FOOTPRINT_DEPTH`
+  under the surface, their bounding box grown by ``reach`` (the crater's support);
+- the *floor* :math:`F` on the window's grid: the boundary (:class:`~lasersim.resection_metrics.ResectionGrid`
+  of the scan: the first target segment under each column) raised by ``margin``, and at least a
+  critical structure's top raised by ``critical_margin``; outside the footprint the pristine surface;
+- the *lattice*: every ``stride``-th window node (pitch :math:`\approx` ``pitch``), where the wanted
+  cut is sampled; its candidate centres are every ``center_stride``-th lattice node within
+  ``center_margin`` of the footprint's bounding box (a pulse per centre at most, mostly: the
+  pulse count is what the budget limits).
+
+Before each pulse (:meth:`ResectionPlanner.next_pulse`) on the observed surface :math:`h`: the
+wanted cut :math:`A = (h - F)_+` on the lattice is deconvolved by the crater
+(:class:`~lasersim.planners.deconvolution.CraterDeconvolution`; the first plan from zero with
+``iterations`` steps, then warm-started from the previous plan less the fired pulse with
+``replan_iterations``), and the lattice site with the largest planned amplitude is fired at the
+smaller of its plan and its safe amplitude (:func:`~lasersim.planners.safe_amplitude.safe_amplitude`
+with gain :math:`\hat g (1 + \delta)`). A site whose safe amplitude is below ``min_amplitude`` is
+dropped for the rest of the episode (the surface only goes down, so it stays unsafe). No site
+left, or no planned amplitude above ``min_amplitude``: the planner is finished.
+
+Closed loop, the model (:meth:`ResectionPlanner.observe`): the crater of the last pulse is the
+change of the surface (perpendicular pulses on a heightfield), so its peak and volume against the
+nominal model's give the delivered gain :math:`\hat g` (peak ratio) and the width scale
+(:math:`\sqrt{V_{ratio} / \hat g}`, for profiles that scale their width), averaged over the pulses
+fired so far at more than a tenth of the peak; the plan's kernel follows them when either moves
+by more than :data:`MODEL_CHANGE`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from lasersim.errors import ParameterError
+from lasersim.lesion import Lesion
+from lasersim.lesion_generators import FOOTPRINT_DEPTH
+from lasersim.planners.deconvolution import CraterDeconvolution, crater_kernel
+from lasersim.planners.safe_amplitude import safe_amplitude
+from lasersim.resection_metrics import ResectionGrid
+
+SCAN_DEPTH = 5e-3
+"""Depth of the scan's column table under the surface, m (the resection fields' depth)."""
+MODEL_CHANGE = 0.01
+"""Relative change of the estimated gain or width that rebuilds the plan's kernel."""
+
+
+@dataclass(frozen=True)
+class ResectSettings:
+    """Settings of the resection planner (SI units).
+
+    Attributes:
+        margin: Floor above the boundary, m.
+        critical_margin: Floor above a critical structure, m.
+        amplitude_safety: delta, the fraction above the commanded amplitude a pulse may deliver.
+        overcut_weight: w of the deconvolution.
+        pitch: Pitch of the lattice the cut is planned on, m (rounded to a multiple of the grid's).
+        center_stride: Centres on every this-many lattice nodes.
+        center_margin: How far outside the footprint's bounding box centres may lie, m.
+        iterations: Gradient steps of the first plan.
+        replan_iterations: Gradient steps of each later plan (warm-started).
+        min_amplitude: Smallest amplitude fired, as a fraction of the nominal peak.
+        adapt: Estimate the delivered gain and width from the observed craters (closed loop).
+        depth_tolerance: tau of the safe amplitude: how far the cavity may reach below the floor, m.
+        core: eta of the safe amplitude: the fraction of its peak above which a crater's columns are checked.
+    """
+
+    margin: float = 1e-5
+    critical_margin: float = 3e-4
+    amplitude_safety: float = 0.0
+    overcut_weight: float = 20.0
+    pitch: float = 2e-4
+    center_stride: int = 3
+    center_margin: float = 4e-4
+    iterations: int = 1500
+    replan_iterations: int = 30
+    min_amplitude: float = 5e-3
+    adapt: bool = True
+    depth_tolerance: float = 5e-6
+    core: float = 0.02
+
+    def __post_init__(self) -> None:
+        for name in ("margin", "critical_margin", "amplitude_safety", "center_margin", "depth_tolerance"):
+            if not getattr(self, name) >= 0.0:
+                raise ParameterError(f"{name} must be >= 0, got {getattr(self, name)}")
+        for name in ("pitch", "min_amplitude"):
+            if not getattr(self, name) > 0.0:
+                raise ParameterError(f"{name} must be > 0, got {getattr(self, name)}")
+        if not 0.0 <= self.core < 1.0:
+            raise ParameterError(f"core must be in [0, 1), got {self.core}")
+        if not self.overcut_weight >= 1.0:
+            raise ParameterError(f"overcut_weight must be >= 1, got {self.overcut_weight}")
+        if self.iterations < 0 or self.replan_iterations < 0 or self.center_stride < 1:
+            raise ParameterError("iterations and replan_iterations must be >= 0, center_stride >= 1")
+
+
+class _ScanLesion(Lesion):
+    """The view's scan (world-frame fields) as a :class:`~lasersim.lesion.Lesion` for the column table."""
+
+    def __init__(self, target, critical) -> None:
+        self.target, self.critical = target, critical
+
+    def signed_distance(self, points) -> np.ndarray:
+        return self.target.value(points)
+
+    def critical_distance(self, points) -> np.ndarray | None:
+        return None if self.critical is None else self.critical.value(points)
+
+
+@dataclass
+class _Model:
+    """The planning model: gain (delivered / commanded peak) and width scale, from observed craters."""
+
+    gain: float = 1.0
+    width: float = 1.0
+    samples: int = 0
+
+
+class ResectionPlanner:
+    """The loop state of the module docstring.
+
+    Args:
+        settings: A :class:`ResectSettings`.
+    """
+
+    def __init__(self, settings: ResectSettings) -> None:
+        self.settings = settings
+        self.finished = False
+
+    # -- set-up --------------------------------------------------------------------------------
+    def setup(self, heights, grid_x, grid_y, field, critical, beam) -> None:
+        """Window, floor, lattice and the first plan, from the surface before any pulse and the scan."""
+        s, heights = self.settings, np.asarray(heights, dtype=np.float64)
+        gx, gy = np.asarray(grid_x, dtype=np.float64), np.asarray(grid_y, dtype=np.float64)
+        self.beam, self.peak = beam, float(beam.amplitude)
+        dx = float(gx[1] - gx[0])
+        mx, my = np.meshgrid(gx, gy)
+        under = np.column_stack((mx.ravel(), my.ravel(), heights.ravel() - FOOTPRINT_DEPTH))
+        inside = (np.asarray(field.value(under)) > 0.0).reshape(heights.shape)
+        self.finished = not inside.any()
+        if self.finished:
+            return
+        reach = beam.support_radius(1e-6 * self.peak)
+        rows, cols = np.flatnonzero(inside.any(axis=1)), np.flatnonzero(inside.any(axis=0))
+        pad = int(np.ceil(reach / dx))
+        r0, r1 = max(rows[0] - pad, 0), min(rows[-1] + pad + 1, len(gy))
+        c0, c1 = max(cols[0] - pad, 0), min(cols[-1] + pad + 1, len(gx))
+        self.window = (slice(r0, r1), slice(c0, c1))
+        self.x, self.y, self.dx = gx[c0:c1], gy[r0:r1], dx
+        pristine = heights[self.window]
+        table = ResectionGrid(self.x, self.y, pristine, _ScanLesion(field, critical), depth=SCAN_DEPTH)
+        floor = np.where(table.footprint, pristine - table.reach + s.margin, pristine)
+        critical_depth = table.critical_depth()
+        self.floor = np.where(np.isnan(critical_depth), floor,
+                              np.maximum(floor, pristine - np.nan_to_num(critical_depth) + s.critical_margin))
+        self.stride = max(int(round(s.pitch / dx)), 1)
+        lx, ly = self.x[:: self.stride], self.y[:: self.stride]
+        low = np.array([gx[cols[0]], gy[rows[0]]]) - s.center_margin
+        high = np.array([gx[cols[-1]], gy[rows[-1]]]) + s.center_margin
+        self.allowed = ((lx[None, :] >= low[0]) & (lx[None, :] <= high[0])
+                        & (ly[:, None] >= low[1]) & (ly[:, None] <= high[1]))
+        sub = np.zeros_like(self.allowed)
+        sub[:: s.center_stride, :: s.center_stride] = True
+        self.allowed &= sub
+        self.lattice_x, self.lattice_y = lx, ly
+        self.model = _Model()
+        self._ratios: list[tuple[float, float]] = []
+        self._rebuild()
+        self.plan = self.solver.solve(self._wanted(pristine), upper=self.peak,
+                                      iterations=s.iterations)
+        self._last: tuple[np.ndarray, int, int, float] | None = None
+
+    def _rebuild(self) -> None:
+        """The deconvolution's kernel from the current model (delivered crater per commanded amplitude)."""
+        self.model_beam = self._model_beam()
+        kernel = self.model.gain * crater_kernel(self.model_beam, self.stride * self.dx)
+        self.solver = CraterDeconvolution(kernel, self.allowed.shape, self.settings.overcut_weight, self.allowed)
+
+    def _model_beam(self):
+        beam = self.beam
+        if self.model.width != 1.0:
+            try:
+                beam = beam.with_width_scale(self.model.width)
+            except ParameterError:
+                pass
+        return beam
+
+    def _wanted(self, heights_window: np.ndarray) -> np.ndarray:
+        """A = (h - F)_+ on the lattice, m."""
+        room = heights_window - self.floor
+        return np.maximum(room[:: self.stride, :: self.stride], 0.0)
+
+    # -- the loop ------------------------------------------------------------------------------
+    def observe(self, heights_window: np.ndarray) -> None:
+        """Update the model from the last pulse's crater (the surface's change since it was planned)."""
+        if self._last is None or not self.settings.adapt:
+            return
+        before, row, col, amplitude = self._last
+        self._last = None
+        if amplitude < 0.1 * self.peak:
+            return
+        crater = before - heights_window
+        peak_ratio = float(crater[row, col]) / amplitude
+        volume_ratio = float(crater.sum()) * self.dx**2 / self.beam.with_amplitude(amplitude).plane_integral()
+        if peak_ratio <= 0.0 or volume_ratio <= 0.0:
+            return
+        self._ratios.append((peak_ratio, volume_ratio))
+        peaks, volumes = np.mean(self._ratios, axis=0)
+        model = _Model(float(peaks), float(np.sqrt(volumes / peaks)), len(self._ratios))
+        if max(abs(model.gain / self.model.gain - 1.0), abs(model.width / self.model.width - 1.0)) > MODEL_CHANGE:
+            self.model = model
+            self._rebuild()
+
+    def next_pulse(self, heights_window) -> tuple[np.ndarray, float] | None:
+        """Re-plan on the observed window heights and return ((x, y) m, commanded amplitude m), or None: finished."""
+        if self.finished:
+            return None
+        s, heights_window = self.settings, np.asarray(heights_window, dtype=np.float64)
+        self.observe(heights_window)
+        self.plan = self.solver.solve(self._wanted(heights_window), start=self.plan,
+                                      upper=self.peak, iterations=s.replan_iterations)
+        smallest = s.min_amplitude * self.peak
+        gain = self.model.gain * (1.0 + s.amplitude_safety)
+        radius = int(np.ceil(self.model_beam.support_radius(1e-6 * self.peak) / self.dx))
+        order = np.argsort(-self.plan, axis=None, kind="stable")
+        for flat in order:
+            planned = float(self.plan.flat[flat])
+            if planned < smallest:
+                break
+            i, j = np.unravel_index(flat, self.plan.shape)
+            row, col = i * self.stride, j * self.stride
+            rows = slice(max(row - radius, 0), row + radius + 1)
+            cols = slice(max(col - radius, 0), col + radius + 1)
+            s_sq = (self.x[cols][None, :] - self.x[col]) ** 2 + (self.y[rows][:, None] - self.y[row]) ** 2
+            room = heights_window[rows, cols] - self.floor[rows, cols]
+            safe = safe_amplitude(self.model_beam, s_sq.ravel(), room.ravel(), self.peak, gain=gain,
+                                  tolerance=s.depth_tolerance, core=s.core)
+            amplitude = min(planned, safe)
+            if amplitude >= smallest:
+                self.plan[i, j] = planned - amplitude
+                self._last = (heights_window.copy(), row, col, amplitude)
+                return np.array([self.x[col], self.y[row]]), amplitude
+            self.allowed[i, j] = False  # the solver's mask: no pulse here any more
+            self.plan[i, j] = 0.0
+        self.finished = True
+        return None
+
+    def idle_center(self) -> np.ndarray:
+        """(x, y) of the window node with the most room above its floor (where a no-op pulse goes), m."""
+        row, col = np.unravel_index(int(np.argmax(-self.floor)), self.floor.shape)
+        return np.array([self.x[col], self.y[row]])
+
+
+__all__ = ["ResectSettings", "ResectionPlanner", "SCAN_DEPTH"]
