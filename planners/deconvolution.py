@@ -16,7 +16,8 @@ residual plus :math:`w` times over-cut squared, by accelerated projected gradien
 gradient restart): :math:`\nabla f = k \star r`, :math:`r = u\,(C - A)`, :math:`u = w` where
 over-cut, 1 elsewhere; step :math:`1 / (w \max|\hat k|^2)` (the Lipschitz bound of
 :math:`\nabla f`). Convolutions are zero-padded FFTs (linear, not circular), on the lattice
-itself: the wanted cut is sampled at the lattice's nodes.
+itself (the wanted cut is sampled at the lattice's nodes), in single precision (amplitudes of
+0.01-1 mm to 1e-7 relative: far below a micrometre).
 """
 
 from __future__ import annotations
@@ -65,13 +66,13 @@ class CraterDeconvolution:
         self.kernel, self.shape, self.overcut_weight = kernel, (int(shape[0]), int(shape[1])), float(overcut_weight)
         self._m = kernel.shape[0] // 2
         self._fft_shape = tuple(fft.next_fast_len(n + 2 * self._m, real=True) for n in self.shape)
-        self._k_hat = fft.rfft2(kernel, self._fft_shape)
+        self._k_hat = fft.rfft2(kernel.astype(np.float32), self._fft_shape)
         self.mask = np.ones(self.shape, bool) if allowed is None else np.asarray(allowed, bool).reshape(self.shape)
         self.step = 1.0 / (self.overcut_weight * self._norm_squared())
         """Gradient step, 1/Lipschitz."""
 
     def _norm_squared(self, iterations: int = 30) -> float:
-        """:math:`\|K M\|^2` (M: the centre mask) by power iteration, 5 % above (a safe Lipschitz bound)."""
+        r""":math:`\|K M\|^2` (M: the centre mask) by power iteration, 5 % above (a safe Lipschitz bound)."""
         bound = float(np.abs(self._k_hat).max()) ** 2
         if self.mask.all():
             return bound
@@ -87,7 +88,7 @@ class CraterDeconvolution:
 
     def convolve(self, amplitudes: np.ndarray) -> np.ndarray:
         """The plan's cut :math:`k * a` on the lattice, (ny, nx), same units as ``amplitudes``."""
-        full = fft.irfft2(fft.rfft2(amplitudes, self._fft_shape) * self._k_hat, self._fft_shape)
+        full = fft.irfft2(fft.rfft2(np.asarray(amplitudes, np.float32), self._fft_shape) * self._k_hat, self._fft_shape)
         m = self._m
         return full[m: m + self.shape[0], m: m + self.shape[1]]
 

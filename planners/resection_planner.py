@@ -75,14 +75,14 @@ class ResectSettings:
     amplitude_safety: float = 0.0
     overcut_weight: float = 20.0
     pitch: float = 2e-4
-    center_stride: int = 3
+    center_stride: int = 2
     center_margin: float = 4e-4
     iterations: int = 1500
-    replan_iterations: int = 30
+    replan_iterations: int = 6
     min_amplitude: float = 5e-3
     adapt: bool = True
     depth_tolerance: float = 5e-6
-    core: float = 0.02
+    core: float = 0.1
 
     def __post_init__(self) -> None:
         for name in ("margin", "critical_margin", "amplitude_safety", "center_margin", "depth_tolerance"):

@@ -33,7 +33,7 @@ r""":math:`\epsilon`, m: a pulse's depth that cuts nothing measurable (1 nm)."""
 
 def safe_amplitude(beam, s_sq, room, upper: float, *, gain: float = 1.0, steps: int = 40,
                    tolerance: float = DEPTH_TOLERANCE, core: float = 0.0) -> float:
-    """The largest amplitude in [0, upper] whose cavity keeps within ``room`` (module docstring), m.
+    r"""The largest amplitude in [0, upper] whose cavity keeps within ``room`` (module docstring), m.
 
     Args:
         beam: The nominal profile.
