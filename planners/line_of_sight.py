@@ -31,10 +31,10 @@ def _track(grid: np.ndarray, start: float, slope: float, t_end: float) -> np.nda
 
 
 def first_hit(heights, grid_x, grid_y, center, direction, *, lift: float = 1e-3) -> float:
-    """Distance travelled before the ray first meets the surface, as a distance left to the centre, m.
+    """How far before the centre the ray first meets the surface, m.
 
-    Returns :math:`t_0 - t_{hit}` (0 when the first contact is the centre itself; inf when the ray
-    never meets the surface on the grid). The ray starts ``lift`` above the highest node.
+    Returns :math:`t_0 - t_{hit}`, 0 when nothing on the grid is met before the centre (the ray
+    ends there). The ray starts ``lift`` above the highest node.
 
     Raises:
         ShapeError, NonFiniteError: bad arrays; ``direction`` must point down (v_z < 0).
@@ -80,8 +80,7 @@ def first_hit(heights, grid_x, grid_y, center, direction, *, lift: float = 1e-3)
     for r in roots:
         ok = (disc >= 0.0) & (r >= a) & (r <= b)
         hits = np.where(ok, np.minimum(hits, r), hits)
-    first = float(hits.min()) if len(hits) else np.inf
-    return t0 - first if np.isfinite(first) else np.inf
+    return max(t0 - float(hits.min(initial=t0)), 0.0)
 
 
 def line_of_sight_clear(heights, grid_x, grid_y, center, direction, *, guard: float = CLEARANCE_GUARD) -> bool:
