@@ -15,7 +15,7 @@ Y = np.linspace(-2e-3, 2e-3, 41)
 def _surface(seed):
     rng = np.random.default_rng(seed)
     gx, gy = np.meshgrid(X, Y)
-    h = 2e-4 * np.sin(gx / 3e-4 + rng.uniform(0, 6)) * np.cos(gy / 4e-4 + rng.uniform(0, 6))
+    h = 1e-3 * np.sin(gx / 2e-4 + rng.uniform(0, 6)) * np.cos(gy / 4e-4 + rng.uniform(0, 6))
     return h - 8e-4 * np.exp(-(gx**2 + gy**2) / (2 * (6e-4) ** 2))  # a crater with ridges around it
 
 
@@ -38,7 +38,7 @@ def _cases(seed, n=8):
     for _ in range(n):
         xy = rng.uniform(-1e-3, 1e-3, 2)
         center = np.array([*xy, surface([[xy[1], xy[0]]])[0]])
-        yield heights, center, incident_vector(np.array([*rng.uniform(-0.6, 0.6, 2), 0.0]))
+        yield heights, center, incident_vector(np.array([*rng.uniform(-0.8, 0.8, 2), 0.0]))
 
 
 @pytest.mark.parametrize("seed", range(6))
