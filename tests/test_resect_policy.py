@@ -1,0 +1,116 @@
+"""Tests of the resection policies (lasersim.planners.resect_policy, resection_planner, raster_planner)."""
+
+import json
+
+import numpy as np
+import pytest
+
+from lasersim.cli import main
+from lasersim.envs.resection_task import ResectionTask
+from lasersim.envs.surgery import LaserSurgery
+from lasersim.errors import ParameterError
+from lasersim.planners.line_of_sight import line_of_sight_clear
+from lasersim.planners.raster_planner import RasterPlannerPolicy
+from lasersim.planners.resect_policy import ResectOpenPolicy, ResectPolicy, carve_perpendicular
+from lasersim.planners.resection_planner import ResectSettings
+from lasersim.policy_registry import make_policy
+from lasersim.rotation import incident_vector
+
+LESION = "train_5"  # a small terraced train lesion (12 mm3)
+
+
+@pytest.fixture(scope="module")
+def task():
+    surgery = LaserSurgery(arm="none")
+    yield ResectionTask(surgery, {"randomize": False}, split="train")
+    surgery.close()
+
+
+def _commands(task, policy, n):
+    task.reset(0, LESION)
+    policy.reset(seed=0)
+    out = []
+    for _ in range(n):
+        command = task.command(policy.act(task.view()))
+        out.append(command)
+        task.fire(command)
+    return out
+
+
+def test_policies_are_registered():
+    assert isinstance(make_policy("resect"), ResectPolicy)
+    assert isinstance(make_policy("resect_open"), ResectOpenPolicy)
+    assert isinstance(make_policy("raster_planner"), RasterPlannerPolicy)
+
+
+def test_a_perpendicular_pulse_carves_what_the_plan_predicts(task):
+    """The superposition the deconvolution inverts: the env's cut equals the profile's d(s) column by column."""
+    task.reset(0, LESION)
+    policy = ResectPolicy()
+    command = policy.act(task.view())
+    window = policy.planner.window
+    predicted = np.array(task.view().heights[window])
+    carve_perpendicular(predicted, policy.planner.x, policy.planner.y, task.view().beam, command.center,
+                        command.amplitude)
+    task.fire(task.command(command))
+    np.testing.assert_allclose(task.view().heights[window], predicted, atol=1e-9)
+
+
+def test_resect_is_deterministic(task):
+    first = _commands(task, ResectPolicy(), 6)
+    again = _commands(task, ResectPolicy(), 6)
+    for a, b in zip(first, again):
+        assert a.amplitude == b.amplitude and np.array_equal(a.center, b.center) and not np.any(a.theta)
+    assert task.metrics["critical_mm3"] == 0.0
+
+
+def test_each_pulse_keeps_its_core_above_the_floor(task):
+    """After every pulse the columns of its core (crater >= core x its peak) stay above floor - tau."""
+    task.reset(0, LESION)
+    policy = ResectPolicy()
+    for _ in range(8):
+        command = policy.act(task.view())
+        task.fire(task.command(command))
+        planner = policy.planner
+        s_sq = (planner.x[None, :] - command.center[0]) ** 2 + (planner.y[:, None] - command.center[1]) ** 2
+        core = planner.beam.radial_depth(s_sq) >= planner.settings.core * planner.beam.amplitude
+        room = task.view().heights[planner.window] - planner.floor
+        assert room[core].min() >= -planner.settings.depth_tolerance - 1e-8
+
+
+def test_open_loop_equals_closed_loop_without_model_error(task):
+    closed = _commands(task, ResectPolicy(adapt=False), 5)
+    opened = _commands(task, ResectOpenPolicy(), 5)
+    for a, b in zip(closed, opened):
+        np.testing.assert_allclose(a.center, b.center, atol=1e-12)
+        assert a.amplitude == pytest.approx(b.amplitude, rel=1e-6)
+
+
+def test_raster_planner_keeps_the_box_and_the_line_of_sight(task):
+    view = task.view()
+    for command in _commands(task, RasterPlannerPolicy(), 4):
+        assert np.all(command.theta >= view.theta_lower - 1e-12) and np.all(command.theta <= view.theta_upper + 1e-12)
+        assert command.amplitude == pytest.approx(view.beam.amplitude)
+    task.reset(0, LESION)
+    policy = RasterPlannerPolicy()
+    command = policy.act(task.view())
+    center = np.array([*command.center, task.surgery.tissue.height_at(command.center)])
+    assert line_of_sight_clear(view.heights, view.grid_x, view.grid_y, center, incident_vector(command.theta))
+
+
+@pytest.mark.parametrize("key, value", [("margin", -1.0), ("pitch", 0.0), ("core", 1.0), ("overcut_weight", 0.5),
+                                        ("center_stride", 0)])
+def test_bad_settings_are_named_errors(key, value):
+    with pytest.raises(ParameterError, match=key if key != "center_stride" else "center_stride"):
+        ResectSettings(**{key: value})
+
+
+def test_lasersim_resect_runs_the_policy_and_stops_when_finished(tmp_path, capsys):
+    out = tmp_path / "run"
+    assert main(["resect", "--lesion", LESION, "--policy", "resect", "--out", str(out), "--json"]) == 0
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert metrics["policy"] == "resect" and metrics["critical_mm3"] == 0.0
+    assert metrics["removed_mm3"] == pytest.approx(
+        metrics["removed_target_mm3"] + metrics["overcut_mm3"] + metrics["critical_mm3"], abs=1e-9)
+    assert metrics["n_pulses"] < metrics["budget"]  # stopped by the policy or the completeness threshold
+    assert metrics["overcut_fraction"] < 0.02 and metrics["completeness"] > 0.4
