@@ -23,11 +23,24 @@ from dataclasses import replace
 
 import numpy as np
 
+from lasersim.errors import ParameterError
 from lasersim.planners.resection_planner import ResectionPlanner, ResectSettings
 from lasersim.policy import PulseCommand, SurgeryView
+from lasersim.units import M_PER_MM
 
 IDLE_AMPLITUDE = 1e-9
 """Amplitude of the no-op pulse fired once the planner is finished, m (cuts nothing measurable)."""
+
+
+def _with_margin(margin_mm: str | None, settings: dict) -> dict:
+    """``settings`` with ``margin`` from a text in mm (None: unchanged)."""
+    if margin_mm is None:
+        return settings
+    try:
+        margin = float(margin_mm) * M_PER_MM
+    except ValueError:
+        raise ParameterError(f"margin_mm must be a number of mm, got {margin_mm!r}") from None
+    return {**settings, "margin": margin}
 
 
 def _setup(planner: ResectionPlanner, view: SurgeryView) -> None:
@@ -38,13 +51,17 @@ class ResectPolicy:
     """The closed-loop resection policy (module docstring).
 
     Args:
+        margin_mm: The safety margin in mm as text (the registry's ``resect:MARGIN_MM``), or None.
         **settings: :class:`~lasersim.planners.resection_planner.ResectSettings` fields (SI units).
+
+    Raises:
+        ParameterError: a margin that is not a number, or a bad setting.
     """
 
     name = "resect"
 
-    def __init__(self, **settings) -> None:
-        self.settings = ResectSettings(**settings)
+    def __init__(self, margin_mm: str | None = None, **settings) -> None:
+        self.settings = ResectSettings(**_with_margin(margin_mm, settings))
         self.reset()
 
     def reset(self, seed: int | None = None) -> None:
@@ -83,13 +100,14 @@ class ResectOpenPolicy:
     """The open-loop plan: ``resect``'s planner run once on the nominal model, then executed blind.
 
     Args:
+        margin_mm: As :class:`ResectPolicy`'s.
         **settings: :class:`~lasersim.planners.resection_planner.ResectSettings` fields (``adapt`` is off).
     """
 
     name = "resect_open"
 
-    def __init__(self, **settings) -> None:
-        self.settings = replace(ResectSettings(**settings), adapt=False)
+    def __init__(self, margin_mm: str | None = None, **settings) -> None:
+        self.settings = replace(ResectSettings(**_with_margin(margin_mm, settings)), adapt=False)
         self.reset()
 
     def reset(self, seed: int | None = None) -> None:

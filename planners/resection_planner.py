@@ -82,7 +82,7 @@ class ResectSettings:
     min_amplitude: float = 5e-3
     adapt: bool = True
     depth_tolerance: float = 5e-6
-    core: float = 0.1
+    core: float = 0.2
 
     def __post_init__(self) -> None:
         for name in ("margin", "critical_margin", "amplitude_safety", "center_margin", "depth_tolerance"):
