@@ -23,6 +23,7 @@ BENCH_TARGETS = {
     "episode": "lasersim.envs.commands:bench_episode_command",
     "env": "lasersim.envs.commands:bench_env_command",
     "resection": "lasersim.bench_resection:run",
+    "resect": "lasersim.planners.resect_bench:run",
 }
 
 POLICY_HELP = "perpendicular | planner | random | ppo:PATH | module.path:ClassName (a user's policy class)"
