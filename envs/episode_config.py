@@ -11,7 +11,6 @@ the tissue and turned into the signed field by :mod:`lasersim.envs.target_field`
 from __future__ import annotations
 
 import dataclasses
-import json
 import os
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -21,13 +20,21 @@ from typing import Any
 import numpy as np
 
 from lasersim.beam_profile import BeamProfile
+from lasersim.envs.episode_budget import check_episode_budget
 from lasersim.envs.scene import SceneConfig, scene_from_dict
-from lasersim.errors import ConfigError, LasersimError, ParameterError
+from lasersim.errors import ConfigError, LasersimError
+from lasersim.json_file import load_json, parse_json
 from lasersim.lesion import Lesion, lesion_from_config
 from lasersim.parameters import laser_parameters
 from lasersim.profiles import make_profile
-from lasersim.planners.plan import check_method
-from lasersim.validation import as_array
+from lasersim.planners.plan import check_options
+from lasersim.validation import as_array, is_finite_number
+
+WORK_MARGIN = 2e-3
+"""Margin of the work box about the raster, m: a crater reaches ~3 sigma (2 mm) from its centre."""
+
+WORK_TWIN_SHAPE = (31, 31)
+"""The episodes' visual twin (1 mm on the default block): outside the work box the tissue stays flat."""
 
 COMMENT_KEY = "_comment"
 """A key of a config file that holds a comment and is ignored (``assets/default_episode.json`` has one)."""
@@ -108,7 +115,7 @@ class EpisodeConfig:
     def __post_init__(self) -> None:
         def positive(name: str) -> float:
             value = getattr(self, name)
-            if not isinstance(value, (int, float)) or not np.isfinite(value) or value <= 0:
+            if not is_finite_number(value) or value <= 0:
                 raise ConfigError(f"{name} must be a number > 0, got {value!r}")
             return float(value)
 
@@ -122,7 +129,7 @@ class EpisodeConfig:
             object.__setattr__(self, name, positive(name))
         if self.amplitude is not None:
             object.__setattr__(self, "amplitude", positive("amplitude"))
-        if not isinstance(self.raster_jitter, (int, float)) or not 0 <= self.raster_jitter < np.inf:
+        if not is_finite_number(self.raster_jitter) or self.raster_jitter < 0:
             raise ConfigError(f"raster_jitter must be a number >= 0, got {self.raster_jitter!r}")
         for name, size in (("raster_center", 2), ("raster_size", 2), ("theta_lower", 3), ("theta_upper", 3)):
             object.__setattr__(self, name, vector(name, size))
@@ -140,14 +147,17 @@ class EpisodeConfig:
                 raise ConfigError(f"{name} must be an integer >= 1, got {value!r}")
         if not isinstance(self.planner, dict) or not isinstance(self.scene, dict):
             raise ConfigError("planner and scene must be JSON objects")
-        try:
-            check_method(self.planner.get("method", "proj_gd_selection"), set(self.planner) - {"method"})
-        except ParameterError as exc:
+        try:  # every option value, through the planner's own checks, before anything runs
+            options = {key: value for key, value in self.planner.items() if key != "method"}
+            check_options(self.planner.get("method", "proj_gd_selection"), options,
+                          np.array(self.theta_lower), np.array(self.theta_upper))
+        except LasersimError as exc:
             raise ConfigError(f"planner: {exc}") from exc
         object.__setattr__(self, "_lesion", lesion_from_config(self.boundary))  # bad boundary -> ConfigError
         laser_parameters(self.laser)  # unknown laser -> ConfigError
         self.tissue_beam()  # unknown row or profile, bad parameters -> ConfigError
-        self.scene_config()  # unknown scene key or arm, bad geometry -> ConfigError
+        scene = self.scene_config()  # unknown scene key or arm, bad geometry -> ConfigError
+        check_episode_budget(self, scene.max_depth)  # no size key implies an array over the memory budget
 
     # -- construction ------------------------------------------------------------------------
     @classmethod
@@ -174,14 +184,7 @@ class EpisodeConfig:
     @classmethod
     def from_json(cls, path: str | os.PathLike) -> EpisodeConfig:
         """Read a configuration file (JSON object; missing keys take the default's values)."""
-        try:
-            text = Path(path).read_text(encoding="utf-8")
-        except OSError as exc:
-            raise ConfigError(f"cannot read episode config {path}: {exc.strerror}") from exc
-        try:
-            values = json.loads(text)
-        except json.JSONDecodeError as exc:
-            raise ConfigError(f"episode config {path} is not valid JSON: {exc}") from exc
+        values = load_json(path, "episode config")
         boundary = values.get("boundary") if isinstance(values, dict) else None
         if isinstance(boundary, dict) and isinstance(boundary.get("path"), str):  # a file beside the config
             values["boundary"] = {**boundary, "path": str(Path(path).parent / boundary["path"])}
@@ -193,7 +196,7 @@ class EpisodeConfig:
         from importlib import resources
 
         text = resources.files("lasersim.assets").joinpath("default_episode.json").read_text(encoding="utf-8")
-        values = json.loads(text)
+        values = parse_json(text, "default episode config")
         values.pop(COMMENT_KEY, None)
         return cls(**values)
 
@@ -208,10 +211,30 @@ class EpisodeConfig:
         return self._lesion
 
     def scene_config(self) -> SceneConfig:
-        """The :class:`SceneConfig` (defaults with :attr:`scene`'s overrides and the arm :attr:`robot`)."""
+        """The :class:`SceneConfig`: defaults, the work box (:meth:`work_box`) on a
+        :data:`WORK_TWIN_SHAPE` twin, :attr:`scene`'s overrides and the arm :attr:`robot`.
+
+        A work box off the block is left out (the raster check then names the problem).
+        """
         if "robot" in self.scene:
             raise ConfigError("scene: set the arm with the top-level key 'robot', not scene.robot")
-        return scene_from_dict({**self.scene, "robot": self.robot})
+        scene = scene_from_dict({"visual_shape": WORK_TWIN_SHAPE, **self.scene, "robot": self.robot})
+        if "work_box" in self.scene:
+            return scene
+        box, half = np.asarray(self.work_box()), np.asarray(scene.tissue_size) / 2
+        if (box[[0, 2]] >= half).any() or (box[[1, 3]] <= -half).any():
+            return scene
+        return dataclasses.replace(scene, work_box=tuple(box.tolist()))
+
+    def work_box(self) -> list[float]:
+        """The raster's bounding box plus :data:`WORK_MARGIN` and the jitter, about the tissue centre, m.
+
+        The scene draws it at the physics resolution and frames the close-up on it
+        (:attr:`lasersim.envs.scene.SceneConfig.work_box`; a ``scene.work_box`` key overrides it).
+        """
+        margin = WORK_MARGIN + self.raster_jitter
+        (cx, cy), (sx, sy) = self.raster_center, self.raster_size
+        return [cx - sx / 2 - margin, cx + sx / 2 + margin, cy - sy / 2 - margin, cy + sy / 2 + margin]
 
     def beam(self) -> BeamProfile:
         """The pulse's beam: the laser's fitted profile, with :attr:`amplitude` if set."""

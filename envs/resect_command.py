@@ -12,19 +12,23 @@ boundary; residual target and over-cut maps) and, with ``--video``, ``video.mp4`
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 from pathlib import Path
 
 import numpy as np
 
 from lasersim.envs.film import FRAME_SIZE, EpisodeFilm
-from lasersim.envs.output_folder import staged_output_folder
 from lasersim.envs.pulses_csv import write_pulses_csv
 from lasersim.envs.resection_task import ResectionTask
 from lasersim.envs.surgery import LaserSurgery
+from lasersim.output_folder import staged_output_folder
 from lasersim.policy_registry import make_policy
 from lasersim.resection_metrics import METRIC_KEYS
-from lasersim.units import MM_PER_M
+from lasersim.units import MM3_PER_M3, MM_PER_M
+
+RESECT_OUTPUTS = ("metrics.json", "pulses.csv", "resection.png", "video.mp4")
+"""The files ``lasersim resect`` writes (an existing ``--out`` holding anything else is refused)."""
 
 
 def run_resection(task: ResectionTask, policy, seed: int, lesion, film=None) -> tuple[dict, list]:
@@ -52,7 +56,7 @@ def run_resection(task: ResectionTask, policy, seed: int, lesion, film=None) -> 
 
 
 def plot_resection(path: Path, task: ResectionTask) -> None:
-    """Cross-section (pristine, final surface, boundary) through the box's middle row; residual and over-cut maps (tissue frame, mm)."""
+    """Cross-section (pristine, final, boundary) through the middle row; residual and over-cut maps (tissue frame)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -95,22 +99,17 @@ def resect_command(args: argparse.Namespace) -> int:
     policy = make_policy(args.policy)
     randomize = args.randomize == "on"
     out = Path(args.out)
-    with staged_output_folder(out) as staging:
+    with staged_output_folder(out, RESECT_OUTPUTS) as staging:
         surgery = LaserSurgery(arm="kinematic", render=FRAME_SIZE if args.video else False)
         try:
             task = ResectionTask(surgery, {"randomize": randomize}, split="test")
             film = None
             if args.video:
                 task.reset(args.seed, args.lesion)
-                film = EpisodeFilm(surgery, staging / "video.mp4", policy.name)
-            try:
+                target_m3 = task.target.grid.target_mm3 / MM3_PER_M3  # the caption's completeness
+                film = EpisodeFilm(surgery, staging / "video.mp4", policy.name, target_m3)
+            with film.video if film is not None else contextlib.nullcontext():  # closed, or aborted on an error
                 summary, records = run_resection(task, policy, args.seed, args.lesion, film)
-            except BaseException:
-                if film is not None:
-                    film.video.abort()
-                raise
-            if film is not None:
-                film.video.close()
             (staging / "metrics.json").write_text(json.dumps(summary, indent=2) + "\n", encoding="utf-8")
             write_pulses_csv(staging / "pulses.csv", records)
             plot_resection(staging / "resection.png", task)

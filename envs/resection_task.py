@@ -54,9 +54,9 @@ from lasersim.envs.resection_target import (
 )
 from lasersim.envs.surgery_view import LaserSurgeryView
 from lasersim.errors import ConfigError, ParameterError
-from lasersim.lesion_generators import DEPTH_RANGE
+from lasersim.objective import ContourObjective
 from lasersim.policy import PulseCommand
-from lasersim.resection_metrics import METRIC_KEYS, ResectionGrid
+from lasersim.resection_metrics import ResectionGrid
 from lasersim.sdf import SignedDistanceField
 from lasersim.units import MM3_PER_M3, MM_PER_M
 from lasersim.validation import as_array
@@ -113,6 +113,12 @@ class ResectionView(LaserSurgeryView):
         """Pulses fired so far (misses included)."""
         return self.task.steps
 
+    def objective(self) -> ContourObjective:
+        """The paper's contour objective of the next pulse on the registered scan and the nominal profile."""
+        surgery = self._surgery
+        return ContourObjective(self.beam, self.field, surgery.contour_points(), surgery.next_center(),
+                                eps=surgery.config.eps)
+
     def observation(self) -> dict[str, np.ndarray]:
         """The env's observation of the current state."""
         return self.task.observation()
@@ -164,8 +170,7 @@ class ResectionTask:
             widest = max((self.nominal_beam, self.tissue_base), key=lambda beam: beam.footprint_radius())
             widest = widest.with_amplitude(widest.amplitude * (1.0 + spread[0]))
             widest = widest.with_width_scale(1.0 + spread[1]) if spread[1] > 0.0 else widest
-            tilt = np.tan(max(np.abs(self.theta_lower).max(), np.abs(self.theta_upper).max()))
-            reach = widest.footprint_radius() / np.cos(np.arctan(tilt)) + DEPTH_RANGE[1] * tilt + 5 * c.pointing_sd
+            reach = widest.footprint_radius() + 5 * c.pointing_sd  # beyond: healthy, booked by _metrics
             if len(self._cache) >= CACHE_SIZE:
                 self._cache.pop(next(iter(self._cache)))
             surgery = self.surgery
@@ -259,7 +264,7 @@ class ResectionTask:
 
     # -- firing --------------------------------------------------------------------------------
     def fire(self, command: PulseCommand):
-        """Fire a command (nominal amplitude) with this pulse's noise on the true profile; return (record, metrics before).
+        """Fire a command (nominal amplitude) with the pulse's noise; return (record, metrics before).
 
         The record is None for a void pulse, which carves nothing but counts against the budget:
         a beam that misses the tissue, or a cut deeper than the heightfield holds.
@@ -272,20 +277,35 @@ class ResectionTask:
             amplitude *= max(1.0 + c.pulse_amplitude_cv * rng.normal(), MIN_AMPLITUDE_FRACTION)
             center += c.pointing_sd * rng.normal(size=2)
             theta[:2] += c.pointing_angle_sd * rng.normal(size=2)
+        rows, cols = self.target.window
+        before = self.surgery.tissue.heights[rows, cols].copy()
         try:
             record = self.surgery.fire(theta, amplitude, center=center)
         except (BeamMissError, ConfigError):  # a miss, or a cut deeper than the heightfield holds: nothing carved
             record = None
         self.steps += 1
         previous = self.metrics
-        self.metrics = self._metrics()
+        self.metrics = self._metrics(before)
         return record, previous
 
-    def _metrics(self) -> dict[str, float]:
-        """The true metrics, plus any cut outside the metrics window booked as over-cut."""
+    def _metrics(self, before: np.ndarray | None = None) -> dict[str, float]:
+        """The true metrics, plus any cut outside the metrics window booked as over-cut.
+
+        The window holds the centre box (the footprint and a margin) and a perpendicular pulse's
+        footprint radius around it: outside it all tissue is healthy (a critical structure there
+        is not scored), so a tilted pulse's cut beyond it is over-cut. Given the window's heights
+        ``before`` the pulse, only the columns it changed are split again (the same numbers as a
+        full split); None splits every column (a reset).
+        """
         rows, cols = self.target.window
         heights = self.surgery.tissue.heights
-        metrics = self.target.grid.metrics(heights[rows, cols])
+        current = heights[rows, cols]
+        changed = None
+        if before is not None:
+            r, c = np.nonzero(current != before)
+            changed = (slice(0, 1), slice(0, 1)) if r.size == 0 else (
+                slice(int(r.min()), int(r.max()) + 1), slice(int(c.min()), int(c.max()) + 1))
+        metrics = self.target.grid.metrics(current, changed)
         cut = self.surgery.tissue.pristine - heights
         outside = (float(cut.sum()) - float(cut[rows, cols].sum())) * self.surgery.tissue.cell_area * MM3_PER_M3
         if outside > 0.0:
@@ -354,7 +374,7 @@ class ResectionTask:
         return self.steps >= self.target.budget
 
     def info(self, record, reward_info: dict[str, float]) -> dict[str, Any]:
-        """The reward components, the metrics (:data:`~lasersim.resection_metrics.METRIC_KEYS`, n_pulses).
+        """The reward components, the metrics (``METRIC_KEYS`` of :mod:`lasersim.resection_metrics`, n_pulses).
 
         ``wall_s`` (the episode's wall time so far, in :attr:`metrics` and ``lasersim resect``'s
         metrics.json) is left out: an info must be the same for the same seed and actions.
@@ -386,4 +406,4 @@ def _shifted(field: SignedDistanceField, shift: np.ndarray) -> SignedDistanceFie
     return SignedDistanceField(field.values, field.origin + shift, field.spacing)
 
 
-__all__ = ["METRIC_KEYS", "ResectionTask", "ResectionView"]
+__all__ = ["ResectionTask", "ResectionView"]

@@ -13,7 +13,7 @@ from lasersim.planners.multistart import multistart_descent
 from lasersim.planners.plan import METHODS, plan
 from lasersim.planners.planner_policy import PlannerPolicy
 from lasersim.planners.projected_gradient import projected_gradient_descent
-from lasersim.planners.protocol import Protocol, paper_protocol
+from lasersim.planners.protocol import Protocol, project_protocol
 from lasersim.planners.raster_planner import RasterPlannerPolicy
 from lasersim.planners.resect_policy import ResectOpenPolicy, ResectPolicy
 from lasersim.planners.resection_planner import ResectionPlanner, ResectSettings
@@ -40,7 +40,7 @@ __all__ = [
     "lbfgsb",
     "line_of_sight_clear",
     "multistart_descent",
-    "paper_protocol",
+    "project_protocol",
     "plan",
     "project",
     "projected_gradient_descent",
