@@ -113,10 +113,11 @@ class ResectionView(LaserSurgeryView):
         """Pulses fired so far (misses included)."""
         return self.task.steps
 
-    def objective(self) -> ContourObjective:
-        """The paper's contour objective of the next pulse on the registered scan and the nominal profile."""
+    def objective(self, center=None) -> ContourObjective:
+        """The paper's contour objective of the next pulse (at ``center`` (x, y) m if given) on the registered
+        scan and the nominal profile."""
         surgery = self._surgery
-        return ContourObjective(self.beam, self.field, surgery.contour_points(), surgery.next_center(),
+        return ContourObjective(self.beam, self.field, surgery.contour_points(center), surgery.pulse_center(center),
                                 eps=surgery.config.eps)
 
     def observation(self) -> dict[str, np.ndarray]:
