@@ -105,6 +105,22 @@ def build_parser() -> argparse.ArgumentParser:
     resect.add_argument("--json", action="store_true", help="print the metrics as one JSON object")
     resect.set_defaults(target="lasersim.envs.resect_command:resect_command")
 
+    benchmark = commands.add_parser("benchmark", help="every (policy, lesion, seed) resection of a split, local or Ray")
+    benchmark.add_argument("--split", default="test", help="test (the manifest) | train")
+    benchmark.add_argument("--policy", action="append", required=True, help="a registered policy or "
+                           "module.path:ClassName (repeatable)")
+    benchmark.add_argument("--seeds", required=True, help="seeds per (policy, lesion), K")
+    benchmark.add_argument("--randomize", default="off", help="domain randomisation: on | off (default)")
+    benchmark.add_argument("--out", required=True, help="output folder")
+    benchmark.add_argument("--json", action="store_true", help="print the summary as one JSON object")
+    benchmark.add_argument("--workers", help="parallel episodes (default: the CPU count)")
+    benchmark.add_argument("--backend", default="local", help="local (process pool, default) | ray")
+    benchmark.add_argument("--ray-address", help="a running Ray cluster (auto, ray://HOST:PORT); none: a local one")
+    benchmark.add_argument("--lesions", nargs="+", metavar="NAME", help="only these lesions of the split")
+    benchmark.add_argument("--count", help="only the first N lesions of the split")
+    benchmark.add_argument("--budget-factor", help="pulse budget scale of the task (default 2; quick runs: less)")
+    benchmark.set_defaults(target="lasersim.envs.benchmark_command:benchmark_command")
+
     lesions = commands.add_parser("lesions", help="draw the lesions of a split: a PNG each and a gallery")
     lesions.add_argument("--split", choices=["train", "test"], default="test")
     lesions.add_argument("--count", type=int, default=None, help="train lesions to draw (train split only)")
