@@ -21,8 +21,10 @@ from __future__ import annotations
 
 import multiprocessing
 import signal
-from collections.abc import Callable, Sequence
+import sys
+from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
+from contextlib import contextmanager
 
 from lasersim.envs.benchmark_tasks import BenchmarkTask, run_task, task_key
 from lasersim.errors import ConfigError
@@ -55,13 +57,32 @@ def _ignore_interrupts() -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
+@contextmanager
+def _main_not_inherited() -> Iterator[None]:
+    """Spawn workers without re-running the parent's ``__main__`` (multiprocessing's default re-imports it).
+
+    The tasks are lasersim's function and plain data, so a worker never needs the parent's main
+    module; re-running it would start the caller's program again in every worker when the script
+    has no ``if __name__ == "__main__"`` guard (a hand-written console script, an interactive tool).
+    """
+    main = sys.modules["__main__"]
+    saved = {name: main.__dict__[name] for name in ("__spec__", "__file__") if name in main.__dict__}
+    main.__spec__ = None
+    main.__dict__.pop("__file__", None)
+    try:
+        yield
+    finally:
+        main.__dict__.update(saved)
+
+
 def run_local(tasks: Sequence[BenchmarkTask], workers: int, on_result: Callable[[], None]) -> list[dict]:
     """Run ``tasks`` on a pool of ``min(workers, len(tasks))`` spawned processes."""
     context = multiprocessing.get_context("spawn")
     results = []
     with ProcessPoolExecutor(max(1, min(workers, len(tasks))), mp_context=context,
                              initializer=_ignore_interrupts) as pool:
-        futures = {pool.submit(run_task, task): task for task in tasks}
+        with _main_not_inherited():  # the pool starts its workers on submit
+            futures = {pool.submit(run_task, task): task for task in tasks}
         try:
             for future in as_completed(futures):
                 try:

@@ -1,8 +1,8 @@
 """The benchmark's figures: completeness against over-cut per episode and lesion, and a grid of final cross-sections.
 
 :func:`plot_tradeoff` (``completeness_overcut.png``) has one panel per lesion, one point per
-episode (colour and marker: the policy): completeness (x) against over-cut, mm^3 (y, symlog so
-that zero over-cut shows). :func:`plot_sections` (``sections.png``) has a row per lesion and a
+episode (colour and marker: the policy): completeness (x) against over-cut, mm^3 (y, from 0).
+:func:`plot_sections` (``sections.png``) has a row per lesion and a
 column per policy: the cross-section through the lesion's middle row after the first seed's
 episode (pristine surface, boundary of the reachable target, final surface; tissue frame, mm).
 """
@@ -38,7 +38,7 @@ def plot_tradeoff(path: Path, episodes: Sequence[dict], policies: Sequence[str],
             if points:
                 x, y = zip(*points)
                 ax.scatter(x, y, s=18, marker=MARKERS[i % len(MARKERS)], color=f"C{i}", label=policy)
-        ax.set_yscale("symlog", linthresh=0.1)
+        ax.set_ylim(bottom=0.0)
         ax.set_xlim(-0.02, 1.02)
         ax.set_title(lesion, fontsize=9)
         ax.tick_params(labelsize=7)
