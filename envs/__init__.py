@@ -102,4 +102,8 @@ _LAZY = {
     for name in ("LaserAblationEnvironment", "LaserAblationTask", "SurgeryPhysics", "make_dm_env")
 }
 _LAZY.update(dict.fromkeys(("LaserResectionEnvironment", "make_resection_dm_env"), "lasersim.envs.resection_dm_env"))
+_BENCHMARK = {"BenchmarkTask": "benchmark_tasks", "benchmark_tasks": "benchmark_tasks", "run_task": "benchmark_tasks",
+              "run_tasks": "benchmark_backends", "summarize": "benchmark_summary"}  # lasersim benchmark
+_LAZY.update({name: f"lasersim.envs.{module}" for name, module in _BENCHMARK.items()})
+__all__ += list(_BENCHMARK)
 __getattr__ = lazy_getattr(globals(), _LAZY)

@@ -14,7 +14,8 @@ the other tasks.
 - ``ray``: ``ray`` is imported on use (the optional extra ``lasersim[ray]``). ``address`` None
   starts a local instance with ``num_cpus=workers``; ``"auto"`` or ``"ray://HOST:PORT"`` joins a
   running cluster (its own CPUs set the parallelism). A Ray session already initialised in the
-  process is used as it is and left running. Each task asks for one CPU.
+  process is used as it is and left running. Each task asks for one CPU. The signal handlers
+  ``ray.init`` installs are replaced by the ones in force before it.
 """
 
 from __future__ import annotations
@@ -28,6 +29,7 @@ from contextlib import contextmanager
 
 from lasersim.envs.benchmark_tasks import BenchmarkTask, run_task, task_key
 from lasersim.errors import ConfigError
+from lasersim.signals import SIGNALS
 
 BACKENDS = ("local", "ray")
 """The backend names of ``--backend``."""
@@ -112,6 +114,7 @@ def run_ray(tasks: Sequence[BenchmarkTask], workers: int, address: str | None,
     ray = _ray()
     started = not ray.is_initialized()
     if started:
+        handlers = {signum: signal.getsignal(signum) for signum in SIGNALS}
         try:
             if address is None:
                 ray.init(num_cpus=workers, include_dashboard=False, log_to_driver=False, logging_level="ERROR")
@@ -119,6 +122,9 @@ def run_ray(tasks: Sequence[BenchmarkTask], workers: int, address: str | None,
                 ray.init(address=address, log_to_driver=False, logging_level="ERROR")
         except (ConnectionError, RuntimeError, ValueError) as exc:
             raise ConfigError(f"--ray-address {address}: cannot start or join a Ray cluster: {exc}") from exc
+        finally:  # ray.init installs its own SIGTERM handler: keep lasersim's (staged output cleaned up, exit 143)
+            for signum, handler in handlers.items():
+                signal.signal(signum, handler)
     try:
         remote = ray.remote(num_cpus=1)(run_task)
         pending = {remote.remote(task): task for task in tasks}

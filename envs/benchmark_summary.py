@@ -56,11 +56,16 @@ def _cell(value: float | None, form: str) -> str:
     return "-" if value is None else form.format(value)
 
 
+def _plural(count: int, noun: str) -> str:
+    return f"{count} {noun}{'s' * (count != 1)}"
+
+
 def benchmark_table(summary: dict[str, dict], split: str, randomize: bool, seeds: int, lesions: int) -> str:
-    """The Markdown table: one row per policy (medians, critical failures, median pulses), the condition in the title."""
+    """The Markdown table: a row per policy (medians, critical failures, median pulses); the condition in the title."""
     condition = "randomisation on" if randomize else "randomisation off (nominal model, exact registration)"
+    runs = f"{_plural(lesions, 'lesion')} x {_plural(seeds, 'seed')} per policy"
     lines = [
-        f"**Benchmark, {split} split, {condition}: {lesions} lesions x {seeds} seeds per policy**",
+        f"**Benchmark, {split} split, {condition}: {runs}**",
         "",
         "| policy | " + " | ".join(title for _, title, _ in TABLE_COLUMNS)
         + " | critical failures | median pulses | failed episodes |",
