@@ -163,6 +163,8 @@ class LaserSurgery:
         self.lesion, self.field = lesion, field
         self._base_raster = np.asarray(raster, dtype=np.float64)
         self.tissue = TissueState(self.scene.grid_x, self.scene.grid_y, self.scene.pristine_heights, field)
+        if self.renderer is not None:
+            self.renderer.set_critical(self._critical_depth())
 
     def reset(self, seed: int | None = None) -> None:
         """Pristine tissue (state, model and renderer), arm at rest at home, pulse 0.

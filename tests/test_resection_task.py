@@ -30,7 +30,8 @@ def test_action_maps_onto_the_centre_box_the_planner_box_and_the_nominal_amplitu
     middle = task.decode_action(np.zeros(5))
     np.testing.assert_allclose(middle.center, (low + high) / 2, atol=1e-15)
     assert middle.amplitude == pytest.approx(0.5 * task.nominal_beam.amplitude, rel=1e-15)
-    assert task.decode_action(np.array([0, 0, 0, 0, -1.0])).amplitude == MIN_AMPLITUDE_FRACTION * task.nominal_beam.amplitude
+    smallest = task.decode_action(np.array([0, 0, 0, 0, -1.0])).amplitude
+    assert smallest == MIN_AMPLITUDE_FRACTION * task.nominal_beam.amplitude
     np.testing.assert_allclose(task.decode_action(np.full(5, 7.0)).center, high, atol=1e-15)  # clipped into the box
     with pytest.raises(ParameterError, match="complex"):
         task.decode_action(np.zeros(5) + 1j)
@@ -62,7 +63,8 @@ def test_randomisation_draws_per_episode_and_each_term_switches_off(surgery):
         assert surgery.tissue_beam is task.draw.beam
         shifts.append(np.linalg.norm(task.draw.registration))
         amplitudes.append(task.draw.beam.amplitude / task.nominal_beam.amplitude)
-        np.testing.assert_array_equal(task.view().field.origin, task.target.sampled.target.origin + task.draw.registration)
+        shifted = task.target.sampled.target.origin + task.draw.registration
+        np.testing.assert_array_equal(task.view().field.origin, shifted)
         objective = task.view().objective()  # the planner's objective sees the same scan and profile
         assert objective.field is task.view().field and objective.beam is task.nominal_beam
     assert all(1e-4 <= s <= 3e-4 for s in shifts) and len(set(amplitudes)) == 4
@@ -87,13 +89,21 @@ def test_cutting_the_critical_structure_terminates(surgery):
     assert task.reward(dict(task.metrics, critical_mm3=0.0))[1]["reward_critical"] < 0.0
 
 
-def test_arm_none_fires_the_planned_beam():
-    task = ResectionTask(LaserSurgery(arm="none"), {"map_size": 8, "randomize": False}, lesion=LESION)
-    task.reset(0)
-    command = task.decode_action(np.array([0.2, -0.3, 0.0, 0.0, 1.0]))
-    record, _ = task.fire(command)
-    np.testing.assert_allclose(record.delivered_center[:2], command.center, atol=1e-9)
-    assert task.metrics["removed_mm3"] > 0.0
+def test_the_three_arms_carve_the_same_pulse(surgery):
+    """physics, kinematic and none deliver the commanded beam to within the IK's and the settle's error."""
+    removed = {}
+    for arm in ("physics", "kinematic", "none"):
+        own = surgery if arm == "kinematic" else LaserSurgery(arm=arm)
+        task = ResectionTask(own, {"map_size": 8, "randomize": False}, lesion=LESION)
+        task.reset(0)
+        command = task.decode_action(np.array([0.1, -0.2, 0.3, -0.2, 0.6]))
+        record, _ = task.fire(command)
+        tolerance = {"physics": 2e-6, "kinematic": 1e-6, "none": 1e-12}[arm]  # settle, IK, exact
+        np.testing.assert_allclose(record.delivered_center[:2], command.center, rtol=0, atol=tolerance)
+        removed[arm] = task.metrics["removed_mm3"]
+    assert removed["none"] > 0.0
+    assert removed["physics"] == pytest.approx(removed["none"], rel=1e-4)
+    assert removed["kinematic"] == pytest.approx(removed["none"], rel=1e-6)
 
 
 def test_bad_options_split_and_lesion_are_named_errors(surgery):
