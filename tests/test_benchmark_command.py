@@ -25,7 +25,7 @@ class FailsOnSecondPulse(PerpendicularPolicy):
             raise RuntimeError("refusing the second pulse")
         return super().act(view)
 '''
-QUICK = ["--split", "train", "--lesions", "train_1", "train_3", "--seeds", "1", "--budget-factor", "0.15"]
+QUICK = ["--split", "train", "--lesions", "train_1", "--seeds", "2", "--budget-factor", "0.15"]
 
 
 def test_a_failing_policy_is_reported_and_loses_no_other_episode(tmp_path, monkeypatch, capsys):
@@ -39,9 +39,8 @@ def test_a_failing_policy_is_reported_and_loses_no_other_episode(tmp_path, monke
     assert sorted(p.name for p in out.iterdir()) == sorted(OUTPUTS)
     results = json.loads((out / "results.json").read_text())
     episodes = results["episodes"]
-    assert [(e["policy"], e["lesion"]) for e in episodes] == [
-        (p, lesion) for p in ("raster_perpendicular", "failing_policy:FailsOnSecondPulse")
-        for lesion in ("train_1", "train_3")]
+    assert [(e["policy"], e["seed"]) for e in episodes] == [
+        (p, k) for p in ("raster_perpendicular", "failing_policy:FailsOnSecondPulse") for k in (0, 1)]
     good, bad = episodes[:2], episodes[2:]
     assert all(e["status"] == "ok" and e["n_pulses"] >= 2 for e in good)
     assert all(e["error"] == {"type": "RuntimeError", "message": "refusing the second pulse"} for e in bad)
