@@ -93,8 +93,9 @@ def run_local(tasks: Sequence[BenchmarkTask], workers: int, on_result: Callable[
                     results.append(_failed(futures[future], exc))
                 on_result()
         except BaseException:  # a signal or an error of ours: stop the queue and the workers now
+            processes = list((getattr(pool, "_processes", None) or {}).values())  # shutdown forgets them
             pool.shutdown(wait=False, cancel_futures=True)
-            for process in list((getattr(pool, "_processes", None) or {}).values()):
+            for process in processes:
                 process.terminate()
             raise
     return results
