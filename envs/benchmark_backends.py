@@ -14,8 +14,7 @@ the other tasks.
 - ``ray``: ``ray`` is imported on use (the optional extra ``lasersim[ray]``). ``address`` None
   starts a local instance with ``num_cpus=workers``; ``"auto"`` or ``"ray://HOST:PORT"`` joins a
   running cluster (its own CPUs set the parallelism). A Ray session already initialised in the
-  process is used as it is and left running. Each task asks for one CPU. The signal handlers
-  ``ray.init`` installs are replaced by the ones in force before it.
+  process is used as it is and left running. Each task asks for one CPU (:func:`start_ray`).
 """
 
 from __future__ import annotations
@@ -109,23 +108,37 @@ def _ray():
     return ray
 
 
+def start_ray(workers: int, address: str | None = None):
+    """``ray.init``: a local instance of ``workers`` CPUs (``address`` None) or the cluster at ``address``; returns ray.
+
+    ``ray.init`` installs its own SIGTERM handler; the handlers in force before it are put back,
+    so that lasersim's (:mod:`lasersim.signals`: staged output cleaned up, exit 143) stay.
+
+    Raises:
+        ConfigError: ray not installed, or a cluster that cannot be started or joined.
+    """
+    ray = _ray()
+    handlers = {signum: signal.getsignal(signum) for signum in SIGNALS}
+    try:
+        if address is None:
+            ray.init(num_cpus=workers, include_dashboard=False, log_to_driver=False, logging_level="ERROR")
+        else:
+            ray.init(address=address, log_to_driver=False, logging_level="ERROR")
+    except (ConnectionError, RuntimeError, ValueError) as exc:
+        raise ConfigError(f"--ray-address {address}: cannot start or join a Ray cluster: {exc}") from exc
+    finally:
+        for signum, handler in handlers.items():
+            signal.signal(signum, handler)
+    return ray
+
+
 def run_ray(tasks: Sequence[BenchmarkTask], workers: int, address: str | None,
             on_result: Callable[[], None]) -> list[dict]:
     """Run ``tasks`` as Ray tasks of one CPU each, on a new local instance or the cluster at ``address``."""
     ray = _ray()
     started = not ray.is_initialized()
     if started:
-        handlers = {signum: signal.getsignal(signum) for signum in SIGNALS}
-        try:
-            if address is None:
-                ray.init(num_cpus=workers, include_dashboard=False, log_to_driver=False, logging_level="ERROR")
-            else:
-                ray.init(address=address, log_to_driver=False, logging_level="ERROR")
-        except (ConnectionError, RuntimeError, ValueError) as exc:
-            raise ConfigError(f"--ray-address {address}: cannot start or join a Ray cluster: {exc}") from exc
-        finally:  # ray.init installs its own SIGTERM handler: keep lasersim's (staged output cleaned up, exit 143)
-            for signum, handler in handlers.items():
-                signal.signal(signum, handler)
+        start_ray(workers, address)
     try:
         remote = ray.remote(num_cpus=1)(run_task)
         pending = {remote.remote(task): task for task in tasks}
@@ -150,4 +163,4 @@ def run_ray(tasks: Sequence[BenchmarkTask], workers: int, address: str | None,
             ray.shutdown()
 
 
-__all__ = ["BACKENDS", "run_local", "run_ray", "run_tasks"]
+__all__ = ["BACKENDS", "run_local", "run_ray", "run_tasks", "start_ray"]

@@ -2,9 +2,11 @@
 
 from __future__ import annotations
 
+import signal
+
 import pytest
 
-from lasersim.envs.benchmark_backends import run_tasks
+from lasersim.envs.benchmark_backends import run_tasks, start_ray
 from lasersim.envs.benchmark_summary import sorted_results
 from lasersim.envs.benchmark_tasks import benchmark_tasks
 from lasersim.errors import ConfigError
@@ -33,8 +35,10 @@ def test_local_one_and_two_workers_agree(local_one):
 @pytest.fixture(scope="module")
 def ray_local():
     """A local 2-CPU Ray instance for this module (ray.init takes a few seconds)."""
-    ray = pytest.importorskip("ray", reason="ray is not installed (pip install 'lasersim[ray]')")
-    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False, logging_level="ERROR")
+    pytest.importorskip("ray", reason="ray is not installed (pip install 'lasersim[ray]')")
+    before = signal.getsignal(signal.SIGTERM)
+    ray = start_ray(2)
+    assert signal.getsignal(signal.SIGTERM) is before  # ray.init's own handler does not stay
     yield ray
     ray.shutdown()
 
