@@ -34,6 +34,7 @@ from lasersim.envs.policies import (
 )
 from lasersim.envs.surgery_view import LaserSurgeryView
 from lasersim.envs.task_config import AblationTaskConfig, task_config
+from lasersim.envs.vector_env import TaskVectorEnv, make_ablation_vector_env
 from lasersim.envs.resection_config import ResectionConfig, resection_config
 from lasersim.envs.resection_task import ResectionTask, ResectionView
 from lasersim.envs.resection_env import ENV_ID as RESECTION_ENV_ID
@@ -42,7 +43,12 @@ from lasersim.envs.resection_env import LaserResectionEnv
 import gymnasium as _gymnasium
 
 if ENV_ID not in _gymnasium.registry:
-    _gymnasium.register(ENV_ID, entry_point="lasersim.envs.gym_env:LaserAblationEnv", max_episode_steps=1000)
+    _gymnasium.register(
+        ENV_ID,
+        entry_point="lasersim.envs.gym_env:LaserAblationEnv",
+        vector_entry_point="lasersim.envs.vector_env:make_ablation_vector_env",
+        max_episode_steps=1000,
+    )
 if RESECTION_ENV_ID not in _gymnasium.registry:  # truncated by its own pulse budget
     _gymnasium.register(RESECTION_ENV_ID, entry_point="lasersim.envs.resection_env:LaserResectionEnv")
 
@@ -77,6 +83,8 @@ __all__ = [
     "make_dm_env",
     "make_policy",
     "task_config",
+    "TaskVectorEnv",
+    "make_ablation_vector_env",
     "BeamMissError",
     "OffscreenRenderer",
     "Scene",
