@@ -34,6 +34,7 @@ from lasersim.envs.policies import (
 )
 from lasersim.envs.surgery_view import LaserSurgeryView
 from lasersim.envs.task_config import AblationTaskConfig, task_config
+from lasersim.envs.vector_env import TaskVectorEnv, make_ablation_vector_env
 from lasersim.envs.resection_config import ResectionConfig, resection_config
 from lasersim.envs.resection_task import ResectionTask, ResectionView
 from lasersim.envs.resection_env import ENV_ID as RESECTION_ENV_ID
@@ -42,7 +43,12 @@ from lasersim.envs.resection_env import LaserResectionEnv
 import gymnasium as _gymnasium
 
 if ENV_ID not in _gymnasium.registry:
-    _gymnasium.register(ENV_ID, entry_point="lasersim.envs.gym_env:LaserAblationEnv", max_episode_steps=1000)
+    _gymnasium.register(
+        ENV_ID,
+        entry_point="lasersim.envs.gym_env:LaserAblationEnv",
+        vector_entry_point="lasersim.envs.vector_env:make_ablation_vector_env",
+        max_episode_steps=1000,
+    )
 if RESECTION_ENV_ID not in _gymnasium.registry:  # truncated by its own pulse budget
     _gymnasium.register(RESECTION_ENV_ID, entry_point="lasersim.envs.resection_env:LaserResectionEnv")
 
@@ -77,6 +83,8 @@ __all__ = [
     "make_dm_env",
     "make_policy",
     "task_config",
+    "TaskVectorEnv",
+    "make_ablation_vector_env",
     "BeamMissError",
     "OffscreenRenderer",
     "Scene",
@@ -113,4 +121,8 @@ _LAZY = {
     for name in ("LaserAblationEnvironment", "LaserAblationTask", "SurgeryPhysics", "make_dm_env")
 }
 _LAZY.update(dict.fromkeys(("LaserResectionEnvironment", "make_resection_dm_env"), "lasersim.envs.resection_dm_env"))
+_BENCHMARK = {"BenchmarkTask": "benchmark_tasks", "benchmark_tasks": "benchmark_tasks", "run_task": "benchmark_tasks",
+              "run_tasks": "benchmark_backends", "summarize": "benchmark_summary"}  # lasersim benchmark
+_LAZY.update({name: f"lasersim.envs.{module}" for name, module in _BENCHMARK.items()})
+__all__ += list(_BENCHMARK)
 __getattr__ = lazy_getattr(globals(), _LAZY)
