@@ -21,6 +21,7 @@ import imageio_ffmpeg
 import numpy as np
 
 from lasersim.errors import ParameterError, ShapeError
+from lasersim.signals import deferred_signals
 
 _MACRO_BLOCK = 16  # H.264 macro-block: frame sides must be multiples of it (no resampling)
 
@@ -73,7 +74,8 @@ class VideoWriter:
             raise ShapeError(
                 f"frame must be ({self.size[1]}, {self.size[0]}, 3) uint8, got {array.shape} {array.dtype}"
             )
-        self._writer.send(np.ascontiguousarray(array))
+        with deferred_signals():  # a frame goes to ffmpeg whole: a cut one makes ffmpeg print errors on abort
+            self._writer.send(np.ascontiguousarray(array))
         self.frames += 1
 
     def close(self) -> Path:
