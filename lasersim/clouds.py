@@ -45,7 +45,6 @@ from __future__ import annotations
 import csv
 import math
 import os
-import tempfile
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -54,7 +53,7 @@ import numpy as np
 
 from lasersim.beam_profile import BeamProfile
 from lasersim.errors import DataFormatError, EmptyInputError, NonFiniteError, ParameterError, ShapeError
-from lasersim.output_folder import default_mode
+from lasersim.output_folder import staged_file
 from lasersim.parameters import laser_parameters
 from lasersim.rotation import incident_vector
 from lasersim.units import M_PER_MM
@@ -298,18 +297,9 @@ def write_cavity_csv(path: str | os.PathLike, cloud: CavityCloud) -> None:
     """
     path = Path(path)
     table = np.hstack((np.degrees(cloud.angles), cloud.points / M_PER_MM, cloud.pulses[:, None]))
-    handle = tempfile.NamedTemporaryFile(
-        "w", dir=path.parent, prefix=f".{path.name}.", suffix=".tmp", delete=False, encoding="utf-8"
-    )
-    try:
-        with handle:
-            np.savetxt(handle, table, fmt=["%.17g"] * len(COLUMNS) + ["%d"], delimiter=",",
-                       header=",".join((*COLUMNS, PULSE_COLUMN)), comments="")
-        os.chmod(handle.name, default_mode())  # NamedTemporaryFile makes it private
-        os.replace(handle.name, path)
-    except BaseException:
-        os.unlink(handle.name)
-        raise
+    with staged_file(path) as handle:
+        np.savetxt(handle, table, fmt=["%.17g"] * len(COLUMNS) + ["%d"], delimiter=",",
+                   header=",".join((*COLUMNS, PULSE_COLUMN)), comments="")
 
 
 def synthetic_cavity_clouds(

@@ -1,4 +1,7 @@
-"""Output folders written whole or not at all, and replaced whole: one run per folder.
+"""Output folders and files written whole or not at all; folders replaced whole: one run per folder.
+
+:func:`staged_file` does the same for one file (a cloud CSV, a scan NPZ, the laser table): it is
+written under a temporary name beside the target and renamed onto it only when complete.
 
 :func:`staged_output_folder` is used by every command that writes a folder (``lasersim
 episode``, ``experiment``, ``train``). Before the work starts it creates the staging folder
@@ -22,9 +25,10 @@ from __future__ import annotations
 import os
 import shutil
 import tempfile
-from collections.abc import Collection, Iterator
+from collections.abc import Callable, Collection, Iterator
 from contextlib import contextmanager
 from pathlib import Path
+from typing import IO
 
 from lasersim.errors import ConfigError
 from lasersim.signals import deferred_signals
@@ -35,6 +39,36 @@ def default_mode(mode: int = 0o666) -> int:
     umask = os.umask(0)
     os.umask(umask)
     return mode & ~umask
+
+
+@contextmanager
+def staged_file(
+    path: str | os.PathLike, *, binary: bool = False, mode: int | None = None,
+    check: Callable[[Path], None] | None = None,
+) -> Iterator[IO]:
+    """Yield a stream to a temporary file beside ``path`` that replaces ``path`` if the block succeeds.
+
+    After the block the stream is closed, ``check`` (if given) is called with the temporary file's
+    path, the file gets ``mode`` (default :func:`default_mode`: an ordinary new file's permissions;
+    ``tempfile`` makes it private) and is renamed onto ``path``. On any error, ``check``'s included,
+    the temporary file is deleted and ``path`` is left as it was.
+
+    Raises:
+        OSError: the temporary file cannot be created in ``path``'s folder.
+    """
+    path = Path(path)
+    handle = tempfile.NamedTemporaryFile("wb" if binary else "w", dir=path.parent, prefix=f".{path.name}.",
+                                         suffix=".tmp", delete=False, encoding=None if binary else "utf-8")
+    try:
+        with handle:
+            yield handle
+        if check is not None:
+            check(Path(handle.name))
+        os.chmod(handle.name, default_mode() if mode is None else mode)
+        os.replace(handle.name, path)
+    except BaseException:
+        os.unlink(handle.name)
+        raise
 
 
 def _target(out: Path, outputs: Collection[str]) -> Path:

@@ -17,13 +17,13 @@ from __future__ import annotations
 import csv
 import io
 import os
-import tempfile
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
 
 from lasersim.beam_profile import BeamProfile
 from lasersim.errors import ConfigError, LasersimError
+from lasersim.output_folder import staged_file
 from lasersim.profiles import make_profile, profile_name
 from lasersim.units import M_PER_MM, MM_PER_M
 
@@ -159,16 +159,7 @@ def append_laser_row(
     writer.writeheader()
     writer.writerows([*rows, new])
     try:
-        handle = tempfile.NamedTemporaryFile("w", dir=path.parent, prefix=f".{path.name}.", suffix=".tmp",
-                                             delete=False, encoding="utf-8")
+        with staged_file(path, mode=path.stat().st_mode & 0o777, check=laser_table) as handle:  # must read back
+            handle.write(buffer.getvalue())
     except OSError as exc:
         raise ConfigError(f"cannot write the laser table {path}: {exc.strerror}") from None
-    try:
-        with handle:
-            handle.write(buffer.getvalue())
-        laser_table(handle.name)  # the new table must read back
-        os.chmod(handle.name, path.stat().st_mode & 0o777)
-        os.replace(handle.name, path)
-    except BaseException:
-        os.unlink(handle.name)
-        raise

@@ -26,7 +26,6 @@ config's ``raster_center`` moves it.
 from __future__ import annotations
 
 import os
-import tempfile
 import zipfile
 from dataclasses import dataclass, field
 from functools import cached_property
@@ -36,6 +35,7 @@ import numpy as np
 
 from lasersim.errors import ConfigError
 from lasersim.lesion import Lesion, register_lesion
+from lasersim.output_folder import staged_file
 from lasersim.sdf import SignedDistanceField
 from lasersim.validation import as_vector3
 
@@ -176,15 +176,8 @@ def save_scan(path: str | os.PathLike, target, spacing, origin, critical=None) -
     arrays = {"target": scan.target, "spacing": scan.spacing, "origin": scan.origin}
     if scan.critical is not None:
         arrays["critical"] = scan.critical
-    destination = Path(path)
-    handle, temporary = tempfile.mkstemp(dir=destination.parent, prefix=f".{destination.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(handle, "wb") as stream:
-            np.savez_compressed(stream, **arrays)
-        os.replace(temporary, destination)
-    except BaseException:
-        os.unlink(temporary)
-        raise
+    with staged_file(path, binary=True) as stream:
+        np.savez_compressed(stream, **arrays)
 
 
 @register_lesion("scan")

@@ -6,7 +6,7 @@ import stat
 import pytest
 
 from lasersim.errors import ConfigError
-from lasersim.output_folder import default_mode, staged_output_folder
+from lasersim.output_folder import default_mode, staged_file, staged_output_folder
 
 
 def test_an_existing_folder_is_replaced_whole(tmp_path):
@@ -88,3 +88,23 @@ def test_a_folder_with_files_the_command_does_not_write_is_refused_not_deleted(t
     with staged_output_folder(tmp_path / "empty", {"metrics.json"}) as staging:
         (staging / "metrics.json").write_text("{}")
     assert [p.name for p in (tmp_path / "empty").iterdir()] == ["metrics.json"]
+
+
+def test_a_staged_file_replaces_its_target_only_when_whole_and_checked(tmp_path):
+    target = tmp_path / "table.csv"
+    target.write_text("old")
+    with pytest.raises(RuntimeError), staged_file(target) as stream:
+        stream.write("half")
+        raise RuntimeError("interrupted")
+
+    def refuse(path):
+        assert path.read_text() == "new"  # the check sees the complete temporary file
+        raise ValueError("does not read back")
+
+    with pytest.raises(ValueError), staged_file(target, check=refuse) as stream:
+        stream.write("new")
+    assert target.read_text() == "old" and sorted(p.name for p in tmp_path.iterdir()) == ["table.csv"]
+    with staged_file(target, binary=True) as stream:
+        stream.write(b"new")
+    assert target.read_bytes() == b"new" and (target.stat().st_mode & 0o777) == default_mode()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["table.csv"]
