@@ -11,11 +11,11 @@
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
 import numpy as np
 
+from lasersim.output_folder import staged_file
 from lasersim.units import MM3_PER_M3, MM_PER_M
 
 
@@ -29,14 +29,11 @@ def _pyplot():
 
 
 def _save(figure, path: Path) -> None:
-    """Save a figure whole or not at all (temporary name, then os.replace)."""
-    path = Path(path)
-    temporary = path.with_name(f".{path.stem}.{os.getpid()}.partial.png")
+    """Save a figure as PNG, whole or not at all (:func:`lasersim.output_folder.staged_file`)."""
     try:
-        figure.savefig(temporary, dpi=110, bbox_inches="tight")
-        os.replace(temporary, path)
+        with staged_file(path, binary=True) as stream:
+            figure.savefig(stream, format="png", dpi=110, bbox_inches="tight")
     finally:
-        temporary.unlink(missing_ok=True)
         figure.clf()
         _pyplot().close(figure)
 
