@@ -34,7 +34,7 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
-from lasersim.errors import ParameterError
+from lasersim.errors import ParameterError, ShapeError
 from lasersim.validation import as_array
 
 
@@ -130,10 +130,95 @@ def _overlap(a: slice, b: slice) -> slice:
     return slice(start, max(start, min(a.stop, b.stop)))
 
 
+class HeightfieldWriter:
+    """Writes world heights into one heightfield, its visual twin and its work patch (module docstring).
+
+    The geom, the elevation frame and scale, the twin's strides and the work patch are looked up
+    and checked once, here; :meth:`write` then only converts and checks the written window. The
+    geom's placement is read here: a model edited afterwards needs a new writer.
+
+    Args:
+        model: Compiled model.
+        hfield_id: Heightfield to overwrite.
+
+    Raises:
+        ParameterError: no such heightfield, not exactly one world-body geom showing it, or a twin
+            or work patch that does not match it.
+    """
+
+    def __init__(self, model: mujoco.MjModel, hfield_id: int) -> None:
+        self._z_frame, self._scale = _frame_and_scale(model, hfield_id)
+        self._block = _block(model, hfield_id)
+        self._twin = None
+        twin = visual_twin(model, hfield_id)
+        if twin is not None:
+            if not np.array_equal(model.hfield_size[twin], model.hfield_size[hfield_id]):
+                raise ParameterError(f"visual twin {twin} must have the size of heightfield {hfield_id}")
+            self._twin = (_block(model, twin), *_strides(model, hfield_id, twin))
+        patch = work_patch(model, hfield_id)
+        self._patch = None if patch is None else (_block(model, patch[0]), patch[1], patch[2])
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        """(nrow, ncol) of the heightfield."""
+        return self._block.shape
+
+    def write(self, heights_m: np.ndarray, window: tuple[slice, slice] | None = None) -> None:
+        """Write ``heights_m`` (nrow, ncol) float64 world z, m, in ``window`` (as :func:`write_heights`; None: all).
+
+        Only the window's values are checked (finite, inside the elevation range): the rest of
+        the grid is not read.
+
+        Raises:
+            ShapeError: wrong grid shape. ParameterError: a non-unit window step, or a height in
+                the window outside the elevation range (or not finite).
+        """
+        block = self._block
+        if np.shape(heights_m) != block.shape:
+            raise ShapeError(f"heights_m must have shape {block.shape}, got {np.shape(heights_m)}")
+        rows, cols = (slice(None), slice(None)) if window is None else window
+        rows, cols = slice(*rows.indices(block.shape[0])), slice(*cols.indices(block.shape[1]))
+        if rows.step != 1 or cols.step != 1:
+            raise ParameterError(f"window slices must have unit steps, got {window}")
+        heights = heights_m[rows, cols]
+        if heights.size == 0:
+            return  # an empty window (e.g. a pulse too weak to cut)
+        normalised = (heights - self._z_frame) / self._scale
+        tolerance = 1e-9 / self._scale
+        if not (normalised.min() >= -tolerance and normalised.max() <= 1.0 + tolerance):  # False for NaN too
+            raise ParameterError(
+                f"heights must lie in [{self._z_frame}, {self._z_frame + self._scale}] m (the heightfield's range), "
+                f"got [{heights.min()}, {heights.max()}]"
+            )
+        np.clip(normalised, 0.0, 1.0, out=normalised)
+        block[rows, cols] = normalised
+        if self._twin is not None:
+            twin, row_stride, col_stride = self._twin
+            # Twin node (i, j) shows node (i * row_stride, j * col_stride): those inside the window.
+            twin_rows = slice(-(-rows.start // row_stride), -(-rows.stop // row_stride))
+            twin_cols = slice(-(-cols.start // col_stride), -(-cols.stop // col_stride))
+            twin[twin_rows, twin_cols] = block[
+                twin_rows.start * row_stride : twin_rows.stop * row_stride : row_stride,
+                twin_cols.start * col_stride : twin_cols.stop * col_stride : col_stride,
+            ]
+        if self._patch is not None:
+            patch, patch_rows, patch_cols = self._patch
+            # the window's nodes inside the patch, in field and in patch indices
+            inside = [slice(max(w.start, p.start), min(w.stop, p.stop)) for w, p in ((rows, patch_rows), (cols, patch_cols))]
+            if inside[0].start < inside[0].stop and inside[1].start < inside[1].stop:
+                local = [slice(i.start - p.start, i.stop - p.start) for i, p in zip(inside, (patch_rows, patch_cols))]
+                patch[local[0], local[1]] = block[inside[0], inside[1]]
+            if self._twin is not None:  # the hole again where the window rewrote twin nodes
+                hole = (_interior(patch_rows, row_stride), _interior(patch_cols, col_stride))
+                twin[_overlap(hole[0], twin_rows), _overlap(hole[1], twin_cols)] = 0.0
+
+
 def write_heights(
     model: mujoco.MjModel, hfield_id: int, heights_m, window: tuple[slice, slice] | None = None
 ) -> None:
     """Write world heights into ``model.hfield_data`` (in place, float32).
+
+    One write of a :class:`HeightfieldWriter` (which a caller writing often keeps instead).
 
     Args:
         model: Compiled model.
@@ -148,47 +233,8 @@ def write_heights(
         ParameterError: A height outside the elevation range (cut deeper than the
             heightfield can hold, or above its top).
     """
-    block = _block(model, hfield_id)
-    heights = as_array(heights_m, "heights_m", block.shape)
-    rows, cols = (slice(None), slice(None)) if window is None else window
-    rows, cols = slice(*rows.indices(block.shape[0])), slice(*cols.indices(block.shape[1]))
-    if rows.step != 1 or cols.step != 1:
-        raise ParameterError(f"window slices must have unit steps, got {window}")
-    heights = heights[rows, cols]
-    if heights.size == 0:
-        return  # an empty window (e.g. a pulse too weak to cut)
-    z_frame, scale = _frame_and_scale(model, hfield_id)
-    normalised = (heights - z_frame) / scale
-    tolerance = 1e-9 / scale
-    if normalised.min() < -tolerance or normalised.max() > 1.0 + tolerance:
-        raise ParameterError(
-            f"heights must lie in [{z_frame}, {z_frame + scale}] m (the heightfield's range), "
-            f"got [{heights.min()}, {heights.max()}]"
-        )
-    block[rows, cols] = np.clip(normalised, 0.0, 1.0)
-    twin = visual_twin(model, hfield_id)
-    if twin is not None:
-        if not np.array_equal(model.hfield_size[twin], model.hfield_size[hfield_id]):
-            raise ParameterError(f"visual twin {twin} must have the size of heightfield {hfield_id}")
-        row_stride, col_stride = _strides(model, hfield_id, twin)
-        # Twin node (i, j) shows node (i * row_stride, j * col_stride): those inside the window.
-        twin_rows = slice(-(-rows.start // row_stride), -(-rows.stop // row_stride))
-        twin_cols = slice(-(-cols.start // col_stride), -(-cols.stop // col_stride))
-        _block(model, twin)[twin_rows, twin_cols] = block[
-            twin_rows.start * row_stride : twin_rows.stop * row_stride : row_stride,
-            twin_cols.start * col_stride : twin_cols.stop * col_stride : col_stride,
-        ]
-    patch = work_patch(model, hfield_id)
-    if patch is not None:
-        patch_id, patch_rows, patch_cols = patch
-        # the window's nodes inside the patch, in field and in patch indices
-        inside = [slice(max(w.start, p.start), min(w.stop, p.stop)) for w, p in ((rows, patch_rows), (cols, patch_cols))]
-        if inside[0].start < inside[0].stop and inside[1].start < inside[1].stop:
-            local = [slice(i.start - p.start, i.stop - p.start) for i, p in zip(inside, (patch_rows, patch_cols))]
-            _block(model, patch_id)[local[0], local[1]] = block[inside[0], inside[1]]
-        if twin is not None:  # the hole again where the window rewrote twin nodes
-            hole = (_interior(patch_rows, row_stride), _interior(patch_cols, col_stride))
-            _block(model, twin)[_overlap(hole[0], twin_rows), _overlap(hole[1], twin_cols)] = 0.0
+    writer = HeightfieldWriter(model, hfield_id)
+    writer.write(as_array(heights_m, "heights_m", writer.shape), window)
 
 
 def read_heights(model: mujoco.MjModel, hfield_id: int) -> np.ndarray:

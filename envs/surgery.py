@@ -54,7 +54,7 @@ from lasersim.beam_profile import BeamProfile
 from lasersim.envs.arm import drive_to, set_kinematic
 from lasersim.envs.episode_config import EpisodeConfig, episode_config
 from lasersim.envs.firing import beam_axis, delivered_beam, planned_beam
-from lasersim.envs.heightfield import write_heights
+from lasersim.envs.heightfield import HeightfieldWriter
 from lasersim.envs.pulse_record import PulseRecord
 from lasersim.envs.raster import check_raster, raster_lattice
 from lasersim.envs.scene import Scene, build_scene
@@ -117,6 +117,7 @@ class LaserSurgery:
         self.theta_lower = np.array(self.config.theta_lower)
         self.theta_upper = np.array(self.config.theta_upper)
         self.ik = self.scene.beam_ik()
+        self._heightfield = HeightfieldWriter(self.model, self.scene.hfield_id)
         self.renderer = None
         if render:
             from lasersim.envs.rendering import OffscreenRenderer
@@ -212,7 +213,7 @@ class LaserSurgery:
         self.beam, self.tissue_beam = beam, tissue_beam
 
     def _upload(self, window: tuple[slice, slice] | None = None) -> None:
-        write_heights(self.model, self.scene.hfield_id, self.tissue.heights, window)
+        self._heightfield.write(self.tissue.heights, window)
         if self.renderer is not None:
             self.renderer.upload_heightfield(self.scene.hfield_id)
             self.renderer.paint_tissue(self.tissue.pristine - self.tissue.heights, self.tissue.damage_mask)

@@ -77,6 +77,7 @@ import numpy as np
 
 from lasersim.beam_profile import BeamProfile
 from lasersim.errors import ParameterError, ShapeError
+from lasersim.sdf import SignedDistanceField
 from lasersim.units import MM3_PER_M3
 from lasersim.validation import as_array, as_direction, as_positive, as_vector3
 
@@ -338,6 +339,14 @@ def _resolve_kernel(kernel: str) -> str:
 
 
 @functools.cache
+def _overcut_kernel():
+    """:mod:`lasersim.overcut_kernel`, imported (numba with it) on first use."""
+    from lasersim import overcut_kernel
+
+    return overcut_kernel
+
+
+@functools.cache
 def _carving(kernel: str) -> _Carving:
     """The carving steps of a resolved ``kernel``; the compiled ones import (and on first use compile) numba."""
     if kernel == "numpy":
@@ -437,6 +446,9 @@ class TissueState:
         self.depth_samples = int(depth_samples)
         self.damage_threshold = as_positive(damage_threshold, "damage_threshold")
         self._kernel = _resolve_kernel(kernel)
+        self._fractions = np.linspace(0.0, 1.0, self.depth_samples + 1)
+        self._compiled_field = self._kernel == "numba" and type(field) is SignedDistanceField  # a subclass may override value()
+        self._field_arrays: tuple | None = None  # the field's arrays for the compiled over-cut, on first use
         self.cell_area = self._dx * self._dy
         self._generation = 0
         self.reset()
@@ -586,8 +598,7 @@ class TissueState:
     def _overcut_columns(self, gx: np.ndarray, gy: np.ndarray, top: np.ndarray, bottom: np.ndarray) -> np.ndarray:
         """Healthy length of each column [bottom, top] from the linear interpolant of phi, metres."""
         k = self.depth_samples
-        t = np.linspace(0.0, 1.0, k + 1)
-        z = bottom[:, None] + (top - bottom)[:, None] * t[None, :]
+        z = bottom[:, None] + (top - bottom)[:, None] * self._fractions[None, :]
         points = np.column_stack((np.repeat(gx, k + 1), np.repeat(gy, k + 1), z.ravel()))
         phi = np.asarray(self.field.value(points), dtype=np.float64).reshape(-1, k + 1)
         a, b = phi[:, :-1], phi[:, 1:]
@@ -595,6 +606,15 @@ class TissueState:
         # else -min(a, b) / |a - b|; one expression covers all three cases.
         fraction = np.minimum(1.0, np.maximum(0.0, -np.minimum(a, b)) / np.maximum(np.abs(a - b), 1e-300))
         return (top - bottom) * fraction.sum(axis=1) / k
+
+    def _compiled_field_arrays(self) -> tuple:
+        """The field's arrays and the grid columns' sign table for :mod:`lasersim.overcut_kernel`, built on first use."""
+        if self._field_arrays is None:
+            from lasersim.field_kernel import field_arrays
+
+            field = field_arrays(self.field)
+            self._field_arrays = field, _overcut_kernel().column_signs(self.x, self.y, *field)
+        return self._field_arrays
 
     def predict_pulse(self, center, direction, beam: BeamProfile) -> PulseResult:
         """Return what one pulse would do to the current surface, without changing the state.
@@ -612,10 +632,16 @@ class TissueState:
             return PulseResult(_NO_VOLUME, (rows, cols), _frozen(new), _frozen(new), self._generation)
         old = self._heights[rows, cols]
         cut = old - new
-        changed = cut > 0.0
-        gx, gy = np.meshgrid(self.x[cols], self.y[rows])
-        healthy = np.zeros_like(cut)
-        healthy[changed] = self._overcut_columns(gx[changed], gy[changed], old[changed], new[changed])
+        if self._compiled_field:
+            field, (k_pos, k_neg) = self._compiled_field_arrays()
+            healthy = _overcut_kernel().overcut_depths(
+                self.x[cols], self.y[rows], old, new, self._fractions, k_pos[rows, cols], k_neg[rows, cols], *field
+            )
+        else:
+            changed = cut > 0.0
+            gx, gy = np.meshgrid(self.x[cols], self.y[rows])
+            healthy = np.zeros_like(cut)
+            healthy[changed] = self._overcut_columns(gx[changed], gy[changed], old[changed], new[changed])
         removed = float(cut.sum()) * self.cell_area
         overcut = float(healthy.sum()) * self.cell_area
         volumes = PulseVolumes(removed, removed - overcut, overcut)

@@ -1,0 +1,116 @@
+r"""The over-cut integral of a pulse compiled with numba: the healthy length of each cut column.
+
+:meth:`lasersim.tissue.TissueState.predict_pulse` books, for every column of the window that a
+pulse cut from :math:`h_0` down to :math:`h_1 < h_0`, the healthy length of :math:`[h_1, h_0]`:
+:math:`\phi` sampled at :math:`z_s = h_1 + (h_0 - h_1) t_s` (``t`` the ``depth_samples + 1``
+fractions of ``np.linspace(0, 1, k + 1)``), and on each sub-interval the healthy fraction of the
+linear interpolant from :math:`a = \phi(z_s)` to :math:`b = \phi(z_{s+1})`,
+:math:`\min(1, \max(0, -\min(a, b)) / |a - b|)`; the length is :math:`(h_0 - h_1)\sum_s f_s / k`.
+:func:`overcut_depths` does it column by column over the window with
+:mod:`lasersim.field_kernel`'s trilinear interpolant in the innermost loop (a column's x and y cells found once): the numpy reference
+(``tissue.TissueState._overcut_columns``) builds ``(k + 1)`` points per cut column and evaluates
+the field on all of them, paying for a few window-sized temporaries per pulse. Both give the same
+lengths up to the rounding of the field's outside distance (tested; ``lasersim bench env`` reports
+the largest difference and the speed-up in one run).
+"""
+
+from __future__ import annotations
+
+import numba
+import numpy as np
+
+from lasersim.field_kernel import axis_cell, outside_distance, trilinear
+
+
+SIGN_MARGIN = 1e-12
+"""How far from 0 every node of a column's profile must be for :func:`column_signs` to call it one sign, m
+(the interpolant's rounding is about 1e-19 m)."""
+
+
+_SLACK = 1e-9
+"""Fractional node index by which every sample must lie inside the field's box for the sign table, nodes."""
+
+
+@numba.njit(cache=True)
+def column_signs(
+    xs: np.ndarray, ys: np.ndarray, values: np.ndarray, origin: np.ndarray, inv_spacing: np.ndarray,
+    spacing: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray]:
+    r"""Per grid column (rows = ys, cols = xs), where the field is one sign along the column: ``(k_pos, k_neg)``.
+
+    At a fixed (x, y) the field is linear in z between its z nodes, from the column's profile
+    :math:`P_m` (the bilinear interpolant of node layer m, less the horizontal distance to the box
+    outside it): every point between nodes m and m + 1 is a convex combination of :math:`P_m` and
+    :math:`P_{m+1}`. ``k_pos`` (rows, cols) is the lowest node index from which every node up is above
+    :data:`SIGN_MARGIN` (nz when none), ``k_neg`` the highest up to which every node is below
+    ``-SIGN_MARGIN`` (-1 when none).
+    """
+    nx, ny, nz = values.shape
+    rows, cols = ys.size, xs.size
+    k_pos = np.empty((rows, cols), dtype=np.int64)
+    k_neg = np.empty((rows, cols), dtype=np.int64)
+    for r in range(rows):
+        iy, cy, j, ty = axis_cell(ys[r], origin[1], inv_spacing[1], ny)
+        for c in range(cols):
+            ix, cx, i, tx = axis_cell(xs[c], origin[0], inv_spacing[0], nx)
+            off = outside_distance((ix - cx) * spacing[0], (iy - cy) * spacing[1], 0.0)
+            k_pos[r, c] = nz
+            for m in range(nz - 1, -1, -1):
+                if trilinear(values, i, j, min(m, nz - 2), tx, ty, 1.0 if m == nz - 1 else 0.0) - off > SIGN_MARGIN:
+                    k_pos[r, c] = m
+                else:
+                    break
+            k_neg[r, c] = -1
+            for m in range(nz):
+                if trilinear(values, i, j, min(m, nz - 2), tx, ty, 1.0 if m == nz - 1 else 0.0) - off < -SIGN_MARGIN:
+                    k_neg[r, c] = m
+                else:
+                    break
+    return k_pos, k_neg
+
+
+@numba.njit(cache=True)
+def overcut_depths(
+    xs: np.ndarray, ys: np.ndarray, old: np.ndarray, new: np.ndarray, t: np.ndarray, k_pos: np.ndarray,
+    k_neg: np.ndarray, values: np.ndarray, origin: np.ndarray, inv_spacing: np.ndarray, spacing: np.ndarray,
+) -> np.ndarray:
+    """Healthy length of each column (rows, cols) of a window cut from ``old`` to ``new`` at (xs[col], ys[row]), m.
+
+    The field is ``(values, origin, inv_spacing, spacing)`` (:func:`lasersim.field_kernel.field_arrays`);
+    ``k_pos``, ``k_neg`` are :func:`column_signs` of the window's columns. A column whose cut lies
+    (with a node's slack each side) where the field is one sign takes the integral's value there
+    without sampling: 0 where it is target, the whole length where it is healthy (each fraction is
+    then exactly 1). Otherwise its cell and fractions in x and y are found once for its samples.
+    """
+    rows, cols = old.shape
+    nx, ny, nz = values.shape
+    k = t.size - 1
+    healthy = np.zeros((rows, cols))
+    phi = np.empty(k + 1)
+    for r in range(rows):
+        iy, cy, j, ty = axis_cell(ys[r], origin[1], inv_spacing[1], ny)
+        for c in range(cols):
+            top, bottom = old[r, c], new[r, c]
+            if not top - bottom > 0.0:
+                continue
+            low = (bottom - origin[2]) * inv_spacing[2]
+            high = (top - origin[2]) * inv_spacing[2]
+            if low > _SLACK and high < nz - 1.0 - _SLACK:  # every sample inside the box: no outside distance
+                # the nodes the samples' cells span, with a node's slack each side for the rounding of z
+                if max(int(low) - 1, 0) >= k_pos[r, c]:
+                    continue
+                if min(int(high) + 2, nz - 1) <= k_neg[r, c]:
+                    healthy[r, c] = (top - bottom) * float(k) / k
+                    continue
+            ix, cx, i, tx = axis_cell(xs[c], origin[0], inv_spacing[0], nx)
+            for s in range(k + 1):
+                iz, cz, cell, tz = axis_cell(bottom + (top - bottom) * t[s], origin[2], inv_spacing[2], nz)
+                phi[s] = trilinear(values, i, j, cell, tx, ty, tz)
+                if ix != cx or iy != cy or iz != cz:
+                    phi[s] -= outside_distance((ix - cx) * spacing[0], (iy - cy) * spacing[1], (iz - cz) * spacing[2])
+            total = 0.0
+            for s in range(k):
+                a, b = phi[s], phi[s + 1]
+                total += min(1.0, max(0.0, -min(a, b)) / max(abs(a - b), 1e-300))
+            healthy[r, c] = (top - bottom) * total / k
+    return healthy
