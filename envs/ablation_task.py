@@ -180,18 +180,16 @@ class AblationTask:
 
     def clip_observation(self, parts: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
         """Return :meth:`observation_parts` (or a stack of them along a leading axis) as float32, clipped into the bounds."""
-        return {key: np.clip(value.astype(np.float32), *self._bounds[key]) for key, value in parts.items()}
+        bounds = self._bounds  # np.minimum(np.maximum()): np.clip's values, without its wrapper's cost
+        return {key: np.minimum(np.maximum(value.astype(np.float32), bounds[key][0]), bounds[key][1])
+                for key, value in parts.items()}
 
     def observation_parts(self) -> dict[str, np.ndarray]:
         """Return the observation's values before the float32 cast and the clipping (float64, fresh arrays)."""
         surgery = self.surgery
         n = self.patch_size
         center = self.aim_point()
-        xy = center[:2] + self._offsets
-        z = surgery.tissue.height_at(xy)
-        surface = np.column_stack((xy, z))
-        below = surface - np.array([0.0, 0.0, surgery.beam.amplitude])
-        phi = surgery.tissue.field.value(np.concatenate((surface, below)))
+        z, phi = surgery.tissue.surface_patch(center[:2], self._offsets, surgery.beam.amplitude)
         return {
             "height_patch_mm": (z - center[2]).reshape(n, n) * MM_PER_M,
             "phi_patch_mm": np.asarray(phi).reshape(2, n, n) * MM_PER_M,

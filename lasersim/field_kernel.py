@@ -107,3 +107,26 @@ def patch_values(
         phi[k] = sdf_value(values, origin, inv_spacing, spacing, px, py, z[k])
         phi[count + k] = sdf_value(values, origin, inv_spacing, spacing, px, py, z[k] - below)
     return z, phi
+
+
+@numba.njit(cache=True)
+def lattice_points(
+    heights: np.ndarray, x0: float, y0: float, dx: float, dy: float, x_last: float, y_last: float,
+    offsets: np.ndarray, cx: float, cy: float, bound: float,
+) -> np.ndarray:
+    r"""Surface points (N, 3) of the square lattice ``(cx + offsets[j], cy + offsets[i])`` within the disc
+    :math:`(p_x - c_x)^2 + (p_y - c_y)^2 \le` ``bound`` and on the grid ``[x0, x_last] x [y0, y_last]``, row by row,
+    heights bilinear (:func:`bilinear`)."""
+    n = offsets.size
+    points = np.empty((n * n, 3))
+    count = 0
+    for i in range(n):
+        py = cy + offsets[i]
+        for j in range(n):
+            px = cx + offsets[j]
+            ox, oy = px - cx, py - cy
+            if ox * ox + oy * oy <= bound and x0 <= px <= x_last and y0 <= py <= y_last:
+                points[count, 0], points[count, 1] = px, py
+                points[count, 2] = bilinear(heights, x0, y0, dx, dy, px, py)
+                count += 1
+    return points[:count]

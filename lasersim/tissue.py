@@ -69,6 +69,7 @@ from __future__ import annotations
 
 import functools
 import importlib.util
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import NamedTuple, Protocol
@@ -339,6 +340,14 @@ def _resolve_kernel(kernel: str) -> str:
 
 
 @functools.cache
+def _field_kernel():
+    """:mod:`lasersim.field_kernel`, imported (numba with it) on first use."""
+    from lasersim import field_kernel
+
+    return field_kernel
+
+
+@functools.cache
 def _overcut_kernel():
     """:mod:`lasersim.overcut_kernel`, imported (numba with it) on first use."""
     from lasersim import overcut_kernel
@@ -358,7 +367,7 @@ def _carving(kernel: str) -> _Carving:
 
 def _lit_heights(
     heights: np.ndarray, rows: slice, cols: slice, v: np.ndarray, dx: float, dy: float,
-    carving: _Carving = _NUMPY_CARVING,
+    carving: _Carving = _NUMPY_CARVING, extremes: tuple[float, float] | None = None,
 ) -> np.ndarray:
     r"""Height of the lit region's floor at the nodes of a window, (rows, cols) of the window, metres.
 
@@ -376,14 +385,16 @@ def _lit_heights(
     :math:`Z_L` once, where it first meets tissue. Along each ray the mesh is linear between
     its edge crossings (:func:`_ray_crossings`, the same offsets from every node), so the
     maximum is taken over those crossings (in order of :math:`\tau`, by ``carving.sweep_crossings``):
-    exact for the mesh. Rays are followed until they rise above the highest node (beyond,
+    exact for the mesh. ``extremes``: the grid's (lowest, highest) height, m, when the caller keeps them (None:
+    found here). Rays are followed until they rise above the highest node (beyond,
     :math:`h + \tau v_z` is below the node they start from); where every triangle they can pass
     faces the beam (``carving.all_facing``) nothing is in shadow and :math:`Z_L = h`.
     """
     m, n = heights.shape
     window = heights[rows, cols]
+    lowest, highest = (float(heights.min()), float(heights.max())) if extremes is None else extremes
     step_x, step_y = -v[0] / dx, -v[1] / dy  # index units per metre of ray, back towards the laser
-    length = (float(heights.max()) - float(window.min())) / -v[2]
+    length = (highest - float(window.min())) / -v[2]
     pad_x, pad_y = int(np.ceil(length * abs(step_x))) + 2, int(np.ceil(length * abs(step_y))) + 2
     r0, c0 = rows.start - pad_y, cols.start - pad_x
     src_r, src_c = slice(max(r0, 0), min(rows.stop + pad_y, m)), slice(max(c0, 0), min(cols.stop + pad_x, n))
@@ -394,7 +405,7 @@ def _lit_heights(
         return window.copy()
     order = np.argsort(tau, kind="stable")
     # the window and every node its rays pass, in an array padded with air
-    local = np.full((window.shape[0] + 2 * pad_y, window.shape[1] + 2 * pad_x), float(heights.min()) - _AIR_DROP)
+    local = np.full((window.shape[0] + 2 * pad_y, window.shape[1] + 2 * pad_x), lowest - _AIR_DROP)
     local[src_r.start - r0 : src_r.stop - r0, src_c.start - c0 : src_c.stop - c0] = heights[src_r, src_c]
     lit = window.copy()
     pad = np.array([pad_y, pad_x])
@@ -457,6 +468,8 @@ class TissueState:
     def reset(self) -> None:
         """Restore the pristine surface and zero the running totals and the damage record."""
         self._heights = self._pristine.copy()
+        self._row_top = self._heights.max(axis=1)  # each row's highest node: heights only fall, rows are refreshed
+        self._lowest = float(self._heights.min())
         self._overcut_depth = np.zeros_like(self._pristine)
         self.totals = _NO_VOLUME
         self.n_pulses = 0
@@ -528,14 +541,17 @@ class TissueState:
         """
         cx, cy = as_array(center_xy, "center_xy", (2,))
         radius = as_positive(radius, "radius")
+        if spacing is not None and self._kernel == "numba":
+            offsets = self._lattice(radius, as_positive(spacing, "spacing"))
+            return _field_kernel().lattice_points(self._heights, self.x[0], self.y[0], self._dx, self._dy,
+                                                  self.x[-1], self.y[-1], offsets, cx, cy, radius**2 * (1.0 + 1e-9))
         if spacing is None:
             cols = self._index_range(self.x, self._dx, cx, radius)
             rows = self._index_range(self.y, self._dy, cy, radius)
             gx, gy = np.meshgrid(self.x[cols], self.y[rows])
             gz = self._heights[rows, cols]
         else:
-            pitch = as_positive(spacing, "spacing")
-            offsets = np.arange(-np.floor(radius / pitch), np.floor(radius / pitch) + 1) * pitch
+            offsets = self._lattice(radius, as_positive(spacing, "spacing"))
             gx, gy = np.meshgrid(cx + offsets, cy + offsets)
             gz = None
         inside = (gx - cx) ** 2 + (gy - cy) ** 2 <= radius**2 * (1.0 + 1e-9)
@@ -545,12 +561,39 @@ class TissueState:
         return np.column_stack((px, py, pz))
 
     @staticmethod
+    @functools.cache
+    def _lattice(radius: float, pitch: float) -> np.ndarray:
+        """Offsets of a square lattice of pitch ``pitch`` within ``radius`` of 0 along one axis (read-only), m."""
+        return _frozen(np.arange(-np.floor(radius / pitch), np.floor(radius / pitch) + 1) * pitch)
+
+    def surface_patch(self, center_xy: np.ndarray, offsets: np.ndarray, depth: float) -> tuple[np.ndarray, np.ndarray]:
+        """Heights (K,) at ``center_xy + offsets`` ((2,) and (K, 2), m, bilinear), and the field (2K,) at those surface
+        points followed by the same points ``depth`` (m) lower.
+
+        Compiled (:func:`lasersim.field_kernel.patch_values`) for a
+        :class:`~lasersim.sdf.SignedDistanceField` under the numba kernel, the same values as the reference.
+        """
+        if self._compiled_field:
+            field, _ = self._compiled_field_arrays()
+            return _field_kernel().patch_values(self._heights, self.x[0], self.y[0], self._dx, self._dy, offsets,
+                                                center_xy[0], center_xy[1], depth, *field)
+        xy = center_xy + offsets
+        z = self._interpolate(self._heights, xy[:, 0], xy[:, 1])
+        surface = np.column_stack((xy, z))
+        below = surface - np.array([0.0, 0.0, depth])
+        return z, np.asarray(self.field.value(np.concatenate((surface, below))), dtype=np.float64)
+
+    @staticmethod
     def _index_range(axis: np.ndarray, step: float, center: float, half_width: float) -> slice:
-        lo = int(np.clip(np.ceil((center - half_width - axis[0]) / step - 1e-9), 0, axis.size))
-        hi = int(np.clip(np.floor((center + half_width - axis[0]) / step + 1e-9) + 1, 0, axis.size))
+        lo = min(max(math.ceil((center - half_width - axis[0]) / step - 1e-9), 0), axis.size)
+        hi = min(max(math.floor((center + half_width - axis[0]) / step + 1e-9) + 1, 0), axis.size)
         return slice(lo, max(lo, hi))
 
     # -- carving -------------------------------------------------------------------------------
+    def _extremes(self) -> tuple[float, float]:
+        """The surface's lowest and highest node, m (kept up to date by :meth:`commit`, not searched)."""
+        return self._lowest, float(self._row_top.max())
+
     def _window(self, q_c: np.ndarray, v: np.ndarray, beam: BeamProfile) -> tuple[slice, slice]:
         r"""Grid rows and columns whose nodes a pulse can change (module docstring).
 
@@ -561,13 +604,13 @@ class TissueState:
         the current surface's range, and images land up to :math:`L\,|v_{xy}|` from their sources.
         """
         s_max = beam.support_radius(self.cutoff)
-        rise = np.array([self._heights.min(), self._heights.max(), q_c[2]]) - q_c[2]
+        rise = [height - q_c[2] for height in (*self._extremes(), q_c[2])]
         ranges = []
         for k, (axis, step) in enumerate(((self.y, self._dy), (self.x, self._dx))):
             i = 1 - k  # row range from y, column range from x
-            offsets = rise * v[i] / v[2]
+            offsets = [r * v[i] / v[2] for r in rise]
             reach = s_max * np.sqrt(1.0 + v[i] ** 2 / v[2] ** 2) + beam.amplitude * abs(v[i])
-            low, high = q_c[i] + offsets.min() - reach, q_c[i] + offsets.max() + reach
+            low, high = q_c[i] + min(offsets) - reach, q_c[i] + max(offsets) + reach
             ranges.append(self._index_range(axis, step, 0.5 * (low + high), 0.5 * (high - low)))
         return ranges[0], ranges[1]
 
@@ -584,13 +627,15 @@ class TissueState:
             return (slice(0, 0), slice(0, 0)), np.empty((0, 0))
         rows, cols = self._window(q_c, v, beam)
         xs, ys = self.x[cols], self.y[rows]
-        gx, gy = np.meshgrid(xs, ys)
         old = np.ascontiguousarray(self._heights[rows, cols])
         vertical = v[0] == 0.0 and v[1] == 0.0  # every node is lit and its own source
         carving = None if vertical else _carving(self._kernel)
-        lit = old if vertical else _lit_heights(self._heights, rows, cols, v, self._dx, self._dy, carving)
+        lit = old if vertical else _lit_heights(self._heights, rows, cols, v, self._dx, self._dy, carving,
+                                                self._extremes())
         # the profile seam: the depths come from the profile's own vectorised method, whichever kernel
-        depth = beam.depth(np.column_stack((gx.ravel(), gy.ravel(), lit.ravel())), q_c, v).reshape(old.shape)
+        nodes = np.empty((*old.shape, 3))
+        nodes[:, :, 0], nodes[:, :, 1], nodes[:, :, 2] = xs, ys[:, None], lit
+        depth = beam.depth(nodes.reshape(-1, 3), q_c, v).reshape(old.shape)
         if vertical:
             return (rows, cols), old + v[2] * depth
         return (rows, cols), carving.image_heights(xs, ys, lit, depth, v, old, self._dx, self._dy, _QUERY_OFFSET)
@@ -658,6 +703,8 @@ class TissueState:
         rows, cols = result.window
         if result.heights.size:
             self._heights[rows, cols] = result.heights
+            self._row_top[rows] = self._heights[rows].max(axis=1)
+            self._lowest = min(self._lowest, float(result.heights.min()))
             self._overcut_depth[rows, cols] += result.overcut_depth
             self.totals = self.totals + result.volumes
         self.n_pulses += 1
