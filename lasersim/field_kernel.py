@@ -5,8 +5,7 @@ r"""Point queries of a tissue state compiled with numba: bilinear heights and tr
   their order (the same value bit for bit);
 - :func:`sdf_value`: :math:`\phi(p)` of a :class:`~lasersim.sdf.SignedDistanceField` at one point,
   its trilinear interpolant inside the box and :math:`\phi(p_c) - \lVert p - p_c\rVert` outside,
-  with :meth:`SignedDistanceField.value`'s operations in their order (the same value up to the
-  rounding of the outside distance's sum of squares);
+  with :meth:`SignedDistanceField.value`'s operations in their order (the same value bit for bit);
 - :func:`patch_values`: both over a lattice of offsets around a centre, the ablation task's
   observation patches, in one call.
 
@@ -72,8 +71,11 @@ def trilinear(values: np.ndarray, i: int, j: int, k: int, tx: float, ty: float, 
 
 @numba.njit(cache=True)
 def outside_distance(offset_x: float, offset_y: float, offset_z: float) -> float:
-    """Distance from a point to the box, from its offsets from the clamped point in index units times the spacing, m."""
-    return math.sqrt(offset_x * offset_x + offset_y * offset_y + offset_z * offset_z)
+    """Distance from a point to the box, from its offsets from the clamped point in index units times the spacing, m.
+
+    The squares are summed as ``np.einsum("ij,ij->i")`` sums the reference's (N, 3) rows: x and z, then y.
+    """
+    return math.sqrt((offset_x * offset_x + offset_z * offset_z) + offset_y * offset_y)
 
 
 @numba.njit(cache=True)

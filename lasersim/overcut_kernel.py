@@ -9,9 +9,11 @@ linear interpolant from :math:`a = \phi(z_s)` to :math:`b = \phi(z_{s+1})`,
 :func:`overcut_depths` does it column by column over the window with
 :mod:`lasersim.field_kernel`'s trilinear interpolant in the innermost loop (a column's x and y cells found once): the numpy reference
 (``tissue.TissueState._overcut_columns``) builds ``(k + 1)`` points per cut column and evaluates
-the field on all of them, paying for a few window-sized temporaries per pulse. Both give the same
-lengths up to the rounding of the field's outside distance (tested; ``lasersim bench env`` reports
-the largest difference and the speed-up in one run).
+the field on all of them, paying for a few window-sized temporaries per pulse. Most columns need no
+samples: :func:`column_signs` tabulates once per state where each grid column's field is one sign,
+and a cut lying there is wholly target (length 0) or wholly healthy (every fraction exactly 1). Both
+give the same lengths bit for bit (tested; ``lasersim bench env`` times both in one run and reports
+the largest difference).
 """
 
 from __future__ import annotations

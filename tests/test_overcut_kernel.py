@@ -1,0 +1,93 @@
+"""The compiled over-cut integral (lasersim.overcut_kernel) books the numpy reference's volumes, bit for bit.
+
+Random signed fields (a tilted plane plus noise on an anisotropic grid, so that columns cross the boundary,
+lie wholly in the target or wholly in healthy tissue, and reach outside the field's box) and random cuts:
+the kernel's healthy lengths equal the reference's ``_overcut_columns``; the sign table it skips columns
+with agrees with a brute-force sampling of each column; and two tissue states, ``kernel="numpy"`` and
+``kernel="numba"``, carving the same pulses book the same volumes and damage.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from lasersim import overcut_kernel
+from lasersim.field_kernel import field_arrays, sdf_value
+from lasersim.parameters import default_beam
+from lasersim.sdf import SignedDistanceField
+from lasersim.tissue import TissueState
+
+AXIS = np.linspace(-3e-3, 3e-3, 61)
+
+
+def noisy_field(seed: int, tilt: float = 0.2) -> SignedDistanceField:
+    """phi = -(z + 0.5 mm + tilt x) plus noise on a grid smaller than the tissue (columns outside its box)."""
+    rng = np.random.default_rng(seed)
+    spacing = np.array([2e-4, 3e-4, 1.5e-4])
+    origin = np.array([-2.4e-3, -2.1e-3, -2e-3])
+    shape = (25, 15, 16)
+    x, y, z = (origin[k] + spacing[k] * np.arange(shape[k]) for k in range(3))
+    gx, _, gz = np.meshgrid(x, y, z, indexing="ij")
+    values = -(gz + 5e-4 + tilt * gx) + rng.normal(0.0, 3e-5, shape)
+    return SignedDistanceField(values, origin, spacing)
+
+
+def reference(state: TissueState, rows: slice, cols: slice, old: np.ndarray, new: np.ndarray) -> np.ndarray:
+    gx, gy = np.meshgrid(state.x[cols], state.y[rows])
+    changed = old - new > 0.0
+    healthy = np.zeros_like(old)
+    healthy[changed] = state._overcut_columns(gx[changed], gy[changed], old[changed], new[changed])
+    return healthy
+
+
+@pytest.mark.parametrize("seed", range(4))
+@pytest.mark.parametrize("samples", [1, 2, 5])
+def test_the_kernel_gives_the_reference_lengths_bit_for_bit(seed, samples):
+    field = noisy_field(seed)
+    state = TissueState(AXIS, AXIS, np.zeros((61, 61)), field, depth_samples=samples, kernel="numba")
+    rng = np.random.default_rng(seed)
+    old = rng.uniform(-1.5e-3, 3e-4, (61, 61))  # some tops above the box, most inside
+    new = old - np.where(rng.random((61, 61)) < 0.1, 0.0, rng.uniform(0.0, 6e-4, (61, 61)))  # some columns uncut
+    (k_pos, k_neg) = overcut_kernel.column_signs(state.x, state.y, *field_arrays(field))
+    window = (slice(0, 61), slice(0, 61))
+    healthy = overcut_kernel.overcut_depths(state.x, state.y, old, new, state._fractions, k_pos, k_neg,
+                                            *field_arrays(field))
+    expected = reference(state, *window, old, new)
+    np.testing.assert_array_equal(healthy, expected)
+    cut = old - new
+    assert ((expected == 0.0) & (cut > 0)).any() and ((expected == cut) & (cut > 0)).any()  # both shortcuts met
+    assert ((expected > 0.0) & (expected < cut)).any()  # and columns across the boundary
+
+
+def test_the_sign_table_agrees_with_each_column_sampled_at_its_nodes():
+    field = noisy_field(7)
+    values, origin, inverse, spacing = field_arrays(field)
+    k_pos, k_neg = overcut_kernel.column_signs(AXIS, AXIS, values, origin, inverse, spacing)
+    nz = values.shape[2]
+    for r, c in np.random.default_rng(0).integers(0, 61, (200, 2)):
+        profile = np.array([sdf_value(values, origin, inverse, spacing, AXIS[c], AXIS[r], origin[2] + m * spacing[2])
+                            for m in range(nz)])
+        above = profile > overcut_kernel.SIGN_MARGIN
+        below = profile < -overcut_kernel.SIGN_MARGIN
+        expect_pos = nz - np.argmin(above[::-1]) if not above.all() else 0
+        expect_neg = np.argmin(below) - 1 if not below.all() else nz - 1
+        assert k_pos[r, c] == expect_pos and k_neg[r, c] == expect_neg
+
+
+def test_states_with_either_kernel_book_the_same_volumes_and_damage():
+    field = noisy_field(3, tilt=0.4)
+    states = {kernel: TissueState(AXIS, AXIS, np.zeros((61, 61)), field, kernel=kernel) for kernel in ("numpy", "numba")}
+    beam = default_beam()
+    rng = np.random.default_rng(2)
+    for _ in range(25):
+        xy = rng.uniform(-2e-3, 2e-3, 2)
+        tilt, azimuth = rng.uniform(0.0, 0.6), rng.uniform(0.0, 2.0 * np.pi)
+        v = [np.sin(tilt) * np.cos(azimuth), np.sin(tilt) * np.sin(azimuth), -np.cos(tilt)]
+        results = [s.apply_pulse([*xy, s.height_at(xy)], v, beam) for s in states.values()]
+        assert results[0].volumes == results[1].volumes
+        np.testing.assert_array_equal(results[0].overcut_depth, results[1].overcut_depth)
+    reference_state, kernel_state = states["numpy"], states["numba"]
+    assert kernel_state.totals == reference_state.totals and reference_state.totals.overcut > 0.0
+    np.testing.assert_array_equal(kernel_state.heights, reference_state.heights)
+    np.testing.assert_array_equal(kernel_state.overcut_depth, reference_state.overcut_depth)
