@@ -282,7 +282,9 @@ class AblationTask:
             "ik_converged": bool(ik.converged),
             "ik_position_error_mm": float(ik.position_error_m * MM_PER_M),
             "ik_angle_error_deg": float(np.degrees(ik.angle_error_rad)),
-            "beam_angle_error_deg": float(np.degrees(record.beam_angle_error_rad)),
+            # a delivered beam that is the planned one (arm "none") is 0 apart: atan2(|v x v| = 0, v . v > 0)
+            "beam_angle_error_deg": 0.0 if (record.delivered_direction == record.planned_direction).all()
+            else float(np.degrees(record.beam_angle_error_rad)),
             "center_error_mm": float(record.center_error_m * MM_PER_M),
         }
 

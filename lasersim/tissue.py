@@ -523,6 +523,10 @@ class TissueState:
 
     def height_at(self, xy) -> np.ndarray | float:
         """Return the current surface height at ``xy`` ((2,) -> float, (N, 2) -> (N,)), metres, bilinear."""
+        if self._kernel == "numba" and type(xy) is np.ndarray and xy.shape == (2,) and xy.dtype == np.float64:
+            px, py = float(xy[0]), float(xy[1])  # one point of the env's own: the compiled bilinear, same value
+            if math.isfinite(px) and math.isfinite(py):
+                return _field_kernel().bilinear(self._heights, self.x[0], self.y[0], self._dx, self._dy, px, py)
         single = np.ndim(xy) == 1
         points = as_array(xy, "xy", (2,) if single else (None, 2)).reshape(-1, 2)
         z = self._interpolate(self._heights, points[:, 0], points[:, 1])
