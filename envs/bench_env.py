@@ -27,6 +27,14 @@ cost of the fired angle, in ``info``), ``ik``, ``settle`` (physics drive or kine
 remaining bookkeeping and the task's reward and info) and ``wrappers`` (gymnasium's wrapper
 stack and the env's ``step`` itself); the stages sum to ``{arm}_ms_step``.
 
+The reference (``none_reference_ms_{stage}`` for the stages the compiled paths replaced, and
+``none_reference_ms_step``): the same breakdown with the tissue's numpy kernel
+(``TissueState(kernel="numpy")``: the numpy over-cut integral, contour lattice, observation patch
+and carving) and a per-call :func:`~lasersim.envs.heightfield.write_heights` (every lookup and a
+whole-grid check per write), as before issue 13; ``none_reference_speedup`` is the ratio of the
+steps, ``none_reference_identical`` whether both runs end with the same heights, damage record and
+volume totals bit for bit.
+
 Aims (issue 13): ``none`` >= 3000 steps/s, ``kinematic`` >= 1000, ``physics`` >= 300; the
 16-env batched ``none`` >= 4 x the single env.
 """
@@ -41,6 +49,8 @@ import numpy as np
 
 from lasersim.benchmarking import best_of
 from lasersim.envs.gym_env import ENV_ID
+from lasersim.envs.heightfield import write_heights
+from lasersim.tissue import TissueState
 
 ARMS = ("none", "kinematic", "physics")
 """Arm modes of the single-env figures."""
@@ -121,10 +131,16 @@ def _timed(owner, name: str, totals: dict[str, float]) -> None:
     setattr(owner, name, timed)
 
 
-def stage_breakdown(arm: str) -> dict[str, float]:
-    """Return the mean ms per step of each of :data:`STAGES` and of the whole step, single env, :data:`EPISODES` episodes."""
+def stage_breakdown(arm: str, prepare=None, states: list | None = None) -> dict[str, float]:
+    """Return the mean ms per step of each of :data:`STAGES` and of the whole step, single env, :data:`EPISODES` episodes.
+
+    ``prepare(surgery)``, if given, runs on the fresh env's surgery first (the reference's numpy
+    paths); ``states``, if given, gets the final (heights, damage record, totals) appended.
+    """
     env = gymnasium.make(ENV_ID, arm=arm)
     surgery, task = env.unwrapped.surgery, env.unwrapped.task
+    if prepare is not None:
+        prepare(surgery)
     totals: dict[str, float] = defaultdict(float)
     for owner, name in ((surgery.tissue, "carve"), (surgery, "fire"), (task, "transition"), (task, "observation")):
         _timed(owner, name, totals)
@@ -148,6 +164,9 @@ def stage_breakdown(arm: str) -> dict[str, float]:
             if terminated or truncated:
                 episodes += 1
                 observation_s = totals["observation"]
+                if episodes == EPISODES[arm] and states is not None:
+                    tissue = surgery.tissue
+                    states.append((tissue.heights.copy(), tissue.overcut_depth.copy(), tissue.totals))
                 env.reset()
                 totals["observation"] = observation_s  # the reset's observation is not a step's
     finally:
@@ -163,6 +182,38 @@ def stage_breakdown(arm: str) -> dict[str, float]:
     return figures
 
 
+class _PerCallWriter:
+    """The heightfield write-back before issue 13: :func:`write_heights` per call (lookups and a whole-grid check)."""
+
+    def __init__(self, model, hfield_id: int) -> None:
+        self.model, self.hfield_id = model, hfield_id
+
+    def write(self, heights, window=None) -> None:
+        write_heights(self.model, self.hfield_id, heights, window)
+
+
+REFERENCE_STAGES = ("contour", "carve_kernel", "carve_volumes", "write", "observation")
+"""The stages whose compiled paths the reference replaces by the numpy ones."""
+
+
+def reference_breakdown() -> dict[str, float]:
+    """The ``none`` stage breakdown with the numpy paths beside the compiled ones, and their agreement (module docstring)."""
+    def numpy_paths(surgery) -> None:
+        tissue = surgery.tissue
+        surgery.tissue = TissueState(tissue.x, tissue.y, tissue.pristine, tissue.field, kernel="numpy")
+        surgery._heightfield = _PerCallWriter(surgery.model, surgery.scene.hfield_id)  # the bench's own swap
+
+    states: list = []
+    figures = stage_breakdown("none", states=states)
+    reference = stage_breakdown("none", numpy_paths, states)
+    figures.update({f"none_reference_ms_{stage}": reference[f"none_ms_{stage}"] for stage in (*REFERENCE_STAGES, "step")})
+    figures["none_reference_speedup"] = figures["none_reference_ms_step"] / figures["none_ms_step"]
+    (heights, damage, totals), (ref_heights, ref_damage, ref_totals) = states
+    figures["none_reference_identical"] = bool(np.array_equal(heights, ref_heights) and totals == ref_totals
+                                               and np.array_equal(damage, ref_damage))
+    return figures
+
+
 def env_figures() -> dict[str, float]:
     """Every figure of the module docstring, from one run."""
     figures: dict[str, float] = {}
@@ -175,5 +226,5 @@ def env_figures() -> dict[str, float]:
         figures[f"{arm}_vec{VECTOR_ENVS}_speedup"] = vector / figures[f"{arm}_steps_per_s"]
     figures["kinematic_vec2_async_steps_per_s"] = steps_per_second("kinematic", num_envs=2)
     for arm in ARMS:
-        figures.update(stage_breakdown(arm))
+        figures.update(reference_breakdown() if arm == "none" else stage_breakdown(arm))
     return figures

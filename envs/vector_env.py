@@ -15,8 +15,8 @@ wrapper stack (``PassiveEnvChecker``, ``OrderEnforcing``, ``TimeLimit``) and wit
   (:meth:`~lasersim.envs.ablation_task.AblationTask.observation_parts`) are stacked and cast
   and clipped in one call per key into the batched arrays;
 - rewards, terminations and truncations are (N,) arrays; ``info`` follows gymnasium's vector
-  convention (every key an (N,) array with its ``_key`` mask), built by
-  ``VectorEnv._add_info`` as ``SyncVectorEnv`` builds it.
+  convention (every key an (N,) array with its ``_key`` mask), the arrays ``SyncVectorEnv``'s
+  ``VectorEnv._add_info`` builds, made once per key for the N envs.
 
 Semantics are gymnasium 1.x's default, ``AutoresetMode.NEXT_STEP``: the step after an env
 terminates or truncates resets it (its action is ignored, its reward is 0, both flags False,
@@ -92,16 +92,12 @@ class TaskVectorEnv(VectorEnv):
             seeds = list(seed)
             if len(seeds) != self.num_envs:
                 raise ParameterError(f"seed must be an int, None or a list of {self.num_envs} seeds, got {len(seeds)}")
-        infos: dict[str, Any] = {}
-        observations = []
-        for i, (env, env_seed) in enumerate(zip(self.envs, seeds)):
-            observation, info = env.reset(seed=env_seed, options=options)
-            observations.append(observation)
-            infos = self._add_info(infos, info, i)
+        observations, infos = zip(*(env.reset(seed=env_seed, options=options)
+                                    for env, env_seed in zip(self.envs, seeds)))
         self._elapsed[:] = 0
         self._autoreset[:] = False
         self._needs_reset = False
-        return self._stack(observations), infos
+        return self._stack(observations), self._batch_infos(infos)
 
     def step(self, actions) -> tuple[dict[str, np.ndarray], np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
         """Fire one pulse in every env (reset those that ended at the last step; module docstring).
@@ -126,7 +122,7 @@ class TaskVectorEnv(VectorEnv):
         observations = {name: np.empty((self.num_envs, *space.shape), space.dtype)
                         for name, space in self.single_observation_space.spaces.items()}
         parts: dict[int, dict[str, np.ndarray]] = {}
-        infos: dict[str, Any] = {}
+        infos: list[dict[str, Any]] = []
         for i, (env, command) in enumerate(zip(self.envs, commands)):
             if command is None:
                 observation, info = env.reset()
@@ -139,14 +135,40 @@ class TaskVectorEnv(VectorEnv):
                 parts[i] = env.task.observation_parts()
                 self._elapsed[i] += 1
                 truncations[i] = self.max_episode_steps is not None and self._elapsed[i] >= self.max_episode_steps
-            infos = self._add_info(infos, info, i)
+            infos.append(info)
         if parts:
             rows = list(parts)
             stacked = {name: np.stack([parts[i][name] for i in rows]) for name in observations}
             for name, value in self.envs[rows[0]].task.clip_observation(stacked).items():
                 observations[name][rows] = value
         self._autoreset = terminations | truncations
-        return observations, rewards, terminations, truncations, infos
+        return observations, rewards, terminations, truncations, self._batch_infos(infos)
+
+    def _batch_infos(self, infos) -> dict[str, Any]:
+        """The N envs' infos in gymnasium's vector convention, as ``VectorEnv._add_info`` env by env builds them.
+
+        Each key becomes an (N,) array of the type of its first env's value, with its ``_key`` mask;
+        keys in order of first appearance. A nested dict or ``final_obs`` goes through ``_add_info``.
+        """
+        flat = all(not isinstance(value, dict) and key != "final_obs" for info in infos for key, value in info.items())
+        if not flat:
+            batched: dict[str, Any] = {}
+            for i, info in enumerate(infos):
+                batched = self._add_info(batched, info, i)
+            return batched
+        batched = {}
+        for i, info in enumerate(infos):
+            for key, value in info.items():
+                if key not in batched:
+                    kind = type(value)
+                    numeric = kind in (int, float, bool) or issubclass(kind, np.number)
+                    batched[key] = (np.zeros(self.num_envs, dtype=kind) if numeric
+                                    else np.zeros((self.num_envs, *value.shape), dtype=value.dtype)
+                                    if isinstance(value, np.ndarray) else np.full(self.num_envs, None, dtype=object))
+                    batched[f"_{key}"] = np.zeros(self.num_envs, dtype=np.bool_)
+                batched[key][i] = value
+                batched[f"_{key}"][i] = True
+        return batched
 
     def _stack(self, observations: list[dict[str, np.ndarray]]) -> dict[str, np.ndarray]:
         return {name: np.stack([o[name] for o in observations]) for name in observations[0]}
