@@ -119,17 +119,6 @@ def work_patch(model: mujoco.MjModel, hfield_id: int) -> tuple[int, slice, slice
     return int(patch), spans[0], spans[1]
 
 
-def _interior(span: slice, stride: int) -> slice:
-    """Coarse (twin) indices strictly inside the fine index range ``span`` (its last node is ``stop - 1``)."""
-    return slice(span.start // stride + 1, -(-(span.stop - 1) // stride))
-
-
-def _overlap(a: slice, b: slice) -> slice:
-    """The unit-step slice of the indices in both ``a`` and ``b`` (possibly empty)."""
-    start = max(a.start, b.start)
-    return slice(start, max(start, min(a.stop, b.stop)))
-
-
 class HeightfieldWriter:
     """Writes world heights into one heightfield, its visual twin and its work patch (module docstring).
 
@@ -149,14 +138,15 @@ class HeightfieldWriter:
     def __init__(self, model: mujoco.MjModel, hfield_id: int) -> None:
         self._z_frame, self._scale = _frame_and_scale(model, hfield_id)
         self._block = _block(model, hfield_id)
-        self._twin = None
+        none = np.zeros((0, 0), np.float32)  # the kernel's "no twin", "no patch"
+        self._twin = (none, 1, 1)
         twin = visual_twin(model, hfield_id)
         if twin is not None:
             if not np.array_equal(model.hfield_size[twin], model.hfield_size[hfield_id]):
                 raise ParameterError(f"visual twin {twin} must have the size of heightfield {hfield_id}")
             self._twin = (_block(model, twin), *_strides(model, hfield_id, twin))
         patch = work_patch(model, hfield_id)
-        self._patch = None if patch is None else (_block(model, patch[0]), patch[1], patch[2])
+        self._patch = (none, 0, 0) if patch is None else (_block(model, patch[0]), patch[1].start, patch[2].start)
 
     @property
     def shape(self) -> tuple[int, int]:
@@ -183,34 +173,14 @@ class HeightfieldWriter:
         heights = heights_m[rows, cols]
         if heights.size == 0:
             return  # an empty window (e.g. a pulse too weak to cut)
-        normalised = (heights - self._z_frame) / self._scale
-        tolerance = 1e-9 / self._scale
-        if not (normalised.min() >= -tolerance and normalised.max() <= 1.0 + tolerance):  # False for NaN too
+        from lasersim.envs.heightfield_kernel import write_window
+
+        if not write_window(block, heights, rows.start, cols.start, self._z_frame, self._scale, 1e-9 / self._scale,
+                            *self._twin, *self._patch):
             raise ParameterError(
                 f"heights must lie in [{self._z_frame}, {self._z_frame + self._scale}] m (the heightfield's range), "
                 f"got [{heights.min()}, {heights.max()}]"
             )
-        np.clip(normalised, 0.0, 1.0, out=normalised)
-        block[rows, cols] = normalised
-        if self._twin is not None:
-            twin, row_stride, col_stride = self._twin
-            # Twin node (i, j) shows node (i * row_stride, j * col_stride): those inside the window.
-            twin_rows = slice(-(-rows.start // row_stride), -(-rows.stop // row_stride))
-            twin_cols = slice(-(-cols.start // col_stride), -(-cols.stop // col_stride))
-            twin[twin_rows, twin_cols] = block[
-                twin_rows.start * row_stride : twin_rows.stop * row_stride : row_stride,
-                twin_cols.start * col_stride : twin_cols.stop * col_stride : col_stride,
-            ]
-        if self._patch is not None:
-            patch, patch_rows, patch_cols = self._patch
-            # the window's nodes inside the patch, in field and in patch indices
-            inside = [slice(max(w.start, p.start), min(w.stop, p.stop)) for w, p in ((rows, patch_rows), (cols, patch_cols))]
-            if inside[0].start < inside[0].stop and inside[1].start < inside[1].stop:
-                local = [slice(i.start - p.start, i.stop - p.start) for i, p in zip(inside, (patch_rows, patch_cols))]
-                patch[local[0], local[1]] = block[inside[0], inside[1]]
-            if self._twin is not None:  # the hole again where the window rewrote twin nodes
-                hole = (_interior(patch_rows, row_stride), _interior(patch_cols, col_stride))
-                twin[_overlap(hole[0], twin_rows), _overlap(hole[1], twin_cols)] = 0.0
 
 
 def write_heights(

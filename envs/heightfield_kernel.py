@@ -1,0 +1,59 @@
+"""The heightfield write-back compiled with numba: a window of world heights into MuJoCo's normalised blocks.
+
+:func:`write_window` is :class:`lasersim.envs.heightfield.HeightfieldWriter`'s work in one call:
+the window's heights :math:`h` become :math:`(h - z_g) / s_2` clipped to [0, 1] and stored as
+float32 (numpy's operations, in float64, then the same round-to-nearest cast), after a first pass
+that checks the range (a rejected write changes nothing); then the visual twin's nodes in the
+window are copied from the field, the field's nodes in the work patch are copied into it, and the
+twin's nodes inside the patch are put back at the floor (the module docstring of
+:mod:`lasersim.envs.heightfield`). No window-sized temporaries, no slice objects. Compiled on first
+use and cached on disk (``cache=True``); the writer imports this module (and numba) on its first write.
+"""
+
+from __future__ import annotations
+
+import numba
+import numpy as np
+
+
+@numba.njit(cache=True)
+def write_window(
+    block: np.ndarray, heights: np.ndarray, row: int, col: int, z_frame: float, scale: float, tolerance: float,
+    twin: np.ndarray, row_stride: int, col_stride: int, patch: np.ndarray, patch_row: int, patch_col: int,
+) -> bool:
+    """Write ``heights`` (rows, cols) world z, m, normalised, into ``block[row:, col:]`` and update the twin and patch.
+
+    ``twin`` (0 x 0: none) shows every (``row_stride``, ``col_stride``)-th field node; ``patch`` (0 x 0:
+    none) shows the field's nodes from (``patch_row``, ``patch_col``) on. Returns False, having written
+    nothing, if a normalised value lies outside ``[-tolerance, 1 + tolerance]`` or is not finite.
+    """
+    rows, cols = heights.shape
+    normalised = np.empty((rows, cols))
+    for i in range(rows):
+        for j in range(cols):
+            normalised[i, j] = (heights[i, j] - z_frame) / scale
+            if not (normalised[i, j] >= -tolerance and normalised[i, j] <= 1.0 + tolerance):
+                return False
+    for i in range(rows):
+        for j in range(cols):
+            block[row + i, col + j] = min(max(normalised[i, j], 0.0), 1.0)
+    stop_row, stop_col = row + rows, col + cols
+    # twin node (i, j) shows field node (i * row_stride, j * col_stride): those inside the window
+    twin_rows = (-(-row // row_stride), -(-stop_row // row_stride))
+    twin_cols = (-(-col // col_stride), -(-stop_col // col_stride))
+    if twin.size:
+        for i in range(twin_rows[0], twin_rows[1]):
+            for j in range(twin_cols[0], twin_cols[1]):
+                twin[i, j] = block[i * row_stride, j * col_stride]
+    if patch.size:
+        prows, pcols = patch.shape
+        for i in range(max(row, patch_row), min(stop_row, patch_row + prows)):
+            for j in range(max(col, patch_col), min(stop_col, patch_col + pcols)):
+                patch[i - patch_row, j - patch_col] = block[i, j]
+        if twin.size:  # the hole again where the window rewrote twin nodes strictly inside the patch
+            hole_rows = (patch_row // row_stride + 1, -(-(patch_row + prows - 1) // row_stride))
+            hole_cols = (patch_col // col_stride + 1, -(-(patch_col + pcols - 1) // col_stride))
+            for i in range(max(hole_rows[0], twin_rows[0]), min(hole_rows[1], twin_rows[1])):
+                for j in range(max(hole_cols[0], twin_cols[0]), min(hole_cols[1], twin_cols[1])):
+                    twin[i, j] = 0.0
+    return True
