@@ -589,8 +589,9 @@ class TissueState:
 
     @staticmethod
     def _index_range(axis: np.ndarray, step: float, center: float, half_width: float) -> slice:
-        lo = min(max(math.ceil((center - half_width - axis[0]) / step - 1e-9), 0), axis.size)
-        hi = min(max(math.floor((center + half_width - axis[0]) / step + 1e-9) + 1, 0), axis.size)
+        start = float(axis[0])
+        lo = min(max(math.ceil((center - half_width - start) / step - 1e-9), 0), axis.size)
+        hi = min(max(math.floor((center + half_width - start) / step + 1e-9) + 1, 0), axis.size)
         return slice(lo, max(lo, hi))
 
     # -- carving -------------------------------------------------------------------------------
@@ -608,12 +609,13 @@ class TissueState:
         the current surface's range, and images land up to :math:`L\,|v_{xy}|` from their sources.
         """
         s_max = beam.support_radius(self.cutoff)
+        q_c, v = q_c.tolist(), v.tolist()  # Python floats: the same IEEE operations, without numpy's scalar costs
         rise = [height - q_c[2] for height in (*self._extremes(), q_c[2])]
         ranges = []
         for k, (axis, step) in enumerate(((self.y, self._dy), (self.x, self._dx))):
             i = 1 - k  # row range from y, column range from x
             offsets = [r * v[i] / v[2] for r in rise]
-            reach = s_max * np.sqrt(1.0 + v[i] ** 2 / v[2] ** 2) + beam.amplitude * abs(v[i])
+            reach = s_max * math.sqrt(1.0 + v[i] ** 2 / v[2] ** 2) + beam.amplitude * abs(v[i])
             low, high = q_c[i] + min(offsets) - reach, q_c[i] + max(offsets) + reach
             ranges.append(self._index_range(axis, step, 0.5 * (low + high), 0.5 * (high - low)))
         return ranges[0], ranges[1]
