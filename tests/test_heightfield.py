@@ -117,3 +117,29 @@ def test_the_work_patch_copies_its_block_and_the_twin_ducks_under_it(worked):
     write_heights(worked.model, worked.hfield_id, cut, (slice(100, 110), slice(130, 140)))
     np.testing.assert_allclose(read_heights(worked.model, patch), cut[rows, cols], atol=1e-9)
     worked.reset()
+
+
+def test_a_kept_writer_writes_what_write_heights_writes_and_rejects_a_bad_window_whole(worked):
+    """Pulses' windows across the work patch's edge, through one writer and through write_heights: the same bits;
+    a window with a NaN or too deep a node is rejected by the writer (which checks only the window) and changes nothing."""
+    from lasersim.envs.heightfield import HeightfieldWriter
+
+    model, hfield = worked.model, worked.hfield_id
+    writer = HeightfieldWriter(model, hfield)
+    rng = np.random.default_rng(5)
+    heights = worked.pristine_heights.copy()
+    for row, col in rng.integers(60, 200, (12, 2)):
+        window = (slice(row, row + 37), slice(col, col + 41))
+        heights[window] -= rng.uniform(0.0, 4e-4, (37, 41))
+        writer.write(heights, window)
+        by_writer = model.hfield_data.copy()
+        write_heights(model, hfield, heights, window)
+        np.testing.assert_array_equal(model.hfield_data, by_writer)
+    for bad in (np.nan, worked.pristine_heights.min() - worked.config.max_depth - 1e-3):
+        spoiled = heights.copy()
+        spoiled[100, 150] = bad
+        with pytest.raises(ParameterError, match="range"):
+            writer.write(spoiled, (slice(90, 120), slice(140, 170)))
+        np.testing.assert_array_equal(model.hfield_data, by_writer)
+    writer.write(spoiled, (slice(0, 5), slice(0, 5)))  # the bad node lies outside this window: not read
+    worked.reset()

@@ -48,6 +48,11 @@ def test_the_batched_env_is_the_sync_vector_env_bit_for_bit(arm, limit):
         ended = truncated if limit < 4 else terminated  # the episode ends, and the resets after them, were compared
         assert ended.sum() == 3 * (12 // (min(limit, 4) + 1)) and not (truncated if limit > 4 else terminated).any()
         assert batched.observation_space.contains(step[0])
+        for mine, theirs in zip(batched.envs, sync.envs):  # the tissues and the physics' heightfields too
+            theirs = theirs.unwrapped.surgery
+            np.testing.assert_array_equal(mine.surgery.tissue.heights, theirs.tissue.heights)
+            np.testing.assert_array_equal(mine.surgery.tissue.overcut_depth, theirs.tissue.overcut_depth)
+            np.testing.assert_array_equal(mine.surgery.model.hfield_data, theirs.model.hfield_data)
     finally:
         batched.close()
         sync.close()
