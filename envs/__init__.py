@@ -8,7 +8,7 @@ import lasersim.headless  # noqa: F401  (MUJOCO_GL before MuJoCo is first import
 from lasersim.lazy_import import lazy_getattr
 from lasersim.envs.arm import SettleResult, drive_to, set_kinematic
 from lasersim.envs.firing import BeamMissError, beam_axis, delivered_beam, planned_beam
-from lasersim.envs.heightfield import read_heights, upload_heightfield, work_patch, write_heights
+from lasersim.envs.heightfield import HeightfieldWriter, read_heights, upload_heightfield, work_patch, write_heights
 from lasersim.envs.tissue_colours import tissue_colours
 from lasersim.envs.cross_section import section_inset
 from lasersim.envs.rendering import OffscreenRenderer, measure_fps, project
@@ -86,6 +86,7 @@ __all__ = [
     "TaskVectorEnv",
     "make_ablation_vector_env",
     "BeamMissError",
+    "HeightfieldWriter",
     "OffscreenRenderer",
     "Scene",
     "SceneConfig",

@@ -52,6 +52,9 @@ def test_bench_env_prints_one_json_object(capsys, monkeypatch):
     expected |= {f"{arm}_{kind}" for arm in ("none", "kinematic")
                  for kind in ("tilted_steps_per_s", "vec2_steps_per_s", "vec2_speedup")}
     expected |= {f"{arm}_ms_{stage}" for arm in bench_env.ARMS for stage in (*bench_env.STAGES, "step")}
+    expected |= {f"none_reference_ms_{stage}" for stage in (*bench_env.REFERENCE_STAGES, "step")}
+    expected |= {"none_reference_speedup", "none_reference_identical"}
     assert set(report) == expected
+    assert report.pop("none_reference_identical") is True  # the numpy paths end on the same tissue, bit for bit
     assert all(np.isfinite(value) for value in report.values())
     assert report["none_vec2_speedup"] == pytest.approx(report["none_vec2_steps_per_s"] / report["none_steps_per_s"])
