@@ -53,10 +53,17 @@ gives the damage mask.
 Kernels. A tilted pulse's geometry (the facing test, the lit floor's sweep over the rays' edge
 crossings, the kinematic update and the winding re-sampling) runs either as the numpy reference
 here (:func:`_all_facing`, :func:`_sweep_crossings`, :func:`_image_heights`) or compiled by numba
-(:mod:`lasersim.carving_kernel`): ``TissueState(..., kernel="auto" | "numba" | "numpy")``. The
+(:mod:`lasersim.carving_kernel`): ``TissueState(..., kernel="auto" | "numba" | "numpy")``. Under
+``"numba"``, with a :class:`~lasersim.sdf.SignedDistanceField` as the field, the over-cut integral
+(:mod:`lasersim.overcut_kernel`: a per-column sign table built on the first pulse skips the columns
+cut where the field is one sign), the contour lattice of :meth:`TissueState.surface_points`, the
+observation patch of :meth:`TissueState.surface_patch` and one-point :meth:`TissueState.height_at`
+(:mod:`lasersim.field_kernel`) are compiled too; any other field takes the numpy reference. The
 compiled steps keep the reference's floating-point operations in their order (no ``fastmath``), so
-both give the same heights bit for bit (tested, and checked by ``lasersim bench tissue``, which
-times both in one run). The depths :math:`d(s^2)` come from the profile's own vectorised method
+both give the same heights, volumes and queries bit for bit (tested; ``lasersim bench tissue`` times
+both carves in one run, ``lasersim bench env`` both env steps). The grid's lowest and highest node,
+which size a pulse's window, are kept by :meth:`TissueState.commit` (heights only fall; each row's
+top is refreshed in the pulse's rows), not searched per pulse. The depths :math:`d(s^2)` come from the profile's own vectorised method
 under either kernel, so any :class:`~lasersim.beam_profile.BeamProfile` works with both. numba is a
 dependency (pyproject) because it makes the carve 4-5x faster; ``"auto"`` (the default) uses
 it when it can be imported and falls back to the reference otherwise, which changes the speed and
