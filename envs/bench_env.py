@@ -16,7 +16,9 @@ Figures, all from one run (the machine may be shared: compare the ratios, not th
   process per env, i.e. per core here; ``AutoresetMode.SAME_STEP`` so every step fires a pulse).
 
 A timed run is whole episodes of the default raster per env (:data:`EPISODES`, resets
-included); each figure is the best of :data:`REPEATS` runs (``lasersim.benchmarking.best_of``).
+included); each figure is the best of :data:`REPEATS` runs, and the single, tilted and 16-env runs
+of an arm are timed in turn, round by round (:func:`interleaved_steps_per_second`), so that their
+ratios see the same load.
 
 The per-stage breakdown ``{arm}_ms_{stage}`` (mean ms per step, single env, perpendicular
 action, a separate run of :data:`EPISODES` episodes, resets outside the means) splits a step into: ``contour`` (the paper's contour
@@ -47,7 +49,6 @@ from collections import defaultdict
 import gymnasium
 import numpy as np
 
-from lasersim.benchmarking import best_of
 from lasersim.envs.gym_env import ENV_ID
 from lasersim.envs.heightfield import write_heights
 from lasersim.tissue import TissueState
@@ -107,14 +108,36 @@ def steps_per_second(arm: str, num_envs: int = 1, mode: str = "async", tilted: b
         mode: The vectorization mode for ``num_envs > 1``: ``"async"`` or ``"vector_entry_point"``.
         tilted: Seeded actions uniform in the box instead of the perpendicular one.
     """
-    env, n_pulses = _make(arm, num_envs, mode)
-    episodes = EPISODES[arm] if num_envs == 1 or mode == "async" else 1
+    return interleaved_steps_per_second([(arm, num_envs, mode, tilted)])[0]
+
+
+def interleaved_steps_per_second(runs: list[tuple[str, int, str, bool]]) -> list[float]:
+    """:func:`steps_per_second` of each ``(arm, num_envs, mode, tilted)``, their timed runs taken in turn.
+
+    Each env is warmed up once, then the envs are timed one after the other, :data:`REPEATS` rounds,
+    the best round of each counting: a change of the machine's load between rounds hits all alike,
+    so their ratios hold better than those of separate measurements.
+    """
+    envs, steppers, counts = [], [], []
     try:
-        n_steps = episodes * n_pulses
-        seconds = best_of(_stepper(env, n_steps, tilted), repeats=REPEATS, warmup=1)
+        for arm, num_envs, mode, tilted in runs:
+            env, n_pulses = _make(arm, num_envs, mode)
+            envs.append(env)
+            n_steps = (EPISODES[arm] if num_envs == 1 or mode == "async" else 1) * n_pulses
+            steppers.append(_stepper(env, n_steps, tilted))
+            counts.append(n_steps * num_envs)
+        for stepper in steppers:  # warm-up
+            stepper()
+        seconds = [np.inf] * len(steppers)
+        for _ in range(REPEATS):
+            for k, stepper in enumerate(steppers):
+                start = time.perf_counter()
+                stepper()
+                seconds[k] = min(seconds[k], time.perf_counter() - start)
     finally:
-        env.close()
-    return n_steps * num_envs / seconds
+        for env in envs:
+            env.close()
+    return [count / best for count, best in zip(counts, seconds)]
 
 
 def _timed(owner, name: str, totals: dict[str, float]) -> None:
@@ -217,13 +240,14 @@ def reference_breakdown() -> dict[str, float]:
 def env_figures() -> dict[str, float]:
     """Every figure of the module docstring, from one run."""
     figures: dict[str, float] = {}
-    for arm in ARMS:
-        figures[f"{arm}_steps_per_s"] = steps_per_second(arm)
-    for arm in ("none", "kinematic"):
-        figures[f"{arm}_tilted_steps_per_s"] = steps_per_second(arm, tilted=True)
-        vector = steps_per_second(arm, VECTOR_ENVS, mode="vector_entry_point")
+    for arm in ("none", "kinematic"):  # the single env, tilted, and the batched vector env timed in turn
+        single, tilted, vector = interleaved_steps_per_second(
+            [(arm, 1, "async", False), (arm, 1, "async", True), (arm, VECTOR_ENVS, "vector_entry_point", False)]
+        )
+        figures[f"{arm}_steps_per_s"], figures[f"{arm}_tilted_steps_per_s"] = single, tilted
         figures[f"{arm}_vec{VECTOR_ENVS}_steps_per_s"] = vector
-        figures[f"{arm}_vec{VECTOR_ENVS}_speedup"] = vector / figures[f"{arm}_steps_per_s"]
+        figures[f"{arm}_vec{VECTOR_ENVS}_speedup"] = vector / single
+    figures["physics_steps_per_s"] = steps_per_second("physics")
     figures["kinematic_vec2_async_steps_per_s"] = steps_per_second("kinematic", num_envs=2)
     for arm in ARMS:
         figures.update(reference_breakdown() if arm == "none" else stage_breakdown(arm))
