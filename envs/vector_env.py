@@ -8,9 +8,11 @@ wrapper stack (``PassiveEnvChecker``, ``OrderEnforcing``, ``TimeLimit``) and wit
 
 - all N actions are decoded and checked before any pulse is fired (a bad action in the
   batch rejects the whole call and changes nothing);
-- each env fires its pulse on its own tissue (IK, arm, ray, carving, volumes): this part is
-  per env, in a Python loop, because each pulse's carving window has its own size and place
-  on its own heightfield (see the README's benchmark notes);
+- each env fires its pulse on its own tissue (IK, arm, ray, carving, volumes), in a Python
+  loop: the compiled steps (over-cut, write-back, observation patch) already cost a few
+  microseconds each, and what remains per env is numpy work that must stay the single env's
+  to keep its results bit for bit (the profile's depths over the pulse's window, the contour
+  cost's objective, the IK), so batching the compiled steps would not change the rate;
 - the observation of the N envs is assembled once: each env's float64 parts
   (:meth:`~lasersim.envs.ablation_task.AblationTask.observation_parts`) are stacked and cast
   and clipped in one call per key into the batched arrays;
