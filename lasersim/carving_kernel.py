@@ -115,11 +115,17 @@ def image_heights(
     X = np.empty((m, n))
     Y = np.empty((m, n))
     Z = np.empty((m, n))
+    # each image node's position in query-grid units: a triangle's candidate range is the ceil / floor of
+    # their min / max, the same numbers as the reference's (min - q0) / d (both steps are monotonic)
+    FX = np.empty((m, n))
+    FY = np.empty((m, n))
     for i in range(m):
         for j in range(n):
             X[i, j] = xs[j] + v0 * depth[i, j]
             Y[i, j] = ys[i] + v1 * depth[i, j]
             Z[i, j] = lit[i, j] + v2 * depth[i, j]
+            FX[i, j] = (X[i, j] - qx0) / dx
+            FY[i, j] = (Y[i, j] - qy0) / dy
     total = np.zeros((m, n))
     winding = np.zeros((m, n))
     for upper in range(2):  # the reference lists every lower triangle, then every upper one
@@ -134,10 +140,14 @@ def image_heights(
                 if area == 0.0:
                     continue
                 sign = 1.0 if area > 0.0 else -1.0
-                j0 = max(int(np.ceil((min(min(xa, xb), xc) - qx0) / dx)), 0)
-                j1 = min(int(np.floor((max(max(xa, xb), xc) - qx0) / dx)), n - 1)
-                i0 = max(int(np.ceil((min(min(ya, yb), yc) - qy0) / dy)), 0)
-                i1 = min(int(np.floor((max(max(ya, yb), yc) - qy0) / dy)), m - 1)
+                fxa, fxb, fxc = FX[i, j], FX[ib, jb], FX[ic, jc]
+                fya, fyb, fyc = FY[i, j], FY[ib, jb], FY[ic, jc]
+                j0 = max(int(np.ceil(min(min(fxa, fxb), fxc))), 0)
+                j1 = min(int(np.floor(max(max(fxa, fxb), fxc))), n - 1)
+                if j0 > j1:
+                    continue
+                i0 = max(int(np.ceil(min(min(fya, fyb), fyc))), 0)
+                i1 = min(int(np.floor(max(max(fya, fyb), fyc))), m - 1)
                 for row in range(i0, i1 + 1):
                     qy = qy0 + row * dy
                     for col in range(j0, j1 + 1):
