@@ -220,7 +220,7 @@ REFERENCE_STAGES = ("contour", "carve_kernel", "carve_volumes", "write", "observ
 
 
 def reference_breakdown() -> dict[str, float]:
-    """The ``none`` stage breakdown with the numpy paths beside the compiled ones, and their agreement (module docstring)."""
+    """The ``none`` stage breakdown with the numpy paths beside the compiled ones, and their agreement (module doc)."""
     def numpy_paths(surgery) -> None:
         tissue = surgery.tissue
         surgery.tissue = TissueState(tissue.x, tissue.y, tissue.pristine, tissue.field, kernel="numpy")
@@ -229,7 +229,8 @@ def reference_breakdown() -> dict[str, float]:
     states: list = []
     figures = stage_breakdown("none", states=states)
     reference = stage_breakdown("none", numpy_paths, states)
-    figures.update({f"none_reference_ms_{stage}": reference[f"none_ms_{stage}"] for stage in (*REFERENCE_STAGES, "step")})
+    for stage in (*REFERENCE_STAGES, "step"):
+        figures[f"none_reference_ms_{stage}"] = reference[f"none_ms_{stage}"]
     figures["none_reference_speedup"] = figures["none_reference_ms_step"] / figures["none_ms_step"]
     (heights, damage, totals), (ref_heights, ref_damage, ref_totals) = states
     figures["none_reference_identical"] = bool(np.array_equal(heights, ref_heights) and totals == ref_totals

@@ -32,7 +32,7 @@ def field_arrays(field: SignedDistanceField) -> tuple[np.ndarray, np.ndarray, np
 
 @numba.njit(cache=True)
 def bilinear(heights: np.ndarray, x0: float, y0: float, dx: float, dy: float, px: float, py: float) -> float:
-    """Height of the grid ``heights`` (rows = y, columns = x, origin ``(x0, y0)``, steps ``(dx, dy)``) at (px, py), m."""
+    """Height of the grid ``heights`` (rows = y, columns = x, origin (x0, y0), steps (dx, dy)) at (px, py), m."""
     nrow, ncol = heights.shape
     fx = min(max((px - x0) / dx, 0.0), ncol - 1.0)
     fy = min(max((py - y0) / dy, 0.0), nrow - 1.0)

@@ -7,7 +7,8 @@ fractions of ``np.linspace(0, 1, k + 1)``), and on each sub-interval the healthy
 linear interpolant from :math:`a = \phi(z_s)` to :math:`b = \phi(z_{s+1})`,
 :math:`\min(1, \max(0, -\min(a, b)) / |a - b|)`; the length is :math:`(h_0 - h_1)\sum_s f_s / k`.
 :func:`overcut_depths` does it column by column over the window with
-:mod:`lasersim.field_kernel`'s trilinear interpolant in the innermost loop (a column's x and y cells found once): the numpy reference
+:mod:`lasersim.field_kernel`'s trilinear interpolant in the innermost loop (a column's x and y cells
+found once): the numpy reference
 (``tissue.TissueState._overcut_columns``) builds ``(k + 1)`` points per cut column and evaluates
 the field on all of them, paying for a few window-sized temporaries per pulse. Most columns need no
 samples: :func:`column_signs` tabulates once per state where each grid column's field is one sign,

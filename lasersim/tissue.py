@@ -63,8 +63,8 @@ compiled steps keep the reference's floating-point operations in their order (no
 both give the same heights, volumes and queries bit for bit (tested; ``lasersim bench tissue`` times
 both carves in one run, ``lasersim bench env`` both env steps). The grid's lowest and highest node,
 which size a pulse's window, are kept by :meth:`TissueState.commit` (heights only fall; each row's
-top is refreshed in the pulse's rows), not searched per pulse. The depths :math:`d(s^2)` come from the profile's own vectorised method
-under either kernel, so any :class:`~lasersim.beam_profile.BeamProfile` works with both. numba is a
+top is refreshed in the pulse's rows), not searched per pulse. The depths :math:`d(s^2)` come from the
+profile's own vectorised method under either kernel, so any :class:`~lasersim.beam_profile.BeamProfile` works with both. numba is a
 dependency (pyproject) because it makes the carve 4-5x faster; ``"auto"`` (the default) uses
 it when it can be imported and falls back to the reference otherwise, which changes the speed and
 never a result. numba is imported on a state's first tilted carve, never by ``import lasersim``;
@@ -465,7 +465,8 @@ class TissueState:
         self.damage_threshold = as_positive(damage_threshold, "damage_threshold")
         self._kernel = _resolve_kernel(kernel)
         self._fractions = np.linspace(0.0, 1.0, self.depth_samples + 1)
-        self._compiled_field = self._kernel == "numba" and type(field) is SignedDistanceField  # a subclass may override value()
+        # the compiled over-cut and field queries: for the SDF itself (a subclass may override value())
+        self._compiled_field = self._kernel == "numba" and type(field) is SignedDistanceField
         self._field_arrays: tuple | None = None  # the field's arrays for the compiled over-cut, on first use
         self.cell_area = self._dx * self._dy
         self._generation = 0
@@ -666,7 +667,7 @@ class TissueState:
         return (top - bottom) * fraction.sum(axis=1) / k
 
     def _compiled_field_arrays(self) -> tuple:
-        """The field's arrays and the grid columns' sign table for :mod:`lasersim.overcut_kernel`, built on first use."""
+        """The field's arrays and the columns' sign table for :mod:`lasersim.overcut_kernel`, built on first use."""
         if self._field_arrays is None:
             from lasersim.field_kernel import field_arrays
 

@@ -51,6 +51,7 @@ def test_the_contour_lattice_and_the_patch_are_the_references():
         center = np.asarray(center)
         np.testing.assert_array_equal(compiled.surface_points(center, 1.3e-3, spacing=2.5e-4),
                                       reference.surface_points(center, 1.3e-3, spacing=2.5e-4))
-        for got, want in zip(compiled.surface_patch(center, offsets, 2e-4), wrapped.surface_patch(center, offsets, 2e-4)):
+        patches = (tissue.surface_patch(center, offsets, 2e-4) for tissue in (compiled, wrapped))
+        for got, want in zip(*patches):
             np.testing.assert_array_equal(got, want)
     assert len(compiled.surface_points(np.array([2.7e-3, -2.9e-3]), 1.3e-3, spacing=2.5e-4)) < 81

@@ -121,7 +121,8 @@ def test_the_work_patch_copies_its_block_and_the_twin_ducks_under_it(worked):
 
 def test_a_kept_writer_writes_what_write_heights_writes_and_rejects_a_bad_window_whole(worked):
     """Pulses' windows across the work patch's edge, through one writer and through write_heights: the same bits;
-    a window with a NaN or too deep a node is rejected by the writer (which checks only the window) and changes nothing."""
+    a window with a NaN or too deep a node is rejected by the writer (which checks only the window), changing
+    nothing."""
     from lasersim.envs.heightfield import HeightfieldWriter
 
     model, hfield = worked.model, worked.hfield_id

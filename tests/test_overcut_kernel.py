@@ -77,7 +77,8 @@ def test_the_sign_table_agrees_with_each_column_sampled_at_its_nodes():
 
 def test_states_with_either_kernel_book_the_same_volumes_and_damage():
     field = noisy_field(3, tilt=0.4)
-    states = {kernel: TissueState(AXIS, AXIS, np.zeros((61, 61)), field, kernel=kernel) for kernel in ("numpy", "numba")}
+    states = {kernel: TissueState(AXIS, AXIS, np.zeros((61, 61)), field, kernel=kernel)
+              for kernel in ("numpy", "numba")}
     beam = default_beam()
     rng = np.random.default_rng(2)
     for _ in range(25):
