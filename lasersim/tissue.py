@@ -459,7 +459,7 @@ class TissueState:
             raise ParameterError("field must have a value(points) method")
         if int(depth_samples) < 1:
             raise ParameterError(f"depth_samples must be >= 1, got {depth_samples}")
-        self.field = field
+        self._field = field
         self.cutoff = as_positive(cutoff, "cutoff")
         self.depth_samples = int(depth_samples)
         self.damage_threshold = as_positive(damage_threshold, "damage_threshold")
@@ -482,6 +482,11 @@ class TissueState:
         self.totals = _NO_VOLUME
         self.n_pulses = 0
         self._generation += 1
+
+    @property
+    def field(self) -> SignedField:
+        """The target's signed field (read-only: the compiled paths keep its arrays and a per-column sign table)."""
+        return self._field
 
     @property
     def kernel(self) -> str:
