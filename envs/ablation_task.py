@@ -208,7 +208,7 @@ class AblationTask:
         """
         index = self.surgery.pulse_index
         try:
-            return PulseOutcome(index, command, self.surgery.fire_command(command))
+            return PulseOutcome(index, command, self.surgery.fire_command(command, contour_cost=self.config.contour_cost))
         except BeamMissError:
             return PulseOutcome(index, command, None, self._miss_info(command))
 
@@ -221,14 +221,15 @@ class AblationTask:
     def _miss_info(self, command: PulseCommand) -> dict[str, float]:
         """IK errors of the pose the arm reached, from the site itself (0 without an arm), and the angle's contour cost."""
         surgery = self.surgery
-        cost = surgery.contour_cost(command.theta, command.center) * MM_PER_M
+        cost = {"contour_cost_mm": surgery.contour_cost(command.theta, command.center) * MM_PER_M
+                } if self.config.contour_cost else {}
         if surgery.arm == "none":
-            return {"contour_cost_mm": cost, "ik_position_error_mm": 0.0, "ik_angle_error_deg": 0.0}
+            return {**cost, "ik_position_error_mm": 0.0, "ik_angle_error_deg": 0.0}
         goal, direction = surgery.ik.target(surgery.pulse_center(command.center), incident_vector(command.theta))
         site = surgery.scene.laser_site_id
         angle = angle_between(beam_axis(surgery.data, site), direction)
         return {
-            "contour_cost_mm": cost,
+            **cost,
             "ik_position_error_mm": float(np.linalg.norm(surgery.data.site_xpos[site] - goal)) * MM_PER_M,
             "ik_angle_error_deg": float(np.degrees(angle)),
         }
@@ -249,7 +250,8 @@ class AblationTask:
     def info(self, outcome: PulseOutcome, reward_info: dict[str, float]) -> dict[str, Any]:
         """Return the reward components, the volumes, the paper's contour cost and the IK outcome of a pulse.
 
-        The keys are the same for every pulse (vector envs stack them); a miss has zero
+        The keys are the same for every pulse (vector envs stack them; ``contour_cost_mm`` only
+        with the ``contour_cost`` option, the default); a miss has zero
         volumes, ``beam_missed`` True, ``ik_converged`` False and NaN-free errors measured
         at the reached pose.
         """
@@ -263,7 +265,7 @@ class AblationTask:
                 "removed_mm3": 0.0,
                 "removed_target_mm3": 0.0,
                 "overcut_mm3": 0.0,
-                "contour_cost_mm": miss["contour_cost_mm"],
+                **({"contour_cost_mm": miss["contour_cost_mm"]} if "contour_cost_mm" in miss else {}),
                 "ik_converged": False,
                 "ik_position_error_mm": miss["ik_position_error_mm"],
                 "ik_angle_error_deg": miss["ik_angle_error_deg"],
@@ -278,7 +280,7 @@ class AblationTask:
             "removed_mm3": float(record.volumes.removed_mm3),
             "removed_target_mm3": float(record.volumes.removed_target_mm3),
             "overcut_mm3": float(record.volumes.overcut_mm3),
-            "contour_cost_mm": float(record.contour_cost_m * MM_PER_M),
+            **({"contour_cost_mm": float(record.contour_cost_m * MM_PER_M)} if self.config.contour_cost else {}),
             "ik_converged": bool(ik.converged),
             "ik_position_error_mm": float(ik.position_error_m * MM_PER_M),
             "ik_angle_error_deg": float(np.degrees(ik.angle_error_rad)),

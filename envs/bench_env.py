@@ -7,7 +7,8 @@ Figures, all from one run (the machine may be shared: compare the ratios, not th
   action (theta = 0: the figure is the env's own cost, i.e. IK, arm, ray cast, carving,
   contour cost and observation, without a planner); ``{arm}_tilted_steps_per_s`` for ``none``
   and ``kinematic``: the same with seeded actions uniform in the box (a tilted pulse takes the
-  carving's winding-number path, a vertical one does not);
+  carving's winding-number path, a vertical one does not); ``{arm}_no_contour_steps_per_s``: the
+  perpendicular run with the task option ``contour_cost=False`` (no paper's contour cost in ``info``);
 - ``{arm}_vec16_steps_per_s`` for ``none`` and ``kinematic``: the batched
   :class:`~lasersim.envs.vector_env.TaskVectorEnv` of 16 envs (``vectorization_mode=
   "vector_entry_point"``, one process), perpendicular action, all envs' steps counted, and its
@@ -89,9 +90,9 @@ def _stepper(env, n_steps: int, tilted: bool = False):
     return run
 
 
-def _make(arm: str, num_envs: int, mode: str):
+def _make(arm: str, num_envs: int, mode: str, **options):
     if num_envs == 1:
-        env = gymnasium.make(ENV_ID, arm=arm)
+        env = gymnasium.make(ENV_ID, arm=arm, **options)
         return env, env.unwrapped.surgery.n_pulses
     kwargs = {"vector_kwargs": {"autoreset_mode": gymnasium.vector.AutoresetMode.SAME_STEP}} if mode == "async" else {}
     env = gymnasium.make_vec(ENV_ID, num_envs=num_envs, vectorization_mode=mode, arm=arm, **kwargs)
@@ -111,8 +112,10 @@ def steps_per_second(arm: str, num_envs: int = 1, mode: str = "async", tilted: b
     return interleaved_steps_per_second([(arm, num_envs, mode, tilted)])[0]
 
 
-def interleaved_steps_per_second(runs: list[tuple[str, int, str, bool]]) -> list[float]:
-    """:func:`steps_per_second` of each ``(arm, num_envs, mode, tilted)``, their timed runs taken in turn.
+def interleaved_steps_per_second(runs: list[tuple]) -> list[float]:
+    """:func:`steps_per_second` of each ``(arm, num_envs, mode, tilted[, options])``, their timed runs taken in turn.
+
+    ``options``: keyword options of a single env (``gymnasium.make``).
 
     Each env is warmed up once, then the envs are timed one after the other, :data:`REPEATS` rounds,
     the best round of each counting: a change of the machine's load between rounds hits all alike,
@@ -120,8 +123,8 @@ def interleaved_steps_per_second(runs: list[tuple[str, int, str, bool]]) -> list
     """
     envs, steppers, counts = [], [], []
     try:
-        for arm, num_envs, mode, tilted in runs:
-            env, n_pulses = _make(arm, num_envs, mode)
+        for arm, num_envs, mode, tilted, *options in runs:
+            env, n_pulses = _make(arm, num_envs, mode, **(options[0] if options else {}))
             envs.append(env)
             n_steps = (EPISODES[arm] if num_envs == 1 or mode == "async" else 1) * n_pulses
             steppers.append(_stepper(env, n_steps, tilted))
@@ -241,11 +244,13 @@ def reference_breakdown() -> dict[str, float]:
 def env_figures() -> dict[str, float]:
     """Every figure of the module docstring, from one run."""
     figures: dict[str, float] = {}
-    for arm in ("none", "kinematic"):  # the single env, tilted, and the batched vector env timed in turn
-        single, tilted, vector = interleaved_steps_per_second(
-            [(arm, 1, "async", False), (arm, 1, "async", True), (arm, VECTOR_ENVS, "vector_entry_point", False)]
+    for arm in ("none", "kinematic"):  # the single env (also without the contour cost), tilted, and batched in turn
+        single, lean, tilted, vector = interleaved_steps_per_second(
+            [(arm, 1, "async", False), (arm, 1, "async", False, {"contour_cost": False}), (arm, 1, "async", True),
+             (arm, VECTOR_ENVS, "vector_entry_point", False)]
         )
         figures[f"{arm}_steps_per_s"], figures[f"{arm}_tilted_steps_per_s"] = single, tilted
+        figures[f"{arm}_no_contour_steps_per_s"] = lean
         figures[f"{arm}_vec{VECTOR_ENVS}_steps_per_s"] = vector
         figures[f"{arm}_vec{VECTOR_ENVS}_speedup"] = vector / single
     figures["physics_steps_per_s"] = steps_per_second("physics")

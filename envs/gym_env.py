@@ -91,7 +91,7 @@ class LaserAblationEnv(Env, EzPickle):
 
     `info` holds both terms, `removed_mm3`, `removed_target_mm3`, `overcut_mm3`, the
     paper's contour cost of the fired angle on the surface before the pulse
-    (`contour_cost_mm`), the IK outcome (`ik_converged`, `ik_position_error_mm`,
+    (`contour_cost_mm`; `contour_cost=False` leaves it out, a third of an arm-less step), the IK outcome (`ik_converged`, `ik_position_error_mm`,
     `ik_angle_error_deg`), the delivered-versus-planned beam errors
     (`beam_angle_error_deg`, `center_error_mm`), `pulse_index` and `beam_missed`.
 
@@ -129,6 +129,7 @@ class LaserAblationEnv(Env, EzPickle):
     | `amplitude_min_fraction` | float                   | `0.25`       | a_min: amplitude fraction at a = 0           |
     | `patch_size`             | int                     | `9`          | lattice nodes per side of the patches        |
     | `patch_radius`           | float                   | `0.002`      | half-width of the patches, metres            |
+    | `contour_cost`           | bool                    | `True`       | `contour_cost_mm` in `info` (False: left out)|
     | `render_mode`            | str or None             | `None`       | `"rgb_array"`, `"depth_array"` (EGL)         |
     | `width`, `height`        | int                     | `480`, `480` | rendered image size, pixels                  |
     | `camera`                 | str                     | `"closeup"`  | `"wide"`, `"closeup"`, `"side_by_side"`      |
@@ -137,7 +138,7 @@ class LaserAblationEnv(Env, EzPickle):
     (H, W, 3) uint8 or depth (H, W) float32 in metres; `render_fps` (10) is the playback
     rate of one frame per pulse.
 
-    The task options (`overcut_weight` to `patch_radius`) are one
+    The task options (`overcut_weight` to `contour_cost`) are one
     :class:`~lasersim.envs.task_config.AblationTaskConfig`, checked by type and range: a
     bad one is a :class:`~lasersim.errors.ParameterError` naming it, an unknown one a
     :class:`~lasersim.errors.ConfigError`.

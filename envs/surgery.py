@@ -301,12 +301,14 @@ class LaserSurgery:
         ratio = self.tissue_beam.amplitude / self.beam.amplitude
         return self.tissue_beam.with_amplitude(as_positive(amplitude, "amplitude") * ratio)
 
-    def fire_command(self, command: PulseCommand, *, plan_s: float = 0.0, on_frame=None) -> PulseRecord:
+    def fire_command(self, command: PulseCommand, *, plan_s: float = 0.0, on_frame=None,
+                     contour_cost: bool = True) -> PulseRecord:
         """Fire a policy's :class:`~lasersim.policy.PulseCommand` (see :meth:`fire`)."""
-        return self.fire(command.theta, command.amplitude, center=command.center, plan_s=plan_s, on_frame=on_frame)
+        return self.fire(command.theta, command.amplitude, center=command.center, plan_s=plan_s, on_frame=on_frame,
+                         contour_cost=contour_cost)
 
     def fire(self, theta, amplitude: float | None = None, *, center=None, plan_s: float = 0.0,
-             on_frame=None) -> PulseRecord:
+             on_frame=None, contour_cost: bool = True) -> PulseRecord:
         """Fire the next pulse at incidence ``theta`` and carve it.
 
         A pulse is a transaction: everything is checked before the tissue, the MuJoCo
@@ -321,6 +323,8 @@ class LaserSurgery:
             center: (2,) (x, y) of the ablation centre, m (None: the raster's next centre).
             plan_s: Time the caller spent choosing the pulse, s (recorded as ``timings["plan_s"]``).
             on_frame: Called with ``data`` during the arm's move (physics mode), for video.
+            contour_cost: Compute the paper's contour cost of ``theta`` for the record (False: the
+                record's ``contour_cost_m`` is NaN, "not computed").
 
         Returns:
             The :class:`PulseRecord`. An IK that does not converge is recorded (``ik``), the
@@ -338,7 +342,7 @@ class LaserSurgery:
         planned_direction = incident_vector(theta)
         timings = {"plan_s": float(as_array(plan_s, "plan_s", ()))}
         start = time.perf_counter()
-        contour_cost = self._objective(planned_center).value(theta)
+        contour_cost = self._objective(planned_center).value(theta) if contour_cost else np.nan
         timings["contour_s"] = (middle := time.perf_counter()) - start
 
         start = middle

@@ -44,6 +44,9 @@ class AblationTaskConfig:
         amplitude_min_fraction: :math:`a_{min} \\in (0, 1]`, the amplitude fraction at a = 0.
         patch_size: Lattice nodes per side of the observation patches, 2 to :data:`PATCH_SIZE_MAX`.
         patch_radius: Half-width r of the patches, m (> 0).
+        contour_cost: Whether a step computes the paper's contour cost of the fired angle for
+            ``info["contour_cost_mm"]`` (False: the key is left out, and a step of the arm-less env
+            is about a third cheaper; the reward does not use it).
 
     Raises:
         ParameterError: a value of the wrong type or out of range (the message names it).
@@ -54,13 +57,15 @@ class AblationTaskConfig:
     amplitude_min_fraction: float = 0.25
     patch_size: int = 9
     patch_radius: float = 2e-3
+    contour_cost: bool = True
 
     def __post_init__(self) -> None:
         weight = _real(self.overcut_weight, "overcut_weight")
         if weight < 0.0:
             raise ParameterError(f"overcut_weight must be >= 0, got {weight}")
-        if not isinstance(self.control_amplitude, (bool, np.bool_)):
-            raise ParameterError(f"control_amplitude must be True or False, got {self.control_amplitude!r}")
+        for name in ("control_amplitude", "contour_cost"):
+            if not isinstance(getattr(self, name), (bool, np.bool_)):
+                raise ParameterError(f"{name} must be True or False, got {getattr(self, name)!r}")
         fraction = _real(self.amplitude_min_fraction, "amplitude_min_fraction")
         if not 0.0 < fraction <= 1.0:
             raise ParameterError(f"amplitude_min_fraction must be in (0, 1], got {fraction}")
@@ -74,7 +79,7 @@ class AblationTaskConfig:
             raise ParameterError(f"patch_radius must be > 0, got {radius}")
         for name, value in (("overcut_weight", weight), ("control_amplitude", bool(self.control_amplitude)),
                             ("amplitude_min_fraction", fraction), ("patch_size", int(size)),
-                            ("patch_radius", radius)):
+                            ("patch_radius", radius), ("contour_cost", bool(self.contour_cost))):
             object.__setattr__(self, name, value)
 
     def to_dict(self) -> dict[str, Any]:

@@ -50,7 +50,7 @@ def test_bench_env_prints_one_json_object(capsys, monkeypatch):
     assert report.pop("benchmark") == "env"
     expected = {f"{arm}_steps_per_s" for arm in bench_env.ARMS} | {"kinematic_vec2_async_steps_per_s"}
     expected |= {f"{arm}_{kind}" for arm in ("none", "kinematic")
-                 for kind in ("tilted_steps_per_s", "vec2_steps_per_s", "vec2_speedup")}
+                 for kind in ("tilted_steps_per_s", "no_contour_steps_per_s", "vec2_steps_per_s", "vec2_speedup")}
     expected |= {f"{arm}_ms_{stage}" for arm in bench_env.ARMS for stage in (*bench_env.STAGES, "step")}
     expected |= {f"none_reference_ms_{stage}" for stage in (*bench_env.REFERENCE_STAGES, "step")}
     expected |= {"none_reference_speedup", "none_reference_identical"}

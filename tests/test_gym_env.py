@@ -407,3 +407,26 @@ def test_render_modes_give_images():
         assert frame.shape == shape and frame.dtype == dtype
         assert np.isfinite(frame).all() and frame.std() > 0
         env.close()
+
+
+def test_without_the_contour_cost_the_episode_is_the_same_and_info_leaves_it_out():
+    """contour_cost=False: the same observations, rewards, infos (less contour_cost_mm) and tissue, bit for bit;
+    a miss leaves it out too; a non-boolean value is a named error."""
+    config = {**SHORT, "theta_lower": [-1.5, -1.5, 0.0], "theta_upper": [1.5, 1.5, 0.0]}
+    envs = [LaserAblationEnv(config, arm="kinematic", contour_cost=flag) for flag in (True, False)]
+    actions = [*_actions(envs[0], 5), np.array([0.0, -1.5], np.float32)]  # the last one misses
+    steps = [[env.reset(seed=4)] + [env.step(action) for action in actions] for env in envs]
+    for (with_cost, without) in zip(*steps):
+        *outcome, info = with_cost
+        *lean, lean_info = without
+        for key in outcome[0]:
+            np.testing.assert_array_equal(outcome[0][key], lean[0][key])
+        assert outcome[1:] == lean[1:]
+        assert lean_info == {key: value for key, value in info.items() if key != "contour_cost_mm"}
+        assert "contour_cost_mm" in info or "n_pulses" in info
+    assert steps[0][-1][-1]["beam_missed"] and "contour_cost_mm" not in steps[1][-1][-1]
+    np.testing.assert_array_equal(envs[0].surgery.tissue.heights, envs[1].surgery.tissue.heights)
+    for env in envs:
+        env.close()
+    with pytest.raises(ParameterError, match="contour_cost"):
+        LaserAblationEnv(SHORT, arm="none", contour_cost="no")
