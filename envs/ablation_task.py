@@ -208,7 +208,8 @@ class AblationTask:
         """
         index = self.surgery.pulse_index
         try:
-            return PulseOutcome(index, command, self.surgery.fire_command(command, contour_cost=self.config.contour_cost))
+            record = self.surgery.fire_command(command, contour_cost=self.config.contour_cost)
+            return PulseOutcome(index, command, record)
         except BeamMissError:
             return PulseOutcome(index, command, None, self._miss_info(command))
 
