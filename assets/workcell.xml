@@ -1,5 +1,6 @@
-<!-- Fixed parts of the lasersim work cell: options, visual settings, materials, key light, floor.
-     The table, the tissue block, the cameras and the robot mount are placed in code
+<!-- Fixed parts of the lasersim work cell: options, visual settings, materials, key light.
+     The tissue block, the table, the floor (in that order: MuJoCo draws opaque geoms in model order,
+     and front to back lets the depth test reject hidden fragments), the cameras and the robot mount are placed in code
      (lasersim.envs.scene) from a SceneConfig. -->
 <mujoco model="lasersim_workcell">
   <compiler angle="radian" autolimits="true"/>
@@ -29,6 +30,5 @@
     <light name="key" directional="true" pos="0.5 -0.5 2.5" dir="-0.2 0.2 -1" castshadow="false"
            diffuse="0.3 0.3 0.3"/>
     <!-- The low, raking light that shows the craters' relief is placed in code (lasersim.envs.scene). -->
-    <geom name="floor" type="plane" size="2 2 0.05" material="floor" group="0"/>
   </worldbody>
 </mujoco>

@@ -15,7 +15,8 @@ re-used for every frame: shadows, reflections and the skybox are off. What it dr
   mask alone, :meth:`~OffscreenRenderer.set_critical` an optional critical-structure map),
   writes the ``tissue_damage`` texture that spans the twin and the ``tissue_work_colour``
   texture that spans the patch (texture row 0 is the +y edge, hence a row flip) and
-  uploads them;
+  uploads them, with a ``window`` only the texels a pulse changed (``glTexSubImage2D``
+  through PyOpenGL; sampled bilinearly, without mipmaps);
 * the beam while firing (``firing=True``): a capsule of the spot's diameter from the
   laser site along its +z to where the ray meets the tissue
   (:func:`lasersim.envs.firing.delivered_beam`).
@@ -74,6 +75,16 @@ def project(
     return np.column_stack([columns, rows])
 
 
+def _unit_window(window: tuple[slice, slice], shape: tuple[int, int]) -> tuple[slice, slice]:
+    """``window`` as two ``start:stop`` slices within ``shape`` (unit steps), or a ParameterError."""
+    if not (isinstance(window, tuple) and len(window) == 2 and all(isinstance(w, slice) for w in window)):
+        raise ParameterError(f"window must be a (row slice, column slice) pair, got {window!r}")
+    spans = [slice(*w.indices(n)) for w, n in zip(window, shape)]
+    if any(span.step != 1 for span in spans):
+        raise ParameterError(f"window slices must have unit steps, got {window}")
+    return spans[0], spans[1]
+
+
 class OffscreenRenderer:
     """Headless RGB and depth frames of a lasersim scene.
 
@@ -116,8 +127,8 @@ class OffscreenRenderer:
         self._textures = []
         texture = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_TEXTURE, damage_texture)
         if texture >= 0:
-            self._textures.append((texture, slice(None), slice(None)))
             self._shape = (int(model.tex_height[texture]), int(model.tex_width[texture]))
+            self._textures.append((texture, slice(0, self._shape[0]), slice(0, self._shape[1])))
         hfield = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_HFIELD, tissue_hfield)
         patch = None if hfield < 0 else work_patch(model, hfield)
         texture = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_TEXTURE, work_texture)
@@ -131,6 +142,18 @@ class OffscreenRenderer:
         for flag in ("mjRND_SHADOW", "mjRND_REFLECTION", "mjRND_SKYBOX"):
             flags[getattr(mujoco.mjtRndFlag, flag)] = False
         self._option = mujoco.MjvOption()
+        self._filter_textures()
+
+    def _filter_textures(self) -> None:
+        """Bilinear, not trilinear, sampling of the painted textures (no mipmaps: on llvmpipe the
+        mipmap level of detail costs about 10 % of a close-up frame; the close-up magnifies them)."""
+        from OpenGL import GL
+
+        context = self._context()
+        GL.glActiveTexture(GL.GL_TEXTURE0)
+        for texture_id, _, _ in self._textures:
+            GL.glBindTexture(GL.GL_TEXTURE_2D, context.texture[texture_id])
+            GL.glTexParameteri(GL.GL_TEXTURE_2D, GL.GL_TEXTURE_MIN_FILTER, GL.GL_LINEAR)
 
     # GL context access: mujoco.Renderer keeps its MjrContext and GL context private.
     def _context(self) -> mujoco.MjrContext:
@@ -156,18 +179,20 @@ class OffscreenRenderer:
         if not self._textures:
             raise ParameterError("the model has no damage texture")
 
-    def paint_tissue(self, depth_m, damage=None) -> None:
+    def paint_tissue(self, depth_m, damage=None, window: tuple[slice, slice] | None = None) -> None:
         """Colour the tissue by cut depth and over-cut, and upload the textures.
 
         Args:
             depth_m: (nrow, ncol) cut depth below the pristine surface, m (row = y, column = x).
             damage: (nrow, ncol) bool over-cut mask; None: none.
+            window: (row slice, column slice) of unit-step slices: only these nodes changed since the
+                last paint (e.g. the window a pulse carved); only they are recoloured and uploaded. None: all.
         """
         self._check_paintable()
         depth = as_array(depth_m, "depth_m", self._shape)
         mask = np.zeros(self._shape, dtype=bool) if damage is None else as_array(damage, "damage", self._shape) > 0
         self._depth, self._damage = depth, mask
-        self._paint()
+        self._paint(window)
 
     def set_damage(self, mask) -> None:
         """Colour the over-cut cells ``mask`` (nrow, ncol) bool; ``None`` clears; the depth shown stays."""
@@ -186,12 +211,35 @@ class OffscreenRenderer:
         self._critical = critical_depth_m
         self._paint()
 
-    def _paint(self) -> None:
-        image = tissue_colours(self._depth, self._damage, self._critical, self.depth_range_m)
+    def _paint(self, window: tuple[slice, slice] | None = None) -> None:
+        """Recolour the nodes of ``window`` (None: all) in every painted texture and upload those texels.
+
+        Texture row 0 is the +y edge: field row ``r`` of a texture spanning rows ``r0 .. r1 - 1``
+        is texture row ``r1 - 1 - r``. The upload is ``glTexSubImage2D`` of the changed texels
+        (``mjr_uploadTexture`` would send the whole texture and rebuild its mipmaps).
+        """
+        from OpenGL import GL
+
+        rows, cols = (slice(0, n) for n in self._shape) if window is None else _unit_window(window, self._shape)
         context = self._context()
-        for texture_id, rows, cols in self._textures:
-            self.texture(texture_id)[...] = image[rows, cols][::-1]
-            mujoco.mjr_uploadTexture(self.model, context, texture_id)
+        GL.glActiveTexture(GL.GL_TEXTURE0)
+        for texture_id, span_rows, span_cols in self._textures:
+            inside = [slice(max(w.start, s.start), min(w.stop, s.stop)) for w, s in ((rows, span_rows), (cols, span_cols))]
+            if inside[0].start >= inside[0].stop or inside[1].start >= inside[1].stop:
+                continue
+            critical = None if self._critical is None else self._critical[inside[0], inside[1]]
+            image = tissue_colours(self._depth[inside[0], inside[1]], self._damage[inside[0], inside[1]], critical,
+                                   self.depth_range_m, origin=(inside[0].start, inside[1].start))
+            texture = self.texture(texture_id)
+            top = slice(span_rows.stop - inside[0].stop, span_rows.stop - inside[0].start)
+            left = slice(inside[1].start - span_cols.start, inside[1].stop - span_cols.start)
+            texture[top, left, :3] = image[::-1]
+            GL.glBindTexture(GL.GL_TEXTURE_2D, context.texture[texture_id])
+            GL.glTexSubImage2D(
+                GL.GL_TEXTURE_2D, 0, left.start, top.start, left.stop - left.start, top.stop - top.start,
+                GL.GL_RGBA if texture.shape[2] == 4 else GL.GL_RGB, GL.GL_UNSIGNED_BYTE,
+                np.ascontiguousarray(texture[top, left]),
+            )
 
     def _add_beam(self, data: mujoco.MjData) -> None:
         if self._site_id < 0:

@@ -259,21 +259,22 @@ def _look_at_quat(position: np.ndarray, target: np.ndarray) -> np.ndarray:
     return quat
 
 
+def _add_tissue_texture(spec: mujoco.MjSpec, name: str, shape: tuple[int, int]) -> None:
+    """A (rows, columns) RGBA texture of :data:`TISSUE_RGB` (the renderer paints it; RGBA samples
+    faster than RGB on Mesa's llvmpipe)."""
+    texture = spec.add_texture(name=name, type=mujoco.mjtTexture.mjTEXTURE_2D, width=shape[1], height=shape[0],
+                               nchannel=4)
+    texel = np.append(np.round(np.asarray(TISSUE_RGB) * 255), 255).astype(np.uint8)
+    texture.data = np.tile(texel, shape[0] * shape[1]).tobytes()
+
+
 def _add_tissue(spec: mujoco.MjSpec, config: SceneConfig) -> None:
     center = np.asarray(config.tissue_center, dtype=float)
     half_x, half_y = config.tissue_size[0] / 2, config.tissue_size[1] / 2
     size = [half_x, half_y, config.max_depth, config.thickness - config.max_depth]
     world = spec.worldbody
     nrow, ncol = config.hfield_shape
-    spec.add_texture(
-        name="tissue_damage",
-        type=mujoco.mjtTexture.mjTEXTURE_2D,
-        builtin=mujoco.mjtBuiltin.mjBUILTIN_FLAT,
-        rgb1=TISSUE_RGB,
-        width=ncol,
-        height=nrow,
-        nchannel=3,
-    )
+    _add_tissue_texture(spec, "tissue_damage", (nrow, ncol))
     spec.add_material(
         name="tissue_textured",
         textures=["", "tissue_damage"],
@@ -281,10 +282,7 @@ def _add_tissue(spec: mujoco.MjSpec, config: SceneConfig) -> None:
         specular=0.3,
         shininess=0.4,
     )
-    views = [
-        ("tissue", config.hfield_shape, TISSUE_GROUP, "tissue", size, center[:2]),
-        ("tissue_visual", config.visual_shape, 0, "tissue_textured", size, center[:2]),
-    ]
+    views = [("tissue", config.hfield_shape, TISSUE_GROUP, "tissue", size, center[:2])]
     work = config.work_nodes()
     if work is not None:
         # The field's nodes [rows, cols] at full resolution: node j of the field is at
@@ -294,17 +292,11 @@ def _add_tissue(spec: mujoco.MjSpec, config: SceneConfig) -> None:
         patch_half = [(cols.stop - 1 - cols.start) * dx / 2, (rows.stop - 1 - rows.start) * dy / 2]
         patch_center = low + [cols.start * dx + patch_half[0], rows.start * dy + patch_half[1]]
         shape = (rows.stop - rows.start, cols.stop - cols.start)
-        spec.add_texture(
-            name="tissue_work_colour",
-            type=mujoco.mjtTexture.mjTEXTURE_2D,
-            builtin=mujoco.mjtBuiltin.mjBUILTIN_FLAT,
-            rgb1=TISSUE_RGB,
-            width=shape[1],
-            height=shape[0],
-            nchannel=3,
-        )
+        _add_tissue_texture(spec, "tissue_work_colour", shape)
         spec.add_material(name="tissue_work", textures=["", "tissue_work_colour"], specular=0.3, shininess=0.4)
         views.append(("tissue_work", shape, 0, "tissue_work", [*patch_half, *size[2:]], patch_center))
+    # After the patch it ducks under: drawn front to back, the depth test rejects the twin's hole.
+    views.append(("tissue_visual", config.visual_shape, 0, "tissue_textured", size, center[:2]))
     for name, (rows, cols), group, material, hsize, xy in views:
         # Placeholder elevations (the compiler rescales them); build_scene writes the real surface.
         spec.add_hfield(name=name, size=hsize, nrow=rows, ncol=cols, userdata=np.ones(rows * cols))
@@ -345,6 +337,7 @@ def _add_table_and_cameras(spec: mujoco.MjSpec, config: SceneConfig) -> None:
         pos=[0.0, 0.0, config.table_height / 2],
         material="table",
     )
+    world.add_geom(name="floor", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[2.0, 2.0, 0.05], material="floor")
     center = np.asarray(config.tissue_center, dtype=float)
     base = np.array([*config.mount, config.table_height])
     outward = np.append(center[:2] - base[:2], 0.0)
@@ -417,8 +410,8 @@ def build_scene(config: SceneConfig | None = None) -> Scene:
     """
     config = SceneConfig() if config is None else config
     spec = _asset_spec("workcell.xml")
+    _add_tissue(spec, config)  # the tissue, then the table and the floor: drawn front to back
     _add_table_and_cameras(spec, config)
-    _add_tissue(spec, config)
 
     robot = robot_spec(config.robot)
     tool = _asset_spec("laser_tool.xml")  # kept alive while its body is attached

@@ -215,7 +215,7 @@ class LaserSurgery:
         write_heights(self.model, self.scene.hfield_id, self.tissue.heights, window)
         if self.renderer is not None:
             self.renderer.upload_heightfield(self.scene.hfield_id)
-            self.renderer.paint_tissue(self.tissue.pristine - self.tissue.heights, self.tissue.damage_mask)
+            self.renderer.paint_tissue(self.tissue.pristine - self.tissue.heights, self.tissue.damage_mask, window)
 
     def _arm_state(self) -> np.ndarray:
         """The MjData's integration state (time, qpos, qvel, act, warm start, controls, ...)."""

@@ -61,7 +61,7 @@ def _rgb(colour) -> np.ndarray:
 
 
 def tissue_colours(
-    depth_m, damage=None, critical_depth_m=None, depth_range_m: float = DEPTH_RANGE
+    depth_m, damage=None, critical_depth_m=None, depth_range_m: float = DEPTH_RANGE, origin: tuple[int, int] = (0, 0)
 ) -> np.ndarray:
     """RGB image of the tissue, one pixel per heightfield node (module docstring).
 
@@ -71,6 +71,8 @@ def tissue_colours(
         critical_depth_m: (nrow, ncol) depth of a critical structure's top below the
             pristine surface, m (``inf`` where there is none), or None.
         depth_range_m: Cut depth at the top of the colormap, m (> 0).
+        origin: Grid (row, column) of ``depth_m[0, 0]``, for the stripes' phase: a block of a
+            larger map is coloured as in the whole map's image.
 
     Returns:
         (nrow, ncol, 3) uint8.
@@ -86,7 +88,7 @@ def tissue_colours(
         critical = np.asarray(critical_depth_m, dtype=float)
         if critical.shape != depth.shape or np.isnan(critical).any():
             raise ParameterError(f"critical_depth_m must be a {depth.shape} array without NaN, got {critical.shape}")
-        rows, cols = np.indices(depth.shape)
+        rows, cols = np.indices(depth.shape) + np.reshape(origin, (2, 1, 1))
         stripes = (critical < np.inf) & (((rows + cols) // STRIPE) % 2 == 0)
         image[stripes] = (image[stripes].astype(np.uint16) + _rgb(CRITICAL_RGB)) // 2
     if damage is not None:

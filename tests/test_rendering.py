@@ -223,8 +223,8 @@ def test_depth_colours_the_cut_and_overcut_only_where_the_mask_is(fresh_work):
     # the textures hold the colours of the field's nodes (whole field; the patch its block), rows flipped
     full, patch = renderer._textures
     image = tissue_colours(depth, damage)
-    np.testing.assert_array_equal(renderer.texture(full[0]), image[::-1])
-    np.testing.assert_array_equal(renderer.texture(patch[0]), image[patch[1], patch[2]][::-1])
+    np.testing.assert_array_equal(renderer.texture(full[0])[..., :3], image[::-1])
+    np.testing.assert_array_equal(renderer.texture(patch[0])[..., :3], image[patch[1], patch[2]][::-1])
     after = renderer.render(scene.data, "closeup").astype(int)
     # cut, uncut: the crater's rim (1 mm deep, not over-cut) is coloured; far tissue is not
     rim = center + [-0.0012, 0.0, heights[150, 138] - center[2]]
@@ -289,3 +289,47 @@ def test_a_near_critical_lesion_paints_its_tube_where_it_lies():
         np.testing.assert_allclose(critical[rows, cols][footprint].min(), 0.0014 - 0.000425, atol=5e-6)
     finally:
         surgery.close()
+
+
+def _gl_texture(renderer, texture_id):
+    """The texels the GL context holds for ``texture_id`` (level 0), (height, width, 4) uint8."""
+    from OpenGL import GL
+
+    context = renderer._context()
+    GL.glActiveTexture(GL.GL_TEXTURE0)
+    GL.glBindTexture(GL.GL_TEXTURE_2D, context.texture[texture_id])
+    shape = renderer.texture(texture_id).shape
+    data = GL.glGetTexImage(GL.GL_TEXTURE_2D, 0, GL.GL_RGBA, GL.GL_UNSIGNED_BYTE)
+    return np.frombuffer(data, np.uint8).reshape(shape[0], shape[1], 4)
+
+
+def test_a_windowed_paint_uploads_what_a_whole_paint_would(fresh_work):
+    """Painting only a pulse's window leaves the model's and the GL context's texels equal to a whole repaint."""
+    scene, renderer = fresh_work
+    critical = np.full(scene.pristine_heights.shape, np.inf)
+    critical[140:170, 100:200] = 1e-3  # stripes across the window's edge: their phase must not shift
+    renderer.set_critical(critical)
+    center, heights, r2 = _crater(scene, dx=0.0005, dy=-0.0005, depth=0.0015, sigma=0.0006)
+    depth = scene.pristine_heights - heights
+    damage = r2 < 0.0008**2
+    rows, cols = np.nonzero(depth > 0)
+    window = (slice(rows.min(), rows.max() + 1), slice(cols.min(), cols.max() + 1))
+    assert 0 < rows.min() and rows.max() + 1 < depth.shape[0]  # a window, not the whole field
+    renderer.paint_tissue(depth, damage, window=window)
+    windowed = [renderer.texture(texture_id).copy() for texture_id, _, _ in renderer._textures]
+    uploaded = [_gl_texture(renderer, texture_id) for texture_id, _, _ in renderer._textures]
+    renderer.paint_tissue(depth, damage)
+    for (texture_id, span_rows, span_cols), painted, sent in zip(renderer._textures, windowed, uploaded):
+        whole = renderer.texture(texture_id)
+        np.testing.assert_array_equal(painted, whole)
+        np.testing.assert_array_equal(sent, whole)  # what GL samples is what the model holds
+        image = tissue_colours(depth, damage, critical)[span_rows, span_cols][::-1]
+        np.testing.assert_array_equal(whole[..., :3], image)
+        assert (whole[..., 3] == 255).all()
+    before = [renderer.texture(texture_id).copy() for texture_id, _, _ in renderer._textures]
+    renderer.paint_tissue(np.zeros_like(depth), None, window=(slice(5, 5), slice(0, 10)))  # empty: nothing
+    for (texture_id, _, _), kept in zip(renderer._textures, before):
+        np.testing.assert_array_equal(renderer.texture(texture_id), kept)
+    for bad in ((slice(0, 10),), (slice(0, 10, 2), slice(0, 10)), "rows"):
+        with pytest.raises(ParameterError, match="window"):
+            renderer.paint_tissue(depth, damage, window=bad)

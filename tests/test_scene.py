@@ -140,3 +140,20 @@ def test_the_work_box_snaps_outward_to_twin_nodes_and_off_block_boxes_are_refuse
         SceneConfig(work_box=(0.02, 0.03, 0.0, 0.001))
     with pytest.raises(ConfigError, match="work_box"):
         SceneConfig(work_box=(0.001, -0.001, 0.0, 0.001))
+
+
+def test_the_world_geoms_are_drawn_front_to_back_and_the_tissue_textures_start_tissue_coloured():
+    """MuJoCo draws opaque geoms in id order: the work patch, then the twin under it, then what lies below."""
+    from lasersim.envs.episode_config import EpisodeConfig
+    from lasersim.envs.scene import TISSUE_RGB
+
+    model = build_scene(EpisodeConfig.default().scene_config()).model
+    order = [model.geom(name).id for name in ("tissue_work", "tissue_visual", "pedestal", "table", "floor")]
+    assert order == sorted(order)
+    assert model.geom_bodyid[order[-1]] == 0 and model.geom_type[order[-1]] == mujoco.mjtGeom.mjGEOM_PLANE
+    for name in ("tissue_damage", "tissue_work_colour"):
+        texture = model.texture(name).id
+        assert model.tex_nchannel[texture] == 4
+        start, size = int(model.tex_adr[texture]), 4 * int(model.tex_width[texture] * model.tex_height[texture])
+        texels = model.tex_data[start : start + size].reshape(-1, 4)
+        np.testing.assert_array_equal(texels, np.tile([*np.round(np.multiply(TISSUE_RGB, 255)), 255], (size // 4, 1)))

@@ -62,6 +62,18 @@ def test_critical_structures_striped_beneath_and_solid_where_exposed():
     assert (image[~exposed] == _u8(OVERCUT_RGB)).all()  # the over-cut wins over the stripes
 
 
+def test_a_block_coloured_at_its_origin_is_the_block_of_the_whole_image():
+    rng = np.random.default_rng(3)
+    depth = rng.uniform(0.0, 4e-3, (30, 40))
+    damage = rng.random((30, 40)) < 0.2
+    critical = np.where(rng.random((30, 40)) < 0.5, rng.uniform(1e-3, 3e-3, (30, 40)), np.inf)
+    whole = tissue_colours(depth, damage, critical)
+    block = (slice(7, 23), slice(6, 36))  # 7 + 6: not a multiple of the stripes' period (2 STRIPE)
+    part = tissue_colours(depth[block], damage[block], critical[block], origin=(7, 6))
+    np.testing.assert_array_equal(part, whole[block])
+    assert not np.array_equal(tissue_colours(depth[block], damage[block], critical[block]), whole[block])
+
+
 def test_bad_inputs_are_named():
     with pytest.raises(ValueError, match="depth_m"):
         tissue_colours(np.zeros(3))
