@@ -11,7 +11,7 @@ from lasersim.envs.firing import BeamMissError, beam_axis, delivered_beam, plann
 from lasersim.envs.heightfield import read_heights, upload_heightfield, work_patch, write_heights
 from lasersim.envs.tissue_colours import tissue_colours
 from lasersim.envs.cross_section import section_inset
-from lasersim.envs.rendering import OffscreenRenderer, measure_fps, project
+from lasersim.envs.rendering import OffscreenRenderer, frame_cost, measure_fps, project
 from lasersim.envs.scene import Scene, SceneConfig, build_scene
 from lasersim.envs.episode_config import EpisodeConfig, episode_config
 from lasersim.envs.pulse_record import PulseRecord
@@ -94,6 +94,7 @@ __all__ = [
     "build_scene",
     "delivered_beam",
     "drive_to",
+    "frame_cost",
     "measure_fps",
     "planned_beam",
     "project",

@@ -7,10 +7,12 @@ per-pulse time of each stage of that policy's pulses: planning (``plan``), beam 
 (``ik``), driving the arm and letting it settle (``settle``), and the ray cast, carving
 and heightfield write-back (``ablate``). The renderer figures (:func:`render_figures`)
 are :func:`lasersim.envs.rendering.measure_fps`: RGB frames of the close-up camera at
-640 x 480 of the episode's scene (the work patch at the physics resolution over a 1 mm
-twin), next to the references measured in the same run: the renderer before the work
-patch (the 0.3 mm twin everywhere, the old close-up) and the full 0.1 mm grid drawn
-whole. Aims on the 2-core CPU machine: >= 30 pulses/s, >= 60 frames/s.
+640 x 480 of the tissue the planner's default episode carved (the work patch at the
+physics resolution over a 1 mm twin), next to references measured in the same run on
+the same carved heights: the scene before the work patch (the 0.3 mm twin everywhere,
+the old close-up) and the full 0.1 mm grid drawn whole (both with today's renderer
+settings); beside each rate, the process's CPU time per frame (all threads), which a shared
+machine inflates less. Aims on the 2-core CPU machine: >= 30 pulses/s, >= 60 frames/s.
 """
 
 from __future__ import annotations
@@ -37,14 +39,25 @@ def episode_figures(surgery: LaserSurgery, policy: str, repeats: int = REPEATS) 
 
 
 def render_figures(surgery: LaserSurgery, frames: int = 30) -> dict[str, float]:
-    """Close-up frames per second at 640 x 480: the episode's scene and two references, and the ratio."""
-    from lasersim.envs.rendering import measure_fps
+    """Close-up frames per second at 640 x 480 of the tissue the planner's episode carves (``surgery``
+    is reset and fired) and its CPU time per frame: the episode's scene and two references, and the ratios."""
+    from lasersim.envs.heightfield import write_heights
+    from lasersim.envs.rendering import frame_cost
     from lasersim.envs.scene import build_scene
 
+    run_episode(surgery, "planner")
     config = surgery.scene.config
-    figures = {"render_640x480_fps": measure_fps(surgery.model, surgery.data, frames=frames)}
-    for key, shape in (("render_twin_0.3mm_640x480_fps", (101, 101)), ("render_full_grid_640x480_fps", None)):
-        reference = build_scene(dataclasses.replace(config, work_box=None, visual_shape=shape or config.hfield_shape))
-        figures[key] = measure_fps(reference.model, reference.data, frames=frames if shape else max(1, frames // 3))
+    figures = {}
+    scenes = (("", surgery.scene, frames), ("_twin_0.3mm", (101, 101), frames),
+              ("_full_grid", config.hfield_shape, max(1, frames // 3)))
+    for name, scene, count in scenes:
+        if isinstance(scene, tuple):
+            scene = build_scene(dataclasses.replace(config, work_box=None, visual_shape=scene))
+            write_heights(scene.model, scene.hfield_id, surgery.tissue.heights)
+        fps, cpu_ms = frame_cost(scene.model, scene.data, frames=count)
+        figures[f"render{name}_640x480_fps"], figures[f"render{name}_640x480_cpu_ms"] = fps, cpu_ms
     figures["render_vs_twin_0.3mm_ratio"] = figures["render_640x480_fps"] / figures["render_twin_0.3mm_640x480_fps"]
+    figures["render_cpu_vs_twin_0.3mm_ratio"] = (
+        figures["render_640x480_cpu_ms"] / figures["render_twin_0.3mm_640x480_cpu_ms"]
+    )
     return figures

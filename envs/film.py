@@ -95,6 +95,9 @@ class EpisodeFilm:
         self.target_m3 = target_m3
         self.video = None if path is None else VideoWriter(path, (2 * FRAME_SIZE[0], FRAME_SIZE[1]))
         self._boundaries: dict[int, np.ndarray] = {}  # grid row -> boundary depth (the field is fixed)
+        # The last inset and banner, re-used while their inputs stay (the frames of one arm move).
+        self._inset: tuple[tuple, tuple[np.ndarray, float]] | None = None
+        self._banner: tuple[tuple[str, str], np.ndarray] | None = None
         try:
             self.font = ImageFont.load_default(size=13)
         except (TypeError, OSError):  # Pillow without FreeType: the small bitmap font
@@ -104,35 +107,45 @@ class EpisodeFilm:
         """The cross-section inset of the current pulse and the section's y about the raster centre, m."""
         surgery = self.surgery
         index = min(max(surgery.pulse_index - 1 if firing else surgery.pulse_index, 0), surgery.n_pulses - 1)
-        y, x, surface, boundary = pulse_section(surgery, index, self._boundaries)
-        image = section_inset(
-            x, surface, boundary, depth_range_m=surgery.renderer.depth_range_m, size=INSET_SIZE,
-            pulse_x_m=surgery.raster[index, 0],
-        )
-        return image, y - surgery.raster[:, 1].mean()
+        key = (index, surgery.tissue.n_pulses, id(surgery.tissue), float(surgery.raster[index, 0]))
+        if self._inset is None or self._inset[0] != key:
+            y, x, surface, boundary = pulse_section(surgery, index, self._boundaries)
+            image = section_inset(
+                x, surface, boundary, depth_range_m=surgery.renderer.depth_range_m, size=INSET_SIZE,
+                pulse_x_m=surgery.raster[index, 0],
+            )
+            self._inset = key, (image, y - surgery.raster[:, 1].mean())
+        return self._inset[1]
 
-    def frame(self, firing: bool) -> np.ndarray:
-        """One video frame, (FRAME_SIZE[1], 2 * FRAME_SIZE[0], 3) uint8."""
+    def banner(self, firing: bool, section_y: float) -> np.ndarray:
+        """The banner, (:attr:`BANNER`, 2 * FRAME_SIZE[0], 3) uint8: :func:`caption`, the colour bar and the legend."""
         from PIL import Image, ImageDraw
 
-        frame = self.surgery.render("side_by_side", firing=firing)
-        inset, section_y = self.inset(firing)
-        height, width = inset.shape[:2]
-        paste(frame, inset, FRAME_SIZE[1] - height - 8, FRAME_SIZE[0] + 8)
-        banner = Image.new("RGB", (frame.shape[1], self.BANNER), (16, 16, 16))
-        draw = ImageDraw.Draw(banner)
         text = caption(self.surgery, self.policy, firing, self.target_m3)
-        draw.text((8, 3), text, font=self.font, fill=(255, 235, 120) if firing else (235, 235, 235))
         depth_mm = self.surgery.renderer.depth_range_m * 1e3
         legend = (
             f"0-{depth_mm:g} mm deep | crimson over-cut | white critical | "
             f"inset: y {section_y * 1e3:+.1f} mm, surface, boundary"
         )
-        draw.text((FRAME_SIZE[0] + 112, 21), legend, font=self.font, fill=(190, 190, 190))
-        draw.text((8, 21), "wide", font=self.font, fill=(150, 150, 150))
-        frame[: self.BANNER] = np.asarray(banner)
-        bar = colormap_table()[np.linspace(0, 255, 96).astype(int)]
-        frame[24:34, FRAME_SIZE[0] + 8 : FRAME_SIZE[0] + 8 + bar.shape[0]] = bar
+        if self._banner is None or self._banner[0] != (text, legend):
+            banner = Image.new("RGB", (2 * FRAME_SIZE[0], self.BANNER), (16, 16, 16))
+            draw = ImageDraw.Draw(banner)
+            draw.text((8, 3), text, font=self.font, fill=(255, 235, 120) if firing else (235, 235, 235))
+            draw.text((FRAME_SIZE[0] + 112, 21), legend, font=self.font, fill=(190, 190, 190))
+            draw.text((8, 21), "wide", font=self.font, fill=(150, 150, 150))
+            image = np.asarray(banner).copy()
+            bar = colormap_table()[np.linspace(0, 255, 96).astype(int)]
+            image[24:34, FRAME_SIZE[0] + 8 : FRAME_SIZE[0] + 8 + bar.shape[0]] = bar
+            self._banner = (text, legend), image
+        return self._banner[1]
+
+    def frame(self, firing: bool) -> np.ndarray:
+        """One video frame, (FRAME_SIZE[1], 2 * FRAME_SIZE[0], 3) uint8."""
+        frame = self.surgery.render("side_by_side", firing=firing)
+        inset, section_y = self.inset(firing)
+        height, width = inset.shape[:2]
+        paste(frame, inset, FRAME_SIZE[1] - height - 8, FRAME_SIZE[0] + 8)
+        frame[: self.BANNER] = self.banner(firing, section_y)
         return frame
 
     def __call__(self, firing: bool) -> None:

@@ -27,6 +27,8 @@ with MuJoCo's vertical field of view), for locating a crater in a frame.
 
 from __future__ import annotations
 
+import time
+
 import mujoco
 import numpy as np
 
@@ -305,7 +307,7 @@ class OffscreenRenderer:
         self.close()
 
 
-def measure_fps(
+def frame_cost(
     model: mujoco.MjModel,
     data: mujoco.MjData,
     *,
@@ -313,11 +315,13 @@ def measure_fps(
     height: int = 480,
     camera: str | int = "closeup",
     frames: int = 30,
-) -> float:
-    """Frames per second of :meth:`OffscreenRenderer.render` (RGB, one camera).
+) -> tuple[float, float]:
+    """Frames per second of :meth:`OffscreenRenderer.render` (RGB, one camera) and its CPU time per frame, ms.
 
-    Best of 3 runs of ``frames`` frames (:func:`lasersim.benchmarking.best_of`), after
-    a warm-up frame. For ``lasersim bench episode``; a measurement, not a test.
+    The rate is the best of 3 runs of ``frames`` frames (:func:`lasersim.benchmarking.best_of`),
+    after a warm-up frame; the CPU time is the process's (every thread: llvmpipe rasterises on
+    its own threads) over the 3 runs, which a loaded machine inflates less than the wall time.
+    For ``lasersim bench episode``; a measurement, not a test.
     """
     if int(frames) != frames or frames < 1:
         raise ParameterError(f"frames must be an integer >= 1, got {frames}")
@@ -328,4 +332,11 @@ def measure_fps(
                 renderer.render(data, camera)
 
         renderer.render(data, camera)  # first-frame GL set-up
-        return frames / best_of(burst, repeats=3, warmup=0)
+        start = time.process_time()
+        seconds = best_of(burst, repeats=3, warmup=0)
+        return frames / seconds, 1e3 * (time.process_time() - start) / (3 * frames)
+
+
+def measure_fps(model: mujoco.MjModel, data: mujoco.MjData, **kwargs) -> float:
+    """Frames per second of :meth:`OffscreenRenderer.render`: :func:`frame_cost`'s rate (same keywords)."""
+    return frame_cost(model, data, **kwargs)[0]

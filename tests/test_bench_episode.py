@@ -29,3 +29,5 @@ def test_bench_episode_prints_one_json_object(capsys):
     assert report["planner_pulses_per_s"] > 0 and report["render_640x480_fps"] > 0
     ratio = report["render_640x480_fps"] / report["render_twin_0.3mm_640x480_fps"]
     assert report["render_vs_twin_0.3mm_ratio"] == ratio and report["render_full_grid_640x480_fps"] > 0
+    cpu = report["render_640x480_cpu_ms"] / report["render_twin_0.3mm_640x480_cpu_ms"]
+    assert report["render_cpu_vs_twin_0.3mm_ratio"] == cpu and report["render_full_grid_640x480_cpu_ms"] > 0

@@ -60,3 +60,16 @@ def test_the_caption_counts_pulses_and_volumes(filmed):
     assert f"pulse {surgery.n_pulses}/{surgery.n_pulses}  FIRING" in text
     assert f"removed target {surgery.tissue.totals.removed_target_mm3:6.2f} mm3" in text
     assert "50.0 % of the target" in text and f"over-cut {surgery.tissue.totals.overcut_mm3:6.3f} mm3" in text
+
+
+def test_the_cached_banner_and_inset_are_the_ones_a_fresh_film_draws(filmed):
+    """Frames re-use the last banner and inset while their inputs stay; after a pulse both are redrawn."""
+    surgery, film, _, _ = filmed
+    surgery.reset(seed=0)
+    fresh = EpisodeFilm(surgery, None, "perpendicular")
+    for pulses in range(3):
+        for firing in (False, True, True):
+            np.testing.assert_array_equal(film.frame(firing), EpisodeFilm(surgery, None, "perpendicular").frame(firing))
+            np.testing.assert_array_equal(fresh.frame(firing), film.frame(firing))
+        surgery.fire(np.zeros(3))
+    assert film.frame(True)[: EpisodeFilm.BANNER].std() > 5  # a banner with text, not a blank
