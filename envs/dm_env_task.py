@@ -74,13 +74,37 @@ class SurgeryPhysics(mujoco.Physics):
             self.outcome = self.task.fire(self._aim)
         self._upload_tissue()
 
+    def _paint_tissue(self) -> list[tuple[int, slice, slice]]:
+        """Write the tissue's colours (cut depth, over-cut: :func:`~lasersim.envs.tissue_colours.tissue_colours`)
+        into the model's textures; return them (:func:`~lasersim.envs.rendering.painted_textures`)."""
+        from lasersim.envs.rendering import paint_texels, painted_textures
+        from lasersim.envs.tissue_colours import tissue_colours
+
+        surgery, tissue = self.surgery, self.surgery.tissue
+        textures = painted_textures(surgery.model)
+        paint_texels(surgery.model, textures, tissue_colours(tissue.pristine - tissue.heights, tissue.damage_mask))
+        return textures
+
     def _upload_tissue(self) -> None:
-        """Send the carved heightfield to :meth:`render`'s GL context, once it exists."""
+        """Send the carved heightfield and its colours to :meth:`render`'s GL context, once it exists."""
         if self._contexts is not None:
+            import mujoco as mj
+
             from lasersim.envs.heightfield import upload_heightfield
 
+            surgery, context = self.surgery, self.contexts.mujoco.ptr
+            textures = self._paint_tissue()
             with self.contexts.gl.make_current() as gl:
-                gl.call(upload_heightfield, self.surgery.model, self.contexts.mujoco.ptr, self.surgery.scene.hfield_id)
+                gl.call(upload_heightfield, surgery.model, context, surgery.scene.hfield_id)
+                for texture_id, _, _ in textures:
+                    gl.call(mj.mjr_uploadTexture, surgery.model, context, texture_id)
+
+    def render(self, *args, **kwargs) -> np.ndarray:
+        """dm_control's ``Physics.render``; the first call paints the tissue before its GL context
+        uploads the model (later pulses repaint it, :meth:`_upload_tissue`)."""
+        if self._contexts is None:
+            self._paint_tissue()
+        return super().render(*args, **kwargs)
 
     def reset(self, keyframe_id: int | None = None, seed: int | None = None) -> None:
         """Restore the pristine tissue and the home pose (``keyframe_id`` is not supported)."""

@@ -77,6 +77,45 @@ def project(
     return np.column_stack([columns, rows])
 
 
+def texels(model: mujoco.MjModel, texture_id: int) -> np.ndarray:
+    """The model's data of texture ``texture_id``, (height, width, nchannel) uint8: a view."""
+    start = int(model.tex_adr[texture_id])
+    shape = (int(model.tex_height[texture_id]), int(model.tex_width[texture_id]), int(model.tex_nchannel[texture_id]))
+    return model.tex_data[start : start + int(np.prod(shape))].reshape(shape)
+
+
+def painted_textures(
+    model: mujoco.MjModel,
+    tissue_hfield: str = "tissue",
+    damage_texture: str = "tissue_damage",
+    work_texture: str = "tissue_work_colour",
+) -> list[tuple[int, slice, slice]]:
+    """The textures the tissue's colours are painted on: (texture id, field rows, field columns) each spans.
+
+    ``damage_texture`` spans the whole field (its shape is the field's); ``work_texture`` the
+    work patch of ``tissue_hfield``, if both exist. Empty without ``damage_texture``.
+    """
+    texture = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_TEXTURE, damage_texture)
+    if texture < 0:
+        return []
+    textures = [(int(texture), slice(0, int(model.tex_height[texture])), slice(0, int(model.tex_width[texture])))]
+    hfield = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_HFIELD, tissue_hfield)
+    patch = None if hfield < 0 else work_patch(model, hfield)
+    texture = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_TEXTURE, work_texture)
+    if patch is not None and texture >= 0:
+        textures.append((int(texture), patch[1], patch[2]))
+    return textures
+
+
+def paint_texels(model: mujoco.MjModel, textures, image: np.ndarray) -> None:
+    """Write the (nrow, ncol, 3) field image into ``textures`` (:func:`painted_textures`) of the model.
+
+    Texture row 0 is the +y edge, hence the row flip; a fourth channel is left as it is.
+    """
+    for texture_id, rows, cols in textures:
+        texels(model, texture_id)[..., :3] = image[rows, cols][::-1]
+
+
 def _unit_window(window: tuple[slice, slice], shape: tuple[int, int]) -> tuple[slice, slice]:
     """``window`` as two ``start:stop`` slices within ``shape`` (unit steps), or a ParameterError."""
     if not (isinstance(window, tuple) and len(window) == 2 and all(isinstance(w, slice) for w in window)):
@@ -125,19 +164,10 @@ class OffscreenRenderer:
         global_.offheight = max(global_.offheight, self.height)
         self._site_id = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, laser_site)
         self._tissue_id = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, tissue_geom)
-        # Painted textures: (id, field rows, field columns) they span.
-        self._textures = []
-        texture = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_TEXTURE, damage_texture)
-        if texture >= 0:
-            self._shape = (int(model.tex_height[texture]), int(model.tex_width[texture]))
-            self._textures.append((texture, slice(0, self._shape[0]), slice(0, self._shape[1])))
-        hfield = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_HFIELD, tissue_hfield)
-        patch = None if hfield < 0 else work_patch(model, hfield)
-        texture = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_TEXTURE, work_texture)
-        if patch is not None and texture >= 0 and self._textures:
-            self._textures.append((texture, patch[1], patch[2]))
+        self._textures = painted_textures(model, tissue_hfield, damage_texture, work_texture)
         self._depth = self._damage = self._critical = None
         if self._textures:
+            self._shape = (self._textures[0][1].stop, self._textures[0][2].stop)
             self._depth, self._damage = np.zeros(self._shape), np.zeros(self._shape, dtype=bool)
         self._renderer = mujoco.Renderer(model, self.height, self.width)
         flags = self._renderer.scene.flags
@@ -168,10 +198,7 @@ class OffscreenRenderer:
 
     def texture(self, texture_id: int) -> np.ndarray:
         """The model's data of a texture, (height, width, nchannel) uint8: a view, what was last uploaded."""
-        model = self.model
-        start = model.tex_adr[texture_id]
-        shape = (model.tex_height[texture_id], model.tex_width[texture_id], model.tex_nchannel[texture_id])
-        return model.tex_data[start : start + int(np.prod(shape))].reshape(shape)
+        return texels(self.model, texture_id)
 
     def upload_heightfield(self, hfield_id: int) -> None:
         """Make the drawn tissue match ``model.hfield_data`` of ``hfield_id`` (after a write or reset)."""

@@ -98,6 +98,10 @@ def test_physics_render_draws_the_work_cell_and_the_carved_tissue():
     after = physics.render(240, 320, camera_id="closeup")
     changed = np.abs(after.astype(int) - before.astype(int)).sum(axis=2) > 30
     assert 50 < changed.sum() < 0.5 * changed.size  # a crater's worth of pixels, not the whole frame
+    # coloured by cut depth: the crater's pixels take viridis hues (blue-green), the tissue is pink
+    red, green, blue = (after[..., k].astype(int) for k in range(3))
+    viridis = changed & (np.maximum(green, blue) > red + 20)
+    assert viridis.sum() > 0.3 * changed.sum() and not (np.maximum(green, blue) > red + 20)[~changed].any()
     env.reset()
     np.testing.assert_array_equal(physics.render(240, 320, camera_id="closeup"), before)
     env.close()

@@ -67,3 +67,21 @@ def test_dm_env_and_gym_env_give_the_same_episode():
     np.testing.assert_array_equal(gym_env.surgery.tissue.heights, dm.physics.surgery.tissue.heights)
     gym_env.close()
     dm.close()
+
+
+def test_physics_render_shows_the_carved_and_coloured_tissue_when_first_called_after_pulses():
+    """The first ``physics.render`` (its GL context made then) shows the pulses fired before it, coloured."""
+    dm = make_resection_dm_env(arm="kinematic", lesion=LESION, random=0, **OPTIONS)
+    dm.reset()
+    pristine = dm.physics.render(240, 320, camera_id="closeup")
+    dm.close()
+    dm = make_resection_dm_env(arm="kinematic", lesion=LESION, random=0, **OPTIONS)
+    dm.reset()
+    for _ in range(3):
+        dm.step(np.array([0.0, 0.0, 0.0, 0.0, 1.0]))  # full pulses at the map's centre
+    carved = dm.physics.render(240, 320, camera_id="closeup").astype(int)
+    dm.close()
+    changed = np.abs(carved - pristine.astype(int)).sum(axis=2) > 30
+    assert changed.sum() > 50
+    red, green, blue = carved[..., 0], carved[..., 1], carved[..., 2]
+    assert ((np.maximum(green, blue) > red + 20) | (green < 0.3 * red))[changed].mean() > 0.3  # viridis or crimson
