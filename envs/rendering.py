@@ -16,7 +16,7 @@ re-used for every frame: shadows, reflections and the skybox are off. What it dr
   writes the ``tissue_damage`` texture that spans the twin and the ``tissue_work_colour``
   texture that spans the patch (texture row 0 is the +y edge, hence a row flip) and
   uploads them, with a ``window`` only the texels a pulse changed (``glTexSubImage2D``
-  through PyOpenGL; sampled bilinearly, without mipmaps);
+  through PyOpenGL; sampled at the nearest texel, without mipmaps);
 * the beam while firing (``firing=True``): a capsule of the spot's diameter from the
   laser site along its +z to where the ray meets the tissue
   (:func:`lasersim.envs.firing.delivered_beam`).
@@ -177,15 +177,21 @@ class OffscreenRenderer:
         self._filter_textures()
 
     def _filter_textures(self) -> None:
-        """Bilinear, not trilinear, sampling of the painted textures (no mipmaps: on llvmpipe the
-        mipmap level of detail costs about 10 % of a close-up frame; the close-up magnifies them)."""
+        """Nearest-texel sampling of the painted textures: each node's own colour, no mipmaps.
+
+        MuJoCo's default (trilinear, mipmaps) blends neighbouring nodes and, through the
+        texture's wrap-around (its coordinates run over [-1, 0]), the patch's far edge into
+        its near one (thin dark lines along the work box); on llvmpipe nearest sampling also
+        costs 10-20 % less CPU per close-up frame than bilinear, 20-30 % less than trilinear.
+        """
         from OpenGL import GL
 
         context = self._context()
         GL.glActiveTexture(GL.GL_TEXTURE0)
         for texture_id, _, _ in self._textures:
             GL.glBindTexture(GL.GL_TEXTURE_2D, context.texture[texture_id])
-            GL.glTexParameteri(GL.GL_TEXTURE_2D, GL.GL_TEXTURE_MIN_FILTER, GL.GL_LINEAR)
+            for parameter in (GL.GL_TEXTURE_MIN_FILTER, GL.GL_TEXTURE_MAG_FILTER):
+                GL.glTexParameteri(GL.GL_TEXTURE_2D, parameter, GL.GL_NEAREST)
 
     # GL context access: mujoco.Renderer keeps its MjrContext and GL context private.
     def _context(self) -> mujoco.MjrContext:
