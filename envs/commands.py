@@ -112,17 +112,18 @@ def _baseline(policy, compare: str | None):
 
 
 def train_command(args: argparse.Namespace) -> int:
-    """``lasersim train ppo --timesteps N --out DIR [--seed S]`` (:mod:`lasersim.envs.training`)."""
-    from lasersim.envs.training import train
+    """``lasersim train ppo [--env ID] --timesteps N --out DIR [--seed S]`` (:mod:`lasersim.envs.training`)."""
+    from lasersim.envs.training import ENV_ID, check_env_id, train
 
     if args.algorithm != "ppo":
         raise ConfigError(f"unknown algorithm {args.algorithm!r}; only ppo")
+    env_id = check_env_id(getattr(args, "env", None) or ENV_ID)  # before the output folder is touched
     out = Path(args.out)
     with staged_output_folder(out, TRAIN_OUTPUTS) as folder:
-        model, summary = train(args.timesteps, args.seed)
+        model, summary = train(args.timesteps, args.seed, env_id)
         model.save(folder / "model.zip")
         (folder / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
-    print(f"lasersim train ppo: {summary['timesteps']} steps in {summary['wall_s']:.1f} s, "
+    print(f"lasersim train ppo: {summary['env_id']}, {summary['timesteps']} steps in {summary['wall_s']:.1f} s, "
           f"{summary['episodes_finished']} episodes; wrote {out / 'model.zip'} and {out / 'summary.json'}")
     return 0
 

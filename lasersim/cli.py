@@ -94,8 +94,10 @@ def build_parser() -> argparse.ArgumentParser:
     episode.add_argument("--seed", default="0")
     episode.set_defaults(target="lasersim.envs.commands:episode_command")
 
-    train = commands.add_parser("train", help="train an RL policy on LaserAblation-v0")
+    train = commands.add_parser("train", help="train an RL policy on LaserAblation-v0 or LaserResection-v0")
     train.add_argument("algorithm", choices=["ppo"])
+    train.add_argument("--env", default="lasersim/LaserAblation-v0",
+                       help="lasersim/LaserAblation-v0 (default) | lasersim/LaserResection-v0 (its train split)")
     train.add_argument("--timesteps", type=int, required=True)
     train.add_argument("--out", required=True, help="output folder")
     train.add_argument("--seed", default="0")
