@@ -2,8 +2,9 @@
 
 :class:`PPOPolicy` acts with a stable-baselines3 PPO model saved by ``lasersim train ppo``
 (optional extra ``pip install 'lasersim[rl]'``; imported lazily) on the env's observation
-of the surgery view (:meth:`lasersim.envs.surgery_view.LaserSurgeryView.observation`); it is
-registered as ``ppo:PATH``. The protocol (:class:`~lasersim.policy.Policy`), the registry
+of the surgery view (:meth:`lasersim.envs.surgery_view.LaserSurgeryView.observation`), or, on
+a resection task's view, on the task's observation at the model's map size
+(:class:`~lasersim.envs.resection_observer.ResectionObserver`); it is registered as ``ppo:PATH``. The protocol (:class:`~lasersim.policy.Policy`), the registry
 (:func:`~lasersim.policy_registry.make_policy`) and the other built-in policies live in
 the layer each needs (re-exported here):
 
@@ -23,11 +24,14 @@ Example::
 
 from __future__ import annotations
 
+import math
 import os
 from types import ModuleType
 
 import numpy as np
 
+from lasersim.envs.resection_observer import ResectionObserver
+from lasersim.envs.resection_task import ResectionTask
 from lasersim.errors import ConfigError
 from lasersim.perpendicular_policy import PerpendicularPolicy
 from lasersim.planners.planner_policy import PlannerPolicy
@@ -85,11 +89,38 @@ class PPOPolicy:
             raise ConfigError(f"cannot load a PPO model from {path!r}: {exc}") from exc
         self.name = "ppo"
         self.path = path
+        self.shapes = {key: tuple(space.shape) for key, space in self.model.observation_space.spaces.items()}
+        """The observation the model was trained on, ``key -> shape``."""
+        self._observer: ResectionObserver | None = None
 
     def reset(self, seed: int | None = None) -> None:
         """Deterministic actions: nothing to seed."""
 
+    def observation(self, view) -> dict[str, np.ndarray]:
+        """The observation of ``view``'s state the model was trained on.
+
+        On a resection task's view: the task's observation at the model's map size, n from its
+        (n^2,) ``surface_depth_mm``; otherwise the view's own (:meth:`LaserSurgeryView.observation`).
+
+        Raises:
+            ConfigError: the model was trained on another observation (another env).
+        """
+        task = getattr(view, "task", None)
+        cells = self.shapes.get("surface_depth_mm", (0,))[0]
+        size = math.isqrt(cells)
+        if isinstance(task, ResectionTask) and size > 0 and size * size == cells:
+            if self._observer is None or self._observer.task is not task:
+                self._observer = ResectionObserver(task, size)
+            observation = self._observer.observation()
+        else:
+            observation = view.observation()
+        shapes = {key: value.shape for key, value in observation.items()}
+        if shapes != self.shapes:
+            raise ConfigError(f"PPO model {self.path!r} was trained on observations {self.shapes}, "
+                              f"this task gives {shapes}: train it on this env (lasersim train ppo --env)")
+        return observation
+
     def act(self, view) -> PulseCommand:
-        """The model's mean action on the env's observation of ``view``, decoded by the view's task."""
-        action, _ = self.model.predict(view.observation(), deterministic=True)
+        """The model's mean action on :meth:`observation` of ``view``, decoded by the view's task."""
+        action, _ = self.model.predict(self.observation(view), deterministic=True)
         return view.decode_action(np.asarray(action, dtype=np.float32))

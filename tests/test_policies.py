@@ -116,3 +116,29 @@ def test_missing_extra_is_a_clear_config_error(monkeypatch, tmp_path):
         require_stable_baselines3()
     with pytest.raises(ConfigError, match=r"lasersim\[rl\]"):
         make_policy(f"ppo:{tmp_path / 'model.zip'}")
+
+
+def test_ppo_on_a_resection_task_acts_on_the_observation_at_its_map_size(tmp_path, env):
+    from stable_baselines3 import PPO
+
+    from lasersim.envs.resect_command import run_resection
+    from lasersim.envs.resection_env import LaserResectionEnv
+
+    options = {"arm": "none", "split": "train", "lesion": "train_3", "budget_factor": 0.05}
+    small, large = LaserResectionEnv(map_size=8, **options), LaserResectionEnv(**options)
+    try:
+        PPO("MultiInputPolicy", small, seed=0, device="cpu").save(tmp_path / "model.zip")  # untrained weights
+        policy = make_policy(f"ppo:{tmp_path / 'model.zip'}")
+        expected_observation, _ = small.reset(seed=1)
+        large.reset(seed=1)
+        action, _ = policy.model.predict(expected_observation, deterministic=True)
+        command = policy.act(large.view)  # the map-32 task, seen at the model's 8 x 8
+        np.testing.assert_array_equal(command.center, large.task.decode_action(action).center)
+        np.testing.assert_array_equal(command.theta, policy.act(large.view).theta)  # deterministic
+        summary, _ = run_resection(large.task, policy, 1, "train_3")  # the loop of lasersim resect / benchmark
+        assert summary["policy"] == "ppo" and summary["n_pulses"] == large.task.target.budget
+        with pytest.raises(ConfigError, match="trained on observations"):
+            policy.act(env.unwrapped.view)  # the ablation env's view
+    finally:
+        small.close()
+        large.close()

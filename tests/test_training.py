@@ -14,6 +14,8 @@ from lasersim.envs import training
 from lasersim.envs.commands import train_command
 from lasersim.envs.episode import run_episode
 from lasersim.envs.gym_env import LaserAblationEnv
+from lasersim.cli import main
+from lasersim.envs.resection_env import ENV_ID as RESECTION_ENV_ID
 from lasersim.envs.surgery import LaserSurgery
 from lasersim.envs.policies import PPOPolicy, make_policy
 from lasersim.errors import ConfigError, ParameterError
@@ -22,7 +24,7 @@ SHORT = {"raster_size": [2.4e-3, 1.2e-3]}
 
 
 def test_ppo_smoke_run_saves_and_reloads(tmp_path, monkeypatch):
-    monkeypatch.setattr(training, "ENV_KWARGS", {"arm": "kinematic", "config": SHORT})
+    monkeypatch.setitem(training.ENV_KWARGS, training.ENV_ID, {"arm": "kinematic", "config": SHORT})
     trained = {}
     original = training.train
 
@@ -33,13 +35,13 @@ def test_ppo_smoke_run_saves_and_reloads(tmp_path, monkeypatch):
 
     monkeypatch.setattr(training, "train", keep_model)
     out = tmp_path / "ppo"
-    args = argparse.Namespace(algorithm="ppo", timesteps=256, out=str(out), seed=0)
+    args = argparse.Namespace(algorithm="ppo", timesteps=256, out=str(out), seed=0)  # no --env: the ablation env
     assert train_command(args) == 0
     assert sorted(p.name for p in out.iterdir()) == ["model.zip", "summary.json"]
     assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]  # no temporary folder left
     summary = json.loads((out / "summary.json").read_text())
     assert summary["timesteps"] == 256 and summary["episodes_finished"] >= 1
-    assert summary["env_kwargs"]["arm"] == "kinematic"
+    assert summary["env_kwargs"]["arm"] == "kinematic" and summary["env_id"] == "lasersim/LaserAblation-v0"
 
     policy = make_policy(f"ppo:{out / 'model.zip'}")
     assert isinstance(policy, PPOPolicy)
@@ -88,3 +90,32 @@ def test_training_is_deterministic_under_a_seed(monkeypatch):
         assert summary["timesteps"] == 64
     for key in weights[0]:
         np.testing.assert_array_equal(weights[0][key], weights[1][key])
+
+
+def test_a_tiny_resection_run_writes_whole_outputs(tmp_path, monkeypatch):
+    monkeypatch.setitem(training.HYPERPARAMETERS, "n_steps", 128)
+    options = {**training.ENV_KWARGS[RESECTION_ENV_ID], "lesion": "train_3", "map_size": 8}
+    monkeypatch.setitem(training.ENV_KWARGS, RESECTION_ENV_ID, options)
+    out = tmp_path / "ppo"
+    assert main(["train", "ppo", "--env", RESECTION_ENV_ID, "--timesteps", "256", "--seed", "4",
+                 "--out", str(out)]) == 0
+    assert sorted(p.name for p in out.iterdir()) == ["model.zip", "summary.json"]
+    assert [p.name for p in tmp_path.iterdir()] == ["ppo"]  # no temporary folder left
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["env_id"] == RESECTION_ENV_ID and summary["seed"] == 4 and summary["timesteps"] == 256
+    assert summary["env_kwargs"]["arm"] == "none" and summary["env_kwargs"]["split"] == "train"
+    assert summary["randomized"] is True and summary["task_config"]["map_size"] == 8
+    assert summary["torch_threads"] == 1 and summary["wall_s"] > 0.0
+    returns = summary["episode_return_last10_mean"]
+    assert summary["episodes_finished"] >= 1 and np.isfinite(returns)
+    assert PPOPolicy(out).shapes["surface_depth_mm"] == (64,)
+
+
+def test_a_bad_env_is_one_line_and_writes_nothing(tmp_path, capsys):
+    out = tmp_path / "ppo"
+    assert main(["train", "ppo", "--env", "lasersim/Nope-v0", "--timesteps", "10", "--out", str(out)]) == 2
+    error = capsys.readouterr().err
+    assert error.count("\n") == 1 and "--env" in error and "lasersim/LaserResection-v0" in error
+    assert list(tmp_path.iterdir()) == []
+    with pytest.raises(ConfigError, match="--env"):
+        training.train(10, env_id="LaserResection-v0")  # the namespace is part of the id
