@@ -6,7 +6,8 @@ Python API call. A spec is
 - a registered name: ``perpendicular``, ``random``, ``raster_perpendicular``, ``planner``, ``resect``,
   ``resect_open``, ``raster_planner``, or one added with
   :func:`register_policy`;
-- a registered name with an argument, ``NAME:ARG``, passed to the factory (``ppo:PATH``);
+- a registered name with an argument, ``NAME:ARG``, passed to the factory (``ppo:PATH``: a model of
+  ``lasersim train ppo``, on the env it was trained on);
 - ``module.path:ClassName``: a class imported from a module on ``sys.path`` (the
   working directory is searched too), constructed without arguments;
 - a policy object (anything with ``act(view)`` and ``reset(seed)``), returned as is.
