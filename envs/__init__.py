@@ -37,6 +37,7 @@ from lasersim.envs.task_config import AblationTaskConfig, task_config
 from lasersim.envs.vector_env import TaskVectorEnv, make_ablation_vector_env
 from lasersim.envs.resection_config import ResectionConfig, resection_config
 from lasersim.envs.resection_task import ResectionTask, ResectionView
+from lasersim.envs.resection_observer import ResectionObserver
 from lasersim.envs.resection_env import ENV_ID as RESECTION_ENV_ID
 from lasersim.envs.resection_env import LaserResectionEnv
 
@@ -109,6 +110,7 @@ __all__ = [
     "LaserResectionEnv",
     "LaserResectionEnvironment",
     "ResectionConfig",
+    "ResectionObserver",
     "ResectionTask",
     "ResectionView",
     "make_resection_dm_env",
