@@ -18,9 +18,11 @@ from lasersim.envs.benchmark_tasks import EPISODE_KEYS, BenchmarkTask
 
 TABLE_COLUMNS = (
     ("completeness", "median completeness", "{:.3f}"),
+    ("residual_target_mm3", "median residual (mm^3)", "{:.2f}"),
     ("overcut_mm3", "median over-cut (mm^3)", "{:.2f}"),
     ("overcut_fraction", "median over-cut / target", "{:.3f}"),
     ("surface_rmse_mm", "median surface RMSE (mm)", "{:.3f}"),
+    ("wall_s", "median wall (s per episode)", "{:.1f}"),
 )
 """(metric, column title, format) of the table's median columns."""
 
