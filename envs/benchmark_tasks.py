@@ -26,8 +26,9 @@ from lasersim.units import MM_PER_M
 
 BENCHMARK_STREAM = 12
 """First SeedSequence entropy word of the benchmark's episode seeds."""
-EPISODE_KEYS = (*METRIC_KEYS, "n_pulses", "wall_s")
-"""The metrics each episode reports (the resection metrics, pulses fired, the episode's wall time in s)."""
+EPISODE_KEYS = (*METRIC_KEYS, "n_pulses", "procedure_s", "wall_s")
+"""The metrics each episode reports (the resection metrics, pulses fired, the procedure time of
+:mod:`lasersim.envs.procedure_time` and the episode's wall time, s)."""
 
 
 @dataclass(frozen=True)

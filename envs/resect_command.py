@@ -19,6 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from lasersim.envs.film import FRAME_SIZE, EpisodeFilm
+from lasersim.envs.procedure_time import arm_joints, joint_speed_limits, procedure_time_s
 from lasersim.envs.pulses_csv import write_pulses_csv
 from lasersim.envs.resection_task import ResectionTask
 from lasersim.envs.surgery import LaserSurgery
@@ -36,6 +37,8 @@ def run_resection(task: ResectionTask, policy, seed: int, lesion, film=None) -> 
     task.reset(seed, lesion)
     policy.reset(seed=seed)
     records, total = [], 0.0
+    surgery = task.surgery
+    joints = [arm_joints(surgery.model, surgery.data, surgery.scene.robot)]
     while True:
         if film is not None:
             film(False)
@@ -43,6 +46,7 @@ def run_resection(task: ResectionTask, policy, seed: int, lesion, film=None) -> 
         total += task.reward(previous)[0]
         if record is not None:
             records.append(record)
+        joints.append(arm_joints(surgery.model, surgery.data, surgery.scene.robot))
         if film is not None:
             film(True)
         if task.terminated or task.truncated or getattr(policy, "finished", False):
@@ -51,6 +55,7 @@ def run_resection(task: ResectionTask, policy, seed: int, lesion, film=None) -> 
         "lesion": task.target.name, "policy": policy.name, "seed": seed, "randomized": task.randomized,
         "budget": task.target.budget, "terminated": task.terminated, "truncated": task.truncated,
         "reward_mm3": total, **{key: task.metrics[key] for key in (*METRIC_KEYS, "n_pulses", "wall_s")},
+        "procedure_s": procedure_time_s(joints, joint_speed_limits(surgery.scene.robot), task.metrics["n_pulses"]),
     }
     return summary, records
 
