@@ -25,16 +25,16 @@ this extension (the interpolant's gradient with clamped axes removed, minus the
 unit vector pointing away from the box), so planners are pushed back into the
 scanned volume.
 
-:meth:`SignedDistanceField.from_mask` runs two Euclidean distance transforms. It uses
-the ``edt`` package (seung-lab), which earns its place as a dependency by speed: its
-transform is multi-threaded and anisotropic, and on a 256^3 mask it builds the field
-4 to 6 times faster than ``scipy.ndimage.distance_transform_edt`` (single-threaded;
-``lasersim bench planner`` times both in one run, on a shared 2-core machine). ``edt`` works in float32; squared
-distances are taken in units of the smallest spacing, so on isotropic grids and for
-integer spacing ratios they are integers and exact, and the root, the half-voxel
-offset and the field are float64 (differences of node values make the gradient, so
-they are not left in float32). ``scipy`` stays available as ``transform="scipy"``, the
-reference. Both are imported where the transform runs, so ``import lasersim`` stays light.
+:meth:`SignedDistanceField.from_mask` uses the ``edt`` package (seung-lab), which earns its
+place as a dependency by speed: one multi-threaded multi-label transform gives both sides'
+distances in one pass, and the half-voxel offset is applied slab by slab, so a 256^3 mask
+becomes a field 3 to 6 times faster than with ``scipy.ndimage.distance_transform_edt``
+(single-threaded, one transform per side, the offset over the whole grid: ``transform="scipy"``,
+the reference; ``lasersim bench sdf`` times both in one run). ``edt`` works in float32 on
+squared distances in units of the smallest spacing, integers and so exact on isotropic grids
+and for integer spacing ratios; the roots, the offset and the field are float64 (differences of
+node values make the gradient, so they are not left in float32), and the two fields agree to
+about 1e-17 m. Both are imported where the transform runs, so ``import lasersim`` stays light.
 """
 
 from __future__ import annotations
@@ -50,6 +50,7 @@ from lasersim.errors import DegenerateDataError, ParameterError, ShapeError
 from lasersim.validation import as_array, as_points, as_vector3
 
 _CHUNK = 1 << 14  # points per block: keeps the temporaries in cache
+_SLAB = 1 << 18  # voxels per slab of the mask-to-field pass (whole planes): its temporaries stay in cache
 
 
 def _as_spacing(spacing) -> np.ndarray:
@@ -64,35 +65,22 @@ TRANSFORMS = ("edt", "scipy")
 """Transforms :meth:`SignedDistanceField.from_mask` can use: ``edt`` (default), ``scipy`` (the reference)."""
 
 
-def _distance_to_other(selected: np.ndarray, spacing: np.ndarray, transform: str) -> np.ndarray:
+def _distance_to_other(selected: np.ndarray, spacing: np.ndarray) -> np.ndarray:
     """Return, for each True voxel, the Euclidean distance (metres) to the nearest False voxel centre (0 elsewhere).
 
-    Only the bounding box of the True voxels padded by one voxel is transformed: the
-    nearest False voxel of a True one always lies in it (a False voxel further out
-    could step towards the box and stay False), which makes small targets cheap.
-
-    ``edt`` squares distances in units of the smallest spacing in float32: for an isotropic
-    grid or integer spacing ratios these are integers below 2^24 (exact) up to 2364 voxels
-    per axis; otherwise rounded to 6e-8 relative. The root is taken in float64.
+    ``scipy.ndimage.distance_transform_edt``, float64: the reference transform. Only the bounding
+    box of the True voxels padded by one voxel is transformed: the nearest False voxel of a True
+    one always lies in it (a False voxel further out could step towards the box and stay False).
     """
+    from scipy import ndimage  # lazily, as fitting imports scipy.optimize
+
     box = []
     for axis in range(3):
         hit = np.flatnonzero(selected.any(axis=tuple(k for k in range(3) if k != axis)))
         box.append(slice(max(int(hit[0]) - 1, 0), int(hit[-1]) + 2))
     box = tuple(box)
-    inner = np.ascontiguousarray(selected[box])
     distance = np.zeros(selected.shape)
-    if transform == "edt":
-        import edt  # lazily, like scipy.ndimage below: keeps ``import lasersim`` light
-
-        unit = float(spacing.min())
-        squared = edt.edtsq(inner, anisotropy=tuple(spacing / unit), parallel=os.cpu_count() or 1)
-        np.sqrt(squared, out=distance[box], dtype=np.float64)
-        distance[box] *= unit
-    else:
-        from scipy import ndimage  # lazily, as fitting imports scipy.optimize
-
-        distance[box] = ndimage.distance_transform_edt(inner, sampling=spacing)
+    distance[box] = ndimage.distance_transform_edt(selected[box], sampling=spacing)
     return distance
 
 
@@ -120,6 +108,101 @@ def _half_voxel(raw: np.ndarray, spacing: np.ndarray) -> np.ndarray | float:
     half = np.sqrt(length, out=length)
     half *= 0.5
     return np.maximum(half, 0.5 * float(spacing.min()), out=half)  # the radius is never below h_min / 2
+
+
+def _reference_field(mask: np.ndarray, spacing: np.ndarray) -> np.ndarray:
+    """phi at every node the straightforward way: scipy's transform per side, :func:`_half_voxel` on the whole grid."""
+    with ThreadPoolExecutor(max_workers=2) as pool:  # one thread per side, the GIL released
+        inside, outside = pool.map(partial(_distance_to_other, spacing=spacing), (mask, ~mask))
+    inside -= outside  # = d_in in the target, -d_out in healthy tissue
+    half = _half_voxel(inside, spacing)
+    np.subtract(inside, half, out=inside, where=mask)
+    np.add(inside, half, out=inside, where=~mask)
+    return inside
+
+
+def _doubled_difference(values: np.ndarray, axis: int, out: np.ndarray) -> None:
+    """Write twice ``np.gradient(values, axis=axis)`` into ``out``: f[i+1] - f[i-1], 2 (f[1] - f[0]) at the ends."""
+
+    def part(start, stop):
+        return (slice(None),) * axis + (slice(start, stop),)
+
+    np.subtract(values[part(2, None)], values[part(None, -2)], out=out[part(1, -1)])
+    np.subtract(values[part(1, 2)], values[part(0, 1)], out=out[part(0, 1)])
+    np.subtract(values[part(-1, None)], values[part(-2, -1)], out=out[part(-1, None)])
+    out[part(0, 1)] *= 2.0
+    out[part(-1, None)] *= 2.0
+
+
+def _fill_slab(squared: np.ndarray, mask: np.ndarray, field: np.ndarray, spacing: np.ndarray, rows: slice) -> None:
+    r"""Write phi into ``field[rows]`` (whole planes along axis 0) from squared distances in units of :math:`h_\text{min}^2`.
+
+    :func:`_half_voxel`'s maths in units of :math:`h_\text{min}`, on one slab whose temporaries stay
+    in cache: with :math:`\rho` the signed distance, :math:`s_k` its doubled central difference (the
+    planes either side of the slab give axis 0's) and :math:`a_k = (h_\text{min} / h_k)^2 \le 1`,
+    :math:`(2 r / h_\text{min})^2 = \max(1, \sum_k a_k s_k^2 / \sum_k a_k^2 s_k^2)` (1 where the
+    gradient vanishes) and :math:`\phi = h_\text{min}\,(\rho - \operatorname{sign}(\rho)\, r / h_\text{min})`.
+    On an isotropic grid :math:`r = h / 2` and no difference is taken.
+    """
+    unit = float(spacing.min())
+    out = field[rows]
+    if (spacing == unit).all():
+        np.sqrt(squared[rows], out=out, dtype=np.float64)
+        out -= 0.5
+        out *= unit
+        np.negative(out, out=out, where=~mask[rows])
+        return
+    ghosts = slice(max(rows.start - 1, 0), min(rows.stop + 1, len(field)))
+    rho = np.sqrt(squared[ghosts], dtype=np.float64)
+    np.negative(rho, out=rho, where=~mask[ghosts])
+    inner = slice(rows.start - ghosts.start, rows.stop - ghosts.start)
+    core = rho[inner]
+    buffer = np.empty(rho.shape)
+    slope = buffer[inner]
+    length, weighted = np.zeros(core.shape), np.zeros(core.shape)
+    for axis, weight in enumerate((unit / spacing) ** 2):
+        if axis == 0:
+            _doubled_difference(rho, 0, buffer)  # the ghost planes' own entries are not used
+        else:
+            _doubled_difference(core, axis, slope)
+        slope *= slope
+        slope *= weight
+        length += slope
+        slope *= weight
+        weighted += slope
+    with np.errstate(invalid="ignore", divide="ignore"):
+        ratio = np.divide(length, weighted, out=length)  # 0 / 0 = NaN where the gradient vanishes
+    np.fmax(ratio, 1.0, out=ratio)  # NaN -> 1, and rounding below 1
+    ratio *= 0.25
+    radius = np.sqrt(ratio, out=ratio)
+    np.copysign(radius, core, out=radius)  # |rho| >= 1: the sign is the side
+    np.subtract(core, radius, out=out)
+    out *= unit
+
+
+def _edt_field(mask: np.ndarray, spacing: np.ndarray) -> np.ndarray:
+    """phi at every node with the ``edt`` package: one multi-label transform, then :func:`_fill_slab` per slab.
+
+    Labelled 1 (healthy) and 2 (target), the grid gets from edt's multi-label transform, in one
+    multi-threaded pass, every voxel's squared distance to the nearest voxel of the other label:
+    :math:`d_\text{in}^2` in the target, :math:`d_\text{out}^2` in healthy tissue. The slabs are
+    filled by a thread pool (numpy releases the GIL). Squares are float32 in units of the
+    smallest spacing: integers, so exact, on isotropic grids and for integer spacing ratios while
+    below 2^24 (a grid diagonal under 4096 smallest spacings); else rounded to 6e-8 relative.
+    Everything after is float64.
+    """
+    import edt  # lazily, like scipy.ndimage: keeps ``import lasersim`` light
+
+    labels = np.ascontiguousarray(mask, dtype=np.uint8)
+    labels += 1
+    workers = os.cpu_count() or 1
+    squared = edt.edtsq(labels, anisotropy=tuple(spacing / spacing.min()), parallel=workers)
+    field = np.empty(mask.shape)
+    planes = max(1, _SLAB // (mask.shape[1] * mask.shape[2]))
+    slabs = [slice(start, min(start + planes, len(field))) for start in range(0, len(field), planes)]
+    with ThreadPoolExecutor(max_workers=workers) as pool:
+        list(pool.map(partial(_fill_slab, squared, mask, field, spacing), slabs))  # list(): re-raises
+    return field
 
 
 class SignedDistanceField:
@@ -250,10 +333,11 @@ class SignedDistanceField:
             mask: (nx, ny, nz) bool, True = target, at least 2 voxels per axis.
             spacing: (3,) voxel spacing along x, y, z (or one number), metres, > 0.
             origin: (3,) centre of voxel (0, 0, 0), metres.
-            transform: ``"edt"`` (the ``edt`` package's multi-threaded transform, the
-                default) or ``"scipy"`` (``scipy.ndimage.distance_transform_edt``, float64,
-                one thread per side: the reference of ``lasersim bench planner``). Both give
-                the same distances to float32 rounding (exactly equal for integer spacing ratios).
+            transform: ``"edt"`` (the ``edt`` package's multi-threaded transform, the offset
+                slab by slab: the default) or ``"scipy"`` (``scipy.ndimage.distance_transform_edt``,
+                float64, one thread per side, :func:`_half_voxel` on the whole grid: the reference
+                of ``lasersim bench sdf``). Both give the same field to float64 rounding for integer
+                spacing ratios (else to the float32 rounding of edt's squares, 6e-8 relative).
 
         Raises:
             ShapeError: ``mask`` is not a 3D bool array of at least 2 voxels per axis.
@@ -273,18 +357,8 @@ class SignedDistanceField:
             raise DegenerateDataError("mask has no target voxel: every voxel is healthy, there is no boundary")
         if count == array.size:
             raise DegenerateDataError("mask has no healthy voxel: every voxel is target, there is no boundary")
-        sides = (array, ~array)
-        distance = partial(_distance_to_other, spacing=step, transform=transform)
-        if transform == "scipy":  # one thread per transform, the GIL released: both sides at once
-            with ThreadPoolExecutor(max_workers=2) as pool:
-                inside, outside = pool.map(distance, sides)
-        else:  # edt threads each transform itself
-            inside, outside = map(distance, sides)
-        inside -= outside  # = d_in in the target, -d_out in healthy tissue
-        half = _half_voxel(inside, step)
-        np.subtract(inside, half, out=inside, where=array)
-        np.add(inside, half, out=inside, where=~array)
-        return cls(inside, origin, step)
+        build = _edt_field if transform == "edt" else _reference_field
+        return cls(build(array, step), origin, step)
 
     @classmethod
     def from_function(

@@ -7,6 +7,7 @@ from hypothesis import strategies as st
 from scipy.ndimage import map_coordinates
 
 from lasersim import DegenerateDataError, EmptyInputError, NonFiniteError, ParameterError, ShapeError
+from lasersim import sdf
 from lasersim.sdf import SignedDistanceField
 
 H = 1e-4  # 0.1 mm voxels
@@ -56,9 +57,17 @@ def test_mask_field_matches_analytic_distance_within_voxel_diagonal(name, sphere
 ANISOTROPIC = (5e-5, 5e-5, 2e-4)  # 0.05 x 0.05 x 0.2 mm voxels, an OCT-like grid
 
 
+def _slabs_of(planes, monkeypatch) -> None:
+    """Make the edt path fill the field ``planes`` planes along axis 0 at a time (None: one slab)."""
+    if planes is not None:
+        monkeypatch.setattr(sdf, "_SLAB", 1 if planes == 1 else planes * 25 * 20)  # 25 x 20-voxel planes
+
+
 @pytest.mark.parametrize("spacing", [(2e-4, 3e-4, 1e-4), ANISOTROPIC, (3e-4, 1e-4, 1e-4), H])
 @pytest.mark.parametrize("axis", [0, 1, 2])
-def test_grid_aligned_plane_is_exact_at_nodes_along_every_axis(axis, spacing):
+@pytest.mark.parametrize("planes", [None, 1])
+def test_grid_aligned_plane_is_exact_at_nodes_along_every_axis(axis, spacing, planes, monkeypatch):
+    _slabs_of(planes, monkeypatch)
     shape = [6, 5, 7]
     shape[axis] = 9
     index = np.indices(shape)[axis]
@@ -88,7 +97,9 @@ def test_anisotropic_sphere_is_within_a_voxel_diagonal_and_beats_the_smallest_sp
 
 
 @pytest.mark.parametrize("spacing", [ANISOTROPIC, (1e-4, 1.37e-4, 2.71e-4), H])
-def test_edt_transform_agrees_with_the_scipy_reference(spacing, rng):
+@pytest.mark.parametrize("planes", [None, 1, 3])
+def test_edt_transform_agrees_with_the_scipy_reference(spacing, planes, rng, monkeypatch):
+    _slabs_of(planes, monkeypatch)
     mask = rng.random((30, 25, 20)) < 0.4
     fast = SignedDistanceField.from_mask(mask, spacing, transform="edt")
     reference = SignedDistanceField.from_mask(mask, spacing, transform="scipy")
@@ -96,6 +107,18 @@ def test_edt_transform_agrees_with_the_scipy_reference(spacing, rng):
     # float32 squared distances in units of the smallest spacing: exact for integer ratios
     tolerance = 1e-6 * min(np.broadcast_to(spacing, (3,)))
     np.testing.assert_allclose(fast.values, reference.values, rtol=0, atol=tolerance)
+
+
+@pytest.mark.parametrize("spacing", [ANISOTROPIC, (1e-4, 1.37e-4, 2.71e-4), H])
+def test_slabs_and_memory_layout_do_not_change_the_edt_field(spacing, rng, monkeypatch):
+    mask = rng.random((30, 25, 20)) < 0.3
+    whole = SignedDistanceField.from_mask(mask, spacing).values
+    for planes in (1, 2, 7):  # slab faces inside the grid: axis 0's differences read the neighbouring planes
+        _slabs_of(planes, monkeypatch)
+        np.testing.assert_array_equal(SignedDistanceField.from_mask(mask, spacing).values, whole)
+    strided = np.zeros((60, 25, 40), bool)
+    strided[::2, :, ::-2] = mask  # its view below: the same mask, not contiguous, axis 2 reversed
+    np.testing.assert_array_equal(SignedDistanceField.from_mask(strided[::2, :, ::-2], spacing).values, whole)
 
 
 @pytest.mark.parametrize("name", ["sphere", "plane"])
