@@ -30,6 +30,7 @@ BENCH_TARGETS = {
     "resection": "lasersim.bench_resection:run",
     "resect": "lasersim.planners.resect_bench:run",
     "tissue": "lasersim.bench_tissue:run",
+    "sdf": "lasersim.bench_sdf:run",
 }
 
 EXPERIMENT_TARGETS = {"mismatch": "lasersim.envs.mismatch:mismatch_command"}

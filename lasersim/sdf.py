@@ -137,47 +137,45 @@ def _doubled_difference(values: np.ndarray, axis: int, out: np.ndarray) -> None:
 def _fill_slab(squared: np.ndarray, mask: np.ndarray, field: np.ndarray, spacing: np.ndarray, rows: slice) -> None:
     r"""Write phi into ``field[rows]`` (whole planes along axis 0) from squared distances in units of :math:`h_\text{min}^2`.
 
-    :func:`_half_voxel`'s maths in units of :math:`h_\text{min}`, on one slab whose temporaries stay
-    in cache: with :math:`\rho` the signed distance, :math:`s_k` its doubled central difference (the
-    planes either side of the slab give axis 0's) and :math:`a_k = (h_\text{min} / h_k)^2 \le 1`,
-    :math:`(2 r / h_\text{min})^2 = \max(1, \sum_k a_k s_k^2 / \sum_k a_k^2 s_k^2)` (1 where the
-    gradient vanishes) and :math:`\phi = h_\text{min}\,(\rho - \operatorname{sign}(\rho)\, r / h_\text{min})`.
-    On an isotropic grid :math:`r = h / 2` and no difference is taken.
+    :func:`_half_voxel`'s operations, element for element (so the same bits), on one slab whose
+    temporaries stay in cache; axis 0's central differences read the planes either side of the
+    slab. The slopes are twice :func:`_half_voxel`'s, which scales both sums by 4 exactly and
+    leaves their ratio unchanged. On an isotropic grid :math:`r = h / 2` and no difference is taken.
     """
     unit = float(spacing.min())
     out = field[rows]
     if (spacing == unit).all():
         np.sqrt(squared[rows], out=out, dtype=np.float64)
-        out -= 0.5
         out *= unit
+        out -= 0.5 * unit
         np.negative(out, out=out, where=~mask[rows])
         return
     ghosts = slice(max(rows.start - 1, 0), min(rows.stop + 1, len(field)))
-    rho = np.sqrt(squared[ghosts], dtype=np.float64)
-    np.negative(rho, out=rho, where=~mask[ghosts])
+    raw = np.sqrt(squared[ghosts], dtype=np.float64)
+    raw *= unit
+    np.negative(raw, out=raw, where=~mask[ghosts])  # d_in in the target, -d_out in healthy tissue
     inner = slice(rows.start - ghosts.start, rows.stop - ghosts.start)
-    core = rho[inner]
-    buffer = np.empty(rho.shape)
+    core = raw[inner]
+    buffer = np.empty(raw.shape)
     slope = buffer[inner]
     length, weighted = np.zeros(core.shape), np.zeros(core.shape)
-    for axis, weight in enumerate((unit / spacing) ** 2):
+    for axis in range(3):
         if axis == 0:
-            _doubled_difference(rho, 0, buffer)  # the ghost planes' own entries are not used
+            _doubled_difference(raw, 0, buffer)  # a ghost plane's own entries are not used
         else:
             _doubled_difference(core, axis, slope)
         slope *= slope
-        slope *= weight
+        slope *= float(spacing[axis] ** -2)
         length += slope
-        slope *= weight
+        slope *= float(spacing[axis] ** -2)
         weighted += slope
-    with np.errstate(invalid="ignore", divide="ignore"):
-        ratio = np.divide(length, weighted, out=length)  # 0 / 0 = NaN where the gradient vanishes
-    np.fmax(ratio, 1.0, out=ratio)  # NaN -> 1, and rounding below 1
-    ratio *= 0.25
-    radius = np.sqrt(ratio, out=ratio)
-    np.copysign(radius, core, out=radius)  # |rho| >= 1: the sign is the side
-    np.subtract(core, radius, out=out)
-    out *= unit
+    with np.errstate(invalid="ignore"):
+        half = np.divide(length, weighted, out=length)  # 0 / 0 = NaN where the gradient vanishes
+    np.sqrt(half, out=half)
+    half *= 0.5
+    np.fmax(half, 0.5 * unit, out=half)  # NaN -> h_min / 2; the radius is never below it
+    np.copysign(half, core, out=half)  # |raw| >= h_min: its sign is the side
+    np.subtract(core, half, out=out)
 
 
 def _edt_field(mask: np.ndarray, spacing: np.ndarray) -> np.ndarray:

@@ -1,4 +1,4 @@
-r"""``lasersim bench planner``: objective throughput, plan latency, experiment time, mask-to-field time.
+r"""``lasersim bench planner``: objective throughput, plan latency, experiment time.
 
 1. The contour objective plus its gradient, field lookup included
    (:meth:`~lasersim.objective.ContourObjective.value_and_grad`), at N = 10^6 points
@@ -9,11 +9,8 @@ r"""``lasersim bench planner``: objective throughput, plan latency, experiment t
 2. Median wall time of one Test 3 plan (49 points) per planner, over the 54 cases
    (the grid search over the first initial angle of each boundary: 6 cases).
 3. Wall time of ``lasersim experiment all`` (written to a temporary folder, then removed).
-4. Signed distance field of a 256^3 mask (a sphere), :meth:`SignedDistanceField.from_mask`,
-   on an isotropic and an anisotropic grid: with the ``edt`` package's multi-threaded transform
-   (the default) and with ``scipy.ndimage.distance_transform_edt`` (the float64 reference, one
-   thread per side), timed in the same run, and the largest difference of the two fields
-   (metres and voxels of the smallest spacing).
+
+The mask-to-field time, item 4 here before, is ``lasersim bench sdf`` (:mod:`lasersim.bench_sdf`).
 
 The lookup is numpy code on one core; BLAS products are small (run with
 ``OPENBLAS_NUM_THREADS=1`` for a strict one-core figure; the value in effect is printed).
@@ -24,7 +21,6 @@ from __future__ import annotations
 import argparse
 import os
 import tempfile
-import time
 
 import numpy as np
 from scipy.ndimage import map_coordinates
@@ -35,15 +31,9 @@ from lasersim.planners.experiments import TESTS, run_experiments
 from lasersim.planners.plan import METHODS, plan
 from lasersim.planners.protocol import project_protocol
 from lasersim.rotation import incident_vector
-from lasersim.sdf import SignedDistanceField
 
 N_POINTS = 1_000_000
 THETA = np.radians([12.0, -18.0, 0.0])
-MASK_SIZE = 256
-MASK_SPACING = 1e-4
-"""Voxel pitch of the benchmark mask, m (isotropic, 0.1 mm)."""
-MASK_ANISOTROPIC_SPACING = (5e-5, 5e-5, 2e-4)
-"""A second, OCT-like pitch (0.05 x 0.05 x 0.2 mm), m: the anisotropic half-voxel offset costs a gradient pass."""
 GRID_ANGLES_PER_BOUNDARY = 1
 
 
@@ -101,33 +91,6 @@ def _plan_figures(protocol) -> dict:
     return figures
 
 
-def _timed_field(mask: np.ndarray, spacing, transform: str, repeats: int) -> tuple[float, SignedDistanceField]:
-    """The least wall time of ``repeats`` :meth:`SignedDistanceField.from_mask` builds, s, and the last field."""
-    seconds = np.inf
-    for _ in range(repeats):
-        start = time.perf_counter()
-        field = SignedDistanceField.from_mask(mask, spacing, transform=transform)
-        seconds = min(seconds, time.perf_counter() - start)
-    return seconds, field
-
-
-def _mask_figures() -> dict:
-    axis = np.arange(MASK_SIZE) - (MASK_SIZE - 1) / 2
-    x, y, z = np.meshgrid(axis, axis, axis, indexing="ij", sparse=True)
-    mask = x**2 + y**2 + z**2 < (0.35 * MASK_SIZE) ** 2
-    figures = {"mask_voxels": int(mask.size)}
-    for grid, spacing in (("", MASK_SPACING), ("_anisotropic", MASK_ANISOTROPIC_SPACING)):
-        fast_s, fast = _timed_field(mask, spacing, "edt", repeats=2)
-        reference_s, reference = _timed_field(mask, spacing, "scipy", repeats=1)
-        difference = float(np.abs(fast.values - reference.values).max())
-        figures[f"sdf_from_mask_256{grid}_s"] = fast_s
-        figures[f"sdf_from_mask_256{grid}_scipy_s"] = reference_s
-        figures[f"sdf_from_mask_256{grid}_speedup"] = reference_s / fast_s
-        figures[f"sdf_edt_vs_scipy{grid}_max_abs_diff_m"] = difference
-        figures[f"sdf_edt_vs_scipy{grid}_max_abs_diff_voxels"] = difference / float(np.min(spacing))
-    return figures
-
-
 def run(args: argparse.Namespace) -> int:
     """Run the planner benchmarks and print the figures (``args.json``: one JSON object)."""
     protocol = project_protocol(0)
@@ -135,6 +98,5 @@ def run(args: argparse.Namespace) -> int:
     with tempfile.TemporaryDirectory() as folder:
         out = os.path.join(folder, "out")
         figures["experiment_all_s"] = best_of(lambda: run_experiments(list(TESTS), out, seed=0), repeats=1, warmup=0)
-    figures.update(_mask_figures())
     print_report("planner", figures, as_json=args.json)
     return 0

@@ -121,6 +121,20 @@ def test_slabs_and_memory_layout_do_not_change_the_edt_field(spacing, rng, monke
     np.testing.assert_array_equal(SignedDistanceField.from_mask(strided[::2, :, ::-2], spacing).values, whole)
 
 
+@pytest.mark.parametrize("spacing", [ANISOTROPIC, (1e-4, 1.37e-4, 2.71e-4), H])
+def test_slab_pass_gives_the_whole_grid_offset_bit_for_bit(spacing, rng, monkeypatch):
+    import edt
+
+    _slabs_of(2, monkeypatch)
+    mask = rng.random((30, 25, 20)) < 0.5
+    step = np.broadcast_to(spacing, (3,)).astype(float)
+    labels = mask.astype(np.uint8) + 1  # edt's multi-label transform: distance to the other label
+    squared = edt.edtsq(labels, anisotropy=tuple(step / step.min()))
+    raw = np.sqrt(squared, dtype=np.float64) * step.min() * np.where(mask, 1.0, -1.0)
+    expected = raw - np.where(mask, 1.0, -1.0) * sdf._half_voxel(raw, step)  # np.gradient over the whole grid
+    np.testing.assert_array_equal(SignedDistanceField.from_mask(mask, spacing).values, expected)
+
+
 @pytest.mark.parametrize("name", ["sphere", "plane"])
 def test_sign_is_correct_everywhere(name, sphere_field, plane_field, rng):
     field, exact = {"sphere": (sphere_field, _sphere_distance), "plane": (plane_field, _plane_distance)}[name]
