@@ -158,12 +158,12 @@ def _fill_slab(squared: np.ndarray, mask: np.ndarray, field: np.ndarray, spacing
     core = raw[inner]
     buffer = np.empty(raw.shape)
     slope = buffer[inner]
-    length, weighted = np.zeros(core.shape), np.zeros(core.shape)
-    for axis in range(3):
-        if axis == 0:
-            _doubled_difference(raw, 0, buffer)  # a ghost plane's own entries are not used
-        else:
-            _doubled_difference(core, axis, slope)
+    _doubled_difference(raw, 0, buffer)  # a ghost plane's own entries are not used
+    slope *= slope
+    length = np.multiply(slope, float(spacing[0] ** -2))  # 0 + x: the first term as it stands
+    weighted = length * float(spacing[0] ** -2)
+    for axis in (1, 2):
+        _doubled_difference(core, axis, slope)
         slope *= slope
         slope *= float(spacing[axis] ** -2)
         length += slope
@@ -217,14 +217,18 @@ class SignedDistanceField:
         grid = as_array(values, "values", (None, None, None))
         if min(grid.shape) < 2:
             raise ShapeError(f"values needs at least 2 nodes along every axis, got {grid.shape}")
-        self._values = np.array(grid, order="C")  # an own copy: the caller's array stays writable and unshared
+        self._adopt(np.array(grid, order="C"), origin, spacing)  # an own copy: the caller's stays writable, unshared
+
+    def _adopt(self, values: np.ndarray, origin, spacing) -> None:
+        """Take ``values`` (C-ordered finite float64, at least 2 nodes per axis, held by no one else) as the nodes."""
+        self._values = values
         self._values.setflags(write=False)
         self._origin = as_vector3(origin, "origin").copy()
         self._spacing = _as_spacing(spacing)
-        self._shape = np.array(grid.shape, dtype=np.intp)
+        self._shape = np.array(values.shape, dtype=np.intp)
         self._inv_spacing = 1.0 / self._spacing
         self._last = (self._shape - 1).astype(np.float64)
-        nx, ny, nz = grid.shape
+        nx, ny, nz = values.shape
         self._strides = np.array([ny * nz, nz, 1], dtype=np.intp)
         # flat offsets of the 8 cell corners, bit order (dx, dy, dz) -> 4 dx + 2 dy + dz
         self._corners = np.array(
@@ -338,9 +342,10 @@ class SignedDistanceField:
                 spacing ratios (else to the float32 rounding of edt's squares, 6e-8 relative).
 
         Raises:
-            ShapeError: ``mask`` is not a 3D bool array of at least 2 voxels per axis.
+            ShapeError: ``mask`` is not a 3D bool array of at least 2 voxels per axis, or ``origin`` not (3,).
             DegenerateDataError: the mask is all target or all healthy (no boundary).
             ParameterError: a non-positive spacing or an unknown ``transform``.
+            NonFiniteError: a NaN or infinite spacing or origin.
         """
         array = np.asarray(mask)
         if array.ndim != 3 or min(array.shape) < 2:
@@ -350,13 +355,16 @@ class SignedDistanceField:
         if transform not in TRANSFORMS:
             raise ParameterError(f"transform must be one of {list(TRANSFORMS)}, got {transform!r}")
         step = _as_spacing(spacing)
+        place = as_vector3(origin, "origin")
         count = int(np.count_nonzero(array))
         if count == 0:
             raise DegenerateDataError("mask has no target voxel: every voxel is healthy, there is no boundary")
         if count == array.size:
             raise DegenerateDataError("mask has no healthy voxel: every voxel is target, there is no boundary")
         build = _edt_field if transform == "edt" else _reference_field
-        return cls(build(array, step), origin, step)
+        field = cls.__new__(cls)
+        field._adopt(build(array, step), place, step)  # finite by construction, and new: no check, no copy
+        return field
 
     @classmethod
     def from_function(

@@ -216,6 +216,10 @@ def test_bad_masks_and_parameters_raise_clear_errors():
         SignedDistanceField.from_mask(mask, np.inf)
     with pytest.raises(ParameterError, match="spacing"):
         SignedDistanceField.from_mask(mask, (H, 0.0, H))
+    with pytest.raises(NonFiniteError, match="origin"):
+        SignedDistanceField.from_mask(mask, H, (0.0, np.inf, 0.0))
+    with pytest.raises(ShapeError, match="origin"):
+        SignedDistanceField.from_mask(mask, H, (0.0, 0.0))
     with pytest.raises(ShapeError, match="boolean"):
         SignedDistanceField.from_mask(mask.astype(int), H)
     with pytest.raises(ShapeError, match="3D"):
