@@ -32,3 +32,4 @@ def test_bench_prints_every_figure_and_the_transforms_agree(monkeypatch, capsys)
         assert figures[f"sdf_edt_vs_scipy{grid}_max_abs_diff_m"] < 1e-15  # integer spacing ratios: float64 rounding
         seconds = figures[f"sdf_from_mask_256{grid}_s"], figures[f"sdf_from_mask_256{grid}_scipy_s"]
         assert figures[f"sdf_from_mask_256{grid}_speedup"] == pytest.approx(seconds[1] / seconds[0])
+        assert figures[f"sdf_from_mask_256{grid}_cpu_s"] > 0.0 and figures[f"sdf_from_mask_256{grid}_scipy_cpu_s"] > 0.0
