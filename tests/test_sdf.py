@@ -109,6 +109,26 @@ def test_edt_transform_agrees_with_the_scipy_reference(spacing, planes, rng, mon
     np.testing.assert_allclose(fast.values, reference.values, rtol=0, atol=tolerance)
 
 
+def _edge_masks() -> dict:
+    one = np.zeros((9, 8, 7), bool)
+    one[4, 3, 2] = True
+    border = np.zeros((9, 8, 7), bool)
+    border[:, :, 0] = True
+    corner = np.zeros((2, 2, 2), bool)
+    corner[0, 0, 0] = True
+    return {"one target voxel": one, "one healthy voxel": ~one, "a border face": border, "2 x 2 x 2": corner}
+
+
+@pytest.mark.parametrize("name", list(_edge_masks()))
+@pytest.mark.parametrize("spacing", [ANISOTROPIC, (1e-4, 1.37e-4, 2.71e-4)])
+def test_edt_agrees_with_the_reference_on_edge_masks(name, spacing):
+    mask = _edge_masks()[name]
+    fast = SignedDistanceField.from_mask(mask, spacing).values
+    reference = SignedDistanceField.from_mask(mask, spacing, transform="scipy").values
+    np.testing.assert_allclose(fast, reference, rtol=0, atol=1e-6 * min(spacing))
+    assert (np.sign(fast) == np.where(mask, 1.0, -1.0)).all()
+
+
 @pytest.mark.parametrize("spacing", [ANISOTROPIC, (1e-4, 1.37e-4, 2.71e-4), H])
 def test_slabs_and_memory_layout_do_not_change_the_edt_field(spacing, rng, monkeypatch):
     mask = rng.random((30, 25, 20)) < 0.3
