@@ -25,16 +25,16 @@ this extension (the interpolant's gradient with clamped axes removed, minus the
 unit vector pointing away from the box), so planners are pushed back into the
 scanned volume.
 
-:meth:`SignedDistanceField.from_mask` runs two Euclidean distance transforms. It uses
-the ``edt`` package (seung-lab), which earns its place as a dependency by speed: its
-transform is multi-threaded and anisotropic, and on a 256^3 mask it builds the field
-4 to 6 times faster than ``scipy.ndimage.distance_transform_edt`` (single-threaded;
-``lasersim bench planner`` times both in one run, on a shared 2-core machine). ``edt`` works in float32; squared
-distances are taken in units of the smallest spacing, so on isotropic grids and for
-integer spacing ratios they are integers and exact, and the root, the half-voxel
-offset and the field are float64 (differences of node values make the gradient, so
-they are not left in float32). ``scipy`` stays available as ``transform="scipy"``, the
-reference. Both are imported where the transform runs, so ``import lasersim`` stays light.
+:meth:`SignedDistanceField.from_mask` uses the ``edt`` package (seung-lab), which earns its
+place as a dependency by speed: one multi-threaded multi-label transform gives both sides'
+distances in one pass, and the half-voxel offset is applied slab by slab, so a 256^3 mask
+becomes a field 3 to 6 times faster than with ``scipy.ndimage.distance_transform_edt``
+(single-threaded, one transform per side, the offset over the whole grid: ``transform="scipy"``,
+the reference; ``lasersim bench sdf`` times both in one run). ``edt`` works in float32 on
+squared distances in units of the smallest spacing, integers and so exact on isotropic grids
+and for integer spacing ratios; the roots, the offset and the field are float64 (differences of
+node values make the gradient, so they are not left in float32), and the two fields agree to
+about 1e-17 m. Both are imported where the transform runs, so ``import lasersim`` stays light.
 """
 
 from __future__ import annotations
@@ -50,6 +50,7 @@ from lasersim.errors import DegenerateDataError, ParameterError, ShapeError
 from lasersim.validation import as_array, as_points, as_vector3
 
 _CHUNK = 1 << 14  # points per block: keeps the temporaries in cache
+_SLAB = 1 << 18  # voxels per slab of the mask-to-field pass (whole planes): its temporaries stay in cache
 
 
 def _as_spacing(spacing) -> np.ndarray:
@@ -64,35 +65,22 @@ TRANSFORMS = ("edt", "scipy")
 """Transforms :meth:`SignedDistanceField.from_mask` can use: ``edt`` (default), ``scipy`` (the reference)."""
 
 
-def _distance_to_other(selected: np.ndarray, spacing: np.ndarray, transform: str) -> np.ndarray:
+def _distance_to_other(selected: np.ndarray, spacing: np.ndarray) -> np.ndarray:
     """Return, for each True voxel, the Euclidean distance (metres) to the nearest False voxel centre (0 elsewhere).
 
-    Only the bounding box of the True voxels padded by one voxel is transformed: the
-    nearest False voxel of a True one always lies in it (a False voxel further out
-    could step towards the box and stay False), which makes small targets cheap.
-
-    ``edt`` squares distances in units of the smallest spacing in float32: for an isotropic
-    grid or integer spacing ratios these are integers below 2^24 (exact) up to 2364 voxels
-    per axis; otherwise rounded to 6e-8 relative. The root is taken in float64.
+    ``scipy.ndimage.distance_transform_edt``, float64: the reference transform. Only the bounding
+    box of the True voxels padded by one voxel is transformed: the nearest False voxel of a True
+    one always lies in it (a False voxel further out could step towards the box and stay False).
     """
+    from scipy import ndimage  # lazily, as fitting imports scipy.optimize
+
     box = []
     for axis in range(3):
         hit = np.flatnonzero(selected.any(axis=tuple(k for k in range(3) if k != axis)))
         box.append(slice(max(int(hit[0]) - 1, 0), int(hit[-1]) + 2))
     box = tuple(box)
-    inner = np.ascontiguousarray(selected[box])
     distance = np.zeros(selected.shape)
-    if transform == "edt":
-        import edt  # lazily, like scipy.ndimage below: keeps ``import lasersim`` light
-
-        unit = float(spacing.min())
-        squared = edt.edtsq(inner, anisotropy=tuple(spacing / unit), parallel=os.cpu_count() or 1)
-        np.sqrt(squared, out=distance[box], dtype=np.float64)
-        distance[box] *= unit
-    else:
-        from scipy import ndimage  # lazily, as fitting imports scipy.optimize
-
-        distance[box] = ndimage.distance_transform_edt(inner, sampling=spacing)
+    distance[box] = ndimage.distance_transform_edt(selected[box], sampling=spacing)
     return distance
 
 
@@ -122,6 +110,99 @@ def _half_voxel(raw: np.ndarray, spacing: np.ndarray) -> np.ndarray | float:
     return np.maximum(half, 0.5 * float(spacing.min()), out=half)  # the radius is never below h_min / 2
 
 
+def _reference_field(mask: np.ndarray, spacing: np.ndarray) -> np.ndarray:
+    """phi at every node the straightforward way: scipy's transform per side, :func:`_half_voxel` on the whole grid."""
+    with ThreadPoolExecutor(max_workers=2) as pool:  # one thread per side, the GIL released
+        inside, outside = pool.map(partial(_distance_to_other, spacing=spacing), (mask, ~mask))
+    inside -= outside  # = d_in in the target, -d_out in healthy tissue
+    half = _half_voxel(inside, spacing)
+    np.subtract(inside, half, out=inside, where=mask)
+    np.add(inside, half, out=inside, where=~mask)
+    return inside
+
+
+def _doubled_difference(values: np.ndarray, axis: int, out: np.ndarray) -> None:
+    """Write twice ``np.gradient(values, axis=axis)`` into ``out``: f[i+1] - f[i-1], 2 (f[1] - f[0]) at the ends."""
+
+    def part(start, stop):
+        return (slice(None),) * axis + (slice(start, stop),)
+
+    np.subtract(values[part(2, None)], values[part(None, -2)], out=out[part(1, -1)])
+    np.subtract(values[part(1, 2)], values[part(0, 1)], out=out[part(0, 1)])
+    np.subtract(values[part(-1, None)], values[part(-2, -1)], out=out[part(-1, None)])
+    out[part(0, 1)] *= 2.0
+    out[part(-1, None)] *= 2.0
+
+
+def _fill_slab(squared: np.ndarray, mask: np.ndarray, field: np.ndarray, spacing: np.ndarray, rows: slice) -> None:
+    r"""Write phi into ``field[rows]`` (whole planes along axis 0) from squared distances in units of :math:`h_\text{min}^2`.
+
+    :func:`_half_voxel`'s operations, element for element (so the same bits), on one slab whose
+    temporaries stay in cache; axis 0's central differences read the planes either side of the
+    slab. The slopes are twice :func:`_half_voxel`'s, which scales both sums by 4 exactly and
+    leaves their ratio unchanged. On an isotropic grid :math:`r = h / 2` and no difference is taken.
+    """
+    unit = float(spacing.min())
+    out = field[rows]
+    if (spacing == unit).all():
+        np.sqrt(squared[rows], out=out, dtype=np.float64)
+        out *= unit
+        out -= 0.5 * unit
+        np.negative(out, out=out, where=~mask[rows])
+        return
+    ghosts = slice(max(rows.start - 1, 0), min(rows.stop + 1, len(field)))
+    raw = np.sqrt(squared[ghosts], dtype=np.float64)
+    raw *= unit
+    np.negative(raw, out=raw, where=~mask[ghosts])  # d_in in the target, -d_out in healthy tissue
+    inner = slice(rows.start - ghosts.start, rows.stop - ghosts.start)
+    core = raw[inner]
+    buffer = np.empty(raw.shape)
+    slope = buffer[inner]
+    _doubled_difference(raw, 0, buffer)  # a ghost plane's own entries are not used
+    slope *= slope
+    length = np.multiply(slope, float(spacing[0] ** -2))  # 0 + x: the first term as it stands
+    weighted = length * float(spacing[0] ** -2)
+    for axis in (1, 2):
+        _doubled_difference(core, axis, slope)
+        slope *= slope
+        slope *= float(spacing[axis] ** -2)
+        length += slope
+        slope *= float(spacing[axis] ** -2)
+        weighted += slope
+    with np.errstate(invalid="ignore"):
+        half = np.divide(length, weighted, out=length)  # 0 / 0 = NaN where the gradient vanishes
+    np.sqrt(half, out=half)
+    half *= 0.5
+    np.fmax(half, 0.5 * unit, out=half)  # NaN -> h_min / 2; the radius is never below it
+    np.copysign(half, core, out=half)  # |raw| >= h_min: its sign is the side
+    np.subtract(core, half, out=out)
+
+
+def _edt_field(mask: np.ndarray, spacing: np.ndarray) -> np.ndarray:
+    """phi at every node with the ``edt`` package: one multi-label transform, then :func:`_fill_slab` per slab.
+
+    Labelled 1 (healthy) and 2 (target), the grid gets from edt's multi-label transform, in one
+    multi-threaded pass, every voxel's squared distance to the nearest voxel of the other label:
+    :math:`d_\text{in}^2` in the target, :math:`d_\text{out}^2` in healthy tissue. The slabs are
+    filled by a thread pool (numpy releases the GIL). Squares are float32 in units of the
+    smallest spacing: integers, so exact, on isotropic grids and for integer spacing ratios while
+    below 2^24 (a grid diagonal under 4096 smallest spacings); else rounded to 6e-8 relative.
+    Everything after is float64.
+    """
+    import edt  # lazily, like scipy.ndimage: keeps ``import lasersim`` light
+
+    labels = np.ascontiguousarray(mask, dtype=np.uint8)
+    labels += 1
+    workers = os.cpu_count() or 1
+    squared = edt.edtsq(labels, anisotropy=tuple(spacing / spacing.min()), parallel=workers)
+    field = np.empty(mask.shape)
+    planes = max(1, _SLAB // (mask.shape[1] * mask.shape[2]))
+    slabs = [slice(start, min(start + planes, len(field))) for start in range(0, len(field), planes)]
+    with ThreadPoolExecutor(max_workers=workers) as pool:
+        list(pool.map(partial(_fill_slab, squared, mask, field, spacing), slabs))  # list(): re-raises
+    return field
+
+
 class SignedDistanceField:
     """Trilinearly interpolated signed distance on a regular grid.
 
@@ -136,14 +217,18 @@ class SignedDistanceField:
         grid = as_array(values, "values", (None, None, None))
         if min(grid.shape) < 2:
             raise ShapeError(f"values needs at least 2 nodes along every axis, got {grid.shape}")
-        self._values = np.array(grid, order="C")  # an own copy: the caller's array stays writable and unshared
+        self._adopt(np.array(grid, order="C"), origin, spacing)  # an own copy: the caller's stays writable, unshared
+
+    def _adopt(self, values: np.ndarray, origin, spacing) -> None:
+        """Take ``values`` (C-ordered finite float64, at least 2 nodes per axis, held by no one else) as the nodes."""
+        self._values = values
         self._values.setflags(write=False)
         self._origin = as_vector3(origin, "origin").copy()
         self._spacing = _as_spacing(spacing)
-        self._shape = np.array(grid.shape, dtype=np.intp)
+        self._shape = np.array(values.shape, dtype=np.intp)
         self._inv_spacing = 1.0 / self._spacing
         self._last = (self._shape - 1).astype(np.float64)
-        nx, ny, nz = grid.shape
+        nx, ny, nz = values.shape
         self._strides = np.array([ny * nz, nz, 1], dtype=np.intp)
         # flat offsets of the 8 cell corners, bit order (dx, dy, dz) -> 4 dx + 2 dy + dz
         self._corners = np.array(
@@ -250,15 +335,17 @@ class SignedDistanceField:
             mask: (nx, ny, nz) bool, True = target, at least 2 voxels per axis.
             spacing: (3,) voxel spacing along x, y, z (or one number), metres, > 0.
             origin: (3,) centre of voxel (0, 0, 0), metres.
-            transform: ``"edt"`` (the ``edt`` package's multi-threaded transform, the
-                default) or ``"scipy"`` (``scipy.ndimage.distance_transform_edt``, float64,
-                one thread per side: the reference of ``lasersim bench planner``). Both give
-                the same distances to float32 rounding (exactly equal for integer spacing ratios).
+            transform: ``"edt"`` (the ``edt`` package's multi-threaded transform, the offset
+                slab by slab: the default) or ``"scipy"`` (``scipy.ndimage.distance_transform_edt``,
+                float64, one thread per side, :func:`_half_voxel` on the whole grid: the reference
+                of ``lasersim bench sdf``). Both give the same field to float64 rounding for integer
+                spacing ratios (else to the float32 rounding of edt's squares, 6e-8 relative).
 
         Raises:
-            ShapeError: ``mask`` is not a 3D bool array of at least 2 voxels per axis.
+            ShapeError: ``mask`` is not a 3D bool array of at least 2 voxels per axis, or ``origin`` not (3,).
             DegenerateDataError: the mask is all target or all healthy (no boundary).
             ParameterError: a non-positive spacing or an unknown ``transform``.
+            NonFiniteError: a NaN or infinite spacing or origin.
         """
         array = np.asarray(mask)
         if array.ndim != 3 or min(array.shape) < 2:
@@ -268,23 +355,16 @@ class SignedDistanceField:
         if transform not in TRANSFORMS:
             raise ParameterError(f"transform must be one of {list(TRANSFORMS)}, got {transform!r}")
         step = _as_spacing(spacing)
+        place = as_vector3(origin, "origin")
         count = int(np.count_nonzero(array))
         if count == 0:
             raise DegenerateDataError("mask has no target voxel: every voxel is healthy, there is no boundary")
         if count == array.size:
             raise DegenerateDataError("mask has no healthy voxel: every voxel is target, there is no boundary")
-        sides = (array, ~array)
-        distance = partial(_distance_to_other, spacing=step, transform=transform)
-        if transform == "scipy":  # one thread per transform, the GIL released: both sides at once
-            with ThreadPoolExecutor(max_workers=2) as pool:
-                inside, outside = pool.map(distance, sides)
-        else:  # edt threads each transform itself
-            inside, outside = map(distance, sides)
-        inside -= outside  # = d_in in the target, -d_out in healthy tissue
-        half = _half_voxel(inside, step)
-        np.subtract(inside, half, out=inside, where=array)
-        np.add(inside, half, out=inside, where=~array)
-        return cls(inside, origin, step)
+        build = _edt_field if transform == "edt" else _reference_field
+        field = cls.__new__(cls)
+        field._adopt(build(array, step), place, step)  # finite by construction, and new: no check, no copy
+        return field
 
     @classmethod
     def from_function(
