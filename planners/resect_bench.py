@@ -48,10 +48,9 @@ def run(args: argparse.Namespace) -> int:
         plan_s.append(time.perf_counter() - start)
         if pulse is None:
             break
-        center, amplitude = pulse
         start = time.perf_counter()
-        tissue.apply_pulse(np.array([*center, tissue.height_at(center)]), np.array([0.0, 0.0, -1.0]),
-                           beam.with_amplitude(amplitude))
+        tissue.apply_pulse(np.array([*pulse.center, tissue.height_at(pulse.center)]), pulse.direction,
+                           beam.with_amplitude(pulse.amplitude))
         carve_s.append(time.perf_counter() - start)
     print_report("resect", {
         "lesion": f"train_{LESION_SEED} ({type(lesion).__name__})",

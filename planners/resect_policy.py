@@ -1,10 +1,11 @@
 r"""``resect`` (closed loop) and ``resect_open`` (its plan executed blind): issue 12's resection policies.
 
 Both drive a :class:`~lasersim.planners.resection_planner.ResectionPlanner` (where and how deep
-by deconvolution, the safe amplitude, when to stop) and fire perpendicular pulses
+by deconvolution, the safe amplitude, when to stop): perpendicular pulses first
 (:math:`\theta = 0`: the pulses superpose column by column, the model the plan inverts; a
-vertical beam onto a heightfield always reaches its centre first, so the line-of-sight
-constraint holds by construction).
+vertical beam onto a heightfield always reaches its centre first), then the clean-up pass's
+pulses, tilted towards steep walls under the line-of-sight constraint
+(:mod:`~lasersim.planners.tilt_pass`).
 
 - ``resect`` re-plans before every pulse on the surface the view shows, and learns the delivered
   gain and width from the craters it observes.
@@ -25,7 +26,9 @@ import numpy as np
 
 from lasersim.errors import ParameterError
 from lasersim.planners.resection_planner import ResectionPlanner, ResectSettings
+from lasersim.planners.tilt_pass import Pulse, carve_window
 from lasersim.policy import PulseCommand, SurgeryView
+from lasersim.rotation import angles_from_direction
 from lasersim.units import M_PER_MM
 
 IDLE_AMPLITUDE = 1e-9
@@ -87,13 +90,16 @@ def _command(planner: ResectionPlanner, view: SurgeryView, pulse) -> PulseComman
     if pulse is None:
         center = planner.idle_center() if hasattr(planner, "floor") else np.asarray(view.next_center)[:2]
         return PulseCommand(np.zeros(3), IDLE_AMPLITUDE, center)
-    return PulseCommand(np.zeros(3), float(pulse[1]), pulse[0])
+    return PulseCommand(angles_from_direction(pulse.direction), float(pulse.amplitude), pulse.center)
 
 
-def carve_perpendicular(heights, x, y, beam, center, amplitude: float) -> None:
-    """Lower ``heights`` (ny, nx) on axes ``x``, ``y`` in place by a perpendicular pulse of ``beam`` at ``center``, m."""
-    s_sq = (x[None, :] - center[0]) ** 2 + (y[:, None] - center[1]) ** 2
-    heights -= beam.with_amplitude(amplitude).radial_depth(s_sq)
+def carve_pulse(heights, x, y, beam, pulse: Pulse) -> None:
+    """Lower ``heights`` (ny, nx) on axes ``x``, ``y`` in place by ``pulse`` of ``beam`` (the crater model), m."""
+    if pulse.direction[0] == 0.0 and pulse.direction[1] == 0.0:
+        s_sq = (x[None, :] - pulse.center[0]) ** 2 + (y[:, None] - pulse.center[1]) ** 2
+        heights -= beam.with_amplitude(pulse.amplitude).radial_depth(s_sq)
+    else:
+        heights[...] = carve_window(heights, x, y, beam, pulse.center, pulse.amplitude, pulse.direction)
 
 
 class ResectOpenPolicy:
@@ -133,10 +139,10 @@ class ResectOpenPolicy:
                     if pulse is None:
                         break
                     self.sequence.append(pulse)
-                    carve_perpendicular(simulated, planner.x, planner.y, view.beam, *pulse)
+                    carve_pulse(simulated, planner.x, planner.y, view.beam, pulse)
         pulse = self.sequence[self._next] if self._next < len(self.sequence) else None
         self._next += 1
         return _command(planner, view, pulse)
 
 
-__all__ = ["IDLE_AMPLITUDE", "ResectOpenPolicy", "ResectPolicy", "carve_perpendicular"]
+__all__ = ["IDLE_AMPLITUDE", "ResectOpenPolicy", "ResectPolicy", "carve_pulse"]

@@ -42,7 +42,9 @@ from lasersim.lesion import Lesion
 from lasersim.lesion_generators import FOOTPRINT_DEPTH
 from lasersim.planners.deconvolution import CraterDeconvolution, crater_kernel
 from lasersim.planners.safe_amplitude import safe_amplitude
+from lasersim.planners.tilt_pass import Pulse, TiltPass
 from lasersim.resection_metrics import ResectionGrid
+from lasersim.rotation import PERPENDICULAR
 
 SCAN_DEPTH = 5e-3
 """Depth of the scan's column table under the surface, m (the resection fields' depth)."""
@@ -68,9 +70,15 @@ class ResectSettings:
         adapt: Estimate the delivered gain and width from the observed craters (closed loop).
         depth_tolerance: tau of the safe amplitude: how far the cavity may reach below the floor, m.
         core: eta of the safe amplitude: the fraction of its peak above which a crater's columns are checked.
+        tilt: Tilt of the clean-up pass's wall pulses towards the wall, rad (0: perpendicular only; < 0: away).
+        cleanup: Run the clean-up pass (:class:`~lasersim.planners.tilt_pass.TiltPass`) once the plan is done.
+        cleanup_candidates: Residual nodes the clean-up pass tries per pulse.
+        cleanup_residual: Smallest residual the clean-up pass aims at, m.
+        cleanup_removed: Smallest residual volume a clean-up pulse must remove, m^3.
+        cleanup_tolerance: tau of the clean-up pass, m (its pulses' tails may reach this far below the floor).
     """
 
-    margin: float = 1e-5
+    margin: float = 0.0
     critical_margin: float = 3e-4
     amplitude_safety: float = 0.0
     overcut_weight: float = 20.0
@@ -83,9 +91,16 @@ class ResectSettings:
     adapt: bool = True
     depth_tolerance: float = 5e-6
     core: float = 0.2
+    tilt: float = 0.6
+    cleanup: bool = True
+    cleanup_candidates: int = 4
+    cleanup_residual: float = 3e-6
+    cleanup_removed: float = 1e-12
+    cleanup_tolerance: float = 5e-6
 
     def __post_init__(self) -> None:
-        for name in ("margin", "critical_margin", "amplitude_safety", "center_margin", "depth_tolerance"):
+        for name in ("margin", "critical_margin", "amplitude_safety", "center_margin", "depth_tolerance",
+                     "cleanup_tolerance"):
             if not getattr(self, name) >= 0.0:
                 raise ParameterError(f"{name} must be >= 0, got {getattr(self, name)}")
         for name in ("pitch", "min_amplitude"):
@@ -97,6 +112,9 @@ class ResectSettings:
             raise ParameterError(f"overcut_weight must be >= 1, got {self.overcut_weight}")
         if self.iterations < 0 or self.replan_iterations < 0 or self.center_stride < 1:
             raise ParameterError("iterations and replan_iterations must be >= 0, center_stride >= 1")
+        if not abs(self.tilt) <= 1.2 or self.cleanup_candidates < 1:
+            raise ParameterError(f"tilt must be in [-1.2, 1.2] rad and cleanup_candidates >= 1, got {self.tilt}, "
+                                 f"{self.cleanup_candidates}")
 
 
 class _ScanLesion(Lesion):
@@ -168,6 +186,8 @@ class ResectionPlanner:
         sub[:: s.center_stride, :: s.center_stride] = True
         self.allowed &= sub
         self.lattice_x, self.lattice_y = lx, ly
+        self.footprint = table.footprint
+        self.cleanup: TiltPass | None = None
         self.model = _Model()
         self._ratios: list[tuple[float, float]] = []
         self._rebuild()
@@ -216,11 +236,13 @@ class ResectionPlanner:
             self.model = model
             self._rebuild()
 
-    def next_pulse(self, heights_window) -> tuple[np.ndarray, float] | None:
-        """Re-plan on the observed window heights and return ((x, y) m, commanded amplitude m), or None: finished."""
+    def next_pulse(self, heights_window) -> Pulse | None:
+        """Re-plan on the observed window heights and return the next :class:`Pulse`, or None: finished."""
         if self.finished:
             return None
         s, heights_window = self.settings, np.asarray(heights_window, dtype=np.float64)
+        if self.cleanup is not None:
+            return self._cleanup_pulse(heights_window)
         self.observe(heights_window)
         self.plan = self.solver.solve(self._wanted(heights_window), start=self.plan,
                                       upper=self.peak, iterations=s.replan_iterations)
@@ -244,11 +266,24 @@ class ResectionPlanner:
             if amplitude >= smallest:
                 self.plan[i, j] = planned - amplitude
                 self._last = (heights_window.copy(), row, col, amplitude)
-                return np.array([self.x[col], self.y[row]]), amplitude
+                return Pulse(np.array([self.x[col], self.y[row]]), amplitude, PERPENDICULAR)
             self.allowed[i, j] = False  # the solver's mask: no pulse here any more
             self.plan[i, j] = 0.0
-        self.finished = True
-        return None
+        if not s.cleanup:
+            self.finished = True
+            return None
+        self.observe(heights_window)
+        self.cleanup = TiltPass(self.x, self.y, self.floor, self.footprint, self.model_beam, stride=self.stride,
+                                tilt=s.tilt, candidates=s.cleanup_candidates, min_residual=s.cleanup_residual,
+                                min_removed=s.cleanup_removed, tolerance=s.cleanup_tolerance,
+                                core=s.core)
+        return self._cleanup_pulse(heights_window)
+
+    def _cleanup_pulse(self, heights_window: np.ndarray) -> Pulse | None:
+        pulse = self.cleanup.next_pulse(heights_window, self.model.gain * (1.0 + self.settings.amplitude_safety),
+                                        self.peak)
+        self.finished = pulse is None
+        return pulse
 
     def idle_center(self) -> np.ndarray:
         """(x, y) of the window node with the most room above its floor (where a no-op pulse goes), m."""

@@ -11,7 +11,8 @@ from lasersim.envs.surgery import LaserSurgery
 from lasersim.errors import ParameterError
 from lasersim.planners.line_of_sight import line_of_sight_clear
 from lasersim.planners.raster_planner import RasterPlannerPolicy
-from lasersim.planners.resect_policy import ResectOpenPolicy, ResectPolicy, carve_perpendicular
+from lasersim.planners.resect_policy import ResectOpenPolicy, ResectPolicy, carve_pulse
+from lasersim.planners.tilt_pass import Pulse
 from lasersim.planners.resection_planner import ResectSettings
 from lasersim.policy_registry import make_policy
 from lasersim.rotation import incident_vector
@@ -50,8 +51,8 @@ def test_a_perpendicular_pulse_carves_what_the_plan_predicts(task):
     command = policy.act(task.view())
     window = policy.planner.window
     predicted = np.array(task.view().heights[window])
-    carve_perpendicular(predicted, policy.planner.x, policy.planner.y, task.view().beam, command.center,
-                        command.amplitude)
+    carve_pulse(predicted, policy.planner.x, policy.planner.y, task.view().beam,
+                Pulse(command.center, command.amplitude, np.array([0.0, 0.0, -1.0])))
     task.fire(task.command(command))
     np.testing.assert_allclose(task.view().heights[window], predicted, atol=1e-9)
 
