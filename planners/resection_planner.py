@@ -23,12 +23,14 @@ with gain :math:`\hat g (1 + \delta)`). A site whose safe amplitude is below ``m
 dropped for the rest of the episode (the surface only goes down, so it stays unsafe). No site
 left, or no planned amplitude above ``min_amplitude``: the planner is finished.
 
-Closed loop, the model (:meth:`ResectionPlanner.observe`): the crater of the last pulse is the
-change of the surface (perpendicular pulses on a heightfield), so its peak and volume against the
-nominal model's give the delivered gain :math:`\hat g` (peak ratio) and the width scale
-(:math:`\sqrt{V_{ratio} / \hat g}`, for profiles that scale their width), averaged over the pulses
-fired so far at more than a tenth of the peak; the plan's kernel follows them when either moves
-by more than :data:`MODEL_CHANGE`.
+Closed loop, the model (:meth:`ResectionPlanner.observe`): the crater of the last perpendicular
+pulse is the change of the surface (perpendicular pulses on a heightfield superpose), so its
+volume and its second moment about its own centroid, against the nominal crater's at the
+commanded centre, give the width scale :math:`\hat s = \sqrt{M_{ratio}}` and the delivered gain
+:math:`\hat g = V_{ratio} / \hat s^2` (for profiles that scale their width); neither depends on
+where the pulse landed, so the pointing error does not bias them (a peak read at the commanded
+centre would). They are averaged over the pulses fired so far at more than :data:`OBSERVED_FRACTION` of the peak;
+the plan's kernel follows them when either moves by more than :data:`MODEL_CHANGE`.
 """
 
 from __future__ import annotations
@@ -50,6 +52,8 @@ SCAN_DEPTH = 5e-3
 """Depth of the scan's column table under the surface, m (the resection fields' depth)."""
 MODEL_CHANGE = 0.01
 """Relative change of the estimated gain or width that rebuilds the plan's kernel."""
+OBSERVED_FRACTION = 0.02
+"""Smallest commanded amplitude, as a fraction of the nominal peak, whose crater updates the model."""
 
 
 @dataclass(frozen=True)
@@ -76,6 +80,14 @@ class ResectSettings:
         cleanup_residual: Smallest residual the clean-up pass aims at, m.
         cleanup_removed: Smallest residual volume a clean-up pulse must remove, m^3.
         cleanup_tolerance: tau of the clean-up pass, m (its pulses' tails may reach this far below the floor).
+        lock_fired: A site fired at its planned amplitude takes no further pulse (the re-plans, on a
+            surface the pointing and model errors moved, would otherwise spread the remainder over
+            many sites in ever smaller pulses).
+        stall_pulses: The plan is done (the clean-up pass takes over) once the residual above the floor
+            fell by less than ``stall_drop`` of the first one over the last this-many pulses.
+        stall_drop: See ``stall_pulses``.
+        stop_residual: Finished once the residual above the floor, :math:`\sum (h - F)_+` over the footprint,
+            is at most this fraction of the first one.
     """
 
     margin: float = 0.0
@@ -97,12 +109,18 @@ class ResectSettings:
     cleanup_residual: float = 3e-6
     cleanup_removed: float = 1e-12
     cleanup_tolerance: float = 5e-6
+    stop_residual: float = 0.0
+    stall_pulses: int = 10
+    stall_drop: float = 0.005
+    lock_fired: bool = True
 
     def __post_init__(self) -> None:
         for name in ("margin", "critical_margin", "amplitude_safety", "center_margin", "depth_tolerance",
                      "cleanup_tolerance"):
             if not getattr(self, name) >= 0.0:
                 raise ParameterError(f"{name} must be >= 0, got {getattr(self, name)}")
+        if not 0.0 <= self.stop_residual < 1.0:
+            raise ParameterError(f"stop_residual must be in [0, 1), got {self.stop_residual}")
         for name in ("pitch", "min_amplitude"):
             if not getattr(self, name) > 0.0:
                 raise ParameterError(f"{name} must be > 0, got {getattr(self, name)}")
@@ -110,8 +128,8 @@ class ResectSettings:
             raise ParameterError(f"core must be in [0, 1), got {self.core}")
         if not self.overcut_weight >= 1.0:
             raise ParameterError(f"overcut_weight must be >= 1, got {self.overcut_weight}")
-        if self.iterations < 0 or self.replan_iterations < 0 or self.center_stride < 1:
-            raise ParameterError("iterations and replan_iterations must be >= 0, center_stride >= 1")
+        if self.iterations < 0 or self.replan_iterations < 0 or self.center_stride < 1 or self.stall_pulses < 1:
+            raise ParameterError("iterations and replan_iterations must be >= 0, center_stride and stall_pulses >= 1")
         if not abs(self.tilt) <= 1.2 or self.cleanup_candidates < 1:
             raise ParameterError(f"tilt must be in [-1.2, 1.2] rad and cleanup_candidates >= 1, got {self.tilt}, "
                                  f"{self.cleanup_candidates}")
@@ -137,6 +155,15 @@ class _Model:
     gain: float = 1.0
     width: float = 1.0
     samples: int = 0
+
+
+def _spread(crater: np.ndarray, x: np.ndarray, y: np.ndarray) -> float:
+    r"""Second moment of a crater about its centroid, :math:`\sum |x - \bar x|^2 d / \sum d`, m^2 (0: no crater)."""
+    total = float(crater.sum())
+    if not total > 0.0:
+        return 0.0
+    mx, my = float(crater.sum(axis=0) @ x) / total, float(crater.sum(axis=1) @ y) / total
+    return float(crater.sum(axis=0) @ (x - mx) ** 2 + crater.sum(axis=1) @ (y - my) ** 2) / total
 
 
 class ResectionPlanner:
@@ -187,6 +214,8 @@ class ResectionPlanner:
         self.allowed &= sub
         self.lattice_x, self.lattice_y = lx, ly
         self.footprint = table.footprint
+        self.first_residual = self._residual(pristine)
+        self._history: list[float] = []
         self.cleanup: TiltPass | None = None
         self.model = _Model()
         self._ratios: list[tuple[float, float]] = []
@@ -210,6 +239,10 @@ class ResectionPlanner:
                 pass
         return beam
 
+    def _residual(self, heights_window: np.ndarray) -> float:
+        """The residual above the floor over the footprint, :math:`\\sum (h - F)_+`, m (per column)."""
+        return float(np.sum(np.maximum(heights_window - self.floor, 0.0)[self.footprint]))
+
     def _wanted(self, heights_window: np.ndarray) -> np.ndarray:
         """A = (h - F)_+ on the lattice, m."""
         room = heights_window - self.floor
@@ -222,16 +255,18 @@ class ResectionPlanner:
             return
         before, row, col, amplitude = self._last
         self._last = None
-        if amplitude < 0.1 * self.peak:
+        if amplitude < OBSERVED_FRACTION * self.peak:
             return
-        crater = before - heights_window
-        peak_ratio = float(crater[row, col]) / amplitude
-        volume_ratio = float(crater.sum()) * self.dx**2 / self.beam.with_amplitude(amplitude).plane_integral()
-        if peak_ratio <= 0.0 or volume_ratio <= 0.0:
+        crater = np.maximum(before - heights_window, 0.0)
+        s_sq = (self.x[None, :] - self.x[col]) ** 2 + (self.y[:, None] - self.y[row]) ** 2
+        nominal = self.beam.with_amplitude(amplitude).radial_depth(s_sq)
+        spread_ratio = _spread(crater, self.x, self.y) / _spread(nominal, self.x, self.y)
+        volume_ratio = float(crater.sum() / nominal.sum())
+        if not (spread_ratio > 0.0 and volume_ratio > 0.0):
             return
-        self._ratios.append((peak_ratio, volume_ratio))
-        peaks, volumes = np.mean(self._ratios, axis=0)
-        model = _Model(float(peaks), float(np.sqrt(volumes / peaks)), len(self._ratios))
+        self._ratios.append((spread_ratio, volume_ratio))
+        spreads, volumes = np.mean(self._ratios, axis=0)
+        model = _Model(float(volumes / spreads), float(np.sqrt(spreads)), len(self._ratios))
         if max(abs(model.gain / self.model.gain - 1.0), abs(model.width / self.model.width - 1.0)) > MODEL_CHANGE:
             self.model = model
             self._rebuild()
@@ -241,9 +276,17 @@ class ResectionPlanner:
         if self.finished:
             return None
         s, heights_window = self.settings, np.asarray(heights_window, dtype=np.float64)
+        residual = self._residual(heights_window)
+        if residual <= s.stop_residual * self.first_residual:
+            self.finished = True
+            return None
         if self.cleanup is not None:
             return self._cleanup_pulse(heights_window)
         self.observe(heights_window)
+        self._history.append(residual)
+        if (len(self._history) > s.stall_pulses
+                and self._history[-1 - s.stall_pulses] - residual < s.stall_drop * self.first_residual):
+            return self._start_cleanup(heights_window)
         self.plan = self.solver.solve(self._wanted(heights_window), start=self.plan,
                                       upper=self.peak, iterations=s.replan_iterations)
         smallest = s.min_amplitude * self.peak
@@ -265,14 +308,19 @@ class ResectionPlanner:
             amplitude = min(planned, safe)
             if amplitude >= smallest:
                 self.plan[i, j] = planned - amplitude
+                if s.lock_fired and amplitude == planned:
+                    self.allowed[i, j] = False  # fired as planned: the re-plans put the rest elsewhere
                 self._last = (heights_window.copy(), row, col, amplitude)
                 return Pulse(np.array([self.x[col], self.y[row]]), amplitude, PERPENDICULAR)
             self.allowed[i, j] = False  # the solver's mask: no pulse here any more
             self.plan[i, j] = 0.0
+        return self._start_cleanup(heights_window)
+
+    def _start_cleanup(self, heights_window: np.ndarray) -> Pulse | None:
+        s = self.settings
         if not s.cleanup:
             self.finished = True
             return None
-        self.observe(heights_window)
         self.cleanup = TiltPass(self.x, self.y, self.floor, self.footprint, self.model_beam, stride=self.stride,
                                 tilt=s.tilt, candidates=s.cleanup_candidates, min_residual=s.cleanup_residual,
                                 min_removed=s.cleanup_removed, tolerance=s.cleanup_tolerance,
