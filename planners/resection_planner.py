@@ -86,7 +86,7 @@ class ResectSettings:
         stall_pulses: The plan is done (the clean-up pass takes over) once the residual above the floor
             fell by less than ``stall_drop`` of the first one over the last this-many pulses.
         stall_drop: See ``stall_pulses``.
-        stop_residual: Finished once the residual above the floor, :math:`\sum (h - F)_+` over the footprint,
+        stop_residual: Finished once the residual above the floor (the sum of (h - F)_+ over the footprint)
             is at most this fraction of the first one.
     """
 

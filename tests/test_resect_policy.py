@@ -12,10 +12,11 @@ from lasersim.errors import ParameterError
 from lasersim.planners.line_of_sight import line_of_sight_clear
 from lasersim.planners.raster_planner import RasterPlannerPolicy
 from lasersim.planners.resect_policy import ResectOpenPolicy, ResectPolicy, carve_pulse
-from lasersim.planners.tilt_pass import Pulse
+from lasersim.planners.tilt_pass import Pulse, tilted_direction
+from lasersim.policy import PulseCommand
 from lasersim.planners.resection_planner import ResectSettings
 from lasersim.policy_registry import make_policy
-from lasersim.rotation import incident_vector
+from lasersim.rotation import angles_from_direction, incident_vector
 
 LESION = "train_5"  # a small terraced train lesion (12 mm3)
 
@@ -55,6 +56,21 @@ def test_a_perpendicular_pulse_carves_what_the_plan_predicts(task):
                 Pulse(command.center, command.amplitude, np.array([0.0, 0.0, -1.0])))
     task.fire(task.command(command))
     np.testing.assert_allclose(task.view().heights[window], predicted, atol=1e-9)
+
+
+def test_a_tilted_pulse_carves_what_the_open_loop_simulation_predicts(task):
+    """carve_pulse (the crater model on the planner's window) against the env's carve of the same tilted pulse."""
+    task.reset(0, LESION)
+    policy = ResectPolicy()
+    policy.act(task.view())  # sets the window up
+    planner, view = policy.planner, task.view()
+    center = np.array([planner.x[len(planner.x) // 2], planner.y[len(planner.y) // 2]])
+    pulse = Pulse(center, 3e-4, tilted_direction(np.array([0.6, 0.8]), 0.5))
+    predicted = np.array(view.heights[planner.window])
+    carve_pulse(predicted, planner.x, planner.y, view.beam, pulse)
+    task.fire(task.command(PulseCommand(angles_from_direction(pulse.direction), pulse.amplitude, center)))
+    np.testing.assert_allclose(task.view().heights[planner.window], predicted, atol=1e-9)
+    assert predicted.min() < view.heights[planner.window].max() - 2e-4
 
 
 def test_resect_is_deterministic(task):
@@ -100,9 +116,10 @@ def test_raster_planner_keeps_the_box_and_the_line_of_sight(task):
 
 
 @pytest.mark.parametrize("key, value", [("margin", -1.0), ("pitch", 0.0), ("core", 1.0), ("overcut_weight", 0.5),
-                                        ("center_stride", 0)])
+                                        ("center_stride", 0), ("tilt", 2.0), ("cleanup_tolerance", -1e-6),
+                                        ("stop_residual", 1.0), ("stall_pulses", 0)])
 def test_bad_settings_are_named_errors(key, value):
-    with pytest.raises(ParameterError, match=key if key != "center_stride" else "center_stride"):
+    with pytest.raises(ParameterError, match=key):
         ResectSettings(**{key: value})
 
 
