@@ -83,9 +83,12 @@ class ResectSettings:
         lock_fired: A site fired at its planned amplitude takes no further pulse (the re-plans, on a
             surface the pointing and model errors moved, would otherwise spread the remainder over
             many sites in ever smaller pulses).
-        stall_pulses: The plan is done (the clean-up pass takes over) once the residual above the floor
-            fell by less than ``stall_drop`` of the first one over the last this-many pulses.
+        stall_pulses: The plan is done (the clean-up pass takes over), or the clean-up pass is, once the
+            residual above the floor fell by less than the fraction ``stall_drop`` over the last
+            this-many pulses (pulses that land off their centre and cut tails, not residual), when the
+            observed pointing error (:meth:`ResectionPlanner.pointing_error`) exceeds ``stall_pointing``.
         stall_drop: See ``stall_pulses``.
+        stall_pointing: See ``stall_pulses``, m.
         stop_residual: Finished once the residual above the floor (the sum of (h - F)_+ over the footprint)
             is at most this fraction of the first one.
     """
@@ -111,7 +114,8 @@ class ResectSettings:
     cleanup_tolerance: float = 5e-6
     stop_residual: float = 0.0
     stall_pulses: int = 10
-    stall_drop: float = 0.005
+    stall_drop: float = 0.05
+    stall_pointing: float = 2e-5
     lock_fired: bool = True
 
     def __post_init__(self) -> None:
@@ -119,6 +123,8 @@ class ResectSettings:
                      "cleanup_tolerance"):
             if not getattr(self, name) >= 0.0:
                 raise ParameterError(f"{name} must be >= 0, got {getattr(self, name)}")
+        if not 0.0 <= self.stall_drop < 1.0:
+            raise ParameterError(f"stall_drop must be in [0, 1), got {self.stall_drop}")
         if not 0.0 <= self.stop_residual < 1.0:
             raise ParameterError(f"stop_residual must be in [0, 1), got {self.stop_residual}")
         for name in ("pitch", "min_amplitude"):
@@ -157,13 +163,13 @@ class _Model:
     samples: int = 0
 
 
-def _spread(crater: np.ndarray, x: np.ndarray, y: np.ndarray) -> float:
-    r"""Second moment of a crater about its centroid, :math:`\sum |x - \bar x|^2 d / \sum d`, m^2 (0: no crater)."""
+def _moments(crater: np.ndarray, x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, float]:
+    r"""Centroid (x, y) m and second moment about it, :math:`\sum |x - \bar x|^2 d / \sum d`, m^2, of a crater."""
     total = float(crater.sum())
     if not total > 0.0:
-        return 0.0
+        return np.zeros(2), 0.0
     mx, my = float(crater.sum(axis=0) @ x) / total, float(crater.sum(axis=1) @ y) / total
-    return float(crater.sum(axis=0) @ (x - mx) ** 2 + crater.sum(axis=1) @ (y - my) ** 2) / total
+    return np.array([mx, my]), float(crater.sum(axis=0) @ (x - mx) ** 2 + crater.sum(axis=1) @ (y - my) ** 2) / total
 
 
 class ResectionPlanner:
@@ -219,6 +225,7 @@ class ResectionPlanner:
         self.cleanup: TiltPass | None = None
         self.model = _Model()
         self._ratios: list[tuple[float, float]] = []
+        self._offsets: list[float] = []
         self._rebuild()
         self.plan = self.solver.solve(self._wanted(pristine), upper=self.peak,
                                       iterations=s.iterations)
@@ -260,10 +267,12 @@ class ResectionPlanner:
         crater = np.maximum(before - heights_window, 0.0)
         s_sq = (self.x[None, :] - self.x[col]) ** 2 + (self.y[:, None] - self.y[row]) ** 2
         nominal = self.beam.with_amplitude(amplitude).radial_depth(s_sq)
-        spread_ratio = _spread(crater, self.x, self.y) / _spread(nominal, self.x, self.y)
+        (landed, spread), (_, nominal_spread) = _moments(crater, self.x, self.y), _moments(nominal, self.x, self.y)
+        spread_ratio = spread / nominal_spread
         volume_ratio = float(crater.sum() / nominal.sum())
         if not (spread_ratio > 0.0 and volume_ratio > 0.0):
             return
+        self._offsets.append(float(np.hypot(landed[0] - self.x[col], landed[1] - self.y[row])))
         self._ratios.append((spread_ratio, volume_ratio))
         spreads, volumes = np.mean(self._ratios, axis=0)
         model = _Model(float(volumes / spreads), float(np.sqrt(spreads)), len(self._ratios))
@@ -280,12 +289,16 @@ class ResectionPlanner:
         if residual <= s.stop_residual * self.first_residual:
             self.finished = True
             return None
+        self._history.append(residual)
+        stalled = (len(self._history) > s.stall_pulses and self.pointing_error() > s.stall_pointing
+                   and residual > (1.0 - s.stall_drop) * self._history[-1 - s.stall_pulses])
         if self.cleanup is not None:
+            if stalled:
+                self.finished = True
+                return None
             return self._cleanup_pulse(heights_window)
         self.observe(heights_window)
-        self._history.append(residual)
-        if (len(self._history) > s.stall_pulses
-                and self._history[-1 - s.stall_pulses] - residual < s.stall_drop * self.first_residual):
+        if stalled:
             return self._start_cleanup(heights_window)
         self.plan = self.solver.solve(self._wanted(heights_window), start=self.plan,
                                       upper=self.peak, iterations=s.replan_iterations)
@@ -321,6 +334,7 @@ class ResectionPlanner:
         if not s.cleanup:
             self.finished = True
             return None
+        self._history = [self._history[-1]]
         self.cleanup = TiltPass(self.x, self.y, self.floor, self.footprint, self.model_beam, stride=self.stride,
                                 tilt=s.tilt, candidates=s.cleanup_candidates, min_residual=s.cleanup_residual,
                                 min_removed=s.cleanup_removed, tolerance=s.cleanup_tolerance,
@@ -332,6 +346,10 @@ class ResectionPlanner:
                                         self.peak)
         self.finished = pulse is None
         return pulse
+
+    def pointing_error(self) -> float:
+        """Median distance of the observed craters' centroids from their commanded centres, m (0: none seen)."""
+        return float(np.median(self._offsets)) if self._offsets else 0.0
 
     def idle_center(self) -> np.ndarray:
         """(x, y) of the window node with the most room above its floor (where a no-op pulse goes), m."""

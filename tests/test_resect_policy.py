@@ -73,6 +73,25 @@ def test_a_tilted_pulse_carves_what_the_open_loop_simulation_predicts(task):
     assert predicted.min() < view.heights[planner.window].max() - 2e-4
 
 
+def test_the_model_is_read_from_the_craters(task):
+    """Nominal: gain and width 1, no pointing error; randomised: the drawn gain and width, the pointing error seen."""
+    _commands(task, ResectPolicy(), 1)
+    policy = ResectPolicy()
+    _commands(task, policy, 6)
+    assert policy.planner.model.gain == pytest.approx(1.0, abs=1e-3) and policy.planner.pointing_error() < 1e-6
+    randomised = ResectionTask(task.surgery, {"randomize": True}, split="train")
+    randomised.reset(3, LESION)
+    policy.reset(seed=3)
+    for _ in range(12):
+        randomised.fire(randomised.command(policy.act(randomised.view())))
+    true, nominal = randomised.draw.beam, randomised.view().beam
+    model = policy.planner.model
+    assert model.samples >= 3
+    assert model.gain == pytest.approx(true.amplitude / nominal.amplitude, rel=0.06)
+    assert model.width == pytest.approx(true.sigma / nominal.sigma, rel=0.03)
+    assert 2e-5 < policy.planner.pointing_error() < 4e-4  # pointing_sd 0.1 mm per axis
+
+
 def test_resect_is_deterministic(task):
     first = _commands(task, ResectPolicy(), 6)
     again = _commands(task, ResectPolicy(), 6)
