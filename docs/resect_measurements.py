@@ -2,10 +2,12 @@
 
     python docs/resect_measurements.py run OUT.jsonl LESION [LESION ...]   # appends one JSON line per episode
     python docs/resect_measurements.py table OUT.jsonl                     # prints the markdown table
+    python docs/resect_measurements.py figure OUT.jsonl docs/resect_margin_tradeoff.png  # the margin trade-off
 
 Each episode: ``lasersim.envs.resect_command.run_resection`` on ``arm="none"``, seed 0, randomisation off
-and on, policies resect, resect_open, raster_perpendicular, raster_planner (and resect:0.1,
-resect_open:0.1 randomised); the planning time per pulse is the policy's ``act`` wall time.
+and on, policies resect, resect_open, raster_perpendicular, raster_planner (and, randomised, both resect
+policies at the safety margins :data:`MARGINS_MM`); the planning time per pulse is the policy's ``act``
+wall time. The figure: median completeness against median over-cut over the lesions, randomised, per margin.
 """
 
 import json
@@ -15,7 +17,9 @@ import time
 import numpy as np
 
 POLICIES = ("resect", "resect_open", "raster_perpendicular", "raster_planner")
-RANDOMISED_ONLY = ("resect:0.1", "resect_open:0.1")
+MARGINS_MM = ("0.05", "0.1", "0.2")
+"""Safety margins of the randomised margin sweep, mm (the default, 0, is the plain policy)."""
+RANDOMISED_ONLY = tuple(f"{name}:{m}" for m in MARGINS_MM for name in ("resect", "resect_open"))
 KEYS = ("completeness", "overcut_mm3", "overcut_fraction", "surface_rmse_mm", "critical_mm3", "n_pulses")
 
 
@@ -58,8 +62,41 @@ def table(path: str) -> None:
               f"| {r['surface_rmse_mm']:.3f} | {r['critical_mm3']:.4f} | {r['n_pulses']} | {r['plan_ms_median']:.1f} |")
 
 
+def figure(path: str, out: str) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    rows = [r for r in map(json.loads, open(path, encoding="utf-8")) if r["randomized"]]
+    fig, ax = plt.subplots(figsize=(6.4, 4.4))
+    for name, colour in (("resect", "C0"), ("resect_open", "C1")):
+        points = []
+        for margin in ("0", *MARGINS_MM):
+            spec = name if margin == "0" else f"{name}:{margin}"
+            chosen = [r for r in rows if r["spec"] == spec]
+            if not chosen:
+                continue
+            over = [100 * r["overcut_fraction"] for r in chosen]
+            done = [r["completeness"] for r in chosen]
+            ax.scatter(over, done, s=10, color=colour, alpha=0.25)
+            points.append((float(np.median(over)), float(np.median(done)), margin))
+        ax.plot([p[0] for p in points], [p[1] for p in points], "o-", color=colour, label=f"{name} (median)")
+        for x, y, margin in points:
+            ax.annotate(f"{margin} mm", (x, y), textcoords="offset points", xytext=(4, 4), fontsize=8, color=colour)
+    ax.set_xscale("symlog", linthresh=1.0)
+    ax.set_xlabel("over-cut, % of the target volume")
+    ax.set_ylabel("completeness")
+    ax.set_title(f"randomised, safety margin varied ({len({r['lesion'] for r in rows})} test lesions, seed 0)")
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(out, dpi=110)
+
+
 if __name__ == "__main__":
     if sys.argv[1] == "run":
         run(sys.argv[2], sys.argv[3:])
+    elif sys.argv[1] == "figure":
+        figure(sys.argv[2], sys.argv[3])
     else:
         table(sys.argv[2])
