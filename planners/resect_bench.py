@@ -1,11 +1,12 @@
 """``lasersim bench resect``: the resect planner's time per pulse, against the pulse's carving in the same run.
 
 Train lesion 4 (a blob, 40 mm3) on a 0.1 mm tissue grid (the resection env's); the planner is
-set up from the pristine surface and the lesion's sampled field, then up to :data:`N_PULSES`
-pulses are planned (:meth:`~lasersim.planners.resection_planner.ResectionPlanner.next_pulse`,
-timed) and carved perpendicular into a :class:`~lasersim.tissue.TissueState` (the reference,
-timed). Reported: the set-up (window, column table, first plan), the median planning time per
-pulse, the median carve and their ratio (the figure to quote on a shared machine).
+set up from the pristine surface and the lesion's sampled field, then pulses are planned
+(:meth:`~lasersim.planners.resection_planner.ResectionPlanner.next_pulse`, timed) until it is
+finished (at most :data:`N_PULSES`), each carved along its direction into a
+:class:`~lasersim.tissue.TissueState` (the reference, timed). Reported: the set-up (window,
+column table, first plan), the median planning time per pulse (all pulses, and the clean-up
+pass's alone), the median carve and their ratio (the figure to quote on a shared machine).
 """
 
 from __future__ import annotations
@@ -24,7 +25,7 @@ from lasersim.units import M_PER_MM
 
 GRID_PITCH = 0.1 * M_PER_MM
 HALF_WIDTH = 12 * M_PER_MM
-N_PULSES = 60
+N_PULSES = 400
 LESION_SEED = 4
 
 
@@ -41,11 +42,13 @@ def run(args: argparse.Namespace) -> int:
     start = time.perf_counter()
     planner.setup(tissue.heights, axis, axis, field, None, beam)
     setup_s = time.perf_counter() - start
-    plan_s, carve_s = [], []
+    plan_s, carve_s, cleanup_s = [], [], []
     for _ in range(N_PULSES):
         start = time.perf_counter()
         pulse = planner.next_pulse(tissue.heights[planner.window])
         plan_s.append(time.perf_counter() - start)
+        if planner.cleanup is not None:
+            cleanup_s.append(plan_s[-1])
         if pulse is None:
             break
         start = time.perf_counter()
@@ -59,6 +62,8 @@ def run(args: argparse.Namespace) -> int:
         "setup_s": setup_s,
         "plan_median_ms": 1e3 * float(np.median(plan_s)),
         "plan_p90_ms": 1e3 * float(np.quantile(plan_s, 0.9)),
+        "cleanup_pulses": len(cleanup_s),
+        "cleanup_plan_median_ms": 1e3 * float(np.median(cleanup_s)) if cleanup_s else 0.0,
         "carve_median_ms": 1e3 * float(np.median(carve_s)),
         "plan_per_carve": float(np.median(plan_s) / np.median(carve_s)),
     }, as_json=args.json)
