@@ -15,7 +15,8 @@ re-used for every frame: shadows, reflections and the skybox are off. What it dr
   mask alone, :meth:`~OffscreenRenderer.set_critical` an optional critical-structure map),
   writes the ``tissue_damage`` texture that spans the twin and the ``tissue_work_colour``
   texture that spans the patch (texture row 0 is the +y edge, hence a row flip) and
-  uploads them;
+  uploads them, with a ``window`` only the texels a pulse changed (``glTexSubImage2D``
+  through PyOpenGL; sampled at the nearest texel, without mipmaps);
 * the beam while firing (``firing=True``): a capsule of the spot's diameter from the
   laser site along its +z to where the ray meets the tissue
   (:func:`lasersim.envs.firing.delivered_beam`).
@@ -25,6 +26,8 @@ with MuJoCo's vertical field of view), for locating a crater in a frame.
 """
 
 from __future__ import annotations
+
+import time
 
 import mujoco
 import numpy as np
@@ -74,6 +77,55 @@ def project(
     return np.column_stack([columns, rows])
 
 
+def texels(model: mujoco.MjModel, texture_id: int) -> np.ndarray:
+    """The model's data of texture ``texture_id``, (height, width, nchannel) uint8: a view."""
+    start = int(model.tex_adr[texture_id])
+    shape = (int(model.tex_height[texture_id]), int(model.tex_width[texture_id]), int(model.tex_nchannel[texture_id]))
+    return model.tex_data[start : start + int(np.prod(shape))].reshape(shape)
+
+
+def painted_textures(
+    model: mujoco.MjModel,
+    tissue_hfield: str = "tissue",
+    damage_texture: str = "tissue_damage",
+    work_texture: str = "tissue_work_colour",
+) -> list[tuple[int, slice, slice]]:
+    """The textures the tissue's colours are painted on: (texture id, field rows, field columns) each spans.
+
+    ``damage_texture`` spans the whole field (its shape is the field's); ``work_texture`` the
+    work patch of ``tissue_hfield``, if both exist. Empty without ``damage_texture``.
+    """
+    texture = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_TEXTURE, damage_texture)
+    if texture < 0:
+        return []
+    textures = [(int(texture), slice(0, int(model.tex_height[texture])), slice(0, int(model.tex_width[texture])))]
+    hfield = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_HFIELD, tissue_hfield)
+    patch = None if hfield < 0 else work_patch(model, hfield)
+    texture = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_TEXTURE, work_texture)
+    if patch is not None and texture >= 0:
+        textures.append((int(texture), patch[1], patch[2]))
+    return textures
+
+
+def paint_texels(model: mujoco.MjModel, textures, image: np.ndarray) -> None:
+    """Write the (nrow, ncol, 3) field image into ``textures`` (:func:`painted_textures`) of the model.
+
+    Texture row 0 is the +y edge, hence the row flip; a fourth channel is left as it is.
+    """
+    for texture_id, rows, cols in textures:
+        texels(model, texture_id)[..., :3] = image[rows, cols][::-1]
+
+
+def _unit_window(window: tuple[slice, slice], shape: tuple[int, int]) -> tuple[slice, slice]:
+    """``window`` as two ``start:stop`` slices within ``shape`` (unit steps), or a ParameterError."""
+    if not (isinstance(window, tuple) and len(window) == 2 and all(isinstance(w, slice) for w in window)):
+        raise ParameterError(f"window must be a (row slice, column slice) pair, got {window!r}")
+    spans = [slice(*w.indices(n)) for w, n in zip(window, shape)]
+    if any(span.step != 1 for span in spans):
+        raise ParameterError(f"window slices must have unit steps, got {window}")
+    return spans[0], spans[1]
+
+
 class OffscreenRenderer:
     """Headless RGB and depth frames of a lasersim scene.
 
@@ -112,25 +164,34 @@ class OffscreenRenderer:
         global_.offheight = max(global_.offheight, self.height)
         self._site_id = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, laser_site)
         self._tissue_id = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, tissue_geom)
-        # Painted textures: (id, field rows, field columns) they span.
-        self._textures = []
-        texture = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_TEXTURE, damage_texture)
-        if texture >= 0:
-            self._textures.append((texture, slice(None), slice(None)))
-            self._shape = (int(model.tex_height[texture]), int(model.tex_width[texture]))
-        hfield = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_HFIELD, tissue_hfield)
-        patch = None if hfield < 0 else work_patch(model, hfield)
-        texture = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_TEXTURE, work_texture)
-        if patch is not None and texture >= 0 and self._textures:
-            self._textures.append((texture, patch[1], patch[2]))
+        self._textures = painted_textures(model, tissue_hfield, damage_texture, work_texture)
         self._depth = self._damage = self._critical = None
         if self._textures:
+            self._shape = (self._textures[0][1].stop, self._textures[0][2].stop)
             self._depth, self._damage = np.zeros(self._shape), np.zeros(self._shape, dtype=bool)
         self._renderer = mujoco.Renderer(model, self.height, self.width)
         flags = self._renderer.scene.flags
         for flag in ("mjRND_SHADOW", "mjRND_REFLECTION", "mjRND_SKYBOX"):
             flags[getattr(mujoco.mjtRndFlag, flag)] = False
         self._option = mujoco.MjvOption()
+        self._filter_textures()
+
+    def _filter_textures(self) -> None:
+        """Nearest-texel sampling of the painted textures: each node's own colour, no mipmaps.
+
+        MuJoCo's default (trilinear, mipmaps) blends neighbouring nodes and, through the
+        texture's wrap-around (its coordinates run over [-1, 0]), the patch's far edge into
+        its near one (thin dark lines along the work box); on llvmpipe nearest sampling also
+        costs 10-20 % less CPU per close-up frame than bilinear, 20-30 % less than trilinear.
+        """
+        from OpenGL import GL
+
+        context = self._context()
+        GL.glActiveTexture(GL.GL_TEXTURE0)
+        for texture_id, _, _ in self._textures:
+            GL.glBindTexture(GL.GL_TEXTURE_2D, context.texture[texture_id])
+            for parameter in (GL.GL_TEXTURE_MIN_FILTER, GL.GL_TEXTURE_MAG_FILTER):
+                GL.glTexParameteri(GL.GL_TEXTURE_2D, parameter, GL.GL_NEAREST)
 
     # GL context access: mujoco.Renderer keeps its MjrContext and GL context private.
     def _context(self) -> mujoco.MjrContext:
@@ -143,10 +204,7 @@ class OffscreenRenderer:
 
     def texture(self, texture_id: int) -> np.ndarray:
         """The model's data of a texture, (height, width, nchannel) uint8: a view, what was last uploaded."""
-        model = self.model
-        start = model.tex_adr[texture_id]
-        shape = (model.tex_height[texture_id], model.tex_width[texture_id], model.tex_nchannel[texture_id])
-        return model.tex_data[start : start + int(np.prod(shape))].reshape(shape)
+        return texels(self.model, texture_id)
 
     def upload_heightfield(self, hfield_id: int) -> None:
         """Make the drawn tissue match ``model.hfield_data`` of ``hfield_id`` (after a write or reset)."""
@@ -156,18 +214,20 @@ class OffscreenRenderer:
         if not self._textures:
             raise ParameterError("the model has no damage texture")
 
-    def paint_tissue(self, depth_m, damage=None) -> None:
+    def paint_tissue(self, depth_m, damage=None, window: tuple[slice, slice] | None = None) -> None:
         """Colour the tissue by cut depth and over-cut, and upload the textures.
 
         Args:
             depth_m: (nrow, ncol) cut depth below the pristine surface, m (row = y, column = x).
             damage: (nrow, ncol) bool over-cut mask; None: none.
+            window: (row slice, column slice) of unit-step slices: only these nodes changed since the
+                last paint (e.g. the window a pulse carved); only they are recoloured and uploaded. None: all.
         """
         self._check_paintable()
         depth = as_array(depth_m, "depth_m", self._shape)
         mask = np.zeros(self._shape, dtype=bool) if damage is None else as_array(damage, "damage", self._shape) > 0
         self._depth, self._damage = depth, mask
-        self._paint()
+        self._paint(window)
 
     def set_damage(self, mask) -> None:
         """Colour the over-cut cells ``mask`` (nrow, ncol) bool; ``None`` clears; the depth shown stays."""
@@ -186,12 +246,35 @@ class OffscreenRenderer:
         self._critical = critical_depth_m
         self._paint()
 
-    def _paint(self) -> None:
-        image = tissue_colours(self._depth, self._damage, self._critical, self.depth_range_m)
+    def _paint(self, window: tuple[slice, slice] | None = None) -> None:
+        """Recolour the nodes of ``window`` (None: all) in every painted texture and upload those texels.
+
+        Texture row 0 is the +y edge: field row ``r`` of a texture spanning rows ``r0 .. r1 - 1``
+        is texture row ``r1 - 1 - r``. The upload is ``glTexSubImage2D`` of the changed texels
+        (``mjr_uploadTexture`` would send the whole texture and rebuild its mipmaps).
+        """
+        from OpenGL import GL
+
+        rows, cols = (slice(0, n) for n in self._shape) if window is None else _unit_window(window, self._shape)
         context = self._context()
-        for texture_id, rows, cols in self._textures:
-            self.texture(texture_id)[...] = image[rows, cols][::-1]
-            mujoco.mjr_uploadTexture(self.model, context, texture_id)
+        GL.glActiveTexture(GL.GL_TEXTURE0)
+        for texture_id, span_rows, span_cols in self._textures:
+            inside = [slice(max(w.start, s.start), min(w.stop, s.stop)) for w, s in ((rows, span_rows), (cols, span_cols))]
+            if inside[0].start >= inside[0].stop or inside[1].start >= inside[1].stop:
+                continue
+            critical = None if self._critical is None else self._critical[inside[0], inside[1]]
+            image = tissue_colours(self._depth[inside[0], inside[1]], self._damage[inside[0], inside[1]], critical,
+                                   self.depth_range_m, origin=(inside[0].start, inside[1].start))
+            texture = self.texture(texture_id)
+            top = slice(span_rows.stop - inside[0].stop, span_rows.stop - inside[0].start)
+            left = slice(inside[1].start - span_cols.start, inside[1].stop - span_cols.start)
+            texture[top, left, :3] = image[::-1]
+            GL.glBindTexture(GL.GL_TEXTURE_2D, context.texture[texture_id])
+            GL.glTexSubImage2D(
+                GL.GL_TEXTURE_2D, 0, left.start, top.start, left.stop - left.start, top.stop - top.start,
+                GL.GL_RGBA if texture.shape[2] == 4 else GL.GL_RGB, GL.GL_UNSIGNED_BYTE,
+                np.ascontiguousarray(texture[top, left]),
+            )
 
     def _add_beam(self, data: mujoco.MjData) -> None:
         if self._site_id < 0:
@@ -257,7 +340,7 @@ class OffscreenRenderer:
         self.close()
 
 
-def measure_fps(
+def frame_cost(
     model: mujoco.MjModel,
     data: mujoco.MjData,
     *,
@@ -265,11 +348,13 @@ def measure_fps(
     height: int = 480,
     camera: str | int = "closeup",
     frames: int = 30,
-) -> float:
-    """Frames per second of :meth:`OffscreenRenderer.render` (RGB, one camera).
+) -> tuple[float, float]:
+    """Frames per second of :meth:`OffscreenRenderer.render` (RGB, one camera) and its CPU time per frame, ms.
 
-    Best of 3 runs of ``frames`` frames (:func:`lasersim.benchmarking.best_of`), after
-    a warm-up frame. For ``lasersim bench episode``; a measurement, not a test.
+    The rate is the best of 3 runs of ``frames`` frames (:func:`lasersim.benchmarking.best_of`),
+    after a warm-up frame; the CPU time is the process's (every thread: llvmpipe rasterises on
+    its own threads) over the 3 runs, which a loaded machine inflates less than the wall time.
+    For ``lasersim bench episode``; a measurement, not a test.
     """
     if int(frames) != frames or frames < 1:
         raise ParameterError(f"frames must be an integer >= 1, got {frames}")
@@ -280,4 +365,11 @@ def measure_fps(
                 renderer.render(data, camera)
 
         renderer.render(data, camera)  # first-frame GL set-up
-        return frames / best_of(burst, repeats=3, warmup=0)
+        start = time.process_time()
+        seconds = best_of(burst, repeats=3, warmup=0)
+        return frames / seconds, 1e3 * (time.process_time() - start) / (3 * frames)
+
+
+def measure_fps(model: mujoco.MjModel, data: mujoco.MjData, **kwargs) -> float:
+    """Frames per second of :meth:`OffscreenRenderer.render`: :func:`frame_cost`'s rate (same keywords)."""
+    return frame_cost(model, data, **kwargs)[0]
