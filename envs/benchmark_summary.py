@@ -22,7 +22,7 @@ TABLE_COLUMNS = (
     ("overcut_mm3", "median over-cut (mm^3)", "{:.2f}"),
     ("overcut_fraction", "median over-cut / target", "{:.3f}"),
     ("surface_rmse_mm", "median surface RMSE (mm)", "{:.3f}"),
-    ("procedure_s", "median procedure (s)", "{:.0f}"),
+    ("procedure_s", "median procedure (s)", "{:.1f}"),
     ("wall_s", "median wall (s per episode)", "{:.1f}"),
 )
 """(metric, column title, format) of the table's median columns."""

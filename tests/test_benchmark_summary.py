@@ -41,6 +41,6 @@ def test_summary_quartiles_failures_and_critical_counts_by_hand():
     rows = [line for line in table if line.startswith("| `")]
     assert len(rows) == 2
     cells = [c.strip() for c in rows[0].strip("|").split("|")]
-    assert cells == ["`p`", "2.500", "2.50", "2.50", "2.500", "2.500", "2", "2.5", "1 / 4", "2.5", "1 / 5"]
+    assert cells == ["`p`", "2.500", "2.50", "2.50", "2.500", "2.500", "2.5", "2.5", "1 / 4", "2.5", "1 / 5"]
     assert [c.strip() for c in rows[1].strip("|").split("|")][1] == "-"
     assert "randomisation off" in benchmark_table(summary, "train", False, 1, 2)
