@@ -33,6 +33,25 @@ iterations) or a step's QP had no solution (an unreachable pose): then
 :attr:`IKResult.converged` is ``False`` and the remaining errors are
 reported.
 
+Fast path (:meth:`BeamIK.solve` tries it first; :meth:`BeamIK.solve_qp` is mink alone): from
+a warm start a few undamped Gauss-Newton steps on the same three tasks reach the pose without
+building a QP. With the site Jacobians :math:`J_p, J_r` (``mj_jacSite``), the axis :math:`z`,
+the rotation :math:`\omega^* = \angle(z, v)\,(z\times v)/\lVert z\times v\rVert` that turns
+:math:`z` onto :math:`v`, the posture :math:`q_h` and :math:`w` = ``posture_cost``, a step solves
+
+.. math::
+
+    \min_{\Delta q}\ \lVert J_p\Delta q - (p^* - p)\rVert^2
+    + \lVert [z]_\times (J_r\Delta q - \omega^*)\rVert^2
+    + w^2 \lVert \Delta q - (q_h - q)\rVert^2
+
+(:math:`[z]_\times` drops the roll, which the posture task alone steers, as in the QP). A
+step longer than ``max_velocity * dt`` on a joint is shortened to that bound (a trust
+region, as the QP's velocity limit); a step that leaves the joint box, no convergence
+within :data:`NEWTON_ITERATIONS` steps, or an end configuration closer than
+``minimum_distance`` to a collision pair hands the pose to the QP path unchanged, so the fast
+path only ever returns a converged, in-limits, clear configuration.
+
 The collision limit constrains the whole differential-IK path, not just its end:
 a large re-orientation can stall against the tissue block although the goal itself
 is clear. The arm is driven to the returned configuration by joint servos, not
@@ -43,6 +62,7 @@ collision pair at least ``minimum_distance`` apart (:meth:`BeamIK.clearance`).
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -50,10 +70,14 @@ import lasersim.headless  # noqa: F401  (MUJOCO_GL before MuJoCo is first import
 import mink
 import mujoco
 import numpy as np
+from scipy.linalg import lapack
 
 from lasersim.errors import ParameterError, UnreachablePoseError
 from lasersim.rotation import angle_between
 from lasersim.validation import as_array, as_direction, as_positive, as_vector3
+
+NEWTON_ITERATIONS = 12
+"""Gauss-Newton steps the fast path of :meth:`BeamIK.solve` may take before it hands over to the QP."""
 
 
 @dataclass(frozen=True)
@@ -154,6 +178,12 @@ class BeamIK:
         self.geom_pairs = [
             (model.geom(a).id, model.geom(b).id) for names_a, names_b in pairs for a in names_a for b in names_b
         ]
+        self._posture = np.array(posture, dtype=float)
+        self._posture_weight = float(posture_cost) ** 2
+        self._step_bound = (velocity * self.dt).tolist()
+        self._limited = [(j, *model.jnt_range[j].tolist()) for j in np.flatnonzero(model.jnt_limited)]
+        self._newton = model.nq == model.nv  # hinges and slides: q + dq is the integration
+        self._jacp, self._jacr, self._rows = np.zeros((3, model.nv)), np.zeros((3, model.nv)), np.zeros((6, model.nv))
         if pairs:
             self.limits.append(
                 mink.CollisionAvoidanceLimit(
@@ -190,10 +220,25 @@ class BeamIK:
             :class:`IKResult`; ``converged=False`` with the remaining errors when the
             pose is out of reach.
         """
+        goal, direction, q = self._start(center, direction, q0)
+        if self._newton:
+            result = self._gauss_newton(goal, direction, q)
+            if result is not None:
+                return result
+        return self._solve_qp(goal, direction, q)
+
+    def solve_qp(self, center, direction, q0) -> IKResult:
+        """:meth:`solve` by mink's QP alone, without the Gauss-Newton fast path (the reference of ``lasersim bench env``)."""
+        return self._solve_qp(*self._start(center, direction, q0))
+
+    def _start(self, center, direction, q0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Checked goal, unit direction and warm start (clipped into the joint box when every joint is limited)."""
         goal, direction = self.target(center, direction)
         q0 = as_array(q0, "q0", (self.model.nq,))
         lower, upper = self.model.jnt_range[:, 0], self.model.jnt_range[:, 1]
-        q = np.clip(q0, lower, upper) if self.model.jnt_limited.all() else q0
+        return goal, direction, np.clip(q0, lower, upper) if self.model.jnt_limited.all() else q0
+
+    def _solve_qp(self, goal: np.ndarray, direction: np.ndarray, q: np.ndarray) -> IKResult:
         self.position_task.set_target(mink.SE3.from_translation(goal))
         self.axis_task.set_target(direction)
         result = self._descend(goal, direction, q, self.limits)
@@ -202,6 +247,61 @@ class BeamIK:
             if free.converged and self.clearance(free.q) >= self.minimum_distance:
                 return free
         return result
+
+    def _gauss_newton(self, goal: np.ndarray, direction: np.ndarray, q: np.ndarray) -> IKResult | None:
+        """The fast path of the module docstring: a converged, in-limits, clear result, or None for the QP.
+
+        Plain floats for the 3-vectors and LAPACK's ``dposv`` for the (nv, nv) solve: a raster step
+        is a few microseconds of MuJoCo, so NumPy's per-call overhead is what would dominate.
+        """
+        model, data, site, nv = self.model, self.configuration.data, self.site_id, self.model.nv
+        jacp, jacr, rows = self._jacp, self._jacr, self._rows
+        gx, gy, gz = goal.tolist()
+        vx, vy, vz = direction.tolist()
+        q = q.copy()
+        for iterations in range(NEWTON_ITERATIONS + 1):
+            data.qpos[:] = q
+            mujoco.mj_kinematics(model, data)
+            px, py, pz = data.site_xpos[site].tolist()
+            frame = data.site_xmat[site].tolist()
+            zx, zy, zz = frame[2], frame[5], frame[8]
+            ox, oy, oz = gx - px, gy - py, gz - pz
+            cx, cy, cz = zy * vz - zz * vy, zz * vx - zx * vz, zx * vy - zy * vx  # z x v
+            sine = math.sqrt(cx * cx + cy * cy + cz * cz)
+            position_error = math.sqrt(ox * ox + oy * oy + oz * oz)
+            angle_error = math.atan2(sine, zx * vx + zy * vy + zz * vz)
+            if position_error <= self.position_tol and angle_error <= self.angle_tol:
+                if self.geom_pairs and not self._clear():
+                    return None
+                return IKResult(q=q, converged=True, position_error_m=position_error, angle_error_rad=angle_error,
+                                iterations=iterations)
+            if iterations == NEWTON_ITERATIONS:
+                return None
+            mujoco.mj_comPos(model, data)
+            mujoco.mj_jacSite(model, data, jacp, jacr, site)
+            skew = np.array(((0.0, -zz, zy), (zz, 0.0, -zx), (-zy, zx, 0.0)))
+            rows[:3] = jacp
+            np.matmul(skew, jacr, out=rows[3:])
+            scale = angle_error / sine if sine > 0.0 else 0.0  # omega* = scale * (z x v); rows want z x omega*
+            residual = np.array((ox, oy, oz, scale * (zy * cz - zz * cy), scale * (zz * cx - zx * cz),
+                                 scale * (zx * cy - zy * cx)))
+            hessian = rows.T @ rows
+            hessian.flat[:: nv + 1] += self._posture_weight
+            gradient = residual @ rows + self._posture_weight * (self._posture - q)
+            _, step, info = lapack.dposv(hessian, gradient)
+            if info != 0:
+                return None
+            longest = max(abs(x) / bound for x, bound in zip(step.tolist(), self._step_bound))
+            q += step / longest if longest > 1.0 else step
+            values = q.tolist()
+            if any(not low <= values[j] <= high for j, low, high in self._limited):
+                return None
+        return None
+
+    def _clear(self) -> bool:
+        """Whether every collision pair is at least ``minimum_distance`` apart in the solver's current data."""
+        data, bound = self.configuration.data, self.minimum_distance
+        return all(mujoco.mj_geomDistance(self.model, data, a, b, bound, None) >= bound for a, b in self.geom_pairs)
 
     def clearance(self, q) -> float:
         """Smallest distance between the collision pairs at configuration ``q``, m (inf without pairs)."""

@@ -1,5 +1,7 @@
 """Tests of lasersim.planners.beam_ik: mink IK for a laser beam pose, on the UR5 and the Panda."""
 
+import copy
+
 import mink
 import mujoco
 import numpy as np
@@ -205,3 +207,56 @@ def test_beam_axis_jacobian_matches_finite_differences(arm, arm_ik):
     # roll free: turning the last joint (on the beam axis) leaves the misalignment |e| unchanged
     configuration.update(q)
     assert task.compute_error(configuration) @ jacobian[:, -1] == pytest.approx(0.0, abs=1e-10)
+
+
+def _raster_steps(scene, tilt=0.01):
+    """Warm-started raster-like poses: 1.2 mm steps along x with a slowly growing tilt."""
+    center = np.asarray(scene.config.tissue_center)
+    for step in range(8):
+        yield center + [0.0012 * step, 0.0004 * step, 0.0], incident_vector(np.array([tilt * step, -tilt * step, 0.0]))
+
+
+def test_gauss_newton_fast_path_agrees_with_the_qp(arm, arm_ik):
+    """Along a raster, solve (Gauss-Newton first) and solve_qp (mink's QP alone) deliver the same
+    beam pose from the same warm start, both to the solver's tolerance, at nearly the same joints."""
+    scene, ik = arm, arm_ik
+    q = scene.home_qpos
+    for center, direction in _raster_steps(scene):
+        fast, reference = ik.solve(center, direction, q), ik.solve_qp(center, direction, q)
+        assert fast.converged and reference.converged
+        for result in (fast, reference):
+            position, axis = _site_pose(scene.model, result.q)
+            assert np.linalg.norm(position - (center - ik.standoff * direction)) <= ik.position_tol
+            assert np.arctan2(np.linalg.norm(np.cross(axis, direction)), axis @ direction) <= ik.angle_tol
+        np.testing.assert_allclose(fast.q, reference.q, atol=1e-3)
+        assert fast.iterations <= 3
+        q = fast.q
+
+
+def test_raster_steps_need_no_qp(arm, arm_ik, monkeypatch):
+    """The fast path solves warm-started raster steps without one call of mink's QP."""
+    scene, ik = arm, arm_ik
+
+    def refuse(*args, **kwargs):
+        raise AssertionError("mink.solve_ik called")
+
+    monkeypatch.setattr(mink, "solve_ik", refuse)
+    q = scene.home_qpos
+    for center, direction in _raster_steps(scene):
+        q = ik.solve(center, direction, q).q
+    with pytest.raises(AssertionError, match="solve_ik called"):
+        ik.solve_qp(center, direction, scene.home_qpos)
+
+
+def test_fast_path_hands_a_step_out_of_the_joint_box_to_the_qp(scene):
+    """With the base joint's range narrowed around home, a pose that needs the base to turn is the
+    QP's: the result stays in the box (the Gauss-Newton step alone would leave it)."""
+    model = copy.deepcopy(scene.model)
+    home = scene.home_qpos
+    model.jnt_range[0] = home[0] - 1e-4, home[0] + 1e-4
+    ik = BeamIK(model, standoff=scene.config.standoff, posture=home)
+    center = np.asarray(scene.config.tissue_center) + [0.0, 0.02, 0.0]
+    result = ik.solve(center, [0.0, 0.0, -1.0], home)
+    assert model.jnt_range[0, 0] <= result.q[0] <= model.jnt_range[0, 1]
+    unbounded = scene.beam_ik().solve(center, [0.0, 0.0, -1.0], home)
+    assert unbounded.converged and abs(unbounded.q[0] - home[0]) > 1e-3  # the step the box refuses
