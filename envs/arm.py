@@ -68,13 +68,15 @@ def _target(model: mujoco.MjModel, q_target) -> np.ndarray:
     return as_array(q_target, "q_target", (model.nu,))
 
 
-def set_kinematic(model: mujoco.MjModel, data: mujoco.MjData, q) -> None:
+def set_kinematic(model: mujoco.MjModel, data: mujoco.MjData, q, *,
+                  addresses: tuple[np.ndarray, np.ndarray] | None = None) -> None:
     """Place the arm at ``q`` at rest (qpos, zero qvel, ctrl = q) and run ``mj_forward``.
 
-    No physics is stepped: the fast "kinematic" arm mode.
+    No physics is stepped: the fast "kinematic" arm mode. ``addresses`` is
+    :func:`arm_addresses` of ``model`` if the caller keeps it (None: looked up).
     """
     q = _target(model, q)
-    qpos_adr, dof_adr = arm_addresses(model)
+    qpos_adr, dof_adr = arm_addresses(model) if addresses is None else addresses
     data.qpos[qpos_adr] = q
     data.qvel[dof_adr] = 0.0
     data.ctrl[:] = q
@@ -91,6 +93,7 @@ def drive_to(
     velocity_tol: float = 1e-4,
     on_frame: Callable[[mujoco.MjData], None] | None = None,
     frame_every: int = 17,
+    addresses: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> SettleResult:
     """Drive the arm to ``q_target`` with its position actuators and let it settle.
 
@@ -108,6 +111,7 @@ def drive_to(
             last one), e.g. to grab video frames; ``frame_every=17`` at 2 ms steps
             is about 30 frames per simulated second.
         frame_every: Steps between ``on_frame`` calls.
+        addresses: :func:`arm_addresses` of ``model`` if the caller keeps it (None: looked up).
 
     Returns:
         A :class:`SettleResult`; ``settled=False`` when ``max_steps`` ran out.
@@ -119,14 +123,14 @@ def drive_to(
         raise ParameterError(f"frame_every must be an integer >= 1, got {frame_every}")
     as_positive(position_tol, "position_tol")
     as_positive(velocity_tol, "velocity_tol")
-    qpos_adr, dof_adr = arm_addresses(model)
+    qpos_adr, dof_adr = (arm_addresses(model) if addresses is None else addresses)
     data.ctrl[:] = q_target
+    positions, speeds, target = qpos_adr.tolist(), dof_adr.tolist(), q_target.tolist()
 
     def errors() -> tuple[float, float]:
-        return (
-            float(np.abs(data.qpos[qpos_adr] - q_target).max()),
-            float(np.abs(data.qvel[dof_adr]).max()),
-        )
+        # Python floats: for a handful of joints NumPy's per-call overhead would cost more than mj_step
+        qpos, qvel = data.qpos.tolist(), data.qvel.tolist()
+        return (max(abs(qpos[i] - t) for i, t in zip(positions, target)), max(abs(qvel[i]) for i in speeds))
 
     steps = 0
     position_error, speed = errors()

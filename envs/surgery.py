@@ -62,6 +62,7 @@ from lasersim.envs.surgery_view import LaserSurgeryView
 from lasersim.envs.target_field import boundary_function, sample_field
 from lasersim.errors import ConfigError, ParameterError
 from lasersim.objective import ContourObjective
+from lasersim.obstacle_cost import ObstacleCost
 from lasersim.planners.beam_ik import IKResult
 from lasersim.policy import PulseCommand
 from lasersim.policy_registry import make_policy
@@ -117,6 +118,8 @@ class LaserSurgery:
         self.theta_lower = np.array(self.config.theta_lower)
         self.theta_upper = np.array(self.config.theta_upper)
         self.ik = self.scene.beam_ik()
+        self._obstacle_cost = ObstacleCost(self.config.eps)
+        self._state_size = mujoco.mj_stateSize(self.model, _ARM_STATE)
         self.renderer = None
         if render:
             from lasersim.envs.rendering import OffscreenRenderer
@@ -219,7 +222,7 @@ class LaserSurgery:
 
     def _arm_state(self) -> np.ndarray:
         """The MjData's integration state (time, qpos, qvel, act, warm start, controls, ...)."""
-        state = np.empty(mujoco.mj_stateSize(self.model, _ARM_STATE))
+        state = np.empty(self._state_size)
         mujoco.mj_getState(self.model, self.data, state, _ARM_STATE)
         return state
 
@@ -269,7 +272,12 @@ class LaserSurgery:
 
     def contour_cost(self, theta, center=None) -> float:
         """The paper's contour cost of firing ``theta`` now, m: sum of C(phi(Q_i)) over :meth:`contour_points`."""
-        return self.objective(center).value(as_array(theta, "theta", (3,)))
+        return self._contour_cost(self.pulse_center(center), incident_vector(as_array(theta, "theta", (3,))))
+
+    def _contour_cost(self, q_c: np.ndarray, direction: np.ndarray) -> float:
+        """:meth:`ContourObjective.value` of the objective at ``q_c`` for the unit beam ``direction``, without building one."""
+        ablated = self.beam.ablate(self._contour_points(q_c), q_c, direction)
+        return float(self._obstacle_cost.value(self.field.value(ablated)).sum())
 
     def view(self, task=None) -> LaserSurgeryView:
         """The read-only view policies act on (:class:`~lasersim.envs.surgery_view.LaserSurgeryView`)."""
@@ -337,7 +345,7 @@ class LaserSurgery:
         planned_direction = incident_vector(theta)
         timings = {"plan_s": float(as_array(plan_s, "plan_s", ()))}
         start = time.perf_counter()
-        contour_cost = self._objective(planned_center).value(theta)
+        contour_cost = self._contour_cost(planned_center, planned_direction)
         timings["contour_s"] = (middle := time.perf_counter()) - start
 
         start = middle
@@ -352,11 +360,13 @@ class LaserSurgery:
             q = ik.q[self.scene.qpos_adr]
             timings["ik_s"] = (middle := time.perf_counter()) - start
             arm_state = self._arm_state()
+            addresses = self.scene.qpos_adr, self.scene.dof_adr
             if self.arm == "physics":
-                move = drive_to(self.model, self.data, q, max_steps=self.config.settle_steps, on_frame=on_frame)
+                move = drive_to(self.model, self.data, q, max_steps=self.config.settle_steps, on_frame=on_frame,
+                                addresses=addresses)
                 steps, settled = move.steps, move.settled
             else:
-                set_kinematic(self.model, self.data, q)
+                set_kinematic(self.model, self.data, q, addresses=addresses)
                 steps, settled = 0, True
             timings["settle_s"] = (start := time.perf_counter()) - middle
             center, direction = delivered_beam(
