@@ -24,6 +24,8 @@ class PulseRecord:
     the new heights and the volumes) and ``write_s`` (commit, write-back, upload)), seconds. ``settle_steps`` physics steps were
     taken and ``settled`` tells whether the arm met :func:`~lasersim.envs.arm.drive_to`'s
     settle criterion within ``EpisodeConfig.settle_steps`` (always True for the kinematic arm).
+    ``window`` (row slice, column slice of the tissue grid) holds every node the pulse changed
+    (:attr:`~lasersim.tissue.PulseResult.window`).
     """
 
     index: int
@@ -38,6 +40,7 @@ class PulseRecord:
     settle_steps: int
     settled: bool
     timings: dict[str, float]
+    window: tuple[slice, slice] = (slice(0, 0), slice(0, 0))
 
     @property
     def beam_angle_error_rad(self) -> float:

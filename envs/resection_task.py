@@ -278,37 +278,37 @@ class ResectionTask:
             amplitude *= max(1.0 + c.pulse_amplitude_cv * rng.normal(), MIN_AMPLITUDE_FRACTION)
             center += c.pointing_sd * rng.normal(size=2)
             theta[:2] += c.pointing_angle_sd * rng.normal(size=2)
-        rows, cols = self.target.window
-        before = self.surgery.tissue.heights[rows, cols].copy()
         try:
             record = self.surgery.fire(theta, amplitude, center=center)
         except (BeamMissError, ConfigError):  # a miss, or a cut deeper than the heightfield holds: nothing carved
             record = None
         self.steps += 1
         previous = self.metrics
-        self.metrics = self._metrics(before)
+        self.metrics = self._metrics((slice(0, 0), slice(0, 0)) if record is None else record.window)
         return record, previous
 
-    def _metrics(self, before: np.ndarray | None = None) -> dict[str, float]:
+    def _metrics(self, pulse: tuple[slice, slice] | None = None) -> dict[str, float]:
         """The true metrics, plus any cut outside the metrics window booked as over-cut.
 
         The window holds the centre box (the footprint and a margin) and a perpendicular pulse's
         footprint radius around it: outside it all tissue is healthy (a critical structure there
-        is not scored), so a tilted pulse's cut beyond it is over-cut. Given the window's heights
-        ``before`` the pulse, only the columns it changed are split again (the same numbers as a
-        full split); None splits every column (a reset).
+        is not scored), so a tilted pulse's cut beyond it is over-cut. Given the grid window
+        ``pulse`` holding every node the last pulse changed (empty for a void pulse), only the
+        metrics window's columns inside it are split again (the same numbers as a full split) and
+        the cut outside is summed again only if the pulse reached outside; None splits every
+        column and sums the outside (a reset).
         """
         rows, cols = self.target.window
         heights = self.surgery.tissue.heights
         current = heights[rows, cols]
-        changed = None
-        if before is not None:
-            r, c = np.nonzero(current != before)
-            changed = (slice(0, 1), slice(0, 1)) if r.size == 0 else (
-                slice(int(r.min()), int(r.max()) + 1), slice(int(c.min()), int(c.max()) + 1))
-        metrics = self.target.grid.metrics(current, changed)
-        cut = self.surgery.tissue.pristine - heights
-        outside = (float(cut.sum()) - float(cut[rows, cols].sum())) * self.surgery.tissue.cell_area * MM3_PER_M3
+        if pulse is None:
+            metrics = self.target.grid.metrics(current)
+        else:
+            inner = tuple(_within(outer, part) for outer, part in zip((rows, cols), pulse))
+            metrics = self.target.grid.metrics(current, inner)
+        if pulse is None or not _inside(pulse, (rows, cols)):
+            self._outside = _outside_cut(self.surgery.tissue.pristine - heights, rows, cols)
+        outside = self._outside * self.surgery.tissue.cell_area * MM3_PER_M3
         if outside > 0.0:
             metrics["removed_mm3"] += outside
             metrics["overcut_mm3"] += outside
@@ -400,6 +400,24 @@ class ResectionTask:
 def _seeded(metrics: dict[str, float]) -> dict[str, float]:
     """The metrics without the wall time (what the seed fixes)."""
     return {key: value for key, value in metrics.items() if key != "wall_s"}
+
+
+def _inside(window: tuple[slice, slice], outer: tuple[slice, slice]) -> bool:
+    """Whether the grid window ``window`` is empty or lies inside ``outer``."""
+    empty = any(part.stop <= part.start for part in window)
+    return empty or all(o.start <= part.start and part.stop <= o.stop for part, o in zip(window, outer))
+
+
+def _within(outer: slice, part: slice) -> slice:
+    """The overlap of ``part`` with the window ``outer`` (grid indices), in the window's coordinates (maybe empty)."""
+    start = min(max(part.start, outer.start), outer.stop) - outer.start
+    return slice(start, max(start, min(part.stop, outer.stop) - outer.start))
+
+
+def _outside_cut(cut: np.ndarray, rows: slice, cols: slice) -> float:
+    """Sum of ``cut`` outside the window ``(rows, cols)``, m: the bands above, below, left and right of it."""
+    return float(cut[: rows.start].sum() + cut[rows.stop:].sum() + cut[rows, : cols.start].sum()
+                 + cut[rows, cols.stop:].sum())
 
 
 def _shifted(field: SignedDistanceField, shift: np.ndarray) -> SignedDistanceField:

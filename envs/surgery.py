@@ -401,6 +401,7 @@ class LaserSurgery:
             settle_steps=steps,
             settled=settled,
             timings=timings,
+            window=result.window,
         )
 
     def _point_robot(self) -> IKResult:

@@ -126,6 +126,9 @@ def test_per_pulse_metrics_equal_a_fresh_full_split(surgery):
     rng = np.random.default_rng(4)
     for _ in range(4):
         task.fire(task.decode_action(rng.uniform(-1, 1, 5)))
+        # the pulse window's update (and the outside cut, summed again only when reached) is a full re-split
+        windowed, again = task.metrics, task._metrics()
+        assert {k: v for k, v in windowed.items() if k != "wall_s"} == {k: v for k, v in again.items() if k != "wall_s"}
     rows, cols = task.target.window
     fresh = ResectionGrid(surgery.tissue.x[cols], surgery.tissue.y[rows], surgery.tissue.pristine[rows, cols],
                           task.target.sampled, depth=5e-3)
