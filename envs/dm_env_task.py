@@ -92,7 +92,7 @@ class SurgeryPhysics(mujoco.Physics):
         """Nothing to recompute: :meth:`LaserSurgery.reset` leaves the data forward-computed."""
 
 
-def _random_state(random) -> np.random.RandomState:
+def random_state(random) -> np.random.RandomState:
     """``random`` as a ``RandomState``: one as is, a seed (an integer in [0, 2**32)) or None.
 
     Raises:
@@ -115,7 +115,7 @@ class LaserAblationTask(control.Task):
 
     def __init__(self, task: AblationTask, random: np.random.RandomState | int | None = None) -> None:
         self.task = task
-        self.random = _random_state(random)
+        self.random = random_state(random)
 
     def initialize_episode(self, physics: SurgeryPhysics) -> None:
         physics.reset(seed=int(self.random.randint(2**31 - 1)))
@@ -171,6 +171,6 @@ def make_dm_env(
         ConfigError: a bad episode config or an unknown task option.
         ParameterError: a bad task option or ``random``.
     """
-    options, random = task_config(**task_kwargs), _random_state(random)  # checked before the scene is built
+    options, random = task_config(**task_kwargs), random_state(random)  # checked before the scene is built
     task = AblationTask(LaserSurgery(config, arm=arm), options)
     return LaserAblationEnvironment(SurgeryPhysics.from_task(task), LaserAblationTask(task, random=random))

@@ -22,7 +22,7 @@ from typing import Any
 import numpy as np
 from dm_env import specs
 
-from lasersim.envs.dm_env_task import LaserAblationEnvironment, LaserAblationTask, SurgeryPhysics, _random_state
+from lasersim.envs.dm_env_task import LaserAblationEnvironment, LaserAblationTask, SurgeryPhysics, random_state
 from lasersim.envs.resection_config import resection_config
 from lasersim.envs.resection_task import ResectionTask
 from lasersim.envs.surgery import EpisodeConfig, LaserSurgery
@@ -91,6 +91,6 @@ def make_resection_dm_env(
         ConfigError: a bad episode config, split, lesion or an unknown option.
         ParameterError: a bad option or ``random``.
     """
-    options, random = resection_config(**task_options), _random_state(random)
+    options, random = resection_config(**task_options), random_state(random)
     task = ResectionTask(LaserSurgery(config, arm=arm), options, split=split, lesion=lesion)
     return LaserResectionEnvironment(ResectionPhysics.from_task(task), LaserResectionTask(task, random=random))

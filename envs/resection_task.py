@@ -159,6 +159,7 @@ class ResectionTask:
         self.theta_z = float(np.clip(0.0, self.theta_lower[2], self.theta_upper[2]))
         self._top = np.asarray(surgery.scene.config.tissue_center, dtype=np.float64)
         self._cache: dict[str, ResectionTarget] = {}
+        self._bounds = self.observation_bounds()
         self.target: ResectionTarget | None = None
         self.steps = 0
 
@@ -209,7 +210,7 @@ class ResectionTask:
         self.draw = self._draw(seed)
         raster = np.tile(target.lattice, (int(np.ceil(target.budget / len(target.lattice))), 1))[: target.budget]
         self.surgery.set_target(target.lesion, target.sampled.target, raster)
-        self.surgery.tissue_beam = self.draw.beam
+        self.surgery.use_profiles(tissue_beam=self.draw.beam)
         self.surgery.reset(seed=seed)
         self._observed_maps()
         self.steps = 0
@@ -347,7 +348,7 @@ class ResectionTask:
             "budget": np.array([self.steps / self.target.budget]),
             "completeness": np.array([done]),
         }
-        bounds = self.observation_bounds()
+        bounds = self._bounds
         return {key: np.clip(value, *bounds[key]).astype(np.float32) for key, value in raw.items()}
 
     # -- reward and episode end ----------------------------------------------------------------

@@ -162,9 +162,13 @@ class LaserSurgery:
             lesion: The lesion (tissue frame), kept as :attr:`lesion`.
             field: Its signed field in the world, carved against (a fresh :class:`TissueState`).
             raster: (P, 2) world (x, y) of the centres :meth:`next_center` walks, m.
+
+        From then on :meth:`use_profiles` checks that the raster's footprints lie on the tissue,
+        not that its centres lie over the target.
         """
         self.lesion, self.field = lesion, field
         self._base_raster = np.asarray(raster, dtype=np.float64)
+        self._phi = None  # the raster need not lie over the target (use_profiles checks its footprints only)
         self.tissue = TissueState(self.scene.grid_x, self.scene.grid_y, self.scene.pristine_heights, field)
         if self.renderer is not None:
             self.renderer.set_critical(self._critical_depth())

@@ -208,10 +208,12 @@ class ResectionGrid:
         self.footprint = self.reach > self.footprint_depth
         """Columns of the footprint, (ny, nx) bool."""
         self._footprint_nodes = np.flatnonzero(self.footprint)
+        self._footprint_floor = (self.pristine - self.reach).ravel()[self._footprint_nodes]
         self.target_mm3 = float(self.reach.sum()) * self.cell_area * MM3_PER_M3
         self.unreachable_target_mm3 = float(table[:, TARGET].sum()) * self.cell_area * MM3_PER_M3 - self.target_mm3
         self._cut: np.ndarray | None = None
         self._lengths: np.ndarray | None = None
+        self._row_sums: np.ndarray | None = None
 
     def critical_depth(self) -> np.ndarray:
         """Return the depth of the first critical tissue under each pristine node, metres (ny, nx); nan: none."""
@@ -228,13 +230,30 @@ class ResectionGrid:
                 (as the ``window`` of the :class:`~lasersim.tissue.PulseResult` of a pulse): only those
                 columns are split again. None (the default, and always on the first call) splits all.
         """
-        current = as_array(heights, "heights", self.pristine.shape)
         if window is None or self._lengths is None:
+            current = as_array(heights, "heights", self.pristine.shape)
             self._cut, self._lengths = self._split(current.ravel(), np.arange(current.size))
-        else:
+            self._row_sums = self._sums(slice(None))
+        else:  # only the window can have changed since the finite heights of the previous call
+            current = np.asarray(heights, dtype=np.float64)
+            if current.shape != self.pristine.shape:
+                as_array(heights, "heights", self.pristine.shape)  # raises the ShapeError
             nodes = np.arange(current.size).reshape(current.shape)[window].ravel()
-            self._cut[nodes], self._lengths[nodes] = self._split(current.ravel()[nodes], nodes)
-        return self._summary(current.ravel(), self._cut, self._lengths)
+            values = as_array(current.ravel()[nodes], "heights", (None,))
+            self._cut[nodes], self._lengths[nodes] = self._split(values, nodes)
+            self._row_sums[window[0]] = self._sums(window[0])
+        return self._summary(current.ravel())
+
+    def _sums(self, rows: slice) -> np.ndarray:
+        """Per-row sums (n_rows, 4) of the cut, its target and critical lengths and the removed reachable target, m.
+
+        The totals are sums of these row sums, whether the rows were summed in one call or in
+        windows, so a windowed update gives the same bits as a full split.
+        """
+        shape = self.pristine.shape
+        cut, lengths = self._cut.reshape(shape)[rows], self._lengths.reshape(*shape, 3)[rows]
+        return np.column_stack((cut.sum(axis=1), lengths[..., TARGET].sum(axis=1), lengths[..., CRITICAL].sum(axis=1),
+                                np.minimum(cut, self.reach[rows]).sum(axis=1)))
 
     def _split(self, current: np.ndarray, nodes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Return the cut depth (n,) and its length per class (n, 3) of the columns ``nodes``, metres."""
@@ -247,15 +266,11 @@ class ResectionGrid:
             lengths[deep] += _lengths(starts, classes, top - current[deep])
         return cut, lengths
 
-    def _summary(self, current: np.ndarray, cut: np.ndarray, lengths: np.ndarray) -> dict[str, float]:
+    def _summary(self, current: np.ndarray) -> dict[str, float]:
         to_mm3 = self.cell_area * MM3_PER_M3
-        removed = float(cut.sum()) * to_mm3
-        removed_target = float(lengths[:, TARGET].sum()) * to_mm3
-        critical = float(lengths[:, CRITICAL].sum()) * to_mm3
+        removed, removed_target, critical, reached = (float(total) * to_mm3 for total in self._row_sums.sum(axis=0))
         overcut = removed - removed_target - critical
-        reach = self.reach.ravel()
-        reached = float(np.minimum(cut, reach).sum()) * to_mm3
-        error = (current - (self.pristine.ravel() - reach))[self._footprint_nodes] * MM_PER_M
+        error = (current[self._footprint_nodes] - self._footprint_floor) * MM_PER_M
         target = self.target_mm3
         union = removed + target - reached
         return {

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from lasersim import GaussianBowl, ShapeError, SlopedMargin, save_scan
+from lasersim import GaussianBowl, NonFiniteError, ShapeError, SlopedMargin, save_scan
 from lasersim.critical_lesion import NearCritical
 from lasersim.lesion_generators import generate
 from lasersim.resection_metrics import METRIC_KEYS, ResectionGrid, resection_metrics
@@ -215,3 +215,17 @@ def test_window_updates_equal_a_full_split_after_each_pulse():
         pulse = tissue.apply_pulse(np.array([*xy, tissue.height_at(xy)]), np.array([0.0, 0.0, -1.0]), default_beam())
         assert incremental.metrics(tissue.heights, pulse.window) == full.metrics(tissue.heights)
     assert full.metrics(tissue.heights)["removed_mm3"] == pytest.approx(tissue.totals.removed_mm3, rel=1e-12)
+
+
+def test_a_non_finite_height_in_the_window_is_rejected_and_changes_nothing(bowl):
+    axis, lesion, _ = bowl
+    table = ResectionGrid(axis, axis, np.zeros((len(axis), len(axis))), lesion, depth=3 * MM)
+    heights = np.full((len(axis), len(axis)), -0.2 * MM)
+    first = table.metrics(heights)
+    bad = heights.copy()
+    bad[10, 10] = np.nan
+    with pytest.raises(NonFiniteError, match="heights"):
+        table.metrics(bad, (slice(5, 15), slice(5, 15)))
+    with pytest.raises(ShapeError, match="heights"):
+        table.metrics(heights[1:], (slice(5, 15), slice(5, 15)))
+    assert table.metrics(heights, (slice(5, 15), slice(5, 15))) == first

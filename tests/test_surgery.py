@@ -311,3 +311,16 @@ def test_use_profiles_swaps_either_profile_between_episodes_and_checks_it():
         with pytest.raises(error):
             surgery.use_profiles(**bad)
         assert surgery.beam is true and surgery.tissue_beam is true
+
+
+def test_use_profiles_after_set_target_checks_the_new_rasters_footprints():
+    """After set_target (a resection's lattice) use_profiles checks the new raster's footprints on the grid."""
+    surgery = LaserSurgery(EpisodeConfig.from_dict(SMALL), arm="none")
+    true = SuperGaussianBeam(1.2e-3, 0.8e-3, 2.0)
+    edge = np.array([[surgery.scene.grid_x[0] + 2.7e-3, surgery.raster[0, 1]]])  # 2.7 mm in from the edge
+    surgery.set_target(surgery.lesion, surgery.field, edge)
+    surgery.use_profiles(tissue_beam=true)
+    assert surgery.tissue_beam is true
+    with pytest.raises(ConfigError, match="outside the tissue"):  # a 2.85 mm footprint radius from there
+        surgery.use_profiles(tissue_beam=SuperGaussianBeam(1.2e-3, 1.2e-3, 2.0))
+    assert surgery.tissue_beam is true
