@@ -39,6 +39,9 @@ WORK_TWIN_SHAPE = (31, 31)
 COMMENT_KEY = "_comment"
 """A key of a config file that holds a comment and is ignored (``assets/default_episode.json`` has one)."""
 
+IK_SOLVERS = ("qp", "gauss_newton")
+"""The beam IK's solvers (:attr:`EpisodeConfig.ik_solver`)."""
+
 
 @dataclass(frozen=True)
 class EpisodeConfig:
@@ -85,6 +88,9 @@ class EpisodeConfig:
         contour_spacing: Pitch of the contour points' lattice, m.
         planner: Keyword options passed to :func:`lasersim.planners.plan`.
         settle_steps: Physics step bound of one arm move.
+        ik_solver: ``"qp"`` (mink's QP, :meth:`~lasersim.planners.BeamIK.solve_qp`) or
+            ``"gauss_newton"`` (a Gauss-Newton fast path first, the QP where it declines; the
+            same tolerances, not the QP's poses to the bit; ``BeamIK(gauss_newton=True)``).
     """
 
     scene: dict = field(default_factory=dict)
@@ -111,6 +117,7 @@ class EpisodeConfig:
     contour_spacing: float = 2.5e-4
     planner: dict = field(default_factory=lambda: {"method": "proj_gd_selection", "step": 1000.0})
     settle_steps: int = 400
+    ik_solver: str = "qp"
 
     def __post_init__(self) -> None:
         def positive(name: str) -> float:
@@ -139,6 +146,8 @@ class EpisodeConfig:
             raise ConfigError(f"theta_lower {self.theta_lower} exceeds theta_upper {self.theta_upper}")
         if max(np.abs(self.theta_lower + self.theta_upper)) >= np.pi / 2:
             raise ConfigError("the theta box must stay within (-pi/2, pi/2) rad")
+        if self.ik_solver not in IK_SOLVERS:
+            raise ConfigError(f"ik_solver must be one of {list(IK_SOLVERS)}, got {self.ik_solver!r}")
         if self.raster_shape not in ("rectangle", "ellipse"):
             raise ConfigError(f"raster_shape must be 'rectangle' or 'ellipse', got {self.raster_shape!r}")
         for name in ("raster_passes", "settle_steps"):

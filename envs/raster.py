@@ -32,9 +32,6 @@ def raster_lattice(config, top: np.ndarray) -> np.ndarray:
 def check_raster(raster: np.ndarray, phi, config, beam, grid_x: np.ndarray, grid_y: np.ndarray, top: np.ndarray) -> None:
     """Raster footprints must lie on the tissue block, and its centres over the target.
 
-    ``phi`` is the target's boundary function, or None to skip the centres' test (a resection's
-    lattice covers the lesion's margin too).
-
     Raises:
         ConfigError: a heightfield coarser than an eighth of the footprint radius, a footprint off the tissue grid
             (``grid_x``, ``grid_y``), or a centre over healthy tissue.
@@ -54,8 +51,6 @@ def check_raster(raster: np.ndarray, phi, config, beam, grid_x: np.ndarray, grid
             f"y in [{low[1]:.4f}, {high[1]:.4f}] m; the tissue spans x in [{grid_x[0]:.4f}, {grid_x[-1]:.4f}], "
             f"y in [{grid_y[0]:.4f}, {grid_y[-1]:.4f}]"
         )
-    if phi is None:
-        return
     surface = np.column_stack((raster, np.full(len(raster), top[2])))
     outside = phi(surface) <= 0.0
     if outside.any():

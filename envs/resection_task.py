@@ -295,9 +295,8 @@ class ResectionTask:
         footprint radius around it: outside it all tissue is healthy (a critical structure there
         is not scored), so a tilted pulse's cut beyond it is over-cut. Given the grid window
         ``pulse`` holding every node the last pulse changed (empty for a void pulse), only the
-        metrics window's columns inside it are split again (the same numbers as a full split) and
-        the cut outside is summed again only if the pulse reached outside; None splits every
-        column and sums the outside (a reset).
+        metrics window's columns inside it are split again (the same numbers as a full split);
+        None splits every column (a reset).
         """
         rows, cols = self.target.window
         heights = self.surgery.tissue.heights
@@ -307,9 +306,8 @@ class ResectionTask:
         else:
             inner = tuple(_within(outer, part) for outer, part in zip((rows, cols), pulse))
             metrics = self.target.grid.metrics(current, inner)
-        if pulse is None or not _inside(pulse, (rows, cols)):
-            self._outside = _outside_cut(self.surgery.tissue.pristine - heights, rows, cols)
-        outside = self._outside * self.surgery.tissue.cell_area * MM3_PER_M3
+        cut = self.surgery.tissue.pristine - heights
+        outside = (float(cut.sum()) - float(cut[rows, cols].sum())) * self.surgery.tissue.cell_area * MM3_PER_M3
         if outside > 0.0:
             metrics["removed_mm3"] += outside
             metrics["overcut_mm3"] += outside
@@ -403,22 +401,10 @@ def _seeded(metrics: dict[str, float]) -> dict[str, float]:
     return {key: value for key, value in metrics.items() if key != "wall_s"}
 
 
-def _inside(window: tuple[slice, slice], outer: tuple[slice, slice]) -> bool:
-    """Whether the grid window ``window`` is empty or lies inside ``outer``."""
-    empty = any(part.stop <= part.start for part in window)
-    return empty or all(o.start <= part.start and part.stop <= o.stop for part, o in zip(window, outer))
-
-
 def _within(outer: slice, part: slice) -> slice:
     """The overlap of ``part`` with the window ``outer`` (grid indices), in the window's coordinates (maybe empty)."""
     start = min(max(part.start, outer.start), outer.stop) - outer.start
     return slice(start, max(start, min(part.stop, outer.stop) - outer.start))
-
-
-def _outside_cut(cut: np.ndarray, rows: slice, cols: slice) -> float:
-    """Sum of ``cut`` outside the window ``(rows, cols)``, m: the bands above, below, left and right of it."""
-    return float(cut[: rows.start].sum() + cut[rows.stop:].sum() + cut[rows, : cols.start].sum()
-                 + cut[rows, cols.stop:].sum())
 
 
 def _shifted(field: SignedDistanceField, shift: np.ndarray) -> SignedDistanceField:

@@ -117,7 +117,7 @@ class LaserSurgery:
         self.tissue = TissueState(self.scene.grid_x, self.scene.grid_y, self.scene.pristine_heights, self.field)
         self.theta_lower = np.array(self.config.theta_lower)
         self.theta_upper = np.array(self.config.theta_upper)
-        self.ik = self.scene.beam_ik()
+        self.ik = self.scene.beam_ik(gauss_newton=self.config.ik_solver == "gauss_newton")
         self._obstacle_cost = ObstacleCost(self.config.eps)
         self._state_size = mujoco.mj_stateSize(self.model, _ARM_STATE)
         self.renderer = None
@@ -163,12 +163,12 @@ class LaserSurgery:
             field: Its signed field in the world, carved against (a fresh :class:`TissueState`).
             raster: (P, 2) world (x, y) of the centres :meth:`next_center` walks, m.
 
-        From then on :meth:`use_profiles` checks that the raster's footprints lie on the tissue,
-        not that its centres lie over the target.
+        From then on :meth:`use_profiles` checks the profiles' types only: the new target owns
+        the fit of its raster (the resection target checks its centre box on the grid).
         """
         self.lesion, self.field = lesion, field
         self._base_raster = np.asarray(raster, dtype=np.float64)
-        self._phi = None  # the raster need not lie over the target (use_profiles checks its footprints only)
+        self._phi = None  # no raster check in use_profiles (docstring)
         self.tissue = TissueState(self.scene.grid_x, self.scene.grid_y, self.scene.pristine_heights, field)
         if self.renderer is not None:
             self.renderer.set_critical(self._critical_depth())
@@ -206,16 +206,18 @@ class LaserSurgery:
 
         Raises:
             ParameterError: a profile that is not a :class:`~lasersim.beam_profile.BeamProfile`.
-            ConfigError: a profile whose footprint reaches off the tissue from the raster.
+            ConfigError: a profile whose footprint reaches off the tissue from the raster (not after
+                :meth:`set_target`).
         """
         beam = self.beam if beam is None else beam
         tissue_beam = self.tissue_beam if tissue_beam is None else tissue_beam
         for name, profile in (("beam", beam), ("tissue_beam", tissue_beam)):
             if not isinstance(profile, BeamProfile):
                 raise ParameterError(f"{name} must be a BeamProfile, got {type(profile).__name__}")
-        widest = max((beam, tissue_beam), key=lambda profile: profile.footprint_radius())
-        check_raster(self._base_raster, self._phi, self.config, widest, self.scene.grid_x, self.scene.grid_y,
-                     self._top)
+        if self._phi is not None:
+            widest = max((beam, tissue_beam), key=lambda profile: profile.footprint_radius())
+            check_raster(self._base_raster, self._phi, self.config, widest, self.scene.grid_x, self.scene.grid_y,
+                         self._top)
         self.beam, self.tissue_beam = beam, tissue_beam
 
     def _upload(self, window: tuple[slice, slice] | None = None) -> None:

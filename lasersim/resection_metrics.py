@@ -213,7 +213,6 @@ class ResectionGrid:
         self.unreachable_target_mm3 = float(table[:, TARGET].sum()) * self.cell_area * MM3_PER_M3 - self.target_mm3
         self._cut: np.ndarray | None = None
         self._lengths: np.ndarray | None = None
-        self._row_sums: np.ndarray | None = None
 
     def critical_depth(self) -> np.ndarray:
         """Return the depth of the first critical tissue under each pristine node, metres (ny, nx); nan: none."""
@@ -233,7 +232,6 @@ class ResectionGrid:
         if window is None or self._lengths is None:
             current = as_array(heights, "heights", self.pristine.shape)
             self._cut, self._lengths = self._split(current.ravel(), np.arange(current.size))
-            self._row_sums = self._sums(slice(None))
         else:  # only the window can have changed since the finite heights of the previous call
             current = np.asarray(heights, dtype=np.float64)
             if current.shape != self.pristine.shape:
@@ -241,19 +239,7 @@ class ResectionGrid:
             nodes = np.arange(current.size).reshape(current.shape)[window].ravel()
             values = as_array(current.ravel()[nodes], "heights", (None,))
             self._cut[nodes], self._lengths[nodes] = self._split(values, nodes)
-            self._row_sums[window[0]] = self._sums(window[0])
         return self._summary(current.ravel())
-
-    def _sums(self, rows: slice) -> np.ndarray:
-        """Per-row sums (n_rows, 4) of the cut, its target and critical lengths and the removed reachable target, m.
-
-        The totals are sums of these row sums, whether the rows were summed in one call or in
-        windows, so a windowed update gives the same bits as a full split.
-        """
-        shape = self.pristine.shape
-        cut, lengths = self._cut.reshape(shape)[rows], self._lengths.reshape(*shape, 3)[rows]
-        return np.column_stack((cut.sum(axis=1), lengths[..., TARGET].sum(axis=1), lengths[..., CRITICAL].sum(axis=1),
-                                np.minimum(cut, self.reach[rows]).sum(axis=1)))
 
     def _split(self, current: np.ndarray, nodes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Return the cut depth (n,) and its length per class (n, 3) of the columns ``nodes``, metres."""
@@ -268,8 +254,12 @@ class ResectionGrid:
 
     def _summary(self, current: np.ndarray) -> dict[str, float]:
         to_mm3 = self.cell_area * MM3_PER_M3
-        removed, removed_target, critical, reached = (float(total) * to_mm3 for total in self._row_sums.sum(axis=0))
+        cut, lengths = self._cut, self._lengths
+        removed = float(cut.sum()) * to_mm3
+        removed_target = float(lengths[:, TARGET].sum()) * to_mm3
+        critical = float(lengths[:, CRITICAL].sum()) * to_mm3
         overcut = removed - removed_target - critical
+        reached = float(np.minimum(cut, self.reach.ravel()).sum()) * to_mm3
         error = (current[self._footprint_nodes] - self._footprint_floor) * MM_PER_M
         target = self.target_mm3
         union = removed + target - reached

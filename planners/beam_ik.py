@@ -33,7 +33,9 @@ iterations) or a step's QP had no solution (an unreachable pose): then
 :attr:`IKResult.converged` is ``False`` and the remaining errors are
 reported.
 
-Fast path (:meth:`BeamIK.solve` tries it first; :meth:`BeamIK.solve_qp` is mink alone): from
+Fast path (``gauss_newton=True``, off by default: its solutions meet the same tolerances but
+are not the QP's to the bit; :meth:`BeamIK.solve` then tries it first, :meth:`BeamIK.solve_qp`
+is mink alone): from
 a warm start a few undamped Gauss-Newton steps on the same three tasks reach the pose without
 building a QP. With the site Jacobians :math:`J_p, J_r` (``mj_jacSite``), the axis :math:`z`,
 the rotation :math:`\omega^* = \angle(z, v)\,(z\times v)/\lVert z\times v\rVert` that turns
@@ -127,6 +129,7 @@ class BeamIK:
         max_velocity: Joint velocity limit, rad/s, scalar or (nv,).
         posture_cost: Weight of the posture task (the position and axis costs are 1,
             per metre and per unit of axis error).
+        gauss_newton: Try the Gauss-Newton fast path of the module docstring before the QP.
     """
 
     def __init__(
@@ -143,6 +146,7 @@ class BeamIK:
         dt: float = 0.05,
         max_velocity=3.0,
         posture_cost: float = 1e-4,
+        gauss_newton: bool = False,
     ) -> None:
         try:
             self.site_id = model.site(site).id
@@ -182,7 +186,9 @@ class BeamIK:
         self._posture_weight = float(posture_cost) ** 2
         self._step_bound = (velocity * self.dt).tolist()
         self._limited = [(j, *model.jnt_range[j].tolist()) for j in np.flatnonzero(model.jnt_limited)]
-        self._newton = model.nq == model.nv  # hinges and slides: q + dq is the integration
+        if not isinstance(gauss_newton, bool):
+            raise ParameterError(f"gauss_newton must be True or False, got {gauss_newton!r}")
+        self._newton = gauss_newton and model.nq == model.nv  # hinges and slides: q + dq is the integration
         self._jacp, self._jacr, self._rows = np.zeros((3, model.nv)), np.zeros((3, model.nv)), np.zeros((6, model.nv))
         if pairs:
             self.limits.append(

@@ -22,6 +22,11 @@ def arm_ik(arm):
     return arm.beam_ik()
 
 
+@pytest.fixture(scope="module")
+def fast_ik(arm):
+    return arm.beam_ik(gauss_newton=True)
+
+
 def _site_pose(model, q):
     """Forward kinematics on a fresh MjData (independent of the solver's own data)."""
     data = mujoco.MjData(model)
@@ -216,10 +221,10 @@ def _raster_steps(scene, tilt=0.01):
         yield center + [0.0012 * step, 0.0004 * step, 0.0], incident_vector(np.array([tilt * step, -tilt * step, 0.0]))
 
 
-def test_gauss_newton_fast_path_agrees_with_the_qp(arm, arm_ik):
+def test_gauss_newton_fast_path_agrees_with_the_qp(arm, fast_ik):
     """Along a raster, solve (Gauss-Newton first) and solve_qp (mink's QP alone) deliver the same
     beam pose from the same warm start, both to the solver's tolerance, at nearly the same joints."""
-    scene, ik = arm, arm_ik
+    scene, ik = arm, fast_ik
     q = scene.home_qpos
     for center, direction in _raster_steps(scene):
         fast, reference = ik.solve(center, direction, q), ik.solve_qp(center, direction, q)
@@ -233,9 +238,12 @@ def test_gauss_newton_fast_path_agrees_with_the_qp(arm, arm_ik):
         q = fast.q
 
 
-def test_raster_steps_need_no_qp(arm, arm_ik, monkeypatch):
-    """The fast path solves warm-started raster steps without one call of mink's QP."""
-    scene, ik = arm, arm_ik
+def test_raster_steps_need_no_qp_with_the_fast_path(arm, arm_ik, fast_ik, monkeypatch):
+    """The fast path solves warm-started raster steps without one call of mink's QP; the default solver is the QP."""
+    scene, ik = arm, fast_ik
+    center, direction = next(_raster_steps(scene))
+    np.testing.assert_array_equal(arm_ik.solve(center, direction, scene.home_qpos).q,
+                                  arm_ik.solve_qp(center, direction, scene.home_qpos).q)
 
     def refuse(*args, **kwargs):
         raise AssertionError("mink.solve_ik called")
@@ -254,9 +262,22 @@ def test_fast_path_hands_a_step_out_of_the_joint_box_to_the_qp(scene):
     model = copy.deepcopy(scene.model)
     home = scene.home_qpos
     model.jnt_range[0] = home[0] - 1e-4, home[0] + 1e-4
-    ik = BeamIK(model, standoff=scene.config.standoff, posture=home)
+    ik = BeamIK(model, standoff=scene.config.standoff, posture=home, gauss_newton=True)
     center = np.asarray(scene.config.tissue_center) + [0.0, 0.02, 0.0]
     result = ik.solve(center, [0.0, 0.0, -1.0], home)
     assert model.jnt_range[0, 0] <= result.q[0] <= model.jnt_range[0, 1]
-    unbounded = scene.beam_ik().solve(center, [0.0, 0.0, -1.0], home)
+    unbounded = scene.beam_ik(gauss_newton=True).solve(center, [0.0, 0.0, -1.0], home)
     assert unbounded.converged and abs(unbounded.q[0] - home[0]) > 1e-3  # the step the box refuses
+
+
+def test_fast_path_hands_colliding_and_unreachable_poses_to_the_qp(scene):
+    """A beam pointing up (the laser would sit in the block: Gauss-Newton's end pose is not clear)
+    and a pose out of reach get exactly the QP's answer."""
+    fast, reference = scene.beam_ik(gauss_newton=True), scene.beam_ik()
+    center = np.asarray(scene.config.tissue_center)
+    for goal, direction in ((center, [0.0, 0.0, 1.0]), (np.array([2.0, 0.0, 0.8]), [0.0, 0.0, -1.0])):
+        result, expected = fast.solve(goal, direction, scene.home_qpos), reference.solve(goal, direction, scene.home_qpos)
+        assert not result.converged
+        np.testing.assert_array_equal(result.q, expected.q)
+    with pytest.raises(ParameterError, match="gauss_newton"):
+        BeamIK(scene.model, gauss_newton=1)

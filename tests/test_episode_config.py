@@ -54,3 +54,10 @@ def test_the_tissue_profile_is_a_laser_row_or_a_profile_and_defaults_to_the_nomi
     ):
         with pytest.raises(ConfigError, match=match):
             EpisodeConfig.from_dict({"tissue_profile": bad})
+
+
+def test_the_ik_solver_is_the_qp_unless_asked():
+    assert EpisodeConfig().ik_solver == "qp"
+    assert EpisodeConfig.from_dict({"ik_solver": "gauss_newton"}).ik_solver == "gauss_newton"
+    with pytest.raises(ConfigError, match="ik_solver"):
+        EpisodeConfig.from_dict({"ik_solver": "newton"})

@@ -313,14 +313,31 @@ def test_use_profiles_swaps_either_profile_between_episodes_and_checks_it():
         assert surgery.beam is true and surgery.tissue_beam is true
 
 
-def test_use_profiles_after_set_target_checks_the_new_rasters_footprints():
-    """After set_target (a resection's lattice) use_profiles checks the new raster's footprints on the grid."""
+def test_use_profiles_after_set_target_checks_the_profiles_not_the_raster():
+    """After set_target (a resection's lattice, whose target checks its own fit) use_profiles checks the
+    profiles' types; the ablation raster's footprint test no longer applies."""
     surgery = LaserSurgery(EpisodeConfig.from_dict(SMALL), arm="none")
-    true = SuperGaussianBeam(1.2e-3, 0.8e-3, 2.0)
-    edge = np.array([[surgery.scene.grid_x[0] + 2.7e-3, surgery.raster[0, 1]]])  # 2.7 mm in from the edge
-    surgery.set_target(surgery.lesion, surgery.field, edge)
-    surgery.use_profiles(tissue_beam=true)
-    assert surgery.tissue_beam is true
-    with pytest.raises(ConfigError, match="outside the tissue"):  # a 2.85 mm footprint radius from there
-        surgery.use_profiles(tissue_beam=SuperGaussianBeam(1.2e-3, 1.2e-3, 2.0))
-    assert surgery.tissue_beam is true
+    wide = SuperGaussianBeam(1.2e-3, 0.02, 2.0)  # a 10 cm footprint: refused over the ablation raster
+    with pytest.raises(ConfigError, match="outside the tissue"):
+        surgery.use_profiles(tissue_beam=wide)
+    surgery.set_target(surgery.lesion, surgery.field, surgery.raster[:2, :2])
+    surgery.use_profiles(tissue_beam=wide)
+    assert surgery.tissue_beam is wide
+    with pytest.raises(ParameterError, match="tissue_beam"):
+        surgery.use_profiles(tissue_beam="co2_paper")
+    assert surgery.tissue_beam is wide
+
+
+def test_the_gauss_newton_ik_delivers_the_qps_beam_to_its_tolerances():
+    """ik_solver="gauss_newton" fires the same raster as the QP to within the IK's tolerances (not to the bit)."""
+    runs = {}
+    for solver in ("qp", "gauss_newton"):
+        surgery = LaserSurgery(EpisodeConfig.from_dict({**SMALL, "ik_solver": solver}), arm="kinematic")
+        surgery.reset()
+        runs[solver] = [surgery.fire(np.array([0.1 * k, -0.05 * k, 0.0])) for k in range(surgery.n_pulses)]
+        assert surgery.ik._newton == (solver == "gauss_newton")
+    for qp, fast in zip(runs["qp"], runs["gauss_newton"]):
+        assert qp.ik.converged and fast.ik.converged
+        np.testing.assert_allclose(fast.delivered_center, qp.delivered_center, atol=5e-6)
+        np.testing.assert_allclose(fast.delivered_direction, qp.delivered_direction, atol=5e-5)
+        assert fast.volumes.removed == pytest.approx(qp.volumes.removed, rel=1e-3)
