@@ -29,6 +29,20 @@ stack and the env's ``step`` itself); the stages sum to ``{arm}_ms_step``.
 
 Aims (issue 13): ``none`` >= 3000 steps/s, ``kinematic`` >= 1000, ``physics`` >= 300; the
 16-env batched ``none`` >= 4 x the single env.
+
+``lasersim/LaserResection-v0`` (:func:`resection_figures`): ``resection_{arm}_steps_per_s`` for
+each arm mode, one env on the lesion the reset seed 0 draws (``terminate_on_critical=False``),
+:data:`RESECTION_STEPS` steps per timed run within one episode, seeded actions: centres uniform
+over the centre box, perpendicular, the nominal amplitude; the breakdown
+``resection_{arm}_ms_{stage}`` of :data:`RESECTION_STAGES` is the ablation one with ``metrics``
+(the task's resection metrics update after each pulse) beside ``observation`` (its maps), and
+``fire_rest`` / ``wrappers`` holding the task's pulse noise and the reward, info and action
+decoding. ``{arm}_gauss_newton_steps_per_s`` and ``resection_{arm}_gauss_newton_steps_per_s``
+(``kinematic`` and ``physics``) are the same runs with ``EpisodeConfig.ik_solver =
+"gauss_newton"`` (off by default: not the QP's poses to the bit), with their ratio to the
+default QP's (``..._gauss_newton_speedup``; for ``LaserAblation-v0`` against ``{arm}_qp_steps_per_s``,
+the default measured again beside it), and ``resection_gauss_newton_kinematic_ms_{stage}``
+the kinematic breakdown.
 """
 
 from __future__ import annotations
@@ -41,6 +55,7 @@ import numpy as np
 
 from lasersim.benchmarking import best_of
 from lasersim.envs.gym_env import ENV_ID
+from lasersim.envs.resection_env import ENV_ID as RESECTION_ID
 
 ARMS = ("none", "kinematic", "physics")
 """Arm modes of the single-env figures."""
@@ -176,4 +191,107 @@ def env_figures() -> dict[str, float]:
     figures["kinematic_vec2_async_steps_per_s"] = steps_per_second("kinematic", num_envs=2)
     for arm in ARMS:
         figures.update(stage_breakdown(arm))
+    figures.update(resection_figures())
+    return figures
+
+
+RESECTION_STEPS = {"none": 100, "kinematic": 100, "physics": 50}
+"""Steps of one timed ``LaserResection-v0`` run (and of its breakdown), per arm mode."""
+RESECTION_STAGES = ("contour", "ik", "settle", "ray", "carve_kernel", "carve_volumes", "write", "metrics",
+                    "observation", "fire_rest", "wrappers")
+"""The per-stage breakdown of a resection step (module docstring)."""
+GAUSS_NEWTON = {"ik_solver": "gauss_newton"}
+"""The episode config of the ``gauss_newton`` figures."""
+
+
+def _resection(arm: str, config: dict | None = None):
+    """A ``LaserResection-v0`` env reset with seed 0 and its seeded actions (module docstring)."""
+    env = gymnasium.make(RESECTION_ID, arm=arm, config=config, terminate_on_critical=False)
+    env.reset(seed=0)
+    actions = np.zeros((4 * RESECTION_STEPS[arm], *env.action_space.shape), dtype=np.float32)
+    actions[:, :2] = np.random.default_rng(0).uniform(-1.0, 1.0, (len(actions), 2))
+    actions[:, 4] = 1.0
+    return env, iter(actions)
+
+
+def resection_steps_per_second(arm: str, config: dict | None = None) -> float:
+    """Return ``LaserResection-v0`` steps per second for ``arm`` (best of :data:`REPEATS` runs after one warm-up)."""
+    env, actions = _resection(arm, config)
+
+    def run() -> None:
+        for _ in range(RESECTION_STEPS[arm]):
+            env.step(next(actions))
+
+    try:
+        return RESECTION_STEPS[arm] / best_of(run, repeats=REPEATS, warmup=1)
+    finally:
+        env.close()
+
+
+def resection_stage_breakdown(arm: str, config: dict | None = None, prefix: str = "resection") -> dict[str, float]:
+    """Return ``{prefix}_{arm}_ms_{stage}`` of :data:`RESECTION_STAGES` and ``..._ms_step``, mean ms per step."""
+    env, actions = _resection(arm, config)
+    surgery, task = env.unwrapped.surgery, env.unwrapped.task
+    env.step(next(actions))  # warm-up
+    totals: dict[str, float] = defaultdict(float)
+    records = []
+
+    def fire(command, fire=task.fire):
+        outcome = fire(command)  # (record or None, the metrics before)
+        records.append(outcome[0])
+        return outcome
+
+    task.fire = fire
+    for owner, name in ((surgery.tissue, "carve"), (task, "fire"), (task, "_metrics"), (task, "observation")):
+        _timed(owner, name, totals)
+    step_s = 0.0
+    try:
+        for _ in range(RESECTION_STEPS[arm]):
+            start = time.perf_counter()
+            env.step(next(actions))
+            step_s += time.perf_counter() - start
+    finally:
+        env.close()
+    stages: dict[str, float] = defaultdict(float)
+    for timings in (record.timings for record in records if record is not None):  # None: a void pulse
+        for stage in ("contour", "ik", "settle", "ray", "write"):
+            stages[stage] += timings[f"{stage}_s"]
+        stages["carve_volumes"] += timings["carve_s"]
+    stages["carve_volumes"] -= totals["carve"]
+    stages["carve_kernel"] = totals["carve"]
+    stages["metrics"], stages["observation"] = totals["_metrics"], totals["observation"]
+    fired = sum(stages[stage] for stage in ("contour", "ik", "settle", "ray", "carve_kernel", "carve_volumes", "write"))
+    stages["fire_rest"] = totals["fire"] - fired - totals["_metrics"]
+    stages["wrappers"] = step_s - totals["fire"] - totals["observation"]
+    n = RESECTION_STEPS[arm]
+    figures = {f"{prefix}_{arm}_ms_{stage}": stages[stage] * 1e3 / n for stage in RESECTION_STAGES}
+    figures[f"{prefix}_{arm}_ms_step"] = step_s * 1e3 / n
+    return figures
+
+
+def _gauss_newton_steps_per_second(arm: str) -> float:
+    """:func:`steps_per_second` of one ``LaserAblation-v0`` env with ``ik_solver="gauss_newton"``, perpendicular."""
+    env = gymnasium.make(ENV_ID, arm=arm, config=GAUSS_NEWTON)
+    n_steps = EPISODES[arm] * env.unwrapped.surgery.n_pulses
+    try:
+        return n_steps / best_of(_stepper(env, n_steps), repeats=REPEATS, warmup=1)
+    finally:
+        env.close()
+
+
+def resection_figures() -> dict[str, float]:
+    """The ``LaserResection-v0`` and ``gauss_newton`` figures of the module docstring, from one run."""
+    figures: dict[str, float] = {}
+    for arm in ARMS:
+        figures[f"resection_{arm}_steps_per_s"] = resection_steps_per_second(arm)
+    for arm in ("kinematic", "physics"):
+        figures[f"{arm}_gauss_newton_steps_per_s"] = _gauss_newton_steps_per_second(arm)
+        figures[f"{arm}_qp_steps_per_s"] = steps_per_second(arm)
+        figures[f"resection_{arm}_gauss_newton_steps_per_s"] = resection_steps_per_second(arm, GAUSS_NEWTON)
+        for env in ("", "resection_"):
+            default = figures[f"resection_{arm}_steps_per_s" if env else f"{arm}_qp_steps_per_s"]
+            figures[f"{env}{arm}_gauss_newton_speedup"] = figures[f"{env}{arm}_gauss_newton_steps_per_s"] / default
+    for arm in ARMS:
+        figures.update(resection_stage_breakdown(arm))
+    figures.update(resection_stage_breakdown("kinematic", GAUSS_NEWTON, prefix="resection_gauss_newton"))
     return figures

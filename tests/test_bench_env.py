@@ -41,7 +41,29 @@ def test_the_stage_breakdown_sums_to_the_step(monkeypatch):
         del gymnasium.registry["lasersim/ShortAblation-v0"]
 
 
+def _resection_keys() -> set[str]:
+    keys = {f"resection_{arm}_steps_per_s" for arm in bench_env.ARMS}
+    keys |= {f"{env}{arm}_gauss_newton_{kind}" for env in ("", "resection_") for arm in ("kinematic", "physics")
+             for kind in ("steps_per_s", "speedup")}
+    keys |= {f"{arm}_qp_steps_per_s" for arm in ("kinematic", "physics")}
+    keys |= {f"{prefix}_{arm}_ms_{stage}" for prefix, arms in (("resection", bench_env.ARMS),
+                                                                ("resection_gauss_newton", ("kinematic",)))
+             for arm in arms for stage in (*bench_env.RESECTION_STAGES, "step")}
+    return keys
+
+
+def test_the_resection_breakdown_sums_to_the_step_and_counts_the_metrics(monkeypatch):
+    monkeypatch.setattr(bench_env, "RESECTION_STEPS", {"none": 4, "kinematic": 4, "physics": 2})
+    for arm in ("none", "kinematic"):
+        figures = bench_env.resection_stage_breakdown(arm)
+        stages = [figures[f"resection_{arm}_ms_{stage}"] for stage in bench_env.RESECTION_STAGES]
+        assert sum(stages) == pytest.approx(figures[f"resection_{arm}_ms_step"], rel=1e-9)
+        assert figures[f"resection_{arm}_ms_metrics"] > 0.0 and figures[f"resection_{arm}_ms_carve_kernel"] > 0.0
+        assert (figures[f"resection_{arm}_ms_ik"] > 0.0) == (arm == "kinematic")
+
+
 def test_bench_env_prints_one_json_object(capsys, monkeypatch):
+    monkeypatch.setattr(bench_env, "RESECTION_STEPS", {"none": 2, "kinematic": 2, "physics": 1})
     monkeypatch.setattr(bench_env, "EPISODES", {"none": 1, "physics": 1, "kinematic": 1})
     monkeypatch.setattr(bench_env, "REPEATS", 1)
     monkeypatch.setattr(bench_env, "VECTOR_ENVS", 2)
@@ -52,6 +74,7 @@ def test_bench_env_prints_one_json_object(capsys, monkeypatch):
     expected |= {f"{arm}_{kind}" for arm in ("none", "kinematic")
                  for kind in ("tilted_steps_per_s", "vec2_steps_per_s", "vec2_speedup")}
     expected |= {f"{arm}_ms_{stage}" for arm in bench_env.ARMS for stage in (*bench_env.STAGES, "step")}
+    expected |= _resection_keys()
     assert set(report) == expected
     assert all(np.isfinite(value) for value in report.values())
     assert report["none_vec2_speedup"] == pytest.approx(report["none_vec2_steps_per_s"] / report["none_steps_per_s"])
