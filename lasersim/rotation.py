@@ -73,7 +73,9 @@ def angle_between(a, b) -> float:
     vector needs to be unit length.
     """
     a, b = as_vector3(a, "a"), as_vector3(b, "b")
-    return float(np.arctan2(np.linalg.norm(np.cross(a, b)), a @ b))
+    (a0, a1, a2), (b0, b1, b2) = a.tolist(), b.tolist()
+    cross = np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])  # np.cross's products, cheaper
+    return float(np.arctan2(np.linalg.norm(cross), a @ b))
 
 
 def angles_from_direction(v) -> np.ndarray:

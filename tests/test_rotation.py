@@ -109,3 +109,12 @@ def test_angle_between_matches_arccos_and_stays_exact_for_tiny_angles():
     assert angle_between([0.0, 0.0, 1.0], [0.0, 0.0, -2.0]) == np.pi
     with pytest.raises(NonFiniteError):
         angle_between([np.nan, 0.0, 1.0], [0.0, 0.0, 1.0])
+
+
+def test_angle_between_is_numpys_cross_formula_to_the_bit():
+    """The scalar cross product gives np.cross's values: the same angles, bit for bit, at every scale."""
+    rng = np.random.default_rng(5)
+    a = rng.normal(size=(2000, 3))
+    b = a + rng.normal(size=(2000, 3)) * rng.choice([1e-12, 1e-6, 1e-2, 1.0], size=(2000, 1))
+    expected = [float(np.arctan2(np.linalg.norm(np.cross(x, y)), x @ y)) for x, y in zip(a, b)]
+    assert [angle_between(x, y) for x, y in zip(a, b)] == expected
