@@ -295,18 +295,29 @@ class ResectionTask:
         footprint radius around it: outside it all tissue is healthy (a critical structure there
         is not scored), so a tilted pulse's cut beyond it is over-cut. Given the grid window
         ``pulse`` holding every node the last pulse changed (empty for a void pulse), only the
-        metrics window's columns inside it are split again (the same numbers as a full split);
-        None splits every column (a reset).
+        columns that changed in it (against the heights last scored) are split again (the same
+        numbers as a full split); None splits every column (a reset).
         """
         rows, cols = self.target.window
         heights = self.surgery.tissue.heights
         current = heights[rows, cols]
         if pulse is None:
             metrics = self.target.grid.metrics(current)
-        else:
+            self._scored = current.copy()
+        else:  # the nodes that changed inside the pulse's window, against the heights last scored
             inner = tuple(_within(outer, part) for outer, part in zip((rows, cols), pulse))
-            metrics = self.target.grid.metrics(current, inner)
-        cut = self.surgery.tissue.pristine - heights
+            r, c = np.nonzero(current[inner] != self._scored[inner])
+            changed = (slice(0, 1), slice(0, 1)) if r.size == 0 else (
+                slice(inner[0].start + int(r.min()), inner[0].start + int(r.max()) + 1),
+                slice(inner[1].start + int(c.min()), inner[1].start + int(c.max()) + 1))
+            self._scored[inner] = current[inner]
+            metrics = self.target.grid.metrics(current, changed)
+        pristine = self.surgery.tissue.pristine
+        if pulse is None:
+            self._cut = pristine - heights
+        else:  # only the pulse's window changed
+            self._cut[pulse] = pristine[pulse] - heights[pulse]
+        cut = self._cut
         outside = (float(cut.sum()) - float(cut[rows, cols].sum())) * self.surgery.tissue.cell_area * MM3_PER_M3
         if outside > 0.0:
             metrics["removed_mm3"] += outside
