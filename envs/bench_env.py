@@ -31,8 +31,9 @@ Aims (issue 13): ``none`` >= 3000 steps/s, ``kinematic`` >= 1000, ``physics`` >=
 16-env batched ``none`` >= 4 x the single env.
 
 ``lasersim/LaserResection-v0`` (:func:`resection_figures`): ``resection_{arm}_steps_per_s`` for
-each arm mode, one env on the lesion the reset seed 0 draws (``terminate_on_critical=False``),
-:data:`RESECTION_STEPS` steps per timed run within one episode, seeded actions: centres uniform
+each arm mode, one env on the lesion the reset seed 0 draws (``terminate_on_critical=False``,
+``completeness_threshold=1``), :data:`RESECTION_STEPS` steps per timed run (the budget's end resets
+with seed 0, in the time; the breakdown leaves resets out), seeded actions: centres uniform
 over the centre box, perpendicular, the nominal amplitude; the breakdown
 ``resection_{arm}_ms_{stage}`` of :data:`RESECTION_STAGES` is the ablation one with ``metrics``
 (the task's resection metrics update after each pulse) beside ``observation`` (its maps), and
@@ -206,7 +207,7 @@ GAUSS_NEWTON = {"ik_solver": "gauss_newton"}
 
 def _resection(arm: str, config: dict | None = None):
     """A ``LaserResection-v0`` env reset with seed 0 and its seeded actions (module docstring)."""
-    env = gymnasium.make(RESECTION_ID, arm=arm, config=config, terminate_on_critical=False)
+    env = gymnasium.make(RESECTION_ID, arm=arm, config=config, terminate_on_critical=False, completeness_threshold=1.0)
     env.reset(seed=0)
     actions = np.zeros((4 * RESECTION_STEPS[arm], *env.action_space.shape), dtype=np.float32)
     actions[:, :2] = np.random.default_rng(0).uniform(-1.0, 1.0, (len(actions), 2))
@@ -220,7 +221,9 @@ def resection_steps_per_second(arm: str, config: dict | None = None) -> float:
 
     def run() -> None:
         for _ in range(RESECTION_STEPS[arm]):
-            env.step(next(actions))
+            _, _, terminated, truncated, _ = env.step(next(actions))
+            if terminated or truncated:
+                env.reset(seed=0)
 
     try:
         return RESECTION_STEPS[arm] / best_of(run, repeats=REPEATS, warmup=1)
@@ -248,8 +251,10 @@ def resection_stage_breakdown(arm: str, config: dict | None = None, prefix: str 
     try:
         for _ in range(RESECTION_STEPS[arm]):
             start = time.perf_counter()
-            env.step(next(actions))
+            _, _, terminated, truncated, _ = env.step(next(actions))
             step_s += time.perf_counter() - start
+            if terminated or truncated:
+                env.reset(seed=0)
     finally:
         env.close()
     stages: dict[str, float] = defaultdict(float)
