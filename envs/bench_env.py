@@ -44,6 +44,14 @@ decoding. ``{arm}_gauss_newton_steps_per_s`` and ``resection_{arm}_gauss_newton_
 default QP's (``..._gauss_newton_speedup``; for ``LaserAblation-v0`` against ``{arm}_qp_steps_per_s``,
 the default measured again beside it), and ``resection_gauss_newton_kinematic_ms_{stage}``
 the kinematic breakdown.
+
+:func:`arm_path_figures`, timed in one process along the default raster (pulse by pulse,
+the two paths interleaved, best of :data:`REPEATS` each): ``contour_objective_ms`` (the
+reference, :class:`~lasersim.objective.ContourObjective` built and evaluated) against
+``contour_fire_ms`` (what :meth:`~lasersim.envs.surgery.LaserSurgery.fire` records, the same
+sum to the bit), and ``ik_qp_ms`` (:meth:`~lasersim.planners.BeamIK.solve_qp`, the default)
+against ``ik_gauss_newton_ms`` (``gauss_newton=True``) from the same warm start, with their
+ratios and ``ik_gauss_newton_max_dq_rad``, the largest joint difference of the two solutions.
 """
 
 from __future__ import annotations
@@ -57,6 +65,7 @@ import numpy as np
 from lasersim.benchmarking import best_of
 from lasersim.envs.gym_env import ENV_ID
 from lasersim.envs.resection_env import ENV_ID as RESECTION_ID
+from lasersim.rotation import incident_vector
 
 ARMS = ("none", "kinematic", "physics")
 """Arm modes of the single-env figures."""
@@ -193,6 +202,7 @@ def env_figures() -> dict[str, float]:
     for arm in ARMS:
         figures.update(stage_breakdown(arm))
     figures.update(resection_figures())
+    figures.update(arm_path_figures())
     return figures
 
 
@@ -282,6 +292,38 @@ def _gauss_newton_steps_per_second(arm: str) -> float:
         return n_steps / best_of(_stepper(env, n_steps), repeats=REPEATS, warmup=1)
     finally:
         env.close()
+
+
+def arm_path_figures() -> dict[str, float]:
+    """The reference-against-fast-path figures of the module docstring (mean ms per pulse)."""
+    from lasersim.envs.surgery import LaserSurgery
+    from lasersim.objective import ContourObjective
+
+    surgery = LaserSurgery(arm="kinematic")
+    surgery.reset()
+    fast = surgery.scene.beam_ik(gauss_newton=True)
+    totals: dict[str, float] = defaultdict(float)
+    max_dq = 0.0
+    theta = np.zeros(3)
+    direction = incident_vector(theta)
+    for _ in range(surgery.n_pulses):
+        center, q0 = surgery.next_center(), surgery.data.qpos.copy()
+        paths = {
+            "contour_objective": lambda: ContourObjective(surgery.beam, surgery.field, surgery.contour_points(),
+                                                          center, eps=surgery.config.eps).value(theta),
+            "contour_fire": lambda: surgery._contour_cost(center, direction),
+            "ik_qp": lambda: surgery.ik.solve_qp(center, direction, q0),
+            "ik_gauss_newton": lambda: fast.solve(center, direction, q0),
+        }
+        for name, path in paths.items():
+            totals[name] += best_of(path, repeats=REPEATS, warmup=0)
+        max_dq = max(max_dq, float(np.abs(paths["ik_qp"]().q - paths["ik_gauss_newton"]().q).max()))
+        surgery.fire(theta)
+    figures = {f"{name}_ms": seconds * 1e3 / surgery.n_pulses for name, seconds in totals.items()}
+    figures["contour_speedup"] = figures["contour_objective_ms"] / figures["contour_fire_ms"]
+    figures["ik_gauss_newton_speedup"] = figures["ik_qp_ms"] / figures["ik_gauss_newton_ms"]
+    figures["ik_gauss_newton_max_dq_rad"] = max_dq
+    return figures
 
 
 def resection_figures() -> dict[str, float]:

@@ -46,6 +46,8 @@ def _resection_keys() -> set[str]:
     keys |= {f"{env}{arm}_gauss_newton_{kind}" for env in ("", "resection_") for arm in ("kinematic", "physics")
              for kind in ("steps_per_s", "speedup")}
     keys |= {f"{arm}_qp_steps_per_s" for arm in ("kinematic", "physics")}
+    keys |= {"contour_objective_ms", "contour_fire_ms", "contour_speedup", "ik_qp_ms", "ik_gauss_newton_ms",
+             "ik_gauss_newton_speedup", "ik_gauss_newton_max_dq_rad"}
     keys |= {f"{prefix}_{arm}_ms_{stage}" for prefix, arms in (("resection", bench_env.ARMS),
                                                                 ("resection_gauss_newton", ("kinematic",)))
              for arm in arms for stage in (*bench_env.RESECTION_STAGES, "step")}
@@ -78,3 +80,11 @@ def test_bench_env_prints_one_json_object(capsys, monkeypatch):
     assert set(report) == expected
     assert all(np.isfinite(value) for value in report.values())
     assert report["none_vec2_speedup"] == pytest.approx(report["none_vec2_steps_per_s"] / report["none_steps_per_s"])
+
+
+def test_arm_path_figures_time_both_paths_and_the_ik_solutions_agree(monkeypatch):
+    monkeypatch.setattr(bench_env, "REPEATS", 1)
+    figures = bench_env.arm_path_figures()
+    assert figures["ik_gauss_newton_speedup"] == pytest.approx(figures["ik_qp_ms"] / figures["ik_gauss_newton_ms"])
+    assert figures["contour_speedup"] == pytest.approx(figures["contour_objective_ms"] / figures["contour_fire_ms"])
+    assert 0.0 < figures["ik_gauss_newton_max_dq_rad"] < 1e-3  # different solvers, the same poses
