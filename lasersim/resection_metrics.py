@@ -236,7 +236,8 @@ class ResectionGrid:
             current = np.asarray(heights, dtype=np.float64)
             if current.shape != self.pristine.shape:
                 as_array(heights, "heights", self.pristine.shape)  # raises the ShapeError
-            nodes = np.arange(current.size).reshape(current.shape)[window].ravel()
+            rows, cols = (np.arange(size)[part] for size, part in zip(current.shape, window))
+            nodes = (rows[:, None] * current.shape[1] + cols).ravel()
             values = as_array(current.ravel()[nodes], "heights", (None,))
             self._cut[nodes], self._lengths[nodes] = self._split(values, nodes)
         return self._summary(current.ravel())
