@@ -11,7 +11,7 @@ from lasersim.envs.firing import BeamMissError, beam_axis, delivered_beam, plann
 from lasersim.envs.heightfield import read_heights, upload_heightfield, work_patch, write_heights
 from lasersim.envs.tissue_colours import tissue_colours
 from lasersim.envs.cross_section import section_inset
-from lasersim.envs.rendering import OffscreenRenderer, measure_fps, project
+from lasersim.envs.rendering import OffscreenRenderer, frame_cost, measure_fps, project
 from lasersim.envs.scene import Scene, SceneConfig, build_scene
 from lasersim.envs.episode_config import EpisodeConfig, episode_config
 from lasersim.envs.pulse_record import PulseRecord
@@ -37,6 +37,7 @@ from lasersim.envs.task_config import AblationTaskConfig, task_config
 from lasersim.envs.vector_env import TaskVectorEnv, make_ablation_vector_env
 from lasersim.envs.resection_config import ResectionConfig, resection_config
 from lasersim.envs.resection_task import ResectionTask, ResectionView
+from lasersim.envs.resection_observer import ResectionObserver
 from lasersim.envs.resection_env import ENV_ID as RESECTION_ENV_ID
 from lasersim.envs.resection_env import LaserResectionEnv
 
@@ -94,6 +95,7 @@ __all__ = [
     "build_scene",
     "delivered_beam",
     "drive_to",
+    "frame_cost",
     "measure_fps",
     "planned_beam",
     "project",
@@ -109,6 +111,7 @@ __all__ = [
     "LaserResectionEnv",
     "LaserResectionEnvironment",
     "ResectionConfig",
+    "ResectionObserver",
     "ResectionTask",
     "ResectionView",
     "make_resection_dm_env",
