@@ -159,7 +159,6 @@ class ResectionTask:
         self.theta_z = float(np.clip(0.0, self.theta_lower[2], self.theta_upper[2]))
         self._top = np.asarray(surgery.scene.config.tissue_center, dtype=np.float64)
         self._cache: dict[str, ResectionTarget] = {}
-        self._bounds = self.observation_bounds()
         self.target: ResectionTarget | None = None
         self.steps = 0
 
@@ -357,7 +356,7 @@ class ResectionTask:
             "budget": np.array([self.steps / self.target.budget]),
             "completeness": np.array([done]),
         }
-        bounds = self._bounds
+        bounds = self.observation_bounds()
         return {key: np.clip(value, *bounds[key]).astype(np.float32) for key, value in raw.items()}
 
     # -- reward and episode end ----------------------------------------------------------------
