@@ -40,6 +40,29 @@ volume totals bit for bit.
 
 Aims (issue 13): ``none`` >= 3000 steps/s, ``kinematic`` >= 1000, ``physics`` >= 300; the
 16-env batched ``none`` >= 4 x the single env.
+
+``lasersim/LaserResection-v0`` (:func:`resection_figures`): ``resection_{arm}_steps_per_s`` for
+each arm mode, one env on the lesion the reset seed 0 draws (``terminate_on_critical=False``,
+``completeness_threshold=1``), :data:`RESECTION_STEPS` steps per timed run (the budget's end resets
+with seed 0, in the time; the breakdown leaves resets out), seeded actions: centres uniform
+over the centre box, perpendicular, the nominal amplitude; the breakdown
+``resection_{arm}_ms_{stage}`` of :data:`RESECTION_STAGES` is the ablation one with ``metrics``
+(the task's resection metrics update after each pulse) beside ``observation`` (its maps), and
+``fire_rest`` / ``wrappers`` holding the task's pulse noise and the reward, info and action
+decoding. ``{arm}_gauss_newton_steps_per_s`` and ``resection_{arm}_gauss_newton_steps_per_s``
+(``kinematic`` and ``physics``) are the same runs with ``EpisodeConfig.ik_solver =
+"gauss_newton"`` (off by default: not the QP's poses to the bit), with their ratio to the
+default QP's (``..._gauss_newton_speedup``; for ``LaserAblation-v0`` against ``{arm}_qp_steps_per_s``,
+the default measured again beside it), and ``resection_gauss_newton_kinematic_ms_{stage}``
+the kinematic breakdown.
+
+:func:`arm_path_figures`, timed in one process along the default raster (pulse by pulse,
+the two paths interleaved, best of :data:`REPEATS` each): ``contour_objective_ms`` (the
+reference, :class:`~lasersim.objective.ContourObjective` built and evaluated) against
+``contour_fire_ms`` (what :meth:`~lasersim.envs.surgery.LaserSurgery.fire` records, the same
+sum to the bit), and ``ik_qp_ms`` (:meth:`~lasersim.planners.BeamIK.solve_qp`, the default)
+against ``ik_gauss_newton_ms`` (``gauss_newton=True``) from the same warm start, with their
+ratios and ``ik_gauss_newton_max_dq_rad``, the largest joint difference of the two solutions.
 """
 
 from __future__ import annotations
@@ -50,8 +73,11 @@ from collections import defaultdict
 import gymnasium
 import numpy as np
 
+from lasersim.benchmarking import best_of
 from lasersim.envs.gym_env import ENV_ID
 from lasersim.envs.heightfield import write_heights
+from lasersim.envs.resection_env import ENV_ID as RESECTION_ID
+from lasersim.rotation import incident_vector
 from lasersim.tissue import TissueState
 
 ARMS = ("none", "kinematic", "physics")
@@ -257,4 +283,144 @@ def env_figures() -> dict[str, float]:
     figures["kinematic_vec2_async_steps_per_s"] = steps_per_second("kinematic", num_envs=2)
     for arm in ARMS:
         figures.update(reference_breakdown() if arm == "none" else stage_breakdown(arm))
+    figures.update(resection_figures())
+    figures.update(arm_path_figures())
+    return figures
+
+
+RESECTION_STEPS = {"none": 100, "kinematic": 100, "physics": 50}
+"""Steps of one timed ``LaserResection-v0`` run (and of its breakdown), per arm mode."""
+RESECTION_STAGES = ("contour", "ik", "settle", "ray", "carve_kernel", "carve_volumes", "write", "metrics",
+                    "observation", "fire_rest", "wrappers")
+"""The per-stage breakdown of a resection step (module docstring)."""
+GAUSS_NEWTON = {"ik_solver": "gauss_newton"}
+"""The episode config of the ``gauss_newton`` figures."""
+
+
+def _resection(arm: str, config: dict | None = None):
+    """A ``LaserResection-v0`` env reset with seed 0 and its seeded actions (module docstring)."""
+    env = gymnasium.make(RESECTION_ID, arm=arm, config=config, terminate_on_critical=False, completeness_threshold=1.0)
+    env.reset(seed=0)
+    actions = np.zeros((4 * RESECTION_STEPS[arm], *env.action_space.shape), dtype=np.float32)
+    actions[:, :2] = np.random.default_rng(0).uniform(-1.0, 1.0, (len(actions), 2))
+    actions[:, 4] = 1.0
+    return env, iter(actions)
+
+
+def resection_steps_per_second(arm: str, config: dict | None = None) -> float:
+    """Return ``LaserResection-v0`` steps per second for ``arm`` (best of :data:`REPEATS` runs after one warm-up)."""
+    env, actions = _resection(arm, config)
+
+    def run() -> None:
+        for _ in range(RESECTION_STEPS[arm]):
+            _, _, terminated, truncated, _ = env.step(next(actions))
+            if terminated or truncated:
+                env.reset(seed=0)
+
+    try:
+        return RESECTION_STEPS[arm] / best_of(run, repeats=REPEATS, warmup=1)
+    finally:
+        env.close()
+
+
+def resection_stage_breakdown(arm: str, config: dict | None = None, prefix: str = "resection") -> dict[str, float]:
+    """Return ``{prefix}_{arm}_ms_{stage}`` of :data:`RESECTION_STAGES` and ``..._ms_step``, mean ms per step."""
+    env, actions = _resection(arm, config)
+    surgery, task = env.unwrapped.surgery, env.unwrapped.task
+    env.step(next(actions))  # warm-up
+    totals: dict[str, float] = defaultdict(float)
+    records = []
+
+    def fire(command, fire=task.fire):
+        outcome = fire(command)  # (record or None, the metrics before)
+        records.append(outcome[0])
+        return outcome
+
+    task.fire = fire
+    for owner, name in ((surgery.tissue, "carve"), (task, "fire"), (task, "_metrics"), (task, "observation")):
+        _timed(owner, name, totals)
+    step_s = 0.0
+    try:
+        for _ in range(RESECTION_STEPS[arm]):
+            start = time.perf_counter()
+            _, _, terminated, truncated, _ = env.step(next(actions))
+            step_s += time.perf_counter() - start
+            if terminated or truncated:
+                env.reset(seed=0)
+    finally:
+        env.close()
+    stages: dict[str, float] = defaultdict(float)
+    for timings in (record.timings for record in records if record is not None):  # None: a void pulse
+        for stage in ("contour", "ik", "settle", "ray", "write"):
+            stages[stage] += timings[f"{stage}_s"]
+        stages["carve_volumes"] += timings["carve_s"]
+    stages["carve_volumes"] -= totals["carve"]
+    stages["carve_kernel"] = totals["carve"]
+    stages["metrics"], stages["observation"] = totals["_metrics"], totals["observation"]
+    fired = sum(stages[stage] for stage in ("contour", "ik", "settle", "ray", "carve_kernel", "carve_volumes", "write"))
+    stages["fire_rest"] = totals["fire"] - fired - totals["_metrics"]
+    stages["wrappers"] = step_s - totals["fire"] - totals["observation"]
+    n = RESECTION_STEPS[arm]
+    figures = {f"{prefix}_{arm}_ms_{stage}": stages[stage] * 1e3 / n for stage in RESECTION_STAGES}
+    figures[f"{prefix}_{arm}_ms_step"] = step_s * 1e3 / n
+    return figures
+
+
+def _gauss_newton_steps_per_second(arm: str) -> float:
+    """:func:`steps_per_second` of one ``LaserAblation-v0`` env with ``ik_solver="gauss_newton"``, perpendicular."""
+    env = gymnasium.make(ENV_ID, arm=arm, config=GAUSS_NEWTON)
+    n_steps = EPISODES[arm] * env.unwrapped.surgery.n_pulses
+    try:
+        return n_steps / best_of(_stepper(env, n_steps), repeats=REPEATS, warmup=1)
+    finally:
+        env.close()
+
+
+def arm_path_figures() -> dict[str, float]:
+    """The reference-against-fast-path figures of the module docstring (mean ms per pulse)."""
+    from lasersim.envs.surgery import LaserSurgery
+    from lasersim.objective import ContourObjective
+
+    surgery = LaserSurgery(arm="kinematic")
+    surgery.reset()
+    fast = surgery.scene.beam_ik(gauss_newton=True)
+    totals: dict[str, float] = defaultdict(float)
+    max_dq = 0.0
+    theta = np.zeros(3)
+    direction = incident_vector(theta)
+    for _ in range(surgery.n_pulses):
+        center, q0 = surgery.next_center(), surgery.data.qpos.copy()
+        paths = {
+            "contour_objective": lambda: ContourObjective(surgery.beam, surgery.field, surgery.contour_points(),
+                                                          center, eps=surgery.config.eps).value(theta),
+            "contour_fire": lambda: surgery._contour_cost(center, direction),
+            "ik_qp": lambda: surgery.ik.solve_qp(center, direction, q0),
+            "ik_gauss_newton": lambda: fast.solve(center, direction, q0),
+        }
+        for name, path in paths.items():
+            totals[name] += best_of(path, repeats=REPEATS, warmup=0)
+        max_dq = max(max_dq, float(np.abs(paths["ik_qp"]().q - paths["ik_gauss_newton"]().q).max()))
+        surgery.fire(theta)
+    figures = {f"{name}_ms": seconds * 1e3 / surgery.n_pulses for name, seconds in totals.items()}
+    figures["contour_speedup"] = figures["contour_objective_ms"] / figures["contour_fire_ms"]
+    figures["ik_gauss_newton_speedup"] = figures["ik_qp_ms"] / figures["ik_gauss_newton_ms"]
+    figures["ik_gauss_newton_max_dq_rad"] = max_dq
+    return figures
+
+
+def resection_figures() -> dict[str, float]:
+    """The ``LaserResection-v0`` and ``gauss_newton`` figures of the module docstring, from one run."""
+    figures: dict[str, float] = {}
+    for arm in ARMS:
+        figures[f"resection_{arm}_steps_per_s"] = resection_steps_per_second(arm)
+    for arm in ("kinematic", "physics"):
+        figures[f"{arm}_gauss_newton_steps_per_s"] = _gauss_newton_steps_per_second(arm)
+        figures[f"{arm}_qp_steps_per_s"] = steps_per_second(arm)
+        figures[f"resection_{arm}_gauss_newton_steps_per_s"] = resection_steps_per_second(arm, GAUSS_NEWTON)
+        for env in ("", "resection_"):
+            default = figures[f"resection_{arm}_steps_per_s" if env else f"{arm}_qp_steps_per_s"]
+            figures[f"{env}{arm}_gauss_newton_speedup"] = figures[f"{env}{arm}_gauss_newton_steps_per_s"] / default
+    for arm in ARMS:
+        figures.update(resection_stage_breakdown(arm))
+    figures.update(resection_stage_breakdown("kinematic", GAUSS_NEWTON, prefix="resection_gauss_newton"))
     return figures

@@ -209,7 +209,7 @@ class ResectionTask:
         self.draw = self._draw(seed)
         raster = np.tile(target.lattice, (int(np.ceil(target.budget / len(target.lattice))), 1))[: target.budget]
         self.surgery.set_target(target.lesion, target.sampled.target, raster)
-        self.surgery.tissue_beam = self.draw.beam
+        self.surgery.use_profiles(tissue_beam=self.draw.beam)
         self.surgery.reset(seed=seed)
         self._observed_maps()
         self.steps = 0
@@ -278,36 +278,45 @@ class ResectionTask:
             amplitude *= max(1.0 + c.pulse_amplitude_cv * rng.normal(), MIN_AMPLITUDE_FRACTION)
             center += c.pointing_sd * rng.normal(size=2)
             theta[:2] += c.pointing_angle_sd * rng.normal(size=2)
-        rows, cols = self.target.window
-        before = self.surgery.tissue.heights[rows, cols].copy()
         try:
             record = self.surgery.fire(theta, amplitude, center=center)
         except (BeamMissError, ConfigError):  # a miss, or a cut deeper than the heightfield holds: nothing carved
             record = None
         self.steps += 1
         previous = self.metrics
-        self.metrics = self._metrics(before)
+        self.metrics = self._metrics((slice(0, 0), slice(0, 0)) if record is None else record.window)
         return record, previous
 
-    def _metrics(self, before: np.ndarray | None = None) -> dict[str, float]:
+    def _metrics(self, pulse: tuple[slice, slice] | None = None) -> dict[str, float]:
         """The true metrics, plus any cut outside the metrics window booked as over-cut.
 
         The window holds the centre box (the footprint and a margin) and a perpendicular pulse's
         footprint radius around it: outside it all tissue is healthy (a critical structure there
-        is not scored), so a tilted pulse's cut beyond it is over-cut. Given the window's heights
-        ``before`` the pulse, only the columns it changed are split again (the same numbers as a
-        full split); None splits every column (a reset).
+        is not scored), so a tilted pulse's cut beyond it is over-cut. Given the grid window
+        ``pulse`` holding every node the last pulse changed (empty for a void pulse), only the
+        columns that changed in it (against the heights last scored) are split again (the same
+        numbers as a full split); None splits every column (a reset).
         """
         rows, cols = self.target.window
         heights = self.surgery.tissue.heights
         current = heights[rows, cols]
-        changed = None
-        if before is not None:
-            r, c = np.nonzero(current != before)
+        if pulse is None:
+            metrics = self.target.grid.metrics(current)
+            self._scored = current.copy()
+        else:  # the nodes that changed inside the pulse's window, against the heights last scored
+            inner = tuple(_within(outer, part) for outer, part in zip((rows, cols), pulse))
+            r, c = np.nonzero(current[inner] != self._scored[inner])
             changed = (slice(0, 1), slice(0, 1)) if r.size == 0 else (
-                slice(int(r.min()), int(r.max()) + 1), slice(int(c.min()), int(c.max()) + 1))
-        metrics = self.target.grid.metrics(current, changed)
-        cut = self.surgery.tissue.pristine - heights
+                slice(inner[0].start + int(r.min()), inner[0].start + int(r.max()) + 1),
+                slice(inner[1].start + int(c.min()), inner[1].start + int(c.max()) + 1))
+            self._scored[inner] = current[inner]
+            metrics = self.target.grid.metrics(current, changed)
+        pristine = self.surgery.tissue.pristine
+        if pulse is None:
+            self._cut = pristine - heights
+        else:  # only the pulse's window changed
+            self._cut[pulse] = pristine[pulse] - heights[pulse]
+        cut = self._cut
         outside = (float(cut.sum()) - float(cut[rows, cols].sum())) * self.surgery.tissue.cell_area * MM3_PER_M3
         if outside > 0.0:
             metrics["removed_mm3"] += outside
@@ -400,6 +409,12 @@ class ResectionTask:
 def _seeded(metrics: dict[str, float]) -> dict[str, float]:
     """The metrics without the wall time (what the seed fixes)."""
     return {key: value for key, value in metrics.items() if key != "wall_s"}
+
+
+def _within(outer: slice, part: slice) -> slice:
+    """The overlap of ``part`` with the window ``outer`` (grid indices), in the window's coordinates (maybe empty)."""
+    start = min(max(part.start, outer.start), outer.stop) - outer.start
+    return slice(start, max(start, min(part.stop, outer.stop) - outer.start))
 
 
 def _shifted(field: SignedDistanceField, shift: np.ndarray) -> SignedDistanceField:

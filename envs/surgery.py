@@ -62,6 +62,7 @@ from lasersim.envs.surgery_view import LaserSurgeryView
 from lasersim.envs.target_field import boundary_function, sample_field
 from lasersim.errors import ConfigError, ParameterError
 from lasersim.objective import ContourObjective
+from lasersim.obstacle_cost import ObstacleCost
 from lasersim.planners.beam_ik import IKResult
 from lasersim.policy import PulseCommand
 from lasersim.policy_registry import make_policy
@@ -116,8 +117,10 @@ class LaserSurgery:
         self.tissue = TissueState(self.scene.grid_x, self.scene.grid_y, self.scene.pristine_heights, self.field)
         self.theta_lower = np.array(self.config.theta_lower)
         self.theta_upper = np.array(self.config.theta_upper)
-        self.ik = self.scene.beam_ik()
+        self.ik = self.scene.beam_ik(gauss_newton=self.config.ik_solver == "gauss_newton")
         self._heightfield = HeightfieldWriter(self.model, self.scene.hfield_id)
+        self._obstacle_cost = ObstacleCost(self.config.eps)
+        self._state_size = mujoco.mj_stateSize(self.model, _ARM_STATE)
         self.renderer = None
         if render:
             from lasersim.envs.rendering import OffscreenRenderer
@@ -160,9 +163,13 @@ class LaserSurgery:
             lesion: The lesion (tissue frame), kept as :attr:`lesion`.
             field: Its signed field in the world, carved against (a fresh :class:`TissueState`).
             raster: (P, 2) world (x, y) of the centres :meth:`next_center` walks, m.
+
+        From then on :meth:`use_profiles` checks the profiles' types only: the new target owns
+        the fit of its raster (the resection target checks its centre box on the grid).
         """
         self.lesion, self.field = lesion, field
         self._base_raster = np.asarray(raster, dtype=np.float64)
+        self._phi = None  # no raster check in use_profiles (docstring)
         self.tissue = TissueState(self.scene.grid_x, self.scene.grid_y, self.scene.pristine_heights, field)
         if self.renderer is not None:
             self.renderer.set_critical(self._critical_depth())
@@ -200,16 +207,18 @@ class LaserSurgery:
 
         Raises:
             ParameterError: a profile that is not a :class:`~lasersim.beam_profile.BeamProfile`.
-            ConfigError: a profile whose footprint reaches off the tissue from the raster.
+            ConfigError: a profile whose footprint reaches off the tissue from the raster (not after
+                :meth:`set_target`).
         """
         beam = self.beam if beam is None else beam
         tissue_beam = self.tissue_beam if tissue_beam is None else tissue_beam
         for name, profile in (("beam", beam), ("tissue_beam", tissue_beam)):
             if not isinstance(profile, BeamProfile):
                 raise ParameterError(f"{name} must be a BeamProfile, got {type(profile).__name__}")
-        widest = max((beam, tissue_beam), key=lambda profile: profile.footprint_radius())
-        check_raster(self._base_raster, self._phi, self.config, widest, self.scene.grid_x, self.scene.grid_y,
-                     self._top)
+        if self._phi is not None:
+            widest = max((beam, tissue_beam), key=lambda profile: profile.footprint_radius())
+            check_raster(self._base_raster, self._phi, self.config, widest, self.scene.grid_x, self.scene.grid_y,
+                         self._top)
         self.beam, self.tissue_beam = beam, tissue_beam
 
     def _upload(self, window: tuple[slice, slice] | None = None) -> None:
@@ -220,7 +229,7 @@ class LaserSurgery:
 
     def _arm_state(self) -> np.ndarray:
         """The MjData's integration state (time, qpos, qvel, act, warm start, controls, ...)."""
-        state = np.empty(mujoco.mj_stateSize(self.model, _ARM_STATE))
+        state = np.empty(self._state_size)
         mujoco.mj_getState(self.model, self.data, state, _ARM_STATE)
         return state
 
@@ -270,7 +279,12 @@ class LaserSurgery:
 
     def contour_cost(self, theta, center=None) -> float:
         """The paper's contour cost of firing ``theta`` now, m: sum of C(phi(Q_i)) over :meth:`contour_points`."""
-        return self.objective(center).value(as_array(theta, "theta", (3,)))
+        return self._contour_cost(self.pulse_center(center), incident_vector(as_array(theta, "theta", (3,))))
+
+    def _contour_cost(self, q_c: np.ndarray, direction: np.ndarray) -> float:
+        """:meth:`ContourObjective.value` of the objective at ``q_c`` for the unit beam ``direction``, without building one."""
+        ablated = self.beam.ablate(self._contour_points(q_c), q_c, direction)
+        return float(self._obstacle_cost.value(self.field.value(ablated)).sum())
 
     def view(self, task=None) -> LaserSurgeryView:
         """The read-only view policies act on (:class:`~lasersim.envs.surgery_view.LaserSurgeryView`)."""
@@ -342,7 +356,7 @@ class LaserSurgery:
         planned_direction = incident_vector(theta)
         timings = {"plan_s": float(as_array(plan_s, "plan_s", ()))}
         start = time.perf_counter()
-        contour_cost = self._objective(planned_center).value(theta) if contour_cost else np.nan
+        contour_cost = self._contour_cost(planned_center, planned_direction) if contour_cost else np.nan
         timings["contour_s"] = (middle := time.perf_counter()) - start
 
         start = middle
@@ -357,11 +371,13 @@ class LaserSurgery:
             q = ik.q[self.scene.qpos_adr]
             timings["ik_s"] = (middle := time.perf_counter()) - start
             arm_state = self._arm_state()
+            addresses = self.scene.qpos_adr, self.scene.dof_adr
             if self.arm == "physics":
-                move = drive_to(self.model, self.data, q, max_steps=self.config.settle_steps, on_frame=on_frame)
+                move = drive_to(self.model, self.data, q, max_steps=self.config.settle_steps, on_frame=on_frame,
+                                addresses=addresses)
                 steps, settled = move.steps, move.settled
             else:
-                set_kinematic(self.model, self.data, q)
+                set_kinematic(self.model, self.data, q, addresses=addresses)
                 steps, settled = 0, True
             timings["settle_s"] = (start := time.perf_counter()) - middle
             center, direction = delivered_beam(
@@ -396,6 +412,7 @@ class LaserSurgery:
             settle_steps=steps,
             settled=settled,
             timings=timings,
+            window=result.window,
         )
 
     def _point_robot(self) -> IKResult:

@@ -41,7 +41,31 @@ def test_the_stage_breakdown_sums_to_the_step(monkeypatch):
         del gymnasium.registry["lasersim/ShortAblation-v0"]
 
 
+def _resection_keys() -> set[str]:
+    keys = {f"resection_{arm}_steps_per_s" for arm in bench_env.ARMS}
+    keys |= {f"{env}{arm}_gauss_newton_{kind}" for env in ("", "resection_") for arm in ("kinematic", "physics")
+             for kind in ("steps_per_s", "speedup")}
+    keys |= {f"{arm}_qp_steps_per_s" for arm in ("kinematic", "physics")}
+    keys |= {"contour_objective_ms", "contour_fire_ms", "contour_speedup", "ik_qp_ms", "ik_gauss_newton_ms",
+             "ik_gauss_newton_speedup", "ik_gauss_newton_max_dq_rad"}
+    keys |= {f"{prefix}_{arm}_ms_{stage}" for prefix, arms in (("resection", bench_env.ARMS),
+                                                                ("resection_gauss_newton", ("kinematic",)))
+             for arm in arms for stage in (*bench_env.RESECTION_STAGES, "step")}
+    return keys
+
+
+def test_the_resection_breakdown_sums_to_the_step_and_counts_the_metrics(monkeypatch):
+    monkeypatch.setattr(bench_env, "RESECTION_STEPS", {"none": 4, "kinematic": 4, "physics": 2})
+    for arm in ("none", "kinematic"):
+        figures = bench_env.resection_stage_breakdown(arm)
+        stages = [figures[f"resection_{arm}_ms_{stage}"] for stage in bench_env.RESECTION_STAGES]
+        assert sum(stages) == pytest.approx(figures[f"resection_{arm}_ms_step"], rel=1e-9)
+        assert figures[f"resection_{arm}_ms_metrics"] > 0.0 and figures[f"resection_{arm}_ms_carve_kernel"] > 0.0
+        assert (figures[f"resection_{arm}_ms_ik"] > 0.0) == (arm == "kinematic")
+
+
 def test_bench_env_prints_one_json_object(capsys, monkeypatch):
+    monkeypatch.setattr(bench_env, "RESECTION_STEPS", {"none": 2, "kinematic": 2, "physics": 1})
     monkeypatch.setattr(bench_env, "EPISODES", {"none": 1, "physics": 1, "kinematic": 1})
     monkeypatch.setattr(bench_env, "REPEATS", 1)
     monkeypatch.setattr(bench_env, "VECTOR_ENVS", 2)
@@ -54,7 +78,16 @@ def test_bench_env_prints_one_json_object(capsys, monkeypatch):
     expected |= {f"{arm}_ms_{stage}" for arm in bench_env.ARMS for stage in (*bench_env.STAGES, "step")}
     expected |= {f"none_reference_ms_{stage}" for stage in (*bench_env.REFERENCE_STAGES, "step")}
     expected |= {"none_reference_speedup", "none_reference_identical"}
+    expected |= _resection_keys()
     assert set(report) == expected
     assert report.pop("none_reference_identical") is True  # the numpy paths end on the same tissue, bit for bit
     assert all(np.isfinite(value) for value in report.values())
     assert report["none_vec2_speedup"] == pytest.approx(report["none_vec2_steps_per_s"] / report["none_steps_per_s"])
+
+
+def test_arm_path_figures_time_both_paths_and_the_ik_solutions_agree(monkeypatch):
+    monkeypatch.setattr(bench_env, "REPEATS", 1)
+    figures = bench_env.arm_path_figures()
+    assert figures["ik_gauss_newton_speedup"] == pytest.approx(figures["ik_qp_ms"] / figures["ik_gauss_newton_ms"])
+    assert figures["contour_speedup"] == pytest.approx(figures["contour_objective_ms"] / figures["contour_fire_ms"])
+    assert 0.0 < figures["ik_gauss_newton_max_dq_rad"] < 1e-3  # different solvers, the same poses
