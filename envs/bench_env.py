@@ -46,6 +46,8 @@ each arm mode, one env on the lesion the reset seed 0 draws (``terminate_on_crit
 ``completeness_threshold=1``), :data:`RESECTION_STEPS` steps per timed run (the budget's end resets
 with seed 0, in the time; the breakdown leaves resets out), seeded actions: centres uniform
 over the centre box, perpendicular, the nominal amplitude; the breakdown
+``resection_kinematic_no_contour_steps_per_s`` the kinematic one with the task option
+``contour_cost=False``; the breakdown
 ``resection_{arm}_ms_{stage}`` of :data:`RESECTION_STAGES` is the ablation one with ``metrics``
 (the task's resection metrics update after each pulse) beside ``observation`` (its maps), and
 ``fire_rest`` / ``wrappers`` holding the task's pulse noise and the reward, info and action
@@ -297,9 +299,10 @@ GAUSS_NEWTON = {"ik_solver": "gauss_newton"}
 """The episode config of the ``gauss_newton`` figures."""
 
 
-def _resection(arm: str, config: dict | None = None):
-    """A ``LaserResection-v0`` env reset with seed 0 and its seeded actions (module docstring)."""
-    env = gymnasium.make(RESECTION_ID, arm=arm, config=config, terminate_on_critical=False, completeness_threshold=1.0)
+def _resection(arm: str, config: dict | None = None, **options):
+    """A ``LaserResection-v0`` env (task ``options``) reset with seed 0 and its seeded actions (module docstring)."""
+    env = gymnasium.make(RESECTION_ID, arm=arm, config=config, terminate_on_critical=False, completeness_threshold=1.0,
+                         **options)
     env.reset(seed=0)
     actions = np.zeros((4 * RESECTION_STEPS[arm], *env.action_space.shape), dtype=np.float32)
     actions[:, :2] = np.random.default_rng(0).uniform(-1.0, 1.0, (len(actions), 2))
@@ -307,9 +310,9 @@ def _resection(arm: str, config: dict | None = None):
     return env, iter(actions)
 
 
-def resection_steps_per_second(arm: str, config: dict | None = None) -> float:
+def resection_steps_per_second(arm: str, config: dict | None = None, **options) -> float:
     """Return ``LaserResection-v0`` steps per second for ``arm`` (best of :data:`REPEATS` runs after one warm-up)."""
-    env, actions = _resection(arm, config)
+    env, actions = _resection(arm, config, **options)
 
     def run() -> None:
         for _ in range(RESECTION_STEPS[arm]):
@@ -413,6 +416,7 @@ def resection_figures() -> dict[str, float]:
     figures: dict[str, float] = {}
     for arm in ARMS:
         figures[f"resection_{arm}_steps_per_s"] = resection_steps_per_second(arm)
+    figures["resection_kinematic_no_contour_steps_per_s"] = resection_steps_per_second("kinematic", contour_cost=False)
     for arm in ("kinematic", "physics"):
         figures[f"{arm}_gauss_newton_steps_per_s"] = _gauss_newton_steps_per_second(arm)
         figures[f"{arm}_qp_steps_per_s"] = steps_per_second(arm)

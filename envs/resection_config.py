@@ -45,6 +45,10 @@ class ResectionConfig:
         pointing_angle_sd: Per-pulse angle error, rad per axis, normal (default 0.2 deg).
         registration_range: (low, high) length of the scan's rigid shift, m, uniform, in a
             uniformly drawn direction (default 0.1-0.3 mm; (0, 0) is off).
+        contour_cost: Whether each pulse's record computes the paper's contour cost of the fired
+            angle (``lasersim resect``'s ``pulses.csv``); False skips it, a tenth of a kinematic
+            step, and leaves the records' ``contour_cost_m`` NaN. Observations, rewards, info and
+            tissue are the same either way.
     """
 
     overcut_weight: float = 5.0
@@ -62,6 +66,7 @@ class ResectionConfig:
     pointing_sd: float = 1e-4
     pointing_angle_sd: float = float(np.radians(0.2))
     registration_range: tuple[float, float] = (1e-4, 3e-4)
+    contour_cost: bool = True
 
     def __post_init__(self) -> None:
         def number(name: str, low: float, high: float = np.inf, open_low: bool = False) -> None:
@@ -77,7 +82,7 @@ class ResectionConfig:
         number("budget_factor", 0.0, open_low=True)
         number("amplitude_spread", 0.0, 0.9)
         number("sigma_spread", 0.0, 0.9)
-        for name in ("terminate_on_critical",):
+        for name in ("terminate_on_critical", "contour_cost"):
             if not isinstance(getattr(self, name), (bool, np.bool_)):
                 raise ParameterError(f"{name} must be True or False, got {getattr(self, name)!r}")
         if self.randomize is not None and not isinstance(self.randomize, (bool, np.bool_)):

@@ -279,7 +279,7 @@ class ResectionTask:
             center += c.pointing_sd * rng.normal(size=2)
             theta[:2] += c.pointing_angle_sd * rng.normal(size=2)
         try:
-            record = self.surgery.fire(theta, amplitude, center=center)
+            record = self.surgery.fire(theta, amplitude, center=center, contour_cost=c.contour_cost)
         except (BeamMissError, ConfigError):  # a miss, or a cut deeper than the heightfield holds: nothing carved
             record = None
         self.steps += 1

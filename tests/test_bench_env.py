@@ -46,6 +46,7 @@ def _resection_keys() -> set[str]:
     keys |= {f"{env}{arm}_gauss_newton_{kind}" for env in ("", "resection_") for arm in ("kinematic", "physics")
              for kind in ("steps_per_s", "speedup")}
     keys |= {f"{arm}_qp_steps_per_s" for arm in ("kinematic", "physics")}
+    keys.add("resection_kinematic_no_contour_steps_per_s")
     keys |= {"contour_objective_ms", "contour_fire_ms", "contour_speedup", "ik_qp_ms", "ik_gauss_newton_ms",
              "ik_gauss_newton_speedup", "ik_gauss_newton_max_dq_rad"}
     keys |= {f"{prefix}_{arm}_ms_{stage}" for prefix, arms in (("resection", bench_env.ARMS),

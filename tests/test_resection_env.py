@@ -12,7 +12,7 @@ from stable_baselines3.common.env_checker import check_env as sb3_check_env
 
 import lasersim.envs  # noqa: F401  (registers the env)
 from lasersim.envs.resection_env import ENV_ID, LaserResectionEnv
-from lasersim.errors import ConfigError, NonFiniteError, ShapeError
+from lasersim.errors import ConfigError, NonFiniteError, ParameterError, ShapeError
 from lasersim.resection_metrics import METRIC_KEYS
 
 LESION = "train_3"
@@ -58,6 +58,37 @@ def test_same_seed_same_episode_bit_for_bit_with_randomisation_on(env):
             np.testing.assert_array_equal(a[0][key], b[0][key])
     _, other = _episode(env, 12)
     assert not np.array_equal(heights, other)  # the randomisation moved something
+
+
+def _recorded_episode(contour_cost: bool):
+    """A seeded 4-step episode of the kinematic env and the pulse records its task fired."""
+    environment = LaserResectionEnv(arm="kinematic", lesion=LESION, contour_cost=contour_cost, **SHORT)
+    records, fire = [], environment.task.fire
+
+    def recorded(command):
+        outcome = fire(command)
+        records.append(outcome[0])
+        return outcome
+
+    environment.task.fire = recorded
+    try:
+        return _episode(environment, 5, steps=4), records
+    finally:
+        environment.close()
+
+
+def test_contour_cost_option_changes_only_the_records_cost():
+    (full, full_heights), full_records = _recorded_episode(True)
+    (lean, lean_heights), lean_records = _recorded_episode(False)
+    np.testing.assert_array_equal(full_heights, lean_heights)
+    for a, b in zip(full[1:], lean[1:]):
+        assert a[1] == b[1] and a[2].keys() == b[2].keys()
+        for key in a[0]:
+            np.testing.assert_array_equal(a[0][key], b[0][key])
+    fired = [(a, b) for a, b in zip(full_records, lean_records) if a is not None]
+    assert fired and all(np.isfinite(a.contour_cost_m) and np.isnan(b.contour_cost_m) for a, b in fired)
+    with pytest.raises(ParameterError, match="contour_cost"):
+        LaserResectionEnv(arm="none", lesion=LESION, contour_cost="no", **SHORT)
 
 
 def test_metrics_keys_and_reward_components_in_info(env):
