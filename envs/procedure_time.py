@@ -17,7 +17,6 @@ from __future__ import annotations
 
 import xml.etree.ElementTree as ElementTree
 
-import mujoco
 import numpy as np
 
 from lasersim.envs.robots import RobotSpec
@@ -45,11 +44,6 @@ def joint_speed_limits(spec: RobotSpec) -> np.ndarray:
     return np.array(limits)
 
 
-def arm_joints(model: mujoco.MjModel, data: mujoco.MjData, spec: RobotSpec) -> np.ndarray:
-    """The current angles of ``spec.joints`` (in that order), rad."""
-    return np.array([data.qpos[model.jnt_qposadr[model.joint(name).id]] for name in spec.joints])
-
-
 def procedure_time_s(joint_path: np.ndarray, speed_limits: np.ndarray, n_pulses: int,
                      firing_s: float = FIRING_S) -> float:
     """Return :math:`T` of the module docstring for ``joint_path`` (n_moves + 1, n_joints), rad, s."""
@@ -57,4 +51,4 @@ def procedure_time_s(joint_path: np.ndarray, speed_limits: np.ndarray, n_pulses:
     return float(moves.max(axis=1, initial=0.0).sum() + n_pulses * firing_s)
 
 
-__all__ = ["FIRING_S", "arm_joints", "joint_speed_limits", "procedure_time_s"]
+__all__ = ["FIRING_S", "joint_speed_limits", "procedure_time_s"]

@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from lasersim.envs.film import FRAME_SIZE, EpisodeFilm
-from lasersim.envs.procedure_time import arm_joints, joint_speed_limits, procedure_time_s
+from lasersim.envs.procedure_time import joint_speed_limits, procedure_time_s
 from lasersim.envs.pulses_csv import write_pulses_csv
 from lasersim.envs.resection_task import ResectionTask
 from lasersim.envs.surgery import LaserSurgery
@@ -38,7 +38,7 @@ def run_resection(task: ResectionTask, policy, seed: int, lesion, film=None) -> 
     policy.reset(seed=seed)
     records, total = [], 0.0
     surgery = task.surgery
-    joints = [arm_joints(surgery.model, surgery.data, surgery.scene.robot)]
+    joints = [surgery.data.qpos[surgery.scene.qpos_adr]]  # the arm's joints, in robot.joints order
     while True:
         if film is not None:
             film(False)
@@ -46,7 +46,7 @@ def run_resection(task: ResectionTask, policy, seed: int, lesion, film=None) -> 
         total += task.reward(previous)[0]
         if record is not None:
             records.append(record)
-        joints.append(arm_joints(surgery.model, surgery.data, surgery.scene.robot))
+        joints.append(surgery.data.qpos[surgery.scene.qpos_adr])
         if film is not None:
             film(True)
         if task.terminated or task.truncated or getattr(policy, "finished", False):

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from lasersim.envs.procedure_time import FIRING_S, arm_joints, joint_speed_limits, procedure_time_s
+from lasersim.envs.procedure_time import FIRING_S, joint_speed_limits, procedure_time_s
 from lasersim.envs.robots import robot_spec
 from lasersim.errors import ConfigError
 
@@ -48,7 +48,7 @@ def test_a_kinematic_resection_reports_its_moves_from_the_fired_poses():
     model, spec = surgery.model, surgery.scene.robot
     address = [model.jnt_qposadr[model.joint(name).id] for name in spec.joints]
     task.reset(0, "bowl_2")
-    poses = [arm_joints(model, surgery.data, spec)] + [r.ik.q[address] for r in records]
+    poses = [surgery.data.qpos[address]] + [r.ik.q[address] for r in records]
     limits = joint_speed_limits(spec)
     moves = sum(max(abs(b - a) / limits) for a, b in zip(poses, poses[1:]))
     assert moves > 0.0
