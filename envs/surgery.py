@@ -42,6 +42,7 @@ gives the same pulses, volumes and heightfield bit for bit.
 
 from __future__ import annotations
 
+import math
 import os
 import time
 from collections.abc import Mapping
@@ -61,7 +62,7 @@ from lasersim.envs.scene import Scene, build_scene
 from lasersim.envs.surgery_view import LaserSurgeryView
 from lasersim.envs.target_field import boundary_function, sample_field
 from lasersim.errors import ConfigError, ParameterError
-from lasersim.objective import ContourObjective
+from lasersim.objective import ContourObjective, contour_cost
 from lasersim.obstacle_cost import ObstacleCost
 from lasersim.planners.beam_ik import IKResult
 from lasersim.policy import PulseCommand
@@ -76,6 +77,13 @@ ARM_MODES = ("physics", "kinematic", "none")
 """The arm modes of :class:`LaserSurgery` (module docstring)."""
 
 _ARM_STATE = mujoco.mjtState.mjSTATE_INTEGRATION
+
+
+def _seconds(value) -> float:
+    """A checked time in seconds: a finite float as is (the usual case, without the array check), else as_array's."""
+    if type(value) is float and math.isfinite(value):
+        return value
+    return float(as_array(value, "plan_s", ()))
 
 
 class LaserSurgery:
@@ -253,11 +261,14 @@ class LaserSurgery:
             ConfigError: the episode is over.
             ParameterError: ``center`` lies off the tissue grid.
         """
-        if center is None:
+        return self._pulse_center(None if center is None else as_array(center, "center", (2,)))
+
+    def _pulse_center(self, xy: np.ndarray | None) -> np.ndarray:
+        """:meth:`pulse_center` of a checked (2,) float64 ``xy`` (or None)."""
+        if xy is None:
             xy = self.raster[self._current_index(), :2]
         else:
             self._current_index()
-            xy = as_array(center, "center", (2,))
             if not self.tissue.contains(xy):
                 raise ParameterError(f"center {np.round(xy * 1e3, 3).tolist()} mm lies off the tissue grid")
         return np.array([xy[0], xy[1], self.tissue.height_at(xy)])
@@ -282,9 +293,10 @@ class LaserSurgery:
         return self._contour_cost(self.pulse_center(center), incident_vector(as_array(theta, "theta", (3,))))
 
     def _contour_cost(self, q_c: np.ndarray, direction: np.ndarray) -> float:
-        """:meth:`ContourObjective.value` of the objective at ``q_c`` for the unit beam ``direction``, without building one."""
-        ablated = self.beam.ablate(self._contour_points(q_c), q_c, direction)
-        return float(self._obstacle_cost.value(self.field.value(ablated)).sum())
+        """:meth:`ContourObjective.value` of the objective at ``q_c`` for the unit beam ``direction``, without building one
+        (:func:`~lasersim.objective.contour_cost`, the tissue's compiled field lookup)."""
+        return contour_cost(self.beam, self.tissue.field_value, self._contour_points(q_c), q_c, direction,
+                            self._obstacle_cost)
 
     def view(self, task=None) -> LaserSurgeryView:
         """The read-only view policies act on (:class:`~lasersim.envs.surgery_view.LaserSurgeryView`)."""
@@ -317,9 +329,11 @@ class LaserSurgery:
 
     def fire_command(self, command: PulseCommand, *, plan_s: float = 0.0, on_frame=None,
                      contour_cost: bool = True) -> PulseRecord:
-        """Fire a policy's :class:`~lasersim.policy.PulseCommand` (see :meth:`fire`)."""
-        return self.fire(command.theta, command.amplitude, center=command.center, plan_s=plan_s, on_frame=on_frame,
-                         contour_cost=contour_cost)
+        """Fire a policy's :class:`~lasersim.policy.PulseCommand` (see :meth:`fire`; the command's own fields are
+        checked by :class:`~lasersim.policy.PulseCommand`, not again here)."""
+        index = self._current_index()
+        return self._fire(index, command.theta, self.carving_beam(command.amplitude), self._pulse_center(command.center),
+                          _seconds(plan_s), on_frame, contour_cost)
 
     def fire(self, theta, amplitude: float | None = None, *, center=None, plan_s: float = 0.0,
              on_frame=None, contour_cost: bool = True) -> PulseRecord:
@@ -353,8 +367,13 @@ class LaserSurgery:
         theta = as_array(theta, "theta", (3,))
         beam = self.carving_beam(amplitude)
         planned_center = self.pulse_center(center)
+        return self._fire(index, theta, beam, planned_center, _seconds(plan_s), on_frame, contour_cost)
+
+    def _fire(self, index: int, theta: np.ndarray, beam: BeamProfile, planned_center: np.ndarray, plan_s: float,
+              on_frame, contour_cost: bool) -> PulseRecord:
+        """:meth:`fire` of checked arguments: the pulse ``index``, its (3,) angle, carving profile and centre."""
         planned_direction = incident_vector(theta)
-        timings = {"plan_s": float(as_array(plan_s, "plan_s", ()))}
+        timings = {"plan_s": plan_s}
         start = time.perf_counter()
         contour_cost = self._contour_cost(planned_center, planned_direction) if contour_cost else np.nan
         timings["contour_s"] = (middle := time.perf_counter()) - start

@@ -30,6 +30,24 @@ from lasersim.sdf import SignedDistanceField
 from lasersim.validation import as_array, as_direction, as_points, as_vector3
 
 
+def contour_cost(
+    beam: BeamProfile,
+    field_value: Callable[[np.ndarray], np.ndarray],
+    points: np.ndarray,
+    center: np.ndarray,
+    direction: np.ndarray,
+    cost: ObstacleCost,
+) -> float:
+    r"""Return the paper's contour cost :math:`f = \sum_i C(\phi(Q_i))` of one pulse along a unit ``direction``, m.
+
+    :math:`Q_i` are the ``points`` (N, 3) ablated by ``beam`` at ``center`` (3,) along ``direction`` (3,),
+    :math:`\phi` is ``field_value`` (points (N, 3) -> finite (N,) float64, m) and :math:`C` is ``cost``.
+    The one evaluation :meth:`ContourObjective.value` and the surgery's recorded cost share (the
+    latter with a compiled field lookup of the same values, and no objective built per pulse).
+    """
+    return float(cost._unchecked(field_value(beam.ablate(points, center, direction)))[0].sum())
+
+
 def _rotation_matrices(angles: np.ndarray) -> np.ndarray:
     """Return R(theta) = Rx Ry Rz for each row of ``angles`` (M, 3), from one matrix per distinct angle."""
     factors = []
@@ -83,8 +101,9 @@ class ContourObjective:
         return self.cost.value_and_derivative(self.field.value(self.ablated(theta)))[0]
 
     def value(self, theta) -> float:
-        """Return f(theta), metres."""
-        return float(self.point_costs(theta).sum())
+        """Return f(theta), metres (:func:`contour_cost`)."""
+        return contour_cost(self.beam, self.field.value, self.points, self.center, incident_vector(theta, self.v0),
+                            self.cost)
 
     def _evaluate(self, theta) -> tuple[np.ndarray, np.ndarray, np.ndarray, Callable[[np.ndarray], np.ndarray]]:
         """Return C_i, C'(phi_i), grad phi(Q_i) and the beam's pull-back at ``theta``."""

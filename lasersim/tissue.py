@@ -355,6 +355,14 @@ def _field_kernel():
 
 
 @functools.cache
+def _contour_kernel():
+    """:mod:`lasersim.contour_kernel`, imported (numba with it) on first use."""
+    from lasersim import contour_kernel
+
+    return contour_kernel
+
+
+@functools.cache
 def _overcut_kernel():
     """:mod:`lasersim.overcut_kernel`, imported (numba with it) on first use."""
     from lasersim import overcut_kernel
@@ -599,6 +607,16 @@ class TissueState:
         surface = np.column_stack((xy, z))
         below = surface - np.array([0.0, 0.0, depth])
         return z, np.asarray(self.field.value(np.concatenate((surface, below))), dtype=np.float64)
+
+    def field_value(self, points: np.ndarray) -> np.ndarray:
+        """The target's signed field at ``points`` (N, 3) float64 (m), (N,) m: :attr:`field`'s ``value``.
+
+        Compiled (:func:`lasersim.contour_kernel.field_values`) for a
+        :class:`~lasersim.sdf.SignedDistanceField` under the numba kernel, the same values as the reference.
+        """
+        if self._compiled_field:
+            return _contour_kernel().field_values(points, *self._compiled_field_arrays()[0])
+        return np.asarray(self.field.value(points), dtype=np.float64)
 
     @staticmethod
     def _index_range(axis: np.ndarray, step: float, center: float, half_width: float) -> slice:
