@@ -131,7 +131,9 @@ class AblationTask:
         """
         if np.iscomplexobj(action):
             raise ParameterError("action must be real, got a complex array")
-        clipped = np.clip(as_array(action, "action", (self.action_dim,)), self.action_low, self.action_high)
+        # np.minimum(np.maximum()): np.clip's values for a finite action, without its wrapper's cost
+        clipped = np.minimum(np.maximum(as_array(action, "action", (self.action_dim,)), self.action_low),
+                             self.action_high).tolist()
         theta = np.array([clipped[0], clipped[1], self.theta_z])
         if not self.control_amplitude:
             return PulseCommand(theta)

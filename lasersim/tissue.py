@@ -477,6 +477,7 @@ class TissueState:
         self._compiled_field = self._kernel == "numba" and type(field) is SignedDistanceField
         self._field_arrays: tuple | None = None  # the field's arrays for the compiled over-cut, on first use
         self.cell_area = self._dx * self._dy
+        self._support: tuple = (None, 0.0, 0.0)  # (profile, cutoff, the profile's support radius there): _window
         self._generation = 0
         self.reset()
 
@@ -639,7 +640,9 @@ class TissueState:
         (semi-axes :math:`s_{max}` and :math:`s_{max}/|v_z|`, the latter along the tilt); the heights span
         the current surface's range, and images land up to :math:`L\,|v_{xy}|` from their sources.
         """
-        s_max = beam.support_radius(self.cutoff)
+        if beam is not self._support[0] or self.cutoff != self._support[1]:  # once per profile and cutoff
+            self._support = (beam, self.cutoff, beam.support_radius(self.cutoff))
+        s_max = self._support[2]
         q_c, v = q_c.tolist(), v.tolist()  # Python floats: the same IEEE operations, without numpy's scalar costs
         rise = [height - q_c[2] for height in (*self._extremes(), q_c[2])]
         ranges = []
