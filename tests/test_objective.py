@@ -7,8 +7,9 @@ from hypothesis import strategies as st
 
 from lasersim import EmptyInputError, NonFiniteError, ShapeError, default_beam
 from lasersim.boundaries import project_bowls
-from lasersim.objective import ContourObjective
+from lasersim.objective import ContourObjective, contour_cost
 from lasersim.obstacle_cost import PAPER_THRESHOLD, ObstacleCost
+from lasersim.rotation import incident_vector
 
 MM = 1e-3
 BEAM = default_beam()
@@ -33,6 +34,21 @@ def test_value_is_the_sum_of_costs_of_the_ablated_points():
     assert objective.value(theta) == pytest.approx(expected.sum(), rel=1e-12)
     thetas = np.array([theta, [0.0, 0.3, 0.0], [-0.4, 0.1, 0.2]])
     np.testing.assert_allclose(objective.values(thetas), [objective.value(t) for t in thetas], rtol=1e-12)
+
+
+def test_contour_cost_is_the_piecewise_cost_summed_over_the_ablated_points():
+    v = np.array([0.1, -0.2, -1.0]) / np.linalg.norm([0.1, -0.2, -1.0])
+    center = np.array([1e-4, -2e-4, 0.0])
+    phi = FIELDS[1].value(BEAM.ablate(POINTS, center, v))
+    eps = PAPER_THRESHOLD
+    piecewise = np.where(phi < 0.0, -phi + eps / 2, np.where(phi <= eps, (phi - eps) ** 2 / (2 * eps), 0.0))
+    assert (phi < 0.0).any() and (phi > eps).any()  # all three cases are summed
+    cost = contour_cost(BEAM, FIELDS[1].value, POINTS, center, v, ObstacleCost(eps))
+    assert cost == pytest.approx(piecewise.sum(), rel=1e-12, abs=1e-18)
+    theta = np.array([0.3, 0.1, 0.0])  # the objective's value is this function of its own incident vector
+    objective = ContourObjective(BEAM, FIELDS[1], POINTS, center)
+    assert objective.value(theta) == contour_cost(BEAM, FIELDS[1].value, POINTS, center, incident_vector(theta),
+                                                  ObstacleCost(eps))
 
 
 @settings(max_examples=40, deadline=None)

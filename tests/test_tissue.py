@@ -268,6 +268,28 @@ def test_the_work_window_holds_every_node_a_tilted_pulse_reaches_from_a_deep_cra
     assert depth.reshape(gx.shape)[outside].max() < tissue.cutoff  # ... and nothing the beam reaches is left out
 
 
+def test_a_changed_cutoff_sizes_the_next_window_as_a_fresh_state_does():
+    tissue = flat(Constant(1.0), cutoff=1e-6)
+    center, v = np.zeros(3), incident_vector([0.2, -0.1, 0.0])
+    wide = tissue.carve(center, v, BEAM)[0]
+    tissue.cutoff = 1e-4  # the support radius is kept per profile and cutoff, so this must be seen
+    narrow = tissue.carve(center, v, BEAM)[0]
+    assert narrow == flat(Constant(1.0), cutoff=1e-4).carve(center, v, BEAM)[0]
+    assert narrow[0].stop - narrow[0].start < wide[0].stop - wide[0].start
+
+
+@pytest.mark.skipif(importlib.util.find_spec("numba") is None, reason="numba not installed")
+def test_field_value_is_the_fields_own_under_either_kernel():
+    from lasersim.sdf import SignedDistanceField
+
+    field = SignedDistanceField(np.random.default_rng(1).normal(0.0, 1e-3, (9, 9, 5)), [-5e-3, -5e-3, -2e-3],
+                                [1.25e-3, 1.25e-3, 1e-3])
+    points = np.random.default_rng(2).uniform(-8e-3, 8e-3, (400, 3))  # some beyond the field's box
+    for kernel in ("numba", "numpy"):
+        np.testing.assert_array_equal(flat(field, kernel=kernel).field_value(points), field.value(points))
+    np.testing.assert_array_equal(flat(Plane(1e-3), kernel="numba").field_value(points), points[:, 2] + 1e-3)
+
+
 def test_the_grid_is_an_own_read_only_copy():
     axis = np.linspace(0.0, 0.01, 11)
     heights = np.zeros((11, 11))
