@@ -158,13 +158,21 @@ class TaskVectorEnv(VectorEnv):
             for i, info in enumerate(infos):
                 batched = self._add_info(batched, info, i)
             return batched
+        keys = list(infos[0])
+        if all(list(info) == keys for info in infos[1:]) and all(_scalar(value) for value in infos[0].values()):
+            # every env has every key (the usual step): one array per key, of the first value's type, all masked True
+            batched = {}
+            mask = np.ones(self.num_envs, dtype=np.bool_)
+            for key in keys:
+                batched[key] = np.array([info[key] for info in infos], dtype=type(infos[0][key]))
+                batched[f"_{key}"] = mask.copy()
+            return batched
         batched = {}
         for i, info in enumerate(infos):
             for key, value in info.items():
                 if key not in batched:
                     kind = type(value)
-                    numeric = kind in (int, float, bool) or issubclass(kind, np.number)
-                    batched[key] = (np.zeros(self.num_envs, dtype=kind) if numeric
+                    batched[key] = (np.zeros(self.num_envs, dtype=kind) if _scalar(value)
                                     else np.zeros((self.num_envs, *value.shape), dtype=value.dtype)
                                     if isinstance(value, np.ndarray) else np.full(self.num_envs, None, dtype=object))
                     batched[f"_{key}"] = np.zeros(self.num_envs, dtype=np.bool_)
@@ -179,6 +187,12 @@ class TaskVectorEnv(VectorEnv):
         """Close every env (safe to call twice)."""
         for env in self.envs:
             env.close()
+
+
+def _scalar(value) -> bool:
+    """Whether an info value is a Python or NumPy number (an (N,) array of its type holds the N envs' values)."""
+    kind = type(value)
+    return kind in (int, float, bool) or issubclass(kind, np.number)
 
 
 def make_ablation_vector_env(num_envs: int = 1, **kwargs: Any) -> TaskVectorEnv:
