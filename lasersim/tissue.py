@@ -153,9 +153,9 @@ class PulseResult:
     overcut_depth: np.ndarray
     generation: int
 
-    @property
+    @functools.cached_property
     def lowest(self) -> float:
-        """The lowest new height in the window, m (inf for an empty window)."""
+        """The lowest new height in the window, m (inf for an empty window; found once)."""
         return float(self.heights.min()) if self.heights.size else np.inf
 
 
@@ -744,7 +744,7 @@ class TissueState:
         if result.heights.size:
             self._heights[rows, cols] = result.heights
             self._row_top[rows] = self._heights[rows].max(axis=1)
-            self._lowest = min(self._lowest, float(result.heights.min()))
+            self._lowest = min(self._lowest, result.lowest)
             self._overcut_depth[rows, cols] += result.overcut_depth
             self.totals = self.totals + result.volumes
         self.n_pulses += 1
