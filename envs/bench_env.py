@@ -12,7 +12,9 @@ Figures, all from one run (the machine may be shared: compare the ratios, not th
 - ``{arm}_vec16_steps_per_s`` for ``none`` and ``kinematic``: the batched
   :class:`~lasersim.envs.vector_env.TaskVectorEnv` of 16 envs (``vectorization_mode=
   "vector_entry_point"``, one process), perpendicular action, all envs' steps counted, and its
-  ratio to the single env (``{arm}_vec16_speedup``);
+  ratio to the single env (``{arm}_vec16_speedup``); one core: the compiled kernels are serial, and the
+  batched env runs in this process, so with ``OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1`` in the
+  environment (numpy's BLAS threads are fixed when numpy loads) the whole figure is one thread's;
 - ``kinematic_vec2_async_steps_per_s``: gymnasium's ``AsyncVectorEnv`` of 2 envs (one worker
   process per env, i.e. per core here; ``AutoresetMode.SAME_STEP`` so every step fires a pulse).
 
