@@ -58,7 +58,8 @@ here (:func:`_all_facing`, :func:`_sweep_crossings`, :func:`_image_heights`) or 
 (:mod:`lasersim.overcut_kernel`: a per-column sign table built on the first pulse skips the columns
 cut where the field is one sign), the contour lattice of :meth:`TissueState.surface_points`, the
 observation patch of :meth:`TissueState.surface_patch` and one-point :meth:`TissueState.height_at`
-(:mod:`lasersim.field_kernel`) are compiled too; any other field takes the numpy reference. The
+(:mod:`lasersim.field_kernel`) and the field lookup :meth:`TissueState.field_value` of the contour cost
+(:mod:`lasersim.contour_kernel`) are compiled too; any other field takes the numpy reference. The
 compiled steps keep the reference's floating-point operations in their order (no ``fastmath``), so
 both give the same heights, volumes and queries bit for bit (tested; ``lasersim bench tissue`` times
 both carves in one run, ``lasersim bench env`` both env steps). The grid's lowest and highest node,
