@@ -213,11 +213,14 @@ def read_heights(model: mujoco.MjModel, hfield_id: int) -> np.ndarray:
     return z_frame + scale * _block(model, hfield_id).astype(np.float64)
 
 
-def upload_heightfield(model: mujoco.MjModel, context: mujoco.MjrContext, hfield_id: int) -> None:
+def upload_heightfield(
+    model: mujoco.MjModel, context: mujoco.MjrContext, hfield_id: int, *, patch: bool = True
+) -> None:
     """Send ``model.hfield_data`` of ``hfield_id`` (or of its visual twin, and its work patch) to a GL context.
 
     The context must be current (a :class:`mujoco.Renderer` makes its own current
     when created; :class:`lasersim.envs.rendering.OffscreenRenderer` does it for you).
+    ``patch=False`` leaves the work patch out (a renderer that draws it in tiles sends it itself).
     """
     if not isinstance(context, mujoco.MjrContext):
         raise ParameterError(f"context must be a mujoco.MjrContext, got {type(context).__name__}")
@@ -225,6 +228,6 @@ def upload_heightfield(model: mujoco.MjModel, context: mujoco.MjrContext, hfield
         raise ParameterError(f"hfield_id {hfield_id} out of range (model has {model.nhfield})")
     twin = visual_twin(model, hfield_id)
     mujoco.mjr_uploadHField(model, context, hfield_id if twin is None else twin)
-    patch = work_patch(model, hfield_id)
-    if patch is not None:
-        mujoco.mjr_uploadHField(model, context, patch[0])
+    work = work_patch(model, hfield_id) if patch else None
+    if work is not None:
+        mujoco.mjr_uploadHField(model, context, work[0])

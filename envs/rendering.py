@@ -35,6 +35,7 @@ import numpy as np
 from lasersim.benchmarking import best_of
 from lasersim.envs.firing import BeamMissError, beam_axis, delivered_beam
 from lasersim.envs.heightfield import upload_heightfield, work_patch
+from lasersim.envs.heightfield_tiles import TiledHeightfield
 from lasersim.envs.tissue_colours import DEPTH_RANGE, tissue_colours
 from lasersim.errors import ParameterError
 from lasersim.validation import as_array, as_points
@@ -175,6 +176,10 @@ class OffscreenRenderer:
             flags[getattr(mujoco.mjtRndFlag, flag)] = False
         self._option = mujoco.MjvOption()
         self._filter_textures()
+        hfield = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_HFIELD, tissue_hfield)
+        patch = None if hfield < 0 else work_patch(model, hfield)
+        # (field id, the patch's tiles, its field rows and columns)
+        self._tiles = None if patch is None else (hfield, TiledHeightfield(model, self._context(), patch[0]), *patch[1:])
 
     def _filter_textures(self) -> None:
         """Nearest-texel sampling of the painted textures: each node's own colour, no mipmaps.
@@ -206,9 +211,31 @@ class OffscreenRenderer:
         """The model's data of a texture, (height, width, nchannel) uint8: a view, what was last uploaded."""
         return texels(self.model, texture_id)
 
-    def upload_heightfield(self, hfield_id: int) -> None:
-        """Make the drawn tissue match ``model.hfield_data`` of ``hfield_id`` (after a write or reset)."""
-        upload_heightfield(self.model, self._context(), hfield_id)
+    def upload_heightfield(self, hfield_id: int, window: tuple[slice, slice] | None = None) -> None:
+        """Make the drawn tissue match ``model.hfield_data`` of ``hfield_id`` (after a write or reset).
+
+        The work patch of the renderer's tissue heightfield is drawn in tiles
+        (:class:`~lasersim.envs.heightfield_tiles.TiledHeightfield`): with a ``window`` (unit-step
+        field node slices: the nodes written since the last upload) only the tiles it touches are
+        re-sent, and the twin (MuJoCo's ``mjr_uploadHField``, whole) only if the window reaches
+        the patch's edge or beyond (the twin's nodes strictly inside the patch stay at the floor).
+        None: everything.
+        """
+        context = self._context()
+        if self._tiles is None or hfield_id != self._tiles[0]:
+            upload_heightfield(self.model, context, hfield_id)
+            return
+        _, tiles, rows, cols = self._tiles
+        if window is None:
+            upload_heightfield(self.model, context, hfield_id, patch=False)
+            tiles.upload()
+            return
+        window = _unit_window(window, (int(self.model.hfield_nrow[hfield_id]), int(self.model.hfield_ncol[hfield_id])))
+        inside = [slice(max(w.start - s.start, 0), min(w.stop, s.stop) - s.start) for w, s in zip(window, (rows, cols))]
+        if any(w.start <= s.start or w.stop >= s.stop for w, s in zip(window, (rows, cols))):
+            upload_heightfield(self.model, context, hfield_id, patch=False)
+        if all(span.start < span.stop for span in inside):
+            tiles.upload((inside[0], inside[1]))
 
     def _check_paintable(self) -> None:
         if not self._textures:

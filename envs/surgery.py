@@ -224,7 +224,7 @@ class LaserSurgery:
     def _upload(self, window: tuple[slice, slice] | None = None) -> None:
         self._heightfield.write(self.tissue.heights, window)
         if self.renderer is not None:
-            self.renderer.upload_heightfield(self.scene.hfield_id)
+            self.renderer.upload_heightfield(self.scene.hfield_id, window)
             self.renderer.paint_tissue(self.tissue.pristine - self.tissue.heights, self.tissue.damage_mask, window)
 
     def _arm_state(self) -> np.ndarray:
