@@ -207,6 +207,22 @@ def write_heights(
     writer.write(as_array(heights_m, "heights_m", writer.shape), window)
 
 
+def node_texrepeat(shape: tuple[int, int]) -> tuple[float, float]:
+    r"""A heightfield material's ``texrepeat`` that centres texel (i, j) of a (rows, cols) texture on node (rows - 1 - i, j).
+
+    MuJoCo maps local :math:`x \in [-s_0, s_0]` of a heightfield geom to the texture coordinate
+    :math:`u = \tfrac{1}{2} t_0 x / s_0 - \tfrac{1}{2}` (texture-space, repeating; :math:`t_0` the
+    material's texrepeat), so with :math:`t_0 = 1` the texture's ``cols`` texels span the field's
+    ``cols - 1`` cells and texel centres drift from the nodes (half a cell at either edge).
+    :math:`t_0 = (n - 1)/n` puts node :math:`j` (:math:`x_j = -s_0 + 2 s_0 j/(n - 1)`) at
+    :math:`u = -1 + (j + \tfrac{1}{2})/n`, the centre of texel :math:`j`; along y (texture rows, which
+    run from the +y edge) alike. With nearest-texel sampling each node then shows its own colour
+    over the half cells around it.
+    """
+    rows, cols = (int(n) for n in shape)
+    return (cols - 1) / cols, (rows - 1) / rows
+
+
 def read_heights(model: mujoco.MjModel, hfield_id: int) -> np.ndarray:
     """World heights (nrow, ncol) of heightfield ``hfield_id`` as the physics sees them, m."""
     z_frame, scale = _frame_and_scale(model, hfield_id)

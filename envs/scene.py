@@ -45,7 +45,7 @@ import numpy as np
 
 from lasersim.budget import check_budget
 from lasersim.envs.arm import set_kinematic
-from lasersim.envs.heightfield import write_heights
+from lasersim.envs.heightfield import node_texrepeat, write_heights
 from lasersim.envs.robots import RobotSpec, collision_geoms, mount_robot, robot_spec, tune_servos
 from lasersim.errors import ConfigError
 from lasersim.planners.beam_ik import BeamIK
@@ -278,7 +278,7 @@ def _add_tissue(spec: mujoco.MjSpec, config: SceneConfig) -> None:
     spec.add_material(
         name="tissue_textured",
         textures=["", "tissue_damage"],
-        texrepeat=[1.0, 1.0],
+        texrepeat=node_texrepeat((nrow, ncol)),
         specular=0.3,
         shininess=0.4,
     )
@@ -293,7 +293,8 @@ def _add_tissue(spec: mujoco.MjSpec, config: SceneConfig) -> None:
         patch_center = low + [cols.start * dx + patch_half[0], rows.start * dy + patch_half[1]]
         shape = (rows.stop - rows.start, cols.stop - cols.start)
         _add_tissue_texture(spec, "tissue_work_colour", shape)
-        spec.add_material(name="tissue_work", textures=["", "tissue_work_colour"], specular=0.3, shininess=0.4)
+        spec.add_material(name="tissue_work", textures=["", "tissue_work_colour"], specular=0.3, shininess=0.4,
+                          texrepeat=node_texrepeat(shape))
         views.append(("tissue_work", shape, 0, "tissue_work", [*patch_half, *size[2:]], patch_center))
     # After the patch it ducks under: drawn front to back, the depth test rejects the twin's hole.
     views.append(("tissue_visual", config.visual_shape, 0, "tissue_textured", size, center[:2]))

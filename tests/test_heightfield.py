@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from lasersim.envs.heightfield import hfield_geom, read_heights, visual_twin, write_heights
+from lasersim.envs.heightfield import hfield_geom, node_texrepeat, read_heights, visual_twin, write_heights
 from lasersim.errors import NonFiniteError, ParameterError, ShapeError
 
 
@@ -144,3 +144,45 @@ def test_a_kept_writer_writes_what_write_heights_writes_and_rejects_a_bad_window
         np.testing.assert_array_equal(model.hfield_data, by_writer)
     writer.write(spoiled, (slice(0, 5), slice(0, 5)))  # the bad node lies outside this window: not read
     worked.reset()
+
+
+def test_each_texel_is_drawn_centred_on_its_node():
+    """A painted node's colour is drawn centred on where the node projects, to a tenth of a cell;
+    MuJoCo's default texrepeat (1, 1) puts it about half a cell off near the patch's corner."""
+    from lasersim.envs.episode_config import EpisodeConfig
+    from lasersim.envs.rendering import OffscreenRenderer, project
+    from lasersim.envs.scene import build_scene
+
+    scene = build_scene(EpisodeConfig.default().scene_config())
+    rows, cols = scene.config.work_nodes()
+    material = scene.model.geom_matid[scene.model.geom("tissue_work").id]
+    patch_shape = (rows.stop - rows.start, cols.stop - cols.start)
+    assert np.allclose(scene.model.mat_texrepeat[material], node_texrepeat(patch_shape))
+    twin_material = scene.model.geom_matid[scene.model.geom("tissue_visual").id]  # the whole field's texture
+    assert np.allclose(scene.model.mat_texrepeat[twin_material], node_texrepeat(scene.pristine_heights.shape))
+    width, height = 640, 480
+    offsets = {}
+    with OffscreenRenderer(scene.model, width, height) as renderer:
+        for texrepeat in ("node", (1.0, 1.0)):
+            if texrepeat != "node":
+                scene.model.mat_texrepeat[material] = texrepeat
+            for row, col in ((rows.start + 6, cols.start + 6), (rows.stop - 7, cols.stop - 7)):
+                renderer.paint_tissue(np.zeros(scene.pristine_heights.shape))
+                plain = renderer.render(scene.data, "closeup").astype(int)
+                depth = np.zeros(scene.pristine_heights.shape)
+                depth[row - 1 : row + 2, col - 1 : col + 2] = 0.002  # 3 x 3 nodes, centred on (row, col)
+                renderer.paint_tissue(depth)
+                changed = np.abs(renderer.render(scene.data, "closeup").astype(int) - plain).sum(axis=2) > 0
+                pixel_rows, pixel_cols = np.nonzero(changed)
+                drawn = np.array([pixel_cols.mean() + 0.5, pixel_rows.mean() + 0.5])  # pixel centres
+                top = scene.pristine_heights[row, col]
+                nodes = project(scene.model, scene.data, "closeup", [
+                    [scene.grid_x[col], scene.grid_y[row], top], [scene.grid_x[col + 1], scene.grid_y[row], top],
+                    [scene.grid_x[col], scene.grid_y[row + 1], top]], width, height)
+                cell = np.linalg.solve(np.column_stack([nodes[1] - nodes[0], nodes[2] - nodes[0]]), drawn - nodes[0])
+                offsets[texrepeat, row] = cell  # the drawn centre - the node, in cells along x and y
+    for (texrepeat, _), cell in offsets.items():
+        if texrepeat == "node":
+            assert np.abs(cell).max() < 0.1, offsets
+        else:
+            assert 0.3 < np.abs(cell).min() and np.abs(cell).max() < 0.6, offsets
