@@ -9,6 +9,7 @@ frame of an episode's video (the README's stills).
 
 from __future__ import annotations
 
+from collections.abc import Callable, Mapping
 from pathlib import Path
 
 import numpy as np
@@ -51,15 +52,39 @@ def pulse_section(
     return tissue.y[row], x, tissue.pristine[row, cols] - tissue.heights[row, cols], boundaries[row]
 
 
-def caption(surgery: LaserSurgery, policy: str, firing: bool, target_m3: float | None = None) -> str:
-    """The banner's text: policy, pulse count, removed target (share of all removed; completeness
-    against ``target_m3`` when known) and over-cut."""
-    totals = surgery.tissue.totals
+def caption(
+    surgery: LaserSurgery, policy: str, firing: bool, target_m3: float | None = None,
+    metrics: Mapping[str, float] | None = None,
+) -> str:
+    """The banner's text: policy, pulse count, completeness and over-cut.
+
+    Args:
+        surgery: The surgery filmed.
+        policy: Its policy's name.
+        firing: The current pulse is firing (counted), else the arm moves to the next one.
+        target_m3: A raster episode's target volume: completeness is removed target over it
+            (None: the removed target and its share of all removed tissue only).
+        metrics: A resection's metrics (:attr:`lasersim.envs.resection_task.ResectionTask.metrics`:
+            ``n_pulses``, ``completeness``, ``overcut_mm3``, ``overcut_fraction``) and its pulse
+            ``budget``: the pulse is counted against the budget, completeness and over-cut are
+            those metrics (as ``metrics.json`` reports them); None: a raster episode's.
+
+    The pulse shown is the one firing, or while the arm moves the next one.
+    """
+    state = "FIRING" if firing else "moving"
+    if metrics is not None:
+        shown = min(int(metrics["n_pulses"]) + (0 if firing else 1), int(metrics["budget"]))
+        return (
+            f"{policy}   pulse {shown} (budget {int(metrics['budget'])})  {state}"
+            f"   completeness {100 * metrics['completeness']:5.1f} %"
+            f"   over-cut {metrics['overcut_mm3']:6.3f} mm3 ({100 * metrics['overcut_fraction']:.1f} % of the target)"
+        )
     shown = min(surgery.pulse_index if firing else surgery.pulse_index + 1, surgery.n_pulses)
+    totals = surgery.tissue.totals
     share = 100 * totals.removed_target / totals.removed if totals.removed > 0 else 0.0
     complete = "" if target_m3 is None else f" = {100 * totals.removed_target / target_m3:5.1f} % of the target"
     return (
-        f"{policy}  pulse {shown}/{surgery.n_pulses}{'  FIRING' if firing else '  moving'}"
+        f"{policy}   pulse {shown} of {surgery.n_pulses}  {state}"
         f"   removed target {totals.removed_target_mm3:6.2f} mm3 ({share:4.1f} % of removed){complete}"
         f"   over-cut {totals.overcut_mm3:6.3f} mm3"
     )
@@ -79,12 +104,15 @@ class EpisodeFilm:
         path: The MP4 to write; None: no video (:meth:`frame` only).
         policy: Named in the banner.
         target_m3: Target volume for the completeness figure; None: not shown.
+        metrics: For a resection: returns the task's current metrics and its ``budget`` (:func:`caption`);
+            None: a raster episode.
     """
 
     BANNER = 40
 
     def __init__(
-        self, surgery: LaserSurgery, path: Path | None, policy: str, target_m3: float | None = None
+        self, surgery: LaserSurgery, path: Path | None, policy: str, target_m3: float | None = None,
+        metrics: Callable[[], Mapping[str, float]] | None = None,
     ) -> None:
         from PIL import ImageFont
 
@@ -93,6 +121,7 @@ class EpisodeFilm:
         self.surgery = surgery
         self.policy = policy
         self.target_m3 = target_m3
+        self.metrics = metrics
         self.video = None if path is None else VideoWriter(path, (2 * FRAME_SIZE[0], FRAME_SIZE[1]))
         self._boundaries: dict[int, np.ndarray] = {}  # grid row -> boundary depth (the field is fixed)
         # The last inset and banner, re-used while their inputs stay (the frames of one arm move).
@@ -121,7 +150,8 @@ class EpisodeFilm:
         """The banner, (:attr:`BANNER`, 2 * FRAME_SIZE[0], 3) uint8: :func:`caption`, the colour bar and the legend."""
         from PIL import Image, ImageDraw
 
-        text = caption(self.surgery, self.policy, firing, self.target_m3)
+        metrics = None if self.metrics is None else self.metrics()
+        text = caption(self.surgery, self.policy, firing, self.target_m3, metrics)
         depth_mm = self.surgery.renderer.depth_range_m * 1e3
         legend = (
             f"0-{depth_mm:g} mm deep | crimson over-cut | white critical | "

@@ -26,7 +26,7 @@ from lasersim.envs.surgery import LaserSurgery
 from lasersim.output_folder import staged_output_folder
 from lasersim.policy_registry import make_policy
 from lasersim.resection_metrics import METRIC_KEYS
-from lasersim.units import MM3_PER_M3, MM_PER_M
+from lasersim.units import MM_PER_M
 
 RESECT_OUTPUTS = ("metrics.json", "pulses.csv", "resection.png", "video.mp4")
 """The files ``lasersim resect`` writes (an existing ``--out`` holding anything else is refused)."""
@@ -110,9 +110,8 @@ def resect_command(args: argparse.Namespace) -> int:
             task = ResectionTask(surgery, {"randomize": randomize}, split="test")
             film = None
             if args.video:
-                task.reset(args.seed, args.lesion)
-                target_m3 = task.target.grid.target_mm3 / MM3_PER_M3  # the caption's completeness
-                film = EpisodeFilm(surgery, staging / "video.mp4", policy.name, target_m3)
+                film = EpisodeFilm(surgery, staging / "video.mp4", policy.name,
+                                   metrics=lambda: {**task.metrics, "budget": task.target.budget})
             with film.video if film is not None else contextlib.nullcontext():  # closed, or aborted on an error
                 summary, records = run_resection(task, policy, args.seed, args.lesion, film)
             (staging / "metrics.json").write_text(json.dumps(summary, indent=2) + "\n", encoding="utf-8")

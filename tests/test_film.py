@@ -57,9 +57,19 @@ def test_the_inset_shows_the_boundary_of_the_pulse_row(filmed):
 def test_the_caption_counts_pulses_and_volumes(filmed):
     surgery, *_ = filmed
     text = caption(surgery, "planner", True, target_m3=2 * surgery.tissue.totals.removed_target)
-    assert f"pulse {surgery.n_pulses}/{surgery.n_pulses}  FIRING" in text
+    assert f"pulse {surgery.n_pulses} of {surgery.n_pulses}  FIRING" in text
     assert f"removed target {surgery.tissue.totals.removed_target_mm3:6.2f} mm3" in text
     assert "50.0 % of the target" in text and f"over-cut {surgery.tissue.totals.overcut_mm3:6.3f} mm3" in text
+
+
+def test_a_resection_caption_reads_its_metrics_against_the_budget(filmed):
+    surgery, *_ = filmed
+    metrics = {"n_pulses": 12, "budget": 400, "completeness": 0.4321, "overcut_mm3": 0.0123, "overcut_fraction": 0.004}
+    assert caption(surgery, "resect", True, metrics=metrics) == (
+        "resect   pulse 12 (budget 400)  FIRING   completeness  43.2 %   over-cut  0.012 mm3 (0.4 % of the target)"
+    )
+    assert "pulse 13 (budget 400)  moving" in caption(surgery, "resect", False, metrics=metrics)
+    assert "pulse 400 (budget 400)  moving" in caption(surgery, "resect", False, metrics={**metrics, "n_pulses": 400})
 
 
 def test_the_cached_banner_and_inset_are_the_ones_a_fresh_film_draws(filmed):
