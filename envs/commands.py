@@ -146,7 +146,7 @@ def evaluate_command(args: argparse.Namespace) -> int:
 
 def bench_episode_command(args: argparse.Namespace) -> int:
     """``lasersim bench episode [--json]`` (:mod:`lasersim.envs.bench_episode`)."""
-    from lasersim.envs.bench_episode import episode_figures, render_figures
+    from lasersim.envs.bench_episode import episode_figures, render_figures, upload_figures
 
     surgery = LaserSurgery()
     figures: dict[str, float | int] = {"n_pulses": surgery.n_pulses}
@@ -154,6 +154,7 @@ def bench_episode_command(args: argparse.Namespace) -> int:
         figures.update(episode_figures(surgery, policy))
     surgery.reset()
     figures.update(render_figures(surgery))
+    figures.update(upload_figures())
     print_report("episode", figures, as_json=getattr(args, "json", False))
     return 0
 

@@ -139,6 +139,8 @@ class OffscreenRenderer:
         damage_texture: The texture spanning the whole heightfield that :meth:`paint_tissue` writes.
         work_texture: The texture of the work patch.
         depth_range_m: Cut depth at the top of the colormap, m.
+        tiles: Draw the work patch in tiles (:meth:`upload_heightfield`); False: with MuJoCo's own
+            whole-field lists (``mjr_uploadHField``), the reference of ``lasersim bench episode``.
     """
 
     def __init__(
@@ -153,6 +155,7 @@ class OffscreenRenderer:
         damage_texture: str = "tissue_damage",
         work_texture: str = "tissue_work_colour",
         depth_range_m: float = DEPTH_RANGE,
+        tiles: bool = True,
     ) -> None:
         for name, value in (("width", width), ("height", height)):
             if int(value) != value or not 16 <= value <= 4096:
@@ -177,9 +180,11 @@ class OffscreenRenderer:
         self._option = mujoco.MjvOption()
         self._filter_textures()
         hfield = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_HFIELD, tissue_hfield)
-        patch = None if hfield < 0 else work_patch(model, hfield)
+        patch = None if hfield < 0 or not tiles else work_patch(model, hfield)
         # (field id, the patch's tiles, its field rows and columns)
-        self._tiles = None if patch is None else (hfield, TiledHeightfield(model, self._context(), patch[0]), *patch[1:])
+        self._tiles = None if patch is None else (
+            hfield, TiledHeightfield(model, self._context(), patch[0]), *patch[1:]
+        )
 
     def _filter_textures(self) -> None:
         """Nearest-texel sampling of the painted textures: each node's own colour, no mipmaps.
@@ -375,17 +380,18 @@ def frame_cost(
     height: int = 480,
     camera: str | int = "closeup",
     frames: int = 30,
+    tiles: bool = True,
 ) -> tuple[float, float]:
     """Frames per second of :meth:`OffscreenRenderer.render` (RGB, one camera) and its CPU time per frame, ms.
 
     The rate is the best of 3 runs of ``frames`` frames (:func:`lasersim.benchmarking.best_of`),
     after a warm-up frame; the CPU time is the process's (every thread: llvmpipe rasterises on
     its own threads) over the 3 runs, which a loaded machine inflates less than the wall time.
-    For ``lasersim bench episode``; a measurement, not a test.
+    ``tiles``: :class:`OffscreenRenderer`'s. For ``lasersim bench episode``; a measurement, not a test.
     """
     if int(frames) != frames or frames < 1:
         raise ParameterError(f"frames must be an integer >= 1, got {frames}")
-    with OffscreenRenderer(model, width, height) as renderer:
+    with OffscreenRenderer(model, width, height, tiles=tiles) as renderer:
 
         def burst() -> None:
             for _ in range(frames):

@@ -31,3 +31,7 @@ def test_bench_episode_prints_one_json_object(capsys):
     assert report["render_vs_twin_0.3mm_ratio"] == ratio and report["render_full_grid_640x480_fps"] > 0
     cpu = report["render_640x480_cpu_ms"] / report["render_twin_0.3mm_640x480_cpu_ms"]
     assert report["render_cpu_vs_twin_0.3mm_ratio"] == cpu and report["render_full_grid_640x480_cpu_ms"] > 0
+    lists = report["render_640x480_cpu_ms"] / report["render_mujoco_lists_640x480_cpu_ms"]
+    assert report["render_cpu_vs_mujoco_lists_ratio"] == lists
+    upload = report["video_pulse_upload_ms"] / report["video_pulse_upload_mujoco_lists_ms"]
+    assert report["video_pulse_upload_vs_mujoco_lists_ratio"] == upload and report["video_pulse_upload_ms"] > 0
