@@ -208,7 +208,7 @@ def write_heights(
 
 
 def node_texrepeat(shape: tuple[int, int]) -> tuple[float, float]:
-    r"""A heightfield material's ``texrepeat`` centring texel (i, j) of a (rows, cols) texture on node (rows - 1 - i, j).
+    r"""The ``texrepeat`` that centres texel (i, j) of a (rows, cols) heightfield texture on node (rows - 1 - i, j).
 
     MuJoCo maps local :math:`x \in [-s_0, s_0]` of a heightfield geom to the texture coordinate
     :math:`u = \tfrac{1}{2} t_0 x / s_0 - \tfrac{1}{2}` (texture-space, repeating; :math:`t_0` the

@@ -34,7 +34,7 @@ import numpy as np
 
 from lasersim.benchmarking import best_of
 from lasersim.envs.firing import BeamMissError, beam_axis, delivered_beam
-from lasersim.envs.heightfield import upload_heightfield, work_patch
+from lasersim.envs.heightfield import upload_heightfield, visual_twin, work_patch
 from lasersim.envs.heightfield_tiles import TiledHeightfield
 from lasersim.envs.tissue_colours import DEPTH_RANGE, tissue_colours
 from lasersim.errors import ParameterError
@@ -235,10 +235,12 @@ class OffscreenRenderer:
             upload_heightfield(self.model, context, hfield_id, patch=False)
             tiles.upload()
             return
-        window = _unit_window(window, (int(self.model.hfield_nrow[hfield_id]), int(self.model.hfield_ncol[hfield_id])))
-        inside = [slice(max(w.start - s.start, 0), min(w.stop, s.stop) - s.start) for w, s in zip(window, (rows, cols))]
-        if any(w.start <= s.start or w.stop >= s.stop for w, s in zip(window, (rows, cols))):
-            upload_heightfield(self.model, context, hfield_id, patch=False)
+        model = self.model
+        window = _unit_window(window, (int(model.hfield_nrow[hfield_id]), int(model.hfield_ncol[hfield_id])))
+        spans = list(zip(window, (rows, cols)))
+        inside = [slice(max(w.start - s.start, 0), min(w.stop, s.stop) - s.start) for w, s in spans]
+        if visual_twin(model, hfield_id) is None or any(w.start <= s.start or w.stop >= s.stop for w, s in spans):
+            upload_heightfield(model, context, hfield_id, patch=False)  # the drawn field outside the patch
         if all(span.start < span.stop for span in inside):
             tiles.upload((inside[0], inside[1]))
 
