@@ -207,17 +207,36 @@ def write_heights(
     writer.write(as_array(heights_m, "heights_m", writer.shape), window)
 
 
+def node_texrepeat(shape: tuple[int, int]) -> tuple[float, float]:
+    r"""The ``texrepeat`` that centres texel (i, j) of a (rows, cols) heightfield texture on node (rows - 1 - i, j).
+
+    MuJoCo maps local :math:`x \in [-s_0, s_0]` of a heightfield geom to the texture coordinate
+    :math:`u = \tfrac{1}{2} t_0 x / s_0 - \tfrac{1}{2}` (texture-space, repeating; :math:`t_0` the
+    material's texrepeat), so with :math:`t_0 = 1` the texture's ``cols`` texels span the field's
+    ``cols - 1`` cells and texel centres drift from the nodes (half a cell at either edge).
+    :math:`t_0 = (n - 1)/n` puts node :math:`j` (:math:`x_j = -s_0 + 2 s_0 j/(n - 1)`) at
+    :math:`u = -1 + (j + \tfrac{1}{2})/n`, the centre of texel :math:`j`; along y (texture rows, which
+    run from the +y edge) alike. With nearest-texel sampling each node then shows its own colour
+    over the half cells around it.
+    """
+    rows, cols = (int(n) for n in shape)
+    return (cols - 1) / cols, (rows - 1) / rows
+
+
 def read_heights(model: mujoco.MjModel, hfield_id: int) -> np.ndarray:
     """World heights (nrow, ncol) of heightfield ``hfield_id`` as the physics sees them, m."""
     z_frame, scale = _frame_and_scale(model, hfield_id)
     return z_frame + scale * _block(model, hfield_id).astype(np.float64)
 
 
-def upload_heightfield(model: mujoco.MjModel, context: mujoco.MjrContext, hfield_id: int) -> None:
+def upload_heightfield(
+    model: mujoco.MjModel, context: mujoco.MjrContext, hfield_id: int, *, patch: bool = True
+) -> None:
     """Send ``model.hfield_data`` of ``hfield_id`` (or of its visual twin, and its work patch) to a GL context.
 
     The context must be current (a :class:`mujoco.Renderer` makes its own current
     when created; :class:`lasersim.envs.rendering.OffscreenRenderer` does it for you).
+    ``patch=False`` leaves the work patch out (a renderer that draws it in tiles sends it itself).
     """
     if not isinstance(context, mujoco.MjrContext):
         raise ParameterError(f"context must be a mujoco.MjrContext, got {type(context).__name__}")
@@ -225,6 +244,6 @@ def upload_heightfield(model: mujoco.MjModel, context: mujoco.MjrContext, hfield
         raise ParameterError(f"hfield_id {hfield_id} out of range (model has {model.nhfield})")
     twin = visual_twin(model, hfield_id)
     mujoco.mjr_uploadHField(model, context, hfield_id if twin is None else twin)
-    patch = work_patch(model, hfield_id)
-    if patch is not None:
-        mujoco.mjr_uploadHField(model, context, patch[0])
+    work = work_patch(model, hfield_id) if patch else None
+    if work is not None:
+        mujoco.mjr_uploadHField(model, context, work[0])

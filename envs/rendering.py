@@ -34,7 +34,8 @@ import numpy as np
 
 from lasersim.benchmarking import best_of
 from lasersim.envs.firing import BeamMissError, beam_axis, delivered_beam
-from lasersim.envs.heightfield import upload_heightfield, work_patch
+from lasersim.envs.heightfield import upload_heightfield, visual_twin, work_patch
+from lasersim.envs.heightfield_tiles import TiledHeightfield
 from lasersim.envs.tissue_colours import DEPTH_RANGE, tissue_colours
 from lasersim.errors import ParameterError
 from lasersim.validation import as_array, as_points
@@ -138,6 +139,8 @@ class OffscreenRenderer:
         damage_texture: The texture spanning the whole heightfield that :meth:`paint_tissue` writes.
         work_texture: The texture of the work patch.
         depth_range_m: Cut depth at the top of the colormap, m.
+        tiles: Draw the work patch in tiles (:meth:`upload_heightfield`); False: with MuJoCo's own
+            whole-field lists (``mjr_uploadHField``), the reference of ``lasersim bench episode``.
     """
 
     def __init__(
@@ -152,6 +155,7 @@ class OffscreenRenderer:
         damage_texture: str = "tissue_damage",
         work_texture: str = "tissue_work_colour",
         depth_range_m: float = DEPTH_RANGE,
+        tiles: bool = True,
     ) -> None:
         for name, value in (("width", width), ("height", height)):
             if int(value) != value or not 16 <= value <= 4096:
@@ -175,6 +179,12 @@ class OffscreenRenderer:
             flags[getattr(mujoco.mjtRndFlag, flag)] = False
         self._option = mujoco.MjvOption()
         self._filter_textures()
+        hfield = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_HFIELD, tissue_hfield)
+        patch = None if hfield < 0 or not tiles else work_patch(model, hfield)
+        # (field id, the patch's tiles, its field rows and columns)
+        self._tiles = None if patch is None else (
+            hfield, TiledHeightfield(model, self._context(), patch[0]), *patch[1:]
+        )
 
     def _filter_textures(self) -> None:
         """Nearest-texel sampling of the painted textures: each node's own colour, no mipmaps.
@@ -206,9 +216,33 @@ class OffscreenRenderer:
         """The model's data of a texture, (height, width, nchannel) uint8: a view, what was last uploaded."""
         return texels(self.model, texture_id)
 
-    def upload_heightfield(self, hfield_id: int) -> None:
-        """Make the drawn tissue match ``model.hfield_data`` of ``hfield_id`` (after a write or reset)."""
-        upload_heightfield(self.model, self._context(), hfield_id)
+    def upload_heightfield(self, hfield_id: int, window: tuple[slice, slice] | None = None) -> None:
+        """Make the drawn tissue match ``model.hfield_data`` of ``hfield_id`` (after a write or reset).
+
+        The work patch of the renderer's tissue heightfield is drawn in tiles
+        (:class:`~lasersim.envs.heightfield_tiles.TiledHeightfield`): with a ``window`` (unit-step
+        field node slices: the nodes written since the last upload) only the tiles it touches are
+        re-sent, and the twin (MuJoCo's ``mjr_uploadHField``, whole) only if the window reaches
+        the patch's edge or beyond (the twin's nodes strictly inside the patch stay at the floor).
+        None: everything.
+        """
+        context = self._context()
+        if self._tiles is None or hfield_id != self._tiles[0]:
+            upload_heightfield(self.model, context, hfield_id)
+            return
+        _, tiles, rows, cols = self._tiles
+        if window is None:
+            upload_heightfield(self.model, context, hfield_id, patch=False)
+            tiles.upload()
+            return
+        model = self.model
+        window = _unit_window(window, (int(model.hfield_nrow[hfield_id]), int(model.hfield_ncol[hfield_id])))
+        spans = list(zip(window, (rows, cols)))
+        inside = [slice(max(w.start - s.start, 0), min(w.stop, s.stop) - s.start) for w, s in spans]
+        if visual_twin(model, hfield_id) is None or any(w.start <= s.start or w.stop >= s.stop for w, s in spans):
+            upload_heightfield(model, context, hfield_id, patch=False)  # the drawn field outside the patch
+        if all(span.start < span.stop for span in inside):
+            tiles.upload((inside[0], inside[1]))
 
     def _check_paintable(self) -> None:
         if not self._textures:
@@ -348,17 +382,18 @@ def frame_cost(
     height: int = 480,
     camera: str | int = "closeup",
     frames: int = 30,
+    tiles: bool = True,
 ) -> tuple[float, float]:
     """Frames per second of :meth:`OffscreenRenderer.render` (RGB, one camera) and its CPU time per frame, ms.
 
     The rate is the best of 3 runs of ``frames`` frames (:func:`lasersim.benchmarking.best_of`),
     after a warm-up frame; the CPU time is the process's (every thread: llvmpipe rasterises on
     its own threads) over the 3 runs, which a loaded machine inflates less than the wall time.
-    For ``lasersim bench episode``; a measurement, not a test.
+    ``tiles``: :class:`OffscreenRenderer`'s. For ``lasersim bench episode``; a measurement, not a test.
     """
     if int(frames) != frames or frames < 1:
         raise ParameterError(f"frames must be an integer >= 1, got {frames}")
-    with OffscreenRenderer(model, width, height) as renderer:
+    with OffscreenRenderer(model, width, height, tiles=tiles) as renderer:
 
         def burst() -> None:
             for _ in range(frames):
