@@ -101,6 +101,20 @@ class SampledLesion(Lesion):
         """Return the sampled critical field at world ``points`` (N, 3), m, or None."""
         return None if self.critical is None else self.critical.value(points)
 
+    def healthy_below(self, points) -> np.ndarray:
+        """Return where both fields are <= 0 at and everywhere below each of ``points`` (N, 3), (N,) bool.
+
+        Below its box a sampled field is its bottom face's value less the distance to the box, so
+        it only falls with depth: true where a point lies at or below each field's box and both
+        values there are <= 0 (healthy all the way down).
+        """
+        points = np.asarray(points, dtype=np.float64)
+        known = np.ones(len(points), dtype=bool)
+        for field in (self.target, self.critical):
+            if field is not None:
+                known &= (points[:, 2] <= field.origin[2]) & (field.value(points) <= 0.0)
+        return known
+
 
 def sample_lesion(lesion: Lesion, lower, upper, offset) -> SampledLesion:
     """Sample ``lesion``'s target and critical fields on a :data:`FIELD_SPACING` grid, its frame at ``offset``."""
@@ -156,8 +170,11 @@ class ResectionTarget:
         surface = self.top[2]
         self.sampled = sample_lesion(
             self.lesion, [*outer_low, surface - FIELD_DEPTH], [*outer_high, surface + FIELD_SPACING], self.top)
+        wx, wy = np.meshgrid(grid_x[cols], grid_y[rows])
+        floor = np.asarray(pristine)[rows, cols] - FIELD_DEPTH  # the metrics table's bottom
+        below = self.sampled.healthy_below(np.column_stack((wx.ravel(), wy.ravel(), floor.ravel())))
         self.grid = ResectionGrid(grid_x[cols], grid_y[rows], np.asarray(pristine)[rows, cols], self.sampled,
-                                  depth=FIELD_DEPTH)
+                                  depth=FIELD_DEPTH, healthy_below=below.reshape(floor.shape))
         """The metrics' column table over :attr:`window` (the true lesion)."""
         self.lattice = _lattice(inside, gx, gy, low, high, beam.equivalent_sigma())
         """(N, 2) lattice sites over the footprint, m (world), boustrophedon rows."""

@@ -56,6 +56,7 @@ from lasersim.envs.surgery_view import LaserSurgeryView
 from lasersim.errors import ConfigError, ParameterError
 from lasersim.objective import ContourObjective
 from lasersim.policy import PulseCommand
+from lasersim.pairwise_sum import PairwiseSum, buffer_chunk, window_indices
 from lasersim.resection_metrics import ResectionGrid
 from lasersim.sdf import SignedDistanceField
 from lasersim.units import MM3_PER_M3, MM_PER_M
@@ -67,6 +68,8 @@ MIN_AMPLITUDE_FRACTION = 1e-6
 """Smallest amplitude fraction fired (PulseCommand amplitudes are > 0); it cuts nothing."""
 CACHE_SIZE = 8
 """Placed lesions an env keeps (their sampled fields and column tables), by config."""
+STALE_WINDOWS = 16
+"""Pulse windows the observation keeps to sample again; beyond, it samples the whole lattice."""
 REWARD_KEYS = ("reward_removed_target", "reward_overcut", "reward_critical", "reward_pulse")
 
 
@@ -159,6 +162,7 @@ class ResectionTask:
         self.theta_z = float(np.clip(0.0, self.theta_lower[2], self.theta_upper[2]))
         self._top = np.asarray(surgery.scene.config.tissue_center, dtype=np.float64)
         self._cache: dict[str, ResectionTarget] = {}
+        self._bounds = self.observation_bounds()
         self.target: ResectionTarget | None = None
         self.steps = 0
 
@@ -233,6 +237,12 @@ class ResectionTask:
         self._map_reach = grid.reach.ravel()
         self._map_critical = grid.critical_depth().ravel()
         self._map_target = float(self._map_reach.sum())
+        tissue = self.surgery.tissue  # the grid cell (lower node) of each lattice column and row: its bilinear stencil
+        self._map_cells = [np.minimum(np.clip((lattice - axis[0]) / (axis[1] - axis[0]), 0.0, len(axis) - 1.0)
+                                      .astype(np.intp), len(axis) - 2)
+                           for lattice, axis in ((self.map_y, tissue.y), (self.map_x, tissue.x))]
+        self._map_cut = np.empty(n * n)
+        self._stale: list[tuple[slice, slice]] | None = None
 
     # -- action --------------------------------------------------------------------------------
     action_dim = 5
@@ -283,6 +293,8 @@ class ResectionTask:
         except (BeamMissError, ConfigError):  # a miss, or a cut deeper than the heightfield holds: nothing carved
             record = None
         self.steps += 1
+        if record is not None and self._stale is not None:  # the windows the observation samples again
+            self._stale = self._stale + [record.window] if len(self._stale) < STALE_WINDOWS else None
         previous = self.metrics
         self.metrics = self._metrics((slice(0, 0), slice(0, 0)) if record is None else record.window)
         return record, previous
@@ -294,15 +306,22 @@ class ResectionTask:
         footprint radius around it: outside it all tissue is healthy (a critical structure there
         is not scored), so a tilted pulse's cut beyond it is over-cut. Given the grid window
         ``pulse`` holding every node the last pulse changed (empty for a void pulse), only the
-        columns that changed in it (against the heights last scored) are split again (the same
-        numbers as a full split); None splits every column (a reset).
+        columns that changed in it (against the heights last scored) are split again and only the
+        pulse's window of each sum re-added (the same numbers as a full split and ``np.sum``);
+        None splits and sums every column (a reset).
         """
         rows, cols = self.target.window
-        heights = self.surgery.tissue.heights
+        tissue = self.surgery.tissue
+        heights, pristine = tissue.heights, tissue.pristine
         current = heights[rows, cols]
         if pulse is None:
             metrics = self.target.grid.metrics(current)
             self._scored = current.copy()
+            self._cut = pristine - heights
+            inner = self._cut[rows, cols]  # its np.sum runs through numpy's buffer unless contiguous
+            self._inner_cut = inner.ravel().copy()
+            self._cut_sums = (PairwiseSum(self._cut.reshape(-1)), PairwiseSum(
+                self._inner_cut, None if inner.flags.c_contiguous else buffer_chunk(inner.shape[1])))
         else:  # the nodes that changed inside the pulse's window, against the heights last scored
             inner = tuple(_within(outer, part) for outer, part in zip((rows, cols), pulse))
             r, c = np.nonzero(current[inner] != self._scored[inner])
@@ -311,13 +330,12 @@ class ResectionTask:
                 slice(inner[1].start + int(c.min()), inner[1].start + int(c.max()) + 1))
             self._scored[inner] = current[inner]
             metrics = self.target.grid.metrics(current, changed)
-        pristine = self.surgery.tissue.pristine
-        if pulse is None:
-            self._cut = pristine - heights
-        else:  # only the pulse's window changed
-            self._cut[pulse] = pristine[pulse] - heights[pulse]
-        cut = self._cut
-        outside = (float(cut.sum()) - float(cut[rows, cols].sum())) * self.surgery.tissue.cell_area * MM3_PER_M3
+            self._cut[pulse] = pristine[pulse] - heights[pulse]  # only the pulse's window changed
+            self._cut_sums[0].update_window(pulse, heights.shape[1])
+            self._inner_cut.reshape(current.shape)[inner] = self._cut[rows, cols][inner]
+            self._cut_sums[1].update_window(inner, current.shape[1])
+        total, inside = (part.total for part in self._cut_sums)  # np.sum of the cut and of its window, bit for bit
+        outside = (total - inside) * tissue.cell_area * MM3_PER_M3
         if outside > 0.0:
             metrics["removed_mm3"] += outside
             metrics["overcut_mm3"] += outside
@@ -344,8 +362,24 @@ class ResectionTask:
         }
 
     def observation(self) -> dict[str, np.ndarray]:
-        """Return a fresh observation (float32, clipped into :meth:`observation_bounds`)."""
-        cut = self._top[2] - self.surgery.tissue.height_at(self._map_xy)
+        """Return a fresh observation (float32, clipped into :meth:`observation_bounds`).
+
+        The surface is sampled again only at the lattice nodes whose bilinear stencil (with a
+        node's margin) meets a window that pulses changed since the last observation.
+        """
+        cut = self._map_cut
+        if self._stale is None:
+            cut[:] = self._top[2] - self.surgery.tissue.height_at(self._map_xy)
+        else:
+            shape = (self.config.map_size,) * 2
+            for window in self._stale:
+                lattice = tuple(slice(int(np.searchsorted(cells, part.start - 2)),
+                                      int(np.searchsorted(cells, part.stop, side="right")))
+                                for cells, part in zip(self._map_cells, window))
+                nodes = window_indices(lattice, shape)
+                if nodes.size:
+                    cut[nodes] = self._top[2] - self.surgery.tissue.height_at(self._map_xy[nodes])
+        self._stale = []
         remaining = np.maximum(self._map_reach - np.maximum(cut, 0.0), 0.0)
         critical = np.where(np.isnan(self._map_critical), np.inf, self._map_critical - cut)
         done = 1.0 - float(remaining.sum()) / self._map_target if self._map_target > 0.0 else 1.0
@@ -356,8 +390,7 @@ class ResectionTask:
             "budget": np.array([self.steps / self.target.budget]),
             "completeness": np.array([done]),
         }
-        bounds = self.observation_bounds()
-        return {key: np.clip(value, *bounds[key]).astype(np.float32) for key, value in raw.items()}
+        return {key: np.clip(value, *self._bounds[key]).astype(np.float32) for key, value in raw.items()}
 
     # -- reward and episode end ----------------------------------------------------------------
     def reward(self, previous: dict[str, float]) -> tuple[float, dict[str, float]]:

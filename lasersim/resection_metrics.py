@@ -37,9 +37,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from lasersim.errors import ParameterError
+from lasersim.errors import ParameterError, ShapeError
 from lasersim.lesion import Lesion
 from lasersim.lesion_generators import FOOTPRINT_DEPTH
+from lasersim.pairwise_sum import PairwiseSum, window_indices
 from lasersim.units import M_PER_MM, MM3_PER_M3, MM_PER_M
 from lasersim.validation import as_array, as_vector3
 
@@ -59,6 +60,8 @@ METRIC_KEYS = (
     "surface_p95_mm", "iou",
 )
 """Keys of :meth:`ResectionGrid.metrics`, in order."""
+P95 = 95.0
+"""Percentile of ``surface_p95_mm``."""
 _CHUNK_POINTS = 1 << 19
 
 
@@ -170,6 +173,24 @@ def _lengths(starts: np.ndarray, classes: np.ndarray, cut: np.ndarray) -> np.nda
     return np.column_stack([np.where(classes == c, overlap, 0.0).sum(axis=1) for c in (HEALTHY, TARGET, CRITICAL)])
 
 
+def linear_percentile(values: np.ndarray, q: float) -> float:
+    r"""``np.percentile(values, q)`` (method "linear") bit for bit, from the two order statistics it interpolates.
+
+    numpy's arithmetic: virtual index :math:`v = (n - 1)\,q/100`, :math:`i = \lfloor v \rfloor`,
+    :math:`\gamma = v - i`, between :math:`a = x_{(i)}` and :math:`b = x_{(i+1)}` the value
+    :math:`a + (b - a)\gamma`, or :math:`b - (b - a)(1 - \gamma)` for :math:`\gamma \ge 0.5`; the largest
+    value when :math:`v \ge n - 1`. ``values`` (1-D, finite, non-empty) is not changed.
+    """
+    n = len(values)
+    virtual = (n - 1) * float(np.true_divide(q, 100))
+    if virtual >= n - 1:
+        return float(values.max())
+    below = int(np.floor(virtual))
+    a, b = (float(v) for v in np.partition(values, (below, below + 1))[below:below + 2])
+    gamma = virtual - below
+    return b - (b - a) * (1 - gamma) if gamma >= 0.5 else a + (b - a) * gamma
+
+
 class ResectionGrid:
     """The column table of a lesion on a heightfield grid; :meth:`metrics` scores a carved surface.
 
@@ -182,13 +203,17 @@ class ResectionGrid:
         depth: depth of the table under the pristine surface, metres, > 0.
         step: sampling step along the columns, metres, > 0.
         footprint_depth: reach above which a column is in the footprint, metres, >= 0.
+        healthy_below: None, or (ny, nx) bool: the columns where the caller knows both fields to be
+            <= 0 everywhere below the table (as :meth:`~lasersim.envs.resection_target.SampledLesion.healthy_below`
+            tells for sampled fields): a cut below the table there is healthy tissue, booked without
+            sampling (the lengths a split gives: no class change, so the whole length is healthy).
 
     Raises:
         ParameterError, ShapeError: bad axes, heights or options.
     """
 
     def __init__(self, x, y, pristine, lesion: Lesion, offset=(0.0, 0.0, 0.0), *, depth: float = DEFAULT_DEPTH,
-                 step: float = DEFAULT_STEP, footprint_depth: float = FOOTPRINT_DEPTH) -> None:
+                 step: float = DEFAULT_STEP, footprint_depth: float = FOOTPRINT_DEPTH, healthy_below=None) -> None:
         self.x, self.y = _axis(x, "x"), _axis(y, "y")
         self.pristine = as_array(pristine, "pristine", (len(self.y), len(self.x))).copy()
         if not (depth > 0.0 and step > 0.0 and footprint_depth >= 0.0):
@@ -197,6 +222,11 @@ class ResectionGrid:
         self.depth, self.step, self.footprint_depth = float(depth), float(step), float(footprint_depth)
         self.cell_area = float(np.mean(np.diff(self.x)) * np.mean(np.diff(self.y)))
         self._fields = _Fields(lesion, as_vector3(offset, "offset"))
+        known = np.zeros(self.pristine.shape, dtype=bool) if healthy_below is None else np.asarray(healthy_below)
+        if known.dtype != bool or known.shape != self.pristine.shape:
+            raise ShapeError(f"healthy_below must be a bool array of shape {self.pristine.shape}, got "
+                             f"{known.dtype} {known.shape}")
+        self._healthy_below = known.ravel().copy()
         gx, gy = np.meshgrid(self.x, self.y)
         self._xy = np.column_stack((gx.ravel(), gy.ravel()))
         top = self.pristine.ravel()
@@ -209,10 +239,16 @@ class ResectionGrid:
         """Columns of the footprint, (ny, nx) bool."""
         self._footprint_nodes = np.flatnonzero(self.footprint)
         self._footprint_floor = (self.pristine - self.reach).ravel()[self._footprint_nodes]
+        self._footprint_index = np.full(top.size, -1)
+        self._footprint_index[self._footprint_nodes] = np.arange(len(self._footprint_nodes))
         self.target_mm3 = float(self.reach.sum()) * self.cell_area * MM3_PER_M3
         self.unreachable_target_mm3 = float(table[:, TARGET].sum()) * self.cell_area * MM3_PER_M3 - self.target_mm3
-        self._cut: np.ndarray | None = None
-        self._lengths: np.ndarray | None = None
+        # the state of the last call: per column its cut, removed target and critical lengths and removed
+        # reachable target; per footprint column its error (mm), squared and absolute; and their sums
+        self._columns = np.zeros((4, top.size))
+        self._errors = np.zeros((3, len(self._footprint_nodes)))
+        self._sums = [PairwiseSum(row) for row in (*self._columns, self._errors[1])]
+        self._scored = False
 
     def critical_depth(self) -> np.ndarray:
         """Return the depth of the first critical tissue under each pristine node, metres (ny, nx); nan: none."""
@@ -227,41 +263,81 @@ class ResectionGrid:
             heights: (ny, nx) current heights, metres.
             window: (row slice, column slice) holding every node changed since the previous call
                 (as the ``window`` of the :class:`~lasersim.tissue.PulseResult` of a pulse): only those
-                columns are split again. None (the default, and always on the first call) splits all.
+                columns are split again and only their part of each sum re-added (:mod:`lasersim.pairwise_sum`:
+                the same floats as a full call). None (the default, and always on the first call) splits
+                every column and sums with numpy (the reference).
         """
-        if window is None or self._lengths is None:
-            current = as_array(heights, "heights", self.pristine.shape)
-            self._cut, self._lengths = self._split(current.ravel(), np.arange(current.size))
-        else:  # only the window can have changed since the finite heights of the previous call
-            current = np.asarray(heights, dtype=np.float64)
-            if current.shape != self.pristine.shape:
-                as_array(heights, "heights", self.pristine.shape)  # raises the ShapeError
-            rows, cols = (np.arange(size)[part] for size, part in zip(current.shape, window))
-            nodes = (rows[:, None] * current.shape[1] + cols).ravel()
-            values = as_array(current.ravel()[nodes], "heights", (None,))
-            self._cut[nodes], self._lengths[nodes] = self._split(values, nodes)
-        return self._summary(current.ravel())
+        if window is None or not self._scored:
+            current = as_array(heights, "heights", self.pristine.shape).ravel()
+            nodes = np.arange(current.size)
+            self._score(current, nodes)
+            for total in self._sums:
+                total.update()
+            self._scored = True
+            cut, removed_target, critical, reached = self._columns
+            error = self._errors[0]
+            return self._report(
+                np.sum(cut), np.sum(removed_target), np.sum(critical), np.sum(reached),
+                float(np.sqrt(np.mean(error**2))) if error.size else 0.0,
+                float(np.percentile(self._errors[2], P95)) if error.size else 0.0)
+        current = np.asarray(heights, dtype=np.float64)  # only the window can have changed since the last call
+        if current.shape != self.pristine.shape:
+            as_array(heights, "heights", self.pristine.shape)  # raises the ShapeError
+        nodes = window_indices(window, current.shape)
+        values = as_array(current.ravel()[nodes], "heights", (None,))
+        footprint = self._score(values, nodes)
+        for total in self._sums[:4]:
+            total.update(nodes)
+        squares = self._sums[4].update(footprint) if len(footprint) else self._sums[4].total
+        n = self._errors.shape[1]
+        return self._report(*(total.total for total in self._sums[:4]), float(np.sqrt(squares / n)) if n else 0.0,
+                            linear_percentile(self._errors[2], P95) if n else 0.0)
+
+    def _score(self, current: np.ndarray, nodes: np.ndarray) -> np.ndarray:
+        """Write the columns' state at ``nodes`` (their heights ``current``); return their footprint indices."""
+        cut, lengths = self._split(current, nodes)
+        columns = self._columns
+        columns[0, nodes], columns[1, nodes], columns[2, nodes] = cut, lengths[:, TARGET], lengths[:, CRITICAL]
+        columns[3, nodes] = np.minimum(cut, self.reach.ravel()[nodes])
+        index = self._footprint_index[nodes]
+        inside = index >= 0
+        footprint = index[inside]
+        error = (current[inside] - self._footprint_floor[footprint]) * MM_PER_M
+        self._errors[:, footprint] = error, error**2, np.abs(error)
+        return footprint
 
     def _split(self, current: np.ndarray, nodes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Return the cut depth (n,) and its length per class (n, 3) of the columns ``nodes``, metres."""
+        """Return the cut depth (n,) and its length per class (n, 3) of the columns ``nodes``, metres.
+
+        A cut below the table is split on the fly ([current, pristine - depth]), the columns
+        grouped by their number of coarse cells (so each one's split is its own, whatever else is
+        cut), or booked healthy where the caller said so (``healthy_below``).
+        """
         cut = np.maximum(self.pristine.ravel()[nodes] - current, 0.0)
         lengths = _lengths(self._starts[nodes], self._classes[nodes], np.minimum(cut, self.depth))
         deep = np.flatnonzero(cut > self.depth)
         if len(deep):  # below the table: split [current, pristine - depth] now
             top = self.pristine.ravel()[nodes[deep]] - self.depth
-            starts, classes = _segments(self._fields, self._xy[nodes[deep]], top, current[deep], self.step)
-            lengths[deep] += _lengths(starts, classes, top - current[deep])
+            length = top - current[deep]
+            known = self._healthy_below[nodes[deep]]
+            lengths[deep[known], HEALTHY] += length[known]
+            cells = np.ceil(length / (COARSE_FACTOR * self.step))
+            for group in np.unique(cells[~known]):
+                part = np.flatnonzero((cells == group) & ~known)
+                starts, classes = _segments(self._fields, self._xy[nodes[deep[part]]], top[part],
+                                            current[deep[part]], self.step)
+                lengths[deep[part]] += _lengths(starts, classes, length[part])
         return cut, lengths
 
-    def _summary(self, current: np.ndarray) -> dict[str, float]:
+    def _report(self, cut: float, removed_target: float, critical: float, reached: float, rmse: float,
+                p95: float) -> dict[str, float]:
+        """The metrics from the sums over the columns (m^3 / cell area) and the surface errors (mm)."""
         to_mm3 = self.cell_area * MM3_PER_M3
-        cut, lengths = self._cut, self._lengths
-        removed = float(cut.sum()) * to_mm3
-        removed_target = float(lengths[:, TARGET].sum()) * to_mm3
-        critical = float(lengths[:, CRITICAL].sum()) * to_mm3
+        removed = float(cut) * to_mm3
+        removed_target = float(removed_target) * to_mm3
+        critical = float(critical) * to_mm3
         overcut = removed - removed_target - critical
-        reached = float(np.minimum(cut, self.reach.ravel()).sum()) * to_mm3
-        error = (current[self._footprint_nodes] - self._footprint_floor) * MM_PER_M
+        reached = float(reached) * to_mm3
         target = self.target_mm3
         union = removed + target - reached
         return {
@@ -274,8 +350,8 @@ class ResectionGrid:
             "overcut_mm3": overcut,
             "overcut_fraction": overcut / target if target > 0.0 else 0.0,
             "critical_mm3": critical,
-            "surface_rmse_mm": float(np.sqrt(np.mean(error**2))) if error.size else 0.0,
-            "surface_p95_mm": float(np.percentile(np.abs(error), 95.0)) if error.size else 0.0,
+            "surface_rmse_mm": rmse,
+            "surface_p95_mm": p95,
             "iou": reached / union if union > 0.0 else 1.0,
         }
 

@@ -1,0 +1,184 @@
+r"""``np.sum`` of an array kept up to date as parts of it change, bit for bit (compiled with numba).
+
+NumPy sums float64 by pairwise summation: an array of n contiguous or evenly strided values is split
+at :math:`n_2 = \lfloor n/2 \rfloor - (\lfloor n/2 \rfloor \bmod 8)` down to blocks of at most 128,
+each summed with 8 interleaved accumulators combined as
+:math:`((r_0 + r_1) + (r_2 + r_3)) + ((r_4 + r_5) + (r_6 + r_7))` plus the rest in turn (blocks under
+8: in turn from 0), and the total is :math:`0 + s`. A 2-D view that is not one contiguous block is
+summed through numpy's buffer, :func:`buffer_chunk` values at a time (whole rows), each chunk summed
+pairwise, the chunks added in turn from 0. :class:`PairwiseSum` keeps that tree's sums over a
+contiguous 1-D array (for a view: a contiguous copy of its values): after values change, only the
+blocks that hold them are summed again and the tree above them re-added, so ``total`` is the float
+``np.sum`` gives, in microseconds instead of a pass over every value. The tests compare it with
+``np.sum`` after random updates, for each layout (contiguous, strided, 2-D views).
+"""
+
+from __future__ import annotations
+
+from functools import lru_cache
+
+import numba
+import numpy as np
+
+from lasersim.errors import ParameterError
+
+BLOCK = 128
+"""Largest block numpy sums without splitting (``PW_BLOCKSIZE``)."""
+UNROLL = 8
+"""Accumulators of numpy's pairwise block sum."""
+
+
+@numba.njit(cache=True)
+def _block_sum(values: np.ndarray, start: int, count: int) -> float:
+    """numpy's pairwise block sum of ``values[start:start + count]`` (count <= :data:`BLOCK`)."""
+    if count < UNROLL:
+        total = 0.0
+        for k in range(start, start + count):
+            total += values[k]
+        return total
+    r0, r1, r2, r3 = values[start], values[start + 1], values[start + 2], values[start + 3]
+    r4, r5, r6, r7 = values[start + 4], values[start + 5], values[start + 6], values[start + 7]
+    whole = start + count - count % UNROLL
+    for i in range(start + UNROLL, whole, UNROLL):
+        r0 += values[i]
+        r1 += values[i + 1]
+        r2 += values[i + 2]
+        r3 += values[i + 3]
+        r4 += values[i + 4]
+        r5 += values[i + 5]
+        r6 += values[i + 6]
+        r7 += values[i + 7]
+    total = ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))
+    for k in range(whole, start + count):
+        total += values[k]
+    return total
+
+
+@numba.njit(cache=True)
+def _refresh(values: np.ndarray, starts: np.ndarray, counts: np.ndarray, left: np.ndarray, right: np.ndarray,
+             roots: np.ndarray, sums: np.ndarray, blocks: np.ndarray) -> float:
+    """Sum the ``blocks`` (leaf indices) again, re-add every inner node (post-order), return the total."""
+    for leaf in blocks:
+        sums[leaf] = _block_sum(values, starts[leaf], counts[leaf])
+    n_leaves = len(starts)
+    for node in range(n_leaves, len(sums)):
+        sums[node] = sums[left[node - n_leaves]] + sums[right[node - n_leaves]]
+    total = 0.0
+    for root in roots:
+        total += sums[root]
+    return total
+
+
+@numba.njit(cache=True)
+def _blocks_of(leaf_of: np.ndarray, indices: np.ndarray, mark: np.ndarray) -> np.ndarray:
+    """The distinct leaves holding the flat ``indices`` (``mark``: a zeroed scratch flag per leaf, left zeroed)."""
+    found = np.empty(len(indices), dtype=np.int64)
+    n = 0
+    for index in indices:
+        leaf = leaf_of[index]
+        if not mark[leaf]:
+            mark[leaf] = True
+            found[n] = leaf
+            n += 1
+    for k in range(n):
+        mark[found[k]] = False
+    return found[:n]
+
+
+@lru_cache(maxsize=16)
+def _tree(chunks: tuple[int, ...]) -> tuple[np.ndarray, ...]:
+    """The pairwise trees of consecutive chunks of these sizes: leaf starts and counts, inner children, roots."""
+    starts, counts, inner = [], [], []
+
+    def build(start: int, count: int) -> tuple[str, int]:
+        if count <= BLOCK:
+            starts.append(start)
+            counts.append(count)
+            return ("leaf", len(starts) - 1)
+        half = count // 2
+        half -= half % UNROLL
+        children = build(start, half), build(start + half, count - half)
+        inner.append(children)
+        return ("inner", len(inner) - 1)
+
+    roots, offset = [], 0
+    for chunk in chunks:
+        roots.append(build(offset, chunk))
+        offset += chunk
+    n_leaves = len(starts)
+
+    def node(ref: tuple[str, int]) -> int:
+        return ref[1] if ref[0] == "leaf" else n_leaves + ref[1]
+
+    left = np.array([node(a) for a, _ in inner], dtype=np.int64)
+    right = np.array([node(b) for _, b in inner], dtype=np.int64)
+    starts_a, counts_a = np.array(starts, dtype=np.int64), np.array(counts, dtype=np.int64)
+    leaf_of = np.repeat(np.arange(n_leaves, dtype=np.int64), counts_a)
+    arrays = starts_a, counts_a, left, right, np.array([node(r) for r in roots], dtype=np.int64), leaf_of
+    for array in arrays:  # shared by every sum of these chunks
+        array.flags.writeable = False
+    return arrays
+
+
+def buffer_chunk(width: int) -> int:
+    """Values numpy's buffer sums at a time in ``np.sum`` of a non-contiguous 2-D view with rows of ``width``.
+
+    Raises:
+        ParameterError: rows wider than the buffer (numpy would split them).
+    """
+    if not 0 < width <= np.getbufsize():
+        raise ParameterError(f"rows of {width} values: need 1 to np.getbufsize() = {np.getbufsize()}")
+    return np.getbufsize() // width * width
+
+
+class PairwiseSum:
+    """The float ``np.sum`` gives of a 1-D float64 array watched by reference, updated where it changed.
+
+    Args:
+        values: A contiguous 1-D float64 array; the object keeps it and reads it again on :meth:`update`.
+        chunk: None: the total is ``np.sum(values)``; else the values of a non-contiguous 2-D view,
+            row-major (a contiguous copy), and ``chunk`` their :func:`buffer_chunk`: the total is
+            ``np.sum`` of that view.
+
+    Raises:
+        ParameterError: not a contiguous 1-D float64 array, or a chunk < 1.
+    """
+
+    def __init__(self, values: np.ndarray, chunk: int | None = None) -> None:
+        if not (isinstance(values, np.ndarray) and values.dtype == np.float64 and values.ndim == 1
+                and values.flags.c_contiguous):
+            raise ParameterError("values must be a contiguous 1-D float64 array")
+        if chunk is not None and chunk < 1:
+            raise ParameterError(f"chunk must be >= 1, got {chunk}")
+        n = len(values)
+        chunks = (n,) if chunk is None else tuple(min(chunk, n - start) for start in range(0, n, chunk))
+        self._values = values
+        self._starts, self._counts, self._left, self._right, self._roots, self._leaf_of = _tree(chunks)
+        self._sums = np.zeros(len(self._starts) + len(self._left))
+        self._mark = np.zeros(len(self._starts), dtype=np.bool_)
+        self.total = 0.0
+        """The sum as of the last :meth:`update`."""
+        self.update()
+
+    def update(self, indices: np.ndarray | None = None) -> float:
+        """Sum again the blocks holding the ``indices`` of the values that changed (None: all); return :attr:`total`."""
+        if indices is None:
+            blocks = np.arange(len(self._starts))
+        else:
+            blocks = _blocks_of(self._leaf_of, np.asarray(indices, dtype=np.int64).ravel(), self._mark)
+        self.total = float(_refresh(self._values, self._starts, self._counts, self._left, self._right, self._roots,
+                                    self._sums, blocks))
+        return self.total
+
+    def update_window(self, window: tuple[slice, slice], width: int) -> float:
+        """:meth:`update` of the nodes of a 2-D ``window`` (row slice, column slice) of the values as rows of ``width``."""
+        return self.update(window_indices(window, (len(self._values) // width, width)))
+
+
+def window_indices(window: tuple[slice, slice], shape: tuple[int, int]) -> np.ndarray:
+    """Flat (row-major) indices of the nodes of ``window`` (row slice, column slice) in an array of ``shape``."""
+    rows, cols = (np.arange(size)[part] for size, part in zip(shape, window))
+    return (rows[:, None] * shape[1] + cols).ravel()
+
+
+__all__ = ["PairwiseSum", "buffer_chunk", "window_indices"]
