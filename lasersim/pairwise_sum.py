@@ -7,7 +7,7 @@ each summed with 8 interleaved accumulators combined as
 8: in turn from 0), and the total is :math:`0 + s`. A 2-D view that is not one contiguous block is
 summed through numpy's buffer, :func:`buffer_chunk` values at a time (whole rows), each chunk summed
 pairwise, the chunks added in turn from 0. :class:`PairwiseSum` keeps that tree's sums over a
-contiguous 1-D array (for a view: a contiguous copy of its values): after values change, only the
+contiguous array's rows (for a view: a contiguous copy of its values): after values change, only the
 blocks that hold them are summed again and the tree above them re-added, so ``total`` is the float
 ``np.sum`` gives, in microseconds instead of a pass over every value. The tests compare it with
 ``np.sum`` after random updates, for each layout (contiguous, strided, 2-D views).
@@ -29,7 +29,7 @@ UNROLL = 8
 
 
 @numba.njit(cache=True)
-def _block_sum(values: np.ndarray, start: int, count: int) -> float:
+def block_sum(values: np.ndarray, start: int, count: int) -> float:
     """numpy's pairwise block sum of ``values[start:start + count]`` (count <= :data:`BLOCK`)."""
     if count < UNROLL:
         total = 0.0
@@ -55,18 +55,30 @@ def _block_sum(values: np.ndarray, start: int, count: int) -> float:
 
 
 @numba.njit(cache=True)
-def _refresh(values: np.ndarray, starts: np.ndarray, counts: np.ndarray, left: np.ndarray, right: np.ndarray,
-             roots: np.ndarray, sums: np.ndarray, blocks: np.ndarray) -> float:
-    """Sum the ``blocks`` (leaf indices) again, re-add every inner node (post-order), return the total."""
-    for leaf in blocks:
-        sums[leaf] = _block_sum(values, starts[leaf], counts[leaf])
+def tree_sum(line: np.ndarray, starts: np.ndarray, counts: np.ndarray, left: np.ndarray, right: np.ndarray,
+             roots: np.ndarray, tree: np.ndarray, blocks: np.ndarray) -> float:
+    """Sum the ``blocks`` (leaf indices) of ``line`` again into ``tree``, re-add its inner nodes; return the total.
+
+    The tree (leaf ``starts`` and ``counts``, inner nodes' ``left`` and ``right`` children in
+    post-order after the leaves, chunk ``roots``) is :func:`tree_layout`'s.
+    """
     n_leaves = len(starts)
-    for node in range(n_leaves, len(sums)):
-        sums[node] = sums[left[node - n_leaves]] + sums[right[node - n_leaves]]
+    for leaf in blocks:
+        tree[leaf] = block_sum(line, starts[leaf], counts[leaf])
+    for node in range(n_leaves, len(tree)):
+        tree[node] = tree[left[node - n_leaves]] + tree[right[node - n_leaves]]
     total = 0.0
     for root in roots:
-        total += sums[root]
+        total += tree[root]
     return total
+
+
+@numba.njit(cache=True)
+def _refresh(values: np.ndarray, starts: np.ndarray, counts: np.ndarray, left: np.ndarray, right: np.ndarray,
+             roots: np.ndarray, sums: np.ndarray, blocks: np.ndarray, totals: np.ndarray) -> None:
+    """:func:`tree_sum` of each row of ``values`` into its row of ``sums`` and ``totals``."""
+    for row in range(values.shape[0]):
+        totals[row] = tree_sum(values[row], starts, counts, left, right, roots, sums[row], blocks)
 
 
 @numba.njit(cache=True)
@@ -86,8 +98,9 @@ def _blocks_of(leaf_of: np.ndarray, indices: np.ndarray, mark: np.ndarray) -> np
 
 
 @lru_cache(maxsize=16)
-def _tree(chunks: tuple[int, ...]) -> tuple[np.ndarray, ...]:
-    """The pairwise trees of consecutive chunks of these sizes: leaf starts and counts, inner children, roots."""
+def tree_layout(chunks: tuple[int, ...]) -> tuple[np.ndarray, ...]:
+    """numpy's pairwise trees of consecutive chunks of these sizes: leaf starts and counts, inner nodes' left and
+    right children (post-order), chunk roots, and the leaf of each value (read-only arrays)."""
     starts, counts, inner = [], [], []
 
     def build(start: int, count: int) -> tuple[str, int]:
@@ -132,47 +145,54 @@ def buffer_chunk(width: int) -> int:
 
 
 class PairwiseSum:
-    """The float ``np.sum`` gives of a 1-D float64 array watched by reference, updated where it changed.
+    """The floats ``np.sum`` gives of a float64 array's rows, the array watched by reference, updated where it changed.
 
     Args:
-        values: A contiguous 1-D float64 array; the object keeps it and reads it again on :meth:`update`.
-        chunk: None: the total is ``np.sum(values)``; else the values of a non-contiguous 2-D view,
-            row-major (a contiguous copy), and ``chunk`` their :func:`buffer_chunk`: the total is
-            ``np.sum`` of that view.
+        values: A C-contiguous float64 array, (n,) or (k, n) (k sums sharing one tree); the object
+            keeps it and reads it again on :meth:`update`.
+        chunk: None: each total is ``np.sum`` of its row; else each row holds the values of a
+            non-contiguous 2-D view, row-major (a contiguous copy), and ``chunk`` is their
+            :func:`buffer_chunk`: the total is ``np.sum`` of that view.
 
     Raises:
-        ParameterError: not a contiguous 1-D float64 array, or a chunk < 1.
+        ParameterError: not a C-contiguous 1-D or 2-D float64 array, or a chunk < 1.
     """
 
     def __init__(self, values: np.ndarray, chunk: int | None = None) -> None:
-        if not (isinstance(values, np.ndarray) and values.dtype == np.float64 and values.ndim == 1
+        if not (isinstance(values, np.ndarray) and values.dtype == np.float64 and values.ndim in (1, 2)
                 and values.flags.c_contiguous):
-            raise ParameterError("values must be a contiguous 1-D float64 array")
+            raise ParameterError("values must be a C-contiguous 1-D or 2-D float64 array")
         if chunk is not None and chunk < 1:
             raise ParameterError(f"chunk must be >= 1, got {chunk}")
-        n = len(values)
+        self._single = values.ndim == 1
+        self._values = values[None, :] if self._single else values
+        n = self._values.shape[1]
         chunks = (n,) if chunk is None else tuple(min(chunk, n - start) for start in range(0, n, chunk))
-        self._values = values
-        self._starts, self._counts, self._left, self._right, self._roots, self._leaf_of = _tree(chunks)
-        self._sums = np.zeros(len(self._starts) + len(self._left))
+        self._starts, self._counts, self._left, self._right, self._roots, self._leaf_of = tree_layout(chunks)
+        self._sums = np.zeros((len(self._values), len(self._starts) + len(self._left)))
         self._mark = np.zeros(len(self._starts), dtype=np.bool_)
-        self.total = 0.0
-        """The sum as of the last :meth:`update`."""
+        self.totals = np.zeros(len(self._values))
+        """The sum of each row as of the last :meth:`update`, (k,)."""
         self.update()
 
-    def update(self, indices: np.ndarray | None = None) -> float:
-        """Sum again the blocks holding the ``indices`` of the values that changed (None: all); return :attr:`total`."""
+    @property
+    def total(self) -> float:
+        """The sum (of the first row) as of the last :meth:`update`."""
+        return float(self.totals[0])
+
+    def update(self, indices: np.ndarray | None = None) -> None:
+        """Sum again the blocks holding the (column) ``indices`` of the values that changed (None: all)."""
         if indices is None:
             blocks = np.arange(len(self._starts))
         else:
             blocks = _blocks_of(self._leaf_of, np.asarray(indices, dtype=np.int64).ravel(), self._mark)
-        self.total = float(_refresh(self._values, self._starts, self._counts, self._left, self._right, self._roots,
-                                    self._sums, blocks))
-        return self.total
+        _refresh(self._values, self._starts, self._counts, self._left, self._right, self._roots, self._sums, blocks,
+                 self.totals)
 
-    def update_window(self, window: tuple[slice, slice], width: int) -> float:
-        """:meth:`update` of the nodes of a 2-D ``window`` (row slice, column slice) of the values as rows of ``width``."""
-        return self.update(window_indices(window, (len(self._values) // width, width)))
+    def update_window(self, window: tuple[slice, slice], width: int) -> None:
+        """:meth:`update` of the nodes of a 2-D ``window`` (row slice, column slice) of a row's values as rows of
+        ``width``."""
+        self.update(window_indices(window, (self._values.shape[1] // width, width)))
 
 
 def window_indices(window: tuple[slice, slice], shape: tuple[int, int]) -> np.ndarray:
@@ -181,4 +201,4 @@ def window_indices(window: tuple[slice, slice], shape: tuple[int, int]) -> np.nd
     return (rows[:, None] * shape[1] + cols).ravel()
 
 
-__all__ = ["PairwiseSum", "buffer_chunk", "window_indices"]
+__all__ = ["BLOCK", "PairwiseSum", "block_sum", "buffer_chunk", "tree_layout", "tree_sum", "window_indices"]

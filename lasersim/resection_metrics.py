@@ -35,12 +35,13 @@ percentile of :math:`|e|`, over the footprint's columns (0 on an empty footprint
 
 from __future__ import annotations
 
+import numba
 import numpy as np
 
 from lasersim.errors import ParameterError, ShapeError
 from lasersim.lesion import Lesion
 from lasersim.lesion_generators import FOOTPRINT_DEPTH
-from lasersim.pairwise_sum import PairwiseSum, window_indices
+from lasersim.pairwise_sum import BLOCK, PairwiseSum, block_sum, tree_layout, tree_sum, window_indices
 from lasersim.units import M_PER_MM, MM3_PER_M3, MM_PER_M
 from lasersim.validation import as_array, as_vector3
 
@@ -173,6 +174,46 @@ def _lengths(starts: np.ndarray, classes: np.ndarray, cut: np.ndarray) -> np.nda
     return np.column_stack([np.where(classes == c, overlap, 0.0).sum(axis=1) for c in (HEALTHY, TARGET, CRITICAL)])
 
 
+@numba.njit(cache=True)
+def _score_columns(current, nodes, pristine, starts, classes, depth, reach, healthy_below, footprint_index,
+                   footprint_floor, columns, errors, layout) -> tuple[np.ndarray, np.ndarray]:
+    """Write the state of the columns ``nodes`` at heights ``current``; return (positions to split below, footprint indices).
+
+    Per column, as :func:`_lengths` computes them (numpy's pairwise sum over each class's segments,
+    ``layout`` the :func:`~lasersim.pairwise_sum.tree_layout` of a row of segments): ``columns`` rows cut, removed target and critical lengths within
+    the table, removed reachable target; per footprint column ``errors`` rows e (mm), e^2, |e|.
+    The positions returned: cuts below the table where ``healthy_below`` does not vouch (below it a
+    known column is healthy, which no row holds); the footprint indices: those of ``nodes`` in it.
+    """
+    width = starts.shape[1]
+    leaf_starts, leaf_counts, left, right, roots, _ = layout
+    buffer, tree, blocks = np.empty(width), np.empty(len(leaf_starts) + len(left)), np.arange(len(leaf_starts))
+    deep, footprint = np.empty(len(nodes), dtype=np.int64), np.empty(len(nodes), dtype=np.int64)
+    n_deep = n_footprint = 0
+    for i in range(len(nodes)):
+        node = nodes[i]
+        cut = max(pristine[node] - current[i], 0.0)
+        within = min(cut, depth)
+        for row, kind in ((1, TARGET), (2, CRITICAL)):
+            for k in range(width):
+                end = starts[node, k + 1] if k + 1 < width else np.inf
+                buffer[k] = max(min(within, end) - starts[node, k], 0.0) if classes[node, k] == kind else 0.0
+            columns[row, node] = 0.0 + (block_sum(buffer, 0, width) if width <= BLOCK else  # numpy's 0 + sum
+                                        tree_sum(buffer, leaf_starts, leaf_counts, left, right, roots, tree, blocks))
+        columns[0, node] = cut
+        columns[3, node] = min(cut, reach[node])
+        if cut > depth and not healthy_below[node]:
+            deep[n_deep] = i
+            n_deep += 1
+        index = footprint_index[node]
+        if index >= 0:
+            error = (current[i] - footprint_floor[index]) * MM_PER_M
+            errors[0, index], errors[1, index], errors[2, index] = error, error * error, abs(error)
+            footprint[n_footprint] = index
+            n_footprint += 1
+    return deep[:n_deep], footprint[:n_footprint]
+
+
 def linear_percentile(values: np.ndarray, q: float) -> float:
     r"""``np.percentile(values, q)`` (method "linear") bit for bit, from the two order statistics it interpolates.
 
@@ -247,7 +288,8 @@ class ResectionGrid:
         # reachable target; per footprint column its error (mm), squared and absolute; and their sums
         self._columns = np.zeros((4, top.size))
         self._errors = np.zeros((3, len(self._footprint_nodes)))
-        self._sums = [PairwiseSum(row) for row in (*self._columns, self._errors[1])]
+        self._reach = self.reach.ravel()
+        self._column_sums, self._square_sum = PairwiseSum(self._columns), PairwiseSum(self._errors[1])
         self._scored = False
 
     def critical_depth(self) -> np.ndarray:
@@ -269,65 +311,49 @@ class ResectionGrid:
         """
         if window is None or not self._scored:
             current = as_array(heights, "heights", self.pristine.shape).ravel()
-            nodes = np.arange(current.size)
-            self._score(current, nodes)
-            for total in self._sums:
-                total.update()
+            self._score(current, np.arange(current.size))
+            self._column_sums.update()
+            self._square_sum.update()
             self._scored = True
-            cut, removed_target, critical, reached = self._columns
             error = self._errors[0]
             return self._report(
-                np.sum(cut), np.sum(removed_target), np.sum(critical), np.sum(reached),
-                float(np.sqrt(np.mean(error**2))) if error.size else 0.0,
+                *(np.sum(row) for row in self._columns), float(np.sqrt(np.mean(error**2))) if error.size else 0.0,
                 float(np.percentile(self._errors[2], P95)) if error.size else 0.0)
         current = np.asarray(heights, dtype=np.float64)  # only the window can have changed since the last call
         if current.shape != self.pristine.shape:
             as_array(heights, "heights", self.pristine.shape)  # raises the ShapeError
         nodes = window_indices(window, current.shape)
-        values = as_array(current.ravel()[nodes], "heights", (None,))
-        footprint = self._score(values, nodes)
-        for total in self._sums[:4]:
-            total.update(nodes)
-        squares = self._sums[4].update(footprint) if len(footprint) else self._sums[4].total
+        footprint = self._score(as_array(current.ravel()[nodes], "heights", (None,)), nodes)
+        self._column_sums.update(nodes)
+        if len(footprint):
+            self._square_sum.update(footprint)
         n = self._errors.shape[1]
-        return self._report(*(total.total for total in self._sums[:4]), float(np.sqrt(squares / n)) if n else 0.0,
+        return self._report(*self._column_sums.totals, float(np.sqrt(self._square_sum.total / n)) if n else 0.0,
                             linear_percentile(self._errors[2], P95) if n else 0.0)
 
     def _score(self, current: np.ndarray, nodes: np.ndarray) -> np.ndarray:
-        """Write the columns' state at ``nodes`` (their heights ``current``); return their footprint indices."""
-        cut, lengths = self._split(current, nodes)
-        columns = self._columns
-        columns[0, nodes], columns[1, nodes], columns[2, nodes] = cut, lengths[:, TARGET], lengths[:, CRITICAL]
-        columns[3, nodes] = np.minimum(cut, self.reach.ravel()[nodes])
-        index = self._footprint_index[nodes]
-        inside = index >= 0
-        footprint = index[inside]
-        error = (current[inside] - self._footprint_floor[footprint]) * MM_PER_M
-        self._errors[:, footprint] = error, error**2, np.abs(error)
-        return footprint
+        """Write the columns' state at ``nodes`` (their heights ``current``); return their footprint indices.
 
-    def _split(self, current: np.ndarray, nodes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Return the cut depth (n,) and its length per class (n, 3) of the columns ``nodes``, metres.
-
-        A cut below the table is split on the fly ([current, pristine - depth]), the columns
-        grouped by their number of coarse cells (so each one's split is its own, whatever else is
-        cut), or booked healthy where the caller said so (``healthy_below``).
+        A cut below the table is split on the fly ([current, pristine - depth]), the columns grouped
+        by their number of coarse cells (so each one's split is its own, whatever else is cut), unless
+        the caller vouched for its column (``healthy_below``: then it is healthy, booked in no row).
         """
-        cut = np.maximum(self.pristine.ravel()[nodes] - current, 0.0)
-        lengths = _lengths(self._starts[nodes], self._classes[nodes], np.minimum(cut, self.depth))
-        deep = np.flatnonzero(cut > self.depth)
-        if len(deep):  # below the table: split [current, pristine - depth] now
-            top = self.pristine.ravel()[nodes[deep]] - self.depth
-            length = top - current[deep]
-            known = self._healthy_below[nodes[deep]]
-            lengths[deep[known], HEALTHY] += length[known]
-            cells = np.ceil(length / (COARSE_FACTOR * self.step))
-            for group in np.unique(cells[~known]):
-                part = np.flatnonzero((cells == group) & ~known)
-                starts, classes = _segments(self._fields, self._xy[nodes[deep[part]]], top[part],
-                                            current[deep[part]], self.step)
-                lengths[deep[part]] += _lengths(starts, classes, length[part])
-        return cut, lengths
+        deep, footprint = _score_columns(
+            current, nodes, self.pristine.ravel(), self._starts, self._classes, self.depth, self._reach,
+            self._healthy_below, self._footprint_index, self._footprint_floor, self._columns, self._errors,
+            tree_layout((self._starts.shape[1],)))
+        columns = nodes[deep]
+        top = self.pristine.ravel()[columns] - self.depth
+        length = top - current[deep]
+        cells = np.ceil(length / (COARSE_FACTOR * self.step))
+        for group in np.unique(cells):
+            part = np.flatnonzero(cells == group)
+            starts, classes = _segments(self._fields, self._xy[columns[part]], top[part], current[deep[part]],
+                                        self.step)
+            below = _lengths(starts, classes, length[part])
+            self._columns[1, columns[part]] += below[:, TARGET]
+            self._columns[2, columns[part]] += below[:, CRITICAL]
+        return footprint
 
     def _report(self, cut: float, removed_target: float, critical: float, reached: float, rmse: float,
                 p95: float) -> dict[str, float]:
