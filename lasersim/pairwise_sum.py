@@ -140,7 +140,7 @@ def buffer_chunk(width: int) -> int:
         ParameterError: rows wider than the buffer (numpy would split them).
     """
     if not 0 < width <= np.getbufsize():
-        raise ParameterError(f"rows of {width} values: need 1 to np.getbufsize() = {np.getbufsize()}")
+        raise ParameterError(f"width {width}: rows of 1 to numpy's buffer size np.getbufsize() = {np.getbufsize()} values")
     return np.getbufsize() // width * width
 
 

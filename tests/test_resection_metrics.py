@@ -229,3 +229,88 @@ def test_a_non_finite_height_in_the_window_is_rejected_and_changes_nothing(bowl)
     with pytest.raises(ShapeError, match="heights"):
         table.metrics(heights[1:], (slice(5, 15), slice(5, 15)))
     assert table.metrics(heights, (slice(5, 15), slice(5, 15))) == first
+
+
+def test_linear_percentile_is_np_percentile_bit_for_bit():
+    from lasersim.resection_metrics import linear_percentile
+
+    rng = np.random.default_rng(0)
+    for n in [*range(1, 40), 1000, 10483, 10484]:
+        for x in (rng.normal(size=n), rng.integers(0, 4, n).astype(float), np.abs(rng.normal(size=n)) * 1e-7):
+            for q in (95.0, 50.0, 0.0, 100.0, 99.99, 12.5):
+                assert linear_percentile(x, q) == float(np.percentile(x, q)), (n, q)
+
+
+def pulses(tissue, rng, count, tilt):
+    """Seeded pulses over the middle of the grid, perpendicular or tilted up to ``tilt`` rad, and their windows."""
+    from lasersim import default_beam
+    from lasersim.rotation import incident_vector
+
+    beam = default_beam()
+    for _ in range(count):
+        xy = rng.uniform(-2 * MM, 2 * MM, 2)
+        direction = incident_vector(np.array([*rng.uniform(-tilt, tilt, 2), 0.0]))
+        amplitude = beam.amplitude * rng.uniform(0.2, 3.0)
+        pulse = tissue.apply_pulse(np.array([*xy, tissue.height_at(xy)]), direction, beam.with_amplitude(amplitude))
+        yield pulse.window
+
+
+@pytest.mark.parametrize("kind, seed, depth", [("near_critical", 3, 6 * MM), ("near_critical", 8, 1 * MM),
+                                               ("blob", 2, 0.6 * MM), ("terraced", 1, 6 * MM),
+                                               ("sloped_margin", 4, 2 * MM)])
+def test_incremental_metrics_equal_a_fresh_full_computation_over_random_pulses(kind, seed, depth):
+    """The windowed update (only the window's columns split, only their blocks of each sum re-added) gives the floats
+    of a new table scoring the surface once, pulse after pulse, cuts below a shallow table included."""
+    from lasersim import TissueState
+
+    lesion = generate(kind, seed)
+    axis, (gx, gy) = grid(4 * MM, 0.1 * MM)
+    pristine = np.zeros(gx.shape)
+    field = lesion.field([-5 * MM, -5 * MM, -5 * MM], [5 * MM, 5 * MM, 1 * MM], 0.1 * MM)
+    tissue = TissueState(axis, axis, pristine, field)
+    incremental = ResectionGrid(axis, axis, pristine, lesion, depth=depth)
+    incremental.metrics(tissue.heights)
+    rng = np.random.default_rng(seed)
+    deep = False
+    for window in pulses(tissue, rng, 12, 0.5):
+        full = ResectionGrid(axis, axis, pristine, lesion, depth=depth).metrics(tissue.heights)
+        assert incremental.metrics(tissue.heights, window) == full
+        deep |= bool((pristine - tissue.heights).max() > depth)
+    assert deep or depth > 2 * MM  # the shallow tables were cut below
+
+
+def test_the_column_kernel_gives_the_numpy_split_of_each_column():
+    from lasersim.resection_metrics import CRITICAL, TARGET, _lengths
+
+    lesion = generate("near_critical", 5)
+    axis, (gx, gy) = grid(4 * MM, 0.1 * MM)
+    table = ResectionGrid(axis, axis, np.zeros(gx.shape), lesion, depth=6 * MM)
+    heights = craters(gx, gy, np.random.default_rng(7))
+    m = table.metrics(heights)
+    lengths = _lengths(table._starts, table._classes, np.minimum(np.maximum(-heights.ravel(), 0.0), table.depth))
+    area = table.cell_area * 1e9
+    assert m["removed_target_mm3"] == float(lengths[:, TARGET].sum()) * area
+    assert m["critical_mm3"] == float(lengths[:, CRITICAL].sum()) * area > 0.0
+    assert m["removed_mm3"] == float(np.maximum(-heights, 0.0).sum()) * area
+
+
+def test_healthy_below_books_cuts_below_the_table_as_the_split_does():
+    from lasersim import TissueState
+    from lasersim.envs.resection_target import sample_lesion
+
+    lesion = generate("near_critical", 3)
+    axis, (gx, gy) = grid(4 * MM, 0.1 * MM)
+    pristine = np.zeros(gx.shape)
+    sampled = sample_lesion(lesion, [-4.2 * MM, -4.2 * MM, -0.6 * MM], [4.2 * MM, 4.2 * MM, 0.2 * MM], np.zeros(3))
+    floor = sampled.target.origin[2]
+    below = sampled.healthy_below(np.column_stack((gx.ravel(), gy.ravel(), np.full(gx.size, floor)))).reshape(gx.shape)
+    assert 0.5 < below.mean() < 1.0  # the lesion reaches the box's floor under some columns
+    tissue = TissueState(axis, axis, pristine, sampled.target)
+    known, split = (ResectionGrid(axis, axis, pristine, sampled, depth=-floor, healthy_below=flags)
+                    for flags in (below, None))
+    known.metrics(tissue.heights)
+    for window in pulses(tissue, np.random.default_rng(1), 10, 0.3):
+        assert known.metrics(tissue.heights, window) == split.metrics(tissue.heights)
+    assert (pristine - tissue.heights).max() > -floor  # cut below the table
+    with pytest.raises(ShapeError, match="healthy_below"):
+        ResectionGrid(axis, axis, pristine, sampled, healthy_below=below[1:])

@@ -1,0 +1,84 @@
+"""PairwiseSum against np.sum itself after random updates, for every layout it models."""
+
+import numpy as np
+import pytest
+
+from lasersim.errors import ParameterError
+from lasersim.pairwise_sum import PairwiseSum, block_sum, buffer_chunk, tree_layout, tree_sum, window_indices
+
+
+def values(rng, shape):
+    """Values over many magnitudes and both signs: any change of summation order shows in the last bits."""
+    return rng.normal(size=shape) * 10.0 ** rng.uniform(-12, 3, shape)
+
+
+@pytest.mark.parametrize("n", [1, 5, 7, 8, 9, 127, 128, 129, 1000, 8191, 8193, 47960, 90601])
+def test_a_contiguous_array_sums_as_np_sum_after_each_update(n):
+    rng = np.random.default_rng(n)
+    a = values(rng, n)
+    total = PairwiseSum(a)
+    assert total.total == float(np.sum(a))
+    for _ in range(5):
+        changed = rng.integers(0, n, rng.integers(1, 40))
+        a[changed] = values(rng, len(changed))
+        total.update(changed)
+        assert total.total == float(np.sum(a))
+
+
+def test_rows_share_one_tree_and_a_strided_column_sums_as_its_copy():
+    rng = np.random.default_rng(1)
+    table = values(rng, (5000, 3))
+    rows = np.ascontiguousarray(table.T)
+    total = PairwiseSum(rows)
+    for _ in range(5):
+        changed = rng.integers(0, 5000, 30)
+        table[changed] = values(rng, (30, 3))
+        rows[:, changed] = table[changed].T
+        total.update(changed)
+        assert list(total.totals) == [float(np.sum(table[:, k])) for k in range(3)]  # strided views
+
+
+@pytest.mark.parametrize("shape, corner", [((220, 218), (48, 30)), ((50, 400), (3, 5)), ((7, 33), (0, 1)),
+                                           ((2, 9000), (0, 10))])
+def test_a_2d_view_sums_through_numpys_buffer_in_chunks_of_whole_rows(shape, corner):
+    rng = np.random.default_rng(shape[1])
+    window = tuple(slice(start, start + size) for start, size in zip(corner, shape))
+    if shape[1] > np.getbufsize():
+        with pytest.raises(ParameterError, match="buffer"):
+            buffer_chunk(shape[1])
+        return
+    base = values(rng, (shape[0] + 60, shape[1] + 40))
+    view = base[window]
+    assert not view.flags.c_contiguous
+    copy = view.ravel().copy()
+    total = PairwiseSum(copy, buffer_chunk(shape[1]))
+    assert total.total == float(np.sum(view))
+    for _ in range(5):
+        r, c = rng.integers(0, shape[0]), rng.integers(0, shape[1])
+        part = (slice(r, r + 30), slice(c, c + 25))
+        view[part] = values(rng, view[part].shape)
+        copy.reshape(shape)[part] = view[part]
+        total.update_window(part, shape[1])
+        assert total.total == float(np.sum(view))
+
+
+def test_tree_sum_and_block_sum_are_numpys_row_sums():
+    rng = np.random.default_rng(3)
+    for width in (1, 3, 8, 12, 128, 129, 300, 1000):
+        rows = values(rng, (20, width))
+        starts, counts, left, right, roots, _ = tree_layout((width,))
+        tree, blocks = np.empty(len(starts) + len(left)), np.arange(len(starts))
+        expected = rows.sum(axis=1)
+        assert [0.0 + tree_sum(row, starts, counts, left, right, roots, tree, blocks) for row in rows] == list(expected)
+        if width <= 128:
+            assert [0.0 + block_sum(row, 0, width) for row in rows] == list(expected)
+
+
+def test_window_indices_and_bad_arrays():
+    np.testing.assert_array_equal(window_indices((slice(1, 3), slice(2, 4)), (4, 5)), [7, 8, 12, 13])
+    assert window_indices((slice(0, 0), slice(0, 0)), (4, 5)).size == 0
+    for bad in (np.zeros(4, np.float32), np.zeros((4, 4))[:, 0], np.zeros((2, 2, 2)), [1.0, 2.0]):
+        with pytest.raises(ParameterError, match="values"):
+            PairwiseSum(bad)
+    with pytest.raises(ParameterError, match="chunk"):
+        PairwiseSum(np.zeros(4), 0)
