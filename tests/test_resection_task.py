@@ -137,3 +137,30 @@ def test_per_pulse_metrics_equal_a_fresh_full_split(surgery):
         if key not in ("removed_mm3", "overcut_mm3", "overcut_fraction"):  # those add the cut beyond the window
             assert task.metrics[key] == value, key
     assert task.metrics["removed_mm3"] == pytest.approx(surgery.tissue.totals.removed_mm3, rel=1e-12)
+
+
+@pytest.mark.parametrize("lesion", ["train_3", "train_11", "bowl_0"])
+def test_windowed_metrics_and_maps_equal_a_full_recomputation_pulse_after_pulse(surgery, lesion):
+    """Over seeded pulses (tilted, full amplitude, some beyond the metrics window) the per-pulse update of the metrics
+    and of the observation maps gives the floats of recomputing everything from the surface."""
+    task = ResectionTask(surgery, {"map_size": 16}, lesion=lesion)
+    task.reset(7)
+    rng = np.random.default_rng(7)
+    outside = False
+    for _ in range(12):
+        action = rng.uniform(-1, 1, 5)
+        action[4] = rng.uniform(0.0, 1.0)
+        task.fire(task.decode_action(action))
+        rows, cols = task.target.window
+        cut = surgery.tissue.pristine - surgery.tissue.heights
+        outside |= bool(cut.sum() - cut[rows, cols].sum() > 0.0)
+        if rng.uniform() < 0.5:  # observations skipped now and then: the windows add up
+            continue
+        windowed, stale = task.observation(), task._stale
+        task._stale = None  # sample the whole lattice again
+        full = task.observation()
+        assert stale == [] and all(np.array_equal(windowed[key], full[key]) for key in full)
+        metrics = dict(task.metrics)
+        again = task._metrics()
+        assert {k: v for k, v in metrics.items() if k != "wall_s"} == {k: v for k, v in again.items() if k != "wall_s"}
+    assert outside  # the cut beyond the metrics window was booked too
