@@ -51,7 +51,9 @@ over the centre box, perpendicular, the nominal amplitude; the breakdown
 ``resection_{arm}_ms_{stage}`` of :data:`RESECTION_STAGES` is the ablation one with ``metrics``
 (the task's resection metrics update after each pulse) beside ``observation`` (its maps), and
 ``fire_rest`` / ``wrappers`` holding the task's pulse noise and the reward, info and action
-decoding. ``{arm}_gauss_newton_steps_per_s`` and ``resection_{arm}_gauss_newton_steps_per_s``
+decoding; ``resection_none_reference_ms_{metrics,observation,step}`` the ``none`` breakdown with every pulse
+scored and observed from scratch (:func:`resection_reference_breakdown`, the reference of the windowed
+update), ``resection_none_reference_speedup`` and ``resection_none_reference_identical``. ``{arm}_gauss_newton_steps_per_s`` and ``resection_{arm}_gauss_newton_steps_per_s``
 (``kinematic`` and ``physics``) are the same runs with ``EpisodeConfig.ik_solver =
 "gauss_newton"`` (off by default: not the QP's poses to the bit), with their ratio to the
 default QP's (``..._gauss_newton_speedup``; for ``LaserAblation-v0`` against ``{arm}_qp_steps_per_s``,
@@ -326,10 +328,17 @@ def resection_steps_per_second(arm: str, config: dict | None = None, **options) 
         env.close()
 
 
-def resection_stage_breakdown(arm: str, config: dict | None = None, prefix: str = "resection") -> dict[str, float]:
-    """Return ``{prefix}_{arm}_ms_{stage}`` of :data:`RESECTION_STAGES` and ``..._ms_step``, mean ms per step."""
+def resection_stage_breakdown(arm: str, config: dict | None = None, prefix: str = "resection", prepare=None,
+                              states: list | None = None) -> dict[str, float]:
+    """Return ``{prefix}_{arm}_ms_{stage}`` of :data:`RESECTION_STAGES` and ``..._ms_step``, mean ms per step.
+
+    ``prepare(task)``, if given, runs on the fresh env's task first; ``states``, if given, gets the
+    last step's (observation, info) appended.
+    """
     env, actions = _resection(arm, config)
     surgery, task = env.unwrapped.surgery, env.unwrapped.task
+    if prepare is not None:
+        prepare(task)
     env.step(next(actions))  # warm-up
     totals: dict[str, float] = defaultdict(float)
     records = []
@@ -346,12 +355,14 @@ def resection_stage_breakdown(arm: str, config: dict | None = None, prefix: str 
     try:
         for _ in range(RESECTION_STEPS[arm]):
             start = time.perf_counter()
-            _, _, terminated, truncated, _ = env.step(next(actions))
+            observation, _, terminated, truncated, info = env.step(next(actions))
             step_s += time.perf_counter() - start
             if terminated or truncated:
                 env.reset(seed=0)
     finally:
         env.close()
+    if states is not None:
+        states.append((observation, info))
     stages: dict[str, float] = defaultdict(float)
     for timings in (record.timings for record in records if record is not None):  # None: a void pulse
         for stage in ("contour", "ik", "settle", "ray", "write"):
@@ -366,6 +377,37 @@ def resection_stage_breakdown(arm: str, config: dict | None = None, prefix: str 
     n = RESECTION_STEPS[arm]
     figures = {f"{prefix}_{arm}_ms_{stage}": stages[stage] * 1e3 / n for stage in RESECTION_STAGES}
     figures[f"{prefix}_{arm}_ms_step"] = step_s * 1e3 / n
+    return figures
+
+
+def resection_reference_breakdown() -> dict[str, float]:
+    """The ``none`` resection breakdown beside its reference: every pulse scored and observed from scratch.
+
+    ``resection_none_reference_ms_{metrics,observation,step}``: the task's full recomputation per
+    pulse (every column split, numpy's sums and percentile; the whole map lattice sampled), as
+    before the windowed update; ``resection_none_reference_identical``: whether both runs end with
+    the same observation and info bit for bit.
+    """
+    def full(task) -> None:
+        metrics, observation = task._metrics, task.observation
+
+        def observe():
+            task._stale = None
+            return observation()
+
+        task._metrics = lambda pulse=None: metrics()
+        task.observation = observe
+
+    states: list = []
+    figures = resection_stage_breakdown("none", states=states)
+    reference = resection_stage_breakdown("none", prepare=full, states=states)
+    for stage in ("metrics", "observation", "step"):
+        figures[f"resection_none_reference_ms_{stage}"] = reference[f"resection_none_ms_{stage}"]
+    figures["resection_none_reference_speedup"] = reference["resection_none_ms_step"] / figures["resection_none_ms_step"]
+    (observation, info), (ref_observation, ref_info) = states
+    info, ref_info = ({k: v for k, v in i.items() if k != "wall_s"} for i in (info, ref_info))
+    figures["resection_none_reference_identical"] = bool(
+        info == ref_info and all(np.array_equal(observation[k], ref_observation[k]) for k in observation))
     return figures
 
 
@@ -425,6 +467,6 @@ def resection_figures() -> dict[str, float]:
             default = figures[f"resection_{arm}_steps_per_s" if env else f"{arm}_qp_steps_per_s"]
             figures[f"{env}{arm}_gauss_newton_speedup"] = figures[f"{env}{arm}_gauss_newton_steps_per_s"] / default
     for arm in ARMS:
-        figures.update(resection_stage_breakdown(arm))
+        figures.update(resection_reference_breakdown() if arm == "none" else resection_stage_breakdown(arm))
     figures.update(resection_stage_breakdown("kinematic", GAUSS_NEWTON, prefix="resection_gauss_newton"))
     return figures
