@@ -323,7 +323,7 @@ class ResectionGrid:
         if current.shape != self.pristine.shape:
             as_array(heights, "heights", self.pristine.shape)  # raises the ShapeError
         nodes = window_indices(window, current.shape)
-        footprint = self._score(as_array(current.ravel()[nodes], "heights", (None,)), nodes)
+        footprint = self._score(as_array(current[window].ravel(), "heights", (None,)), nodes)  # row-major as nodes
         self._column_sums.update(nodes)
         if len(footprint):
             self._square_sum.update(footprint)
