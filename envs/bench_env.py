@@ -53,7 +53,8 @@ over the centre box, perpendicular, the nominal amplitude; the breakdown
 ``fire_rest`` / ``wrappers`` holding the task's pulse noise and the reward, info and action
 decoding; ``resection_none_reference_ms_{metrics,observation,step}`` the ``none`` breakdown with every pulse
 scored and observed from scratch (:func:`resection_reference_breakdown`, the reference of the windowed
-update), ``resection_none_reference_speedup`` and ``resection_none_reference_identical``. ``{arm}_gauss_newton_steps_per_s`` and ``resection_{arm}_gauss_newton_steps_per_s``
+update), ``resection_none_reference_speedup`` and ``resection_none_reference_identical``.
+``{arm}_gauss_newton_steps_per_s`` and ``resection_{arm}_gauss_newton_steps_per_s``
 (``kinematic`` and ``physics``) are the same runs with ``EpisodeConfig.ik_solver =
 "gauss_newton"`` (off by default: not the QP's poses to the bit), with their ratio to the
 default QP's (``..._gauss_newton_speedup``; for ``LaserAblation-v0`` against ``{arm}_qp_steps_per_s``,
@@ -403,7 +404,8 @@ def resection_reference_breakdown() -> dict[str, float]:
     reference = resection_stage_breakdown("none", prepare=full, states=states)
     for stage in ("metrics", "observation", "step"):
         figures[f"resection_none_reference_ms_{stage}"] = reference[f"resection_none_ms_{stage}"]
-    figures["resection_none_reference_speedup"] = reference["resection_none_ms_step"] / figures["resection_none_ms_step"]
+    step, reference_step = figures["resection_none_ms_step"], reference["resection_none_ms_step"]
+    figures["resection_none_reference_speedup"] = reference_step / step
     (observation, info), (ref_observation, ref_info) = states
     info, ref_info = ({k: v for k, v in i.items() if k != "wall_s"} for i in (info, ref_info))
     figures["resection_none_reference_identical"] = bool(

@@ -140,7 +140,8 @@ def buffer_chunk(width: int) -> int:
         ParameterError: rows wider than the buffer (numpy would split them).
     """
     if not 0 < width <= np.getbufsize():
-        raise ParameterError(f"width {width}: rows of 1 to numpy's buffer size np.getbufsize() = {np.getbufsize()} values")
+        raise ParameterError(f"width {width}: rows of 1 to numpy's buffer size (np.getbufsize() = "
+                             f"{np.getbufsize()}) values")
     return np.getbufsize() // width * width
 
 

@@ -31,6 +31,12 @@ Surface deviation over the *footprint*, the columns whose reach exceeds ``footpr
 final surface's height above the boundary (> 0: residual target left, < 0: cut below the
 boundary); ``surface_rmse_mm`` = :math:`\sqrt{\overline{e^2}}` and ``surface_p95_mm`` the 95th
 percentile of :math:`|e|`, over the footprint's columns (0 on an empty footprint).
+
+After a pulse only its window changed: :meth:`ResectionGrid.metrics` given that window scores
+only its columns (one compiled kernel), re-adds only their blocks of each column sum
+(:class:`~lasersim.pairwise_sum.PairwiseSum`, numpy's own pairwise tree) and takes the 95th
+percentile from two order statistics (:func:`linear_percentile`): the same floats as scoring
+the whole surface with numpy (tested over random pulses).
 """
 
 from __future__ import annotations
@@ -177,11 +183,12 @@ def _lengths(starts: np.ndarray, classes: np.ndarray, cut: np.ndarray) -> np.nda
 @numba.njit(cache=True)
 def _score_columns(current, nodes, pristine, starts, classes, depth, reach, healthy_below, footprint_index,
                    footprint_floor, columns, errors, layout) -> tuple[np.ndarray, np.ndarray]:
-    """Write the state of the columns ``nodes`` at heights ``current``; return (positions to split below, footprint indices).
+    """Write the state of the columns ``nodes`` at heights ``current``; return (positions to split below, footprint).
 
     Per column, as :func:`_lengths` computes them (numpy's pairwise sum over each class's segments,
-    ``layout`` the :func:`~lasersim.pairwise_sum.tree_layout` of a row of segments): ``columns`` rows cut, removed target and critical lengths within
-    the table, removed reachable target; per footprint column ``errors`` rows e (mm), e^2, |e|.
+    ``layout`` the :func:`~lasersim.pairwise_sum.tree_layout` of a row of segments): ``columns``
+    rows cut, removed target and critical lengths within the table, removed reachable target; per
+    footprint column ``errors`` rows e (mm), e^2, |e|.
     The positions returned: cuts below the table where ``healthy_below`` does not vouch (below it a
     known column is healthy, which no row holds); the footprint indices: those of ``nodes`` in it.
     """
