@@ -202,4 +202,4 @@ def window_indices(window: tuple[slice, slice], shape: tuple[int, int]) -> np.nd
     return (rows[:, None] * shape[1] + cols).ravel()
 
 
-__all__ = ["BLOCK", "PairwiseSum", "block_sum", "buffer_chunk", "tree_layout", "tree_sum", "window_indices"]
+__all__ = ["BLOCK", "UNROLL", "PairwiseSum", "block_sum", "buffer_chunk", "tree_layout", "tree_sum", "window_indices"]

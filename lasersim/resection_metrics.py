@@ -47,7 +47,7 @@ import numpy as np
 from lasersim.errors import ParameterError, ShapeError
 from lasersim.lesion import Lesion
 from lasersim.lesion_generators import FOOTPRINT_DEPTH
-from lasersim.pairwise_sum import BLOCK, PairwiseSum, block_sum, tree_layout, tree_sum, window_indices
+from lasersim.pairwise_sum import BLOCK, UNROLL, PairwiseSum, block_sum, tree_layout, tree_sum, window_indices
 from lasersim.units import M_PER_MM, MM3_PER_M3, MM_PER_M
 from lasersim.validation import as_array, as_vector3
 
@@ -201,12 +201,22 @@ def _score_columns(current, nodes, pristine, starts, classes, depth, reach, heal
         node = nodes[i]
         cut = max(pristine[node] - current[i], 0.0)
         within = min(cut, depth)
-        for row, kind in ((1, TARGET), (2, CRITICAL)):
+        if width < UNROLL:  # numpy sums fewer than 8 values in turn from 0: both classes in one pass
+            target = critical = 0.0
             for k in range(width):
                 end = starts[node, k + 1] if k + 1 < width else np.inf
-                buffer[k] = max(min(within, end) - starts[node, k], 0.0) if classes[node, k] == kind else 0.0
-            columns[row, node] = 0.0 + (block_sum(buffer, 0, width) if width <= BLOCK else  # numpy's 0 + sum
-                                        tree_sum(buffer, leaf_starts, leaf_counts, left, right, roots, tree, blocks))
+                overlap = max(min(within, end) - starts[node, k], 0.0)
+                target += overlap if classes[node, k] == TARGET else 0.0
+                critical += overlap if classes[node, k] == CRITICAL else 0.0
+            columns[1, node], columns[2, node] = target, critical
+        else:
+            for row in (1, 2):  # the row of TARGET, CRITICAL
+                for k in range(width):
+                    end = starts[node, k + 1] if k + 1 < width else np.inf
+                    buffer[k] = max(min(within, end) - starts[node, k], 0.0) if classes[node, k] == row else 0.0
+                columns[row, node] = 0.0 + (block_sum(buffer, 0, width) if width <= BLOCK else  # numpy's 0 + sum
+                                            tree_sum(buffer, leaf_starts, leaf_counts, left, right, roots, tree,
+                                                     blocks))
         columns[0, node] = cut
         columns[3, node] = min(cut, reach[node])
         if cut > depth and not healthy_below[node]:

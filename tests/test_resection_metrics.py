@@ -314,3 +314,27 @@ def test_healthy_below_books_cuts_below_the_table_as_the_split_does():
     assert (pristine - tissue.heights).max() > -floor  # cut below the table
     with pytest.raises(ShapeError, match="healthy_below"):
         ResectionGrid(axis, axis, pristine, sampled, healthy_below=below[1:])
+
+
+def test_a_column_of_many_layers_is_summed_as_numpy_sums_the_row():
+    """Twelve target layers and a critical one below: rows of more than 8 segments take numpy's pairwise block sum."""
+    from lasersim.lesion import Lesion
+    from lasersim.resection_metrics import CRITICAL, TARGET, _lengths
+
+    class Layers(Lesion):
+        def signed_distance(self, points):
+            z = np.asarray(points)[:, 2]
+            return np.where(z > -3 * MM, 0.1 * MM * np.sin(z / (0.125 * MM) * np.pi + 0.3) + 1e-3 * points[:, 0], -1.0)
+
+        def critical_distance(self, points):
+            return -3.2 * MM - np.asarray(points)[:, 2]
+
+    axis, (gx, gy) = grid(1 * MM, 0.1 * MM)
+    table = ResectionGrid(axis, axis, np.zeros(gx.shape), Layers(), depth=4 * MM, footprint_depth=0.0)
+    assert table._starts.shape[1] > 8
+    heights = -np.random.default_rng(2).uniform(0.5 * MM, 3.9 * MM, gx.shape)
+    m = table.metrics(heights)
+    lengths = _lengths(table._starts, table._classes, np.minimum(-heights.ravel(), table.depth))
+    area = table.cell_area * 1e9
+    assert m["removed_target_mm3"] == float(lengths[:, TARGET].sum()) * area
+    assert m["critical_mm3"] == float(lengths[:, CRITICAL].sum()) * area > 0.0
