@@ -47,6 +47,8 @@ def _resection_keys() -> set[str]:
              for kind in ("steps_per_s", "speedup")}
     keys |= {f"{arm}_qp_steps_per_s" for arm in ("kinematic", "physics")}
     keys.add("resection_kinematic_no_contour_steps_per_s")
+    keys |= {f"resection_none_reference_{kind}" for kind in ("ms_metrics", "ms_observation", "ms_step", "speedup",
+                                                             "identical")}
     keys |= {"contour_objective_ms", "contour_fire_ms", "contour_speedup", "ik_qp_ms", "ik_gauss_newton_ms",
              "ik_gauss_newton_speedup", "ik_gauss_newton_max_dq_rad"}
     keys |= {f"{prefix}_{arm}_ms_{stage}" for prefix, arms in (("resection", bench_env.ARMS),
@@ -82,6 +84,7 @@ def test_bench_env_prints_one_json_object(capsys, monkeypatch):
     expected |= _resection_keys()
     assert set(report) == expected
     assert report.pop("none_reference_identical") is True  # the numpy paths end on the same tissue, bit for bit
+    assert report.pop("resection_none_reference_identical") is True  # scoring from scratch: the same last step
     assert all(np.isfinite(value) for value in report.values())
     assert report["none_vec2_speedup"] == pytest.approx(report["none_vec2_steps_per_s"] / report["none_steps_per_s"])
 
