@@ -393,7 +393,7 @@ def resection_reference_breakdown() -> dict[str, float]:
         metrics, observation = task._metrics, task.observation
 
         def observe():
-            task._stale = None
+            task._seen = None
             return observation()
 
         task._metrics = lambda pulse=None: metrics()

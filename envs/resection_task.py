@@ -69,7 +69,7 @@ MIN_AMPLITUDE_FRACTION = 1e-6
 CACHE_SIZE = 8
 """Placed lesions an env keeps (their sampled fields and column tables), by config."""
 STALE_WINDOWS = 16
-"""Pulse windows the observation keeps to sample again; beyond, it samples the whole lattice."""
+"""Pulse windows since the last observation that it samples again one by one; beyond, it samples the whole lattice."""
 REWARD_KEYS = ("reward_removed_target", "reward_overcut", "reward_critical", "reward_pulse")
 
 
@@ -162,7 +162,6 @@ class ResectionTask:
         self.theta_z = float(np.clip(0.0, self.theta_lower[2], self.theta_upper[2]))
         self._top = np.asarray(surgery.scene.config.tissue_center, dtype=np.float64)
         self._cache: dict[str, ResectionTarget] = {}
-        self._bounds = self.observation_bounds()
         self.target: ResectionTarget | None = None
         self.steps = 0
 
@@ -215,6 +214,7 @@ class ResectionTask:
         self.surgery.set_target(target.lesion, target.sampled.target, raster)
         self.surgery.use_profiles(tissue_beam=self.draw.beam)
         self.surgery.reset(seed=seed)
+        self._windows: list[tuple[slice, slice]] = []  # the grid window of each carving pulse, in turn
         self._observed_maps()
         self.steps = 0
         self._start = time.perf_counter()
@@ -242,7 +242,8 @@ class ResectionTask:
                                       .astype(np.intp), len(axis) - 2)
                            for lattice, axis in ((self.map_y, tissue.y), (self.map_x, tissue.x))]
         self._map_cut = np.empty(n * n)
-        self._stale: list[tuple[slice, slice]] | None = None
+        self._bounds = self.observation_bounds()
+        self._seen: int | None = None  # pulse windows already sampled (None: sample the whole lattice)
 
     # -- action --------------------------------------------------------------------------------
     action_dim = 5
@@ -293,8 +294,8 @@ class ResectionTask:
         except (BeamMissError, ConfigError):  # a miss, or a cut deeper than the heightfield holds: nothing carved
             record = None
         self.steps += 1
-        if record is not None and self._stale is not None:  # the windows the observation samples again
-            self._stale = self._stale + [record.window] if len(self._stale) < STALE_WINDOWS else None
+        if record is not None:  # where the observation samples again
+            self._windows.append(record.window)
         previous = self.metrics
         self.metrics = self._metrics((slice(0, 0), slice(0, 0)) if record is None else record.window)
         return record, previous
@@ -367,19 +368,19 @@ class ResectionTask:
         The surface is sampled again only at the lattice nodes whose bilinear stencil (with a
         node's margin) meets a window that pulses changed since the last observation.
         """
-        cut = self._map_cut
-        if self._stale is None:
+        cut, windows = self._map_cut, self._windows
+        if self._seen is None or len(windows) - self._seen > STALE_WINDOWS:
             cut[:] = self._top[2] - self.surgery.tissue.height_at(self._map_xy)
         else:
             shape = (self.config.map_size,) * 2
-            for window in self._stale:
+            for window in windows[self._seen:]:
                 lattice = tuple(slice(int(np.searchsorted(cells, part.start - 2)),
                                       int(np.searchsorted(cells, part.stop, side="right")))
                                 for cells, part in zip(self._map_cells, window))
                 nodes = window_indices(lattice, shape)
                 if nodes.size:
                     cut[nodes] = self._top[2] - self.surgery.tissue.height_at(self._map_xy[nodes])
-        self._stale = []
+        self._seen = len(windows)
         remaining = np.maximum(self._map_reach - np.maximum(cut, 0.0), 0.0)
         critical = np.where(np.isnan(self._map_critical), np.inf, self._map_critical - cut)
         done = 1.0 - float(remaining.sum()) / self._map_target if self._map_target > 0.0 else 1.0

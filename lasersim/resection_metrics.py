@@ -33,21 +33,21 @@ boundary); ``surface_rmse_mm`` = :math:`\sqrt{\overline{e^2}}` and ``surface_p95
 percentile of :math:`|e|`, over the footprint's columns (0 on an empty footprint).
 
 After a pulse only its window changed: :meth:`ResectionGrid.metrics` given that window scores
-only its columns (one compiled kernel), re-adds only their blocks of each column sum
-(:class:`~lasersim.pairwise_sum.PairwiseSum`, numpy's own pairwise tree) and takes the 95th
-percentile from two order statistics (:func:`linear_percentile`): the same floats as scoring
+only its columns (:mod:`lasersim.resection_kernel`, numba, imported with the first grid),
+re-adds only their blocks of each column sum (:class:`~lasersim.pairwise_sum.PairwiseSum`,
+numpy's own pairwise tree) and takes the 95th percentile from two order statistics (:func:`linear_percentile`): the same floats as scoring
 the whole surface with numpy (tested over random pulses).
 """
 
 from __future__ import annotations
 
-import numba
+import functools
+
 import numpy as np
 
 from lasersim.errors import ParameterError, ShapeError
 from lasersim.lesion import Lesion
 from lasersim.lesion_generators import FOOTPRINT_DEPTH
-from lasersim.pairwise_sum import BLOCK, UNROLL, PairwiseSum, block_sum, tree_layout, tree_sum, window_indices
 from lasersim.units import M_PER_MM, MM3_PER_M3, MM_PER_M
 from lasersim.validation import as_array, as_vector3
 
@@ -180,55 +180,12 @@ def _lengths(starts: np.ndarray, classes: np.ndarray, cut: np.ndarray) -> np.nda
     return np.column_stack([np.where(classes == c, overlap, 0.0).sum(axis=1) for c in (HEALTHY, TARGET, CRITICAL)])
 
 
-@numba.njit(cache=True)
-def _score_columns(current, nodes, pristine, starts, classes, depth, reach, healthy_below, footprint_index,
-                   footprint_floor, columns, errors, layout) -> tuple[np.ndarray, np.ndarray]:
-    """Write the state of the columns ``nodes`` at heights ``current``; return (positions to split below, footprint).
+@functools.cache
+def _kernels():
+    """:mod:`lasersim.pairwise_sum` and :mod:`lasersim.resection_kernel`, imported (numba with them) on first use."""
+    from lasersim import pairwise_sum, resection_kernel
 
-    Per column, as :func:`_lengths` computes them (numpy's pairwise sum over each class's segments,
-    ``layout`` the :func:`~lasersim.pairwise_sum.tree_layout` of a row of segments): ``columns``
-    rows cut, removed target and critical lengths within the table, removed reachable target; per
-    footprint column ``errors`` rows e (mm), e^2, |e|.
-    The positions returned: cuts below the table where ``healthy_below`` does not vouch (below it a
-    known column is healthy, which no row holds); the footprint indices: those of ``nodes`` in it.
-    """
-    width = starts.shape[1]
-    leaf_starts, leaf_counts, left, right, roots, _ = layout
-    buffer, tree, blocks = np.empty(width), np.empty(len(leaf_starts) + len(left)), np.arange(len(leaf_starts))
-    deep, footprint = np.empty(len(nodes), dtype=np.int64), np.empty(len(nodes), dtype=np.int64)
-    n_deep = n_footprint = 0
-    for i in range(len(nodes)):
-        node = nodes[i]
-        cut = max(pristine[node] - current[i], 0.0)
-        within = min(cut, depth)
-        if width < UNROLL:  # numpy sums fewer than 8 values in turn from 0: both classes in one pass
-            target = critical = 0.0
-            for k in range(width):
-                end = starts[node, k + 1] if k + 1 < width else np.inf
-                overlap = max(min(within, end) - starts[node, k], 0.0)
-                target += overlap if classes[node, k] == TARGET else 0.0
-                critical += overlap if classes[node, k] == CRITICAL else 0.0
-            columns[1, node], columns[2, node] = target, critical
-        else:
-            for row in (1, 2):  # the row of TARGET, CRITICAL
-                for k in range(width):
-                    end = starts[node, k + 1] if k + 1 < width else np.inf
-                    buffer[k] = max(min(within, end) - starts[node, k], 0.0) if classes[node, k] == row else 0.0
-                columns[row, node] = 0.0 + (block_sum(buffer, 0, width) if width <= BLOCK else  # numpy's 0 + sum
-                                            tree_sum(buffer, leaf_starts, leaf_counts, left, right, roots, tree,
-                                                     blocks))
-        columns[0, node] = cut
-        columns[3, node] = min(cut, reach[node])
-        if cut > depth and not healthy_below[node]:
-            deep[n_deep] = i
-            n_deep += 1
-        index = footprint_index[node]
-        if index >= 0:
-            error = (current[i] - footprint_floor[index]) * MM_PER_M
-            errors[0, index], errors[1, index], errors[2, index] = error, error * error, abs(error)
-            footprint[n_footprint] = index
-            n_footprint += 1
-    return deep[:n_deep], footprint[:n_footprint]
+    return pairwise_sum, resection_kernel
 
 
 def linear_percentile(values: np.ndarray, q: float) -> float:
@@ -306,7 +263,9 @@ class ResectionGrid:
         self._columns = np.zeros((4, top.size))
         self._errors = np.zeros((3, len(self._footprint_nodes)))
         self._reach = self.reach.ravel()
-        self._column_sums, self._square_sum = PairwiseSum(self._columns), PairwiseSum(self._errors[1])
+        pairwise_sum, _ = _kernels()
+        self._column_sums = pairwise_sum.PairwiseSum(self._columns)
+        self._square_sum = pairwise_sum.PairwiseSum(self._errors[1])
         self._scored = False
 
     def critical_depth(self) -> np.ndarray:
@@ -339,7 +298,7 @@ class ResectionGrid:
         current = np.asarray(heights, dtype=np.float64)  # only the window can have changed since the last call
         if current.shape != self.pristine.shape:
             as_array(heights, "heights", self.pristine.shape)  # raises the ShapeError
-        nodes = window_indices(window, current.shape)
+        nodes = _kernels()[0].window_indices(window, current.shape)
         footprint = self._score(as_array(current[window].ravel(), "heights", (None,)), nodes)  # row-major as nodes
         self._column_sums.update(nodes)
         if len(footprint):
@@ -355,10 +314,11 @@ class ResectionGrid:
         by their number of coarse cells (so each one's split is its own, whatever else is cut), unless
         the caller vouched for its column (``healthy_below``: then it is healthy, booked in no row).
         """
-        deep, footprint = _score_columns(
+        pairwise_sum, kernel = _kernels()
+        deep, footprint = kernel.score_columns(
             current, nodes, self.pristine.ravel(), self._starts, self._classes, self.depth, self._reach,
             self._healthy_below, self._footprint_index, self._footprint_floor, self._columns, self._errors,
-            tree_layout((self._starts.shape[1],)))
+            pairwise_sum.tree_layout((self._starts.shape[1],)))
         columns = nodes[deep]
         top = self.pristine.ravel()[columns] - self.depth
         length = top - current[deep]

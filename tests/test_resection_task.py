@@ -156,10 +156,10 @@ def test_windowed_metrics_and_maps_equal_a_full_recomputation_pulse_after_pulse(
         outside |= bool(cut.sum() - cut[rows, cols].sum() > 0.0)
         if rng.uniform() < 0.5:  # observations skipped now and then: the windows add up
             continue
-        windowed, stale = task.observation(), task._stale
-        task._stale = None  # sample the whole lattice again
+        windowed = task.observation()
+        task._seen = None  # sample the whole lattice again
         full = task.observation()
-        assert stale == [] and all(np.array_equal(windowed[key], full[key]) for key in full)
+        assert all(np.array_equal(windowed[key], full[key]) for key in full)
         metrics = dict(task.metrics)
         again = task._metrics()
         assert {k: v for k, v in metrics.items() if k != "wall_s"} == {k: v for k, v in again.items() if k != "wall_s"}
