@@ -43,6 +43,7 @@ from lasersim.errors import ParameterError
 from lasersim.lesion import Lesion
 from lasersim.lesion_generators import FOOTPRINT_DEPTH
 from lasersim.planners.deconvolution import CraterDeconvolution, crater_kernel
+from lasersim.planners.overcut_budget import BudgetPass
 from lasersim.planners.safe_amplitude import safe_amplitude
 from lasersim.planners.tilt_pass import Pulse, TiltPass
 from lasersim.resection_metrics import ResectionGrid
@@ -91,6 +92,10 @@ class ResectSettings:
         stall_pointing: See ``stall_pulses``, m.
         stop_residual: Finished once the residual above the floor (the sum of (h - F)_+ over the footprint)
             is at most this fraction of the first one.
+        overcut_budget: Over-cut the budget pass (:class:`~lasersim.planners.overcut_budget.BudgetPass`, after
+            the clean-up pass) may bring the episode's total to, as a fraction of the target volume (0: no pass).
+        overcut_price: lambda of the budget pass (residual volume an over-cut volume is worth).
+        budget_candidates: Nodes the budget pass tries per pulse.
     """
 
     margin: float = 0.0
@@ -117,10 +122,13 @@ class ResectSettings:
     stall_drop: float = 0.05
     stall_pointing: float = 2e-5
     lock_fired: bool = True
+    overcut_budget: float = 0.008
+    overcut_price: float = 2.0
+    budget_candidates: int = 24
 
     def __post_init__(self) -> None:
         for name in ("margin", "critical_margin", "amplitude_safety", "center_margin", "depth_tolerance",
-                     "cleanup_tolerance"):
+                     "cleanup_tolerance", "overcut_budget", "overcut_price"):
             if not getattr(self, name) >= 0.0:
                 raise ParameterError(f"{name} must be >= 0, got {getattr(self, name)}")
         if not 0.0 <= self.stall_drop < 1.0:
@@ -136,9 +144,9 @@ class ResectSettings:
             raise ParameterError(f"overcut_weight must be >= 1, got {self.overcut_weight}")
         if self.iterations < 0 or self.replan_iterations < 0 or self.center_stride < 1 or self.stall_pulses < 1:
             raise ParameterError("iterations and replan_iterations must be >= 0, center_stride and stall_pulses >= 1")
-        if not abs(self.tilt) <= 1.2 or self.cleanup_candidates < 1:
+        if not abs(self.tilt) <= 1.2 or self.cleanup_candidates < 1 or self.budget_candidates < 1:
             raise ParameterError(f"tilt must be in [-1.2, 1.2] rad and cleanup_candidates >= 1, got {self.tilt}, "
-                                 f"{self.cleanup_candidates}")
+                                 f"{self.cleanup_candidates}; budget_candidates >= 1")
 
 
 class _ScanLesion(Lesion):
@@ -205,10 +213,11 @@ class ResectionPlanner:
         self.x, self.y, self.dx = gx[c0:c1], gy[r0:r1], dx
         pristine = heights[self.window]
         table = ResectionGrid(self.x, self.y, pristine, _ScanLesion(field, critical), depth=SCAN_DEPTH)
-        floor = np.where(table.footprint, pristine - table.reach + s.margin, pristine)
+        self.boundary_floor = np.where(table.footprint, pristine - table.reach + s.margin, pristine)
         critical_depth = table.critical_depth()
-        self.floor = np.where(np.isnan(critical_depth), floor,
-                              np.maximum(floor, pristine - np.nan_to_num(critical_depth) + s.critical_margin))
+        self.critical_floor = np.where(np.isnan(critical_depth), -np.inf,
+                                       pristine - np.nan_to_num(critical_depth) + s.critical_margin)
+        self.floor = np.maximum(self.boundary_floor, self.critical_floor)
         self.stride = max(int(round(s.pitch / dx)), 1)
         lx, ly = self.x[:: self.stride], self.y[:: self.stride]
         low = np.array([gx[cols[0]], gy[rows[0]]]) - s.center_margin
@@ -223,6 +232,8 @@ class ResectionPlanner:
         self.first_residual = self._residual(pristine)
         self._history: list[float] = []
         self.cleanup: TiltPass | None = None
+        self.budget_pass: BudgetPass | None = None
+        self.target_volume = self.dx**2 * float(np.sum(np.maximum(pristine - self.boundary_floor, 0.0)))
         self.model = _Model()
         self._ratios: list[tuple[float, float]] = []
         self._offsets: list[float] = []
@@ -292,10 +303,14 @@ class ResectionPlanner:
         self._history.append(residual)
         stalled = (len(self._history) > s.stall_pulses and self.pointing_error() > s.stall_pointing
                    and residual > (1.0 - s.stall_drop) * self._history[-1 - s.stall_pulses])
-        if self.cleanup is not None:
+        if self.budget_pass is not None:
             if stalled:
                 self.finished = True
                 return None
+            return self._budget_pulse(heights_window)
+        if self.cleanup is not None:
+            if stalled:
+                return self._start_budget(heights_window)
             return self._cleanup_pulse(heights_window)
         self.observe(heights_window)
         if stalled:
@@ -332,8 +347,7 @@ class ResectionPlanner:
     def _start_cleanup(self, heights_window: np.ndarray) -> Pulse | None:
         s = self.settings
         if not s.cleanup:
-            self.finished = True
-            return None
+            return self._start_budget(heights_window)
         self._history = [self._history[-1]]
         self.cleanup = TiltPass(self.x, self.y, self.floor, self.footprint, self.model_beam, stride=self.stride,
                                 tilt=s.tilt, candidates=s.cleanup_candidates, min_residual=s.cleanup_residual,
@@ -344,6 +358,20 @@ class ResectionPlanner:
     def _cleanup_pulse(self, heights_window: np.ndarray) -> Pulse | None:
         pulse = self.cleanup.next_pulse(heights_window, self.model.gain * (1.0 + self.settings.amplitude_safety),
                                         self.peak)
+        return self._start_budget(heights_window) if pulse is None else pulse
+
+    def _start_budget(self, heights_window: np.ndarray) -> Pulse | None:
+        s = self.settings
+        self._history = [self._history[-1]]
+        self.budget_pass = BudgetPass(self.x, self.y, self.boundary_floor, self.critical_floor, self.model_beam,
+                                      stride=self.stride, budget=s.overcut_budget * self.target_volume,
+                                      price=s.overcut_price, candidates=s.budget_candidates,
+                                      min_removed=s.cleanup_removed, tolerance=s.depth_tolerance)
+        return self._budget_pulse(heights_window)
+
+    def _budget_pulse(self, heights_window: np.ndarray) -> Pulse | None:
+        pulse = self.budget_pass.next_pulse(heights_window, self.model.gain * (1.0 + self.settings.amplitude_safety),
+                                            self.peak)
         self.finished = pulse is None
         return pulse
 
