@@ -12,13 +12,18 @@ removes and over-cuts
 
     \text{removed} = \sum_x \min(g a k, R), \qquad \text{over} = \sum_x (g a k - R)_+
 
-(times the cell area). Each step tries the ``candidates`` nodes with the most residual under
-the crater (:math:`\sum_x k(x - c) R(x)`, one FFT correlation on the lattice) at the amplitudes
-:data:`LEVELS` of the peak, and fires the one with the largest
-:math:`\text{removed} - \lambda\,\text{over}` (``price`` :math:`\lambda`) among those whose over-cut
-fits in what is left of the budget (the over-cut observed so far, :math:`\sum_x (F - h)_+`, counts
-against it) and that keep every column above a critical structure's floor
-(:math:`g a k \le (h - F_c + \tau)_+`, all columns: no core exemption). None worth ``min_removed``:
+(times the cell area). Both are piecewise linear in :math:`a`, with breakpoints
+:math:`t_x = R_x / (g k_x)` where a column turns from residual to over-cut, and the value
+:math:`\text{removed} - \lambda\,\text{over}` (``price`` :math:`\lambda`) is concave: its slope
+:math:`g \sum_{t_x > a} k_x - \lambda g \sum_{t_x < a} k_x` falls through zero at the
+:math:`k`-weighted quantile :math:`1 / (1 + \lambda)` of the :math:`t_x`, the best amplitude, found
+exactly by sorting. It is then capped by what is left of the budget (the over-cut observed so far,
+:math:`\sum_x (F - h)_+`, counts against it; the over-cut's breakpoints give the exact amplitude that
+spends it) and by a critical structure's floor on every column,
+:math:`a \le \min_x (h - F_c + \tau)_+ / (g k)` (no core exemption), and by :math:`a_{max}`. Each
+step tries the ``candidates`` nodes with the most residual under the crater
+(:math:`\sum_x k(x - c) R(x)`, one FFT correlation on the lattice) and fires the one of largest value
+that removes at least ``min_removed``; none:
 the pass is finished.
 """
 
@@ -30,9 +35,6 @@ from lasersim.errors import ParameterError
 from lasersim.planners.deconvolution import CraterDeconvolution, crater_kernel
 from lasersim.planners.tilt_pass import Pulse
 from lasersim.rotation import PERPENDICULAR
-
-LEVELS = np.geomspace(5e-3, 1.0, 24)
-"""Amplitudes tried per node, as fractions of the peak."""
 
 
 class BudgetPass:
@@ -75,6 +77,30 @@ class BudgetPass:
         """Over-cut so far, the volume of the window below the floor, m^3."""
         return self.cell * float(np.sum(np.maximum(self.floor - heights, 0.0)))
 
+    def _best(self, k: np.ndarray, residual: np.ndarray, left: float, cap: np.ndarray):
+        """Per candidate row: (amplitude m, removed m^3, over-cut m^3) of its best pulse (module docstring).
+
+        ``k`` (n, N) depth per commanded amplitude of each candidate's columns (> 0), ``residual`` (n, N) m,
+        ``cap`` (n,) the largest amplitude allowed, m.
+        """
+        t = residual / k
+        order = np.argsort(t, axis=1, kind="stable")
+        t, k, residual = (np.take_along_axis(a, order, axis=1) for a in (t, k, residual))
+        below_k, below_r = np.cumsum(k, axis=1), np.cumsum(residual, axis=1)  # the columns over-cut once a >= t
+        rows, total_k = np.arange(len(t)), below_k[:, -1]
+        turn = np.minimum(np.argmax(below_k >= (total_k / (1.0 + self.price))[:, None], axis=1), t.shape[1] - 1)
+        amplitude = np.maximum(np.minimum(t[rows, turn], cap), 0.0)
+        over_t = self.cell * (t * below_k - below_r)  # the over-cut at each breakpoint, non-decreasing
+        n = np.maximum(np.argmax(over_t >= left, axis=1), 1) - 1  # where it runs out: (t[n], t[n+1]]
+        spent = np.where(over_t[:, -1] >= left, (left / self.cell + below_r[rows, n]) / below_k[rows, n], np.inf)
+        amplitude = np.minimum(amplitude, spent)
+        n = np.sum(t <= amplitude[:, None], axis=1) - 1  # the columns over-cut at the amplitude: 0..n
+        cum_k = np.where(n >= 0, below_k[rows, np.maximum(n, 0)], 0.0)
+        cum_r = np.where(n >= 0, below_r[rows, np.maximum(n, 0)], 0.0)
+        over = self.cell * np.maximum(amplitude * cum_k - cum_r, 0.0)
+        removed = self.cell * (cum_r + amplitude * (total_k - cum_k))
+        return amplitude, removed, over
+
     def next_pulse(self, heights, gain: float, upper: float) -> Pulse | None:
         """The best pulse on the window ``heights`` (module docstring), or None: finished."""
         heights = np.asarray(heights, dtype=np.float64)
@@ -82,27 +108,22 @@ class BudgetPass:
         residual = np.maximum(heights - self.floor, 0.0)
         if not left > 0.0 or not residual.max() > 0.0:
             return None
-        room = np.maximum(heights - self.critical_floor + self.tolerance, 0.0)
+        m = self._m
+        room = np.pad(np.maximum(heights - self.critical_floor + self.tolerance, 0.0), m, constant_values=np.inf)
         score = self._score.correlate(residual[:: self.stride, :: self.stride])
-        order = np.argsort(-score, axis=None, kind="stable")[: self.candidates]
-        cuts = gain * upper * LEVELS[:, None, None] * self.kernel  # (levels, 2m+1, 2m+1)
-        m, (ny, nx) = self._m, heights.shape
-        best, best_value = None, self.min_removed
-        for flat in order:
-            i, j = np.unravel_index(flat, score.shape)
-            row, col = i * self.stride, j * self.stride
-            r0, r1, c0, c1 = max(row - m, 0), min(row + m + 1, ny), max(col - m, 0), min(col + m + 1, nx)
-            cut = cuts[:, r0 - row + m: r1 - row + m, c0 - col + m: c1 - col + m]
-            local = residual[r0:r1, c0:c1]
-            removed = self.cell * np.minimum(cut, local).sum(axis=(1, 2))
-            over = self.cell * np.maximum(cut - local, 0.0).sum(axis=(1, 2))
-            ok = (over <= left) & np.all(cut <= room[r0:r1, c0:c1], axis=(1, 2))
-            value = np.where(ok, removed - self.price * over, -np.inf)
-            level = int(np.argmax(value))
-            if value[level] > best_value and removed[level] > self.min_removed:
-                best_value = float(value[level])
-                best = Pulse(np.array([self.x[col], self.y[row]]), float(upper * LEVELS[level]), PERPENDICULAR)
-        return best
+        flat = np.argsort(-score, axis=None, kind="stable")[: self.candidates]
+        rows, cols = (index * self.stride for index in np.unravel_index(flat, score.shape))
+        patch = np.add.outer(rows, np.arange(2 * m + 1))[:, :, None], np.add.outer(cols, np.arange(2 * m + 1))[:, None, :]
+        use = self.kernel > 0.0
+        k = gain * self.kernel[use]
+        cap = np.minimum(upper, np.min(room[patch][:, use] / k, axis=1))
+        amplitude, removed, over = self._best(np.broadcast_to(k, (len(flat), k.size)),
+                                              np.pad(residual, m)[patch][:, use], left, cap)
+        value = np.where(removed > self.min_removed, removed - self.price * over, -np.inf)
+        best = int(np.argmax(value))
+        if not value[best] > self.min_removed:
+            return None
+        return Pulse(np.array([self.x[cols[best]], self.y[rows[best]]]), float(amplitude[best]), PERPENDICULAR)
 
 
-__all__ = ["BudgetPass", "LEVELS"]
+__all__ = ["BudgetPass"]

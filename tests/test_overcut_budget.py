@@ -5,7 +5,7 @@ import pytest
 
 from lasersim.errors import ParameterError
 from lasersim.parameters import default_beam
-from lasersim.planners.overcut_budget import LEVELS, BudgetPass
+from lasersim.planners.overcut_budget import BudgetPass
 
 DX = 1e-4
 X = np.arange(-40, 41) * DX
@@ -44,17 +44,20 @@ def test_the_chosen_pulse_is_the_best_trade_of_all_nodes_and_levels(beam):
     heights = np.zeros_like(floor)
     lattice = floor[::2, ::2].size
     chosen = _pass(beam, floor, candidates=lattice, budget=1.0).next_pulse(heights, 1.0, beam.amplitude)
+    levels = np.linspace(0.0025, 1.0, 400) * beam.amplitude
     best, best_value = None, -np.inf
     for row in range(0, len(Y), 2):
         for col in range(0, len(X), 2):
             if abs(X[col]) > 1.6e-3 or abs(Y[row] - 1e-4) > 1.6e-3:  # far nodes only over-cut
                 continue
-            for level in LEVELS:
-                removed, over = _exact(beam, heights, floor, (X[col], Y[row]), level * beam.amplitude)
+            for amplitude in levels:
+                removed, over = _exact(beam, heights, floor, (X[col], Y[row]), amplitude)
                 if removed - 2.0 * over > best_value:
-                    best_value, best = removed - 2.0 * over, (X[col], Y[row], level * beam.amplitude)
+                    best_value, best = removed - 2.0 * over, (X[col], Y[row], amplitude)
+    removed, over = _exact(beam, heights, floor, chosen.center, chosen.amplitude)
+    assert removed - 2.0 * over >= best_value - 1e-6 * abs(best_value)  # exact: at least the grid's best
     np.testing.assert_allclose(chosen.center, best[:2], atol=1e-12)
-    assert chosen.amplitude == pytest.approx(best[2])
+    assert chosen.amplitude == pytest.approx(best[2], abs=levels[1])
     assert np.array_equal(chosen.direction, [0.0, 0.0, -1.0])
 
 
@@ -75,7 +78,8 @@ def test_the_episode_keeps_within_its_budget_and_above_the_critical_floor(beam):
     else:
         pytest.fail("the pass did not finish")
     over = CELL * np.maximum(floor - heights, 0.0).sum()
-    assert over <= budget * (1.0 + 1e-6)
+    assert over <= budget * (1.0 + 1e-6) + 1e-6 * target  # the kernel's support ends at 1e-6 of its peak
+    assert over >= 0.9 * budget  # and spent
     assert np.all(heights >= critical - 5e-6 - 1e-12)
     removed = CELL * np.minimum(-heights, -floor).clip(0.0).sum()
     assert removed > 0.2 * target  # it bought residual with the budget (25 %)
