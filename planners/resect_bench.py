@@ -5,8 +5,8 @@ set up from the pristine surface and the lesion's sampled field, then pulses are
 (:meth:`~lasersim.planners.resection_planner.ResectionPlanner.next_pulse`, timed) until it is
 finished (at most :data:`N_PULSES`), each carved along its direction into a
 :class:`~lasersim.tissue.TissueState` (the reference, timed). Reported: the set-up (window,
-column table, first plan), the median planning time per pulse (all pulses, and the clean-up
-pass's alone), the median carve and their ratio (the figure to quote on a shared machine).
+column table, first plan), the median planning time per pulse (all pulses, the clean-up
+pass's alone and the budget pass's alone), the median carve and their ratio (the figure to quote on a shared machine).
 """
 
 from __future__ import annotations
@@ -42,12 +42,14 @@ def run(args: argparse.Namespace) -> int:
     start = time.perf_counter()
     planner.setup(tissue.heights, axis, axis, field, None, beam)
     setup_s = time.perf_counter() - start
-    plan_s, carve_s, cleanup_s = [], [], []
+    plan_s, carve_s, cleanup_s, budget_s = [], [], [], []
     for _ in range(N_PULSES):
         start = time.perf_counter()
         pulse = planner.next_pulse(tissue.heights[planner.window])
         plan_s.append(time.perf_counter() - start)
-        if planner.cleanup is not None:
+        if planner.budget_pass is not None:
+            budget_s.append(plan_s[-1])
+        elif planner.cleanup is not None:
             cleanup_s.append(plan_s[-1])
         if pulse is None:
             break
@@ -64,6 +66,8 @@ def run(args: argparse.Namespace) -> int:
         "plan_p90_ms": 1e3 * float(np.quantile(plan_s, 0.9)),
         "cleanup_pulses": len(cleanup_s),
         "cleanup_plan_median_ms": 1e3 * float(np.median(cleanup_s)) if cleanup_s else 0.0,
+        "budget_pulses": len(budget_s),
+        "budget_plan_median_ms": 1e3 * float(np.median(budget_s)) if budget_s else 0.0,
         "carve_median_ms": 1e3 * float(np.median(carve_s)),
         "plan_per_carve": float(np.median(plan_s) / np.median(carve_s)),
     }, as_json=args.json)

@@ -101,7 +101,7 @@ class ResectSettings:
     margin: float = 0.0
     critical_margin: float = 3e-4
     amplitude_safety: float = 0.0
-    overcut_weight: float = 20.0
+    overcut_weight: float = 50.0
     pitch: float = 2e-4
     center_stride: int = 2
     center_margin: float = 4e-4
@@ -123,7 +123,7 @@ class ResectSettings:
     stall_pointing: float = 2e-5
     lock_fired: bool = True
     overcut_budget: float = 0.008
-    overcut_price: float = 2.0
+    overcut_price: float = 1.0
     budget_candidates: int = 24
 
     def __post_init__(self) -> None:

@@ -151,3 +151,27 @@ def test_lasersim_resect_runs_the_policy_and_stops_when_finished(tmp_path, capsy
         metrics["removed_target_mm3"] + metrics["overcut_mm3"] + metrics["critical_mm3"], abs=1e-9)
     assert metrics["n_pulses"] < metrics["budget"]  # stopped by the policy or the completeness threshold
     assert metrics["overcut_fraction"] < 0.02 and metrics["completeness"] > 0.4
+
+
+def _episode(task, policy):
+    task.reset(0, LESION)
+    policy.reset(seed=0)
+    out = []
+    while not (policy.finished or task.terminated or task.truncated):
+        out.append(task.command(policy.act(task.view())))
+        task.fire(out[-1])
+    return out, dict(task.metrics)
+
+
+def test_the_budget_pass_only_appends_pulses_and_keeps_within_its_budget(task):
+    """Nominal: the pulses before the budget pass are those without it; the over-cut ends within the budget."""
+    without, plain = _episode(task, ResectPolicy(overcut_budget=0.0))
+    budget = 0.012
+    policy = ResectPolicy(overcut_budget=budget)
+    with_budget, metrics = _episode(task, policy)
+    assert len(with_budget) > len(without)
+    for a, b in zip(without[:-1], with_budget):  # without: its last pulse is the idle one
+        assert a.amplitude == b.amplitude and np.array_equal(a.center, b.center) and np.array_equal(a.theta, b.theta)
+    assert metrics["completeness"] > plain["completeness"]
+    assert metrics["overcut_fraction"] <= max(plain["overcut_fraction"], budget) + 1e-3  # the metric's own grid
+    assert metrics["critical_mm3"] == 0.0
