@@ -3,6 +3,11 @@
     python docs/resect_measurements.py run OUT.jsonl LESION [LESION ...]   # appends one JSON line per episode
     python docs/resect_measurements.py table OUT.jsonl                     # prints the markdown table
     python docs/resect_measurements.py figure OUT.jsonl docs/resect_margin_tradeoff.png  # the margin trade-off
+    python docs/resect_measurements.py train OUT.jsonl SETTINGS_JSON FIRST LAST [randomised]  # a tuning sweep
+
+``train``: ``resect`` with the ResectSettings fields of SETTINGS_JSON (e.g. ``'{"overcut_budget": 0.01}'``,
+SI units) on train lesions FIRST..LAST-1, seed 0, ``arm="none"``, nominal (or randomised); the tuning
+sweeps of the README's resect section (train split only).
 
 Each episode: ``lasersim.envs.resect_command.run_resection`` on ``arm="none"``, seed 0, randomisation off
 and on, policies resect, resect_open, raster_perpendicular, raster_planner (and, randomised, both resect
@@ -24,7 +29,6 @@ KEYS = ("completeness", "overcut_mm3", "overcut_fraction", "surface_rmse_mm", "c
 
 
 def run(out: str, lesions: list[str]) -> None:
-    from lasersim.envs.resect_command import run_resection
     from lasersim.envs.resection_task import ResectionTask
     from lasersim.envs.surgery import LaserSurgery
     from lasersim.policy_registry import make_policy
@@ -35,20 +39,41 @@ def run(out: str, lesions: list[str]) -> None:
         for lesion in lesions:
             for flag in (False, True):
                 for spec in POLICIES + (RANDOMISED_ONLY if flag else ()):
-                    policy, times = make_policy(spec), []
-                    act = policy.act
-
-                    def timed(view, act=act):
-                        start = time.perf_counter()
-                        command = act(view)
-                        times.append(time.perf_counter() - start)
-                        return command
-
-                    policy.act = timed
-                    summary, _ = run_resection(tasks[flag], policy, 0, lesion)
-                    summary.update(spec=spec, plan_ms_median=1e3 * float(np.median(times)))
+                    summary = _timed_episode(tasks[flag], make_policy(spec), lesion)
+                    summary.update(spec=spec)
                     stream.write(json.dumps(summary) + "\n")
                     stream.flush()
+
+
+def _timed_episode(task, policy, lesion) -> dict:
+    """One episode's summary (seed 0) with the median wall time of the policy's ``act``, ms."""
+    from lasersim.envs.resect_command import run_resection
+
+    times, act = [], policy.act
+
+    def timed(view):
+        start = time.perf_counter()
+        command = act(view)
+        times.append(time.perf_counter() - start)
+        return command
+
+    policy.act = timed
+    summary, _ = run_resection(task, policy, 0, lesion)
+    return {**summary, "plan_ms_median": 1e3 * float(np.median(times))}
+
+
+def train(out: str, settings: str, first: int, last: int, randomised: bool) -> None:
+    from lasersim.envs.resection_task import ResectionTask
+    from lasersim.envs.surgery import LaserSurgery
+    from lasersim.planners.resect_policy import ResectPolicy
+
+    task = ResectionTask(LaserSurgery(arm="none"), {"randomize": randomised}, split="train")
+    with open(out, "a", encoding="utf-8") as stream:
+        for seed in range(first, last):
+            summary = _timed_episode(task, ResectPolicy(**json.loads(settings)), f"train_{seed}")
+            summary.update(spec="resect", settings=json.loads(settings))
+            stream.write(json.dumps(summary) + "\n")
+            stream.flush()
 
 
 def table(path: str) -> None:
@@ -96,6 +121,8 @@ def figure(path: str, out: str) -> None:
 if __name__ == "__main__":
     if sys.argv[1] == "run":
         run(sys.argv[2], sys.argv[3:])
+    elif sys.argv[1] == "train":
+        train(sys.argv[2], sys.argv[3], int(sys.argv[4]), int(sys.argv[5]), sys.argv[6:] == ["randomised"])
     elif sys.argv[1] == "figure":
         figure(sys.argv[2], sys.argv[3])
     else:
