@@ -72,14 +72,28 @@ import lasersim.headless  # noqa: F401  (MUJOCO_GL before MuJoCo is first import
 import mink
 import mujoco
 import numpy as np
-from scipy.linalg import lapack
 
 from lasersim.errors import ParameterError, UnreachablePoseError
 from lasersim.rotation import angle_between
 from lasersim.validation import as_array, as_direction, as_positive, as_vector3
 
-NEWTON_ITERATIONS = 12
+NEWTON_ITERATIONS = 20
 """Gauss-Newton steps the fast path of :meth:`BeamIK.solve` may take before it hands over to the QP."""
+NEWTON_MARGIN = 0.1
+"""The fast path iterates until both errors are within this share of the tolerances (the tolerances themselves
+suffice at its last step): converging quadratically, the extra accuracy costs at most a step."""
+
+
+def _vector(value, name: str, size: int) -> np.ndarray:
+    """``as_array(value, name, (size,))``, its generic checks skipped for a float64 (size,) array of finite sum.
+
+    (A sum is finite only if every entry is; one that overflows takes the full check.) The solver's callers pass
+    such arrays on every pulse, where the generic checks would cost more than a Gauss-Newton step.
+    """
+    if type(value) is np.ndarray and value.dtype == np.float64 and value.shape == (size,) and math.isfinite(
+            sum(value.tolist())):
+        return value
+    return as_array(value, name, (size,))
 
 
 @dataclass(frozen=True)
@@ -184,12 +198,22 @@ class BeamIK:
         ]
         self._posture = np.array(posture, dtype=float)
         self._posture_weight = float(posture_cost) ** 2
-        self._step_bound = (velocity * self.dt).tolist()
-        self._limited = [(j, *model.jnt_range[j].tolist()) for j in np.flatnonzero(model.jnt_limited)]
         if not isinstance(gauss_newton, bool):
             raise ParameterError(f"gauss_newton must be True or False, got {gauss_newton!r}")
-        self._newton = gauss_newton and model.nq == model.nv  # hinges and slides: q + dq is the integration
-        self._jacp, self._jacr, self._rows = np.zeros((3, model.nv)), np.zeros((3, model.nv)), np.zeros((6, model.nv))
+        self._lower, self._upper = model.jnt_range[:, 0].copy(), model.jnt_range[:, 1].copy()
+        self._all_limited = bool(model.jnt_limited.all())
+        self._newton = gauss_newton and model.nq == model.nv == model.njnt  # hinges and slides: q + dq integrates
+        if self._newton:
+            from lasersim.planners import newton_kernel  # numba, compiled on first use
+
+            self._kernel = newton_kernel
+            self._step_bound = velocity * self.dt
+            self._is_limited = model.jnt_limited.astype(bool)
+            self._jacp, self._jacr, self._pose_errors = np.zeros((3, model.nv)), np.zeros((3, model.nv)), np.zeros(2)
+            first, second = (np.array([pair[k] for pair in self.geom_pairs], dtype=np.int64) for k in (0, 1))
+            self._pair_bounds = (first, second, model.geom_rbound[first], model.geom_size[second],
+                                 (model.geom_type[second] == mujoco.mjtGeom.mjGEOM_BOX) & (model.geom_rbound[first] > 0),
+                                 np.empty(len(first), np.int64))  # rbound 0: a plane, unbounded
         if pairs:
             self.limits.append(
                 mink.CollisionAvoidanceLimit(
@@ -202,8 +226,10 @@ class BeamIK:
 
     def target(self, center, direction) -> tuple[np.ndarray, np.ndarray]:
         """Stand-off point ``c - standoff * v`` and unit beam direction ``v``."""
-        center = as_vector3(center, "center")
-        direction = as_direction(direction, "direction")
+        center = _vector(center, "center", 3)
+        direction = _vector(direction, "direction", 3)
+        norm = float(np.linalg.norm(direction))
+        direction = direction / norm if norm >= 1e-12 else as_direction(direction, "direction")  # the latter raises
         return center - self.standoff * direction, direction
 
     def _errors(self, goal: np.ndarray, direction: np.ndarray) -> tuple[float, float]:
@@ -240,9 +266,8 @@ class BeamIK:
     def _start(self, center, direction, q0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Checked goal, unit direction and warm start (clipped into the joint box when every joint is limited)."""
         goal, direction = self.target(center, direction)
-        q0 = as_array(q0, "q0", (self.model.nq,))
-        lower, upper = self.model.jnt_range[:, 0], self.model.jnt_range[:, 1]
-        return goal, direction, np.clip(q0, lower, upper) if self.model.jnt_limited.all() else q0
+        q0 = _vector(q0, "q0", self.model.nq)
+        return goal, direction, np.clip(q0, self._lower, self._upper) if self._all_limited else q0
 
     def _solve_qp(self, goal: np.ndarray, direction: np.ndarray, q: np.ndarray) -> IKResult:
         self.position_task.set_target(mink.SE3.from_translation(goal))
@@ -257,57 +282,44 @@ class BeamIK:
     def _gauss_newton(self, goal: np.ndarray, direction: np.ndarray, q: np.ndarray) -> IKResult | None:
         """The fast path of the module docstring: a converged, in-limits, clear result, or None for the QP.
 
-        Plain floats for the 3-vectors and LAPACK's ``dposv`` for the (nv, nv) solve: a raster step
-        is a few microseconds of MuJoCo, so NumPy's per-call overhead is what would dominate.
+        MuJoCo computes the site's frame and Jacobians; :func:`~lasersim.planners.newton_kernel.newton_step`
+        (compiled) tests the pose and takes the step.
         """
-        model, data, site, nv = self.model, self.configuration.data, self.site_id, self.model.nv
-        jacp, jacr, rows = self._jacp, self._jacr, self._rows
-        gx, gy, gz = goal.tolist()
-        vx, vy, vz = direction.tolist()
+        model, data, site, kernel = self.model, self.configuration.data, self.site_id, self._kernel
+        jacp, jacr, errors = self._jacp, self._jacr, self._pose_errors
+        lower, upper, limited = self._lower, self._upper, self._is_limited
         q = q.copy()
         for iterations in range(NEWTON_ITERATIONS + 1):
             data.qpos[:] = q
             mujoco.mj_kinematics(model, data)
-            px, py, pz = data.site_xpos[site].tolist()
-            frame = data.site_xmat[site].tolist()
-            zx, zy, zz = frame[2], frame[5], frame[8]
-            ox, oy, oz = gx - px, gy - py, gz - pz
-            cx, cy, cz = zy * vz - zz * vy, zz * vx - zx * vz, zx * vy - zy * vx  # z x v
-            sine = math.sqrt(cx * cx + cy * cy + cz * cz)
-            position_error = math.sqrt(ox * ox + oy * oy + oz * oz)
-            angle_error = math.atan2(sine, zx * vx + zy * vy + zz * vz)
-            if position_error <= self.position_tol and angle_error <= self.angle_tol:
-                if self.geom_pairs and not self._clear():
-                    return None
-                return IKResult(q=q, converged=True, position_error_m=position_error, angle_error_rad=angle_error,
-                                iterations=iterations)
-            if iterations == NEWTON_ITERATIONS:
-                return None
             mujoco.mj_comPos(model, data)
             mujoco.mj_jacSite(model, data, jacp, jacr, site)
-            skew = np.array(((0.0, -zz, zy), (zz, 0.0, -zx), (-zy, zx, 0.0)))
-            rows[:3] = jacp
-            np.matmul(skew, jacr, out=rows[3:])
-            scale = angle_error / sine if sine > 0.0 else 0.0  # omega* = scale * (z x v); rows want z x omega*
-            residual = np.array((ox, oy, oz, scale * (zy * cz - zz * cy), scale * (zz * cx - zx * cz),
-                                 scale * (zx * cy - zy * cx)))
-            hessian = rows.T @ rows
-            hessian.flat[:: nv + 1] += self._posture_weight
-            gradient = residual @ rows + self._posture_weight * (self._posture - q)
-            _, step, info = lapack.dposv(hessian, gradient)
-            if info != 0:
-                return None
-            longest = max(abs(x) / bound for x, bound in zip(step.tolist(), self._step_bound))
-            q += step / longest if longest > 1.0 else step
-            values = q.tolist()
-            if any(not low <= values[j] <= high for j, low, high in self._limited):
+            margin = 1.0 if iterations == NEWTON_ITERATIONS else NEWTON_MARGIN
+            status = kernel.newton_step(data.site_xpos, data.site_xmat, site, goal, direction, jacp, jacr, q,
+                                        self._posture, self._posture_weight, self._step_bound, lower, upper, limited,
+                                        margin * self.position_tol, margin * self.angle_tol, errors)
+            if status == kernel.CONVERGED:
+                if self.geom_pairs and not self._clear():
+                    return None
+                position_error, angle_error = errors.tolist()
+                return IKResult(q=q, converged=True, position_error_m=position_error, angle_error_rad=angle_error,
+                                iterations=iterations)
+            if status == kernel.FAILED:
                 return None
         return None
 
     def _clear(self) -> bool:
-        """Whether every collision pair is at least ``minimum_distance`` apart in the solver's current data."""
-        data, bound = self.configuration.data, self.minimum_distance
-        return all(mujoco.mj_geomDistance(self.model, data, a, b, bound, None) >= bound for a, b in self.geom_pairs)
+        """Whether every collision pair is at least ``minimum_distance`` apart in the solver's current data.
+
+        Pairs that :func:`~lasersim.planners.newton_kernel.uncertain_pairs`' sphere-box bound proves clear
+        are not measured; the others are, by ``mj_geomDistance``.
+        """
+        data, bound, pairs = self.configuration.data, self.minimum_distance, self.geom_pairs
+        first, second, radius, half_size, boxed, uncertain = self._pair_bounds
+        count = self._kernel.uncertain_pairs(data.geom_xpos, data.geom_xmat, first, second, radius, half_size, boxed,
+                                             bound, uncertain)
+        return all(mujoco.mj_geomDistance(self.model, data, *pairs[k], bound, None) >= bound
+                   for k in uncertain[:count].tolist())
 
     def clearance(self, q) -> float:
         """Smallest distance between the collision pairs at configuration ``q``, m (inf without pairs)."""

@@ -238,6 +238,39 @@ def test_gauss_newton_fast_path_agrees_with_the_qp(arm, fast_ik):
         q = fast.q
 
 
+def _pose_errors(scene, ik, result, center, direction):
+    """Position (m) and angle (rad) error of ``result``'s beam pose, by forward kinematics on a fresh MjData."""
+    position, axis = _site_pose(scene.model, result.q)
+    return (np.linalg.norm(position - (center - ik.standoff * direction)),
+            np.arctan2(np.linalg.norm(np.cross(axis, direction)), axis @ direction))
+
+
+def test_the_fast_path_is_at_least_as_accurate_as_the_qp_over_many_pulses(arm, fast_ik):
+    """60 pulses with centres over the raster's area and tilts anywhere in the episodes' box, each solved by both
+    from the same warm start (the QP's last converged solution): every pose the QP reaches, the fast
+    path reaches too, within the tolerances, and its median and largest position and angle errors are no larger
+    than the QP's."""
+    scene, ik = arm, fast_ik
+    rng = np.random.default_rng(7)
+    q = scene.home_qpos
+    errors = {"fast": [], "qp": []}
+    for _ in range(60):
+        center = np.asarray(scene.config.tissue_center) + [*rng.uniform(-0.004, 0.004, 2), -0.001]
+        direction = incident_vector(np.array([*rng.uniform(-0.7, 0.7, 2), 0.0]))
+        fast, reference = ik.solve(center, direction, q), ik.solve_qp(center, direction, q)
+        if not reference.converged:  # out of the Panda's reach from here (a third of its poses)
+            continue
+        for name, result in (("fast", fast), ("qp", reference)):
+            position_error, angle_error = _pose_errors(scene, ik, result, center, direction)
+            assert result.converged and position_error <= ik.position_tol and angle_error <= ik.angle_tol
+            errors[name].append((position_error, angle_error))
+        q = reference.q
+    fast, reference = np.array(errors["fast"]), np.array(errors["qp"])
+    assert len(fast) >= 35
+    assert np.all(np.median(fast, axis=0) <= np.median(reference, axis=0))
+    assert np.all(fast.max(axis=0) <= reference.max(axis=0))
+
+
 def test_raster_steps_need_no_qp_with_the_fast_path(arm, arm_ik, fast_ik, monkeypatch):
     """The fast path solves warm-started raster steps without one call of mink's QP; the default solver is the QP."""
     scene, ik = arm, fast_ik
