@@ -51,20 +51,20 @@ over the centre box, perpendicular, the nominal amplitude; the breakdown
 ``resection_{arm}_ms_{stage}`` of :data:`RESECTION_STAGES` is the ablation one with ``metrics``
 (the task's resection metrics update after each pulse) beside ``observation`` (its maps), and
 ``fire_rest`` / ``wrappers`` holding the task's pulse noise and the reward, info and action
-decoding. ``{arm}_gauss_newton_steps_per_s`` and ``resection_{arm}_gauss_newton_steps_per_s``
-(``kinematic`` and ``physics``) are the same runs with ``EpisodeConfig.ik_solver =
-"gauss_newton"`` (off by default: not the QP's poses to the bit), with their ratio to the
-default QP's (``..._gauss_newton_speedup``; for ``LaserAblation-v0`` against ``{arm}_qp_steps_per_s``,
-the default measured again beside it), and ``resection_gauss_newton_kinematic_ms_{stage}``
-the kinematic breakdown.
+decoding. The IK's reference: ``{arm}_qp_steps_per_s`` and ``resection_{arm}_qp_steps_per_s``
+(``kinematic`` and ``physics``) are the same runs with ``EpisodeConfig.ik_solver = "qp"`` (mink's
+QP alone, the default before issue 13), ``..._gauss_newton_steps_per_s`` the default
+``"gauss_newton"`` beside them (for ``LaserAblation-v0`` the two timed in turn), with their ratio
+``..._gauss_newton_speedup``, and ``resection_qp_kinematic_ms_{stage}`` the QP's kinematic breakdown.
 
 :func:`arm_path_figures`, timed in one process along the default raster (pulse by pulse,
 the two paths interleaved, best of :data:`REPEATS` each): ``contour_objective_ms`` (the
 reference, :class:`~lasersim.objective.ContourObjective` built and evaluated) against
 ``contour_fire_ms`` (what :meth:`~lasersim.envs.surgery.LaserSurgery.fire` records, the same
-sum to the bit), and ``ik_qp_ms`` (:meth:`~lasersim.planners.BeamIK.solve_qp`, the default)
+sum to the bit), and ``ik_qp_ms`` (:meth:`~lasersim.planners.BeamIK.solve_qp`, mink's QP alone)
 against ``ik_gauss_newton_ms`` (``gauss_newton=True``) from the same warm start, with their
 ratios and ``ik_gauss_newton_max_dq_rad``, the largest joint difference of the two solutions.
+:func:`ik_accuracy_figures`: both solvers' pose errors over tilted pulses (``ik_{solver}_..._error_...``).
 """
 
 from __future__ import annotations
@@ -287,6 +287,7 @@ def env_figures() -> dict[str, float]:
         figures.update(reference_breakdown() if arm == "none" else stage_breakdown(arm))
     figures.update(resection_figures())
     figures.update(arm_path_figures())
+    figures.update(ik_accuracy_figures())
     return figures
 
 
@@ -295,8 +296,8 @@ RESECTION_STEPS = {"none": 100, "kinematic": 100, "physics": 50}
 RESECTION_STAGES = ("contour", "ik", "settle", "ray", "carve_kernel", "carve_volumes", "write", "metrics",
                     "observation", "fire_rest", "wrappers")
 """The per-stage breakdown of a resection step (module docstring)."""
-GAUSS_NEWTON = {"ik_solver": "gauss_newton"}
-"""The episode config of the ``gauss_newton`` figures."""
+GAUSS_NEWTON, QP = {"ik_solver": "gauss_newton"}, {"ik_solver": "qp"}
+"""The episode configs of the ``gauss_newton`` figures (the default solver) and of their ``qp`` reference."""
 
 
 def _resection(arm: str, config: dict | None = None, **options):
@@ -369,16 +370,6 @@ def resection_stage_breakdown(arm: str, config: dict | None = None, prefix: str 
     return figures
 
 
-def _gauss_newton_steps_per_second(arm: str) -> float:
-    """:func:`steps_per_second` of one ``LaserAblation-v0`` env with ``ik_solver="gauss_newton"``, perpendicular."""
-    env = gymnasium.make(ENV_ID, arm=arm, config=GAUSS_NEWTON)
-    n_steps = EPISODES[arm] * env.unwrapped.surgery.n_pulses
-    try:
-        return n_steps / best_of(_stepper(env, n_steps), repeats=REPEATS, warmup=1)
-    finally:
-        env.close()
-
-
 def arm_path_figures() -> dict[str, float]:
     """The reference-against-fast-path figures of the module docstring (mean ms per pulse)."""
     from lasersim.envs.surgery import LaserSurgery
@@ -411,6 +402,44 @@ def arm_path_figures() -> dict[str, float]:
     return figures
 
 
+IK_ACCURACY_PULSES = 144
+"""Pulses of :func:`ik_accuracy_figures` (four episodes of the default raster)."""
+
+
+def ik_accuracy_figures() -> dict[str, float]:
+    """Both IK solvers' pose errors over :data:`IK_ACCURACY_PULSES` tilted pulses of the kinematic default episode.
+
+    Per pulse, seeded angles uniform in the box (the default's planner tilts up to 40 deg): ``solve_qp``
+    (mink's QP alone) and the fast path from the same warm start (the fired solution of the last pulse, the
+    fast path's), then the pulse is fired. ``ik_{solver}_position_error_um_{median,max}`` and
+    ``ik_{solver}_angle_error_urad_{median,max}``: the errors the solvers end on; ``ik_{solver}_unconverged``
+    the poses each left unconverged.
+    """
+    from lasersim.envs.surgery import LaserSurgery
+
+    surgery = LaserSurgery(arm="kinematic")
+    rng = np.random.default_rng(0)
+    errors: dict[str, list] = {"qp": [], "gauss_newton": []}
+    while sum(map(len, errors.values())) < 2 * IK_ACCURACY_PULSES:
+        surgery.reset()
+        while not surgery.done and len(errors["qp"]) < IK_ACCURACY_PULSES:
+            theta = np.array([*rng.uniform(surgery.theta_lower[:2], surgery.theta_upper[:2]), 0.0])
+            center, direction, q0 = surgery.next_center(), incident_vector(theta), surgery.data.qpos.copy()
+            for solver, result in (("qp", surgery.ik.solve_qp(center, direction, q0)),
+                                   ("gauss_newton", surgery.ik.solve(center, direction, q0))):
+                errors[solver].append((result.position_error_m * 1e6, result.angle_error_rad * 1e6, result.converged))
+            surgery.fire(theta)
+    figures: dict[str, float] = {}
+    for solver, rows in errors.items():
+        position, angle, converged = np.array(rows).T
+        figures[f"ik_{solver}_position_error_um_median"] = float(np.median(position))
+        figures[f"ik_{solver}_position_error_um_max"] = float(position.max())
+        figures[f"ik_{solver}_angle_error_urad_median"] = float(np.median(angle))
+        figures[f"ik_{solver}_angle_error_urad_max"] = float(angle.max())
+        figures[f"ik_{solver}_unconverged"] = int(len(converged) - converged.sum())
+    return figures
+
+
 def resection_figures() -> dict[str, float]:
     """The ``LaserResection-v0`` and ``gauss_newton`` figures of the module docstring, from one run."""
     figures: dict[str, float] = {}
@@ -418,13 +447,14 @@ def resection_figures() -> dict[str, float]:
         figures[f"resection_{arm}_steps_per_s"] = resection_steps_per_second(arm)
     figures["resection_kinematic_no_contour_steps_per_s"] = resection_steps_per_second("kinematic", contour_cost=False)
     for arm in ("kinematic", "physics"):
-        figures[f"{arm}_gauss_newton_steps_per_s"] = _gauss_newton_steps_per_second(arm)
-        figures[f"{arm}_qp_steps_per_s"] = steps_per_second(arm)
-        figures[f"resection_{arm}_gauss_newton_steps_per_s"] = resection_steps_per_second(arm, GAUSS_NEWTON)
+        figures[f"{arm}_gauss_newton_steps_per_s"], figures[f"{arm}_qp_steps_per_s"] = interleaved_steps_per_second(
+            [(arm, 1, "async", False, {"config": config}) for config in (GAUSS_NEWTON, QP)])
+        for solver, config in (("gauss_newton", GAUSS_NEWTON), ("qp", QP)):
+            figures[f"resection_{arm}_{solver}_steps_per_s"] = resection_steps_per_second(arm, config)
         for env in ("", "resection_"):
-            default = figures[f"resection_{arm}_steps_per_s" if env else f"{arm}_qp_steps_per_s"]
-            figures[f"{env}{arm}_gauss_newton_speedup"] = figures[f"{env}{arm}_gauss_newton_steps_per_s"] / default
+            figures[f"{env}{arm}_gauss_newton_speedup"] = (figures[f"{env}{arm}_gauss_newton_steps_per_s"]
+                                                           / figures[f"{env}{arm}_qp_steps_per_s"])
     for arm in ARMS:
         figures.update(resection_stage_breakdown(arm))
-    figures.update(resection_stage_breakdown("kinematic", GAUSS_NEWTON, prefix="resection_gauss_newton"))
+    figures.update(resection_stage_breakdown("kinematic", QP, prefix="resection_qp"))
     return figures

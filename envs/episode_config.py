@@ -88,9 +88,10 @@ class EpisodeConfig:
         contour_spacing: Pitch of the contour points' lattice, m.
         planner: Keyword options passed to :func:`lasersim.planners.plan`.
         settle_steps: Physics step bound of one arm move.
-        ik_solver: ``"qp"`` (mink's QP, :meth:`~lasersim.planners.BeamIK.solve_qp`) or
-            ``"gauss_newton"`` (a Gauss-Newton fast path first, the QP where it declines; the
-            same tolerances, not the QP's poses to the bit; ``BeamIK(gauss_newton=True)``).
+        ik_solver: ``"gauss_newton"`` (the default: a compiled Gauss-Newton fast path first, mink's QP
+            where it declines; ``BeamIK(gauss_newton=True)``; about 10 times faster than the QP on a
+            raster step and at least as accurate, see :mod:`lasersim.planners.beam_ik`) or ``"qp"``
+            (mink's QP alone, :meth:`~lasersim.planners.BeamIK.solve_qp`: the default before issue 13).
     """
 
     scene: dict = field(default_factory=dict)
@@ -117,7 +118,7 @@ class EpisodeConfig:
     contour_spacing: float = 2.5e-4
     planner: dict = field(default_factory=lambda: {"method": "proj_gd_selection", "step": 1000.0})
     settle_steps: int = 400
-    ik_solver: str = "qp"
+    ik_solver: str = "gauss_newton"
 
     def __post_init__(self) -> None:
         def positive(name: str) -> float:

@@ -33,11 +33,11 @@ iterations) or a step's QP had no solution (an unreachable pose): then
 :attr:`IKResult.converged` is ``False`` and the remaining errors are
 reported.
 
-Fast path (``gauss_newton=True``, off by default: its solutions meet the same tolerances but
-are not the QP's to the bit; :meth:`BeamIK.solve` then tries it first, :meth:`BeamIK.solve_qp`
-is mink alone): from
-a warm start a few undamped Gauss-Newton steps on the same three tasks reach the pose without
-building a QP. With the site Jacobians :math:`J_p, J_r` (``mj_jacSite``), the axis :math:`z`,
+Fast path (``gauss_newton=True``; off by default in this class, on in the episodes, whose
+``EpisodeConfig.ik_solver`` defaults to ``"gauss_newton"``; :meth:`BeamIK.solve` then tries it first,
+:meth:`BeamIK.solve_qp` is mink alone): from a warm start a few Gauss-Newton steps on the same three
+tasks reach the pose without building a QP, each compiled
+(:func:`lasersim.planners.newton_kernel.newton_step`). With the site Jacobians :math:`J_p, J_r` (``mj_jacSite``), the axis :math:`z`,
 the rotation :math:`\omega^* = \angle(z, v)\,(z\times v)/\lVert z\times v\rVert` that turns
 :math:`z` onto :math:`v`, the posture :math:`q_h` and :math:`w` = ``posture_cost``, a step solves
 
@@ -49,10 +49,15 @@ the rotation :math:`\omega^* = \angle(z, v)\,(z\times v)/\lVert z\times v\rVert`
 
 (:math:`[z]_\times` drops the roll, which the posture task alone steers, as in the QP). A
 step longer than ``max_velocity * dt`` on a joint is shortened to that bound (a trust
-region, as the QP's velocity limit); a step that leaves the joint box, no convergence
-within :data:`NEWTON_ITERATIONS` steps, or an end configuration closer than
-``minimum_distance`` to a collision pair hands the pose to the QP path unchanged, so the fast
-path only ever returns a converged, in-limits, clear configuration.
+region, as the QP's velocity limit). It iterates until both errors are within
+:data:`NEWTON_MARGIN` of the tolerances (converging quadratically, at most a step more than the
+tolerances themselves need; the floor is the posture task's bias, about 1e-8 m), so its poses are
+more accurate than the QP's, which stops at the tolerances (``lasersim bench env``'s
+``ik_{solver}_*_error_*`` figures over tilted pulses; a test over 60). A step that leaves the joint box, no convergence within
+:data:`NEWTON_ITERATIONS` steps (the tolerances suffice at the last), or an end configuration
+closer than ``minimum_distance`` to a collision pair (pairs a sphere-box bound proves clear are not
+measured, :func:`lasersim.planners.newton_kernel.uncertain_pairs`) hands the pose to the QP path
+unchanged, so the fast path only ever returns a converged, in-limits, clear configuration.
 
 The collision limit constrains the whole differential-IK path, not just its end:
 a large re-orientation can stall against the tissue block although the goal itself

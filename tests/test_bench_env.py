@@ -45,12 +45,15 @@ def _resection_keys() -> set[str]:
     keys = {f"resection_{arm}_steps_per_s" for arm in bench_env.ARMS}
     keys |= {f"{env}{arm}_gauss_newton_{kind}" for env in ("", "resection_") for arm in ("kinematic", "physics")
              for kind in ("steps_per_s", "speedup")}
-    keys |= {f"{arm}_qp_steps_per_s" for arm in ("kinematic", "physics")}
+    keys |= {f"{env}{arm}_qp_steps_per_s" for env in ("", "resection_") for arm in ("kinematic", "physics")}
     keys.add("resection_kinematic_no_contour_steps_per_s")
     keys |= {"contour_objective_ms", "contour_fire_ms", "contour_speedup", "ik_qp_ms", "ik_gauss_newton_ms",
              "ik_gauss_newton_speedup", "ik_gauss_newton_max_dq_rad"}
+    keys |= {f"ik_{solver}_{kind}" for solver in ("qp", "gauss_newton") for kind in (
+        "position_error_um_median", "position_error_um_max", "angle_error_urad_median", "angle_error_urad_max",
+        "unconverged")}
     keys |= {f"{prefix}_{arm}_ms_{stage}" for prefix, arms in (("resection", bench_env.ARMS),
-                                                                ("resection_gauss_newton", ("kinematic",)))
+                                                                ("resection_qp", ("kinematic",)))
              for arm in arms for stage in (*bench_env.RESECTION_STAGES, "step")}
     return keys
 

@@ -56,8 +56,8 @@ def test_the_tissue_profile_is_a_laser_row_or_a_profile_and_defaults_to_the_nomi
             EpisodeConfig.from_dict({"tissue_profile": bad})
 
 
-def test_the_ik_solver_is_the_qp_unless_asked():
-    assert EpisodeConfig().ik_solver == "qp"
-    assert EpisodeConfig.from_dict({"ik_solver": "gauss_newton"}).ik_solver == "gauss_newton"
+def test_the_ik_solver_is_gauss_newton_unless_the_qp_is_asked():
+    assert EpisodeConfig().ik_solver == "gauss_newton"
+    assert EpisodeConfig.from_dict({"ik_solver": "qp"}).ik_solver == "qp"
     with pytest.raises(ConfigError, match="ik_solver"):
         EpisodeConfig.from_dict({"ik_solver": "newton"})
