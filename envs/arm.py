@@ -125,21 +125,28 @@ def drive_to(
     as_positive(velocity_tol, "velocity_tol")
     qpos_adr, dof_adr = (arm_addresses(model) if addresses is None else addresses)
     data.ctrl[:] = q_target
-    positions, speeds, target = qpos_adr.tolist(), dof_adr.tolist(), q_target.tolist()
+    joints, speeds = list(zip(qpos_adr.tolist(), q_target.tolist())), dof_adr.tolist()
+    # Python floats: for a handful of joints NumPy's per-call overhead would cost more than mj_step
 
     def errors() -> tuple[float, float]:
-        # Python floats: for a handful of joints NumPy's per-call overhead would cost more than mj_step
         qpos, qvel = data.qpos.tolist(), data.qvel.tolist()
-        return (max(abs(qpos[i] - t) for i, t in zip(positions, target)), max(abs(qvel[i]) for i in speeds))
+        return max(abs(qpos[i] - t) for i, t in joints), max(abs(qvel[i]) for i in speeds)
+
+    def settled() -> bool:
+        """The settle criterion, stopping at the first joint that fails it (a moving arm: usually the first)."""
+        qpos = data.qpos.tolist()
+        if any(abs(qpos[i] - t) > position_tol for i, t in joints):
+            return False
+        qvel = data.qvel.tolist()
+        return not any(abs(qvel[i]) > velocity_tol for i in speeds)
 
     steps = 0
-    position_error, speed = errors()
-    while (position_error > position_tol or speed > velocity_tol) and steps < max_steps:
+    while steps < max_steps and not settled():
         mujoco.mj_step(model, data)
         steps += 1
         if on_frame is not None and steps % frame_every == 0:
             on_frame(data)
-        position_error, speed = errors()
+    position_error, speed = errors()
     mujoco.mj_forward(model, data)
     if on_frame is not None and steps % frame_every != 0:
         on_frame(data)
