@@ -13,6 +13,9 @@ import numpy as np
 from lasersim.errors import EmptyInputError, NonFiniteError, ParameterError, ShapeError
 
 
+_SMALL = 16
+"""Longest vector :func:`as_array` checks by its sum alone."""
+
 MAX_SEED = 2**63 - 1
 """Largest seed accepted (any integer in [0, MAX_SEED] seeds :func:`numpy.random.default_rng`)."""
 
@@ -42,7 +45,15 @@ def is_finite_number(value) -> bool:
 
 
 def as_array(value, name: str, shape: tuple[int | None, ...]) -> np.ndarray:
-    """Return ``value`` as a finite float64 array of ``shape`` (``None`` = any length); booleans and text are refused."""
+    """Return ``value`` as a finite float64 array of ``shape`` (``None`` = any length); booleans and text are refused.
+
+    A float64 vector of up to :data:`_SMALL` entries of the exact ``shape`` is returned after one test, that its
+    sum is finite (it is only if every entry is; one that overflows takes the full checks): the hot paths pass
+    such vectors several times a pulse, where the generic checks would cost a few microseconds each.
+    """
+    if (type(value) is np.ndarray and value.dtype == np.float64 and value.shape == shape and len(shape) == 1
+            and shape[0] <= _SMALL and math.isfinite(sum(value.tolist()))):
+        return value
     if _holds_non_number(value):
         raise ShapeError(f"{name} must be numeric, got {type(value).__name__} {repr(value)[:60]}")
     try:
@@ -75,7 +86,7 @@ def as_vector3(vector, name: str) -> np.ndarray:
 def as_direction(vector, name: str) -> np.ndarray:
     """Return the unit vector along a finite, non-zero (3,) ``vector``."""
     array = as_vector3(vector, name)
-    norm = float(np.linalg.norm(array))
+    norm = math.sqrt(float(array.dot(array)))  # np.linalg.norm's own operations, without its dispatch
     if norm < 1e-12:
         raise ParameterError(f"{name} has zero length")
     return array / norm

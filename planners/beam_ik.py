@@ -69,7 +69,6 @@ collision pair at least ``minimum_distance`` apart (:meth:`BeamIK.clearance`).
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -87,18 +86,6 @@ NEWTON_ITERATIONS = 20
 NEWTON_MARGIN = 0.1
 """The fast path iterates until both errors are within this share of the tolerances (the tolerances themselves
 suffice at its last step): converging quadratically, the extra accuracy costs at most a step."""
-
-
-def _vector(value, name: str, size: int) -> np.ndarray:
-    """``as_array(value, name, (size,))``, its generic checks skipped for a float64 (size,) array of finite sum.
-
-    (A sum is finite only if every entry is; one that overflows takes the full check.) The solver's callers pass
-    such arrays on every pulse, where the generic checks would cost more than a Gauss-Newton step.
-    """
-    if type(value) is np.ndarray and value.dtype == np.float64 and value.shape == (size,) and math.isfinite(
-            sum(value.tolist())):
-        return value
-    return as_array(value, name, (size,))
 
 
 @dataclass(frozen=True)
@@ -231,10 +218,8 @@ class BeamIK:
 
     def target(self, center, direction) -> tuple[np.ndarray, np.ndarray]:
         """Stand-off point ``c - standoff * v`` and unit beam direction ``v``."""
-        center = _vector(center, "center", 3)
-        direction = _vector(direction, "direction", 3)
-        norm = float(np.linalg.norm(direction))
-        direction = direction / norm if norm >= 1e-12 else as_direction(direction, "direction")  # the latter raises
+        center = as_vector3(center, "center")
+        direction = as_direction(direction, "direction")
         return center - self.standoff * direction, direction
 
     def _errors(self, goal: np.ndarray, direction: np.ndarray) -> tuple[float, float]:
@@ -271,7 +256,7 @@ class BeamIK:
     def _start(self, center, direction, q0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Checked goal, unit direction and warm start (clipped into the joint box when every joint is limited)."""
         goal, direction = self.target(center, direction)
-        q0 = _vector(q0, "q0", self.model.nq)
+        q0 = as_array(q0, "q0", (self.model.nq,))
         return goal, direction, np.clip(q0, self._lower, self._upper) if self._all_limited else q0
 
     def _solve_qp(self, goal: np.ndarray, direction: np.ndarray, q: np.ndarray) -> IKResult:

@@ -26,6 +26,24 @@ def test_as_array_converts_once_and_checks_every_fixed_axis():
             as_array([[0.0, bad, 0.0]], "a", (None, 3))
 
 
+def test_small_float64_vectors_pass_as_they_are_and_every_bad_one_is_still_refused():
+    """The fast path for float64 vectors (their sum's finiteness): the array itself back, the same errors as the
+    generic checks for NaN, infinities (also of opposite signs) and wrong shapes, and a sum that overflows is fine."""
+    vector = np.array([1.0, -2.0, 3.0])
+    assert as_array(vector, "v", (3,)) is vector
+    huge = np.array([1.7e308, 1.7e308, 0.0])  # the sum overflows: the full checks accept it
+    assert as_array(huge, "v", (3,)) is huge
+    for bad in ([np.nan, 0.0, 0.0], [np.inf, -np.inf, 0.0], [0.0, 0.0, -np.inf]):
+        with pytest.raises(NonFiniteError, match="v contains"):
+            as_array(np.array(bad), "v", (3,))
+    with pytest.raises(ShapeError, match=r"shape \(4\), got \(3,\)"):
+        as_array(vector, "v", (4,))
+    rng = np.random.default_rng(0)
+    for _ in range(1000):  # as_direction's norm: np.linalg.norm's, to the bit
+        v = rng.normal(size=3) * 10.0 ** rng.uniform(-6, 6)
+        np.testing.assert_array_equal(as_direction(v, "v"), v / np.linalg.norm(v))
+
+
 def test_points_vectors_and_directions():
     assert as_points([[1, 2, 3]]).shape == (1, 3)
     with pytest.raises(EmptyInputError, match="cloud is empty"):
