@@ -37,7 +37,7 @@ Fast path (``gauss_newton=True``; off by default in this class, on in the episod
 ``EpisodeConfig.ik_solver`` defaults to ``"gauss_newton"``; :meth:`BeamIK.solve` then tries it first,
 :meth:`BeamIK.solve_qp` is mink alone): from a warm start a few Gauss-Newton steps on the same three
 tasks reach the pose without building a QP, each compiled
-(:func:`lasersim.planners.newton_kernel.newton_step`). With the site Jacobians :math:`J_p, J_r` (``mj_jacSite``), the axis :math:`z`,
+(:func:`lasersim.planners.newton_kernel.newton_step`). With the site Jacobians :math:`J_p, J_r` (``mj_jacSite``'s columns, built in the kernel), the axis :math:`z`,
 the rotation :math:`\omega^* = \angle(z, v)\,(z\times v)/\lVert z\times v\rVert` that turns
 :math:`z` onto :math:`v`, the posture :math:`q_h` and :math:`w` = ``posture_cost``, a step solves
 
@@ -195,13 +195,22 @@ class BeamIK:
         self._lower, self._upper = model.jnt_range[:, 0].copy(), model.jnt_range[:, 1].copy()
         self._all_limited = bool(model.jnt_limited.all())
         self._newton = gauss_newton and model.nq == model.nv == model.njnt  # hinges and slides: q + dq integrates
+        # (then joint j is qpos j and dof j)
         if self._newton:
             from lasersim.planners import newton_kernel  # numba, compiled on first use
 
             self._kernel = newton_kernel
             self._step_bound = velocity * self.dt
             self._is_limited = model.jnt_limited.astype(bool)
-            self._jacp, self._jacr, self._pose_errors = np.zeros((3, model.nv)), np.zeros((3, model.nv)), np.zeros(2)
+            chain, body = set(), model.site_bodyid[self.site_id]
+            while body > 0:  # the bodies between the site and the world: their joints move it
+                chain.add(int(body))
+                body = model.body_parentid[body]
+            kinds = {int(mujoco.mjtJoint.mjJNT_HINGE): newton_kernel.HINGE,
+                     int(mujoco.mjtJoint.mjJNT_SLIDE): newton_kernel.SLIDE}
+            self._motion = np.array([kinds[int(model.jnt_type[j])] if model.jnt_bodyid[j] in chain
+                                     else newton_kernel.FIXED for j in range(model.njnt)], dtype=np.int64)
+            self._pose_errors = np.zeros(2)
             first, second = (np.array([pair[k] for pair in self.geom_pairs], dtype=np.int64) for k in (0, 1))
             self._pair_bounds = (first, second, model.geom_rbound[first], model.geom_size[second],
                                  (model.geom_type[second] == mujoco.mjtGeom.mjGEOM_BOX) & (model.geom_rbound[first] > 0),
@@ -272,20 +281,19 @@ class BeamIK:
     def _gauss_newton(self, goal: np.ndarray, direction: np.ndarray, q: np.ndarray) -> IKResult | None:
         """The fast path of the module docstring: a converged, in-limits, clear result, or None for the QP.
 
-        MuJoCo computes the site's frame and Jacobians; :func:`~lasersim.planners.newton_kernel.newton_step`
-        (compiled) tests the pose and takes the step.
+        ``mj_kinematics`` computes the site's frame and the joints' axes;
+        :func:`~lasersim.planners.newton_kernel.newton_step` (compiled) tests the pose and takes the step.
         """
         model, data, site, kernel = self.model, self.configuration.data, self.site_id, self._kernel
-        jacp, jacr, errors = self._jacp, self._jacr, self._pose_errors
+        motion, errors = self._motion, self._pose_errors
         lower, upper, limited = self._lower, self._upper, self._is_limited
         q = q.copy()
         for iterations in range(NEWTON_ITERATIONS + 1):
             data.qpos[:] = q
             mujoco.mj_kinematics(model, data)
-            mujoco.mj_comPos(model, data)
-            mujoco.mj_jacSite(model, data, jacp, jacr, site)
             margin = 1.0 if iterations == NEWTON_ITERATIONS else NEWTON_MARGIN
-            status = kernel.newton_step(data.site_xpos, data.site_xmat, site, goal, direction, jacp, jacr, q,
+            status = kernel.newton_step(data.site_xpos, data.site_xmat, site, goal, direction, data.xanchor,
+                                        data.xaxis, motion, q,
                                         self._posture, self._posture_weight, self._step_bound, lower, upper, limited,
                                         margin * self.position_tol, margin * self.angle_tol, errors)
             if status == kernel.CONVERGED:

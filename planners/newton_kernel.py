@@ -1,7 +1,9 @@
 r"""The beam IK's Gauss-Newton step compiled with numba (:meth:`lasersim.planners.BeamIK.solve`'s fast path).
 
-One call does what a step of the fast path needs after MuJoCo has put the site's frame and
-Jacobians in place: the pose errors, the convergence test, the damped normal equations, their
+One call does what a step of the fast path needs after ``mj_kinematics`` has put the site's frame
+and the joints' anchors and axes in place: the pose errors, the convergence test, the site
+Jacobians (a hinge's column is :math:`(a\times(p - x_a),\ a)`, a slide's :math:`(a, 0)`, the
+columns ``mj_jacSite`` computes, without ``mj_comPos``), the damped normal equations, their
 Cholesky solve, the trust region and the joint-box test. For the site at :math:`p` with axis
 :math:`z`, the stand-off point :math:`p^*` and the beam :math:`v`:
 
@@ -35,6 +37,8 @@ import numpy as np
 
 CONVERGED, STEPPED, FAILED = 0, 1, 2
 """What :func:`newton_step` did: the pose is within tolerance (no step), a step was taken, or it failed."""
+FIXED, HINGE, SLIDE = 0, 1, 2
+"""How a joint moves the site (:func:`newton_step`'s ``motion``)."""
 
 
 @numba.njit(cache=True)
@@ -44,8 +48,9 @@ def newton_step(
     site: int,
     goal: np.ndarray,
     v: np.ndarray,
-    jacp: np.ndarray,
-    jacr: np.ndarray,
+    xanchor: np.ndarray,
+    xaxis: np.ndarray,
+    motion: np.ndarray,
     q: np.ndarray,
     posture: np.ndarray,
     weight: float,
@@ -63,7 +68,9 @@ def newton_step(
         site_xpos, site_xmat: MuJoCo's ``data.site_xpos`` (nsite, 3) and ``data.site_xmat`` (nsite, 9).
         site: The laser site's id.
         goal: (3,) stand-off point, m; ``v``: (3,) unit beam direction.
-        jacp, jacr: (3, nv) site Jacobians at ``q`` (``mj_jacSite``).
+        xanchor, xaxis: MuJoCo's ``data.xanchor`` and ``data.xaxis`` (njnt, 3) at ``q`` (``mj_kinematics``).
+        motion: (nv,) per joint (joint j moves dof j): :data:`FIXED` (not between the site and the world),
+            :data:`HINGE` or :data:`SLIDE`.
         q: (nv,) configuration, rad, updated in place by a step.
         posture: (nv,) posture target; ``weight``: its squared cost :math:`w^2`.
         bound: (nv,) largest move per step of each joint, rad.
@@ -88,11 +95,16 @@ def newton_step(
     scale = angle_error / sine if sine > 0.0 else 0.0  # omega* = scale * (z x v); the rows want z x omega*
     residual = np.array((ox, oy, oz, scale * (zy * cz - zz * cy), scale * (zz * cx - zx * cz),
                          scale * (zx * cy - zy * cx)))
-    rows = np.empty((6, nv))
-    for j in range(nv):
-        rx, ry, rz = jacr[0, j], jacr[1, j], jacr[2, j]
-        rows[0, j], rows[1, j], rows[2, j] = jacp[0, j], jacp[1, j], jacp[2, j]
-        rows[3, j], rows[4, j], rows[5, j] = zy * rz - zz * ry, zz * rx - zx * rz, zx * ry - zy * rx  # z x (J_r)_j
+    rows = np.zeros((6, nv))
+    px, py, pz = site_xpos[site, 0], site_xpos[site, 1], site_xpos[site, 2]
+    for j in range(nv):  # the site Jacobians' columns, as mj_jacSite's: hinge (a x (p - anchor), a), slide (a, 0)
+        ax, ay, az = xaxis[j, 0], xaxis[j, 1], xaxis[j, 2]
+        if motion[j] == HINGE:
+            dx, dy, dz = px - xanchor[j, 0], py - xanchor[j, 1], pz - xanchor[j, 2]
+            rows[0, j], rows[1, j], rows[2, j] = ay * dz - az * dy, az * dx - ax * dz, ax * dy - ay * dx
+            rows[3, j], rows[4, j], rows[5, j] = zy * az - zz * ay, zz * ax - zx * az, zx * ay - zy * ax  # z x a
+        elif motion[j] == SLIDE:
+            rows[0, j], rows[1, j], rows[2, j] = ax, ay, az
     factor = np.empty((nv, nv))  # the Cholesky factor L of A^T A + w^2 I, lower triangle
     step = np.empty(nv)
     for i in range(nv):
