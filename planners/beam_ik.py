@@ -37,7 +37,8 @@ Fast path (``gauss_newton=True``; off by default in this class, on in the episod
 ``EpisodeConfig.ik_solver`` defaults to ``"gauss_newton"``; :meth:`BeamIK.solve` then tries it first,
 :meth:`BeamIK.solve_qp` is mink alone): from a warm start a few Gauss-Newton steps on the same three
 tasks reach the pose without building a QP, each compiled
-(:func:`lasersim.planners.newton_kernel.newton_step`). With the site Jacobians :math:`J_p, J_r` (``mj_jacSite``'s columns, built in the kernel), the axis :math:`z`,
+(:func:`lasersim.planners.newton_kernel.newton_step`). With the site Jacobians :math:`J_p, J_r`
+(``mj_jacSite``'s columns, built in the kernel), the axis :math:`z`,
 the rotation :math:`\omega^* = \angle(z, v)\,(z\times v)/\lVert z\times v\rVert` that turns
 :math:`z` onto :math:`v`, the posture :math:`q_h` and :math:`w` = ``posture_cost``, a step solves
 
@@ -53,7 +54,8 @@ region, as the QP's velocity limit). It iterates until both errors are within
 :data:`NEWTON_MARGIN` of the tolerances (converging quadratically, at most a step more than the
 tolerances themselves need; the floor is the posture task's bias, about 1e-8 m), so its poses are
 more accurate than the QP's, which stops at the tolerances (``lasersim bench env``'s
-``ik_{solver}_*_error_*`` figures over tilted pulses; a test over 60). A step that leaves the joint box, no convergence within
+``ik_{solver}_*_error_*`` figures over tilted pulses; a test over 60). A step that leaves the
+joint box, no convergence within
 :data:`NEWTON_ITERATIONS` steps (the tolerances suffice at the last), or an end configuration
 closer than ``minimum_distance`` to a collision pair (pairs a sphere-box bound proves clear are not
 measured, :func:`lasersim.planners.newton_kernel.uncertain_pairs`) hands the pose to the QP path
@@ -212,8 +214,8 @@ class BeamIK:
                                      else newton_kernel.FIXED for j in range(model.njnt)], dtype=np.int64)
             self._pose_errors = np.zeros(2)
             first, second = (np.array([pair[k] for pair in self.geom_pairs], dtype=np.int64) for k in (0, 1))
-            self._pair_bounds = (first, second, model.geom_rbound[first], model.geom_size[second],
-                                 (model.geom_type[second] == mujoco.mjtGeom.mjGEOM_BOX) & (model.geom_rbound[first] > 0),
+            boxed = (model.geom_type[second] == mujoco.mjtGeom.mjGEOM_BOX) & (model.geom_rbound[first] > 0)
+            self._pair_bounds = (first, second, model.geom_rbound[first], model.geom_size[second], boxed,
                                  np.empty(len(first), np.int64))  # rbound 0: a plane, unbounded
         if pairs:
             self.limits.append(
