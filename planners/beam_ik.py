@@ -33,11 +33,12 @@ iterations) or a step's QP had no solution (an unreachable pose): then
 :attr:`IKResult.converged` is ``False`` and the remaining errors are
 reported.
 
-Fast path (``gauss_newton=True``, off by default: its solutions meet the same tolerances but
-are not the QP's to the bit; :meth:`BeamIK.solve` then tries it first, :meth:`BeamIK.solve_qp`
-is mink alone): from
-a warm start a few undamped Gauss-Newton steps on the same three tasks reach the pose without
-building a QP. With the site Jacobians :math:`J_p, J_r` (``mj_jacSite``), the axis :math:`z`,
+Fast path (``gauss_newton=True``; off by default in this class, on in the episodes, whose
+``EpisodeConfig.ik_solver`` defaults to ``"gauss_newton"``; :meth:`BeamIK.solve` then tries it first,
+:meth:`BeamIK.solve_qp` is mink alone): from a warm start a few Gauss-Newton steps on the same three
+tasks reach the pose without building a QP, each compiled
+(:func:`lasersim.planners.newton_kernel.newton_step`). With the site Jacobians :math:`J_p, J_r`
+(``mj_jacSite``'s columns, built in the kernel), the axis :math:`z`,
 the rotation :math:`\omega^* = \angle(z, v)\,(z\times v)/\lVert z\times v\rVert` that turns
 :math:`z` onto :math:`v`, the posture :math:`q_h` and :math:`w` = ``posture_cost``, a step solves
 
@@ -49,10 +50,16 @@ the rotation :math:`\omega^* = \angle(z, v)\,(z\times v)/\lVert z\times v\rVert`
 
 (:math:`[z]_\times` drops the roll, which the posture task alone steers, as in the QP). A
 step longer than ``max_velocity * dt`` on a joint is shortened to that bound (a trust
-region, as the QP's velocity limit); a step that leaves the joint box, no convergence
-within :data:`NEWTON_ITERATIONS` steps, or an end configuration closer than
-``minimum_distance`` to a collision pair hands the pose to the QP path unchanged, so the fast
-path only ever returns a converged, in-limits, clear configuration.
+region, as the QP's velocity limit). It iterates until both errors are within
+:data:`NEWTON_MARGIN` of the tolerances (converging quadratically, at most a step more than the
+tolerances themselves need; the floor is the posture task's bias, about 1e-8 m), so its poses are
+more accurate than the QP's, which stops at the tolerances (``lasersim bench env``'s
+``ik_{solver}_*_error_*`` figures over tilted pulses; a test over 60). A step that leaves the
+joint box, no convergence within
+:data:`NEWTON_ITERATIONS` steps (the tolerances suffice at the last), or an end configuration
+closer than ``minimum_distance`` to a collision pair (pairs a sphere-box bound proves clear are not
+measured, :func:`lasersim.planners.newton_kernel.uncertain_pairs`) hands the pose to the QP path
+unchanged, so the fast path only ever returns a converged, in-limits, clear configuration.
 
 The collision limit constrains the whole differential-IK path, not just its end:
 a large re-orientation can stall against the tissue block although the goal itself
@@ -64,7 +71,6 @@ collision pair at least ``minimum_distance`` apart (:meth:`BeamIK.clearance`).
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -72,14 +78,16 @@ import lasersim.headless  # noqa: F401  (MUJOCO_GL before MuJoCo is first import
 import mink
 import mujoco
 import numpy as np
-from scipy.linalg import lapack
 
 from lasersim.errors import ParameterError, UnreachablePoseError
 from lasersim.rotation import angle_between
 from lasersim.validation import as_array, as_direction, as_positive, as_vector3
 
-NEWTON_ITERATIONS = 12
+NEWTON_ITERATIONS = 20
 """Gauss-Newton steps the fast path of :meth:`BeamIK.solve` may take before it hands over to the QP."""
+NEWTON_MARGIN = 0.1
+"""The fast path iterates until both errors are within this share of the tolerances (the tolerances themselves
+suffice at its last step): converging quadratically, the extra accuracy costs at most a step."""
 
 
 @dataclass(frozen=True)
@@ -184,12 +192,31 @@ class BeamIK:
         ]
         self._posture = np.array(posture, dtype=float)
         self._posture_weight = float(posture_cost) ** 2
-        self._step_bound = (velocity * self.dt).tolist()
-        self._limited = [(j, *model.jnt_range[j].tolist()) for j in np.flatnonzero(model.jnt_limited)]
         if not isinstance(gauss_newton, bool):
             raise ParameterError(f"gauss_newton must be True or False, got {gauss_newton!r}")
-        self._newton = gauss_newton and model.nq == model.nv  # hinges and slides: q + dq is the integration
-        self._jacp, self._jacr, self._rows = np.zeros((3, model.nv)), np.zeros((3, model.nv)), np.zeros((6, model.nv))
+        self._lower, self._upper = model.jnt_range[:, 0].copy(), model.jnt_range[:, 1].copy()
+        self._all_limited = bool(model.jnt_limited.all())
+        self._newton = gauss_newton and model.nq == model.nv == model.njnt  # hinges and slides: q + dq integrates
+        # (then joint j is qpos j and dof j)
+        if self._newton:
+            from lasersim.planners import newton_kernel  # numba, compiled on first use
+
+            self._kernel = newton_kernel
+            self._step_bound = velocity * self.dt
+            self._is_limited = model.jnt_limited.astype(bool)
+            chain, body = set(), model.site_bodyid[self.site_id]
+            while body > 0:  # the bodies between the site and the world: their joints move it
+                chain.add(int(body))
+                body = model.body_parentid[body]
+            kinds = {int(mujoco.mjtJoint.mjJNT_HINGE): newton_kernel.HINGE,
+                     int(mujoco.mjtJoint.mjJNT_SLIDE): newton_kernel.SLIDE}
+            self._motion = np.array([kinds[int(model.jnt_type[j])] if model.jnt_bodyid[j] in chain
+                                     else newton_kernel.FIXED for j in range(model.njnt)], dtype=np.int64)
+            self._pose_errors = np.zeros(2)
+            first, second = (np.array([pair[k] for pair in self.geom_pairs], dtype=np.int64) for k in (0, 1))
+            boxed = (model.geom_type[second] == mujoco.mjtGeom.mjGEOM_BOX) & (model.geom_rbound[first] > 0)
+            self._pair_bounds = (first, second, model.geom_rbound[first], model.geom_size[second], boxed,
+                                 np.empty(len(first), np.int64))  # rbound 0: a plane, unbounded
         if pairs:
             self.limits.append(
                 mink.CollisionAvoidanceLimit(
@@ -241,8 +268,7 @@ class BeamIK:
         """Checked goal, unit direction and warm start (clipped into the joint box when every joint is limited)."""
         goal, direction = self.target(center, direction)
         q0 = as_array(q0, "q0", (self.model.nq,))
-        lower, upper = self.model.jnt_range[:, 0], self.model.jnt_range[:, 1]
-        return goal, direction, np.clip(q0, lower, upper) if self.model.jnt_limited.all() else q0
+        return goal, direction, np.clip(q0, self._lower, self._upper) if self._all_limited else q0
 
     def _solve_qp(self, goal: np.ndarray, direction: np.ndarray, q: np.ndarray) -> IKResult:
         self.position_task.set_target(mink.SE3.from_translation(goal))
@@ -257,57 +283,43 @@ class BeamIK:
     def _gauss_newton(self, goal: np.ndarray, direction: np.ndarray, q: np.ndarray) -> IKResult | None:
         """The fast path of the module docstring: a converged, in-limits, clear result, or None for the QP.
 
-        Plain floats for the 3-vectors and LAPACK's ``dposv`` for the (nv, nv) solve: a raster step
-        is a few microseconds of MuJoCo, so NumPy's per-call overhead is what would dominate.
+        ``mj_kinematics`` computes the site's frame and the joints' axes;
+        :func:`~lasersim.planners.newton_kernel.newton_step` (compiled) tests the pose and takes the step.
         """
-        model, data, site, nv = self.model, self.configuration.data, self.site_id, self.model.nv
-        jacp, jacr, rows = self._jacp, self._jacr, self._rows
-        gx, gy, gz = goal.tolist()
-        vx, vy, vz = direction.tolist()
+        model, data, site, kernel = self.model, self.configuration.data, self.site_id, self._kernel
+        motion, errors = self._motion, self._pose_errors
+        lower, upper, limited = self._lower, self._upper, self._is_limited
         q = q.copy()
         for iterations in range(NEWTON_ITERATIONS + 1):
             data.qpos[:] = q
             mujoco.mj_kinematics(model, data)
-            px, py, pz = data.site_xpos[site].tolist()
-            frame = data.site_xmat[site].tolist()
-            zx, zy, zz = frame[2], frame[5], frame[8]
-            ox, oy, oz = gx - px, gy - py, gz - pz
-            cx, cy, cz = zy * vz - zz * vy, zz * vx - zx * vz, zx * vy - zy * vx  # z x v
-            sine = math.sqrt(cx * cx + cy * cy + cz * cz)
-            position_error = math.sqrt(ox * ox + oy * oy + oz * oz)
-            angle_error = math.atan2(sine, zx * vx + zy * vy + zz * vz)
-            if position_error <= self.position_tol and angle_error <= self.angle_tol:
+            margin = 1.0 if iterations == NEWTON_ITERATIONS else NEWTON_MARGIN
+            status = kernel.newton_step(data.site_xpos, data.site_xmat, site, goal, direction, data.xanchor,
+                                        data.xaxis, motion, q,
+                                        self._posture, self._posture_weight, self._step_bound, lower, upper, limited,
+                                        margin * self.position_tol, margin * self.angle_tol, errors)
+            if status == kernel.CONVERGED:
                 if self.geom_pairs and not self._clear():
                     return None
+                position_error, angle_error = errors.tolist()
                 return IKResult(q=q, converged=True, position_error_m=position_error, angle_error_rad=angle_error,
                                 iterations=iterations)
-            if iterations == NEWTON_ITERATIONS:
-                return None
-            mujoco.mj_comPos(model, data)
-            mujoco.mj_jacSite(model, data, jacp, jacr, site)
-            skew = np.array(((0.0, -zz, zy), (zz, 0.0, -zx), (-zy, zx, 0.0)))
-            rows[:3] = jacp
-            np.matmul(skew, jacr, out=rows[3:])
-            scale = angle_error / sine if sine > 0.0 else 0.0  # omega* = scale * (z x v); rows want z x omega*
-            residual = np.array((ox, oy, oz, scale * (zy * cz - zz * cy), scale * (zz * cx - zx * cz),
-                                 scale * (zx * cy - zy * cx)))
-            hessian = rows.T @ rows
-            hessian.flat[:: nv + 1] += self._posture_weight
-            gradient = residual @ rows + self._posture_weight * (self._posture - q)
-            _, step, info = lapack.dposv(hessian, gradient)
-            if info != 0:
-                return None
-            longest = max(abs(x) / bound for x, bound in zip(step.tolist(), self._step_bound))
-            q += step / longest if longest > 1.0 else step
-            values = q.tolist()
-            if any(not low <= values[j] <= high for j, low, high in self._limited):
+            if status == kernel.FAILED:
                 return None
         return None
 
     def _clear(self) -> bool:
-        """Whether every collision pair is at least ``minimum_distance`` apart in the solver's current data."""
-        data, bound = self.configuration.data, self.minimum_distance
-        return all(mujoco.mj_geomDistance(self.model, data, a, b, bound, None) >= bound for a, b in self.geom_pairs)
+        """Whether every collision pair is at least ``minimum_distance`` apart in the solver's current data.
+
+        Pairs that :func:`~lasersim.planners.newton_kernel.uncertain_pairs`' sphere-box bound proves clear
+        are not measured; the others are, by ``mj_geomDistance``.
+        """
+        data, bound, pairs = self.configuration.data, self.minimum_distance, self.geom_pairs
+        first, second, radius, half_size, boxed, uncertain = self._pair_bounds
+        count = self._kernel.uncertain_pairs(data.geom_xpos, data.geom_xmat, first, second, radius, half_size, boxed,
+                                             bound, uncertain)
+        return all(mujoco.mj_geomDistance(self.model, data, *pairs[k], bound, None) >= bound
+                   for k in uncertain[:count].tolist())
 
     def clearance(self, q) -> float:
         """Smallest distance between the collision pairs at configuration ``q``, m (inf without pairs)."""
