@@ -8,6 +8,7 @@ import pytest
 from lasersim.envs.resection_task import MIN_AMPLITUDE_FRACTION, ResectionTask
 from lasersim.envs.surgery import LaserSurgery
 from lasersim.errors import ConfigError, ParameterError
+from lasersim.policy import PulseCommand
 from lasersim.resection_metrics import ResectionGrid
 from lasersim.units import MM_PER_M
 
@@ -146,14 +147,10 @@ def test_windowed_metrics_and_maps_equal_a_full_recomputation_pulse_after_pulse(
     task = ResectionTask(surgery, {"map_size": 16}, lesion=lesion)
     task.reset(7)
     rng = np.random.default_rng(7)
-    outside = False
     for _ in range(12):
         action = rng.uniform(-1, 1, 5)
         action[4] = rng.uniform(0.0, 1.0)
         task.fire(task.decode_action(action))
-        rows, cols = task.target.window
-        cut = surgery.tissue.pristine - surgery.tissue.heights
-        outside |= bool(cut.sum() - cut[rows, cols].sum() > 0.0)
         if rng.uniform() < 0.5:  # observations skipped now and then: the windows add up
             continue
         windowed = task.observation()
@@ -163,4 +160,15 @@ def test_windowed_metrics_and_maps_equal_a_full_recomputation_pulse_after_pulse(
         metrics = dict(task.metrics)
         again = task._metrics()
         assert {k: v for k, v in metrics.items() if k != "wall_s"} == {k: v for k, v in again.items() if k != "wall_s"}
-    assert outside  # the cut beyond the metrics window was booked too
+    # a pulse centred on the metrics window's last column cuts beyond it: booked as over-cut, as a full recomputation does
+    rows, cols = task.target.window
+    y, x = surgery.tissue.y[(rows.start + rows.stop) // 2], surgery.tissue.x[cols.stop - 1]
+    before = dict(task.metrics)
+    task.fire(PulseCommand(np.zeros(3), None, np.array([x, y])))
+    beyond = np.ones(surgery.tissue.heights.shape, dtype=bool)
+    beyond[rows, cols] = False
+    assert np.any(surgery.tissue.heights[beyond] < surgery.tissue.pristine[beyond])
+    metrics, again = dict(task.metrics), task._metrics()
+    assert {k: v for k, v in metrics.items() if k != "wall_s"} == {k: v for k, v in again.items() if k != "wall_s"}
+    assert metrics["overcut_mm3"] > before["overcut_mm3"]
+    assert metrics["removed_mm3"] == pytest.approx(surgery.tissue.totals.removed_mm3, rel=1e-12)  # the cut beyond too
