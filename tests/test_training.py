@@ -10,12 +10,15 @@ import pytest
 
 pytest.importorskip("stable_baselines3", reason="PPO needs the optional extra lasersim[rl] (stable-baselines3)")
 
+import torch  # noqa: E402 (after the importorskip: installed with stable-baselines3)
+
 from lasersim.envs import training
 from lasersim.envs.commands import train_command
 from lasersim.envs.episode import run_episode
 from lasersim.envs.gym_env import LaserAblationEnv
 from lasersim.cli import main
 from lasersim.envs.resection_env import ENV_ID as RESECTION_ENV_ID
+from lasersim.envs.resection_env import LaserResectionEnv
 from lasersim.envs.surgery import LaserSurgery
 from lasersim.envs.policies import PPOPolicy, make_policy
 from lasersim.errors import ConfigError, ParameterError
@@ -92,10 +95,15 @@ def test_training_is_deterministic_under_a_seed(monkeypatch):
         np.testing.assert_array_equal(weights[0][key], weights[1][key])
 
 
-def test_a_tiny_resection_run_writes_whole_outputs(tmp_path, monkeypatch):
+def _tiny_resection_options(monkeypatch) -> None:
+    """Rollouts of 128 pulses on one small lesion, 8 x 8 maps, episodes of a few dozen pulses."""
     monkeypatch.setitem(training.HYPERPARAMETERS, "n_steps", 128)
-    options = {**training.ENV_KWARGS[RESECTION_ENV_ID], "lesion": "train_3", "map_size": 8}
+    options = {**training.ENV_KWARGS[RESECTION_ENV_ID], "lesion": "train_3", "map_size": 8, "budget_factor": 0.2}
     monkeypatch.setitem(training.ENV_KWARGS, RESECTION_ENV_ID, options)
+
+
+def test_a_tiny_resection_run_writes_whole_outputs(tmp_path, monkeypatch):
+    _tiny_resection_options(monkeypatch)
     out = tmp_path / "ppo"
     assert main(["train", "ppo", "--env", RESECTION_ENV_ID, "--timesteps", "256", "--seed", "4",
                  "--out", str(out)]) == 0
@@ -119,3 +127,51 @@ def test_a_bad_env_is_one_line_and_writes_nothing(tmp_path, capsys):
     assert list(tmp_path.iterdir()) == []
     with pytest.raises(ConfigError, match="--env"):
         training.train(10, env_id="LaserResection-v0")  # the namespace is part of the id
+
+
+def _tiny_resection_run(monkeypatch, timesteps: int = 128, seed: int = 4):
+    _tiny_resection_options(monkeypatch)
+    return training.train(timesteps, seed, RESECTION_ENV_ID)
+
+
+def test_resection_training_is_deterministic_and_records_its_settings(monkeypatch):
+    (first, summary), (second, _) = _tiny_resection_run(monkeypatch), _tiny_resection_run(monkeypatch)
+    for key, value in first.policy.state_dict().items():
+        np.testing.assert_array_equal(value.numpy(), second.policy.state_dict()[key].numpy(), err_msg=key)
+    assert summary["settings"] == training.RESECTION_SETTINGS
+    assert summary["hyperparameters"]["gamma"] == training.RESECTION_SETTINGS["hyperparameters"]["gamma"]
+    assert first.use_sde and first.policy.squash_output and summary["episodes_finished"] >= 1
+    curve = summary["return_curve"]
+    assert curve[-1]["timesteps"] <= summary["timesteps"] and sum(p["episodes"] for p in curve) == summary[
+        "episodes_finished"]
+
+
+def test_the_amplitude_starts_shallow_and_has_no_dead_zone(monkeypatch):
+    """The squashed mean amplitude starts at amplitude_init; far below the box it still moves with the bias."""
+    env = LaserResectionEnv(arm="none", split="train", map_size=8)
+    try:
+        model = training.build_model(env, RESECTION_ENV_ID)  # the network training starts from
+        observation, _ = env.reset(seed=0, options={"lesion": "train_3"})
+        fractions = []
+        for bias in (None, -4.0, -5.0):  # None: as initialised; -4, -5: pre-squash means far below -1
+            if bias is not None:  # the pre-squash mean amplitude is the bias alone
+                with torch.no_grad():
+                    model.policy.action_net.weight[4] = 0.0
+                    model.policy.action_net.bias[4] = bias
+            action, _ = model.predict(observation, deterministic=True)
+            command = env.task.decode_action(action)
+            fractions.append(command.amplitude / env.task.nominal_beam.amplitude)
+        init = training.RESECTION_SETTINGS["amplitude_init"]
+        assert abs(fractions[0] - init) < 0.01 * init + 1e-3
+        expected = [(1.0 + np.tanh(b)) / 2 for b in (-4.0, -5.0)]  # the closed form of the squash
+        np.testing.assert_allclose(fractions[1:], expected, rtol=1e-3)
+        assert fractions[1] > fractions[2] > 0.0  # no flat region: a lower mean fires a shallower pulse
+    finally:
+        env.close()
+
+
+def test_return_curve_windows_consecutive_episodes():
+    curve = training.return_curve([1.0, 2.0, 3.0, 4.0, 5.0], [10, 20, 30, 40, 50], points=2)
+    assert curve == [{"timesteps": 60, "episodes": 3, "mean_return": 2.0},
+                     {"timesteps": 150, "episodes": 2, "mean_return": 4.5}]
+    assert training.return_curve([], []) == []
