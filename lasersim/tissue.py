@@ -667,6 +667,8 @@ class TissueState:
         if beam.amplitude <= self.cutoff:
             return (slice(0, 0), slice(0, 0)), np.empty((0, 0))
         rows, cols = self._window(q_c, v, beam)
+        if rows.start >= rows.stop or cols.start >= cols.stop:  # a support narrower than a cell between the nodes
+            return (slice(0, 0), slice(0, 0)), np.empty((0, 0))
         xs, ys = self.x[cols], self.y[rows]
         old = np.ascontiguousarray(self._heights[rows, cols])
         vertical = v[0] == 0.0 and v[1] == 0.0  # every node is lit and its own source

@@ -252,6 +252,17 @@ def test_a_beam_weaker_than_the_cutoff_changes_nothing():
     assert not tissue.heights.any()
 
 
+@pytest.mark.parametrize("theta", [(0.0, 0.0, 0.0), (0.3, 0.2, 0.0)])
+def test_a_beam_whose_support_reaches_no_node_changes_nothing(theta):
+    # just above the cutoff the support radius is far below a cell: centred between nodes it covers none
+    tissue = flat(Constant(1.0), cutoff=1e-7)
+    beam = GaussianBeam(1.0000001e-7, 6e-4)
+    assert beam.support_radius(1e-7) < 0.5 * 1e-4
+    result = tissue.apply_pulse([5e-5, 5e-5, 0.0], incident_vector(theta), beam)
+    assert result.volumes.removed == 0.0
+    assert not tissue.heights.any()
+
+
 def test_the_work_window_holds_every_node_a_tilted_pulse_reaches_from_a_deep_crater():
     # at the bottom of a 4 mm crater a 50 deg beam's axis crosses the pristine surface ~5 mm away
     tissue = flat(Constant(1.0), n=241, half=0.012, cutoff=1e-6)
