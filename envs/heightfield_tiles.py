@@ -23,6 +23,7 @@ import mujoco
 import numpy as np
 
 from lasersim.errors import ParameterError
+from lasersim.grid_window import unit_window
 
 TILE = 16
 """Cells per tile side."""
@@ -55,15 +56,6 @@ def strip_indices(index: np.ndarray) -> np.ndarray:
     pairs = np.stack([index[1:], index[:-1]], axis=-1).reshape(index.shape[0] - 1, -1)
     joined = np.concatenate([pairs[:, :1], pairs, pairs[:, -1:]], axis=1).ravel()
     return np.ascontiguousarray(joined[1:-1], dtype=np.uint32)
-
-
-def strip_triangles(strip: np.ndarray) -> np.ndarray:
-    """The non-degenerate triangles (n, 3) of a triangle strip, each in its drawn (counter-clockwise) order."""
-    triangles = [
-        (strip[i], strip[i + 1], strip[i + 2]) if i % 2 == 0 else (strip[i + 1], strip[i], strip[i + 2])
-        for i in range(len(strip) - 2)
-    ]
-    return np.array([t for t in triangles if len(set(t)) == 3]).reshape(-1, 3)
 
 
 def surface_mesh(block: np.ndarray, size: np.ndarray, rows: slice, cols: slice) -> tuple[np.ndarray, np.ndarray]:
@@ -144,6 +136,9 @@ class TiledHeightfield:
 
         Returns:
             How many tiles were sent.
+
+        Raises:
+            ParameterError: a window that is not two unit-step slices.
         """
         from OpenGL import GL
 
@@ -152,7 +147,7 @@ class TiledHeightfield:
         if window is None:
             changed = (slice(0, self.shape[0]), slice(0, self.shape[1]))
         else:
-            spans = [slice(*w.indices(n)) for w, n in zip(window, self.shape)]
+            spans = unit_window(window, self.shape)
             rows, cols = np.nonzero(block[spans[0], spans[1]] != self._sent[spans[0], spans[1]])
             if rows.size == 0:
                 return 0

@@ -38,6 +38,7 @@ from lasersim.envs.heightfield import upload_heightfield, visual_twin, work_patc
 from lasersim.envs.heightfield_tiles import TiledHeightfield
 from lasersim.envs.tissue_colours import DEPTH_RANGE, tissue_colours
 from lasersim.errors import ParameterError
+from lasersim.grid_window import unit_window
 from lasersim.validation import as_array, as_points
 
 BEAM_RGBA = (1.0, 0.15, 0.05, 0.85)
@@ -115,16 +116,6 @@ def paint_texels(model: mujoco.MjModel, textures, image: np.ndarray) -> None:
     """
     for texture_id, rows, cols in textures:
         texels(model, texture_id)[..., :3] = image[rows, cols][::-1]
-
-
-def _unit_window(window: tuple[slice, slice], shape: tuple[int, int]) -> tuple[slice, slice]:
-    """``window`` as two ``start:stop`` slices within ``shape`` (unit steps), or a ParameterError."""
-    if not (isinstance(window, tuple) and len(window) == 2 and all(isinstance(w, slice) for w in window)):
-        raise ParameterError(f"window must be a (row slice, column slice) pair, got {window!r}")
-    spans = [slice(*w.indices(n)) for w, n in zip(window, shape)]
-    if any(span.step != 1 for span in spans):
-        raise ParameterError(f"window slices must have unit steps, got {window}")
-    return spans[0], spans[1]
 
 
 class OffscreenRenderer:
@@ -236,7 +227,9 @@ class OffscreenRenderer:
             tiles.upload()
             return
         model = self.model
-        window = _unit_window(window, (int(model.hfield_nrow[hfield_id]), int(model.hfield_ncol[hfield_id])))
+        window = unit_window(window, (int(model.hfield_nrow[hfield_id]), int(model.hfield_ncol[hfield_id])))
+        if any(w.start >= w.stop for w in window):  # nothing written
+            return
         spans = list(zip(window, (rows, cols)))
         inside = [slice(max(w.start - s.start, 0), min(w.stop, s.stop) - s.start) for w, s in spans]
         if visual_twin(model, hfield_id) is None or any(w.start <= s.start or w.stop >= s.stop for w, s in spans):
@@ -289,7 +282,7 @@ class OffscreenRenderer:
         """
         from OpenGL import GL
 
-        rows, cols = (slice(0, n) for n in self._shape) if window is None else _unit_window(window, self._shape)
+        rows, cols = (slice(0, n) for n in self._shape) if window is None else unit_window(window, self._shape)
         context = self._context()
         GL.glActiveTexture(GL.GL_TEXTURE0)
         for texture_id, span_rows, span_cols in self._textures:

@@ -54,9 +54,9 @@ from lasersim.envs.resection_target import (
 )
 from lasersim.envs.surgery_view import LaserSurgeryView
 from lasersim.errors import ConfigError, ParameterError
+from lasersim.grid_window import window_indices
 from lasersim.objective import ContourObjective
 from lasersim.policy import PulseCommand
-from lasersim.pairwise_sum import PairwiseSum, buffer_chunk, window_indices
 from lasersim.resection_metrics import ResectionGrid
 from lasersim.sdf import SignedDistanceField
 from lasersim.units import MM3_PER_M3, MM_PER_M
@@ -316,6 +316,8 @@ class ResectionTask:
         heights, pristine = tissue.heights, tissue.pristine
         current = heights[rows, cols]
         if pulse is None:
+            from lasersim.pairwise_sum import PairwiseSum, buffer_chunk  # numba: on first use
+
             metrics = self.target.grid.metrics(current)
             self._scored = current.copy()
             self._cut = pristine - heights

@@ -21,6 +21,7 @@ import numba
 import numpy as np
 
 from lasersim.errors import ParameterError
+from lasersim.grid_window import window_indices
 
 BLOCK = 128
 """Largest block numpy sums without splitting (``PW_BLOCKSIZE``)."""
@@ -182,24 +183,34 @@ class PairwiseSum:
         return float(self.totals[0])
 
     def update(self, indices: np.ndarray | None = None) -> None:
-        """Sum again the blocks holding the (column) ``indices`` of the values that changed (None: all)."""
+        """Sum again the blocks holding the (column) ``indices`` of the values that changed (None: all).
+
+        Raises:
+            ParameterError: indices that are not integers in [0, n), n the row length.
+        """
         if indices is None:
             blocks = np.arange(len(self._starts))
         else:
-            blocks = _blocks_of(self._leaf_of, np.asarray(indices, dtype=np.int64).ravel(), self._mark)
+            index = np.asarray(indices)
+            n = self._values.shape[1]
+            if index.size and (index.dtype.kind not in "iu" or index.min() < 0 or index.max() >= n):
+                raise ParameterError(f"indices must be integers in [0, {n}), got {index.dtype} from {index.min()} "
+                                     f"to {index.max()}")
+            blocks = _blocks_of(self._leaf_of, index.astype(np.int64).ravel(), self._mark)
         _refresh(self._values, self._starts, self._counts, self._left, self._right, self._roots, self._sums, blocks,
                  self.totals)
 
     def update_window(self, window: tuple[slice, slice], width: int) -> None:
         """:meth:`update` of the nodes of a 2-D ``window`` (row slice, column slice) of a row's values as rows of
-        ``width``."""
-        self.update(window_indices(window, (self._values.shape[1] // width, width)))
+        ``width``.
+
+        Raises:
+            ParameterError: a width that is not a positive divisor of the row length.
+        """
+        n = self._values.shape[1]
+        if isinstance(width, bool) or not isinstance(width, (int, np.integer)) or width < 1 or n % width:
+            raise ParameterError(f"width must be a positive divisor of the row length {n}, got {width!r}")
+        self.update(window_indices(window, (n // width, width)))
 
 
-def window_indices(window: tuple[slice, slice], shape: tuple[int, int]) -> np.ndarray:
-    """Flat (row-major) indices of the nodes of ``window`` (row slice, column slice) in an array of ``shape``."""
-    rows, cols = (np.arange(size)[part] for size, part in zip(shape, window))
-    return (rows[:, None] * shape[1] + cols).ravel()
-
-
-__all__ = ["BLOCK", "UNROLL", "PairwiseSum", "block_sum", "buffer_chunk", "tree_layout", "tree_sum", "window_indices"]
+__all__ = ["BLOCK", "UNROLL", "PairwiseSum", "block_sum", "buffer_chunk", "tree_layout", "tree_sum"]

@@ -46,6 +46,7 @@ import functools
 import numpy as np
 
 from lasersim.errors import ParameterError, ShapeError
+from lasersim.grid_window import unit_window, window_indices
 from lasersim.lesion import Lesion
 from lasersim.lesion_generators import FOOTPRINT_DEPTH
 from lasersim.units import M_PER_MM, MM3_PER_M3, MM_PER_M
@@ -284,7 +285,13 @@ class ResectionGrid:
                 columns are split again and only their part of each sum re-added (:mod:`lasersim.pairwise_sum`:
                 the same floats as a full call). None (the default, and always on the first call) splits
                 every column and sums with numpy (the reference).
+
+        Raises:
+            ShapeError: heights not (ny, nx).
+            ParameterError: a window that is not two unit-step slices.
         """
+        if window is not None:
+            window = unit_window(window, self.pristine.shape)
         if window is None or not self._scored:
             current = as_array(heights, "heights", self.pristine.shape).ravel()
             self._score(current, np.arange(current.size))
@@ -298,7 +305,7 @@ class ResectionGrid:
         current = np.asarray(heights, dtype=np.float64)  # only the window can have changed since the last call
         if current.shape != self.pristine.shape:
             as_array(heights, "heights", self.pristine.shape)  # raises the ShapeError
-        nodes = _kernels()[0].window_indices(window, current.shape)
+        nodes = window_indices(window, current.shape)
         footprint = self._score(as_array(current[window].ravel(), "heights", (None,)), nodes)  # row-major as nodes
         self._column_sums.update(nodes)
         if len(footprint):

@@ -88,7 +88,7 @@ from lasersim.beam_profile import BeamProfile
 from lasersim.errors import ParameterError, ShapeError
 from lasersim.sdf import SignedDistanceField
 from lasersim.units import MM3_PER_M3
-from lasersim.validation import as_array, as_direction, as_positive, as_vector3
+from lasersim.validation import as_array, as_direction, as_points, as_positive, as_vector3
 
 
 class SignedField(Protocol):
@@ -615,7 +615,12 @@ class TissueState:
 
         Compiled (:func:`lasersim.contour_kernel.field_values`) for a
         :class:`~lasersim.sdf.SignedDistanceField` under the numba kernel, the same values as the reference.
+
+        Raises:
+            ShapeError: points not (N, 3) numeric.
+            NonFiniteError: NaN or infinity in points.
         """
+        points = as_points(points)
         if self._compiled_field:
             return _contour_kernel().field_values(points, *self._compiled_field_arrays()[0])
         return np.asarray(self.field.value(points), dtype=np.float64)

@@ -145,8 +145,8 @@ class ResectSettings:
         if self.iterations < 0 or self.replan_iterations < 0 or self.center_stride < 1 or self.stall_pulses < 1:
             raise ParameterError("iterations and replan_iterations must be >= 0, center_stride and stall_pulses >= 1")
         if not abs(self.tilt) <= 1.2 or self.cleanup_candidates < 1 or self.budget_candidates < 1:
-            raise ParameterError(f"tilt must be in [-1.2, 1.2] rad and cleanup_candidates >= 1, got {self.tilt}, "
-                                 f"{self.cleanup_candidates}; budget_candidates >= 1")
+            raise ParameterError(f"tilt must be in [-1.2, 1.2] rad and cleanup_candidates, budget_candidates >= 1, "
+                                 f"got {self.tilt}, {self.cleanup_candidates}, {self.budget_candidates}")
 
 
 class _ScanLesion(Lesion):

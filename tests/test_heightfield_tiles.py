@@ -4,13 +4,24 @@ import numpy as np
 import pytest
 
 from lasersim.envs import heightfield_tiles as tiles
+from lasersim.envs import rendering
 from lasersim.envs.episode_config import EpisodeConfig
 from lasersim.envs.heightfield import write_heights
 from lasersim.envs.heightfield_tiles import (
-    TILE, node_normals, strip_indices, strip_triangles, surface_mesh, touched_tiles,
+    TILE, node_normals, strip_indices, surface_mesh, touched_tiles,
 )
 from lasersim.envs.rendering import OffscreenRenderer
 from lasersim.envs.scene import build_scene
+from lasersim.errors import ParameterError
+
+
+def strip_triangles(strip: np.ndarray) -> np.ndarray:
+    """The non-degenerate triangles (n, 3) of a triangle strip, each in its drawn (counter-clockwise) order."""
+    triangles = [
+        (strip[i], strip[i + 1], strip[i + 2]) if i % 2 == 0 else (strip[i + 1], strip[i], strip[i + 2])
+        for i in range(len(strip) - 2)
+    ]
+    return np.array([t for t in triangles if len(set(t)) == 3]).reshape(-1, 3)
 
 
 def test_the_strip_draws_every_cell_split_like_mujoco_counter_clockwise():
@@ -102,6 +113,22 @@ def test_a_windowed_upload_draws_what_a_whole_upload_draws(work):
     # patch rows 19-45 and columns 29-62 (the window and a node around it for the normals) lie in
     # tile rows 1-2 and columns 1-3 (tile k: nodes 16 k .. 16 k + 16); then none; then all 7 x 7
     assert sent == [6, 0, 49] and patch.tiles == (7, 7)
+
+
+def test_a_strided_window_is_refused_and_an_empty_one_sends_nothing(work, monkeypatch):
+    scene, renderer = work
+    scene.reset()
+    renderer.upload_heightfield(scene.hfield_id)
+    patch = renderer._tiles[1]
+    with pytest.raises(ParameterError, match="unit steps"):
+        patch.upload((slice(0, 101, 10), slice(0, 101, 10)))  # its rows would be read as strided coordinates
+    with pytest.raises(ParameterError, match="unit steps"):
+        renderer.upload_heightfield(scene.hfield_id, (slice(0, 50, 2), slice(0, 50)))
+    calls = []
+    monkeypatch.setattr(rendering, "upload_heightfield", lambda *args, **kwargs: calls.append(args))
+    monkeypatch.setattr(patch, "upload", lambda *args: calls.append(args))
+    renderer.upload_heightfield(scene.hfield_id, (slice(0, 0), slice(0, 0)))
+    assert calls == []  # neither the twin nor a tile
 
 
 def test_tile_size_does_not_change_the_picture(work, monkeypatch):

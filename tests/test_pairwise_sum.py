@@ -4,7 +4,8 @@ import numpy as np
 import pytest
 
 from lasersim.errors import ParameterError
-from lasersim.pairwise_sum import PairwiseSum, block_sum, buffer_chunk, tree_layout, tree_sum, window_indices
+from lasersim.grid_window import window_indices
+from lasersim.pairwise_sum import PairwiseSum, block_sum, buffer_chunk, tree_layout, tree_sum
 
 
 def values(rng, shape):
@@ -82,3 +83,21 @@ def test_window_indices_and_bad_arrays():
             PairwiseSum(bad)
     with pytest.raises(ParameterError, match="chunk"):
         PairwiseSum(np.zeros(4), 0)
+
+
+@pytest.mark.parametrize("indices", [[1000], [-1], [10_000_000], [0.5], [3, 1000]])
+def test_indices_outside_the_row_are_refused_and_change_nothing(indices):
+    data = values(np.random.default_rng(5), (1000,))
+    sums = PairwiseSum(data)
+    total = sums.total
+    data[3] += 1.0
+    with pytest.raises(ParameterError, match="indices"):
+        sums.update(indices)
+    assert sums.total == total
+
+
+@pytest.mark.parametrize("width", [0, 7, -10, 2.5, True])
+def test_a_window_width_that_does_not_divide_the_row_is_refused(width):
+    sums = PairwiseSum(values(np.random.default_rng(6), (1000,)))
+    with pytest.raises(ParameterError, match="width"):
+        sums.update_window((slice(0, 2), slice(0, 3)), width)

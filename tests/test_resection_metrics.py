@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from lasersim import GaussianBowl, NonFiniteError, ShapeError, SlopedMargin, save_scan
+from lasersim import GaussianBowl, NonFiniteError, ParameterError, ShapeError, SlopedMargin, save_scan
 from lasersim.critical_lesion import NearCritical
 from lasersim.lesion_generators import generate
 from lasersim.resection_metrics import METRIC_KEYS, ResectionGrid, resection_metrics
@@ -228,6 +228,17 @@ def test_a_non_finite_height_in_the_window_is_rejected_and_changes_nothing(bowl)
         table.metrics(bad, (slice(5, 15), slice(5, 15)))
     with pytest.raises(ShapeError, match="heights"):
         table.metrics(heights[1:], (slice(5, 15), slice(5, 15)))
+    assert table.metrics(heights, (slice(5, 15), slice(5, 15))) == first
+
+
+@pytest.mark.parametrize("window", [(3, 4), (slice(0, 3),), [slice(0, 3), slice(0, 3)], (slice(0, 9, 2), slice(0, 3))])
+def test_a_malformed_window_is_rejected_by_name_and_changes_nothing(bowl, window):
+    axis, lesion, _ = bowl
+    table = ResectionGrid(axis, axis, np.zeros((len(axis), len(axis))), lesion, depth=3 * MM)
+    heights = np.full((len(axis), len(axis)), -0.2 * MM)
+    first = table.metrics(heights)
+    with pytest.raises(ParameterError, match="window"):
+        table.metrics(heights, window)
     assert table.metrics(heights, (slice(5, 15), slice(5, 15))) == first
 
 

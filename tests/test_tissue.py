@@ -10,7 +10,7 @@ from scipy.interpolate import griddata
 from scipy.optimize import fsolve
 
 from lasersim.beam import GaussianBeam
-from lasersim.errors import ParameterError, ShapeError
+from lasersim.errors import NonFiniteError, ParameterError, ShapeError
 from lasersim.parameters import default_beam
 from lasersim.rotation import incident_vector
 from lasersim.tissue import PulseVolumes, TissueState, _winding_heights
@@ -299,6 +299,11 @@ def test_field_value_is_the_fields_own_under_either_kernel():
     for kernel in ("numba", "numpy"):
         np.testing.assert_array_equal(flat(field, kernel=kernel).field_value(points), field.value(points))
     np.testing.assert_array_equal(flat(Plane(1e-3), kernel="numba").field_value(points), points[:, 2] + 1e-3)
+    tissue = flat(field, kernel="numba")
+    with pytest.raises(ShapeError, match="points"):
+        tissue.field_value(points[:, :2])  # the compiled lookup would read past the rows
+    with pytest.raises(NonFiniteError, match="points"):
+        tissue.field_value(np.array([[0.0, np.nan, 0.0]]))
 
 
 def test_the_grid_is_an_own_read_only_copy():
