@@ -1,7 +1,8 @@
-"""Names of a package imported on first use (PEP 562 module ``__getattr__``), so importing it stays light."""
+"""Names of a package (PEP 562 module ``__getattr__``) and modules imported on first use: imports stay light."""
 
 from __future__ import annotations
 
+import functools
 import importlib
 from collections.abc import Callable, Mapping
 from typing import Any
@@ -21,3 +22,12 @@ def lazy_getattr(namespace: dict[str, Any], targets: Mapping[str, str]) -> Calla
         return value
 
     return __getattr__
+
+
+@functools.cache
+def lazy_module(path: str):
+    """The module ``path`` (e.g. ``"lasersim.field_kernel"``), imported on the first call; later calls are a cache hit.
+
+    For the compiled kernels, whose import loads numba: callers that run per pulse keep it off ``import lasersim``.
+    """
+    return importlib.import_module(path)

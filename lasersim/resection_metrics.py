@@ -41,12 +41,12 @@ the whole surface with numpy (tested over random pulses).
 
 from __future__ import annotations
 
-import functools
 
 import numpy as np
 
 from lasersim.errors import ParameterError, ShapeError
 from lasersim.grid_window import unit_window, window_indices
+from lasersim.lazy_import import lazy_module
 from lasersim.lesion import Lesion
 from lasersim.lesion_generators import FOOTPRINT_DEPTH
 from lasersim.units import M_PER_MM, MM3_PER_M3, MM_PER_M
@@ -181,14 +181,6 @@ def _lengths(starts: np.ndarray, classes: np.ndarray, cut: np.ndarray) -> np.nda
     return np.column_stack([np.where(classes == c, overlap, 0.0).sum(axis=1) for c in (HEALTHY, TARGET, CRITICAL)])
 
 
-@functools.cache
-def _kernels():
-    """:mod:`lasersim.pairwise_sum` and :mod:`lasersim.resection_kernel`, imported (numba with them) on first use."""
-    from lasersim import pairwise_sum, resection_kernel
-
-    return pairwise_sum, resection_kernel
-
-
 def linear_percentile(values: np.ndarray, q: float) -> float:
     r"""``np.percentile(values, q)`` (method "linear") bit for bit, from the two order statistics it interpolates.
 
@@ -264,7 +256,7 @@ class ResectionGrid:
         self._columns = np.zeros((4, top.size))
         self._errors = np.zeros((3, len(self._footprint_nodes)))
         self._reach = self.reach.ravel()
-        pairwise_sum, _ = _kernels()
+        pairwise_sum = lazy_module("lasersim.pairwise_sum")
         self._column_sums = pairwise_sum.PairwiseSum(self._columns)
         self._square_sum = pairwise_sum.PairwiseSum(self._errors[1])
         self._scored = False
@@ -321,7 +313,7 @@ class ResectionGrid:
         by their number of coarse cells (so each one's split is its own, whatever else is cut), unless
         the caller vouched for its column (``healthy_below``: then it is healthy, booked in no row).
         """
-        pairwise_sum, kernel = _kernels()
+        pairwise_sum, kernel = lazy_module("lasersim.pairwise_sum"), lazy_module("lasersim.resection_kernel")
         deep, footprint = kernel.score_columns(
             current, nodes, self.pristine.ravel(), self._starts, self._classes, self.depth, self._reach,
             self._healthy_below, self._footprint_index, self._footprint_floor, self._columns, self._errors,

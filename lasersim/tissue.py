@@ -86,6 +86,7 @@ import numpy as np
 
 from lasersim.beam_profile import BeamProfile
 from lasersim.errors import ParameterError, ShapeError
+from lasersim.lazy_import import lazy_module
 from lasersim.sdf import SignedDistanceField
 from lasersim.units import MM3_PER_M3
 from lasersim.validation import as_array, as_direction, as_points, as_positive, as_vector3
@@ -348,30 +349,6 @@ def _resolve_kernel(kernel: str) -> str:
 
 
 @functools.cache
-def _field_kernel():
-    """:mod:`lasersim.field_kernel`, imported (numba with it) on first use."""
-    from lasersim import field_kernel
-
-    return field_kernel
-
-
-@functools.cache
-def _contour_kernel():
-    """:mod:`lasersim.contour_kernel`, imported (numba with it) on first use."""
-    from lasersim import contour_kernel
-
-    return contour_kernel
-
-
-@functools.cache
-def _overcut_kernel():
-    """:mod:`lasersim.overcut_kernel`, imported (numba with it) on first use."""
-    from lasersim import overcut_kernel
-
-    return overcut_kernel
-
-
-@functools.cache
 def _carving(kernel: str) -> _Carving:
     """The carving steps of a resolved ``kernel``; the compiled ones import (and on first use compile) numba."""
     if kernel == "numpy":
@@ -549,7 +526,8 @@ class TissueState:
         if self._kernel == "numba" and type(xy) is np.ndarray and xy.shape == (2,) and xy.dtype == np.float64:
             px, py = float(xy[0]), float(xy[1])  # one point of the env's own: the compiled bilinear, same value
             if math.isfinite(px) and math.isfinite(py):
-                return _field_kernel().bilinear(self._heights, self.x[0], self.y[0], self._dx, self._dy, px, py)
+                kernel = lazy_module("lasersim.field_kernel")
+                return kernel.bilinear(self._heights, self.x[0], self.y[0], self._dx, self._dy, px, py)
         single = np.ndim(xy) == 1
         points = as_array(xy, "xy", (2,) if single else (None, 2)).reshape(-1, 2)
         z = self._interpolate(self._heights, points[:, 0], points[:, 1])
@@ -570,8 +548,9 @@ class TissueState:
         radius = as_positive(radius, "radius")
         if spacing is not None and self._kernel == "numba":
             offsets = self._lattice(radius, as_positive(spacing, "spacing"))
-            return _field_kernel().lattice_points(self._heights, self.x[0], self.y[0], self._dx, self._dy,
-                                                  self.x[-1], self.y[-1], offsets, cx, cy, radius**2 * (1.0 + 1e-9))
+            return lazy_module("lasersim.field_kernel").lattice_points(
+                self._heights, self.x[0], self.y[0], self._dx, self._dy, self.x[-1], self.y[-1], offsets, cx, cy,
+                radius**2 * (1.0 + 1e-9))
         if spacing is None:
             cols = self._index_range(self.x, self._dx, cx, radius)
             rows = self._index_range(self.y, self._dy, cy, radius)
@@ -602,8 +581,9 @@ class TissueState:
         """
         if self._compiled_field:
             field, _ = self._compiled_field_arrays()
-            return _field_kernel().patch_values(self._heights, self.x[0], self.y[0], self._dx, self._dy, offsets,
-                                                center_xy[0], center_xy[1], depth, *field)
+            return lazy_module("lasersim.field_kernel").patch_values(
+                self._heights, self.x[0], self.y[0], self._dx, self._dy, offsets, center_xy[0], center_xy[1], depth,
+                *field)
         xy = center_xy + offsets
         z = self._interpolate(self._heights, xy[:, 0], xy[:, 1])
         surface = np.column_stack((xy, z))
@@ -622,7 +602,7 @@ class TissueState:
         """
         points = as_points(points)
         if self._compiled_field:
-            return _contour_kernel().field_values(points, *self._compiled_field_arrays()[0])
+            return lazy_module("lasersim.contour_kernel").field_values(points, *self._compiled_field_arrays()[0])
         return np.asarray(self.field.value(points), dtype=np.float64)
 
     @staticmethod
@@ -706,7 +686,7 @@ class TissueState:
             from lasersim.field_kernel import field_arrays
 
             field = field_arrays(self.field)
-            self._field_arrays = field, _overcut_kernel().column_signs(self.x, self.y, *field)
+            self._field_arrays = field, lazy_module("lasersim.overcut_kernel").column_signs(self.x, self.y, *field)
         return self._field_arrays
 
     def predict_pulse(self, center, direction, beam: BeamProfile) -> PulseResult:
@@ -727,7 +707,7 @@ class TissueState:
         cut = old - new
         if self._compiled_field:
             field, (k_pos, k_neg) = self._compiled_field_arrays()
-            healthy = _overcut_kernel().overcut_depths(
+            healthy = lazy_module("lasersim.overcut_kernel").overcut_depths(
                 self.x[cols], self.y[rows], old, new, self._fractions, k_pos[rows, cols], k_neg[rows, cols], *field
             )
         else:
