@@ -149,35 +149,21 @@ class TaskVectorEnv(VectorEnv):
     def _batch_infos(self, infos) -> dict[str, Any]:
         """The N envs' infos in gymnasium's vector convention, as ``VectorEnv._add_info`` env by env builds them.
 
-        Each key becomes an (N,) array of the type of its first env's value, with its ``_key`` mask;
-        keys in order of first appearance. A nested dict or ``final_obs`` goes through ``_add_info``.
+        The usual step (every env has the same keys, every value a number) takes one array per key, of
+        the first env's value's type, all masked True, without the env-by-env loop; any other goes
+        through ``_add_info``.
         """
-        flat = all(not isinstance(value, dict) and key != "final_obs" for info in infos for key, value in info.items())
-        if not flat:
-            batched: dict[str, Any] = {}
-            for i, info in enumerate(infos):
-                batched = self._add_info(batched, info, i)
-            return batched
         keys = list(infos[0])
-        if all(list(info) == keys for info in infos[1:]) and all(_scalar(value) for value in infos[0].values()):
-            # every env has every key (the usual step): one array per key, of the first value's type, all masked True
-            batched = {}
+        if all(list(info) == keys and all(_scalar(value) for value in info.values()) for info in infos):
             mask = np.ones(self.num_envs, dtype=np.bool_)
+            batched: dict[str, Any] = {}
             for key in keys:
                 batched[key] = np.array([info[key] for info in infos], dtype=type(infos[0][key]))
                 batched[f"_{key}"] = mask.copy()
             return batched
         batched = {}
         for i, info in enumerate(infos):
-            for key, value in info.items():
-                if key not in batched:
-                    kind = type(value)
-                    batched[key] = (np.zeros(self.num_envs, dtype=kind) if _scalar(value)
-                                    else np.zeros((self.num_envs, *value.shape), dtype=value.dtype)
-                                    if isinstance(value, np.ndarray) else np.full(self.num_envs, None, dtype=object))
-                    batched[f"_{key}"] = np.zeros(self.num_envs, dtype=np.bool_)
-                batched[key][i] = value
-                batched[f"_{key}"][i] = True
+            batched = self._add_info(batched, info, i)
         return batched
 
     def _stack(self, observations: list[dict[str, np.ndarray]]) -> dict[str, np.ndarray]:
