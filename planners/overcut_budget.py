@@ -66,7 +66,6 @@ class BudgetPass:
         self.cell = float((self.x[1] - self.x[0]) * (self.y[1] - self.y[0]))
         self.stride, self.budget, self.price = int(stride), float(budget), float(price)
         self.candidates, self.min_removed, self.tolerance = int(candidates), float(min_removed), float(tolerance)
-        self.peak = float(beam.radial_depth(np.zeros(1))[0])
         self.kernel = crater_kernel(beam, float(self.x[1] - self.x[0]))
         self._m = self.kernel.shape[0] // 2
         lattice_kernel = self.kernel[self._m % self.stride:: self.stride, self._m % self.stride:: self.stride]

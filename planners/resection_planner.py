@@ -318,7 +318,7 @@ class ResectionPlanner:
         self.plan = self.solver.solve(self._wanted(heights_window), start=self.plan,
                                       upper=self.peak, iterations=s.replan_iterations)
         smallest = s.min_amplitude * self.peak
-        gain = self.model.gain * (1.0 + s.amplitude_safety)
+        gain = self._safe_gain()
         radius = int(np.ceil(self.model_beam.support_radius(1e-6 * self.peak) / self.dx))
         order = np.argsort(-self.plan, axis=None, kind="stable")
         for flat in order:
@@ -356,8 +356,7 @@ class ResectionPlanner:
         return self._cleanup_pulse(heights_window)
 
     def _cleanup_pulse(self, heights_window: np.ndarray) -> Pulse | None:
-        pulse = self.cleanup.next_pulse(heights_window, self.model.gain * (1.0 + self.settings.amplitude_safety),
-                                        self.peak)
+        pulse = self.cleanup.next_pulse(heights_window, self._safe_gain(), self.peak)
         return self._start_budget(heights_window) if pulse is None else pulse
 
     def _start_budget(self, heights_window: np.ndarray) -> Pulse | None:
@@ -370,10 +369,13 @@ class ResectionPlanner:
         return self._budget_pulse(heights_window)
 
     def _budget_pulse(self, heights_window: np.ndarray) -> Pulse | None:
-        pulse = self.budget_pass.next_pulse(heights_window, self.model.gain * (1.0 + self.settings.amplitude_safety),
-                                            self.peak)
+        pulse = self.budget_pass.next_pulse(heights_window, self._safe_gain(), self.peak)
         self.finished = pulse is None
         return pulse
+
+    def _safe_gain(self) -> float:
+        """The gain a pulse may deliver: the estimated one times (1 + ``amplitude_safety``)."""
+        return self.model.gain * (1.0 + self.settings.amplitude_safety)
 
     def pointing_error(self) -> float:
         """Median distance of the observed craters' centroids from their commanded centres, m (0: none seen)."""
