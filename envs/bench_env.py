@@ -495,8 +495,9 @@ def resection_figures() -> dict[str, float]:
     for arm in ("kinematic", "physics"):
         figures[f"{arm}_gauss_newton_steps_per_s"], figures[f"{arm}_qp_steps_per_s"] = interleaved_steps_per_second(
             [(arm, 1, "async", False, {"config": config}) for config in (GAUSS_NEWTON, QP)])
-        for solver, config in (("gauss_newton", GAUSS_NEWTON), ("qp", QP)):
-            figures[f"resection_{arm}_{solver}_steps_per_s"] = resection_steps_per_second(arm, config)
+        # the default solver is Gauss-Newton: its resection figure is the run above, the QP's is timed here
+        figures[f"resection_{arm}_gauss_newton_steps_per_s"] = figures[f"resection_{arm}_steps_per_s"]
+        figures[f"resection_{arm}_qp_steps_per_s"] = resection_steps_per_second(arm, QP)
         for env in ("", "resection_"):
             figures[f"{env}{arm}_gauss_newton_speedup"] = (figures[f"{env}{arm}_gauss_newton_steps_per_s"]
                                                            / figures[f"{env}{arm}_qp_steps_per_s"])

@@ -6,7 +6,7 @@ is the best of the repeats (:func:`lasersim.benchmarking.best_of`), with the mea
 per-pulse time of each stage of that policy's pulses: planning (``plan``), beam IK
 (``ik``), driving the arm and letting it settle (``settle``), and the ray cast, carving
 and heightfield write-back (``ablate``). The renderer figures (:func:`render_figures`)
-are :func:`lasersim.envs.rendering.measure_fps`: RGB frames of the close-up camera at
+are :func:`lasersim.envs.rendering.frame_cost` (rate and CPU time): RGB frames of the close-up camera at
 640 x 480 of the tissue the planner's default episode carved (the work patch at the
 physics resolution over a 1 mm twin), next to references measured in the same run on
 the same carved heights: the same scene with the work patch in MuJoCo's own display list

@@ -152,8 +152,7 @@ def bench_episode_command(args: argparse.Namespace) -> int:
     figures: dict[str, float | int] = {"n_pulses": surgery.n_pulses}
     for policy in ("planner", "perpendicular"):  # the planner first: the headline figure
         figures.update(episode_figures(surgery, policy))
-    surgery.reset()
-    figures.update(render_figures(surgery))
+    figures.update(render_figures(surgery))  # it runs (and so resets) the planner's episode itself
     figures.update(upload_figures())
     print_report("episode", figures, as_json=getattr(args, "json", False))
     return 0
