@@ -63,11 +63,15 @@ def tilted_direction(uphill, tilt: float) -> np.ndarray:
 
 def carve_window(heights, x, y, beam, center, amplitude: float, direction) -> np.ndarray:
     """``heights`` (ny, nx) after one pulse of ``beam`` at surface point (x, y) ``center``, m (the crater model)."""
-    state = TissueState(x, y, heights, _NoField())
+    return _carved(TissueState(x, y, heights, _NoField()), beam, center, amplitude, direction)
+
+
+def _carved(state: TissueState, beam, center, amplitude: float, direction) -> np.ndarray:
+    """:func:`carve_window` on the planning copy ``state`` of the heights (its carve is pure: one copy serves many)."""
     xy = np.asarray(center, dtype=np.float64)
     point = np.array([xy[0], xy[1], float(state.height_at(xy))])
     (rows, cols), new = state.carve(point, direction, beam.with_amplitude(amplitude))
-    out = np.array(heights, dtype=np.float64)
+    out = np.array(state.heights, dtype=np.float64)
     if new.size:
         out[rows, cols] = new
     return out
@@ -109,10 +113,11 @@ class TiltPass:
         if self.tilt != 0.0 and self.steep[row, col]:
             yield tilted_direction(self.uphill[:, row, col], self.tilt)
 
-    def _safe(self, heights, center, direction, gain: float, upper: float):
-        """(amplitude, new heights) of the largest safe pulse found, or None."""
-        allowed = np.maximum(heights - self.floor + self.tolerance, 0.0) + NEGLIGIBLE_DEPTH
-        full = heights - carve_window(heights, self.x, self.y, self.beam, center, gain * upper, direction)
+    def _safe(self, state: TissueState, allowed, center, direction, gain: float, upper: float):
+        """(amplitude, new heights) of the largest safe pulse found on the planning copy ``state``, or None
+        (``allowed``: the depth each column may lose, m)."""
+        heights = state.heights
+        full = heights - _carved(state, self.beam, center, gain * upper, direction)
         if not full.max() > NEGLIGIBLE_DEPTH:
             return None
         core = full >= self.core * full.max()
@@ -120,7 +125,7 @@ class TiltPass:
         for _ in range(SHRINK_STEPS):
             if amplitude < 1e-3 * upper:
                 return None
-            new = carve_window(heights, self.x, self.y, self.beam, center, gain * amplitude, direction)
+            new = _carved(state, self.beam, center, gain * amplitude, direction)
             if np.all((heights - new <= allowed)[core]):
                 return amplitude, new
             amplitude *= SHRINK
@@ -133,6 +138,8 @@ class TiltPass:
         lattice = residual[:: self.stride, :: self.stride]
         order = np.argsort(-lattice, axis=None, kind="stable")
         best, best_removed, feasible = None, self.min_removed, 0
+        state = TissueState(self.x, self.y, heights, _NoField())  # every trial carves this one copy
+        allowed = np.maximum(heights - self.floor + self.tolerance, 0.0) + NEGLIGIBLE_DEPTH
         for flat in order:
             if feasible >= self.candidates:
                 break
@@ -146,7 +153,7 @@ class TiltPass:
             for direction in self._options(row, col):
                 if direction[2] > -1.0 and not line_of_sight_clear(heights, self.x, self.y, point, direction):
                     continue
-                safe = self._safe(heights, center, direction, gain, upper)
+                safe = self._safe(state, allowed, center, direction, gain, upper)
                 if safe is None:
                     continue
                 removed = self.cell * float(np.sum(np.minimum(heights - safe[1], residual)))
