@@ -35,6 +35,7 @@ import mujoco
 import numpy as np
 
 from lasersim.errors import ParameterError, ShapeError
+from lasersim.grid_window import unit_window
 from lasersim.validation import as_array
 
 
@@ -166,10 +167,7 @@ class HeightfieldWriter:
         block = self._block
         if np.shape(heights_m) != block.shape:
             raise ShapeError(f"heights_m must have shape {block.shape}, got {np.shape(heights_m)}")
-        rows, cols = (slice(None), slice(None)) if window is None else window
-        rows, cols = slice(*rows.indices(block.shape[0])), slice(*cols.indices(block.shape[1]))
-        if rows.step != 1 or cols.step != 1:
-            raise ParameterError(f"window slices must have unit steps, got {window}")
+        rows, cols = unit_window((slice(None), slice(None)) if window is None else window, block.shape)
         heights = heights_m[rows, cols]
         if heights.size == 0:
             return  # an empty window (e.g. a pulse too weak to cut)
