@@ -38,6 +38,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from lasersim.envs.gym_env import LaserAblationEnv
+from lasersim.envs.pulse_batch import PulseBatch
 from lasersim.errors import ConfigError, ParameterError
 
 
@@ -76,6 +77,8 @@ class TaskVectorEnv(VectorEnv):
         self.single_action_space = first.action_space
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self.action_space = batch_space(self.single_action_space, self.num_envs)
+        self._pulses = PulseBatch(self.envs)
+        self._batched = [PulseBatch.supports(env) for env in self.envs]
         self._elapsed = np.zeros(self.num_envs, dtype=np.int64)
         self._autoreset = np.zeros(self.num_envs, dtype=np.bool_)
         self._needs_reset = True
@@ -123,6 +126,8 @@ class TaskVectorEnv(VectorEnv):
         truncations = np.zeros(self.num_envs, dtype=np.bool_)
         observations = {name: np.empty((self.num_envs, *space.shape), space.dtype)
                         for name, space in self.single_observation_space.spaces.items()}
+        batched = [i for i, command in enumerate(commands) if command is not None and self._batched[i]]
+        transitions = dict(zip(batched, self._pulses.fire(batched, [commands[i] for i in batched], observations)))
         parts: dict[int, dict[str, np.ndarray]] = {}
         infos: list[dict[str, Any]] = []
         for i, (env, command) in enumerate(zip(self.envs, commands)):
@@ -132,9 +137,12 @@ class TaskVectorEnv(VectorEnv):
                     observations[name][i] = value
                 self._elapsed[i] = 0
             else:
-                outcome, rewards[i], terminations[i], info = env.task.transition(command)
+                if i in transitions:
+                    outcome, rewards[i], terminations[i], info = transitions[i]
+                else:
+                    outcome, rewards[i], terminations[i], info = env.task.transition(command)
+                    parts[i] = env.task.observation_parts()
                 env.last_record = outcome.record
-                parts[i] = env.task.observation_parts()
                 self._elapsed[i] += 1
                 truncations[i] = self.max_episode_steps is not None and self._elapsed[i] >= self.max_episode_steps
             infos.append(info)

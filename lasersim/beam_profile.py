@@ -16,8 +16,8 @@ The paper computes :math:`s_i` as the altitude of the triangle :math:`(p_c, q_c,
 with Heron's formula (:func:`heron_axis_distance`); here :math:`\lVert r_i \times v\rVert^2 =
 (r_i\cdot e_1)^2 + (r_i\cdot e_2)^2` with :math:`(e_1, e_2)` an orthonormal basis of
 the plane perpendicular to :math:`v` gives the same number without the cancellation
-of :math:`\lVert r\rVert^2 - (r\cdot v)^2` near the axis, and every projection the
-model needs comes from one matrix product (no (N, 3) temporaries beyond the output).
+of :math:`\lVert r\rVert^2 - (r\cdot v)^2` near the axis; every projection the
+model needs is a three-term elementwise sum in a fixed order (:func:`_project`).
 
 Jacobian (eq. 8, with the paper's slip corrected, DESIGN.md):
 
@@ -70,12 +70,20 @@ def _plane_basis(unit: np.ndarray) -> np.ndarray:
 def _project(points, center, columns: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     r"""Return the validated points q (N, 3) and the rows :math:`(q_i - q_c) \cdot c_k`, (K, N).
 
-    One matrix product ``columns.T @ q.T`` gives every projection the model needs
-    with contiguous rows and no (N, 3) offset array.
+    Each row is written out as elementwise sums in a fixed order,
+    :math:`p_k = ((c_{0k} x + c_{1k} y) + c_{2k} z) - ((c_{0k} x_c + c_{1k} y_c) + c_{2k} z_c)`,
+    so that a compiled kernel computing the same sums gets the same floats (a BLAS product
+    rounds as its blocking and vector width dictate; lasersim.envs.pulse_batch_kernel relies on this).
     """
     q = as_points(points)
-    projections = columns.T @ q.T
-    projections -= (as_vector3(center, "center") @ columns)[:, None]
+    cx, cy, cz = as_vector3(center, "center").tolist()
+    x, y, z = q[:, 0], q[:, 1], q[:, 2]
+    projections = np.empty((columns.shape[1], len(q)))
+    for row, (c0, c1, c2) in zip(projections, columns.T.tolist()):
+        np.multiply(x, c0, out=row)
+        row += c1 * y
+        row += c2 * z
+        row -= (c0 * cx + c1 * cy) + c2 * cz
     return q, projections
 
 

@@ -645,28 +645,46 @@ class TissueState:
 
         Pure: the state is not modified (see :meth:`apply_pulse`).
         """
+        q_c, v, window, old, lit = self.carve_nodes(center, direction, beam)
+        if window is None:
+            return (slice(0, 0), slice(0, 0)), np.empty((0, 0))
+        rows, cols = window
+        xs, ys = self.x[cols], self.y[rows]
+        # the profile seam: the depths come from the profile's own vectorised method, whichever kernel
+        nodes = np.empty((*old.shape, 3))
+        nodes[:, :, 0], nodes[:, :, 1], nodes[:, :, 2] = xs, ys[:, None], lit
+        depth = beam.depth(nodes.reshape(-1, 3), q_c, v).reshape(old.shape)
+        if lit is old:
+            return (rows, cols), old + v[2] * depth
+        return (rows, cols), _carving(self._kernel).image_heights(xs, ys, lit, depth, v, old, self._dx, self._dy,
+                                                                  _QUERY_OFFSET)
+
+    def carve_nodes(self, center, direction, beam: BeamProfile) -> tuple:
+        """The checked centre q_c (3,) and unit beam v (3,) of a pulse, its window, old heights and lit floor there.
+
+        Returns ``(q_c, v, window, old, lit)``: ``window`` None when the pulse carves nothing (a peak
+        at most :attr:`cutoff`, or a support narrower than a cell between the nodes); ``old`` the
+        window's heights (contiguous); ``lit`` the lit floor the nodes move from, ``old`` itself for a
+        vertical beam (every node lit and its own source). :meth:`carve` moves the nodes by the
+        profile's depths there (the batched env's kernels the same way, :mod:`lasersim.envs.pulse_batch`).
+
+        Raises:
+            ParameterError: a direction that does not point into the tissue (v_z > -1e-3).
+        """
         q_c = as_vector3(center, "center")
         v = as_direction(direction, "direction")
         if v[2] > -1e-3:
             raise ParameterError(f"direction must point into the tissue (v_z < 0), got v = {v.tolist()}")
         if beam.amplitude <= self.cutoff:
-            return (slice(0, 0), slice(0, 0)), np.empty((0, 0))
+            return q_c, v, None, None, None
         rows, cols = self._window(q_c, v, beam)
         if rows.start >= rows.stop or cols.start >= cols.stop:  # a support narrower than a cell between the nodes
-            return (slice(0, 0), slice(0, 0)), np.empty((0, 0))
-        xs, ys = self.x[cols], self.y[rows]
+            return q_c, v, None, None, None
         old = np.ascontiguousarray(self._heights[rows, cols])
-        vertical = v[0] == 0.0 and v[1] == 0.0  # every node is lit and its own source
-        carving = None if vertical else _carving(self._kernel)
-        lit = old if vertical else _lit_heights(self._heights, rows, cols, v, self._dx, self._dy, carving,
-                                                self._extremes())
-        # the profile seam: the depths come from the profile's own vectorised method, whichever kernel
-        nodes = np.empty((*old.shape, 3))
-        nodes[:, :, 0], nodes[:, :, 1], nodes[:, :, 2] = xs, ys[:, None], lit
-        depth = beam.depth(nodes.reshape(-1, 3), q_c, v).reshape(old.shape)
-        if vertical:
-            return (rows, cols), old + v[2] * depth
-        return (rows, cols), carving.image_heights(xs, ys, lit, depth, v, old, self._dx, self._dy, _QUERY_OFFSET)
+        if v[0] == 0.0 and v[1] == 0.0:  # every node is lit and its own source
+            return q_c, v, (rows, cols), old, old
+        lit = _lit_heights(self._heights, rows, cols, v, self._dx, self._dy, _carving(self._kernel), self._extremes())
+        return q_c, v, (rows, cols), old, lit
 
     def _overcut_columns(self, gx: np.ndarray, gy: np.ndarray, top: np.ndarray, bottom: np.ndarray) -> np.ndarray:
         """Healthy length of each column [bottom, top] from the linear interpolant of phi, metres."""
@@ -732,9 +750,15 @@ class TissueState:
         if result.heights.size:
             self._heights[rows, cols] = result.heights
             self._row_top[rows] = self._heights[rows].max(axis=1)
-            self._lowest = min(self._lowest, result.lowest)
             self._overcut_depth[rows, cols] += result.overcut_depth
-            self.totals = self.totals + result.volumes
+        self.count_pulse(result.volumes, result.lowest)
+
+    def count_pulse(self, volumes: PulseVolumes, lowest: float) -> None:
+        """The bookkeeping of a committed pulse whose window's arrays are written (:meth:`commit`, the batched env's
+        kernels): the lowest node (``lowest``, m, the window's new minimum), the totals, the count and generation."""
+        if lowest < np.inf:
+            self._lowest = min(self._lowest, lowest)
+            self.totals = self.totals + volumes
         self.n_pulses += 1
         self._generation += 1
 

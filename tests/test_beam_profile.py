@@ -52,9 +52,24 @@ def _old_depth(beam, projections):
 
 
 def _old_project(points, center, columns):
-    projections = columns.T @ points.T
-    projections -= (center @ columns)[:, None]
-    return projections
+    """The projections (q_i - q_c) . c_k as three-term sums, x first (the BLAS product before issue 13's batched env)."""
+    offsets = (center[0] * columns[0] + center[1] * columns[1]) + center[2] * columns[2]
+    terms = [np.outer(columns[axis], points[:, axis]) for axis in range(3)]
+    return ((terms[0] + terms[1]) + terms[2]) - offsets[:, None]
+
+
+def test_projections_agree_with_the_blas_product_to_rounding():
+    """The three-term sums differ from the matrix product (its rounding) by a few ulps of the terms at most."""
+    from lasersim.beam_profile import _plane_basis, _project
+
+    rng = np.random.default_rng(3)
+    points, center = _points(rng, 2000), rng.normal(size=3) * 1e-4
+    columns = np.column_stack((_plane_basis(incident_vector(np.array([0.3, -0.2, 0.0]))), [0.1, 0.2, -0.9]))
+    _, projections = _project(points, center, columns)
+    blas = columns.T @ points.T - (center @ columns)[:, None]
+    scale = np.abs(columns).T @ np.abs(points).T + (np.abs(center) @ np.abs(columns))[:, None]
+    assert np.abs(projections - blas).max() <= 8 * np.finfo(float).eps * scale.max()
+    assert np.array_equal(projections, _old_project(points, center, columns))
 
 
 def _old_move(points, depth, unit):

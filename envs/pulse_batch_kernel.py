@@ -1,0 +1,238 @@
+r"""The Gaussian pulse of an env step compiled with numba, split around one numpy ``exp`` (:mod:`~lasersim.envs.pulse_batch`).
+
+Every function repeats, in its order, the floating-point operations of the numpy path it replaces,
+so that the same pulse gives the same floats bit for bit (``tests/test_pulse_batch.py``):
+
+- :func:`beam_of`: the planned beam :math:`v(\theta) = R_x R_y R_z (0, 0, -1)`
+  (:func:`lasersim.rotation.incident_vector`'s scalar expressions) and the planned centre's height;
+- :func:`gaussian_arguments`: the exponent :math:`-s^2 / (2\sigma^2)` of each point, with
+  :math:`s^2 = p_0^2 + p_1^2` from :func:`lasersim.beam_profile._project`'s three-term sums over
+  :func:`lasersim.beam_profile._plane_basis`; the caller takes the exponential of every env's
+  arguments in one numpy call (numba's ``exp`` and numpy's SIMD ``exp`` differ in the last bit for a
+  few per cent of arguments; numpy's gives each element the same float whatever the array's length
+  or offset, a test checks it);
+- :func:`contour_cost`: the ablated contour :math:`Q = q + v\,d`, the field there and the paper's
+  obstacle cost summed as ``np.sum`` sums (:func:`pairwise_total`);
+- :func:`carve_volumes`: the new heights of the window (vertical: :math:`h + v_z d`; tilted: the
+  winding re-sampling of :func:`lasersim.carving_kernel.image_heights`), the over-cut columns and the
+  removed and healthy sums (:meth:`lasersim.tissue.TissueState.predict_pulse`);
+- :func:`commit_and_observe`: the commit into the tissue's arrays, MuJoCo's heightfield write-back
+  (:func:`lasersim.envs.heightfield_kernel.write_window`) and the next observation's float32 patches,
+  cast and clipped as :meth:`~lasersim.envs.ablation_task.AblationTask.clip_observation` does.
+
+No ``fastmath`` (no contraction into fused multiply-adds), single-threaded, cached on disk.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+from lasersim.carving_kernel import image_heights
+from lasersim.field_kernel import bilinear, patch_values, sdf_value
+from lasersim.overcut_kernel import overcut_depths
+from lasersim.pairwise_sum import BLOCK, UNROLL, block_sum
+from lasersim.envs.heightfield_kernel import write_window
+
+MM_PER_M = 1e3  # lasersim.units.MM_PER_M, a compile-time constant here
+
+
+@numba.njit(cache=True)
+def pairwise_sum(values: np.ndarray, start: int, count: int) -> float:
+    """numpy's pairwise sum of ``values[start:start + count]`` (contiguous): blocks of 128, halves at multiples of 8.
+
+    The recursion ``sum(a) = sum(a[:h]) + sum(a[h:])`` (h = n/2 rounded down to a multiple of 8), walked with
+    an explicit stack (numba's disk cache does not keep recursive functions). A frame's state: 0 not yet
+    split, 1 waiting for its left half, 2 for its right half (its left half's sum kept).
+    """
+    starts = np.empty(64, np.int64)
+    counts = np.empty(64, np.int64)
+    halves = np.empty(64, np.int64)
+    states = np.zeros(64, np.int64)
+    lefts = np.empty(64)
+    top = 0
+    starts[0], counts[0] = start, count
+    while True:
+        if counts[top] > BLOCK:
+            half = counts[top] // 2
+            half -= half % UNROLL
+            halves[top], states[top] = half, 1
+            top += 1
+            starts[top], counts[top], states[top] = starts[top - 1], half, 0
+            continue
+        result = block_sum(values, starts[top], counts[top])
+        top -= 1
+        while top >= 0 and states[top] == 2:  # right halves done: add to their left halves
+            result = lefts[top] + result
+            top -= 1
+        if top < 0:
+            return result
+        lefts[top], states[top] = result, 2  # a left half done: its right half next
+        top += 1
+        starts[top] = starts[top - 1] + halves[top - 1]
+        counts[top], states[top] = counts[top - 1] - halves[top - 1], 0
+
+
+@numba.njit(cache=True)
+def pairwise_total(values: np.ndarray) -> float:
+    """``float(values.sum())`` of a C-contiguous array (its values in memory order, from 0)."""
+    flat = values.ravel()
+    return 0.0 + pairwise_sum(flat, 0, flat.size)
+
+
+@numba.njit(cache=True)
+def beam_of(heights: np.ndarray, x0: float, y0: float, dx: float, dy: float, px: float, py: float,
+            tx: float, ty: float, tz: float, out: np.ndarray) -> None:
+    """Write the planned centre (px, py, h(px, py)) into ``out[:3]`` and the unit beam v(theta) into ``out[3:]``."""
+    out[0], out[1] = px, py
+    out[2] = bilinear(heights, x0, y0, dx, dy, px, py)
+    cx, sx, cy, sy, cz, sz = math.cos(tx), math.sin(tx), math.cos(ty), math.sin(ty), math.cos(tz), math.sin(tz)
+    ux, uy, uz = 0.0, 0.0, -1.0
+    w0, w1, w2 = cz * ux - sz * uy, sz * ux + cz * uy, uz
+    p0, p1, p2 = cy * w0 + sy * w2, w1, -sy * w0 + cy * w2
+    out[3], out[4], out[5] = p0, cx * p1 - sx * p2, sx * p1 + cx * p2
+
+
+@numba.njit(cache=True)
+def _basis(v: np.ndarray) -> tuple[float, float, float, float, float, float]:
+    """The two columns of ``beam_profile._plane_basis(v)``: (a0, a1, a2), (b0, b1, b2)."""
+    x, y, z = v[0], v[1], v[2]
+    sign = math.copysign(1.0, z)
+    a = -1.0 / (sign + z)
+    b = x * y * a
+    return 1.0 + sign * x * x * a, sign * b, -sign * x, b, sign + y * y * a, -y
+
+
+@numba.njit(cache=True)
+def gaussian_arguments(points: np.ndarray, xs: np.ndarray, ys: np.ndarray, zs: np.ndarray, center: np.ndarray,
+                       v: np.ndarray, scale: float, out: np.ndarray, start: int) -> int:
+    r"""Write :math:`s^2` ``scale`` (``scale`` :math:`= -1/(2\sigma^2)`) of each point into ``out[start:]``; return the end.
+
+    The points are the rows of ``points`` (N, 3), then the window's nodes ``(xs[j], ys[i], zs[i, j])``
+    row by row (either may be empty).
+    """
+    a0, a1, a2, b0, b1, b2 = _basis(v)
+    cx, cy, cz = center[0], center[1], center[2]
+    off_a = (a0 * cx + a1 * cy) + a2 * cz
+    off_b = (b0 * cx + b1 * cy) + b2 * cz
+    k = start
+    for i in range(points.shape[0]):
+        x, y, z = points[i, 0], points[i, 1], points[i, 2]
+        p = ((x * a0 + a1 * y) + a2 * z) - off_a
+        q = ((x * b0 + b1 * y) + b2 * z) - off_b
+        out[k] = (p * p + q * q) * scale
+        k += 1
+    for i in range(zs.shape[0]):
+        for j in range(zs.shape[1]):
+            x, y, z = xs[j], ys[i], zs[i, j]
+            p = ((x * a0 + a1 * y) + a2 * z) - off_a
+            q = ((x * b0 + b1 * y) + b2 * z) - off_b
+            out[k] = (p * p + q * q) * scale
+            k += 1
+    return k
+
+
+@numba.njit(cache=True)
+def contour_cost(points: np.ndarray, exps: np.ndarray, start: int, amplitude: float, v: np.ndarray, eps: float,
+                 values: np.ndarray, origin: np.ndarray, inv_spacing: np.ndarray, spacing: np.ndarray) -> float:
+    r"""The paper's contour cost :math:`\sum_i C(\phi(q_i + v\,d_i))` with :math:`d_i` = ``amplitude`` ``exps[start + i]``, m.
+
+    :math:`C(\phi) = (\epsilon - \mathrm{clip}(\phi, 0, \epsilon))^2 / (2\epsilon) - \min(\phi, 0)`
+    (:class:`lasersim.obstacle_cost.ObstacleCost`), summed as ``np.sum`` sums.
+    """
+    count = points.shape[0]
+    cost = np.empty(count)
+    half_inv = 0.5 / eps
+    for i in range(count):
+        d = exps[start + i] * amplitude
+        phi = sdf_value(values, origin, inv_spacing, spacing, points[i, 0] + d * v[0], points[i, 1] + d * v[1],
+                        points[i, 2] + d * v[2])
+        margin = eps - min(max(phi, 0.0), eps)
+        cost[i] = margin * margin * half_inv - min(phi, 0.0)
+    return pairwise_total(cost)
+
+
+@numba.njit(cache=True)
+def carve_volumes(heights: np.ndarray, r0: int, r1: int, c0: int, c1: int, xs: np.ndarray, ys: np.ndarray,
+                  lit: np.ndarray, exps: np.ndarray, start: int, amplitude: float, v: np.ndarray, dx: float,
+                  dy: float, query_offset: tuple[float, float], fractions: np.ndarray, k_pos: np.ndarray,
+                  k_neg: np.ndarray, values: np.ndarray, origin: np.ndarray, inv_spacing: np.ndarray,
+                  spacing: np.ndarray) -> tuple[np.ndarray, np.ndarray, float, float]:
+    """New heights and over-cut depths of the window ``[r0:r1, c0:c1]``, and its removed and healthy sums (m).
+
+    The depths are ``amplitude * exps[start:]`` over the lit floor ``lit`` (the window's nodes row by
+    row); a vertical beam moves each node straight down, a tilted one re-samples the moved mesh.
+    """
+    m, n = r1 - r0, c1 - c0
+    old = heights[r0:r1, c0:c1]
+    depth = np.empty((m, n))
+    for i in range(m):
+        for j in range(n):
+            depth[i, j] = exps[start + i * n + j] * amplitude
+    if v[0] == 0.0 and v[1] == 0.0:
+        new = np.empty((m, n))
+        for i in range(m):
+            for j in range(n):
+                new[i, j] = old[i, j] + v[2] * depth[i, j]
+    else:
+        new = image_heights(xs, ys, lit, depth, v, np.ascontiguousarray(old), dx, dy, query_offset)
+    cut = np.empty((m, n))
+    for i in range(m):
+        for j in range(n):
+            cut[i, j] = old[i, j] - new[i, j]
+    healthy = overcut_depths(xs, ys, old, new, fractions, k_pos[r0:r1, c0:c1], k_neg[r0:r1, c0:c1], values, origin,
+                             inv_spacing, spacing)
+    return new, healthy, pairwise_total(cut), pairwise_total(healthy)
+
+
+@numba.njit(cache=True)
+def commit_and_observe(
+    heights: np.ndarray, overcut: np.ndarray, row_top: np.ndarray, r0: int, c0: int, new: np.ndarray,
+    healthy: np.ndarray,
+    block: np.ndarray, z_frame: float, hfield_scale: float, tolerance: float, twin: np.ndarray, row_stride: int,
+    col_stride: int, patch: np.ndarray, patch_row: int, patch_col: int,
+    x0: float, y0: float, dx: float, dy: float, aim_x: float, aim_y: float, offsets: np.ndarray, below: float,
+    values: np.ndarray, origin: np.ndarray, inv_spacing: np.ndarray, spacing: np.ndarray, centroid: np.ndarray,
+    axis: np.ndarray, progress: float, limits: np.ndarray, index: int, out_height: np.ndarray, out_phi: np.ndarray,
+    out_beam: np.ndarray, out_center: np.ndarray, out_progress: np.ndarray,
+) -> bool:
+    """Commit a carved window, write it back into MuJoCo's heightfield and write row ``index`` of the observation.
+
+    The commit is :meth:`lasersim.tissue.TissueState.commit`'s arrays (heights, each changed row's
+    highest node, the over-cut record); the observation :meth:`AblationTask.observation` around
+    ``(aim_x, aim_y)`` on the new surface, float32 and clipped into ``limits`` (height, phi, beam,
+    centre bounds, mm; progress in [0, 1]). Returns False, having changed nothing, if the
+    heightfield rejects the window's heights (outside its range).
+    """
+    m, n = new.shape
+    if m * n and not write_window(block, new, r0, c0, z_frame, hfield_scale, tolerance, twin, row_stride, col_stride,
+                                  patch, patch_row, patch_col):
+        return False
+    for i in range(m):
+        for j in range(n):
+            heights[r0 + i, c0 + j] = new[i, j]
+            overcut[r0 + i, c0 + j] += healthy[i, j]
+        row_top[r0 + i] = heights[r0 + i].max()
+    aim_z = bilinear(heights, x0, y0, dx, dy, aim_x, aim_y)
+    z, phi = patch_values(heights, x0, y0, dx, dy, offsets, aim_x, aim_y, below, values, origin, inv_spacing, spacing)
+    side = out_height.shape[1]
+    for k in range(z.size):
+        out_height[index, k // side, k % side] = _clip32((z[k] - aim_z) * MM_PER_M, limits[0])
+    for k in range(phi.size):
+        out_phi[index, k // (side * side), (k // side) % side, k % side] = _clip32(phi[k] * MM_PER_M, limits[1])
+    aim = (aim_x, aim_y, aim_z)
+    for k in range(3):
+        out_center[index, k] = _clip32((aim[k] - centroid[k]) * MM_PER_M, limits[3])
+        out_beam[index, k] = _clip32(axis[k], limits[2])
+    value = np.float32(progress)
+    out_progress[index, 0] = min(max(value, np.float32(0.0)), np.float32(1.0))
+    return True
+
+
+@numba.njit(cache=True)
+def _clip32(value: float, limit: float) -> np.float32:
+    """``np.minimum(np.maximum(np.float32(value), -limit), limit)`` with float32 bounds."""
+    bound = np.float32(limit)
+    return min(max(np.float32(value), -bound), bound)
