@@ -129,16 +129,28 @@ class AblationTask:
             NonFiniteError: NaN or infinity in the action.
             ParameterError: a complex action.
         """
-        if np.iscomplexobj(action):
+        return self._decode(action, (self.action_dim,))[0]
+
+    def decode_actions(self, actions) -> list[PulseCommand]:
+        """Return :meth:`decode_action` of each row of ``actions`` (N, action_dim), checked and clipped in one call.
+
+        Raises:
+            ShapeError, NonFiniteError, ParameterError: as :meth:`decode_action`, for any row.
+        """
+        return self._decode(actions, (None, self.action_dim))
+
+    def _decode(self, actions, shape: tuple) -> list[PulseCommand]:
+        """The commands of ``actions`` of ``shape`` (one action, or rows of them), checked first."""
+        if np.iscomplexobj(actions):
             raise ParameterError("action must be real, got a complex array")
         # np.minimum(np.maximum()): np.clip's values for a finite action, without its wrapper's cost
-        clipped = np.minimum(np.maximum(as_array(action, "action", (self.action_dim,)), self.action_low),
-                             self.action_high).tolist()
-        theta = np.array([clipped[0], clipped[1], self.theta_z])
+        clipped = np.minimum(np.maximum(as_array(actions, "action", shape), self.action_low), self.action_high)
+        rows = clipped.reshape(-1, self.action_dim).tolist()
         if not self.control_amplitude:
-            return PulseCommand(theta)
-        scale = self.amplitude_min_fraction + (1.0 - self.amplitude_min_fraction) * clipped[2]
-        return PulseCommand(theta, float(scale * self.surgery.beam.amplitude))
+            return [PulseCommand(np.array([row[0], row[1], self.theta_z])) for row in rows]
+        low, amplitude = self.amplitude_min_fraction, self.surgery.beam.amplitude
+        return [PulseCommand(np.array([row[0], row[1], self.theta_z]), float((low + (1.0 - low) * row[2]) * amplitude))
+                for row in rows]
 
     def command(self, action) -> PulseCommand:
         """The command of a step: a policy's :class:`~lasersim.policy.PulseCommand` (its angle clipped into the box), or an action.

@@ -54,7 +54,7 @@ class _Pulse:
     """One env's pulse between the passes: its surgery, command, beams and windows, and where its exponents lie."""
 
     __slots__ = ("env", "command", "beam", "planned_center", "planned_direction", "center", "direction", "ik",
-                 "arm_state", "points", "unit", "v", "contour_start", "window", "old", "lit", "start", "result")
+                 "arm_state", "points", "unit", "v", "depth_v", "contour_start", "window", "old", "lit", "start", "result")
 
 
 class PulseBatch:
@@ -67,8 +67,13 @@ class PulseBatch:
 
     def __init__(self, envs: list) -> None:
         self.envs = envs
+        batched = [env for env in envs if self.supports(env)]
+        for env in batched[1:]:  # one copy of the (equal) fields for the batch: its lookups stay in cache
+            env.surgery.tissue.share_field_arrays(batched[0].surgery.tissue)
         self._buffer = np.empty(0)
         self._beam = np.empty(6)
+        self._none = (np.empty(0), np.empty((0, 3)))
+        self._limits: dict[int, np.ndarray] = {}
 
     @staticmethod
     def supports(env) -> bool:
@@ -121,13 +126,12 @@ class PulseBatch:
 
     # -- the passes -----------------------------------------------------------------------------
     def _prepare(self, env, command) -> _Pulse | None:
-        """Pass 1 up to the exponents: the beams, the window and the contour points (None: the env's own path)."""
+        """Pass 1 up to the exponents: the beams, the window and the lit floor (None: the env's own path)."""
         surgery, tissue = env.surgery, env.surgery.tissue
         if command.center is not None:
             return None
         beam = surgery.carving_beam(command.amplitude)
-        index = surgery.pulse_index
-        px, py = surgery.raster[index, :2].tolist()
+        px, py = surgery.raster[surgery.pulse_index, :2].tolist()
         theta = command.theta
         kernel.beam_of(tissue._heights, tissue.x[0], tissue.y[0], tissue._dx, tissue._dy, px, py,
                        theta[0], theta[1], theta[2], self._beam)
@@ -155,46 +159,46 @@ class PulseBatch:
             if pulse.arm_state is not None:
                 surgery._restore_arm_state(pulse.arm_state)
             return None
-        pulse.points = None
-        if env.task.config.contour_cost:  # the contour's lattice, and the beam its ablate normalises
-            pulse.points = surgery._contour_points(pulse.planned_center)
-            pulse.unit = as_direction(pulse.planned_direction, "v")
+        # the profile's ablate normalises the contour's beam, its depth the carve's (normalised) beam once more
+        pulse.unit = as_direction(pulse.planned_direction, "v") if env.task.config.contour_cost else pulse.v
+        pulse.depth_v = as_direction(pulse.v, "v")
         return pulse
 
     def _arguments(self, pulse: _Pulse, start: int) -> int:
         """Pass 1's exponents of the contour points and the window's nodes from ``start`` on; return the end."""
         surgery, tissue = pulse.env.surgery, pulse.env.surgery.tissue
         rows, cols = pulse.window
-        count = pulse.old.size + (0 if pulse.points is None else len(pulse.points))
+        contour = pulse.env.task.config.contour_cost
+        offsets = TissueState._lattice(surgery.config.contour_radius, surgery.config.contour_spacing) if contour \
+            else self._none[0]
+        count = pulse.old.size + offsets.size**2
         if self._buffer.size < start + count:
             grown = np.empty(2 * (start + count))
             grown[:start] = self._buffer[:start]
             self._buffer = grown
-        empty_points, empty_nodes = np.empty((0, 3)), np.empty((0, 0))
+        points, pulse.start, end = kernel.pulse_arguments(
+            tissue._heights, tissue.x, tissue.y, tissue._dx, tissue._dy, offsets,
+            surgery.config.contour_radius**2 * (1.0 + 1e-9), pulse.planned_center, pulse.unit,
+            -0.5 / surgery.beam.sigma**2, rows.start, rows.stop, cols.start, cols.stop, pulse.lit, pulse.center,
+            pulse.depth_v, -0.5 / pulse.beam.sigma**2, self._buffer, start)
+        pulse.points = points if contour else None
         pulse.contour_start = start
-        if pulse.points is not None:
-            start = kernel.gaussian_arguments(pulse.points, tissue.x, tissue.y, empty_nodes, pulse.planned_center,
-                                              pulse.unit, -0.5 / surgery.beam.sigma**2, self._buffer, start)
-        pulse.start = start
-        # the profile's depth normalises the carve's (normalised) beam once more, as TissueState.carve passes it
-        return kernel.gaussian_arguments(empty_points, tissue.x[cols], tissue.y[rows], pulse.lit, pulse.center,
-                                         as_direction(pulse.v, "v"), -0.5 / pulse.beam.sigma**2, self._buffer, start)
+        return end
 
     def _carve(self, pulse: _Pulse, exps: np.ndarray) -> None:
         """Pass 3: the contour cost, the new heights, over-cut depths, volumes and lowest node of one pulse."""
         surgery, tissue = pulse.env.surgery, pulse.env.surgery.tissue
         field, (k_pos, k_neg) = tissue._compiled_field_arrays()
-        cost = np.nan
-        if pulse.points is not None:
-            cost = kernel.contour_cost(pulse.points, exps, pulse.contour_start, surgery.beam.amplitude,
-                                       pulse.unit, surgery._obstacle_cost.eps, *field)
         rows, cols = pulse.window
-        new, healthy, cut, overcut = kernel.carve_volumes(
+        points = self._none[1] if pulse.points is None else pulse.points
+        cost, new, healthy, cut, overcut, lowest = kernel.carve_pulse(
+            points, exps, pulse.contour_start, surgery.beam.amplitude, pulse.unit, surgery._obstacle_cost.eps,
             tissue._heights, rows.start, rows.stop, cols.start, cols.stop, tissue.x[cols], tissue.y[rows], pulse.lit,
-            exps, pulse.start, pulse.beam.amplitude, pulse.v, tissue._dx,
-            tissue._dy, _QUERY_OFFSET, tissue._fractions, k_pos, k_neg, *field)
+            pulse.start, pulse.beam.amplitude, pulse.v, tissue._dx, tissue._dy, _QUERY_OFFSET, tissue._fractions,
+            k_pos, k_neg, *field)
         removed, overcut = cut * tissue.cell_area, overcut * tissue.cell_area
-        pulse.result = (cost, new, healthy, PulseVolumes(removed, removed - overcut, overcut), float(new.min()))
+        pulse.result = (np.nan if pulse.points is None else cost, new, healthy,
+                        PulseVolumes(removed, removed - overcut, overcut), lowest)
 
     def _commit(self, pulse: _Pulse, row: int, observations: dict[str, np.ndarray]) -> tuple:
         """Pass 4 for one pulse: commit, write-back, observation row, counters, record, reward and info."""
@@ -207,8 +211,9 @@ class PulseBatch:
         axis = pulse.direction if surgery.arm == "none" else beam_axis(surgery.data, surgery.scene.laser_site_id)
         writer = surgery._heightfield
         field, _ = tissue._compiled_field_arrays()
-        bounds = task._bounds
-        limits = np.array([float(bounds[key][1].flat[0]) for key in _LIMITS])
+        limits = self._limits.get(row)
+        if limits is None:  # the task's bounds, symmetric about 0 but the progress's [0, 1]
+            limits = self._limits[row] = np.array([float(task._bounds[key][1].flat[0]) for key in _LIMITS])
         if not kernel.commit_and_observe(
                 tissue._heights, tissue._overcut_depth, tissue._row_top, rows.start, cols.start, new, healthy,
                 writer._block, writer._z_frame, writer._scale, 1e-9 / writer._scale, *writer._twin, *writer._patch,

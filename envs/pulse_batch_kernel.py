@@ -5,7 +5,8 @@ so that the same pulse gives the same floats bit for bit (``tests/test_pulse_bat
 
 - :func:`beam_of`: the planned beam :math:`v(\theta) = R_x R_y R_z (0, 0, -1)`
   (:func:`lasersim.rotation.incident_vector`'s scalar expressions) and the planned centre's height;
-- :func:`gaussian_arguments`: the exponent :math:`-s^2 / (2\sigma^2)` of each point, with
+- :func:`pulse_arguments` (the contour's lattice points, :func:`lasersim.field_kernel.lattice_points`, and
+  :func:`gaussian_arguments`): the exponent :math:`-s^2 / (2\sigma^2)` of each point, with
   :math:`s^2 = p_0^2 + p_1^2` from :func:`lasersim.beam_profile._project`'s three-term sums over
   :func:`lasersim.beam_profile._plane_basis`; the caller takes the exponential of every env's
   arguments in one numpy call (numba's ``exp`` and numpy's SIMD ``exp`` differ in the last bit for a
@@ -31,7 +32,7 @@ import numba
 import numpy as np
 
 from lasersim.carving_kernel import image_heights
-from lasersim.field_kernel import bilinear, patch_values, sdf_value
+from lasersim.field_kernel import bilinear, lattice_points, patch_values, sdf_value
 from lasersim.overcut_kernel import overcut_depths
 from lasersim.pairwise_sum import BLOCK, UNROLL, block_sum
 from lasersim.envs.heightfield_kernel import write_window
@@ -135,6 +136,25 @@ def gaussian_arguments(points: np.ndarray, xs: np.ndarray, ys: np.ndarray, zs: n
 
 
 @numba.njit(cache=True)
+def pulse_arguments(
+    heights: np.ndarray, x: np.ndarray, y: np.ndarray, dx: float, dy: float, offsets: np.ndarray, bound: float,
+    planned: np.ndarray, unit: np.ndarray, contour_scale: float, r0: int, r1: int, c0: int, c1: int, lit: np.ndarray,
+    center: np.ndarray, v: np.ndarray, scale: float, out: np.ndarray, start: int,
+) -> tuple[np.ndarray, int, int]:
+    """Pass 1 of a pulse: the contour's lattice points around ``planned`` (``offsets`` empty: none) and the exponents.
+
+    Writes the contour points' exponents (nominal beam ``unit`` at ``planned``, ``contour_scale``) from
+    ``start`` on, then the window ``[r0:r1, c0:c1]``'s lit-floor nodes' (carving beam ``v`` at ``center``,
+    ``scale``). Returns the points (:func:`lasersim.field_kernel.lattice_points`, (N, 3)), where the
+    window's exponents start and where they end.
+    """
+    points = lattice_points(heights, x[0], y[0], dx, dy, x[-1], y[-1], offsets, planned[0], planned[1], bound)
+    middle = gaussian_arguments(points, x, y, lit[:0, :0], planned, unit, contour_scale, out, start)
+    end = gaussian_arguments(points[:0], x[c0:c1], y[r0:r1], lit, center, v, scale, out, middle)
+    return points, middle, end
+
+
+@numba.njit(cache=True)
 def contour_cost(points: np.ndarray, exps: np.ndarray, start: int, amplitude: float, v: np.ndarray, eps: float,
                  values: np.ndarray, origin: np.ndarray, inv_spacing: np.ndarray, spacing: np.ndarray) -> float:
     r"""The paper's contour cost :math:`\sum_i C(\phi(q_i + v\,d_i))` with :math:`d_i` = ``amplitude`` ``exps[start + i]``, m.
@@ -159,8 +179,8 @@ def carve_volumes(heights: np.ndarray, r0: int, r1: int, c0: int, c1: int, xs: n
                   lit: np.ndarray, exps: np.ndarray, start: int, amplitude: float, v: np.ndarray, dx: float,
                   dy: float, query_offset: tuple[float, float], fractions: np.ndarray, k_pos: np.ndarray,
                   k_neg: np.ndarray, values: np.ndarray, origin: np.ndarray, inv_spacing: np.ndarray,
-                  spacing: np.ndarray) -> tuple[np.ndarray, np.ndarray, float, float]:
-    """New heights and over-cut depths of the window ``[r0:r1, c0:c1]``, and its removed and healthy sums (m).
+                  spacing: np.ndarray) -> tuple[np.ndarray, np.ndarray, float, float, float]:
+    """New heights and over-cut depths of the window ``[r0:r1, c0:c1]``, its removed and healthy sums and lowest node (m).
 
     The depths are ``amplitude * exps[start:]`` over the lit floor ``lit`` (the window's nodes row by
     row); a vertical beam moves each node straight down, a tilted one re-samples the moved mesh.
@@ -184,7 +204,24 @@ def carve_volumes(heights: np.ndarray, r0: int, r1: int, c0: int, c1: int, xs: n
             cut[i, j] = old[i, j] - new[i, j]
     healthy = overcut_depths(xs, ys, old, new, fractions, k_pos[r0:r1, c0:c1], k_neg[r0:r1, c0:c1], values, origin,
                              inv_spacing, spacing)
-    return new, healthy, pairwise_total(cut), pairwise_total(healthy)
+    return new, healthy, pairwise_total(cut), pairwise_total(healthy), new.min()
+
+
+@numba.njit(cache=True)
+def carve_pulse(
+    points: np.ndarray, exps: np.ndarray, contour_start: int, contour_amplitude: float, unit: np.ndarray, eps: float,
+    heights: np.ndarray, r0: int, r1: int, c0: int, c1: int, xs: np.ndarray, ys: np.ndarray, lit: np.ndarray,
+    start: int, amplitude: float, v: np.ndarray, dx: float, dy: float, query_offset: tuple[float, float],
+    fractions: np.ndarray, k_pos: np.ndarray, k_neg: np.ndarray, values: np.ndarray, origin: np.ndarray,
+    inv_spacing: np.ndarray, spacing: np.ndarray,
+) -> tuple[float, np.ndarray, np.ndarray, float, float, float]:
+    """Pass 3 of a pulse in one call: :func:`contour_cost` (0 without points), then :func:`carve_volumes`."""
+    cost = contour_cost(points, exps, contour_start, contour_amplitude, unit, eps, values, origin, inv_spacing,
+                        spacing)
+    new, healthy, cut, overcut, lowest = carve_volumes(heights, r0, r1, c0, c1, xs, ys, lit, exps, start, amplitude,
+                                                       v, dx, dy, query_offset, fractions, k_pos, k_neg, values,
+                                                       origin, inv_spacing, spacing)
+    return cost, new, healthy, cut, overcut, lowest
 
 
 @numba.njit(cache=True)
@@ -201,7 +238,8 @@ def commit_and_observe(
     """Commit a carved window, write it back into MuJoCo's heightfield and write row ``index`` of the observation.
 
     The commit is :meth:`lasersim.tissue.TissueState.commit`'s arrays (heights, each changed row's
-    highest node, the over-cut record); the observation :meth:`AblationTask.observation` around
+    highest node, the over-cut record; a row whose highest node lies outside the window keeps it, heights
+    only fall); the observation :meth:`AblationTask.observation` around
     ``(aim_x, aim_y)`` on the new surface, float32 and clipped into ``limits`` (height, phi, beam,
     centre bounds, mm; progress in [0, 1]). Returns False, having changed nothing, if the
     heightfield rejects the window's heights (outside its range).
@@ -211,10 +249,14 @@ def commit_and_observe(
                                   patch, patch_row, patch_col):
         return False
     for i in range(m):
+        top = row_top[r0 + i]
+        reached = False  # whether the row's highest node may lie in the window (else it stays the highest)
         for j in range(n):
+            reached |= heights[r0 + i, c0 + j] >= top
             heights[r0 + i, c0 + j] = new[i, j]
             overcut[r0 + i, c0 + j] += healthy[i, j]
-        row_top[r0 + i] = heights[r0 + i].max()
+        if reached:
+            row_top[r0 + i] = heights[r0 + i].max()
     aim_z = bilinear(heights, x0, y0, dx, dy, aim_x, aim_y)
     z, phi = patch_values(heights, x0, y0, dx, dy, offsets, aim_x, aim_y, below, values, origin, inv_spacing, spacing)
     side = out_height.shape[1]

@@ -37,6 +37,7 @@ from gymnasium.error import ResetNeeded
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
+from lasersim.envs.ablation_task import AblationTask
 from lasersim.envs.gym_env import LaserAblationEnv
 from lasersim.envs.pulse_batch import PulseBatch
 from lasersim.errors import ConfigError, ParameterError
@@ -79,6 +80,12 @@ class TaskVectorEnv(VectorEnv):
         self.action_space = batch_space(self.single_action_space, self.num_envs)
         self._pulses = PulseBatch(self.envs)
         self._batched = [PulseBatch.supports(env) for env in self.envs]
+        tasks = [env.task for env in self.envs]  # one decoding for the batch: one task class, one action box
+        self._one_box = all(type(task) is AblationTask and task.control_amplitude == tasks[0].control_amplitude
+                            and task.amplitude_min_fraction == tasks[0].amplitude_min_fraction
+                            and np.array_equal(task.action_low, tasks[0].action_low)
+                            and np.array_equal(task.action_high, tasks[0].action_high) and task.theta_z == tasks[0].theta_z
+                            for task in tasks)
         self._elapsed = np.zeros(self.num_envs, dtype=np.int64)
         self._autoreset = np.zeros(self.num_envs, dtype=np.bool_)
         self._needs_reset = True
@@ -116,8 +123,7 @@ class TaskVectorEnv(VectorEnv):
         actions = np.asarray(actions)
         if actions.shape[:1] != (self.num_envs,):
             raise ParameterError(f"actions must have {self.num_envs} rows, got shape {actions.shape}")
-        commands = [None if reset else env.task.command(action)
-                    for env, action, reset in zip(self.envs, actions, self._autoreset)]
+        commands = self._commands(actions)
         for i, (env, command) in enumerate(zip(self.envs, commands)):
             if command is not None and env.surgery.done:
                 raise ResetNeeded(f"env {i}: every pulse of the raster has been fired; call reset()")
@@ -153,6 +159,24 @@ class TaskVectorEnv(VectorEnv):
                 observations[name][rows] = value
         self._autoreset = terminations | truncations
         return observations, rewards, terminations, truncations, self._batch_infos(infos)
+
+    def _commands(self, actions: np.ndarray) -> list:
+        """Each env's command of this step (None: the env resets), every action checked before any pulse fires.
+
+        An array of numbers for envs of one ablation task and action box is decoded in one call
+        (:meth:`~lasersim.envs.ablation_task.AblationTask.decode_actions`); anything else env by env.
+        """
+        task = self.envs[0].task
+        amplitude = task.surgery.beam.amplitude  # the amplitude component scales each env's nominal peak
+        if actions.dtype != object and self._one_box and (not task.control_amplitude or all(
+                env.surgery.beam.amplitude == amplitude for env in self.envs)):
+            rows = np.flatnonzero(~self._autoreset)
+            commands: list = [None] * self.num_envs
+            for i, command in zip(rows, task.decode_actions(actions[rows])):
+                commands[i] = command
+            return commands
+        return [None if reset else env.task.command(action)
+                for env, action, reset in zip(self.envs, actions, self._autoreset)]
 
     def _batch_infos(self, infos) -> dict[str, Any]:
         """The N envs' infos in gymnasium's vector convention, as ``VectorEnv._add_info`` env by env builds them.

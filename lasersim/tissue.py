@@ -707,6 +707,21 @@ class TissueState:
             self._field_arrays = field, lazy_module("lasersim.overcut_kernel").column_signs(self.x, self.y, *field)
         return self._field_arrays
 
+    def share_field_arrays(self, other: TissueState) -> bool:
+        """Read ``other``'s compiled field arrays and column sign table instead of this state's own copies, if equal.
+
+        N envs of one configuration sample N equal fields; sharing one copy keeps a batched step's field
+        lookups in cache. Returns whether they were equal (and are now shared); results are unchanged.
+        """
+        if not (self._compiled_field and other._compiled_field):
+            return False
+        mine, theirs = self._compiled_field_arrays(), other._compiled_field_arrays()
+        same = (np.array_equal(self.x, other.x) and np.array_equal(self.y, other.y)
+                and all(np.array_equal(a, b) for a, b in zip(mine[0], theirs[0])))
+        if same:
+            self._field_arrays = theirs
+        return same
+
     def predict_pulse(self, center, direction, beam: BeamProfile) -> PulseResult:
         """Return what one pulse would do to the current surface, without changing the state.
 
