@@ -113,3 +113,76 @@ def test_bad_arguments_are_named():
         env.reset(seed=[1, 2, 3])
     env.close()
     env.close()
+
+
+FLAT_TOPPED = {"kind": "super_gaussian", "amplitude_mm": 0.4, "sigma_mm": 0.3, "shape_exponent": 2.0}
+
+
+@pytest.mark.parametrize(("arm", "extra"), [("none", {}), ("kinematic", {}), ("none", {"tissue_profile": FLAT_TOPPED}),
+                                            ("none", {"contour_cost": False})])
+def test_many_tilted_steps_with_the_amplitude_are_the_sync_env_bit_for_bit(arm, extra):
+    """39 steps of 3 envs (8 episodes each): tilted beams, the amplitude action, autoresets; the Gaussian's batched
+    path and (a super-Gaussian tissue) the envs' own path; with and without the contour cost."""
+    config = {**SHORT, "raster_jitter": 1e-4, **{k: v for k, v in extra.items() if k == "tissue_profile"}}
+    options = {k: v for k, v in extra.items() if k != "tissue_profile"}
+    kwargs = {"config": config, "arm": arm, "control_amplitude": True, **options}
+    batched = gymnasium.make_vec(ENV_ID, num_envs=3, vectorization_mode="vector_entry_point", **kwargs)
+    sync = gymnasium.make_vec(ENV_ID, num_envs=3, vectorization_mode="sync", **kwargs)
+    try:
+        from lasersim.envs.pulse_batch import PulseBatch
+
+        assert all(PulseBatch.supports(env) for env in batched.envs) == ("tissue_profile" not in extra)
+        _assert_same_step(batched.reset(seed=11), sync.reset(seed=11))
+        space = batched.single_action_space
+        actions = np.random.default_rng(4).uniform(space.low - 0.1, space.high + 0.1, (39, 3, 3)).astype(np.float32)
+        for action in actions:  # a little outside the box too: clipped
+            step = batched.step(action)
+            _assert_same_step(step, sync.step(action))
+        assert ("contour_cost_mm" in step[-1]) == options.get("contour_cost", True)
+        for mine, theirs in zip(batched.envs, sync.envs):
+            assert mine.last_record.volumes == theirs.unwrapped.last_record.volumes
+            assert np.array_equal(mine.last_record.contour_cost_m, theirs.unwrapped.last_record.contour_cost_m,
+                                  equal_nan=True)  # NaN: not computed
+            theirs = theirs.unwrapped.surgery
+            np.testing.assert_array_equal(mine.surgery.tissue.heights, theirs.tissue.heights)
+            np.testing.assert_array_equal(mine.surgery.model.hfield_data, theirs.model.hfield_data)
+            np.testing.assert_array_equal(mine.surgery.data.qpos, theirs.data.qpos)
+            assert mine.surgery.tissue.totals == theirs.tissue.totals
+    finally:
+        batched.close()
+        sync.close()
+
+
+@pytest.mark.parametrize("arm", ["none", "kinematic"])
+def test_a_pulse_too_deep_for_the_heightfield_rejects_the_step_in_every_env(arm):
+    env = TaskVectorEnv(2, config={"raster_size": [0.0, 0.0], "raster_passes": 8}, arm=arm)
+    try:
+        env.reset(seed=0)
+        action = np.zeros((2, 2), np.float32)
+        with pytest.raises(ConfigError, match="deeper than the heightfield"):
+            for _ in range(8):
+                state = [(e.surgery.pulse_index, e.surgery.tissue.heights.copy(), e.surgery.model.hfield_data.copy(),
+                          e.surgery.data.qpos.copy(), e.surgery.tissue.totals) for e in env.envs]
+                env.step(action)
+        for e, (index, heights, hfield, qpos, totals) in zip(env.envs, state):
+            surgery = e.surgery
+            assert surgery.pulse_index == index > 0 and surgery.tissue.totals == totals
+            np.testing.assert_array_equal(surgery.tissue.heights, heights)
+            np.testing.assert_array_equal(surgery.model.hfield_data, hfield)
+            np.testing.assert_array_equal(surgery.data.qpos, qpos)
+    finally:
+        env.close()
+
+
+def test_the_action_of_an_env_that_resets_is_not_read():
+    env = TaskVectorEnv(2, config=SHORT, arm="none")
+    try:
+        env.reset(seed=0)
+        for _ in range(4):
+            env.step(np.zeros((2, 2), np.float32))
+        observation, rewards, *_ = env.step(np.full((2, 2), np.nan, np.float32))  # both reset: nothing decoded
+        assert (rewards == 0).all() and (observation["progress"] == 0).all()
+        with pytest.raises(NonFiniteError):
+            env.step(np.array([[0.0, 0.0], [np.nan, 0.0]], np.float32))
+    finally:
+        env.close()

@@ -1,0 +1,92 @@
+"""Tests of lasersim.envs.pulse_batch and its kernels: each batched step is the single env's arithmetic, bit for bit."""
+
+from __future__ import annotations
+
+import gymnasium
+import numpy as np
+import pytest
+
+import lasersim.envs  # noqa: F401  (registers the env)
+from lasersim.beam import GaussianBeam
+from lasersim.envs import pulse_batch_kernel as kernel
+from lasersim.envs.gym_env import ENV_ID
+from lasersim.envs.pulse_batch import PulseBatch
+from lasersim.rotation import incident_vector
+from lasersim.validation import as_direction
+
+SHORT = {"raster_size": [1.2e-3, 1.2e-3]}
+
+
+def test_numpy_exp_gives_each_element_one_float_whatever_the_array():
+    """The batch's premise: one np.exp over the concatenated envs equals each env's own np.exp."""
+    rng = np.random.default_rng(0)
+    values = rng.uniform(-40.0, 0.0, 20_011)
+    whole = np.exp(values)
+    for offset in range(17):
+        for length in (1, 3, 7, 8, 9, 15, 16, 17, 100, 341, 3249):
+            assert np.array_equal(np.exp(values[offset:offset + length]), whole[offset:offset + length])
+
+
+@pytest.mark.parametrize("shape", [(0,), (1,), (7,), (8,), (129,), (341,), (1000,), (3249,), (57, 57), (20001,)])
+def test_pairwise_total_is_numpys_sum(shape):
+    rng = np.random.default_rng(sum(shape))
+    values = rng.normal(size=shape) * 10.0 ** rng.uniform(-6, 6, size=shape)
+    assert kernel.pairwise_total(values) == values.sum()
+
+
+def test_the_planned_beam_and_centre_are_incident_vector_and_height_at():
+    env = gymnasium.make(ENV_ID, config=SHORT, arm="none").unwrapped
+    env.reset(seed=0)
+    tissue = env.surgery.tissue
+    rng = np.random.default_rng(1)
+    out = np.empty(6)
+    for _ in range(500):
+        theta = rng.uniform(-0.8, 0.8, 3)
+        xy = rng.uniform(-2e-3, 2e-3, 2) + env.surgery.raster[0, :2]
+        kernel.beam_of(tissue._heights, tissue.x[0], tissue.y[0], tissue._dx, tissue._dy, xy[0], xy[1], *theta, out)
+        assert np.array_equal(out[3:], incident_vector(theta))
+        assert out[2] == tissue.height_at(xy) and np.array_equal(out[:2], xy)
+
+
+def test_the_exponents_times_the_peak_are_the_gaussian_depths():
+    rng = np.random.default_rng(2)
+    beam = GaussianBeam(4e-4, 3e-4)
+    points = rng.normal(size=(300, 3)) * 5e-4
+    xs, ys = np.linspace(-1e-3, 1e-3, 11), np.linspace(-2e-3, 1e-3, 9)
+    zs = rng.normal(size=(9, 11)) * 1e-4
+    nodes = np.column_stack((np.tile(xs, 9), np.repeat(ys, 11), zs.ravel()))
+    for theta in (np.zeros(3), np.array([0.4, -0.3, 0.0]), np.array([-0.7, 0.1, 0.2])):
+        v, center = incident_vector(theta), rng.normal(size=3) * 1e-4
+        out = np.empty(400)
+        unit = as_direction(v, "v")  # the profile normalises its beam first
+        end = kernel.gaussian_arguments(points, xs, ys, zs, center, unit, -0.5 / beam.sigma**2, out, 1)
+        assert end == 1 + 300 + 99
+        depths = np.exp(out[1:end]) * beam.amplitude
+        assert np.array_equal(depths, beam.depth(np.concatenate((points, nodes)), center, v))
+
+
+def test_the_batched_contour_cost_is_the_surgerys():
+    env = gymnasium.make(ENV_ID, config=SHORT, arm="none").unwrapped
+    env.reset(seed=0)
+    surgery = env.surgery
+    env.step(np.array([0.3, -0.2], np.float32))  # a crater under the contour
+    field, _ = surgery.tissue._compiled_field_arrays()
+    rng = np.random.default_rng(3)
+    for theta in rng.uniform(-0.7, 0.7, (20, 3)):
+        center, direction = surgery.next_center(), incident_vector(theta)
+        points, unit = surgery.contour_points(), as_direction(direction, "v")
+        out = np.empty(len(points))
+        kernel.gaussian_arguments(points, surgery.tissue.x, surgery.tissue.y, np.empty((0, 0)), center, unit,
+                                  -0.5 / surgery.beam.sigma**2, out, 0)
+        cost = kernel.contour_cost(points, np.exp(out), 0, surgery.beam.amplitude, unit, surgery._obstacle_cost.eps,
+                                   *field)
+        assert cost == surgery._contour_cost(center, direction)
+
+
+@pytest.mark.parametrize("arm", ["none", "kinematic", "physics"])
+def test_which_envs_take_the_batched_path(arm):
+    plain = gymnasium.make(ENV_ID, config=SHORT, arm=arm).unwrapped
+    flat = gymnasium.make(ENV_ID, config={**SHORT, "tissue_profile": {
+        "kind": "super_gaussian", "amplitude_mm": 0.4, "sigma_mm": 0.3, "shape_exponent": 2.0}}, arm=arm).unwrapped
+    assert PulseBatch.supports(plain) == (arm != "physics")
+    assert not PulseBatch.supports(flat)  # a profile other than the Gaussian: the env's own path
