@@ -12,6 +12,7 @@ from gymnasium.error import ResetNeeded
 from gymnasium.utils import EzPickle
 
 from lasersim.envs.ablation_task import AblationTask
+from lasersim.envs.pulse_batch import PulseBatch
 from lasersim.envs.surgery import EpisodeConfig, LaserSurgery
 from lasersim.envs.surgery_view import LaserSurgeryView
 from lasersim.envs.task_config import task_config
@@ -158,6 +159,9 @@ class LaserAblationEnv(Env, EzPickle):
 
     last_record = None
     """The :class:`~lasersim.envs.surgery.PulseRecord` of the last step (None after a reset or a miss)."""
+    batched: bool
+    """Whether a step takes the batched env's compiled Gaussian path (:mod:`lasersim.envs.pulse_batch`, default
+    True) where it applies; False: the task's own path, timed stage by stage (the same floats bit for bit)."""
 
     def __init__(
         self,
@@ -193,6 +197,9 @@ class LaserAblationEnv(Env, EzPickle):
                 for key, (low, high) in self.task.observation_bounds().items()
             }
         )
+        self._spaces = list(self.observation_space.spaces.items())
+        self._pulses = PulseBatch([self])
+        self.batched = True
 
     @property
     def view(self) -> LaserSurgeryView:
@@ -225,6 +232,11 @@ class LaserAblationEnv(Env, EzPickle):
         command = self.task.command(action)
         if self.surgery.done:
             raise ResetNeeded("every pulse of the raster has been fired; call reset()")
+        if self.batched and PulseBatch.supports(self):
+            observation = {name: np.empty((1, *space.shape), space.dtype) for name, space in self._spaces}
+            ((outcome, reward, terminated, info),) = self._pulses.fire([0], [command], observation)
+            self.last_record = outcome.record
+            return {name: value[0] for name, value in observation.items()}, reward, terminated, False, info
         outcome, reward, terminated, info = self.task.transition(command)
         self.last_record = outcome.record
         return self.task.observation(), reward, terminated, False, info

@@ -430,3 +430,33 @@ def test_without_the_contour_cost_the_episode_is_the_same_and_info_leaves_it_out
         env.close()
     with pytest.raises(ParameterError, match="contour_cost"):
         LaserAblationEnv(SHORT, arm="none", contour_cost="no")
+
+
+@pytest.mark.parametrize("arm", ["none", "kinematic"])
+def test_the_batched_step_is_the_tasks_own_path_bit_for_bit(arm):
+    """``batched`` (the compiled Gaussian path, the default) against ``batched = False`` (the task's numpy-seam path):
+    tilted pulses with the amplitude over several episodes, every observation, reward and info, the tissue and
+    MuJoCo's heightfield."""
+    kwargs = {"config": {**SHORT, "raster_jitter": 1e-4}, "arm": arm, "control_amplitude": True}
+    fast, reference = (gymnasium.make(ENV_ID, **kwargs) for _ in range(2))
+    reference.unwrapped.batched = False
+    try:
+        for seed in (0, 1):
+            for a, b in zip(fast.reset(seed=seed), reference.reset(seed=seed)):
+                assert a.keys() == b.keys() and all(np.array_equal(a[k], b[k]) for k in a)
+            rng = np.random.default_rng(seed)
+            terminated = False
+            while not terminated:
+                action = rng.uniform(-0.8, 0.8, 3).astype(np.float32)
+                observation, reward, terminated, _, info = fast.step(action)
+                expected = reference.step(action)
+                assert all(np.array_equal(observation[k], expected[0][k]) for k in observation)
+                assert (reward, terminated, info) == expected[1:3] + (expected[4],)
+            mine, theirs = fast.unwrapped.surgery, reference.unwrapped.surgery
+            assert np.array_equal(mine.tissue.heights, theirs.tissue.heights)
+            assert np.array_equal(mine.tissue.overcut_depth, theirs.tissue.overcut_depth)
+            assert np.array_equal(mine.model.hfield_data, theirs.model.hfield_data)
+            assert mine.tissue.totals == theirs.tissue.totals and mine.pulse_index == theirs.pulse_index
+    finally:
+        fast.close()
+        reference.close()
