@@ -9,10 +9,13 @@ Figures, all from one run (the machine may be shared: compare the ratios, not th
   and ``kinematic``: the same with seeded actions uniform in the box (a tilted pulse takes the
   carving's winding-number path, a vertical one does not); ``{arm}_no_contour_steps_per_s``: the
   perpendicular run with the task option ``contour_cost=False`` (no paper's contour cost in ``info``);
+- ``{arm}_unbatched_steps_per_s`` for ``none`` and ``kinematic``: the single env with ``batched = False`` (the
+  task's own path: the profile's numpy depths, the numpy contour cost; the reference of the batched path, the same
+  floats) and ``{arm}_batched_speedup``, the default single env's rate over it;
 - ``{arm}_vec16_steps_per_s`` for ``none`` and ``kinematic``: the batched
   :class:`~lasersim.envs.vector_env.TaskVectorEnv` of 16 envs (``vectorization_mode=
   "vector_entry_point"``, one process), perpendicular action, all envs' steps counted, and its
-  ratio to the single env (``{arm}_vec16_speedup``); one core: the compiled kernels are serial, and the
+  ratio to the single env (``{arm}_vec16_speedup``; ``{arm}_vec16_unbatched_speedup`` to the unbatched one); one core: the compiled kernels are serial, and the
   batched env runs in this process, so with ``OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1`` in the
   environment (numpy's BLAS threads are fixed when numpy loads) the whole figure is one thread's;
 - ``kinematic_vec2_async_steps_per_s``: gymnasium's ``AsyncVectorEnv`` of 2 envs (one worker
@@ -23,8 +26,12 @@ included); each figure is the best of :data:`REPEATS` runs, and the single, tilt
 of an arm are timed in turn, round by round (:func:`interleaved_steps_per_second`), so that their
 ratios see the same load.
 
-The per-stage breakdown ``{arm}_ms_{stage}`` (mean ms per step, single env, perpendicular
-action, a separate run of :data:`EPISODES` episodes, resets outside the means) splits a step into: ``contour`` (the paper's contour
+:func:`batched_breakdown` splits a batched step, single (``{arm}_batched_ms_{stage}``) and 16-env
+(``{arm}_vec16_ms_{stage}``, per env step), into :data:`BATCHED_STAGES`.
+
+The per-stage breakdown ``{arm}_ms_{stage}`` (mean ms per step, single env on the task's own path
+(``batched = False``), perpendicular action, a separate run of :data:`EPISODES` episodes, resets
+outside the means) splits a step into: ``contour`` (the paper's contour
 cost of the fired angle, in ``info``), ``ik``, ``settle`` (physics drive or kinematic set),
 ``ray``, ``carve_kernel`` (:meth:`~lasersim.tissue.TissueState.carve`: the new heights),
 ``carve_volumes`` (the rest of ``predict_pulse``: the removed, target and over-cut volumes),
@@ -125,7 +132,9 @@ def _stepper(env, n_steps: int, tilted: bool = False):
 
 def _make(arm: str, num_envs: int, mode: str, **options):
     if num_envs == 1:
+        batched = options.pop("batched", True)
         env = gymnasium.make(ENV_ID, arm=arm, **options)
+        env.unwrapped.batched = batched
         return env, env.unwrapped.surgery.n_pulses
     kwargs = {"vector_kwargs": {"autoreset_mode": gymnasium.vector.AutoresetMode.SAME_STEP}} if mode == "async" else {}
     env = gymnasium.make_vec(ENV_ID, num_envs=num_envs, vectorization_mode=mode, arm=arm, **kwargs)
@@ -197,6 +206,7 @@ def stage_breakdown(arm: str, prepare=None, states: list | None = None) -> dict[
     paths); ``states``, if given, gets the final (heights, damage record, totals) appended.
     """
     env = gymnasium.make(ENV_ID, arm=arm)
+    env.unwrapped.batched = False  # the task's own path, whose pulses record their stages
     surgery, task = env.unwrapped.surgery, env.unwrapped.task
     if prepare is not None:
         prepare(surgery)
@@ -241,6 +251,58 @@ def stage_breakdown(arm: str, prepare=None, states: list | None = None) -> dict[
     return figures
 
 
+BATCHED_STAGES = ("prepare", "arguments", "exp", "carve", "commit", "record", "rest")
+"""The per-stage breakdown of a batched step (:func:`batched_breakdown`)."""
+
+
+def batched_breakdown(arm: str, num_envs: int) -> dict[str, float]:
+    """Mean ms per env step of each of :data:`BATCHED_STAGES` on the batched path, perpendicular action.
+
+    ``num_envs`` 1: the single env (``gymnasium.make``, :data:`EPISODES` episodes); more: the batched
+    vector env (one episode per env), per env step. The stages, timed around
+    :class:`~lasersim.envs.pulse_batch.PulseBatch`'s passes: ``prepare`` (the beams, the ray or the IK and
+    arm, the window and lit floor), ``arguments`` (the contour's lattice and every exponent, compiled),
+    ``exp`` (the one numpy exponential, and the passes' loops), ``carve`` (contour cost, new heights, over-cut
+    and volumes, compiled), ``commit`` (commit, write-back and observation, compiled), ``record`` (the
+    pulse record, reward and info), ``rest`` (action decoding, resets' bookkeeping, the infos' arrays,
+    gymnasium's wrappers). Keys ``{arm}_batched_ms_{stage}`` (single) or ``{arm}_vec{N}_ms_{stage}``
+    and ``..._ms_step``.
+    """
+    from lasersim.envs import pulse_batch_kernel
+
+    if num_envs == 1:
+        env, n_pulses = _make(arm, 1, "async")
+        batches, prefix = [env.unwrapped._pulses], f"{arm}_batched"
+    else:
+        env, n_pulses = _make(arm, num_envs, "vector_entry_point")
+        batches, prefix = [env._pulses], f"{arm}_vec{num_envs}"
+    totals: dict[str, float] = defaultdict(float)
+    for batch in batches:
+        for name in ("fire", "_prepare", "_arguments", "_carve", "_commit"):
+            _timed(batch, name, totals)
+    kernel_commit = pulse_batch_kernel.commit_and_observe
+    _timed(pulse_batch_kernel, "commit_and_observe", totals)
+    n_steps = (EPISODES[arm] if num_envs == 1 else 1) * n_pulses
+    run = _stepper(env, n_steps)
+    try:
+        run()  # warm-up
+        totals.clear()
+        start = time.perf_counter()
+        run()
+        step_s = time.perf_counter() - start
+    finally:
+        pulse_batch_kernel.commit_and_observe = kernel_commit
+        env.close()
+    stages = {"prepare": totals["_prepare"], "arguments": totals["_arguments"], "carve": totals["_carve"],
+              "commit": totals["commit_and_observe"], "record": totals["_commit"] - totals["commit_and_observe"]}
+    stages["exp"] = totals["fire"] - sum(totals[name] for name in ("_prepare", "_arguments", "_carve", "_commit"))
+    stages["rest"] = step_s - totals["fire"]
+    count = n_steps * num_envs
+    figures = {f"{prefix}_ms_{stage}": stages[stage] * 1e3 / count for stage in BATCHED_STAGES}
+    figures[f"{prefix}_ms_step"] = step_s * 1e3 / count
+    return figures
+
+
 class _PerCallWriter:
     """The heightfield write-back before issue 13: :func:`write_heights` per call (lookups and a whole-grid check)."""
 
@@ -277,15 +339,20 @@ def reference_breakdown() -> dict[str, float]:
 def env_figures() -> dict[str, float]:
     """Every figure of the module docstring, from one run."""
     figures: dict[str, float] = {}
-    for arm in ("none", "kinematic"):  # the single env (also without the contour cost), tilted, and batched in turn
-        single, lean, tilted, vector = interleaved_steps_per_second(
-            [(arm, 1, "async", False), (arm, 1, "async", False, {"contour_cost": False}), (arm, 1, "async", True),
+    for arm in ("none", "kinematic"):  # the single env (also unbatched, without the contour cost), tilted, batched
+        single, unbatched, lean, tilted, vector = interleaved_steps_per_second(
+            [(arm, 1, "async", False), (arm, 1, "async", False, {"batched": False}),
+             (arm, 1, "async", False, {"contour_cost": False}), (arm, 1, "async", True),
              (arm, VECTOR_ENVS, "vector_entry_point", False)]
         )
         figures[f"{arm}_steps_per_s"], figures[f"{arm}_tilted_steps_per_s"] = single, tilted
+        figures[f"{arm}_unbatched_steps_per_s"], figures[f"{arm}_batched_speedup"] = unbatched, single / unbatched
         figures[f"{arm}_no_contour_steps_per_s"] = lean
         figures[f"{arm}_vec{VECTOR_ENVS}_steps_per_s"] = vector
         figures[f"{arm}_vec{VECTOR_ENVS}_speedup"] = vector / single
+        figures[f"{arm}_vec{VECTOR_ENVS}_unbatched_speedup"] = vector / unbatched
+        for num_envs in (1, VECTOR_ENVS):
+            figures.update(batched_breakdown(arm, num_envs))
     figures["physics_steps_per_s"] = steps_per_second("physics")
     figures["kinematic_vec2_async_steps_per_s"] = steps_per_second("kinematic", num_envs=2)
     for arm in ARMS:

@@ -41,6 +41,21 @@ def test_the_stage_breakdown_sums_to_the_step(monkeypatch):
         del gymnasium.registry["lasersim/ShortAblation-v0"]
 
 
+@pytest.mark.parametrize("num_envs", [1, 3])
+def test_the_batched_breakdown_sums_to_the_step(monkeypatch, num_envs):
+    monkeypatch.setattr(bench_env, "ENV_ID", "lasersim/ShortAblation-v0")
+    gymnasium.register("lasersim/ShortAblation-v0", entry_point="lasersim.envs.gym_env:LaserAblationEnv",
+                       kwargs={"config": SHORT}, vector_entry_point="lasersim.envs.vector_env:make_ablation_vector_env")
+    try:
+        figures = bench_env.batched_breakdown("none", num_envs)
+        prefix = "none_batched" if num_envs == 1 else f"none_vec{num_envs}"
+        stages = [figures[f"{prefix}_ms_{stage}"] for stage in bench_env.BATCHED_STAGES]
+        assert sum(stages) == pytest.approx(figures[f"{prefix}_ms_step"], rel=1e-9)
+        assert min(stages) > 0.0  # every pass ran (the fast path was taken) and was timed
+    finally:
+        del gymnasium.registry["lasersim/ShortAblation-v0"]
+
+
 def _resection_keys() -> set[str]:
     keys = {f"resection_{arm}_steps_per_s" for arm in bench_env.ARMS}
     keys |= {f"{env}{arm}_gauss_newton_{kind}" for env in ("", "resection_") for arm in ("kinematic", "physics")
@@ -80,7 +95,10 @@ def test_bench_env_prints_one_json_object(capsys, monkeypatch):
     assert report.pop("benchmark") == "env"
     expected = {f"{arm}_steps_per_s" for arm in bench_env.ARMS} | {"kinematic_vec2_async_steps_per_s"}
     expected |= {f"{arm}_{kind}" for arm in ("none", "kinematic")
-                 for kind in ("tilted_steps_per_s", "no_contour_steps_per_s", "vec2_steps_per_s", "vec2_speedup")}
+                 for kind in ("tilted_steps_per_s", "no_contour_steps_per_s", "vec2_steps_per_s", "vec2_speedup",
+                              "unbatched_steps_per_s", "batched_speedup", "vec2_unbatched_speedup")}
+    expected |= {f"{arm}_{kind}_ms_{stage}" for arm in ("none", "kinematic") for kind in ("batched", "vec2")
+                 for stage in (*bench_env.BATCHED_STAGES, "step")}
     expected |= {f"{arm}_ms_{stage}" for arm in bench_env.ARMS for stage in (*bench_env.STAGES, "step")}
     expected |= {f"none_reference_ms_{stage}" for stage in (*bench_env.REFERENCE_STAGES, "step")}
     expected |= {"none_reference_speedup", "none_reference_identical"}
