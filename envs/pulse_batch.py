@@ -160,7 +160,8 @@ class PulseBatch:
                 surgery._restore_arm_state(pulse.arm_state)
             return None
         # the profile's ablate normalises the contour's beam, its depth the carve's (normalised) beam once more
-        pulse.unit = as_direction(pulse.planned_direction, "v") if env.task.config.contour_cost else pulse.v
+        planned = surgery.arm == "none" or not env.task.config.contour_cost  # none: v is the planned beam's own
+        pulse.unit = pulse.v if planned else as_direction(pulse.planned_direction, "v")
         pulse.depth_v = as_direction(pulse.v, "v")
         return pulse
 
