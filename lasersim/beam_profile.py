@@ -42,14 +42,19 @@ and ``v`` (3,).
 from __future__ import annotations
 
 import abc
+import importlib.util
 import math
 from collections.abc import Callable
 
 import numpy as np
 
 from lasersim.errors import ParameterError
+from lasersim.lazy_import import lazy_module
 from lasersim.rotation import PERPENDICULAR, incident_vector_and_jacobian
 from lasersim.validation import as_array, as_direction, as_points, as_positive, as_vector3
+
+_COMPILED = importlib.util.find_spec("numba") is not None
+"""Whether :func:`_project` runs compiled (numba imported on the first projection, not on import)."""
 
 FOOTPRINT_DEPTH_FRACTION = math.exp(-8.0)
 """Depth, as a fraction of the peak, at the rim of a pulse's footprint (4 sigma for the Gaussian, 0.03 %)."""
@@ -74,15 +79,20 @@ def _project(points, center, columns: np.ndarray) -> tuple[np.ndarray, np.ndarra
     :math:`p_k = ((c_{0k} x + c_{1k} y) + c_{2k} z) - ((c_{0k} x_c + c_{1k} y_c) + c_{2k} z_c)`,
     so that a compiled kernel computing the same sums gets the same floats (a BLAS product
     rounds as its blocking and vector width dictate; lasersim.envs.pulse_batch_kernel relies on this).
+    With numba installed the sums run compiled in one pass (:mod:`lasersim.projection_kernel`), else
+    in numpy: the same floats.
     """
     q = as_points(points)
+    if _COMPILED:
+        return q, lazy_module("lasersim.projection_kernel").project(q, as_vector3(center, "center"), columns)
     cx, cy, cz = as_vector3(center, "center").tolist()
-    x, y, z = q[:, 0], q[:, 1], q[:, 2]
+    x, y, z = np.ascontiguousarray(q.T)  # contiguous coordinates: each pass below streams through memory
     projections = np.empty((columns.shape[1], len(q)))
+    term = np.empty(len(q))
     for row, (c0, c1, c2) in zip(projections, columns.T.tolist()):
         np.multiply(x, c0, out=row)
-        row += c1 * y
-        row += c2 * z
+        row += np.multiply(y, c1, out=term)
+        row += np.multiply(z, c2, out=term)
         row -= (c0 * cx + c1 * cy) + c2 * cz
     return q, projections
 

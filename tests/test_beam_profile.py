@@ -58,6 +58,26 @@ def _old_project(points, center, columns):
     return ((terms[0] + terms[1]) + terms[2]) - offsets[:, None]
 
 
+@pytest.mark.parametrize("name", sorted(PROFILES))
+def test_the_numpy_projections_are_the_compiled_ones_bit_for_bit(name, monkeypatch):
+    """Without numba the model runs the same sums in numpy: depth, ablate, Jacobian and pull-back, the same floats."""
+    import lasersim.beam_profile as beam_profile
+
+    beam, points, center, rng = _case(name, 4)
+    theta, w = np.array([0.3, -0.4, 0.1]), rng.normal(size=(len(points), 3))
+    v = incident_vector(theta)
+
+    def run():
+        ablated, pullback = beam.ablate_vjp(points, center, theta)
+        return beam.depth(points, center, v), beam.ablate(points, center, v), beam.jacobian(points, center, theta), \
+            ablated, pullback(w)
+
+    compiled = run()
+    monkeypatch.setattr(beam_profile, "_COMPILED", False)
+    for a, b in zip(compiled, run()):
+        assert np.array_equal(a, b)
+
+
 def test_projections_agree_with_the_blas_product_to_rounding():
     """The three-term sums differ from the matrix product (its rounding) by a few ulps of the terms at most."""
     from lasersim.beam_profile import _plane_basis, _project

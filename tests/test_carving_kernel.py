@@ -160,7 +160,7 @@ def test_the_kernel_is_deterministic_run_to_run():
     np.testing.assert_array_equal(runs[0], runs[1])
 
 
-def test_numba_is_imported_on_the_first_tilted_carve_only():
+def test_numba_is_imported_on_the_first_pulse_not_on_import():
     code = (
         "import json, sys\nimport numpy as np\nimport lasersim\nfrom lasersim import TissueState, default_beam\n"
         "class F:\n    def value(self, p): return np.ones(len(p))\n"
@@ -174,5 +174,6 @@ def test_numba_is_imported_on_the_first_tilted_carve_only():
     )
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300, cwd=ROOT)
     assert done.returncode == 0, done.stderr
-    # not by import lasersim, nor by a numpy-kernel state's tilted pulse; by the numba state's
-    assert json.loads(done.stdout.strip().splitlines()[-1]) == [False, False, True]
+    # not by import lasersim; by the first pulse (the profile's compiled projections, lasersim.projection_kernel,
+    # whichever carving kernel: a numpy state's carving geometry stays numpy)
+    assert json.loads(done.stdout.strip().splitlines()[-1]) == [False, True, True]
