@@ -25,11 +25,14 @@ def project(q: np.ndarray, center: np.ndarray, columns: np.ndarray) -> np.ndarra
     offsets = np.empty(width)
     for k in range(width):
         offsets[k] = (columns[0, k] * center[0] + columns[1, k] * center[1]) + columns[2, k] * center[2]
-    for start in range(0, count, _BLOCK):  # blocks of points that stay in cache while each column's row is filled
-        stop = min(start + _BLOCK, count)
+    xs, ys, zs = np.empty(_BLOCK), np.empty(_BLOCK), np.empty(_BLOCK)
+    for start in range(0, count, _BLOCK):  # blocks of points, transposed once, then each column's row filled
+        size = min(_BLOCK, count - start)
+        for i in range(size):
+            xs[i], ys[i], zs[i] = q[start + i, 0], q[start + i, 1], q[start + i, 2]
         for k in range(width):
             c0, c1, c2, offset = columns[0, k], columns[1, k], columns[2, k], offsets[k]
-            row = out[k]
-            for i in range(start, stop):
-                row[i] = ((q[i, 0] * c0 + c1 * q[i, 1]) + c2 * q[i, 2]) - offset
+            row = out[k, start:start + size]
+            for i in range(size):
+                row[i] = ((xs[i] * c0 + c1 * ys[i]) + c2 * zs[i]) - offset
     return out
