@@ -34,12 +34,12 @@ from typing import Any
 import numpy as np
 
 from lasersim.beam import GaussianBeam
-from lasersim.envs import pulse_batch_kernel as kernel
 from lasersim.envs.ablation_task import AblationTask, PulseOutcome
 from lasersim.envs.arm import set_kinematic
 from lasersim.envs.firing import BeamMissError, beam_axis, delivered_beam, planned_beam
 from lasersim.envs.pulse_record import PulseRecord
 from lasersim.errors import ConfigError
+from lasersim.lazy_import import lazy_module
 from lasersim.tissue import _QUERY_OFFSET, PulseVolumes, TissueState
 from lasersim.validation import as_direction
 
@@ -48,6 +48,11 @@ _LIMITS = ("height_patch_mm", "phi_patch_mm", "beam", "center_mm")
 _NO_TIMINGS = {"plan_s": 0.0, "contour_s": 0.0, "ik_s": 0.0, "settle_s": 0.0, "ray_s": 0.0, "carve_s": 0.0,
                "ablate_s": 0.0, "write_s": 0.0}
 """A batched pulse's ``timings``: the step is timed as a whole (``lasersim bench env``), not stage by stage."""
+
+
+def _kernel():
+    """:mod:`lasersim.envs.pulse_batch_kernel`, imported (with numba) on the first batched pulse, not on import."""
+    return lazy_module("lasersim.envs.pulse_batch_kernel")
 
 
 class _Pulse:
@@ -133,7 +138,7 @@ class PulseBatch:
         beam = surgery.carving_beam(command.amplitude)
         px, py = surgery.raster[surgery.pulse_index, :2].tolist()
         theta = command.theta
-        kernel.beam_of(tissue._heights, tissue.x[0], tissue.y[0], tissue._dx, tissue._dy, px, py,
+        _kernel().beam_of(tissue._heights, tissue.x[0], tissue.y[0], tissue._dx, tissue._dy, px, py,
                        theta[0], theta[1], theta[2], self._beam)
         pulse = _Pulse()
         pulse.env, pulse.command, pulse.beam = env, command, beam
@@ -177,7 +182,7 @@ class PulseBatch:
             grown = np.empty(2 * (start + count))
             grown[:start] = self._buffer[:start]
             self._buffer = grown
-        points, pulse.start, end = kernel.pulse_arguments(
+        points, pulse.start, end = _kernel().pulse_arguments(
             tissue._heights, tissue.x, tissue.y, tissue._dx, tissue._dy, offsets,
             surgery.config.contour_radius**2 * (1.0 + 1e-9), pulse.planned_center, pulse.unit,
             -0.5 / surgery.beam.sigma**2, rows.start, rows.stop, cols.start, cols.stop, pulse.lit, pulse.center,
@@ -192,7 +197,7 @@ class PulseBatch:
         field, (k_pos, k_neg) = tissue._compiled_field_arrays()
         rows, cols = pulse.window
         points = self._none[1] if pulse.points is None else pulse.points
-        cost, new, healthy, cut, overcut, lowest = kernel.carve_pulse(
+        cost, new, healthy, cut, overcut, lowest = _kernel().carve_pulse(
             points, exps, pulse.contour_start, surgery.beam.amplitude, pulse.unit, surgery._obstacle_cost.eps,
             tissue._heights, rows.start, rows.stop, cols.start, cols.stop, tissue.x[cols], tissue.y[rows], pulse.lit,
             pulse.start, pulse.beam.amplitude, pulse.v, tissue._dx, tissue._dy, _QUERY_OFFSET, tissue._fractions,
@@ -215,7 +220,7 @@ class PulseBatch:
         limits = self._limits.get(row)
         if limits is None:  # the task's bounds, symmetric about 0 but the progress's [0, 1]
             limits = self._limits[row] = np.array([float(task._bounds[key][1].flat[0]) for key in _LIMITS])
-        if not kernel.commit_and_observe(
+        if not _kernel().commit_and_observe(
                 tissue._heights, tissue._overcut_depth, tissue._row_top, rows.start, cols.start, new, healthy,
                 writer._block, writer._z_frame, writer._scale, 1e-9 / writer._scale, *writer._twin, *writer._patch,
                 tissue.x[0], tissue.y[0], tissue._dx, tissue._dy, aim[0], aim[1], task._offsets, surgery.beam.amplitude,

@@ -6,16 +6,16 @@ class) in one :meth:`~TaskVectorEnv.step` call, in this process, without gymnasi
 wrapper stack (``PassiveEnvChecker``, ``OrderEnforcing``, ``TimeLimit``) and without
 ``SyncVectorEnv``'s per-step ``concatenate`` and ``deepcopy`` of the observations:
 
-- all N actions are decoded and checked before any pulse is fired (a bad action in the
-  batch rejects the whole call and changes nothing);
-- each env fires its pulse on its own tissue (IK, arm, ray, carving, volumes), in a Python
-  loop: the compiled steps (over-cut, write-back, observation patch) already cost a few
-  microseconds each, and what remains per env is numpy work that must stay the single env's
-  to keep its results bit for bit (the profile's depths over the pulse's window, the contour
-  cost's objective, the IK), so batching the compiled steps would not change the rate;
-- the observation of the N envs is assembled once: each env's float64 parts
-  (:meth:`~lasersim.envs.ablation_task.AblationTask.observation_parts`) are stacked and cast
-  and clipped in one call per key into the batched arrays;
+- all N actions are decoded and checked before any pulse is fired, in one call for an array
+  of numbers (:meth:`~lasersim.envs.ablation_task.AblationTask.decode_actions`): a bad action
+  in the batch rejects the whole call and changes nothing; a resetting env's action is not read;
+- the envs whose pulses the batched Gaussian path takes (:class:`~lasersim.envs.pulse_batch.PulseBatch`:
+  ``arm="none"`` or ``"kinematic"``, Gaussian profiles) fire together: their depths' exponentials
+  in one numpy call, the rest compiled per env, their observation rows written in place (a
+  pulse too deep for its heightfield rejects the step in every such env);
+- any other env fires its pulse on its own tissue (``task.transition``), and its observation's
+  float64 parts (:meth:`~lasersim.envs.ablation_task.AblationTask.observation_parts`) are stacked
+  and cast and clipped in one call per key into the batched arrays;
 - rewards, terminations and truncations are (N,) arrays; ``info`` follows gymnasium's vector
   convention (every key an (N,) array with its ``_key`` mask), the arrays ``SyncVectorEnv``'s
   ``VectorEnv._add_info`` builds, made once per key for the N envs.
@@ -79,7 +79,6 @@ class TaskVectorEnv(VectorEnv):
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self.action_space = batch_space(self.single_action_space, self.num_envs)
         self._pulses = PulseBatch(self.envs)
-        self._batched = [PulseBatch.supports(env) for env in self.envs]
         tasks = [env.task for env in self.envs]  # one decoding for the batch: one task class, one action box
         self._one_box = all(type(task) is AblationTask and task.control_amplitude == tasks[0].control_amplitude
                             and task.amplitude_min_fraction == tasks[0].amplitude_min_fraction
@@ -132,7 +131,7 @@ class TaskVectorEnv(VectorEnv):
         truncations = np.zeros(self.num_envs, dtype=np.bool_)
         observations = {name: np.empty((self.num_envs, *space.shape), space.dtype)
                         for name, space in self.single_observation_space.spaces.items()}
-        batched = [i for i, command in enumerate(commands) if command is not None and self._batched[i]]
+        batched = [i for i, command in enumerate(commands) if command is not None and PulseBatch.supports(self.envs[i])]
         transitions = dict(zip(batched, self._pulses.fire(batched, [commands[i] for i in batched], observations)))
         parts: dict[int, dict[str, np.ndarray]] = {}
         infos: list[dict[str, Any]] = []

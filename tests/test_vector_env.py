@@ -186,3 +186,25 @@ def test_the_action_of_an_env_that_resets_is_not_read():
             env.step(np.array([[0.0, 0.0], [np.nan, 0.0]], np.float32))
     finally:
         env.close()
+
+
+def test_a_profile_changed_between_episodes_leaves_the_batched_path():
+    """use_profiles to a super-Gaussian tissue in one env: from then on that env fires on its own path, the others
+    batched; all still the sync env's."""
+    from lasersim.envs.pulse_batch import PulseBatch
+    from lasersim.super_gaussian import SuperGaussianBeam
+
+    kwargs = {"config": SHORT, "arm": "none"}
+    batched = gymnasium.make_vec(ENV_ID, num_envs=2, vectorization_mode="vector_entry_point", **kwargs)
+    sync = gymnasium.make_vec(ENV_ID, num_envs=2, vectorization_mode="sync", **kwargs)
+    try:
+        flat = SuperGaussianBeam(4e-4, 3e-4, 2.0)
+        for surgery in (batched.envs[1].surgery, sync.envs[1].unwrapped.surgery):
+            surgery.use_profiles(tissue_beam=flat)
+        assert [PulseBatch.supports(env) for env in batched.envs] == [True, False]
+        _assert_same_step(batched.reset(seed=2), sync.reset(seed=2))
+        for action in np.random.default_rng(5).uniform(-0.7, 0.7, (6, 2, 2)).astype(np.float32):
+            _assert_same_step(batched.step(action), sync.step(action))
+    finally:
+        batched.close()
+        sync.close()
