@@ -28,9 +28,6 @@ is fired by the env's own ``task.transition``.
 
 from __future__ import annotations
 
-import time
-from typing import Any
-
 import numpy as np
 
 from lasersim.beam import GaussianBeam

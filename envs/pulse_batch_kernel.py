@@ -32,12 +32,12 @@ import numba
 import numpy as np
 
 from lasersim.carving_kernel import image_heights
+from lasersim.envs.heightfield_kernel import write_window
 from lasersim.field_kernel import bilinear, lattice_points, patch_values, sdf_value
 from lasersim.overcut_kernel import overcut_depths
 from lasersim.pairwise_sum import BLOCK, UNROLL, block_sum
-from lasersim.envs.heightfield_kernel import write_window
+from lasersim.units import MM_PER_M
 
-MM_PER_M = 1e3  # lasersim.units.MM_PER_M, a compile-time constant here
 
 
 @numba.njit(cache=True)
