@@ -3,9 +3,9 @@
     python docs/resect_measurements.py run OUT.jsonl LESION [LESION ...]   # appends one JSON line per episode
     python docs/resect_measurements.py table OUT.jsonl                     # prints the markdown table
     python docs/resect_measurements.py figure OUT.jsonl docs/resect_margin_tradeoff.png  # the margin trade-off
-    python docs/resect_measurements.py train OUT.jsonl SETTINGS_JSON FIRST LAST [randomised]  # a tuning sweep
+    python docs/resect_measurements.py train OUT.jsonl SETTINGS_JSON FIRST LAST [randomised] [open]  # a tuning sweep
 
-``train``: ``resect`` with the ResectSettings fields of SETTINGS_JSON (e.g. ``'{"overcut_budget": 0.01}'``,
+``train``: ``resect`` (with ``open``: ``resect_open``) with the ResectSettings fields of SETTINGS_JSON (e.g. ``'{"overcut_budget": 0.01}'``,
 SI units) on train lesions FIRST..LAST-1, seed 0, ``arm="none"``, nominal (or randomised); the tuning
 sweeps of the README's resect section (train split only).
 
@@ -62,16 +62,17 @@ def _timed_episode(task, policy, lesion) -> dict:
     return {**summary, "plan_ms_median": 1e3 * float(np.median(times))}
 
 
-def train(out: str, settings: str, first: int, last: int, randomised: bool) -> None:
+def train(out: str, settings: str, first: int, last: int, randomised: bool, blind: bool = False) -> None:
     from lasersim.envs.resection_task import ResectionTask
     from lasersim.envs.surgery import LaserSurgery
-    from lasersim.planners.resect_policy import ResectPolicy
+    from lasersim.planners.resect_policy import ResectOpenPolicy, ResectPolicy
 
     task = ResectionTask(LaserSurgery(arm="none"), {"randomize": randomised}, split="train")
+    policy = ResectOpenPolicy if blind else ResectPolicy
     with open(out, "a", encoding="utf-8") as stream:
         for seed in range(first, last):
-            summary = _timed_episode(task, ResectPolicy(**json.loads(settings)), f"train_{seed}")
-            summary.update(spec="resect", settings=json.loads(settings))
+            summary = _timed_episode(task, policy(**json.loads(settings)), f"train_{seed}")
+            summary.update(spec=policy.name, settings=json.loads(settings))
             stream.write(json.dumps(summary) + "\n")
             stream.flush()
 
@@ -122,7 +123,8 @@ if __name__ == "__main__":
     if sys.argv[1] == "run":
         run(sys.argv[2], sys.argv[3:])
     elif sys.argv[1] == "train":
-        train(sys.argv[2], sys.argv[3], int(sys.argv[4]), int(sys.argv[5]), sys.argv[6:] == ["randomised"])
+        train(sys.argv[2], sys.argv[3], int(sys.argv[4]), int(sys.argv[5]), "randomised" in sys.argv[6:],
+              "open" in sys.argv[6:])
     elif sys.argv[1] == "figure":
         figure(sys.argv[2], sys.argv[3])
     else:

@@ -94,6 +94,10 @@ class ResectSettings:
             is at most this fraction of the first one.
         overcut_budget: Over-cut the budget pass (:class:`~lasersim.planners.overcut_budget.BudgetPass`, after
             the clean-up pass) may bring the episode's total to, as a fraction of the target volume (0: no pass).
+        noisy_overcut_budget: The budget pass's ``overcut_budget`` when the craters land off their commanded
+            centres (:meth:`ResectionPlanner.pointing_error` above ``stall_pointing``, as in the stall rule): there
+            the plan and the clean-up pass stall with target left at the registered floor, which the pointing
+            and registration errors move, and the budget pass is what removes it.
         overcut_price: lambda of the budget pass (residual volume an over-cut volume is worth).
         budget_candidates: Nodes the budget pass tries per pulse.
     """
@@ -123,12 +127,13 @@ class ResectSettings:
     stall_pointing: float = 2e-5
     lock_fired: bool = True
     overcut_budget: float = 0.008
+    noisy_overcut_budget: float = 0.04
     overcut_price: float = 1.0
     budget_candidates: int = 24
 
     def __post_init__(self) -> None:
         for name in ("margin", "critical_margin", "amplitude_safety", "center_margin", "depth_tolerance",
-                     "cleanup_tolerance", "overcut_budget", "overcut_price"):
+                     "cleanup_tolerance", "overcut_budget", "noisy_overcut_budget", "overcut_price"):
             if not getattr(self, name) >= 0.0:
                 raise ParameterError(f"{name} must be >= 0, got {getattr(self, name)}")
         if not 0.0 <= self.stall_drop < 1.0:
@@ -362,8 +367,10 @@ class ResectionPlanner:
     def _start_budget(self, heights_window: np.ndarray) -> Pulse | None:
         s = self.settings
         self._history = [self._history[-1]]
+        noisy = self.pointing_error() > s.stall_pointing
+        budget = (s.noisy_overcut_budget if noisy else s.overcut_budget) * self.target_volume
         self.budget_pass = BudgetPass(self.x, self.y, self.boundary_floor, self.critical_floor, self.model_beam,
-                                      stride=self.stride, budget=s.overcut_budget * self.target_volume,
+                                      stride=self.stride, budget=budget,
                                       price=s.overcut_price, candidates=s.budget_candidates,
                                       min_removed=s.cleanup_removed, tolerance=s.depth_tolerance)
         return self._budget_pulse(heights_window)

@@ -1,0 +1,160 @@
+"""Why does a ``resect`` episode stop where it does? A pass-by-pass record of one train episode.
+
+    python docs/resect_diagnosis.py SETTINGS_JSON LESION [LESION ...]   # e.g. '{}' train_1 train_5
+    RANDOMISED=1 python docs/resect_diagnosis.py '{}' train_7       # the env's domain randomisation on
+    SIGMA_SCALE=0.5 python docs/resect_diagnosis.py '{}' train_7   # the crater's width scaled, planner and tissue alike
+
+For each lesion (train split, seed 0, ``arm="none"``, nominal or randomised) it runs ``resect`` with the
+ResectSettings of SETTINGS_JSON and prints, per pass (plan / clean-up / budget): the pulses fired,
+the over-cut they added (observed, below the boundary floor, mm^3), the residual above the floor
+when it ended and why it ended (the stall rule, or the plan empty: no planned amplitude left or
+every remaining site unsafe; the clean-up or budget pass finding nothing). At the end: where the
+residual is (by distance to the footprint's edge and by target thickness), and, counterfactual,
+how many pulses a fresh plan (from zero, every lattice centre allowed again) would still find safe
+on the final surface. It only reads the planner's state: the episode is the same pulse for pulse.
+"""
+
+import json
+import os
+import sys
+
+import numpy as np
+from scipy.ndimage import distance_transform_edt
+
+from lasersim.planners.safe_amplitude import safe_amplitude
+
+
+def _phase(planner) -> str:
+    if getattr(planner, "budget_pass", None) is not None:
+        return "budget"
+    return "clean-up" if getattr(planner, "cleanup", None) is not None else "plan"
+
+
+def _stalled(planner) -> bool:
+    s, h = planner.settings, planner._history
+    return (len(h) > s.stall_pulses and planner.pointing_error() > s.stall_pointing
+            and h[-1] > (1.0 - s.stall_drop) * h[-1 - s.stall_pulses])
+
+
+def _safe_sites(planner, heights, plan) -> int:
+    """Lattice sites of ``plan`` whose safe amplitude on ``heights`` is at least min_amplitude (capped by the plan)."""
+    s, smallest = planner.settings, planner.settings.min_amplitude * planner.peak
+    radius = int(np.ceil(planner.model_beam.support_radius(1e-6 * planner.peak) / planner.dx))
+    count = 0
+    for i, j in zip(*np.nonzero(plan >= smallest)):
+        row, col = i * planner.stride, j * planner.stride
+        rows = slice(max(row - radius, 0), row + radius + 1)
+        cols = slice(max(col - radius, 0), col + radius + 1)
+        s_sq = (planner.x[cols][None, :] - planner.x[col]) ** 2 + (planner.y[rows][:, None] - planner.y[row]) ** 2
+        room = heights[rows, cols] - planner.floor[rows, cols]
+        safe = safe_amplitude(planner.model_beam, s_sq.ravel(), room.ravel(), planner.peak, gain=planner._safe_gain(),
+                              tolerance=s.depth_tolerance, core=s.core)
+        count += min(safe, plan[i, j]) >= smallest
+    return int(count)
+
+
+def diagnose(settings: dict, lesion: str) -> None:
+    from lasersim.envs.resect_command import run_resection
+    from lasersim.envs.resection_task import ResectionTask
+    from lasersim.envs.surgery import LaserSurgery
+    from lasersim.planners.deconvolution import CraterDeconvolution
+    from lasersim.planners.resect_policy import ResectPolicy
+
+    surgery = LaserSurgery(arm="none")
+    scale = float(os.environ.get("SIGMA_SCALE", "1"))
+    if scale != 1.0:
+        surgery.use_profiles(beam=surgery.beam.with_width_scale(scale), tissue_beam=surgery.beam.with_width_scale(scale))
+    task = ResectionTask(surgery, {"randomize": os.environ.get("RANDOMISED") == "1"}, split="train")
+    if scale != 1.0:
+        task.tissue_base = surgery.tissue_beam
+    policy = ResectPolicy(**settings)
+    passes, log = [], {"phase": None}
+    act = policy.act
+
+    def over(planner, heights) -> float:
+        return 1e9 * planner.dx**2 * float(np.sum(np.maximum(planner.boundary_floor - heights, 0.0)))
+
+    def recorded(view):
+        planner = policy.planner
+        before = _phase(planner) if policy._started else "plan"
+        command = act(view)
+        planner = policy.planner
+        if not hasattr(planner, "floor"):
+            return command
+        heights = np.asarray(view.heights[planner.window])
+        if not passes or passes[-1]["phase"] != before:
+            passes.append({"phase": before, "pulses": 0, "over_start": over(planner, heights), "amplitudes": []})
+        current = passes[-1]
+        current["over_end"] = over(planner, heights)
+        current["residual_mm3"] = 1e9 * planner.dx**2 * planner._residual(heights)
+        after = "finished" if planner.finished else _phase(planner)
+        if command.amplitude > 1e-8 and after == before:
+            current["pulses"] += 1
+            current["amplitudes"].append(command.amplitude / planner.peak)
+        if after != before:
+            current["ended"] = log.pop("why", "pass found no pulse")
+            if after != "finished":  # the first pulse of the next pass was fired by this same call
+                passes.append({"phase": after, "pulses": 1, "over_start": over(planner, heights),
+                               "amplitudes": [command.amplitude / planner.peak], "over_end": over(planner, heights)})
+        log["heights"] = heights
+        log.setdefault("pristine", heights.copy())  # the first view: no pulse yet
+        return command
+
+    policy.act = recorded
+    import lasersim.planners.resection_planner as rp
+
+    originals = {name: getattr(rp.ResectionPlanner, name) for name in ("_start_cleanup", "_start_budget")}
+
+    def start(name):
+        def wrapped(self, heights_window):
+            if "why" not in log:
+                if _stalled(self):
+                    log["why"] = f"stall rule (pointing {1e6 * self.pointing_error():.0f} um)"
+                elif name == "_start_cleanup":
+                    smallest = self.settings.min_amplitude * self.peak
+                    log["why"] = (f"plan empty: {int(np.sum(self.plan >= smallest))} sites planned >= min amplitude"
+                                  f" after dropping unsafe ones, {int(self.allowed.sum())} centres still allowed,"
+                                  f" last plan max {self.plan.max() / self.peak:.3f} of peak")
+            return originals[name](self, heights_window)
+        return wrapped
+
+    rp.ResectionPlanner._start_cleanup = start("_start_cleanup")
+    rp.ResectionPlanner._start_budget = start("_start_budget")
+    try:
+        summary, _ = run_resection(task, policy, 0, lesion)
+    finally:
+        rp.ResectionPlanner._start_cleanup, rp.ResectionPlanner._start_budget = originals.values()
+    planner = policy.planner
+    print(f"== {lesion}: "
+          f"completeness {summary['completeness']:.3f}, over-cut {100 * summary['overcut_fraction']:.2f} %, "
+          f"pulses {summary['n_pulses']} of budget {summary['budget']}, target {1e9 * planner.target_volume:.2f} mm^3")
+    for p in passes:
+        amps = np.array(p["amplitudes"]) if p["amplitudes"] else np.zeros(1)
+        print(f"  {p['phase']:8s} pulses {p['pulses']:4d}  amplitude/peak median {np.median(amps):.3f} "
+              f"max {amps.max():.3f}  over-cut +{p['over_end'] - p['over_start']:.3f} mm^3  "
+              f"residual at end {p.get('residual_mm3', float('nan')):.2f} mm^3  ended: {p.get('ended', '-')}")
+    heights = log["heights"]
+    residual = np.where(planner.footprint, np.maximum(heights - planner.floor, 0.0), 0.0)
+    distance = distance_transform_edt(planner.footprint) * planner.dx * 1e3
+    pristine = log["pristine"]
+    thickness = 1e3 * np.where(planner.footprint, pristine - planner.boundary_floor, 0.0)
+    total = residual.sum()
+    for low, high in ((0, 0.5), (0.5, 1.0), (1.0, 2.0), (2.0, 99)):
+        part = residual[(distance > low) & (distance <= high)].sum() / total if total else 0.0
+        print(f"  residual within {low}-{high} mm of the footprint edge: {100 * part:.0f} %")
+    for low, high in ((0, 0.3), (0.3, 0.6), (0.6, 1.0), (1.0, 99)):
+        sel = (thickness > low) & (thickness <= high)
+        part = residual[sel].sum() / total if total else 0.0
+        print(f"  residual where the target is {low}-{high} mm thick: {100 * part:.0f} % "
+              f"(columns {int(sel.sum())}, their residual {1e3 * residual[sel].mean() if sel.any() else 0:.3f} mm mean)")
+    fresh = CraterDeconvolution(planner.solver.kernel, planner.allowed.shape, planner.settings.overcut_weight,
+                                None)
+    plan = fresh.solve(planner._wanted(heights), upper=planner.peak, iterations=planner.settings.iterations)
+    print(f"  fresh plan on the final surface (every centre): {_safe_sites(planner, heights, plan)} safe sites "
+          f"of {int(np.sum(plan >= planner.settings.min_amplitude * planner.peak))} planned; "
+          f"max {plan.max() / planner.peak:.3f} of peak")
+
+
+if __name__ == "__main__":
+    for name in sys.argv[2:]:
+        diagnose(json.loads(sys.argv[1]), name)
