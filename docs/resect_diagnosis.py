@@ -68,7 +68,7 @@ def diagnose(settings: dict, lesion: str) -> None:
     if scale != 1.0:
         task.tissue_base = surgery.tissue_beam
     policy = ResectPolicy(**settings)
-    passes, log = [], {"phase": None}
+    passes, log = [], {}
     act = policy.act
 
     def over(planner, heights) -> float:

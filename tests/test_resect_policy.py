@@ -175,3 +175,34 @@ def test_the_budget_pass_only_appends_pulses_and_keeps_within_its_budget(task):
     assert metrics["completeness"] > plain["completeness"]
     assert metrics["overcut_fraction"] <= max(plain["overcut_fraction"], budget) + 1e-3  # the metric's own grid
     assert metrics["critical_mm3"] == 0.0
+
+
+def test_under_pointing_error_the_budget_pass_spends_the_noisy_budget():
+    """Randomised: the craters land off centre, so the budget pass gets noisy_overcut_budget and removes more
+    target than with the nominal budget; the pulses before it are the same, no critical tissue is cut."""
+    surgery = LaserSurgery(arm="none")
+    noisy = ResectionTask(surgery, {"randomize": True}, split="train")
+    plain_policy, policy = ResectPolicy(noisy_overcut_budget=0.008), ResectPolicy()
+    plain, plain_metrics = _episode(noisy, plain_policy)
+    spent, metrics = _episode(noisy, policy)
+    surgery.close()
+    planner = policy.planner
+    assert planner.pointing_error() > policy.settings.stall_pointing
+    assert planner.budget_pass.budget == pytest.approx(policy.settings.noisy_overcut_budget * planner.target_volume)
+    assert plain_policy.planner.budget_pass.budget == pytest.approx(0.008 * planner.target_volume)
+    before = next(k for k, (a, b) in enumerate(zip(plain, spent)) if a.amplitude != b.amplitude)
+    assert before > 10  # the plan and the clean-up pass: the same pulses
+    assert metrics["completeness"] > plain_metrics["completeness"] + 0.05
+    assert metrics["critical_mm3"] == 0.0
+    budget_pass = planner.budget_pass
+    assert budget_pass.overcut(noisy.view().heights[planner.window]) <= budget_pass.budget * 1.5  # pointing noise
+
+
+def test_without_pointing_error_the_budget_is_the_nominal_one(task):
+    """Nominal: the craters land where commanded, the budget pass keeps overcut_budget (the episode as before)."""
+    policy = ResectPolicy(noisy_overcut_budget=0.5)
+    pulses, metrics = _episode(task, policy)
+    reference, reference_metrics = _episode(task, ResectPolicy(noisy_overcut_budget=0.0))
+    assert policy.planner.pointing_error() < policy.settings.stall_pointing
+    assert policy.planner.budget_pass.budget == pytest.approx(policy.settings.overcut_budget * policy.planner.target_volume)
+    assert len(pulses) == len(reference) and metrics["completeness"] == reference_metrics["completeness"]
