@@ -63,7 +63,8 @@ def diagnose(settings: dict, lesion: str) -> None:
     surgery = LaserSurgery(arm="none")
     scale = float(os.environ.get("SIGMA_SCALE", "1"))
     if scale != 1.0:
-        surgery.use_profiles(beam=surgery.beam.with_width_scale(scale), tissue_beam=surgery.beam.with_width_scale(scale))
+        narrow = surgery.beam.with_width_scale(scale)
+        surgery.use_profiles(beam=narrow, tissue_beam=narrow)
     task = ResectionTask(surgery, {"randomize": os.environ.get("RANDOMISED") == "1"}, split="train")
     if scale != 1.0:
         task.tissue_base = surgery.tissue_beam
@@ -145,8 +146,9 @@ def diagnose(settings: dict, lesion: str) -> None:
     for low, high in ((0, 0.3), (0.3, 0.6), (0.6, 1.0), (1.0, 99)):
         sel = (thickness > low) & (thickness <= high)
         part = residual[sel].sum() / total if total else 0.0
+        mean = 1e3 * residual[sel].mean() if sel.any() else 0.0
         print(f"  residual where the target is {low}-{high} mm thick: {100 * part:.0f} % "
-              f"(columns {int(sel.sum())}, their residual {1e3 * residual[sel].mean() if sel.any() else 0:.3f} mm mean)")
+              f"(columns {int(sel.sum())}, their residual {mean:.3f} mm mean)")
     fresh = CraterDeconvolution(planner.solver.kernel, planner.allowed.shape, planner.settings.overcut_weight,
                                 None)
     plan = fresh.solve(planner._wanted(heights), upper=planner.peak, iterations=planner.settings.iterations)

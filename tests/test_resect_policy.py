@@ -136,7 +136,7 @@ def test_raster_planner_keeps_the_box_and_the_line_of_sight(task):
 
 @pytest.mark.parametrize("key, value", [("margin", -1.0), ("pitch", 0.0), ("core", 1.0), ("overcut_weight", 0.5),
                                         ("center_stride", 0), ("tilt", 2.0), ("cleanup_tolerance", -1e-6),
-                                        ("stop_residual", 1.0), ("stall_pulses", 0)])
+                                        ("stop_residual", 1.0), ("stall_pulses", 0), ("noisy_overcut_budget", -0.01)])
 def test_bad_settings_are_named_errors(key, value):
     with pytest.raises(ParameterError, match=key):
         ResectSettings(**{key: value})
@@ -203,6 +203,7 @@ def test_without_pointing_error_the_budget_is_the_nominal_one(task):
     policy = ResectPolicy(noisy_overcut_budget=0.5)
     pulses, metrics = _episode(task, policy)
     reference, reference_metrics = _episode(task, ResectPolicy(noisy_overcut_budget=0.0))
-    assert policy.planner.pointing_error() < policy.settings.stall_pointing
-    assert policy.planner.budget_pass.budget == pytest.approx(policy.settings.overcut_budget * policy.planner.target_volume)
+    planner = policy.planner
+    assert planner.pointing_error() < policy.settings.stall_pointing
+    assert planner.budget_pass.budget == pytest.approx(policy.settings.overcut_budget * planner.target_volume)
     assert len(pulses) == len(reference) and metrics["completeness"] == reference_metrics["completeness"]
