@@ -136,7 +136,7 @@ def test_raster_planner_keeps_the_box_and_the_line_of_sight(task):
 
 @pytest.mark.parametrize("key, value", [("margin", -1.0), ("pitch", 0.0), ("core", 1.0), ("overcut_weight", 0.5),
                                         ("center_stride", 0), ("tilt", 2.0), ("cleanup_tolerance", -1e-6),
-                                        ("stop_residual", 1.0), ("stall_pulses", 0)])
+                                        ("stop_residual", 1.0), ("stall_pulses", 0), ("noisy_overcut_budget", -0.01)])
 def test_bad_settings_are_named_errors(key, value):
     with pytest.raises(ParameterError, match=key):
         ResectSettings(**{key: value})
@@ -175,3 +175,35 @@ def test_the_budget_pass_only_appends_pulses_and_keeps_within_its_budget(task):
     assert metrics["completeness"] > plain["completeness"]
     assert metrics["overcut_fraction"] <= max(plain["overcut_fraction"], budget) + 1e-3  # the metric's own grid
     assert metrics["critical_mm3"] == 0.0
+
+
+def test_under_pointing_error_the_budget_pass_spends_the_noisy_budget():
+    """Randomised: the craters land off centre, so the budget pass gets noisy_overcut_budget and removes more
+    target than with the nominal budget; the pulses before it are the same, no critical tissue is cut."""
+    surgery = LaserSurgery(arm="none")
+    noisy = ResectionTask(surgery, {"randomize": True}, split="train")
+    plain_policy, policy = ResectPolicy(noisy_overcut_budget=0.008), ResectPolicy()
+    plain, plain_metrics = _episode(noisy, plain_policy)
+    spent, metrics = _episode(noisy, policy)
+    surgery.close()
+    planner = policy.planner
+    assert planner.pointing_error() > policy.settings.stall_pointing
+    assert planner.budget_pass.budget == pytest.approx(policy.settings.noisy_overcut_budget * planner.target_volume)
+    assert plain_policy.planner.budget_pass.budget == pytest.approx(0.008 * planner.target_volume)
+    before = next(k for k, (a, b) in enumerate(zip(plain, spent)) if a.amplitude != b.amplitude)
+    assert before > 10  # the plan and the clean-up pass: the same pulses
+    assert metrics["completeness"] > plain_metrics["completeness"] + 0.05
+    assert metrics["critical_mm3"] == 0.0
+    budget_pass = planner.budget_pass
+    assert budget_pass.overcut(noisy.view().heights[planner.window]) <= budget_pass.budget * 1.5  # pointing noise
+
+
+def test_without_pointing_error_the_budget_is_the_nominal_one(task):
+    """Nominal: the craters land where commanded, the budget pass keeps overcut_budget (the episode as before)."""
+    policy = ResectPolicy(noisy_overcut_budget=0.5)
+    pulses, metrics = _episode(task, policy)
+    reference, reference_metrics = _episode(task, ResectPolicy(noisy_overcut_budget=0.0))
+    planner = policy.planner
+    assert planner.pointing_error() < policy.settings.stall_pointing
+    assert planner.budget_pass.budget == pytest.approx(policy.settings.overcut_budget * planner.target_volume)
+    assert len(pulses) == len(reference) and metrics["completeness"] == reference_metrics["completeness"]
