@@ -54,12 +54,12 @@ from lasersim.envs.resection_target import (
 )
 from lasersim.envs.surgery_view import LaserSurgeryView
 from lasersim.errors import ConfigError, ParameterError
-from lasersim.grid_window import window_indices
+from lasersim.lazy_import import lazy_module
 from lasersim.objective import ContourObjective
 from lasersim.policy import PulseCommand
 from lasersim.resection_metrics import ResectionGrid
 from lasersim.sdf import SignedDistanceField
-from lasersim.units import MM3_PER_M3, MM_PER_M
+from lasersim.units import MM3_PER_M3
 from lasersim.validation import as_array
 
 MAP_LIMIT_MM = 10.0
@@ -214,7 +214,7 @@ class ResectionTask:
         self.surgery.set_target(target.lesion, target.sampled.target, raster)
         self.surgery.use_profiles(tissue_beam=self.draw.beam)
         self.surgery.reset(seed=seed)
-        self._windows: list[tuple[slice, slice]] = []  # the grid window of each carving pulse, in turn
+        self._windows: list[tuple[int, int, int, int]] = []  # the grid window (r0, r1, c0, c1) of each carving pulse
         self._observed_maps()
         self.steps = 0
         self._start = time.perf_counter()
@@ -226,8 +226,6 @@ class ResectionTask:
         n = self.config.map_size
         (low, high), target = self.target.box, self.target
         self.map_x, self.map_y = np.linspace(low[0], high[0], n), np.linspace(low[1], high[1], n)
-        gx, gy = np.meshgrid(self.map_x, self.map_y)
-        self._map_xy = np.column_stack((gx.ravel(), gy.ravel()))
         shift = self.draw.registration
         sampled = target.sampled
         self.observed = SampledLesion(_shifted(sampled.target, shift),
@@ -238,11 +236,14 @@ class ResectionTask:
         self._map_critical = grid.critical_depth().ravel()
         self._map_target = float(self._map_reach.sum())
         tissue = self.surgery.tissue  # the grid cell (lower node) of each lattice column and row: its bilinear stencil
-        self._map_cells = [np.minimum(np.clip((lattice - axis[0]) / (axis[1] - axis[0]), 0.0, len(axis) - 1.0)
-                                      .astype(np.intp), len(axis) - 2)
-                           for lattice, axis in ((self.map_y, tissue.y), (self.map_x, tissue.x))]
+        self._map_cells = tuple(np.minimum(np.clip((lattice - axis[0]) / (axis[1] - axis[0]), 0.0, len(axis) - 1.0)
+                                           .astype(np.intp), len(axis) - 2)
+                                for lattice, axis in ((self.map_y, tissue.y), (self.map_x, tissue.x)))
+        # the grid as TissueState.height_at reads it: origin and mean steps
+        self._map_grid = (float(tissue.x[0]), float(tissue.y[0]), float(np.diff(tissue.x).mean()),
+                          float(np.diff(tissue.y).mean()))
+        self._map_layout = lazy_module("lasersim.pairwise_sum").tree_layout((n * n,))
         self._map_cut = np.empty(n * n)
-        self._bounds = self.observation_bounds()
         self._seen: int | None = None  # pulse windows already sampled (None: sample the whole lattice)
 
     # -- action --------------------------------------------------------------------------------
@@ -295,7 +296,8 @@ class ResectionTask:
             record = None
         self.steps += 1
         if record is not None:  # where the observation samples again
-            self._windows.append(record.window)
+            rows, cols = record.window
+            self._windows.append((rows.start, rows.stop, cols.start, cols.stop))
         previous = self.metrics
         self.metrics = self._metrics((slice(0, 0), slice(0, 0)) if record is None else record.window)
         return record, previous
@@ -307,9 +309,9 @@ class ResectionTask:
         footprint radius around it: outside it all tissue is healthy (a critical structure there
         is not scored), so a tilted pulse's cut beyond it is over-cut. Given the grid window
         ``pulse`` holding every node the last pulse changed (empty for a void pulse), only the
-        columns that changed in it (against the heights last scored) are split again and only the
-        pulse's window of each sum re-added (the same numbers as a full split and ``np.sum``);
-        None splits and sums every column (a reset).
+        columns whose heights changed in it (against the heights last scored) are split again and
+        only the pulse's window of each sum re-added (the same numbers as a full split and
+        ``np.sum``); None splits and sums every column (a reset).
         """
         rows, cols = self.target.window
         tissue = self.surgery.tissue
@@ -319,21 +321,15 @@ class ResectionTask:
             from lasersim.pairwise_sum import PairwiseSum, buffer_chunk  # numba: on first use
 
             metrics = self.target.grid.metrics(current)
-            self._scored = current.copy()
             self._cut = pristine - heights
             inner = self._cut[rows, cols]  # its np.sum runs through numpy's buffer unless contiguous
             self._inner_cut = inner.ravel().copy()
             self._cut_sums = (PairwiseSum(self._cut.reshape(-1)), PairwiseSum(
                 self._inner_cut, None if inner.flags.c_contiguous else buffer_chunk(inner.shape[1])))
-        else:  # the nodes that changed inside the pulse's window, against the heights last scored
-            inner = tuple(_within(outer, part) for outer, part in zip((rows, cols), pulse))
-            r, c = np.nonzero(current[inner] != self._scored[inner])
-            changed = (slice(0, 1), slice(0, 1)) if r.size == 0 else (
-                slice(inner[0].start + int(r.min()), inner[0].start + int(r.max()) + 1),
-                slice(inner[1].start + int(c.min()), inner[1].start + int(c.max()) + 1))
-            self._scored[inner] = current[inner]
-            metrics = self.target.grid.metrics(current, changed)
-            self._cut[pulse] = pristine[pulse] - heights[pulse]  # only the pulse's window changed
+        else:  # only the pulse's window changed: the grid scores the columns in it whose heights did
+            inner = (_within(rows, pulse[0]), _within(cols, pulse[1]))
+            metrics = self.target.grid.metrics(current, inner)
+            self._cut[pulse] = pristine[pulse] - heights[pulse]
             self._cut_sums[0].update_window(pulse, heights.shape[1])
             self._inner_cut.reshape(current.shape)[inner] = self._cut[rows, cols][inner]
             self._cut_sums[1].update_window(inner, current.shape[1])
@@ -368,32 +364,18 @@ class ResectionTask:
         """Return a fresh observation (float32, clipped into :meth:`observation_bounds`).
 
         The surface is sampled again only at the lattice nodes whose bilinear stencil (with a
-        node's margin) meets a window that pulses changed since the last observation.
+        node's margin) meets a window that pulses changed since the last observation; the maps are
+        :func:`~lasersim.resection_map_kernel.observe`'s (the numpy formulas' floats).
         """
-        cut, windows = self._map_cut, self._windows
-        if self._seen is None or len(windows) - self._seen > STALE_WINDOWS:
-            cut[:] = self._top[2] - self.surgery.tissue.height_at(self._map_xy)
-        else:
-            shape = (self.config.map_size,) * 2
-            for window in windows[self._seen:]:
-                lattice = tuple(slice(int(np.searchsorted(cells, part.start - 2)),
-                                      int(np.searchsorted(cells, part.stop, side="right")))
-                                for cells, part in zip(self._map_cells, window))
-                nodes = window_indices(lattice, shape)
-                if nodes.size:
-                    cut[nodes] = self._top[2] - self.surgery.tissue.height_at(self._map_xy[nodes])
+        windows, seen = self._windows, self._seen
+        pending = None if seen is None or len(windows) - seen > STALE_WINDOWS else np.array(
+            windows[seen:], dtype=np.int64).reshape(-1, 4)
         self._seen = len(windows)
-        remaining = np.maximum(self._map_reach - np.maximum(cut, 0.0), 0.0)
-        critical = np.where(np.isnan(self._map_critical), np.inf, self._map_critical - cut)
-        done = 1.0 - float(remaining.sum()) / self._map_target if self._map_target > 0.0 else 1.0
-        raw = {
-            "surface_depth_mm": cut * MM_PER_M,
-            "target_thickness_mm": remaining * MM_PER_M,
-            "critical_depth_mm": critical * MM_PER_M,
-            "budget": np.array([self.steps / self.target.budget]),
-            "completeness": np.array([done]),
-        }
-        return {key: np.clip(value, *self._bounds[key]).astype(np.float32) for key, value in raw.items()}
+        keys = ("surface_depth_mm", "target_thickness_mm", "critical_depth_mm", "budget", "completeness")
+        return dict(zip(keys, lazy_module("lasersim.resection_map_kernel").observe(
+            self.surgery.tissue.heights, self._map_grid, self.map_x, self.map_y, self._map_cells, self._top[2],
+            pending, self._map_cut, self._map_reach, self._map_critical, self._map_target,
+            self.steps / self.target.budget, MAP_LIMIT_MM, self._map_layout)))
 
     # -- reward and episode end ----------------------------------------------------------------
     def reward(self, previous: dict[str, float]) -> tuple[float, dict[str, float]]:

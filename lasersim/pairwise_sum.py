@@ -21,7 +21,7 @@ import numba
 import numpy as np
 
 from lasersim.errors import ParameterError
-from lasersim.grid_window import window_indices
+from lasersim.grid_window import unit_window
 
 BLOCK = 128
 """Largest block numpy sums without splitting (``PW_BLOCKSIZE``)."""
@@ -83,8 +83,12 @@ def _refresh(values: np.ndarray, starts: np.ndarray, counts: np.ndarray, left: n
 
 
 @numba.njit(cache=True)
-def _blocks_of(leaf_of: np.ndarray, indices: np.ndarray, mark: np.ndarray) -> np.ndarray:
-    """The distinct leaves holding the flat ``indices`` (``mark``: a zeroed scratch flag per leaf, left zeroed)."""
+def _blocks_of(leaf_of: np.ndarray, indices: np.ndarray, mark: np.ndarray) -> tuple[np.ndarray, bool]:
+    """The distinct leaves holding the flat ``indices`` (``mark``: a zeroed scratch flag per leaf, left zeroed), and
+    True; or no leaves and False if an index lies outside ``leaf_of``."""
+    for index in indices:
+        if index < 0 or index >= len(leaf_of):
+            return indices[:0], False
     found = np.empty(len(indices), dtype=np.int64)
     n = 0
     for index in indices:
@@ -95,6 +99,23 @@ def _blocks_of(leaf_of: np.ndarray, indices: np.ndarray, mark: np.ndarray) -> np
             n += 1
     for k in range(n):
         mark[found[k]] = False
+    return found[:n], True
+
+
+@numba.njit(cache=True)
+def _window_blocks(leaf_of: np.ndarray, window: tuple[int, int, int, int], width: int) -> np.ndarray:
+    """The leaves holding the nodes of ``window`` (r0, r1, c0, c1: unit-step bounds within rows of ``width``), each
+    once: a row's nodes are consecutive values, so their leaves are the run from its first node's to its last's."""
+    r0, r1, c0, c1 = window
+    if c1 <= c0 or r1 <= r0:
+        return np.empty(0, dtype=np.int64)
+    found = np.empty(leaf_of[len(leaf_of) - 1] + 1, dtype=np.int64)  # at most every leaf
+    n, last = 0, -1
+    for row in range(r0, r1):
+        for leaf in range(max(leaf_of[row * width + c0], last + 1), leaf_of[row * width + c1 - 1] + 1):
+            found[n] = leaf
+            n += 1
+            last = leaf
     return found[:n]
 
 
@@ -186,31 +207,37 @@ class PairwiseSum:
         """Sum again the blocks holding the (column) ``indices`` of the values that changed (None: all).
 
         Raises:
-            ParameterError: indices that are not integers in [0, n), n the row length.
+            ParameterError: indices that are not integers in [0, n), n the row length (nothing changes).
         """
         if indices is None:
             blocks = np.arange(len(self._starts))
         else:
             index = np.asarray(indices)
-            n = self._values.shape[1]
-            if index.size and (index.dtype.kind not in "iu" or index.min() < 0 or index.max() >= n):
-                raise ParameterError(f"indices must be integers in [0, {n}), got {index.dtype} from {index.min()} "
-                                     f"to {index.max()}")
-            blocks = _blocks_of(self._leaf_of, index.astype(np.int64).ravel(), self._mark)
-        _refresh(self._values, self._starts, self._counts, self._left, self._right, self._roots, self._sums, blocks,
-                 self.totals)
+            inside = not index.size or index.dtype.kind in "iu"
+            if inside:
+                blocks, inside = _blocks_of(self._leaf_of, index.astype(np.int64, copy=False).ravel(), self._mark)
+            if not inside:
+                raise ParameterError(f"indices must be integers in [0, {self._values.shape[1]}), got {index.dtype} "
+                                     f"from {index.min()} to {index.max()}")
+        self._refresh(blocks)
 
     def update_window(self, window: tuple[slice, slice], width: int) -> None:
         """:meth:`update` of the nodes of a 2-D ``window`` (row slice, column slice) of a row's values as rows of
         ``width``.
 
         Raises:
-            ParameterError: a width that is not a positive divisor of the row length.
+            ParameterError: a width that is not a positive divisor of the row length, or a window that is not two
+                slices with unit steps (:func:`~lasersim.grid_window.unit_window`; nothing changes).
         """
         n = self._values.shape[1]
         if isinstance(width, bool) or not isinstance(width, (int, np.integer)) or width < 1 or n % width:
             raise ParameterError(f"width must be a positive divisor of the row length {n}, got {width!r}")
-        self.update(window_indices(window, (n // width, width)))
+        rows, cols = unit_window(window, (n // width, width))
+        self._refresh(_window_blocks(self._leaf_of, (rows.start, rows.stop, cols.start, cols.stop), int(width)))
+
+    def _refresh(self, blocks: np.ndarray) -> None:
+        _refresh(self._values, self._starts, self._counts, self._left, self._right, self._roots, self._sums, blocks,
+                 self.totals)
 
 
 __all__ = ["BLOCK", "UNROLL", "PairwiseSum", "block_sum", "buffer_chunk", "tree_layout", "tree_sum"]

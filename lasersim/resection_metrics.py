@@ -44,8 +44,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from lasersim.errors import ParameterError, ShapeError
-from lasersim.grid_window import unit_window, window_indices
+from lasersim.errors import NonFiniteError, ParameterError, ShapeError
+from lasersim.grid_window import unit_window
 from lasersim.lazy_import import lazy_module
 from lasersim.lesion import Lesion
 from lasersim.lesion_generators import FOOTPRINT_DEPTH
@@ -256,9 +256,12 @@ class ResectionGrid:
         self._columns = np.zeros((4, top.size))
         self._errors = np.zeros((3, len(self._footprint_nodes)))
         self._reach = self.reach.ravel()
+        self._top = self.pristine.ravel()
+        self._heights = np.full(top.size, np.nan)  # the heights last scored (NaN: never)
         pairwise_sum = lazy_module("lasersim.pairwise_sum")
         self._column_sums = pairwise_sum.PairwiseSum(self._columns)
         self._square_sum = pairwise_sum.PairwiseSum(self._errors[1])
+        self._layout = pairwise_sum.tree_layout((self._starts.shape[1],))
         self._scored = False
 
     def critical_depth(self) -> np.ndarray:
@@ -285,8 +288,9 @@ class ResectionGrid:
         if window is not None:
             window = unit_window(window, self.pristine.shape)
         if window is None or not self._scored:
-            current = as_array(heights, "heights", self.pristine.shape).ravel()
-            self._score(current, np.arange(current.size))
+            current = as_array(heights, "heights", self.pristine.shape)
+            self._heights[:] = np.nan  # every column scored again
+            self._score(current, (slice(0, current.shape[0]), slice(0, current.shape[1])))
             self._column_sums.update()
             self._square_sum.update()
             self._scored = True
@@ -294,11 +298,10 @@ class ResectionGrid:
             return self._report(
                 *(np.sum(row) for row in self._columns), float(np.sqrt(np.mean(error**2))) if error.size else 0.0,
                 float(np.percentile(self._errors[2], P95)) if error.size else 0.0)
-        current = np.asarray(heights, dtype=np.float64)  # only the window can have changed since the last call
-        if current.shape != self.pristine.shape:
-            as_array(heights, "heights", self.pristine.shape)  # raises the ShapeError
-        nodes = window_indices(window, current.shape)
-        footprint = self._score(as_array(current[window].ravel(), "heights", (None,)), nodes)  # row-major as nodes
+        current = heights  # only the window can have changed since the last call: its heights are checked
+        if not (type(current) is np.ndarray and current.dtype == np.float64 and current.shape == self.pristine.shape):
+            current = as_array(heights, "heights", self.pristine.shape)
+        nodes, footprint = self._score(current, window)
         self._column_sums.update(nodes)
         if len(footprint):
             self._square_sum.update(footprint)
@@ -306,30 +309,36 @@ class ResectionGrid:
         return self._report(*self._column_sums.totals, float(np.sqrt(self._square_sum.total / n)) if n else 0.0,
                             linear_percentile(self._errors[2], P95) if n else 0.0)
 
-    def _score(self, current: np.ndarray, nodes: np.ndarray) -> np.ndarray:
-        """Write the columns' state at ``nodes`` (their heights ``current``); return their footprint indices.
+    def _score(self, current: np.ndarray, window: tuple[slice, slice]) -> tuple[np.ndarray, np.ndarray]:
+        """Write the state of the columns in ``window`` whose heights changed (:func:`~lasersim.resection_kernel.score_window`);
+        return their flat indices and footprint indices.
 
         A cut below the table is split on the fly ([current, pristine - depth]), the columns grouped
         by their number of coarse cells (so each one's split is its own, whatever else is cut), unless
         the caller vouched for its column (``healthy_below``: then it is healthy, booked in no row).
+
+        Raises:
+            NonFiniteError: a height in the window is not finite (nothing is written).
         """
-        pairwise_sum, kernel = lazy_module("lasersim.pairwise_sum"), lazy_module("lasersim.resection_kernel")
-        deep, footprint = kernel.score_columns(
-            current, nodes, self.pristine.ravel(), self._starts, self._classes, self.depth, self._reach,
-            self._healthy_below, self._footprint_index, self._footprint_floor, self._columns, self._errors,
-            pairwise_sum.tree_layout((self._starts.shape[1],)))
-        columns = nodes[deep]
-        top = self.pristine.ravel()[columns] - self.depth
-        length = top - current[deep]
-        cells = np.ceil(length / (COARSE_FACTOR * self.step))
-        for group in np.unique(cells):
-            part = np.flatnonzero(cells == group)
-            starts, classes = _segments(self._fields, self._xy[columns[part]], top[part], current[deep[part]],
-                                        self.step)
-            below = _lengths(starts, classes, length[part])
-            self._columns[1, columns[part]] += below[:, TARGET]
-            self._columns[2, columns[part]] += below[:, CRITICAL]
-        return footprint
+        rows, cols = window
+        nodes, deep, footprint, finite = lazy_module("lasersim.resection_kernel").score_window(
+            current, (rows.start, rows.stop, cols.start, cols.stop), self._heights, self._top, self._starts,
+            self._classes, self.depth, self._reach, self._healthy_below, self._footprint_index, self._footprint_floor,
+            self._columns, self._errors, self._layout)
+        if not finite:
+            raise NonFiniteError("heights contains NaN or infinity")
+        if len(deep):
+            top = self._top[deep] - self.depth
+            length = top - self._heights[deep]
+            cells = np.ceil(length / (COARSE_FACTOR * self.step))
+            for group in np.unique(cells):
+                part = np.flatnonzero(cells == group)
+                starts, classes = _segments(self._fields, self._xy[deep[part]], top[part], self._heights[deep[part]],
+                                            self.step)
+                below = _lengths(starts, classes, length[part])
+                self._columns[1, deep[part]] += below[:, TARGET]
+                self._columns[2, deep[part]] += below[:, CRITICAL]
+        return nodes, footprint
 
     def _report(self, cut: float, removed_target: float, critical: float, reached: float, rmse: float,
                 p95: float) -> dict[str, float]:
