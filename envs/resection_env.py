@@ -119,8 +119,7 @@ class LaserResectionEnv(Env, EzPickle):
         """
         if self._needs_reset:
             raise ResetNeeded("the episode has ended (or never started); call reset()")
-        command = self.task.command(action)
-        record, previous = self.task.fire(command)
+        record, previous = self.task.fire_action(action)
         reward, reward_info = self.task.reward(previous)
         terminated, truncated = self.task.terminated, self.task.truncated
         self._needs_reset = terminated or truncated

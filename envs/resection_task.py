@@ -160,6 +160,8 @@ class ResectionTask:
         self.theta_lower = np.asarray(surgery.theta_lower, dtype=np.float64)
         self.theta_upper = np.asarray(surgery.theta_upper, dtype=np.float64)
         self.theta_z = float(np.clip(0.0, self.theta_lower[2], self.theta_upper[2]))
+        self._theta_middle = ((self.theta_lower[:2] + self.theta_upper[:2]) / 2).tolist()
+        self._theta_half = ((self.theta_upper[:2] - self.theta_lower[:2]) / 2).tolist()
         self._top = np.asarray(surgery.scene.config.tissue_center, dtype=np.float64)
         self._cache: dict[str, ResectionTarget] = {}
         self.target: ResectionTarget | None = None
@@ -209,6 +211,8 @@ class ResectionTask:
         else:
             name, config = draw_lesion(self.split, rng)
         self.target = target = self._place(name, config)
+        low, high = target.box
+        self._box_middle, self._box_size = ((low + high) / 2).tolist(), (high - low).tolist()
         self.draw = self._draw(seed)
         raster = np.tile(target.lattice, (int(np.ceil(target.budget / len(target.lattice))), 1))[: target.budget]
         self.surgery.set_target(target.lesion, target.sampled.target, raster)
@@ -257,15 +261,19 @@ class ResectionTask:
             NonFiniteError: NaN or infinity.
             ParameterError: a complex action.
         """
+        return PulseCommand(*self._decode(action))
+
+    def _decode(self, action) -> tuple[np.ndarray, float, np.ndarray]:
+        """:meth:`decode_action`'s (theta, amplitude, centre), in Python floats (the same IEEE operations as numpy's
+        on the (2,) halves of the boxes, and ``np.clip``'s values)."""
         if np.iscomplexobj(action):
             raise ParameterError("action must be real, got a complex array")
-        a = np.clip(as_array(action, "action", (self.action_dim,)), -1.0, 1.0)
-        low, high = self.target.box
-        center = (low + high) / 2 + a[:2] * (high - low) / 2
-        mid, half = (self.theta_lower[:2] + self.theta_upper[:2]) / 2, (self.theta_upper[:2] - self.theta_lower[:2]) / 2
-        theta = np.array([*(mid + a[2:4] * half), self.theta_z])
+        a = [min(max(value, -1.0), 1.0) for value in as_array(action, "action", (self.action_dim,)).tolist()]
+        (mx, my), (sx, sy) = self._box_middle, self._box_size
+        (tx, ty), (hx, hy) = self._theta_middle, self._theta_half
         fraction = max((1.0 + a[4]) / 2, MIN_AMPLITUDE_FRACTION)
-        return PulseCommand(theta, float(fraction * self.nominal_beam.amplitude), center)
+        return (np.array([tx + a[2] * hx, ty + a[3] * hy, self.theta_z]), float(fraction * self.nominal_beam.amplitude),
+                np.array([mx + a[0] * sx / 2, my + a[1] * sy / 2]))
 
     def command(self, action) -> PulseCommand:
         """A policy's command (angle clipped into the box, centre into the centre box) or an action's."""
@@ -282,9 +290,23 @@ class ResectionTask:
         The record is None for a void pulse, which carves nothing but counts against the budget:
         a beam that misses the tissue, or a cut deeper than the heightfield holds.
         """
+        return self._fire(command.theta, command.amplitude, command.center)
+
+    def fire_action(self, action):
+        """``fire(command(action))``, an action's without building its command (the env's step).
+
+        Raises:
+            ShapeError, NonFiniteError, ParameterError: a bad action (nothing changes).
+        """
+        if isinstance(action, PulseCommand):
+            return self.fire(self.command(action))
+        return self._fire(*self._decode(action))
+
+    def _fire(self, theta: np.ndarray, amplitude: float | None, center: np.ndarray):
+        """:meth:`fire` of a command's fields."""
         c, draw = self.config, self.draw
-        amplitude = self.nominal_beam.amplitude if command.amplitude is None else command.amplitude
-        theta, center = np.array(command.theta), np.array(command.center)
+        amplitude = self.nominal_beam.amplitude if amplitude is None else amplitude
+        theta, center = np.array(theta), np.array(center)
         if self.randomized:
             rng = np.random.default_rng([draw.seed, 2, self.steps])
             amplitude *= max(1.0 + c.pulse_amplitude_cv * rng.normal(), MIN_AMPLITUDE_FRACTION)

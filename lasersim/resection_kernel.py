@@ -39,6 +39,7 @@ def score_window(current, window, scored, pristine, starts, classes, depth, reac
     r0, r1, c0, c1 = window
     ncol = current.shape[1]
     nodes = np.empty(max(r1 - r0, 0) * max(c1 - c0, 0), dtype=np.int64)
+    values = np.empty(len(nodes))
     n_nodes = 0
     for r in range(r0, r1):
         for c in range(c0, c1):
@@ -46,7 +47,7 @@ def score_window(current, window, scored, pristine, starts, classes, depth, reac
             if not math.isfinite(height):
                 return nodes[:0], nodes[:0], nodes[:0], False
             if height != scored[r * ncol + c]:
-                nodes[n_nodes] = r * ncol + c
+                nodes[n_nodes], values[n_nodes] = r * ncol + c, height
                 n_nodes += 1
     width = starts.shape[1]
     leaf_starts, leaf_counts, left, right, roots, _ = layout
@@ -54,8 +55,7 @@ def score_window(current, window, scored, pristine, starts, classes, depth, reac
     deep, footprint = np.empty(n_nodes, dtype=np.int64), np.empty(n_nodes, dtype=np.int64)
     n_deep = n_footprint = 0
     for i in range(n_nodes):
-        node = nodes[i]
-        height = current[node // ncol, node % ncol]
+        node, height = nodes[i], values[i]
         scored[node] = height
         cut = max(pristine[node] - height, 0.0)
         within = min(cut, depth)
