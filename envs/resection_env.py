@@ -119,7 +119,7 @@ class LaserResectionEnv(Env, EzPickle):
         """
         if self._needs_reset:
             raise ResetNeeded("the episode has ended (or never started); call reset()")
-        record, previous = self.task.fire_action(action)
+        record, previous = self.task.fire(self.task.aim(action))
         reward, reward_info = self.task.reward(previous)
         terminated, truncated = self.task.terminated, self.task.truncated
         self._needs_reset = terminated or truncated

@@ -38,7 +38,7 @@ from __future__ import annotations
 import time
 from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -71,6 +71,14 @@ CACHE_SIZE = 8
 STALE_WINDOWS = 16
 """Pulse windows since the last observation that it samples again one by one; beyond, it samples the whole lattice."""
 REWARD_KEYS = ("reward_removed_target", "reward_overcut", "reward_critical", "reward_pulse")
+
+
+class _Aim(NamedTuple):
+    """A command's fields as :meth:`ResectionTask.fire` reads them (checked by the task that made them)."""
+
+    theta: np.ndarray
+    amplitude: float
+    center: np.ndarray
 
 
 @dataclass(frozen=True)
@@ -263,7 +271,7 @@ class ResectionTask:
         """
         return PulseCommand(*self._decode(action))
 
-    def _decode(self, action) -> tuple[np.ndarray, float, np.ndarray]:
+    def _decode(self, action) -> _Aim:
         """:meth:`decode_action`'s (theta, amplitude, centre), in Python floats (the same IEEE operations as numpy's
         on the (2,) halves of the boxes, and ``np.clip``'s values)."""
         if np.iscomplexobj(action):
@@ -272,41 +280,39 @@ class ResectionTask:
         (mx, my), (sx, sy) = self._box_middle, self._box_size
         (tx, ty), (hx, hy) = self._theta_middle, self._theta_half
         fraction = max((1.0 + a[4]) / 2, MIN_AMPLITUDE_FRACTION)
-        return (np.array([tx + a[2] * hx, ty + a[3] * hy, self.theta_z]), float(fraction * self.nominal_beam.amplitude),
-                np.array([mx + a[0] * sx / 2, my + a[1] * sy / 2]))
+        return _Aim(np.array([tx + a[2] * hx, ty + a[3] * hy, self.theta_z]),
+                    float(fraction * self.nominal_beam.amplitude), np.array([mx + a[0] * sx / 2, my + a[1] * sy / 2]))
 
     def command(self, action) -> PulseCommand:
         """A policy's command (angle clipped into the box, centre into the centre box) or an action's."""
-        if not isinstance(action, PulseCommand):
-            return self.decode_action(action)
-        center = self.surgery.next_center()[:2] if action.center is None else action.center
-        return PulseCommand(np.clip(action.theta, self.theta_lower, self.theta_upper), action.amplitude,
+        return self._clipped(action) if isinstance(action, PulseCommand) else self.decode_action(action)
+
+    def aim(self, action) -> PulseCommand | _Aim:
+        """What :meth:`fire` fires for an action or a policy's command (the env's step): :meth:`command`'s fields,
+        an action's without building its :class:`~lasersim.policy.PulseCommand`.
+
+        Raises:
+            ShapeError, NonFiniteError, ParameterError: a bad action.
+        """
+        return self._clipped(action) if isinstance(action, PulseCommand) else self._decode(action)
+
+    def _clipped(self, command: PulseCommand) -> PulseCommand:
+        """A policy's command with its angle clipped into the box and its centre (the raster's next if None) into the
+        centre box."""
+        center = self.surgery.next_center()[:2] if command.center is None else command.center
+        return PulseCommand(np.clip(command.theta, self.theta_lower, self.theta_upper), command.amplitude,
                             np.clip(center, *self.target.box))
 
     # -- firing --------------------------------------------------------------------------------
-    def fire(self, command: PulseCommand):
-        """Fire a command (nominal amplitude) with the pulse's noise; return (record, metrics before).
+    def fire(self, command: PulseCommand | _Aim):
+        """Fire a command (nominal amplitude; or :meth:`aim`'s) with the pulse's noise; return (record, metrics before).
 
         The record is None for a void pulse, which carves nothing but counts against the budget:
         a beam that misses the tissue, or a cut deeper than the heightfield holds.
         """
-        return self._fire(command.theta, command.amplitude, command.center)
-
-    def fire_action(self, action):
-        """``fire(command(action))``, an action's without building its command (the env's step).
-
-        Raises:
-            ShapeError, NonFiniteError, ParameterError: a bad action (nothing changes).
-        """
-        if isinstance(action, PulseCommand):
-            return self.fire(self.command(action))
-        return self._fire(*self._decode(action))
-
-    def _fire(self, theta: np.ndarray, amplitude: float | None, center: np.ndarray):
-        """:meth:`fire` of a command's fields."""
         c, draw = self.config, self.draw
-        amplitude = self.nominal_beam.amplitude if amplitude is None else amplitude
-        theta, center = np.array(theta), np.array(center)
+        amplitude = self.nominal_beam.amplitude if command.amplitude is None else command.amplitude
+        theta, center = np.array(command.theta), np.array(command.center)
         if self.randomized:
             rng = np.random.default_rng([draw.seed, 2, self.steps])
             amplitude *= max(1.0 + c.pulse_amplitude_cv * rng.normal(), MIN_AMPLITUDE_FRACTION)
