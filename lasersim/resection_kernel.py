@@ -5,7 +5,9 @@ scored, what :meth:`~lasersim.resection_metrics.ResectionGrid.metrics` sums: the
 target and critical lengths within the column table (each class's segment overlaps summed as numpy
 sums a row, :mod:`lasersim.pairwise_sum`), the removed reachable target, and the footprint's surface
 errors; the same floats as the numpy formulas (tested). A column's state depends on its height
-alone, so a column whose height did not change keeps the state it has.
+alone, so a column whose height did not change keeps the state it has. :func:`values_from` gathers the
+values above a bound, among which :meth:`~lasersim.resection_metrics.ResectionGrid.metrics` selects
+the 95th percentile's order statistics.
 """
 
 from __future__ import annotations
@@ -89,4 +91,18 @@ def score_window(current, window, scored, pristine, starts, classes, depth, reac
     return nodes[:n_nodes], deep[:n_deep], footprint[:n_footprint], True
 
 
-__all__ = ["score_window"]
+@numba.njit(cache=True)
+def values_from(values: np.ndarray, low: float) -> tuple[int, np.ndarray]:
+    """The count of ``values`` below ``low`` and those at or above it, in order (a copy)."""
+    upper = np.empty(len(values))
+    below = n = 0
+    for value in values:
+        if value < low:
+            below += 1
+        else:
+            upper[n] = value
+            n += 1
+    return below, upper[:n]
+
+
+__all__ = ["score_window", "values_from"]

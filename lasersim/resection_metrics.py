@@ -35,8 +35,9 @@ percentile of :math:`|e|`, over the footprint's columns (0 on an empty footprint
 After a pulse only its window changed: :meth:`ResectionGrid.metrics` given that window scores
 only its columns (:mod:`lasersim.resection_kernel`, numba, imported with the first grid),
 re-adds only their blocks of each column sum (:class:`~lasersim.pairwise_sum.PairwiseSum`,
-numpy's own pairwise tree) and takes the 95th percentile from two order statistics (:func:`linear_percentile`): the same floats as scoring
-the whole surface with numpy (tested over random pulses).
+numpy's own pairwise tree) and takes the 95th percentile from two order statistics (:func:`linear_percentile`),
+selected among the errors above a floor kept :data:`PERCENTILE_MARGIN` ranks below the last call's: the same
+floats as scoring the whole surface with numpy (tested over random pulses).
 """
 
 from __future__ import annotations
@@ -70,6 +71,8 @@ METRIC_KEYS = (
 """Keys of :meth:`ResectionGrid.metrics`, in order."""
 P95 = 95.0
 """Percentile of ``surface_p95_mm``."""
+PERCENTILE_MARGIN = 512
+"""Ranks below the 95th percentile above which a windowed update selects it (the values below are only counted)."""
 _CHUNK_POINTS = 1 << 19
 
 
@@ -181,20 +184,22 @@ def _lengths(starts: np.ndarray, classes: np.ndarray, cut: np.ndarray) -> np.nda
     return np.column_stack([np.where(classes == c, overlap, 0.0).sum(axis=1) for c in (HEALTHY, TARGET, CRITICAL)])
 
 
-def linear_percentile(values: np.ndarray, q: float) -> float:
+def linear_percentile(values: np.ndarray, q: float, select=None) -> float:
     r"""``np.percentile(values, q)`` (method "linear") bit for bit, from the two order statistics it interpolates.
 
     numpy's arithmetic: virtual index :math:`v = (n - 1)\,q/100`, :math:`i = \lfloor v \rfloor`,
     :math:`\gamma = v - i`, between :math:`a = x_{(i)}` and :math:`b = x_{(i+1)}` the value
     :math:`a + (b - a)\gamma`, or :math:`b - (b - a)(1 - \gamma)` for :math:`\gamma \ge 0.5`; the largest
-    value when :math:`v \ge n - 1`. ``values`` (1-D, finite, non-empty) is not changed.
+    value when :math:`v \ge n - 1`. ``values`` (1-D, finite, non-empty) is not changed; ``select(values, i)``,
+    if given, returns :math:`(x_{(i)}, x_{(i+1)})` (else ``np.partition`` finds them).
     """
     n = len(values)
     virtual = (n - 1) * float(np.true_divide(q, 100))
     if virtual >= n - 1:
         return float(values.max())
     below = int(np.floor(virtual))
-    a, b = (float(v) for v in np.partition(values, (below, below + 1))[below:below + 2])
+    pair = np.partition(values, (below, below + 1))[below:below + 2] if select is None else select(values, below)
+    a, b = (float(v) for v in pair)
     gamma = virtual - below
     return b - (b - a) * (1 - gamma) if gamma >= 0.5 else a + (b - a) * gamma
 
@@ -262,6 +267,7 @@ class ResectionGrid:
         self._column_sums = pairwise_sum.PairwiseSum(self._columns)
         self._square_sum = pairwise_sum.PairwiseSum(self._errors[1])
         self._layout = pairwise_sum.tree_layout((self._starts.shape[1],))
+        self._floor = -np.inf  # at most the 95th percentile's lower order statistic, (PERCENTILE_MARGIN) ranks below it
         self._scored = False
 
     def critical_depth(self) -> np.ndarray:
@@ -307,7 +313,20 @@ class ResectionGrid:
             self._square_sum.update(footprint)
         n = self._errors.shape[1]
         return self._report(*self._column_sums.totals, float(np.sqrt(self._square_sum.total / n)) if n else 0.0,
-                            linear_percentile(self._errors[2], P95) if n else 0.0)
+                            linear_percentile(self._errors[2], P95, self._order_pair) if n else 0.0)
+
+    def _order_pair(self, values: np.ndarray, k: int) -> tuple[float, float]:
+        """:math:`(x_{(k)}, x_{(k+1)})` of ``values`` selected among those at or above ``_floor`` (which a pulse rarely
+        moves the percentile below; then among all), and ``_floor`` moved to :data:`PERCENTILE_MARGIN` ranks below."""
+        select = lazy_module("lasersim.resection_kernel").values_from
+        below, upper = select(values, self._floor)
+        if below > k:
+            below, upper = select(values, -np.inf)
+        rank = k - below
+        floor = max(rank - PERCENTILE_MARGIN, 0)
+        ranked = np.partition(upper, sorted({floor, rank, rank + 1}))
+        self._floor = float(ranked[floor])
+        return ranked[rank], ranked[rank + 1]
 
     def _score(self, current: np.ndarray, window: tuple[slice, slice]) -> tuple[np.ndarray, np.ndarray]:
         """Write the state of the columns in ``window`` whose heights changed (:func:`~lasersim.resection_kernel.score_window`);
