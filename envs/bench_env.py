@@ -51,9 +51,11 @@ over the centre box, perpendicular, the nominal amplitude; the breakdown
 ``resection_kinematic_no_contour_steps_per_s`` the kinematic one with the task option
 ``contour_cost=False``; the breakdown
 ``resection_{arm}_ms_{stage}`` of :data:`RESECTION_STAGES` is the ablation one with ``metrics``
-(the task's resection metrics update after each pulse) beside ``observation`` (its maps), and
-``fire_rest`` / ``wrappers`` holding the task's pulse noise and the reward, info and action
-decoding; ``resection_none_reference_ms_{metrics,observation,step}`` the ``none`` breakdown with every pulse
+(the task's resection metrics update after each pulse) beside ``observation`` (its maps),
+``action`` (the action's decoding, ``ResectionTask.aim``), ``noise`` (the pulse's randomised
+noise), ``reward_info`` (the reward and the info dict), ``fire_rest`` (the surgery's remaining
+per-pulse work: checks, the carving profile, the record) and ``wrappers`` (gymnasium's wrappers
+and the env's own step); ``resection_none_reference_ms_{metrics,observation,step}`` the ``none`` breakdown with every pulse
 scored and observed from scratch (:func:`resection_reference_breakdown`, the reference of the windowed
 update), ``resection_none_reference_speedup`` and ``resection_none_reference_identical``.
 The IK's reference: ``{arm}_qp_steps_per_s`` and ``resection_{arm}_qp_steps_per_s``
@@ -299,7 +301,7 @@ def env_figures() -> dict[str, float]:
 RESECTION_STEPS = {"none": 100, "kinematic": 100, "physics": 50}
 """Steps of one timed ``LaserResection-v0`` run (and of its breakdown), per arm mode."""
 RESECTION_STAGES = ("contour", "ik", "settle", "ray", "carve_kernel", "carve_volumes", "write", "metrics",
-                    "observation", "fire_rest", "wrappers")
+                    "observation", "action", "noise", "reward_info", "fire_rest", "wrappers")
 """The per-stage breakdown of a resection step (module docstring)."""
 GAUSS_NEWTON, QP = {"ik_solver": "gauss_newton"}, {"ik_solver": "qp"}
 """The episode configs of the ``gauss_newton`` figures (the default solver) and of their ``qp`` reference."""
@@ -353,7 +355,8 @@ def resection_stage_breakdown(arm: str, config: dict | None = None, prefix: str 
         return outcome
 
     task.fire = fire
-    for owner, name in ((surgery.tissue, "carve"), (task, "fire"), (task, "_metrics"), (task, "observation")):
+    for owner, name in ((surgery.tissue, "carve"), (task, "fire"), (task, "_metrics"), (task, "observation"),
+                        (task, "aim"), (task, "_noisy"), (task, "reward"), (task, "info")):
         _timed(owner, name, totals)
     step_s = 0.0
     try:
@@ -375,9 +378,10 @@ def resection_stage_breakdown(arm: str, config: dict | None = None, prefix: str 
     stages["carve_volumes"] -= totals["carve"]
     stages["carve_kernel"] = totals["carve"]
     stages["metrics"], stages["observation"] = totals["_metrics"], totals["observation"]
+    stages["action"], stages["noise"], stages["reward_info"] = totals["aim"], totals["_noisy"], totals["reward"] + totals["info"]
     fired = sum(stages[stage] for stage in ("contour", "ik", "settle", "ray", "carve_kernel", "carve_volumes", "write"))
-    stages["fire_rest"] = totals["fire"] - fired - totals["_metrics"]
-    stages["wrappers"] = step_s - totals["fire"] - totals["observation"]
+    stages["fire_rest"] = totals["fire"] - fired - totals["_metrics"] - totals["_noisy"]
+    stages["wrappers"] = step_s - totals["fire"] - totals["observation"] - stages["action"] - stages["reward_info"]
     n = RESECTION_STEPS[arm]
     figures = {f"{prefix}_{arm}_ms_{stage}": stages[stage] * 1e3 / n for stage in RESECTION_STAGES}
     figures[f"{prefix}_{arm}_ms_step"] = step_s * 1e3 / n

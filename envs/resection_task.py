@@ -276,6 +276,8 @@ class ResectionTask:
         on the (2,) halves of the boxes, and ``np.clip``'s values)."""
         if np.iscomplexobj(action):
             raise ParameterError("action must be real, got a complex array")
+        if type(action) is np.ndarray and action.dtype == np.float32:  # the action space's: to as_array's fast path
+            action = action.astype(np.float64)
         a = [min(max(value, -1.0), 1.0) for value in as_array(action, "action", (self.action_dim,)).tolist()]
         (mx, my), (sx, sy) = self._box_middle, self._box_size
         (tx, ty), (hx, hy) = self._theta_middle, self._theta_half
@@ -310,16 +312,10 @@ class ResectionTask:
         The record is None for a void pulse, which carves nothing but counts against the budget:
         a beam that misses the tissue, or a cut deeper than the heightfield holds.
         """
-        c, draw = self.config, self.draw
         amplitude = self.nominal_beam.amplitude if command.amplitude is None else command.amplitude
-        theta, center = np.array(command.theta), np.array(command.center)
-        if self.randomized:
-            rng = np.random.default_rng([draw.seed, 2, self.steps])
-            amplitude *= max(1.0 + c.pulse_amplitude_cv * rng.normal(), MIN_AMPLITUDE_FRACTION)
-            center += c.pointing_sd * rng.normal(size=2)
-            theta[:2] += c.pointing_angle_sd * rng.normal(size=2)
+        theta, amplitude, center = self._noisy(command.theta, amplitude, command.center)
         try:
-            record = self.surgery.fire(theta, amplitude, center=center, contour_cost=c.contour_cost)
+            record = self.surgery.fire(theta, amplitude, center=center, contour_cost=self.config.contour_cost)
         except (BeamMissError, ConfigError):  # a miss, or a cut deeper than the heightfield holds: nothing carved
             record = None
         self.steps += 1
@@ -329,6 +325,20 @@ class ResectionTask:
         previous = self.metrics
         self.metrics = self._metrics((slice(0, 0), slice(0, 0)) if record is None else record.window)
         return record, previous
+
+    def _noisy(self, theta: np.ndarray, amplitude: float, center: np.ndarray) -> tuple[np.ndarray, float, np.ndarray]:
+        """The next pulse's (theta, amplitude, centre) with its noise, when randomised (fresh arrays).
+
+        Five standard normal draws of the stream ``[seed, 2, pulse]``: the amplitude's factor, the
+        centre's and the angles' offsets (``standard_normal(5)``: ``normal()``'s draws in turn).
+        """
+        theta, center = np.array(theta), np.array(center)
+        if self.randomized:
+            c, z = self.config, np.random.default_rng([self.draw.seed, 2, self.steps]).standard_normal(5)
+            amplitude *= max(1.0 + c.pulse_amplitude_cv * float(z[0]), MIN_AMPLITUDE_FRACTION)
+            center += c.pointing_sd * z[1:3]
+            theta[:2] += c.pointing_angle_sd * z[3:5]
+        return theta, amplitude, center
 
     def _metrics(self, pulse: tuple[slice, slice] | None = None) -> dict[str, float]:
         """The true metrics, plus any cut outside the metrics window booked as over-cut.
