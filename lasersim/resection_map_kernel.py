@@ -24,7 +24,8 @@ from lasersim.units import MM_PER_M
 
 @numba.njit(cache=True)
 def clip(value: float, low: float, high: float) -> float:
-    """``np.clip``'s value for a float: a NaN passes, else the bound it crosses (or equals)."""
+    """``np.clip``'s value for a float into float32 bound arrays: a NaN passes, else the bound it crosses or equals
+    (with scalar bounds numpy keeps a value equal to one: only a zero's sign differs)."""
     if math.isnan(value):
         return value
     value = value if value > low else low

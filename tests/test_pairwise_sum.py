@@ -101,3 +101,31 @@ def test_a_window_width_that_does_not_divide_the_row_is_refused(width):
     sums = PairwiseSum(values(np.random.default_rng(6), (1000,)))
     with pytest.raises(ParameterError, match="width"):
         sums.update_window((slice(0, 2), slice(0, 3)), width)
+
+
+@pytest.mark.parametrize("rows, shape", [(1, (301, 301)), (4, (220, 218)), (1, (3, 50)), (2, (40, 7))])
+def test_a_window_update_sums_as_np_sum_and_as_the_update_of_its_nodes(rows, shape):
+    """A window's blocks (found from its bounds) give the np.sum of each row and the sums of an update by its nodes."""
+    rng = np.random.default_rng(shape[0])
+    data = values(rng, (rows, shape[0] * shape[1]))
+    by_window, by_nodes = PairwiseSum(data if rows > 1 else data[0]), PairwiseSum(data.copy())
+    for _ in range(8):
+        r, c = rng.integers(0, shape[0]), rng.integers(0, shape[1])
+        part = (slice(r, r + rng.integers(0, 60)), slice(c, c + rng.integers(0, 60)))  # may be empty or clipped
+        for row in data:
+            row.reshape(shape)[part] = values(rng, row.reshape(shape)[part].shape)
+        by_window.update_window(part, shape[1])
+        by_nodes._values[:] = data
+        by_nodes.update(window_indices(part, shape))
+        assert list(by_window.totals) == list(by_nodes.totals) == [float(np.sum(row)) for row in data]
+
+
+@pytest.mark.parametrize("window", [(slice(0, 4, 2), slice(0, 3)), (slice(0, 2),), (slice(0, 2.5), slice(0, 3))])
+def test_a_malformed_window_is_refused_and_changes_nothing(window):
+    data = values(np.random.default_rng(7), (1000,))
+    sums = PairwiseSum(data)
+    total = sums.total
+    data[:] += 1.0
+    with pytest.raises(ParameterError, match="window"):
+        sums.update_window(window, 10)
+    assert sums.total == total

@@ -7,7 +7,7 @@ import pytest
 
 from lasersim.envs.resection_task import MIN_AMPLITUDE_FRACTION, ResectionTask
 from lasersim.envs.surgery import LaserSurgery
-from lasersim.errors import ConfigError, ParameterError
+from lasersim.errors import ConfigError, NonFiniteError, ParameterError, ShapeError
 from lasersim.policy import PulseCommand
 from lasersim.resection_metrics import ResectionGrid
 from lasersim.units import MM_PER_M
@@ -172,3 +172,36 @@ def test_windowed_metrics_and_maps_equal_a_full_recomputation_pulse_after_pulse(
     assert {k: v for k, v in metrics.items() if k != "wall_s"} == {k: v for k, v in again.items() if k != "wall_s"}
     assert metrics["overcut_mm3"] > before["overcut_mm3"]
     assert metrics["removed_mm3"] == pytest.approx(surgery.tissue.totals.removed_mm3, rel=1e-12)  # the cut beyond too
+
+
+def test_an_action_decodes_and_a_pulse_is_noised_as_the_numpy_formulas_give(surgery):
+    """The action's Python-float arithmetic is numpy's on the box halves (and np.clip's), bit for bit, for float32 and
+    float64 actions and the gym step's aim alike; the noise is three normal() draws of the pulse's stream in turn."""
+    task = ResectionTask(surgery, {"map_size": 8}, lesion=LESION)
+    task.reset(2)
+    low, high = task.target.box
+    lower, upper = task.theta_lower, task.theta_upper
+    rng = np.random.default_rng(2)
+    for action in [*rng.uniform(-1.5, 1.5, (30, 5)), np.array([-1.0, 1.0, -0.0, 0.0, -1.0])]:
+        for given in (action, action.astype(np.float32)):
+            a = np.clip(np.asarray(given, dtype=np.float64), -1.0, 1.0)
+            center = (low + high) / 2 + a[:2] * (high - low) / 2
+            theta = np.array([*((lower[:2] + upper[:2]) / 2 + a[2:4] * (upper[:2] - lower[:2]) / 2), task.theta_z])
+            amplitude = float(max((1.0 + a[4]) / 2, MIN_AMPLITUDE_FRACTION) * task.nominal_beam.amplitude)
+            for command in (task.decode_action(given), task.aim(given)):
+                assert np.array_equal(command.theta, theta) and np.array_equal(command.center, center)
+                assert command.amplitude == amplitude
+    for step in range(5):
+        task.steps = step
+        stream = np.random.default_rng([task.draw.seed, 2, step])
+        c = task.config
+        factor = max(1.0 + c.pulse_amplitude_cv * stream.normal(), MIN_AMPLITUDE_FRACTION)
+        center, theta = np.array([0.01, 0.02]) + c.pointing_sd * stream.normal(size=2), np.array([0.1, 0.2, 0.0])
+        theta[:2] += c.pointing_angle_sd * stream.normal(size=2)
+        noisy = task._noisy(np.array([0.1, 0.2, 0.0]), 1e-3, np.array([0.01, 0.02]))
+        assert np.array_equal(noisy[0], theta) and noisy[1] == 1e-3 * factor and np.array_equal(noisy[2], center)
+    task.steps = 0
+    with pytest.raises(ShapeError, match="action"):
+        task.aim(np.zeros(4, np.float32))
+    with pytest.raises(NonFiniteError, match="action"):
+        task.aim(np.array([0, 0, np.nan, 0, 0], np.float32))

@@ -1,0 +1,65 @@
+"""lasersim.resection_kernel: the window scoring skips only unchanged columns, refuses a non-finite window first."""
+
+import numpy as np
+import pytest
+
+from lasersim.lesion_generators import generate
+from lasersim.resection_kernel import score_window, values_from
+from lasersim.resection_metrics import ResectionGrid
+
+MM = 1e-3
+
+
+def table():
+    axis = np.arange(-3 * MM, 3.05 * MM, 0.1 * MM)
+    return axis, ResectionGrid(axis, axis, np.zeros((len(axis), len(axis))), generate("near_critical", 5), depth=6 * MM)
+
+
+def arguments(grid, heights, window):
+    return (heights, window, grid._heights, grid._top, grid._starts, grid._classes, grid.depth, grid._reach,
+            grid._healthy_below, grid._footprint_index, grid._footprint_floor, grid._columns, grid._errors, grid._layout)
+
+
+def test_only_the_changed_columns_are_scored_and_they_hold_a_full_scoring():
+    axis, grid = table()
+    rng = np.random.default_rng(3)
+    heights = -rng.uniform(0.0, 2 * MM, (len(axis), len(axis)))
+    grid.metrics(heights)
+    for _ in range(6):
+        r0, c0 = rng.integers(0, 50, 2)
+        window = (r0, r0 + rng.integers(1, 12), c0, c0 + rng.integers(1, 12))
+        changed = np.zeros(heights.shape, dtype=bool)
+        changed[window[0]:window[1], window[2]:window[3]] = rng.uniform(size=(window[1] - r0, window[3] - c0)) < 0.5
+        heights[changed] -= rng.uniform(0.0, 1 * MM, changed.sum())
+        state = grid._columns.copy(), grid._errors.copy()
+        nodes, deep, footprint, finite = score_window(*arguments(grid, heights, window))
+        assert finite and np.array_equal(nodes, np.flatnonzero(changed))  # row-major, only where the height moved
+        assert np.array_equal(footprint, grid._footprint_index[nodes][grid._footprint_index[nodes] >= 0])
+        kept = ~changed.ravel()
+        assert np.array_equal(grid._columns[:, kept], state[0][:, kept])
+        fresh = ResectionGrid(axis, axis, np.zeros(heights.shape), generate("near_critical", 5), depth=6 * MM)
+        fresh.metrics(heights)
+        assert np.array_equal(grid._columns, fresh._columns) and np.array_equal(grid._errors, fresh._errors)
+        assert deep.size == 0
+
+
+@pytest.mark.parametrize("bad", [np.nan, np.inf, -np.inf])
+def test_a_non_finite_height_is_refused_before_anything_is_written(bad):
+    axis, grid = table()
+    heights = np.full((len(axis), len(axis)), -0.5 * MM)
+    grid.metrics(heights)
+    state = grid._heights.copy(), grid._columns.copy(), grid._errors.copy()
+    heights[10:20, 10:20] -= 0.1 * MM
+    heights[19, 19] = bad  # the window's last node: every other changed column comes first
+    nodes, deep, footprint, finite = score_window(*arguments(grid, heights, (10, 20, 10, 20)))
+    assert not finite and nodes.size == deep.size == footprint.size == 0
+    for before, after in zip(state, (grid._heights, grid._columns, grid._errors)):
+        assert np.array_equal(before, after, equal_nan=True)
+
+
+def test_values_from_counts_below_and_keeps_the_rest_in_order():
+    rng = np.random.default_rng(0)
+    values = np.round(rng.normal(size=1000), 1)  # ties at the bound
+    for low in (-np.inf, -1.0, 0.0, 0.3, 5.0):
+        below, upper = values_from(values, low)
+        assert below == int((values < low).sum()) and np.array_equal(upper, values[values >= low])
