@@ -267,7 +267,7 @@ class ResectionGrid:
         self._column_sums = pairwise_sum.PairwiseSum(self._columns)
         self._square_sum = pairwise_sum.PairwiseSum(self._errors[1])
         self._layout = pairwise_sum.tree_layout((self._starts.shape[1],))
-        self._floor = -np.inf  # at most the 95th percentile's lower order statistic, (PERCENTILE_MARGIN) ranks below it
+        self._floor = -np.inf  # a bound at or under the last 95th percentile's lower order statistic (_order_pair)
         self._scored = False
 
     def critical_depth(self) -> np.ndarray:
