@@ -351,6 +351,8 @@ class ResectionTask:
         only the pulse's window of each sum re-added (the same numbers as a full split and
         ``np.sum``); None splits and sums every column (a reset).
         """
+        if pulse is not None and (pulse[0].stop <= pulse[0].start or pulse[1].stop <= pulse[1].start):
+            return {**self.metrics, "n_pulses": self.steps, "wall_s": time.perf_counter() - self._start}  # no change
         rows, cols = self.target.window
         tissue = self.surgery.tissue
         heights, pristine = tissue.heights, tissue.pristine

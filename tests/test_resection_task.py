@@ -205,3 +205,20 @@ def test_an_action_decodes_and_a_pulse_is_noised_as_the_numpy_formulas_give(surg
         task.aim(np.zeros(4, np.float32))
     with pytest.raises(NonFiniteError, match="action"):
         task.aim(np.array([0, 0, np.nan, 0, 0], np.float32))
+
+
+def test_a_void_pulse_keeps_the_scores_of_a_full_recomputation(surgery):
+    """Pulses at one spot until one would cut deeper than the heightfield holds: that void pulse's metrics (kept, not
+    scored again) are a full recomputation's, with the pulse counted."""
+    task = ResectionTask(surgery, {"map_size": 8, "randomize": False}, lesion=LESION)
+    task.reset(1)
+    command = task.decode_action(np.array([0.1, -0.2, 0.0, 0.0, 1.0]))
+    for _ in range(20):
+        record, previous = task.fire(command)
+        if record is None:
+            break
+    assert record is None and task.metrics["n_pulses"] == previous["n_pulses"] + 1
+    again = task._metrics()
+    assert {k: v for k, v in task.metrics.items() if k != "wall_s"} == {k: v for k, v in again.items() if k != "wall_s"}
+    assert {k: v for k, v in task.metrics.items() if k not in ("wall_s", "n_pulses")} == {
+        k: v for k, v in previous.items() if k not in ("wall_s", "n_pulses")}
