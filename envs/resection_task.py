@@ -38,7 +38,7 @@ from __future__ import annotations
 import time
 from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -54,12 +54,12 @@ from lasersim.envs.resection_target import (
 )
 from lasersim.envs.surgery_view import LaserSurgeryView
 from lasersim.errors import ConfigError, ParameterError
-from lasersim.grid_window import window_indices
+from lasersim.lazy_import import lazy_module
 from lasersim.objective import ContourObjective
 from lasersim.policy import PulseCommand
 from lasersim.resection_metrics import ResectionGrid
 from lasersim.sdf import SignedDistanceField
-from lasersim.units import MM3_PER_M3, MM_PER_M
+from lasersim.units import MM3_PER_M3
 from lasersim.validation import as_array
 
 MAP_LIMIT_MM = 10.0
@@ -71,6 +71,14 @@ CACHE_SIZE = 8
 STALE_WINDOWS = 16
 """Pulse windows since the last observation that it samples again one by one; beyond, it samples the whole lattice."""
 REWARD_KEYS = ("reward_removed_target", "reward_overcut", "reward_critical", "reward_pulse")
+
+
+class _Aim(NamedTuple):
+    """A command's fields as :meth:`ResectionTask.fire` reads them (checked by the task that made them)."""
+
+    theta: np.ndarray
+    amplitude: float
+    center: np.ndarray
 
 
 @dataclass(frozen=True)
@@ -160,6 +168,8 @@ class ResectionTask:
         self.theta_lower = np.asarray(surgery.theta_lower, dtype=np.float64)
         self.theta_upper = np.asarray(surgery.theta_upper, dtype=np.float64)
         self.theta_z = float(np.clip(0.0, self.theta_lower[2], self.theta_upper[2]))
+        self._theta_middle = ((self.theta_lower[:2] + self.theta_upper[:2]) / 2).tolist()
+        self._theta_half = ((self.theta_upper[:2] - self.theta_lower[:2]) / 2).tolist()
         self._top = np.asarray(surgery.scene.config.tissue_center, dtype=np.float64)
         self._cache: dict[str, ResectionTarget] = {}
         self.target: ResectionTarget | None = None
@@ -209,12 +219,14 @@ class ResectionTask:
         else:
             name, config = draw_lesion(self.split, rng)
         self.target = target = self._place(name, config)
+        low, high = target.box
+        self._box_middle, self._box_size = ((low + high) / 2).tolist(), (high - low).tolist()
         self.draw = self._draw(seed)
         raster = np.tile(target.lattice, (int(np.ceil(target.budget / len(target.lattice))), 1))[: target.budget]
         self.surgery.set_target(target.lesion, target.sampled.target, raster)
         self.surgery.use_profiles(tissue_beam=self.draw.beam)
         self.surgery.reset(seed=seed)
-        self._windows: list[tuple[slice, slice]] = []  # the grid window of each carving pulse, in turn
+        self._windows: list[tuple[int, int, int, int]] = []  # the grid window (r0, r1, c0, c1) of each carving pulse
         self._observed_maps()
         self.steps = 0
         self._start = time.perf_counter()
@@ -226,8 +238,6 @@ class ResectionTask:
         n = self.config.map_size
         (low, high), target = self.target.box, self.target
         self.map_x, self.map_y = np.linspace(low[0], high[0], n), np.linspace(low[1], high[1], n)
-        gx, gy = np.meshgrid(self.map_x, self.map_y)
-        self._map_xy = np.column_stack((gx.ravel(), gy.ravel()))
         shift = self.draw.registration
         sampled = target.sampled
         self.observed = SampledLesion(_shifted(sampled.target, shift),
@@ -238,11 +248,14 @@ class ResectionTask:
         self._map_critical = grid.critical_depth().ravel()
         self._map_target = float(self._map_reach.sum())
         tissue = self.surgery.tissue  # the grid cell (lower node) of each lattice column and row: its bilinear stencil
-        self._map_cells = [np.minimum(np.clip((lattice - axis[0]) / (axis[1] - axis[0]), 0.0, len(axis) - 1.0)
-                                      .astype(np.intp), len(axis) - 2)
-                           for lattice, axis in ((self.map_y, tissue.y), (self.map_x, tissue.x))]
+        self._map_cells = tuple(np.minimum(np.clip((lattice - axis[0]) / (axis[1] - axis[0]), 0.0, len(axis) - 1.0)
+                                           .astype(np.intp), len(axis) - 2)
+                                for lattice, axis in ((self.map_y, tissue.y), (self.map_x, tissue.x)))
+        # the grid as TissueState.height_at reads it: origin and mean steps
+        self._map_grid = (float(tissue.x[0]), float(tissue.y[0]), float(np.diff(tissue.x).mean()),
+                          float(np.diff(tissue.y).mean()))
+        self._map_layout = lazy_module("lasersim.pairwise_sum").tree_layout((n * n,))
         self._map_cut = np.empty(n * n)
-        self._bounds = self.observation_bounds()
         self._seen: int | None = None  # pulse windows already sampled (None: sample the whole lattice)
 
     # -- action --------------------------------------------------------------------------------
@@ -256,49 +269,76 @@ class ResectionTask:
             NonFiniteError: NaN or infinity.
             ParameterError: a complex action.
         """
+        return PulseCommand(*self._decode(action))
+
+    def _decode(self, action) -> _Aim:
+        """:meth:`decode_action`'s (theta, amplitude, centre), in Python floats (the same IEEE operations as numpy's
+        on the (2,) halves of the boxes, and ``np.clip``'s values)."""
         if np.iscomplexobj(action):
             raise ParameterError("action must be real, got a complex array")
-        a = np.clip(as_array(action, "action", (self.action_dim,)), -1.0, 1.0)
-        low, high = self.target.box
-        center = (low + high) / 2 + a[:2] * (high - low) / 2
-        mid, half = (self.theta_lower[:2] + self.theta_upper[:2]) / 2, (self.theta_upper[:2] - self.theta_lower[:2]) / 2
-        theta = np.array([*(mid + a[2:4] * half), self.theta_z])
+        if type(action) is np.ndarray and action.dtype == np.float32:  # the action space's: to as_array's fast path
+            action = action.astype(np.float64)
+        a = [min(max(value, -1.0), 1.0) for value in as_array(action, "action", (self.action_dim,)).tolist()]
+        (mx, my), (sx, sy) = self._box_middle, self._box_size
+        (tx, ty), (hx, hy) = self._theta_middle, self._theta_half
         fraction = max((1.0 + a[4]) / 2, MIN_AMPLITUDE_FRACTION)
-        return PulseCommand(theta, float(fraction * self.nominal_beam.amplitude), center)
+        return _Aim(np.array([tx + a[2] * hx, ty + a[3] * hy, self.theta_z]),
+                    float(fraction * self.nominal_beam.amplitude), np.array([mx + a[0] * sx / 2, my + a[1] * sy / 2]))
 
     def command(self, action) -> PulseCommand:
         """A policy's command (angle clipped into the box, centre into the centre box) or an action's."""
-        if not isinstance(action, PulseCommand):
-            return self.decode_action(action)
-        center = self.surgery.next_center()[:2] if action.center is None else action.center
-        return PulseCommand(np.clip(action.theta, self.theta_lower, self.theta_upper), action.amplitude,
+        return self._clipped(action) if isinstance(action, PulseCommand) else self.decode_action(action)
+
+    def aim(self, action) -> PulseCommand | _Aim:
+        """What :meth:`fire` fires for an action or a policy's command (the env's step): :meth:`command`'s fields,
+        an action's without building its :class:`~lasersim.policy.PulseCommand`.
+
+        Raises:
+            ShapeError, NonFiniteError, ParameterError: a bad action.
+        """
+        return self._clipped(action) if isinstance(action, PulseCommand) else self._decode(action)
+
+    def _clipped(self, command: PulseCommand) -> PulseCommand:
+        """A policy's command with its angle clipped into the box and its centre (the raster's next if None) into the
+        centre box."""
+        center = self.surgery.next_center()[:2] if command.center is None else command.center
+        return PulseCommand(np.clip(command.theta, self.theta_lower, self.theta_upper), command.amplitude,
                             np.clip(center, *self.target.box))
 
     # -- firing --------------------------------------------------------------------------------
-    def fire(self, command: PulseCommand):
-        """Fire a command (nominal amplitude) with the pulse's noise; return (record, metrics before).
+    def fire(self, command: PulseCommand | _Aim):
+        """Fire a command (nominal amplitude; or :meth:`aim`'s) with the pulse's noise; return (record, metrics before).
 
         The record is None for a void pulse, which carves nothing but counts against the budget:
         a beam that misses the tissue, or a cut deeper than the heightfield holds.
         """
-        c, draw = self.config, self.draw
         amplitude = self.nominal_beam.amplitude if command.amplitude is None else command.amplitude
-        theta, center = np.array(command.theta), np.array(command.center)
-        if self.randomized:
-            rng = np.random.default_rng([draw.seed, 2, self.steps])
-            amplitude *= max(1.0 + c.pulse_amplitude_cv * rng.normal(), MIN_AMPLITUDE_FRACTION)
-            center += c.pointing_sd * rng.normal(size=2)
-            theta[:2] += c.pointing_angle_sd * rng.normal(size=2)
+        theta, amplitude, center = self._noisy(command.theta, amplitude, command.center)
         try:
-            record = self.surgery.fire(theta, amplitude, center=center, contour_cost=c.contour_cost)
+            record = self.surgery.fire(theta, amplitude, center=center, contour_cost=self.config.contour_cost)
         except (BeamMissError, ConfigError):  # a miss, or a cut deeper than the heightfield holds: nothing carved
             record = None
         self.steps += 1
         if record is not None:  # where the observation samples again
-            self._windows.append(record.window)
+            rows, cols = record.window
+            self._windows.append((rows.start, rows.stop, cols.start, cols.stop))
         previous = self.metrics
         self.metrics = self._metrics((slice(0, 0), slice(0, 0)) if record is None else record.window)
         return record, previous
+
+    def _noisy(self, theta: np.ndarray, amplitude: float, center: np.ndarray) -> tuple[np.ndarray, float, np.ndarray]:
+        """The next pulse's (theta, amplitude, centre) with its noise, when randomised (fresh arrays).
+
+        Five standard normal draws of the stream ``[seed, 2, pulse]``: the amplitude's factor, the
+        centre's and the angles' offsets (``standard_normal(5)``: ``normal()``'s draws in turn).
+        """
+        theta, center = np.array(theta), np.array(center)
+        if self.randomized:
+            c, z = self.config, np.random.default_rng([self.draw.seed, 2, self.steps]).standard_normal(5)
+            amplitude *= max(1.0 + c.pulse_amplitude_cv * float(z[0]), MIN_AMPLITUDE_FRACTION)
+            center += c.pointing_sd * z[1:3]
+            theta[:2] += c.pointing_angle_sd * z[3:5]
+        return theta, amplitude, center
 
     def _metrics(self, pulse: tuple[slice, slice] | None = None) -> dict[str, float]:
         """The true metrics, plus any cut outside the metrics window booked as over-cut.
@@ -307,10 +347,12 @@ class ResectionTask:
         footprint radius around it: outside it all tissue is healthy (a critical structure there
         is not scored), so a tilted pulse's cut beyond it is over-cut. Given the grid window
         ``pulse`` holding every node the last pulse changed (empty for a void pulse), only the
-        columns that changed in it (against the heights last scored) are split again and only the
-        pulse's window of each sum re-added (the same numbers as a full split and ``np.sum``);
-        None splits and sums every column (a reset).
+        columns whose heights changed in it (against the heights last scored) are split again and
+        only the pulse's window of each sum re-added (the same numbers as a full split and
+        ``np.sum``); None splits and sums every column (a reset).
         """
+        if pulse is not None and (pulse[0].stop <= pulse[0].start or pulse[1].stop <= pulse[1].start):
+            return {**self.metrics, "n_pulses": self.steps, "wall_s": time.perf_counter() - self._start}  # no change
         rows, cols = self.target.window
         tissue = self.surgery.tissue
         heights, pristine = tissue.heights, tissue.pristine
@@ -319,21 +361,15 @@ class ResectionTask:
             from lasersim.pairwise_sum import PairwiseSum, buffer_chunk  # numba: on first use
 
             metrics = self.target.grid.metrics(current)
-            self._scored = current.copy()
             self._cut = pristine - heights
             inner = self._cut[rows, cols]  # its np.sum runs through numpy's buffer unless contiguous
             self._inner_cut = inner.ravel().copy()
             self._cut_sums = (PairwiseSum(self._cut.reshape(-1)), PairwiseSum(
                 self._inner_cut, None if inner.flags.c_contiguous else buffer_chunk(inner.shape[1])))
-        else:  # the nodes that changed inside the pulse's window, against the heights last scored
-            inner = tuple(_within(outer, part) for outer, part in zip((rows, cols), pulse))
-            r, c = np.nonzero(current[inner] != self._scored[inner])
-            changed = (slice(0, 1), slice(0, 1)) if r.size == 0 else (
-                slice(inner[0].start + int(r.min()), inner[0].start + int(r.max()) + 1),
-                slice(inner[1].start + int(c.min()), inner[1].start + int(c.max()) + 1))
-            self._scored[inner] = current[inner]
-            metrics = self.target.grid.metrics(current, changed)
-            self._cut[pulse] = pristine[pulse] - heights[pulse]  # only the pulse's window changed
+        else:  # only the pulse's window changed: the grid scores the columns in it whose heights did
+            inner = (_within(rows, pulse[0]), _within(cols, pulse[1]))
+            metrics = self.target.grid.metrics(current, inner)
+            self._cut[pulse] = pristine[pulse] - heights[pulse]
             self._cut_sums[0].update_window(pulse, heights.shape[1])
             self._inner_cut.reshape(current.shape)[inner] = self._cut[rows, cols][inner]
             self._cut_sums[1].update_window(inner, current.shape[1])
@@ -368,32 +404,18 @@ class ResectionTask:
         """Return a fresh observation (float32, clipped into :meth:`observation_bounds`).
 
         The surface is sampled again only at the lattice nodes whose bilinear stencil (with a
-        node's margin) meets a window that pulses changed since the last observation.
+        node's margin) meets a window that pulses changed since the last observation; the maps are
+        :func:`~lasersim.resection_map_kernel.observe`'s (the numpy formulas' floats).
         """
-        cut, windows = self._map_cut, self._windows
-        if self._seen is None or len(windows) - self._seen > STALE_WINDOWS:
-            cut[:] = self._top[2] - self.surgery.tissue.height_at(self._map_xy)
-        else:
-            shape = (self.config.map_size,) * 2
-            for window in windows[self._seen:]:
-                lattice = tuple(slice(int(np.searchsorted(cells, part.start - 2)),
-                                      int(np.searchsorted(cells, part.stop, side="right")))
-                                for cells, part in zip(self._map_cells, window))
-                nodes = window_indices(lattice, shape)
-                if nodes.size:
-                    cut[nodes] = self._top[2] - self.surgery.tissue.height_at(self._map_xy[nodes])
+        windows, seen = self._windows, self._seen
+        pending = None if seen is None or len(windows) - seen > STALE_WINDOWS else np.array(
+            windows[seen:], dtype=np.int64).reshape(-1, 4)
         self._seen = len(windows)
-        remaining = np.maximum(self._map_reach - np.maximum(cut, 0.0), 0.0)
-        critical = np.where(np.isnan(self._map_critical), np.inf, self._map_critical - cut)
-        done = 1.0 - float(remaining.sum()) / self._map_target if self._map_target > 0.0 else 1.0
-        raw = {
-            "surface_depth_mm": cut * MM_PER_M,
-            "target_thickness_mm": remaining * MM_PER_M,
-            "critical_depth_mm": critical * MM_PER_M,
-            "budget": np.array([self.steps / self.target.budget]),
-            "completeness": np.array([done]),
-        }
-        return {key: np.clip(value, *self._bounds[key]).astype(np.float32) for key, value in raw.items()}
+        keys = ("surface_depth_mm", "target_thickness_mm", "critical_depth_mm", "budget", "completeness")
+        return dict(zip(keys, lazy_module("lasersim.resection_map_kernel").observe(
+            self.surgery.tissue.heights, self._map_grid, self.map_x, self.map_y, self._map_cells, self._top[2],
+            pending, self._map_cut, self._map_reach, self._map_critical, self._map_target,
+            self.steps / self.target.budget, MAP_LIMIT_MM, self._map_layout)))
 
     # -- reward and episode end ----------------------------------------------------------------
     def reward(self, previous: dict[str, float]) -> tuple[float, dict[str, float]]:
