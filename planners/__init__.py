@@ -19,6 +19,7 @@ from lasersim.planners.resect_policy import ResectOpenPolicy, ResectPolicy
 from lasersim.planners.resection_planner import ResectionPlanner, ResectSettings
 from lasersim.planners.result import PlanResult
 from lasersim.planners.safe_amplitude import safe_amplitude
+from lasersim.planners.superposition_optimum import SuperpositionBound, superposition_bound, superposition_bounds
 
 __all__ = [
     "CraterDeconvolution",
@@ -45,6 +46,9 @@ __all__ = [
     "project",
     "projected_gradient_descent",
     "safe_amplitude",
+    "SuperpositionBound",
+    "superposition_bound",
+    "superposition_bounds",
     "BeamIK",
     "IKResult",
 ]
