@@ -1,6 +1,7 @@
 """The LP upper bound on perpendicular plans (planners/superposition_optimum.py) per lesion, next to ``resect``.
 
     python docs/superposition_bounds.py run OUT.jsonl test|train [FIRST LAST] [PITCH_MM] [STRIDE]  # one line per lesion
+    python docs/superposition_bounds.py convergence OUT.jsonl LESION,LESION PITCH_MM,PITCH_MM STRIDE,STRIDE
     python docs/superposition_bounds.py table docs/superposition_bounds_test.jsonl docs/superposition_bounds_train.jsonl
 
 Each lesion: the metric grid of ``lasersim/LaserResection-v0`` (``ResectionTarget.grid``, nominal,
@@ -18,6 +19,8 @@ import time
 import numpy as np
 
 BUDGETS = (0.0, 0.005, 0.01, 0.02, 0.05)
+MIN_REACH = 1e-5
+"""Columns of less reach (m) count as removed (the bound's ``credit``, reported per lesion)."""
 BENCHMARK = "docs/benchmark_test_randomize_off.json"
 
 
@@ -54,14 +57,39 @@ def run(out: str, split: str, first: int, last: int, pitch_mm: float, stride: in
             budgets = BUDGETS + ((seed0[0]["overcut_fraction"],) if seed0 else ())
             start = time.perf_counter()
             bounds = grid_superposition_bounds(grid, surgery.beam, budgets=budgets, pitch=pitch_mm * 1e-3,
-                                               stride=stride)
+                                               stride=stride, min_reach=MIN_REACH)
             row = {"lesion": name, "family": family, "target_mm3": grid.target_mm3,
-                   "unreachable_target_mm3": grid.unreachable_target_mm3, "pitch_mm": pitch_mm, "stride": stride,
+                   "unreachable_target_mm3": grid.unreachable_target_mm3, "pitch_mm": pitch_mm, "stride": stride, "min_reach_m": MIN_REACH,
                    "budgets": list(budgets), "completeness": [b.completeness for b in bounds],
                    "overcut_fraction": [b.overcut_fraction for b in bounds], "credit": bounds[0].credit,
                    "centres": [len(b.amplitudes) for b in bounds], "wall_s": time.perf_counter() - start}
             stream.write(json.dumps(row) + "\n")
             stream.flush()
+
+
+def convergence(out: str, names: list[str], pitches_mm: list[float], strides: list[int]) -> None:
+    """The bound at 1 % on lesions ``names`` (test names or ``train_S``) for each (pitch, stride): one JSON line each."""
+    from lasersim.envs.resection_task import ResectionTask
+    from lasersim.envs.surgery import LaserSurgery
+    from lasersim.lesion_splits import read_manifest, train_config
+    from lasersim.planners.superposition_optimum import grid_superposition_bounds
+
+    surgery = LaserSurgery(arm="none")
+    task = ResectionTask(surgery, {"randomize": False}, split="test")
+    configs = {e["name"]: e["lesion"] for e in read_manifest()}
+    configs.update({name: train_config(int(name[6:])) for name in names if name.startswith("train_")})
+    with open(out, "a", encoding="utf-8") as stream:
+        for name in names:
+            grid = task._place(name, configs[name]).grid
+            for stride in strides:
+                for pitch in pitches_mm:
+                    start = time.perf_counter()
+                    bound = grid_superposition_bounds(grid, surgery.beam, budgets=(0.01,), pitch=pitch * 1e-3,
+                                                      stride=stride, min_reach=MIN_REACH)[0]
+                    stream.write(json.dumps({"lesion": name, "pitch_mm": pitch, "stride": stride,
+                                             "completeness": bound.completeness, "size": bound.size,
+                                             "wall_s": time.perf_counter() - start}) + "\n")
+                    stream.flush()
 
 
 def table(test_path: str, train_path: str) -> None:
@@ -105,6 +133,9 @@ if __name__ == "__main__":
         pitch = float(args[4]) if len(args) > 4 else 0.4
         stride = int(args[5]) if len(args) > 5 else 2
         run(args[0], args[1], first, last, pitch, stride)
+    elif command == "convergence":  # OUT.jsonl LESION,LESION PITCH_MM,PITCH_MM STRIDE,STRIDE
+        convergence(args[0], args[1].split(","), [float(p) for p in args[2].split(",")],
+                    [int(k) for k in args[3].split(",")])
     elif command == "table":
         table(*args)
     else:
