@@ -110,13 +110,13 @@ def test_monotone_in_the_budget_and_the_pitch():
 def test_critical_tissue_is_never_cut():
     x, y, reach = _slab(size_mm=2.4, depth_mm=0.8, spacing_mm=0.2, half_mm=3.0)
     critical = np.full(reach.shape, np.nan)
-    critical[:, : len(x) // 2] = 0.9 * MM  # a structure 0.1 mm below the slab's left half
+    critical[:, : len(x) // 2] = 0.5 * MM  # a structure 0.5 mm deep under the slab's left half
     free = superposition_bound(x, y, reach, BEAM, budget=0.05, pitch=0.4 * MM)
     bound = superposition_bound(x, y, reach, BEAM, budget=0.05, pitch=0.4 * MM, critical_depth=critical)
     pad = (len(bound.x) - len(x)) // 2
     inner = bound.cut[pad: pad + len(y), pad: pad + len(x)]
-    assert (inner[:, : len(x) // 2] <= 0.9 * MM + 1e-9).all()
-    assert free.cut[pad: pad + len(y), pad: pad + len(x)][:, : len(x) // 2].max() > 0.9 * MM
+    assert (inner[:, : len(x) // 2] <= 0.5 * MM + 1e-9).all()
+    assert free.cut[pad: pad + len(y), pad: pad + len(x)][:, : len(x) // 2].max() > 0.5 * MM
     assert bound.completeness <= free.completeness + 1e-9
 
 
