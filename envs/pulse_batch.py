@@ -94,7 +94,13 @@ class PulseBatch:
         Raises:
             ConfigError: a pulse would cut deeper than its heightfield holds (no env changed).
         """
-        pulses = [self._prepare(self.envs[row], command) for row, command in zip(rows, commands)]
+        pulses = []
+        try:
+            for row, command in zip(rows, commands):
+                pulses.append(self._prepare(self.envs[row], command))
+        except BaseException:  # a later env's bad pulse: the arms already moved go back, no env changed
+            self._restore_arms(pulses)
+            raise
         batched = [pulse for pulse in pulses if pulse is not None]
         end = 0
         for pulse in batched:
@@ -106,9 +112,7 @@ class PulseBatch:
         for pulse in batched:
             surgery = pulse.env.surgery
             if pulse.result[4] < surgery._top[2] - surgery.scene.config.max_depth:
-                for other in batched:
-                    if other.arm_state is not None:
-                        other.env.surgery._restore_arm_state(other.arm_state)
+                self._restore_arms(batched)
                 raise ConfigError(
                     f"pulse {surgery.pulse_index} cut deeper than the heightfield holds "
                     f"({surgery.scene.config.max_depth * 1e3:g} mm below the surface, scene max_depth): fewer passes, "
@@ -125,6 +129,13 @@ class PulseBatch:
                 transition = self._commit(pulse, row, observations)
             transitions.append(transition)
         return transitions
+
+    @staticmethod
+    def _restore_arms(pulses: list) -> None:
+        """Put back the arms that pass 1 moved for ``pulses`` (None entries: the env's own path moved nothing)."""
+        for pulse in pulses:
+            if pulse is not None and pulse.arm_state is not None:
+                pulse.env.surgery._restore_arm_state(pulse.arm_state)
 
     # -- the passes -----------------------------------------------------------------------------
     def _prepare(self, env, command) -> _Pulse | None:
@@ -157,6 +168,9 @@ class PulseBatch:
             _, pulse.v, pulse.window, pulse.old, pulse.lit = tissue.carve_nodes(pulse.center, pulse.direction, beam)
         except BeamMissError:
             pulse.window = None
+        except BaseException:  # a bad pulse: this env's arm goes back too
+            self._restore_arms([pulse])
+            raise
         if pulse.window is None:  # the env's own path, from the state before the pulse
             if pulse.arm_state is not None:
                 surgery._restore_arm_state(pulse.arm_state)

@@ -1,8 +1,8 @@
 r"""A batched ``gymnasium.vector.VectorEnv`` of ``lasersim/LaserAblation-v0``: N tissues in one call.
 
 :class:`TaskVectorEnv` steps N single environments of one task class (the ablation env here,
-any env with the same ``task`` / ``surgery`` shape, such as a resection env, by passing its
-class) in one :meth:`~TaskVectorEnv.step` call, in this process, without gymnasium's per-env
+any env whose task has the ablation task's ``transition`` / ``observation_parts`` shape, by
+passing its class; not the resection env, whose task fires through ``aim`` / ``fire``) in one :meth:`~TaskVectorEnv.step` call, in this process, without gymnasium's per-env
 wrapper stack (``PassiveEnvChecker``, ``OrderEnforcing``, ``TimeLimit``) and without
 ``SyncVectorEnv``'s per-step ``concatenate`` and ``deepcopy`` of the observations:
 
@@ -12,7 +12,9 @@ wrapper stack (``PassiveEnvChecker``, ``OrderEnforcing``, ``TimeLimit``) and wit
 - the envs whose pulses the batched Gaussian path takes (:class:`~lasersim.envs.pulse_batch.PulseBatch`:
   ``arm="none"`` or ``"kinematic"``, Gaussian profiles) fire together: their depths' exponentials
   in one numpy call, the rest compiled per env, their observation rows written in place (a
-  pulse too deep for its heightfield rejects the step in every such env);
+  pulse too deep for its heightfield, or a bad pulse in any of them, rejects the step in every
+  such env, arms put back; an env on its own path below fires after them, so its own rejection
+  does not undo theirs);
 - any other env fires its pulse on its own tissue (``task.transition``), and its observation's
   float64 parts (:meth:`~lasersim.envs.ablation_task.AblationTask.observation_parts`) are stacked
   and cast and clipped in one call per key into the batched arrays;

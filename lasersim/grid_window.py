@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import numpy as np
-
 from lasersim.errors import ParameterError
 
 
@@ -24,10 +22,4 @@ def unit_window(window, shape: tuple[int, int]) -> tuple[slice, slice]:
     return spans[0], spans[1]
 
 
-def window_indices(window: tuple[slice, slice], shape: tuple[int, int]) -> np.ndarray:
-    """Flat (row-major) indices of the nodes of ``window`` (row slice, column slice) in an array of ``shape``."""
-    rows, cols = (np.arange(size)[part] for size, part in zip(shape, window))
-    return (rows[:, None] * shape[1] + cols).ravel()
-
-
-__all__ = ["unit_window", "window_indices"]
+__all__ = ["unit_window"]

@@ -637,6 +637,8 @@ class TissueState:
             offsets = [r * v[i] / v[2] for r in rise]
             reach = s_max * math.sqrt(1.0 + v[i] ** 2 / v[2] ** 2) + beam.amplitude * abs(v[i])
             low, high = q_c[i] + min(offsets) - reach, q_c[i] + max(offsets) + reach
+            if not math.isfinite(high - low):  # e.g. an amplitude near the float range: no window, no NaN index
+                raise ParameterError(f"a pulse of amplitude {beam.amplitude:g} m reaches no finite window of the grid")
             ranges.append(self._index_range(axis, step, 0.5 * (low + high), 0.5 * (high - low)))
         return ranges[0], ranges[1]
 

@@ -134,8 +134,8 @@ class ResectSettings:
     def __post_init__(self) -> None:
         for name in ("margin", "critical_margin", "amplitude_safety", "center_margin", "depth_tolerance",
                      "cleanup_tolerance", "overcut_budget", "noisy_overcut_budget", "overcut_price"):
-            if not getattr(self, name) >= 0.0:
-                raise ParameterError(f"{name} must be >= 0, got {getattr(self, name)}")
+            if not 0.0 <= getattr(self, name) < float("inf"):
+                raise ParameterError(f"{name} must be finite and >= 0, got {getattr(self, name)}")
         if not 0.0 <= self.stall_drop < 1.0:
             raise ParameterError(f"stall_drop must be in [0, 1), got {self.stall_drop}")
         if not 0.0 <= self.stop_residual < 1.0:

@@ -52,6 +52,7 @@ In what sense it is an upper bound, against every perpendicular plan scored by
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -68,6 +69,8 @@ _PRICE_TOLERANCE = 1e-7
 """A centre enters when its reduced cost is below minus this (objective in mm of column, per mm of amplitude)."""
 _BATCH = 1000
 """Centres added per round of column generation, at most."""
+HIGHS_METHODS = ("highs", "highs-ds", "highs-ipm")
+"""The ``linprog`` methods the programme accepts (its matrices are sparse)."""
 
 
 @dataclass(frozen=True)
@@ -129,28 +132,38 @@ def superposition_bounds(x, y, reach, beam, *, budgets=(0.01,), critical_depth=N
         One :class:`SuperpositionBound` per budget.
 
     Raises:
-        ParameterError: budget < 0, pitch <= 0, stride < 1, a cutoff outside (0, 1), no target
-            (reach all 0), a programme larger than ``max_nonzeros``, or one HiGHS fails to solve.
+        ParameterError: a budget < 0 or not finite, a pitch not finite and > 0, a stride not an
+            integer >= 1, a cutoff outside (0, 1), an unknown method, columns not evenly spaced, a
+            negative or infinite critical depth, no target (reach all 0), a lattice or programme
+            larger than ``max_nonzeros`` (checked before allocating), or one HiGHS fails to solve.
         ShapeError, NonFiniteError: bad arrays.
     """
     budgets = [float(value) for value in np.atleast_1d(np.asarray(budgets, dtype=np.float64))]
-    if not budgets or not all(value >= 0.0 for value in budgets):
-        raise ParameterError(f"budgets must be >= 0 (at least one), got {budgets}")
-    if not pitch > 0.0:
-        raise ParameterError(f"pitch must be > 0, got {pitch}")
-    if int(stride) != stride or stride < 1:
-        raise ParameterError(f"stride must be an integer >= 1, got {stride}")
+    if not budgets or not all(0.0 <= value < math.inf for value in budgets):
+        raise ParameterError(f"budgets must be finite and >= 0 (at least one), got {budgets}")
+    if not 0.0 < pitch < math.inf:
+        raise ParameterError(f"pitch must be finite and > 0, got {pitch}")
+    if not (isinstance(stride, (int, np.integer)) and stride >= 1):
+        raise ParameterError(f"stride must be an integer >= 1, got {stride!r}")
     if not 0.0 < cutoff < 1.0:
         raise ParameterError(f"cutoff must be in (0, 1), got {cutoff}")
+    if not max_nonzeros >= 1:
+        raise ParameterError(f"max_nonzeros must be >= 1, got {max_nonzeros}")
+    if method not in HIGHS_METHODS:
+        raise ParameterError(f"method must be one of {list(HIGHS_METHODS)}, got {method!r}")
     x, y = as_array(x, "x", (None,)), as_array(y, "y", (None,))
-    if len(x) < 2 or len(y) < 2 or not ((np.diff(x) > 0).all() and (np.diff(y) > 0).all()):
-        raise ParameterError("x and y must hold at least 2 increasing values")
+    for name, axis in (("x", x), ("y", y)):
+        steps = np.diff(axis)
+        if len(axis) < 2 or not (steps > 0).all() or not np.allclose(steps, steps[0], rtol=1e-6, atol=0.0):
+            raise ParameterError(f"{name} must hold at least 2 increasing, evenly spaced values")
     reach = as_array(reach, "reach", (len(y), len(x)))
     if (reach < 0.0).any():
         raise ParameterError("reach must be >= 0")
     crit = np.full(reach.shape, np.nan) if critical_depth is None else np.asarray(critical_depth, dtype=np.float64)
     if crit.shape != reach.shape:
         as_array(critical_depth, "critical_depth", reach.shape)  # raises the ShapeError
+    if (crit < 0.0).any() or np.isinf(crit).any():
+        raise ParameterError("critical_depth must be >= 0 and finite where given (nan: no critical tissue)")
     if not min_reach > 0.0:
         raise ParameterError(f"min_reach must be > 0, got {min_reach}")
     step = int(stride)
@@ -169,6 +182,10 @@ def superposition_bounds(x, y, reach, beam, *, budgets=(0.01,), critical_depth=N
     target = reach >= min_reach
     rows, cols = np.nonzero(target)
     tx, ty = x[cols], y[rows]
+    lattice_nodes = ((tx.max() - tx.min() + 2 * radius) / pitch + 2) * ((ty.max() - ty.min() + 2 * radius) / pitch + 2)
+    if lattice_nodes > max_nonzeros:  # checked before the lattice is allocated
+        raise ParameterError(f"a {pitch:g} m lattice has about {lattice_nodes:.3g} centres (> max_nonzeros = "
+                             f"{max_nonzeros}): raise pitch")
     lattice_x = x[0] + pitch * np.arange(int(np.floor((tx.min() - radius - x[0]) / pitch)),
                                          int(np.ceil((tx.max() + radius - x[0]) / pitch)) + 1)
     lattice_y = y[0] + pitch * np.arange(int(np.floor((ty.min() - radius - y[0]) / pitch)),

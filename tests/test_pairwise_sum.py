@@ -4,8 +4,12 @@ import numpy as np
 import pytest
 
 from lasersim.errors import ParameterError
-from lasersim.grid_window import window_indices
 from lasersim.pairwise_sum import PairwiseSum, block_sum, buffer_chunk, tree_layout, tree_sum
+
+
+def _window_indices(window: tuple[slice, slice], shape: tuple[int, int]) -> np.ndarray:
+    """Flat row-major indices of ``window``'s nodes in an array of ``shape`` (the oracle of ``update``)."""
+    return np.arange(shape[0] * shape[1]).reshape(shape)[window].ravel()
 
 
 def values(rng, shape):
@@ -76,8 +80,8 @@ def test_tree_sum_and_block_sum_are_numpys_row_sums():
 
 
 def test_window_indices_and_bad_arrays():
-    np.testing.assert_array_equal(window_indices((slice(1, 3), slice(2, 4)), (4, 5)), [7, 8, 12, 13])
-    assert window_indices((slice(0, 0), slice(0, 0)), (4, 5)).size == 0
+    np.testing.assert_array_equal(_window_indices((slice(1, 3), slice(2, 4)), (4, 5)), [7, 8, 12, 13])
+    assert _window_indices((slice(0, 0), slice(0, 0)), (4, 5)).size == 0
     for bad in (np.zeros(4, np.float32), np.zeros((4, 4))[:, 0], np.zeros((2, 2, 2)), [1.0, 2.0]):
         with pytest.raises(ParameterError, match="values"):
             PairwiseSum(bad)
@@ -116,7 +120,7 @@ def test_a_window_update_sums_as_np_sum_and_as_the_update_of_its_nodes(rows, sha
             row.reshape(shape)[part] = values(rng, row.reshape(shape)[part].shape)
         by_window.update_window(part, shape[1])
         by_nodes._values[:] = data
-        by_nodes.update(window_indices(part, shape))
+        by_nodes.update(_window_indices(part, shape))
         assert list(by_window.totals) == list(by_nodes.totals) == [float(np.sum(row)) for row in data]
 
 

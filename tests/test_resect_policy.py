@@ -136,7 +136,8 @@ def test_raster_planner_keeps_the_box_and_the_line_of_sight(task):
 
 @pytest.mark.parametrize("key, value", [("margin", -1.0), ("pitch", 0.0), ("core", 1.0), ("overcut_weight", 0.5),
                                         ("center_stride", 0), ("tilt", 2.0), ("cleanup_tolerance", -1e-6),
-                                        ("stop_residual", 1.0), ("stall_pulses", 0), ("noisy_overcut_budget", -0.01)])
+                                        ("stop_residual", 1.0), ("stall_pulses", 0), ("noisy_overcut_budget", -0.01),
+                                        ("overcut_budget", float("inf"))])
 def test_bad_settings_are_named_errors(key, value):
     with pytest.raises(ParameterError, match=key):
         ResectSettings(**{key: value})

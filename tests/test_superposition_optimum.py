@@ -123,11 +123,25 @@ def test_critical_tissue_is_never_cut():
 @pytest.mark.parametrize("options, word", [
     ({"budget": -0.01}, "budget"), ({"pitch": 0.0}, "pitch"), ({"pitch": -1e-4}, "pitch"),
     ({"stride": 0}, "stride"), ({"cutoff": 1.5}, "cutoff"), ({"max_nonzeros": 10}, "max_nonzeros"),
+    ({"budget": np.inf}, "budget"), ({"pitch": np.inf}, "pitch"), ({"pitch": np.nan}, "pitch"),
+    ({"stride": np.inf}, "stride"), ({"stride": np.nan}, "stride"), ({"stride": 1.5}, "stride"),
+    ({"method": "simplex"}, "method"), ({"max_nonzeros": np.nan}, "max_nonzeros"),
+    ({"pitch": 1e-9}, "lattice"),  # about 1e13 centres: refused before the lattice is allocated
 ])
 def test_bad_input_raises(options, word):
     x, y, reach = _slab()
     with pytest.raises(ParameterError, match=word):
         superposition_bound(x, y, reach, BEAM, **options)
+
+
+def test_uneven_columns_and_negative_critical_depths_are_named():
+    x, y, reach = _slab()
+    uneven = x.copy()
+    uneven[1:] += 0.3 * (x[1] - x[0])  # one wide first step
+    with pytest.raises(ParameterError, match="evenly spaced"):
+        superposition_bound(uneven, y, reach, BEAM)
+    with pytest.raises(ParameterError, match="critical_depth"):
+        superposition_bound(x, y, reach, BEAM, critical_depth=np.full(reach.shape, -1e-4))
 
 
 def test_empty_target_raises():

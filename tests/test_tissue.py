@@ -227,6 +227,8 @@ def test_bad_input_is_rejected_with_named_errors():
         tissue.apply_pulse([0.005, 0.005, 0.0], [0.0, 0.0, 1.0], BEAM)
     with pytest.raises(ValueError, match="NaN"):
         tissue.apply_pulse([np.nan, 0.005, 0.0], [0.0, 0.0, -1.0], BEAM)
+    with pytest.raises(ParameterError, match="no finite window"):  # its reach overflows: no NaN index
+        tissue.apply_pulse([0.005, 0.005, 0.0], [0.3, 0.0, -1.0], BEAM.with_amplitude(1e308))
     assert tissue.n_pulses == 0 and not tissue.heights.any()
 
 

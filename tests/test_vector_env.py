@@ -12,6 +12,7 @@ import lasersim.envs  # noqa: F401  (registers the env)
 from lasersim.envs.gym_env import ENV_ID
 from lasersim.envs.vector_env import TaskVectorEnv
 from lasersim.errors import ConfigError, NonFiniteError, ParameterError
+from lasersim.policy import PulseCommand
 
 SHORT = {"raster_size": [1.2e-3, 1.2e-3]}  # 2 x 2 pulses: episodes end within the test
 
@@ -170,6 +171,25 @@ def test_a_pulse_too_deep_for_the_heightfield_rejects_the_step_in_every_env(arm)
             np.testing.assert_array_equal(surgery.tissue.heights, heights)
             np.testing.assert_array_equal(surgery.model.hfield_data, hfield)
             np.testing.assert_array_equal(surgery.data.qpos, qpos)
+    finally:
+        env.close()
+
+
+def test_a_bad_pulse_in_a_later_env_puts_back_the_arms_already_moved():
+    env = TaskVectorEnv(2, config={"raster_size": [1.2e-3, 1.2e-3]}, arm="kinematic")
+    try:
+        env.reset(seed=0)
+        env.step(np.zeros((2, 2), np.float32))
+        state = [(e.surgery.pulse_index, e.surgery.tissue.heights.copy(), e.surgery.data.qpos.copy()) for e in env.envs]
+        actions = np.empty(2, dtype=object)
+        actions[0] = PulseCommand(np.array([0.3, 0.2, 0.0]))  # env 0 is prepared (its arm moved) before env 1 fails
+        actions[1] = PulseCommand(np.zeros(3), 1e308)
+        with pytest.raises(ParameterError, match="finite window"):  # 1e308 m: a window beyond the float range
+            env.step(actions)
+        for e, (index, heights, qpos) in zip(env.envs, state):
+            assert e.surgery.pulse_index == index
+            np.testing.assert_array_equal(e.surgery.tissue.heights, heights)
+            np.testing.assert_array_equal(e.surgery.data.qpos, qpos)
     finally:
         env.close()
 
