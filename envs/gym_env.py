@@ -161,7 +161,8 @@ class LaserAblationEnv(Env, EzPickle):
     """The :class:`~lasersim.envs.surgery.PulseRecord` of the last step (None after a reset or a miss)."""
     batched: bool
     """Whether a step takes the batched env's compiled Gaussian path (:mod:`lasersim.envs.pulse_batch`, default
-    True) where it applies; False: the task's own path, timed stage by stage (the same floats bit for bit)."""
+    True) where it applies; False: the task's own path, timed stage by stage (the same floats bit for bit),
+    also inside a :class:`~lasersim.envs.vector_env.TaskVectorEnv`."""
 
     def __init__(
         self,

@@ -133,7 +133,8 @@ class TaskVectorEnv(VectorEnv):
         truncations = np.zeros(self.num_envs, dtype=np.bool_)
         observations = {name: np.empty((self.num_envs, *space.shape), space.dtype)
                         for name, space in self.single_observation_space.spaces.items()}
-        batched = [i for i, command in enumerate(commands) if command is not None and PulseBatch.supports(self.envs[i])]
+        batched = [i for i, command in enumerate(commands)
+                   if command is not None and getattr(self.envs[i], "batched", True) and PulseBatch.supports(self.envs[i])]
         transitions = dict(zip(batched, self._pulses.fire(batched, [commands[i] for i in batched], observations)))
         parts: dict[int, dict[str, np.ndarray]] = {}
         infos: list[dict[str, Any]] = []

@@ -175,6 +175,23 @@ def test_a_pulse_too_deep_for_the_heightfield_rejects_the_step_in_every_env(arm)
         env.close()
 
 
+def test_an_env_with_batched_false_takes_its_own_path_inside_the_vector_env():
+    envs = [TaskVectorEnv(2, config=SHORT, arm="none") for _ in range(2)]
+    envs[1].envs[1].batched = False
+    fired = []
+    fire = envs[1]._pulses.fire
+    envs[1]._pulses.fire = lambda rows, *rest: fired.append(list(rows)) or fire(rows, *rest)
+    try:
+        steps = [env.reset(seed=3) for env in envs]
+        _assert_same_step(*steps)
+        for action in np.random.default_rng(0).uniform(-0.5, 0.5, (6, 2, 2)).astype(np.float32):
+            _assert_same_step(*(env.step(action) for env in envs))  # the same floats on either path
+        assert fired and all(rows in ([0], []) for rows in fired)  # env 1 never took the batched path
+    finally:
+        for env in envs:
+            env.close()
+
+
 def test_a_bad_pulse_in_a_later_env_puts_back_the_arms_already_moved():
     env = TaskVectorEnv(2, config={"raster_size": [1.2e-3, 1.2e-3]}, arm="kinematic")
     try:
