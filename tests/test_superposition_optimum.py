@@ -80,7 +80,7 @@ def test_wide_slab_with_a_large_budget_is_removed_whole():
 
 
 def test_the_plan_carved_on_tissue_scores_what_the_bound_predicts():
-    lesion = GaussianBowl(depth=0.8 * MM, width=1.0 * MM)
+    lesion = GaussianBowl(depth=0.8 * MM, width=0.6 * MM)  # narrower than the crater: a bound well below 1
     axis = np.arange(-5.0, 5.0 + 1e-9, 0.1) * MM
     pristine = np.zeros((len(axis), len(axis)))
     grid = ResectionGrid(axis, axis, pristine, lesion)
@@ -90,7 +90,7 @@ def test_the_plan_carved_on_tissue_scores_what_the_bound_predicts():
     for (cx, cy), amplitude in zip(bound.centres, bound.amplitudes):
         tissue.apply_pulse((cx, cy, 0.0), (0.0, 0.0, -1.0), BEAM.with_amplitude(amplitude))
     measured = grid.metrics(tissue.heights)
-    assert 0.9 < bound.completeness < 1.0
+    assert 0.5 < bound.completeness < 0.9
     assert measured["completeness"] == pytest.approx(bound.completeness, abs=2e-4)
     assert measured["overcut_fraction"] == pytest.approx(bound.overcut_fraction, abs=2e-4)
     assert measured["critical_mm3"] == 0.0
