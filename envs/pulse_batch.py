@@ -172,8 +172,7 @@ class PulseBatch:
             self._restore_arms([pulse])
             raise
         if pulse.window is None:  # the env's own path, from the state before the pulse
-            if pulse.arm_state is not None:
-                surgery._restore_arm_state(pulse.arm_state)
+            self._restore_arms([pulse])
             return None
         # the profile's ablate normalises the contour's beam, its depth the carve's (normalised) beam once more
         planned = surgery.arm == "none" or not env.task.config.contour_cost  # none: v is the planned beam's own
