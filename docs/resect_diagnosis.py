@@ -30,10 +30,29 @@ def _phase(planner) -> str:
     return "clean-up" if getattr(planner, "cleanup", None) is not None else "plan"
 
 
-def _stalled(planner) -> bool:
-    s, h = planner.settings, planner._history
-    return (len(h) > s.stall_pulses and planner.pointing_error() > s.stall_pointing
-            and h[-1] > (1.0 - s.stall_drop) * h[-1 - s.stall_pulses])
+def _record_stall_rule(planner, log: dict) -> None:
+    """Make ``planner`` keep each verdict of its stall rule, with the pointing error it saw, in ``log["stall"]``."""
+    rule = planner.stalled
+
+    def stalled() -> bool:
+        log["stall"] = (rule(), planner.pointing_error())
+        return log["stall"][0]
+
+    planner.stalled = stalled
+
+
+def _why_ended(planner, phase: str, stall: tuple[bool, float] | None) -> str:
+    """Why pass ``phase`` ended in the call whose stall-rule verdict was ``stall`` (None: not evaluated)."""
+    if stall is None:  # next_pulse returned before the stall rule: the stop rule
+        return "residual down to stop_residual"
+    if stall[0]:
+        return f"stall rule (pointing {1e6 * stall[1]:.0f} um)"
+    if phase == "plan":
+        smallest = planner.settings.min_amplitude * planner.peak
+        return (f"plan empty: {int(np.sum(planner.plan >= smallest))} sites planned >= min amplitude"
+                f" after dropping unsafe ones, {int(planner.allowed.sum())} centres still allowed,"
+                f" last plan max {planner.plan.max() / planner.peak:.3f} of peak")
+    return "pass found no pulse"
 
 
 def _safe_sites(planner, heights, plan) -> int:
@@ -47,7 +66,7 @@ def _safe_sites(planner, heights, plan) -> int:
         cols = slice(max(col - radius, 0), col + radius + 1)
         s_sq = (planner.x[cols][None, :] - planner.x[col]) ** 2 + (planner.y[rows][:, None] - planner.y[row]) ** 2
         room = heights[rows, cols] - planner.floor[rows, cols]
-        safe = safe_amplitude(planner.model_beam, s_sq.ravel(), room.ravel(), planner.peak, gain=planner._safe_gain(),
+        safe = safe_amplitude(planner.model_beam, s_sq.ravel(), room.ravel(), planner.peak, gain=planner.safe_gain(),
                               tolerance=s.depth_tolerance, core=s.core)
         count += min(safe, plan[i, j]) >= smallest
     return int(count)
@@ -77,9 +96,11 @@ def diagnose(settings: dict, lesion: str) -> None:
 
     def recorded(view):
         planner = policy.planner
-        before = _phase(planner) if policy._started else "plan"
+        if "stalled" not in vars(planner):  # the episode's new planner
+            _record_stall_rule(planner, log)
+        before = _phase(planner)
+        log.pop("stall", None)
         command = act(view)
-        planner = policy.planner
         if not hasattr(planner, "floor"):
             return command
         heights = np.asarray(view.heights[planner.window])
@@ -87,13 +108,13 @@ def diagnose(settings: dict, lesion: str) -> None:
             passes.append({"phase": before, "pulses": 0, "over_start": over(planner, heights), "amplitudes": []})
         current = passes[-1]
         current["over_end"] = over(planner, heights)
-        current["residual_mm3"] = 1e9 * planner.dx**2 * planner._residual(heights)
+        current["residual_mm3"] = 1e9 * planner.dx**2 * planner.residual(heights)
         after = "finished" if planner.finished else _phase(planner)
         if command.amplitude > 1e-8 and after == before:
             current["pulses"] += 1
             current["amplitudes"].append(command.amplitude / planner.peak)
         if after != before:
-            current["ended"] = log.pop("why", "pass found no pulse")
+            current["ended"] = _why_ended(planner, before, log.get("stall"))
             if after != "finished":  # the first pulse of the next pass was fired by this same call
                 passes.append({"phase": after, "pulses": 1, "over_start": over(planner, heights),
                                "amplitudes": [command.amplitude / planner.peak], "over_end": over(planner, heights)})
@@ -102,29 +123,7 @@ def diagnose(settings: dict, lesion: str) -> None:
         return command
 
     policy.act = recorded
-    import lasersim.planners.resection_planner as rp
-
-    originals = {name: getattr(rp.ResectionPlanner, name) for name in ("_start_cleanup", "_start_budget")}
-
-    def start(name):
-        def wrapped(self, heights_window):
-            if "why" not in log:
-                if _stalled(self):
-                    log["why"] = f"stall rule (pointing {1e6 * self.pointing_error():.0f} um)"
-                elif name == "_start_cleanup":
-                    smallest = self.settings.min_amplitude * self.peak
-                    log["why"] = (f"plan empty: {int(np.sum(self.plan >= smallest))} sites planned >= min amplitude"
-                                  f" after dropping unsafe ones, {int(self.allowed.sum())} centres still allowed,"
-                                  f" last plan max {self.plan.max() / self.peak:.3f} of peak")
-            return originals[name](self, heights_window)
-        return wrapped
-
-    rp.ResectionPlanner._start_cleanup = start("_start_cleanup")
-    rp.ResectionPlanner._start_budget = start("_start_budget")
-    try:
-        summary, _ = run_resection(task, policy, 0, lesion)
-    finally:
-        rp.ResectionPlanner._start_cleanup, rp.ResectionPlanner._start_budget = originals.values()
+    summary, _ = run_resection(task, policy, 0, lesion)
     planner = policy.planner
     print(f"== {lesion}: "
           f"completeness {summary['completeness']:.3f}, over-cut {100 * summary['overcut_fraction']:.2f} %, "
@@ -151,7 +150,7 @@ def diagnose(settings: dict, lesion: str) -> None:
               f"(columns {int(sel.sum())}, their residual {mean:.3f} mm mean)")
     fresh = CraterDeconvolution(planner.solver.kernel, planner.allowed.shape, planner.settings.overcut_weight,
                                 None)
-    plan = fresh.solve(planner._wanted(heights), upper=planner.peak, iterations=planner.settings.iterations)
+    plan = fresh.solve(planner.wanted(heights), upper=planner.peak, iterations=planner.settings.iterations)
     print(f"  fresh plan on the final surface (every centre): {_safe_sites(planner, heights, plan)} safe sites "
           f"of {int(np.sum(plan >= planner.settings.min_amplitude * planner.peak))} planned; "
           f"max {plan.max() / planner.peak:.3f} of peak")

@@ -87,7 +87,8 @@ class ResectSettings:
         stall_pulses: The plan is done (the clean-up pass takes over), or the clean-up pass is, once the
             residual above the floor fell by less than the fraction ``stall_drop`` over the last
             this-many pulses (pulses that land off their centre and cut tails, not residual), when the
-            observed pointing error (:meth:`ResectionPlanner.pointing_error`) exceeds ``stall_pointing``.
+            observed pointing error (:meth:`ResectionPlanner.pointing_error`) exceeds ``stall_pointing``
+            (:meth:`ResectionPlanner.stalled`); the budget pass then ends the episode.
         stall_drop: See ``stall_pulses``.
         stall_pointing: See ``stall_pulses``, m.
         stop_residual: Finished once the residual above the floor (the sum of (h - F)_+ over the footprint)
@@ -234,7 +235,7 @@ class ResectionPlanner:
         self.allowed &= sub
         self.lattice_x, self.lattice_y = lx, ly
         self.footprint = table.footprint
-        self.first_residual = self._residual(pristine)
+        self.first_residual = self.residual(pristine)
         self._history: list[float] = []
         self.cleanup: TiltPass | None = None
         self.budget_pass: BudgetPass | None = None
@@ -243,7 +244,7 @@ class ResectionPlanner:
         self._ratios: list[tuple[float, float]] = []
         self._offsets: list[float] = []
         self._rebuild()
-        self.plan = self.solver.solve(self._wanted(pristine), upper=self.peak,
+        self.plan = self.solver.solve(self.wanted(pristine), upper=self.peak,
                                       iterations=s.iterations)
         self._last: tuple[np.ndarray, int, int, float] | None = None
 
@@ -262,12 +263,23 @@ class ResectionPlanner:
                 pass
         return beam
 
-    def _residual(self, heights_window: np.ndarray) -> float:
-        """The residual above the floor over the footprint, :math:`\\sum (h - F)_+`, m (per column)."""
+    def residual(self, heights_window: np.ndarray) -> float:
+        r"""The residual above the floor over the footprint, :math:`R = \sum_{footprint} (h - F)_+`, m.
+
+        A sum of column heights on the window's grid (times ``dx ** 2``: the volume, m^3); what the
+        stop rule (``stop_residual``) and the stall rule (:meth:`stalled`) compare.
+
+        Args:
+            heights_window: (ny, nx) surface heights on the window's grid, m.
+        """
         return float(np.sum(np.maximum(heights_window - self.floor, 0.0)[self.footprint]))
 
-    def _wanted(self, heights_window: np.ndarray) -> np.ndarray:
-        """A = (h - F)_+ on the lattice, m."""
+    def wanted(self, heights_window: np.ndarray) -> np.ndarray:
+        """The wanted cut :math:`A = (h - F)_+` on the lattice (every ``stride``-th window node), m.
+
+        Args:
+            heights_window: (ny, nx) surface heights on the window's grid, m.
+        """
         room = heights_window - self.floor
         return np.maximum(room[:: self.stride, :: self.stride], 0.0)
 
@@ -301,13 +313,12 @@ class ResectionPlanner:
         if self.finished:
             return None
         s, heights_window = self.settings, np.asarray(heights_window, dtype=np.float64)
-        residual = self._residual(heights_window)
+        residual = self.residual(heights_window)
         if residual <= s.stop_residual * self.first_residual:
             self.finished = True
             return None
         self._history.append(residual)
-        stalled = (len(self._history) > s.stall_pulses and self.pointing_error() > s.stall_pointing
-                   and residual > (1.0 - s.stall_drop) * self._history[-1 - s.stall_pulses])
+        stalled = self.stalled()
         if self.budget_pass is not None:
             if stalled:
                 self.finished = True
@@ -320,10 +331,10 @@ class ResectionPlanner:
         self.observe(heights_window)
         if stalled:
             return self._start_cleanup(heights_window)
-        self.plan = self.solver.solve(self._wanted(heights_window), start=self.plan,
+        self.plan = self.solver.solve(self.wanted(heights_window), start=self.plan,
                                       upper=self.peak, iterations=s.replan_iterations)
         smallest = s.min_amplitude * self.peak
-        gain = self._safe_gain()
+        gain = self.safe_gain()
         radius = int(np.ceil(self.model_beam.support_radius(1e-6 * self.peak) / self.dx))
         order = np.argsort(-self.plan, axis=None, kind="stable")
         for flat in order:
@@ -361,7 +372,7 @@ class ResectionPlanner:
         return self._cleanup_pulse(heights_window)
 
     def _cleanup_pulse(self, heights_window: np.ndarray) -> Pulse | None:
-        pulse = self.cleanup.next_pulse(heights_window, self._safe_gain(), self.peak)
+        pulse = self.cleanup.next_pulse(heights_window, self.safe_gain(), self.peak)
         return self._start_budget(heights_window) if pulse is None else pulse
 
     def _start_budget(self, heights_window: np.ndarray) -> Pulse | None:
@@ -376,13 +387,28 @@ class ResectionPlanner:
         return self._budget_pulse(heights_window)
 
     def _budget_pulse(self, heights_window: np.ndarray) -> Pulse | None:
-        pulse = self.budget_pass.next_pulse(heights_window, self._safe_gain(), self.peak)
+        pulse = self.budget_pass.next_pulse(heights_window, self.safe_gain(), self.peak)
         self.finished = pulse is None
         return pulse
 
-    def _safe_gain(self) -> float:
+    def safe_gain(self) -> float:
         """The gain a pulse may deliver: the estimated one times (1 + ``amplitude_safety``)."""
         return self.model.gain * (1.0 + self.settings.amplitude_safety)
+
+    def stalled(self) -> bool:
+        r"""The stall rule: the current pass has stopped making progress under pointing error.
+
+        With :math:`R_1, \dots, R_k` the residuals (:meth:`residual`) seen by :meth:`next_pulse` in the
+        current pass (plan, clean-up or budget; :math:`R_1` the one it was handed over at) and
+        :math:`n` = ``stall_pulses``: stalled when :math:`k > n`, the pointing error (:meth:`pointing_error`)
+        exceeds ``stall_pointing`` and :math:`R_k > (1 - \text{stall\_drop}) R_{k-n}` (the residual fell by
+        less than the fraction ``stall_drop`` over the last :math:`n` pulses). :meth:`next_pulse` evaluates
+        it on arrival, before it learns from the last crater, and hands over to the next pass (or finishes)
+        when it holds.
+        """
+        s, history = self.settings, self._history
+        return (len(history) > s.stall_pulses and self.pointing_error() > s.stall_pointing
+                and history[-1] > (1.0 - s.stall_drop) * history[-1 - s.stall_pulses])
 
     def pointing_error(self) -> float:
         """Median distance of the observed craters' centroids from their commanded centres, m (0: none seen)."""

@@ -14,7 +14,7 @@ from lasersim.planners.raster_planner import RasterPlannerPolicy
 from lasersim.planners.resect_policy import ResectOpenPolicy, ResectPolicy, carve_pulse
 from lasersim.planners.tilt_pass import Pulse, tilted_direction
 from lasersim.policy import PulseCommand
-from lasersim.planners.resection_planner import ResectSettings
+from lasersim.planners.resection_planner import ResectionPlanner, ResectSettings
 from lasersim.policy_registry import make_policy
 from lasersim.rotation import angles_from_direction, incident_vector
 
@@ -178,15 +178,19 @@ def test_the_budget_pass_only_appends_pulses_and_keeps_within_its_budget(task):
     assert metrics["critical_mm3"] == 0.0
 
 
-def test_under_pointing_error_the_budget_pass_spends_the_noisy_budget():
+@pytest.fixture(scope="module")
+def noisy():
+    surgery = LaserSurgery(arm="none")
+    yield ResectionTask(surgery, {"randomize": True}, split="train")
+    surgery.close()
+
+
+def test_under_pointing_error_the_budget_pass_spends_the_noisy_budget(noisy):
     """Randomised: the craters land off centre, so the budget pass gets noisy_overcut_budget and removes more
     target than with the nominal budget; the pulses before it are the same, no critical tissue is cut."""
-    surgery = LaserSurgery(arm="none")
-    noisy = ResectionTask(surgery, {"randomize": True}, split="train")
     plain_policy, policy = ResectPolicy(noisy_overcut_budget=0.008), ResectPolicy()
     plain, plain_metrics = _episode(noisy, plain_policy)
     spent, metrics = _episode(noisy, policy)
-    surgery.close()
     planner = policy.planner
     assert planner.pointing_error() > policy.settings.stall_pointing
     assert planner.budget_pass.budget == pytest.approx(policy.settings.noisy_overcut_budget * planner.target_volume)
@@ -208,3 +212,44 @@ def test_without_pointing_error_the_budget_is_the_nominal_one(task):
     assert planner.pointing_error() < policy.settings.stall_pointing
     assert planner.budget_pass.budget == pytest.approx(policy.settings.overcut_budget * planner.target_volume)
     assert len(pulses) == len(reference) and metrics["completeness"] == reference_metrics["completeness"]
+
+
+def _phase(planner) -> str:
+    return "budget" if planner.budget_pass is not None else "clean-up" if planner.cleanup is not None else "plan"
+
+
+def test_the_stall_rule_holds_when_the_residual_stops_falling_under_pointing_error(noisy, monkeypatch):
+    """Randomised: each verdict of ``stalled()`` equals the rule recomputed from the views (the residual,
+    the sum of (h - F)_+ over the footprint, fell by less than stall_drop over the pass's last stall_pulses
+    pulses; the pointing error above stall_pointing), the rule fires, and each time it does the pass ends."""
+    verdicts, rule = [], ResectionPlanner.stalled
+
+    def recorded(self) -> bool:
+        verdicts.append(rule(self))
+        return verdicts[-1]
+
+    monkeypatch.setattr(ResectionPlanner, "stalled", recorded)
+    policy = ResectPolicy()
+    s = policy.settings
+    noisy.reset(0, LESION)
+    policy.reset(seed=0)
+    noisy.fire(noisy.command(policy.act(noisy.view())))
+    planner, residuals = policy.planner, [policy.planner.first_residual]
+    assert verdicts == [False]
+    while not (policy.finished or noisy.terminated or noisy.truncated):
+        heights = np.asarray(noisy.view().heights[planner.window])
+        residual = float(np.where(planner.footprint, np.maximum(heights - planner.floor, 0.0), 0.0).sum())
+        assert planner.residual(heights) == pytest.approx(residual, rel=1e-12)
+        phase, pointing, calls = _phase(planner), planner.pointing_error(), len(verdicts)
+        command = policy.act(noisy.view())
+        if len(verdicts) > calls:  # the planner reached the rule (it was not finished, the stop rule did not end it)
+            residuals.append(residual)
+            expected = (len(residuals) > s.stall_pulses and pointing > s.stall_pointing
+                        and residual > (1.0 - s.stall_drop) * residuals[-1 - s.stall_pulses])
+            assert verdicts[-1] == expected
+            if expected:
+                assert planner.finished or _phase(planner) != phase
+        if _phase(planner) != phase:
+            residuals = residuals[-1:]  # the next pass's history starts at the hand-over
+        noisy.fire(noisy.command(command))
+    assert sum(verdicts) >= 2 and len(verdicts) > 2 * s.stall_pulses
