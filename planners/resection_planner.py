@@ -35,11 +35,13 @@ the plan's kernel follows them when either moves by more than :data:`MODEL_CHANG
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from collections.abc import Mapping
+from dataclasses import dataclass, fields
+from typing import Any
 
 import numpy as np
 
-from lasersim.errors import ParameterError
+from lasersim.errors import ConfigError, ParameterError
 from lasersim.lesion import Lesion
 from lasersim.lesion_generators import FOOTPRINT_DEPTH
 from lasersim.planners.deconvolution import CraterDeconvolution, crater_kernel
@@ -48,6 +50,7 @@ from lasersim.planners.safe_amplitude import safe_amplitude
 from lasersim.planners.tilt_pass import Pulse, TiltPass
 from lasersim.resection_metrics import ResectionGrid
 from lasersim.rotation import PERPENDICULAR
+from lasersim.validation import is_finite_number
 
 SCAN_DEPTH = 5e-3
 """Depth of the scan's column table under the surface, m (the resection fields' depth)."""
@@ -101,6 +104,10 @@ class ResectSettings:
             and registration errors move, and the budget pass is what removes it.
         overcut_price: lambda of the budget pass (residual volume an over-cut volume is worth).
         budget_candidates: Nodes the budget pass tries per pulse.
+
+    Raises:
+        ParameterError: a field of the wrong type (a bool where a number goes, a float where an int does;
+            an int may stand for a float), a number that is not finite, or one out of its range.
     """
 
     margin: float = 0.0
@@ -132,7 +139,34 @@ class ResectSettings:
     overcut_price: float = 1.0
     budget_candidates: int = 24
 
+    @classmethod
+    def from_mapping(cls, values: Mapping[str, Any]) -> ResectSettings:
+        """Settings from a mapping of field names to values (a parsed JSON object, SI units).
+
+        Raises:
+            ConfigError: ``values`` is not a mapping, or names a field the settings do not have.
+            ParameterError: a value of the wrong type or out of its range.
+        """
+        if not isinstance(values, Mapping):
+            raise ConfigError(f"resect settings must be an object of field names, got {type(values).__name__}")
+        names = [field.name for field in fields(cls)]
+        for key in values:
+            if key not in names:
+                raise ConfigError(f"unknown resect setting {key!r} (one of {', '.join(names)})")
+        return cls(**values)
+
     def __post_init__(self) -> None:
+        for field in fields(self):  # the annotations are the names "float", "int", "bool"
+            value, kind = getattr(self, field.name), field.type
+            flag = isinstance(value, (bool, np.bool_))
+            if kind == "bool":
+                valid, wanted = flag, "a bool"
+            elif kind == "int":
+                valid, wanted = isinstance(value, (int, np.integer)) and not flag, "an int"
+            else:
+                valid, wanted = is_finite_number(value), "a finite number"
+            if not valid:
+                raise ParameterError(f"{field.name} must be {wanted}, got {value!r:.40}")
         for name in ("margin", "critical_margin", "amplitude_safety", "center_margin", "depth_tolerance",
                      "cleanup_tolerance", "overcut_budget", "noisy_overcut_budget", "overcut_price"):
             if not 0.0 <= getattr(self, name) < float("inf"):

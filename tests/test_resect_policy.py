@@ -8,7 +8,7 @@ import pytest
 from lasersim.cli import main
 from lasersim.envs.resection_task import ResectionTask
 from lasersim.envs.surgery import LaserSurgery
-from lasersim.errors import ParameterError
+from lasersim.errors import ConfigError, ParameterError
 from lasersim.planners.line_of_sight import line_of_sight_clear
 from lasersim.planners.raster_planner import RasterPlannerPolicy
 from lasersim.planners.resect_policy import ResectOpenPolicy, ResectPolicy, carve_pulse
@@ -137,10 +137,24 @@ def test_raster_planner_keeps_the_box_and_the_line_of_sight(task):
 @pytest.mark.parametrize("key, value", [("margin", -1.0), ("pitch", 0.0), ("core", 1.0), ("overcut_weight", 0.5),
                                         ("center_stride", 0), ("tilt", 2.0), ("cleanup_tolerance", -1e-6),
                                         ("stop_residual", 1.0), ("stall_pulses", 0), ("noisy_overcut_budget", -0.01),
-                                        ("overcut_budget", float("inf"))])
+                                        ("overcut_budget", float("inf")), ("stall_pointing", float("nan")),
+                                        ("cleanup_residual", float("-inf")), ("pitch", "0.2"), ("pitch", 10**400),
+                                        ("iterations", 1.5), ("iterations", True), ("overcut_weight", False),
+                                        ("adapt", 1), ("cleanup", None)])
 def test_bad_settings_are_named_errors(key, value):
     with pytest.raises(ParameterError, match=key):
         ResectSettings(**{key: value})
+
+
+def test_settings_from_a_mapping():
+    """Every field by name, ints where floats go (and numpy scalars); an unknown name or a non-object is named."""
+    settings = ResectSettings.from_mapping({"overcut_weight": 100, "iterations": np.int64(7), "adapt": False})
+    assert settings == ResectSettings(overcut_weight=100.0, iterations=7, adapt=False)
+    assert ResectSettings.from_mapping({}) == ResectSettings()
+    with pytest.raises(ConfigError, match="'pich'"):
+        ResectSettings.from_mapping({"pich": 2e-4})
+    with pytest.raises(ConfigError, match="list"):
+        ResectSettings.from_mapping([["pitch", 2e-4]])
 
 
 def test_lasersim_resect_runs_the_policy_and_stops_when_finished(tmp_path, capsys):
