@@ -1,27 +1,34 @@
 """Why does a ``resect`` episode stop where it does? A pass-by-pass record of one train episode.
 
     python docs/resect_diagnosis.py SETTINGS_JSON LESION [LESION ...]   # e.g. '{}' train_1 train_5
-    RANDOMISED=1 python docs/resect_diagnosis.py '{}' train_7       # the env's domain randomisation on
-    SIGMA_SCALE=0.5 python docs/resect_diagnosis.py '{}' train_7   # the crater's width scaled, planner and tissue alike
+    python docs/resect_diagnosis.py --randomised '{}' train_7       # the env's domain randomisation on
+    python docs/resect_diagnosis.py --sigma-scale 0.5 '{}' train_7  # the crater's width scaled, planner and tissue alike
 
 For each lesion (train split, seed 0, ``arm="none"``, nominal or randomised) it runs ``resect`` with the
 ResectSettings of SETTINGS_JSON and prints, per pass (plan / clean-up / budget): the pulses fired,
 the over-cut they added (observed, below the boundary floor, mm^3), the residual above the floor
-when it ended and why it ended (the stall rule, or the plan empty: no planned amplitude left or
-every remaining site unsafe; the clean-up or budget pass finding nothing). At the end: where the
-residual is (by distance to the footprint's edge and by target thickness), and, counterfactual,
-how many pulses a fresh plan (from zero, every lattice centre allowed again) would still find safe
-on the final surface. It only reads the planner's state: the episode is the same pulse for pulse.
+when it ended and why it ended (the stall rule, :meth:`ResectionPlanner.stalled`, with the pointing
+error it saw; the plan empty: no planned amplitude left or every remaining site unsafe; the clean-up
+or budget pass finding nothing; the stop rule). At the end: where the residual is (by distance to the
+footprint's edge and by target thickness), and, counterfactual, how many pulses a fresh plan (from
+zero, every lattice centre allowed again) would still find safe on the final surface. It only reads
+the planner's state: the episode is the same pulse for pulse.
+
+It writes no file. Bad arguments (SETTINGS_JSON not a JSON object of ResectSettings fields, an unknown
+lesion, a scale that is not a number > 0) end in one line on stderr and exit code 2, before any episode.
 """
 
-import json
-import os
+import argparse
 import sys
 
 import numpy as np
 from scipy.ndimage import distance_transform_edt
 
+from lasersim.cli import run_guarded
+from lasersim.json_file import parse_json
+from lasersim.planners.resection_planner import ResectSettings
 from lasersim.planners.safe_amplitude import safe_amplitude
+from lasersim.validation import as_positive
 
 
 def _phase(planner) -> str:
@@ -72,7 +79,8 @@ def _safe_sites(planner, heights, plan) -> int:
     return int(count)
 
 
-def diagnose(settings: dict, lesion: str) -> None:
+def diagnose(settings: dict, lesion: str, randomised: bool = False, sigma_scale: float = 1.0) -> None:
+    """Print the record of the module docstring for one episode of ``resect`` (ResectSettings ``settings``)."""
     from lasersim.envs.resect_command import run_resection
     from lasersim.envs.resection_task import ResectionTask
     from lasersim.envs.surgery import LaserSurgery
@@ -80,12 +88,11 @@ def diagnose(settings: dict, lesion: str) -> None:
     from lasersim.planners.resect_policy import ResectPolicy
 
     surgery = LaserSurgery(arm="none")
-    scale = float(os.environ.get("SIGMA_SCALE", "1"))
-    if scale != 1.0:
-        narrow = surgery.beam.with_width_scale(scale)
+    if sigma_scale != 1.0:
+        narrow = surgery.beam.with_width_scale(sigma_scale)
         surgery.use_profiles(beam=narrow, tissue_beam=narrow)
-    task = ResectionTask(surgery, {"randomize": os.environ.get("RANDOMISED") == "1"}, split="train")
-    if scale != 1.0:
+    task = ResectionTask(surgery, {"randomize": randomised}, split="train")
+    if sigma_scale != 1.0:
         task.tissue_base = surgery.tissue_beam
     policy = ResectPolicy(**settings)
     passes, log = [], {}
@@ -156,6 +163,29 @@ def diagnose(settings: dict, lesion: str) -> None:
           f"max {plan.max() / planner.peak:.3f} of peak")
 
 
+def _run(args: argparse.Namespace) -> int:
+    from lasersim.envs.resection_target import lesion_spec
+
+    settings = parse_json(args.settings, "SETTINGS_JSON")
+    ResectSettings.from_mapping(settings)
+    scale = as_positive(args.sigma_scale, "--sigma-scale")
+    for name in args.lesions:
+        lesion_spec(name)
+    for name in args.lesions:
+        diagnose(settings, name, args.randomised, scale)
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    """The command line of the module docstring; returns the exit code."""
+    parser = argparse.ArgumentParser(prog="resect_diagnosis.py", description=__doc__.splitlines()[0])
+    parser.add_argument("settings", metavar="SETTINGS_JSON", help="ResectSettings fields, SI units ('{}': defaults)")
+    parser.add_argument("lesions", metavar="LESION", nargs="+", help="train_SEED (or a test lesion's name)")
+    parser.add_argument("--randomised", action="store_true", help="the env's domain randomisation on")
+    parser.add_argument("--sigma-scale", type=float, default=1.0, help="the crater's width scale (default 1)")
+    args = parser.parse_args(argv)
+    return run_guarded(parser.prog, lambda: _run(args))
+
+
 if __name__ == "__main__":
-    for name in sys.argv[2:]:
-        diagnose(json.loads(sys.argv[1]), name)
+    sys.exit(main())

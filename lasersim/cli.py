@@ -16,7 +16,7 @@ import argparse
 import importlib
 import signal
 import sys
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 from lasersim.errors import ConfigError, LasersimError
 from lasersim.signals import Interrupted, signals_as_exceptions
@@ -154,23 +154,37 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point of the ``lasersim`` console script; returns the exit code."""
-    args = build_parser().parse_args(argv)
+def run_guarded(prog: str, call: Callable[[], int]) -> int:
+    """Run ``call`` as the command ``prog`` and return its exit code, under the rules of the module docstring.
+
+    A :class:`~lasersim.errors.LasersimError` becomes the line ``PROG: error: MESSAGE`` on stderr and
+    exit code 2; SIGTERM, SIGHUP and SIGINT the line ``PROG: interrupted by SIGNAME`` and 128 + the
+    signal's number. :func:`main` and the ``docs/*.py`` scripts run in it.
+    """
     with signals_as_exceptions():
         try:
-            if hasattr(args, "seed"):
-                args.seed = as_seed(args.seed, "--seed")
-            if hasattr(args, "handler"):
-                return args.handler(args)
-            return _call(args.target, args)
+            return call()
         except LasersimError as exc:
-            print(f"lasersim {args.command}: error: {exc}", file=sys.stderr)
+            print(f"{prog}: error: {exc}", file=sys.stderr)
             return 2
         except (Interrupted, KeyboardInterrupt) as exc:
             interrupted = exc if isinstance(exc, Interrupted) else Interrupted(signal.SIGINT)
-            print(f"lasersim {args.command}: {interrupted}", file=sys.stderr)
+            print(f"{prog}: {interrupted}", file=sys.stderr)
             return interrupted.exit_code
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``lasersim`` console script; returns the exit code."""
+    args = build_parser().parse_args(argv)
+
+    def call() -> int:
+        if hasattr(args, "seed"):
+            args.seed = as_seed(args.seed, "--seed")
+        if hasattr(args, "handler"):
+            return args.handler(args)
+        return _call(args.target, args)
+
+    return run_guarded(f"lasersim {args.command}", call)
 
 if __name__ == "__main__":
     sys.exit(main())
