@@ -21,11 +21,14 @@ class PulseRecord:
     ``contour_s`` (the paper's contour cost of the fired angle), ``ik_s``, ``settle_s`` (physics
     drive, or the kinematic set) and ``ablate_s`` (ray cast, carving, heightfield write-back and
     upload; split into ``ray_s``, ``carve_s`` (:meth:`~lasersim.tissue.TissueState.predict_pulse`:
-    the new heights and the volumes) and ``write_s`` (commit, write-back, upload)), seconds. ``settle_steps`` physics steps were
-    taken and ``settled`` tells whether the arm met :func:`~lasersim.envs.arm.drive_to`'s
-    settle criterion within ``EpisodeConfig.settle_steps`` (always True for the kinematic arm).
-    ``window`` (row slice, column slice of the tissue grid) holds every node the pulse changed
-    (:attr:`~lasersim.tissue.PulseResult.window`).
+    the new heights and the volumes) and ``write_s`` (commit, write-back, upload)), seconds. A pulse
+    fired on the batched path (:class:`~lasersim.envs.pulse_batch.PulseBatch`: by default the
+    ablation and vector envs' Gaussian pulses with ``arm="none"`` or ``"kinematic"``) carries no
+    per-stage timings: every entry is 0.0, its step being timed only as a whole (``lasersim bench
+    env``). ``settle_steps`` physics steps were taken and ``settled`` tells whether the arm met
+    :func:`~lasersim.envs.arm.drive_to`'s settle criterion within ``EpisodeConfig.settle_steps``
+    (always True for the kinematic arm). ``window`` (row slice, column slice of the tissue grid)
+    holds every node the pulse changed (:attr:`~lasersim.tissue.PulseResult.window`).
     """
 
     index: int
