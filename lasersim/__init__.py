@@ -52,7 +52,7 @@ from lasersim.sdf import SignedDistanceField
 from lasersim.sloped_lesion import SlopedPocket
 from lasersim.terraced_lesion import Terraced
 from lasersim.super_gaussian import SuperGaussianBeam
-from lasersim.tissue import PulseResult, PulseVolumes, SignedField, TissueState
+from lasersim.tissue import PulseResult, PulseVolumes, SignedField, TargetEverywhere, TissueState
 
 __all__ = [
     "BeamFit",
@@ -97,6 +97,7 @@ __all__ = [
     "SlopedPocket",
     "SuperGaussianBeam",
     "SurgeryView",
+    "TargetEverywhere",
     "Terraced",
     "TissueState",
     "UnreachablePoseError",

@@ -30,7 +30,7 @@ from lasersim.beam_profile import BeamProfile
 from lasersim.bench_model import comparison_profiles
 from lasersim.benchmarking import print_report
 from lasersim.parameters import default_beam
-from lasersim.tissue import TissueState
+from lasersim.tissue import TargetEverywhere, TissueState
 from lasersim.units import M_PER_MM
 
 GRID_NODES = 301
@@ -41,13 +41,6 @@ PROFILE_PULSES = 20
 MAX_TILT = 0.7
 """Largest angle of a pulse off the vertical, rad (40 deg)."""
 REPEATS = 3
-
-
-class _Everywhere:
-    """A signed field that is target everywhere (the bench times the geometry, not the field)."""
-
-    def value(self, points: np.ndarray) -> np.ndarray:
-        return np.ones(len(points))
 
 
 def pulse_sequence(n: int, seed: int = 0) -> list[tuple[np.ndarray, np.ndarray, float]]:
@@ -63,9 +56,10 @@ def pulse_sequence(n: int, seed: int = 0) -> list[tuple[np.ndarray, np.ndarray, 
 
 
 def bench_tissue(kernel: str) -> TissueState:
-    """A pristine flat tissue of the bench's grid carved with ``kernel``."""
+    """A pristine flat tissue of the bench's grid carved with ``kernel``, target everywhere (the bench times the
+    geometry, not the field)."""
     axis = (np.arange(GRID_NODES) - GRID_NODES // 2) * GRID_PITCH
-    return TissueState(axis, axis, np.zeros((GRID_NODES, GRID_NODES)), _Everywhere(), kernel=kernel)
+    return TissueState(axis, axis, np.zeros((GRID_NODES, GRID_NODES)), TargetEverywhere(), kernel=kernel)
 
 
 def carve_sequence(state: TissueState, beam: BeamProfile, pulses) -> Iterator[tuple[float, float, np.ndarray]]:

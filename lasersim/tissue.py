@@ -98,6 +98,16 @@ class SignedField(Protocol):
     def value(self, points: np.ndarray) -> np.ndarray: ...
 
 
+class TargetEverywhere:
+    """The :class:`SignedField` that is target at every point: a :class:`TissueState` over it books every
+    cut as target and none as over-cut, for a state whose heights alone matter (a planner's copy, a bench)."""
+
+    @staticmethod
+    def value(points: np.ndarray) -> np.ndarray:
+        """1.0 m at each of the (N, 3) ``points``."""
+        return np.ones(len(points))
+
+
 @dataclass(frozen=True)
 class PulseVolumes:
     """Tissue removed by one pulse (or a running total), m^3."""

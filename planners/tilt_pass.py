@@ -31,7 +31,7 @@ import numpy as np
 
 from lasersim.planners.line_of_sight import line_of_sight_clear
 from lasersim.planners.safe_amplitude import NEGLIGIBLE_DEPTH
-from lasersim.tissue import TissueState
+from lasersim.tissue import TargetEverywhere, TissueState
 
 SHRINK = 0.7
 """Factor an unsafe amplitude estimate is multiplied by before it is carved again."""
@@ -47,14 +47,6 @@ class Pulse(NamedTuple):
     direction: np.ndarray
 
 
-class _NoField:
-    """A field with no target (the planning copy's over-cut books nothing; only its heights are used)."""
-
-    @staticmethod
-    def value(points) -> np.ndarray:
-        return np.ones(len(points))
-
-
 def tilted_direction(uphill, tilt: float) -> np.ndarray:
     r"""The unit beam direction tilted by ``tilt`` rad towards the horizontal ``uphill`` (2,): :math:`(\sin\theta\,u, -\cos\theta)`."""
     u = np.asarray(uphill, dtype=np.float64)
@@ -63,7 +55,7 @@ def tilted_direction(uphill, tilt: float) -> np.ndarray:
 
 def carve_window(heights, x, y, beam, center, amplitude: float, direction) -> np.ndarray:
     """``heights`` (ny, nx) after one pulse of ``beam`` at surface point (x, y) ``center``, m (the crater model)."""
-    return _carved(TissueState(x, y, heights, _NoField()), beam, center, amplitude, direction)
+    return _carved(TissueState(x, y, heights, TargetEverywhere()), beam, center, amplitude, direction)
 
 
 def _carved(state: TissueState, beam, center, amplitude: float, direction) -> np.ndarray:
@@ -138,7 +130,7 @@ class TiltPass:
         lattice = residual[:: self.stride, :: self.stride]
         order = np.argsort(-lattice, axis=None, kind="stable")
         best, best_removed, feasible = None, self.min_removed, 0
-        state = TissueState(self.x, self.y, heights, _NoField())  # every trial carves this one copy
+        state = TissueState(self.x, self.y, heights, TargetEverywhere())  # every trial carves this one copy
         allowed = np.maximum(heights - self.floor + self.tolerance, 0.0) + NEGLIGIBLE_DEPTH
         for flat in order:
             if feasible >= self.candidates:

@@ -13,7 +13,7 @@ from lasersim.beam import GaussianBeam
 from lasersim.errors import NonFiniteError, ParameterError, ShapeError
 from lasersim.parameters import default_beam
 from lasersim.rotation import incident_vector
-from lasersim.tissue import PulseVolumes, TissueState, _winding_heights
+from lasersim.tissue import PulseVolumes, TargetEverywhere, TissueState, _winding_heights
 
 BEAM = default_beam()
 PULSE_VOLUME = 2.0 * np.pi * BEAM.amplitude * BEAM.sigma**2  # integral of d over a flat surface
@@ -142,6 +142,20 @@ def test_all_target_has_no_overcut_and_all_healthy_is_all_overcut():
     assert healthy_volumes.overcut == pytest.approx(healthy_volumes.removed, rel=1e-12)
     assert healthy_volumes.removed_target == pytest.approx(0.0, abs=1e-20)
     assert healthy_volumes.removed == pytest.approx(target_volumes.removed, rel=1e-12)
+
+
+def test_target_everywhere_is_a_field_of_all_target():
+    """TargetEverywhere: 1 m at every point; a state over it carves as over any all-target field, no over-cut."""
+    points = np.random.default_rng(0).normal(size=(7, 3))
+    np.testing.assert_array_equal(TargetEverywhere.value(points), np.ones(7))
+    assert TargetEverywhere().value(np.empty((0, 3))).shape == (0,)
+    everywhere, constant = flat(TargetEverywhere()), flat(Constant(0.5))
+    for state in (everywhere, constant):
+        for theta in ([0.4, 0.2, 0.0], [0.0, 0.0, 0.0]):
+            state.apply_pulse([0.001, 0.0, 0.0], incident_vector(theta), BEAM)
+    np.testing.assert_array_equal(everywhere.heights, constant.heights)
+    assert everywhere.totals == constant.totals and everywhere.totals.overcut == 0.0
+    assert everywhere.totals.removed_target == everywhere.totals.removed > 0.0
 
 
 @pytest.mark.parametrize("depth", [0.3e-3, 0.9e-3])
