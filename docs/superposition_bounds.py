@@ -58,7 +58,7 @@ def _lesions(split: str, first: int | None, last: int | None) -> list[tuple[str,
     Raises:
         ConfigError: FIRST, LAST given alone, or not 0 <= FIRST < LAST (<= the test split's size).
     """
-    from lasersim.lesion_splits import SPLIT_GENERATORS, TRAIN_STREAM, read_manifest
+    from lasersim.lesion_splits import read_manifest, train_generator
 
     manifest = read_manifest() if split == "test" else []
     if (first is None) != (last is None):
@@ -69,8 +69,7 @@ def _lesions(split: str, first: int | None, last: int | None) -> list[tuple[str,
         raise ConfigError(f"lesions FIRST..LAST must have 0 <= FIRST < LAST{size}, got {first}..{last}")
     if split == "test":
         return [(e["name"], e["generator"]) for e in manifest[first:last]]
-    return [(f"train_{s}", SPLIT_GENERATORS[int(np.random.default_rng([TRAIN_STREAM, s]).integers(
-        len(SPLIT_GENERATORS)))]) for s in range(first, last)]
+    return [(f"train_{s}", train_generator(s)) for s in range(first, last)]
 
 
 def _grids(names: list[str]):

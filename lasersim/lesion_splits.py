@@ -40,10 +40,20 @@ TEST_MANIFEST = Path(__file__).resolve().parent.parent / "assets" / "test_lesion
 SPLITS = ("train", "test")
 
 
+def _train_draw(seed: int) -> tuple[str, np.random.Generator]:
+    """The generator of train lesion ``seed`` and the stream its config is drawn from next."""
+    rng = np.random.default_rng([TRAIN_STREAM, int(seed)])
+    return SPLIT_GENERATORS[int(rng.integers(len(SPLIT_GENERATORS)))], rng
+
+
+def train_generator(seed: int) -> str:
+    """Return the name of the generator train lesion ``seed`` is drawn from (its family: ``bowl``, ...)."""
+    return _train_draw(seed)[0]
+
+
 def train_config(seed: int) -> dict:
     """Return the config of train lesion ``seed`` (bit for bit per seed)."""
-    rng = np.random.default_rng([TRAIN_STREAM, int(seed)])
-    return sample_config(SPLIT_GENERATORS[int(rng.integers(len(SPLIT_GENERATORS)))], rng)
+    return sample_config(*_train_draw(seed))
 
 
 def train_lesion(seed: int) -> Lesion:

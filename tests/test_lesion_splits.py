@@ -2,10 +2,12 @@
 
 import json
 
+import numpy as np
 import pytest
 
 from lasersim.errors import ConfigError
 from lasersim.lesion import lesion_from_config
+from lasersim.lesion_generators import sample_config
 from lasersim.lesion_splits import (
     SPLIT_GENERATORS,
     TEST_MANIFEST,
@@ -14,6 +16,7 @@ from lasersim.lesion_splits import (
     read_manifest,
     split_lesions,
     train_config,
+    train_generator,
 )
 
 
@@ -46,6 +49,15 @@ def test_train_split_is_seeded_and_disjoint_from_test():
     assert {json.loads(t)["kind"] for t in train} >= {"gaussian_bowl", "near_critical", "blob"}
     names = [name for name, _ in split_lesions("train", 2, seed=5)]
     assert names == ["train_5", "train_6"]
+
+
+def test_a_train_lesions_generator_is_the_one_its_config_comes_from():
+    """train_generator(s) draws configs of train_config(s)'s kind; the first 30 cover every generator."""
+    kinds = {name: sample_config(name, np.random.default_rng(0))["kind"] for name in SPLIT_GENERATORS}
+    assert len(set(kinds.values())) == len(kinds)  # a kind names its generator
+    generators = [train_generator(s) for s in range(30)]
+    assert [kinds[g] for g in generators] == [train_config(s)["kind"] for s in range(30)]
+    assert set(generators) == set(SPLIT_GENERATORS)
 
 
 def test_bad_split_and_manifest_are_named_errors(tmp_path):
