@@ -186,5 +186,6 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     return run_guarded(f"lasersim {args.command}", call)
 
+
 if __name__ == "__main__":
     sys.exit(main())
