@@ -15,20 +15,26 @@ zero, every lattice centre allowed again) would still find safe on the final sur
 the planner's state: the episode is the same pulse for pulse.
 
 It writes no file. Bad arguments (SETTINGS_JSON not a JSON object of ResectSettings fields, an unknown
-lesion, a scale that is not a number > 0) end in one line on stderr and exit code 2, before any episode.
+lesion, a scale that is not a number in (0, :data:`MAX_SIGMA_SCALE`], the old interface's environment
+variables ``RANDOMISED`` or ``SIGMA_SCALE`` set) end in one line on stderr and exit code 2, before any episode.
 """
 
 import argparse
+import os
 import sys
 
 import numpy as np
 from scipy.ndimage import distance_transform_edt
 
 from lasersim.cli import run_guarded
+from lasersim.errors import ConfigError, ParameterError
 from lasersim.json_file import parse_json
 from lasersim.planners.resection_planner import ResectSettings
 from lasersim.planners.safe_amplitude import safe_amplitude
 from lasersim.validation import as_positive
+
+MAX_SIGMA_SCALE = 10.0
+"""The widest crater the diagnosis scales to (times the fitted sigma)."""
 
 
 def _phase(planner) -> str:
@@ -166,9 +172,14 @@ def diagnose(settings: dict, lesion: str, randomised: bool = False, sigma_scale:
 def _run(args: argparse.Namespace) -> int:
     from lasersim.envs.resection_target import lesion_spec
 
+    for name, flag in (("RANDOMISED", "--randomised"), ("SIGMA_SCALE", "--sigma-scale")):
+        if name in os.environ:  # the script's old interface: refused rather than silently ignored
+            raise ConfigError(f"the environment variable {name} is no longer read; pass {flag}")
     settings = parse_json(args.settings, "SETTINGS_JSON")
     ResectSettings.from_mapping(settings)
     scale = as_positive(args.sigma_scale, "--sigma-scale")
+    if scale > MAX_SIGMA_SCALE:
+        raise ParameterError(f"--sigma-scale must be at most {MAX_SIGMA_SCALE:g}, got {scale:.3g}")
     for name in args.lesions:
         lesion_spec(name)
     for name in args.lesions:

@@ -16,8 +16,8 @@ wall time. The figure: median completeness against median over-cut over the lesi
 
 ``run`` and ``train`` append one JSON line per episode to OUT.jsonl, a log kept on purpose: a sweep
 runs for minutes to hours, and an interrupted one keeps the episodes it finished. Each line is appended
-whole or not at all (:func:`lasersim.json_lines.append_json_line`: the log rewritten beside itself and
-renamed over it), so the log only ever holds whole lines. ``table`` prints once the whole log is read;
+whole or not at all (:func:`lasersim.json_lines.append_json_line`: one ``O_APPEND`` write, synced),
+so the log only ever holds whole lines, also when runs share it. ``table`` prints once the whole log is read;
 ``figure`` writes the PNG whole or not at all (:func:`lasersim.output_folder.staged_file`). Bad
 arguments (an unknown lesion, SETTINGS_JSON not a JSON object of ResectSettings fields, an empty or
 negative lesion range, a log that does not end with a whole line or holds a malformed row, a figure
@@ -45,8 +45,9 @@ RANDOMISED_ONLY = tuple(f"{name}:{m}" for m in MARGINS_MM for name in ("resect",
 KEYS = ("completeness", "overcut_mm3", "overcut_fraction", "surface_rmse_mm", "critical_mm3", "n_pulses")
 
 
-ROW_KEYS = ("lesion", "policy", "randomized", *KEYS, "plan_ms_median")
-"""Keys every row of a log holds (``table`` and ``figure`` read them)."""
+ROW_SCHEMA = {"lesion": "string", "policy": "string", "randomized": "bool", **{key: "number" for key in KEYS},
+              "plan_ms_median": "number"}
+"""The fields every row of a log holds, and their kinds (``table`` reads them; ``figure`` also ``spec``)."""
 
 
 def run(out: str, lesions: list[str]) -> None:
@@ -112,7 +113,7 @@ def _train(args: argparse.Namespace) -> None:
 
 def table(path: str) -> None:
     """Print the markdown table of the log ``path``, once it is read whole."""
-    rows = read_json_lines(path, keys=ROW_KEYS)
+    rows = read_json_lines(path, schema=ROW_SCHEMA)
     lines = ["| lesion | randomised | policy | completeness | over-cut mm^3 | over-cut / target | surface RMSE mm "
              "| critical mm^3 | pulses | plan ms/pulse (median) |", "|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
@@ -127,7 +128,7 @@ def figure(path: str, out: str) -> None:
     """The margin trade-off of the log ``path``'s randomised rows, written to the PNG ``out`` whole or not at all."""
     if Path(out).suffix.lower() != ".png":
         raise ConfigError(f"the figure is a PNG: its name must end with .png, got {out}")
-    rows = [r for r in read_json_lines(path, keys=ROW_KEYS + ("spec",)) if r["randomized"]]
+    rows = [r for r in read_json_lines(path, schema={**ROW_SCHEMA, "spec": "string"}) if r["randomized"]]
     if not rows:
         raise DataFormatError(f"log {path} holds no randomised rows to plot")
     import matplotlib

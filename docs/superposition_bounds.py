@@ -14,7 +14,7 @@ a baseline for it, not a tuning. ``table`` prints the per-lesion and per-family 
 ``run`` and ``convergence`` append one JSON line per programme solved to OUT.jsonl, a log kept on
 purpose: a programme takes seconds to many minutes (a bowl's), so an interrupted run keeps the
 lesions it finished. Each line is appended whole or not at all (:func:`lasersim.json_lines.append_json_line`:
-the log rewritten beside itself and renamed over it), so the log only ever holds whole lines.
+one ``O_APPEND`` write, synced), so the log only ever holds whole lines, also when runs share it.
 ``table`` prints its tables only once both logs are read. Bad arguments (an unknown lesion, a lesion
 range outside the split, a pitch or stride that is not a number > 0 or an integer >= 1, a log that
 does not end with a whole line, a malformed log row) end in one line on stderr and exit code 2,
@@ -132,7 +132,7 @@ def convergence(out: str, names: list[str], pitches_mm: list[float], strides: li
 
 def _table(path: str, test: bool, resect: dict[str, list[dict]]) -> list[str]:
     """The markdown lines of one log's table (the test split's with ``resect`` beside the bound)."""
-    rows = read_json_lines(path, "bounds log", keys=("lesion", "family", "completeness"))
+    rows = read_json_lines(path, "bounds log", schema={"lesion": "string", "family": "string", "completeness": "any"})
     for number, r in enumerate(rows, start=1):
         bounds = r["completeness"]
         if not isinstance(bounds, list) or not all(is_finite_number(c) for c in bounds):

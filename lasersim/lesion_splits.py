@@ -26,6 +26,7 @@ import lasersim.terraced_lesion  # noqa: F401
 from lasersim.errors import ConfigError
 from lasersim.lesion import Lesion, lesion_from_config
 from lasersim.lesion_generators import sample_config
+from lasersim.validation import as_count
 
 SPLIT_GENERATORS = ("bowl", "sloped_margin", "blob", "terraced", "near_critical")
 """The generators of both splits."""
@@ -41,8 +42,12 @@ SPLITS = ("train", "test")
 
 
 def _train_draw(seed: int) -> tuple[str, np.random.Generator]:
-    """The generator of train lesion ``seed`` and the stream its config is drawn from next."""
-    rng = np.random.default_rng([TRAIN_STREAM, int(seed)])
+    """The generator of train lesion ``seed`` and the stream its config is drawn from next.
+
+    Raises:
+        ParameterError: ``seed`` is not an integer >= 0.
+    """
+    rng = np.random.default_rng([TRAIN_STREAM, as_count(seed, "train lesion seed", minimum=0)])
     return SPLIT_GENERATORS[int(rng.integers(len(SPLIT_GENERATORS)))], rng
 
 

@@ -52,6 +52,8 @@ from lasersim.resection_metrics import ResectionGrid
 from lasersim.rotation import PERPENDICULAR
 from lasersim.validation import is_finite_number
 
+MAX_ITERATIONS = 100_000
+"""The most gradient steps a plan may take (about 70 x the first plan's default: minutes, not days)."""
 SCAN_DEPTH = 5e-3
 """Depth of the scan's column table under the surface, m (the resection fields' depth)."""
 MODEL_CHANGE = 0.01
@@ -184,6 +186,9 @@ class ResectSettings:
             raise ParameterError(f"overcut_weight must be >= 1, got {self.overcut_weight}")
         if self.iterations < 0 or self.replan_iterations < 0 or self.center_stride < 1 or self.stall_pulses < 1:
             raise ParameterError("iterations and replan_iterations must be >= 0, center_stride and stall_pulses >= 1")
+        if max(self.iterations, self.replan_iterations) > MAX_ITERATIONS:  # a plan's cost grows with them
+            raise ParameterError(f"iterations and replan_iterations must be at most {MAX_ITERATIONS}, "
+                                 f"got {self.iterations}, {self.replan_iterations}")
         if not abs(self.tilt) <= 1.2 or self.cleanup_candidates < 1 or self.budget_candidates < 1:
             raise ParameterError(f"tilt must be in [-1.2, 1.2] rad and cleanup_candidates, budget_candidates >= 1, "
                                  f"got {self.tilt}, {self.cleanup_candidates}, {self.budget_candidates}")

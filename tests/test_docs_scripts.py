@@ -67,11 +67,19 @@ def _fails(script, argv, capsys, needle: str) -> None:
     (["--sigma-scale", "x", "{}", "train_1"], "invalid float value: 'x'"),
     (["--sigma-scale", "nan", "{}", "train_1"], "--sigma-scale must be finite"),
     (["--sigma-scale", "-1", "{}", "train_1"], "--sigma-scale must be > 0"),
+    (["--sigma-scale", "1e300", "{}", "train_1"], "--sigma-scale must be at most 10, got 1e+300"),
     (["{}"], "required: LESION"),
 ])
 def test_resect_diagnosis_refuses_bad_arguments_before_any_episode(diagnosis, capsys, monkeypatch, argv, needle):
     monkeypatch.setattr(diagnosis, "diagnose", lambda *args: pytest.fail("an episode ran"))
     _fails(diagnosis, argv, capsys, needle)
+
+
+@pytest.mark.parametrize("variable", ["RANDOMISED", "SIGMA_SCALE"])
+def test_resect_diagnosis_refuses_its_old_environment_variables(diagnosis, capsys, monkeypatch, variable):
+    monkeypatch.setattr(diagnosis, "diagnose", lambda *args: pytest.fail("an episode ran"))
+    monkeypatch.setenv(variable, "1")
+    _fails(diagnosis, ["{}", "train_1"], capsys, f"{variable} is no longer read")
 
 
 def test_resect_diagnosis_names_the_stall_rule_where_it_ended_a_pass(diagnosis, capsys):
@@ -153,6 +161,9 @@ def test_superposition_bounds_table_prints_nothing_from_a_malformed_log(bounds, 
     train.write_text(json.dumps({"lesion": "train_0", "family": "bowl", "completeness": [0.1, 0.2]}) + "\n")
     _fails(bounds, ["table", str(DOCS / "superposition_bounds_test.jsonl"), str(train)], capsys, "2 bounds, wanted 5")
     assert capsys.readouterr().out == ""  # not the test table before the error
+    train.write_text(json.dumps({"lesion": "train_0", "family": ["bowl"], "completeness": [0.1] * 5}) + "\n")
+    _fails(bounds, ["table", str(DOCS / "superposition_bounds_test.jsonl"), str(train)], capsys,
+           "line 1: 'family' must be a string")
 
 
 def _row(**changes) -> dict:
@@ -188,6 +199,13 @@ def test_resect_measurements_table_names_the_malformed_row_and_prints_nothing(me
     log.write_text(json.dumps(good) + "\n" + json.dumps(bad) + "\n")
     _fails(measurements, ["table", str(log)], capsys, "line 2 has no 'n_pulses'")
     assert capsys.readouterr().out == ""
+    for key, value, needle in (("completeness", "high", "'completeness' must be a finite number"),
+                               ("randomized", "no", "'randomized' must be true or false"),
+                               ("lesion", ["a"], "'lesion' must be a string")):
+        log.write_text(json.dumps(good) + "\n" + json.dumps(_row(**{key: value})) + "\n")
+        for argv in (["table", str(log)], ["figure", str(log), str(tmp_path / "out.png")]):
+            _fails(measurements, argv, capsys, f"line 2: {needle}")
+    assert capsys.readouterr().out == "" and not (tmp_path / "out.png").exists()
     log.write_text(json.dumps(good) + "\n")
     assert measurements.main(["table", str(log)]) == 0
     assert capsys.readouterr().out.splitlines()[-1] == "| bowl_0 | on | resect | 0.900 | 0.10 | 0.0100 | 0.050 | 0.0000 | 12 | 3.0 |"

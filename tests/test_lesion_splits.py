@@ -5,7 +5,7 @@ import json
 import numpy as np
 import pytest
 
-from lasersim.errors import ConfigError
+from lasersim.errors import ConfigError, ParameterError
 from lasersim.lesion import lesion_from_config
 from lasersim.lesion_generators import sample_config
 from lasersim.lesion_splits import (
@@ -69,3 +69,10 @@ def test_bad_split_and_manifest_are_named_errors(tmp_path):
         read_manifest(bad)
     with pytest.raises(ConfigError, match="cannot read"):
         read_manifest(tmp_path / "missing.json")
+
+
+@pytest.mark.parametrize("seed", [1.5, True, "3", -1])
+def test_a_train_seed_must_be_an_integer_at_least_zero(seed):
+    for draw in (train_generator, train_config):
+        with pytest.raises(ParameterError, match="train lesion seed must be an integer >= 0"):
+            draw(seed)

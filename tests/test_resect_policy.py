@@ -140,7 +140,8 @@ def test_raster_planner_keeps_the_box_and_the_line_of_sight(task):
                                         ("overcut_budget", float("inf")), ("stall_pointing", float("nan")),
                                         ("cleanup_residual", float("-inf")), ("pitch", "0.2"), ("pitch", 10**400),
                                         ("iterations", 1.5), ("iterations", True), ("overcut_weight", False),
-                                        ("adapt", 1), ("cleanup", None)])
+                                        ("adapt", 1), ("cleanup", None), ("iterations", 10**12),
+                                        ("replan_iterations", 100_001)])
 def test_bad_settings_are_named_errors(key, value):
     with pytest.raises(ParameterError, match=key):
         ResectSettings(**{key: value})
