@@ -43,6 +43,7 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from lasersim.beam_profile import BeamProfile
+from lasersim.envs import resection_pulse as compiled_pulse
 from lasersim.envs.firing import BeamMissError
 from lasersim.envs.resection_config import ResectionConfig, resection_config
 from lasersim.envs.resection_target import (
@@ -174,6 +175,10 @@ class ResectionTask:
         self._cache: dict[str, ResectionTarget] = {}
         self.target: ResectionTarget | None = None
         self.steps = 0
+        self.compiled = True
+        """Whether pulses take the compiled Gaussian path (:mod:`lasersim.envs.resection_pulse`) where it applies;
+        False: the surgery's own path, timed stage by stage (the same floats bit for bit)."""
+        self._pulse = compiled_pulse.CompiledPulse()
 
     # -- episodes ------------------------------------------------------------------------------
     def _place(self, name: str, config: dict) -> ResectionTarget:
@@ -314,8 +319,12 @@ class ResectionTask:
         """
         amplitude = self.nominal_beam.amplitude if command.amplitude is None else command.amplitude
         theta, amplitude, center = self._noisy(command.theta, amplitude, command.center)
+        surgery, contour = self.surgery, self.config.contour_cost
         try:
-            record = self.surgery.fire(theta, amplitude, center=center, contour_cost=self.config.contour_cost)
+            record = self._pulse.fire(surgery, theta, amplitude, center, contour) if (
+                self.compiled and compiled_pulse.supports(surgery)) else None
+            if record is None:  # the surgery's own path (the reference; a pulse the compiled path leaves to it)
+                record = surgery.fire(theta, amplitude, center=center, contour_cost=contour)
         except (BeamMissError, ConfigError):  # a miss, or a cut deeper than the heightfield holds: nothing carved
             record = None
         self.steps += 1

@@ -408,10 +408,7 @@ class LaserSurgery:
         if result.lowest < self._top[2] - self.scene.config.max_depth:
             if arm_state is not None:
                 self._restore_arm_state(arm_state)
-            raise ConfigError(
-                f"pulse {index} cut deeper than the heightfield holds ({self.scene.config.max_depth * 1e3:g} mm "
-                f"below the surface, scene max_depth): fewer passes, a wider raster pitch or a smaller amplitude"
-            )
+            raise self._too_deep(index)
         self.tissue.commit(result)
         self._upload(result.window)
         self._axis = direction
@@ -432,6 +429,13 @@ class LaserSurgery:
             settled=settled,
             timings=timings,
             window=result.window,
+        )
+
+    def _too_deep(self, index: int) -> ConfigError:
+        """The error of pulse ``index`` cutting deeper than the heightfield holds (nothing changed)."""
+        return ConfigError(
+            f"pulse {index} cut deeper than the heightfield holds ({self.scene.config.max_depth * 1e3:g} mm "
+            f"below the surface, scene max_depth): fewer passes, a wider raster pitch or a smaller amplitude"
         )
 
     def _point_robot(self) -> IKResult:
