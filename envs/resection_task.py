@@ -375,13 +375,13 @@ class ResectionTask:
             self._inner_cut = inner.ravel().copy()
             self._cut_sums = (PairwiseSum(self._cut.reshape(-1)), PairwiseSum(
                 self._inner_cut, None if inner.flags.c_contiguous else buffer_chunk(inner.shape[1])))
+            self._cut_arrays = tuple(part.arrays for part in self._cut_sums)
         else:  # only the pulse's window changed: the grid scores the columns in it whose heights did
-            inner = (_within(rows, pulse[0]), _within(cols, pulse[1]))
-            metrics = self.target.grid.metrics(current, inner)
-            self._cut[pulse] = pristine[pulse] - heights[pulse]
-            self._cut_sums[0].update_window(pulse, heights.shape[1])
-            self._inner_cut.reshape(current.shape)[inner] = self._cut[rows, cols][inner]
-            self._cut_sums[1].update_window(inner, current.shape[1])
+            metrics = self.target.grid.metrics(current, (_within(rows, pulse[0]), _within(cols, pulse[1])))
+            lazy_module("lasersim.resection_kernel").book_cut(
+                pristine, heights, (pulse[0].start, pulse[0].stop, pulse[1].start, pulse[1].stop), self._cut,
+                self._cut_arrays[0], (rows.start, rows.stop, cols.start, cols.stop), self._inner_cut,
+                self._cut_arrays[1])
         total, inside = (part.total for part in self._cut_sums)  # np.sum of the cut and of its window, bit for bit
         outside = (total - inside) * tissue.cell_area * MM3_PER_M3
         if outside > 0.0:

@@ -119,6 +119,22 @@ def _window_blocks(leaf_of: np.ndarray, window: tuple[int, int, int, int], width
     return found[:n]
 
 
+@numba.njit(cache=True)
+def refresh_nodes(arrays: tuple, nodes: np.ndarray) -> None:
+    """:meth:`PairwiseSum.update` of the flat ``nodes`` (valid column indices) in compiled code (``arrays``:
+    :attr:`PairwiseSum.arrays`)."""
+    values, starts, counts, left, right, roots, sums, leaf_of, mark, totals = arrays
+    blocks, _ = _blocks_of(leaf_of, nodes, mark)
+    _refresh(values, starts, counts, left, right, roots, sums, blocks, totals)
+
+
+@numba.njit(cache=True)
+def refresh_window(arrays: tuple, window: tuple[int, int, int, int], width: int) -> None:
+    """:meth:`PairwiseSum.update_window` of ``window`` (r0, r1, c0, c1 within rows of ``width``) in compiled code."""
+    values, starts, counts, left, right, roots, sums, leaf_of, _, totals = arrays
+    _refresh(values, starts, counts, left, right, roots, sums, _window_blocks(leaf_of, window, width), totals)
+
+
 @lru_cache(maxsize=16)
 def tree_layout(chunks: tuple[int, ...]) -> tuple[np.ndarray, ...]:
     """numpy's pairwise trees of consecutive chunks of these sizes: leaf starts and counts, inner nodes' left and
@@ -199,6 +215,13 @@ class PairwiseSum:
         self.update()
 
     @property
+    def arrays(self) -> tuple[np.ndarray, ...]:
+        """The watched values (as rows), the tree's layout and sums, the leaves' scratch flags and the totals: what
+        :func:`refresh_nodes` and :func:`refresh_window` update from compiled code (the same arrays for life)."""
+        return (self._values, self._starts, self._counts, self._left, self._right, self._roots, self._sums,
+                self._leaf_of, self._mark, self.totals)
+
+    @property
     def total(self) -> float:
         """The sum (of the first row) as of the last :meth:`update`."""
         return float(self.totals[0])
@@ -240,4 +263,5 @@ class PairwiseSum:
                  self.totals)
 
 
-__all__ = ["BLOCK", "UNROLL", "PairwiseSum", "block_sum", "buffer_chunk", "tree_layout", "tree_sum"]
+__all__ = ["BLOCK", "UNROLL", "PairwiseSum", "block_sum", "buffer_chunk", "refresh_nodes", "refresh_window", "tree_layout",
+           "tree_sum"]

@@ -6,8 +6,13 @@ target and critical lengths within the column table (each class's segment overla
 sums a row, :mod:`lasersim.pairwise_sum`), the removed reachable target, and the footprint's surface
 errors; the same floats as the numpy formulas (tested). A column's state depends on its height
 alone, so a column whose height did not change keeps the state it has. :func:`values_from` gathers the
-values above a bound, among which :meth:`~lasersim.resection_metrics.ResectionGrid.metrics` selects
-the 95th percentile's order statistics.
+values above a bound, among which :func:`order_pair` selects the 95th percentile's order statistics.
+
+After a pulse, :func:`score_and_sum` does a windowed update of
+:meth:`~lasersim.resection_metrics.ResectionGrid.metrics` in one call (:func:`score_window`, the
+column and square sums' trees, :func:`order_pair`), and :func:`book_cut` the resection task's cut
+outside the metrics window (:meth:`~lasersim.envs.resection_task.ResectionTask.fire`): the
+same floats as the calls one by one.
 """
 
 from __future__ import annotations
@@ -17,7 +22,7 @@ import math
 import numba
 import numpy as np
 
-from lasersim.pairwise_sum import BLOCK, UNROLL, block_sum, tree_sum
+from lasersim.pairwise_sum import BLOCK, UNROLL, block_sum, refresh_nodes, refresh_window, tree_sum
 from lasersim.resection_metrics import CRITICAL, TARGET
 from lasersim.units import MM_PER_M
 
@@ -105,4 +110,65 @@ def values_from(values: np.ndarray, low: float) -> tuple[int, np.ndarray]:
     return below, upper[:n]
 
 
-__all__ = ["score_window", "values_from"]
+@numba.njit(cache=True)
+def order_pair(values: np.ndarray, k: int, floor: float, margin: int) -> tuple[float, float, float]:
+    """:math:`(x_{(k)}, x_{(k+1)})` of ``values``, selected among those at or above ``floor`` (all if fewer than
+    k + 1 lie below it), and the next floor: the value ``margin`` ranks below :math:`x_{(k)}` among those selected."""
+    below, upper = values_from(values, floor)
+    if below > k:
+        below, upper = values_from(values, -np.inf)
+    rank = k - below
+    low = max(rank - margin, 0)
+    ranked = np.partition(upper, np.array([low, rank, rank + 1]))
+    return ranked[rank], ranked[rank + 1], ranked[low]
+
+
+@numba.njit(cache=True)
+def score_and_sum(current, window, scored, pristine, starts, classes, depth, reach, healthy_below, footprint_index,
+                  footprint_floor, columns, errors, layout, column_sums, square_sum, rank, floor,
+                  margin) -> tuple[np.ndarray, bool, float, float, float]:
+    """:func:`score_window`, then the trees of the column sums (``column_sums``) and of the footprint's squared errors
+    (``square_sum``; :attr:`~lasersim.pairwise_sum.PairwiseSum.arrays`) over the nodes scored, then
+    :func:`order_pair` of the absolute errors at ``rank`` (< 0: none) above ``floor``.
+
+    Returns:
+        (the nodes cut below the table, True, the next floor, the pair); the first two as :func:`score_window`'s
+        when a height is not finite (nothing written, the floor as given, the pair NaN).
+    """
+    nodes, deep, footprint, finite = score_window(current, window, scored, pristine, starts, classes, depth, reach,
+                                                  healthy_below, footprint_index, footprint_floor, columns, errors,
+                                                  layout)
+    if not finite:
+        return deep, False, floor, np.nan, np.nan
+    refresh_nodes(column_sums, nodes)
+    if len(footprint):
+        refresh_nodes(square_sum, footprint)
+    if rank < 0:
+        return deep, True, floor, np.nan, np.nan
+    low, high, floor = order_pair(errors[2], rank, floor, margin)
+    return deep, True, floor, low, high
+
+
+@numba.njit(cache=True)
+def book_cut(pristine: np.ndarray, heights: np.ndarray, window: tuple[int, int, int, int], cut: np.ndarray,
+             cut_sum: tuple, inner: tuple[int, int, int, int], inner_cut: np.ndarray, inner_sum: tuple) -> None:
+    """Write the cut ``pristine - heights`` of the grid ``window`` (r0, r1, c0, c1) into ``cut`` (the grid's) and,
+    where it meets the grid window ``inner``, into ``inner_cut`` (that window's, flat row-major); update their sums'
+    trees (``cut_sum``, ``inner_sum``: :attr:`~lasersim.pairwise_sum.PairwiseSum.arrays`)."""
+    r0, r1, c0, c1 = window
+    ncol = cut.shape[1]
+    for r in range(r0, r1):
+        for c in range(c0, c1):
+            cut[r, c] = pristine[r, c] - heights[r, c]
+    refresh_window(cut_sum, window, ncol)
+    top, bottom, left, right = inner
+    width = right - left
+    i0, i1 = min(max(r0, top), bottom), max(min(r1, bottom), min(max(r0, top), bottom))
+    j0, j1 = min(max(c0, left), right), max(min(c1, right), min(max(c0, left), right))
+    for r in range(i0, i1):
+        for c in range(j0, j1):
+            inner_cut[(r - top) * width + c - left] = cut[r, c]
+    refresh_window(inner_sum, (i0 - top, i1 - top, j0 - left, j1 - left), width)
+
+
+__all__ = ["book_cut", "order_pair", "score_and_sum", "score_window", "values_from"]

@@ -184,6 +184,12 @@ def _lengths(starts: np.ndarray, classes: np.ndarray, cut: np.ndarray) -> np.nda
     return np.column_stack([np.where(classes == c, overlap, 0.0).sum(axis=1) for c in (HEALTHY, TARGET, CRITICAL)])
 
 
+def _percentile_index(n: int, q: float) -> tuple[float, int]:
+    """numpy's virtual index of the ``q`` th percentile of ``n`` values and its floor (-1: at the largest value)."""
+    virtual = (n - 1) * float(np.true_divide(q, 100))
+    return virtual, -1 if virtual >= n - 1 else int(np.floor(virtual))
+
+
 def linear_percentile(values: np.ndarray, q: float, select=None) -> float:
     r"""``np.percentile(values, q)`` (method "linear") bit for bit, from the two order statistics it interpolates.
 
@@ -194,10 +200,9 @@ def linear_percentile(values: np.ndarray, q: float, select=None) -> float:
     if given, returns :math:`(x_{(i)}, x_{(i+1)})` (else ``np.partition`` finds them).
     """
     n = len(values)
-    virtual = (n - 1) * float(np.true_divide(q, 100))
-    if virtual >= n - 1:
+    virtual, below = _percentile_index(n, q)
+    if below < 0:
         return float(values.max())
-    below = int(np.floor(virtual))
     pair = np.partition(values, (below, below + 1))[below:below + 2] if select is None else select(values, below)
     a, b = (float(v) for v in pair)
     gamma = virtual - below
@@ -266,8 +271,10 @@ class ResectionGrid:
         pairwise_sum = lazy_module("lasersim.pairwise_sum")
         self._column_sums = pairwise_sum.PairwiseSum(self._columns)
         self._square_sum = pairwise_sum.PairwiseSum(self._errors[1])
+        self._sum_arrays = self._column_sums.arrays, self._square_sum.arrays
+        self._rank = _percentile_index(len(self._footprint_nodes), P95)[1]  # the 95th percentile's lower rank
         self._layout = pairwise_sum.tree_layout((self._starts.shape[1],))
-        self._floor = -np.inf  # a bound at or under the last 95th percentile's lower order statistic (_order_pair)
+        self._floor = -np.inf  # a bound at or under the last 95th percentile's lower order statistic (resection_kernel.order_pair)
         self._scored = False
 
     def critical_depth(self) -> np.ndarray:
@@ -307,45 +314,45 @@ class ResectionGrid:
         current = heights  # only the window can have changed since the last call: its heights are checked
         if not (type(current) is np.ndarray and current.dtype == np.float64 and current.shape == self.pristine.shape):
             current = as_array(heights, "heights", self.pristine.shape)
-        nodes, footprint = self._score(current, window)
-        self._column_sums.update(nodes)
-        if len(footprint):
-            self._square_sum.update(footprint)
+        rows, cols = window
+        # the columns scored, the sums' trees re-added and the percentile's order statistics, in one compiled call
+        deep, finite, floor, low, high = lazy_module("lasersim.resection_kernel").score_and_sum(
+            current, (rows.start, rows.stop, cols.start, cols.stop), self._heights, self._top, self._starts,
+            self._classes, self.depth, self._reach, self._healthy_below, self._footprint_index, self._footprint_floor,
+            self._columns, self._errors, self._layout, *self._sum_arrays, self._rank, self._floor, PERCENTILE_MARGIN)
+        if not finite:
+            raise NonFiniteError("heights contains NaN or infinity")
+        if len(deep):
+            self._split_deep(deep)
+            self._column_sums.update(deep)
+        self._floor = floor
         n = self._errors.shape[1]
         return self._report(*self._column_sums.totals, float(np.sqrt(self._square_sum.total / n)) if n else 0.0,
-                            linear_percentile(self._errors[2], P95, self._order_pair) if n else 0.0)
+                            linear_percentile(self._errors[2], P95, lambda values, k: (low, high)) if n else 0.0)
 
-    def _order_pair(self, values: np.ndarray, k: int) -> tuple[float, float]:
-        """:math:`(x_{(k)}, x_{(k+1)})` of ``values`` selected among those at or above ``_floor`` (which a pulse rarely
-        moves the percentile below; then among all), and ``_floor`` moved to :data:`PERCENTILE_MARGIN` ranks below."""
-        select = lazy_module("lasersim.resection_kernel").values_from
-        below, upper = select(values, self._floor)
-        if below > k:
-            below, upper = select(values, -np.inf)
-        rank = k - below
-        floor = max(rank - PERCENTILE_MARGIN, 0)
-        ranked = np.partition(upper, sorted({floor, rank, rank + 1}))
-        self._floor = float(ranked[floor])
-        return ranked[rank], ranked[rank + 1]
-
-    def _score(self, current: np.ndarray, window: tuple[slice, slice]) -> tuple[np.ndarray, np.ndarray]:
-        """Write the state of the columns in ``window`` whose heights changed (:func:`~lasersim.resection_kernel.score_window`);
-        return their flat indices and footprint indices.
-
-        A cut below the table is split on the fly ([current, pristine - depth]), the columns grouped
-        by their number of coarse cells (so each one's split is its own, whatever else is cut), unless
-        the caller vouched for its column (``healthy_below``: then it is healthy, booked in no row).
+    def _score(self, current: np.ndarray, window: tuple[slice, slice]) -> None:
+        """Write the state of the columns in ``window`` whose heights changed (:func:`~lasersim.resection_kernel.score_window`,
+        then :meth:`_split_deep`).
 
         Raises:
             NonFiniteError: a height in the window is not finite (nothing is written).
         """
         rows, cols = window
-        nodes, deep, footprint, finite = lazy_module("lasersim.resection_kernel").score_window(
+        _, deep, _, finite = lazy_module("lasersim.resection_kernel").score_window(
             current, (rows.start, rows.stop, cols.start, cols.stop), self._heights, self._top, self._starts,
             self._classes, self.depth, self._reach, self._healthy_below, self._footprint_index, self._footprint_floor,
             self._columns, self._errors, self._layout)
         if not finite:
             raise NonFiniteError("heights contains NaN or infinity")
+        self._split_deep(deep)
+
+    def _split_deep(self, deep: np.ndarray) -> None:
+        """Add the cut below the table of the (flat) columns ``deep`` to their removed target and critical lengths.
+
+        A cut below the table is split on the fly ([current, pristine - depth]), the columns grouped
+        by their number of coarse cells (so each one's split is its own, whatever else is cut); the
+        columns the caller vouched for (``healthy_below``: healthy, booked in no row) are not in ``deep``.
+        """
         if len(deep):
             top = self._top[deep] - self.depth
             length = top - self._heights[deep]
@@ -357,7 +364,6 @@ class ResectionGrid:
                 below = _lengths(starts, classes, length[part])
                 self._columns[1, deep[part]] += below[:, TARGET]
                 self._columns[2, deep[part]] += below[:, CRITICAL]
-        return nodes, footprint
 
     def _report(self, cut: float, removed_target: float, critical: float, reached: float, rmse: float,
                 p95: float) -> dict[str, float]:

@@ -351,25 +351,26 @@ def test_a_column_of_many_layers_is_summed_as_numpy_sums_the_row():
     assert m["critical_mm3"] == float(lengths[:, CRITICAL].sum()) * area > 0.0
 
 
-def test_the_windowed_percentile_selects_above_its_floor_as_np_partition_does(bowl):
+def test_the_windowed_percentile_selects_above_its_floor_as_np_partition_does():
     """Over errors that drift up, jump down past the floor (the fallback to all values) and tie, the order statistics
     the grid selects above its floor are np.partition's, and linear_percentile with them is np.percentile."""
+    from lasersim.resection_kernel import order_pair
     from lasersim.resection_metrics import PERCENTILE_MARGIN, linear_percentile
 
-    _, _, table = bowl
     rng = np.random.default_rng(11)
     errors = np.abs(rng.normal(size=10484))
     k = int(np.floor((len(errors) - 1) * 0.95))
-    floors = []
+    floor, floors = -np.inf, []
     for step in range(40):
         changed = rng.integers(0, len(errors), rng.integers(1, 3000))
         errors[changed] = (np.abs(rng.normal(size=len(changed))) * rng.choice([0.01, 1.0, 3.0])).round(step % 3 + 1)
         if step % 10 == 9:
             errors[:] = errors * 0.1  # every value below the floor
         expected = np.partition(errors, (k, k + 1))
-        assert table._order_pair(errors, k) == (expected[k], expected[k + 1])
-        assert linear_percentile(errors, 95.0, table._order_pair) == float(np.percentile(errors, 95.0))
-        floors.append(table._floor)
-        assert (errors < table._floor).sum() <= k  # at most the lower order statistic
-        assert (errors >= table._floor).sum() <= len(errors) - k + 2 * PERCENTILE_MARGIN or step % 10 == 9
+        low, high, floor = order_pair(errors, k, floor, PERCENTILE_MARGIN)
+        assert (low, high) == (expected[k], expected[k + 1])
+        assert linear_percentile(errors, 95.0, lambda values, i: (low, high)) == float(np.percentile(errors, 95.0))
+        floors.append(floor)
+        assert (errors < floor).sum() <= k  # at most the lower order statistic
+        assert (errors >= floor).sum() <= len(errors) - k + 2 * PERCENTILE_MARGIN or step % 10 == 9
     assert len(set(floors)) > 15  # the floor follows the percentile
