@@ -54,17 +54,25 @@ Aims (issue 13): ``none`` >= 3000 steps/s, ``kinematic`` >= 1000, ``physics`` >=
 each arm mode, one env on the lesion the reset seed 0 draws (``terminate_on_critical=False``,
 ``completeness_threshold=1``), :data:`RESECTION_STEPS` steps per timed run (the budget's end resets
 with seed 0, in the time; the breakdown leaves resets out), seeded actions: centres uniform
-over the centre box, perpendicular, the nominal amplitude; the breakdown
-``resection_kinematic_no_contour_steps_per_s`` the kinematic one with the task option
-``contour_cost=False``; the breakdown
+over the centre box, perpendicular, the nominal amplitude (the train split: every pulse is randomised,
+so its beam is tilted by the pointing noise and takes the carving's tilted path);
+``resection_{arm}_own_steps_per_s`` for ``none`` and ``kinematic``: the same with ``task.compiled = False``
+(the surgery's own pulse path, the reference of :mod:`lasersim.envs.resection_pulse`), the two timed in turn,
+and ``resection_{arm}_compiled_speedup``; ``resection_kinematic_no_contour_steps_per_s`` the kinematic one
+with the task option ``contour_cost=False``; the breakdown
 ``resection_{arm}_ms_{stage}`` of :data:`RESECTION_STAGES` is the ablation one with ``metrics``
 (the task's resection metrics update after each pulse) beside ``observation`` (its maps),
 ``action`` (the action's decoding, ``ResectionTask.aim``), ``noise`` (the pulse's randomised
 noise), ``reward_info`` (the reward and the info dict), ``fire_rest`` (the surgery's remaining
-per-pulse work: checks, the carving profile, the record) and ``wrappers`` (gymnasium's wrappers
-and the env's own step); ``resection_none_reference_ms_{metrics,observation,step}`` the ``none`` breakdown with every pulse
-scored and observed from scratch (:func:`resection_reference_breakdown`, the reference of the windowed
-update), ``resection_none_reference_speedup`` and ``resection_none_reference_identical``.
+per-pulse work: checks, the carving profile, the record; a void pulse's ray) and ``wrappers`` (gymnasium's wrappers
+and the env's own step). On the compiled path (``none`` and ``kinematic``) ``carve_kernel`` is the whole carve:
+the window and lit floor (:meth:`~lasersim.tissue.TissueState.carve_nodes`), the exponents and the compiled
+contour cost, heights, over-cut and volumes (``contour`` and ``carve_volumes`` are 0: inside it), ``write`` the
+compiled commit and write-back (the one ``np.exp`` and the record in ``fire_rest``);
+``resection_none_reference_ms_{stage}`` (:data:`RESECTION_REFERENCE_STAGES`, ``step``) the ``none`` breakdown on
+the surgery's own path with every pulse scored and observed from scratch (:func:`resection_reference_breakdown`,
+the reference of the compiled pulse and the windowed update), ``resection_none_reference_speedup`` and
+``resection_none_reference_identical``.
 The IK's reference: ``{arm}_qp_steps_per_s`` and ``resection_{arm}_qp_steps_per_s``
 (``kinematic`` and ``physics``) are the same runs with ``EpisodeConfig.ik_solver = "qp"`` (mink's
 QP alone, the default before issue 13), ``..._gauss_newton_steps_per_s`` the default
@@ -90,9 +98,11 @@ import gymnasium
 import numpy as np
 
 from lasersim.benchmarking import best_of
+from lasersim.envs import resection_pulse
 from lasersim.envs.gym_env import ENV_ID
 from lasersim.envs.heightfield import write_heights
 from lasersim.envs.resection_env import ENV_ID as RESECTION_ID
+from lasersim.lazy_import import lazy_module
 from lasersim.rotation import incident_vector
 from lasersim.tissue import TissueState
 
@@ -173,18 +183,25 @@ def interleaved_steps_per_second(runs: list[tuple]) -> list[float]:
             n_steps = (EPISODES[arm] if num_envs == 1 or mode == "async" else 1) * n_pulses
             steppers.append(_stepper(env, n_steps, tilted))
             counts.append(n_steps * num_envs)
-        for stepper in steppers:  # warm-up
-            stepper()
-        seconds = [np.inf] * len(steppers)
-        for _ in range(REPEATS):
-            for k, stepper in enumerate(steppers):
-                start = time.perf_counter()
-                stepper()
-                seconds[k] = min(seconds[k], time.perf_counter() - start)
+        seconds = _interleaved_best(steppers)
     finally:
         for env in envs:
             env.close()
     return [count / best for count, best in zip(counts, seconds)]
+
+
+def _interleaved_best(runs: list) -> list[float]:
+    """The best wall time of each of ``runs`` (callables) over :data:`REPEATS` rounds taking them in turn, after one
+    warm-up call each, s."""
+    for run in runs:
+        run()
+    seconds = [np.inf] * len(runs)
+    for _ in range(REPEATS):
+        for k, run in enumerate(runs):
+            start = time.perf_counter()
+            run()
+            seconds[k] = min(seconds[k], time.perf_counter() - start)
+    return seconds
 
 
 def _timed(owner, name: str, totals: dict[str, float]) -> None:
@@ -374,10 +391,12 @@ GAUSS_NEWTON, QP = {"ik_solver": "gauss_newton"}, {"ik_solver": "qp"}
 """The episode configs of the ``gauss_newton`` figures (the default solver) and of their ``qp`` reference."""
 
 
-def _resection(arm: str, config: dict | None = None, **options):
-    """A ``LaserResection-v0`` env (task ``options``) reset with seed 0 and its seeded actions (module docstring)."""
+def _resection(arm: str, config: dict | None = None, compiled: bool = True, **options):
+    """A ``LaserResection-v0`` env (task ``options``; ``compiled`` False: the surgery's own path) reset with seed 0
+    and its seeded actions (module docstring)."""
     env = gymnasium.make(RESECTION_ID, arm=arm, config=config, terminate_on_critical=False, completeness_threshold=1.0,
                          **options)
+    env.unwrapped.task.compiled = compiled
     env.reset(seed=0)
     actions = np.zeros((4 * RESECTION_STEPS[arm], *env.action_space.shape), dtype=np.float32)
     actions[:, :2] = np.random.default_rng(0).uniform(-1.0, 1.0, (len(actions), 2))
@@ -385,8 +404,8 @@ def _resection(arm: str, config: dict | None = None, **options):
     return env, iter(actions)
 
 
-def resection_steps_per_second(arm: str, config: dict | None = None, **options) -> float:
-    """Return ``LaserResection-v0`` steps per second for ``arm`` (best of :data:`REPEATS` runs after one warm-up)."""
+def _resection_run(arm: str, config: dict | None = None, **options):
+    """A :func:`_resection` env and a callable that steps it :data:`RESECTION_STEPS` times (resetting at the ends)."""
     env, actions = _resection(arm, config, **options)
 
     def run() -> None:
@@ -395,10 +414,29 @@ def resection_steps_per_second(arm: str, config: dict | None = None, **options) 
             if terminated or truncated:
                 env.reset(seed=0)
 
+    return env, run
+
+
+def resection_steps_per_second(arm: str, config: dict | None = None, **options) -> float:
+    """Return ``LaserResection-v0`` steps per second for ``arm`` (best of :data:`REPEATS` runs after one warm-up)."""
+    env, run = _resection_run(arm, config, **options)
     try:
         return RESECTION_STEPS[arm] / best_of(run, repeats=REPEATS, warmup=1)
     finally:
         env.close()
+
+
+def resection_compiled_figures(arm: str) -> dict[str, float]:
+    """``resection_{arm}_steps_per_s`` (the compiled path, the default) and ``..._own_steps_per_s`` (``compiled =
+    False``: the surgery's own path, the reference) timed in turn, round by round, and their ratio."""
+    pairs = [_resection_run(arm, compiled=compiled) for compiled in (True, False)]
+    try:
+        fast, own = (RESECTION_STEPS[arm] / best for best in _interleaved_best([run for _, run in pairs]))
+    finally:
+        for env, _ in pairs:
+            env.close()
+    return {f"resection_{arm}_steps_per_s": fast, f"resection_{arm}_own_steps_per_s": own,
+            f"resection_{arm}_compiled_speedup": fast / own}
 
 
 def resection_stage_breakdown(arm: str, config: dict | None = None, prefix: str = "resection", prepare=None,
@@ -413,6 +451,7 @@ def resection_stage_breakdown(arm: str, config: dict | None = None, prefix: str 
     if prepare is not None:
         prepare(task)
     env.step(next(actions))  # warm-up
+    compiled = task.compiled and resection_pulse.supports(surgery)
     totals: dict[str, float] = defaultdict(float)
     records = []
 
@@ -422,8 +461,12 @@ def resection_stage_breakdown(arm: str, config: dict | None = None, prefix: str 
         return outcome
 
     task.fire = fire
-    for owner, name in ((surgery.tissue, "carve"), (task, "fire"), (task, "_metrics"), (task, "observation"),
-                        (task, "aim"), (task, "_noisy"), (task, "reward"), (task, "info")):
+    kernels = lazy_module("lasersim.envs.pulse_batch_kernel"), lazy_module("lasersim.envs.resection_pulse_kernel")
+    patched = [(kernels[0], "pulse_arguments"), (kernels[0], "carve_pulse"), (kernels[1], "commit_window")]
+    originals = [getattr(owner, name) for owner, name in patched]
+    for owner, name in ((surgery.tissue, "carve"), (surgery.tissue, "carve_nodes"), (task, "fire"), (task, "_metrics"),
+                        (task, "observation"), (task, "aim"), (task, "_noisy"), (task, "reward"), (task, "info"),
+                        *patched):
         _timed(owner, name, totals)
     step_s = 0.0
     try:
@@ -434,16 +477,22 @@ def resection_stage_breakdown(arm: str, config: dict | None = None, prefix: str 
             if terminated or truncated:
                 env.reset(seed=0)
     finally:
+        for (owner, name), original in zip(patched, originals):  # the kernels' modules are shared: put them back
+            setattr(owner, name, original)
         env.close()
     if states is not None:
-        states.append((observation, info))
+        states.append((observation, info, surgery.tissue.heights.copy()))
     stages: dict[str, float] = defaultdict(float)
     for timings in (record.timings for record in records if record is not None):  # None: a void pulse
-        for stage in ("contour", "ik", "settle", "ray", "write"):
+        for stage in ("contour", "ik", "settle", "ray") if compiled else ("contour", "ik", "settle", "ray", "write"):
             stages[stage] += timings[f"{stage}_s"]
-        stages["carve_volumes"] += timings["carve_s"]
-    stages["carve_volumes"] -= totals["carve"]
-    stages["carve_kernel"] = totals["carve"]
+        stages["carve_volumes"] += 0.0 if compiled else timings["carve_s"]
+    if compiled:  # the window, lit floor, exponents and the compiled carve (contour cost, volumes inside), the commit
+        stages["carve_kernel"] = totals["carve_nodes"] + totals["pulse_arguments"] + totals["carve_pulse"]
+        stages["write"] = totals["commit_window"]
+    else:
+        stages["carve_volumes"] -= totals["carve"]
+        stages["carve_kernel"] = totals["carve"]
     stages["metrics"], stages["observation"] = totals["_metrics"], totals["observation"]
     stages["action"], stages["noise"], stages["reward_info"] = totals["aim"], totals["_noisy"], totals["reward"] + totals["info"]
     fired = sum(stages[stage] for stage in ("contour", "ik", "settle", "ray", "carve_kernel", "carve_volumes", "write"))
@@ -455,13 +504,20 @@ def resection_stage_breakdown(arm: str, config: dict | None = None, prefix: str 
     return figures
 
 
-def resection_reference_breakdown() -> dict[str, float]:
-    """The ``none`` resection breakdown beside its reference: every pulse scored and observed from scratch.
+RESECTION_REFERENCE_STAGES = ("contour", "carve_kernel", "carve_volumes", "write", "metrics", "observation", "noise")
+"""The resection stages whose fast paths the reference replaces (:func:`resection_reference_breakdown`)."""
 
-    ``resection_none_reference_ms_{metrics,observation,step}``: the task's full recomputation per
-    pulse (every column split, numpy's sums and percentile; the whole map lattice sampled), as
-    before the windowed update; ``resection_none_reference_identical``: whether both runs end with
-    the same observation and info bit for bit.
+
+def resection_reference_breakdown() -> dict[str, float]:
+    """The ``none`` resection breakdown beside its reference: the surgery's own path, every pulse scored and observed
+    from scratch, numpy's generator per pulse.
+
+    ``resection_none_reference_ms_{stage}`` (:data:`RESECTION_REFERENCE_STAGES` and ``step``): the task with
+    ``compiled = False`` (the surgery's own pulse: the profile's numpy depths, the carving kernels one by one, the
+    commit and write-back), the full recomputation per pulse (every column split, numpy's sums and percentile; the
+    whole map lattice sampled) and ``np.random.default_rng([seed, 2, pulse])`` for the noise, as before the fast
+    paths; ``resection_none_reference_identical``: whether both runs end with the same observation, info and
+    heights bit for bit.
     """
     def full(task) -> None:
         metrics, observation = task._metrics, task.observation
@@ -470,20 +526,23 @@ def resection_reference_breakdown() -> dict[str, float]:
             task._seen = None
             return observation()
 
+        task.compiled = False
         task._metrics = lambda pulse=None: metrics()
         task.observation = observe
+        task._normals.draw = lambda entropy, n: np.random.default_rng(entropy).standard_normal(n)
 
     states: list = []
     figures = resection_stage_breakdown("none", states=states)
     reference = resection_stage_breakdown("none", prepare=full, states=states)
-    for stage in ("metrics", "observation", "step"):
+    for stage in (*RESECTION_REFERENCE_STAGES, "step"):
         figures[f"resection_none_reference_ms_{stage}"] = reference[f"resection_none_ms_{stage}"]
     step, reference_step = figures["resection_none_ms_step"], reference["resection_none_ms_step"]
     figures["resection_none_reference_speedup"] = reference_step / step
-    (observation, info), (ref_observation, ref_info) = states
+    (observation, info, heights), (ref_observation, ref_info, ref_heights) = states
     info, ref_info = ({k: v for k, v in i.items() if k != "wall_s"} for i in (info, ref_info))
     figures["resection_none_reference_identical"] = bool(
-        info == ref_info and all(np.array_equal(observation[k], ref_observation[k]) for k in observation))
+        info == ref_info and all(np.array_equal(observation[k], ref_observation[k]) for k in observation)
+        and np.array_equal(heights, ref_heights))
     return figures
 
 
@@ -560,8 +619,9 @@ def ik_accuracy_figures() -> dict[str, float]:
 def resection_figures() -> dict[str, float]:
     """The ``LaserResection-v0`` and ``gauss_newton`` figures of the module docstring, from one run."""
     figures: dict[str, float] = {}
-    for arm in ARMS:
-        figures[f"resection_{arm}_steps_per_s"] = resection_steps_per_second(arm)
+    for arm in ("none", "kinematic"):
+        figures.update(resection_compiled_figures(arm))
+    figures["resection_physics_steps_per_s"] = resection_steps_per_second("physics")
     figures["resection_kinematic_no_contour_steps_per_s"] = resection_steps_per_second("kinematic", contour_cost=False)
     for arm in ("kinematic", "physics"):
         figures[f"{arm}_gauss_newton_steps_per_s"], figures[f"{arm}_qp_steps_per_s"] = interleaved_steps_per_second(

@@ -102,11 +102,11 @@ class CompiledPulse:
                                                 planned_center, planned_direction, surgery.ik.standoff)
             else:
                 ik = surgery.ik.solve(planned_center, planned_direction, surgery.data.qpos.copy())
-                timings["ik_s"] = (middle := time.perf_counter()) - start
+                timings["ik_s"] = (solved := time.perf_counter()) - start
                 arm_state = surgery._arm_state()
                 set_kinematic(surgery.model, surgery.data, ik.q[surgery.scene.qpos_adr],
                               addresses=(surgery.scene.qpos_adr, surgery.scene.dof_adr))
-                timings["settle_s"] = (middle := time.perf_counter()) - middle
+                timings["settle_s"] = (middle := time.perf_counter()) - solved
                 point, direction = delivered_beam(surgery.model, surgery.data, surgery.scene.laser_site_id,
                                                   surgery.scene.tissue_geom_id)
             timings["ray_s"] = (carving := time.perf_counter()) - middle
@@ -130,8 +130,8 @@ class CompiledPulse:
         if self._buffer.size < count:
             self._buffer = np.empty(2 * count)
         points, nodes_start, end = kernel.pulse_arguments(
-            tissue._heights, tissue.x, tissue.y, tissue._dx, tissue._dy, offsets, config.contour_radius**2 * (1.0 + 1e-9),
-            planned_center, unit, -0.5 / surgery.beam.sigma**2, rows.start, rows.stop, cols.start, cols.stop, lit,
+            tissue._heights, tissue.x, tissue.y, tissue._dx, tissue._dy, offsets,
+            config.contour_radius**2 * (1.0 + 1e-9), planned_center, unit, -0.5 / surgery.beam.sigma**2, rows.start, rows.stop, cols.start, cols.stop, lit,
             point, depth_v, -0.5 / beam.sigma**2, self._buffer, 0)
         exps = self._buffer[:end]
         np.exp(exps, out=exps)
@@ -139,8 +139,8 @@ class CompiledPulse:
         cost, new, healthy, cut, overcut, lowest = kernel.carve_pulse(
             points if contour_cost else _NO_POINTS[1], exps, 0, surgery.beam.amplitude, unit,
             surgery._obstacle_cost.eps, tissue._heights, rows.start, rows.stop, cols.start, cols.stop, tissue.x[cols],
-            tissue.y[rows], lit, nodes_start, beam.amplitude, v, tissue._dx, tissue._dy, _QUERY_OFFSET, tissue._fractions,
-            k_pos, k_neg, *field)
+            tissue.y[rows], lit, nodes_start, beam.amplitude, v, tissue._dx, tissue._dy, _QUERY_OFFSET,
+            tissue._fractions, k_pos, k_neg, *field)
         timings["carve_s"] = (written := time.perf_counter()) - carving
         if lowest < surgery._top[2] - surgery.scene.config.max_depth:
             _restore(surgery, arm_state)

@@ -263,5 +263,5 @@ class PairwiseSum:
                  self.totals)
 
 
-__all__ = ["BLOCK", "UNROLL", "PairwiseSum", "block_sum", "buffer_chunk", "refresh_nodes", "refresh_window", "tree_layout",
-           "tree_sum"]
+__all__ = ["BLOCK", "UNROLL", "PairwiseSum", "block_sum", "buffer_chunk", "refresh_nodes", "refresh_window",
+           "tree_layout", "tree_sum"]

@@ -274,7 +274,7 @@ class ResectionGrid:
         self._sum_arrays = self._column_sums.arrays, self._square_sum.arrays
         self._rank = _percentile_index(len(self._footprint_nodes), P95)[1]  # the 95th percentile's lower rank
         self._layout = pairwise_sum.tree_layout((self._starts.shape[1],))
-        self._floor = -np.inf  # a bound at or under the last 95th percentile's lower order statistic (resection_kernel.order_pair)
+        self._floor = -np.inf  # at or under the last 95th percentile's lower order statistic (order_pair)
         self._scored = False
 
     def critical_depth(self) -> np.ndarray:
@@ -331,8 +331,8 @@ class ResectionGrid:
                             linear_percentile(self._errors[2], P95, lambda values, k: (low, high)) if n else 0.0)
 
     def _score(self, current: np.ndarray, window: tuple[slice, slice]) -> None:
-        """Write the state of the columns in ``window`` whose heights changed (:func:`~lasersim.resection_kernel.score_window`,
-        then :meth:`_split_deep`).
+        """Write the state of the columns in ``window`` whose heights changed
+        (:func:`~lasersim.resection_kernel.score_window`, then :meth:`_split_deep`).
 
         Raises:
             NonFiniteError: a height in the window is not finite (nothing is written).

@@ -25,7 +25,7 @@ _MASK32 = 0xFFFFFFFF
 
 @numba.njit(cache=True)
 def pcg64_seed_words(entropy: np.ndarray) -> np.ndarray:
-    """``SeedSequence(entropy).generate_state(8, np.uint32)`` for (k,) uint32-valued int64 ``entropy``, k <= pool size."""
+    """``SeedSequence(entropy).generate_state(8, np.uint32)`` of (k,) int64 ``entropy`` (uint32 values, k <= 4)."""
     pool = np.empty(POOL_SIZE, np.int64)
     hash_const = INIT_A
     for i in range(POOL_SIZE):

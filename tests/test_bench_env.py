@@ -58,12 +58,14 @@ def test_the_batched_breakdown_sums_to_the_step(monkeypatch, num_envs):
 
 def _resection_keys() -> set[str]:
     keys = {f"resection_{arm}_steps_per_s" for arm in bench_env.ARMS}
+    keys |= {f"resection_{arm}_{kind}" for arm in ("none", "kinematic") for kind in ("own_steps_per_s",
+                                                                                      "compiled_speedup")}
     keys |= {f"{env}{arm}_gauss_newton_{kind}" for env in ("", "resection_") for arm in ("kinematic", "physics")
              for kind in ("steps_per_s", "speedup")}
     keys |= {f"{env}{arm}_qp_steps_per_s" for env in ("", "resection_") for arm in ("kinematic", "physics")}
     keys.add("resection_kinematic_no_contour_steps_per_s")
-    keys |= {f"resection_none_reference_{kind}" for kind in ("ms_metrics", "ms_observation", "ms_step", "speedup",
-                                                             "identical")}
+    keys |= {f"resection_none_reference_ms_{stage}" for stage in (*bench_env.RESECTION_REFERENCE_STAGES, "step")}
+    keys |= {"resection_none_reference_speedup", "resection_none_reference_identical"}
     keys |= {"contour_objective_ms", "contour_fire_ms", "contour_speedup", "ik_qp_ms", "ik_gauss_newton_ms",
              "ik_gauss_newton_speedup", "ik_gauss_newton_max_dq_rad"}
     keys |= {f"ik_{solver}_{kind}" for solver in ("qp", "gauss_newton") for kind in (
@@ -76,13 +78,23 @@ def _resection_keys() -> set[str]:
 
 
 def test_the_resection_breakdown_sums_to_the_step_and_counts_the_metrics(monkeypatch):
+    """On the compiled path (the default) and on the surgery's own (the reference's ``compiled = False``)."""
     monkeypatch.setattr(bench_env, "RESECTION_STEPS", {"none": 4, "kinematic": 4, "physics": 2})
+
+    def own_path(task):
+        task.compiled = False
+
     for arm in ("none", "kinematic"):
-        figures = bench_env.resection_stage_breakdown(arm)
-        stages = [figures[f"resection_{arm}_ms_{stage}"] for stage in bench_env.RESECTION_STAGES]
-        assert sum(stages) == pytest.approx(figures[f"resection_{arm}_ms_step"], rel=1e-9)
-        assert figures[f"resection_{arm}_ms_metrics"] > 0.0 and figures[f"resection_{arm}_ms_carve_kernel"] > 0.0
-        assert (figures[f"resection_{arm}_ms_ik"] > 0.0) == (arm == "kinematic")
+        for prepare in (None, own_path):
+            figures = bench_env.resection_stage_breakdown(arm, prepare=prepare)
+            stages = [figures[f"resection_{arm}_ms_{stage}"] for stage in bench_env.RESECTION_STAGES]
+            assert sum(stages) == pytest.approx(figures[f"resection_{arm}_ms_step"], rel=1e-9)
+            assert figures[f"resection_{arm}_ms_metrics"] > 0.0 and figures[f"resection_{arm}_ms_carve_kernel"] > 0.0
+            assert (figures[f"resection_{arm}_ms_ik"] > 0.0) == (arm == "kinematic")
+            assert figures[f"resection_{arm}_ms_write"] > 0.0
+            # the compiled carve holds the contour cost and the volumes; the own path times them apart
+            assert (figures[f"resection_{arm}_ms_contour"] > 0.0) == (prepare is own_path)
+            assert (figures[f"resection_{arm}_ms_carve_volumes"] > 0.0) == (prepare is own_path)
 
 
 def test_bench_env_prints_one_json_object(capsys, monkeypatch):
@@ -105,7 +117,7 @@ def test_bench_env_prints_one_json_object(capsys, monkeypatch):
     expected |= _resection_keys()
     assert set(report) == expected
     assert report.pop("none_reference_identical") is True  # the numpy paths end on the same tissue, bit for bit
-    assert report.pop("resection_none_reference_identical") is True  # scoring from scratch: the same last step
+    assert report.pop("resection_none_reference_identical") is True  # own path, scored from scratch: the same step
     assert all(np.isfinite(value) for value in report.values())
     assert report["none_vec2_speedup"] == pytest.approx(report["none_vec2_steps_per_s"] / report["none_steps_per_s"])
 

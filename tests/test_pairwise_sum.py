@@ -4,7 +4,8 @@ import numpy as np
 import pytest
 
 from lasersim.errors import ParameterError
-from lasersim.pairwise_sum import PairwiseSum, block_sum, buffer_chunk, tree_layout, tree_sum
+from lasersim.pairwise_sum import (PairwiseSum, block_sum, buffer_chunk, refresh_nodes, refresh_window, tree_layout,
+                                   tree_sum)
 
 
 def _window_indices(window: tuple[slice, slice], shape: tuple[int, int]) -> np.ndarray:
@@ -133,3 +134,26 @@ def test_a_malformed_window_is_refused_and_changes_nothing(window):
     with pytest.raises(ParameterError, match="window"):
         sums.update_window(window, 10)
     assert sums.total == total
+
+
+@pytest.mark.parametrize("shape, chunk", [((301, 301), None), ((220, 218), 8066), ((3, 50), None)])
+def test_the_compiled_refreshes_are_the_updates_they_stand_for(shape, chunk):
+    """refresh_nodes and refresh_window on a sum's arrays give the totals of update and update_window (and np.sum)."""
+    rng = np.random.default_rng(9)
+    data = values(rng, (2, shape[0] * shape[1]))
+    compiled, by_method = PairwiseSum(data, chunk), PairwiseSum(data.copy(), chunk)
+    for step in range(10):
+        r, c = rng.integers(0, shape[0]), rng.integers(0, shape[1])
+        part = (slice(r, min(r + rng.integers(0, 60), shape[0])), slice(c, min(c + rng.integers(0, 60), shape[1])))
+        for row in data:
+            row.reshape(shape)[part] = values(rng, row.reshape(shape)[part].shape)
+        by_method._values[:] = data
+        if step % 2:
+            refresh_window(compiled.arrays, (part[0].start, part[0].stop, part[1].start, part[1].stop), shape[1])
+            by_method.update_window(part, shape[1])
+        else:
+            refresh_nodes(compiled.arrays, _window_indices(part, shape))
+            by_method.update(_window_indices(part, shape))
+        assert list(compiled.totals) == list(by_method.totals)
+        if chunk is None:
+            assert list(compiled.totals) == [float(np.sum(row)) for row in data]

@@ -4,7 +4,8 @@ import numpy as np
 import pytest
 
 from lasersim.lesion_generators import generate
-from lasersim.resection_kernel import score_window, values_from
+from lasersim.pairwise_sum import PairwiseSum, buffer_chunk
+from lasersim.resection_kernel import book_cut, score_window, values_from
 from lasersim.resection_metrics import ResectionGrid
 
 MM = 1e-3
@@ -63,3 +64,26 @@ def test_values_from_counts_below_and_keeps_the_rest_in_order():
     for low in (-np.inf, -1.0, 0.0, 0.3, 5.0):
         below, upper = values_from(values, low)
         assert below == int((values < low).sum()) and np.array_equal(upper, values[values >= low])
+
+
+def test_book_cut_keeps_the_cut_and_its_inner_windows_sums_as_np_sum():
+    """Random pulse windows (inside, across and outside an inner window): the grid's cut and the inner view's np.sum
+    (through numpy's buffer) after each, as the resection task books a cut outside its metrics window."""
+    rng = np.random.default_rng(5)
+    pristine = rng.normal(size=(120, 130)) * 1e-3
+    heights = pristine.copy()
+    rows, cols = slice(20, 90), slice(15, 100)
+    cut = pristine - heights
+    inner = cut[rows, cols]
+    inner_cut = inner.ravel().copy()
+    sums = PairwiseSum(cut.reshape(-1)), PairwiseSum(inner_cut, buffer_chunk(inner.shape[1]))
+    for _ in range(25):
+        r0, c0 = rng.integers(0, 110), rng.integers(0, 120)
+        window = (r0, min(r0 + rng.integers(1, 40), 120), c0, min(c0 + rng.integers(1, 40), 130))
+        heights[window[0]:window[1], window[2]:window[3]] -= rng.uniform(0.0, 1e-4, (window[1] - window[0],
+                                                                                     window[3] - window[2]))
+        book_cut(pristine, heights, window, cut, sums[0].arrays, (rows.start, rows.stop, cols.start, cols.stop),
+                 inner_cut, sums[1].arrays)
+        expected = pristine - heights
+        assert np.array_equal(cut, expected) and np.array_equal(inner_cut, expected[rows, cols].ravel())
+        assert sums[0].total == float(np.sum(expected)) and sums[1].total == float(np.sum(expected[rows, cols]))
