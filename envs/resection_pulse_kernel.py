@@ -30,17 +30,18 @@ def commit_window(
     Returns False, having changed nothing, if the heightfield rejects a height (outside its range).
     """
     m, n = new.shape
-    if m * n and not write_window(block, new, r0, c0, z_frame, hfield_scale, tolerance, twin, row_stride, col_stride,
-                                  patch, patch_row, patch_col):
+    if m * n == 0:  # an empty window: nothing to write
+        return True
+    if not write_window(block, new, r0, c0, z_frame, hfield_scale, tolerance, twin, row_stride, col_stride, patch,
+                        patch_row, patch_col):
         return False
+    window = heights[r0:r0 + m, c0:c0 + n]
     for i in range(m):
         top = row_top[r0 + i]
-        reached = False
-        for j in range(n):
-            reached |= heights[r0 + i, c0 + j] >= top or new[i, j] > top
-            heights[r0 + i, c0 + j] = new[i, j]
-            overcut[r0 + i, c0 + j] += healthy[i, j]
-        if reached:
+        refresh = window[i].max() >= top or new[i].max() > top  # the row's highest node may change
+        window[i] = new[i]
+        overcut[r0 + i, c0:c0 + n] += healthy[i]
+        if refresh:
             row_top[r0 + i] = heights[r0 + i].max()
     return True
 

@@ -61,3 +61,13 @@ def test_a_height_outside_the_heightfields_range_changes_nothing(surgery):
     assert not commit_window(*_arguments(surgery, heights, overcut, row_top, 10, 20, new, np.ones_like(new)))
     after = [heights, overcut, row_top, np.array(surgery.model.hfield_data)]
     assert all(np.array_equal(a, b) for a, b in zip(before, after))
+
+
+def test_an_empty_window_writes_nothing(surgery):
+    heights = surgery.tissue.pristine.copy()
+    overcut, row_top = np.zeros_like(heights), heights.max(axis=1)
+    before = np.array(surgery.model.hfield_data)
+    for shape in ((0, 4), (3, 0)):
+        assert commit_window(*_arguments(surgery, heights, overcut, row_top, 5, 5, np.empty(shape), np.empty(shape)))
+    assert np.array_equal(heights, surgery.tissue.pristine) and not overcut.any()
+    assert np.array_equal(np.array(surgery.model.hfield_data), before)
