@@ -504,20 +504,19 @@ def resection_stage_breakdown(arm: str, config: dict | None = None, prefix: str 
     return figures
 
 
-RESECTION_REFERENCE_STAGES = ("contour", "carve_kernel", "carve_volumes", "write", "metrics", "observation", "noise")
+RESECTION_REFERENCE_STAGES = ("contour", "carve_kernel", "carve_volumes", "write", "metrics", "observation")
 """The resection stages whose fast paths the reference replaces (:func:`resection_reference_breakdown`)."""
 
 
 def resection_reference_breakdown() -> dict[str, float]:
     """The ``none`` resection breakdown beside its reference: the surgery's own path, every pulse scored and observed
-    from scratch, numpy's generator per pulse.
+    from scratch.
 
     ``resection_none_reference_ms_{stage}`` (:data:`RESECTION_REFERENCE_STAGES` and ``step``): the task with
     ``compiled = False`` (the surgery's own pulse: the profile's numpy depths, the carving kernels one by one, the
     commit and write-back), the full recomputation per pulse (every column split, numpy's sums and percentile; the
-    whole map lattice sampled) and ``np.random.default_rng([seed, 2, pulse])`` for the noise, as before the fast
-    paths; ``resection_none_reference_identical``: whether both runs end with the same observation, info and
-    heights bit for bit.
+    whole map lattice sampled), as before the fast paths; ``resection_none_reference_identical``: whether both runs
+    end with the same observation, info and heights bit for bit.
     """
     def full(task) -> None:
         metrics, observation = task._metrics, task.observation
@@ -529,7 +528,6 @@ def resection_reference_breakdown() -> dict[str, float]:
         task.compiled = False
         task._metrics = lambda pulse=None: metrics()
         task.observation = observe
-        task._normals.draw = lambda entropy, n: np.random.default_rng(entropy).standard_normal(n)
 
     states: list = []
     figures = resection_stage_breakdown("none", states=states)

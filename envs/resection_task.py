@@ -60,7 +60,6 @@ from lasersim.objective import ContourObjective
 from lasersim.policy import PulseCommand
 from lasersim.resection_metrics import ResectionGrid
 from lasersim.sdf import SignedDistanceField
-from lasersim.seeded_normals import SeededNormals
 from lasersim.units import MM3_PER_M3
 from lasersim.validation import as_array
 
@@ -180,7 +179,6 @@ class ResectionTask:
         """Whether pulses take the compiled Gaussian path (:mod:`lasersim.envs.resection_pulse`) where it applies;
         False: the surgery's own path, timed stage by stage (the same floats bit for bit)."""
         self._pulse = compiled_pulse.CompiledPulse()
-        self._normals = SeededNormals()
 
     # -- episodes ------------------------------------------------------------------------------
     def _place(self, name: str, config: dict) -> ResectionTarget:
@@ -341,18 +339,15 @@ class ResectionTask:
         """The next pulse's (theta, amplitude, centre) with its noise, when randomised (fresh arrays).
 
         Five standard normal draws of the stream ``[seed, 2, pulse]``: the amplitude's factor, the
-        centre's and the angles' offsets (``np.random.default_rng([seed, 2, pulse]).standard_normal(5)``:
-        ``normal()``'s draws in turn, here from :class:`~lasersim.seeded_normals.SeededNormals`, the same
-        floats), added in Python floats (numpy's elementwise operations).
+        centre's and the angles' offsets (``standard_normal(5)``: ``normal()``'s draws in turn).
         """
-        if not self.randomized:
-            return np.array(theta), amplitude, np.array(center)
-        c = self.config
-        z0, z1, z2, z3, z4 = self._normals.draw([self.draw.seed, 2, self.steps], 5).tolist()
-        (tx, ty, tz), (cx, cy) = theta.tolist(), center.tolist()
-        amplitude *= max(1.0 + c.pulse_amplitude_cv * z0, MIN_AMPLITUDE_FRACTION)
-        return (np.array([tx + c.pointing_angle_sd * z3, ty + c.pointing_angle_sd * z4, tz]), amplitude,
-                np.array([cx + c.pointing_sd * z1, cy + c.pointing_sd * z2]))
+        theta, center = np.array(theta), np.array(center)
+        if self.randomized:
+            c, z = self.config, np.random.default_rng([self.draw.seed, 2, self.steps]).standard_normal(5)
+            amplitude *= max(1.0 + c.pulse_amplitude_cv * float(z[0]), MIN_AMPLITUDE_FRACTION)
+            center += c.pointing_sd * z[1:3]
+            theta[:2] += c.pointing_angle_sd * z[3:5]
+        return theta, amplitude, center
 
     def _metrics(self, pulse: tuple[slice, slice] | None = None) -> dict[str, float]:
         """The true metrics, plus any cut outside the metrics window booked as over-cut.
