@@ -190,13 +190,13 @@ def interleaved_steps_per_second(runs: list[tuple]) -> list[float]:
     return [count / best for count, best in zip(counts, seconds)]
 
 
-def _interleaved_best(runs: list) -> list[float]:
-    """The best wall time of each of ``runs`` (callables) over :data:`REPEATS` rounds taking them in turn, after one
-    warm-up call each, s."""
+def _interleaved_best(runs: list, rounds: int | None = None) -> list[float]:
+    """The best wall time of each of ``runs`` (callables) over ``rounds`` (None: :data:`REPEATS`) rounds taking them
+    in turn, after one warm-up call each, s."""
     for run in runs:
         run()
     seconds = [np.inf] * len(runs)
-    for _ in range(REPEATS):
+    for _ in range(REPEATS if rounds is None else rounds):
         for k, run in enumerate(runs):
             start = time.perf_counter()
             run()
@@ -384,6 +384,8 @@ def env_figures() -> dict[str, float]:
 
 RESECTION_STEPS = {"none": 100, "kinematic": 100, "physics": 50}
 """Steps of one timed ``LaserResection-v0`` run (and of its breakdown), per arm mode."""
+RESECTION_ROUNDS = 7
+"""Rounds of :func:`resection_compiled_figures` (short runs: more rounds than :data:`REPEATS` for their best)."""
 RESECTION_STAGES = ("contour", "ik", "settle", "ray", "carve_kernel", "carve_volumes", "write", "metrics",
                     "observation", "action", "noise", "reward_info", "fire_rest", "wrappers")
 """The per-stage breakdown of a resection step (module docstring)."""
@@ -398,7 +400,7 @@ def _resection(arm: str, config: dict | None = None, compiled: bool = True, **op
                          **options)
     env.unwrapped.task.compiled = compiled
     env.reset(seed=0)
-    actions = np.zeros((4 * RESECTION_STEPS[arm], *env.action_space.shape), dtype=np.float32)
+    actions = np.zeros(((RESECTION_ROUNDS + 1) * RESECTION_STEPS[arm], *env.action_space.shape), dtype=np.float32)
     actions[:, :2] = np.random.default_rng(0).uniform(-1.0, 1.0, (len(actions), 2))
     actions[:, 4] = 1.0
     return env, iter(actions)
@@ -428,10 +430,11 @@ def resection_steps_per_second(arm: str, config: dict | None = None, **options) 
 
 def resection_compiled_figures(arm: str) -> dict[str, float]:
     """``resection_{arm}_steps_per_s`` (the compiled path, the default) and ``..._own_steps_per_s`` (``compiled =
-    False``: the surgery's own path, the reference) timed in turn, round by round, and their ratio."""
+    False``: the surgery's own path, the reference) timed in turn, :data:`RESECTION_ROUNDS` rounds, and their ratio."""
     pairs = [_resection_run(arm, compiled=compiled) for compiled in (True, False)]
     try:
-        fast, own = (RESECTION_STEPS[arm] / best for best in _interleaved_best([run for _, run in pairs]))
+        seconds = _interleaved_best([run for _, run in pairs], RESECTION_ROUNDS)
+        fast, own = (RESECTION_STEPS[arm] / best for best in seconds)
     finally:
         for env, _ in pairs:
             env.close()
