@@ -43,6 +43,7 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from lasersim.beam_profile import BeamProfile
+from lasersim.envs import resection_pulse as compiled_pulse
 from lasersim.envs.firing import BeamMissError
 from lasersim.envs.resection_config import ResectionConfig, resection_config
 from lasersim.envs.resection_target import (
@@ -174,6 +175,10 @@ class ResectionTask:
         self._cache: dict[str, ResectionTarget] = {}
         self.target: ResectionTarget | None = None
         self.steps = 0
+        self.compiled = True
+        """Whether pulses take the compiled Gaussian path (:mod:`lasersim.envs.resection_pulse`) where it applies;
+        False: the surgery's own path, timed stage by stage (the same floats bit for bit)."""
+        self._pulse = compiled_pulse.CompiledPulse()
 
     # -- episodes ------------------------------------------------------------------------------
     def _place(self, name: str, config: dict) -> ResectionTarget:
@@ -314,8 +319,12 @@ class ResectionTask:
         """
         amplitude = self.nominal_beam.amplitude if command.amplitude is None else command.amplitude
         theta, amplitude, center = self._noisy(command.theta, amplitude, command.center)
+        surgery, contour = self.surgery, self.config.contour_cost
         try:
-            record = self.surgery.fire(theta, amplitude, center=center, contour_cost=self.config.contour_cost)
+            record = self._pulse.fire(surgery, theta, amplitude, center, contour) if (
+                self.compiled and compiled_pulse.supports(surgery)) else None
+            if record is None:  # the surgery's own path (the reference; a pulse the compiled path leaves to it)
+                record = surgery.fire(theta, amplitude, center=center, contour_cost=contour)
         except (BeamMissError, ConfigError):  # a miss, or a cut deeper than the heightfield holds: nothing carved
             record = None
         self.steps += 1
@@ -366,13 +375,13 @@ class ResectionTask:
             self._inner_cut = inner.ravel().copy()
             self._cut_sums = (PairwiseSum(self._cut.reshape(-1)), PairwiseSum(
                 self._inner_cut, None if inner.flags.c_contiguous else buffer_chunk(inner.shape[1])))
+            self._cut_arrays = tuple(part.arrays for part in self._cut_sums)
         else:  # only the pulse's window changed: the grid scores the columns in it whose heights did
-            inner = (_within(rows, pulse[0]), _within(cols, pulse[1]))
-            metrics = self.target.grid.metrics(current, inner)
-            self._cut[pulse] = pristine[pulse] - heights[pulse]
-            self._cut_sums[0].update_window(pulse, heights.shape[1])
-            self._inner_cut.reshape(current.shape)[inner] = self._cut[rows, cols][inner]
-            self._cut_sums[1].update_window(inner, current.shape[1])
+            metrics = self.target.grid.metrics(current, (_within(rows, pulse[0]), _within(cols, pulse[1])))
+            lazy_module("lasersim.resection_kernel").book_cut(
+                pristine, heights, (pulse[0].start, pulse[0].stop, pulse[1].start, pulse[1].stop), self._cut,
+                self._cut_arrays[0], (rows.start, rows.stop, cols.start, cols.stop), self._inner_cut,
+                self._cut_arrays[1])
         total, inside = (part.total for part in self._cut_sums)  # np.sum of the cut and of its window, bit for bit
         outside = (total - inside) * tissue.cell_area * MM3_PER_M3
         if outside > 0.0:
