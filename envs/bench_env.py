@@ -57,8 +57,11 @@ with seed 0, in the time; the breakdown leaves resets out), seeded actions: cent
 over the centre box, perpendicular, the nominal amplitude (the train split: every pulse is randomised,
 so its beam is tilted by the pointing noise and takes the carving's tilted path);
 ``resection_{arm}_own_steps_per_s`` for ``none`` and ``kinematic``: the same with ``task.compiled = False``
-(the surgery's own pulse path, the reference of :mod:`lasersim.envs.resection_pulse`), the two timed in turn,
-and ``resection_{arm}_compiled_speedup``; ``resection_kinematic_no_contour_steps_per_s`` the kinematic one
+(the surgery's own pulse path, the reference of :mod:`lasersim.envs.resection_pulse`), and
+``resection_{arm}_nominal_steps_per_s``: the same env with ``randomize=False`` (no pointing noise: every
+pulse perpendicular, as in the ablation env's ``{arm}_steps_per_s``; its ``_tilted_`` figure is the
+tilted one), the three timed in turn, and ``resection_{arm}_compiled_speedup`` (compiled / own);
+``resection_nominal_none_ms_{stage}`` the breakdown of the nominal ``none`` env; ``resection_kinematic_no_contour_steps_per_s`` the kinematic one
 with the task option ``contour_cost=False``; the breakdown
 ``resection_{arm}_ms_{stage}`` of :data:`RESECTION_STAGES` is the ablation one with ``metrics``
 (the task's resection metrics update after each pulse) beside ``observation`` (its maps),
@@ -429,27 +432,30 @@ def resection_steps_per_second(arm: str, config: dict | None = None, **options) 
 
 
 def resection_compiled_figures(arm: str) -> dict[str, float]:
-    """``resection_{arm}_steps_per_s`` (the compiled path, the default) and ``..._own_steps_per_s`` (``compiled =
-    False``: the surgery's own path, the reference) timed in turn, :data:`RESECTION_ROUNDS` rounds, and their ratio."""
-    pairs = [_resection_run(arm, compiled=compiled) for compiled in (True, False)]
+    """``resection_{arm}_steps_per_s`` (the compiled path, the default), ``..._own_steps_per_s`` (``compiled =
+    False``: the surgery's own path, the reference) and ``..._nominal_steps_per_s`` (the compiled path with
+    ``randomize=False``: perpendicular pulses, the ablation figures' protocol) timed in turn,
+    :data:`RESECTION_ROUNDS` rounds, and the first two's ratio."""
+    runs = [_resection_run(arm, compiled=compiled, **options)
+            for compiled, options in ((True, {}), (False, {}), (True, {"randomize": False}))]
     try:
-        seconds = _interleaved_best([run for _, run in pairs], RESECTION_ROUNDS)
-        fast, own = (RESECTION_STEPS[arm] / best for best in seconds)
+        seconds = _interleaved_best([run for _, run in runs], RESECTION_ROUNDS)
+        fast, own, nominal = (RESECTION_STEPS[arm] / best for best in seconds)
     finally:
-        for env, _ in pairs:
+        for env, _ in runs:
             env.close()
     return {f"resection_{arm}_steps_per_s": fast, f"resection_{arm}_own_steps_per_s": own,
-            f"resection_{arm}_compiled_speedup": fast / own}
+            f"resection_{arm}_compiled_speedup": fast / own, f"resection_{arm}_nominal_steps_per_s": nominal}
 
 
 def resection_stage_breakdown(arm: str, config: dict | None = None, prefix: str = "resection", prepare=None,
-                              states: list | None = None) -> dict[str, float]:
+                              states: list | None = None, **options) -> dict[str, float]:
     """Return ``{prefix}_{arm}_ms_{stage}`` of :data:`RESECTION_STAGES` and ``..._ms_step``, mean ms per step.
 
     ``prepare(task)``, if given, runs on the fresh env's task first; ``states``, if given, gets the
-    last step's (observation, info) appended.
+    last step's (observation, info) appended; ``options`` go to the env (``randomize=False``).
     """
-    env, actions = _resection(arm, config)
+    env, actions = _resection(arm, config, **options)
     surgery, task = env.unwrapped.surgery, env.unwrapped.task
     if prepare is not None:
         prepare(task)
@@ -636,4 +642,5 @@ def resection_figures() -> dict[str, float]:
     for arm in ARMS:
         figures.update(resection_reference_breakdown() if arm == "none" else resection_stage_breakdown(arm))
     figures.update(resection_stage_breakdown("kinematic", QP, prefix="resection_qp"))
+    figures.update(resection_stage_breakdown("none", prefix="resection_nominal", randomize=False))
     return figures

@@ -59,7 +59,8 @@ def test_the_batched_breakdown_sums_to_the_step(monkeypatch, num_envs):
 def _resection_keys() -> set[str]:
     keys = {f"resection_{arm}_steps_per_s" for arm in bench_env.ARMS}
     keys |= {f"resection_{arm}_{kind}" for arm in ("none", "kinematic") for kind in ("own_steps_per_s",
-                                                                                      "compiled_speedup")}
+                                                                                      "compiled_speedup",
+                                                                                      "nominal_steps_per_s")}
     keys |= {f"{env}{arm}_gauss_newton_{kind}" for env in ("", "resection_") for arm in ("kinematic", "physics")
              for kind in ("steps_per_s", "speedup")}
     keys |= {f"{env}{arm}_qp_steps_per_s" for env in ("", "resection_") for arm in ("kinematic", "physics")}
@@ -72,7 +73,8 @@ def _resection_keys() -> set[str]:
         "position_error_um_median", "position_error_um_max", "angle_error_urad_median", "angle_error_urad_max",
         "unconverged")}
     keys |= {f"{prefix}_{arm}_ms_{stage}" for prefix, arms in (("resection", bench_env.ARMS),
-                                                                ("resection_qp", ("kinematic",)))
+                                                                ("resection_qp", ("kinematic",)),
+                                                                ("resection_nominal", ("none",)))
              for arm in arms for stage in (*bench_env.RESECTION_STAGES, "step")}
     return keys
 
