@@ -139,18 +139,36 @@ class AblationTask:
         """
         return self._decode(actions, (None, self.action_dim))
 
-    def _decode(self, actions, shape: tuple) -> list[PulseCommand]:
-        """The commands of ``actions`` of ``shape`` (one action, or rows of them), checked first."""
+    def decode_action_arrays(self, actions) -> tuple[np.ndarray, np.ndarray | None]:
+        """The angles (N, 3) and amplitudes (N,) (None without the amplitude component) of ``actions`` (N, action_dim).
+
+        The numbers of :meth:`decode_actions`' commands, without a command object per row (the batched envs).
+
+        Raises:
+            ShapeError, NonFiniteError, ParameterError: as :meth:`decode_action`, for any row.
+        """
+        return self._arrays(actions, (None, self.action_dim))
+
+    def _arrays(self, actions, shape: tuple) -> tuple[np.ndarray, np.ndarray | None]:
+        """The checked, clipped angles and amplitudes of ``actions`` of ``shape`` (one action, or rows of them)."""
         if np.iscomplexobj(actions):
             raise ParameterError("action must be real, got a complex array")
         # np.minimum(np.maximum()): np.clip's values for a finite action, without its wrapper's cost
         clipped = np.minimum(np.maximum(as_array(actions, "action", shape), self.action_low), self.action_high)
-        rows = clipped.reshape(-1, self.action_dim).tolist()
+        rows = clipped.reshape(-1, self.action_dim)
+        thetas = np.empty((len(rows), 3))
+        thetas[:, :2], thetas[:, 2] = rows[:, :2], self.theta_z
         if not self.control_amplitude:
-            return [PulseCommand(np.array([row[0], row[1], self.theta_z])) for row in rows]
-        low, amplitude = self.amplitude_min_fraction, self.surgery.beam.amplitude
-        return [PulseCommand(np.array([row[0], row[1], self.theta_z]), float((low + (1.0 - low) * row[2]) * amplitude))
-                for row in rows]
+            return thetas, None
+        low = self.amplitude_min_fraction
+        return thetas, (low + (1.0 - low) * rows[:, 2]) * self.surgery.beam.amplitude
+
+    def _decode(self, actions, shape: tuple) -> list[PulseCommand]:
+        """The commands of ``actions`` of ``shape`` (one action, or rows of them), checked first."""
+        thetas, amplitudes = self._arrays(actions, shape)
+        if amplitudes is None:
+            return [PulseCommand(theta) for theta in thetas]
+        return [PulseCommand(theta, amplitude) for theta, amplitude in zip(thetas, amplitudes.tolist())]
 
     def command(self, action) -> PulseCommand:
         """The command of a step: a policy's :class:`~lasersim.policy.PulseCommand` (its angle clipped into the box), or an action.

@@ -12,7 +12,7 @@ from gymnasium.error import ResetNeeded
 from gymnasium.utils import EzPickle
 
 from lasersim.envs.ablation_task import AblationTask
-from lasersim.envs.pulse_batch import PulseBatch
+from lasersim.envs.pulse_batch import PendingRecord, PulseBatch
 from lasersim.envs.surgery import EpisodeConfig, LaserSurgery
 from lasersim.envs.surgery_view import LaserSurgeryView
 from lasersim.envs.task_config import task_config
@@ -157,8 +157,6 @@ class LaserAblationEnv(Env, EzPickle):
 
     metadata = {"render_modes": ["rgb_array", "depth_array"], "render_fps": 10}
 
-    last_record = None
-    """The :class:`~lasersim.envs.surgery.PulseRecord` of the last step (None after a reset or a miss)."""
     batched: bool
     """Whether a step takes the batched env's compiled Gaussian path (:mod:`lasersim.envs.pulse_batch`, default
     True) where it applies; False: the task's own path, timed stage by stage (the same floats bit for bit),
@@ -201,6 +199,21 @@ class LaserAblationEnv(Env, EzPickle):
         self._spaces = list(self.observation_space.spaces.items())
         self._pulses = PulseBatch([self])
         self.batched = True
+        self._record = None
+
+    @property
+    def last_record(self):
+        """The :class:`~lasersim.envs.surgery.PulseRecord` of the last step (None after a reset or a miss).
+
+        A batched step leaves a :class:`~lasersim.envs.pulse_batch.PendingRecord`, built here when first read.
+        """
+        if type(self._record) is PendingRecord:
+            self._record = self._record.build()
+        return self._record
+
+    @last_record.setter
+    def last_record(self, record) -> None:
+        self._record = record
 
     @property
     def view(self) -> LaserSurgeryView:
@@ -235,9 +248,14 @@ class LaserAblationEnv(Env, EzPickle):
             raise ResetNeeded("every pulse of the raster has been fired; call reset()")
         if self.batched and PulseBatch.supports(self):
             observation = {name: np.empty((1, *space.shape), space.dtype) for name, space in self._spaces}
-            ((outcome, reward, terminated, info),) = self._pulses.fire([0], [command], observation)
-            self.last_record = outcome.record
-            return {name: value[0] for name, value in observation.items()}, reward, terminated, False, info
+            fired = self._pulses.fire([0], command.theta[None], None, observation, [command])
+            observation = {name: value[0] for name, value in observation.items()}
+            if fired.own:
+                outcome, reward, terminated, info = fired.own[0]
+                self.last_record = outcome.record
+                return observation, reward, terminated, False, info
+            self.last_record = fired.record(0)
+            return observation, float(fired.rewards[0]), bool(fired.terminated[0]), False, fired.info(0)
         outcome, reward, terminated, info = self.task.transition(command)
         self.last_record = outcome.record
         return self.task.observation(), reward, terminated, False, info

@@ -1,22 +1,32 @@
-r"""One Gaussian pulse in each of N ablation envs, with the depths' exponentials in one numpy call.
+r"""One Gaussian pulse in each of N ablation envs in three compiled calls, the depths' exponentials in one numpy call.
 
 :class:`PulseBatch` fires what :meth:`~lasersim.envs.ablation_task.AblationTask.transition` fires,
-for the envs of a :class:`~lasersim.envs.vector_env.TaskVectorEnv` at once, and writes their next
-observations; per env the same floats bit for bit (``tests/test_vector_env.py`` against gymnasium's
-``SyncVectorEnv``, ``tests/test_pulse_batch.py`` kernel by kernel). A step goes in four passes over
-the envs:
+for the envs of a :class:`~lasersim.envs.vector_env.TaskVectorEnv` (or the one env of a
+:class:`~lasersim.envs.gym_env.LaserAblationEnv`) at once, and writes their next observations; per env
+the same floats bit for bit (``tests/test_vector_env.py`` against gymnasium's ``SyncVectorEnv``,
+``tests/test_pulse_batch.py`` kernel by kernel and against the envs' own path). A step of the batch:
 
-1. per env, in Python: the planned centre and beam (:func:`~lasersim.envs.pulse_batch_kernel.beam_of`),
-   the delivered beam (``arm="none"``: the ray from the stand-off point; ``"kinematic"``: the IK,
-   the arm set there, the ray from the laser site), the carving window and lit floor
-   (:meth:`~lasersim.tissue.TissueState.carve_nodes`) and the contour's lattice points; then, compiled,
-   the exponents :math:`-s^2/(2\sigma^2)` of the contour points and the window's nodes, into one buffer;
-2. one ``np.exp`` over the buffer (numpy's exponential gives every element the float it gives it
-   alone: the kernels cannot reproduce its SIMD rounding, so the batch shares the call instead);
-3. per env, compiled: the contour cost, the new heights, over-cut and volumes; no env is committed
-   if any pulse would cut deeper than the heightfield holds (every moved arm is put back);
-4. per env, compiled: the commit, MuJoCo's heightfield write-back and the observation row; in
-   Python the tissue's totals, the surgery's pulse counter and the task's reward and info.
+1. ``beams`` (one compiled call for every env, :func:`~lasersim.envs.pulse_batch_kernel.batch_beams`): the
+   planned centre and beam of each env's pulse;
+2. ``deliver`` (per env, Python): the delivered beam, ``arm="none"``: MuJoCo's ray from the stand-off point
+   (``mj_rayHfield``, its origins and hits computed for all envs in one numpy expression); ``"kinematic"``: the IK,
+   the arm set there, the ray from the laser site; a tilted beam's window and lit floor
+   (:meth:`~lasersim.tissue.TissueState.carve_nodes`);
+3. ``arguments`` (one compiled call, :func:`~lasersim.envs.pulse_batch_kernel.batch_arguments`): a vertical beam's
+   window, the contour's lattice points and the exponents :math:`-s^2/(2\sigma^2)` of every env's contour points
+   and window nodes, into one buffer; then one ``np.exp`` over it (numpy's exponential gives every element the
+   float it gives it alone: the kernels cannot reproduce its SIMD rounding, so the batch shares the call);
+4. ``carve_commit`` (one compiled call, :func:`~lasersim.envs.pulse_batch_kernel.batch_carve_commit`): every
+   pulse's contour cost, new heights, over-cut and volumes; if none cuts deeper than its heightfield holds and
+   every window fits its heightfield's range, every commit, MuJoCo heightfield write-back and observation row
+   (else nothing is committed and every moved arm is put back);
+5. ``book`` (Python): the tissues' totals and the surgeries' counters per env; rewards, terminations and the
+   info values as (M,) arrays (:class:`FiredBatch`).
+
+The compiled calls reach each env's own arrays through a table of their addresses (one compiled
+specialisation for any N): :class:`PulseBatch` keeps the arrays it lists and refreshes an env's row when the
+env's tissue or raster arrays were replaced (a reset). No :class:`~lasersim.envs.pulse_record.PulseRecord` is
+built in the step: :meth:`FiredBatch.record` gives a :class:`PendingRecord` that builds it when it is read.
 
 :meth:`PulseBatch.supports` says which envs take this path: the ablation task on ``arm="none"`` or
 ``"kinematic"``, Gaussian nominal and tissue profiles (:class:`~lasersim.beam.GaussianBeam`: the
@@ -28,16 +38,24 @@ is fired by the env's own ``task.transition``.
 
 from __future__ import annotations
 
+import math
+from typing import Any
+
+import mujoco
 import numpy as np
 
 from lasersim.beam import GaussianBeam
 from lasersim.envs.ablation_task import AblationTask, PulseOutcome
 from lasersim.envs.arm import set_kinematic
-from lasersim.envs.firing import BeamMissError, beam_axis, delivered_beam, planned_beam
+from lasersim.envs.firing import BeamMissError, delivered_beam
 from lasersim.envs.pulse_record import PulseRecord
-from lasersim.errors import ConfigError
+from lasersim.errors import ConfigError, ParameterError
 from lasersim.lazy_import import lazy_module
+from lasersim.planners.beam_ik import IKResult
+from lasersim.policy import PulseCommand
+from lasersim.rotation import angle_between
 from lasersim.tissue import _QUERY_OFFSET, PulseVolumes, TissueState
+from lasersim.units import MM3_PER_M3, MM_PER_M
 from lasersim.validation import as_direction
 
 _LIMITS = ("height_patch_mm", "phi_patch_mm", "beam", "center_mm")
@@ -45,6 +63,7 @@ _LIMITS = ("height_patch_mm", "phi_patch_mm", "beam", "center_mm")
 _NO_TIMINGS = {"plan_s": 0.0, "contour_s": 0.0, "ik_s": 0.0, "settle_s": 0.0, "ray_s": 0.0, "carve_s": 0.0,
                "ablate_s": 0.0, "write_s": 0.0}
 """A batched pulse's ``timings``: the step is timed as a whole (``lasersim bench env``), not stage by stage."""
+_EMPTY = np.zeros((0, 0))
 
 
 def _kernel():
@@ -52,11 +71,68 @@ def _kernel():
     return lazy_module("lasersim.envs.pulse_batch_kernel")
 
 
-class _Pulse:
-    """One env's pulse between the passes: its surgery, command, beams and windows, and where its exponents lie."""
+def _address(array: np.ndarray) -> int:
+    return array.__array_interface__["data"][0]
 
-    __slots__ = ("env", "command", "beam", "planned_center", "planned_direction", "center", "direction", "ik",
-                 "arm_state", "points", "unit", "v", "depth_v", "contour_start", "window", "old", "lit", "start", "result")
+
+class PendingRecord:
+    """The :class:`~lasersim.envs.pulse_record.PulseRecord` of env row ``k`` of a :class:`FiredBatch`, built when read.
+
+    The arm-less pulse's IK outcome (:meth:`~lasersim.envs.surgery.LaserSurgery._point_robot`) holds the joints as
+    they are when the record is built: ``arm="none"`` never moves them.
+    """
+
+    __slots__ = ("batch", "row")
+
+    def __init__(self, batch: FiredBatch, row: int) -> None:
+        self.batch, self.row = batch, row
+
+    def build(self) -> PulseRecord:
+        """The record, as :meth:`~lasersim.envs.surgery.LaserSurgery.fire` returns it."""
+        batch, i = self.batch, self.row
+        env = batch.envs[i]
+        r0, r1, c0, c1 = batch.windows[i].tolist()
+        cost, removed, target, overcut, _ = batch.results[i].tolist()
+        ik = batch.iks.get(i) or env.surgery._point_robot()
+        return PulseRecord(
+            index=int(batch.indices[i]), planned_theta=batch.thetas[i].copy(),
+            planned_direction=batch.planned[i, 3:].copy(), delivered_direction=batch.directions[i].copy(),
+            planned_center=batch.planned[i, :3].copy(), delivered_center=batch.centers[i].copy(), ik=ik,
+            volumes=PulseVolumes(removed, target, overcut), contour_cost_m=cost, settle_steps=0, settled=True,
+            timings=dict(_NO_TIMINGS), window=(slice(r0, r1), slice(c0, c1)))
+
+
+class FiredBatch:
+    """What one :meth:`PulseBatch.fire` did.
+
+    Attributes:
+        rows: The envs (indices into the batch's envs) fired on the batched path, (M,) int64.
+        rewards, terminated: Their rewards and whether their rasters are done, (M,).
+        infos: Their info values, key -> (M,) array (the keys and types of
+            :meth:`~lasersim.envs.ablation_task.AblationTask.info`), or None when their tasks' keys differ.
+        own: env -> ``task.transition``'s ``(outcome, reward, terminated, info)`` for the envs fired on their
+            own path.
+    """
+
+    def __init__(self, envs: list, rows: np.ndarray, own: dict[int, tuple]) -> None:
+        self.envs, self.rows, self.own = envs, rows, own
+        self.rewards = np.zeros(0)
+        self.terminated = np.zeros(0, dtype=np.bool_)
+        self.infos: dict[str, np.ndarray] | None = None
+        self.iks: dict[int, IKResult] = {}
+
+    def record(self, k: int) -> PendingRecord:
+        """The pending record of ``rows[k]``."""
+        return PendingRecord(self, int(self.rows[k]))
+
+    def info(self, k: int) -> dict[str, Any]:
+        """The info dict of ``rows[k]``: :meth:`~lasersim.envs.ablation_task.AblationTask.info`'s keys and values."""
+        return {key: _PY[values.dtype.kind](values[k]) for key, values in self._values.items()
+                if key != "contour_cost_mm" or self._contour[k]}
+
+
+_PY = {"i": int, "b": bool, "f": float}
+"""The Python type of an info value of an array's dtype kind."""
 
 
 class PulseBatch:
@@ -72,10 +148,25 @@ class PulseBatch:
         batched = [env for env in envs if self.supports(env)]
         for env in batched[1:]:  # one copy of the (equal) fields for the batch: its lookups stay in cache
             env.surgery.tissue.share_field_arrays(batched[0].surgery.tissue)
+        n = len(envs)
         self._buffer = np.empty(0)
-        self._beam = np.empty(6)
-        self._none = (np.empty(0), np.empty((0, 3)))
-        self._limits: dict[int, np.ndarray] = {}
+        self._table = np.zeros((n, 19), np.int64)
+        self._shapes = np.zeros((n, 19, 3), np.int64)
+        self._kept: list = [None] * n  # per env: (tissue, heights, raster, arrays the table points into)
+        self._grids = np.zeros((n, 5))
+        self._writers = np.zeros((n, 3))
+        self._strides = np.zeros((n, 4), np.int64)
+        self._floors = np.zeros(n)
+        self._centroids = np.zeros((n, 3))
+        self._limits = np.zeros((n, 4))
+        self._bounds = np.zeros(n)
+        self._eps = np.zeros(n)
+        self._nominal = np.zeros(n)
+        self._n_pulses = np.zeros(n, np.int64)
+        self._contour = np.zeros(n, np.bool_)
+        self._standoff = np.zeros(n)
+        self._points = np.zeros((n, 1, 3))
+        self._weights = np.zeros(n)
 
     @staticmethod
     def supports(env) -> bool:
@@ -86,165 +177,290 @@ class PulseBatch:
                 and type(surgery.beam) is GaussianBeam and type(surgery.tissue_beam) is GaussianBeam
                 and tissue.kernel == "numba" and tissue._compiled_field)
 
-    def fire(self, rows: list[int], commands: list, observations: dict[str, np.ndarray]) -> list[tuple]:
-        """Fire ``commands[i]`` in env ``rows[i]`` and write its next observation into row ``rows[i]`` of ``observations``.
+    # -- the address table -----------------------------------------------------------------------
+    def _refresh(self, i: int) -> None:
+        """Point env ``i``'s row of the table at its current arrays (and its per-env constants), if they changed."""
+        env = self.envs[i]
+        surgery, task = env.surgery, env.task
+        tissue = surgery.tissue
+        kept = self._kept[i]
+        if kept is not None and kept[0] is tissue and kept[1] is tissue._heights and kept[2] is surgery.raster:
+            return
+        kernel = _kernel()
+        field, (k_pos, k_neg) = tissue._compiled_field_arrays()
+        writer = surgery._heightfield
+        config = surgery.config
+        contour = task.config.contour_cost
+        offsets = TissueState._lattice(config.contour_radius, config.contour_spacing) if contour else np.zeros(0)
+        arrays = {"heights": tissue._heights, "overcut": tissue._overcut_depth, "raster": surgery.raster,
+                  "lit": _EMPTY, "observation_offsets": task._offsets, "row_top": tissue._row_top, "x": tissue.x,
+                  "y": tissue.y, "origin": field[1], "inv_spacing": field[2], "spacing": field[3],
+                  "fractions": tissue._fractions, "contour_offsets": offsets, "block": writer._block,
+                  "twin": writer._twin[0], "patch": writer._patch[0], "k_pos": k_pos, "k_neg": k_neg,
+                  "values": field[0]}
+        dtypes = {"block": np.float32, "twin": np.float32, "patch": np.float32, "k_pos": np.int64, "k_neg": np.int64}
+        held = []
+        for k, name in enumerate(kernel.ARRAYS):
+            array = np.ascontiguousarray(arrays[name], dtype=dtypes.get(name, np.float64))
+            if array is not arrays[name] and name in ("heights", "overcut", "row_top", "block", "twin", "patch"):
+                raise ConfigError(f"the batched path writes {name} in place: it must be C-contiguous")
+            held.append(array)
+            self._table[i, k] = _address(array)
+            self._shapes[i, k, :array.ndim] = array.shape
+        self._kept[i] = (tissue, tissue._heights, surgery.raster, held)
+        self._grids[i] = (tissue.x[0], tissue.y[0], tissue._dx, tissue._dy, tissue.cell_area)
+        self._writers[i] = (writer._z_frame, writer._scale, 1e-9 / writer._scale)
+        self._strides[i] = (writer._twin[1], writer._twin[2], writer._patch[1], writer._patch[2])
+        self._floors[i] = surgery._top[2] - surgery.scene.config.max_depth
+        self._centroids[i] = task._raster_centroid
+        self._limits[i] = [float(task._bounds[key][1].flat[0]) for key in _LIMITS]
+        self._bounds[i] = config.contour_radius**2 * (1.0 + 1e-9)
+        self._eps[i] = surgery._obstacle_cost.eps
+        self._n_pulses[i] = surgery.n_pulses
+        self._contour[i] = contour
+        self._standoff[i] = surgery.ik.standoff
+        self._weights[i] = task.overcut_weight
+        if self._points.shape[1] < offsets.size**2:
+            self._points = np.zeros((len(self.envs), offsets.size**2, 3))
 
-        Returns, per row, what ``task.transition`` returns: ``(outcome, reward, terminated, info)``.
+    # -- the step ----------------------------------------------------------------------------------
+    def fire(self, rows, thetas: np.ndarray, amplitudes, observations: dict[str, np.ndarray],
+             commands: list | None = None) -> FiredBatch:
+        """Fire a pulse at ``thetas[k]`` (amplitude ``amplitudes[k]``, None: the beam's) in env ``rows[k]``.
+
+        Writes each env's next observation into its row of ``observations`` (arrays (N, ...)). ``commands``:
+        the :class:`~lasersim.policy.PulseCommand` of each row, if the caller has them (one with a centre
+        takes the env's own path); else they are made from the angles and amplitudes for the envs that
+        take their own path.
 
         Raises:
-            ConfigError: a pulse would cut deeper than its heightfield holds (no env changed).
+            ConfigError: a pulse would cut deeper than its heightfield holds, or its heights leave the
+                heightfield's range (no env changed).
+            ParameterError: a bad pulse (no env changed).
         """
-        pulses = []
+        n = len(self.envs)
+        rows = np.asarray(rows, dtype=np.int64)
+        full = np.zeros((n, 3))
+        full[rows] = thetas
+        amps: list = [None] * n
+        given: list = [None] * n
+        if commands is not None:
+            for row, command in zip(rows.tolist(), commands):
+                given[row], amps[row] = command, command.amplitude
+        elif amplitudes is not None:
+            for row, amplitude in zip(rows.tolist(), amplitudes.tolist()):
+                amps[row] = amplitude
+        lane = [row for row in rows.tolist() if given[row] is None or given[row].center is None]
+        for row in lane:
+            self._refresh(row)
+        state = self._plan(lane, full, amps)
+        moved: list = []
         try:
-            for row, command in zip(rows, commands):
-                pulses.append(self._prepare(self.envs[row], command))
-        except BaseException:  # a later env's bad pulse: the arms already moved go back, no env changed
-            self._restore_arms(pulses)
+            lane, tilted = self._deliver(lane, state, moved)
+            lane = self._arguments(lane, tilted, state)
+            self._carve_commit(lane, state, observations)
+        except BaseException:
+            self._restore_arms(moved)
             raise
-        batched = [pulse for pulse in pulses if pulse is not None]
-        end = 0
-        for pulse in batched:
-            end = self._arguments(pulse, end)
+        fired = self._book(lane, state)
+        for row in sorted(set(rows.tolist()) - set(lane.tolist())):
+            env = self.envs[row]
+            command = given[row] if given[row] is not None else PulseCommand(full[row].copy(), amps[row])
+            fired.own[row] = env.task.transition(command)
+            for name, value in env.task.clip_observation(env.task.observation_parts()).items():
+                observations[name][row] = value
+        return fired
+
+    def _restore_arms(self, moved: list) -> None:
+        """Put back the arms that a rejected step moved (``(env, arm state)`` pairs)."""
+        for env, arm_state in moved:
+            env.surgery._restore_arm_state(arm_state)
+
+    def _plan(self, lane: list, thetas: np.ndarray, amplitudes: list) -> dict:
+        """The planned beams of the ``lane`` envs (one compiled call) and their carving profiles' numbers."""
+        n = len(self.envs)
+        indices = np.zeros(n, np.int64)
+        beams = [None] * n
+        for row in lane:
+            surgery = self.envs[row].surgery
+            indices[row] = surgery.pulse_index
+            beams[row] = surgery.carving_beam(amplitudes[row])
+        planned = np.zeros((n, 6))
+        _kernel().batch_beams(np.array(lane, np.int64), self._table, self._shapes, self._grids, indices, thetas,
+                              planned)
+        return {"indices": indices, "beams": beams, "planned": planned, "thetas": thetas}
+
+    def _deliver(self, lane: list, state: dict, moved: list) -> tuple[np.ndarray, list]:
+        """The delivered beams (the ray or the IK per env), a tilted beam's window and lit floor (module docstring).
+
+        Returns the envs still on the batched path (a miss or a pulse that carves nothing leaves it, its arm put
+        back) and the tilted ones among them.
+        """
+        n = len(self.envs)
+        planned = state["planned"]
+        centers, directions = np.zeros((n, 3)), np.zeros((n, 3))
+        vs, units, depth_vs = np.zeros((n, 3)), np.zeros((n, 3)), np.zeros((n, 3))
+        windows = np.zeros((n, 4), np.int64)
+        iks: dict[int, IKResult] = {}
+        origins = planned[:, :3] - self._standoff[:, None] * planned[:, 3:]  # the arm-less rays' origins
+        distances = np.zeros(n)
+        kept, tilted = [], []
+        for row in lane:
+            env = self.envs[row]
+            surgery = env.surgery
+            scene = surgery.scene
+            try:
+                if surgery.arm == "none":
+                    distances[row] = mujoco.mj_rayHfield(surgery.model, surgery.data, scene.tissue_geom_id,
+                                                         origins[row], planned[row, 3:])
+                    if distances[row] < 0:
+                        continue
+                    centers[row] = origins[row] + distances[row] * planned[row, 3:]
+                    directions[row] = planned[row, 3:]
+                else:
+                    iks[row] = ik = surgery.ik.solve(planned[row, :3].copy(), planned[row, 3:].copy(),
+                                                     surgery.data.qpos.copy())
+                    moved.append((env, surgery._arm_state()))
+                    set_kinematic(surgery.model, surgery.data, ik.q[scene.qpos_adr],
+                                  addresses=(scene.qpos_adr, scene.dof_adr))
+                    centers[row], directions[row] = delivered_beam(surgery.model, surgery.data, scene.laser_site_id,
+                                                                   scene.tissue_geom_id)
+            except BeamMissError:  # the kinematic arm's ray: its arm back, the env's own path
+                self._restore_arms([moved.pop()])
+                continue
+            beam = state["beams"][row]
+            direction = directions[row]
+            tissue = surgery.tissue
+            if beam.amplitude <= tissue.cutoff:
+                window = None
+            elif surgery.arm == "none" and direction[0] == 0.0 and direction[1] == 0.0 and direction[2] == -1.0:
+                vs[row] = units[row] = depth_vs[row] = direction  # as_direction of a unit axis vector: itself
+                kept.append(row)
+                continue
+            else:
+                _, v, window, _, lit = tissue.carve_nodes(centers[row], direction, beam)
+            if window is None:  # the env's own path, from the state before the pulse
+                if surgery.arm != "none":
+                    self._restore_arms([moved.pop()])
+                continue
+            planned_only = surgery.arm == "none" or not env.task.config.contour_cost
+            vs[row] = v
+            units[row] = v if planned_only else as_direction(planned[row, 3:], "v")
+            depth_vs[row] = as_direction(v, "v")
+            windows[row] = (window[0].start, window[0].stop, window[1].start, window[1].stop)
+            lit = np.ascontiguousarray(lit)
+            self._kept[row][3][_kernel().I_LIT] = lit
+            self._table[row, _kernel().I_LIT] = _address(lit)
+            self._shapes[row, _kernel().I_LIT, :2] = lit.shape
+            kept.append(row)
+            tilted.append(row)
+        state.update(centers=centers, directions=directions, vs=vs, units=units, depth_vs=depth_vs, windows=windows,
+                     iks=iks)
+        return np.array(kept, np.int64), tilted
+
+    def _arguments(self, lane: np.ndarray, tilted: list, state: dict) -> np.ndarray:
+        """Every env's window and exponents (one compiled call), then their exponentials (one ``np.exp``)."""
+        n = len(self.envs)
+        given = np.zeros(n, np.bool_)
+        given[tilted] = True
+        lowests, s_maxs, amps, scales = np.zeros(n), np.zeros(n), np.zeros(n), np.zeros((n, 2))
+        for row in lane.tolist():
+            surgery = self.envs[row].surgery
+            tissue, beam = surgery.tissue, state["beams"][row]
+            if not given[row]:  # the window's support radius, as TissueState._window caches it
+                if beam is not tissue._support[0] or tissue.cutoff != tissue._support[1]:
+                    tissue._support = (beam, tissue.cutoff, beam.support_radius(tissue.cutoff))
+                s_maxs[row] = tissue._support[2]
+                lowests[row] = tissue._lowest
+            amps[row] = beam.amplitude
+            scales[row] = (-0.5 / surgery.beam.sigma**2, -0.5 / beam.sigma**2)
+        counts, starts, states = np.zeros(n, np.int64), np.zeros((n, 2), np.int64), np.zeros(n, np.int8)
+        self._buffer, end = _kernel().batch_arguments(
+            lane, self._table, self._shapes, given, state["windows"], self._grids, lowests, s_maxs, amps,
+            self._bounds, state["planned"], state["units"], state["centers"], state["depth_vs"], scales, self._buffer,
+            self._points, counts, starts, states)
+        if (states[lane] == 2).any():
+            raise ParameterError(f"a pulse of amplitude {amps[lane[states[lane] == 2][0]]:g} m reaches no finite "
+                                 f"window of the grid")
         buffer = self._buffer[:end]
         np.exp(buffer, out=buffer)
-        for pulse in batched:
-            self._carve(pulse, buffer)
-        for pulse in batched:
-            surgery = pulse.env.surgery
-            if pulse.result[4] < surgery._top[2] - surgery.scene.config.max_depth:
-                self._restore_arms(batched)
-                raise ConfigError(
-                    f"pulse {surgery.pulse_index} cut deeper than the heightfield holds "
-                    f"({surgery.scene.config.max_depth * 1e3:g} mm below the surface, scene max_depth): fewer passes, "
-                    f"a wider raster pitch or a smaller amplitude")
-        transitions = []
-        for row, command, pulse in zip(rows, commands, pulses):
-            env = self.envs[row]
-            if pulse is None:
-                transition = env.task.transition(command)
-                parts = env.task.clip_observation(env.task.observation_parts())
-                for name, value in parts.items():
-                    observations[name][row] = value
-            else:
-                transition = self._commit(pulse, row, observations)
-            transitions.append(transition)
-        return transitions
+        state.update(amplitudes=amps, counts=counts, starts=starts)
+        return lane[states[lane] == 0]
 
-    @staticmethod
-    def _restore_arms(pulses: list) -> None:
-        """Put back the arms that pass 1 moved for ``pulses`` (None entries: the env's own path moved nothing)."""
-        for pulse in pulses:
-            if pulse is not None and pulse.arm_state is not None:
-                pulse.env.surgery._restore_arm_state(pulse.arm_state)
+    def _carve_commit(self, lane: np.ndarray, state: dict, observations: dict[str, np.ndarray]) -> None:
+        """Carve, check and commit every pulse and write its observation row (one compiled call)."""
+        n = len(self.envs)
+        axes = state["directions"]  # the site's axis after the kinematic set is the delivered direction
+        results = np.zeros((n, 5))
+        code, env = _kernel().batch_carve_commit(
+            lane, self._table, self._shapes, self._buffer, self._points, state["counts"], state["starts"],
+            self._contour, self._nominal_amplitudes(), state["units"], self._eps, state["windows"],
+            state["amplitudes"], state["vs"], self._grids, _QUERY_OFFSET, self._floors, self._writers, self._strides,
+            state["indices"], self._n_pulses, self._centroids, axes, self._limits,
+            *(observations[key] for key in (*_LIMITS, "progress")), results)
+        if code == 1:
+            surgery = self.envs[env].surgery
+            raise ConfigError(
+                f"pulse {surgery.pulse_index} cut deeper than the heightfield holds "
+                f"({surgery.scene.config.max_depth * 1e3:g} mm below the surface, scene max_depth): fewer passes, "
+                f"a wider raster pitch or a smaller amplitude")
+        if code == 2:
+            raise ConfigError(f"pulse {self.envs[env].surgery.pulse_index}: the carved heights lie outside the "
+                              f"heightfield's range")
+        state["results"] = results
 
-    # -- the passes -----------------------------------------------------------------------------
-    def _prepare(self, env, command) -> _Pulse | None:
-        """Pass 1 up to the exponents: the beams, the window and the lit floor (None: the env's own path)."""
-        surgery, tissue = env.surgery, env.surgery.tissue
-        if command.center is not None:
-            return None
-        beam = surgery.carving_beam(command.amplitude)
-        px, py = surgery.raster[surgery.pulse_index, :2].tolist()
-        theta = command.theta
-        _kernel().beam_of(tissue._heights, tissue.x[0], tissue.y[0], tissue._dx, tissue._dy, px, py,
-                       theta[0], theta[1], theta[2], self._beam)
-        pulse = _Pulse()
-        pulse.env, pulse.command, pulse.beam = env, command, beam
-        pulse.planned_center, pulse.planned_direction = self._beam[:3].copy(), self._beam[3:].copy()
-        pulse.arm_state = None
-        try:
-            if surgery.arm == "none":
-                pulse.ik = surgery._point_robot()
-                pulse.center, pulse.direction = planned_beam(
-                    surgery.model, surgery.data, surgery.scene.tissue_geom_id, pulse.planned_center,
-                    pulse.planned_direction, surgery.ik.standoff)
-            else:
-                pulse.ik = surgery.ik.solve(pulse.planned_center, pulse.planned_direction, surgery.data.qpos.copy())
-                pulse.arm_state = surgery._arm_state()
-                set_kinematic(surgery.model, surgery.data, pulse.ik.q[surgery.scene.qpos_adr],
-                              addresses=(surgery.scene.qpos_adr, surgery.scene.dof_adr))
-                pulse.center, pulse.direction = delivered_beam(
-                    surgery.model, surgery.data, surgery.scene.laser_site_id, surgery.scene.tissue_geom_id)
-            _, pulse.v, pulse.window, pulse.old, pulse.lit = tissue.carve_nodes(pulse.center, pulse.direction, beam)
-        except BeamMissError:
-            pulse.window = None
-        except BaseException:  # a bad pulse: this env's arm goes back too
-            self._restore_arms([pulse])
-            raise
-        if pulse.window is None:  # the env's own path, from the state before the pulse
-            self._restore_arms([pulse])
-            return None
-        # the profile's ablate normalises the contour's beam, its depth the carve's (normalised) beam once more
-        planned = surgery.arm == "none" or not env.task.config.contour_cost  # none: v is the planned beam's own
-        pulse.unit = pulse.v if planned else as_direction(pulse.planned_direction, "v")
-        pulse.depth_v = as_direction(pulse.v, "v")
-        return pulse
+    def _nominal_amplitudes(self) -> np.ndarray:
+        for i, env in enumerate(self.envs):
+            self._nominal[i] = env.surgery.beam.amplitude
+        return self._nominal
 
-    def _arguments(self, pulse: _Pulse, start: int) -> int:
-        """Pass 1's exponents of the contour points and the window's nodes from ``start`` on; return the end."""
-        surgery, tissue = pulse.env.surgery, pulse.env.surgery.tissue
-        rows, cols = pulse.window
-        contour = pulse.env.task.config.contour_cost
-        offsets = TissueState._lattice(surgery.config.contour_radius, surgery.config.contour_spacing) if contour \
-            else self._none[0]
-        count = pulse.old.size + offsets.size**2
-        if self._buffer.size < start + count:
-            grown = np.empty(2 * (start + count))
-            grown[:start] = self._buffer[:start]
-            self._buffer = grown
-        points, pulse.start, end = _kernel().pulse_arguments(
-            tissue._heights, tissue.x, tissue.y, tissue._dx, tissue._dy, offsets,
-            surgery.config.contour_radius**2 * (1.0 + 1e-9), pulse.planned_center, pulse.unit,
-            -0.5 / surgery.beam.sigma**2, rows.start, rows.stop, cols.start, cols.stop, pulse.lit, pulse.center,
-            pulse.depth_v, -0.5 / pulse.beam.sigma**2, self._buffer, start)
-        pulse.points = points if contour else None
-        pulse.contour_start = start
-        return end
-
-    def _carve(self, pulse: _Pulse, exps: np.ndarray) -> None:
-        """Pass 3: the contour cost, the new heights, over-cut depths, volumes and lowest node of one pulse."""
-        surgery, tissue = pulse.env.surgery, pulse.env.surgery.tissue
-        field, (k_pos, k_neg) = tissue._compiled_field_arrays()
-        rows, cols = pulse.window
-        points = self._none[1] if pulse.points is None else pulse.points
-        cost, new, healthy, cut, overcut, lowest = _kernel().carve_pulse(
-            points, exps, pulse.contour_start, surgery.beam.amplitude, pulse.unit, surgery._obstacle_cost.eps,
-            tissue._heights, rows.start, rows.stop, cols.start, cols.stop, tissue.x[cols], tissue.y[rows], pulse.lit,
-            pulse.start, pulse.beam.amplitude, pulse.v, tissue._dx, tissue._dy, _QUERY_OFFSET, tissue._fractions,
-            k_pos, k_neg, *field)
-        removed, overcut = cut * tissue.cell_area, overcut * tissue.cell_area
-        pulse.result = (np.nan if pulse.points is None else cost, new, healthy,
-                        PulseVolumes(removed, removed - overcut, overcut), lowest)
-
-    def _commit(self, pulse: _Pulse, row: int, observations: dict[str, np.ndarray]) -> tuple:
-        """Pass 4 for one pulse: commit, write-back, observation row, counters, record, reward and info."""
-        env = pulse.env
-        surgery, tissue, task = env.surgery, env.surgery.tissue, env.task
-        cost, new, healthy, volumes, lowest = pulse.result
-        rows, cols = pulse.window
-        index = surgery.pulse_index
-        aim = surgery.raster[min(index + 1, surgery.n_pulses - 1), :2].tolist()
-        axis = pulse.direction if surgery.arm == "none" else beam_axis(surgery.data, surgery.scene.laser_site_id)
-        writer = surgery._heightfield
-        field, _ = tissue._compiled_field_arrays()
-        limits = self._limits.get(row)
-        if limits is None:  # the task's bounds, symmetric about 0 but the progress's [0, 1]
-            limits = self._limits[row] = np.array([float(task._bounds[key][1].flat[0]) for key in _LIMITS])
-        if not _kernel().commit_and_observe(
-                tissue._heights, tissue._overcut_depth, tissue._row_top, rows.start, cols.start, new, healthy,
-                writer._block, writer._z_frame, writer._scale, 1e-9 / writer._scale, *writer._twin, *writer._patch,
-                tissue.x[0], tissue.y[0], tissue._dx, tissue._dy, aim[0], aim[1], task._offsets, surgery.beam.amplitude,
-                *field, task._raster_centroid, axis, (index + 1) / surgery.n_pulses, limits, row,
-                *(observations[key] for key in (*_LIMITS, "progress"))):
-            raise ConfigError(f"pulse {index}: the carved heights lie outside the heightfield's range")
-        tissue.count_pulse(volumes, lowest)
-        surgery._axis = pulse.direction
-        surgery.pulse_index += 1
-        record = PulseRecord(
-            index=index, planned_theta=pulse.command.theta.copy(), planned_direction=pulse.planned_direction,
-            delivered_direction=pulse.direction, planned_center=pulse.planned_center, delivered_center=pulse.center,
-            ik=pulse.ik, volumes=volumes, contour_cost_m=cost, settle_steps=0, settled=True,
-            timings=dict(_NO_TIMINGS), window=pulse.window)
-        outcome = PulseOutcome(index, pulse.command, record)
-        reward, reward_info = task.reward(outcome)
-        return outcome, reward, bool(surgery.done), task.info(outcome, reward_info)
+    def _book(self, lane: np.ndarray, state: dict) -> FiredBatch:
+        """The tissues' totals and the surgeries' counters per env; rewards and info values as arrays."""
+        fired = FiredBatch(self.envs, lane, {})
+        results, directions, centers = state["results"], state["directions"], state["centers"]
+        rows = lane.tolist()
+        for row, (_, removed, target, overcut, lowest) in zip(rows, results[lane].tolist()):
+            surgery = self.envs[row].surgery
+            surgery.tissue.count_pulse(PulseVolumes(removed, target, overcut), lowest)
+            surgery._axis = directions[row].copy()
+            surgery.pulse_index += 1
+        fired.indices, fired.thetas, fired.planned = state["indices"], state["thetas"], state["planned"]
+        fired.centers, fired.directions, fired.windows, fired.results = centers, directions, state["windows"], results
+        fired.iks = state["iks"]
+        mine = results[lane]
+        removed_target = mine[:, 2] * MM3_PER_M3
+        overcut = -self._weights[lane] * mine[:, 3] * MM3_PER_M3
+        fired.rewards = removed_target + overcut
+        fired.terminated = state["indices"][lane] + 1 >= self._n_pulses[lane]
+        difference = centers[lane] - state["planned"][lane, :3]
+        infos = {
+            "pulse_index": state["indices"][lane],
+            "beam_missed": np.zeros(lane.size, np.bool_),
+            "reward_removed_target": removed_target,
+            "reward_overcut": overcut,
+            "removed_mm3": mine[:, 1] * MM3_PER_M3,
+            "removed_target_mm3": removed_target.copy(),
+            "overcut_mm3": mine[:, 3] * MM3_PER_M3,
+            "contour_cost_mm": mine[:, 0] * MM_PER_M,
+            "ik_converged": np.ones(lane.size, np.bool_),
+            "ik_position_error_mm": np.zeros(lane.size),
+            "ik_angle_error_deg": np.zeros(lane.size),
+            "beam_angle_error_deg": np.zeros(lane.size),
+            # np.linalg.norm's operations (validation.as_direction), per env: numpy's dot of each row
+            "center_error_mm": np.array([math.sqrt(d.dot(d)) for d in difference]) * MM_PER_M,
+        }
+        for k, row in enumerate(rows):
+            ik = fired.iks.get(row)
+            if ik is not None:
+                infos["ik_converged"][k] = bool(ik.converged)
+                infos["ik_position_error_mm"][k] = float(ik.position_error_m * MM_PER_M)
+                infos["ik_angle_error_deg"][k] = float(np.degrees(ik.angle_error_rad))
+                delivered, wanted = directions[row], state["planned"][row, 3:]
+                if not (delivered == wanted).all():
+                    infos["beam_angle_error_deg"][k] = float(np.degrees(angle_between(delivered, wanted)))
+        contour = self._contour[lane]
+        fired._values, fired._contour = infos, contour
+        if not contour.any():
+            del infos["contour_cost_mm"]
+        fired.infos = infos if contour.all() or not contour.any() else None
+        return fired

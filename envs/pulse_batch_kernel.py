@@ -30,6 +30,9 @@ import math
 
 import numba
 import numpy as np
+from numba import types
+from numba.core import cgutils
+from numba.extending import intrinsic
 
 from lasersim.carving_kernel import image_heights
 from lasersim.envs.heightfield_kernel import write_window
@@ -278,3 +281,243 @@ def _clip32(value: float, limit: float) -> np.float32:
     """``np.minimum(np.maximum(np.float32(value), -limit), limit)`` with float32 bounds."""
     bound = np.float32(limit)
     return min(max(np.float32(value), -bound), bound)
+
+
+
+# -- a batch of N envs in three calls (:class:`~lasersim.envs.pulse_batch.PulseBatch`) --------------------------------
+# Each env's arrays enter as the addresses of their data (an (N, len(ARRAYS)) int64 table) and their shapes, so
+# that one call reaches every env's own arrays in place, whatever N (one compiled specialisation); the caller keeps
+# the arrays alive and C-contiguous while the table holds them (:class:`~lasersim.envs.pulse_batch.PulseBatch`).
+
+ARRAYS = ("heights", "overcut", "raster", "lit", "observation_offsets", "row_top", "x", "y", "origin", "inv_spacing",
+          "spacing", "fractions", "contour_offsets", "block", "twin", "patch", "k_pos", "k_neg", "values")
+"""The per-env arrays of the address table, in its column order: float64 2-D (heights to observation_offsets),
+float64 1-D (row_top to contour_offsets), float32 2-D (the heightfield's blocks), int64 2-D (the sign tables),
+float64 3-D (the field's values)."""
+(I_HEIGHTS, I_OVERCUT, I_RASTER, I_LIT, I_OBS_OFFSETS, I_ROW_TOP, I_X, I_Y, I_ORIGIN, I_INV_SPACING, I_SPACING,
+ I_FRACTIONS, I_CONTOUR, I_BLOCK, I_TWIN, I_PATCH, I_K_POS, I_K_NEG, I_VALUES) = range(len(ARRAYS))
+"""The columns of :data:`ARRAYS` in the table."""
+
+
+@intrinsic
+def _pointer(typingctx, address):
+    """The integer ``address`` as a ``void*`` (for :func:`numba.carray`)."""
+    if not isinstance(address, types.Integer):
+        return None
+
+    def codegen(context, builder, signature, args):
+        return builder.inttoptr(args[0], cgutils.voidptr_t)
+
+    return types.voidptr(address), codegen
+
+
+@numba.njit(cache=True)
+def _f8(table: np.ndarray, shapes: np.ndarray, i: int, k: int) -> np.ndarray:
+    """Env ``i``'s float64 2-D array ``k`` of the table."""
+    return numba.carray(_pointer(table[i, k]), (shapes[i, k, 0], shapes[i, k, 1]), np.float64)
+
+
+@numba.njit(cache=True)
+def _f8_1d(table: np.ndarray, shapes: np.ndarray, i: int, k: int) -> np.ndarray:
+    """Env ``i``'s float64 1-D array ``k`` of the table."""
+    return numba.carray(_pointer(table[i, k]), shapes[i, k, 0], np.float64)
+
+
+@numba.njit(cache=True)
+def _f4(table: np.ndarray, shapes: np.ndarray, i: int, k: int) -> np.ndarray:
+    """Env ``i``'s float32 2-D array ``k`` of the table."""
+    return numba.carray(_pointer(table[i, k]), (shapes[i, k, 0], shapes[i, k, 1]), np.float32)
+
+
+@numba.njit(cache=True)
+def _i8(table: np.ndarray, shapes: np.ndarray, i: int, k: int) -> np.ndarray:
+    """Env ``i``'s int64 2-D array ``k`` of the table."""
+    return numba.carray(_pointer(table[i, k]), (shapes[i, k, 0], shapes[i, k, 1]), np.int64)
+
+
+@numba.njit(cache=True)
+def _field(table: np.ndarray, shapes: np.ndarray, i: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Env ``i``'s field arrays ``(values, origin, inv_spacing, spacing)``."""
+    values = numba.carray(_pointer(table[i, I_VALUES]), (shapes[i, I_VALUES, 0], shapes[i, I_VALUES, 1],
+                                                         shapes[i, I_VALUES, 2]), np.float64)
+    return (values, _f8_1d(table, shapes, i, I_ORIGIN), _f8_1d(table, shapes, i, I_INV_SPACING),
+            _f8_1d(table, shapes, i, I_SPACING))
+
+
+@numba.njit(cache=True)
+def batch_beams(rows: np.ndarray, table: np.ndarray, shapes: np.ndarray, grids: np.ndarray, indices: np.ndarray,
+                thetas: np.ndarray, out: np.ndarray) -> None:
+    """:func:`beam_of` of each env ``i`` in ``rows``: its raster pulse ``indices[i]`` at ``thetas[i]`` into ``out[i]``.
+
+    ``grids`` (N, 5): x0, y0, dx, dy and the cell area of each env's grid; ``out`` (N, 6).
+    """
+    for i in rows:
+        grid, raster = grids[i], _f8(table, shapes, i, I_RASTER)
+        beam_of(_f8(table, shapes, i, I_HEIGHTS), grid[0], grid[1], grid[2], grid[3], raster[indices[i], 0],
+                raster[indices[i], 1], thetas[i, 0], thetas[i, 1], thetas[i, 2], out[i])
+
+
+@numba.njit(cache=True)
+def _index_range(start: float, size: int, step: float, center: float, half_width: float) -> tuple[int, int]:
+    """:meth:`lasersim.tissue.TissueState._index_range`'s (start, stop)."""
+    lo = min(max(math.ceil((center - half_width - start) / step - 1e-9), 0), size)
+    hi = min(max(math.floor((center + half_width - start) / step + 1e-9) + 1, 0), size)
+    return lo, max(lo, hi)
+
+
+@numba.njit(cache=True)
+def vertical_window(q: np.ndarray, v: np.ndarray, amplitude: float, lowest: float, highest: float, s_max: float,
+                    x: np.ndarray, y: np.ndarray, dx: float, dy: float) -> tuple[int, int, int, int, bool]:
+    """:meth:`lasersim.tissue.TissueState._window` of a beam with v_x = v_y = 0: (r0, r1, c0, c1, finite).
+
+    The method's operations in their order (``v_i ** 2`` is ``v_i * v_i`` for v_i = 0; Python's ``min`` and
+    ``max`` of the offsets keep the first of equal values, as here). ``finite`` False: the window's bounds
+    overflow (the method's ParameterError), the rest is then meaningless.
+    """
+    bounds = np.empty(4, np.int64)
+    rise0, rise1, rise2 = lowest - q[2], highest - q[2], q[2] - q[2]
+    for k in range(2):
+        i = 1 - k
+        o0, o1, o2 = rise0 * v[i] / v[2], rise1 * v[i] / v[2], rise2 * v[i] / v[2]
+        low_o, high_o = o0, o0
+        if o1 < low_o:
+            low_o = o1
+        if o2 < low_o:
+            low_o = o2
+        if o1 > high_o:
+            high_o = o1
+        if o2 > high_o:
+            high_o = o2
+        reach = s_max * math.sqrt(1.0 + v[i] * v[i] / (v[2] * v[2])) + amplitude * abs(v[i])
+        low, high = q[i] + low_o - reach, q[i] + high_o + reach
+        if not math.isfinite(high - low):
+            return 0, 0, 0, 0, False
+        axis, step = (y, dy) if k == 0 else (x, dx)
+        lo, hi = _index_range(axis[0], axis.size, step, 0.5 * (low + high), 0.5 * (high - low))
+        bounds[2 * k], bounds[2 * k + 1] = lo, hi
+    return bounds[0], bounds[1], bounds[2], bounds[3], True
+
+
+@numba.njit(cache=True)
+def batch_arguments(
+    rows: np.ndarray, table: np.ndarray, shapes: np.ndarray, given: np.ndarray, windows: np.ndarray,
+    grids: np.ndarray, lowests: np.ndarray, s_maxs: np.ndarray, amplitudes: np.ndarray, bounds: np.ndarray,
+    planned: np.ndarray, units: np.ndarray, centers: np.ndarray, depth_vs: np.ndarray, scales: np.ndarray,
+    buffer: np.ndarray, points: np.ndarray, counts: np.ndarray, starts: np.ndarray, states: np.ndarray,
+) -> tuple[np.ndarray, int]:
+    """Pass 1's compiled part for the envs ``rows``: each one's window, contour points and exponents, one after another.
+
+    An env with ``given[i]`` has its window ``windows[i]`` (r0, r1, c0, c1) and lit floor (the table's ``lit``)
+    from :meth:`~lasersim.tissue.TissueState.carve_nodes`; any other's beam is vertical, its window
+    :func:`vertical_window`'s (written into ``windows[i]``), its lit floor the window's heights. Per env
+    :func:`pulse_arguments` writes into ``buffer`` from where the last env's ended; its points go into
+    ``points[i, :counts[i]]``, where its contour's and window's exponents start into ``starts[i]``.
+    ``states[i]``: 0 fired, 1 no window (the env's own path), 2 a window beyond the float range.
+    Returns the buffer (a larger copy when it was too small) and the end of the exponents.
+    """
+    end = 0
+    for i in rows:
+        grid, heights = grids[i], _f8(table, shapes, i, I_HEIGHTS)
+        x, y = _f8_1d(table, shapes, i, I_X), _f8_1d(table, shapes, i, I_Y)
+        if given[i]:
+            r0, r1, c0, c1 = windows[i, 0], windows[i, 1], windows[i, 2], windows[i, 3]
+            lit = _f8(table, shapes, i, I_LIT)
+        else:
+            r0, r1, c0, c1, finite = vertical_window(centers[i], depth_vs[i], amplitudes[i], lowests[i],
+                                                     _f8_1d(table, shapes, i, I_ROW_TOP).max(), s_maxs[i], x, y,
+                                                     grid[2], grid[3])
+            if not finite:
+                states[i] = 2
+                continue
+            if r0 >= r1 or c0 >= c1:
+                states[i] = 1
+                continue
+            windows[i, 0], windows[i, 1], windows[i, 2], windows[i, 3] = r0, r1, c0, c1
+            lit = np.ascontiguousarray(heights[r0:r1, c0:c1])
+        states[i] = 0
+        offsets = _f8_1d(table, shapes, i, I_CONTOUR)
+        need = end + lit.size + offsets.size * offsets.size
+        if need > buffer.size:
+            grown = np.empty(2 * need)
+            grown[:end] = buffer[:end]
+            buffer = grown
+        found, middle, stop = pulse_arguments(
+            heights, x, y, grid[2], grid[3], offsets, bounds[i], planned[i], units[i], scales[i, 0], r0, r1, c0, c1,
+            lit, centers[i], depth_vs[i], scales[i, 1], buffer, end)
+        counts[i] = found.shape[0]
+        points[i, :found.shape[0]] = found
+        starts[i, 0], starts[i, 1] = end, middle
+        end = stop
+    return buffer, end
+
+
+@numba.njit(cache=True)
+def window_fits(new: np.ndarray, z_frame: float, scale: float, tolerance: float) -> bool:
+    """Whether :func:`lasersim.envs.heightfield_kernel.write_window` takes the heights ``new`` (its first pass)."""
+    for value in new.ravel():
+        normalised = (value - z_frame) / scale
+        if not (normalised >= -tolerance and normalised <= 1.0 + tolerance):
+            return False
+    return True
+
+
+@numba.njit(cache=True)
+def batch_carve_commit(
+    rows: np.ndarray, table: np.ndarray, shapes: np.ndarray, exps: np.ndarray, points: np.ndarray,
+    counts: np.ndarray, starts: np.ndarray, contour: np.ndarray, nominal: np.ndarray, units: np.ndarray,
+    eps: np.ndarray, windows: np.ndarray, amplitudes: np.ndarray, vs: np.ndarray, grids: np.ndarray,
+    query_offset: tuple[float, float], floors: np.ndarray, writers: np.ndarray, strides: np.ndarray,
+    indices: np.ndarray, n_pulses: np.ndarray, centroids: np.ndarray, axes: np.ndarray, limits: np.ndarray,
+    out_height: np.ndarray, out_phi: np.ndarray, out_beam: np.ndarray, out_center: np.ndarray,
+    out_progress: np.ndarray, results: np.ndarray,
+) -> tuple[int, int]:
+    """Passes 3 and 4 for the envs ``rows``: carve every pulse, check them all, then commit each and write its row.
+
+    Per env ``i`` (``writers`` (N, 3): the heightfield's z frame, scale and tolerance; ``strides`` (N, 4): the
+    twin's strides and the patch's first node): :func:`contour_cost` (NaN without ``contour[i]``) and
+    :func:`carve_volumes`; then, if no pulse cuts below ``floors[i]`` and every window fits its heightfield
+    (:func:`window_fits`), :func:`commit_and_observe` into row ``i`` of the observation. ``results[i]``: the
+    contour cost, removed, removed target and over-cut volume (m^3), the lowest new node (m).
+
+    Returns ``(0, -1)`` when every pulse was committed, else ``(1, i)`` (env i cuts too deep) or ``(2, i)``
+    (env i's heights lie outside its heightfield's range), having changed nothing.
+    """
+    news = [np.empty((0, 0)) for _ in range(rows.size)]
+    healthies = [np.empty((0, 0)) for _ in range(rows.size)]
+    for k in range(rows.size):
+        i = rows[k]
+        r0, r1, c0, c1 = windows[i, 0], windows[i, 1], windows[i, 2], windows[i, 3]
+        values, origin, inv_spacing, spacing = _field(table, shapes, i)
+        cost = contour_cost(points[i, :counts[i]], exps, starts[i, 0], nominal[i], units[i], eps[i], values, origin,
+                            inv_spacing, spacing)
+        grid = grids[i]
+        new, healthy, cut, overcut, lowest = carve_volumes(
+            _f8(table, shapes, i, I_HEIGHTS), r0, r1, c0, c1, _f8_1d(table, shapes, i, I_X)[c0:c1],
+            _f8_1d(table, shapes, i, I_Y)[r0:r1], _f8(table, shapes, i, I_LIT), exps, starts[i, 1], amplitudes[i], vs[i],
+            grid[2], grid[3], query_offset, _f8_1d(table, shapes, i, I_FRACTIONS), _i8(table, shapes, i, I_K_POS),
+            _i8(table, shapes, i, I_K_NEG), values, origin, inv_spacing, spacing)
+        removed, overcut = cut * grid[4], overcut * grid[4]
+        results[i, 0] = cost if contour[i] else np.nan
+        results[i, 1], results[i, 2], results[i, 3], results[i, 4] = removed, removed - overcut, overcut, lowest
+        news[k], healthies[k] = new, healthy
+    for k in range(rows.size):
+        if results[rows[k], 4] < floors[rows[k]]:
+            return 1, rows[k]
+    for k in range(rows.size):
+        i = rows[k]
+        if not window_fits(news[k], writers[i, 0], writers[i, 1], writers[i, 2]):
+            return 2, i
+    for k in range(rows.size):
+        i = rows[k]
+        grid, raster, index = grids[i], _f8(table, shapes, i, I_RASTER), indices[i]
+        aim = min(index + 1, n_pulses[i] - 1)
+        values, origin, inv_spacing, spacing = _field(table, shapes, i)
+        commit_and_observe(
+            _f8(table, shapes, i, I_HEIGHTS), _f8(table, shapes, i, I_OVERCUT), _f8_1d(table, shapes, i, I_ROW_TOP),
+            windows[i, 0], windows[i, 2], news[k], healthies[k], _f4(table, shapes, i, I_BLOCK), writers[i, 0],
+            writers[i, 1], writers[i, 2], _f4(table, shapes, i, I_TWIN), strides[i, 0], strides[i, 1],
+            _f4(table, shapes, i, I_PATCH), strides[i, 2], strides[i, 3], grid[0], grid[1], grid[2], grid[3],
+            raster[aim, 0], raster[aim, 1], _f8(table, shapes, i, I_OBS_OFFSETS), nominal[i], values, origin,
+            inv_spacing, spacing, centroids[i], axes[i], (index + 1) / n_pulses[i], limits[i], i, out_height, out_phi,
+            out_beam, out_center, out_progress)
+    return 0, -1

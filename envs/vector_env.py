@@ -43,6 +43,7 @@ from lasersim.envs.ablation_task import AblationTask
 from lasersim.envs.gym_env import LaserAblationEnv
 from lasersim.envs.pulse_batch import PulseBatch
 from lasersim.errors import ConfigError, ParameterError
+from lasersim.policy import PulseCommand
 
 
 class TaskVectorEnv(VectorEnv):
@@ -124,61 +125,92 @@ class TaskVectorEnv(VectorEnv):
         actions = np.asarray(actions)
         if actions.shape[:1] != (self.num_envs,):
             raise ParameterError(f"actions must have {self.num_envs} rows, got shape {actions.shape}")
-        commands = self._commands(actions)
-        for i, (env, command) in enumerate(zip(self.envs, commands)):
-            if command is not None and env.surgery.done:
+        thetas, amplitudes, commands = self._commands(actions)
+        for i, env in enumerate(self.envs):
+            if not self._autoreset[i] and env.surgery.done:
                 raise ResetNeeded(f"env {i}: every pulse of the raster has been fired; call reset()")
         rewards = np.zeros(self.num_envs)
         terminations = np.zeros(self.num_envs, dtype=np.bool_)
         truncations = np.zeros(self.num_envs, dtype=np.bool_)
         observations = {name: np.empty((self.num_envs, *space.shape), space.dtype)
                         for name, space in self.single_observation_space.spaces.items()}
-        batched = [i for i, command in enumerate(commands)
-                   if command is not None and getattr(self.envs[i], "batched", True) and PulseBatch.supports(self.envs[i])]
-        transitions = dict(zip(batched, self._pulses.fire(batched, [commands[i] for i in batched], observations)))
+        batched = [i for i in range(self.num_envs) if not self._autoreset[i] and self._batched(i)]
+        fired = self._pulses.fire(batched, thetas[batched], None if amplitudes is None else amplitudes[batched],
+                                  observations, None if commands is None else [commands[i] for i in batched])
+        rewards[fired.rows] = fired.rewards
+        terminations[fired.rows] = fired.terminated
+        for k, i in enumerate(fired.rows.tolist()):
+            self.envs[i].last_record = fired.record(k)
+        self._elapsed[~self._autoreset] += 1
+        if fired.rows.size == self.num_envs and fired.infos is not None:  # the usual step: every env batched
+            info = {}
+            for key, values in fired.infos.items():
+                info[key], info[f"_{key}"] = values, np.ones(self.num_envs, dtype=np.bool_)
+        else:
+            info = self._batch_infos(self._infos(fired, thetas, amplitudes, commands, observations, rewards,
+                                                 terminations))
+        if self.max_episode_steps is not None:
+            truncations[:] = ~self._autoreset & (self._elapsed >= self.max_episode_steps)
+        self._elapsed[self._autoreset] = 0
+        self._autoreset = terminations | truncations
+        return observations, rewards, terminations, truncations, info
+
+    def _batched(self, i: int) -> bool:
+        """Whether env ``i`` fires through the :class:`~lasersim.envs.pulse_batch.PulseBatch`."""
+        env = self.envs[i]
+        return getattr(env, "batched", True) and PulseBatch.supports(env)
+
+    def _infos(self, fired, thetas, amplitudes, commands, observations, rewards, terminations) -> list[dict]:
+        """Each env's info of a step that is not every env's batched pulse, firing the others (their own path, resets)."""
+        infos: list = [None] * self.num_envs
+        for k, i in enumerate(fired.rows.tolist()):
+            infos[i] = fired.info(k)
+        for i, (outcome, rewards[i], terminations[i], infos[i]) in fired.own.items():
+            self.envs[i].last_record = outcome.record
         parts: dict[int, dict[str, np.ndarray]] = {}
-        infos: list[dict[str, Any]] = []
-        for i, (env, command) in enumerate(zip(self.envs, commands)):
-            if command is None:
-                observation, info = env.reset()
+        for i, env in enumerate(self.envs):
+            if self._autoreset[i]:
+                observation, infos[i] = env.reset()
                 for name, value in observation.items():
                     observations[name][i] = value
-                self._elapsed[i] = 0
-            else:
-                if i in transitions:
-                    outcome, rewards[i], terminations[i], info = transitions[i]
-                else:
-                    outcome, rewards[i], terminations[i], info = env.task.transition(command)
-                    parts[i] = env.task.observation_parts()
+            elif infos[i] is None:  # an env off the batched path
+                command = commands[i] if commands is not None else PulseCommand(
+                    thetas[i].copy(), None if amplitudes is None else float(amplitudes[i]))
+                outcome, rewards[i], terminations[i], infos[i] = env.task.transition(command)
                 env.last_record = outcome.record
-                self._elapsed[i] += 1
-                truncations[i] = self.max_episode_steps is not None and self._elapsed[i] >= self.max_episode_steps
-            infos.append(info)
+                parts[i] = env.task.observation_parts()
         if parts:
             rows = list(parts)
             stacked = {name: np.stack([parts[i][name] for i in rows]) for name in observations}
             for name, value in self.envs[rows[0]].task.clip_observation(stacked).items():
                 observations[name][rows] = value
-        self._autoreset = terminations | truncations
-        return observations, rewards, terminations, truncations, self._batch_infos(infos)
+        return infos
 
-    def _commands(self, actions: np.ndarray) -> list:
-        """Each env's command of this step (None: the env resets), every action checked before any pulse fires.
+    def _commands(self, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray | None, list | None]:
+        """Each env's angle (N, 3), amplitude (N,) or None, and commands (a list, when the actions were not numbers).
 
-        An array of numbers for envs of one ablation task and action box is decoded in one call
-        (:meth:`~lasersim.envs.ablation_task.AblationTask.decode_actions`); anything else env by env.
+        Every action is checked before any pulse fires; a resetting env's is not read. An array of numbers for
+        envs of one ablation task and action box is decoded in one call
+        (:meth:`~lasersim.envs.ablation_task.AblationTask.decode_action_arrays`); anything else env by env.
         """
         task = self.envs[0].task
         amplitude = task.surgery.beam.amplitude  # the amplitude component scales each env's nominal peak
+        rows = np.flatnonzero(~self._autoreset)
+        thetas = np.zeros((self.num_envs, 3))
         if actions.dtype != object and self._one_box and (not task.control_amplitude or all(
                 env.surgery.beam.amplitude == amplitude for env in self.envs)):
-            rows = np.flatnonzero(~self._autoreset)
-            commands: list = [None] * self.num_envs
-            for i, command in zip(rows, task.decode_actions(actions[rows])):
-                commands[i] = command
-            return commands
-        return [None if reset else env.task.command(action)
-                for env, action, reset in zip(self.envs, actions, self._autoreset)]
+            decoded, amplitudes = task.decode_action_arrays(actions[rows])
+            thetas[rows] = decoded
+            if amplitudes is None:
+                return thetas, None, None
+            full = np.ones(self.num_envs)
+            full[rows] = amplitudes
+            return thetas, full, None
+        commands: list = [None] * self.num_envs
+        for i in rows.tolist():
+            commands[i] = self.envs[i].task.command(actions[i])
+            thetas[i] = commands[i].theta
+        return thetas, None, commands
 
     def _batch_infos(self, infos) -> dict[str, Any]:
         """The N envs' infos in gymnasium's vector convention, as ``VectorEnv._add_info`` env by env builds them.
