@@ -259,7 +259,7 @@ def commit_and_observe(
             heights[r0 + i, c0 + j] = new[i, j]
             overcut[r0 + i, c0 + j] += healthy[i, j]
         if reached:
-            row_top[r0 + i] = heights[r0 + i].max()
+            row_top[r0 + i] = _row_top(heights[r0 + i], c0, c0 + n, top)
     aim_z = bilinear(heights, x0, y0, dx, dy, aim_x, aim_y)
     z, phi = patch_values(heights, x0, y0, dx, dy, offsets, aim_x, aim_y, below, values, origin, inv_spacing, spacing)
     side = out_height.shape[1]
@@ -274,6 +274,23 @@ def commit_and_observe(
     value = np.float32(progress)
     out_progress[index, 0] = min(max(value, np.float32(0.0)), np.float32(1.0))
     return True
+
+
+@numba.njit(cache=True)
+def _row_top(row: np.ndarray, c0: int, c1: int, top: float) -> float:
+    """``row.max()`` of a row whose nodes ``[c0, c1)`` just fell from at most ``top``, its highest node before.
+
+    A node outside them still at ``top`` is the highest: found, the rest of the row is not searched (a zero
+    ``top`` is searched whole: a tie of signed zeros may give either).
+    """
+    if top != 0.0:
+        for j in range(c0):
+            if row[j] == top:
+                return top
+        for j in range(c1, row.size):
+            if row[j] == top:
+                return top
+    return row.max()
 
 
 @numba.njit(cache=True)
@@ -452,16 +469,6 @@ def batch_arguments(
 
 
 @numba.njit(cache=True)
-def window_fits(new: np.ndarray, z_frame: float, scale: float, tolerance: float) -> bool:
-    """Whether :func:`lasersim.envs.heightfield_kernel.write_window` takes the heights ``new`` (its first pass)."""
-    for value in new.ravel():
-        normalised = (value - z_frame) / scale
-        if not (normalised >= -tolerance and normalised <= 1.0 + tolerance):
-            return False
-    return True
-
-
-@numba.njit(cache=True)
 def batch_carve_commit(
     rows: np.ndarray, table: np.ndarray, shapes: np.ndarray, exps: np.ndarray, points: np.ndarray,
     counts: np.ndarray, starts: np.ndarray, contour: np.ndarray, nominal: np.ndarray, units: np.ndarray,
@@ -476,7 +483,8 @@ def batch_carve_commit(
     Per env ``i`` (``writers`` (N, 3): the heightfield's z frame, scale and tolerance; ``strides`` (N, 4): the
     twin's strides and the patch's first node): :func:`contour_cost` (NaN without ``contour[i]``) and
     :func:`carve_volumes`; then, if no pulse cuts below ``floors[i]`` and every window fits its heightfield
-    (:func:`window_fits`), :func:`commit_and_observe` into row ``i`` of the observation. ``results[i]``: the
+    (write_window's check of its lowest node: the others lie between it and heights the heightfield holds),
+    :func:`commit_and_observe` into row ``i`` of the observation. ``results[i]``: the
     contour cost, removed, removed target and over-cut volume (m^3), the lowest new node (m).
 
     Returns ``(0, -1)`` when every pulse was committed, else ``(1, i)`` (env i cuts too deep) or ``(2, i)``
@@ -503,21 +511,22 @@ def batch_carve_commit(
     for k in range(rows.size):
         if results[rows[k], 4] < floors[rows[k]]:
             return 1, rows[k]
-    for k in range(rows.size):
-        i = rows[k]
-        if not window_fits(news[k], writers[i, 0], writers[i, 1], writers[i, 2]):
+    for i in rows:  # heights only fall from values their heightfield holds: the lowest new node decides
+        normalised = (results[i, 4] - writers[i, 0]) / writers[i, 1]
+        if not (normalised >= -writers[i, 2] and normalised <= 1.0 + writers[i, 2]):
             return 2, i
     for k in range(rows.size):
         i = rows[k]
         grid, raster, index = grids[i], _f8(table, shapes, i, I_RASTER), indices[i]
         aim = min(index + 1, n_pulses[i] - 1)
         values, origin, inv_spacing, spacing = _field(table, shapes, i)
-        commit_and_observe(
+        if not commit_and_observe(
             _f8(table, shapes, i, I_HEIGHTS), _f8(table, shapes, i, I_OVERCUT), _f8_1d(table, shapes, i, I_ROW_TOP),
             windows[i, 0], windows[i, 2], news[k], healthies[k], _f4(table, shapes, i, I_BLOCK), writers[i, 0],
             writers[i, 1], writers[i, 2], _f4(table, shapes, i, I_TWIN), strides[i, 0], strides[i, 1],
             _f4(table, shapes, i, I_PATCH), strides[i, 2], strides[i, 3], grid[0], grid[1], grid[2], grid[3],
             raster[aim, 0], raster[aim, 1], _f8(table, shapes, i, I_OBS_OFFSETS), nominal[i], values, origin,
             inv_spacing, spacing, centroids[i], axes[i], (index + 1) / n_pulses[i], limits[i], i, out_height, out_phi,
-            out_beam, out_center, out_progress)
+            out_beam, out_center, out_progress):
+            return 2, i  # not reached: the check above is write_window's
     return 0, -1
