@@ -253,7 +253,7 @@ def stage_breakdown(arm: str, prepare=None, states: list | None = None) -> dict[
     return figures
 
 
-BATCHED_STAGES = ("prepare", "arguments", "exp", "carve", "commit", "record", "rest")
+BATCHED_STAGES = ("plan", "deliver", "arguments", "exp", "carve_commit", "book", "rest")
 """The per-stage breakdown of a batched step (:func:`batched_breakdown`)."""
 
 
@@ -262,28 +262,29 @@ def batched_breakdown(arm: str, num_envs: int) -> dict[str, float]:
 
     ``num_envs`` 1: the single env (``gymnasium.make``, :data:`EPISODES` episodes); more: the batched
     vector env (one episode per env), per env step. The stages, timed around
-    :class:`~lasersim.envs.pulse_batch.PulseBatch`'s passes: ``prepare`` (the beams, the ray or the IK and
-    arm, the window and lit floor), ``arguments`` (the contour's lattice and every exponent, compiled),
-    ``exp`` (the one numpy exponential, and the passes' loops), ``carve`` (contour cost, new heights, over-cut
-    and volumes, compiled), ``commit`` (commit, write-back and observation, compiled), ``record`` (the
-    pulse record, reward and info), ``rest`` (action decoding, resets' bookkeeping, the infos' arrays,
-    gymnasium's wrappers). Keys ``{arm}_batched_ms_{stage}`` (single) or ``{arm}_vec{N}_ms_{stage}``
+    :class:`~lasersim.envs.pulse_batch.PulseBatch`'s steps: ``plan`` (the address table's checks, the carving
+    profiles, the planned beams in one compiled call), ``deliver`` (the ray per env, or the IK and the arm, a
+    tilted beam's window), ``arguments`` (the windows, contour lattices and every exponent, one compiled call),
+    ``exp`` (the one numpy exponential and its Python around it), ``carve_commit`` (every contour cost, carving,
+    check, commit, write-back and observation row, one compiled call), ``book`` (the tissues' totals and
+    counters, rewards and info arrays), ``rest`` (action decoding, the pending records, resets' bookkeeping, the
+    infos' dict, gymnasium's wrappers). Keys ``{arm}_batched_ms_{stage}`` (single) or ``{arm}_vec{N}_ms_{stage}``
     and ``..._ms_step``.
     """
     from lasersim.envs import pulse_batch_kernel
 
     if num_envs == 1:
         env, n_pulses = _make(arm, 1, "async")
-        batches, prefix = [env.unwrapped._pulses], f"{arm}_batched"
+        batch, prefix = env.unwrapped._pulses, f"{arm}_batched"
     else:
         env, n_pulses = _make(arm, num_envs, "vector_entry_point")
-        batches, prefix = [env._pulses], f"{arm}_vec{num_envs}"
+        batch, prefix = env._pulses, f"{arm}_vec{num_envs}"
     totals: dict[str, float] = defaultdict(float)
-    for batch in batches:
-        for name in ("fire", "_prepare", "_arguments", "_carve", "_commit"):
-            _timed(batch, name, totals)
-    kernel_commit = pulse_batch_kernel.commit_and_observe
-    _timed(pulse_batch_kernel, "commit_and_observe", totals)
+    for name in ("fire", "_plan", "_deliver", "_arguments", "_carve_commit", "_book"):
+        _timed(batch, name, totals)
+    kernels = {name: getattr(pulse_batch_kernel, name) for name in ("batch_arguments", "batch_carve_commit")}
+    for name in kernels:
+        _timed(pulse_batch_kernel, name, totals)
     n_steps = (EPISODES[arm] if num_envs == 1 else 1) * n_pulses
     run = _stepper(env, n_steps)
     try:
@@ -293,11 +294,14 @@ def batched_breakdown(arm: str, num_envs: int) -> dict[str, float]:
         run()
         step_s = time.perf_counter() - start
     finally:
-        pulse_batch_kernel.commit_and_observe = kernel_commit
+        for name, kernel in kernels.items():
+            setattr(pulse_batch_kernel, name, kernel)
         env.close()
-    stages = {"prepare": totals["_prepare"], "arguments": totals["_arguments"], "carve": totals["_carve"],
-              "commit": totals["commit_and_observe"], "record": totals["_commit"] - totals["commit_and_observe"]}
-    stages["exp"] = totals["fire"] - sum(totals[name] for name in ("_prepare", "_arguments", "_carve", "_commit"))
+    stages = {"plan": totals["_plan"], "deliver": totals["_deliver"], "arguments": totals["batch_arguments"],
+              "exp": totals["_arguments"] - totals["batch_arguments"], "carve_commit": totals["batch_carve_commit"],
+              "book": totals["_book"] + totals["_carve_commit"] - totals["batch_carve_commit"]}
+    stages["book"] += totals["fire"] - sum(totals[name] for name in ("_plan", "_deliver", "_arguments",
+                                                                      "_carve_commit", "_book"))
     stages["rest"] = step_s - totals["fire"]
     count = n_steps * num_envs
     figures = {f"{prefix}_ms_{stage}": stages[stage] * 1e3 / count for stage in BATCHED_STAGES}

@@ -251,8 +251,6 @@ class PulseBatch:
             for row, amplitude in zip(rows.tolist(), amplitudes.tolist()):
                 amps[row] = amplitude
         lane = [row for row in rows.tolist() if given[row] is None or given[row].center is None]
-        for row in lane:
-            self._refresh(row)
         state = self._plan(lane, full, amps)
         moved: list = []
         try:
@@ -280,15 +278,24 @@ class PulseBatch:
         """The planned beams of the ``lane`` envs (one compiled call) and their carving profiles' numbers."""
         n = len(self.envs)
         indices = np.zeros(n, np.int64)
-        beams = [None] * n
+        numbers = np.zeros((n, 5))  # carving amplitude, exponent scales (nominal, carving), support radius, lowest node
+        carves, beams = np.zeros(n, np.bool_), []
         for row in lane:
+            self._refresh(row)
             surgery = self.envs[row].surgery
+            tissue, beam = surgery.tissue, surgery.carving_beam(amplitudes[row])
+            if beam is not tissue._support[0] or tissue.cutoff != tissue._support[1]:  # as TissueState._window caches
+                tissue._support = (beam, tissue.cutoff, beam.support_radius(tissue.cutoff))
             indices[row] = surgery.pulse_index
-            beams[row] = surgery.carving_beam(amplitudes[row])
+            numbers[row] = (beam.amplitude, -0.5 / surgery.beam.sigma**2, -0.5 / beam.sigma**2, tissue._support[2],
+                            tissue._lowest)
+            carves[row] = beam.amplitude > tissue.cutoff  # else carve_nodes carves nothing: the env's own path
+            beams.append(beam)
         planned = np.zeros((n, 6))
         _kernel().batch_beams(np.array(lane, np.int64), self._table, self._shapes, self._grids, indices, thetas,
                               planned)
-        return {"indices": indices, "beams": beams, "planned": planned, "thetas": thetas}
+        return {"indices": indices, "beams": dict(zip(lane, beams)), "numbers": numbers, "carves": carves,
+                "planned": planned, "thetas": thetas}
 
     def _deliver(self, lane: list, state: dict, moved: list) -> tuple[np.ndarray, list]:
         """The delivered beams (the ray or the IK per env), a tilted beam's window and lit floor (module docstring).
@@ -298,60 +305,64 @@ class PulseBatch:
         """
         n = len(self.envs)
         planned = state["planned"]
-        centers, directions = np.zeros((n, 3)), np.zeros((n, 3))
-        vs, units, depth_vs = np.zeros((n, 3)), np.zeros((n, 3)), np.zeros((n, 3))
-        windows = np.zeros((n, 4), np.int64)
+        directions = planned[:, 3:].copy()  # the arm-less beam is the planned one (firing.planned_beam)
+        origins = planned[:, :3] - self._standoff[:, None] * directions
+        distances = np.full(n, -1.0)
+        kinematic = []
+        for row in lane:
+            surgery = self.envs[row].surgery
+            if surgery.arm == "none":
+                distances[row] = mujoco.mj_rayHfield(surgery.model, surgery.data, surgery.scene.tissue_geom_id,
+                                                     origins[row], directions[row])
+            else:
+                kinematic.append(row)
+        centers = origins + distances[:, None] * directions
+        delivered = distances >= 0.0
         iks: dict[int, IKResult] = {}
-        origins = planned[:, :3] - self._standoff[:, None] * planned[:, 3:]  # the arm-less rays' origins
-        distances = np.zeros(n)
+        for row in kinematic:
+            env = self.envs[row]
+            surgery, scene = env.surgery, env.surgery.scene
+            iks[row] = ik = surgery.ik.solve(planned[row, :3].copy(), planned[row, 3:].copy(), surgery.data.qpos.copy())
+            moved.append((env, surgery._arm_state()))
+            set_kinematic(surgery.model, surgery.data, ik.q[scene.qpos_adr], addresses=(scene.qpos_adr, scene.dof_adr))
+            try:
+                centers[row], directions[row] = delivered_beam(surgery.model, surgery.data, scene.laser_site_id,
+                                                               scene.tissue_geom_id)
+                delivered[row] = True
+            except BeamMissError:  # its arm back, the env's own path
+                self._restore_arms([moved.pop()])
+        # a vertical arm-less beam's window is the compiled call's; any other's, and its lit floor, carve_nodes'
+        vertical = (directions[:, 0] == 0.0) & (directions[:, 1] == 0.0) & (directions[:, 2] == -1.0)
+        vertical[kinematic] = False
+        vs = directions.copy()  # as_direction of a unit axis vector: itself
+        units, depth_vs = vs.copy(), vs.copy()
+        windows = np.zeros((n, 4), np.int64)
+        carves = state["carves"]
         kept, tilted = [], []
         for row in lane:
             env = self.envs[row]
-            surgery = env.surgery
-            scene = surgery.scene
-            try:
-                if surgery.arm == "none":
-                    distances[row] = mujoco.mj_rayHfield(surgery.model, surgery.data, scene.tissue_geom_id,
-                                                         origins[row], planned[row, 3:])
-                    if distances[row] < 0:
-                        continue
-                    centers[row] = origins[row] + distances[row] * planned[row, 3:]
-                    directions[row] = planned[row, 3:]
-                else:
-                    iks[row] = ik = surgery.ik.solve(planned[row, :3].copy(), planned[row, 3:].copy(),
-                                                     surgery.data.qpos.copy())
-                    moved.append((env, surgery._arm_state()))
-                    set_kinematic(surgery.model, surgery.data, ik.q[scene.qpos_adr],
-                                  addresses=(scene.qpos_adr, scene.dof_adr))
-                    centers[row], directions[row] = delivered_beam(surgery.model, surgery.data, scene.laser_site_id,
-                                                                   scene.tissue_geom_id)
-            except BeamMissError:  # the kinematic arm's ray: its arm back, the env's own path
-                self._restore_arms([moved.pop()])
-                continue
-            beam = state["beams"][row]
-            direction = directions[row]
-            tissue = surgery.tissue
-            if beam.amplitude <= tissue.cutoff:
-                window = None
-            elif surgery.arm == "none" and direction[0] == 0.0 and direction[1] == 0.0 and direction[2] == -1.0:
-                vs[row] = units[row] = depth_vs[row] = direction  # as_direction of a unit axis vector: itself
+            if vertical[row] and carves[row]:
                 kept.append(row)
                 continue
-            else:
-                _, v, window, _, lit = tissue.carve_nodes(centers[row], direction, beam)
-            if window is None:  # the env's own path, from the state before the pulse
-                if surgery.arm != "none":
-                    self._restore_arms([moved.pop()])
+            window = None
+            if delivered[row] and carves[row]:
+                _, v, window, _, lit = env.surgery.tissue.carve_nodes(centers[row], directions[row],
+                                                                      state["beams"][row])
+            if window is None:  # the env's own path, from the state before the pulse: a moved arm goes back
+                if delivered[row] and env.surgery.arm != "none":
+                    index = next(k for k, (other, _) in enumerate(moved) if other is env)
+                    self._restore_arms([moved.pop(index)])
                 continue
-            planned_only = surgery.arm == "none" or not env.task.config.contour_cost
+            planned_only = env.surgery.arm == "none" or not env.task.config.contour_cost
             vs[row] = v
             units[row] = v if planned_only else as_direction(planned[row, 3:], "v")
             depth_vs[row] = as_direction(v, "v")
             windows[row] = (window[0].start, window[0].stop, window[1].start, window[1].stop)
             lit = np.ascontiguousarray(lit)
-            self._kept[row][3][_kernel().I_LIT] = lit
-            self._table[row, _kernel().I_LIT] = _address(lit)
-            self._shapes[row, _kernel().I_LIT, :2] = lit.shape
+            column = _kernel().I_LIT
+            self._kept[row][3][column] = lit
+            self._table[row, column] = _address(lit)
+            self._shapes[row, column, :2] = lit.shape
             kept.append(row)
             tilted.append(row)
         state.update(centers=centers, directions=directions, vs=vs, units=units, depth_vs=depth_vs, windows=windows,
@@ -363,28 +374,18 @@ class PulseBatch:
         n = len(self.envs)
         given = np.zeros(n, np.bool_)
         given[tilted] = True
-        lowests, s_maxs, amps, scales = np.zeros(n), np.zeros(n), np.zeros(n), np.zeros((n, 2))
-        for row in lane.tolist():
-            surgery = self.envs[row].surgery
-            tissue, beam = surgery.tissue, state["beams"][row]
-            if not given[row]:  # the window's support radius, as TissueState._window caches it
-                if beam is not tissue._support[0] or tissue.cutoff != tissue._support[1]:
-                    tissue._support = (beam, tissue.cutoff, beam.support_radius(tissue.cutoff))
-                s_maxs[row] = tissue._support[2]
-                lowests[row] = tissue._lowest
-            amps[row] = beam.amplitude
-            scales[row] = (-0.5 / surgery.beam.sigma**2, -0.5 / beam.sigma**2)
+        numbers = state["numbers"]
         counts, starts, states = np.zeros(n, np.int64), np.zeros((n, 2), np.int64), np.zeros(n, np.int8)
         self._buffer, end = _kernel().batch_arguments(
-            lane, self._table, self._shapes, given, state["windows"], self._grids, lowests, s_maxs, amps,
-            self._bounds, state["planned"], state["units"], state["centers"], state["depth_vs"], scales, self._buffer,
-            self._points, counts, starts, states)
+            lane, self._table, self._shapes, given, state["windows"], self._grids, numbers[:, 4], numbers[:, 3],
+            numbers[:, 0], self._bounds, state["planned"], state["units"], state["centers"], state["depth_vs"],
+            numbers[:, 1:3], self._buffer, self._points, counts, starts, states)
         if (states[lane] == 2).any():
-            raise ParameterError(f"a pulse of amplitude {amps[lane[states[lane] == 2][0]]:g} m reaches no finite "
-                                 f"window of the grid")
+            raise ParameterError(f"a pulse of amplitude {numbers[lane[states[lane] == 2][0], 0]:g} m reaches no "
+                                 f"finite window of the grid")
         buffer = self._buffer[:end]
         np.exp(buffer, out=buffer)
-        state.update(amplitudes=amps, counts=counts, starts=starts)
+        state.update(amplitudes=numbers[:, 0], counts=counts, starts=starts)
         return lane[states[lane] == 0]
 
     def _carve_commit(self, lane: np.ndarray, state: dict, observations: dict[str, np.ndarray]) -> None:

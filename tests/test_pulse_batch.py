@@ -90,3 +90,59 @@ def test_which_envs_take_the_batched_path(arm):
         "kind": "super_gaussian", "amplitude_mm": 0.4, "sigma_mm": 0.3, "shape_exponent": 2.0}}, arm=arm).unwrapped
     assert PulseBatch.supports(plain) == (arm != "physics")
     assert not PulseBatch.supports(flat)  # a profile other than the Gaussian: the env's own path
+
+
+def test_the_vertical_window_is_the_tissues_window():
+    env = gymnasium.make(ENV_ID, config=SHORT, arm="none").unwrapped
+    env.reset(seed=0)
+    env.step(np.array([0.3, -0.2], np.float32))  # a crater: the surface's lowest node below its top
+    tissue = env.surgery.tissue
+    rng = np.random.default_rng(4)
+    v = np.array([0.0, 0.0, -1.0])
+    lowest, highest = tissue._extremes()
+    for amplitude in rng.uniform(1e-5, 3e-3, 50):
+        beam = GaussianBeam(amplitude, rng.uniform(1e-4, 6e-4))
+        q = np.array([*rng.uniform(-0.02, 0.02, 2), rng.uniform(lowest, highest)])
+        rows, cols = tissue._window(q, v, beam)
+        s_max = beam.support_radius(tissue.cutoff)
+        assert kernel.vertical_window(q, v, amplitude, lowest, highest, s_max, tissue.x, tissue.y, tissue._dx,
+                                      tissue._dy) == (rows.start, rows.stop, cols.start, cols.stop, True)
+
+
+def test_a_rows_new_top_is_its_maximum():
+    rng = np.random.default_rng(5)
+    for _ in range(300):
+        row = np.round(rng.uniform(0.0, 1.0, 40), 1)  # ties at the top
+        top = row.max()
+        c0 = int(rng.integers(0, 40))
+        c1 = int(rng.integers(c0, 41))
+        row[c0:c1] -= rng.uniform(0.0, 0.3, c1 - c0) * (rng.uniform(size=c1 - c0) < 0.7)  # the window's nodes fall
+        assert kernel._row_top(row, c0, c1, top) == row.max()
+    zeros = np.array([0.0, -0.0, -1.0])
+    assert kernel._row_top(zeros, 2, 3, 0.0) == zeros.max()
+
+
+@pytest.mark.parametrize("arm", ["none", "kinematic"])
+def test_a_batched_pulses_record_is_the_own_paths(arm):
+    """The record a batched step leaves (built when read) against the task's own path, field by field."""
+    envs = [gymnasium.make(ENV_ID, config={**SHORT, "raster_jitter": 1e-4}, arm=arm, control_amplitude=True).unwrapped
+            for _ in range(2)]
+    envs[1].batched = False
+    for env in envs:
+        env.reset(seed=3)
+    for action in np.random.default_rng(6).uniform(-0.7, 0.7, (4, 3)).astype(np.float32):
+        action[2] = abs(action[2])
+        mine, theirs = (env.step(action) for env in envs)
+        assert mine[1:4] == theirs[1:4] and mine[4] == theirs[4] and list(mine[4]) == list(theirs[4])
+        a, b = envs[0].last_record, envs[1].last_record
+        assert a is envs[0].last_record  # built once
+        for field in ("index", "volumes", "contour_cost_m", "settle_steps", "settled", "window"):
+            assert getattr(a, field) == getattr(b, field), field
+        for field in ("planned_theta", "planned_direction", "delivered_direction", "planned_center",
+                      "delivered_center"):
+            np.testing.assert_array_equal(getattr(a, field), getattr(b, field), err_msg=field)
+        np.testing.assert_array_equal(a.ik.q, b.ik.q)
+        assert (a.ik.converged, a.ik.position_error_m, a.ik.angle_error_rad) == (
+            b.ik.converged, b.ik.position_error_m, b.ik.angle_error_rad)
+    for env in envs:
+        env.close()

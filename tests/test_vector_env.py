@@ -245,3 +245,68 @@ def test_a_profile_changed_between_episodes_leaves_the_batched_path():
     finally:
         batched.close()
         sync.close()
+
+
+def _state(env) -> list:
+    """What a rejected step must leave as it was, per env."""
+    return [(e.surgery.pulse_index, e.surgery.tissue.heights.copy(), e.surgery.tissue.overcut_depth.copy(),
+             e.surgery.model.hfield_data.copy(), e.surgery.data.qpos.copy(), e.surgery.tissue.totals,
+             e.surgery.tissue.n_pulses, e.surgery.laser_axis(), e.last_record) for e in env.envs]
+
+
+def _assert_unchanged(env, state) -> None:
+    for e, (index, heights, overcut, hfield, qpos, totals, count, axis, record) in zip(env.envs, state):
+        surgery = e.surgery
+        assert (surgery.pulse_index, surgery.tissue.totals, surgery.tissue.n_pulses) == (index, totals, count)
+        assert e.last_record is record
+        for now, before in ((surgery.tissue.heights, heights), (surgery.tissue.overcut_depth, overcut),
+                            (surgery.model.hfield_data, hfield), (surgery.data.qpos, qpos),
+                            (surgery.laser_axis(), axis)):
+            np.testing.assert_array_equal(now, before)
+
+
+@pytest.mark.parametrize(("arm", "theta", "amplitude", "error"), [
+    ("none", [0.0, 0.0, 0.0], 0.1, ConfigError),  # vertical: the compiled window, a cut too deep
+    ("none", [0.0, 0.0, 0.0], 1e308, ParameterError),  # the compiled window beyond the float range
+    ("none", [0.3, -0.2, 0.0], 1e308, ParameterError),  # tilted: carve_nodes' window
+    ("kinematic", [0.0, 0.0, 0.0], 0.1, ConfigError)])
+def test_a_bad_pulse_in_one_env_changes_no_env(arm, theta, amplitude, error):
+    env = TaskVectorEnv(3, config=SHORT, arm=arm)
+    try:
+        env.reset(seed=0)
+        env.step(np.full((3, 2), 0.2, np.float32))
+        state = _state(env)
+        actions = np.empty(3, dtype=object)
+        actions[0] = actions[2] = PulseCommand(np.array([0.1, -0.3, 0.0]))
+        actions[1] = PulseCommand(np.array(theta), amplitude)
+        with pytest.raises(error):
+            env.step(actions)
+        _assert_unchanged(env, state)
+        env.step(np.zeros((3, 2), np.float32))  # and the batch goes on
+    finally:
+        env.close()
+
+
+@pytest.mark.parametrize("arm", ["none", "kinematic"])
+def test_envs_that_reset_while_the_others_fire_are_the_sync_env_bit_for_bit(arm):
+    """Env 1 on a 3-pulse raster of its own (a new tissue state), env 0 and 2 on 4: their episodes end at other
+    steps, so resets happen while the other envs fire; the batch's table follows the new tissue and rasters."""
+    kwargs = {"config": {**SHORT, "raster_jitter": 1e-4}, "arm": arm}
+    batched = gymnasium.make_vec(ENV_ID, num_envs=3, vectorization_mode="vector_entry_point", **kwargs)
+    sync = gymnasium.make_vec(ENV_ID, num_envs=3, vectorization_mode="sync", **kwargs)
+    try:
+        for surgery in (batched.envs[1].surgery, sync.envs[1].unwrapped.surgery):
+            surgery.set_target(surgery.lesion, surgery.field, surgery._base_raster[:3])
+        _assert_same_step(batched.reset(seed=8), sync.reset(seed=8))
+        resets = []
+        for action in np.random.default_rng(7).uniform(-0.6, 0.6, (14, 3, 2)).astype(np.float32):
+            step = batched.step(action)
+            _assert_same_step(step, sync.step(action))
+            resets.append("pulse_index" not in step[-1] or not step[-1]["_pulse_index"].all())
+        assert sum(resets) >= 3  # steps in which some envs reset and others fired
+        for mine, theirs in zip(batched.envs, sync.envs):
+            np.testing.assert_array_equal(mine.surgery.tissue.heights, theirs.unwrapped.surgery.tissue.heights)
+            np.testing.assert_array_equal(mine.surgery.model.hfield_data, theirs.unwrapped.surgery.model.hfield_data)
+    finally:
+        batched.close()
+        sync.close()
