@@ -55,7 +55,7 @@ from lasersim.planners.beam_ik import IKResult
 from lasersim.policy import PulseCommand
 from lasersim.rotation import angle_between
 from lasersim.tissue import _QUERY_OFFSET, PulseVolumes, TissueState
-from lasersim.units import MM3_PER_M3, MM_PER_M
+from lasersim.units import MM_PER_M
 from lasersim.validation import as_direction
 
 _LIMITS = ("height_patch_mm", "phi_patch_mm", "beam", "center_mm")
@@ -72,34 +72,42 @@ def _kernel():
 
 
 def _address(array: np.ndarray) -> int:
+    """The address of ``array``'s first element."""
     return array.__array_interface__["data"][0]
 
 
 class PendingRecord:
-    """The :class:`~lasersim.envs.pulse_record.PulseRecord` of env row ``k`` of a :class:`FiredBatch`, built when read.
+    """The :class:`~lasersim.envs.pulse_record.PulseRecord` of one env's batched pulse, built when read.
 
     The arm-less pulse's IK outcome (:meth:`~lasersim.envs.surgery.LaserSurgery._point_robot`) holds the joints as
     they are when the record is built: ``arm="none"`` never moves them.
     """
 
-    __slots__ = ("batch", "row")
+    __slots__ = ("state", "env", "row")
 
-    def __init__(self, batch: FiredBatch, row: int) -> None:
-        self.batch, self.row = batch, row
+    def __init__(self, state: dict, env, row: int) -> None:
+        self.state, self.env, self.row = state, env, row
 
     def build(self) -> PulseRecord:
         """The record, as :meth:`~lasersim.envs.surgery.LaserSurgery.fire` returns it."""
-        batch, i = self.batch, self.row
-        env = batch.envs[i]
-        r0, r1, c0, c1 = batch.windows[i].tolist()
-        cost, removed, target, overcut, _ = batch.results[i].tolist()
-        ik = batch.iks.get(i) or env.surgery._point_robot()
+        state, i = self.state, self.row
+        r0, r1, c0, c1 = state["windows"][i].tolist()
+        cost, removed, target, overcut = state["results"][i, :4].tolist()
+        ik = state["iks"].get(i) or self.env.surgery._point_robot()
         return PulseRecord(
-            index=int(batch.indices[i]), planned_theta=batch.thetas[i].copy(),
-            planned_direction=batch.planned[i, 3:].copy(), delivered_direction=batch.directions[i].copy(),
-            planned_center=batch.planned[i, :3].copy(), delivered_center=batch.centers[i].copy(), ik=ik,
+            index=int(state["indices"][i]), planned_theta=state["thetas"][i].copy(),
+            planned_direction=state["planned"][i, 3:].copy(), delivered_direction=state["directions"][i].copy(),
+            planned_center=state["planned"][i, :3].copy(), delivered_center=state["centers"][i].copy(), ik=ik,
             volumes=PulseVolumes(removed, target, overcut), contour_cost_m=cost, settle_steps=0, settled=True,
             timings=dict(_NO_TIMINGS), window=(slice(r0, r1), slice(c0, c1)))
+
+
+_INFO = ("reward_removed_target", "reward_overcut", "removed_mm3", "removed_target_mm3", "overcut_mm3",
+         "contour_cost_mm", "ik_converged", "ik_position_error_mm", "ik_angle_error_deg", "beam_angle_error_deg",
+         "center_error_mm")
+"""The info values after ``pulse_index`` and ``beam_missed``, in the task's order: columns 5 to 15 of the results."""
+_REWARD = 16
+"""The results' column of the reward."""
 
 
 class FiredBatch:
@@ -108,31 +116,44 @@ class FiredBatch:
     Attributes:
         rows: The envs (indices into the batch's envs) fired on the batched path, (M,) int64.
         rewards, terminated: Their rewards and whether their rasters are done, (M,).
-        infos: Their info values, key -> (M,) array (the keys and types of
-            :meth:`~lasersim.envs.ablation_task.AblationTask.info`), or None when their tasks' keys differ.
         own: env -> ``task.transition``'s ``(outcome, reward, terminated, info)`` for the envs fired on their
             own path.
     """
 
-    def __init__(self, envs: list, rows: np.ndarray, own: dict[int, tuple]) -> None:
-        self.envs, self.rows, self.own = envs, rows, own
-        self.rewards = np.zeros(0)
-        self.terminated = np.zeros(0, dtype=np.bool_)
-        self.infos: dict[str, np.ndarray] | None = None
-        self.iks: dict[int, IKResult] = {}
+    def __init__(self, envs: list, rows: np.ndarray, state: dict, contour: np.ndarray) -> None:
+        self.envs, self.rows, self.own = envs, rows, {}
+        self.state, self._contour = state, contour
+        results = state["results"]
+        self.rewards = results[rows, _REWARD]
+        self.terminated = state["indices"][rows] + 1 >= state["n_pulses"][rows]
 
     def record(self, k: int) -> PendingRecord:
         """The pending record of ``rows[k]``."""
-        return PendingRecord(self, int(self.rows[k]))
+        return PendingRecord(self.state, self.envs[self.rows[k]], int(self.rows[k]))
 
     def info(self, k: int) -> dict[str, Any]:
         """The info dict of ``rows[k]``: :meth:`~lasersim.envs.ablation_task.AblationTask.info`'s keys and values."""
-        return {key: _PY[values.dtype.kind](values[k]) for key, values in self._values.items()
-                if key != "contour_cost_mm" or self._contour[k]}
+        row = int(self.rows[k])
+        values = self.state["results"][row, 5:16].tolist()
+        values[6] = bool(values[6])
+        info = {"pulse_index": int(self.state["indices"][row]), "beam_missed": False, **dict(zip(_INFO, values))}
+        if not self._contour[k]:
+            del info["contour_cost_mm"]
+        return info
 
-
-_PY = {"i": int, "b": bool, "f": float}
-"""The Python type of an info value of an array's dtype kind."""
+    @property
+    def infos(self) -> dict[str, np.ndarray] | None:
+        """The info values of the rows, key -> (M,) array (the info's keys and types), or None when the rows' tasks
+        differ in their keys (with and without the contour cost)."""
+        if not (self._contour.all() or not self._contour.any()):
+            return None
+        columns = np.ascontiguousarray(self.state["results"][self.rows, 5:16].T)
+        infos = {"pulse_index": self.state["indices"][self.rows], "beam_missed": np.zeros(self.rows.size, np.bool_),
+                 **dict(zip(_INFO, columns))}
+        infos["ik_converged"] = infos["ik_converged"] != 0.0
+        if not self._contour.any():
+            del infos["contour_cost_mm"]
+        return infos
 
 
 class PulseBatch:
@@ -150,8 +171,7 @@ class PulseBatch:
             env.surgery.tissue.share_field_arrays(batched[0].surgery.tissue)
         n = len(envs)
         self._buffer = np.empty(0)
-        self._table = np.zeros((n, 19), np.int64)
-        self._shapes = np.zeros((n, 19, 3), np.int64)
+        self._table = self._shapes = None  # the address table and its shapes, made on the first batched pulse
         self._kept: list = [None] * n  # per env: (tissue, heights, raster, arrays the table points into)
         self._grids = np.zeros((n, 5))
         self._writers = np.zeros((n, 3))
@@ -187,11 +207,15 @@ class PulseBatch:
         if kept is not None and kept[0] is tissue and kept[1] is tissue._heights and kept[2] is surgery.raster:
             return
         kernel = _kernel()
+        if self._table is None:
+            self._table = np.zeros((len(self.envs), len(kernel.ARRAYS)), np.int64)
+            self._shapes = np.zeros((len(self.envs), len(kernel.ARRAYS), 3), np.int64)
         field, (k_pos, k_neg) = tissue._compiled_field_arrays()
         writer = surgery._heightfield
         config = surgery.config
         contour = task.config.contour_cost
         offsets = TissueState._lattice(config.contour_radius, config.contour_spacing) if contour else np.zeros(0)
+        # "lit": a tilted pulse's lit floor, set per pulse (a vertical pulse's is its window's heights)
         arrays = {"heights": tissue._heights, "overcut": tissue._overcut_depth, "raster": surgery.raster,
                   "lit": _EMPTY, "observation_offsets": task._offsets, "row_top": tissue._row_top, "x": tissue.x,
                   "y": tissue.y, "origin": field[1], "inv_spacing": field[2], "spacing": field[3],
@@ -251,16 +275,21 @@ class PulseBatch:
             for row, amplitude in zip(rows.tolist(), amplitudes.tolist()):
                 amps[row] = amplitude
         lane = [row for row in rows.tolist() if given[row] is None or given[row].center is None]
-        state = self._plan(lane, full, amps)
-        moved: list = []
-        try:
-            lane, tilted = self._deliver(lane, state, moved)
-            lane = self._arguments(lane, tilted, state)
-            self._carve_commit(lane, state, observations)
-        except BaseException:
-            self._restore_arms(moved)
-            raise
-        fired = self._book(lane, state)
+        if lane:
+            state = self._plan(lane, full, amps)
+            moved: list = []
+            try:
+                lane, tilted = self._deliver(lane, state, moved)
+                lane = self._arguments(lane, tilted, state)
+                self._carve_commit(lane, state, observations)
+            except BaseException:
+                self._restore_arms(moved)
+                raise
+            fired = self._book(lane, state)
+        else:  # every pulse on its env's own path
+            lane = np.zeros(0, np.int64)
+            fired = FiredBatch(self.envs, lane, {"results": np.zeros((n, _REWARD + 1)), "indices": np.zeros(n, np.int64),
+                                                 "n_pulses": self._n_pulses}, self._contour[lane])
         for row in sorted(set(rows.tolist()) - set(lane.tolist())):
             env = self.envs[row]
             command = given[row] if given[row] is not None else PulseCommand(full[row].copy(), amps[row])
@@ -392,12 +421,12 @@ class PulseBatch:
         """Carve, check and commit every pulse and write its observation row (one compiled call)."""
         n = len(self.envs)
         axes = state["directions"]  # the site's axis after the kinematic set is the delivered direction
-        results = np.zeros((n, 5))
+        results = np.zeros((n, _REWARD + 1))
         code, env = _kernel().batch_carve_commit(
             lane, self._table, self._shapes, self._buffer, self._points, state["counts"], state["starts"],
             self._contour, self._nominal_amplitudes(), state["units"], self._eps, state["windows"],
             state["amplitudes"], state["vs"], self._grids, _QUERY_OFFSET, self._floors, self._writers, self._strides,
-            state["indices"], self._n_pulses, self._centroids, axes, self._limits,
+            state["indices"], self._n_pulses, self._centroids, axes, self._limits, self._weights,
             *(observations[key] for key in (*_LIMITS, "progress")), results)
         if code == 1:
             surgery = self.envs[env].surgery
@@ -416,52 +445,24 @@ class PulseBatch:
         return self._nominal
 
     def _book(self, lane: np.ndarray, state: dict) -> FiredBatch:
-        """The tissues' totals and the surgeries' counters per env; rewards and info values as arrays."""
-        fired = FiredBatch(self.envs, lane, {})
-        results, directions, centers = state["results"], state["directions"], state["centers"]
-        rows = lane.tolist()
-        for row, (_, removed, target, overcut, lowest) in zip(rows, results[lane].tolist()):
+        """The tissues' totals and the surgeries' counters per env, the IK's and the centre's info values."""
+        results, directions, centers, planned = state["results"], state["directions"], state["centers"], state["planned"]
+        for row in lane.tolist():
             surgery = self.envs[row].surgery
+            _, removed, target, overcut, lowest = results[row, :5].tolist()
             surgery.tissue.count_pulse(PulseVolumes(removed, target, overcut), lowest)
             surgery._axis = directions[row].copy()
             surgery.pulse_index += 1
-        fired.indices, fired.thetas, fired.planned = state["indices"], state["thetas"], state["planned"]
-        fired.centers, fired.directions, fired.windows, fired.results = centers, directions, state["windows"], results
-        fired.iks = state["iks"]
-        mine = results[lane]
-        removed_target = mine[:, 2] * MM3_PER_M3
-        overcut = -self._weights[lane] * mine[:, 3] * MM3_PER_M3
-        fired.rewards = removed_target + overcut
-        fired.terminated = state["indices"][lane] + 1 >= self._n_pulses[lane]
-        difference = centers[lane] - state["planned"][lane, :3]
-        infos = {
-            "pulse_index": state["indices"][lane],
-            "beam_missed": np.zeros(lane.size, np.bool_),
-            "reward_removed_target": removed_target,
-            "reward_overcut": overcut,
-            "removed_mm3": mine[:, 1] * MM3_PER_M3,
-            "removed_target_mm3": removed_target.copy(),
-            "overcut_mm3": mine[:, 3] * MM3_PER_M3,
-            "contour_cost_mm": mine[:, 0] * MM_PER_M,
-            "ik_converged": np.ones(lane.size, np.bool_),
-            "ik_position_error_mm": np.zeros(lane.size),
-            "ik_angle_error_deg": np.zeros(lane.size),
-            "beam_angle_error_deg": np.zeros(lane.size),
-            # np.linalg.norm's operations (validation.as_direction), per env: numpy's dot of each row
-            "center_error_mm": np.array([math.sqrt(d.dot(d)) for d in difference]) * MM_PER_M,
-        }
-        for k, row in enumerate(rows):
-            ik = fired.iks.get(row)
-            if ik is not None:
-                infos["ik_converged"][k] = bool(ik.converged)
-                infos["ik_position_error_mm"][k] = float(ik.position_error_m * MM_PER_M)
-                infos["ik_angle_error_deg"][k] = float(np.degrees(ik.angle_error_rad))
-                delivered, wanted = directions[row], state["planned"][row, 3:]
-                if not (delivered == wanted).all():
-                    infos["beam_angle_error_deg"][k] = float(np.degrees(angle_between(delivered, wanted)))
-        contour = self._contour[lane]
-        fired._values, fired._contour = infos, contour
-        if not contour.any():
-            del infos["contour_cost_mm"]
-        fired.infos = infos if contour.all() or not contour.any() else None
-        return fired
+            difference = centers[row] - planned[row, :3]
+            results[row, 15] = math.sqrt(difference.dot(difference)) * MM_PER_M  # np.linalg.norm's operations
+            ik = state["iks"].get(row)
+            if ik is None:
+                results[row, 11] = 1.0  # converged, the errors 0 (the point robot)
+                continue
+            results[row, 11:14] = (ik.converged, float(ik.position_error_m * MM_PER_M),
+                                   float(np.degrees(ik.angle_error_rad)))
+            delivered, wanted = directions[row], planned[row, 3:]
+            if not (delivered == wanted).all():  # else 0 (AblationTask.info)
+                results[row, 14] = float(np.degrees(angle_between(delivered, wanted)))
+        state["n_pulses"] = self._n_pulses.copy()
+        return FiredBatch(self.envs, lane, state, self._contour[lane])

@@ -39,7 +39,7 @@ from lasersim.envs.heightfield_kernel import write_window
 from lasersim.field_kernel import bilinear, lattice_points, patch_values, sdf_value
 from lasersim.overcut_kernel import overcut_depths
 from lasersim.pairwise_sum import BLOCK, UNROLL, block_sum
-from lasersim.units import MM_PER_M
+from lasersim.units import MM3_PER_M3, MM_PER_M
 
 
 
@@ -475,7 +475,7 @@ def batch_carve_commit(
     eps: np.ndarray, windows: np.ndarray, amplitudes: np.ndarray, vs: np.ndarray, grids: np.ndarray,
     query_offset: tuple[float, float], floors: np.ndarray, writers: np.ndarray, strides: np.ndarray,
     indices: np.ndarray, n_pulses: np.ndarray, centroids: np.ndarray, axes: np.ndarray, limits: np.ndarray,
-    out_height: np.ndarray, out_phi: np.ndarray, out_beam: np.ndarray, out_center: np.ndarray,
+    weights: np.ndarray, out_height: np.ndarray, out_phi: np.ndarray, out_beam: np.ndarray, out_center: np.ndarray,
     out_progress: np.ndarray, results: np.ndarray,
 ) -> tuple[int, int]:
     """Passes 3 and 4 for the envs ``rows``: carve every pulse, check them all, then commit each and write its row.
@@ -485,7 +485,10 @@ def batch_carve_commit(
     :func:`carve_volumes`; then, if no pulse cuts below ``floors[i]`` and every window fits its heightfield
     (write_window's check of its lowest node: the others lie between it and heights the heightfield holds),
     :func:`commit_and_observe` into row ``i`` of the observation. ``results[i]``: the
-    contour cost, removed, removed target and over-cut volume (m^3), the lowest new node (m).
+    contour cost, removed, removed target and over-cut volume (m^3), the lowest new node (m); then
+    (columns 5 to 10) the reward's terms, the volumes in mm^3 and the contour cost in mm of
+    :meth:`~lasersim.envs.ablation_task.AblationTask.info` (the over-cut's weighted by ``weights[i]``), and in
+    column 16 the reward, with the task's operations.
 
     Returns ``(0, -1)`` when every pulse was committed, else ``(1, i)`` (env i cuts too deep) or ``(2, i)``
     (env i's heights lie outside its heightfield's range), having changed nothing.
@@ -506,7 +509,12 @@ def batch_carve_commit(
             _i8(table, shapes, i, I_K_NEG), values, origin, inv_spacing, spacing)
         removed, overcut = cut * grid[4], overcut * grid[4]
         results[i, 0] = cost if contour[i] else np.nan
-        results[i, 1], results[i, 2], results[i, 3], results[i, 4] = removed, removed - overcut, overcut, lowest
+        target = removed - overcut
+        results[i, 1], results[i, 2], results[i, 3], results[i, 4] = removed, target, overcut, lowest
+        results[i, 5], results[i, 6] = target * MM3_PER_M3, -weights[i] * overcut * MM3_PER_M3
+        results[i, 7], results[i, 8], results[i, 9] = removed * MM3_PER_M3, target * MM3_PER_M3, overcut * MM3_PER_M3
+        results[i, 10] = results[i, 0] * MM_PER_M
+        results[i, 16] = results[i, 5] + results[i, 6]
         news[k], healthies[k] = new, healthy
     for k in range(rows.size):
         if results[rows[k], 4] < floors[rows[k]]:

@@ -7,20 +7,24 @@ wrapper stack (``PassiveEnvChecker``, ``OrderEnforcing``, ``TimeLimit``) and wit
 ``SyncVectorEnv``'s per-step ``concatenate`` and ``deepcopy`` of the observations:
 
 - all N actions are decoded and checked before any pulse is fired, in one call for an array
-  of numbers (:meth:`~lasersim.envs.ablation_task.AblationTask.decode_actions`): a bad action
-  in the batch rejects the whole call and changes nothing; a resetting env's action is not read;
+  of numbers (:meth:`~lasersim.envs.ablation_task.AblationTask.decode_action_arrays`: angles and
+  amplitudes as arrays): a bad action in the batch rejects the whole call and changes nothing; a
+  resetting env's action is not read;
 - the envs whose pulses the batched Gaussian path takes (:class:`~lasersim.envs.pulse_batch.PulseBatch`:
-  ``arm="none"`` or ``"kinematic"``, Gaussian profiles) fire together: their depths' exponentials
-  in one numpy call, the rest compiled per env, their observation rows written in place (a
-  pulse too deep for its heightfield, or a bad pulse in any of them, rejects the step in every
-  such env, arms put back; an env on its own path below fires after them, so its own rejection
-  does not undo theirs);
+  ``arm="none"`` or ``"kinematic"``, Gaussian profiles) fire together, in three compiled calls for all of
+  them (the planned beams; the windows and exponents; the carving, commits, write-backs and observation
+  rows) around one numpy ``exp``, with per env in Python only MuJoCo's ray (or the IK) and the counters;
+  their rewards and info values come back as arrays. A pulse too deep for its heightfield, or a bad pulse
+  in any of them, rejects the step in every such env, arms put back; an env on its own path below fires
+  after them, so its own rejection does not undo theirs. Their :class:`~lasersim.envs.pulse_record.PulseRecord`
+  is built when ``env.last_record`` is read (:class:`~lasersim.envs.pulse_batch.PendingRecord`);
 - any other env fires its pulse on its own tissue (``task.transition``), and its observation's
   float64 parts (:meth:`~lasersim.envs.ablation_task.AblationTask.observation_parts`) are stacked
   and cast and clipped in one call per key into the batched arrays;
 - rewards, terminations and truncations are (N,) arrays; ``info`` follows gymnasium's vector
   convention (every key an (N,) array with its ``_key`` mask), the arrays ``SyncVectorEnv``'s
-  ``VectorEnv._add_info`` builds, made once per key for the N envs.
+  ``VectorEnv._add_info`` builds: taken as they are from the batch when every env fired batched, else
+  made once per key from the N envs' dicts.
 
 Semantics are gymnasium 1.x's default, ``AutoresetMode.NEXT_STEP``: the step after an env
 terminates or truncates resets it (its action is ignored, its reward is 0, both flags False,
@@ -142,9 +146,10 @@ class TaskVectorEnv(VectorEnv):
         for k, i in enumerate(fired.rows.tolist()):
             self.envs[i].last_record = fired.record(k)
         self._elapsed[~self._autoreset] += 1
-        if fired.rows.size == self.num_envs and fired.infos is not None:  # the usual step: every env batched
+        batched_infos = fired.infos if fired.rows.size == self.num_envs else None
+        if batched_infos is not None:  # the usual step: every env batched
             info = {}
-            for key, values in fired.infos.items():
+            for key, values in batched_infos.items():
                 info[key], info[f"_{key}"] = values, np.ones(self.num_envs, dtype=np.bool_)
         else:
             info = self._batch_infos(self._infos(fired, thetas, amplitudes, commands, observations, rewards,
