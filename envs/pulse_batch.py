@@ -288,8 +288,9 @@ class PulseBatch:
             fired = self._book(lane, state)
         else:  # every pulse on its env's own path
             lane = np.zeros(0, np.int64)
-            fired = FiredBatch(self.envs, lane, {"results": np.zeros((n, _REWARD + 1)), "indices": np.zeros(n, np.int64),
-                                                 "n_pulses": self._n_pulses}, self._contour[lane])
+            nothing = {"results": np.zeros((n, _REWARD + 1)), "indices": np.zeros(n, np.int64),
+                       "n_pulses": self._n_pulses}
+            fired = FiredBatch(self.envs, lane, nothing, self._contour[lane])
         for row in sorted(set(rows.tolist()) - set(lane.tolist())):
             env = self.envs[row]
             command = given[row] if given[row] is not None else PulseCommand(full[row].copy(), amps[row])
@@ -446,7 +447,8 @@ class PulseBatch:
 
     def _book(self, lane: np.ndarray, state: dict) -> FiredBatch:
         """The tissues' totals and the surgeries' counters per env, the IK's and the centre's info values."""
-        results, directions, centers, planned = state["results"], state["directions"], state["centers"], state["planned"]
+        results, directions = state["results"], state["directions"]
+        centers, planned = state["centers"], state["planned"]
         for row in lane.tolist():
             surgery = self.envs[row].surgery
             _, removed, target, overcut, lowest = results[row, :5].tolist()

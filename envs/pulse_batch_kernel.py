@@ -504,9 +504,9 @@ def batch_carve_commit(
         grid = grids[i]
         new, healthy, cut, overcut, lowest = carve_volumes(
             _f8(table, shapes, i, I_HEIGHTS), r0, r1, c0, c1, _f8_1d(table, shapes, i, I_X)[c0:c1],
-            _f8_1d(table, shapes, i, I_Y)[r0:r1], _f8(table, shapes, i, I_LIT), exps, starts[i, 1], amplitudes[i], vs[i],
-            grid[2], grid[3], query_offset, _f8_1d(table, shapes, i, I_FRACTIONS), _i8(table, shapes, i, I_K_POS),
-            _i8(table, shapes, i, I_K_NEG), values, origin, inv_spacing, spacing)
+            _f8_1d(table, shapes, i, I_Y)[r0:r1], _f8(table, shapes, i, I_LIT), exps, starts[i, 1], amplitudes[i],
+            vs[i], grid[2], grid[3], query_offset, _f8_1d(table, shapes, i, I_FRACTIONS),
+            _i8(table, shapes, i, I_K_POS), _i8(table, shapes, i, I_K_NEG), values, origin, inv_spacing, spacing)
         removed, overcut = cut * grid[4], overcut * grid[4]
         results[i, 0] = cost if contour[i] else np.nan
         target = removed - overcut

@@ -166,7 +166,7 @@ class TaskVectorEnv(VectorEnv):
         return getattr(env, "batched", True) and PulseBatch.supports(env)
 
     def _infos(self, fired, thetas, amplitudes, commands, observations, rewards, terminations) -> list[dict]:
-        """Each env's info of a step that is not every env's batched pulse, firing the others (their own path, resets)."""
+        """Each env's info of a step not wholly batched, firing the others (their own path, resets)."""
         infos: list = [None] * self.num_envs
         for k, i in enumerate(fired.rows.tolist()):
             infos[i] = fired.info(k)
