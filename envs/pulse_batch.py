@@ -188,6 +188,12 @@ class PulseBatch:
         self._points = np.zeros((n, 1, 3))
         self._weights = np.zeros(n)
 
+    def __getstate__(self) -> dict:
+        """A copy (``copy.deepcopy``, pickle) rebuilds its address table: the addresses are this object's arrays'."""
+        state = self.__dict__.copy()
+        state["_kept"], state["_table"], state["_shapes"] = [None] * len(self.envs), None, None
+        return state
+
     @staticmethod
     def supports(env) -> bool:
         """Whether ``env``'s pulses take the batched path (module docstring)."""

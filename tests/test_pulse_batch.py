@@ -146,3 +146,32 @@ def test_a_batched_pulses_record_is_the_own_paths(arm):
             b.ik.converged, b.ik.position_error_m, b.ik.angle_error_rad)
     for env in envs:
         env.close()
+
+
+def test_a_deep_copy_fires_into_its_own_arrays():
+    """The batch reaches its envs' arrays by address: a copied vector env's batch must find the copy's arrays."""
+    import copy
+
+    from lasersim.envs.vector_env import TaskVectorEnv
+
+    env = TaskVectorEnv(2, config=SHORT, arm="none")
+    env.reset(seed=1)
+    env.step(np.full((2, 2), 0.2, np.float32))
+    twin = copy.deepcopy(env)
+    assert twin._pulses._table is None  # rebuilt from the copy's own arrays on its first pulse
+    heights = [e.surgery.tissue.heights.copy() for e in env.envs]
+    first, second = twin.reset(seed=4), env.reset(seed=4)
+    after = [e.surgery.tissue.heights.copy() for e in env.envs]
+    for action in np.random.default_rng(8).uniform(-0.5, 0.5, (3, 2, 2)).astype(np.float32):
+        mine = twin.step(action)
+        for e, before in zip(env.envs, after):
+            np.testing.assert_array_equal(e.surgery.tissue.heights, before)  # the original untouched
+        theirs = env.step(action)
+        after = [e.surgery.tissue.heights.copy() for e in env.envs]
+        for x, y in zip(mine[1:4], theirs[1:4]):
+            np.testing.assert_array_equal(x, y)
+        for key in mine[0]:
+            np.testing.assert_array_equal(mine[0][key], theirs[0][key])
+    assert not np.array_equal(heights[0], after[0])
+    env.close()
+    twin.close()
