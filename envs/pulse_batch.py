@@ -45,7 +45,7 @@ import mujoco
 import numpy as np
 
 from lasersim.beam import GaussianBeam
-from lasersim.envs.ablation_task import AblationTask, PulseOutcome
+from lasersim.envs.ablation_task import AblationTask
 from lasersim.envs.arm import set_kinematic
 from lasersim.envs.firing import BeamMissError, delivered_beam
 from lasersim.envs.pulse_record import PulseRecord
