@@ -19,7 +19,7 @@ import sys
 from collections.abc import Callable, Sequence
 
 from lasersim.errors import ConfigError, LasersimError
-from lasersim.signals import Interrupted, signals_as_exceptions
+from lasersim.signals import Interrupted, raise_if_interrupted, signals_as_exceptions
 from lasersim.validation import as_seed
 
 BENCH_TARGETS = {
@@ -163,7 +163,9 @@ def run_guarded(prog: str, call: Callable[[], int]) -> int:
     """
     with signals_as_exceptions():
         try:
-            return call()
+            code = call()
+            raise_if_interrupted()  # a signal whose exception was lost on the way: its exit status, not 0
+            return code
         except LasersimError as exc:
             print(f"{prog}: error: {exc}", file=sys.stderr)
             return 2

@@ -21,6 +21,7 @@ from typing import Any
 
 from lasersim.errors import ConfigError, DataFormatError
 from lasersim.json_file import MAX_BYTES, parse_json
+from lasersim.signals import raise_if_interrupted
 from lasersim.validation import is_finite_number
 
 KINDS = {
@@ -87,6 +88,7 @@ def append_json_line(path: str | os.PathLike, row: Mapping[str, Any], what: str 
     try:
         fcntl.flock(fd, fcntl.LOCK_EX)  # runs sharing the log: one checks and writes at a time
         size = _check_whole(fd, path, what)
+        raise_if_interrupted()  # a signal whose exception was lost: append nothing
         try:
             written = os.write(fd, data)
             if written != len(data):  # a short write (a full disk): cut the partial line back off

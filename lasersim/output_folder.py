@@ -31,7 +31,7 @@ from pathlib import Path
 from typing import IO
 
 from lasersim.errors import ConfigError
-from lasersim.signals import deferred_signals
+from lasersim.signals import deferred_signals, raise_if_interrupted
 
 
 def default_mode(mode: int = 0o666) -> int:
@@ -65,6 +65,7 @@ def staged_file(
         if check is not None:
             check(Path(handle.name))
         os.chmod(handle.name, default_mode() if mode is None else mode)
+        raise_if_interrupted()  # a signal whose exception was lost: publish nothing
         os.replace(handle.name, path)
     except BaseException:
         os.unlink(handle.name)
@@ -159,6 +160,7 @@ def staged_output_folder(out: str | os.PathLike, outputs: Collection[str]) -> It
     try:
         staging.chmod(default_mode(0o777))
         yield staging
+        raise_if_interrupted()  # a signal whose exception was lost: publish nothing
         with deferred_signals():
             _swap(staging, target)
     except BaseException:

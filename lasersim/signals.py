@@ -9,6 +9,13 @@ The conventional exit status is ``128 + signal number``: 143 (SIGTERM), 129 (SIG
 Only the first signal raises; later ones are ignored until the block ends, so that the clean-up
 itself cannot be interrupted. :func:`deferred_signals` holds a signal back over a short critical
 section (the swap of an output folder) and raises it at the end of the section.
+
+A handler's exception can be lost: raised while C code runs a Python callback (numba's compiler,
+through llvmlite, for one), it is printed and dropped there, and the run goes on. So the points
+that publish output (:func:`~lasersim.output_folder.staged_output_folder`'s swap,
+:func:`~lasersim.output_folder.staged_file`'s rename, a JSON Lines append, the end of a command)
+call :func:`raise_if_interrupted`, which raises the signal's :class:`Interrupted` again: a run that
+received a signal publishes nothing and ends with its exit status.
 """
 
 from __future__ import annotations
@@ -41,6 +48,7 @@ class _State:
     raised = False  # the first signal has been raised: ignore the rest
     deferring = 0  # depth of deferred_signals blocks
     pending: int | None = None
+    received: int | None = None  # the signal that raised (if its exception was lost, raise_if_interrupted raises it)
 
 
 def _handler(signum: int, frame) -> None:
@@ -49,8 +57,18 @@ def _handler(signum: int, frame) -> None:
     if _State.deferring:
         _State.pending = _State.pending or signum
         return
-    _State.raised = True
+    _State.raised, _State.received = True, signum
     raise Interrupted(signum)
+
+
+def raise_if_interrupted() -> None:
+    """Raise :class:`Interrupted` once more if a signal has raised it inside :func:`signals_as_exceptions`.
+
+    Called where output is published (module docstring): the signal's exception propagating, the
+    call is never reached; reached, the exception was lost and the run must not publish.
+    """
+    if _State.active and _State.received is not None:
+        raise Interrupted(_State.received)
 
 
 @contextmanager
@@ -63,13 +81,13 @@ def signals_as_exceptions() -> Iterator[None]:
         yield
         return
     previous = {signum: signal.signal(signum, _handler) for signum in SIGNALS}
-    _State.active, _State.raised, _State.pending = True, False, None
+    _State.active, _State.raised, _State.pending, _State.received = True, False, None, None
     try:
         yield
     finally:
         for signum, handler in previous.items():
             signal.signal(signum, handler)
-        _State.active, _State.raised, _State.pending = False, False, None
+        _State.active, _State.raised, _State.pending, _State.received = False, False, None, None
 
 
 @contextmanager
@@ -82,5 +100,5 @@ def deferred_signals() -> Iterator[None]:
         _State.deferring -= 1
         if not _State.deferring and _State.pending is not None and not _State.raised:
             signum, _State.pending = _State.pending, None
-            _State.raised = True
+            _State.raised, _State.received = True, signum
             raise Interrupted(signum)

@@ -13,8 +13,19 @@ import time
 
 import pytest
 
-from lasersim.output_folder import staged_output_folder
-from lasersim.signals import Interrupted, deferred_signals, signals_as_exceptions
+from lasersim.cli import run_guarded
+from lasersim.json_lines import append_json_line
+from lasersim.output_folder import staged_file, staged_output_folder
+from lasersim.signals import Interrupted, deferred_signals, raise_if_interrupted, signals_as_exceptions
+
+
+def _lost_signal(signum=signal.SIGTERM) -> None:
+    """A signal whose Interrupted is swallowed, as C code running a Python callback (numba's compiler) drops it."""
+    try:
+        os.kill(os.getpid(), signum)
+        time.sleep(5)  # the handler interrupts the sleep
+    except Interrupted:
+        pass
 
 
 def test_a_signal_becomes_interrupted_with_the_shell_exit_code():
@@ -25,6 +36,43 @@ def test_a_signal_becomes_interrupted_with_the_shell_exit_code():
                 time.sleep(5)  # the handler interrupts the sleep
         assert caught.value.exit_code == code and caught.value.signum == signum
     assert signal.getsignal(signal.SIGTERM) is signal.SIG_DFL  # handlers restored
+
+
+def test_a_signal_whose_exception_was_lost_publishes_nothing(tmp_path):
+    out, log, single = tmp_path / "out", tmp_path / "log.jsonl", tmp_path / "one.txt"
+    out.mkdir()
+    (out / "a.txt").write_text("previous run")
+    log.write_text('{"row": 1}\n')
+    single.write_text("previous run")
+    for publish in ("folder", "file", "log"):
+        with pytest.raises(Interrupted) as caught, signals_as_exceptions():
+            if publish == "folder":
+                with staged_output_folder(out, ["a.txt"]) as staging:
+                    (staging / "a.txt").write_text("new")
+                    _lost_signal()
+            elif publish == "file":
+                with staged_file(single) as handle:
+                    handle.write("new")
+                    _lost_signal()
+            else:
+                _lost_signal()
+                append_json_line(log, {"row": 2})
+        assert caught.value.signum == signal.SIGTERM
+    assert (out / "a.txt").read_text() == "previous run" and single.read_text() == "previous run"
+    assert log.read_text() == '{"row": 1}\n'
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["log.jsonl", "one.txt", "out"]  # nothing staged left
+    raise_if_interrupted()  # outside the block: nothing to raise
+    with signals_as_exceptions():
+        raise_if_interrupted()  # a block of its own: no signal yet
+
+
+def test_a_command_whose_signal_was_lost_ends_with_the_signal_exit_status(capsys):
+    def command():
+        _lost_signal(signal.SIGHUP)
+        return 0
+
+    assert run_guarded("lasersim test", command) == 129
+    assert capsys.readouterr().err.strip() == "lasersim test: interrupted by SIGHUP"
 
 
 def test_deferred_signals_hold_the_signal_until_the_section_ends_and_later_ones_are_ignored():
