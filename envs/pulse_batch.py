@@ -161,10 +161,18 @@ class PulseBatch:
 
     Args:
         envs: The single envs (each with ``task``, ``surgery`` and ``observation_space``), all of the
-            same observation shape.
+            same observation space.
+
+    Raises:
+        ConfigError: the envs' observation spaces differ (the compiled calls write every env's row of one
+            array per key).
     """
 
     def __init__(self, envs: list) -> None:
+        for i, env in enumerate(envs[1:], start=1):
+            if env.observation_space != envs[0].observation_space:
+                raise ConfigError(f"env {i}'s observation space differs from env 0's: a batch writes one array "
+                                  f"per observation key")
         self.envs = envs
         batched = [env for env in envs if self.supports(env)]
         for env in batched[1:]:  # one copy of the (equal) fields for the batch: its lookups stay in cache
@@ -231,9 +239,15 @@ class PulseBatch:
         dtypes = {"block": np.float32, "twin": np.float32, "patch": np.float32, "k_pos": np.int64, "k_neg": np.int64}
         held = []
         for k, name in enumerate(kernel.ARRAYS):
-            array = np.ascontiguousarray(arrays[name], dtype=dtypes.get(name, np.float64))
-            if array is not arrays[name] and name in ("heights", "overcut", "row_top", "block", "twin", "patch"):
-                raise ConfigError(f"the batched path writes {name} in place: it must be C-contiguous")
+            dtype = np.dtype(dtypes.get(name, np.float64))
+            given = arrays[name]
+            if name in ("heights", "overcut", "row_top", "block", "twin", "patch"):  # written in place
+                for wrong, problem in ((given.dtype != dtype, f"of dtype {dtype}"),
+                                       (not given.flags.c_contiguous, "C-contiguous"),
+                                       (not given.flags.writeable, "writeable")):
+                    if wrong:
+                        raise ConfigError(f"the batched path writes {name} in place: it must be {problem}")
+            array = np.ascontiguousarray(given, dtype=dtype)
             held.append(array)
             self._table[i, k] = _address(array)
             self._shapes[i, k, :array.ndim] = array.shape
@@ -245,11 +259,8 @@ class PulseBatch:
         self._centroids[i] = task._raster_centroid
         self._limits[i] = [float(task._bounds[key][1].flat[0]) for key in _LIMITS]
         self._bounds[i] = config.contour_radius**2 * (1.0 + 1e-9)
-        self._eps[i] = surgery._obstacle_cost.eps
         self._n_pulses[i] = surgery.n_pulses
         self._contour[i] = contour
-        self._standoff[i] = surgery.ik.standoff
-        self._weights[i] = task.overcut_weight
         if self._points.shape[1] < offsets.size**2:
             self._points = np.zeros((len(self.envs), offsets.size**2, 3))
 
@@ -269,6 +280,14 @@ class PulseBatch:
             ParameterError: a bad pulse (no env changed).
         """
         n = len(self.envs)
+        space = self.envs[0].observation_space
+        for key in (*_LIMITS, "progress"):  # the compiled calls write these rows in place
+            array = observations.get(key)
+            wanted = (n, *space[key].shape)
+            if not (isinstance(array, np.ndarray) and array.shape == wanted and array.dtype == np.float32
+                    and array.flags.c_contiguous and array.flags.writeable):
+                raise ConfigError(f"observations[{key!r}] must be a writeable C-contiguous float32 array of shape "
+                                  f"{wanted}")
         rows = np.asarray(rows, dtype=np.int64)
         full = np.zeros((n, 3))
         full[rows] = thetas
@@ -318,7 +337,11 @@ class PulseBatch:
         carves, beams = np.zeros(n, np.bool_), []
         for row in lane:
             self._refresh(row)
-            surgery = self.envs[row].surgery
+            env = self.envs[row]
+            surgery = env.surgery
+            # public attributes the own path reads at each pulse: read them at each step too
+            self._eps[row], self._standoff[row] = surgery._obstacle_cost.eps, surgery.ik.standoff
+            self._weights[row] = env.task.overcut_weight
             tissue, beam = surgery.tissue, surgery.carving_beam(amplitudes[row])
             if beam is not tissue._support[0] or tissue.cutoff != tissue._support[1]:  # as TissueState._window caches
                 tissue._support = (beam, tissue.cutoff, beam.support_radius(tissue.cutoff))
@@ -447,6 +470,7 @@ class PulseBatch:
         state["results"] = results
 
     def _nominal_amplitudes(self) -> np.ndarray:
+        """Every env's nominal peak depth (its beam's amplitude, m), read at each step."""
         for i, env in enumerate(self.envs):
             self._nominal[i] = env.surgery.beam.amplitude
         return self._nominal

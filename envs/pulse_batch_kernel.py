@@ -422,7 +422,7 @@ def batch_arguments(
     planned: np.ndarray, units: np.ndarray, centers: np.ndarray, depth_vs: np.ndarray, scales: np.ndarray,
     buffer: np.ndarray, points: np.ndarray, counts: np.ndarray, starts: np.ndarray, states: np.ndarray,
 ) -> tuple[np.ndarray, int]:
-    """Pass 1's compiled part for the envs ``rows``: each one's window, contour points and exponents, one after another.
+    """The step's ``arguments`` call for the envs ``rows``: each one's window, contour points and exponents, in turn.
 
     An env with ``given[i]`` has its window ``windows[i]`` (r0, r1, c0, c1) and lit floor (the table's ``lit``)
     from :meth:`~lasersim.tissue.TissueState.carve_nodes`; any other's beam is vertical, its window
@@ -478,7 +478,7 @@ def batch_carve_commit(
     weights: np.ndarray, out_height: np.ndarray, out_phi: np.ndarray, out_beam: np.ndarray, out_center: np.ndarray,
     out_progress: np.ndarray, results: np.ndarray,
 ) -> tuple[int, int]:
-    """Passes 3 and 4 for the envs ``rows``: carve every pulse, check them all, then commit each and write its row.
+    """The step's ``carve_commit`` call for the envs ``rows``: carve every pulse, check them all, then commit each.
 
     Per env ``i`` (``writers`` (N, 3): the heightfield's z frame, scale and tolerance; ``strides`` (N, 4): the
     twin's strides and the patch's first node): :func:`contour_cost` (NaN without ``contour[i]``) and
@@ -536,5 +536,5 @@ def batch_carve_commit(
             raster[aim, 0], raster[aim, 1], _f8(table, shapes, i, I_OBS_OFFSETS), nominal[i], values, origin,
             inv_spacing, spacing, centroids[i], axes[i], (index + 1) / n_pulses[i], limits[i], i, out_height, out_phi,
             out_beam, out_center, out_progress):
-            return 2, i  # not reached: the check above is write_window's
+            raise AssertionError("a window passed write_window's check and then failed it")  # not reached
     return 0, -1

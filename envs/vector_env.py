@@ -145,7 +145,6 @@ class TaskVectorEnv(VectorEnv):
         terminations[fired.rows] = fired.terminated
         for k, i in enumerate(fired.rows.tolist()):
             self.envs[i].last_record = fired.record(k)
-        self._elapsed[~self._autoreset] += 1
         batched_infos = fired.infos if fired.rows.size == self.num_envs else None
         if batched_infos is not None:  # the usual step: every env batched
             info = {}
@@ -154,6 +153,7 @@ class TaskVectorEnv(VectorEnv):
         else:
             info = self._batch_infos(self._infos(fired, thetas, amplitudes, commands, observations, rewards,
                                                  terminations))
+        self._elapsed[~self._autoreset] += 1  # once every env has fired (an own-path rejection counts no step)
         if self.max_episode_steps is not None:
             truncations[:] = ~self._autoreset & (self._elapsed >= self.max_episode_steps)
         self._elapsed[self._autoreset] = 0

@@ -122,28 +122,45 @@ def test_a_rows_new_top_is_its_maximum():
     assert kernel._row_top(zeros, 2, 3, 0.0) == zeros.max()
 
 
+def _assert_same_record(a, b) -> None:
+    for field in ("index", "volumes", "contour_cost_m", "settle_steps", "settled", "window"):
+        assert getattr(a, field) == getattr(b, field), field
+    for field in ("planned_theta", "planned_direction", "delivered_direction", "planned_center", "delivered_center"):
+        np.testing.assert_array_equal(getattr(a, field), getattr(b, field), err_msg=field)
+    np.testing.assert_array_equal(a.ik.q, b.ik.q)
+    assert (a.ik.converged, a.ik.position_error_m, a.ik.angle_error_rad) == (
+        b.ik.converged, b.ik.position_error_m, b.ik.angle_error_rad)
+
+
 @pytest.mark.parametrize("arm", ["none", "kinematic"])
 def test_a_batched_pulses_record_is_the_own_paths(arm):
-    """The record a batched step leaves (built when read) against the task's own path, field by field."""
-    envs = [gymnasium.make(ENV_ID, config={**SHORT, "raster_jitter": 1e-4}, arm=arm, control_amplitude=True).unwrapped
-            for _ in range(2)]
+    """The record a batched step leaves (built when read) against the task's own path, field by field: read at
+    once, and read only after more pulses and a reset (the pending record holds its own pulse's values)."""
+    config = {"raster_size": [3.6e-3, 3.6e-3], "raster_jitter": 1e-4}  # more pulses than the test fires
+    envs = [gymnasium.make(ENV_ID, config=config, arm=arm, control_amplitude=True).unwrapped for _ in range(2)]
     envs[1].batched = False
     for env in envs:
         env.reset(seed=3)
-    for action in np.random.default_rng(6).uniform(-0.7, 0.7, (4, 3)).astype(np.float32):
+    pending, own, read = [], [], False
+    for action in np.random.default_rng(6).uniform(-0.7, 0.7, (8, 3)).astype(np.float32):
         action[2] = abs(action[2])
         mine, theirs = (env.step(action) for env in envs)
         assert mine[1:4] == theirs[1:4] and mine[4] == theirs[4] and list(mine[4]) == list(theirs[4])
-        a, b = envs[0].last_record, envs[1].last_record
-        assert a is envs[0].last_record  # built once
-        for field in ("index", "volumes", "contour_cost_m", "settle_steps", "settled", "window"):
-            assert getattr(a, field) == getattr(b, field), field
-        for field in ("planned_theta", "planned_direction", "delivered_direction", "planned_center",
-                      "delivered_center"):
-            np.testing.assert_array_equal(getattr(a, field), getattr(b, field), err_msg=field)
-        np.testing.assert_array_equal(a.ik.q, b.ik.q)
-        assert (a.ik.converged, a.ik.position_error_m, a.ik.angle_error_rad) == (
-            b.ik.converged, b.ik.position_error_m, b.ik.angle_error_rad)
+        pending.append(envs[0]._record)
+        own.append(envs[1].last_record)
+        if len(own) == 4 and not read:  # the first half read at once, the second only after a reset
+            for record, theirs_record in zip(pending, own):
+                a = envs[0].last_record if record is envs[0]._record else record.build()
+                _assert_same_record(a, theirs_record)
+            assert envs[0].last_record is envs[0].last_record  # built once
+            pending, own, read = [], [], True
+        assert not mine[2]
+    for env in envs:
+        env.reset(seed=11)
+        env.step(np.zeros(3, np.float32))
+    assert pending and all(type(record).__name__ == "PendingRecord" for record in pending)
+    for record, theirs_record in zip(pending, own):
+        _assert_same_record(record.build(), theirs_record)
     for env in envs:
         env.close()
 

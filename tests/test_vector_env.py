@@ -9,7 +9,7 @@ from gymnasium.error import ResetNeeded
 from gymnasium.vector import AutoresetMode
 
 import lasersim.envs  # noqa: F401  (registers the env)
-from lasersim.envs.gym_env import ENV_ID
+from lasersim.envs.gym_env import ENV_ID, LaserAblationEnv
 from lasersim.envs.vector_env import TaskVectorEnv
 from lasersim.errors import ConfigError, NonFiniteError, ParameterError
 from lasersim.policy import PulseCommand
@@ -17,16 +17,27 @@ from lasersim.policy import PulseCommand
 SHORT = {"raster_size": [1.2e-3, 1.2e-3]}  # 2 x 2 pulses: episodes end within the test
 
 
+def _same_bits(x, y, what: str = "") -> None:
+    """Two arrays equal bit for bit: dtype, shape and bytes (signed zeros and NaN payloads included)."""
+    x, y = np.asarray(x), np.asarray(y)
+    assert x.dtype == y.dtype and x.shape == y.shape, (what, x.dtype, y.dtype, x.shape, y.shape)
+    if x.dtype == object:
+        np.testing.assert_array_equal(x, y, err_msg=what)
+    else:
+        assert x.tobytes() == y.tobytes(), what
+
+
 def _assert_same_step(a, b) -> None:
     """Two vector steps (or resets) equal bit for bit: observations, rewards, flags, infos and their masks."""
     assert len(a) == len(b)
+    assert sorted(a[0]) == sorted(b[0])
     for key in a[0]:
-        np.testing.assert_array_equal(a[0][key], b[0][key], err_msg=key)
+        _same_bits(a[0][key], b[0][key], key)
     for x, y in zip(a[1:-1], b[1:-1]):
-        np.testing.assert_array_equal(x, y)
+        _same_bits(x, y)
     assert sorted(a[-1]) == sorted(b[-1])
     for key in a[-1]:
-        np.testing.assert_array_equal(a[-1][key], b[-1][key], err_msg=key)
+        _same_bits(a[-1][key], b[-1][key], key)
 
 
 @pytest.mark.parametrize(("arm", "limit"), [("none", 3), ("none", 5), ("kinematic", 3), ("kinematic", 5)])
@@ -310,3 +321,56 @@ def test_envs_that_reset_while_the_others_fire_are_the_sync_env_bit_for_bit(arm)
     finally:
         batched.close()
         sync.close()
+
+
+def test_an_own_path_rejection_counts_no_step_in_any_env():
+    """A too-deep pulse on an env's own path (after the batched envs fired) raises; no episode clock moves."""
+    env = TaskVectorEnv(3, config=SHORT, arm="none", max_episode_steps=2)
+    env.reset(seed=0)
+    env.envs[0].batched = False
+    actions = np.empty(3, object)
+    actions[0] = PulseCommand(np.zeros(3), 0.1)  # 0.1 m deep: beyond the heightfield
+    actions[1] = actions[2] = PulseCommand(np.zeros(3))
+    with pytest.raises(ConfigError, match="deeper than the heightfield"):
+        env.step(actions)
+    assert env._elapsed.tolist() == [0, 0, 0] and env.envs[0].surgery.pulse_index == 0
+
+
+def test_envs_of_different_observation_spaces_are_refused():
+    from lasersim.envs.pulse_batch import PulseBatch
+
+    envs = [LaserAblationEnv(SHORT, arm="none", patch_size=size) for size in (5, 9)]
+    with pytest.raises(ConfigError, match="env 1's observation space differs"):
+        PulseBatch(envs)
+    batch = PulseBatch(envs[:1])
+    envs[0].reset(seed=0)
+    space = envs[0].observation_space
+    observations = {key: np.zeros((1, *space[key].shape), np.float32) for key in space}
+    observations["height_patch_mm"] = np.zeros((1, 3, 3), np.float32)  # too small for the 5 x 5 patch
+    with pytest.raises(ConfigError, match=r"observations\['height_patch_mm'\] must be .* of shape \(1, 5, 5\)"):
+        batch.fire([0], np.zeros((1, 3)), None, observations)
+    assert envs[0].surgery.pulse_index == 0
+
+
+def test_a_weight_changed_mid_episode_is_read_at_the_next_step():
+    """The batch reads the public over-cut weight at each step, as the task's own path does."""
+    envs = [LaserAblationEnv({"raster_size": [3.6e-3, 3.6e-3], "raster_passes": 3}, arm="none") for _ in range(2)]
+    envs[1].batched = False
+    for env in envs:
+        env.reset(seed=0)
+        env.step(np.array([0.4, 0.4], np.float32))
+        env.task.overcut_weight = 50.0
+    overcut = False
+    for _ in range(12):
+        mine, theirs = (env.step(np.array([0.7, -0.7], np.float32)) for env in envs)
+        assert mine[1] == theirs[1] and mine[4] == theirs[4]
+        overcut |= theirs[4]["overcut_mm3"] > 0.0
+    assert overcut  # the weight took part
+
+
+def test_a_read_only_heightfield_is_refused_by_name():
+    env = LaserAblationEnv(SHORT, arm="none")
+    env.reset(seed=0)
+    env.surgery.tissue._heights.flags.writeable = False
+    with pytest.raises(ConfigError, match="writes heights in place: it must be writeable"):
+        env.step(np.zeros(2, np.float32))
