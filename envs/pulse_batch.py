@@ -64,6 +64,7 @@ _NO_TIMINGS = {"plan_s": 0.0, "contour_s": 0.0, "ik_s": 0.0, "settle_s": 0.0, "r
                "ablate_s": 0.0, "write_s": 0.0}
 """A batched pulse's ``timings``: the step is timed as a whole (``lasersim bench env``), not stage by stage."""
 _EMPTY = np.zeros((0, 0))
+_FLOAT32 = np.dtype(np.float32)
 
 
 def _kernel():
@@ -174,6 +175,8 @@ class PulseBatch:
                 raise ConfigError(f"env {i}'s observation space differs from env 0's: a batch writes one array "
                                   f"per observation key")
         self.envs = envs
+        self._written = {key: (len(envs), *envs[0].observation_space[key].shape) for key in (*_LIMITS, "progress")} \
+            if envs else {}
         batched = [env for env in envs if self.supports(env)]
         for env in batched[1:]:  # one copy of the (equal) fields for the batch: its lookups stay in cache
             env.surgery.tissue.share_field_arrays(batched[0].surgery.tissue)
@@ -280,14 +283,10 @@ class PulseBatch:
             ParameterError: a bad pulse (no env changed).
         """
         n = len(self.envs)
-        space = self.envs[0].observation_space
-        for key in (*_LIMITS, "progress"):  # the compiled calls write these rows in place
-            array = observations.get(key)
-            wanted = (n, *space[key].shape)
-            if not (isinstance(array, np.ndarray) and array.shape == wanted and array.dtype == np.float32
-                    and array.flags.c_contiguous and array.flags.writeable):
-                raise ConfigError(f"observations[{key!r}] must be a writeable C-contiguous float32 array of shape "
-                                  f"{wanted}")
+        for key, wanted in self._written.items():  # the compiled calls write these rows, unchecked: check the sizes
+            array = observations.get(key)  # (numba passes the arrays with their strides and refuses read-only ones)
+            if not (type(array) is np.ndarray and array.shape == wanted and array.dtype == _FLOAT32):
+                raise ConfigError(f"observations[{key!r}] must be a float32 array of shape {wanted}")
         rows = np.asarray(rows, dtype=np.int64)
         full = np.zeros((n, 3))
         full[rows] = thetas

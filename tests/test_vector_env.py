@@ -347,7 +347,8 @@ def test_envs_of_different_observation_spaces_are_refused():
     space = envs[0].observation_space
     observations = {key: np.zeros((1, *space[key].shape), np.float32) for key in space}
     observations["height_patch_mm"] = np.zeros((1, 3, 3), np.float32)  # too small for the 5 x 5 patch
-    with pytest.raises(ConfigError, match=r"observations\['height_patch_mm'\] must be .* of shape \(1, 5, 5\)"):
+    with pytest.raises(ConfigError, match=r"observations\['height_patch_mm'\] must be a float32 array of shape "
+                                          r"\(1, 5, 5\)"):
         batch.fire([0], np.zeros((1, 3)), None, observations)
     assert envs[0].surgery.pulse_index == 0
 
