@@ -474,8 +474,8 @@ def resection_stage_breakdown(arm: str, config: dict | None = None, prefix: str 
         return outcome
 
     task.fire = fire
-    kernels = lazy_module("lasersim.envs.pulse_batch_kernel"), lazy_module("lasersim.envs.resection_pulse_kernel")
-    patched = [(kernels[0], "pulse_arguments"), (kernels[0], "carve_pulse"), (kernels[1], "commit_window")]
+    kernel = lazy_module("lasersim.envs.pulse_batch_kernel")  # the compiled pulse's calls from Python
+    patched = [(kernel, "pulse_arguments"), (kernel, "carve_pulse"), (kernel, "commit_window")]
     originals = [getattr(owner, name) for owner, name in patched]
     for owner, name in ((surgery.tissue, "carve"), (surgery.tissue, "carve_nodes"), (task, "fire"), (task, "_metrics"),
                         (task, "observation"), (task, "aim"), (task, "_noisy"), (task, "reward"), (task, "info"),

@@ -138,6 +138,7 @@ class HeightfieldWriter:
 
     def __init__(self, model: mujoco.MjModel, hfield_id: int) -> None:
         self._z_frame, self._scale = _frame_and_scale(model, hfield_id)
+        self._tolerance = 1e-9 / self._scale  # write_window's slack on the normalised range [0, 1]: 1 nm
         self._block = _block(model, hfield_id)
         none = np.zeros((0, 0), np.float32)  # the kernel's "no twin", "no patch"
         self._twin = (none, 1, 1)
@@ -173,7 +174,7 @@ class HeightfieldWriter:
             return  # an empty window (e.g. a pulse too weak to cut)
         from lasersim.envs.heightfield_kernel import write_window
 
-        if not write_window(block, heights, rows.start, cols.start, self._z_frame, self._scale, 1e-9 / self._scale,
+        if not write_window(block, heights, rows.start, cols.start, self._z_frame, self._scale, self._tolerance,
                             *self._twin, *self._patch):
             raise ParameterError(
                 f"heights must lie in [{self._z_frame}, {self._z_frame + self._scale}] m (the heightfield's range), "

@@ -46,8 +46,7 @@ import numpy as np
 
 from lasersim.beam import GaussianBeam
 from lasersim.envs.ablation_task import AblationTask
-from lasersim.envs.arm import set_kinematic
-from lasersim.envs.firing import BeamMissError, delivered_beam
+from lasersim.envs.firing import BeamMissError
 from lasersim.envs.pulse_record import PulseRecord
 from lasersim.errors import ConfigError, ParameterError
 from lasersim.lazy_import import lazy_module
@@ -64,11 +63,31 @@ _NO_TIMINGS = {"plan_s": 0.0, "contour_s": 0.0, "ik_s": 0.0, "settle_s": 0.0, "r
                "ablate_s": 0.0, "write_s": 0.0}
 """A batched pulse's ``timings``: the step is timed as a whole (``lasersim bench env``), not stage by stage."""
 _EMPTY = np.zeros((0, 0))
+_NO_OFFSETS = np.zeros(0)
 
 
 def _kernel():
     """:mod:`lasersim.envs.pulse_batch_kernel`, imported (with numba) on the first batched pulse, not on import."""
     return lazy_module("lasersim.envs.pulse_batch_kernel")
+
+
+def contour_lattice(config, contour: bool) -> tuple[np.ndarray, float]:
+    """The contour's lattice offsets along one axis (:meth:`~lasersim.tissue.TissueState._lattice` of the episode
+    ``config``'s contour radius and spacing; empty without the contour cost) and the squared radius its points lie
+    within (:meth:`~lasersim.tissue.TissueState.surface_points`' bound), m."""
+    offsets = TissueState._lattice(config.contour_radius, config.contour_spacing) if contour else _NO_OFFSETS
+    return offsets, config.contour_radius**2 * (1.0 + 1e-9)
+
+
+def beam_units(surgery, contour: bool, v: np.ndarray, planned_direction: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The unit beams of a compiled pulse's two exponents, normalised as the own path's profile calls do.
+
+    The contour cost's: ``as_direction(planned_direction)`` (the profile's ``ablate`` normalises the planned beam);
+    arm-less, or without the contour cost, ``v`` itself (carve_nodes' normalised delivered beam: there the planned
+    one's, or unused). The carve's: ``as_direction(v)`` (the profile's ``depth`` normalises ``v`` once more).
+    """
+    unit = v if surgery.arm == "none" or not contour else as_direction(planned_direction, "v")
+    return unit, as_direction(v, "v")
 
 
 def _address(array: np.ndarray) -> int:
@@ -220,7 +239,7 @@ class PulseBatch:
         writer = surgery._heightfield
         config = surgery.config
         contour = task.config.contour_cost
-        offsets = TissueState._lattice(config.contour_radius, config.contour_spacing) if contour else np.zeros(0)
+        offsets, bound = contour_lattice(config, contour)
         # "lit": a tilted pulse's lit floor, set per pulse (a vertical pulse's is its window's heights)
         arrays = {"heights": tissue._heights, "overcut": tissue._overcut_depth, "raster": surgery.raster,
                   "lit": _EMPTY, "observation_offsets": task._offsets, "row_top": tissue._row_top, "x": tissue.x,
@@ -239,12 +258,12 @@ class PulseBatch:
             self._shapes[i, k, :array.ndim] = array.shape
         self._kept[i] = (tissue, tissue._heights, surgery.raster, held)
         self._grids[i] = (tissue.x[0], tissue.y[0], tissue._dx, tissue._dy, tissue.cell_area)
-        self._writers[i] = (writer._z_frame, writer._scale, 1e-9 / writer._scale)
+        self._writers[i] = (writer._z_frame, writer._scale, writer._tolerance)
         self._strides[i] = (writer._twin[1], writer._twin[2], writer._patch[1], writer._patch[2])
         self._floors[i] = surgery._top[2] - surgery.scene.config.max_depth
         self._centroids[i] = task._raster_centroid
         self._limits[i] = [float(task._bounds[key][1].flat[0]) for key in _LIMITS]
-        self._bounds[i] = config.contour_radius**2 * (1.0 + 1e-9)
+        self._bounds[i] = bound
         self._eps[i] = surgery._obstacle_cost.eps
         self._n_pulses[i] = surgery.n_pulses
         self._contour[i] = contour
@@ -357,13 +376,10 @@ class PulseBatch:
         iks: dict[int, IKResult] = {}
         for row in kinematic:
             env = self.envs[row]
-            surgery, scene = env.surgery, env.surgery.scene
-            iks[row] = ik = surgery.ik.solve(planned[row, :3].copy(), planned[row, 3:].copy(), surgery.data.qpos.copy())
-            moved.append((env, surgery._arm_state()))
-            set_kinematic(surgery.model, surgery.data, ik.q[scene.qpos_adr], addresses=(scene.qpos_adr, scene.dof_adr))
+            iks[row], arm_state, _, _ = env.surgery._move_arm(planned[row, :3].copy(), planned[row, 3:].copy())
+            moved.append((env, arm_state))
             try:
-                centers[row], directions[row] = delivered_beam(surgery.model, surgery.data, scene.laser_site_id,
-                                                               scene.tissue_geom_id)
+                centers[row], directions[row] = env.surgery._delivered(planned[row, :3], planned[row, 3:])
                 delivered[row] = True
             except BeamMissError:  # its arm back, the env's own path
                 self._restore_arms([moved.pop()])
@@ -389,10 +405,8 @@ class PulseBatch:
                     index = next(k for k, (other, _) in enumerate(moved) if other is env)
                     self._restore_arms([moved.pop(index)])
                 continue
-            planned_only = env.surgery.arm == "none" or not env.task.config.contour_cost
             vs[row] = v
-            units[row] = v if planned_only else as_direction(planned[row, 3:], "v")
-            depth_vs[row] = as_direction(v, "v")
+            units[row], depth_vs[row] = beam_units(env.surgery, env.task.config.contour_cost, v, planned[row, 3:])
             windows[row] = (window[0].start, window[0].stop, window[1].start, window[1].stop)
             lit = np.ascontiguousarray(lit)
             column = _kernel().I_LIT
@@ -437,10 +451,7 @@ class PulseBatch:
             *(observations[key] for key in (*_LIMITS, "progress")), results)
         if code == 1:
             surgery = self.envs[env].surgery
-            raise ConfigError(
-                f"pulse {surgery.pulse_index} cut deeper than the heightfield holds "
-                f"({surgery.scene.config.max_depth * 1e3:g} mm below the surface, scene max_depth): fewer passes, "
-                f"a wider raster pitch or a smaller amplitude")
+            raise surgery._too_deep(surgery.pulse_index)
         if code == 2:
             raise ConfigError(f"pulse {self.envs[env].surgery.pulse_index}: the carved heights lie outside the "
                               f"heightfield's range")
@@ -458,9 +469,7 @@ class PulseBatch:
         for row in lane.tolist():
             surgery = self.envs[row].surgery
             _, removed, target, overcut, lowest = results[row, :5].tolist()
-            surgery.tissue.count_pulse(PulseVolumes(removed, target, overcut), lowest)
-            surgery._axis = directions[row].copy()
-            surgery.pulse_index += 1
+            surgery._book_pulse(PulseVolumes(removed, target, overcut), lowest, directions[row].copy())
             difference = centers[row] - planned[row, :3]
             results[row, 15] = math.sqrt(difference.dot(difference)) * MM_PER_M  # np.linalg.norm's operations
             ik = state["iks"].get(row)

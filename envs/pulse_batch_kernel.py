@@ -17,9 +17,10 @@ so that the same pulse gives the same floats bit for bit (``tests/test_pulse_bat
 - :func:`carve_volumes`: the new heights of the window (vertical: :math:`h + v_z d`; tilted: the
   winding re-sampling of :func:`lasersim.carving_kernel.image_heights`), the over-cut columns and the
   removed and healthy sums (:meth:`lasersim.tissue.TissueState.predict_pulse`);
-- :func:`commit_and_observe`: the commit into the tissue's arrays, MuJoCo's heightfield write-back
-  (:func:`lasersim.envs.heightfield_kernel.write_window`) and the next observation's float32 patches,
-  cast and clipped as :meth:`~lasersim.envs.ablation_task.AblationTask.clip_observation` does.
+- :func:`commit_window`: MuJoCo's heightfield write-back (:func:`lasersim.envs.heightfield_kernel.write_window`)
+  and the commit into the tissue's arrays (the resection task's compiled pulse, :mod:`~lasersim.envs.resection_pulse`,
+  calls it alone); :func:`commit_and_observe`: the commit, then the next observation's float32 patches, cast and
+  clipped as :meth:`~lasersim.envs.ablation_task.AblationTask.clip_observation` does.
 
 No ``fastmath`` (no contraction into fused multiply-adds), single-threaded, cached on disk.
 """
@@ -228,24 +229,19 @@ def carve_pulse(
 
 
 @numba.njit(cache=True)
-def commit_and_observe(
+def commit_window(
     heights: np.ndarray, overcut: np.ndarray, row_top: np.ndarray, r0: int, c0: int, new: np.ndarray,
-    healthy: np.ndarray,
-    block: np.ndarray, z_frame: float, hfield_scale: float, tolerance: float, twin: np.ndarray, row_stride: int,
-    col_stride: int, patch: np.ndarray, patch_row: int, patch_col: int,
-    x0: float, y0: float, dx: float, dy: float, aim_x: float, aim_y: float, offsets: np.ndarray, below: float,
-    values: np.ndarray, origin: np.ndarray, inv_spacing: np.ndarray, spacing: np.ndarray, centroid: np.ndarray,
-    axis: np.ndarray, progress: float, limits: np.ndarray, index: int, out_height: np.ndarray, out_phi: np.ndarray,
-    out_beam: np.ndarray, out_center: np.ndarray, out_progress: np.ndarray,
+    healthy: np.ndarray, block: np.ndarray, z_frame: float, hfield_scale: float, tolerance: float, twin: np.ndarray,
+    row_stride: int, col_stride: int, patch: np.ndarray, patch_row: int, patch_col: int,
 ) -> bool:
-    """Commit a carved window, write it back into MuJoCo's heightfield and write row ``index`` of the observation.
+    """Write the carved window ``new`` (m, n) at (``r0``, ``c0``) into MuJoCo's ``block`` and the tissue's arrays.
 
-    The commit is :meth:`lasersim.tissue.TissueState.commit`'s arrays (heights, each changed row's
-    highest node, the over-cut record; a row whose highest node lies outside the window keeps it, heights
-    only fall); the observation :meth:`AblationTask.observation` around
-    ``(aim_x, aim_y)`` on the new surface, float32 and clipped into ``limits`` (height, phi, beam,
-    centre bounds, mm; progress in [0, 1]). Returns False, having changed nothing, if the
-    heightfield rejects the window's heights (outside its range).
+    :meth:`lasersim.envs.heightfield.HeightfieldWriter.write` first
+    (:func:`~lasersim.envs.heightfield_kernel.write_window`: the range checked, nothing changed if a height lies
+    outside it), then :meth:`lasersim.tissue.TissueState.commit`'s arrays: the heights, ``overcut`` gains
+    ``healthy``, and ``row_top`` (each row's highest node) is :func:`_row_top`'s for a row whose highest node lay
+    in the window (else it stays the highest: heights only fall in a pulse, ``new`` <= the old window). Returns
+    False, having changed nothing, if the heightfield rejects a height.
     """
     m, n = new.shape
     if m * n and not write_window(block, new, r0, c0, z_frame, hfield_scale, tolerance, twin, row_stride, col_stride,
@@ -260,6 +256,30 @@ def commit_and_observe(
             overcut[r0 + i, c0 + j] += healthy[i, j]
         if reached:
             row_top[r0 + i] = _row_top(heights[r0 + i], c0, c0 + n, top)
+    return True
+
+
+@numba.njit(cache=True)
+def commit_and_observe(
+    heights: np.ndarray, overcut: np.ndarray, row_top: np.ndarray, r0: int, c0: int, new: np.ndarray,
+    healthy: np.ndarray,
+    block: np.ndarray, z_frame: float, hfield_scale: float, tolerance: float, twin: np.ndarray, row_stride: int,
+    col_stride: int, patch: np.ndarray, patch_row: int, patch_col: int,
+    x0: float, y0: float, dx: float, dy: float, aim_x: float, aim_y: float, offsets: np.ndarray, below: float,
+    values: np.ndarray, origin: np.ndarray, inv_spacing: np.ndarray, spacing: np.ndarray, centroid: np.ndarray,
+    axis: np.ndarray, progress: float, limits: np.ndarray, index: int, out_height: np.ndarray, out_phi: np.ndarray,
+    out_beam: np.ndarray, out_center: np.ndarray, out_progress: np.ndarray,
+) -> bool:
+    """Commit a carved window, write it back into MuJoCo's heightfield and write row ``index`` of the observation.
+
+    The commit and write-back are :func:`commit_window`'s; the observation :meth:`AblationTask.observation` around
+    ``(aim_x, aim_y)`` on the new surface, float32 and clipped into ``limits`` (height, phi, beam,
+    centre bounds, mm; progress in [0, 1]). Returns False, having changed nothing, if the
+    heightfield rejects the window's heights (outside its range).
+    """
+    if not commit_window(heights, overcut, row_top, r0, c0, new, healthy, block, z_frame, hfield_scale, tolerance,
+                         twin, row_stride, col_stride, patch, patch_row, patch_col):
+        return False
     aim_z = bilinear(heights, x0, y0, dx, dy, aim_x, aim_y)
     z, phi = patch_values(heights, x0, y0, dx, dy, offsets, aim_x, aim_y, below, values, origin, inv_spacing, spacing)
     side = out_height.shape[1]

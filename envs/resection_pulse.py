@@ -1,29 +1,32 @@
 r"""A resection pulse at its own centre through the compiled Gaussian path (:mod:`lasersim.envs.pulse_batch_kernel`).
 
-:func:`fire_compiled` fires what :meth:`~lasersim.envs.surgery.LaserSurgery.fire` fires for
+:meth:`CompiledPulse.fire` fires what :meth:`~lasersim.envs.surgery.LaserSurgery.fire` fires for
 :meth:`~lasersim.envs.resection_task.ResectionTask.fire` (an angle, an amplitude and a centre of
 its own), and returns the same :class:`~lasersim.envs.pulse_record.PulseRecord` and state, bit for
 bit (``tests/test_resection_pulse.py`` against the surgery's own path):
 
-1. in Python: the planned centre and beam (:func:`~lasersim.envs.pulse_batch_kernel.beam_of`), the
-   delivered beam (``arm="none"``: the ray from the stand-off point; ``"kinematic"``: the IK, the
-   arm set there, the ray from the laser site), the carving window and lit floor
+1. in Python: the carving profile (:meth:`~lasersim.envs.surgery.LaserSurgery.carving_beam`), the planned
+   centre and beam (:func:`~lasersim.envs.pulse_batch_kernel.beam_of`), the delivered beam (the surgery's
+   ``_move_arm`` and ``_delivered``, as its own path: ``arm="none"``: the ray from the stand-off point;
+   ``"kinematic"``: the IK, the arm set there, the ray from the laser site), the carving window and lit floor
    (:meth:`~lasersim.tissue.TissueState.carve_nodes`);
 2. compiled: the contour's lattice points and every exponent :math:`-s^2/(2\sigma^2)`
    (:func:`~lasersim.envs.pulse_batch_kernel.pulse_arguments`), one ``np.exp`` over them, then the
    contour cost, the new heights, over-cut and volumes
    (:func:`~lasersim.envs.pulse_batch_kernel.carve_pulse`);
-3. compiled: the commit and MuJoCo's heightfield write-back
-   (:func:`~lasersim.envs.resection_pulse_kernel.commit_window`); in Python the tissue's totals,
+3. compiled: MuJoCo's heightfield write-back and the commit
+   (:func:`~lasersim.envs.pulse_batch_kernel.commit_window`); in Python the tissue's totals,
    the surgery's counter and the record.
 
 :func:`supports` says which surgeries take it (``arm="none"`` or ``"kinematic"``, Gaussian nominal and
-tissue profiles, the compiled tissue paths, no renderer). A pulse that leaves the common case (an
-unchecked argument that is not a finite float, a centre off the grid, a beam that misses the tissue,
-a window with nothing to carve, a height the heightfield rejects) returns None having changed nothing
-(a moved arm is put back): the caller fires it through the surgery's own path, which raises what it
-raises. A pulse that cuts deeper than the heightfield holds raises the surgery's
-:class:`~lasersim.errors.ConfigError` (the arm put back, nothing changed).
+tissue profiles, the compiled tissue paths, no renderer). A pulse that leaves the common case returns
+None having changed nothing (a moved arm is put back), and the caller fires it through the surgery's own
+path, which raises what it raises or fires it: an angle or centre that is not a finite (3,) or (2,) float64
+array, a centre off the grid, a beam that misses the tissue (the own path raises
+:class:`~lasersim.errors.BeamMissError`, the arm where the IK left it), a window with nothing to carve (the
+own path books an empty pulse), a height the heightfield rejects (the own path raises). Any other bad pulse
+raises the own path's error with nothing changed and the arm put back: a bad amplitude, a delivered beam
+that does not point into the tissue, a cut deeper than the heightfield holds.
 """
 
 from __future__ import annotations
@@ -34,15 +37,14 @@ import time
 import numpy as np
 
 from lasersim.beam import GaussianBeam
-from lasersim.envs.arm import set_kinematic
-from lasersim.envs.firing import BeamMissError, delivered_beam, planned_beam
+from lasersim.envs.firing import BeamMissError
+from lasersim.envs.pulse_batch import beam_units, contour_lattice
 from lasersim.envs.pulse_record import PulseRecord
 from lasersim.lazy_import import lazy_module
-from lasersim.tissue import _QUERY_OFFSET, PulseVolumes, TissueState
-from lasersim.validation import as_direction
+from lasersim.tissue import _QUERY_OFFSET, PulseVolumes
 
-_NO_POINTS = (np.empty(0), np.empty((0, 3)))
-"""No contour: the lattice offsets and points of a pulse without the contour cost."""
+_NO_POINTS = np.empty((0, 3))
+"""No contour: the lattice points of a pulse without the contour cost."""
 
 
 def supports(surgery) -> bool:
@@ -59,14 +61,14 @@ class CompiledPulse:
         self._buffer = np.empty(0)
         self._beam = np.empty(6)
 
-    def fire(self, surgery, theta: np.ndarray, amplitude: float, center: np.ndarray,
+    def fire(self, surgery, theta: np.ndarray, amplitude: float | None, center: np.ndarray,
              contour_cost: bool) -> PulseRecord | None:
         """``surgery.fire(theta, amplitude, center=center, contour_cost=contour_cost)`` on the compiled path, or None.
 
         Args:
             surgery: A :class:`~lasersim.envs.surgery.LaserSurgery` that :func:`supports` accepts.
-            theta: (3,) float64 incidence angle, rad; ``amplitude`` the nominal amplitude, m; ``center``
-                (2,) float64 (x, y), m.
+            theta: (3,) float64 incidence angle, rad; ``amplitude`` the nominal amplitude, m (None: the
+                beam's); ``center`` (2,) float64 (x, y), m.
             contour_cost: Whether the record holds the paper's contour cost (else NaN).
 
         Returns:
@@ -74,6 +76,9 @@ class CompiledPulse:
 
         Raises:
             ConfigError: the episode is over, or the pulse cuts deeper than the heightfield holds.
+            ParameterError, NonFiniteError: a bad amplitude (:meth:`~lasersim.envs.surgery.LaserSurgery.carving_beam`),
+                or a delivered beam that does not point into the tissue
+                (:meth:`~lasersim.tissue.TissueState.carve_nodes`; the arm put back).
         """
         index = surgery._current_index()
         tissue = surgery.tissue
@@ -82,33 +87,20 @@ class CompiledPulse:
             return None
         px, py = float(center[0]), float(center[1])
         values = theta.tolist()
-        if not (math.isfinite(amplitude) and amplitude > 0.0 and all(map(math.isfinite, values))
-                and tissue.x[0] <= px <= tissue.x[-1] and tissue.y[0] <= py <= tissue.y[-1]):
+        if not (all(map(math.isfinite, values)) and tissue.x[0] <= px <= tissue.x[-1]
+                and tissue.y[0] <= py <= tissue.y[-1]):
             return None
+        beam = surgery.carving_beam(amplitude)
         kernel = lazy_module("lasersim.envs.pulse_batch_kernel")
         start = time.perf_counter()
         kernel.beam_of(tissue._heights, tissue.x[0], tissue.y[0], tissue._dx, tissue._dy, px, py, *values, self._beam)
         planned_center, planned_direction = self._beam[:3].copy(), self._beam[3:].copy()
-        ratio = surgery.tissue_beam.amplitude / surgery.beam.amplitude  # LaserSurgery.carving_beam's
-        beam = surgery.tissue_beam.with_amplitude(amplitude * ratio)
         timings = {"plan_s": 0.0, "contour_s": 0.0}  # the contour cost is computed inside the carve (carve_s)
         arm_state = None
         try:
-            if surgery.arm == "none":
-                ik = surgery._point_robot()
-                timings["ik_s"] = timings["settle_s"] = 0.0
-                middle = start
-                point, direction = planned_beam(surgery.model, surgery.data, surgery.scene.tissue_geom_id,
-                                                planned_center, planned_direction, surgery.ik.standoff)
-            else:
-                ik = surgery.ik.solve(planned_center, planned_direction, surgery.data.qpos.copy())
-                timings["ik_s"] = (solved := time.perf_counter()) - start
-                arm_state = surgery._arm_state()
-                set_kinematic(surgery.model, surgery.data, ik.q[surgery.scene.qpos_adr],
-                              addresses=(surgery.scene.qpos_adr, surgery.scene.dof_adr))
-                timings["settle_s"] = (middle := time.perf_counter()) - solved
-                point, direction = delivered_beam(surgery.model, surgery.data, surgery.scene.laser_site_id,
-                                                  surgery.scene.tissue_geom_id)
+            ik, arm_state, _, _ = surgery._move_arm(planned_center, planned_direction, timings)
+            middle = time.perf_counter()
+            point, direction = surgery._delivered(planned_center, planned_direction)
             timings["ray_s"] = (carving := time.perf_counter()) - middle
             _, v, window, old, lit = tissue.carve_nodes(point, direction, beam)
         except BeamMissError:
@@ -120,24 +112,20 @@ class CompiledPulse:
             _restore(surgery, arm_state)
             return None
         rows, cols = window
-        config = surgery.config
-        # the profile's ablate normalises the contour's beam, its depth the carve's (normalised) beam once more
-        unit = v if surgery.arm == "none" or not contour_cost else as_direction(planned_direction, "v")
-        depth_v = as_direction(v, "v")
-        offsets = TissueState._lattice(config.contour_radius, config.contour_spacing) if contour_cost else \
-            _NO_POINTS[0]
+        unit, depth_v = beam_units(surgery, contour_cost, v, planned_direction)
+        offsets, bound = contour_lattice(surgery.config, contour_cost)
         count = old.size + offsets.size**2
         if self._buffer.size < count:
             self._buffer = np.empty(2 * count)
         points, nodes_start, end = kernel.pulse_arguments(
-            tissue._heights, tissue.x, tissue.y, tissue._dx, tissue._dy, offsets,
-            config.contour_radius**2 * (1.0 + 1e-9), planned_center, unit, -0.5 / surgery.beam.sigma**2, rows.start, rows.stop, cols.start, cols.stop, lit,
-            point, depth_v, -0.5 / beam.sigma**2, self._buffer, 0)
+            tissue._heights, tissue.x, tissue.y, tissue._dx, tissue._dy, offsets, bound, planned_center, unit,
+            -0.5 / surgery.beam.sigma**2, rows.start, rows.stop, cols.start, cols.stop, lit, point, depth_v,
+            -0.5 / beam.sigma**2, self._buffer, 0)
         exps = self._buffer[:end]
         np.exp(exps, out=exps)
         field, (k_pos, k_neg) = tissue._compiled_field_arrays()
         cost, new, healthy, cut, overcut, lowest = kernel.carve_pulse(
-            points if contour_cost else _NO_POINTS[1], exps, 0, surgery.beam.amplitude, unit,
+            points if contour_cost else _NO_POINTS, exps, 0, surgery.beam.amplitude, unit,
             surgery._obstacle_cost.eps, tissue._heights, rows.start, rows.stop, cols.start, cols.stop, tissue.x[cols],
             tissue.y[rows], lit, nodes_start, beam.amplitude, v, tissue._dx, tissue._dy, _QUERY_OFFSET,
             tissue._fractions, k_pos, k_neg, *field)
@@ -146,18 +134,16 @@ class CompiledPulse:
             _restore(surgery, arm_state)
             raise surgery._too_deep(index)
         writer = surgery._heightfield
-        if not lazy_module("lasersim.envs.resection_pulse_kernel").commit_window(
-                tissue._heights, tissue._overcut_depth, tissue._row_top, rows.start, cols.start, new, healthy,
-                writer._block, writer._z_frame, writer._scale, 1e-9 / writer._scale, *writer._twin, *writer._patch):
+        if not kernel.commit_window(tissue._heights, tissue._overcut_depth, tissue._row_top, rows.start, cols.start,
+                                    new, healthy, writer._block, writer._z_frame, writer._scale, writer._tolerance,
+                                    *writer._twin, *writer._patch):
             _restore(surgery, arm_state)
             return None  # the surgery's own path raises the heightfield's error
         removed, overcut = cut * tissue.cell_area, overcut * tissue.cell_area
         volumes = PulseVolumes(removed, removed - overcut, overcut)
-        tissue.count_pulse(volumes, lowest)
-        surgery._axis = direction
+        surgery._book_pulse(volumes, lowest, direction)
         timings["ablate_s"] = (end_s := time.perf_counter()) - middle
         timings["write_s"] = end_s - written
-        surgery.pulse_index += 1
         return PulseRecord(
             index=index, planned_theta=theta.copy(), planned_direction=planned_direction,
             delivered_direction=direction, planned_center=planned_center, delivered_center=point, ik=ik,

@@ -341,8 +341,9 @@ class LaserSurgery:
 
         A pulse is a transaction: everything is checked before the tissue, the MuJoCo
         heightfield, the totals and the pulse counter change; a pulse rejected after the
-        arm moved (a cut deeper than the heightfield holds) also puts the arm back. A beam
-        that misses the tissue leaves the arm where the IK left it and carves nothing.
+        arm moved (a beam the carve refuses, a cut deeper than the heightfield holds) also
+        puts the arm back. A beam that misses the tissue (BeamMissError) leaves the arm where
+        the IK left it and carves nothing.
 
         Args:
             theta: (3,) incidence angle, rad (not clipped: callers keep it in the box).
@@ -360,7 +361,8 @@ class LaserSurgery:
 
         Raises:
             ConfigError: the episode is over, or the cavity would outgrow the heightfield's depth.
-            ParameterError, ShapeError, NonFiniteError: a bad theta, amplitude, center or plan_s.
+            ParameterError, ShapeError, NonFiniteError: a bad theta, amplitude, center or plan_s, or a
+                delivered beam that does not point into the tissue (the arm put back).
             BeamMissError: the beam misses the tissue.
         """
         index = self._current_index()
@@ -376,39 +378,20 @@ class LaserSurgery:
         timings = {"plan_s": plan_s}
         start = time.perf_counter()
         contour_cost = self._contour_cost(planned_center, planned_direction) if contour_cost else np.nan
-        timings["contour_s"] = (middle := time.perf_counter()) - start
-
-        start = middle
-        if self.arm == "none":
-            ik, arm_state, steps, settled = self._point_robot(), None, 0, True
-            timings["ik_s"] = timings["settle_s"] = 0.0
-            center, direction = planned_beam(
-                self.model, self.data, self.scene.tissue_geom_id, planned_center, planned_direction, self.ik.standoff
-            )
-        else:
-            ik = self.ik.solve(planned_center, planned_direction, self.data.qpos.copy())
-            q = ik.q[self.scene.qpos_adr]
-            timings["ik_s"] = (middle := time.perf_counter()) - start
-            arm_state = self._arm_state()
-            addresses = self.scene.qpos_adr, self.scene.dof_adr
-            if self.arm == "physics":
-                move = drive_to(self.model, self.data, q, max_steps=self.config.settle_steps, on_frame=on_frame,
-                                addresses=addresses)
-                steps, settled = move.steps, move.settled
-            else:
-                set_kinematic(self.model, self.data, q, addresses=addresses)
-                steps, settled = 0, True
-            timings["settle_s"] = (start := time.perf_counter()) - middle
-            center, direction = delivered_beam(
-                self.model, self.data, self.scene.laser_site_id, self.scene.tissue_geom_id
-            )
+        timings["contour_s"] = time.perf_counter() - start
+        ik, arm_state, steps, settled = self._move_arm(planned_center, planned_direction, timings, on_frame)
+        start = time.perf_counter()
+        center, direction = self._delivered(planned_center, planned_direction)
         timings["ray_s"] = (middle := time.perf_counter()) - start
-        result = self.tissue.predict_pulse(center, direction, beam)
-        timings["carve_s"] = (carved := time.perf_counter()) - middle
-        if result.lowest < self._top[2] - self.scene.config.max_depth:
+        try:
+            result = self.tissue.predict_pulse(center, direction, beam)
+            timings["carve_s"] = (carved := time.perf_counter()) - middle
+            if result.lowest < self._top[2] - self.scene.config.max_depth:
+                raise self._too_deep(index)
+        except BaseException:  # a rejected pulse (a beam the carve refuses, too deep a cut): the arm goes back
             if arm_state is not None:
                 self._restore_arm_state(arm_state)
-            raise self._too_deep(index)
+            raise
         self.tissue.commit(result)
         self._upload(result.window)
         self._axis = direction
@@ -430,6 +413,55 @@ class LaserSurgery:
             timings=timings,
             window=result.window,
         )
+
+    def _move_arm(self, center: np.ndarray, direction: np.ndarray, timings: dict[str, float] | None = None,
+                  on_frame=None) -> tuple[IKResult, np.ndarray | None, int, bool]:
+        """Reach the planned beam (``center`` (3,), unit ``direction`` (3,)): the IK, the arm set (``"kinematic"``) or
+        driven (``"physics"``) there; ``"none"``: the point robot, nothing moves.
+
+        Returns the IK's outcome, the arm's state before the move (:meth:`_restore_arm_state`; None: it did not
+        move), the physics steps taken and whether the arm settled. Writes ``timings``' ``ik_s`` and ``settle_s``.
+        """
+        if self.arm == "none":
+            if timings is not None:
+                timings["ik_s"] = timings["settle_s"] = 0.0
+            return self._point_robot(), None, 0, True
+        start = time.perf_counter()
+        ik = self.ik.solve(center, direction, self.data.qpos.copy())
+        q = ik.q[self.scene.qpos_adr]
+        middle = time.perf_counter()
+        arm_state = self._arm_state()
+        addresses = self.scene.qpos_adr, self.scene.dof_adr
+        if self.arm == "physics":
+            move = drive_to(self.model, self.data, q, max_steps=self.config.settle_steps, on_frame=on_frame,
+                            addresses=addresses)
+            steps, settled = move.steps, move.settled
+        else:
+            set_kinematic(self.model, self.data, q, addresses=addresses)
+            steps, settled = 0, True
+        if timings is not None:
+            timings["ik_s"], timings["settle_s"] = middle - start, time.perf_counter() - middle
+        return ik, arm_state, steps, settled
+
+    def _delivered(self, center: np.ndarray, direction: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The delivered beam's centre on the tissue and direction after :meth:`_move_arm`: ``"none"``: the planned
+        beam's ray from the stand-off point (:func:`~lasersim.envs.firing.planned_beam`), else the laser site's
+        (:func:`~lasersim.envs.firing.delivered_beam`).
+
+        Raises:
+            BeamMissError: the beam misses the tissue.
+        """
+        if self.arm == "none":
+            return planned_beam(self.model, self.data, self.scene.tissue_geom_id, center, direction, self.ik.standoff)
+        return delivered_beam(self.model, self.data, self.scene.laser_site_id, self.scene.tissue_geom_id)
+
+    def _book_pulse(self, volumes, lowest: float, direction: np.ndarray) -> None:
+        """The bookkeeping of a pulse whose carve is committed into the tissue's and MuJoCo's arrays elsewhere (the
+        compiled paths): the tissue's totals (:meth:`~lasersim.tissue.TissueState.count_pulse`), the beam's axis and
+        the pulse counter."""
+        self.tissue.count_pulse(volumes, lowest)
+        self._axis = direction
+        self.pulse_index += 1
 
     def _too_deep(self, index: int) -> ConfigError:
         """The error of pulse ``index`` cutting deeper than the heightfield holds (nothing changed)."""

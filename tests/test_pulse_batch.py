@@ -11,6 +11,7 @@ from lasersim.beam import GaussianBeam
 from lasersim.envs import pulse_batch_kernel as kernel
 from lasersim.envs.gym_env import ENV_ID
 from lasersim.envs.pulse_batch import PulseBatch
+from lasersim.envs.surgery import LaserSurgery
 from lasersim.rotation import incident_vector
 from lasersim.validation import as_direction
 
@@ -120,6 +121,65 @@ def test_a_rows_new_top_is_its_maximum():
         assert kernel._row_top(row, c0, c1, top) == row.max()
     zeros = np.array([0.0, -0.0, -1.0])
     assert kernel._row_top(zeros, 2, 3, 0.0) == zeros.max()
+
+
+def _commit_arguments(surgery, heights, overcut, row_top, r0, c0, new, healthy):
+    writer = surgery._heightfield
+    return (heights, overcut, row_top, r0, c0, new, healthy, writer._block, writer._z_frame, writer._scale,
+            writer._tolerance, *writer._twin, *writer._patch)
+
+
+def test_a_commit_is_the_tissues_arrays_and_the_heightfields_write():
+    """On a rough surface with some ties (each row's highest node anywhere), windows cut down: heights, each
+    row's highest node, the over-cut record and MuJoCo's heightfield (and twin) as TissueState.commit's formulas
+    (the row's maximum recomputed) and HeightfieldWriter.write give them."""
+    surgery = LaserSurgery(arm="none")
+    rng = np.random.default_rng(3)
+    tissue, writer = surgery.tissue, surgery._heightfield
+    heights = tissue.pristine - np.round(rng.uniform(5e-4, 2e-3, tissue.pristine.shape), 6)  # some ties
+    writer.write(heights)
+    expected = {"heights": heights.copy(), "overcut": np.zeros_like(heights)}
+    row_top, overcut = heights.max(axis=1), np.zeros_like(heights)
+    kept = moved = 0
+    for _ in range(60):
+        r0, c0 = rng.integers(0, heights.shape[0] - 40), rng.integers(0, heights.shape[1] - 40)
+        m, n = rng.integers(1, 40, 2)
+        old = expected["heights"][r0:r0 + m, c0:c0 + n]
+        new = old - rng.uniform(0.0, 1e-4, (m, n)) * (rng.uniform(size=(m, n)) < 0.8)  # heights only fall
+        healthy = rng.uniform(0.0, 1e-5, (m, n))
+        reference = np.array(surgery.model.hfield_data)
+        expected["heights"][r0:r0 + m, c0:c0 + n] = new
+        expected["overcut"][r0:r0 + m, c0:c0 + n] += healthy
+        writer.write(expected["heights"], (slice(r0, r0 + m), slice(c0, c0 + n)))
+        written = np.array(surgery.model.hfield_data)
+        surgery.model.hfield_data[:] = reference
+        before = row_top.copy()
+        assert kernel.commit_window(*_commit_arguments(surgery, heights, overcut, row_top, r0, c0, new, healthy))
+        assert np.array_equal(heights, expected["heights"])
+        assert np.array_equal(row_top, heights.max(axis=1))
+        assert np.array_equal(overcut, expected["overcut"])
+        assert np.array_equal(np.array(surgery.model.hfield_data), written)
+        kept += int((before[r0:r0 + m] == row_top[r0:r0 + m]).sum())
+        moved += int((before[r0:r0 + m] != row_top[r0:r0 + m]).sum())
+    assert kept and moved  # rows whose highest node stayed, and rows whose highest node fell
+
+
+def test_a_height_outside_the_heightfields_range_changes_nothing():
+    surgery = LaserSurgery(arm="none")
+    heights = surgery.tissue.pristine.copy()
+    overcut, row_top = np.zeros_like(heights), heights.max(axis=1)
+    new = heights[10:14, 20:25] - 1e-4
+    new[2, 3] = surgery._heightfield._z_frame - 1.0  # far below the heightfield's floor
+    before = [heights.copy(), overcut.copy(), row_top.copy(), np.array(surgery.model.hfield_data)]
+    assert not kernel.commit_window(*_commit_arguments(surgery, heights, overcut, row_top, 10, 20, new,
+                                                       np.ones_like(new)))
+    after = [heights, overcut, row_top, np.array(surgery.model.hfield_data)]
+    assert all(np.array_equal(a, b) for a, b in zip(before, after))
+    for shape in ((0, 4), (3, 0)):  # an empty window writes nothing
+        assert kernel.commit_window(*_commit_arguments(surgery, heights, overcut, row_top, 5, 5, np.empty(shape),
+                                                       np.empty(shape)))
+    after = [heights, overcut, row_top, np.array(surgery.model.hfield_data)]
+    assert all(np.array_equal(a, b) for a, b in zip(before, after))
 
 
 @pytest.mark.parametrize("arm", ["none", "kinematic"])

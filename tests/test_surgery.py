@@ -240,12 +240,15 @@ def test_fire_is_a_transaction_and_takes_a_commanded_centre():
         ({"theta": np.zeros(3), "amplitude": -1e-3}, ParameterError),
         ({"theta": np.zeros(3), "center": [1.0, 0.0]}, ParameterError),
         ({"theta": np.zeros(3), "plan_s": np.nan}, NonFiniteError),
+        ({"theta": [1.5707, 0.0, 0.0]}, ParameterError),  # the arm moves, the carve refuses the grazing beam
     ):
+        hfield = np.array(surgery.model.hfield_data)
         with pytest.raises(error):
             surgery.fire(**kwargs)
-        assert surgery.pulse_index == 1 and surgery.tissue.totals == totals
+        assert surgery.pulse_index == 1 and surgery.tissue.totals == totals and surgery.tissue.n_pulses == 1
         np.testing.assert_array_equal(surgery.tissue.heights, heights)
         np.testing.assert_array_equal(surgery.data.qpos, qpos)
+        np.testing.assert_array_equal(surgery.model.hfield_data, hfield)
     xy = surgery.raster[3, :2] + [2e-4, -1e-4]  # off the raster's next centre
     record = surgery.fire(np.zeros(3), center=xy, plan_s=0.25)
     np.testing.assert_allclose(record.delivered_center[:2], xy, atol=1e-6)
