@@ -25,7 +25,11 @@ class PulseRecord:
     fired on the batched path (:class:`~lasersim.envs.pulse_batch.PulseBatch`: by default the
     ablation and vector envs' Gaussian pulses with ``arm="none"`` or ``"kinematic"``) carries no
     per-stage timings: every entry is 0.0, its step being timed only as a whole (``lasersim bench
-    env``). ``settle_steps`` physics steps were taken and ``settled`` tells whether the arm met
+    env``). A pulse of the resection task's compiled path (:mod:`~lasersim.envs.resection_pulse`: by
+    default its Gaussian pulses with ``arm="none"`` or ``"kinematic"``) has ``contour_s`` 0.0: its
+    contour cost is computed inside the compiled carve, so its time lies in ``carve_s`` and
+    ``ablate_s`` (which :mod:`~lasersim.envs.metrics` and ``pulses.csv`` report). ``settle_steps``
+    physics steps were taken and ``settled`` tells whether the arm met
     :func:`~lasersim.envs.arm.drive_to`'s settle criterion within ``EpisodeConfig.settle_steps``
     (always True for the kinematic arm). ``window`` (row slice, column slice of the tissue grid)
     holds every node the pulse changed (:attr:`~lasersim.tissue.PulseResult.window`).

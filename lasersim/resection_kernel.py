@@ -112,8 +112,9 @@ def values_from(values: np.ndarray, low: float) -> tuple[int, np.ndarray]:
 
 @numba.njit(cache=True)
 def order_pair(values: np.ndarray, k: int, floor: float, margin: int) -> tuple[float, float, float]:
-    """:math:`(x_{(k)}, x_{(k+1)})` of ``values``, selected among those at or above ``floor`` (all if fewer than
-    k + 1 lie below it), and the next floor: the value ``margin`` ranks below :math:`x_{(k)}` among those selected."""
+    """:math:`(x_{(k)}, x_{(k+1)})` of ``values``, selected among those at or above ``floor`` (among all if more than
+    k lie below it: the floor then lies above :math:`x_{(k)}`), and the next floor: the value ``margin`` ranks below
+    :math:`x_{(k)}` among those selected."""
     below, upper = values_from(values, floor)
     if below > k:
         below, upper = values_from(values, -np.inf)
