@@ -260,7 +260,7 @@ class PulseBatch:
         self._grids[i] = (tissue.x[0], tissue.y[0], tissue._dx, tissue._dy, tissue.cell_area)
         self._writers[i] = (writer._z_frame, writer._scale, writer._tolerance)
         self._strides[i] = (writer._twin[1], writer._twin[2], writer._patch[1], writer._patch[2])
-        self._floors[i] = surgery._top[2] - surgery.scene.config.max_depth
+        self._floors[i] = surgery._floor()
         self._centroids[i] = task._raster_centroid
         self._limits[i] = [float(task._bounds[key][1].flat[0]) for key in _LIMITS]
         self._bounds[i] = bound

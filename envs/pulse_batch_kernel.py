@@ -228,7 +228,7 @@ def carve_pulse(
     return cost, new, healthy, cut, overcut, lowest
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")  # inlined into commit_and_observe: no call per env
 def commit_window(
     heights: np.ndarray, overcut: np.ndarray, row_top: np.ndarray, r0: int, c0: int, new: np.ndarray,
     healthy: np.ndarray, block: np.ndarray, z_frame: float, hfield_scale: float, tolerance: float, twin: np.ndarray,

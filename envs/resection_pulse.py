@@ -130,7 +130,7 @@ class CompiledPulse:
             tissue.y[rows], lit, nodes_start, beam.amplitude, v, tissue._dx, tissue._dy, _QUERY_OFFSET,
             tissue._fractions, k_pos, k_neg, *field)
         timings["carve_s"] = (written := time.perf_counter()) - carving
-        if lowest < surgery._top[2] - surgery.scene.config.max_depth:
+        if lowest < surgery._floor():
             _restore(surgery, arm_state)
             raise surgery._too_deep(index)
         writer = surgery._heightfield

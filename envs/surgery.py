@@ -386,7 +386,7 @@ class LaserSurgery:
         try:
             result = self.tissue.predict_pulse(center, direction, beam)
             timings["carve_s"] = (carved := time.perf_counter()) - middle
-            if result.lowest < self._top[2] - self.scene.config.max_depth:
+            if result.lowest < self._floor():
                 raise self._too_deep(index)
         except BaseException:  # a rejected pulse (a beam the carve refuses, too deep a cut): the arm goes back
             if arm_state is not None:
@@ -463,8 +463,12 @@ class LaserSurgery:
         self._axis = direction
         self.pulse_index += 1
 
+    def _floor(self) -> float:
+        """The lowest height a pulse may carve to (the heightfield's depth below the surface, scene ``max_depth``), m."""
+        return self._top[2] - self.scene.config.max_depth
+
     def _too_deep(self, index: int) -> ConfigError:
-        """The error of pulse ``index`` cutting deeper than the heightfield holds (nothing changed)."""
+        """The error of pulse ``index`` cutting below :meth:`_floor` (nothing changed)."""
         return ConfigError(
             f"pulse {index} cut deeper than the heightfield holds ({self.scene.config.max_depth * 1e3:g} mm "
             f"below the surface, scene max_depth): fewer passes, a wider raster pitch or a smaller amplitude"
