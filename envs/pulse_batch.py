@@ -298,14 +298,16 @@ class PulseBatch:
 
         Raises:
             ConfigError: a pulse would cut deeper than its heightfield holds, or its heights leave the
-                heightfield's range (no env changed).
+                heightfield's range (no env changed); an ``observations`` array of another shape or dtype,
+                or read-only.
             ParameterError: a bad pulse (no env changed).
         """
         n = len(self.envs)
-        for key, wanted in self._written.items():  # the compiled calls write these rows, unchecked: check the sizes
-            array = observations.get(key)  # (numba passes the arrays with their strides and refuses read-only ones)
-            if not (type(array) is np.ndarray and array.shape == wanted and array.dtype == _FLOAT32):
-                raise ConfigError(f"observations[{key!r}] must be a float32 array of shape {wanted}")
+        for key, wanted in self._written.items():  # the compiled calls write these rows, unchecked: check them
+            array = observations.get(key)  # (numba passes an array with its strides)
+            if not (type(array) is np.ndarray and array.shape == wanted and array.dtype == _FLOAT32
+                    and array.flags.writeable):
+                raise ConfigError(f"observations[{key!r}] must be a writeable float32 array of shape {wanted}")
         rows = np.asarray(rows, dtype=np.int64)
         full = np.zeros((n, 3))
         full[rows] = thetas

@@ -143,6 +143,8 @@ class TaskVectorEnv(VectorEnv):
                                   observations, None if commands is None else [commands[i] for i in batched])
         rewards[fired.rows] = fired.rewards
         terminations[fired.rows] = fired.terminated
+        self._elapsed[fired.rows] += 1  # each env's clock counts the pulses it fired (a later rejection aside)
+        self._elapsed[list(fired.own)] += 1
         for k, i in enumerate(fired.rows.tolist()):
             self.envs[i].last_record = fired.record(k)
         batched_infos = fired.infos if fired.rows.size == self.num_envs else None
@@ -153,7 +155,6 @@ class TaskVectorEnv(VectorEnv):
         else:
             info = self._batch_infos(self._infos(fired, thetas, amplitudes, commands, observations, rewards,
                                                  terminations))
-        self._elapsed[~self._autoreset] += 1  # once every env has fired (an own-path rejection counts no step)
         if self.max_episode_steps is not None:
             truncations[:] = ~self._autoreset & (self._elapsed >= self.max_episode_steps)
         self._elapsed[self._autoreset] = 0
@@ -173,17 +174,18 @@ class TaskVectorEnv(VectorEnv):
         for i, (outcome, rewards[i], terminations[i], infos[i]) in fired.own.items():
             self.envs[i].last_record = outcome.record
         parts: dict[int, dict[str, np.ndarray]] = {}
-        for i, env in enumerate(self.envs):
-            if self._autoreset[i]:
-                observation, infos[i] = env.reset()
-                for name, value in observation.items():
-                    observations[name][i] = value
-            elif infos[i] is None:  # an env off the batched path
+        for i, env in enumerate(self.envs):  # the envs off the batched path fire first: a rejection resets no env
+            if not self._autoreset[i] and infos[i] is None:
                 command = commands[i] if commands is not None else PulseCommand(
                     thetas[i].copy(), None if amplitudes is None else float(amplitudes[i]))
                 outcome, rewards[i], terminations[i], infos[i] = env.task.transition(command)
+                self._elapsed[i] += 1
                 env.last_record = outcome.record
                 parts[i] = env.task.observation_parts()
+        for i in np.flatnonzero(self._autoreset).tolist():
+            observation, infos[i] = self.envs[i].reset()
+            for name, value in observation.items():
+                observations[name][i] = value
         if parts:
             rows = list(parts)
             stacked = {name: np.stack([parts[i][name] for i in rows]) for name in observations}

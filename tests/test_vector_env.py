@@ -323,8 +323,9 @@ def test_envs_that_reset_while_the_others_fire_are_the_sync_env_bit_for_bit(arm)
         sync.close()
 
 
-def test_an_own_path_rejection_counts_no_step_in_any_env():
-    """A too-deep pulse on an env's own path (after the batched envs fired) raises; no episode clock moves."""
+def test_an_own_path_rejection_leaves_each_clock_counting_its_own_pulses():
+    """A too-deep pulse on an env's own path (after the batched envs fired) raises; each env's episode clock
+    counts the pulses it fired."""
     env = TaskVectorEnv(3, config=SHORT, arm="none", max_episode_steps=2)
     env.reset(seed=0)
     env.envs[0].batched = False
@@ -333,7 +334,8 @@ def test_an_own_path_rejection_counts_no_step_in_any_env():
     actions[1] = actions[2] = PulseCommand(np.zeros(3))
     with pytest.raises(ConfigError, match="deeper than the heightfield"):
         env.step(actions)
-    assert env._elapsed.tolist() == [0, 0, 0] and env.envs[0].surgery.pulse_index == 0
+    # the batched envs fired before it (documented): their clocks count their pulses, env 0's nothing
+    assert [e.surgery.pulse_index for e in env.envs] == [0, 1, 1] and env._elapsed.tolist() == [0, 1, 1]
 
 
 def test_envs_of_different_observation_spaces_are_refused():
@@ -347,8 +349,12 @@ def test_envs_of_different_observation_spaces_are_refused():
     space = envs[0].observation_space
     observations = {key: np.zeros((1, *space[key].shape), np.float32) for key in space}
     observations["height_patch_mm"] = np.zeros((1, 3, 3), np.float32)  # too small for the 5 x 5 patch
-    with pytest.raises(ConfigError, match=r"observations\['height_patch_mm'\] must be a float32 array of shape "
-                                          r"\(1, 5, 5\)"):
+    with pytest.raises(ConfigError, match=r"observations\['height_patch_mm'\] must be a writeable float32 array of "
+                                          r"shape \(1, 5, 5\)"):
+        batch.fire([0], np.zeros((1, 3)), None, observations)
+    observations["height_patch_mm"] = np.zeros((1, 5, 5), np.float32)
+    observations["beam"].flags.writeable = False
+    with pytest.raises(ConfigError, match=r"observations\['beam'\] must be a writeable"):
         batch.fire([0], np.zeros((1, 3)), None, observations)
     assert envs[0].surgery.pulse_index == 0
 
