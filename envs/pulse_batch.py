@@ -91,6 +91,14 @@ def beam_units(surgery, contour: bool, v: np.ndarray, planned_direction: np.ndar
     return unit, as_direction(v, "v")
 
 
+def compiled_gaussian(surgery) -> bool:
+    """Whether ``surgery``'s pulses can take the compiled Gaussian kernels: ``arm="none"`` or ``"kinematic"``, no
+    renderer, Gaussian nominal and tissue profiles, the tissue's compiled kernel and field."""
+    tissue = surgery.tissue
+    return (surgery.arm in ("none", "kinematic") and surgery.renderer is None and type(surgery.beam) is GaussianBeam
+            and type(surgery.tissue_beam) is GaussianBeam and tissue.kernel == "numba" and tissue._compiled_field)
+
+
 def _address(array: np.ndarray) -> int:
     """The address of ``array``'s first element."""
     return array.__array_interface__["data"][0]
@@ -227,11 +235,7 @@ class PulseBatch:
     @staticmethod
     def supports(env) -> bool:
         """Whether ``env``'s pulses take the batched path (module docstring)."""
-        surgery, task = env.surgery, env.task
-        tissue = surgery.tissue
-        return (type(task) is AblationTask and surgery.arm in ("none", "kinematic") and surgery.renderer is None
-                and type(surgery.beam) is GaussianBeam and type(surgery.tissue_beam) is GaussianBeam
-                and tissue.kernel == "numba" and tissue._compiled_field)
+        return type(env.task) is AblationTask and compiled_gaussian(env.surgery)
 
     # -- the address table -----------------------------------------------------------------------
     def _refresh(self, i: int) -> None:

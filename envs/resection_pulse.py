@@ -36,9 +36,8 @@ import time
 
 import numpy as np
 
-from lasersim.beam import GaussianBeam
 from lasersim.envs.firing import BeamMissError
-from lasersim.envs.pulse_batch import beam_units, contour_lattice
+from lasersim.envs.pulse_batch import beam_units, compiled_gaussian, contour_lattice
 from lasersim.envs.pulse_record import PulseRecord
 from lasersim.lazy_import import lazy_module
 from lasersim.tissue import _QUERY_OFFSET, PulseVolumes
@@ -48,10 +47,8 @@ _NO_POINTS = np.empty((0, 3))
 
 
 def supports(surgery) -> bool:
-    """Whether ``surgery``'s pulses take the compiled path (module docstring)."""
-    tissue = surgery.tissue
-    return (surgery.arm in ("none", "kinematic") and surgery.renderer is None and type(surgery.beam) is GaussianBeam
-            and type(surgery.tissue_beam) is GaussianBeam and tissue.kernel == "numba" and tissue._compiled_field)
+    """Whether ``surgery``'s pulses take the compiled path (:func:`~lasersim.envs.pulse_batch.compiled_gaussian`)."""
+    return compiled_gaussian(surgery)
 
 
 class CompiledPulse:
