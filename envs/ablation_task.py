@@ -111,6 +111,7 @@ class AblationTask:
         self.action_low = np.concatenate((self.theta_lower[:2], extra[0]))
         self.action_high = np.concatenate((self.theta_upper[:2], extra[1]))
         self._bounds = self.observation_bounds()
+        self._reset_observation: tuple | None = None  # (tissue, raster, numbers, the observation): reset_observation
 
     # -- action ------------------------------------------------------------------------------
     @property
@@ -209,6 +210,20 @@ class AblationTask:
     def observation(self) -> dict[str, np.ndarray]:
         """Return a fresh observation dict (float32 arrays, clipped into :meth:`observation_bounds`)."""
         return self.clip_observation(self.observation_parts())
+
+    def reset_observation(self) -> dict[str, np.ndarray]:
+        """Return :meth:`observation` after a reset (fresh arrays): at the pristine tissue's first pulse it is made
+        once per tissue, raster, nominal amplitude and laser axis (the values it is a function of there) and copied.
+        """
+        surgery = self.surgery
+        tissue = surgery.tissue
+        if surgery.pulse_index or tissue.n_pulses or tissue.changed_window is not None:  # not a pristine start
+            return self.observation()
+        numbers = (surgery.beam.amplitude, *surgery.laser_axis().tolist())
+        cached = self._reset_observation
+        if cached is None or cached[0] is not tissue or cached[1] is not surgery.raster or cached[2] != numbers:
+            cached = self._reset_observation = (tissue, surgery.raster, numbers, self.observation())
+        return {name: value.copy() for name, value in cached[3].items()}
 
     def clip_observation(self, parts: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
         """Return :meth:`observation_parts` (or a stack of them along a leading axis) as float32, clipped into the bounds."""

@@ -26,6 +26,12 @@ included); each figure is the best of :data:`REPEATS` runs, and the single, tilt
 of an arm are timed in turn, round by round (:func:`interleaved_steps_per_second`), so that their
 ratios see the same load.
 
+``{arm}_vec16_reset_ms`` for ``none`` and ``kinematic``: the mean ms of one env's reset (``LaserAblationEnv.reset``,
+the first observation included) in the 16-env batched env's autoreset steps after whole episodes (perpendicular
+action), and ``{arm}_vec16_reset_whole_ms`` the same with each reset told that every node changed
+(:meth:`~lasersim.tissue.TissueState.mark_changed`: the whole tissue and heightfield restored, the reference of the
+changed window's restore); the two envs timed in turn, :data:`REPEATS` resets per env each.
+
 :func:`batched_breakdown` splits a batched step, single (``{arm}_batched_ms_{stage}``) and 16-env
 (``{arm}_vec16_ms_{stage}``, per env step), into :data:`BATCHED_STAGES`.
 
@@ -329,11 +335,48 @@ def batched_breakdown(arm: str, num_envs: int) -> dict[str, float]:
     return figures
 
 
+def reset_figures(arm: str) -> dict[str, float]:
+    """``{arm}_vec{N}_reset_ms`` and ``..._reset_whole_ms`` (module docstring), their runs taken in turn."""
+    runs, totals = [], []
+    try:
+        for whole in (False, True):
+            env, n_pulses = _make(arm, VECTOR_ENVS, "vector_entry_point")
+            runs.append((env, _stepper(env, n_pulses + 1)))  # whole episodes and the step that resets every env
+            total: dict[str, float] = defaultdict(float)
+            for single in env.envs:
+                if whole:
+                    single.reset = _whole_reset(single)
+                _timed(single, "reset", total)
+            totals.append(total)
+        for round_ in range(REPEATS + 1):  # the first a warm-up
+            for (_, run), total in zip(runs, totals):
+                if round_ == 1:
+                    total.clear()
+                run()
+    finally:
+        for env, _ in runs:
+            env.close()
+    count = REPEATS * VECTOR_ENVS
+    return {f"{arm}_vec{VECTOR_ENVS}_reset{name}_ms": total["reset"] * 1e3 / count
+            for name, total in zip(("", "_whole"), totals)}
+
+
+def _whole_reset(env):
+    """``env.reset`` after telling the tissue that every node changed (the reference of :func:`reset_figures`)."""
+    reset = env.reset
+
+    def whole(**kwargs):
+        env.surgery.tissue.mark_changed()
+        return reset(**kwargs)
+
+    return whole
+
+
 class _PerCallWriter:
     """The heightfield write-back before issue 13: :func:`write_heights` per call (lookups and a whole-grid check)."""
 
-    def __init__(self, model, hfield_id: int) -> None:
-        self.model, self.hfield_id = model, hfield_id
+    def __init__(self, model, hfield_id: int, restore) -> None:
+        self.model, self.hfield_id, self.restore = model, hfield_id, restore  # a reset's restore as the env's
 
     def write(self, heights, window=None) -> None:
         write_heights(self.model, self.hfield_id, heights, window)
@@ -348,7 +391,8 @@ def reference_breakdown() -> dict[str, float]:
     def numpy_paths(surgery) -> None:
         tissue = surgery.tissue
         surgery.tissue = TissueState(tissue.x, tissue.y, tissue.pristine, tissue.field, kernel="numpy")
-        surgery._heightfield = _PerCallWriter(surgery.model, surgery.scene.hfield_id)  # the bench's own swap
+        surgery._heightfield = _PerCallWriter(surgery.model, surgery.scene.hfield_id,  # the bench's own swap
+                                              surgery._heightfield.restore)
 
     states: list = []
     figures = stage_breakdown("none", states=states)
@@ -379,6 +423,7 @@ def env_figures() -> dict[str, float]:
         figures[f"{arm}_vec{VECTOR_ENVS}_unbatched_speedup"] = vector / unbatched
         for num_envs in (1, VECTOR_ENVS):
             figures.update(batched_breakdown(arm, num_envs))
+        figures.update(reset_figures(arm))
     figures["physics_steps_per_s"] = steps_per_second("physics")
     figures["kinematic_vec2_async_steps_per_s"] = steps_per_second("kinematic", num_envs=2)
     for arm in ARMS:

@@ -232,7 +232,7 @@ class LaserAblationEnv(Env, EzPickle):
         super().reset(seed=seed)
         self.last_record = None
         self.surgery.reset(seed=int(self.np_random.integers(2**31 - 1)))
-        return self.task.observation(), self.task.reset_info()
+        return self.task.reset_observation(), self.task.reset_info()
 
     def step(self, action) -> tuple[dict[str, np.ndarray], float, bool, bool, dict[str, Any]]:
         """Fire one pulse: an action of the box, or a policy's :class:`~lasersim.policy.PulseCommand` (fired as is, its angle clipped into the box).

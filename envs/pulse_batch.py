@@ -494,11 +494,13 @@ class PulseBatch:
     def _book(self, lane: np.ndarray, state: dict) -> FiredBatch:
         """The tissues' totals and the surgeries' counters per env, the IK's and the centre's info values."""
         results, directions = state["results"], state["directions"]
-        centers, planned = state["centers"], state["planned"]
+        centers, planned, windows = state["centers"], state["planned"], state["windows"]
         for row in lane.tolist():
             surgery = self.envs[row].surgery
             _, removed, target, overcut, lowest = results[row, :5].tolist()
-            surgery._book_pulse(PulseVolumes(removed, target, overcut), lowest, directions[row].copy())
+            r0, r1, c0, c1 = windows[row].tolist()
+            surgery._book_pulse(PulseVolumes(removed, target, overcut), lowest, directions[row].copy(),
+                                (slice(r0, r1), slice(c0, c1)))
             difference = centers[row] - planned[row, :3]
             results[row, 15] = math.sqrt(difference.dot(difference)) * MM_PER_M  # np.linalg.norm's operations
             ik = state["iks"].get(row)

@@ -233,9 +233,14 @@ class Scene:
         ``mj_resetData`` alone does not restore ``model.hfield_data``; this does. A
         renderer must still re-upload the heightfield.
         """
-        mujoco.mj_resetData(self.model, self.data)
         write_heights(self.model, self.hfield_id, self.pristine_heights)
-        set_kinematic(self.model, self.data, self.home_qpos)
+        self.reset_arm()
+
+    def reset_arm(self) -> None:
+        """Put the arm at rest at ``home_qpos`` (``mj_resetData``, then the pose and ``mj_forward``), leaving
+        ``model.hfield_data`` as it is (:meth:`reset` without the heightfield)."""
+        mujoco.mj_resetData(self.model, self.data)
+        set_kinematic(self.model, self.data, self.home_qpos, addresses=(self.qpos_adr, self.dof_adr))
 
 
 def _asset_spec(name: str) -> mujoco.MjSpec:

@@ -127,8 +127,13 @@ class LaserSurgery:
         self.theta_upper = np.array(self.config.theta_upper)
         self.ik = self.scene.beam_ik(gauss_newton=self.config.ik_solver == "gauss_newton")
         self._heightfield = HeightfieldWriter(self.model, self.scene.hfield_id)
+        self._heightfield.save()  # the pristine surface build_scene wrote: what a reset restores
         self._obstacle_cost = ObstacleCost(self.config.eps)
         self._state_size = mujoco.mj_stateSize(self.model, _ARM_STATE)
+        self.raster = None
+        self._raster_of = (None, None)  # (the base raster, the raster made from it at the last reset)
+        self._stale_model = False  # whether MuJoCo's heightfield may differ from the tissue outside its changed window
+        self._home = (None, None)  # (home_qpos, the MjData's integration state at rest there) after a reset's reset_arm
         self.renderer = None
         if render:
             from lasersim.envs.rendering import OffscreenRenderer
@@ -179,23 +184,44 @@ class LaserSurgery:
         self._base_raster = np.asarray(raster, dtype=np.float64)
         self._phi = None  # no raster check in use_profiles (docstring)
         self.tissue = TissueState(self.scene.grid_x, self.scene.grid_y, self.scene.pristine_heights, field)
+        self._stale_model = True  # the old tissue's cuts are still in MuJoCo's heightfield: the reset writes it whole
         if self.renderer is not None:
             self.renderer.set_critical(self._critical_depth())
 
     def reset(self, seed: int | None = None) -> None:
         """Pristine tissue (state, model and renderer), arm at rest at home, pulse 0.
 
+        Only the tissue's :attr:`~lasersim.tissue.TissueState.changed_window` is written back, into the tissue's
+        arrays (the same objects) and MuJoCo's heightfield (the values saved after the scene was built,
+        :meth:`~lasersim.envs.heightfield.HeightfieldWriter.restore`), which outside it still hold the pristine
+        surface: every pulse writes both in its window. A renderer gets the whole heightfield. The arm is put back
+        (:meth:`~lasersim.envs.scene.Scene.reset_arm`) unless the MjData's integration state (time, qpos, qvel,
+        controls, ...) is the one it had after the last such reset, at the same ``home_qpos``. Without a raster jitter the raster
+        is the last reset's (read-only) array.
+
         Args:
             seed: Seeds the raster jitter (the only randomness); None means 0.
         """
-        rng = np.random.default_rng(0 if seed is None else seed)
         jitter = self.config.raster_jitter
-        offsets = rng.uniform(-jitter, jitter, self._base_raster.shape) if jitter > 0 else 0.0
-        centres = self._base_raster + offsets
-        self.raster = np.column_stack((centres, np.full(len(centres), self._top[2])))
-        self.scene.reset()
+        made_from, made = self._raster_of
+        if jitter > 0 or made_from is not self._base_raster or made is not self.raster:  # else the last reset's raster
+            rng = np.random.default_rng(0 if seed is None else seed)
+            offsets = rng.uniform(-jitter, jitter, self._base_raster.shape) if jitter > 0 else 0.0
+            centres = self._base_raster + offsets
+            self.raster = np.column_stack((centres, np.full(len(centres), self._top[2])))
+            self.raster.flags.writeable = False  # kept by the next resets without a jitter
+            self._raster_of = (self._base_raster, self.raster)
+        window = self.tissue.changed_window  # only there do the tissue and MuJoCo's heightfield differ from pristine
         self.tissue.reset()
-        self._upload()
+        if self.renderer is not None:
+            self._upload()  # and the renderer's heightfield and textures, whole
+        elif window is not None or self._stale_model:  # set_target: the old tissue's cuts anywhere
+            self._heightfield.restore(None if self._stale_model else window)
+        self._stale_model = False
+        home_qpos, home_state = self._home
+        if not (np.array_equal(self._arm_state(), home_state) and np.array_equal(self.scene.home_qpos, home_qpos)):
+            self.scene.reset_arm()  # else the arm is at rest at home already (arm "none" never moves it)
+            self._home = (self.scene.home_qpos.copy(), self._arm_state())
         self.pulse_index = 0
         self._axis = beam_axis(self.data, self.scene.laser_site_id)
 
@@ -455,11 +481,12 @@ class LaserSurgery:
             return planned_beam(self.model, self.data, self.scene.tissue_geom_id, center, direction, self.ik.standoff)
         return delivered_beam(self.model, self.data, self.scene.laser_site_id, self.scene.tissue_geom_id)
 
-    def _book_pulse(self, volumes, lowest: float, direction: np.ndarray) -> None:
+    def _book_pulse(self, volumes, lowest: float, direction: np.ndarray,
+                    window: tuple[slice, slice] | None = None) -> None:
         """The bookkeeping of a pulse whose carve is committed into the tissue's and MuJoCo's arrays elsewhere (the
-        compiled paths): the tissue's totals (:meth:`~lasersim.tissue.TissueState.count_pulse`), the beam's axis and
-        the pulse counter."""
-        self.tissue.count_pulse(volumes, lowest)
+        compiled paths), in ``window`` (None: not known): the tissue's totals and changed window
+        (:meth:`~lasersim.tissue.TissueState.count_pulse`), the beam's axis and the pulse counter."""
+        self.tissue.count_pulse(volumes, lowest, window)
         self._axis = direction
         self.pulse_index += 1
 

@@ -467,18 +467,54 @@ class TissueState:
         self.cell_area = self._dx * self._dy
         self._support: tuple = (None, 0.0, 0.0)  # (profile, cutoff, the profile's support radius there): _window
         self._generation = 0
+        # the arrays are made once and restored in place (their identities last: the batched env's address table)
+        self._heights = self._pristine.copy()
+        self._overcut_depth = np.zeros_like(self._pristine)
+        self._pristine_row_top = self._pristine.max(axis=1)  # each row's highest node: heights only fall
+        self._row_top = self._pristine_row_top.copy()
+        self._pristine_lowest = float(self._pristine.min())
+        self._changed = (self.y.size, 0, self.x.size, 0)  # rows r0:r1, cols c0:c1 written since the reset (empty)
         self.reset()
 
     # -- state ---------------------------------------------------------------------------------
     def reset(self) -> None:
-        """Restore the pristine surface and zero the running totals and the damage record."""
-        self._heights = self._pristine.copy()
-        self._row_top = self._heights.max(axis=1)  # each row's highest node: heights only fall, rows are refreshed
-        self._lowest = float(self._heights.min())
-        self._overcut_depth = np.zeros_like(self._pristine)
+        """Restore the pristine surface and zero the running totals and the damage record.
+
+        Only the nodes in :attr:`changed_window` are written back (nothing else differs from the pristine
+        state); the arrays stay the same objects.
+        """
+        r0, r1, c0, c1 = self._changed
+        if r0 < r1 and c0 < c1:
+            self._heights[r0:r1, c0:c1] = self._pristine[r0:r1, c0:c1]
+            self._overcut_depth[r0:r1, c0:c1] = 0.0
+            self._row_top[r0:r1] = self._pristine_row_top[r0:r1]
+        self._changed = (self.y.size, 0, self.x.size, 0)
+        self._lowest = self._pristine_lowest
         self.totals = _NO_VOLUME
         self.n_pulses = 0
         self._generation += 1
+
+    @property
+    def changed_window(self) -> tuple[slice, slice] | None:
+        """The (row slice, column slice) box around every node whose height or over-cut depth changed since the
+        last :meth:`reset` (None: none did), as :meth:`mark_changed` and the commits noted it."""
+        r0, r1, c0, c1 = self._changed
+        return (slice(r0, r1), slice(c0, c1)) if r0 < r1 and c0 < c1 else None
+
+    def mark_changed(self, window: tuple[slice, slice] | None = None) -> None:
+        """Note that the heights or the over-cut depths were written in ``window`` (unit-step slices with their
+        bounds; None: anywhere): :meth:`reset` restores the box around all such windows.
+
+        :meth:`commit` and :meth:`count_pulse` note their pulses' windows; a caller writing the arrays another
+        way calls this.
+        """
+        r0, r1, c0, c1 = self._changed
+        if window is None:
+            self._changed = (0, self.y.size, 0, self.x.size)
+            return
+        rows, cols = window
+        if rows.start < rows.stop and cols.start < cols.stop:
+            self._changed = (min(r0, rows.start), max(r1, rows.stop), min(c0, cols.start), max(c1, cols.stop))
 
     @property
     def field(self) -> SignedField:
@@ -778,11 +814,13 @@ class TissueState:
             self._heights[rows, cols] = result.heights
             self._row_top[rows] = self._heights[rows].max(axis=1)
             self._overcut_depth[rows, cols] += result.overcut_depth
-        self.count_pulse(result.volumes, result.lowest)
+        self.count_pulse(result.volumes, result.lowest, result.window)
 
-    def count_pulse(self, volumes: PulseVolumes, lowest: float) -> None:
+    def count_pulse(self, volumes: PulseVolumes, lowest: float, window: tuple[slice, slice] | None = None) -> None:
         """The bookkeeping of a committed pulse whose window's arrays are written (:meth:`commit`, the batched env's
-        kernels): the lowest node (``lowest``, m, the window's new minimum), the totals, the count and generation."""
+        kernels): the lowest node (``lowest``, m, the window's new minimum), the totals, the count and generation,
+        and the written ``window`` (:meth:`mark_changed`; None: not known, anywhere)."""
+        self.mark_changed(window)
         if lowest < np.inf:
             self._lowest = min(self._lowest, lowest)
             self.totals = self.totals + volumes

@@ -110,7 +110,8 @@ def test_bench_env_prints_one_json_object(capsys, monkeypatch):
     expected = {f"{arm}_steps_per_s" for arm in bench_env.ARMS} | {"kinematic_vec2_async_steps_per_s"}
     expected |= {f"{arm}_{kind}" for arm in ("none", "kinematic")
                  for kind in ("tilted_steps_per_s", "no_contour_steps_per_s", "vec2_steps_per_s", "vec2_speedup",
-                              "unbatched_steps_per_s", "batched_speedup", "vec2_unbatched_speedup")}
+                              "unbatched_steps_per_s", "batched_speedup", "vec2_unbatched_speedup", "vec2_reset_ms",
+                              "vec2_reset_whole_ms")}
     expected |= {f"{arm}_{kind}_ms_{stage}" for arm in ("none", "kinematic") for kind in ("batched", "vec2")
                  for stage in (*bench_env.BATCHED_STAGES, "step")}
     expected |= {f"{arm}_ms_{stage}" for arm in bench_env.ARMS for stage in (*bench_env.STAGES, "step")}

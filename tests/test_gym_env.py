@@ -104,6 +104,90 @@ def test_reset_restores_pristine_tissue(env):
         np.testing.assert_array_equal(again[key], observation[key])
 
 
+def _reset_state(env: LaserAblationEnv) -> dict:
+    """Everything a reset sets: the tissue's arrays and totals, MuJoCo's heightfield and arm, the pulse counter."""
+    surgery = env.surgery
+    tissue, data = surgery.tissue, surgery.data
+    return {"heights": tissue.heights.copy(), "overcut": tissue.overcut_depth.copy(), "row_top": tissue._row_top.copy(),
+            "extremes": tissue._extremes(), "totals": tissue.totals, "n_pulses": tissue.n_pulses,
+            "hfield": np.array(surgery.model.hfield_data), "qpos": data.qpos.copy(), "qvel": data.qvel.copy(),
+            "ctrl": data.ctrl.copy(), "time": data.time, "site_xmat": data.site_xmat.copy(),
+            "raster": surgery.raster.copy(), "pulse_index": surgery.pulse_index, "axis": surgery.laser_axis()}
+
+
+def _assert_same_step(mine: tuple, theirs: tuple) -> None:
+    assert mine[0].keys() == theirs[0].keys()
+    for key in mine[0]:
+        np.testing.assert_array_equal(mine[0][key], theirs[0][key], err_msg=key)
+    assert mine[1:] == theirs[1:]
+
+
+@pytest.mark.parametrize("arm", ["none", "kinematic"])
+@pytest.mark.parametrize("jitter", [0.0, 1e-4])
+def test_a_reset_after_any_episode_is_a_fresh_envs_reset_bit_for_bit(arm, jitter):
+    """Episodes on the batched path and on the own path (``batched = False``), tilted and perpendicular pulses, a
+    rejected too-deep pulse on either path and a rejected NaN action, one run to its end and one cut short: each
+    reset gives the state, observation and info of a freshly built env's reset with that seed, and the same
+    episode after it."""
+    config = {**SHORT, "raster_jitter": jitter}
+    used = LaserAblationEnv(config, arm=arm)
+    rng = np.random.default_rng(4)
+
+    def pulses(n: int) -> None:
+        for k in range(n):
+            used.step(np.zeros(2, np.float32) if k % 3 == 0 else rng.uniform(-0.6, 0.6, 2).astype(np.float32))
+
+    used.reset(seed=3)
+    pulses(2)
+    for batched in (True, False):  # the batched path's rejection, then the own path's
+        used.batched = batched
+        with pytest.raises(ConfigError, match="deeper than the heightfield"):
+            used.step(PulseCommand(np.array([0.2, 0.0, 0.0]), 0.1))
+    used.batched = True
+    with pytest.raises(NonFiniteError):
+        used.step(np.array([np.nan, 0.0], np.float32))
+    pulses(used.n_pulses - 2)  # to the episode's end
+    for seed, batched, steps in ((8, False, 4), (11, True, 0)):
+        observation, info = used.reset(seed=seed)
+        fresh = LaserAblationEnv(config, arm=arm)
+        expected = fresh.reset(seed=seed)
+        _assert_same_step((observation, info), expected)
+        state, fresh_state = _reset_state(used), _reset_state(fresh)
+        for key, value in state.items():
+            np.testing.assert_array_equal(value, fresh_state[key], err_msg=key)
+        for env in (used, fresh):
+            env.batched = batched
+        for action in _actions(used, used.n_pulses, seed=seed):
+            _assert_same_step(used.step(action), fresh.step(action))
+        for key, value in _reset_state(used).items():
+            np.testing.assert_array_equal(value, _reset_state(fresh)[key], err_msg=key)
+        fresh.close()
+        used.reset(seed=seed)  # and the next episode, cut short after `steps` pulses, the own path's
+        used.batched = batched
+        pulses(steps)
+    used.close()
+
+
+def test_a_reset_observation_follows_the_nominal_amplitude_and_the_laser_axis():
+    """The first observation of an episode, kept between resets, is made again when what it depends on changes: the
+    nominal profile (its phi patch samples L_G below the surface) and the laser's axis (a moved home pose)."""
+    env = LaserAblationEnv(SHORT, arm="kinematic")
+    first, _ = env.reset(seed=0)
+    surgery = env.surgery
+    surgery.use_profiles(beam=surgery.beam.with_amplitude(2.0 * surgery.beam.amplitude))
+    deeper, _ = env.reset(seed=0)
+    assert not np.array_equal(deeper["phi_patch_mm"], first["phi_patch_mm"])
+    surgery.scene.home_qpos = surgery.scene.home_qpos + 0.02
+    tilted, _ = env.reset(seed=0)
+    assert not np.array_equal(tilted["beam"], deeper["beam"])
+    tilted["beam"][0] = 7.0  # a caller's change to the returned arrays is its own
+    again, _ = env.reset(seed=0)
+    expected = env.task.observation()
+    for key in expected:
+        np.testing.assert_array_equal(again[key], expected[key], err_msg=key)
+    env.close()
+
+
 def test_reward_is_target_minus_weighted_overcut_and_sums_to_tissue_totals(env):
     env.reset(seed=1)
     total_target = total_overcut = 0.0

@@ -83,6 +83,23 @@ def test_gravity_compensated_servos_hold_the_pose_without_sag(arm):
     assert scene.data.ncon == 0
 
 
+def test_reset_arm_puts_the_arm_home_and_leaves_the_heightfield(scene):
+    scene.reset()
+    fresh = scene.data.qpos.copy(), scene.data.site_xmat.copy(), scene.data.ctrl.copy()
+    scene.model.hfield_data[:5] = 0.25
+    cut = scene.model.hfield_data.copy()
+    scene.data.qpos[:] += 0.1
+    scene.data.qvel[:] = 0.3
+    scene.data.time = 2.0
+    mujoco.mj_forward(scene.model, scene.data)
+    scene.reset_arm()
+    np.testing.assert_array_equal(scene.model.hfield_data, cut)
+    for now, then in zip((scene.data.qpos, scene.data.site_xmat, scene.data.ctrl), fresh):
+        np.testing.assert_array_equal(now, then)
+    assert not scene.data.qvel.any() and scene.data.time == 0.0
+    scene.reset()
+
+
 def test_reset_restores_heightfield_and_arm(scene):
     start = scene.model.hfield_data.copy()
     scene.model.hfield_data[:] = 0.25

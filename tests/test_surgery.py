@@ -316,6 +316,24 @@ def test_use_profiles_swaps_either_profile_between_episodes_and_checks_it():
         assert surgery.beam is true and surgery.tissue_beam is true
 
 
+def test_a_reset_restores_what_the_changed_window_does_not_cover():
+    """After set_target (a new tissue: the old one's cuts are still in MuJoCo's heightfield) the reset writes the whole
+    heightfield; a moved arm of the point robot's surgery (moved by the caller) goes home."""
+    surgery = LaserSurgery(EpisodeConfig.from_dict(SMALL), arm="none")
+    pristine, home = np.array(surgery.model.hfield_data), surgery.data.qpos.copy()
+    for theta in ([0.0, 0.0, 0.0], [0.3, -0.2, 0.0]):
+        surgery.fire(np.array(theta))
+    surgery.set_target(surgery.lesion, surgery.field, surgery._base_raster)
+    assert surgery.tissue.changed_window is None
+    surgery.reset()
+    np.testing.assert_array_equal(surgery.model.hfield_data, pristine)
+    surgery.fire(np.zeros(3))
+    surgery.data.qpos[0] += 0.1
+    surgery.reset()
+    np.testing.assert_array_equal(surgery.data.qpos, home)
+    np.testing.assert_array_equal(surgery.model.hfield_data, pristine)
+
+
 def test_use_profiles_after_set_target_checks_the_profiles_not_the_raster():
     """After set_target (a resection's lattice, whose target checks its own fit) use_profiles checks the
     profiles' types; the ablation raster's footprint test no longer applies."""

@@ -203,6 +203,50 @@ def test_reset_restores_the_pristine_surface_bit_for_bit():
         tissue.heights[0, 0] = 1.0  # read-only view: only pulses change the surface
 
 
+def test_a_reset_restores_the_changed_window_in_place_as_a_fresh_state():
+    """Tilted and vertical pulses, a pulse booked by count_pulse with its window and one without (anywhere), a
+    direct write noted by mark_changed: each reset brings back a fresh state's arrays bit for bit, in the same
+    objects, and the next pulse's window and heights are a fresh state's."""
+    axis = np.linspace(-0.005, 0.005, 101)
+    pristine = 1e-4 * np.sin(300.0 * axis)[None, :] * np.cos(200.0 * axis)[:, None]
+    tissue, fresh = (TissueState(axis, axis, pristine, Plane(0.2e-3)) for _ in range(2))
+    arrays = tissue._heights, tissue._overcut_depth, tissue._row_top
+    assert tissue.changed_window is None
+    first = tissue.apply_pulse([1e-3, -1e-3, tissue.height_at([1e-3, -1e-3])], [0.2, 0.1, -1.0], BEAM)
+    second = tissue.apply_pulse([-2e-3, 0.0, tissue.height_at([-2e-3, 0.0])], [0.0, 0.0, -1.0], BEAM)
+    (r0, r1), (c0, c1) = ((min(a.start, b.start), max(a.stop, b.stop)) for a, b in zip(first.window, second.window))
+    assert tissue.changed_window == (slice(r0, r1), slice(c0, c1))
+    changed = np.argwhere(tissue.heights != pristine)
+    assert (changed.min(axis=0) >= (r0, c0)).all() and (changed.max(axis=0) < (r1, c1)).all()
+
+    def same_as_fresh() -> None:
+        assert tissue.changed_window is None and tissue.totals == fresh.totals and tissue.n_pulses == 0
+        for mine, theirs in ((tissue.heights, fresh.heights), (tissue.overcut_depth, fresh.overcut_depth),
+                             (tissue._row_top, fresh._row_top), (tissue._extremes(), fresh._extremes())):
+            np.testing.assert_array_equal(mine, theirs)
+        assert all(now is then for now, then in zip((tissue._heights, tissue._overcut_depth, tissue._row_top), arrays))
+        center = [0.5e-3, 0.5e-3, fresh.height_at([0.5e-3, 0.5e-3])]
+        mine, theirs = (state.predict_pulse(center, [-0.3, 0.2, -1.0], BEAM) for state in (tissue, fresh))
+        assert mine.window == theirs.window and mine.volumes == theirs.volumes
+        np.testing.assert_array_equal(mine.heights, theirs.heights)
+
+    tissue.reset()
+    same_as_fresh()
+    tissue._heights[3, 90:] -= 1e-5  # written another way, e.g. a compiled commit, then booked
+    tissue._row_top[3] = tissue._heights[3].max()
+    tissue.count_pulse(PulseVolumes(0.0, 0.0, 0.0), tissue._heights[3].min(), (slice(3, 4), slice(90, 101)))
+    tissue._overcut_depth[90, 2] = 1e-6
+    tissue.mark_changed((slice(90, 91), slice(2, 3)))
+    assert tissue.changed_window == (slice(3, 91), slice(2, 101))
+    tissue.reset()
+    same_as_fresh()
+    tissue._heights[50, 50] -= 1e-5
+    tissue.count_pulse(PulseVolumes(0.0, 0.0, 0.0), tissue._heights[50, 50])  # no window: anywhere
+    assert tissue.changed_window == (slice(0, 101), slice(0, 101))
+    tissue.reset()
+    same_as_fresh()
+
+
 def test_same_pulses_give_identical_heights():
     runs = []
     for _ in range(2):
