@@ -159,6 +159,11 @@ class FiredBatch:
         """The pending record of ``rows[k]``."""
         return PendingRecord(self.state, self.envs[self.rows[k]], int(self.rows[k]))
 
+    def records(self) -> list[PendingRecord]:
+        """The pending records of all the rows, in their order."""
+        state, envs = self.state, self.envs
+        return [PendingRecord(state, envs[row], row) for row in self.rows.tolist()]
+
     def info(self, k: int) -> dict[str, Any]:
         """The info dict of ``rows[k]``: :meth:`~lasersim.envs.ablation_task.AblationTask.info`'s keys and values."""
         row = int(self.rows[k])
@@ -173,13 +178,14 @@ class FiredBatch:
     def infos(self) -> dict[str, np.ndarray] | None:
         """The info values of the rows, key -> (M,) array (the info's keys and types), or None when the rows' tasks
         differ in their keys (with and without the contour cost)."""
-        if not (self._contour.all() or not self._contour.any()):
+        contour = self._contour.any()
+        if contour and not self._contour.all():
             return None
         columns = np.ascontiguousarray(self.state["results"][self.rows, 5:16].T)
         infos = {"pulse_index": self.state["indices"][self.rows], "beam_missed": np.zeros(self.rows.size, np.bool_),
                  **dict(zip(_INFO, columns))}
         infos["ik_converged"] = infos["ik_converged"] != 0.0
-        if not self._contour.any():
+        if not contour:
             del infos["contour_cost_mm"]
         return infos
 
@@ -419,11 +425,12 @@ class PulseBatch:
         windows = np.zeros((n, 4), np.int64)
         carves = state["carves"]
         kept, tilted = [], []
+        simple = (vertical & carves).tolist()
         for row in lane:
-            env = self.envs[row]
-            if vertical[row] and carves[row]:
+            if simple[row]:
                 kept.append(row)
                 continue
+            env = self.envs[row]
             window = None
             if delivered[row] and carves[row]:
                 _, v, window, _, lit = env.surgery.tissue.carve_nodes(centers[row], directions[row],
@@ -493,19 +500,22 @@ class PulseBatch:
 
     def _book(self, lane: np.ndarray, state: dict) -> FiredBatch:
         """The tissues' totals and the surgeries' counters per env, the IK's and the centre's info values."""
-        results, directions = state["results"], state["directions"]
-        centers, planned, windows = state["centers"], state["planned"], state["windows"]
-        for row in lane.tolist():
-            surgery = self.envs[row].surgery
-            _, removed, target, overcut, lowest = results[row, :5].tolist()
-            r0, r1, c0, c1 = windows[row].tolist()
-            surgery._book_pulse(PulseVolumes(removed, target, overcut), lowest, directions[row].copy(),
-                                (slice(r0, r1), slice(c0, c1)))
-            difference = centers[row] - planned[row, :3]
-            results[row, 15] = math.sqrt(difference.dot(difference)) * MM_PER_M  # np.linalg.norm's operations
-            ik = state["iks"].get(row)
+        results, directions, planned, iks = state["results"], state["directions"], state["planned"], state["iks"]
+        rows = lane.tolist()
+        axes = directions[lane]  # a copy: its row k is env rows[k]'s laser axis from now on
+        differences = state["centers"][lane] - planned[lane, :3]
+        errors = []
+        for k, (row, (_, removed, target, overcut, lowest), (r0, r1, c0, c1)) in enumerate(
+                zip(rows, results[lane, :5].tolist(), state["windows"][lane].tolist())):
+            self.envs[row].surgery._book_pulse(PulseVolumes(removed, target, overcut), lowest, axes[k],
+                                               (slice(r0, r1), slice(c0, c1)))
+            difference = differences[k]
+            errors.append(math.sqrt(difference.dot(difference)) * MM_PER_M)  # np.linalg.norm's operations
+        results[lane, 15] = errors
+        results[lane, 11] = 1.0  # converged, the errors 0 (the point robot); the IK's outcome below
+        for row in rows if iks else ():
+            ik = iks.get(row)
             if ik is None:
-                results[row, 11] = 1.0  # converged, the errors 0 (the point robot)
                 continue
             results[row, 11:14] = (ik.converged, float(ik.position_error_m * MM_PER_M),
                                    float(np.degrees(ik.angle_error_rad)))

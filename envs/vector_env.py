@@ -92,6 +92,8 @@ class TaskVectorEnv(VectorEnv):
                             and np.array_equal(task.action_low, tasks[0].action_low)
                             and np.array_equal(task.action_high, tasks[0].action_high) and task.theta_z == tasks[0].theta_z
                             for task in tasks)
+        self._layout = [(name, (self.num_envs, *space.shape), space.dtype)
+                        for name, space in self.single_observation_space.spaces.items()]
         self._elapsed = np.zeros(self.num_envs, dtype=np.int64)
         self._autoreset = np.zeros(self.num_envs, dtype=np.bool_)
         self._needs_reset = True
@@ -130,41 +132,47 @@ class TaskVectorEnv(VectorEnv):
         if actions.shape[:1] != (self.num_envs,):
             raise ParameterError(f"actions must have {self.num_envs} rows, got shape {actions.shape}")
         thetas, amplitudes, commands = self._commands(actions)
-        for i, env in enumerate(self.envs):
-            if not self._autoreset[i] and env.surgery.done:
+        n = self.num_envs
+        batched = []
+        for i, (env, resets) in enumerate(zip(self.envs, self._autoreset.tolist())):
+            if resets:
+                continue
+            if env.surgery.done:
                 raise ResetNeeded(f"env {i}: every pulse of the raster has been fired; call reset()")
-        rewards = np.zeros(self.num_envs)
-        terminations = np.zeros(self.num_envs, dtype=np.bool_)
-        truncations = np.zeros(self.num_envs, dtype=np.bool_)
-        observations = {name: np.empty((self.num_envs, *space.shape), space.dtype)
-                        for name, space in self.single_observation_space.spaces.items()}
-        batched = [i for i in range(self.num_envs) if not self._autoreset[i] and self._batched(i)]
-        fired = self._pulses.fire(batched, thetas[batched], None if amplitudes is None else amplitudes[batched],
-                                  observations, None if commands is None else [commands[i] for i in batched])
-        rewards[fired.rows] = fired.rewards
-        terminations[fired.rows] = fired.terminated
-        self._elapsed[fired.rows] += 1  # each env's clock counts the pulses it fired (a later rejection aside)
-        self._elapsed[list(fired.own)] += 1
-        for k, i in enumerate(fired.rows.tolist()):
-            self.envs[i].last_record = fired.record(k)
-        batched_infos = fired.infos if fired.rows.size == self.num_envs else None
-        if batched_infos is not None:  # the usual step: every env batched
+            if getattr(env, "batched", True) and PulseBatch.supports(env):  # through the PulseBatch
+                batched.append(i)
+        observations = {name: np.empty(shape, dtype) for name, shape, dtype in self._layout}
+        whole = len(batched) == n  # every env on the batched path (their rows in order)
+        fired = self._pulses.fire(batched, thetas if whole else thetas[batched],
+                                  amplitudes if whole or amplitudes is None else amplitudes[batched], observations,
+                                  None if commands is None else [commands[i] for i in batched])
+        rows = fired.rows
+        if rows.size == n:  # the usual step: every env fired there (none on its own path, none resetting)
+            rewards, terminations = fired.rewards, fired.terminated  # fresh (N,) arrays
+            self._elapsed += 1
+        else:
+            rewards, terminations = np.zeros(n), np.zeros(n, dtype=np.bool_)
+            rewards[rows], terminations[rows] = fired.rewards, fired.terminated
+            self._elapsed[rows] += 1  # each env's clock counts the pulses it fired (a later rejection aside)
+            if fired.own:
+                self._elapsed[list(fired.own)] += 1
+        for i, record in zip(rows.tolist(), fired.records()):
+            self.envs[i].last_record = record
+        batched_infos = fired.infos if rows.size == n else None
+        if batched_infos is not None:  # the batch's arrays, one block of masks for all keys
             info = {}
-            for key, values in batched_infos.items():
-                info[key], info[f"_{key}"] = values, np.ones(self.num_envs, dtype=np.bool_)
+            for (key, values), mask in zip(batched_infos.items(), np.ones((len(batched_infos), n), np.bool_)):
+                info[key], info[f"_{key}"] = values, mask
         else:
             info = self._batch_infos(self._infos(fired, thetas, amplitudes, commands, observations, rewards,
                                                  terminations))
-        if self.max_episode_steps is not None:
-            truncations[:] = ~self._autoreset & (self._elapsed >= self.max_episode_steps)
+        if self.max_episode_steps is None:
+            truncations = np.zeros(n, dtype=np.bool_)
+        else:
+            truncations = ~self._autoreset & (self._elapsed >= self.max_episode_steps)
         self._elapsed[self._autoreset] = 0
         self._autoreset = terminations | truncations
         return observations, rewards, terminations, truncations, info
-
-    def _batched(self, i: int) -> bool:
-        """Whether env ``i`` fires through the :class:`~lasersim.envs.pulse_batch.PulseBatch`."""
-        env = self.envs[i]
-        return getattr(env, "batched", True) and PulseBatch.supports(env)
 
     def _infos(self, fired, thetas, amplitudes, commands, observations, rewards, terminations) -> list[dict]:
         """Each env's info of a step not wholly batched, firing the others (their own path, resets)."""
@@ -202,19 +210,23 @@ class TaskVectorEnv(VectorEnv):
         """
         task = self.envs[0].task
         amplitude = task.surgery.beam.amplitude  # the amplitude component scales each env's nominal peak
-        rows = np.flatnonzero(~self._autoreset)
-        thetas = np.zeros((self.num_envs, 3))
+        resetting = self._autoreset.any()
+        rows = np.flatnonzero(~self._autoreset) if resetting else None
         if actions.dtype != object and self._one_box and (not task.control_amplitude or all(
                 env.surgery.beam.amplitude == amplitude for env in self.envs)):
-            decoded, amplitudes = task.decode_action_arrays(actions[rows])
+            decoded, amplitudes = task.decode_action_arrays(actions[rows] if resetting else actions)
+            if not resetting:  # every row decoded, in order (fresh arrays)
+                return decoded, amplitudes, None
+            thetas = np.zeros((self.num_envs, 3))
             thetas[rows] = decoded
             if amplitudes is None:
                 return thetas, None, None
             full = np.ones(self.num_envs)
             full[rows] = amplitudes
             return thetas, full, None
+        thetas = np.zeros((self.num_envs, 3))
         commands: list = [None] * self.num_envs
-        for i in rows.tolist():
+        for i in (range(self.num_envs) if rows is None else rows.tolist()):
             commands[i] = self.envs[i].task.command(actions[i])
             thetas[i] = commands[i].theta
         return thetas, None, commands

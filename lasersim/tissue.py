@@ -473,7 +473,7 @@ class TissueState:
         self._pristine_row_top = self._pristine.max(axis=1)  # each row's highest node: heights only fall
         self._row_top = self._pristine_row_top.copy()
         self._pristine_lowest = float(self._pristine.min())
-        self._changed = (self.y.size, 0, self.x.size, 0)  # rows r0:r1, cols c0:c1 written since the reset (empty)
+        self._changed = [self.y.size, 0, self.x.size, 0]  # rows r0:r1, cols c0:c1 written since the reset (empty)
         self.reset()
 
     # -- state ---------------------------------------------------------------------------------
@@ -484,22 +484,27 @@ class TissueState:
         state); the arrays stay the same objects.
         """
         r0, r1, c0, c1 = self._changed
-        if r0 < r1 and c0 < c1:
+        if r0 < r1:  # (and c0 < c1: mark_changed widens both or neither)
             self._heights[r0:r1, c0:c1] = self._pristine[r0:r1, c0:c1]
             self._overcut_depth[r0:r1, c0:c1] = 0.0
             self._row_top[r0:r1] = self._pristine_row_top[r0:r1]
-        self._changed = (self.y.size, 0, self.x.size, 0)
+        self._changed[:] = self.y.size, 0, self.x.size, 0
         self._lowest = self._pristine_lowest
-        self.totals = _NO_VOLUME
+        self._totals = [0.0, 0.0, 0.0]  # removed, removed target, over-cut: :attr:`totals`
         self.n_pulses = 0
         self._generation += 1
+
+    @property
+    def totals(self) -> PulseVolumes:
+        """The volumes of the pulses since the :meth:`reset`, summed pulse by pulse, m^3."""
+        return PulseVolumes(*self._totals)
 
     @property
     def changed_window(self) -> tuple[slice, slice] | None:
         """The (row slice, column slice) box around every node whose height or over-cut depth changed since the
         last :meth:`reset` (None: none did), as :meth:`mark_changed` and the commits noted it."""
         r0, r1, c0, c1 = self._changed
-        return (slice(r0, r1), slice(c0, c1)) if r0 < r1 and c0 < c1 else None
+        return (slice(r0, r1), slice(c0, c1)) if r0 < r1 else None
 
     def mark_changed(self, window: tuple[slice, slice] | None = None) -> None:
         """Note that the heights or the over-cut depths were written in ``window`` (unit-step slices with their
@@ -508,13 +513,21 @@ class TissueState:
         :meth:`commit` and :meth:`count_pulse` note their pulses' windows; a caller writing the arrays another
         way calls this.
         """
-        r0, r1, c0, c1 = self._changed
+        box = self._changed
         if window is None:
-            self._changed = (0, self.y.size, 0, self.x.size)
+            box[:] = 0, self.y.size, 0, self.x.size
             return
         rows, cols = window
-        if rows.start < rows.stop and cols.start < cols.stop:
-            self._changed = (min(r0, rows.start), max(r1, rows.stop), min(c0, cols.start), max(c1, cols.stop))
+        r0, r1, c0, c1 = rows.start, rows.stop, cols.start, cols.stop
+        if r0 < r1 and c0 < c1:  # in place, without min() and max(): a pulse's bookkeeping
+            if r0 < box[0]:
+                box[0] = r0
+            if r1 > box[1]:
+                box[1] = r1
+            if c0 < box[2]:
+                box[2] = c0
+            if c1 > box[3]:
+                box[3] = c1
 
     @property
     def field(self) -> SignedField:
@@ -823,7 +836,10 @@ class TissueState:
         self.mark_changed(window)
         if lowest < np.inf:
             self._lowest = min(self._lowest, lowest)
-            self.totals = self.totals + volumes
+            totals = self._totals  # PulseVolumes.__add__'s sums, without a PulseVolumes per pulse
+            totals[0] += volumes.removed
+            totals[1] += volumes.removed_target
+            totals[2] += volumes.overcut
         self.n_pulses += 1
         self._generation += 1
 
