@@ -375,8 +375,8 @@ def _whole_reset(env):
 class _PerCallWriter:
     """The heightfield write-back before issue 13: :func:`write_heights` per call (lookups and a whole-grid check)."""
 
-    def __init__(self, model, hfield_id: int, restore) -> None:
-        self.model, self.hfield_id, self.restore = model, hfield_id, restore  # a reset's restore as the env's
+    def __init__(self, model, hfield_id: int) -> None:
+        self.model, self.hfield_id = model, hfield_id
 
     def write(self, heights, window=None) -> None:
         write_heights(self.model, self.hfield_id, heights, window)
@@ -391,8 +391,7 @@ def reference_breakdown() -> dict[str, float]:
     def numpy_paths(surgery) -> None:
         tissue = surgery.tissue
         surgery.tissue = TissueState(tissue.x, tissue.y, tissue.pristine, tissue.field, kernel="numpy")
-        surgery._heightfield = _PerCallWriter(surgery.model, surgery.scene.hfield_id,  # the bench's own swap
-                                              surgery._heightfield.restore)
+        surgery._heightfield = _PerCallWriter(surgery.model, surgery.scene.hfield_id)  # the bench's own swap
 
     states: list = []
     figures = stage_breakdown("none", states=states)

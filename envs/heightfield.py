@@ -149,34 +149,6 @@ class HeightfieldWriter:
             self._twin = (_block(model, twin), *_strides(model, hfield_id, twin))
         patch = work_patch(model, hfield_id)
         self._patch = (none, 0, 0) if patch is None else (_block(model, patch[0]), patch[1].start, patch[2].start)
-        self._saved: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
-
-    def save(self) -> None:
-        """Keep a copy of the heightfield's, the twin's and the work patch's values as they are now (:meth:`restore`)."""
-        self._saved = (self._block.copy(), self._twin[0].copy(), self._patch[0].copy())
-
-    def restore(self, window: tuple[slice, slice] | None = None) -> None:
-        """Copy back the values :meth:`save` kept of the field's nodes in ``window`` (unit-step slices with their
-        bounds; None: all) and of the twin's and the patch's nodes that show them: the floats a :meth:`write` of the
-        saved heights there writes (each node's value is its own height's), without converting them again.
-
-        Raises:
-            ParameterError: nothing was saved.
-        """
-        if self._saved is None:
-            raise ParameterError("restore() needs a save() first")
-        block, twin, patch = self._saved
-        rows, cols = (slice(0, block.shape[0]), slice(0, block.shape[1])) if window is None else window
-        self._block[rows, cols] = block[rows, cols]
-        if twin.size:  # twin node (i, j) shows field node (i * row_stride, j * col_stride)
-            steps = self._twin[1:]
-            twin_rows, twin_cols = (slice(-(-span.start // step), -(-span.stop // step))
-                                    for span, step in zip((rows, cols), steps))
-            self._twin[0][twin_rows, twin_cols] = twin[twin_rows, twin_cols]
-        if patch.size:  # patch node (i, j) shows field node (i + patch_row, j + patch_col)
-            patch_rows, patch_cols = (slice(min(max(span.start - first, 0), size), max(min(span.stop - first, size), 0))
-                                      for span, first, size in zip((rows, cols), self._patch[1:], patch.shape))
-            self._patch[0][patch_rows, patch_cols] = patch[patch_rows, patch_cols]
 
     @property
     def shape(self) -> tuple[int, int]:

@@ -62,6 +62,7 @@ from lasersim.envs.scene import Scene, build_scene
 from lasersim.envs.surgery_view import LaserSurgeryView
 from lasersim.envs.target_field import boundary_function, sample_field
 from lasersim.errors import ConfigError, ParameterError
+from lasersim.grid_window import WindowBox
 from lasersim.objective import ContourObjective, contour_cost
 from lasersim.obstacle_cost import ObstacleCost
 from lasersim.planners.beam_ik import IKResult
@@ -127,12 +128,11 @@ class LaserSurgery:
         self.theta_upper = np.array(self.config.theta_upper)
         self.ik = self.scene.beam_ik(gauss_newton=self.config.ik_solver == "gauss_newton")
         self._heightfield = HeightfieldWriter(self.model, self.scene.hfield_id)
-        self._heightfield.save()  # the pristine surface build_scene wrote: what a reset restores
         self._obstacle_cost = ObstacleCost(self.config.eps)
         self._state_size = mujoco.mj_stateSize(self.model, _ARM_STATE)
         self.raster = None
         self._raster_of = (None, None)  # (the base raster, the raster made from it at the last reset)
-        self._stale_model = False  # whether MuJoCo's heightfield may differ from the tissue outside its changed window
+        self._model_changed = WindowBox(self.scene.pristine_heights.shape)  # MuJoCo's heightfield's written windows
         self._home = (None, None)  # (home_qpos, the MjData's integration state at rest there) after a reset's reset_arm
         self.renderer = None
         if render:
@@ -184,20 +184,20 @@ class LaserSurgery:
         self._base_raster = np.asarray(raster, dtype=np.float64)
         self._phi = None  # no raster check in use_profiles (docstring)
         self.tissue = TissueState(self.scene.grid_x, self.scene.grid_y, self.scene.pristine_heights, field)
-        self._stale_model = True  # the old tissue's cuts are still in MuJoCo's heightfield: the reset writes it whole
         if self.renderer is not None:
             self.renderer.set_critical(self._critical_depth())
 
     def reset(self, seed: int | None = None) -> None:
         """Pristine tissue (state, model and renderer), arm at rest at home, pulse 0.
 
-        Only the tissue's :attr:`~lasersim.tissue.TissueState.changed_window` is written back, into the tissue's
-        arrays (the same objects) and MuJoCo's heightfield (the values saved after the scene was built,
-        :meth:`~lasersim.envs.heightfield.HeightfieldWriter.restore`), which outside it still hold the pristine
-        surface: every pulse writes both in its window. A renderer gets the whole heightfield. The arm is put back
-        (:meth:`~lasersim.envs.scene.Scene.reset_arm`) unless the MjData's integration state (time, qpos, qvel,
-        controls, ...) is the one it had after the last such reset, at the same ``home_qpos``. Without a raster jitter the raster
-        is the last reset's (read-only) array.
+        Only what the episode wrote is written back: the tissue's
+        :attr:`~lasersim.tissue.TissueState.changed_window` (in the same arrays), and in MuJoCo's heightfield the
+        box around the windows this surgery's pulses wrote since the last reset (whatever happened to the tissue
+        meanwhile: a :meth:`set_target`, a caller's ``tissue.reset()``); a write to ``model.hfield_data`` from
+        outside is not undone (the scene's :meth:`~lasersim.envs.scene.Scene.reset` restores it all). A renderer gets the whole
+        heightfield. The arm is put back (:meth:`~lasersim.envs.scene.Scene.reset_arm`) unless the MjData's
+        integration state (time, qpos, qvel, controls, ...) is the one it had after the last such reset, at the
+        same ``home_qpos``. Without a raster jitter :attr:`raster` stays the last reset's array, read-only.
 
         Args:
             seed: Seeds the raster jitter (the only randomness); None means 0.
@@ -211,13 +211,13 @@ class LaserSurgery:
             self.raster = np.column_stack((centres, np.full(len(centres), self._top[2])))
             self.raster.flags.writeable = False  # kept by the next resets without a jitter
             self._raster_of = (self._base_raster, self.raster)
-        window = self.tissue.changed_window  # only there do the tissue and MuJoCo's heightfield differ from pristine
         self.tissue.reset()
+        window = self._model_changed.window
         if self.renderer is not None:
             self._upload()  # and the renderer's heightfield and textures, whole
-        elif window is not None or self._stale_model:  # set_target: the old tissue's cuts anywhere
-            self._heightfield.restore(None if self._stale_model else window)
-        self._stale_model = False
+        elif window is not None:  # only there does MuJoCo's heightfield differ from the pristine surface
+            self._heightfield.write(self.scene.pristine_heights, window)
+        self._model_changed.clear()
         home_qpos, home_state = self._home
         if not (np.array_equal(self._arm_state(), home_state) and np.array_equal(self.scene.home_qpos, home_qpos)):
             self.scene.reset_arm()  # else the arm is at rest at home already (arm "none" never moves it)
@@ -257,6 +257,7 @@ class LaserSurgery:
 
     def _upload(self, window: tuple[slice, slice] | None = None) -> None:
         self._heightfield.write(self.tissue.heights, window)
+        self._model_changed.widen(window)
         if self.renderer is not None:
             self.renderer.upload_heightfield(self.scene.hfield_id, window)
             self.renderer.paint_tissue(self.tissue.pristine - self.tissue.heights, self.tissue.damage_mask, window)
@@ -487,6 +488,7 @@ class LaserSurgery:
         compiled paths), in ``window`` (None: not known): the tissue's totals and changed window
         (:meth:`~lasersim.tissue.TissueState.count_pulse`), the beam's axis and the pulse counter."""
         self.tissue.count_pulse(volumes, lowest, window)
+        self._model_changed.widen(window)
         self._axis = direction
         self.pulse_index += 1
 

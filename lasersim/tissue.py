@@ -86,6 +86,7 @@ import numpy as np
 
 from lasersim.beam_profile import BeamProfile
 from lasersim.errors import ParameterError, ShapeError
+from lasersim.grid_window import WindowBox
 from lasersim.lazy_import import lazy_module
 from lasersim.sdf import SignedDistanceField
 from lasersim.units import MM3_PER_M3
@@ -473,22 +474,24 @@ class TissueState:
         self._pristine_row_top = self._pristine.max(axis=1)  # each row's highest node: heights only fall
         self._row_top = self._pristine_row_top.copy()
         self._pristine_lowest = float(self._pristine.min())
-        self._changed = [self.y.size, 0, self.x.size, 0]  # rows r0:r1, cols c0:c1 written since the reset (empty)
+        self._changed = WindowBox(self._pristine.shape)  # the windows written since the reset
         self.reset()
 
     # -- state ---------------------------------------------------------------------------------
     def reset(self) -> None:
         """Restore the pristine surface and zero the running totals and the damage record.
 
-        Only the nodes in :attr:`changed_window` are written back (nothing else differs from the pristine
-        state); the arrays stay the same objects.
+        Only the nodes in :attr:`changed_window` are written back, in the same arrays: the state's own pulses
+        (:meth:`commit`, :meth:`count_pulse`) note their windows, a caller writing the arrays another way notes
+        its own (:meth:`mark_changed`).
         """
-        r0, r1, c0, c1 = self._changed
-        if r0 < r1:  # (and c0 < c1: mark_changed widens both or neither)
-            self._heights[r0:r1, c0:c1] = self._pristine[r0:r1, c0:c1]
-            self._overcut_depth[r0:r1, c0:c1] = 0.0
-            self._row_top[r0:r1] = self._pristine_row_top[r0:r1]
-        self._changed[:] = self.y.size, 0, self.x.size, 0
+        window = self._changed.window
+        if window is not None:
+            rows, cols = window
+            self._heights[rows, cols] = self._pristine[rows, cols]
+            self._overcut_depth[rows, cols] = 0.0
+            self._row_top[rows] = self._pristine_row_top[rows]
+        self._changed.clear()
         self._lowest = self._pristine_lowest
         self._totals = [0.0, 0.0, 0.0]  # removed, removed target, over-cut: :attr:`totals`
         self.n_pulses = 0
@@ -501,33 +504,18 @@ class TissueState:
 
     @property
     def changed_window(self) -> tuple[slice, slice] | None:
-        """The (row slice, column slice) box around every node whose height or over-cut depth changed since the
-        last :meth:`reset` (None: none did), as :meth:`mark_changed` and the commits noted it."""
-        r0, r1, c0, c1 = self._changed
-        return (slice(r0, r1), slice(c0, c1)) if r0 < r1 else None
+        """The (row slice, column slice) box around every node whose height or over-cut depth was noted changed
+        since the last :meth:`reset` (None: none), by the commits and :meth:`mark_changed`."""
+        return self._changed.window
 
-    def mark_changed(self, window: tuple[slice, slice] | None = None) -> None:
-        """Note that the heights or the over-cut depths were written in ``window`` (unit-step slices with their
-        bounds; None: anywhere): :meth:`reset` restores the box around all such windows.
+    def mark_changed(self, window=None) -> None:
+        """Note that the heights or the over-cut depths were written in ``window`` (a (row slice, column slice)
+        pair, :func:`~lasersim.grid_window.unit_window`; None: anywhere): :meth:`reset` restores it.
 
-        :meth:`commit` and :meth:`count_pulse` note their pulses' windows; a caller writing the arrays another
-        way calls this.
+        Raises:
+            ParameterError: a bad window.
         """
-        box = self._changed
-        if window is None:
-            box[:] = 0, self.y.size, 0, self.x.size
-            return
-        rows, cols = window
-        r0, r1, c0, c1 = rows.start, rows.stop, cols.start, cols.stop
-        if r0 < r1 and c0 < c1:  # in place, without min() and max(): a pulse's bookkeeping
-            if r0 < box[0]:
-                box[0] = r0
-            if r1 > box[1]:
-                box[1] = r1
-            if c0 < box[2]:
-                box[2] = c0
-            if c1 > box[3]:
-                box[3] = c1
+        self._changed.add(window)
 
     @property
     def field(self) -> SignedField:
@@ -832,8 +820,9 @@ class TissueState:
     def count_pulse(self, volumes: PulseVolumes, lowest: float, window: tuple[slice, slice] | None = None) -> None:
         """The bookkeeping of a committed pulse whose window's arrays are written (:meth:`commit`, the batched env's
         kernels): the lowest node (``lowest``, m, the window's new minimum), the totals, the count and generation,
-        and the written ``window`` (:meth:`mark_changed`; None: not known, anywhere)."""
-        self.mark_changed(window)
+        and the written ``window`` (a pulse's, unchecked: unit-step slices with their bounds inside the grid; None: not
+        known, anywhere)."""
+        self._changed.widen(window)
         if lowest < np.inf:
             self._lowest = min(self._lowest, lowest)
             totals = self._totals  # PulseVolumes.__add__'s sums, without a PulseVolumes per pulse

@@ -119,36 +119,6 @@ def test_the_work_patch_copies_its_block_and_the_twin_ducks_under_it(worked):
     worked.reset()
 
 
-def test_a_restored_window_is_what_writing_the_saved_heights_there_writes(worked):
-    """save() then restore(window): the field's, twin's and work patch's floats of a write() of the saved heights in
-    that window, for windows across the patch's edge, on twin nodes and off them, at the grid's edges; None: all."""
-    from lasersim.envs.heightfield import HeightfieldWriter
-
-    model, hfield = worked.model, worked.hfield_id
-    writer = HeightfieldWriter(model, hfield)
-    with pytest.raises(ParameterError, match="save"):
-        writer.restore()
-    writer.write(worked.pristine_heights)
-    writer.save()
-    rng = np.random.default_rng(3)
-    nrow, ncol = worked.pristine_heights.shape
-    windows = [(slice(r, r + h), slice(c, c + w)) for r, c, h, w in rng.integers(0, 120, (10, 4))]
-    windows += [(slice(90, 151), slice(120, 211)), (slice(95, 96), slice(125, 126)), (slice(0, nrow), slice(0, 3)),
-                (slice(nrow - 11, nrow), slice(ncol - 1, ncol)), (slice(85, 100), slice(200, 230))]
-    for window in windows:
-        cut = worked.pristine_heights - rng.uniform(0.0, 4e-4, worked.pristine_heights.shape)
-        writer.write(cut)  # every node changed: the restore must bring back exactly the window's
-        writer.write(worked.pristine_heights, window)
-        expected = model.hfield_data.copy()
-        writer.write(cut)
-        writer.restore(window)
-        np.testing.assert_array_equal(model.hfield_data, expected)
-    writer.restore()  # the whole grid: what the scene's reset writes
-    restored = model.hfield_data.copy()
-    worked.reset()
-    np.testing.assert_array_equal(model.hfield_data, restored)
-
-
 def test_a_kept_writer_writes_what_write_heights_writes_and_rejects_a_bad_window_whole(worked):
     """Pulses' windows across the work patch's edge, through one writer and through write_heights: the same bits;
     a window with a NaN or too deep a node is rejected by the writer (which checks only the window), changing

@@ -16,6 +16,7 @@ from lasersim.objective import ContourObjective
 from lasersim.parameters import laser_parameters
 from lasersim.rotation import incident_vector
 from lasersim.super_gaussian import SuperGaussianBeam
+from lasersim.tissue import TissueState
 
 SMALL = {"raster_size": [0.0024, 0.0012], "raster_spacing": 0.0012}  # 3 x 2 pulses
 
@@ -316,17 +317,28 @@ def test_use_profiles_swaps_either_profile_between_episodes_and_checks_it():
         assert surgery.beam is true and surgery.tissue_beam is true
 
 
-def test_a_reset_restores_what_the_changed_window_does_not_cover():
-    """After set_target (a new tissue: the old one's cuts are still in MuJoCo's heightfield) the reset writes the whole
-    heightfield; a moved arm of the point robot's surgery (moved by the caller) goes home."""
+def test_a_reset_restores_the_heightfield_whatever_happened_to_the_tissue():
+    """MuJoCo's heightfield keeps its own box of written windows: a caller's tissue.reset() before the surgery's
+    reset, a replaced tissue (set_target, or assigned) leave cuts in it that the reset must still remove; a moved arm
+    of the point robot's surgery (moved by the caller) goes home."""
     surgery = LaserSurgery(EpisodeConfig.from_dict(SMALL), arm="none")
     pristine, home = np.array(surgery.model.hfield_data), surgery.data.qpos.copy()
-    for theta in ([0.0, 0.0, 0.0], [0.3, -0.2, 0.0]):
-        surgery.fire(np.array(theta))
-    surgery.set_target(surgery.lesion, surgery.field, surgery._base_raster)
-    assert surgery.tissue.changed_window is None
-    surgery.reset()
-    np.testing.assert_array_equal(surgery.model.hfield_data, pristine)
+
+    def carve() -> None:
+        for theta in ([0.0, 0.0, 0.0], [0.3, -0.2, 0.0]):
+            surgery.fire(np.array(theta))
+        assert not np.array_equal(surgery.model.hfield_data, pristine)
+
+    for spoil in (lambda: surgery.tissue.reset(),
+                  lambda: surgery.set_target(surgery.lesion, surgery.field, surgery._base_raster),
+                  lambda: setattr(surgery, "tissue", TissueState(*(getattr(surgery.tissue, name) for name in
+                                                                  ("x", "y", "pristine", "field"))))):
+        surgery.reset()
+        carve()
+        spoil()
+        assert surgery.tissue.changed_window is None
+        surgery.reset()
+        np.testing.assert_array_equal(surgery.model.hfield_data, pristine)
     surgery.fire(np.zeros(3))
     surgery.data.qpos[0] += 0.1
     surgery.reset()

@@ -240,6 +240,13 @@ def test_a_reset_restores_the_changed_window_in_place_as_a_fresh_state():
     assert tissue.changed_window == (slice(3, 91), slice(2, 101))
     tissue.reset()
     same_as_fresh()
+    with pytest.raises(ParameterError, match="window"):
+        tissue.mark_changed((slice(0, 10, 2), slice(0, 3)))
+    tissue._heights[-2:, :4] -= 1e-5
+    tissue.mark_changed((slice(-2, None), slice(None, 4)))  # clipped to the grid: rows 99:101, columns 0:4
+    assert tissue.changed_window == (slice(99, 101), slice(0, 4))
+    tissue.reset()
+    same_as_fresh()
     tissue._heights[50, 50] -= 1e-5
     tissue.count_pulse(PulseVolumes(0.0, 0.0, 0.0), tissue._heights[50, 50])  # no window: anywhere
     assert tissue.changed_window == (slice(0, 101), slice(0, 101))
