@@ -319,17 +319,19 @@ class PulseBatch:
                     and array.flags.writeable):
                 raise ConfigError(f"observations[{key!r}] must be a writeable float32 array of shape {wanted}")
         rows = np.asarray(rows, dtype=np.int64)
+        listed = rows.tolist()
         full = np.zeros((n, 3))
         full[rows] = thetas
         amps: list = [None] * n
         given: list = [None] * n
         if commands is not None:
-            for row, command in zip(rows.tolist(), commands):
+            for row, command in zip(listed, commands):
                 given[row], amps[row] = command, command.amplitude
         elif amplitudes is not None:
-            for row, amplitude in zip(rows.tolist(), amplitudes.tolist()):
+            for row, amplitude in zip(listed, amplitudes.tolist()):
                 amps[row] = amplitude
-        lane = [row for row in rows.tolist() if given[row] is None or given[row].center is None]
+        lane = listed if commands is None else [row for row in listed if given[row] is None
+                                                or given[row].center is None]
         if lane:
             state = self._plan(lane, full, amps)
             moved: list = []
@@ -346,7 +348,7 @@ class PulseBatch:
             nothing = {"results": np.zeros((n, _REWARD + 1)), "indices": np.zeros(n, np.int64),
                        "n_pulses": self._n_pulses}
             fired = FiredBatch(self.envs, lane, nothing, self._contour[lane])
-        for row in sorted(set(rows.tolist()) - set(lane.tolist())):
+        for row in sorted(set(listed) - set(lane.tolist())) if lane.size < len(listed) else ():
             env = self.envs[row]
             command = given[row] if given[row] is not None else PulseCommand(full[row].copy(), amps[row])
             fired.own[row] = env.task.transition(command)
