@@ -28,9 +28,10 @@ ratios see the same load.
 
 ``{arm}_vec16_reset_ms`` for ``none`` and ``kinematic``: the mean ms of one env's reset (``LaserAblationEnv.reset``,
 the first observation included) in the 16-env batched env's autoreset steps after whole episodes (perpendicular
-action), and ``{arm}_vec16_reset_whole_ms`` the same with each reset told that every node changed
-(:meth:`~lasersim.tissue.TissueState.mark_changed`: the whole tissue and heightfield restored, the reference of the
-changed window's restore); the two envs timed in turn, :data:`REPEATS` resets per env each.
+action), and ``{arm}_vec16_reset_whole_ms`` the same with each reset told that every node changed (the tissue's
+:meth:`~lasersim.tissue.TissueState.mark_changed` and the surgery's heightfield box: the whole tissue and heightfield
+restored, the reference of the changed windows' restore); the two envs timed in turn, :data:`REPEATS` resets per env
+each.
 
 :func:`batched_breakdown` splits a batched step, single (``{arm}_batched_ms_{stage}``) and 16-env
 (``{arm}_vec16_ms_{stage}``, per env step), into :data:`BATCHED_STAGES`.
@@ -362,11 +363,12 @@ def reset_figures(arm: str) -> dict[str, float]:
 
 
 def _whole_reset(env):
-    """``env.reset`` after telling the tissue that every node changed (the reference of :func:`reset_figures`)."""
+    """``env.reset`` after telling the tissue and the surgery that every node changed (the whole-grid reference)."""
     reset = env.reset
 
     def whole(**kwargs):
         env.surgery.tissue.mark_changed()
+        env.surgery._model_changed.add()  # and MuJoCo's heightfield, whole
         return reset(**kwargs)
 
     return whole

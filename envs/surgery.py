@@ -194,10 +194,10 @@ class LaserSurgery:
         :attr:`~lasersim.tissue.TissueState.changed_window` (in the same arrays), and in MuJoCo's heightfield the
         box around the windows this surgery's pulses wrote since the last reset (whatever happened to the tissue
         meanwhile: a :meth:`set_target`, a caller's ``tissue.reset()``); a write to ``model.hfield_data`` from
-        outside is not undone (the scene's :meth:`~lasersim.envs.scene.Scene.reset` restores it all). A renderer gets the whole
-        heightfield. The arm is put back (:meth:`~lasersim.envs.scene.Scene.reset_arm`) unless the MjData's
-        integration state (time, qpos, qvel, controls, ...) is the one it had after the last such reset, at the
-        same ``home_qpos``. Without a raster jitter :attr:`raster` stays the last reset's array, read-only.
+        outside is not undone (the scene's :meth:`~lasersim.envs.scene.Scene.reset` restores it all). A renderer
+        gets the whole heightfield. The arm is put back (:meth:`~lasersim.envs.scene.Scene.reset_arm`) unless the
+        MjData's integration state (time, qpos, qvel, controls, ...) is the one it had after the last such reset,
+        at the same ``home_qpos``. Without a raster jitter :attr:`raster` stays the last reset's array, read-only.
 
         Args:
             seed: Seeds the raster jitter (the only randomness); None means 0.

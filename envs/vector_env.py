@@ -23,8 +23,8 @@ wrapper stack (``PassiveEnvChecker``, ``OrderEnforcing``, ``TimeLimit``) and wit
   and cast and clipped in one call per key into the batched arrays;
 - rewards, terminations and truncations are (N,) arrays; ``info`` follows gymnasium's vector
   convention (every key an (N,) array with its ``_key`` mask), the arrays ``SyncVectorEnv``'s
-  ``VectorEnv._add_info`` builds: taken as they are from the batch when every env fired batched, else
-  made once per key from the N envs' dicts.
+  ``VectorEnv._add_info`` builds: taken as they are from the batch when every env fired batched (the masks
+  rows of one array), else made once per key from the N envs' dicts.
 
 Semantics are gymnasium 1.x's default, ``AutoresetMode.NEXT_STEP``: the step after an env
 terminates or truncates resets it (its action is ignored, its reward is 0, both flags False,
