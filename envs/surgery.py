@@ -62,6 +62,7 @@ from lasersim.envs.scene import Scene, build_scene
 from lasersim.envs.surgery_view import LaserSurgeryView
 from lasersim.envs.target_field import boundary_function, sample_field
 from lasersim.errors import ConfigError, ParameterError
+from lasersim.grid_window import WindowBox
 from lasersim.objective import ContourObjective, contour_cost
 from lasersim.obstacle_cost import ObstacleCost
 from lasersim.planners.beam_ik import IKResult
@@ -129,6 +130,10 @@ class LaserSurgery:
         self._heightfield = HeightfieldWriter(self.model, self.scene.hfield_id)
         self._obstacle_cost = ObstacleCost(self.config.eps)
         self._state_size = mujoco.mj_stateSize(self.model, _ARM_STATE)
+        self.raster = None
+        self._raster_of = (None, None)  # (the base raster, the raster made from it at the last reset)
+        self._model_changed = WindowBox(self.scene.pristine_heights.shape)  # MuJoCo's heightfield's written windows
+        self._home = (None, None)  # (home_qpos, the MjData's integration state at rest there) after a reset's reset_arm
         self.renderer = None
         if render:
             from lasersim.envs.rendering import OffscreenRenderer
@@ -185,17 +190,38 @@ class LaserSurgery:
     def reset(self, seed: int | None = None) -> None:
         """Pristine tissue (state, model and renderer), arm at rest at home, pulse 0.
 
+        Only what the episode wrote is written back: the tissue's
+        :attr:`~lasersim.tissue.TissueState.changed_window` (in the same arrays), and in MuJoCo's heightfield the
+        box around the windows this surgery's pulses wrote since the last reset (whatever happened to the tissue
+        meanwhile: a :meth:`set_target`, a caller's ``tissue.reset()``); a write to ``model.hfield_data`` from
+        outside is not undone (the scene's :meth:`~lasersim.envs.scene.Scene.reset` restores it all). A renderer
+        gets the whole heightfield. The arm is put back (:meth:`~lasersim.envs.scene.Scene.reset_arm`) unless the
+        MjData's integration state (time, qpos, qvel, controls, ...) is the one it had after the last such reset,
+        at the same ``home_qpos``. Without a raster jitter :attr:`raster` stays the last reset's array, read-only.
+
         Args:
             seed: Seeds the raster jitter (the only randomness); None means 0.
         """
-        rng = np.random.default_rng(0 if seed is None else seed)
         jitter = self.config.raster_jitter
-        offsets = rng.uniform(-jitter, jitter, self._base_raster.shape) if jitter > 0 else 0.0
-        centres = self._base_raster + offsets
-        self.raster = np.column_stack((centres, np.full(len(centres), self._top[2])))
-        self.scene.reset()
+        made_from, made = self._raster_of
+        if jitter > 0 or made_from is not self._base_raster or made is not self.raster:  # else the last reset's raster
+            rng = np.random.default_rng(0 if seed is None else seed)
+            offsets = rng.uniform(-jitter, jitter, self._base_raster.shape) if jitter > 0 else 0.0
+            centres = self._base_raster + offsets
+            self.raster = np.column_stack((centres, np.full(len(centres), self._top[2])))
+            self.raster.flags.writeable = False  # kept by the next resets without a jitter
+            self._raster_of = (self._base_raster, self.raster)
         self.tissue.reset()
-        self._upload()
+        window = self._model_changed.window
+        if self.renderer is not None:
+            self._upload()  # and the renderer's heightfield and textures, whole
+        elif window is not None:  # only there does MuJoCo's heightfield differ from the pristine surface
+            self._heightfield.write(self.scene.pristine_heights, window)
+        self._model_changed.clear()
+        home_qpos, home_state = self._home
+        if not (np.array_equal(self._arm_state(), home_state) and np.array_equal(self.scene.home_qpos, home_qpos)):
+            self.scene.reset_arm()  # else the arm is at rest at home already (arm "none" never moves it)
+            self._home = (self.scene.home_qpos.copy(), self._arm_state())
         self.pulse_index = 0
         self._axis = beam_axis(self.data, self.scene.laser_site_id)
 
@@ -231,6 +257,7 @@ class LaserSurgery:
 
     def _upload(self, window: tuple[slice, slice] | None = None) -> None:
         self._heightfield.write(self.tissue.heights, window)
+        self._model_changed.widen(window)
         if self.renderer is not None:
             self.renderer.upload_heightfield(self.scene.hfield_id, window)
             self.renderer.paint_tissue(self.tissue.pristine - self.tissue.heights, self.tissue.damage_mask, window)
@@ -455,11 +482,13 @@ class LaserSurgery:
             return planned_beam(self.model, self.data, self.scene.tissue_geom_id, center, direction, self.ik.standoff)
         return delivered_beam(self.model, self.data, self.scene.laser_site_id, self.scene.tissue_geom_id)
 
-    def _book_pulse(self, volumes, lowest: float, direction: np.ndarray) -> None:
+    def _book_pulse(self, volumes, lowest: float, direction: np.ndarray,
+                    window: tuple[slice, slice] | None = None) -> None:
         """The bookkeeping of a pulse whose carve is committed into the tissue's and MuJoCo's arrays elsewhere (the
-        compiled paths): the tissue's totals (:meth:`~lasersim.tissue.TissueState.count_pulse`), the beam's axis and
-        the pulse counter."""
-        self.tissue.count_pulse(volumes, lowest)
+        compiled paths), in ``window`` (None: not known): the tissue's totals and changed window
+        (:meth:`~lasersim.tissue.TissueState.count_pulse`), the beam's axis and the pulse counter."""
+        self.tissue.count_pulse(volumes, lowest, window)
+        self._model_changed.widen(window)
         self._axis = direction
         self.pulse_index += 1
 

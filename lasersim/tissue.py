@@ -86,6 +86,7 @@ import numpy as np
 
 from lasersim.beam_profile import BeamProfile
 from lasersim.errors import ParameterError, ShapeError
+from lasersim.grid_window import WindowBox
 from lasersim.lazy_import import lazy_module
 from lasersim.sdf import SignedDistanceField
 from lasersim.units import MM3_PER_M3
@@ -467,18 +468,54 @@ class TissueState:
         self.cell_area = self._dx * self._dy
         self._support: tuple = (None, 0.0, 0.0)  # (profile, cutoff, the profile's support radius there): _window
         self._generation = 0
+        # the arrays are made once and restored in place (their identities last: the batched env's address table)
+        self._heights = self._pristine.copy()
+        self._overcut_depth = np.zeros_like(self._pristine)
+        self._pristine_row_top = self._pristine.max(axis=1)  # each row's highest node: heights only fall
+        self._row_top = self._pristine_row_top.copy()
+        self._pristine_lowest = float(self._pristine.min())
+        self._changed = WindowBox(self._pristine.shape)  # the windows written since the reset
         self.reset()
 
     # -- state ---------------------------------------------------------------------------------
     def reset(self) -> None:
-        """Restore the pristine surface and zero the running totals and the damage record."""
-        self._heights = self._pristine.copy()
-        self._row_top = self._heights.max(axis=1)  # each row's highest node: heights only fall, rows are refreshed
-        self._lowest = float(self._heights.min())
-        self._overcut_depth = np.zeros_like(self._pristine)
-        self.totals = _NO_VOLUME
+        """Restore the pristine surface and zero the running totals and the damage record.
+
+        Only the nodes in :attr:`changed_window` are written back, in the same arrays: the state's own pulses
+        (:meth:`commit`, :meth:`count_pulse`) note their windows, a caller writing the arrays another way notes
+        its own (:meth:`mark_changed`).
+        """
+        window = self._changed.window
+        if window is not None:
+            rows, cols = window
+            self._heights[rows, cols] = self._pristine[rows, cols]
+            self._overcut_depth[rows, cols] = 0.0
+            self._row_top[rows] = self._pristine_row_top[rows]
+        self._changed.clear()
+        self._lowest = self._pristine_lowest
+        self._totals = [0.0, 0.0, 0.0]  # removed, removed target, over-cut: :attr:`totals`
         self.n_pulses = 0
         self._generation += 1
+
+    @property
+    def totals(self) -> PulseVolumes:
+        """The volumes of the pulses since the :meth:`reset`, summed pulse by pulse, m^3."""
+        return PulseVolumes(*self._totals)
+
+    @property
+    def changed_window(self) -> tuple[slice, slice] | None:
+        """The (row slice, column slice) box around every node whose height or over-cut depth was noted changed
+        since the last :meth:`reset` (None: none), by the commits and :meth:`mark_changed`."""
+        return self._changed.window
+
+    def mark_changed(self, window=None) -> None:
+        """Note that the heights or the over-cut depths were written in ``window`` (a (row slice, column slice)
+        pair, :func:`~lasersim.grid_window.unit_window`; None: anywhere): :meth:`reset` restores it.
+
+        Raises:
+            ParameterError: a bad window.
+        """
+        self._changed.add(window)
 
     @property
     def field(self) -> SignedField:
@@ -778,14 +815,20 @@ class TissueState:
             self._heights[rows, cols] = result.heights
             self._row_top[rows] = self._heights[rows].max(axis=1)
             self._overcut_depth[rows, cols] += result.overcut_depth
-        self.count_pulse(result.volumes, result.lowest)
+        self.count_pulse(result.volumes, result.lowest, result.window)
 
-    def count_pulse(self, volumes: PulseVolumes, lowest: float) -> None:
+    def count_pulse(self, volumes: PulseVolumes, lowest: float, window: tuple[slice, slice] | None = None) -> None:
         """The bookkeeping of a committed pulse whose window's arrays are written (:meth:`commit`, the batched env's
-        kernels): the lowest node (``lowest``, m, the window's new minimum), the totals, the count and generation."""
+        kernels): the lowest node (``lowest``, m, the window's new minimum), the totals, the count and generation,
+        and the written ``window`` (a pulse's, unchecked: unit-step slices with their bounds inside the grid; None: not
+        known, anywhere)."""
+        self._changed.widen(window)
         if lowest < np.inf:
             self._lowest = min(self._lowest, lowest)
-            self.totals = self.totals + volumes
+            totals = self._totals  # PulseVolumes.__add__'s sums, without a PulseVolumes per pulse
+            totals[0] += volumes.removed
+            totals[1] += volumes.removed_target
+            totals[2] += volumes.overcut
         self.n_pulses += 1
         self._generation += 1
 
