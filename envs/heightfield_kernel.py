@@ -3,7 +3,8 @@
 :func:`write_window` is :class:`lasersim.envs.heightfield.HeightfieldWriter`'s work in one call:
 the window's heights :math:`h` become :math:`(h - z_g) / s_2` clipped to [0, 1] and stored as
 float32 (numpy's operations, in float64, then the same round-to-nearest cast), after a first pass
-that checks the range (a rejected write changes nothing); then the visual twin's nodes in the
+that checks the range (a rejected write changes nothing; the window's lowest and highest heights decide it, the
+normalisation being monotonic); then the visual twin's nodes in the
 window are copied from the field, the field's nodes in the work patch are copied into it, and the
 twin's nodes inside the patch are put back at the floor (the module docstring of
 :mod:`lasersim.envs.heightfield`). No window-sized temporaries, no slice objects. Compiled on first
@@ -28,15 +29,25 @@ def write_window(
     nothing, if a normalised value lies outside ``[-tolerance, 1 + tolerance]`` or is not finite.
     """
     rows, cols = heights.shape
-    normalised = np.empty((rows, cols))
-    for i in range(rows):
-        for j in range(cols):
-            normalised[i, j] = (heights[i, j] - z_frame) / scale
-            if not (normalised[i, j] >= -tolerance and normalised[i, j] <= 1.0 + tolerance):
+    if rows * cols:
+        # (h - z) / s is monotonic in h (correctly rounded steps): every node is in range iff the lowest and highest are
+        lowest = highest = heights[0, 0]
+        no_nan = True
+        for i in range(rows):
+            line = heights[i]
+            for j in range(cols):
+                value = line[j]
+                lowest = value if value < lowest else lowest
+                highest = value if value > highest else highest
+                no_nan &= value == value
+        for value in (lowest, highest):
+            normalised = (value - z_frame) / scale
+            if not (no_nan and normalised >= -tolerance and normalised <= 1.0 + tolerance):
                 return False
     for i in range(rows):
+        line, out = heights[i], block[row + i, col:col + cols]
         for j in range(cols):
-            block[row + i, col + j] = min(max(normalised[i, j], 0.0), 1.0)
+            out[j] = min(max((line[j] - z_frame) / scale, 0.0), 1.0)
     stop_row, stop_col = row + rows, col + cols
     # twin node (i, j) shows field node (i * row_stride, j * col_stride): those inside the window
     twin_rows = (-(-row // row_stride), -(-stop_row // row_stride))

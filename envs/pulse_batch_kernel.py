@@ -14,9 +14,11 @@ so that the same pulse gives the same floats bit for bit (``tests/test_pulse_bat
   or offset, a test checks it);
 - :func:`contour_cost`: the ablated contour :math:`Q = q + v\,d`, the field there and the paper's
   obstacle cost summed as ``np.sum`` sums (:func:`pairwise_total`);
-- :func:`carve_volumes`: the new heights of the window (vertical: :math:`h + v_z d`; tilted: the
-  winding re-sampling of :func:`lasersim.carving_kernel.image_heights`), the over-cut columns and the
-  removed and healthy sums (:meth:`lasersim.tissue.TissueState.predict_pulse`);
+- :func:`vertical_lowest`, :func:`vertical_heights`, :func:`tilted_heights`: the new heights of the window
+  (vertical: :math:`h + v_z d`, or only their lowest node; tilted: the winding re-sampling of
+  :func:`lasersim.carving_kernel.image_heights`); :func:`window_volumes`: the over-cut columns and the
+  removed and healthy sums (:meth:`lasersim.tissue.TissueState.predict_pulse`) into the caller's scratch
+  arrays; :func:`carve_pulse`: a pulse's in one call, stopping at its lowest node when it cuts too deep;
 - :func:`commit_window`: MuJoCo's heightfield write-back (:func:`lasersim.envs.heightfield_kernel.write_window`)
   and the commit into the tissue's arrays (the resection task's compiled pulse, :mod:`~lasersim.envs.resection_pulse`,
   calls it alone); :func:`commit_and_observe`: the commit, then the next observation's float32 patches, cast and
@@ -38,7 +40,7 @@ from numba.extending import intrinsic
 from lasersim.carving_kernel import image_heights
 from lasersim.envs.heightfield_kernel import write_window
 from lasersim.field_kernel import bilinear, lattice_points, patch_values, sdf_value
-from lasersim.overcut_kernel import overcut_depths
+from lasersim.overcut_kernel import overcut_depths_into
 from lasersim.pairwise_sum import BLOCK, UNROLL, block_sum
 from lasersim.units import MM3_PER_M3, MM_PER_M
 
@@ -179,36 +181,76 @@ def contour_cost(points: np.ndarray, exps: np.ndarray, start: int, amplitude: fl
 
 
 @numba.njit(cache=True)
-def carve_volumes(heights: np.ndarray, r0: int, r1: int, c0: int, c1: int, xs: np.ndarray, ys: np.ndarray,
-                  lit: np.ndarray, exps: np.ndarray, start: int, amplitude: float, v: np.ndarray, dx: float,
-                  dy: float, query_offset: tuple[float, float], fractions: np.ndarray, k_pos: np.ndarray,
-                  k_neg: np.ndarray, values: np.ndarray, origin: np.ndarray, inv_spacing: np.ndarray,
-                  spacing: np.ndarray) -> tuple[np.ndarray, np.ndarray, float, float, float]:
-    """New heights and over-cut depths of the window ``[r0:r1, c0:c1]``, its removed and healthy sums and lowest node (m).
+def vertical_lowest(heights: np.ndarray, r0: int, r1: int, c0: int, c1: int, exps: np.ndarray, start: int,
+                    amplitude: float, vz: float) -> float:
+    """The lowest new node of a vertical carve of the window ``[r0:r1, c0:c1]``, :math:`h + v_z d`, without its heights.
 
-    The depths are ``amplitude * exps[start:]`` over the lit floor ``lit`` (the window's nodes row by
-    row); a vertical beam moves each node straight down, a tilted one re-samples the moved mesh.
+    :math:`d` = ``amplitude * exps[start:]`` row by row; the nodes in :func:`vertical_heights`' order and
+    numba's ``new.min()``'s rule (the first NaN met, else the first least value), so the same float.
     """
+    n = c1 - c0
+    lowest = heights[r0, c0] + vz * (exps[start] * amplitude)
+    nan = False
+    for i in range(r1 - r0):
+        row, depth = heights[r0 + i, c0:c1], exps[start + i * n:start + (i + 1) * n]
+        for j in range(n):
+            value = row[j] + vz * (depth[j] * amplitude)
+            nan |= value != value
+            lowest = value if value < lowest else lowest
+    if not nan:
+        return lowest
+    for i in range(r1 - r0):  # the first NaN, as numba's min returns it
+        for j in range(n):
+            value = heights[r0 + i, c0 + j] + vz * (exps[start + i * n + j] * amplitude)
+            if value != value:
+                return value
+    return lowest  # not reached
+
+
+@numba.njit(cache=True)
+def vertical_heights(heights: np.ndarray, r0: int, r1: int, c0: int, c1: int, exps: np.ndarray, start: int,
+                     amplitude: float, vz: float, new: np.ndarray) -> None:
+    """The new heights :math:`h + v_z d` of a vertical carve (:func:`vertical_lowest`'s) into ``new`` (m, n)."""
+    n = c1 - c0
+    for i in range(r1 - r0):
+        row, depth, out = heights[r0 + i, c0:c1], exps[start + i * n:start + (i + 1) * n], new[i]
+        for j in range(n):
+            out[j] = row[j] + vz * (depth[j] * amplitude)
+
+
+@numba.njit(cache=True)
+def tilted_heights(heights: np.ndarray, r0: int, r1: int, c0: int, c1: int, xs: np.ndarray, ys: np.ndarray,
+                   lit: np.ndarray, exps: np.ndarray, start: int, amplitude: float, v: np.ndarray, dx: float,
+                   dy: float, query_offset: tuple[float, float]) -> np.ndarray:
+    """The new heights of a tilted carve of the window: :func:`lasersim.carving_kernel.image_heights` of the lit floor
+    ``lit`` moved by :math:`v d`, :math:`d` = ``amplitude * exps[start:]`` row by row."""
     m, n = r1 - r0, c1 - c0
-    old = heights[r0:r1, c0:c1]
     depth = np.empty((m, n))
     for i in range(m):
         for j in range(n):
             depth[i, j] = exps[start + i * n + j] * amplitude
-    if v[0] == 0.0 and v[1] == 0.0:
-        new = np.empty((m, n))
-        for i in range(m):
-            for j in range(n):
-                new[i, j] = old[i, j] + v[2] * depth[i, j]
-    else:
-        new = image_heights(xs, ys, lit, depth, v, np.ascontiguousarray(old), dx, dy, query_offset)
-    cut = np.empty((m, n))
+    return image_heights(xs, ys, lit, depth, v, np.ascontiguousarray(heights[r0:r1, c0:c1]), dx, dy, query_offset)
+
+
+@numba.njit(cache=True)
+def window_volumes(heights: np.ndarray, r0: int, c0: int, new: np.ndarray, xs: np.ndarray, ys: np.ndarray,
+                   fractions: np.ndarray, k_pos: np.ndarray, k_neg: np.ndarray, values: np.ndarray,
+                   origin: np.ndarray, inv_spacing: np.ndarray, spacing: np.ndarray, healthy: np.ndarray,
+                   cut: np.ndarray) -> tuple[float, float]:
+    """The removed and healthy sums (m) of the window at (``r0``, ``c0``) carved to ``new`` (m, n), as ``np.sum`` sums.
+
+    Writes each column's over-cut depth into ``healthy`` (m, n) (:func:`lasersim.overcut_kernel.overcut_depths`) and
+    its cut :math:`h - h_{new}` into ``cut`` (>= m n, row by row): scratch arrays the caller reuses.
+    """
+    m, n = new.shape
     for i in range(m):
+        row, carved, out = heights[r0 + i, c0:c0 + n], new[i], cut[i * n:(i + 1) * n]
         for j in range(n):
-            cut[i, j] = old[i, j] - new[i, j]
-    healthy = overcut_depths(xs, ys, old, new, fractions, k_pos[r0:r1, c0:c1], k_neg[r0:r1, c0:c1], values, origin,
-                             inv_spacing, spacing)
-    return new, healthy, pairwise_total(cut), pairwise_total(healthy), new.min()
+            out[j] = row[j] - carved[j]
+    rows, cols = slice(r0, r0 + m), slice(c0, c0 + n)
+    overcut_depths_into(xs, ys, heights[rows, cols], new, fractions, k_pos[rows, cols], k_neg[rows, cols], values,
+                        origin, inv_spacing, spacing, healthy)
+    return 0.0 + pairwise_sum(cut, 0, m * n), pairwise_total(healthy)
 
 
 @numba.njit(cache=True)
@@ -217,14 +259,30 @@ def carve_pulse(
     heights: np.ndarray, r0: int, r1: int, c0: int, c1: int, xs: np.ndarray, ys: np.ndarray, lit: np.ndarray,
     start: int, amplitude: float, v: np.ndarray, dx: float, dy: float, query_offset: tuple[float, float],
     fractions: np.ndarray, k_pos: np.ndarray, k_neg: np.ndarray, values: np.ndarray, origin: np.ndarray,
-    inv_spacing: np.ndarray, spacing: np.ndarray,
+    inv_spacing: np.ndarray, spacing: np.ndarray, floor: float,
 ) -> tuple[float, np.ndarray, np.ndarray, float, float, float]:
-    """Pass 3 of a pulse in one call: :func:`contour_cost` (0 without points), then :func:`carve_volumes`."""
+    """Pass 3 of a pulse in one call: the new heights and lowest node, then :func:`contour_cost` (0 without points)
+    and :func:`window_volumes`: ``(cost, new, healthy, cut, overcut, lowest)``.
+
+    The depths are ``amplitude * exps[start:]`` over the lit floor ``lit`` (the window's nodes row by
+    row); a vertical beam moves each node straight down, a tilted one re-samples the moved mesh. A pulse
+    whose lowest node lies below ``floor`` (refused by the caller) returns its lowest node alone: the
+    rest NaN and empty arrays.
+    """
+    m, n = r1 - r0, c1 - c0
+    if v[0] == 0.0 and v[1] == 0.0:
+        new = np.empty((m, n))
+        vertical_heights(heights, r0, r1, c0, c1, exps, start, amplitude, v[2], new)
+    else:
+        new = tilted_heights(heights, r0, r1, c0, c1, xs, ys, lit, exps, start, amplitude, v, dx, dy, query_offset)
+    lowest = new.min()
+    if lowest < floor:
+        return np.nan, new[:0], new[:0], np.nan, np.nan, lowest
     cost = contour_cost(points, exps, contour_start, contour_amplitude, unit, eps, values, origin, inv_spacing,
                         spacing)
-    new, healthy, cut, overcut, lowest = carve_volumes(heights, r0, r1, c0, c1, xs, ys, lit, exps, start, amplitude,
-                                                       v, dx, dy, query_offset, fractions, k_pos, k_neg, values,
-                                                       origin, inv_spacing, spacing)
+    healthy = np.empty((m, n))
+    cut, overcut = window_volumes(heights, r0, c0, new, xs, ys, fractions, k_pos, k_neg, values, origin, inv_spacing,
+                                  spacing, healthy, np.empty(m * n))
     return cost, new, healthy, cut, overcut, lowest
 
 
@@ -498,13 +556,15 @@ def batch_carve_commit(
     weights: np.ndarray, out_height: np.ndarray, out_phi: np.ndarray, out_beam: np.ndarray, out_center: np.ndarray,
     out_progress: np.ndarray, results: np.ndarray,
 ) -> tuple[int, int]:
-    """The step's ``carve_commit`` call for the envs ``rows``: carve every pulse, check them all, then commit each.
+    """The step's ``carve_commit`` call for the envs ``rows``: check each pulse's lowest node, then carve, commit each.
 
     Per env ``i`` (``writers`` (N, 3): the heightfield's z frame, scale and tolerance; ``strides`` (N, 4): the
-    twin's strides and the patch's first node): :func:`contour_cost` (NaN without ``contour[i]``) and
-    :func:`carve_volumes`; then, if no pulse cuts below ``floors[i]`` and every window fits its heightfield
-    (write_window's check of its lowest node: the others lie between it and heights the heightfield holds),
-    :func:`commit_and_observe` into row ``i`` of the observation. ``results[i]``: the
+    twin's strides and the patch's first node) its lowest new node (:func:`vertical_lowest`, or the new heights of
+    :func:`tilted_heights`, kept); then, if no pulse cuts below ``floors[i]`` and every window fits its heightfield
+    (write_window's check of its lowest node: the others lie between it and heights the heightfield holds), env by
+    env (its window's arrays in cache, one set of scratch arrays for all): :func:`contour_cost` (NaN without
+    ``contour[i]``), the new heights (a vertical carve's again, :func:`vertical_heights`), :func:`window_volumes`
+    and :func:`commit_and_observe` into row ``i`` of the observation. ``results[i]``: the
     contour cost, removed, removed target and over-cut volume (m^3), the lowest new node (m); then
     (columns 5 to 10) the reward's terms, the volumes in mm^3 and the contour cost in mm of
     :meth:`~lasersim.envs.ablation_task.AblationTask.info` (the over-cut's weighted by ``weights[i]``), and in
@@ -513,29 +573,23 @@ def batch_carve_commit(
     Returns ``(0, -1)`` when every pulse was committed, else ``(1, i)`` (env i cuts too deep) or ``(2, i)``
     (env i's heights lie outside its heightfield's range), having changed nothing.
     """
-    news = [np.empty((0, 0)) for _ in range(rows.size)]
-    healthies = [np.empty((0, 0)) for _ in range(rows.size)]
+    # pass 1: each env's lowest new node (a tilted env's heights kept), the checks; pass 2: each env in turn, its
+    # window's carve (a vertical one's again: cheaper than keeping N windows) in the scratch arrays, volumes, commit
+    tilted = [np.empty((0, 0)) for _ in range(rows.size)]
+    size = 0
     for k in range(rows.size):
         i = rows[k]
         r0, r1, c0, c1 = windows[i, 0], windows[i, 1], windows[i, 2], windows[i, 3]
-        values, origin, inv_spacing, spacing = _field(table, shapes, i)
-        cost = contour_cost(points[i, :counts[i]], exps, starts[i, 0], nominal[i], units[i], eps[i], values, origin,
-                            inv_spacing, spacing)
-        grid = grids[i]
-        new, healthy, cut, overcut, lowest = carve_volumes(
-            _f8(table, shapes, i, I_HEIGHTS), r0, r1, c0, c1, _f8_1d(table, shapes, i, I_X)[c0:c1],
-            _f8_1d(table, shapes, i, I_Y)[r0:r1], _f8(table, shapes, i, I_LIT), exps, starts[i, 1], amplitudes[i],
-            vs[i], grid[2], grid[3], query_offset, _f8_1d(table, shapes, i, I_FRACTIONS),
-            _i8(table, shapes, i, I_K_POS), _i8(table, shapes, i, I_K_NEG), values, origin, inv_spacing, spacing)
-        removed, overcut = cut * grid[4], overcut * grid[4]
-        results[i, 0] = cost if contour[i] else np.nan
-        target = removed - overcut
-        results[i, 1], results[i, 2], results[i, 3], results[i, 4] = removed, target, overcut, lowest
-        results[i, 5], results[i, 6] = target * MM3_PER_M3, -weights[i] * overcut * MM3_PER_M3
-        results[i, 7], results[i, 8], results[i, 9] = removed * MM3_PER_M3, target * MM3_PER_M3, overcut * MM3_PER_M3
-        results[i, 10] = results[i, 0] * MM_PER_M
-        results[i, 16] = results[i, 5] + results[i, 6]
-        news[k], healthies[k] = new, healthy
+        heights, v = _f8(table, shapes, i, I_HEIGHTS), vs[i]
+        size = max(size, (r1 - r0) * (c1 - c0))
+        if v[0] == 0.0 and v[1] == 0.0:
+            results[i, 4] = vertical_lowest(heights, r0, r1, c0, c1, exps, starts[i, 1], amplitudes[i], v[2])
+        else:
+            grid = grids[i]
+            tilted[k] = tilted_heights(heights, r0, r1, c0, c1, _f8_1d(table, shapes, i, I_X)[c0:c1],
+                                       _f8_1d(table, shapes, i, I_Y)[r0:r1], _f8(table, shapes, i, I_LIT), exps,
+                                       starts[i, 1], amplitudes[i], v, grid[2], grid[3], query_offset)
+            results[i, 4] = tilted[k].min()
     for k in range(rows.size):
         if results[rows[k], 4] < floors[rows[k]]:
             return 1, rows[k]
@@ -543,18 +597,41 @@ def batch_carve_commit(
         normalised = (results[i, 4] - writers[i, 0]) / writers[i, 1]
         if not (normalised >= -writers[i, 2] and normalised <= 1.0 + writers[i, 2]):
             return 2, i
+    scratch_new, scratch_healthy, scratch_cut = np.empty(size), np.empty(size), np.empty(size)
     for k in range(rows.size):
         i = rows[k]
-        grid, raster, index = grids[i], _f8(table, shapes, i, I_RASTER), indices[i]
-        aim = min(index + 1, n_pulses[i] - 1)
+        r0, r1, c0, c1 = windows[i, 0], windows[i, 1], windows[i, 2], windows[i, 3]
+        m, n = r1 - r0, c1 - c0
+        heights, v, grid = _f8(table, shapes, i, I_HEIGHTS), vs[i], grids[i]
         values, origin, inv_spacing, spacing = _field(table, shapes, i)
+        cost = contour_cost(points[i, :counts[i]], exps, starts[i, 0], nominal[i], units[i], eps[i], values, origin,
+                            inv_spacing, spacing)
+        if v[0] == 0.0 and v[1] == 0.0:
+            new = scratch_new[:m * n].reshape((m, n))
+            vertical_heights(heights, r0, r1, c0, c1, exps, starts[i, 1], amplitudes[i], v[2], new)
+        else:
+            new = tilted[k]
+        healthy = scratch_healthy[:m * n].reshape((m, n))
+        cut, overcut = window_volumes(
+            heights, r0, c0, new, _f8_1d(table, shapes, i, I_X)[c0:c1], _f8_1d(table, shapes, i, I_Y)[r0:r1],
+            _f8_1d(table, shapes, i, I_FRACTIONS), _i8(table, shapes, i, I_K_POS), _i8(table, shapes, i, I_K_NEG),
+            values, origin, inv_spacing, spacing, healthy, scratch_cut)
+        removed, overcut = cut * grid[4], overcut * grid[4]
+        results[i, 0] = cost if contour[i] else np.nan
+        target = removed - overcut
+        results[i, 1], results[i, 2], results[i, 3] = removed, target, overcut
+        results[i, 5], results[i, 6] = target * MM3_PER_M3, -weights[i] * overcut * MM3_PER_M3
+        results[i, 7], results[i, 8], results[i, 9] = removed * MM3_PER_M3, target * MM3_PER_M3, overcut * MM3_PER_M3
+        results[i, 10] = results[i, 0] * MM_PER_M
+        results[i, 16] = results[i, 5] + results[i, 6]
+        raster, index = _f8(table, shapes, i, I_RASTER), indices[i]
+        aim = min(index + 1, n_pulses[i] - 1)
         if not commit_and_observe(
-            _f8(table, shapes, i, I_HEIGHTS), _f8(table, shapes, i, I_OVERCUT), _f8_1d(table, shapes, i, I_ROW_TOP),
-            windows[i, 0], windows[i, 2], news[k], healthies[k], _f4(table, shapes, i, I_BLOCK), writers[i, 0],
-            writers[i, 1], writers[i, 2], _f4(table, shapes, i, I_TWIN), strides[i, 0], strides[i, 1],
-            _f4(table, shapes, i, I_PATCH), strides[i, 2], strides[i, 3], grid[0], grid[1], grid[2], grid[3],
-            raster[aim, 0], raster[aim, 1], _f8(table, shapes, i, I_OBS_OFFSETS), nominal[i], values, origin,
-            inv_spacing, spacing, centroids[i], axes[i], (index + 1) / n_pulses[i], limits[i], i, out_height, out_phi,
-            out_beam, out_center, out_progress):
+            heights, _f8(table, shapes, i, I_OVERCUT), _f8_1d(table, shapes, i, I_ROW_TOP), r0, c0, new, healthy,
+            _f4(table, shapes, i, I_BLOCK), writers[i, 0], writers[i, 1], writers[i, 2], _f4(table, shapes, i, I_TWIN),
+            strides[i, 0], strides[i, 1], _f4(table, shapes, i, I_PATCH), strides[i, 2], strides[i, 3], grid[0],
+            grid[1], grid[2], grid[3], raster[aim, 0], raster[aim, 1], _f8(table, shapes, i, I_OBS_OFFSETS),
+            nominal[i], values, origin, inv_spacing, spacing, centroids[i], axes[i], (index + 1) / n_pulses[i],
+            limits[i], i, out_height, out_phi, out_beam, out_center, out_progress):
             raise AssertionError("a window passed write_window's check and then failed it")  # not reached
     return 0, -1

@@ -12,7 +12,7 @@ bit (``tests/test_resection_pulse.py`` against the surgery's own path):
    (:meth:`~lasersim.tissue.TissueState.carve_nodes`);
 2. compiled: the contour's lattice points and every exponent :math:`-s^2/(2\sigma^2)`
    (:func:`~lasersim.envs.pulse_batch_kernel.pulse_arguments`), one ``np.exp`` over them, then the
-   contour cost, the new heights, over-cut and volumes
+   new heights, then (a pulse not too deep) the contour cost, over-cut and volumes
    (:func:`~lasersim.envs.pulse_batch_kernel.carve_pulse`);
 3. compiled: MuJoCo's heightfield write-back and the commit
    (:func:`~lasersim.envs.pulse_batch_kernel.commit_window`); in Python the tissue's totals,
@@ -125,9 +125,9 @@ class CompiledPulse:
             points if contour_cost else _NO_POINTS, exps, 0, surgery.beam.amplitude, unit,
             surgery._obstacle_cost.eps, tissue._heights, rows.start, rows.stop, cols.start, cols.stop, tissue.x[cols],
             tissue.y[rows], lit, nodes_start, beam.amplitude, v, tissue._dx, tissue._dy, _QUERY_OFFSET,
-            tissue._fractions, k_pos, k_neg, *field)
+            tissue._fractions, k_pos, k_neg, *field, floor := surgery._floor())
         timings["carve_s"] = (written := time.perf_counter()) - carving
-        if lowest < surgery._floor():
+        if lowest < floor:  # carve_pulse stopped at the lowest node
             _restore(surgery, arm_state)
             raise surgery._too_deep(index)
         writer = surgery._heightfield

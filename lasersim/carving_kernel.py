@@ -32,6 +32,8 @@ environments parallelise across processes.
 
 from __future__ import annotations
 
+import math
+
 import numba
 import numpy as np
 
@@ -115,24 +117,36 @@ def image_heights(
     X = np.empty((m, n))
     Y = np.empty((m, n))
     Z = np.empty((m, n))
-    # each image node's position in query-grid units: a triangle's candidate range is the ceil / floor of
-    # their min / max, the same numbers as the reference's (min - q0) / d (both steps are monotonic)
-    FX = np.empty((m, n))
-    FY = np.empty((m, n))
+    # each image node's candidate range along x and y, ceil and floor of its position in query-grid units: a
+    # triangle's is the least ceil and the largest floor of its nodes' (both monotonic), the reference's numbers
+    lo_x = np.empty((m, n), np.int64)
+    hi_x = np.empty((m, n), np.int64)
+    lo_y = np.empty((m, n), np.int64)
+    hi_y = np.empty((m, n), np.int64)
     for i in range(m):
         for j in range(n):
             X[i, j] = xs[j] + v0 * depth[i, j]
             Y[i, j] = ys[i] + v1 * depth[i, j]
             Z[i, j] = lit[i, j] + v2 * depth[i, j]
-            FX[i, j] = (X[i, j] - qx0) / dx
-            FY[i, j] = (Y[i, j] - qy0) / dy
+            fx = (X[i, j] - qx0) / dx
+            fy = (Y[i, j] - qy0) / dy
+            lo_x[i, j], hi_x[i, j] = int(math.ceil(fx)), int(math.floor(fx))
+            lo_y[i, j], hi_y[i, j] = int(math.ceil(fy)), int(math.floor(fy))
     total = np.zeros((m, n))
     winding = np.zeros((m, n))
     for upper in range(2):  # the reference lists every lower triangle, then every upper one
         for i in range(m - 1):
             for j in range(n - 1):
-                ib, jb = (i + 1, j + 1) if upper else (i, j + 1)
-                ic, jc = (i + 1, j) if upper else (i + 1, j + 1)
+                # lower: (i, j), (i, j + 1), (i + 1, j + 1); upper: (i, j), (i + 1, j + 1), (i + 1, j)
+                ib, jb, ic, jc = i + upper, j + 1, i + 1, j + 1 - upper
+                j0 = max(min(min(lo_x[i, j], lo_x[ib, jb]), lo_x[ic, jc]), 0)
+                j1 = min(max(max(hi_x[i, j], hi_x[ib, jb]), hi_x[ic, jc]), n - 1)
+                if j0 > j1:
+                    continue
+                i0 = max(min(min(lo_y[i, j], lo_y[ib, jb]), lo_y[ic, jc]), 0)
+                i1 = min(max(max(hi_y[i, j], hi_y[ib, jb]), hi_y[ic, jc]), m - 1)
+                if i0 > i1:
+                    continue
                 xa, ya, za = X[i, j], Y[i, j], Z[i, j]
                 xb, yb, zb = X[ib, jb], Y[ib, jb], Z[ib, jb]
                 xc, yc, zc = X[ic, jc], Y[ic, jc], Z[ic, jc]
@@ -140,22 +154,18 @@ def image_heights(
                 if area == 0.0:
                     continue
                 sign = 1.0 if area > 0.0 else -1.0
-                fxa, fxb, fxc = FX[i, j], FX[ib, jb], FX[ic, jc]
-                fya, fyb, fyc = FY[i, j], FY[ib, jb], FY[ic, jc]
-                j0 = max(int(np.ceil(min(min(fxa, fxb), fxc))), 0)
-                j1 = min(int(np.floor(max(max(fxa, fxb), fxc))), n - 1)
-                if j0 > j1:
-                    continue
-                i0 = max(int(np.ceil(min(min(fya, fyb), fyc))), 0)
-                i1 = min(int(np.floor(max(max(fya, fyb), fyc))), m - 1)
                 for row in range(i0, i1 + 1):
                     qy = qy0 + row * dy
                     for col in range(j0, j1 + 1):
                         qx = qx0 + col * dx
                         weight_a = ((xb - qx) * (yc - qy) - (yb - qy) * (xc - qx)) / area
+                        if not weight_a >= 0.0:  # outside: weight_b and weight_c not needed
+                            continue
                         weight_b = ((xc - qx) * (ya - qy) - (yc - qy) * (xa - qx)) / area
+                        if not weight_b >= 0.0:
+                            continue
                         weight_c = 1.0 - weight_a - weight_b
-                        if weight_a >= 0.0 and weight_b >= 0.0 and weight_c >= 0.0:
+                        if weight_c >= 0.0:
                             z = min(weight_a * za + weight_b * zb + weight_c * zc, old[row, col])
                             total[row, col] += sign * z
                             winding[row, col] += sign

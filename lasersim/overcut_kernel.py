@@ -85,29 +85,44 @@ def overcut_depths(
     without sampling: 0 where it is target, the whole length where it is healthy (each fraction is
     then exactly 1). Otherwise its cell and fractions in x and y are found once for its samples.
     """
+    healthy = np.empty(old.shape)
+    overcut_depths_into(xs, ys, old, new, t, k_pos, k_neg, values, origin, inv_spacing, spacing, healthy)
+    return healthy
+
+
+@numba.njit(cache=True)
+def overcut_depths_into(
+    xs: np.ndarray, ys: np.ndarray, old: np.ndarray, new: np.ndarray, t: np.ndarray, k_pos: np.ndarray,
+    k_neg: np.ndarray, values: np.ndarray, origin: np.ndarray, inv_spacing: np.ndarray, spacing: np.ndarray,
+    healthy: np.ndarray,
+) -> None:
+    """:func:`overcut_depths` written into ``healthy`` (rows, cols), each element (a caller's scratch, reused)."""
     rows, cols = old.shape
     nx, ny, nz = values.shape
     k = t.size - 1
-    healthy = np.zeros((rows, cols))
     phi = np.empty(k + 1)
+    z0, inv_z = origin[2], inv_spacing[2]
     for r in range(rows):
         iy, cy, j, ty = axis_cell(ys[r], origin[1], inv_spacing[1], ny)
+        tops, bottoms, positive, negative, out = old[r], new[r], k_pos[r], k_neg[r], healthy[r]
         for c in range(cols):
-            top, bottom = old[r, c], new[r, c]
+            top, bottom = tops[c], bottoms[c]
+            out[c] = 0.0
             if not top - bottom > 0.0:
                 continue
-            low = (bottom - origin[2]) * inv_spacing[2]
-            high = (top - origin[2]) * inv_spacing[2]
+            low = (bottom - z0) * inv_z
+            high = (top - z0) * inv_z
             if low > _SLACK and high < nz - 1.0 - _SLACK:  # every sample inside the box: no outside distance
-                # the nodes the samples' cells span, with a node's slack each side for the rounding of z
-                if max(int(low) - 1, 0) >= k_pos[r, c]:
+                # the nodes the samples' cells span, with a node's slack each side for the rounding of z:
+                # max(int(low) - 1, 0) >= k_pos and min(int(high) + 2, nz - 1) <= k_neg, for 0 < low <= high
+                if positive[c] <= 0 or low >= positive[c] + 1.0:
                     continue
-                if min(int(high) + 2, nz - 1) <= k_neg[r, c]:
-                    healthy[r, c] = (top - bottom) * float(k) / k
+                if negative[c] >= nz - 1 or high < negative[c] - 1.0:
+                    out[c] = (top - bottom) * float(k) / k
                     continue
             ix, cx, i, tx = axis_cell(xs[c], origin[0], inv_spacing[0], nx)
             for s in range(k + 1):
-                iz, cz, cell, tz = axis_cell(bottom + (top - bottom) * t[s], origin[2], inv_spacing[2], nz)
+                iz, cz, cell, tz = axis_cell(bottom + (top - bottom) * t[s], z0, inv_z, nz)
                 phi[s] = trilinear(values, i, j, cell, tx, ty, tz)
                 if ix != cx or iy != cy or iz != cz:
                     phi[s] -= outside_distance((ix - cx) * spacing[0], (iy - cy) * spacing[1], (iz - cz) * spacing[2])
@@ -115,5 +130,4 @@ def overcut_depths(
             for s in range(k):
                 a, b = phi[s], phi[s + 1]
                 total += min(1.0, max(0.0, -min(a, b)) / max(abs(a - b), 1e-300))
-            healthy[r, c] = (top - bottom) * total / k
-    return healthy
+            out[c] = (top - bottom) * total / k

@@ -121,7 +121,7 @@ def test_the_work_patch_copies_its_block_and_the_twin_ducks_under_it(worked):
 
 def test_a_kept_writer_writes_what_write_heights_writes_and_rejects_a_bad_window_whole(worked):
     """Pulses' windows across the work patch's edge, through one writer and through write_heights: the same bits;
-    a window with a NaN or too deep a node is rejected by the writer (which checks only the window), changing
+    a window with a NaN, too deep or too high a node is rejected by the writer (which checks only the window), changing
     nothing."""
     from lasersim.envs.heightfield import HeightfieldWriter
 
@@ -136,7 +136,8 @@ def test_a_kept_writer_writes_what_write_heights_writes_and_rejects_a_bad_window
         by_writer = model.hfield_data.copy()
         write_heights(model, hfield, heights, window)
         np.testing.assert_array_equal(model.hfield_data, by_writer)
-    for bad in (np.nan, worked.pristine_heights.min() - worked.config.max_depth - 1e-3):
+    for bad in (np.nan, worked.pristine_heights.min() - worked.config.max_depth - 1e-3,
+                worked.pristine_heights.max() + 1e-3):
         spoiled = heights.copy()
         spoiled[100, 150] = bad
         with pytest.raises(ParameterError, match="range"):

@@ -55,6 +55,10 @@ def test_the_kernel_gives_the_reference_lengths_bit_for_bit(seed, samples):
                                             *field_arrays(field))
     expected = reference(state, *window, old, new)
     np.testing.assert_array_equal(healthy, expected)
+    scratch = np.full_like(old, np.nan)  # a reused scratch: every element written
+    overcut_kernel.overcut_depths_into(state.x, state.y, old, new, state._fractions, k_pos, k_neg,
+                                       *field_arrays(field), scratch)
+    np.testing.assert_array_equal(scratch, expected)
     cut = old - new
     assert ((expected == 0.0) & (cut > 0)).any() and ((expected == cut) & (cut > 0)).any()  # both shortcuts met
     assert ((expected > 0.0) & (expected < cut)).any()  # and columns across the boundary

@@ -13,6 +13,7 @@ from lasersim.envs.gym_env import ENV_ID
 from lasersim.envs.pulse_batch import PulseBatch
 from lasersim.envs.surgery import LaserSurgery
 from lasersim.rotation import incident_vector
+from lasersim.tissue import _QUERY_OFFSET
 from lasersim.validation import as_direction
 
 SHORT = {"raster_size": [1.2e-3, 1.2e-3]}
@@ -252,3 +253,66 @@ def test_a_deep_copy_fires_into_its_own_arrays():
     assert not np.array_equal(heights[0], after[0])
     env.close()
     twin.close()
+
+
+def _first_least(values: np.ndarray) -> float:
+    """numba's ``ndarray.min``, in Python: the first NaN met, else the first least value (its signed zero)."""
+    lowest = values.flat[0]
+    for value in values.flat:
+        if value != value:
+            return value
+        if value < lowest:
+            lowest = value
+    return lowest
+
+
+def _bits(value: float) -> int:
+    return int(np.array(value).view(np.int64))
+
+
+@pytest.mark.parametrize("case", ["random", "nan", "signed zeros", "zeros signed"])
+def test_a_vertical_carves_lowest_node_is_the_first_least_of_its_new_heights(case):
+    """vertical_lowest (no heights kept) against vertical_heights' window and numba's min rule, bit for bit: a NaN
+    inside is returned, and of equal signed zeros the first (the window's either first or later)."""
+    rng = np.random.default_rng(4)
+    heights, exps = rng.normal(size=(20, 30)) * 1e-4, rng.uniform(0.0, 1.0, 600)
+    r0, r1, c0, c1, start, amplitude, vz = 3, 11, 5, 22, 7, 2e-4, -0.9
+    if case == "nan":
+        heights[r0 + 4, c0 + 6] = np.nan
+    if case in ("signed zeros", "zeros signed"):  # new = h + v_z (0 * amplitude): +0 stays +0, -0 stays -0
+        exps[:] = 0.0
+        heights[r0:r1, c0:c1] = 0.0 if case == "signed zeros" else -0.0
+        heights[r0 + 2, c0 + 3] = -0.0 if case == "signed zeros" else 0.0
+    m, n = r1 - r0, c1 - c0
+    new = np.empty((m, n))
+    kernel.vertical_heights(heights, r0, r1, c0, c1, exps, start, amplitude, vz, new)
+    expected = heights[r0:r1, c0:c1] + vz * (exps[start:start + m * n].reshape(m, n) * amplitude)
+    assert np.array_equal(new.view(np.int64), expected.view(np.int64))
+    lowest = kernel.vertical_lowest(heights, r0, r1, c0, c1, exps, start, amplitude, vz)
+    assert _bits(lowest) == _bits(_first_least(expected))
+    assert (lowest != lowest) == (case == "nan")
+
+
+@pytest.mark.parametrize("theta", [np.zeros(3), np.array([0.3, -0.2, 0.0])])
+def test_a_pulse_below_the_floor_stops_at_its_lowest_node(theta):
+    """carve_pulse with a floor: above the lowest new node the same outputs as without one; below it, its lowest
+    node alone (the contour cost, over-cut and sums not computed)."""
+    surgery = LaserSurgery(arm="none")
+    tissue, beam = surgery.tissue, surgery.carving_beam()
+    field, (k_pos, k_neg) = tissue._compiled_field_arrays()
+    center = surgery.raster[0]
+    _, v, (rows, cols), old, lit = tissue.carve_nodes(center, incident_vector(theta), beam)
+    rng = np.random.default_rng(6)
+    exps = rng.uniform(0.2, 1.0, old.size)
+    points = np.column_stack((rng.normal(size=(5, 2)) * 3e-4 + center[:2], np.full(5, center[2])))
+    arguments = (points, exps, 0, beam.amplitude, v, surgery._obstacle_cost.eps, tissue._heights, rows.start,
+                 rows.stop, cols.start, cols.stop, tissue.x[cols], tissue.y[rows], lit, 0, beam.amplitude, v,
+                 tissue._dx, tissue._dy, _QUERY_OFFSET, tissue._fractions, k_pos, k_neg, *field)
+    whole = kernel.carve_pulse(*arguments, -np.inf)
+    cost, new, healthy, cut, overcut, lowest = whole
+    assert lowest == new.min() < old.min() and cut == (old - new).sum() > 0.0 and np.isfinite(cost)
+    same = kernel.carve_pulse(*arguments, lowest)  # not below: carved whole
+    assert all(np.array_equal(a, b) for a, b in zip(whole, same))
+    stopped = kernel.carve_pulse(*arguments, np.nextafter(lowest, np.inf))
+    assert stopped[5] == lowest and stopped[1].size == stopped[2].size == 0
+    assert all(np.isnan(stopped[k]) for k in (0, 3, 4))
