@@ -544,7 +544,7 @@ def batch_arguments(
                 states[i] = 1
                 continue
             windows[i, 0], windows[i, 1], windows[i, 2], windows[i, 3] = r0, r1, c0, c1
-            lit = np.ascontiguousarray(heights[r0:r1, c0:c1])
+            lit = heights[r0:r1, c0:c1]  # a view: the window's own heights are its lit floor
         states[i] = 0
         offsets = _f8_1d(table, shapes, i, I_CONTOUR)
         need = end + lit.size + offsets.size * offsets.size
