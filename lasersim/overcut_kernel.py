@@ -96,33 +96,30 @@ def overcut_depths_into(
     k_neg: np.ndarray, values: np.ndarray, origin: np.ndarray, inv_spacing: np.ndarray, spacing: np.ndarray,
     healthy: np.ndarray,
 ) -> None:
-    """:func:`overcut_depths` written into ``healthy`` (rows, cols), each element (a caller's scratch, reused)."""
+    """:func:`overcut_depths` written into ``healthy`` (rows, cols), zeroed first (a caller's scratch, reused)."""
     rows, cols = old.shape
     nx, ny, nz = values.shape
     k = t.size - 1
     phi = np.empty(k + 1)
-    z0, inv_z = origin[2], inv_spacing[2]
+    healthy[:] = 0.0
     for r in range(rows):
         iy, cy, j, ty = axis_cell(ys[r], origin[1], inv_spacing[1], ny)
-        tops, bottoms, positive, negative, out = old[r], new[r], k_pos[r], k_neg[r], healthy[r]
         for c in range(cols):
-            top, bottom = tops[c], bottoms[c]
-            out[c] = 0.0
+            top, bottom = old[r, c], new[r, c]
             if not top - bottom > 0.0:
                 continue
-            low = (bottom - z0) * inv_z
-            high = (top - z0) * inv_z
+            low = (bottom - origin[2]) * inv_spacing[2]
+            high = (top - origin[2]) * inv_spacing[2]
             if low > _SLACK and high < nz - 1.0 - _SLACK:  # every sample inside the box: no outside distance
-                # the nodes the samples' cells span, with a node's slack each side for the rounding of z:
-                # max(int(low) - 1, 0) >= k_pos and min(int(high) + 2, nz - 1) <= k_neg, for 0 < low <= high
-                if positive[c] <= 0 or low >= positive[c] + 1.0:
+                # the nodes the samples' cells span, with a node's slack each side for the rounding of z
+                if max(int(low) - 1, 0) >= k_pos[r, c]:
                     continue
-                if negative[c] >= nz - 1 or high < negative[c] - 1.0:
-                    out[c] = (top - bottom) * float(k) / k
+                if min(int(high) + 2, nz - 1) <= k_neg[r, c]:
+                    healthy[r, c] = (top - bottom) * float(k) / k
                     continue
             ix, cx, i, tx = axis_cell(xs[c], origin[0], inv_spacing[0], nx)
             for s in range(k + 1):
-                iz, cz, cell, tz = axis_cell(bottom + (top - bottom) * t[s], z0, inv_z, nz)
+                iz, cz, cell, tz = axis_cell(bottom + (top - bottom) * t[s], origin[2], inv_spacing[2], nz)
                 phi[s] = trilinear(values, i, j, cell, tx, ty, tz)
                 if ix != cx or iy != cy or iz != cz:
                     phi[s] -= outside_distance((ix - cx) * spacing[0], (iy - cy) * spacing[1], (iz - cz) * spacing[2])
@@ -130,4 +127,4 @@ def overcut_depths_into(
             for s in range(k):
                 a, b = phi[s], phi[s + 1]
                 total += min(1.0, max(0.0, -min(a, b)) / max(abs(a - b), 1e-300))
-            out[c] = (top - bottom) * total / k
+            healthy[r, c] = (top - bottom) * total / k
