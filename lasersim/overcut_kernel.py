@@ -85,11 +85,23 @@ def overcut_depths(
     without sampling: 0 where it is target, the whole length where it is healthy (each fraction is
     then exactly 1). Otherwise its cell and fractions in x and y are found once for its samples.
     """
+    healthy = np.empty(old.shape)
+    overcut_depths_into(xs, ys, old, new, t, k_pos, k_neg, values, origin, inv_spacing, spacing, healthy)
+    return healthy
+
+
+@numba.njit(cache=True)
+def overcut_depths_into(
+    xs: np.ndarray, ys: np.ndarray, old: np.ndarray, new: np.ndarray, t: np.ndarray, k_pos: np.ndarray,
+    k_neg: np.ndarray, values: np.ndarray, origin: np.ndarray, inv_spacing: np.ndarray, spacing: np.ndarray,
+    healthy: np.ndarray,
+) -> None:
+    """:func:`overcut_depths` written into ``healthy`` (rows, cols), zeroed first (a caller's scratch, reused)."""
     rows, cols = old.shape
     nx, ny, nz = values.shape
     k = t.size - 1
-    healthy = np.zeros((rows, cols))
     phi = np.empty(k + 1)
+    healthy[:] = 0.0
     for r in range(rows):
         iy, cy, j, ty = axis_cell(ys[r], origin[1], inv_spacing[1], ny)
         for c in range(cols):
@@ -116,4 +128,3 @@ def overcut_depths(
                 a, b = phi[s], phi[s + 1]
                 total += min(1.0, max(0.0, -min(a, b)) / max(abs(a - b), 1e-300))
             healthy[r, c] = (top - bottom) * total / k
-    return healthy
