@@ -185,42 +185,26 @@ def vertical_lowest(heights: np.ndarray, r0: int, r1: int, c0: int, c1: int, exp
                     amplitude: float, vz: float) -> float:
     """The lowest new node of a vertical carve of the window ``[r0:r1, c0:c1]``, :math:`h + v_z d`, without its heights.
 
-    :math:`d` = ``amplitude * exps[start:]`` row by row. numba's ``new.min()``'s float: four running minima (the
-    nodes of equal nonzero value have equal bits, so their order does not matter); a least value of zero (two
-    signed zeros compare equal: the first one met counts) or a NaN (the first met) is searched again in order.
+    :math:`d` = ``amplitude * exps[start:]`` row by row; the nodes in :func:`vertical_heights`' order and
+    numba's ``new.min()``'s rule (the first NaN met, else the first least value), so the same float.
     """
     n = c1 - c0
-    low0 = low1 = low2 = low3 = math.inf
+    lowest = heights[r0, c0] + vz * (exps[start] * amplitude)
     nan = False
     for i in range(r1 - r0):
         row, depth = heights[r0 + i, c0:c1], exps[start + i * n:start + (i + 1) * n]
-        for j in range(0, n - 3, 4):
-            a = row[j] + vz * (depth[j] * amplitude)
-            b = row[j + 1] + vz * (depth[j + 1] * amplitude)
-            c = row[j + 2] + vz * (depth[j + 2] * amplitude)
-            d = row[j + 3] + vz * (depth[j + 3] * amplitude)
-            nan |= (a != a) | (b != b) | (c != c) | (d != d)
-            low0 = a if a < low0 else low0
-            low1 = b if b < low1 else low1
-            low2 = c if c < low2 else low2
-            low3 = d if d < low3 else low3
-        for j in range(n - n % 4, n):
-            a = row[j] + vz * (depth[j] * amplitude)
-            nan |= a != a
-            low0 = a if a < low0 else low0
-    low0, low2 = (low1 if low1 < low0 else low0), (low3 if low3 < low2 else low2)
-    lowest = low2 if low2 < low0 else low0
-    if not (nan or lowest == 0.0):
+        for j in range(n):
+            value = row[j] + vz * (depth[j] * amplitude)
+            nan |= value != value
+            lowest = value if value < lowest else lowest
+    if not nan:
         return lowest
-    lowest = heights[r0, c0] + vz * (exps[start] * amplitude)
-    for i in range(r1 - r0):  # in order, numba's rule: the first NaN, else the first least value
+    for i in range(r1 - r0):  # the first NaN, as numba's min returns it
         for j in range(n):
             value = heights[r0 + i, c0 + j] + vz * (exps[start + i * n + j] * amplitude)
             if value != value:
                 return value
-            if value < lowest:
-                lowest = value
-    return lowest
+    return lowest  # not reached
 
 
 @numba.njit(cache=True)
