@@ -138,7 +138,7 @@ class CompiledPulse:
             return None  # the surgery's own path raises the heightfield's error
         removed, overcut = cut * tissue.cell_area, overcut * tissue.cell_area
         volumes = PulseVolumes(removed, removed - overcut, overcut)
-        surgery._book_pulse(volumes, lowest, direction)
+        surgery._book_pulse(volumes, lowest, direction, window)
         timings["ablate_s"] = (end_s := time.perf_counter()) - middle
         timings["write_s"] = end_s - written
         return PulseRecord(

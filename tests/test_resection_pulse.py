@@ -31,7 +31,7 @@ def _state(env) -> list:
     tissue = surgery.tissue
     return [tissue.heights.copy(), tissue.overcut_depth.copy(), tissue._row_top.copy(), tissue.totals,
             tissue._lowest, tissue.n_pulses, surgery.pulse_index, np.array(surgery.model.hfield_data),
-            surgery.data.qpos.copy(), surgery.laser_axis()]
+            surgery.data.qpos.copy(), surgery.laser_axis(), tissue.changed_window, surgery._model_changed.window]
 
 
 def _same(a, b) -> bool:
