@@ -129,6 +129,27 @@ def refresh_nodes(arrays: tuple, nodes: np.ndarray) -> None:
 
 
 @numba.njit(cache=True)
+def refresh_rows(arrays: tuple, nodes: np.ndarray, changed: np.ndarray) -> None:
+    """:func:`refresh_nodes` row by row: row r sums again only the blocks holding the flat ``nodes`` whose bit r of
+    ``changed`` (one integer per node) is set, a row with none keeps its sums (its values did not change)."""
+    values, starts, counts, left, right, roots, sums, leaf_of, mark, totals = arrays
+    found = np.empty(len(nodes), dtype=np.int64)
+    for row in range(values.shape[0]):
+        n = 0
+        for i in range(len(nodes)):
+            if changed[i] >> row & 1:
+                leaf = leaf_of[nodes[i]]
+                if not mark[leaf]:
+                    mark[leaf] = True
+                    found[n] = leaf
+                    n += 1
+        for k in range(n):
+            mark[found[k]] = False
+        if n:
+            totals[row] = tree_sum(values[row], starts, counts, left, right, roots, sums[row], found[:n])
+
+
+@numba.njit(cache=True)
 def refresh_window(arrays: tuple, window: tuple[int, int, int, int], width: int) -> None:
     """:meth:`PairwiseSum.update_window` of ``window`` (r0, r1, c0, c1 within rows of ``width``) in compiled code."""
     values, starts, counts, left, right, roots, sums, leaf_of, _, totals = arrays
@@ -263,5 +284,5 @@ class PairwiseSum:
                  self.totals)
 
 
-__all__ = ["BLOCK", "UNROLL", "PairwiseSum", "block_sum", "buffer_chunk", "refresh_nodes", "refresh_window",
-           "tree_layout", "tree_sum"]
+__all__ = ["BLOCK", "UNROLL", "PairwiseSum", "block_sum", "buffer_chunk", "refresh_nodes", "refresh_rows",
+           "refresh_window", "tree_layout", "tree_sum"]

@@ -22,14 +22,14 @@ import math
 import numba
 import numpy as np
 
-from lasersim.pairwise_sum import BLOCK, UNROLL, block_sum, refresh_nodes, refresh_window, tree_sum
+from lasersim.pairwise_sum import BLOCK, UNROLL, block_sum, refresh_nodes, refresh_rows, refresh_window, tree_sum
 from lasersim.resection_metrics import CRITICAL, TARGET
 from lasersim.units import MM_PER_M
 
 
 @numba.njit(cache=True)
 def score_window(current, window, scored, pristine, starts, classes, depth, reach, healthy_below, footprint_index,
-                 footprint_floor, columns, errors, layout) -> tuple[np.ndarray, np.ndarray, np.ndarray, bool]:
+                 footprint_floor, columns, errors, layout) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, bool]:
     """Score the columns of ``current[r0:r1, c0:c1]`` (``window`` = (r0, r1, c0, c1)) whose height differs from
     ``scored`` (flat, row-major; NaN: never scored), which then holds it.
 
@@ -39,7 +39,8 @@ def score_window(current, window, scored, pristine, starts, classes, depth, reac
     rows e (mm), e^2, |e|.
 
     Returns:
-        (the flat nodes scored, those cut below the table where ``healthy_below`` does not vouch (below it a known
+        (the flat nodes scored, per node the rows of ``columns`` whose value changed (bit r: row r; a change of
+        bits, a zero's sign too), those cut below the table where ``healthy_below`` does not vouch (below it a known
         column is healthy, which no row holds), the footprint indices of the nodes scored, True); or empty arrays
         and False if a height in the window is not finite, with nothing written.
     """
@@ -52,14 +53,15 @@ def score_window(current, window, scored, pristine, starts, classes, depth, reac
         for c in range(c0, c1):
             height = current[r, c]
             if not math.isfinite(height):
-                return nodes[:0], nodes[:0], nodes[:0], False
+                return nodes[:0], np.empty(0, dtype=np.uint8), nodes[:0], nodes[:0], False
             if height != scored[r * ncol + c]:
                 nodes[n_nodes], values[n_nodes] = r * ncol + c, height
                 n_nodes += 1
     width = starts.shape[1]
-    leaf_starts, leaf_counts, left, right, roots, _ = layout
+    leaf_starts, _, left, _, _, _ = layout
     buffer, tree, blocks = np.empty(width), np.empty(len(leaf_starts) + len(left)), np.arange(len(leaf_starts))
     deep, footprint = np.empty(n_nodes, dtype=np.int64), np.empty(n_nodes, dtype=np.int64)
+    changed = np.empty(n_nodes, dtype=np.uint8)
     n_deep = n_footprint = 0
     for i in range(n_nodes):
         node, height = nodes[i], values[i]
@@ -73,17 +75,13 @@ def score_window(current, window, scored, pristine, starts, classes, depth, reac
                 overlap = max(min(within, end) - starts[node, k], 0.0)
                 target += overlap if classes[node, k] == TARGET else 0.0
                 critical += overlap if classes[node, k] == CRITICAL else 0.0
-            columns[1, node], columns[2, node] = target, critical
         else:
-            for row in (1, 2):  # the row of TARGET, CRITICAL
-                for k in range(width):
-                    end = starts[node, k + 1] if k + 1 < width else np.inf
-                    buffer[k] = max(min(within, end) - starts[node, k], 0.0) if classes[node, k] == row else 0.0
-                columns[row, node] = 0.0 + (block_sum(buffer, 0, width) if width <= BLOCK else  # numpy's 0 + sum
-                                            tree_sum(buffer, leaf_starts, leaf_counts, left, right, roots, tree,
-                                                     blocks))
-        columns[0, node] = cut
-        columns[3, node] = min(cut, reach[node])
+            target = _class_length(starts, classes, node, within, TARGET, buffer, layout, tree, blocks)
+            critical = _class_length(starts, classes, node, within, CRITICAL, buffer, layout, tree, blocks)
+        reached = min(cut, reach[node])
+        changed[i] = (_moved(columns[0, node], cut) | _moved(columns[1, node], target) << 1
+                      | _moved(columns[2, node], critical) << 2 | _moved(columns[3, node], reached) << 3)
+        columns[0, node], columns[1, node], columns[2, node], columns[3, node] = cut, target, critical, reached
         if cut > depth and not healthy_below[node]:
             deep[n_deep] = node
             n_deep += 1
@@ -93,7 +91,27 @@ def score_window(current, window, scored, pristine, starts, classes, depth, reac
             errors[0, index], errors[1, index], errors[2, index] = error, error * error, abs(error)
             footprint[n_footprint] = index
             n_footprint += 1
-    return nodes[:n_nodes], deep[:n_deep], footprint[:n_footprint], True
+    return nodes[:n_nodes], changed, deep[:n_deep], footprint[:n_footprint], True
+
+
+@numba.njit(cache=True)
+def _class_length(starts, classes, node, within, which, buffer, layout, tree, blocks) -> float:
+    """The length of class ``which`` in the top ``within`` of column ``node``, as numpy sums its segments' overlaps
+    (0 + their pairwise sum)."""
+    width = starts.shape[1]
+    for k in range(width):
+        end = starts[node, k + 1] if k + 1 < width else np.inf
+        buffer[k] = max(min(within, end) - starts[node, k], 0.0) if classes[node, k] == which else 0.0
+    if width <= BLOCK:
+        return 0.0 + block_sum(buffer, 0, width)
+    leaf_starts, leaf_counts, left, right, roots, _ = layout
+    return 0.0 + tree_sum(buffer, leaf_starts, leaf_counts, left, right, roots, tree, blocks)
+
+
+@numba.njit(cache=True)
+def _moved(old: float, new: float) -> int:
+    """1 if ``new`` differs from ``old`` in its bits (a zero's sign too; neither is NaN), else 0."""
+    return 1 if old != new or math.copysign(1.0, old) != math.copysign(1.0, new) else 0
 
 
 @numba.njit(cache=True)
@@ -136,12 +154,12 @@ def score_and_sum(current, window, scored, pristine, starts, classes, depth, rea
         (the nodes cut below the table, True, the next floor, the pair); the first two as :func:`score_window`'s
         when a height is not finite (nothing written, the floor as given, the pair NaN).
     """
-    nodes, deep, footprint, finite = score_window(current, window, scored, pristine, starts, classes, depth, reach,
-                                                  healthy_below, footprint_index, footprint_floor, columns, errors,
-                                                  layout)
+    nodes, changed, deep, footprint, finite = score_window(current, window, scored, pristine, starts, classes, depth,
+                                                           reach, healthy_below, footprint_index, footprint_floor,
+                                                           columns, errors, layout)
     if not finite:
         return deep, False, floor, np.nan, np.nan
-    refresh_nodes(column_sums, nodes)
+    refresh_rows(column_sums, nodes, changed)  # a row's blocks whose values did not change keep their sums
     if len(footprint):
         refresh_nodes(square_sum, footprint)
     if rank < 0:

@@ -338,7 +338,7 @@ class ResectionGrid:
             NonFiniteError: a height in the window is not finite (nothing is written).
         """
         rows, cols = window
-        _, deep, _, finite = lazy_module("lasersim.resection_kernel").score_window(
+        _, _, deep, _, finite = lazy_module("lasersim.resection_kernel").score_window(
             current, (rows.start, rows.stop, cols.start, cols.stop), self._heights, self._top, self._starts,
             self._classes, self.depth, self._reach, self._healthy_below, self._footprint_index, self._footprint_floor,
             self._columns, self._errors, self._layout)

@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 
 from lasersim.errors import ParameterError
-from lasersim.pairwise_sum import (PairwiseSum, block_sum, buffer_chunk, refresh_nodes, refresh_window, tree_layout,
-                                   tree_sum)
+from lasersim.pairwise_sum import (PairwiseSum, block_sum, buffer_chunk, refresh_nodes, refresh_rows, refresh_window,
+                                   tree_layout, tree_sum)
 
 
 def _window_indices(window: tuple[slice, slice], shape: tuple[int, int]) -> np.ndarray:
@@ -157,3 +157,23 @@ def test_the_compiled_refreshes_are_the_updates_they_stand_for(shape, chunk):
         assert list(compiled.totals) == list(by_method.totals)
         if chunk is None:
             assert list(compiled.totals) == [float(np.sum(row)) for row in data]
+
+
+def test_refresh_rows_sums_again_each_rows_changed_blocks_only():
+    """Nodes whose bits name the rows they changed in: each row's total is np.sum of it; a row's block holding only
+    nodes that changed elsewhere keeps its stale sum (the values it held when last summed)."""
+    rng = np.random.default_rng(4)
+    data = values(rng, (4, 47960))
+    total = PairwiseSum(data)
+    for _ in range(10):
+        nodes = np.unique(rng.integers(0, data.shape[1], rng.integers(1, 3000)))
+        changed = rng.integers(0, 16, len(nodes)).astype(np.uint8)
+        for row in range(4):
+            moved = nodes[changed >> row & 1 == 1]
+            data[row, moved] = values(rng, len(moved))
+        refresh_rows(total.arrays, nodes, changed)
+        assert list(total.totals) == [float(np.sum(row)) for row in data]
+    stale = total.totals.copy()
+    data[2, 5] += 1.0  # changed, but not named as changed in row 2: that row's total stays
+    refresh_rows(total.arrays, np.array([5]), np.array([0b1011], dtype=np.uint8))
+    assert total.totals[2] == stale[2] != float(np.sum(data[2]))

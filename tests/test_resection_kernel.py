@@ -33,11 +33,14 @@ def test_only_the_changed_columns_are_scored_and_they_hold_a_full_scoring():
         changed[window[0]:window[1], window[2]:window[3]] = rng.uniform(size=(window[1] - r0, window[3] - c0)) < 0.5
         heights[changed] -= rng.uniform(0.0, 1 * MM, changed.sum())
         state = grid._columns.copy(), grid._errors.copy()
-        nodes, deep, footprint, finite = score_window(*arguments(grid, heights, window))
+        nodes, moved, deep, footprint, finite = score_window(*arguments(grid, heights, window))
         assert finite and np.array_equal(nodes, np.flatnonzero(changed))  # row-major, only where the height moved
         assert np.array_equal(footprint, grid._footprint_index[nodes][grid._footprint_index[nodes] >= 0])
         kept = ~changed.ravel()
         assert np.array_equal(grid._columns[:, kept], state[0][:, kept])
+        bits = state[0][:, nodes].view(np.int64) != grid._columns[:, nodes].view(np.int64)  # per row, bit for bit
+        assert np.array_equal(moved, (bits * (1 << np.arange(4))[:, None]).sum(axis=0))
+        assert bits[0].all() and not bits.all()  # every cut moved, not every row
         fresh = ResectionGrid(axis, axis, np.zeros(heights.shape), generate("near_critical", 5), depth=6 * MM)
         fresh.metrics(heights)
         assert np.array_equal(grid._columns, fresh._columns) and np.array_equal(grid._errors, fresh._errors)
@@ -52,8 +55,8 @@ def test_a_non_finite_height_is_refused_before_anything_is_written(bad):
     state = grid._heights.copy(), grid._columns.copy(), grid._errors.copy()
     heights[10:20, 10:20] -= 0.1 * MM
     heights[19, 19] = bad  # the window's last node: every other changed column comes first
-    nodes, deep, footprint, finite = score_window(*arguments(grid, heights, (10, 20, 10, 20)))
-    assert not finite and nodes.size == deep.size == footprint.size == 0
+    nodes, moved, deep, footprint, finite = score_window(*arguments(grid, heights, (10, 20, 10, 20)))
+    assert not finite and nodes.size == moved.size == deep.size == footprint.size == 0
     for before, after in zip(state, (grid._heights, grid._columns, grid._errors)):
         assert np.array_equal(before, after, equal_nan=True)
 
