@@ -26,6 +26,9 @@ from lasersim.pairwise_sum import BLOCK, UNROLL, block_sum, refresh_nodes, refre
 from lasersim.resection_metrics import CRITICAL, TARGET
 from lasersim.units import MM_PER_M
 
+SELECT_BUCKETS = 256
+"""Buckets of :func:`bucket_select`."""
+
 
 @numba.njit(cache=True)
 def score_window(current, window, scored, pristine, starts, classes, depth, reach, healthy_below, footprint_index,
@@ -118,28 +121,66 @@ def _moved(old: float, new: float) -> int:
 def values_from(values: np.ndarray, low: float) -> tuple[int, np.ndarray]:
     """The count of ``values`` below ``low`` and those at or above it, in order (a copy)."""
     upper = np.empty(len(values))
-    below = n = 0
+    n = 0
+    for value in values:  # without a branch: each value is written, kept if at or above low
+        upper[n] = value
+        n += not value < low
+    return len(values) - n, upper[:n]
+
+
+@numba.njit(cache=True)
+def bucket_select(values: np.ndarray, rank: int, low: int) -> tuple[float, float, float]:
+    r""":math:`(x_{(r)}, x_{(r+1)})` of finite ``values`` (r = ``rank``, r + 1 < their count) and the smallest value
+    of the bucket holding :math:`x_{(l)}` (l = ``low`` <= r: at most l values lie below it).
+
+    The values are counted into :data:`SELECT_BUCKETS` equal-width buckets between their extremes,
+    :math:`b(x) = \lfloor (x - x_{\min})\,s \rfloor` (IEEE subtraction and product are monotone, so
+    :math:`b(x) < b(y)` implies :math:`x < y`); only the one or two buckets holding ranks r and r + 1 are
+    gathered and sorted, an exact selection in a few passes without a data-dependent branch per value
+    (``np.partition`` when the extremes are equal or their scale overflows).
+    """
+    lo, hi = values.min(), values.max()
+    scale = (SELECT_BUCKETS - 1) / (hi - lo) if hi > lo else np.inf
+    if not math.isfinite(scale):
+        ranked = np.partition(values, np.array([low, rank, rank + 1]))
+        return ranked[rank], ranked[rank + 1], ranked[low]
+    counts = np.zeros(SELECT_BUCKETS, dtype=np.int64)
     for value in values:
-        if value < low:
-            below += 1
-        else:
-            upper[n] = value
+        counts[min(int((value - lo) * scale), SELECT_BUCKETS - 1)] += 1
+    first, start = 0, 0  # the bucket holding rank, and the count of values in the buckets before it
+    while start + counts[first] <= rank:
+        start += counts[first]
+        first += 1
+    last, end = first, start + counts[first]  # the bucket holding rank + 1, and the count up to it
+    while end <= rank + 1:
+        last += 1
+        end += counts[last]
+    bottom, before = 0, 0  # the bucket holding low
+    while before + counts[bottom] <= low:
+        before += counts[bottom]
+        bottom += 1
+    gathered, n, floor = np.empty(end - start), 0, np.inf
+    for value in values:
+        bucket = min(int((value - lo) * scale), SELECT_BUCKETS - 1)
+        if first <= bucket <= last:
+            gathered[n] = value
             n += 1
-    return below, upper[:n]
+        floor = min(floor, value) if bucket == bottom else floor
+    gathered.sort()
+    return gathered[rank - start], gathered[rank + 1 - start], floor
 
 
 @numba.njit(cache=True)
 def order_pair(values: np.ndarray, k: int, floor: float, margin: int) -> tuple[float, float, float]:
     """:math:`(x_{(k)}, x_{(k+1)})` of ``values``, selected among those at or above ``floor`` (among all if more than
-    k lie below it: the floor then lies above :math:`x_{(k)}`), and the next floor: the value ``margin`` ranks below
-    :math:`x_{(k)}` among those selected."""
+    k lie below it: the floor then lies above :math:`x_{(k)}`) by :func:`bucket_select`, and the next floor: the
+    smallest value of the bucket holding the value ``margin`` ranks below :math:`x_{(k)}` among those selected (at
+    most that many ranks below it)."""
     below, upper = values_from(values, floor)
     if below > k:
         below, upper = values_from(values, -np.inf)
     rank = k - below
-    low = max(rank - margin, 0)
-    ranked = np.partition(upper, np.array([low, rank, rank + 1]))
-    return ranked[rank], ranked[rank + 1], ranked[low]
+    return bucket_select(upper, rank, max(rank - margin, 0))
 
 
 @numba.njit(cache=True)
@@ -190,4 +231,4 @@ def book_cut(pristine: np.ndarray, heights: np.ndarray, window: tuple[int, int, 
     refresh_window(inner_sum, (i0 - top, i1 - top, j0 - left, j1 - left), width)
 
 
-__all__ = ["book_cut", "order_pair", "score_and_sum", "score_window", "values_from"]
+__all__ = ["SELECT_BUCKETS", "book_cut", "bucket_select", "order_pair", "score_and_sum", "score_window", "values_from"]

@@ -5,7 +5,7 @@ import pytest
 
 from lasersim.lesion_generators import generate
 from lasersim.pairwise_sum import PairwiseSum, buffer_chunk
-from lasersim.resection_kernel import book_cut, score_window, values_from
+from lasersim.resection_kernel import book_cut, bucket_select, score_window, values_from
 from lasersim.resection_metrics import ResectionGrid
 
 MM = 1e-3
@@ -67,6 +67,31 @@ def test_values_from_counts_below_and_keeps_the_rest_in_order():
     for low in (-np.inf, -1.0, 0.0, 0.3, 5.0):
         below, upper = values_from(values, low)
         assert below == int((values < low).sum()) and np.array_equal(upper, values[values >= low])
+
+
+@pytest.mark.parametrize("kind", ["spread", "ties", "equal", "mostly_zero", "tiny", "one_outlier"])
+def test_bucket_select_is_np_partitions_pair_and_its_floor_has_at_most_low_values_below(kind):
+    """Draws of 2 to 3000 values (fewer and more than the buckets), with ties, one value, zeros, a huge scale."""
+    rng = np.random.default_rng(len(kind))
+    for _ in range(200):
+        n = int(rng.integers(2, 3000))
+        values = np.abs(rng.normal(size=n)) * 10.0 ** rng.uniform(-3, 3)
+        if kind == "ties":
+            values = np.round(values, 1)
+        elif kind == "equal":
+            values[:] = values[0]
+        elif kind == "mostly_zero":
+            values[rng.uniform(size=n) < 0.8] = 0.0
+        elif kind == "tiny":  # both signs, extremes 1e-300 apart: a huge but finite scale
+            values = rng.normal(size=n) * 1e-300
+        elif kind == "one_outlier":  # every other value in the lowest bucket
+            values[rng.integers(n)] = 1e6 * values.max()
+        rank = int(rng.integers(0, n - 1))
+        low = int(rng.integers(0, rank + 1))
+        a, b, floor = bucket_select(values, rank, low)
+        expected = np.partition(values, (low, rank, rank + 1))
+        assert (a, b) == (expected[rank], expected[rank + 1])
+        assert floor in values and (values < floor).sum() <= low and floor <= expected[low]
 
 
 def test_book_cut_keeps_the_cut_and_its_inner_windows_sums_as_np_sum():
