@@ -35,6 +35,7 @@ profile and the scan as registered: the view's ``beam`` and ``field``.
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -279,11 +280,15 @@ class ResectionTask:
     def _decode(self, action) -> _Aim:
         """:meth:`decode_action`'s (theta, amplitude, centre), in Python floats (the same IEEE operations as numpy's
         on the (2,) halves of the boxes, and ``np.clip``'s values)."""
-        if np.iscomplexobj(action):
-            raise ParameterError("action must be real, got a complex array")
-        if type(action) is np.ndarray and action.dtype == np.float32:  # the action space's: to as_array's fast path
-            action = action.astype(np.float64)
-        a = [min(max(value, -1.0), 1.0) for value in as_array(action, "action", (self.action_dim,)).tolist()]
+        values = None
+        if type(action) is np.ndarray and action.dtype == np.float32 and action.shape == (self.action_dim,):
+            values = action.tolist()  # the action space's: its Python floats are the float32 values, exactly
+            values = values if all(map(math.isfinite, values)) else None  # else as_array names the error
+        if values is None:
+            if np.iscomplexobj(action):
+                raise ParameterError("action must be real, got a complex array")
+            values = as_array(action, "action", (self.action_dim,)).tolist()
+        a = [min(max(value, -1.0), 1.0) for value in values]
         (mx, my), (sx, sy) = self._box_middle, self._box_size
         (tx, ty), (hx, hy) = self._theta_middle, self._theta_half
         fraction = max((1.0 + a[4]) / 2, MIN_AMPLITUDE_FRACTION)
@@ -343,7 +348,7 @@ class ResectionTask:
         """
         theta, center = np.array(theta), np.array(center)
         if self.randomized:
-            c, z = self.config, np.random.default_rng([self.draw.seed, 2, self.steps]).standard_normal(5)
+            c, z = self.config, np.random.default_rng(_entropy(self.draw.seed, 2, self.steps)).standard_normal(5)
             amplitude *= max(1.0 + c.pulse_amplitude_cv * float(z[0]), MIN_AMPLITUDE_FRACTION)
             center += c.pointing_sd * z[1:3]
             theta[:2] += c.pointing_angle_sd * z[3:5]
@@ -471,6 +476,12 @@ class ResectionTask:
     def view(self) -> ResectionView:
         """The read-only view policies act on."""
         return ResectionView(self.surgery, self)
+
+
+def _entropy(*words: int) -> list[int] | np.ndarray:
+    """``SeedSequence`` entropy of the integers ``words``: a uint32 array when each fits in one word (what the
+    sequence makes of a list of them, without its per-integer conversion in Python), else the list."""
+    return np.array(words, dtype=np.uint32) if all(0 <= word < 2**32 for word in words) else list(words)
 
 
 def _seeded(metrics: dict[str, float]) -> dict[str, float]:

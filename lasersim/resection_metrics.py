@@ -42,6 +42,7 @@ floats as scoring the whole surface with numpy (tested over random pulses).
 
 from __future__ import annotations
 
+import math
 
 import numpy as np
 
@@ -205,7 +206,11 @@ def linear_percentile(values: np.ndarray, q: float, select=None) -> float:
         return float(values.max())
     pair = np.partition(values, (below, below + 1))[below:below + 2] if select is None else select(values, below)
     a, b = (float(v) for v in pair)
-    gamma = virtual - below
+    return _interpolated(a, b, virtual - below)
+
+
+def _interpolated(a: float, b: float, gamma: float) -> float:
+    """numpy's linear interpolation between order statistics a <= b at fraction ``gamma`` (:func:`linear_percentile`)."""
     return b - (b - a) * (1 - gamma) if gamma >= 0.5 else a + (b - a) * gamma
 
 
@@ -272,7 +277,8 @@ class ResectionGrid:
         self._column_sums = pairwise_sum.PairwiseSum(self._columns)
         self._square_sum = pairwise_sum.PairwiseSum(self._errors[1])
         self._sum_arrays = self._column_sums.arrays, self._square_sum.arrays
-        self._rank = _percentile_index(len(self._footprint_nodes), P95)[1]  # the 95th percentile's lower rank
+        # the 95th percentile's virtual index and lower rank
+        self._virtual, self._rank = _percentile_index(len(self._footprint_nodes), P95)
         self._layout = pairwise_sum.tree_layout((self._starts.shape[1],))
         self._floor = -np.inf  # at or under the last 95th percentile's lower order statistic (order_pair)
         self._scored = False
@@ -326,9 +332,10 @@ class ResectionGrid:
             self._split_deep(deep)
             self._column_sums.update(deep)
         self._floor = floor
-        n = self._errors.shape[1]
-        return self._report(*self._column_sums.totals, float(np.sqrt(self._square_sum.total / n)) if n else 0.0,
-                            linear_percentile(self._errors[2], P95, lambda values, k: (low, high)) if n else 0.0)
+        n, rank = self._errors.shape[1], self._rank
+        p95 = _interpolated(low, high, self._virtual - rank) if rank >= 0 else float(self._errors[2].max()) if n else 0.0
+        return self._report(*self._column_sums.totals.tolist(), math.sqrt(self._square_sum.total / n) if n else 0.0,
+                            p95)
 
     def _score(self, current: np.ndarray, window: tuple[slice, slice]) -> None:
         """Write the state of the columns in ``window`` whose heights changed

@@ -207,6 +207,18 @@ def test_an_action_decodes_and_a_pulse_is_noised_as_the_numpy_formulas_give(surg
         task.aim(np.array([0, 0, np.nan, 0, 0], np.float32))
 
 
+def test_the_noise_entropy_is_the_streams_of_the_list_of_its_words():
+    from lasersim.envs.resection_task import _entropy
+
+    for words in [(0, 2, 0), (2**31 - 2, 2, 551), (2**32 - 1, 2, 7), (2**32, 2, 7), (5, 2, 2**40)]:
+        entropy = _entropy(*words)
+        assert isinstance(entropy, np.ndarray) == (max(words) < 2**32)
+        assert np.array_equal(np.random.default_rng(entropy).standard_normal(5),
+                              np.random.default_rng(list(words)).standard_normal(5))
+    with pytest.raises(ValueError):
+        np.random.default_rng(_entropy(-1, 2, 0))  # a negative seed: numpy's own error, as before
+
+
 def test_a_void_pulse_keeps_the_scores_of_a_full_recomputation(surgery):
     """Pulses at one spot until one would cut deeper than the heightfield holds: that void pulse's metrics (kept, not
     scored again) are a full recomputation's, with the pulse counted."""
