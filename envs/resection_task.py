@@ -71,6 +71,8 @@ MIN_AMPLITUDE_FRACTION = 1e-6
 CACHE_SIZE = 8
 """Placed lesions an env keeps (their sampled fields and column tables), by config."""
 STALE_WINDOWS = 16
+NOISE_BLOCK = 32
+"""Pulses whose noise is drawn at once (:meth:`ResectionTask._draws`)."""
 """Pulse windows since the last observation that it samples again one by one; beyond, it samples the whole lattice."""
 REWARD_KEYS = ("reward_removed_target", "reward_overcut", "reward_critical", "reward_pulse")
 
@@ -180,6 +182,8 @@ class ResectionTask:
         """Whether pulses take the compiled Gaussian path (:mod:`lasersim.envs.resection_pulse`) where it applies;
         False: the surgery's own path, timed stage by stage (the same floats bit for bit)."""
         self._pulse = compiled_pulse.CompiledPulse()
+        self._noise_block: tuple[int, int] | None = None  # (episode seed, first pulse) of the noise drawn
+        self._noise: list[np.ndarray] = []
 
     # -- episodes ------------------------------------------------------------------------------
     def _place(self, name: str, config: dict) -> ResectionTarget:
@@ -348,11 +352,24 @@ class ResectionTask:
         """
         theta, center = np.array(theta), np.array(center)
         if self.randomized:
-            c, z = self.config, np.random.default_rng(_entropy(self.draw.seed, 2, self.steps)).standard_normal(5)
+            c, z = self.config, self._draws()
             amplitude *= max(1.0 + c.pulse_amplitude_cv * float(z[0]), MIN_AMPLITUDE_FRACTION)
             center += c.pointing_sd * z[1:3]
             theta[:2] += c.pointing_angle_sd * z[3:5]
         return theta, amplitude, center
+
+    def _draws(self) -> np.ndarray:
+        """The pulse's ``standard_normal(5)`` of the stream ``[seed, 2, pulse]``, drawn with those of the next pulses
+        of the episode up to :data:`NOISE_BLOCK` (each from its own stream: the same floats), the generators back to
+        back (between pulses each costs several times more: the carving leaves the caches cold)."""
+        seed, step = self.draw.seed, self.steps
+        first = step - step % NOISE_BLOCK
+        if self._noise_block != (seed, first):
+            stop = min(first + NOISE_BLOCK, max(self.target.budget, step + 1))
+            self._noise = [np.random.default_rng(_entropy(seed, 2, pulse)).standard_normal(5)
+                           for pulse in range(first, stop)]
+            self._noise_block = (seed, first)
+        return self._noise[step - first]
 
     def _metrics(self, pulse: tuple[slice, slice] | None = None) -> dict[str, float]:
         """The true metrics, plus any cut outside the metrics window booked as over-cut.

@@ -207,6 +207,20 @@ def test_an_action_decodes_and_a_pulse_is_noised_as_the_numpy_formulas_give(surg
         task.aim(np.array([0, 0, np.nan, 0, 0], np.float32))
 
 
+def test_the_noise_drawn_in_blocks_is_each_pulses_own_stream(surgery):
+    """Pulses across a block's end, back to an earlier one, and after a reset with another seed: each pulse's draws
+    are standard_normal(5) of its own stream [seed, 2, pulse]."""
+    from lasersim.envs.resection_task import NOISE_BLOCK
+
+    task = ResectionTask(surgery, {"map_size": 8}, lesion=LESION)
+    for seed, steps in ((2, [0, 1, NOISE_BLOCK - 1, NOISE_BLOCK, NOISE_BLOCK + 3, 5]), (7, [5, 2 * NOISE_BLOCK + 1])):
+        task.reset(seed)
+        for step in steps:
+            task.steps = step
+            expected = np.random.default_rng([task.draw.seed, 2, step]).standard_normal(5)
+            assert np.array_equal(task._draws(), expected)
+
+
 def test_the_noise_entropy_is_the_streams_of_the_list_of_its_words():
     from lasersim.envs.resection_task import _entropy
 
