@@ -132,19 +132,20 @@ def refresh_nodes(arrays: tuple, nodes: np.ndarray) -> None:
 def refresh_rows(arrays: tuple, nodes: np.ndarray, changed: np.ndarray) -> None:
     """:func:`refresh_nodes` row by row: row r sums again only the blocks holding the flat ``nodes`` whose bit r of
     ``changed`` (one integer per node) is set, a row with none keeps its sums (its values did not change)."""
-    values, starts, counts, left, right, roots, sums, leaf_of, mark, totals = arrays
-    found = np.empty(len(nodes), dtype=np.int64)
+    values, starts, counts, left, right, roots, sums, leaf_of, _, totals = arrays
+    bits = np.zeros(len(starts), dtype=np.uint8)  # per leaf, the rows in which one of its nodes changed
+    first, last = len(starts), -1
+    for i in range(len(nodes)):
+        leaf = leaf_of[nodes[i]]
+        bits[leaf] |= changed[i]
+        first, last = min(first, leaf), max(last, leaf)
+    found = np.empty(max(last + 1 - first, 0), dtype=np.int64)
     for row in range(values.shape[0]):
         n = 0
-        for i in range(len(nodes)):
-            if changed[i] >> row & 1:
-                leaf = leaf_of[nodes[i]]
-                if not mark[leaf]:
-                    mark[leaf] = True
-                    found[n] = leaf
-                    n += 1
-        for k in range(n):
-            mark[found[k]] = False
+        for leaf in range(first, last + 1):
+            if bits[leaf] >> row & 1:
+                found[n] = leaf
+                n += 1
         if n:
             totals[row] = tree_sum(values[row], starts, counts, left, right, roots, sums[row], found[:n])
 
