@@ -42,59 +42,60 @@ def score_window(current, window, scored, pristine, starts, classes, depth, reac
     rows e (mm), e^2, |e|.
 
     Returns:
-        (the flat nodes scored, per node the rows of ``columns`` whose value changed (bit r: row r; a change of
-        bits, a zero's sign too), those cut below the table where ``healthy_below`` does not vouch (below it a known
+        (the flat nodes scored, per node the rows of ``columns`` whose value may have changed (bit r: row r; set
+        for the cut, else where its bits changed, a zero's sign too), those cut below the table where ``healthy_below`` does not vouch (below it a known
         column is healthy, which no row holds), the footprint indices of the nodes scored, True); or empty arrays
         and False if a height in the window is not finite, with nothing written.
     """
     r0, r1, c0, c1 = window
     ncol = current.shape[1]
-    nodes = np.empty(max(r1 - r0, 0) * max(c1 - c0, 0), dtype=np.int64)
-    values = np.empty(len(nodes))
-    n_nodes = 0
-    for r in range(r0, r1):
+    size = max(r1 - r0, 0) * max(c1 - c0, 0)
+    nodes = np.empty(size, dtype=np.int64)
+    for r in range(r0, r1):  # every height checked before anything is written
         for c in range(c0, c1):
-            height = current[r, c]
-            if not math.isfinite(height):
+            if not math.isfinite(current[r, c]):
                 return nodes[:0], np.empty(0, dtype=np.uint8), nodes[:0], nodes[:0], False
-            if height != scored[r * ncol + c]:
-                nodes[n_nodes], values[n_nodes] = r * ncol + c, height
-                n_nodes += 1
     width = starts.shape[1]
     leaf_starts, _, left, _, _, _ = layout
     buffer, tree, blocks = np.empty(width), np.empty(len(leaf_starts) + len(left)), np.arange(len(leaf_starts))
-    deep, footprint = np.empty(n_nodes, dtype=np.int64), np.empty(n_nodes, dtype=np.int64)
-    changed = np.empty(n_nodes, dtype=np.uint8)
-    n_deep = n_footprint = 0
-    for i in range(n_nodes):
-        node, height = nodes[i], values[i]
-        scored[node] = height
-        cut = max(pristine[node] - height, 0.0)
-        within = min(cut, depth)
-        if width < UNROLL:  # numpy sums fewer than 8 values in turn from 0: both classes in one pass
-            target = critical = 0.0
-            for k in range(width):
-                end = starts[node, k + 1] if k + 1 < width else np.inf
-                overlap = max(min(within, end) - starts[node, k], 0.0)
-                target += overlap if classes[node, k] == TARGET else 0.0
-                critical += overlap if classes[node, k] == CRITICAL else 0.0
-        else:
-            target = _class_length(starts, classes, node, within, TARGET, buffer, layout, tree, blocks)
-            critical = _class_length(starts, classes, node, within, CRITICAL, buffer, layout, tree, blocks)
-        reached = min(cut, reach[node])
-        changed[i] = (_moved(columns[0, node], cut) | _moved(columns[1, node], target) << 1
-                      | _moved(columns[2, node], critical) << 2 | _moved(columns[3, node], reached) << 3)
-        columns[0, node], columns[1, node], columns[2, node], columns[3, node] = cut, target, critical, reached
-        if cut > depth and not healthy_below[node]:
-            deep[n_deep] = node
-            n_deep += 1
-        index = footprint_index[node]
-        if index >= 0:
-            error = (height - footprint_floor[index]) * MM_PER_M
-            errors[0, index], errors[1, index], errors[2, index] = error, error * error, abs(error)
-            footprint[n_footprint] = index
-            n_footprint += 1
-    return nodes[:n_nodes], changed, deep[:n_deep], footprint[:n_footprint], True
+    deep, footprint = np.empty(size, dtype=np.int64), np.empty(size, dtype=np.int64)
+    changed = np.empty(size, dtype=np.uint8)
+    n_nodes = n_deep = n_footprint = 0
+    for r in range(r0, r1):
+        for c in range(c0, c1):
+            node, height = r * ncol + c, current[r, c]
+            if height == scored[node]:  # unchanged: its state is the one it has
+                continue
+            i = n_nodes
+            nodes[i] = node
+            n_nodes += 1
+            scored[node] = height
+            cut = max(pristine[node] - height, 0.0)
+            within = min(cut, depth)
+            if width < UNROLL:  # numpy sums fewer than 8 values in turn from 0: both classes in one pass
+                target = critical = 0.0
+                for k in range(width):
+                    end = starts[node, k + 1] if k + 1 < width else np.inf
+                    overlap = max(min(within, end) - starts[node, k], 0.0)
+                    target += overlap if classes[node, k] == TARGET else 0.0
+                    critical += overlap if classes[node, k] == CRITICAL else 0.0
+            else:
+                target = _class_length(starts, classes, node, within, TARGET, buffer, layout, tree, blocks)
+                critical = _class_length(starts, classes, node, within, CRITICAL, buffer, layout, tree, blocks)
+            reached = min(cut, reach[node])
+            changed[i] = (1 | _moved(columns[1, node], target) << 1  # the cut moves with the height
+                          | _moved(columns[2, node], critical) << 2 | _moved(columns[3, node], reached) << 3)
+            columns[0, node], columns[1, node], columns[2, node], columns[3, node] = cut, target, critical, reached
+            if cut > depth and not healthy_below[node]:
+                deep[n_deep] = node
+                n_deep += 1
+            index = footprint_index[node]
+            if index >= 0:
+                error = (height - footprint_floor[index]) * MM_PER_M
+                errors[0, index], errors[1, index], errors[2, index] = error, error * error, abs(error)
+                footprint[n_footprint] = index
+                n_footprint += 1
+    return nodes[:n_nodes], changed[:n_nodes], deep[:n_deep], footprint[:n_footprint], True
 
 
 @numba.njit(cache=True)
