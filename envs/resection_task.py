@@ -183,7 +183,7 @@ class ResectionTask:
         False: the surgery's own path, timed stage by stage (the same floats bit for bit)."""
         self._pulse = compiled_pulse.CompiledPulse()
         self._noise_block: tuple[int, int] | None = None  # (episode seed, first pulse) of the noise drawn
-        self._noise: list[np.ndarray] = []
+        self._noise: list[list[float]] = []
 
     # -- episodes ------------------------------------------------------------------------------
     def _place(self, name: str, config: dict) -> ResectionTarget:
@@ -350,23 +350,28 @@ class ResectionTask:
         Five standard normal draws of the stream ``[seed, 2, pulse]``: the amplitude's factor, the
         centre's and the angles' offsets (``standard_normal(5)``: ``normal()``'s draws in turn).
         """
+        if not self.randomized:
+            return np.array(theta), amplitude, np.array(center)
+        c, z = self.config, self._draws()
+        amplitude *= max(1.0 + c.pulse_amplitude_cv * z[0], MIN_AMPLITUDE_FRACTION)
+        if _is_vector(theta, 3) and _is_vector(center, 2):  # numpy's operations below, on Python floats
+            (tx, ty, tz), (cx, cy), sd, angle_sd = theta.tolist(), center.tolist(), c.pointing_sd, c.pointing_angle_sd
+            return (np.array([tx + angle_sd * z[3], ty + angle_sd * z[4], tz]), amplitude,
+                    np.array([cx + sd * z[1], cy + sd * z[2]]))
         theta, center = np.array(theta), np.array(center)
-        if self.randomized:
-            c, z = self.config, self._draws()
-            amplitude *= max(1.0 + c.pulse_amplitude_cv * float(z[0]), MIN_AMPLITUDE_FRACTION)
-            center += c.pointing_sd * z[1:3]
-            theta[:2] += c.pointing_angle_sd * z[3:5]
+        center += c.pointing_sd * np.array(z[1:3])
+        theta[:2] += c.pointing_angle_sd * np.array(z[3:5])
         return theta, amplitude, center
 
-    def _draws(self) -> np.ndarray:
-        """The pulse's ``standard_normal(5)`` of the stream ``[seed, 2, pulse]``, drawn with those of the next pulses
+    def _draws(self) -> list[float]:
+        """The pulse's ``standard_normal(5)`` (Python floats) of the stream ``[seed, 2, pulse]``, drawn with those of the next pulses
         of the episode up to :data:`NOISE_BLOCK` (each from its own stream: the same floats), the generators back to
         back (between pulses each costs several times more: the carving leaves the caches cold)."""
         seed, step = self.draw.seed, self.steps
         first = step - step % NOISE_BLOCK
         if self._noise_block != (seed, first):
             stop = min(first + NOISE_BLOCK, max(self.target.budget, step + 1))
-            self._noise = [np.random.default_rng(_entropy(seed, 2, pulse)).standard_normal(5)
+            self._noise = [np.random.default_rng(_entropy(seed, 2, pulse)).standard_normal(5).tolist()
                            for pulse in range(first, stop)]
             self._noise_block = (seed, first)
         return self._noise[step - first]
@@ -493,6 +498,11 @@ class ResectionTask:
     def view(self) -> ResectionView:
         """The read-only view policies act on."""
         return ResectionView(self.surgery, self)
+
+
+def _is_vector(value, size: int) -> bool:
+    """Whether ``value`` is a float64 array of shape (size,)."""
+    return type(value) is np.ndarray and value.dtype == np.float64 and value.shape == (size,)
 
 
 def _entropy(*words: int) -> list[int] | np.ndarray:

@@ -198,8 +198,9 @@ def test_an_action_decodes_and_a_pulse_is_noised_as_the_numpy_formulas_give(surg
         factor = max(1.0 + c.pulse_amplitude_cv * stream.normal(), MIN_AMPLITUDE_FRACTION)
         center, theta = np.array([0.01, 0.02]) + c.pointing_sd * stream.normal(size=2), np.array([0.1, 0.2, 0.0])
         theta[:2] += c.pointing_angle_sd * stream.normal(size=2)
-        noisy = task._noisy(np.array([0.1, 0.2, 0.0]), 1e-3, np.array([0.01, 0.02]))
-        assert np.array_equal(noisy[0], theta) and noisy[1] == 1e-3 * factor and np.array_equal(noisy[2], center)
+        for given in (np.array, list):  # float64 vectors (Python floats inside), any other form (numpy's operations)
+            noisy = task._noisy(given([0.1, 0.2, 0.0]), 1e-3, given([0.01, 0.02]))
+            assert np.array_equal(noisy[0], theta) and noisy[1] == 1e-3 * factor and np.array_equal(noisy[2], center)
     task.steps = 0
     with pytest.raises(ShapeError, match="action"):
         task.aim(np.zeros(4, np.float32))
@@ -218,7 +219,7 @@ def test_the_noise_drawn_in_blocks_is_each_pulses_own_stream(surgery):
         for step in steps:
             task.steps = step
             expected = np.random.default_rng([task.draw.seed, 2, step]).standard_normal(5)
-            assert np.array_equal(task._draws(), expected)
+            assert task._draws() == expected.tolist()
 
 
 def test_the_noise_entropy_is_the_streams_of_the_list_of_its_words():
