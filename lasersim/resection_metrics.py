@@ -34,10 +34,11 @@ percentile of :math:`|e|`, over the footprint's columns (0 on an empty footprint
 
 After a pulse only its window changed: :meth:`ResectionGrid.metrics` given that window scores
 only its columns (:mod:`lasersim.resection_kernel`, numba, imported with the first grid),
-re-adds only their blocks of each column sum (:class:`~lasersim.pairwise_sum.PairwiseSum`,
+re-adds of each column sum only the blocks where its values changed (:class:`~lasersim.pairwise_sum.PairwiseSum`,
 numpy's own pairwise tree) and takes the 95th percentile from two order statistics (:func:`linear_percentile`),
-selected among the errors above a floor kept :data:`PERCENTILE_MARGIN` ranks below the last call's: the same
-floats as scoring the whole surface with numpy (tested over random pulses).
+selected (:func:`~lasersim.resection_kernel.bucket_select`) among the errors above a floor kept about
+:data:`PERCENTILE_MARGIN` ranks below the last call's: the same floats as scoring the whole surface with numpy
+(tested over random pulses).
 """
 
 from __future__ import annotations
