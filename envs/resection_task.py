@@ -71,9 +71,9 @@ MIN_AMPLITUDE_FRACTION = 1e-6
 CACHE_SIZE = 8
 """Placed lesions an env keeps (their sampled fields and column tables), by config."""
 STALE_WINDOWS = 16
+"""Pulse windows since the last observation that it samples again one by one; beyond, it samples the whole lattice."""
 NOISE_BLOCK = 32
 """Pulses whose noise is drawn at once (:meth:`ResectionTask._draws`)."""
-"""Pulse windows since the last observation that it samples again one by one; beyond, it samples the whole lattice."""
 REWARD_KEYS = ("reward_removed_target", "reward_overcut", "reward_critical", "reward_pulse")
 
 
@@ -364,15 +364,14 @@ class ResectionTask:
         return theta, amplitude, center
 
     def _draws(self) -> list[float]:
-        """The pulse's ``standard_normal(5)`` (Python floats) of the stream ``[seed, 2, pulse]``, drawn with those of the next pulses
-        of the episode up to :data:`NOISE_BLOCK` (each from its own stream: the same floats), the generators back to
-        back (between pulses each costs several times more: the carving leaves the caches cold)."""
+        """The pulse's ``standard_normal(5)`` (Python floats) of the stream ``[seed, 2, pulse]``, drawn with those of
+        the pulses of its block of :data:`NOISE_BLOCK` (each from its own stream: the same floats), the generators back
+        to back (between pulses each costs several times more: the carving leaves the caches cold)."""
         seed, step = self.draw.seed, self.steps
         first = step - step % NOISE_BLOCK
         if self._noise_block != (seed, first):
-            stop = min(first + NOISE_BLOCK, max(self.target.budget, step + 1))
             self._noise = [np.random.default_rng(_entropy(seed, 2, pulse)).standard_normal(5).tolist()
-                           for pulse in range(first, stop)]
+                           for pulse in range(first, first + NOISE_BLOCK)]
             self._noise_block = (seed, first)
         return self._noise[step - first]
 

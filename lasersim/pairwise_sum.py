@@ -130,9 +130,16 @@ def refresh_nodes(arrays: tuple, nodes: np.ndarray) -> None:
 
 @numba.njit(cache=True)
 def refresh_rows(arrays: tuple, nodes: np.ndarray, changed: np.ndarray) -> None:
-    """:func:`refresh_nodes` row by row: row r sums again only the blocks holding the flat ``nodes`` whose bit r of
-    ``changed`` (one integer per node) is set, a row with none keeps its sums (its values did not change)."""
+    """:func:`refresh_nodes` row by row: row r sums again only the blocks holding the flat ``nodes`` (valid column
+    indices) whose bit r of ``changed`` (one uint8 per node: at most 8 rows) is set, a row with none keeps its sums
+    (its values did not change).
+
+    Raises:
+        ValueError: more than 8 rows, or ``changed`` not one per node.
+    """
     values, starts, counts, left, right, roots, sums, leaf_of, _, totals = arrays
+    if values.shape[0] > 8 or len(changed) != len(nodes):
+        raise ValueError("refresh_rows: at most 8 rows and one uint8 of changed rows per node")
     bits = np.zeros(len(starts), dtype=np.uint8)  # per leaf, the rows in which one of its nodes changed
     first, last = len(starts), -1
     for i in range(len(nodes)):

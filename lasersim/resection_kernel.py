@@ -137,12 +137,14 @@ def bucket_select(values: np.ndarray, rank: int, low: int) -> tuple[float, float
     The values are counted into :data:`SELECT_BUCKETS` equal-width buckets between their extremes,
     :math:`b(x) = \lfloor (x - x_{\min})\,s \rfloor` (IEEE subtraction and product are monotone, so
     :math:`b(x) < b(y)` implies :math:`x < y`); only the one or two buckets holding ranks r and r + 1 are
-    gathered and sorted, an exact selection in a few passes without a data-dependent branch per value
-    (``np.partition`` when the extremes are equal or their scale overflows).
+    gathered and sorted: the values ``np.partition`` selects (equal; of two zeros the sign may differ, which the
+    grid's absolute errors do not hold) in a few passes over them, the bucket counts without a branch
+    (``np.partition`` itself when the extremes are equal or their span or scale overflows).
     """
     lo, hi = values.min(), values.max()
-    scale = (SELECT_BUCKETS - 1) / (hi - lo) if hi > lo else np.inf
-    if not math.isfinite(scale):
+    span = hi - lo
+    scale = (SELECT_BUCKETS - 1) / span if span > 0.0 else np.inf
+    if not (math.isfinite(span) and math.isfinite(scale)):  # one value, or a range whose span or scale overflows
         ranked = np.partition(values, np.array([low, rank, rank + 1]))
         return ranked[rank], ranked[rank + 1], ranked[low]
     counts = np.zeros(SELECT_BUCKETS, dtype=np.int64)
@@ -176,7 +178,7 @@ def order_pair(values: np.ndarray, k: int, floor: float, margin: int) -> tuple[f
     """:math:`(x_{(k)}, x_{(k+1)})` of ``values``, selected among those at or above ``floor`` (among all if more than
     k lie below it: the floor then lies above :math:`x_{(k)}`) by :func:`bucket_select`, and the next floor: the
     smallest value of the bucket holding the value ``margin`` ranks below :math:`x_{(k)}` among those selected (at
-    most that many ranks below it)."""
+    least that many ranks below it, at most k values below it)."""
     below, upper = values_from(values, floor)
     if below > k:
         below, upper = values_from(values, -np.inf)

@@ -188,8 +188,8 @@ def _lengths(starts: np.ndarray, classes: np.ndarray, cut: np.ndarray) -> np.nda
 
 def _percentile_index(n: int, q: float) -> tuple[float, int]:
     """numpy's virtual index of the ``q`` th percentile of ``n`` values and its floor (-1: at the largest value)."""
-    virtual = (n - 1) * float(np.true_divide(q, 100))
-    return virtual, -1 if virtual >= n - 1 else int(np.floor(virtual))
+    virtual = (n - 1) * (q / 100)  # numpy's true_divide and floor, on Python floats
+    return virtual, -1 if virtual >= n - 1 else math.floor(virtual)
 
 
 def linear_percentile(values: np.ndarray, q: float, select=None) -> float:
@@ -207,11 +207,7 @@ def linear_percentile(values: np.ndarray, q: float, select=None) -> float:
         return float(values.max())
     pair = np.partition(values, (below, below + 1))[below:below + 2] if select is None else select(values, below)
     a, b = (float(v) for v in pair)
-    return _interpolated(a, b, virtual - below)
-
-
-def _interpolated(a: float, b: float, gamma: float) -> float:
-    """numpy's linear interpolation between order statistics a <= b at fraction ``gamma`` (:func:`linear_percentile`)."""
+    gamma = virtual - below
     return b - (b - a) * (1 - gamma) if gamma >= 0.5 else a + (b - a) * gamma
 
 
@@ -278,8 +274,7 @@ class ResectionGrid:
         self._column_sums = pairwise_sum.PairwiseSum(self._columns)
         self._square_sum = pairwise_sum.PairwiseSum(self._errors[1])
         self._sum_arrays = self._column_sums.arrays, self._square_sum.arrays
-        # the 95th percentile's virtual index and lower rank
-        self._virtual, self._rank = _percentile_index(len(self._footprint_nodes), P95)
+        self._rank = _percentile_index(len(self._footprint_nodes), P95)[1]  # the 95th percentile's lower rank
         self._layout = pairwise_sum.tree_layout((self._starts.shape[1],))
         self._floor = -np.inf  # at or under the last 95th percentile's lower order statistic (order_pair)
         self._scored = False
@@ -333,10 +328,9 @@ class ResectionGrid:
             self._split_deep(deep)
             self._column_sums.update(deep)
         self._floor = floor
-        n, rank = self._errors.shape[1], self._rank
-        p95 = _interpolated(low, high, self._virtual - rank) if rank >= 0 else float(self._errors[2].max()) if n else 0.0
+        n = self._errors.shape[1]
         return self._report(*self._column_sums.totals.tolist(), math.sqrt(self._square_sum.total / n) if n else 0.0,
-                            p95)
+                            linear_percentile(self._errors[2], P95, lambda values, k: (low, high)) if n else 0.0)
 
     def _score(self, current: np.ndarray, window: tuple[slice, slice]) -> None:
         """Write the state of the columns in ``window`` whose heights changed

@@ -177,3 +177,5 @@ def test_refresh_rows_sums_again_each_rows_changed_blocks_only():
     data[2, 5] += 1.0  # changed, but not named as changed in row 2: that row's total stays
     refresh_rows(total.arrays, np.array([5]), np.array([0b1011], dtype=np.uint8))
     assert total.totals[2] == stale[2] != float(np.sum(data[2]))
+    with pytest.raises(ValueError, match="8 rows"):
+        refresh_rows(PairwiseSum(values(rng, (9, 50))).arrays, np.array([1]), np.array([1], dtype=np.uint8))

@@ -70,7 +70,7 @@ def test_values_from_counts_below_and_keeps_the_rest_in_order():
         assert below == int((values < low).sum()) and np.array_equal(upper, values[values >= low])
 
 
-@pytest.mark.parametrize("kind", ["spread", "ties", "equal", "mostly_zero", "tiny", "one_outlier"])
+@pytest.mark.parametrize("kind", ["spread", "ties", "equal", "mostly_zero", "tiny", "one_outlier", "overflow"])
 def test_bucket_select_is_np_partitions_pair_and_its_floor_has_at_most_low_values_below(kind):
     """Draws of 2 to 3000 values (fewer and more than the buckets), with ties, one value, zeros, a huge scale."""
     rng = np.random.default_rng(len(kind))
@@ -87,6 +87,9 @@ def test_bucket_select_is_np_partitions_pair_and_its_floor_has_at_most_low_value
             values = rng.normal(size=n) * 1e-300
         elif kind == "one_outlier":  # every other value in the lowest bucket
             values[rng.integers(n)] = 1e6 * values.max()
+        elif kind == "overflow":  # a span of inf (finite extremes), or an infinite value
+            values[rng.integers(n)] = -1e308
+            values[rng.integers(n)] = 1e308 if rng.uniform() < 0.5 else np.inf
         rank = int(rng.integers(0, n - 1))
         low = int(rng.integers(0, rank + 1))
         a, b, floor = bucket_select(values, rank, low)

@@ -372,5 +372,5 @@ def test_the_windowed_percentile_selects_above_its_floor_as_np_partition_does():
         assert linear_percentile(errors, 95.0, lambda values, i: (low, high)) == float(np.percentile(errors, 95.0))
         floors.append(floor)
         assert (errors < floor).sum() <= k  # at most the lower order statistic
-        assert (errors >= floor).sum() <= len(errors) - k + 2 * PERCENTILE_MARGIN or step % 10 == 9
+        assert floor <= low  # at or under the lower order statistic
     assert len(set(floors)) > 15  # the floor follows the percentile

@@ -222,6 +222,17 @@ def test_the_noise_drawn_in_blocks_is_each_pulses_own_stream(surgery):
             assert task._draws() == expected.tolist()
 
 
+def test_pulses_past_the_budget_fire_with_their_own_noise(surgery):
+    """The task itself fires past its budget (the env stops there): every pulse is noised from its own stream."""
+    task = ResectionTask(surgery, {"map_size": 8}, lesion=LESION)
+    task.reset(3)
+    task.steps = task.target.budget - 1
+    for _ in range(3):
+        expected = np.random.default_rng([task.draw.seed, 2, task.steps]).standard_normal(5).tolist()
+        assert task._draws() == expected
+        task.fire(task.aim(np.zeros(5, np.float32)))
+
+
 def test_the_noise_entropy_is_the_streams_of_the_list_of_its_words():
     from lasersim.envs.resection_task import _entropy
 
