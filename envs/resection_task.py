@@ -183,7 +183,7 @@ class ResectionTask:
         False: the surgery's own path, timed stage by stage (the same floats bit for bit)."""
         self._pulse = compiled_pulse.CompiledPulse()
         self._noise_block: tuple[int, int] | None = None  # (episode seed, first pulse) of the noise drawn
-        self._noise: list[list[float]] = []
+        self._noise: list[np.ndarray] = []
 
     # -- episodes ------------------------------------------------------------------------------
     def _place(self, name: str, config: dict) -> ResectionTarget:
@@ -350,27 +350,22 @@ class ResectionTask:
         Five standard normal draws of the stream ``[seed, 2, pulse]``: the amplitude's factor, the
         centre's and the angles' offsets (``standard_normal(5)``: ``normal()``'s draws in turn).
         """
-        if not self.randomized:
-            return np.array(theta), amplitude, np.array(center)
-        c, z = self.config, self._draws()
-        amplitude *= max(1.0 + c.pulse_amplitude_cv * z[0], MIN_AMPLITUDE_FRACTION)
-        if _is_vector(theta, 3) and _is_vector(center, 2):  # numpy's operations below, on Python floats
-            (tx, ty, tz), (cx, cy), sd, angle_sd = theta.tolist(), center.tolist(), c.pointing_sd, c.pointing_angle_sd
-            return (np.array([tx + angle_sd * z[3], ty + angle_sd * z[4], tz]), amplitude,
-                    np.array([cx + sd * z[1], cy + sd * z[2]]))
         theta, center = np.array(theta), np.array(center)
-        center += c.pointing_sd * np.array(z[1:3])
-        theta[:2] += c.pointing_angle_sd * np.array(z[3:5])
+        if self.randomized:
+            c, z = self.config, self._draws()
+            amplitude *= max(1.0 + c.pulse_amplitude_cv * float(z[0]), MIN_AMPLITUDE_FRACTION)
+            center += c.pointing_sd * z[1:3]
+            theta[:2] += c.pointing_angle_sd * z[3:5]
         return theta, amplitude, center
 
-    def _draws(self) -> list[float]:
-        """The pulse's ``standard_normal(5)`` (Python floats) of the stream ``[seed, 2, pulse]``, drawn with those of
+    def _draws(self) -> np.ndarray:
+        """The pulse's ``standard_normal(5)`` of the stream ``[seed, 2, pulse]``, drawn with those of
         the pulses of its block of :data:`NOISE_BLOCK` (each from its own stream: the same floats), the generators back
         to back (between pulses each costs several times more: the carving leaves the caches cold)."""
         seed, step = self.draw.seed, self.steps
         first = step - step % NOISE_BLOCK
         if self._noise_block != (seed, first):
-            self._noise = [np.random.default_rng(_entropy(seed, 2, pulse)).standard_normal(5).tolist()
+            self._noise = [np.random.default_rng([seed, 2, pulse]).standard_normal(5)
                            for pulse in range(first, first + NOISE_BLOCK)]
             self._noise_block = (seed, first)
         return self._noise[step - first]
@@ -497,17 +492,6 @@ class ResectionTask:
     def view(self) -> ResectionView:
         """The read-only view policies act on."""
         return ResectionView(self.surgery, self)
-
-
-def _is_vector(value, size: int) -> bool:
-    """Whether ``value`` is a float64 array of shape (size,)."""
-    return type(value) is np.ndarray and value.dtype == np.float64 and value.shape == (size,)
-
-
-def _entropy(*words: int) -> list[int] | np.ndarray:
-    """``SeedSequence`` entropy of the integers ``words``: a uint32 array when each fits in one word (what the
-    sequence makes of a list of them, without its per-integer conversion in Python), else the list."""
-    return np.array(words, dtype=np.uint32) if all(0 <= word < 2**32 for word in words) else list(words)
 
 
 def _seeded(metrics: dict[str, float]) -> dict[str, float]:

@@ -122,11 +122,14 @@ def _moved(old: float, new: float) -> int:
 def values_from(values: np.ndarray, low: float) -> tuple[int, np.ndarray]:
     """The count of ``values`` below ``low`` and those at or above it, in order (a copy)."""
     upper = np.empty(len(values))
-    n = 0
-    for value in values:  # without a branch: each value is written, kept if at or above low
-        upper[n] = value
-        n += not value < low
-    return len(values) - n, upper[:n]
+    below = n = 0
+    for value in values:
+        if value < low:
+            below += 1
+        else:
+            upper[n] = value
+            n += 1
+    return below, upper[:n]
 
 
 @numba.njit(cache=True)

@@ -198,7 +198,7 @@ def test_an_action_decodes_and_a_pulse_is_noised_as_the_numpy_formulas_give(surg
         factor = max(1.0 + c.pulse_amplitude_cv * stream.normal(), MIN_AMPLITUDE_FRACTION)
         center, theta = np.array([0.01, 0.02]) + c.pointing_sd * stream.normal(size=2), np.array([0.1, 0.2, 0.0])
         theta[:2] += c.pointing_angle_sd * stream.normal(size=2)
-        for given in (np.array, list):  # float64 vectors (Python floats inside), any other form (numpy's operations)
+        for given in (np.array, list):
             noisy = task._noisy(given([0.1, 0.2, 0.0]), 1e-3, given([0.01, 0.02]))
             assert np.array_equal(noisy[0], theta) and noisy[1] == 1e-3 * factor and np.array_equal(noisy[2], center)
     task.steps = 0
@@ -219,7 +219,7 @@ def test_the_noise_drawn_in_blocks_is_each_pulses_own_stream(surgery):
         for step in steps:
             task.steps = step
             expected = np.random.default_rng([task.draw.seed, 2, step]).standard_normal(5)
-            assert task._draws() == expected.tolist()
+            assert np.array_equal(task._draws(), expected)
 
 
 def test_pulses_past_the_budget_fire_with_their_own_noise(surgery):
@@ -228,21 +228,9 @@ def test_pulses_past_the_budget_fire_with_their_own_noise(surgery):
     task.reset(3)
     task.steps = task.target.budget - 1
     for _ in range(3):
-        expected = np.random.default_rng([task.draw.seed, 2, task.steps]).standard_normal(5).tolist()
-        assert task._draws() == expected
+        expected = np.random.default_rng([task.draw.seed, 2, task.steps]).standard_normal(5)
+        assert np.array_equal(task._draws(), expected)
         task.fire(task.aim(np.zeros(5, np.float32)))
-
-
-def test_the_noise_entropy_is_the_streams_of_the_list_of_its_words():
-    from lasersim.envs.resection_task import _entropy
-
-    for words in [(0, 2, 0), (2**31 - 2, 2, 551), (2**32 - 1, 2, 7), (2**32, 2, 7), (5, 2, 2**40)]:
-        entropy = _entropy(*words)
-        assert isinstance(entropy, np.ndarray) == (max(words) < 2**32)
-        assert np.array_equal(np.random.default_rng(entropy).standard_normal(5),
-                              np.random.default_rng(list(words)).standard_normal(5))
-    with pytest.raises(ValueError):
-        np.random.default_rng(_entropy(-1, 2, 0))  # a negative seed: numpy's own error, as before
 
 
 def test_a_void_pulse_keeps_the_scores_of_a_full_recomputation(surgery):
