@@ -35,6 +35,7 @@ profile and the scan as registered: the view's ``beam`` and ``field``.
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -71,6 +72,8 @@ CACHE_SIZE = 8
 """Placed lesions an env keeps (their sampled fields and column tables), by config."""
 STALE_WINDOWS = 16
 """Pulse windows since the last observation that it samples again one by one; beyond, it samples the whole lattice."""
+NOISE_BLOCK = 32
+"""Pulses whose noise is drawn at once (:meth:`ResectionTask._draws`)."""
 REWARD_KEYS = ("reward_removed_target", "reward_overcut", "reward_critical", "reward_pulse")
 
 
@@ -179,6 +182,8 @@ class ResectionTask:
         """Whether pulses take the compiled Gaussian path (:mod:`lasersim.envs.resection_pulse`) where it applies;
         False: the surgery's own path, timed stage by stage (the same floats bit for bit)."""
         self._pulse = compiled_pulse.CompiledPulse()
+        self._noise_block: tuple[int, int] | None = None  # (episode seed, first pulse) of the noise drawn
+        self._noise: list[np.ndarray] = []
 
     # -- episodes ------------------------------------------------------------------------------
     def _place(self, name: str, config: dict) -> ResectionTarget:
@@ -279,11 +284,15 @@ class ResectionTask:
     def _decode(self, action) -> _Aim:
         """:meth:`decode_action`'s (theta, amplitude, centre), in Python floats (the same IEEE operations as numpy's
         on the (2,) halves of the boxes, and ``np.clip``'s values)."""
-        if np.iscomplexobj(action):
-            raise ParameterError("action must be real, got a complex array")
-        if type(action) is np.ndarray and action.dtype == np.float32:  # the action space's: to as_array's fast path
-            action = action.astype(np.float64)
-        a = [min(max(value, -1.0), 1.0) for value in as_array(action, "action", (self.action_dim,)).tolist()]
+        values = None
+        if type(action) is np.ndarray and action.dtype == np.float32 and action.shape == (self.action_dim,):
+            values = action.tolist()  # the action space's: its Python floats are the float32 values, exactly
+            values = values if all(map(math.isfinite, values)) else None  # else as_array names the error
+        if values is None:
+            if np.iscomplexobj(action):
+                raise ParameterError("action must be real, got a complex array")
+            values = as_array(action, "action", (self.action_dim,)).tolist()
+        a = [min(max(value, -1.0), 1.0) for value in values]
         (mx, my), (sx, sy) = self._box_middle, self._box_size
         (tx, ty), (hx, hy) = self._theta_middle, self._theta_half
         fraction = max((1.0 + a[4]) / 2, MIN_AMPLITUDE_FRACTION)
@@ -343,11 +352,23 @@ class ResectionTask:
         """
         theta, center = np.array(theta), np.array(center)
         if self.randomized:
-            c, z = self.config, np.random.default_rng([self.draw.seed, 2, self.steps]).standard_normal(5)
+            c, z = self.config, self._draws()
             amplitude *= max(1.0 + c.pulse_amplitude_cv * float(z[0]), MIN_AMPLITUDE_FRACTION)
             center += c.pointing_sd * z[1:3]
             theta[:2] += c.pointing_angle_sd * z[3:5]
         return theta, amplitude, center
+
+    def _draws(self) -> np.ndarray:
+        """The pulse's ``standard_normal(5)`` of the stream ``[seed, 2, pulse]``, drawn with those of
+        the pulses of its block of :data:`NOISE_BLOCK` (each from its own stream: the same floats), the generators back
+        to back (between pulses each costs several times more: the carving leaves the caches cold)."""
+        seed, step = self.draw.seed, self.steps
+        first = step - step % NOISE_BLOCK
+        if self._noise_block != (seed, first):
+            self._noise = [np.random.default_rng([seed, 2, pulse]).standard_normal(5)
+                           for pulse in range(first, first + NOISE_BLOCK)]
+            self._noise_block = (seed, first)
+        return self._noise[step - first]
 
     def _metrics(self, pulse: tuple[slice, slice] | None = None) -> dict[str, float]:
         """The true metrics, plus any cut outside the metrics window booked as over-cut.

@@ -129,6 +129,35 @@ def refresh_nodes(arrays: tuple, nodes: np.ndarray) -> None:
 
 
 @numba.njit(cache=True)
+def refresh_rows(arrays: tuple, nodes: np.ndarray, changed: np.ndarray) -> None:
+    """:func:`refresh_nodes` row by row: row r sums again only the blocks holding the flat ``nodes`` (valid column
+    indices) whose bit r of ``changed`` (one uint8 per node: at most 8 rows) is set, a row with none keeps its sums
+    (its values did not change).
+
+    Raises:
+        ValueError: more than 8 rows, or ``changed`` not one per node.
+    """
+    values, starts, counts, left, right, roots, sums, leaf_of, _, totals = arrays
+    if values.shape[0] > 8 or len(changed) != len(nodes):
+        raise ValueError("refresh_rows: at most 8 rows and one uint8 of changed rows per node")
+    bits = np.zeros(len(starts), dtype=np.uint8)  # per leaf, the rows in which one of its nodes changed
+    first, last = len(starts), -1
+    for i in range(len(nodes)):
+        leaf = leaf_of[nodes[i]]
+        bits[leaf] |= changed[i]
+        first, last = min(first, leaf), max(last, leaf)
+    found = np.empty(max(last + 1 - first, 0), dtype=np.int64)
+    for row in range(values.shape[0]):
+        n = 0
+        for leaf in range(first, last + 1):
+            if bits[leaf] >> row & 1:
+                found[n] = leaf
+                n += 1
+        if n:
+            totals[row] = tree_sum(values[row], starts, counts, left, right, roots, sums[row], found[:n])
+
+
+@numba.njit(cache=True)
 def refresh_window(arrays: tuple, window: tuple[int, int, int, int], width: int) -> None:
     """:meth:`PairwiseSum.update_window` of ``window`` (r0, r1, c0, c1 within rows of ``width``) in compiled code."""
     values, starts, counts, left, right, roots, sums, leaf_of, _, totals = arrays
@@ -263,5 +292,5 @@ class PairwiseSum:
                  self.totals)
 
 
-__all__ = ["BLOCK", "UNROLL", "PairwiseSum", "block_sum", "buffer_chunk", "refresh_nodes", "refresh_window",
-           "tree_layout", "tree_sum"]
+__all__ = ["BLOCK", "UNROLL", "PairwiseSum", "block_sum", "buffer_chunk", "refresh_nodes", "refresh_rows",
+           "refresh_window", "tree_layout", "tree_sum"]

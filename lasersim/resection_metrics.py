@@ -34,14 +34,16 @@ percentile of :math:`|e|`, over the footprint's columns (0 on an empty footprint
 
 After a pulse only its window changed: :meth:`ResectionGrid.metrics` given that window scores
 only its columns (:mod:`lasersim.resection_kernel`, numba, imported with the first grid),
-re-adds only their blocks of each column sum (:class:`~lasersim.pairwise_sum.PairwiseSum`,
+re-adds of each column sum only the blocks where its values changed (:class:`~lasersim.pairwise_sum.PairwiseSum`,
 numpy's own pairwise tree) and takes the 95th percentile from two order statistics (:func:`linear_percentile`),
-selected among the errors above a floor kept :data:`PERCENTILE_MARGIN` ranks below the last call's: the same
-floats as scoring the whole surface with numpy (tested over random pulses).
+selected (:func:`~lasersim.resection_kernel.bucket_select`) among the errors above a floor kept about
+:data:`PERCENTILE_MARGIN` ranks below the last call's: the same floats as scoring the whole surface with numpy
+(tested over random pulses).
 """
 
 from __future__ import annotations
 
+import math
 
 import numpy as np
 
@@ -186,8 +188,8 @@ def _lengths(starts: np.ndarray, classes: np.ndarray, cut: np.ndarray) -> np.nda
 
 def _percentile_index(n: int, q: float) -> tuple[float, int]:
     """numpy's virtual index of the ``q`` th percentile of ``n`` values and its floor (-1: at the largest value)."""
-    virtual = (n - 1) * float(np.true_divide(q, 100))
-    return virtual, -1 if virtual >= n - 1 else int(np.floor(virtual))
+    virtual = (n - 1) * (q / 100)  # numpy's true_divide and floor, on Python floats
+    return virtual, -1 if virtual >= n - 1 else math.floor(virtual)
 
 
 def linear_percentile(values: np.ndarray, q: float, select=None) -> float:
@@ -327,7 +329,7 @@ class ResectionGrid:
             self._column_sums.update(deep)
         self._floor = floor
         n = self._errors.shape[1]
-        return self._report(*self._column_sums.totals, float(np.sqrt(self._square_sum.total / n)) if n else 0.0,
+        return self._report(*self._column_sums.totals.tolist(), math.sqrt(self._square_sum.total / n) if n else 0.0,
                             linear_percentile(self._errors[2], P95, lambda values, k: (low, high)) if n else 0.0)
 
     def _score(self, current: np.ndarray, window: tuple[slice, slice]) -> None:
@@ -338,7 +340,7 @@ class ResectionGrid:
             NonFiniteError: a height in the window is not finite (nothing is written).
         """
         rows, cols = window
-        _, deep, _, finite = lazy_module("lasersim.resection_kernel").score_window(
+        _, _, deep, _, finite = lazy_module("lasersim.resection_kernel").score_window(
             current, (rows.start, rows.stop, cols.start, cols.stop), self._heights, self._top, self._starts,
             self._classes, self.depth, self._reach, self._healthy_below, self._footprint_index, self._footprint_floor,
             self._columns, self._errors, self._layout)

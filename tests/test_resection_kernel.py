@@ -5,7 +5,7 @@ import pytest
 
 from lasersim.lesion_generators import generate
 from lasersim.pairwise_sum import PairwiseSum, buffer_chunk
-from lasersim.resection_kernel import book_cut, score_window, values_from
+from lasersim.resection_kernel import book_cut, bucket_select, score_window, values_from
 from lasersim.resection_metrics import ResectionGrid
 
 MM = 1e-3
@@ -33,11 +33,15 @@ def test_only_the_changed_columns_are_scored_and_they_hold_a_full_scoring():
         changed[window[0]:window[1], window[2]:window[3]] = rng.uniform(size=(window[1] - r0, window[3] - c0)) < 0.5
         heights[changed] -= rng.uniform(0.0, 1 * MM, changed.sum())
         state = grid._columns.copy(), grid._errors.copy()
-        nodes, deep, footprint, finite = score_window(*arguments(grid, heights, window))
+        nodes, moved, deep, footprint, finite = score_window(*arguments(grid, heights, window))
         assert finite and np.array_equal(nodes, np.flatnonzero(changed))  # row-major, only where the height moved
         assert np.array_equal(footprint, grid._footprint_index[nodes][grid._footprint_index[nodes] >= 0])
         kept = ~changed.ravel()
         assert np.array_equal(grid._columns[:, kept], state[0][:, kept])
+        bits = state[0][:, nodes].view(np.int64) != grid._columns[:, nodes].view(np.int64)  # per row, bit for bit
+        bits[0] = True  # the cut's bit is always set
+        assert np.array_equal(moved, (bits * (1 << np.arange(4))[:, None]).sum(axis=0))
+        assert not bits.all()  # not every row moved
         fresh = ResectionGrid(axis, axis, np.zeros(heights.shape), generate("near_critical", 5), depth=6 * MM)
         fresh.metrics(heights)
         assert np.array_equal(grid._columns, fresh._columns) and np.array_equal(grid._errors, fresh._errors)
@@ -52,8 +56,8 @@ def test_a_non_finite_height_is_refused_before_anything_is_written(bad):
     state = grid._heights.copy(), grid._columns.copy(), grid._errors.copy()
     heights[10:20, 10:20] -= 0.1 * MM
     heights[19, 19] = bad  # the window's last node: every other changed column comes first
-    nodes, deep, footprint, finite = score_window(*arguments(grid, heights, (10, 20, 10, 20)))
-    assert not finite and nodes.size == deep.size == footprint.size == 0
+    nodes, moved, deep, footprint, finite = score_window(*arguments(grid, heights, (10, 20, 10, 20)))
+    assert not finite and nodes.size == moved.size == deep.size == footprint.size == 0
     for before, after in zip(state, (grid._heights, grid._columns, grid._errors)):
         assert np.array_equal(before, after, equal_nan=True)
 
@@ -64,6 +68,34 @@ def test_values_from_counts_below_and_keeps_the_rest_in_order():
     for low in (-np.inf, -1.0, 0.0, 0.3, 5.0):
         below, upper = values_from(values, low)
         assert below == int((values < low).sum()) and np.array_equal(upper, values[values >= low])
+
+
+@pytest.mark.parametrize("kind", ["spread", "ties", "equal", "mostly_zero", "tiny", "one_outlier", "overflow"])
+def test_bucket_select_is_np_partitions_pair_and_its_floor_has_at_most_low_values_below(kind):
+    """Draws of 2 to 3000 values (fewer and more than the buckets), with ties, one value, zeros, a huge scale."""
+    rng = np.random.default_rng(len(kind))
+    for _ in range(200):
+        n = int(rng.integers(2, 3000))
+        values = np.abs(rng.normal(size=n)) * 10.0 ** rng.uniform(-3, 3)
+        if kind == "ties":
+            values = np.round(values, 1)
+        elif kind == "equal":
+            values[:] = values[0]
+        elif kind == "mostly_zero":
+            values[rng.uniform(size=n) < 0.8] = 0.0
+        elif kind == "tiny":  # both signs, extremes 1e-300 apart: a huge but finite scale
+            values = rng.normal(size=n) * 1e-300
+        elif kind == "one_outlier":  # every other value in the lowest bucket
+            values[rng.integers(n)] = 1e6 * values.max()
+        elif kind == "overflow":  # a span of inf (finite extremes), or an infinite value
+            values[rng.integers(n)] = -1e308
+            values[rng.integers(n)] = 1e308 if rng.uniform() < 0.5 else np.inf
+        rank = int(rng.integers(0, n - 1))
+        low = int(rng.integers(0, rank + 1))
+        a, b, floor = bucket_select(values, rank, low)
+        expected = np.partition(values, (low, rank, rank + 1))
+        assert (a, b) == (expected[rank], expected[rank + 1])
+        assert floor in values and (values < floor).sum() <= low and floor <= expected[low]
 
 
 def test_book_cut_keeps_the_cut_and_its_inner_windows_sums_as_np_sum():

@@ -198,13 +198,39 @@ def test_an_action_decodes_and_a_pulse_is_noised_as_the_numpy_formulas_give(surg
         factor = max(1.0 + c.pulse_amplitude_cv * stream.normal(), MIN_AMPLITUDE_FRACTION)
         center, theta = np.array([0.01, 0.02]) + c.pointing_sd * stream.normal(size=2), np.array([0.1, 0.2, 0.0])
         theta[:2] += c.pointing_angle_sd * stream.normal(size=2)
-        noisy = task._noisy(np.array([0.1, 0.2, 0.0]), 1e-3, np.array([0.01, 0.02]))
-        assert np.array_equal(noisy[0], theta) and noisy[1] == 1e-3 * factor and np.array_equal(noisy[2], center)
+        for given in (np.array, list):
+            noisy = task._noisy(given([0.1, 0.2, 0.0]), 1e-3, given([0.01, 0.02]))
+            assert np.array_equal(noisy[0], theta) and noisy[1] == 1e-3 * factor and np.array_equal(noisy[2], center)
     task.steps = 0
     with pytest.raises(ShapeError, match="action"):
         task.aim(np.zeros(4, np.float32))
     with pytest.raises(NonFiniteError, match="action"):
         task.aim(np.array([0, 0, np.nan, 0, 0], np.float32))
+
+
+def test_the_noise_drawn_in_blocks_is_each_pulses_own_stream(surgery):
+    """Pulses across a block's end, back to an earlier one, and after a reset with another seed: each pulse's draws
+    are standard_normal(5) of its own stream [seed, 2, pulse]."""
+    from lasersim.envs.resection_task import NOISE_BLOCK
+
+    task = ResectionTask(surgery, {"map_size": 8}, lesion=LESION)
+    for seed, steps in ((2, [0, 1, NOISE_BLOCK - 1, NOISE_BLOCK, NOISE_BLOCK + 3, 5]), (7, [5, 2 * NOISE_BLOCK + 1])):
+        task.reset(seed)
+        for step in steps:
+            task.steps = step
+            expected = np.random.default_rng([task.draw.seed, 2, step]).standard_normal(5)
+            assert np.array_equal(task._draws(), expected)
+
+
+def test_pulses_past_the_budget_fire_with_their_own_noise(surgery):
+    """The task itself fires past its budget (the env stops there): every pulse is noised from its own stream."""
+    task = ResectionTask(surgery, {"map_size": 8}, lesion=LESION)
+    task.reset(3)
+    task.steps = task.target.budget - 1
+    for _ in range(3):
+        expected = np.random.default_rng([task.draw.seed, 2, task.steps]).standard_normal(5)
+        assert np.array_equal(task._draws(), expected)
+        task.fire(task.aim(np.zeros(5, np.float32)))
 
 
 def test_a_void_pulse_keeps_the_scores_of_a_full_recomputation(surgery):
