@@ -348,7 +348,7 @@ class PulseBatch:
             nothing = {"results": np.zeros((n, _REWARD + 1)), "indices": np.zeros(n, np.int64),
                        "n_pulses": self._n_pulses}
             fired = FiredBatch(self.envs, lane, nothing, self._contour[lane])
-        for row in sorted(set(listed) - set(lane.tolist())) if lane.size < len(listed) else ():
+        for row in (sorted(set(listed) - set(lane.tolist())) if lane.size < len(listed) else ()):
             env = self.envs[row]
             command = given[row] if given[row] is not None else PulseCommand(full[row].copy(), amps[row])
             fired.own[row] = env.task.transition(command)

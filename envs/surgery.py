@@ -486,7 +486,8 @@ class LaserSurgery:
                     window: tuple[slice, slice] | None = None) -> None:
         """The bookkeeping of a pulse whose carve is committed into the tissue's and MuJoCo's arrays elsewhere (the
         compiled paths), in ``window`` (None: not known): the tissue's totals and changed window
-        (:meth:`~lasersim.tissue.TissueState.count_pulse`), the beam's axis and the pulse counter."""
+        (:meth:`~lasersim.tissue.TissueState.count_pulse`), the box of MuJoCo's heightfield that :meth:`reset`
+        restores, the beam's axis and the pulse counter."""
         self.tissue.count_pulse(volumes, lowest, window)
         self._model_changed.widen(window)
         self._axis = direction

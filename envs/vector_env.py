@@ -105,7 +105,12 @@ class TaskVectorEnv(VectorEnv):
 
         Raises:
             ParameterError: a seed list of the wrong length.
+            ConfigError: ``options["reset_mask"]`` (gymnasium's partial reset: not supported here, every env is
+                reset; ``vectorization_mode="sync"`` offers it).
         """
+        if options is not None and "reset_mask" in options:
+            raise ConfigError("the batched vector env resets every env: options['reset_mask'] is not supported; "
+                              "use vectorization_mode='sync' for partial resets")
         if seed is None or isinstance(seed, (int, np.integer)):
             seeds = [None if seed is None else int(seed) + i for i in range(self.num_envs)]
         else:

@@ -42,7 +42,7 @@ class WindowBox:
         r0, r1, c0, c1 = self._box
         return (slice(r0, r1), slice(c0, c1)) if r0 < r1 else None
 
-    def add(self, window=None) -> None:
+    def add(self, window: tuple[slice, slice] | None = None) -> None:
         """Widen the box to hold ``window`` (checked and clipped by :func:`unit_window`; None: the whole grid).
 
         Raises:

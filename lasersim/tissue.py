@@ -508,7 +508,7 @@ class TissueState:
         since the last :meth:`reset` (None: none), by the commits and :meth:`mark_changed`."""
         return self._changed.window
 
-    def mark_changed(self, window=None) -> None:
+    def mark_changed(self, window: tuple[slice, slice] | None = None) -> None:
         """Note that the heights or the over-cut depths were written in ``window`` (a (row slice, column slice)
         pair, :func:`~lasersim.grid_window.unit_window`; None: anywhere): :meth:`reset` restores it.
 

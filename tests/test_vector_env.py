@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import copy
+
 import gymnasium
 import numpy as np
 import pytest
@@ -123,6 +125,12 @@ def test_bad_arguments_are_named():
     env = TaskVectorEnv(2, config=SHORT, arm="none")
     with pytest.raises(ParameterError, match="2 seeds"):
         env.reset(seed=[1, 2, 3])
+    env.reset(seed=0)
+    env.step(np.zeros(env.action_space.shape, np.float32))
+    index = [inner.surgery.pulse_index for inner in env.envs]
+    with pytest.raises(ConfigError, match="reset_mask"):  # gymnasium's partial reset: refused, not ignored
+        env.reset(seed=1, options={"reset_mask": np.array([True, False])})
+    assert [inner.surgery.pulse_index for inner in env.envs] == index == [1, 1]
     env.close()
     env.close()
 
@@ -381,3 +389,20 @@ def test_a_read_only_heightfield_is_refused_by_name():
     env.surgery.tissue._heights.flags.writeable = False
     with pytest.raises(ConfigError, match="writes heights in place: it must be writeable"):
         env.step(np.zeros(2, np.float32))
+
+
+def test_a_steps_outputs_are_not_overwritten_by_the_next_step():
+    """The batch's reward, flag and info arrays are taken as they are: each step's must be its own arrays."""
+    env = TaskVectorEnv(3, config=SHORT, arm="none")
+    env.reset(seed=0)
+    rng = np.random.default_rng(1)
+    held = []
+    for _ in range(12):  # three 4-pulse episodes: steps that fire and steps that reset
+        outputs = env.step(rng.uniform(env.action_space.low, env.action_space.high).astype(np.float32))
+        held.append((outputs, copy.deepcopy(outputs)))
+    for (obs, *arrays, info), (obs_copy, *arrays_copy, info_copy) in held:
+        assert all(np.array_equal(obs[key], obs_copy[key]) for key in obs)
+        assert all(np.array_equal(a, b) and a.dtype == b.dtype for a, b in zip(arrays, arrays_copy, strict=True))
+        assert info.keys() == info_copy.keys()
+        assert all(np.array_equal(info[key], info_copy[key]) for key in info)
+    env.close()
