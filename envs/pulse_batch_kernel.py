@@ -183,7 +183,8 @@ def contour_cost(points: np.ndarray, exps: np.ndarray, start: int, amplitude: fl
 @numba.njit(cache=True)
 def vertical_lowest(heights: np.ndarray, r0: int, r1: int, c0: int, c1: int, exps: np.ndarray, start: int,
                     amplitude: float, vz: float) -> float:
-    """The lowest new node of a vertical carve of the window ``[r0:r1, c0:c1]``, :math:`h + v_z d`, without its heights.
+    """The lowest new node of a vertical carve of the non-empty window ``[r0:r1, c0:c1]``, :math:`h + v_z d`, without
+    its heights (an empty window never reaches it: :func:`batch_arguments` leaves it to the env's own path).
 
     :math:`d` = ``amplitude * exps[start:]`` row by row; the nodes in :func:`vertical_heights`' order and
     numba's ``new.min()``'s rule (the first NaN met, else the first least value), so the same float.
