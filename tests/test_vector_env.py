@@ -174,46 +174,30 @@ def test_many_tilted_steps_with_the_amplitude_are_the_sync_env_bit_for_bit(arm, 
 
 
 @pytest.mark.parametrize("arm", ["none", "kinematic"])
-def test_a_later_env_too_deep_leaves_the_earlier_envs_uncommitted(arm):
-    """Env 1 fires full pulses at one spot, env 0 the weakest: env 1 alone goes too deep, env 0's carve of the same
-    step (checked first, fine) must not be committed."""
-    env = TaskVectorEnv(2, config={"raster_size": [0.0, 0.0], "raster_passes": 8}, arm=arm, control_amplitude=True)
+@pytest.mark.parametrize("weak_first", [False, True])
+def test_a_pulse_too_deep_for_the_heightfield_rejects_the_step_in_every_env(arm, weak_first):
+    """Both envs fire at one spot until a pulse goes too deep: nothing of that step is committed in any env. With
+    ``weak_first`` env 0 fires the weakest pulses and env 1 full ones, so env 1 alone goes too deep and env 0's carve
+    of the same step (checked first, fine) must not be committed either."""
+    env = TaskVectorEnv(2, config={"raster_size": [0.0, 0.0], "raster_passes": 8}, arm=arm,
+                        control_amplitude=weak_first)
     try:
         env.reset(seed=0)
-        action = np.array([[0.0, 0.0, 0.0], [0.0, 0.0, 1.0]], np.float32)
+        action = np.array([[0.0, 0.0, 0.0], [0.0, 0.0, 1.0]] if weak_first else [[0.0, 0.0]] * 2, np.float32)
         with pytest.raises(ConfigError, match="deeper than the heightfield"):
             for _ in range(8):
                 state = [(e.surgery.pulse_index, e.surgery.tissue.heights.copy(), e.surgery.model.hfield_data.copy(),
-                          e.surgery.tissue.overcut_depth.copy(), e.surgery.tissue.totals) for e in env.envs]
+                          e.surgery.tissue.overcut_depth.copy(), e.surgery.data.qpos.copy(), e.surgery.tissue.totals)
+                         for e in env.envs]
                 env.step(action)
-        for e, (index, heights, hfield, overcut, totals) in zip(env.envs, state):
+        for e, (index, heights, hfield, overcut, qpos, totals) in zip(env.envs, state):
             surgery = e.surgery
             assert surgery.pulse_index == index > 0 and surgery.tissue.totals == totals
-            np.testing.assert_array_equal(surgery.tissue.heights, heights)
-            np.testing.assert_array_equal(surgery.model.hfield_data, hfield)
-            np.testing.assert_array_equal(surgery.tissue.overcut_depth, overcut)
-        assert env.envs[0].surgery.tissue.heights.min() > env.envs[1].surgery.tissue.heights.min()  # env 0 cut less
-    finally:
-        env.close()
-
-
-@pytest.mark.parametrize("arm", ["none", "kinematic"])
-def test_a_pulse_too_deep_for_the_heightfield_rejects_the_step_in_every_env(arm):
-    env = TaskVectorEnv(2, config={"raster_size": [0.0, 0.0], "raster_passes": 8}, arm=arm)
-    try:
-        env.reset(seed=0)
-        action = np.zeros((2, 2), np.float32)
-        with pytest.raises(ConfigError, match="deeper than the heightfield"):
-            for _ in range(8):
-                state = [(e.surgery.pulse_index, e.surgery.tissue.heights.copy(), e.surgery.model.hfield_data.copy(),
-                          e.surgery.data.qpos.copy(), e.surgery.tissue.totals) for e in env.envs]
-                env.step(action)
-        for e, (index, heights, hfield, qpos, totals) in zip(env.envs, state):
-            surgery = e.surgery
-            assert surgery.pulse_index == index > 0 and surgery.tissue.totals == totals
-            np.testing.assert_array_equal(surgery.tissue.heights, heights)
-            np.testing.assert_array_equal(surgery.model.hfield_data, hfield)
-            np.testing.assert_array_equal(surgery.data.qpos, qpos)
+            for now, before in ((surgery.tissue.heights, heights), (surgery.model.hfield_data, hfield),
+                                (surgery.tissue.overcut_depth, overcut), (surgery.data.qpos, qpos)):
+                np.testing.assert_array_equal(now, before)
+        if weak_first:
+            assert env.envs[0].surgery.tissue.heights.min() > env.envs[1].surgery.tissue.heights.min()
     finally:
         env.close()
 
