@@ -45,19 +45,18 @@ class Interrupted(BaseException):
 
 class _State:
     active = False  # inside signals_as_exceptions
-    raised = False  # the first signal has been raised: ignore the rest
     deferring = 0  # depth of deferred_signals blocks
     pending: int | None = None
-    received: int | None = None  # the signal that raised (if its exception was lost, raise_if_interrupted raises it)
+    received: int | None = None  # the signal that raised (the rest are ignored; raise_if_interrupted raises it again)
 
 
 def _handler(signum: int, frame) -> None:
-    if _State.raised:
+    if _State.received is not None:
         return
     if _State.deferring:
         _State.pending = _State.pending or signum
         return
-    _State.raised, _State.received = True, signum
+    _State.received = signum
     raise Interrupted(signum)
 
 
@@ -81,13 +80,13 @@ def signals_as_exceptions() -> Iterator[None]:
         yield
         return
     previous = {signum: signal.signal(signum, _handler) for signum in SIGNALS}
-    _State.active, _State.raised, _State.pending, _State.received = True, False, None, None
+    _State.active, _State.pending, _State.received = True, None, None
     try:
         yield
     finally:
         for signum, handler in previous.items():
             signal.signal(signum, handler)
-        _State.active, _State.raised, _State.pending, _State.received = False, False, None, None
+        _State.active, _State.pending, _State.received = False, None, None
 
 
 @contextmanager
@@ -98,7 +97,7 @@ def deferred_signals() -> Iterator[None]:
         yield
     finally:
         _State.deferring -= 1
-        if not _State.deferring and _State.pending is not None and not _State.raised:
+        if not _State.deferring and _State.pending is not None and _State.received is None:
             signum, _State.pending = _State.pending, None
-            _State.raised, _State.received = True, signum
+            _State.received = signum
             raise Interrupted(signum)
