@@ -254,7 +254,7 @@ class LaserAblationEnv(Env, EzPickle):
                 outcome, reward, terminated, info = fired.own[0]
                 self.last_record = outcome.record
                 return observation, reward, terminated, False, info
-            self.last_record = fired.record(0)
+            (self.last_record,) = fired.records()
             return observation, float(fired.rewards[0]), bool(fired.terminated[0]), False, fired.info(0)
         outcome, reward, terminated, info = self.task.transition(command)
         self.last_record = outcome.record

@@ -25,8 +25,9 @@ the same floats bit for bit (``tests/test_vector_env.py`` against gymnasium's ``
 
 The compiled calls reach each env's own arrays through a table of their addresses (one compiled
 specialisation for any N): :class:`PulseBatch` keeps the arrays it lists and refreshes an env's row when the
-env's tissue or raster arrays were replaced (a reset). No :class:`~lasersim.envs.pulse_record.PulseRecord` is
-built in the step: :meth:`FiredBatch.record` gives a :class:`PendingRecord` that builds it when it is read.
+env's tissue or raster arrays were replaced (a new target, an assigned tissue, a jittered raster; a reset restores
+them in place). No :class:`~lasersim.envs.pulse_record.PulseRecord` is built in the step: :meth:`FiredBatch.records`
+gives :class:`PendingRecord` objects that build them when they are read.
 
 :meth:`PulseBatch.supports` says which envs take this path: the ablation task on ``arm="none"`` or
 ``"kinematic"``, Gaussian nominal and tissue profiles (:class:`~lasersim.beam.GaussianBeam`: the
@@ -154,10 +155,6 @@ class FiredBatch:
         results = state["results"]
         self.rewards = results[rows, _REWARD]
         self.terminated = state["indices"][rows] + 1 >= state["n_pulses"][rows]
-
-    def record(self, k: int) -> PendingRecord:
-        """The pending record of ``rows[k]``."""
-        return PendingRecord(self.state, self.envs[self.rows[k]], int(self.rows[k]))
 
     def records(self) -> list[PendingRecord]:
         """The pending records of all the rows, in their order."""
