@@ -103,10 +103,10 @@ class CompiledPulse:
         except BeamMissError:
             window = None
         except BaseException:  # a bad pulse: the arm goes back
-            _restore(surgery, arm_state)
+            surgery._restore_arm_state(arm_state)
             raise
         if window is None:  # the surgery's own path, from the state before the pulse
-            _restore(surgery, arm_state)
+            surgery._restore_arm_state(arm_state)
             return None
         rows, cols = window
         unit, depth_v = beam_units(surgery, contour_cost, v, planned_direction)
@@ -128,13 +128,13 @@ class CompiledPulse:
             tissue._fractions, k_pos, k_neg, *field, floor := surgery._floor())
         timings["carve_s"] = (written := time.perf_counter()) - carving
         if lowest < floor:  # carve_pulse stopped at the lowest node
-            _restore(surgery, arm_state)
+            surgery._restore_arm_state(arm_state)
             raise surgery._too_deep(index)
         writer = surgery._heightfield
         if not kernel.commit_window(tissue._heights, tissue._overcut_depth, tissue._row_top, rows.start, cols.start,
                                     new, healthy, writer._block, writer._z_frame, writer._scale, writer._tolerance,
                                     *writer._twin, *writer._patch):
-            _restore(surgery, arm_state)
+            surgery._restore_arm_state(arm_state)
             return None  # the surgery's own path raises the heightfield's error
         removed, overcut = cut * tissue.cell_area, overcut * tissue.cell_area
         volumes = PulseVolumes(removed, removed - overcut, overcut)
@@ -146,12 +146,6 @@ class CompiledPulse:
             delivered_direction=direction, planned_center=planned_center, delivered_center=point, ik=ik,
             volumes=volumes, contour_cost_m=cost if contour_cost else np.nan, settle_steps=0, settled=True,
             timings=timings, window=window)
-
-
-def _restore(surgery, arm_state: np.ndarray | None) -> None:
-    """Put the arm back where it was before the pulse (None: it did not move)."""
-    if arm_state is not None:
-        surgery._restore_arm_state(arm_state)
 
 
 __all__ = ["CompiledPulse", "supports"]

@@ -268,9 +268,11 @@ class LaserSurgery:
         mujoco.mj_getState(self.model, self.data, state, _ARM_STATE)
         return state
 
-    def _restore_arm_state(self, state: np.ndarray) -> None:
-        mujoco.mj_setState(self.model, self.data, state, _ARM_STATE)
-        mujoco.mj_forward(self.model, self.data)
+    def _restore_arm_state(self, state: np.ndarray | None) -> None:
+        """Put the arm back in ``state`` (:meth:`_arm_state`'s, before a move; None: it did not move)."""
+        if state is not None:
+            mujoco.mj_setState(self.model, self.data, state, _ARM_STATE)
+            mujoco.mj_forward(self.model, self.data)
 
     def _current_index(self) -> int:
         if self.done:
@@ -416,8 +418,7 @@ class LaserSurgery:
             if result.lowest < self._floor():
                 raise self._too_deep(index)
         except BaseException:  # a rejected pulse (a beam the carve refuses, too deep a cut): the arm goes back
-            if arm_state is not None:
-                self._restore_arm_state(arm_state)
+            self._restore_arm_state(arm_state)
             raise
         self.tissue.commit(result)
         self._upload(result.window)
