@@ -59,10 +59,13 @@ Aims (issue 13): ``none`` >= 3000 steps/s, ``kinematic`` >= 1000, ``physics`` >=
 
 ``lasersim/LaserResection-v0`` (:func:`resection_figures`): ``resection_{arm}_steps_per_s`` for
 each arm mode, one env on the lesion the reset seed 0 draws (``terminate_on_critical=False``,
-``completeness_threshold=1``), :data:`RESECTION_STEPS` steps per timed run (the budget's end resets
-with seed 0, in the time; the breakdown leaves resets out), seeded actions: centres uniform
-over the centre box, perpendicular, the nominal amplitude (the train split: every pulse is randomised,
-so its beam is tilted by the pointing noise and takes the carving's tilted path);
+``completeness_threshold=1``), a timed run is the reset with seed 0 and the whole episode (its pulse budget; at
+most :data:`RESECTION_STEPS` steps), the same seeded actions every run: centres uniform over the centre box,
+perpendicular, the nominal amplitude (the train split: every pulse is randomised, so its beam is tilted by the
+pointing noise and takes the carving's tilted path). Every run is the same work, so the best run is not a cheaper
+stretch of the episode: a step's cost falls by about 2.5x from the episode's first pulses on the pristine surface to
+its last (runs of 100 steps taken in turn along the episodes, the protocol before, gave 1.3-1.7x the whole episode's
+rate);
 ``resection_{arm}_own_steps_per_s`` for ``none`` and ``kinematic``: the same with ``task.compiled = False``
 (the surgery's own pulse path, the reference of :mod:`lasersim.envs.resection_pulse`), and
 ``resection_{arm}_nominal_steps_per_s``: the same env with ``randomize=False`` (no pointing noise: every
@@ -435,10 +438,10 @@ def env_figures() -> dict[str, float]:
     return figures
 
 
-RESECTION_STEPS = {"none": 100, "kinematic": 100, "physics": 50}
-"""Steps of one timed ``LaserResection-v0`` run (and of its breakdown), per arm mode."""
+RESECTION_STEPS: dict[str, int | None] = {"none": None, "kinematic": None, "physics": None}
+"""The most steps of one timed ``LaserResection-v0`` run (and of its breakdown), per arm mode; None: the whole episode."""
 RESECTION_ROUNDS = 7
-"""Rounds of :func:`resection_compiled_figures` (short runs: more rounds than :data:`REPEATS` for their best)."""
+"""Rounds of :func:`resection_compiled_figures`."""
 RESECTION_STAGES = ("contour", "ik", "settle", "ray", "carve_kernel", "carve_volumes", "write", "metrics",
                     "observation", "action", "noise", "reward_info", "fire_rest", "wrappers")
 """The per-stage breakdown of a resection step (module docstring)."""
@@ -448,35 +451,49 @@ GAUSS_NEWTON, QP = {"ik_solver": "gauss_newton"}, {"ik_solver": "qp"}
 
 def _resection(arm: str, config: dict | None = None, compiled: bool = True, **options):
     """A ``LaserResection-v0`` env (task ``options``; ``compiled`` False: the surgery's own path) reset with seed 0
-    and its seeded actions (module docstring)."""
+    and the seeded actions of one timed run (module docstring): its budget's, at most :data:`RESECTION_STEPS`."""
     env = gymnasium.make(RESECTION_ID, arm=arm, config=config, terminate_on_critical=False, completeness_threshold=1.0,
                          **options)
     env.unwrapped.task.compiled = compiled
     env.reset(seed=0)
-    actions = np.zeros(((RESECTION_ROUNDS + 1) * RESECTION_STEPS[arm], *env.action_space.shape), dtype=np.float32)
-    actions[:, :2] = np.random.default_rng(0).uniform(-1.0, 1.0, (len(actions), 2))
+    limit = RESECTION_STEPS[arm]
+    count = env.unwrapped.task.target.budget if limit is None else min(limit, env.unwrapped.task.target.budget)
+    actions = np.zeros((count, *env.action_space.shape), dtype=np.float32)
+    actions[:, :2] = np.random.default_rng(0).uniform(-1.0, 1.0, (count, 2))
     actions[:, 4] = 1.0
-    return env, iter(actions)
+    return env, actions
+
+
+def _episode(env, actions: np.ndarray, step=None, reset: bool = True) -> int:
+    """Reset ``env`` with seed 0 (``reset``) and step it with ``actions`` until its episode ends (``step``: the env's
+    ``step``, or a timed one); return the steps."""
+    if reset:
+        env.reset(seed=0)
+    step = env.step if step is None else step
+    for count, action in enumerate(actions, 1):
+        _, _, terminated, truncated, _ = step(action)
+        if terminated or truncated:
+            break
+    return count
 
 
 def _resection_run(arm: str, config: dict | None = None, **options):
-    """A :func:`_resection` env and a callable that steps it :data:`RESECTION_STEPS` times (resetting at the ends)."""
+    """A :func:`_resection` env, a callable that runs its timed run (:func:`_episode`) and the run's steps."""
     env, actions = _resection(arm, config, **options)
+    steps = _episode(env, actions)  # the same every run: the episode is seeded
 
     def run() -> None:
-        for _ in range(RESECTION_STEPS[arm]):
-            _, _, terminated, truncated, _ = env.step(next(actions))
-            if terminated or truncated:
-                env.reset(seed=0)
+        _episode(env, actions)
 
-    return env, run
+    return env, run, steps
 
 
 def resection_steps_per_second(arm: str, config: dict | None = None, **options) -> float:
-    """Return ``LaserResection-v0`` steps per second for ``arm`` (best of :data:`REPEATS` runs after one warm-up)."""
-    env, run = _resection_run(arm, config, **options)
+    """Return ``LaserResection-v0`` steps per second for ``arm`` (the best of :data:`REPEATS` timed runs after one
+    warm-up; module docstring)."""
+    env, run, steps = _resection_run(arm, config, **options)
     try:
-        return RESECTION_STEPS[arm] / best_of(run, repeats=REPEATS, warmup=1)
+        return steps / best_of(run, repeats=REPEATS, warmup=1)
     finally:
         env.close()
 
@@ -489,10 +506,10 @@ def resection_compiled_figures(arm: str) -> dict[str, float]:
     runs = [_resection_run(arm, compiled=compiled, **options)
             for compiled, options in ((True, {}), (False, {}), (True, {"randomize": False}))]
     try:
-        seconds = _interleaved_best([run for _, run in runs], RESECTION_ROUNDS)
-        fast, own, nominal = (RESECTION_STEPS[arm] / best for best in seconds)
+        seconds = _interleaved_best([run for _, run, _ in runs], RESECTION_ROUNDS)
+        fast, own, nominal = (steps / best for (_, _, steps), best in zip(runs, seconds))
     finally:
-        for env, _ in runs:
+        for env, _, _ in runs:
             env.close()
     return {f"resection_{arm}_steps_per_s": fast, f"resection_{arm}_own_steps_per_s": own,
             f"resection_{arm}_compiled_speedup": fast / own, f"resection_{arm}_nominal_steps_per_s": nominal}
@@ -509,7 +526,8 @@ def resection_stage_breakdown(arm: str, config: dict | None = None, prefix: str 
     surgery, task = env.unwrapped.surgery, env.unwrapped.task
     if prepare is not None:
         prepare(task)
-    env.step(next(actions))  # warm-up
+    env.step(actions[0])  # warm-up
+    env.reset(seed=0)  # before the timers: the reset's metrics and observation stay out of the means
     compiled = task.compiled and resection_pulse.supports(surgery)
     totals: dict[str, float] = defaultdict(float)
     records = []
@@ -527,20 +545,24 @@ def resection_stage_breakdown(arm: str, config: dict | None = None, prefix: str 
                         (task, "observation"), (task, "aim"), (task, "_noisy"), (task, "reward"), (task, "info"),
                         *patched):
         _timed(owner, name, totals)
-    step_s = 0.0
+    step_s, last = 0.0, []
+
+    def step(action):
+        nonlocal step_s
+        start = time.perf_counter()
+        outcome = env.step(action)
+        step_s += time.perf_counter() - start
+        last[:] = outcome
+        return outcome
+
     try:
-        for _ in range(RESECTION_STEPS[arm]):
-            start = time.perf_counter()
-            observation, _, terminated, truncated, info = env.step(next(actions))
-            step_s += time.perf_counter() - start
-            if terminated or truncated:
-                env.reset(seed=0)
+        n = _episode(env, actions, step, reset=False)
     finally:
         for (owner, name), original in zip(patched, originals):  # the kernels' modules are shared: put them back
             setattr(owner, name, original)
         env.close()
     if states is not None:
-        states.append((observation, info, surgery.tissue.heights.copy()))
+        states.append((last[0], last[4], surgery.tissue.heights.copy()))
     stages: dict[str, float] = defaultdict(float)
     for timings in (record.timings for record in records if record is not None):  # None: a void pulse
         for stage in ("contour", "ik", "settle", "ray") if compiled else ("contour", "ik", "settle", "ray", "write"):
@@ -557,7 +579,6 @@ def resection_stage_breakdown(arm: str, config: dict | None = None, prefix: str 
     fired = sum(stages[stage] for stage in ("contour", "ik", "settle", "ray", "carve_kernel", "carve_volumes", "write"))
     stages["fire_rest"] = totals["fire"] - fired - totals["_metrics"] - totals["_noisy"]
     stages["wrappers"] = step_s - totals["fire"] - totals["observation"] - stages["action"] - stages["reward_info"]
-    n = RESECTION_STEPS[arm]
     figures = {f"{prefix}_{arm}_ms_{stage}": stages[stage] * 1e3 / n for stage in RESECTION_STAGES}
     figures[f"{prefix}_{arm}_ms_step"] = step_s * 1e3 / n
     return figures
