@@ -66,6 +66,9 @@ pointing noise and takes the carving's tilted path). Every run is the same work,
 stretch of the episode: a step's cost falls by about 2.5x from the episode's first pulses on the pristine surface to
 its last (runs of 100 steps taken in turn along the episodes, the protocol before, gave 1.3-1.7x the whole episode's
 rate);
+:func:`resection_reset_figures`: ``resection_fresh_reset_ms``, a reset onto a train lesion not seen before (what
+every episode of the train split pays: its lesion is drawn anew, so the timed runs' reset, on a cached lesion, leaves
+it out), beside ``resection_cached_reset_ms`` and the lesions' mean budget ``resection_fresh_budget``;
 ``resection_{arm}_own_steps_per_s`` for ``none`` and ``kinematic``: the same with ``task.compiled = False``
 (the surgery's own pulse path, the reference of :mod:`lasersim.envs.resection_pulse`), and
 ``resection_{arm}_nominal_steps_per_s``: the same env with ``randomize=False`` (no pointing noise: every
@@ -694,9 +697,38 @@ def ik_accuracy_figures() -> dict[str, float]:
     return figures
 
 
+FRESH_RESETS = 8
+"""Train lesions of :func:`resection_reset_figures` (at most the task's ``CACHE_SIZE``: all cached for the second
+pass)."""
+
+
+def resection_reset_figures() -> dict[str, float]:
+    """``resection_fresh_reset_ms``: the mean ms of a ``LaserResection-v0`` reset onto a train lesion the env has not
+    placed yet (seeds 1 to :data:`FRESH_RESETS`, arm="none", after a warm-up reset: the lesion drawn, its fields
+    sampled, its metrics' column table built), beside ``resection_cached_reset_ms``, the same resets again (the
+    lesions cached: the per-episode work alone), and ``resection_fresh_budget``, their mean pulse budget: an episode
+    of the train split, where every reset draws a new lesion, is one fresh reset and that many steps."""
+    env = gymnasium.make(RESECTION_ID, arm="none")
+    try:
+        env.reset(seed=0)
+        passes, budgets = [], []
+        for _ in range(2):
+            seconds = []
+            for seed in range(1, FRESH_RESETS + 1):
+                start = time.perf_counter()
+                env.reset(seed=seed)
+                seconds.append(time.perf_counter() - start)
+                budgets.append(env.unwrapped.task.target.budget)
+            passes.append(1e3 * float(np.mean(seconds)))
+    finally:
+        env.close()
+    return {"resection_fresh_reset_ms": passes[0], "resection_cached_reset_ms": passes[1],
+            "resection_fresh_budget": float(np.mean(budgets))}
+
+
 def resection_figures() -> dict[str, float]:
     """The ``LaserResection-v0`` and ``gauss_newton`` figures of the module docstring, from one run."""
-    figures: dict[str, float] = {}
+    figures = resection_reset_figures()
     for arm in ("none", "kinematic"):
         figures.update(resection_compiled_figures(arm))
     figures["resection_physics_steps_per_s"] = resection_steps_per_second("physics")

@@ -152,7 +152,7 @@ class ResectionTarget:
         self.top = np.asarray(top, dtype=np.float64)
         gx, gy = np.meshgrid(grid_x, grid_y)
         below = np.column_stack((gx.ravel(), gy.ravel(), np.full(gx.size, -FOOTPRINT_DEPTH))) - [*self.top[:2], 0.0]
-        inside = (self.lesion.signed_distance(below) > 0.0).reshape(gx.shape)
+        inside = self.lesion.target_mask(below).reshape(gx.shape)
         if not inside.any():
             raise ConfigError(f"lesion {name!r} has no footprint on the tissue (no target under the surface)")
         low = np.array([gx[inside].min(), gy[inside].min()]) - margin

@@ -92,6 +92,11 @@ class GaussianBowl(Lesion):
         dip = self.depth * np.exp(-0.5 * inv_w2 * rho**2)
         return self.surface_z - dip, dip * rho * inv_w2, dip * inv_w2 * (1.0 - inv_w2 * rho**2)
 
+    def _beta(self, rho: np.ndarray) -> np.ndarray:
+        """Return beta(rho) alone, the floats of :meth:`_profile`'s first output."""
+        inv_w2 = 1.0 / self.width**2
+        return self.surface_z - self.depth * np.exp(-0.5 * inv_w2 * rho**2)
+
     def height(self, xy) -> np.ndarray:
         """Return the bowl's height b(x, y) under each (x, y) of ``xy`` (N, 2), metres, (N,)."""
         offsets = as_array(xy, "xy", (None, 2)) - self._center
@@ -114,7 +119,7 @@ class GaussianBowl(Lesion):
     def _signed_distance(self, q: np.ndarray) -> np.ndarray:
         rho0 = np.hypot(q[:, 0] - self._center[0], q[:, 1] - self._center[1])
         z0 = q[:, 2]
-        vertical = z0 - self._profile(rho0)[0]
+        vertical = z0 - self._beta(rho0)
         # The nearest profile point lies within |vertical| of rho0 (the vertical drop is a path to the
         # surface). Sample that bracket uniformly and, separately, the curved part rho < 4 w; refine the
         # best sample of each set by Newton (two starts: a wall and a flat basin can be near-equal).
@@ -125,23 +130,51 @@ class GaussianBowl(Lesion):
         curved = np.clip(4.0 * self.width * ramp, low[:, None], high[:, None])
         starts, spreads = [], []
         for samples, spread in ((wide, (high - low) / (_SAMPLES - 1)), (curved, 4.0 * self.width / (_SAMPLES - 1))):
-            gap = (samples - rho0[:, None]) ** 2 + (self._profile(samples)[0] - z0[:, None]) ** 2
+            gap = (samples - rho0[:, None]) ** 2 + (self._beta(samples) - z0[:, None]) ** 2
             starts.append(samples[np.arange(len(q)), np.argmin(gap, axis=1)])
             spreads.append(np.broadcast_to(spread, rho0.shape))
         rho, spread = np.concatenate(starts), np.concatenate(spreads)
         rho0, z0 = np.tile(rho0, 2), np.tile(z0, 2)
-        lo, hi = np.maximum(rho - spread, 0.0), rho + spread
-        for _ in range(_NEWTON_STEPS):  # Newton on g'(rho) = 0, bisection where it would leave the bracket
-            beta, slope, curve = self._profile(rho)
-            first = (rho - rho0) + (beta - z0) * slope
-            second = 1.0 + slope**2 + (beta - z0) * curve
-            lo = np.where(first < 0.0, rho, lo)
-            hi = np.where(first > 0.0, rho, hi)
-            newton = rho - first / np.where(second > 0.0, second, np.inf)
-            rho = np.where((second > 0.0) & (newton > lo) & (newton < hi), newton, 0.5 * (lo + hi))
-        distance = np.hypot(rho - rho0, self._profile(rho)[0] - z0).reshape(2, -1).min(axis=0)
+        rho = _newton(self, rho, rho0, z0, np.maximum(rho - spread, 0.0), rho + spread)
+        distance = np.hypot(rho - rho0, self._beta(rho) - z0).reshape(2, -1).min(axis=0)
         distance = np.minimum(distance, reach)
         return np.where(vertical >= 0.0, distance, -distance)
+
+    def target_mask(self, points) -> np.ndarray:
+        """``signed_distance(points) > 0`` without the distance: the point lies strictly above the bowl (the distance
+        to the surface, which does not hold it, is then positive), (N,) bool."""
+        q = as_points(points)
+        return q[:, 2] - self.height(q[:, :2]) > 0.0
+
+
+def _newton(bowl: GaussianBowl, rho, rho0, z0, lo, hi) -> np.ndarray:
+    """:data:`_NEWTON_STEPS` steps of Newton on g'(rho) = 0 from ``rho`` in its bracket [lo, hi], bisection where a
+    step would leave the bracket; returns the final rho (a fresh array).
+
+    A point whose (rho, lo, hi) a step leaves unchanged is at a fixed point of the step: it leaves the loop with the
+    value the remaining steps would give it.
+    """
+    out = rho.copy()
+    active = np.arange(len(rho))
+    r, a, b, r0, z = rho, lo, hi, rho0, z0  # the active points' state (never written in place)
+    for _ in range(_NEWTON_STEPS):
+        beta, slope, curve = bowl._profile(r)
+        first = (r - r0) + (beta - z) * slope
+        second = 1.0 + slope**2 + (beta - z) * curve
+        a_next = np.where(first < 0.0, r, a)
+        b_next = np.where(first > 0.0, r, b)
+        newton = r - first / np.where(second > 0.0, second, np.inf)
+        r_next = np.where((second > 0.0) & (newton > a_next) & (newton < b_next), newton, 0.5 * (a_next + b_next))
+        moving = (r_next != r) | (a_next != a) | (b_next != b)
+        out[active] = r_next
+        if not moving.all():
+            keep = np.flatnonzero(moving)
+            active = active[keep]
+            r_next, a_next, b_next, r0, z = r_next[keep], a_next[keep], b_next[keep], r0[keep], z[keep]
+            if not len(active):
+                break
+        r, a, b = r_next, a_next, b_next
+    return out
 
 
 @register_lesion("tilted_plane")

@@ -65,6 +65,10 @@ class NearCritical(Lesion):
         """Return the wrapped lesion's phi at tissue-frame ``points`` (N, 3), metres."""
         return self.base.signed_distance(points)
 
+    def target_mask(self, points) -> np.ndarray:
+        """Return the wrapped lesion's target mask at tissue-frame ``points`` (N, 3), (N,) bool."""
+        return self.base.target_mask(points)
+
     def axis_distance(self, points) -> np.ndarray:
         """Return the distance of ``points`` (N, 3) from the tube's axis segment, metres, (N,)."""
         q = as_points(points)

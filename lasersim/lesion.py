@@ -60,6 +60,13 @@ class Lesion(ABC):
     def signed_distance(self, points) -> np.ndarray:
         """Return phi at tissue-frame ``points`` (N, 3), metres, (N,); > 0 in the target."""
 
+    def target_mask(self, points) -> np.ndarray:
+        """Return where ``points`` (N, 3) lie in the target, ``signed_distance(points) > 0``, (N,) bool.
+
+        A subclass whose distance is costly overrides it with a cheaper test of the same sign.
+        """
+        return self.signed_distance(points) > 0.0
+
     def critical_distance(self, points) -> np.ndarray | None:
         """Return the signed distance to the critical region at ``points`` (N, 3), metres, (N,), or None.
 

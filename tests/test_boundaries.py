@@ -4,7 +4,8 @@ import numpy as np
 import pytest
 
 from lasersim import NonFiniteError, ParameterError, ShapeError, default_beam
-from lasersim.boundaries import PROJECT_BOWL_WIDTHS, GaussianBowl, SlopedMargin, project_bowls
+from lasersim.boundaries import _NEWTON_STEPS, PROJECT_BOWL_WIDTHS, GaussianBowl, SlopedMargin, _newton, project_bowls
+from lasersim.critical_lesion import NearCritical
 
 MM = 1e-3
 
@@ -31,6 +32,47 @@ def test_signed_distance_is_the_euclidean_distance_with_the_right_sign(bowl):
     # a point on the surface has distance zero
     on = np.column_stack((points[:, :2], bowl.height(points[:, :2])))
     np.testing.assert_allclose(bowl.signed_distance(on), 0.0, atol=1e-12)
+
+
+def _points_near(bowl, count, seed):
+    """Random points around ``bowl``, a tenth on its axis and a tenth on its surface."""
+    points = np.random.default_rng(seed).uniform([-6 * MM, -6 * MM, -5 * MM], [6 * MM, 6 * MM, 1 * MM], (count, 3))
+    points[:, :2] += bowl.center_xy
+    points[: count // 10, :2] = bowl.center_xy
+    surface = slice(count // 10, count // 5)
+    points[surface, 2] = bowl.height(points[surface, :2])
+    return points
+
+
+@pytest.mark.parametrize("bowl", project_bowls()[::2] + (GaussianBowl(3 * MM, 0.2 * MM, (-0.4 * MM, 1 * MM), 0.7 * MM),))
+def test_target_mask_is_the_sign_of_the_distance(bowl):
+    points = _points_near(bowl, 4000, 5)
+    np.testing.assert_array_equal(bowl.target_mask(points), bowl.signed_distance(points) > 0.0)
+    tubed = NearCritical({"kind": "gaussian_bowl", "depth": bowl.depth, "width": bowl.width,
+                          "center_xy": list(bowl.center_xy), "surface_z": bowl.surface_z},
+                         (0.0, -5 * MM, -4 * MM), (0.0, 5 * MM, -4 * MM), 0.5 * MM)
+    np.testing.assert_array_equal(tubed.target_mask(points), bowl.signed_distance(points) > 0.0)
+    plane = SlopedMargin(0.4, floor=0.3 * MM)  # the default: the distance's sign
+    np.testing.assert_array_equal(plane.target_mask(points), plane.signed_distance(points) > 0.0)
+
+
+def test_newton_leaves_a_point_at_its_fixed_point_with_the_value_every_step_gives():
+    """The refinement drops a point whose step changes nothing: the same floats as all the steps on every point."""
+    bowl = GaussianBowl(2 * MM, 0.8 * MM, (0.3 * MM, -0.2 * MM), 0.0)
+    points = _points_near(bowl, 3000, 6)
+    rho0 = np.hypot(points[:, 0] - bowl.center_xy[0], points[:, 1] - bowl.center_xy[1])
+    z0 = points[:, 2]
+    rho = rho0 * np.random.default_rng(7).uniform(0.5, 1.5, len(rho0))
+    lo, hi = np.maximum(rho - 0.5 * MM, 0.0), rho + 0.5 * MM
+    fast = _newton(bowl, rho, rho0, z0, lo, hi)
+    for _ in range(_NEWTON_STEPS):  # every step on every point
+        beta, slope, curve = bowl._profile(rho)
+        first = (rho - rho0) + (beta - z0) * slope
+        second = 1.0 + slope**2 + (beta - z0) * curve
+        lo, hi = np.where(first < 0.0, rho, lo), np.where(first > 0.0, rho, hi)
+        newton = rho - first / np.where(second > 0.0, second, np.inf)
+        rho = np.where((second > 0.0) & (newton > lo) & (newton < hi), newton, 0.5 * (lo + hi))
+    np.testing.assert_array_equal(fast, rho)
 
 
 def test_height_contains_and_field():
