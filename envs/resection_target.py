@@ -29,18 +29,20 @@ from __future__ import annotations
 import math
 import os
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
 from lasersim.errors import ConfigError
+from lasersim.lazy_import import lazy_module
 from lasersim.lesion import Lesion, lesion_from_config
 from lasersim.lesion_generators import FOOTPRINT_DEPTH
 from lasersim.lesion_splits import SPLITS, read_manifest, train_config
 from lasersim.resection_metrics import ResectionGrid
 from lasersim.sdf import SignedDistanceField
 from lasersim.units import MM3_PER_M3
+from lasersim.validation import as_points
 
 FIELD_DEPTH = 5e-3
 """Depth of the sampled fields, m (the deepest lesion, 3 mm, a tube below it, a margin)."""
@@ -88,18 +90,29 @@ def draw_lesion(split: str, rng: np.random.Generator) -> tuple[str, dict]:
 
 @dataclass(frozen=True, eq=False)
 class SampledLesion(Lesion):
-    """A lesion whose fields are sampled grids in the world frame (what the tissue carves against)."""
+    """A lesion whose fields are sampled grids in the world frame (what the tissue carves against).
+
+    Its fields are read through :func:`lasersim.contour_kernel.field_values` (compiled, the floats of
+    :meth:`~lasersim.sdf.SignedDistanceField.value` bit for bit, without its (8, N) temporaries): the metrics'
+    column table samples them at some 10^5 points per lesion.
+    """
 
     target: SignedDistanceField
     critical: SignedDistanceField | None = None
+    _arrays: tuple = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        arrays = lazy_module("lasersim.field_kernel").field_arrays
+        object.__setattr__(self, "_arrays", (arrays(self.target), None if self.critical is None else
+                                             arrays(self.critical)))
 
     def signed_distance(self, points) -> np.ndarray:
         """Return the sampled phi at world ``points`` (N, 3), m."""
-        return self.target.value(points)
+        return _field_values(points, self._arrays[0])
 
     def critical_distance(self, points) -> np.ndarray | None:
         """Return the sampled critical field at world ``points`` (N, 3), m, or None."""
-        return None if self.critical is None else self.critical.value(points)
+        return None if self.critical is None else _field_values(points, self._arrays[1])
 
     def healthy_below(self, points) -> np.ndarray:
         """Return where both fields are <= 0 at and everywhere below each of ``points`` (N, 3), (N,) bool.
@@ -110,10 +123,15 @@ class SampledLesion(Lesion):
         """
         points = np.asarray(points, dtype=np.float64)
         known = np.ones(len(points), dtype=bool)
-        for field in (self.target, self.critical):
-            if field is not None:
-                known &= (points[:, 2] <= field.origin[2]) & (field.value(points) <= 0.0)
+        for sampled in (self.target, self.critical):
+            if sampled is not None:
+                known &= (points[:, 2] <= sampled.origin[2]) & (sampled.value(points) <= 0.0)
         return known
+
+
+def _field_values(points, arrays: tuple) -> np.ndarray:
+    """:meth:`~lasersim.sdf.SignedDistanceField.value` at ``points`` (N, 3) of the field ``arrays``, compiled."""
+    return lazy_module("lasersim.contour_kernel").field_values(np.ascontiguousarray(as_points(points)), *arrays)
 
 
 def sample_lesion(lesion: Lesion, lower, upper, offset) -> SampledLesion:

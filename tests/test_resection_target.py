@@ -1,0 +1,40 @@
+"""A lesion placed on the tissue: its sampled fields read through the compiled kernel, the footprint's mask."""
+
+import numpy as np
+import pytest
+
+from lasersim import GaussianBowl, ShapeError
+from lasersim.critical_lesion import NearCritical
+from lasersim.envs.resection_target import sample_lesion
+
+MM = 1e-3
+
+
+@pytest.fixture(scope="module")
+def sampled():
+    bowl = {"kind": "gaussian_bowl", "depth": 1.5 * MM, "width": 0.9 * MM, "center_xy": [0.2 * MM, -0.1 * MM]}
+    lesion = NearCritical(bowl, (-3 * MM, 0.0, -2.2 * MM), (3 * MM, 0.4 * MM, -2.0 * MM), 0.5 * MM)
+    return sample_lesion(lesion, [-3 * MM, -3 * MM, -4 * MM], [3 * MM, 3 * MM, 0.2 * MM], np.array([1e-3, 0.0, 0.0]))
+
+
+def test_sampled_fields_are_the_fields_values_bit_for_bit_inside_and_outside_their_box(sampled):
+    points = np.random.default_rng(3).uniform([-5 * MM, -5 * MM, -6 * MM], [5 * MM, 5 * MM, 2 * MM], (5000, 3))
+    points[:100] = sampled.target.origin  # a corner node
+    np.testing.assert_array_equal(sampled.signed_distance(points), sampled.target.value(points))
+    np.testing.assert_array_equal(sampled.critical_distance(points), sampled.critical.value(points))
+    strided = np.asfortranarray(points)  # any layout the caller passes
+    np.testing.assert_array_equal(sampled.signed_distance(strided), sampled.target.value(points))
+    assert (sampled.critical_distance(points) > 0.0).any() and (sampled.signed_distance(points) > 0.0).any()
+
+
+def test_sampled_fields_reject_points_that_are_not_n_by_3(sampled):
+    with pytest.raises(ShapeError, match="points"):
+        sampled.signed_distance(np.zeros((4, 2)))
+    with pytest.raises(ShapeError, match="points"):
+        sampled.critical_distance(np.zeros(3))
+
+
+def test_a_lesion_without_critical_region_has_no_critical_field():
+    sampled = sample_lesion(GaussianBowl(1 * MM, 1 * MM), [-2 * MM, -2 * MM, -2 * MM], [2 * MM, 2 * MM, 0.2 * MM],
+                            np.zeros(3))
+    assert sampled.critical is None and sampled.critical_distance(np.zeros((2, 3))) is None
