@@ -135,7 +135,15 @@ class GaussianBowl(Lesion):
             spreads.append(np.broadcast_to(spread, rho0.shape))
         rho, spread = np.concatenate(starts), np.concatenate(spreads)
         rho0, z0 = np.tile(rho0, 2), np.tile(z0, 2)
-        rho = _newton(self, rho, rho0, z0, np.maximum(rho - spread, 0.0), rho + spread)
+        lo, hi = np.maximum(rho - spread, 0.0), rho + spread
+        for _ in range(_NEWTON_STEPS):  # Newton on g'(rho) = 0, bisection where it would leave the bracket
+            beta, slope, curve = self._profile(rho)
+            first = (rho - rho0) + (beta - z0) * slope
+            second = 1.0 + slope**2 + (beta - z0) * curve
+            lo = np.where(first < 0.0, rho, lo)
+            hi = np.where(first > 0.0, rho, hi)
+            newton = rho - first / np.where(second > 0.0, second, np.inf)
+            rho = np.where((second > 0.0) & (newton > lo) & (newton < hi), newton, 0.5 * (lo + hi))
         distance = np.hypot(rho - rho0, self._beta(rho) - z0).reshape(2, -1).min(axis=0)
         distance = np.minimum(distance, reach)
         return np.where(vertical >= 0.0, distance, -distance)
@@ -145,36 +153,6 @@ class GaussianBowl(Lesion):
         to the surface, which does not hold it, is then positive), (N,) bool."""
         q = as_points(points)
         return q[:, 2] - self.height(q[:, :2]) > 0.0
-
-
-def _newton(bowl: GaussianBowl, rho, rho0, z0, lo, hi) -> np.ndarray:
-    """:data:`_NEWTON_STEPS` steps of Newton on g'(rho) = 0 from ``rho`` in its bracket [lo, hi], bisection where a
-    step would leave the bracket; returns the final rho (a fresh array).
-
-    A point whose (rho, lo, hi) a step leaves unchanged is at a fixed point of the step: it leaves the loop with the
-    value the remaining steps would give it.
-    """
-    out = rho.copy()
-    active = np.arange(len(rho))
-    r, a, b, r0, z = rho, lo, hi, rho0, z0  # the active points' state (never written in place)
-    for _ in range(_NEWTON_STEPS):
-        beta, slope, curve = bowl._profile(r)
-        first = (r - r0) + (beta - z) * slope
-        second = 1.0 + slope**2 + (beta - z) * curve
-        a_next = np.where(first < 0.0, r, a)
-        b_next = np.where(first > 0.0, r, b)
-        newton = r - first / np.where(second > 0.0, second, np.inf)
-        r_next = np.where((second > 0.0) & (newton > a_next) & (newton < b_next), newton, 0.5 * (a_next + b_next))
-        moving = (r_next != r) | (a_next != a) | (b_next != b)
-        out[active] = r_next
-        if not moving.all():
-            keep = np.flatnonzero(moving)
-            active = active[keep]
-            r_next, a_next, b_next, r0, z = r_next[keep], a_next[keep], b_next[keep], r0[keep], z[keep]
-            if not len(active):
-                break
-        r, a, b = r_next, a_next, b_next
-    return out
 
 
 @register_lesion("tilted_plane")

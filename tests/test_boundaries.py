@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from lasersim import NonFiniteError, ParameterError, ShapeError, default_beam
-from lasersim.boundaries import _NEWTON_STEPS, PROJECT_BOWL_WIDTHS, GaussianBowl, SlopedMargin, _newton, project_bowls
+from lasersim.boundaries import PROJECT_BOWL_WIDTHS, GaussianBowl, SlopedMargin, project_bowls
 from lasersim.critical_lesion import NearCritical
 
 MM = 1e-3
@@ -54,25 +54,6 @@ def test_target_mask_is_the_sign_of_the_distance(bowl):
     np.testing.assert_array_equal(tubed.target_mask(points), bowl.signed_distance(points) > 0.0)
     plane = SlopedMargin(0.4, floor=0.3 * MM)  # the default: the distance's sign
     np.testing.assert_array_equal(plane.target_mask(points), plane.signed_distance(points) > 0.0)
-
-
-def test_newton_leaves_a_point_at_its_fixed_point_with_the_value_every_step_gives():
-    """The refinement drops a point whose step changes nothing: the same floats as all the steps on every point."""
-    bowl = GaussianBowl(2 * MM, 0.8 * MM, (0.3 * MM, -0.2 * MM), 0.0)
-    points = _points_near(bowl, 3000, 6)
-    rho0 = np.hypot(points[:, 0] - bowl.center_xy[0], points[:, 1] - bowl.center_xy[1])
-    z0 = points[:, 2]
-    rho = rho0 * np.random.default_rng(7).uniform(0.5, 1.5, len(rho0))
-    lo, hi = np.maximum(rho - 0.5 * MM, 0.0), rho + 0.5 * MM
-    fast = _newton(bowl, rho, rho0, z0, lo, hi)
-    for _ in range(_NEWTON_STEPS):  # every step on every point
-        beta, slope, curve = bowl._profile(rho)
-        first = (rho - rho0) + (beta - z0) * slope
-        second = 1.0 + slope**2 + (beta - z0) * curve
-        lo, hi = np.where(first < 0.0, rho, lo), np.where(first > 0.0, rho, hi)
-        newton = rho - first / np.where(second > 0.0, second, np.inf)
-        rho = np.where((second > 0.0) & (newton > lo) & (newton < hi), newton, 0.5 * (lo + hi))
-    np.testing.assert_array_equal(fast, rho)
 
 
 def test_height_contains_and_field():
