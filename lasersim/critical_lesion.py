@@ -108,10 +108,18 @@ def _tube(anchor: np.ndarray, direction: np.ndarray, half_length: float) -> tupl
     return anchor - half_length * direction, anchor + half_length * direction
 
 
-def _clearance(tree: cKDTree, start: np.ndarray, end: np.ndarray, radius: float) -> float:
+def _closer(tree: cKDTree, start: np.ndarray, end: np.ndarray, radius: float, gap: float) -> bool:
+    """Whether the tube's clearance to the boundary samples, (the least distance of its axis samples) - ``radius``,
+    is below ``gap``.
+
+    The tree is asked only for neighbours within a bound a little above ``gap + radius`` (its search prunes the rest):
+    every distance up to the bound comes back as the unbounded query gives it, and an axis sample without one lies
+    farther than the bound, where the clearance exceeds ``gap`` however it is rounded.
+    """
     count = int(np.ceil(np.linalg.norm(end - start) / CLEARANCE_PITCH)) + 1
     axis = start + np.linspace(0.0, 1.0, count)[:, None] * (end - start)
-    return float(tree.query(axis)[0].min()) - radius
+    bound = (gap + radius) * (1.0 + 1e-6) + 1e-9  # beyond it the clearance exceeds gap by far more than rounding
+    return float(tree.query(axis, distance_upper_bound=bound)[0].min()) - radius < gap
 
 
 @register_generator("near_critical")
@@ -139,7 +147,7 @@ def sample_near_critical(rng: np.random.Generator) -> dict:
     low, high = 0.0, half_length  # clearance grows with the step along the ray; bisect it to the gap drawn
     for _ in range(_BISECTIONS):
         middle = 0.5 * (low + high)
-        if _clearance(tree, *_tube(origin + middle * ray, direction, half_length), radius) < gap:
+        if _closer(tree, *_tube(origin + middle * ray, direction, half_length), radius, gap):
             low = middle
         else:
             high = middle

@@ -13,6 +13,8 @@ no training or tuning may read it.
 from __future__ import annotations
 
 import argparse
+import copy
+import functools
 import json
 from pathlib import Path
 
@@ -57,7 +59,21 @@ def train_generator(seed: int) -> str:
 
 
 def train_config(seed: int) -> dict:
-    """Return the config of train lesion ``seed`` (bit for bit per seed)."""
+    """Return the config of train lesion ``seed`` (bit for bit per seed; a fresh copy of a draw kept for the last
+    :data:`TRAIN_CONFIGS_KEPT` seeds: an env revisiting a lesion does not draw it again).
+
+    Raises:
+        ParameterError: ``seed`` is not an integer >= 0.
+    """
+    return copy.deepcopy(_train_config(as_count(seed, "train lesion seed", minimum=0)))
+
+
+TRAIN_CONFIGS_KEPT = 256
+"""Train lesion configs :func:`train_config` keeps per process (a few kB each)."""
+
+
+@functools.lru_cache(maxsize=TRAIN_CONFIGS_KEPT)
+def _train_config(seed: int) -> dict:
     return sample_config(*_train_draw(seed))
 
 

@@ -63,3 +63,27 @@ def test_bad_tubes_are_named_errors():
 def test_equal_draws_are_equal_and_hash_alike():
     first, second = generate("near_critical", 1), generate("near_critical", 1)
     assert first == second and hash(first) == hash(second) and first != generate("near_critical", 2)
+
+
+def test_the_bounded_clearance_test_answers_as_the_unbounded_distance():
+    """``_closer`` asks the tree only for neighbours near ``gap + radius``: the same answer as the least distance of
+    every axis sample, also for clearances within rounding of the gap."""
+    from scipy.spatial import cKDTree
+
+    from lasersim.critical_lesion import CLEARANCE_PITCH, _closer
+
+    rng = np.random.default_rng(4)
+    surface = rng.uniform(-3 * MM, 3 * MM, (4000, 3))
+    tree = cKDTree(surface)
+    answers = []
+    for _ in range(200):
+        start, end = rng.uniform(-5 * MM, 5 * MM, (2, 3))
+        radius = rng.uniform(0.1, 0.5) * MM
+        count = int(np.ceil(np.linalg.norm(end - start) / CLEARANCE_PITCH)) + 1
+        axis = start + np.linspace(0.0, 1.0, count)[:, None] * (end - start)
+        exact = float(tree.query(axis)[0].min()) - radius
+        for gap in (rng.uniform(0.0, 2.0) * MM, exact, np.nextafter(exact, np.inf), np.nextafter(exact, -np.inf)):
+            if gap >= 0.0:
+                answers.append(_closer(tree, start, end, radius, gap))
+                assert answers[-1] == (exact < gap)
+    assert 0 < sum(answers) < len(answers)  # both answers met

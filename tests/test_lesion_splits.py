@@ -11,6 +11,7 @@ from lasersim.lesion_generators import sample_config
 from lasersim.lesion_splits import (
     SPLIT_GENERATORS,
     TEST_MANIFEST,
+    _train_draw,
     draw_manifest,
     main,
     read_manifest,
@@ -76,3 +77,13 @@ def test_a_train_seed_must_be_an_integer_at_least_zero(seed):
     for draw in (train_generator, train_config):
         with pytest.raises(ParameterError, match="train lesion seed must be an integer >= 0"):
             draw(seed)
+
+
+def test_train_config_returns_a_fresh_copy_of_the_same_draw():
+    first = train_config(11)
+    first["kind"] = "changed"  # a caller's edit does not reach the kept draw
+    again = train_config(11)
+    assert again["kind"] != "changed"
+    assert json.dumps(again) == json.dumps(sample_config(*_train_draw(11)))  # the draw itself, bit for bit
+    with pytest.raises(ParameterError, match="train lesion seed"):
+        train_config(11.0)  # a float equal to a kept seed is still refused
