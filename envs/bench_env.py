@@ -68,7 +68,8 @@ its last (runs of 100 steps taken in turn along the episodes, the protocol befor
 rate);
 :func:`resection_reset_figures`: ``resection_fresh_reset_ms``, a reset onto a train lesion not seen before (what
 every episode of the train split pays: its lesion is drawn anew, so the timed runs' reset, on a cached lesion, leaves
-it out), beside ``resection_cached_reset_ms`` and the lesions' mean budget ``resection_fresh_budget``;
+it out), beside ``resection_cached_reset_ms`` and the lesions' mean budget ``resection_fresh_budget``; and
+:func:`bowl_field_figures`, a bowl lesion's field sampled by the compiled distance against its numpy reference;
 ``resection_{arm}_own_steps_per_s`` for ``none`` and ``kinematic``: the same with ``task.compiled = False``
 (the surgery's own pulse path, the reference of :mod:`lasersim.envs.resection_pulse`), and
 ``resection_{arm}_nominal_steps_per_s``: the same env with ``randomize=False`` (no pointing noise: every
@@ -119,6 +120,7 @@ from lasersim.envs.gym_env import ENV_ID
 from lasersim.envs.heightfield import write_heights
 from lasersim.envs.resection_env import ENV_ID as RESECTION_ID
 from lasersim.lazy_import import lazy_module
+from lasersim.lesion_splits import train_generator, train_lesion
 from lasersim.rotation import incident_vector
 from lasersim.tissue import TissueState
 
@@ -723,7 +725,25 @@ def resection_reset_figures() -> dict[str, float]:
     finally:
         env.close()
     return {"resection_fresh_reset_ms": passes[0], "resection_cached_reset_ms": passes[1],
-            "resection_fresh_budget": float(np.mean(budgets))}
+            "resection_fresh_budget": float(np.mean(budgets)), **bowl_field_figures()}
+
+
+def bowl_field_figures() -> dict[str, float]:
+    """``bowl_field_ms``: sampling the first ``bowl`` lesion of the train split on a 66 x 66 x 27-node grid at 0.2 mm
+    (13 x 13 x 5.2 mm, a train lesion's field box; best of :data:`REPEATS`), beside ``bowl_field_reference_ms``, the
+    numpy reference (``signed_distance(..., compiled=False)``), their ratio and ``bowl_field_identical``."""
+    seed = next(s for s in range(1000) if train_generator(s) == "bowl")
+    bowl = train_lesion(seed)
+    axes = [np.arange(66) * 2e-4 - 6.5e-3, np.arange(66) * 2e-4 - 6.5e-3, np.arange(27) * 2e-4 - 5e-3]
+    nodes = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
+    values = {}
+
+    def field(compiled: bool):
+        return lambda: values.__setitem__(compiled, bowl.signed_distance(nodes, compiled=compiled))
+
+    fast, reference = (best_of(field(compiled), repeats=REPEATS, warmup=1) for compiled in (True, False))
+    return {"bowl_field_ms": fast * 1e3, "bowl_field_reference_ms": reference * 1e3,
+            "bowl_field_speedup": reference / fast, "bowl_field_identical": bool(np.array_equal(*values.values()))}
 
 
 def resection_figures() -> dict[str, float]:

@@ -17,7 +17,11 @@ lies in the meridian plane of the query point: the 1D problem
 :math:`\beta(\rho) = z_s - D e^{-\rho^2 / 2w^2}` is solved by sampling its
 bracket and the curved part :math:`\rho < 4w`, then safeguarded Newton from the best
 sample of each. Checked against dense sampling: typically within 1e-9 m, at worst
-about 0.5 um where two basins are nearly equidistant (a hundredth of a voxel).
+about 0.5 um where two basins are nearly equidistant (a hundredth of a voxel). The
+distance runs through :mod:`lasersim.bowl_kernel` (numba, a pass per stage around numpy's
+``exp``: 3-4x the numpy reference, ``signed_distance(..., compiled=False)``, with its floats bit
+for bit): sampling a train bowl's field is most of a new lesion's reset in the resection env.
+:meth:`GaussianBowl.target_mask` tells the sign alone from the height.
 
 :func:`project_bowls` returns the six bowls of the experiments, from narrower
 than the beam (:math:`w < \sigma_G = 0.6486` mm) to much wider. The paper uses six
@@ -40,6 +44,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from lasersim.errors import ParameterError
+from lasersim.lazy_import import lazy_module
 from lasersim.lesion import Lesion, register_lesion
 from lasersim.units import M_PER_MM
 from lasersim.validation import as_array, as_points, as_positive
@@ -107,13 +112,42 @@ class GaussianBowl(Lesion):
         q = as_points(points)
         return (q[:, 2] > self.height(q[:, :2])) & (q[:, 2] <= self.surface_z)
 
-    def signed_distance(self, points) -> np.ndarray:
-        """Return the Euclidean signed distance to the bowl surface (N,), metres; > 0 above it."""
+    def signed_distance(self, points, compiled: bool = True) -> np.ndarray:
+        """Return the Euclidean signed distance to the bowl surface (N,), metres; > 0 above it.
+
+        ``compiled`` False: the numpy reference (:mod:`lasersim.bowl_kernel` gives its floats bit for bit).
+        """
         q = as_points(points)
         out = np.empty(len(q))
+        distance = self._compiled_distance if compiled else self._signed_distance
         for start in range(0, len(q), _CHUNK):
             block = slice(start, start + _CHUNK)
-            out[block] = self._signed_distance(q[block])
+            out[block] = distance(q[block])
+        return out
+
+    def _compiled_distance(self, q: np.ndarray) -> np.ndarray:
+        """:meth:`_signed_distance` through :mod:`lasersim.bowl_kernel`: a compiled pass per stage, numpy's ``exp``."""
+        kernel = lazy_module("lasersim.bowl_kernel")
+        n = len(q)
+        inv_w2 = 1.0 / self.width**2
+        scale = -0.5 * inv_w2
+        rho0 = np.hypot(q[:, 0] - self._center[0], q[:, 1] - self._center[1])
+        z0 = q[:, 2]
+        vertical = z0 - self._beta(rho0)
+        ramp = np.arange(_SAMPLES) / (_SAMPLES - 1)
+        samples, exps = np.empty((n, 2 * _SAMPLES)), np.empty((n, 2 * _SAMPLES))
+        kernel.sample_arguments(rho0, vertical, ramp, 4.0 * self.width, scale, samples, exps)
+        np.exp(exps, out=exps)
+        rho, lo, hi, step = np.empty(2 * n), np.empty(2 * n), np.empty(2 * n), np.empty(2 * n)
+        kernel.best_samples(rho0, z0, vertical, samples, exps, self.surface_z, self.depth,
+                            4.0 * self.width / (_SAMPLES - 1), scale, rho, lo, hi, step)
+        rho0_twice, z0_twice = np.tile(rho0, 2), np.tile(z0, 2)
+        for _ in range(_NEWTON_STEPS):
+            np.exp(step, out=step)
+            kernel.newton_step(rho, rho0_twice, z0_twice, lo, hi, step, self.surface_z, self.depth, inv_w2, scale)
+        np.exp(step, out=step)
+        out = np.empty(n)
+        kernel.nearest_distance(rho, rho0, z0, step, vertical, self.surface_z, self.depth, out)
         return out
 
     def _signed_distance(self, q: np.ndarray) -> np.ndarray:

@@ -65,7 +65,8 @@ def _resection_keys() -> set[str]:
              for kind in ("steps_per_s", "speedup")}
     keys |= {f"{env}{arm}_qp_steps_per_s" for env in ("", "resection_") for arm in ("kinematic", "physics")}
     keys.add("resection_kinematic_no_contour_steps_per_s")
-    keys |= {"resection_fresh_reset_ms", "resection_cached_reset_ms", "resection_fresh_budget"}
+    keys |= {"resection_fresh_reset_ms", "resection_cached_reset_ms", "resection_fresh_budget", "bowl_field_ms",
+             "bowl_field_reference_ms", "bowl_field_speedup", "bowl_field_identical"}
     keys |= {f"resection_none_reference_ms_{stage}" for stage in (*bench_env.RESECTION_REFERENCE_STAGES, "step")}
     keys |= {"resection_none_reference_speedup", "resection_none_reference_identical"}
     keys |= {"contour_objective_ms", "contour_fire_ms", "contour_speedup", "ik_qp_ms", "ik_gauss_newton_ms",
@@ -123,6 +124,7 @@ def test_bench_env_prints_one_json_object(capsys, monkeypatch):
     assert set(report) == expected
     assert report.pop("none_reference_identical") is True  # the numpy paths end on the same tissue, bit for bit
     assert report.pop("resection_none_reference_identical") is True  # own path, scored from scratch: the same step
+    assert report.pop("bowl_field_identical") is True  # the compiled bowl distance: numpy's floats
     assert all(np.isfinite(value) for value in report.values())
     assert report["none_vec2_speedup"] == pytest.approx(report["none_vec2_steps_per_s"] / report["none_steps_per_s"])
 

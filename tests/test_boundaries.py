@@ -56,6 +56,16 @@ def test_target_mask_is_the_sign_of_the_distance(bowl):
     np.testing.assert_array_equal(plane.target_mask(points), plane.signed_distance(points) > 0.0)
 
 
+@pytest.mark.parametrize("bowl", project_bowls() + (GaussianBowl(3 * MM, 0.2 * MM, (-0.4 * MM, 1 * MM), 0.7 * MM),))
+def test_the_compiled_distance_is_the_numpy_reference_bit_for_bit(bowl):
+    """Far and near, on the axis, on the surface, at the apex, and across the kernel's blocks."""
+    points = _points_near(bowl, 20000, 8)
+    points[-50:] = [*bowl.center_xy, bowl.surface_z - bowl.depth]  # the apex: vertical 0
+    np.testing.assert_array_equal(bowl.signed_distance(points), bowl.signed_distance(points, compiled=False))
+    far = np.random.default_rng(9).uniform(-1.0, 1.0, (500, 3))  # a metre away: wide brackets, no curved part
+    np.testing.assert_array_equal(bowl.signed_distance(far), bowl.signed_distance(far, compiled=False))
+
+
 def test_height_contains_and_field():
     bowl = GaussianBowl(2 * MM, 1 * MM, (0.5 * MM, 0.0), 0.0)
     assert bowl.height([[0.5 * MM, 0.0]])[0] == pytest.approx(-2 * MM)
