@@ -114,6 +114,10 @@ class SampledLesion(Lesion):
         """Return the sampled critical field at world ``points`` (N, 3), m, or None."""
         return None if self.critical is None else _field_values(points, self._arrays[1])
 
+    def sampled_fields(self) -> tuple[SignedDistanceField, SignedDistanceField | None]:
+        """Return the target and critical grids (None: no critical region)."""
+        return self.target, self.critical
+
     def healthy_below(self, points) -> np.ndarray:
         """Return where both fields are <= 0 at and everywhere below each of ``points`` (N, 3), (N,) bool.
 

@@ -67,6 +67,15 @@ class Lesion(ABC):
         """
         return self.signed_distance(points) > 0.0
 
+    def sampled_fields(self) -> tuple[SignedDistanceField, SignedDistanceField | None] | None:
+        """Return the grids whose values :meth:`signed_distance` and :meth:`critical_distance` are
+        (:meth:`SignedDistanceField.value` of them, bit for bit), or None (the default: an analytic lesion).
+
+        A caller that samples many points (the resection metrics' column table) reads such a lesion's grids
+        through the compiled kernels.
+        """
+        return None
+
     def critical_distance(self, points) -> np.ndarray | None:
         """Return the signed distance to the critical region at ``points`` (N, 3), metres, (N,), or None.
 

@@ -91,6 +91,28 @@ class _Fields:
     def __init__(self, lesion: Lesion, offset: np.ndarray) -> None:
         self.lesion, self.offset = lesion, offset
         self.has_critical = lesion.critical_distance(np.zeros((1, 3))) is not None
+        grids = lesion.sampled_fields()
+        if grids is None:
+            self.grids = None
+        else:  # the grids' arrays for the compiled columns (lasersim.column_kernel), numba imported here
+            arrays = lazy_module("lasersim.field_kernel").field_arrays
+            self.grids = tuple(None if grid is None else arrays(grid) for grid in grids)
+
+    def columns(self, xy, top, length, count: int) -> tuple[np.ndarray, np.ndarray]:
+        """Return phi and the critical field (N, ``count``) at ``count`` points evenly from each column's top down
+        ``length``: the values ``self(points)`` gives at them (a sampled lesion's in one compiled call per field)."""
+        fractions = np.linspace(0.0, 1.0, count)
+        if self.grids is None:
+            z = top[:, None] - length[:, None] * fractions
+            points = np.column_stack((np.repeat(xy, count, axis=0), z.ravel()))
+            return tuple(v.reshape(z.shape) for v in self(points))
+        sample = lazy_module("lasersim.column_kernel").field_columns
+        xy, top, length = (np.ascontiguousarray(a, dtype=np.float64) for a in (xy, top, length))
+        phi = sample(xy, top, length, fractions, self.offset, *self.grids[0])
+        critical = self.grids[1]
+        if critical is None or not self.has_critical:
+            return phi, np.full(phi.shape, -np.inf)
+        return phi, sample(xy, top, length, fractions, self.offset, *critical)
 
     def __call__(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         if len(points) == 0:
@@ -118,13 +140,6 @@ def _crossings(fields: _Fields, xy, top, length, values, which: int):
     return column, s_lo + (s_hi - s_lo) * v_lo / (v_lo - v_hi)
 
 
-def _sample(fields: _Fields, xy, top, length, count: int) -> tuple[np.ndarray, np.ndarray]:
-    """Return phi and the critical field at ``count`` points evenly from each column's top down ``length``."""
-    z = top[:, None] - length[:, None] * np.linspace(0.0, 1.0, count)
-    points = np.column_stack((np.repeat(xy, count, axis=0), z.ravel()))
-    return tuple(v.reshape(z.shape) for v in fields(points))
-
-
 def _column_events(fields: _Fields, xy, top, length, step: float):
     """Return (column, depth below top, field) of every class change along the columns.
 
@@ -134,7 +149,7 @@ def _column_events(fields: _Fields, xy, top, length, step: float):
     is refined (:func:`_crossings`).
     """
     cells = max(1, int(np.ceil(length.max(initial=0.0) / (COARSE_FACTOR * step))))
-    coarse = _sample(fields, xy, top, length, cells + 1)
+    coarse = fields.columns(xy, top, length, cells + 1)
     cell_length = length / cells
     fields_used = (0, 1) if fields.has_critical else (0,)
     suspect = np.zeros((len(xy), cells), dtype=bool)
@@ -143,7 +158,7 @@ def _column_events(fields: _Fields, xy, top, length, step: float):
         suspect |= ((a > 0.0) != (b > 0.0)) | (np.abs(a) + np.abs(b) < 1.5 * cell_length[:, None])
     column, cell = np.nonzero(suspect)
     sub_top = top[column] - cell * cell_length[column]
-    fine = _sample(fields, xy[column], sub_top, cell_length[column], COARSE_FACTOR + 1)
+    fine = fields.columns(xy[column], sub_top, cell_length[column], COARSE_FACTOR + 1)
     events = []
     for which in fields_used:
         sub, depth = _crossings(fields, xy[column], sub_top, cell_length[column], fine[which], which)

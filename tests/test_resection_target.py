@@ -38,3 +38,25 @@ def test_a_lesion_without_critical_region_has_no_critical_field():
     sampled = sample_lesion(GaussianBowl(1 * MM, 1 * MM), [-2 * MM, -2 * MM, -2 * MM], [2 * MM, 2 * MM, 0.2 * MM],
                             np.zeros(3))
     assert sampled.critical is None and sampled.critical_distance(np.zeros((2, 3))) is None
+
+
+def test_the_column_table_of_sampled_fields_is_the_generic_points_table(sampled):
+    """The metrics' column table read through the compiled columns (``sampled_fields``) equals the one built from
+    ``signed_distance`` and ``critical_distance`` at points, bit for bit."""
+    from lasersim.lesion import Lesion
+    from lasersim.resection_metrics import ResectionGrid
+
+    class Points(Lesion):  # the same lesion seen only through its distances
+        def signed_distance(self, points):
+            return sampled.signed_distance(points)
+
+        def critical_distance(self, points):
+            return sampled.critical_distance(points)
+
+    axis = np.arange(-2.5 * MM, 2.5 * MM, 0.1 * MM) + 1e-3
+    pristine = np.full((len(axis), len(axis)), 0.0)
+    grids = [ResectionGrid(axis, axis, pristine, lesion, depth=4 * MM) for lesion in (sampled, Points())]
+    assert sampled.sampled_fields() is not None and Points().sampled_fields() is None
+    np.testing.assert_array_equal(grids[0]._starts, grids[1]._starts)
+    np.testing.assert_array_equal(grids[0]._classes, grids[1]._classes)
+    assert (grids[0]._classes == 2).any() and grids[0].target_mm3 == grids[1].target_mm3 > 0.0  # critical and target
