@@ -108,6 +108,7 @@ ratios and ``ik_gauss_newton_max_dq_rad``, the largest joint difference of the t
 
 from __future__ import annotations
 
+import itertools
 import time
 from collections import defaultdict
 
@@ -115,7 +116,8 @@ import gymnasium
 import numpy as np
 
 from lasersim.benchmarking import best_of
-from lasersim.envs import resection_pulse
+from lasersim.boundaries import GaussianBowl
+from lasersim.envs import resection_pulse, resection_task
 from lasersim.envs.gym_env import ENV_ID
 from lasersim.envs.heightfield import write_heights
 from lasersim.envs.resection_env import ENV_ID as RESECTION_ID
@@ -470,12 +472,14 @@ def _resection(arm: str, config: dict | None = None, compiled: bool = True, **op
 
 
 def _episode(env, actions: np.ndarray, step=None, reset: bool = True) -> int:
-    """Reset ``env`` with seed 0 (``reset``) and step it with ``actions`` until its episode ends (``step``: the env's
-    ``step``, or a timed one); return the steps."""
+    """Reset ``env`` with seed 0 (``reset``) and step it with ``actions`` until its episode ends or they run out
+    (``step``: the env's ``step``, or a timed one); return the steps."""
     if reset:
         env.reset(seed=0)
     step = env.step if step is None else step
-    for count, action in enumerate(actions, 1):
+    count = 0
+    for action in actions:
+        count += 1
         _, _, terminated, truncated, _ = step(action)
         if terminated or truncated:
             break
@@ -483,12 +487,13 @@ def _episode(env, actions: np.ndarray, step=None, reset: bool = True) -> int:
 
 
 def _resection_run(arm: str, config: dict | None = None, **options):
-    """A :func:`_resection` env, a callable that runs its timed run (:func:`_episode`) and the run's steps."""
+    """A :func:`_resection` env, a callable that runs its timed run (:func:`_episode`) and a list that gets each run's
+    steps (the same every run: the episode is seeded)."""
     env, actions = _resection(arm, config, **options)
-    steps = _episode(env, actions)  # the same every run: the episode is seeded
+    steps: list[int] = []
 
     def run() -> None:
-        _episode(env, actions)
+        steps.append(_episode(env, actions))
 
     return env, run, steps
 
@@ -498,7 +503,8 @@ def resection_steps_per_second(arm: str, config: dict | None = None, **options) 
     warm-up; module docstring)."""
     env, run, steps = _resection_run(arm, config, **options)
     try:
-        return steps / best_of(run, repeats=REPEATS, warmup=1)
+        seconds = best_of(run, repeats=REPEATS, warmup=1)
+        return steps[-1] / seconds
     finally:
         env.close()
 
@@ -512,7 +518,7 @@ def resection_compiled_figures(arm: str) -> dict[str, float]:
             for compiled, options in ((True, {}), (False, {}), (True, {"randomize": False}))]
     try:
         seconds = _interleaved_best([run for _, run, _ in runs], RESECTION_ROUNDS)
-        fast, own, nominal = (steps / best for (_, _, steps), best in zip(runs, seconds))
+        fast, own, nominal = (steps[-1] / best for (_, _, steps), best in zip(runs, seconds))
     finally:
         for env, _, _ in runs:
             env.close()
@@ -706,13 +712,16 @@ pass)."""
 
 def resection_reset_figures() -> dict[str, float]:
     """``resection_fresh_reset_ms``: the mean ms of a ``LaserResection-v0`` reset onto a train lesion the env has not
-    placed yet (seeds 1 to :data:`FRESH_RESETS`, arm="none", after a warm-up reset: the lesion drawn, its fields
-    sampled, its metrics' column table built), beside ``resection_cached_reset_ms``, the same resets again (the
-    lesions cached: the per-episode work alone), and ``resection_fresh_budget``, their mean pulse budget: an episode
-    of the train split, where every reset draws a new lesion, is one fresh reset and that many steps."""
+    placed yet (seeds 1 to :data:`FRESH_RESETS`, arm="none", after a warm-up reset and bowl distance: the lesion
+    drawn, its fields sampled, its metrics' column table built), beside ``resection_cached_reset_ms``, the same resets
+    again (the lesions cached: the per-episode work alone), and ``resection_fresh_budget``, their mean pulse budget:
+    an episode of the train split, where every reset draws a new lesion, is one fresh reset and that many steps."""
+    if FRESH_RESETS > resection_task.CACHE_SIZE:  # the warm-up lesion is the one the second pass evicts
+        raise ValueError(f"FRESH_RESETS must be at most the task's CACHE_SIZE {resection_task.CACHE_SIZE}")
     env = gymnasium.make(RESECTION_ID, arm="none")
     try:
         env.reset(seed=0)
+        GaussianBowl(1e-3, 1e-3).signed_distance(np.zeros((1, 3)))  # its kernel loaded (seed 0's lesion is no bowl)
         passes, budgets = [], []
         for _ in range(2):
             seconds = []
@@ -720,35 +729,44 @@ def resection_reset_figures() -> dict[str, float]:
                 start = time.perf_counter()
                 env.reset(seed=seed)
                 seconds.append(time.perf_counter() - start)
-                budgets.append(env.unwrapped.task.target.budget)
+                if len(passes) == 0:
+                    budgets.append(env.unwrapped.task.target.budget)
             passes.append(1e3 * float(np.mean(seconds)))
     finally:
         env.close()
     return {"resection_fresh_reset_ms": passes[0], "resection_cached_reset_ms": passes[1],
-            "resection_fresh_budget": float(np.mean(budgets)), **bowl_field_figures()}
+            "resection_fresh_budget": float(np.mean(budgets))}
 
 
 def bowl_field_figures() -> dict[str, float]:
-    """``bowl_field_ms``: sampling the first ``bowl`` lesion of the train split on a 66 x 66 x 27-node grid at 0.2 mm
-    (13 x 13 x 5.2 mm, a train lesion's field box; best of :data:`REPEATS`), beside ``bowl_field_reference_ms``, the
-    numpy reference (``signed_distance(..., compiled=False)``), their ratio and ``bowl_field_identical``."""
-    seed = next(s for s in range(1000) if train_generator(s) == "bowl")
-    bowl = train_lesion(seed)
-    axes = [np.arange(66) * 2e-4 - 6.5e-3, np.arange(66) * 2e-4 - 6.5e-3, np.arange(27) * 2e-4 - 5e-3]
-    nodes = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
+    """``bowl_field_ms``: the field of the first ``bowl`` lesion of the train split sampled on its resection env's
+    grid (:func:`~lasersim.envs.resection_target.sample_lesion`'s nodes; best of :data:`REPEATS`), beside
+    ``bowl_field_reference_ms``, the numpy reference (``signed_distance(..., compiled=False)``), their ratio and
+    ``bowl_field_identical``."""
+    seed = next(s for s in itertools.count() if train_generator(s) == "bowl")
+    env = gymnasium.make(RESECTION_ID, arm="none", lesion=f"train_{seed}")
+    try:
+        env.reset(seed=0)
+        target = env.unwrapped.task.target
+        field, top, bowl = target.sampled.target, target.top, target.lesion
+    finally:
+        env.close()
+    axes = [field.origin[k] + field.spacing[k] * np.arange(field.values.shape[k]) for k in range(3)]
+    nodes = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3) - top  # the lesion's frame
     values = {}
 
-    def field(compiled: bool):
+    def sample(compiled: bool):
         return lambda: values.__setitem__(compiled, bowl.signed_distance(nodes, compiled=compiled))
 
-    fast, reference = (best_of(field(compiled), repeats=REPEATS, warmup=1) for compiled in (True, False))
+    fast, reference = (best_of(sample(compiled), repeats=REPEATS, warmup=1) for compiled in (True, False))
     return {"bowl_field_ms": fast * 1e3, "bowl_field_reference_ms": reference * 1e3,
-            "bowl_field_speedup": reference / fast, "bowl_field_identical": bool(np.array_equal(*values.values()))}
+            "bowl_field_speedup": reference / fast, "bowl_field_identical": bool(np.array_equal(*values.values())),
+            "bowl_field_nodes": float(len(nodes))}
 
 
 def resection_figures() -> dict[str, float]:
     """The ``LaserResection-v0`` and ``gauss_newton`` figures of the module docstring, from one run."""
-    figures = resection_reset_figures()
+    figures = {**resection_reset_figures(), **bowl_field_figures()}
     for arm in ("none", "kinematic"):
         figures.update(resection_compiled_figures(arm))
     figures["resection_physics_steps_per_s"] = resection_steps_per_second("physics")

@@ -114,8 +114,12 @@ class SampledLesion(Lesion):
         """Return the sampled critical field at world ``points`` (N, 3), m, or None."""
         return None if self.critical is None else _field_values(points, self._arrays[1])
 
-    def sampled_fields(self) -> tuple[SignedDistanceField, SignedDistanceField | None]:
-        """Return the target and critical grids (None: no critical region)."""
+    def sampled_fields(self) -> tuple[SignedDistanceField, SignedDistanceField | None] | None:
+        """Return the target and critical grids (None: no critical region); None for a subclass with distances of
+        its own (its grids need not be its values)."""
+        own = (type(self).signed_distance, type(self).critical_distance)
+        if own != (SampledLesion.signed_distance, SampledLesion.critical_distance):
+            return None
         return self.target, self.critical
 
     def healthy_below(self, points) -> np.ndarray:

@@ -39,6 +39,7 @@ samples their signed distance on a grid.
 
 from __future__ import annotations
 
+import importlib.util
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -61,6 +62,10 @@ PROJECT_BOWL_CENTER = (0.5 * M_PER_MM, 0.3 * M_PER_MM)
 """Bowl centre (x, y) from the ablation centre, metres (ours): off-axis, so the best pulse is tilted."""
 
 _SAMPLES = 24  # samples of the bracket and of the curved part before Newton refinement
+_MASK_REACH = 1e100
+"""Largest coordinate magnitude (m) at which :meth:`GaussianBowl.target_mask` tells the sign from the height."""
+_COMPILED = importlib.util.find_spec("numba") is not None
+"""Whether :meth:`GaussianBowl.signed_distance` runs through :mod:`lasersim.bowl_kernel` (else the numpy reference)."""
 _CHUNK = 1 << 14
 _NEWTON_STEPS = 12
 
@@ -115,11 +120,12 @@ class GaussianBowl(Lesion):
     def signed_distance(self, points, compiled: bool = True) -> np.ndarray:
         """Return the Euclidean signed distance to the bowl surface (N,), metres; > 0 above it.
 
-        ``compiled`` False: the numpy reference (:mod:`lasersim.bowl_kernel` gives its floats bit for bit).
+        ``compiled`` False, or numba not installed: the numpy reference (:mod:`lasersim.bowl_kernel` gives its
+        floats bit for bit).
         """
         q = as_points(points)
         out = np.empty(len(q))
-        distance = self._compiled_distance if compiled else self._signed_distance
+        distance = self._compiled_distance if compiled and _COMPILED else self._signed_distance
         for start in range(0, len(q), _CHUNK):
             block = slice(start, start + _CHUNK)
             out[block] = distance(q[block])
@@ -184,8 +190,14 @@ class GaussianBowl(Lesion):
 
     def target_mask(self, points) -> np.ndarray:
         """``signed_distance(points) > 0`` without the distance: the point lies strictly above the bowl (the distance
-        to the surface, which does not hold it, is then positive), (N,) bool."""
+        to the surface, which does not hold it, is then positive), (N,) bool.
+
+        The distance itself decides for coordinates beyond :data:`_MASK_REACH` (where its arithmetic may overflow
+        to NaN) and in a subclass with a distance of its own.
+        """
         q = as_points(points)
+        if type(self).signed_distance is not GaussianBowl.signed_distance or not (np.abs(q) < _MASK_REACH).all():
+            return super().target_mask(q)
         return q[:, 2] - self.height(q[:, :2]) > 0.0
 
 

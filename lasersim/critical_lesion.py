@@ -66,7 +66,10 @@ class NearCritical(Lesion):
         return self.base.signed_distance(points)
 
     def target_mask(self, points) -> np.ndarray:
-        """Return the wrapped lesion's target mask at tissue-frame ``points`` (N, 3), (N,) bool."""
+        """Return the wrapped lesion's target mask at tissue-frame ``points`` (N, 3), (N,) bool (a subclass with a
+        distance of its own: that distance's sign)."""
+        if type(self).signed_distance is not NearCritical.signed_distance:
+            return super().target_mask(points)
         return self.base.target_mask(points)
 
     def axis_distance(self, points) -> np.ndarray:

@@ -92,7 +92,7 @@ class _Fields:
         self.lesion, self.offset = lesion, offset
         self.has_critical = lesion.critical_distance(np.zeros((1, 3))) is not None
         grids = lesion.sampled_fields()
-        if grids is None:
+        if grids is None or (grids[1] is not None) != self.has_critical:  # grids that are not its fields: points
             self.grids = None
         else:  # the grids' arrays for the compiled columns (lasersim.column_kernel), numba imported here
             arrays = lazy_module("lasersim.field_kernel").field_arrays
@@ -110,7 +110,7 @@ class _Fields:
         xy, top, length = (np.ascontiguousarray(a, dtype=np.float64) for a in (xy, top, length))
         phi = sample(xy, top, length, fractions, self.offset, *self.grids[0])
         critical = self.grids[1]
-        if critical is None or not self.has_critical:
+        if critical is None:
             return phi, np.full(phi.shape, -np.inf)
         return phi, sample(xy, top, length, fractions, self.offset, *critical)
 

@@ -66,7 +66,7 @@ def _resection_keys() -> set[str]:
     keys |= {f"{env}{arm}_qp_steps_per_s" for env in ("", "resection_") for arm in ("kinematic", "physics")}
     keys.add("resection_kinematic_no_contour_steps_per_s")
     keys |= {"resection_fresh_reset_ms", "resection_cached_reset_ms", "resection_fresh_budget", "bowl_field_ms",
-             "bowl_field_reference_ms", "bowl_field_speedup", "bowl_field_identical"}
+             "bowl_field_reference_ms", "bowl_field_speedup", "bowl_field_identical", "bowl_field_nodes"}
     keys |= {f"resection_none_reference_ms_{stage}" for stage in (*bench_env.RESECTION_REFERENCE_STAGES, "step")}
     keys |= {"resection_none_reference_speedup", "resection_none_reference_identical"}
     keys |= {"contour_objective_ms", "contour_fire_ms", "contour_speedup", "ik_qp_ms", "ik_gauss_newton_ms",

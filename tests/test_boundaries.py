@@ -52,8 +52,25 @@ def test_target_mask_is_the_sign_of_the_distance(bowl):
                           "center_xy": list(bowl.center_xy), "surface_z": bowl.surface_z},
                          (0.0, -5 * MM, -4 * MM), (0.0, 5 * MM, -4 * MM), 0.5 * MM)
     np.testing.assert_array_equal(tubed.target_mask(points), bowl.signed_distance(points) > 0.0)
-    plane = SlopedMargin(0.4, floor=0.3 * MM)  # the default: the distance's sign
-    np.testing.assert_array_equal(plane.target_mask(points), plane.signed_distance(points) > 0.0)
+
+
+def test_target_mask_follows_a_subclass_distance_and_huge_coordinates():
+    """A subclass with a distance of its own, and points whose distance overflows to NaN, take the distance's sign."""
+
+    class MarginBowl(GaussianBowl):  # the bowl's distance less a 0.3 mm margin
+        def signed_distance(self, points, compiled: bool = True):
+            return super().signed_distance(points, compiled) - 0.3 * MM
+
+    bowl = MarginBowl(2 * MM, 1 * MM)
+    above_apex = [[0.0, 0.0, -1.8 * MM]]  # 0.2 mm above the bowl, inside the margin
+    assert not bowl.target_mask(above_apex)[0] and GaussianBowl(2 * MM, 1 * MM).target_mask(above_apex)[0]
+    tubed = type("Tubed", (NearCritical,), {"signed_distance": lambda self, points: -np.ones(len(points))})(
+        {"kind": "gaussian_bowl", "depth": 2 * MM, "width": 1 * MM}, (0.0, -1.0, -0.01), (0.0, 1.0, -0.01), 1 * MM)
+    assert not tubed.target_mask(above_apex).any()
+    huge = np.array([[0.0, -1.7e308, 1.7e308], [1e308, 1e308, 1e308], [0.0, 0.0, 1e99]])
+    plain = GaussianBowl(2 * MM, 1 * MM)
+    with np.errstate(over="ignore", invalid="ignore"):  # the distance's arithmetic overflows there
+        np.testing.assert_array_equal(plain.target_mask(huge), plain.signed_distance(huge) > 0.0)
 
 
 @pytest.mark.parametrize("bowl", project_bowls() + (GaussianBowl(3 * MM, 0.2 * MM, (-0.4 * MM, 1 * MM), 0.7 * MM),))

@@ -60,3 +60,19 @@ def test_the_column_table_of_sampled_fields_is_the_generic_points_table(sampled)
     np.testing.assert_array_equal(grids[0]._starts, grids[1]._starts)
     np.testing.assert_array_equal(grids[0]._classes, grids[1]._classes)
     assert (grids[0]._classes == 2).any() and grids[0].target_mm3 == grids[1].target_mm3 > 0.0  # critical and target
+
+
+def test_a_subclass_with_its_own_critical_distance_is_read_through_its_distances(sampled):
+    """Its grids need not be its values: ``sampled_fields`` is None and the column table samples the distances."""
+    from lasersim.envs.resection_target import SampledLesion
+    from lasersim.resection_metrics import ResectionGrid
+
+    class Tubed(SampledLesion):  # an analytic critical region beside the sampled target
+        def critical_distance(self, points):
+            return 0.4 * MM - np.linalg.norm(np.asarray(points)[:, [0, 2]] - [0.0, -1.0 * MM], axis=1)
+
+    lesion = Tubed(sampled.target)
+    assert lesion.sampled_fields() is None
+    axis = np.arange(-1 * MM, 1 * MM, 0.1 * MM) + 1e-3
+    grid = ResectionGrid(axis, axis, np.zeros((len(axis), len(axis))), lesion, depth=3 * MM)
+    assert (grid._classes == 2).any()  # the tube is in the table
