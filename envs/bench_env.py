@@ -70,6 +70,8 @@ rate);
 every episode of the train split pays: its lesion is drawn anew, so the timed runs' reset, on a cached lesion, leaves
 it out), beside ``resection_cached_reset_ms`` and the lesions' mean budget ``resection_fresh_budget``; and
 :func:`bowl_field_figures`, a bowl lesion's field sampled by the compiled distance against its numpy reference;
+``resection_none_train_steps_per_s`` (:func:`resection_train_steps_per_second`): whole episodes on new train lesions,
+their resets included (the rate of the train split in RL), beside ``resection_none_steps_per_s``'s fixed lesion;
 ``resection_{arm}_own_steps_per_s`` for ``none`` and ``kinematic``: the same with ``task.compiled = False``
 (the surgery's own pulse path, the reference of :mod:`lasersim.envs.resection_pulse`), and
 ``resection_{arm}_nominal_steps_per_s``: the same env with ``randomize=False`` (no pointing noise: every
@@ -738,6 +740,34 @@ def resection_reset_figures() -> dict[str, float]:
             "resection_fresh_budget": float(np.mean(budgets))}
 
 
+TRAIN_EPISODES = 4
+"""Train lesions of :func:`resection_train_steps_per_second`."""
+TRAIN_ACTIONS = 2000
+"""Seeded actions of one of its episodes (at most; a longer budget's episode stops there)."""
+
+
+def resection_train_steps_per_second(arm: str = "none") -> float:
+    """``LaserResection-v0`` steps per second over whole episodes on :data:`TRAIN_EPISODES` train lesions (seeds 1,
+    2, ...), each reset the env's first onto its lesion, resets included: the rate an RL run on the train split sees,
+    where every reset draws a new lesion. A new env per round (built outside the time), the bench's seeded actions,
+    best of :data:`REPEATS` rounds after a warm-up round."""
+    actions = np.zeros((TRAIN_ACTIONS, 5), dtype=np.float32)
+    actions[:, :2] = np.random.default_rng(0).uniform(-1.0, 1.0, (TRAIN_ACTIONS, 2))
+    actions[:, 4] = 1.0
+    best = np.inf
+    for _ in range(REPEATS + 1):
+        env = gymnasium.make(RESECTION_ID, arm=arm, terminate_on_critical=False, completeness_threshold=1.0)
+        try:
+            start, steps = time.perf_counter(), 0
+            for seed in range(1, TRAIN_EPISODES + 1):
+                env.reset(seed=seed)
+                steps += _episode(env, actions, reset=False)
+            best = min(best, (time.perf_counter() - start) / steps)
+        finally:
+            env.close()
+    return 1.0 / best
+
+
 def bowl_field_figures() -> dict[str, float]:
     """``bowl_field_ms``: the field of the first ``bowl`` lesion of the train split sampled on its resection env's
     grid (:func:`~lasersim.envs.resection_target.sample_lesion`'s nodes; best of :data:`REPEATS`), beside
@@ -766,7 +796,8 @@ def bowl_field_figures() -> dict[str, float]:
 
 def resection_figures() -> dict[str, float]:
     """The ``LaserResection-v0`` and ``gauss_newton`` figures of the module docstring, from one run."""
-    figures = {**resection_reset_figures(), **bowl_field_figures()}
+    figures = {**resection_reset_figures(), **bowl_field_figures(),
+               "resection_none_train_steps_per_s": resection_train_steps_per_second()}
     for arm in ("none", "kinematic"):
         figures.update(resection_compiled_figures(arm))
     figures["resection_physics_steps_per_s"] = resection_steps_per_second("physics")

@@ -66,7 +66,8 @@ def _resection_keys() -> set[str]:
     keys |= {f"{env}{arm}_qp_steps_per_s" for env in ("", "resection_") for arm in ("kinematic", "physics")}
     keys.add("resection_kinematic_no_contour_steps_per_s")
     keys |= {"resection_fresh_reset_ms", "resection_cached_reset_ms", "resection_fresh_budget", "bowl_field_ms",
-             "bowl_field_reference_ms", "bowl_field_speedup", "bowl_field_identical", "bowl_field_nodes"}
+             "bowl_field_reference_ms", "bowl_field_speedup", "bowl_field_identical", "bowl_field_nodes",
+             "resection_none_train_steps_per_s"}
     keys |= {f"resection_none_reference_ms_{stage}" for stage in (*bench_env.RESECTION_REFERENCE_STAGES, "step")}
     keys |= {"resection_none_reference_speedup", "resection_none_reference_identical"}
     keys |= {"contour_objective_ms", "contour_fire_ms", "contour_speedup", "ik_qp_ms", "ik_gauss_newton_ms",
@@ -103,6 +104,8 @@ def test_the_resection_breakdown_sums_to_the_step_and_counts_the_metrics(monkeyp
 
 def test_bench_env_prints_one_json_object(capsys, monkeypatch):
     monkeypatch.setattr(bench_env, "FRESH_RESETS", 2)
+    monkeypatch.setattr(bench_env, "TRAIN_EPISODES", 1)
+    monkeypatch.setattr(bench_env, "TRAIN_ACTIONS", 3)
     monkeypatch.setattr(bench_env, "RESECTION_STEPS", {"none": 2, "kinematic": 2, "physics": 1})
     monkeypatch.setattr(bench_env, "EPISODES", {"none": 1, "physics": 1, "kinematic": 1})
     monkeypatch.setattr(bench_env, "REPEATS", 1)
