@@ -178,12 +178,16 @@ class LaserSurgery:
             raster: (P, 2) world (x, y) of the centres :meth:`next_center` walks, m.
 
         From then on :meth:`use_profiles` checks the profiles' types only: the new target owns
-        the fit of its raster (the resection target checks its centre box on the grid).
+        the fit of its raster (the resection target checks its centre box on the grid). The field the tissue
+        carves against already (the same object, e.g. a resection env's next episode on the same lesion) keeps the
+        tissue, which :meth:`reset` restores, and with it the compiled paths' field arrays and column sign table
+        (built on a state's first pulse, about 15 ms).
         """
         self.lesion, self.field = lesion, field
         self._base_raster = np.asarray(raster, dtype=np.float64)
         self._phi = None  # no raster check in use_profiles (docstring)
-        self.tissue = TissueState(self.scene.grid_x, self.scene.grid_y, self.scene.pristine_heights, field)
+        if field is not self.tissue.field:
+            self.tissue = TissueState(self.scene.grid_x, self.scene.grid_y, self.scene.pristine_heights, field)
         if self.renderer is not None:
             self.renderer.set_critical(self._critical_depth())
 

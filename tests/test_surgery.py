@@ -15,6 +15,7 @@ from lasersim.errors import ConfigError, NonFiniteError, ParameterError, ShapeEr
 from lasersim.objective import ContourObjective
 from lasersim.parameters import laser_parameters
 from lasersim.rotation import incident_vector
+from lasersim.sdf import SignedDistanceField
 from lasersim.super_gaussian import SuperGaussianBeam
 from lasersim.tissue import TissueState
 
@@ -330,7 +331,8 @@ def test_a_reset_restores_the_heightfield_whatever_happened_to_the_tissue():
         assert not np.array_equal(surgery.model.hfield_data, pristine)
 
     for spoil in (lambda: surgery.tissue.reset(),
-                  lambda: surgery.set_target(surgery.lesion, surgery.field, surgery._base_raster),
+                  lambda: surgery.set_target(surgery.lesion, SignedDistanceField(
+                      surgery.field.values, surgery.field.origin, surgery.field.spacing), surgery._base_raster),
                   lambda: setattr(surgery, "tissue", TissueState(*(getattr(surgery.tissue, name) for name in
                                                                   ("x", "y", "pristine", "field"))))):
         surgery.reset()
@@ -344,6 +346,31 @@ def test_a_reset_restores_the_heightfield_whatever_happened_to_the_tissue():
     surgery.reset()
     np.testing.assert_array_equal(surgery.data.qpos, home)
     np.testing.assert_array_equal(surgery.model.hfield_data, pristine)
+
+
+def test_set_target_with_the_tissues_field_keeps_the_tissue_and_the_next_episode_is_a_fresh_ones():
+    """The field the tissue carves against already keeps the tissue (its compiled field arrays too): after the reset
+    its pulses are a fresh tissue's, bit for bit (another field object, even equal, gets a fresh tissue)."""
+    surgery, fresh = (LaserSurgery(EpisodeConfig.from_dict(SMALL), arm="none") for _ in range(2))
+    thetas = [np.array([0.3, -0.2, 0.0]), np.array([-0.1, 0.25, 0.0]), np.zeros(3)]
+    for theta in thetas:
+        surgery.fire(theta)
+    tissue, arrays = surgery.tissue, surgery.tissue._field_arrays
+    assert arrays is not None  # built by the pulses
+    surgery.set_target(surgery.lesion, surgery.field, surgery._base_raster)
+    assert surgery.tissue is tissue and tissue._field_arrays is arrays
+    fresh.set_target(fresh.lesion, SignedDistanceField(fresh.field.values, fresh.field.origin, fresh.field.spacing),
+                     fresh._base_raster)
+    assert fresh.tissue._field_arrays is None
+    surgery.reset()
+    fresh.reset()
+    for theta in thetas:
+        a, b = surgery.fire(theta), fresh.fire(theta)
+        assert (a.volumes, a.window) == (b.volumes, b.window)
+    for name in ("heights", "overcut_depth"):
+        np.testing.assert_array_equal(getattr(surgery.tissue, name), getattr(fresh.tissue, name))
+    assert surgery.tissue.totals == fresh.tissue.totals
+    np.testing.assert_array_equal(surgery.model.hfield_data, fresh.model.hfield_data)
 
 
 def test_use_profiles_after_set_target_checks_the_profiles_not_the_raster():
