@@ -134,6 +134,29 @@ def test_the_facing_test_agrees(params, tilt):
     assert carving_kernel.all_facing(heights, v, PITCH, PITCH) == _all_facing(heights, v, PITCH, PITCH)
 
 
+def test_the_facing_tests_bound_agrees_at_its_edges():
+    """The gentle-surface bound (no division) and the triangle-by-triangle test give the reference's answer: surfaces
+    whose steepest neighbour difference lies just under, at and over the bound and the facing limit, a vertical beam,
+    a beam that does not point down, NaN and infinite heights, one row or column."""
+    rng = np.random.default_rng(7)
+    for _ in range(200):
+        v = direction(rng.uniform(0.0, 1.2), rng.uniform(0.0, 2.0 * np.pi))
+        rate = abs(v[0]) / PITCH + abs(v[1]) / PITCH
+        steepest = -v[2] / rate * rng.choice([0.5, 1.0 - 1e-6, 1.0 - 1e-7, 1.0, 1.0 + 1e-9, 2.0, 5.0])
+        heights = rng.uniform(-1.0, 1.0, (int(rng.integers(1, 9)), int(rng.integers(1, 9)))).cumsum(axis=1)
+        heights = heights / max(np.abs(np.diff(heights, axis=1)).max(initial=0.0), 1e-30) * steepest
+        heights[:, :] += rng.uniform(-1e-3, 1e-3)
+        assert carving_kernel.all_facing(heights, v, PITCH, PITCH) == _all_facing(heights, v, PITCH, PITCH)
+    flat = np.zeros((5, 6))
+    for v in (np.array([0.0, 0.0, -1.0]), np.array([0.6, 0.0, 0.8]), np.array([0.0, 0.0, 1.0]), direction(0.3, 1.0)):
+        for bad in (np.nan, np.inf, -np.inf, 1e308):
+            heights = flat.copy()
+            heights[2, 3], heights[2, 2] = bad, -1e308
+            with np.errstate(over="ignore", invalid="ignore"):  # the reference's inf - inf and inf * 0
+                assert carving_kernel.all_facing(heights, v, PITCH, PITCH) == _all_facing(heights, v, PITCH, PITCH)
+        assert carving_kernel.all_facing(flat, v, PITCH, PITCH) == _all_facing(flat, v, PITCH, PITCH)
+
+
 @pytest.mark.parametrize("name", ["cosine_bump", "super_gaussian", "radial"])
 def test_non_gaussian_profiles_carve_the_same_heights(name):
     # the depths come from the profile's own numpy method under both kernels: the seam holds for any profile
