@@ -361,12 +361,23 @@ class ResectionTask:
     def _draws(self) -> np.ndarray:
         """The pulse's ``standard_normal(5)`` of the stream ``[seed, 2, pulse]``, drawn with those of
         the pulses of its block of :data:`NOISE_BLOCK` (each from its own stream: the same floats), the generators back
-        to back (between pulses each costs several times more: the carving leaves the caches cold)."""
+        to back (between pulses each costs several times more: the carving leaves the caches cold).
+
+        A seed below 2^32 (every env reset's) and a pulse index are one 32-bit word each of the entropy
+        ``SeedSequence`` makes of ``[seed, 2, pulse]``: the generator is built from that uint32 array, the same
+        pool without the list's conversion, word by word (a few microseconds a pulse); a larger seed takes the list.
+        """
         seed, step = self.draw.seed, self.steps
         first = step - step % NOISE_BLOCK
         if self._noise_block != (seed, first):
-            self._noise = [np.random.default_rng([seed, 2, pulse]).standard_normal(5)
-                           for pulse in range(first, first + NOISE_BLOCK)]
+            if 0 <= seed < 2**32 and first + NOISE_BLOCK <= 2**32:
+                entropy = np.empty((NOISE_BLOCK, 3), dtype=np.uint32)
+                entropy[:, 0], entropy[:, 1], entropy[:, 2] = seed, 2, np.arange(first, first + NOISE_BLOCK)
+                self._noise = [np.random.Generator(np.random.PCG64(np.random.SeedSequence(words))).standard_normal(5)
+                               for words in entropy]
+            else:
+                self._noise = [np.random.default_rng([seed, 2, pulse]).standard_normal(5)
+                               for pulse in range(first, first + NOISE_BLOCK)]
             self._noise_block = (seed, first)
         return self._noise[step - first]
 

@@ -210,11 +210,13 @@ def test_an_action_decodes_and_a_pulse_is_noised_as_the_numpy_formulas_give(surg
 
 def test_the_noise_drawn_in_blocks_is_each_pulses_own_stream(surgery):
     """Pulses across a block's end, back to an earlier one, and after a reset with another seed: each pulse's draws
-    are standard_normal(5) of its own stream [seed, 2, pulse]."""
+    are standard_normal(5) of its own stream [seed, 2, pulse] (seeds of one 32-bit word, built from the uint32
+    entropy, and larger ones, from the list)."""
     from lasersim.envs.resection_task import NOISE_BLOCK
 
     task = ResectionTask(surgery, {"map_size": 8}, lesion=LESION)
-    for seed, steps in ((2, [0, 1, NOISE_BLOCK - 1, NOISE_BLOCK, NOISE_BLOCK + 3, 5]), (7, [5, 2 * NOISE_BLOCK + 1])):
+    for seed, steps in ((2, [0, 1, NOISE_BLOCK - 1, NOISE_BLOCK, NOISE_BLOCK + 3, 5]), (7, [5, 2 * NOISE_BLOCK + 1]),
+                        (2**32 - 1, [3, NOISE_BLOCK]), (2**32, [0]), (2**40 + 3, [NOISE_BLOCK + 1])):
         task.reset(seed)
         for step in steps:
             task.steps = step
