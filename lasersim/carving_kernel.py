@@ -120,6 +120,24 @@ def sweep_crossings(
                     row[j] = seen
 
 
+@numba.njit(cache=True, inline="always")
+def _sheet(xa: float, ya: float, za: float, xb: float, yb: float, zb: float, xc: float, yc: float, zc: float,
+           area: float, qx: float, qy: float, old: float) -> tuple[bool, float]:
+    """Whether the query point (qx, qy) lies in the moved triangle (a, b, c) of twice the signed area ``area`` (its three
+    barycentric weights >= 0, the reference's division by the area, the next weight tested only if the last
+    passed), and the sheet's height there clamped to ``old`` (0 outside)."""
+    weight_a = ((xb - qx) * (yc - qy) - (yb - qy) * (xc - qx)) / area
+    if not weight_a >= 0.0:  # outside: weight_b and weight_c not needed
+        return False, 0.0
+    weight_b = ((xc - qx) * (ya - qy) - (yc - qy) * (xa - qx)) / area
+    if not weight_b >= 0.0:
+        return False, 0.0
+    weight_c = 1.0 - weight_a - weight_b
+    if not weight_c >= 0.0:
+        return False, 0.0
+    return True, min(weight_a * za + weight_b * zb + weight_c * zc, old)
+
+
 @numba.njit(cache=True)
 def image_heights(
     xs: np.ndarray,
@@ -137,7 +155,8 @@ def image_heights(
     Node (i, j) at ``(xs[j], ys[i], lit[i, j])`` moves to :math:`Q = q + v\,d_{ij}`; the moved
     mesh's height at each node (queried ``query_offset`` grid steps off it) is the winding-weighted
     sum of its sheets, each clamped to ``old``; nodes it does not cover keep ``old``, and no node
-    rises above ``old``.
+    rises above ``old``. A triangle's candidate nodes are those of its box on the query grid; a box of one
+    node (nearly every triangle of a pulse, whose nodes move less than a cell) is tested without a loop.
     """
     m, n = lit.shape
     v0, v1, v2 = v[0], v[1], v[2]
@@ -182,19 +201,18 @@ def image_heights(
                 if area == 0.0:
                     continue
                 sign = 1.0 if area > 0.0 else -1.0
+                if i0 == i1 and j0 == j1:  # one candidate node (most triangles): no loop
+                    inside, z = _sheet(xa, ya, za, xb, yb, zb, xc, yc, zc, area, qx0 + j0 * dx, qy0 + i0 * dy,
+                                       old[i0, j0])
+                    if inside:
+                        total[i0, j0] += sign * z
+                        winding[i0, j0] += sign
+                    continue
                 for row in range(i0, i1 + 1):
                     qy = qy0 + row * dy
                     for col in range(j0, j1 + 1):
-                        qx = qx0 + col * dx
-                        weight_a = ((xb - qx) * (yc - qy) - (yb - qy) * (xc - qx)) / area
-                        if not weight_a >= 0.0:  # outside: weight_b and weight_c not needed
-                            continue
-                        weight_b = ((xc - qx) * (ya - qy) - (yc - qy) * (xa - qx)) / area
-                        if not weight_b >= 0.0:
-                            continue
-                        weight_c = 1.0 - weight_a - weight_b
-                        if weight_c >= 0.0:
-                            z = min(weight_a * za + weight_b * zb + weight_c * zc, old[row, col])
+                        inside, z = _sheet(xa, ya, za, xb, yb, zb, xc, yc, zc, area, qx0 + col * dx, qy, old[row, col])
+                        if inside:
                             total[row, col] += sign * z
                             winding[row, col] += sign
     new = old.copy()
