@@ -664,7 +664,8 @@ class TissueState:
         """The surface's lowest and highest node, m (kept up to date by :meth:`commit`, not searched)."""
         return self._lowest, float(self._row_top.max())
 
-    def _window(self, q_c: np.ndarray, v: np.ndarray, beam: BeamProfile) -> tuple[slice, slice]:
+    def _window(self, q_c: np.ndarray, v: np.ndarray, beam: BeamProfile,
+                extremes: tuple[float, float] | None = None) -> tuple[slice, slice]:
         r"""Grid rows and columns whose nodes a pulse can change (module docstring).
 
         A surface point at height :math:`z` is within :math:`s_{max}` of the axis only inside
@@ -672,12 +673,13 @@ class TissueState:
         :math:`q_c`, whose extent along axis :math:`i` is :math:`\pm s_{max}\sqrt{1 + v_i^2/v_z^2}`
         (semi-axes :math:`s_{max}` and :math:`s_{max}/|v_z|`, the latter along the tilt); the heights span
         the current surface's range, and images land up to :math:`L\,|v_{xy}|` from their sources.
+        ``extremes``: :meth:`_extremes`, when the caller has them (None: read here).
         """
         if beam is not self._support[0] or self.cutoff != self._support[1]:  # once per profile and cutoff
             self._support = (beam, self.cutoff, beam.support_radius(self.cutoff))
         s_max = self._support[2]
         q_c, v = q_c.tolist(), v.tolist()  # Python floats: the same IEEE operations, without numpy's scalar costs
-        rise = [height - q_c[2] for height in (*self._extremes(), q_c[2])]
+        rise = [height - q_c[2] for height in (*(self._extremes() if extremes is None else extremes), q_c[2])]
         ranges = []
         for k, (axis, step) in enumerate(((self.y, self._dy), (self.x, self._dx))):
             i = 1 - k  # row range from y, column range from x
@@ -726,13 +728,14 @@ class TissueState:
             raise ParameterError(f"direction must point into the tissue (v_z < 0), got v = {v.tolist()}")
         if beam.amplitude <= self.cutoff:
             return q_c, v, None, None, None
-        rows, cols = self._window(q_c, v, beam)
+        extremes = self._extremes()
+        rows, cols = self._window(q_c, v, beam, extremes)
         if rows.start >= rows.stop or cols.start >= cols.stop:  # a support narrower than a cell between the nodes
             return q_c, v, None, None, None
         old = np.ascontiguousarray(self._heights[rows, cols])
         if v[0] == 0.0 and v[1] == 0.0:  # every node is lit and its own source
             return q_c, v, (rows, cols), old, old
-        lit = _lit_heights(self._heights, rows, cols, v, self._dx, self._dy, _carving(self._kernel), self._extremes())
+        lit = _lit_heights(self._heights, rows, cols, v, self._dx, self._dy, _carving(self._kernel), extremes)
         return q_c, v, (rows, cols), old, lit
 
     def _overcut_columns(self, gx: np.ndarray, gy: np.ndarray, top: np.ndarray, bottom: np.ndarray) -> np.ndarray:
