@@ -87,6 +87,11 @@ def _seconds(value) -> float:
     return float(as_array(value, "plan_s", ()))
 
 
+def _tissue_settings(tissue: TissueState) -> tuple:
+    """A tissue's settings a user may change (cutoff, depth samples, damage threshold) and its kernel."""
+    return tissue.cutoff, tissue.depth_samples, tissue.damage_threshold, tissue.kernel
+
+
 class LaserSurgery:
     """The scene, tissue, raster and per-pulse pipeline of one episode (see the module docstring).
 
@@ -124,6 +129,7 @@ class LaserSurgery:
         self.use_profiles(tissue_beam=None if self.config.tissue_profile is None else self.config.tissue_beam())
         self.field = sample_field(self.lesion, self._base_raster, self.config, self._top, scene_config.max_depth)
         self.tissue = TissueState(self.scene.grid_x, self.scene.grid_y, self.scene.pristine_heights, self.field)
+        self._own_tissue = (self.tissue, _tissue_settings(self.tissue))  # set_target may keep it
         self.theta_lower = np.array(self.config.theta_lower)
         self.theta_upper = np.array(self.config.theta_upper)
         self.ik = self.scene.beam_ik(gauss_newton=self.config.ik_solver == "gauss_newton")
@@ -174,20 +180,26 @@ class LaserSurgery:
 
         Args:
             lesion: The lesion (tissue frame), kept as :attr:`lesion`.
-            field: Its signed field in the world, carved against (a fresh :class:`TissueState`).
+            field: Its signed field in the world, carved against by a pristine :class:`TissueState` with the default
+                settings: a fresh one, or (``field`` the very object the tissue this surgery built carves against,
+                e.g. a resection env's next episode on the same lesion, and none of that tissue's settings changed)
+                that tissue reset, which keeps the compiled paths' field arrays and column sign table (built on a
+                state's first pulse, about 15 ms). A tissue assigned from outside is replaced, as any other.
             raster: (P, 2) world (x, y) of the centres :meth:`next_center` walks, m.
 
         From then on :meth:`use_profiles` checks the profiles' types only: the new target owns
-        the fit of its raster (the resection target checks its centre box on the grid). The field the tissue
-        carves against already (the same object, e.g. a resection env's next episode on the same lesion) keeps the
-        tissue, which :meth:`reset` restores, and with it the compiled paths' field arrays and column sign table
-        (built on a state's first pulse, about 15 ms).
+        the fit of its raster (the resection target checks its centre box on the grid). The tissue is pristine at
+        once; MuJoCo's heightfield and the pulse counter are restored by :meth:`reset`.
         """
         self.lesion, self.field = lesion, field
         self._base_raster = np.asarray(raster, dtype=np.float64)
         self._phi = None  # no raster check in use_profiles (docstring)
-        if field is not self.tissue.field:
+        own, settings = self._own_tissue
+        if self.tissue is own and field is own.field and _tissue_settings(own) == settings:
+            own.reset()  # pristine, as a fresh state
+        else:
             self.tissue = TissueState(self.scene.grid_x, self.scene.grid_y, self.scene.pristine_heights, field)
+            self._own_tissue = (self.tissue, _tissue_settings(self.tissue))
         if self.renderer is not None:
             self.renderer.set_critical(self._critical_depth())
 

@@ -17,7 +17,7 @@ from lasersim.parameters import laser_parameters
 from lasersim.rotation import incident_vector
 from lasersim.sdf import SignedDistanceField
 from lasersim.super_gaussian import SuperGaussianBeam
-from lasersim.tissue import TissueState
+from lasersim.tissue import PulseVolumes, TissueState
 
 SMALL = {"raster_size": [0.0024, 0.0012], "raster_spacing": 0.0012}  # 3 x 2 pulses
 
@@ -349,8 +349,9 @@ def test_a_reset_restores_the_heightfield_whatever_happened_to_the_tissue():
 
 
 def test_set_target_with_the_tissues_field_keeps_the_tissue_and_the_next_episode_is_a_fresh_ones():
-    """The field the tissue carves against already keeps the tissue (its compiled field arrays too): after the reset
-    its pulses are a fresh tissue's, bit for bit (another field object, even equal, gets a fresh tissue)."""
+    """The field the surgery's own tissue carves against already keeps that tissue (its compiled field arrays too),
+    pristine at once: its pulses are a fresh tissue's, bit for bit (another field object, even equal, gets a fresh
+    tissue)."""
     surgery, fresh = (LaserSurgery(EpisodeConfig.from_dict(SMALL), arm="none") for _ in range(2))
     thetas = [np.array([0.3, -0.2, 0.0]), np.array([-0.1, 0.25, 0.0]), np.zeros(3)]
     for theta in thetas:
@@ -359,6 +360,8 @@ def test_set_target_with_the_tissues_field_keeps_the_tissue_and_the_next_episode
     assert arrays is not None  # built by the pulses
     surgery.set_target(surgery.lesion, surgery.field, surgery._base_raster)
     assert surgery.tissue is tissue and tissue._field_arrays is arrays
+    assert tissue.changed_window is None and tissue.n_pulses == 0 and tissue.totals == PulseVolumes(0.0, 0.0, 0.0)
+    np.testing.assert_array_equal(tissue.heights, tissue.pristine)
     fresh.set_target(fresh.lesion, SignedDistanceField(fresh.field.values, fresh.field.origin, fresh.field.spacing),
                      fresh._base_raster)
     assert fresh.tissue._field_arrays is None
@@ -371,6 +374,27 @@ def test_set_target_with_the_tissues_field_keeps_the_tissue_and_the_next_episode
         np.testing.assert_array_equal(getattr(surgery.tissue, name), getattr(fresh.tissue, name))
     assert surgery.tissue.totals == fresh.tissue.totals
     np.testing.assert_array_equal(surgery.model.hfield_data, fresh.model.hfield_data)
+
+
+def test_set_target_replaces_a_tissue_assigned_from_outside_or_whose_settings_changed():
+    """Only the tissue the surgery built, its settings unchanged, is kept: a tissue assigned from outside on the same
+    field, or the own tissue after its cutoff or damage threshold changed, gives way to a fresh default one."""
+    surgery = LaserSurgery(EpisodeConfig.from_dict(SMALL), arm="none")
+    default = TissueState(*(getattr(surgery.tissue, name) for name in ("x", "y", "pristine", "field")))
+    assigned = TissueState(*(getattr(surgery.tissue, name) for name in ("x", "y", "pristine", "field")),
+                           depth_samples=7, damage_threshold=1e-3, kernel="numpy")
+    surgery.tissue = assigned
+    surgery.set_target(surgery.lesion, surgery.field, surgery._base_raster)
+    assert surgery.tissue is not assigned
+    for name, value in (("cutoff", 1e-4), ("damage_threshold", 1e-3)):
+        own = surgery.tissue
+        surgery.set_target(surgery.lesion, surgery.field, surgery._base_raster)
+        assert surgery.tissue is own  # unchanged settings: kept
+        setattr(own, name, value)
+        surgery.set_target(surgery.lesion, surgery.field, surgery._base_raster)
+        assert surgery.tissue is not own
+        for setting in ("cutoff", "depth_samples", "damage_threshold", "kernel"):
+            assert getattr(surgery.tissue, setting) == getattr(default, setting)
 
 
 def test_use_profiles_after_set_target_checks_the_profiles_not_the_raster():
