@@ -5,8 +5,8 @@ pulse's window and compiled (``numba.njit``, no ``fastmath``, single-threaded), 
 floating-point operations in the same order, so that both give the same heights bit for bit:
 
 - :func:`all_facing`: whether every mesh triangle of the rays' neighbourhood faces the beam
-  (``tissue._all_facing``): True at once where a bound on the neighbours' height differences
-  proves it, else triangle by triangle, stopping at the first one that does not;
+  (``tissue._all_facing``): row by row, a row of cells whose neighbours' height differences lie
+  under a bound facing at once, any other triangle by triangle, stopping at the first one that does not;
 - :func:`sweep_crossings`: the lit floor :math:`Z_L = \max_k (1 - w_k) h_{1k} + w_k h_{2k} + v_z\tau_k`
   over the rays' edge crossings sorted by :math:`\tau` (``tissue._sweep_crossings``). A row's
   sweep stops once :math:`\max h + v_z\tau_k` (plus a rounding slack) is below the row's lowest
@@ -39,6 +39,7 @@ import numba
 import numpy as np
 
 _EPS = float(np.finfo(np.float64).eps)
+_TINY = float(np.finfo(np.float64).tiny)
 
 
 @numba.njit(cache=True)
@@ -47,35 +48,38 @@ def all_facing(heights: np.ndarray, v: np.ndarray, dx: float, dy: float) -> bool
 
     The reference's test of a triangle is :math:`\Delta_x v_x/\Delta x + \Delta_y v_y/\Delta y > v_z` on
     its two edge differences (the lower triangle's :math:`h_{01} - h_{00}`, :math:`h_{11} - h_{01}`, the
-    upper's :math:`h_{11} - h_{10}`, :math:`h_{10} - h_{00}`). A gentle surface passes it without a
-    division: if every difference :math:`|\Delta|` of neighbours along x and along y is below
-    :math:`T = -v_z (1 - 10^{-6}) / (|v_x|/\Delta x + |v_y|/\Delta y)`, every triangle's left side, rounded as
-    the reference rounds it (a few ulps), lies within :math:`(1 - 10^{-6})|v_z| (1 + 8\epsilon) < -v_z` of 0
-    and the answer is True (a NaN or infinite difference fails the bound). Else the triangles are tested one
-    by one, the reference's operations, stopping at the first that does not face the beam.
+    upper's :math:`h_{11} - h_{10}`, :math:`h_{10} - h_{00}`). A gentle row of cells passes it without a
+    division: if every difference :math:`|\Delta|` of neighbours along x and along y in it is below
+    :math:`T = -v_z (1 - 10^{-6}) / r`, :math:`r = |v_x|/\Delta x + |v_y|/\Delta y`, each triangle's left
+    side as the reference rounds it lies within :math:`(1 - 10^{-6})|v_z|(1 + 8\epsilon) + 10^{-169} < -v_z`
+    of 0 (a NaN or infinite difference fails the bound). The bound is used for a beam with
+    :math:`|v_x|, |v_y| \le 1`, :math:`-v_z \in [10^{-150}, 1]`, spacings in :math:`[10^{-150}, 10^{150}]` and a
+    normal :math:`r` (or a vertical beam, :math:`T = \infty`): then :math:`T` is normal and a product's underflow
+    adds at most :math:`10^{-173}` to a term. Other rows, and any other input, are tested triangle by triangle
+    with the reference's operations; the answer (is any triangle not facing?) is the same.
     """
     m, n = heights.shape
     v0, v1, v2 = v[0], v[1], v[2]
-    rate = abs(v0) / dx + abs(v1) / dy
     limit = 0.0  # no bound: every triangle tested
-    if -v2 > 1e-300 and (rate > 0.0 or (v0 == 0.0 and v1 == 0.0)):  # (rate 0 from a nonzero tilt: underflow)
-        limit = -v2 * (1.0 - 1e-6) / rate if rate > 0.0 else np.inf
-    gentle = True
-    for i in range(m):  # the bound, row by row without a branch (vectorised)
-        row = heights[i]
-        for j in range(n - 1):
-            gentle &= abs(row[j + 1] - row[j]) < limit
-        if i + 1 < m:
-            below = heights[i + 1]
-            for j in range(n):
-                gentle &= abs(below[j] - row[j]) < limit
-        if not gentle:
-            break
-    if gentle:
-        return True
+    if (1e-150 <= dx <= 1e150 and 1e-150 <= dy <= 1e150 and 1e-150 <= -v2 <= 1.0 and abs(v0) <= 1.0
+            and abs(v1) <= 1.0):
+        rate = abs(v0) / dx + abs(v1) / dy
+        if rate >= _TINY:
+            limit = -v2 * (1.0 - 1e-6) / rate
+        elif v0 == 0.0 and v1 == 0.0:
+            limit = np.inf
     for i in range(m - 1):
+        above, below = heights[i], heights[i + 1]
+        gentle = True  # the row's bound, without a branch (vectorised)
         for j in range(n - 1):
-            h00, h01, h10, h11 = heights[i, j], heights[i, j + 1], heights[i + 1, j], heights[i + 1, j + 1]
+            gentle &= abs(above[j + 1] - above[j]) < limit
+            gentle &= abs(below[j + 1] - below[j]) < limit
+        for j in range(n):
+            gentle &= abs(below[j] - above[j]) < limit
+        if gentle:
+            continue
+        for j in range(n - 1):
+            h00, h01, h10, h11 = above[j], above[j + 1], below[j], below[j + 1]
             if not (h01 - h00) * v0 / dx + (h11 - h01) * v1 / dy > v2:
                 return False
             if not (h11 - h10) * v0 / dx + (h10 - h00) * v1 / dy > v2:

@@ -135,26 +135,45 @@ def test_the_facing_test_agrees(params, tilt):
 
 
 def test_the_facing_tests_bound_agrees_at_its_edges():
-    """The gentle-surface bound (no division) and the triangle-by-triangle test give the reference's answer: surfaces
-    whose steepest neighbour difference lies just under, at and over the bound and the facing limit, a vertical beam,
-    a beam that does not point down, NaN and infinite heights, one row or column."""
+    """The gentle-row bound (no division) and the triangle-by-triangle test give the reference's answer where the bound
+    is tight: planes falling against the beam along both axes (every triangle's test at v_z times the plane's factor),
+    factors just under, at and over the bound's 1 - 1e-6 and the facing limit 1, unequal spacings; a cavity in a gentle
+    plane (rows on either path); NaN and infinite heights; a vertical beam, one that does not point down; and inputs
+    outside the bound's domain (a NaN spacing, a subnormal rate or bound, a beam longer than 1, v_z = -inf)."""
     rng = np.random.default_rng(7)
-    for _ in range(200):
-        v = direction(rng.uniform(0.0, 1.2), rng.uniform(0.0, 2.0 * np.pi))
-        rate = abs(v[0]) / PITCH + abs(v[1]) / PITCH
-        steepest = -v[2] / rate * rng.choice([0.5, 1.0 - 1e-6, 1.0 - 1e-7, 1.0, 1.0 + 1e-9, 2.0, 5.0])
-        heights = rng.uniform(-1.0, 1.0, (int(rng.integers(1, 9)), int(rng.integers(1, 9)))).cumsum(axis=1)
-        heights = heights / max(np.abs(np.diff(heights, axis=1)).max(initial=0.0), 1e-30) * steepest
-        heights[:, :] += rng.uniform(-1e-3, 1e-3)
-        assert carving_kernel.all_facing(heights, v, PITCH, PITCH) == _all_facing(heights, v, PITCH, PITCH)
+    factors = [0.5, 1.0 - 2e-6, 1.0 - 1e-6, 1.0 - 5e-7, 1.0 - 1e-9, 1.0, 1.0 + 5e-7, 2.0]
+    for case in range(400):
+        v = direction(rng.uniform(0.01, 1.4), rng.uniform(0.0, 2.0 * np.pi))
+        dx, dy = PITCH * rng.uniform(0.5, 2.0), PITCH * rng.uniform(0.5, 2.0)
+        rate = abs(v[0]) / dx + abs(v[1]) / dy
+        step = -v[2] / rate * factors[case % len(factors)]
+        m, n = int(rng.integers(2, 9)), int(rng.integers(2, 9))
+        i, j = np.mgrid[:m, :n]
+        heights = rng.uniform(-1e-3, 1e-3) - np.sign(v[0]) * step * j - np.sign(v[1]) * step * i
+        if case % 3 == 0:  # a steep pit in the plane: its rows take the triangle test
+            heights[m // 2, n // 2] -= 10 * step
+        assert carving_kernel.all_facing(heights, v, dx, dy) == _all_facing(heights, v, dx, dy)
     flat = np.zeros((5, 6))
-    for v in (np.array([0.0, 0.0, -1.0]), np.array([0.6, 0.0, 0.8]), np.array([0.0, 0.0, 1.0]), direction(0.3, 1.0)):
+    for v in (np.array([0.0, 0.0, -1.0]), np.array([0.6, 0.0, -0.8]), np.array([0.0, 0.0, 1.0]), direction(0.3, 1.0)):
         for bad in (np.nan, np.inf, -np.inf, 1e308):
             heights = flat.copy()
             heights[2, 3], heights[2, 2] = bad, -1e308
             with np.errstate(over="ignore", invalid="ignore"):  # the reference's inf - inf and inf * 0
                 assert carving_kernel.all_facing(heights, v, PITCH, PITCH) == _all_facing(heights, v, PITCH, PITCH)
         assert carving_kernel.all_facing(flat, v, PITCH, PITCH) == _all_facing(flat, v, PITCH, PITCH)
+    subnormal_v = np.array([0.8402902223567764, 0.5421368297870928, -8.327133092953983e-299])
+    step = 1544 * 5e-324 - 5e-324
+    outside = [
+        (np.array([[0.0, 1.0], [0.0, 0.0]]), np.array([0.0, 0.0, -1.0]), np.nan, PITCH),
+        (np.array([[0.0, -0.999], [0.0, -0.999]]) * 1e-290 / 1e-300 * 1e-300 / 1.45, np.array([1e-300, 0.0, -1e-290]),
+         (1e-300 / 5e-324) / 1.45, PITCH),
+        (np.array([[0.0, -1.7e308], [0.0, -1.7e308]]), np.array([10.0, 0.0, -1e308]), 1e10, 1e10),
+        (flat, np.array([0.0, 0.0, -np.inf]), PITCH, PITCH),
+        (np.array([[0.0, -step], [-step, -2 * step]]), subnormal_v, 1.2660787879055918e-22, 1.2660787879055918e-22),
+    ]
+    for heights, v, dx, dy in outside:
+        with np.errstate(over="ignore", invalid="ignore"):
+            assert carving_kernel.all_facing(heights, v, dx, dy) == _all_facing(heights, v, dx, dy)
 
 
 @pytest.mark.parametrize("name", ["cosine_bump", "super_gaussian", "radial"])
