@@ -5,7 +5,8 @@ pulse's window and compiled (``numba.njit``, no ``fastmath``, single-threaded), 
 floating-point operations in the same order, so that both give the same heights bit for bit:
 
 - :func:`all_facing`: whether every mesh triangle of the rays' neighbourhood faces the beam
-  (``tissue._all_facing``), stopping at the first one that does not;
+  (``tissue._all_facing``): row by row, a row of cells whose neighbours' height differences lie
+  under a bound facing at once, any other triangle by triangle, stopping at the first one that does not;
 - :func:`sweep_crossings`: the lit floor :math:`Z_L = \max_k (1 - w_k) h_{1k} + w_k h_{2k} + v_z\tau_k`
   over the rays' edge crossings sorted by :math:`\tau` (``tissue._sweep_crossings``). A row's
   sweep stops once :math:`\max h + v_z\tau_k` (plus a rounding slack) is below the row's lowest
@@ -38,16 +39,47 @@ import numba
 import numpy as np
 
 _EPS = float(np.finfo(np.float64).eps)
+_TINY = float(np.finfo(np.float64).tiny)
 
 
 @numba.njit(cache=True)
 def all_facing(heights: np.ndarray, v: np.ndarray, dx: float, dy: float) -> bool:
-    r"""Whether every triangle of the mesh faces the beam, :math:`v_z - \nabla h\cdot v_{xy} < 0`."""
+    r"""Whether every triangle of the mesh faces the beam, :math:`v_z - \nabla h\cdot v_{xy} < 0`.
+
+    The reference's test of a triangle is :math:`\Delta_x v_x/\Delta x + \Delta_y v_y/\Delta y > v_z` on
+    its two edge differences (the lower triangle's :math:`h_{01} - h_{00}`, :math:`h_{11} - h_{01}`, the
+    upper's :math:`h_{11} - h_{10}`, :math:`h_{10} - h_{00}`). A gentle row of cells passes it without a
+    division: if every difference :math:`|\Delta|` of neighbours along x and along y in it is below
+    :math:`T = -v_z (1 - 10^{-6}) / r`, :math:`r = |v_x|/\Delta x + |v_y|/\Delta y`, each triangle's left
+    side as the reference rounds it lies within :math:`(1 - 10^{-6})|v_z|(1 + 8\epsilon) + 10^{-169} < -v_z`
+    of 0 (a NaN or infinite difference fails the bound). The bound is used for a beam with
+    :math:`|v_x|, |v_y| \le 1`, :math:`-v_z \in [10^{-150}, 1]`, spacings in :math:`[10^{-150}, 10^{150}]` and a
+    normal :math:`r` (or a vertical beam, :math:`T = \infty`): then :math:`T` is normal and a product's underflow
+    adds at most :math:`10^{-173}` to a term. Other rows, and any other input, are tested triangle by triangle
+    with the reference's operations; the answer (is any triangle not facing?) is the same.
+    """
     m, n = heights.shape
     v0, v1, v2 = v[0], v[1], v[2]
+    limit = 0.0  # no bound: every triangle tested
+    if (1e-150 <= dx <= 1e150 and 1e-150 <= dy <= 1e150 and 1e-150 <= -v2 <= 1.0 and abs(v0) <= 1.0
+            and abs(v1) <= 1.0):
+        rate = abs(v0) / dx + abs(v1) / dy
+        if rate >= _TINY:
+            limit = -v2 * (1.0 - 1e-6) / rate
+        elif v0 == 0.0 and v1 == 0.0:
+            limit = np.inf
     for i in range(m - 1):
+        above, below = heights[i], heights[i + 1]
+        gentle = True  # the row's bound, without a branch (vectorised)
         for j in range(n - 1):
-            h00, h01, h10, h11 = heights[i, j], heights[i, j + 1], heights[i + 1, j], heights[i + 1, j + 1]
+            gentle &= abs(above[j + 1] - above[j]) < limit
+            gentle &= abs(below[j + 1] - below[j]) < limit
+        for j in range(n):
+            gentle &= abs(below[j] - above[j]) < limit
+        if gentle:
+            continue
+        for j in range(n - 1):
+            h00, h01, h10, h11 = above[j], above[j + 1], below[j], below[j + 1]
             if not (h01 - h00) * v0 / dx + (h11 - h01) * v1 / dy > v2:
                 return False
             if not (h11 - h10) * v0 / dx + (h10 - h00) * v1 / dy > v2:
@@ -92,6 +124,24 @@ def sweep_crossings(
                     row[j] = seen
 
 
+@numba.njit(cache=True, inline="always")
+def _sheet(xa: float, ya: float, za: float, xb: float, yb: float, zb: float, xc: float, yc: float, zc: float,
+           area: float, qx: float, qy: float, old: float) -> tuple[bool, float]:
+    """Whether the query point (qx, qy) lies in the moved triangle (a, b, c) of twice the signed area ``area`` (its three
+    barycentric weights >= 0, the reference's division by the area, the next weight tested only if the last
+    passed), and the sheet's height there clamped to ``old`` (0 outside)."""
+    weight_a = ((xb - qx) * (yc - qy) - (yb - qy) * (xc - qx)) / area
+    if not weight_a >= 0.0:  # outside: weight_b and weight_c not needed
+        return False, 0.0
+    weight_b = ((xc - qx) * (ya - qy) - (yc - qy) * (xa - qx)) / area
+    if not weight_b >= 0.0:
+        return False, 0.0
+    weight_c = 1.0 - weight_a - weight_b
+    if not weight_c >= 0.0:
+        return False, 0.0
+    return True, min(weight_a * za + weight_b * zb + weight_c * zc, old)
+
+
 @numba.njit(cache=True)
 def image_heights(
     xs: np.ndarray,
@@ -109,7 +159,8 @@ def image_heights(
     Node (i, j) at ``(xs[j], ys[i], lit[i, j])`` moves to :math:`Q = q + v\,d_{ij}`; the moved
     mesh's height at each node (queried ``query_offset`` grid steps off it) is the winding-weighted
     sum of its sheets, each clamped to ``old``; nodes it does not cover keep ``old``, and no node
-    rises above ``old``.
+    rises above ``old``. A triangle's candidate nodes are those of its box on the query grid; a box of one
+    node (nearly every triangle of a pulse, whose nodes move less than a cell) is tested without a loop.
     """
     m, n = lit.shape
     v0, v1, v2 = v[0], v[1], v[2]
@@ -154,19 +205,18 @@ def image_heights(
                 if area == 0.0:
                     continue
                 sign = 1.0 if area > 0.0 else -1.0
+                if i0 == i1 and j0 == j1:  # one candidate node (most triangles): no loop
+                    inside, z = _sheet(xa, ya, za, xb, yb, zb, xc, yc, zc, area, qx0 + j0 * dx, qy0 + i0 * dy,
+                                       old[i0, j0])
+                    if inside:
+                        total[i0, j0] += sign * z
+                        winding[i0, j0] += sign
+                    continue
                 for row in range(i0, i1 + 1):
                     qy = qy0 + row * dy
                     for col in range(j0, j1 + 1):
-                        qx = qx0 + col * dx
-                        weight_a = ((xb - qx) * (yc - qy) - (yb - qy) * (xc - qx)) / area
-                        if not weight_a >= 0.0:  # outside: weight_b and weight_c not needed
-                            continue
-                        weight_b = ((xc - qx) * (ya - qy) - (yc - qy) * (xa - qx)) / area
-                        if not weight_b >= 0.0:
-                            continue
-                        weight_c = 1.0 - weight_a - weight_b
-                        if weight_c >= 0.0:
-                            z = min(weight_a * za + weight_b * zb + weight_c * zc, old[row, col])
+                        inside, z = _sheet(xa, ya, za, xb, yb, zb, xc, yc, zc, area, qx0 + col * dx, qy, old[row, col])
+                        if inside:
                             total[row, col] += sign * z
                             winding[row, col] += sign
     new = old.copy()
