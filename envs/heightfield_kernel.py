@@ -2,13 +2,16 @@
 
 :func:`write_window` is :class:`lasersim.envs.heightfield.HeightfieldWriter`'s work in one call:
 the window's heights :math:`h` become :math:`(h - z_g) / s_2` clipped to [0, 1] and stored as
-float32 (numpy's operations, in float64, then the same round-to-nearest cast), after a first pass
-that checks the range (a rejected write changes nothing; the window's lowest and highest heights decide it, the
-normalisation being monotonic); then the visual twin's nodes in the
+float32 (:func:`normalised`: numpy's operations, in float64, then the same round-to-nearest cast), after a first
+pass that checks the range (:func:`in_range`: a rejected write changes nothing; the window's lowest and highest
+heights decide it, the normalisation being monotonic); then :func:`show_window`: the visual twin's nodes in the
 window are copied from the field, the field's nodes in the work patch are copied into it, and the
 twin's nodes inside the patch are put back at the floor (the module docstring of
-:mod:`lasersim.envs.heightfield`). No window-sized temporaries, no slice objects. Compiled on first
-use and cached on disk (``cache=True``); the writer imports this module (and numba) on its first write.
+:mod:`lasersim.envs.heightfield`). A caller that knows the range holds (the batched pulse,
+:mod:`~lasersim.envs.pulse_batch_kernel`, which checked the lowest new node of heights that only fell) stores with
+:func:`normalised` in its own pass and calls :func:`show_window`. No window-sized temporaries, no slice objects.
+Compiled on first use and cached on disk (``cache=True``); the writer imports this module (and numba) on its
+first write.
 """
 
 from __future__ import annotations
@@ -17,37 +20,39 @@ import numba
 import numpy as np
 
 
-@numba.njit(cache=True)
-def write_window(
-    block: np.ndarray, heights: np.ndarray, row: int, col: int, z_frame: float, scale: float, tolerance: float,
-    twin: np.ndarray, row_stride: int, col_stride: int, patch: np.ndarray, patch_row: int, patch_col: int,
-) -> bool:
-    """Write ``heights`` (rows, cols) world z, m, normalised, into ``block[row:, col:]`` and update the twin and patch.
+@numba.njit(cache=True, inline="always")
+def normalised(height: float, z_frame: float, scale: float) -> float:
+    """The heightfield's value of world height ``height``, m: :math:`(h - z_g) / s_2` clipped to [0, 1]."""
+    return min(max((height - z_frame) / scale, 0.0), 1.0)
 
-    ``twin`` (0 x 0: none) shows every (``row_stride``, ``col_stride``)-th field node; ``patch`` (0 x 0:
-    none) shows the field's nodes from (``patch_row``, ``patch_col``) on. Returns False, having written
-    nothing, if a normalised value lies outside ``[-tolerance, 1 + tolerance]`` or is not finite.
+
+@numba.njit(cache=True)
+def in_range(heights: np.ndarray, z_frame: float, scale: float, tolerance: float) -> bool:
+    """Whether every height of the non-empty ``heights`` is finite and normalises into ``[-tolerance, 1 + tolerance]``.
+
+    :math:`(h - z_g) / s_2` is monotonic in :math:`h` (correctly rounded steps): the lowest and highest decide.
     """
     rows, cols = heights.shape
-    if rows * cols:
-        # (h - z) / s is monotonic in h (correctly rounded steps): every node is in range iff the lowest and highest are
-        lowest = highest = heights[0, 0]
-        no_nan = True
-        for i in range(rows):
-            line = heights[i]
-            for j in range(cols):
-                value = line[j]
-                lowest = value if value < lowest else lowest
-                highest = value if value > highest else highest
-                no_nan &= value == value
-        for value in (lowest, highest):
-            normalised = (value - z_frame) / scale
-            if not (no_nan and normalised >= -tolerance and normalised <= 1.0 + tolerance):
-                return False
+    lowest = highest = heights[0, 0]
+    no_nan = True
     for i in range(rows):
-        line, out = heights[i], block[row + i, col:col + cols]
+        line = heights[i]
         for j in range(cols):
-            out[j] = min(max((line[j] - z_frame) / scale, 0.0), 1.0)
+            value = line[j]
+            lowest = value if value < lowest else lowest
+            highest = value if value > highest else highest
+            no_nan &= value == value
+    for value in (lowest, highest):
+        normalised = (value - z_frame) / scale
+        if not (no_nan and normalised >= -tolerance and normalised <= 1.0 + tolerance):
+            return False
+    return True
+
+
+@numba.njit(cache=True)
+def show_window(block: np.ndarray, row: int, col: int, rows: int, cols: int, twin: np.ndarray, row_stride: int,
+                col_stride: int, patch: np.ndarray, patch_row: int, patch_col: int) -> None:
+    """Copy the written ``block[row:row + rows, col:col + cols]`` into the twin and the patch (:func:`write_window`)."""
     stop_row, stop_col = row + rows, col + cols
     # twin node (i, j) shows field node (i * row_stride, j * col_stride): those inside the window
     twin_rows = (-(-row // row_stride), -(-stop_row // row_stride))
@@ -67,4 +72,25 @@ def write_window(
             for i in range(max(hole_rows[0], twin_rows[0]), min(hole_rows[1], twin_rows[1])):
                 for j in range(max(hole_cols[0], twin_cols[0]), min(hole_cols[1], twin_cols[1])):
                     twin[i, j] = 0.0
+
+
+@numba.njit(cache=True)
+def write_window(
+    block: np.ndarray, heights: np.ndarray, row: int, col: int, z_frame: float, scale: float, tolerance: float,
+    twin: np.ndarray, row_stride: int, col_stride: int, patch: np.ndarray, patch_row: int, patch_col: int,
+) -> bool:
+    """Write ``heights`` (rows, cols) world z, m, normalised, into ``block[row:, col:]`` and update the twin and patch.
+
+    ``twin`` (0 x 0: none) shows every (``row_stride``, ``col_stride``)-th field node; ``patch`` (0 x 0:
+    none) shows the field's nodes from (``patch_row``, ``patch_col``) on. Returns False, having written
+    nothing, if a normalised value lies outside ``[-tolerance, 1 + tolerance]`` or is not finite.
+    """
+    rows, cols = heights.shape
+    if rows * cols and not in_range(heights, z_frame, scale, tolerance):
+        return False
+    for i in range(rows):
+        line, out = heights[i], block[row + i, col:col + cols]
+        for j in range(cols):
+            out[j] = normalised(line[j], z_frame, scale)
+    show_window(block, row, col, rows, cols, twin, row_stride, col_stride, patch, patch_row, patch_col)
     return True

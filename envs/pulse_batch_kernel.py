@@ -19,10 +19,11 @@ so that the same pulse gives the same floats bit for bit (``tests/test_pulse_bat
   :func:`lasersim.carving_kernel.image_heights`); :func:`window_volumes`: the over-cut columns and the
   removed and healthy sums (:meth:`lasersim.tissue.TissueState.predict_pulse`) into the caller's scratch
   arrays; :func:`carve_pulse`: a pulse's in one call, stopping at its lowest node when it cuts too deep;
-- :func:`commit_window`: MuJoCo's heightfield write-back (:func:`lasersim.envs.heightfield_kernel.write_window`)
-  and the commit into the tissue's arrays (the resection task's compiled pulse, :mod:`~lasersim.envs.resection_pulse`,
-  calls it alone); :func:`commit_and_observe`: the commit, then the next observation's float32 patches, cast and
-  clipped as :meth:`~lasersim.envs.ablation_task.AblationTask.clip_observation` does.
+- :func:`commit_window`: the heightfield's range check (:func:`lasersim.envs.heightfield_kernel.in_range`), then
+  :func:`store_window`: MuJoCo's heightfield write-back and the commit into the tissue's arrays in one pass (the
+  resection task's compiled pulse, :mod:`~lasersim.envs.resection_pulse`, calls it alone);
+  :func:`commit_and_observe`: :func:`store_window` (its caller checked the range), then the next observation's
+  float32 patches, cast and clipped as :meth:`~lasersim.envs.ablation_task.AblationTask.clip_observation` does.
 
 No ``fastmath`` (no contraction into fused multiply-adds), single-threaded, cached on disk.
 """
@@ -38,7 +39,7 @@ from numba.core import cgutils
 from numba.extending import intrinsic
 
 from lasersim.carving_kernel import image_heights
-from lasersim.envs.heightfield_kernel import write_window
+from lasersim.envs.heightfield_kernel import in_range, normalised, show_window
 from lasersim.field_kernel import bilinear, lattice_points, patch_values, sdf_value
 from lasersim.overcut_kernel import overcut_depths_into
 from lasersim.pairwise_sum import BLOCK, UNROLL, block_sum
@@ -188,24 +189,52 @@ def vertical_lowest(heights: np.ndarray, r0: int, r1: int, c0: int, c1: int, exp
 
     :math:`d` = ``amplitude * exps[start:]`` row by row; the nodes in :func:`vertical_heights`' order and
     numba's ``new.min()``'s rule (the first NaN met, else the first least value), so the same float.
+    Four running minima over the columns j mod 4 (a single one waits on each comparison in turn): their least is
+    the window's least value; only equal values of different bits, signed zeros, make "the first" matter, so a
+    least value of zero, or a NaN, takes the nodes in order again (:func:`_first_lowest`).
     """
     n = c1 - c0
-    lowest = heights[r0, c0] + vz * (exps[start] * amplitude)
+    first = heights[r0, c0] + vz * (exps[start] * amplitude)
+    low0 = low1 = low2 = low3 = first
     nan = False
+    whole = n - n % 4
     for i in range(r1 - r0):
         row, depth = heights[r0 + i, c0:c1], exps[start + i * n:start + (i + 1) * n]
-        for j in range(n):
+        for j in range(0, whole, 4):
+            v0 = row[j] + vz * (depth[j] * amplitude)
+            v1 = row[j + 1] + vz * (depth[j + 1] * amplitude)
+            v2 = row[j + 2] + vz * (depth[j + 2] * amplitude)
+            v3 = row[j + 3] + vz * (depth[j + 3] * amplitude)
+            nan |= (v0 != v0) | (v1 != v1) | (v2 != v2) | (v3 != v3)
+            low0 = v0 if v0 < low0 else low0
+            low1 = v1 if v1 < low1 else low1
+            low2 = v2 if v2 < low2 else low2
+            low3 = v3 if v3 < low3 else low3
+        for j in range(whole, n):
             value = row[j] + vz * (depth[j] * amplitude)
             nan |= value != value
-            lowest = value if value < lowest else lowest
-    if not nan:
-        return lowest
-    for i in range(r1 - r0):  # the first NaN, as numba's min returns it
+            low0 = value if value < low0 else low0
+    low0 = low1 if low1 < low0 else low0
+    low2 = low3 if low3 < low2 else low2
+    lowest = low2 if low2 < low0 else low0
+    if nan or lowest == 0.0:
+        return _first_lowest(heights, r0, r1, c0, c1, exps, start, amplitude, vz)
+    return lowest
+
+
+@numba.njit(cache=True)
+def _first_lowest(heights: np.ndarray, r0: int, r1: int, c0: int, c1: int, exps: np.ndarray, start: int,
+                  amplitude: float, vz: float) -> float:
+    """:func:`vertical_lowest` node by node in order: the first NaN, else the first least value."""
+    n = c1 - c0
+    lowest = heights[r0, c0] + vz * (exps[start] * amplitude)
+    for i in range(r1 - r0):
         for j in range(n):
             value = heights[r0 + i, c0 + j] + vz * (exps[start + i * n + j] * amplitude)
             if value != value:
                 return value
-    return lowest  # not reached
+            lowest = value if value < lowest else lowest
+    return lowest
 
 
 @numba.njit(cache=True)
@@ -287,7 +316,7 @@ def carve_pulse(
     return cost, new, healthy, cut, overcut, lowest
 
 
-@numba.njit(cache=True, inline="always")  # inlined into commit_and_observe: no call per env
+@numba.njit(cache=True)
 def commit_window(
     heights: np.ndarray, overcut: np.ndarray, row_top: np.ndarray, r0: int, c0: int, new: np.ndarray,
     healthy: np.ndarray, block: np.ndarray, z_frame: float, hfield_scale: float, tolerance: float, twin: np.ndarray,
@@ -295,50 +324,71 @@ def commit_window(
 ) -> bool:
     """Write the carved window ``new`` (m, n) at (``r0``, ``c0``) into MuJoCo's ``block`` and the tissue's arrays.
 
-    :meth:`lasersim.envs.heightfield.HeightfieldWriter.write` first
-    (:func:`~lasersim.envs.heightfield_kernel.write_window`: the range checked, nothing changed if a height lies
-    outside it), then :meth:`lasersim.tissue.TissueState.commit`'s arrays: the heights, ``overcut`` gains
-    ``healthy``, and ``row_top`` (each row's highest node) is :func:`_row_top`'s for a row whose highest node lay
-    in the window (else it stays the highest: heights only fall in a pulse, ``new`` <= the old window). Returns
-    False, having changed nothing, if the heightfield rejects a height.
+    :meth:`lasersim.envs.heightfield.HeightfieldWriter.write`'s range check first
+    (:func:`~lasersim.envs.heightfield_kernel.in_range`: nothing changed if a height lies outside it), then
+    :func:`store_window`. Returns False, having changed nothing, if the heightfield rejects a height.
     """
     m, n = new.shape
-    if m * n and not write_window(block, new, r0, c0, z_frame, hfield_scale, tolerance, twin, row_stride, col_stride,
-                                  patch, patch_row, patch_col):
+    if m * n and not in_range(new, z_frame, hfield_scale, tolerance):
         return False
+    store_window(heights, overcut, row_top, r0, c0, new, healthy, block, z_frame, hfield_scale, twin, row_stride,
+                 col_stride, patch, patch_row, patch_col)
+    return True
+
+
+@numba.njit(cache=True, inline="always")  # inlined into commit_window and commit_and_observe: no call per env
+def store_window(
+    heights: np.ndarray, overcut: np.ndarray, row_top: np.ndarray, r0: int, c0: int, new: np.ndarray,
+    healthy: np.ndarray, block: np.ndarray, z_frame: float, hfield_scale: float, twin: np.ndarray, row_stride: int,
+    col_stride: int, patch: np.ndarray, patch_row: int, patch_col: int,
+) -> None:
+    """The write-back and commit of a window whose heights the heightfield holds (checked by the caller), in one pass.
+
+    Node by node, MuJoCo's ``block`` value (:func:`~lasersim.envs.heightfield_kernel.normalised`, as
+    :func:`~lasersim.envs.heightfield_kernel.write_window` stores it) and
+    :meth:`lasersim.tissue.TissueState.commit`'s arrays: the heights, and ``overcut`` gains ``healthy``, read
+    only where that is not zero (adding a zero changes no over-cut depth: they are sums of non-negative lengths
+    from +0, never -0, so most of the window's over-cut rows stay out of cache); then ``row_top`` (each row's
+    highest node) is :func:`_row_top`'s for a row whose highest node lay in the window (else it stays the highest:
+    heights only fall in a pulse, ``new`` <= the old window); then the twin and patch
+    (:func:`~lasersim.envs.heightfield_kernel.show_window`).
+    """
+    m, n = new.shape
     for i in range(m):
         top = row_top[r0 + i]
         reached = False  # whether the row's highest node may lie in the window (else it stays the highest)
+        line, cut, out, stored, depth = new[i], healthy[i], heights[r0 + i], block[r0 + i], overcut[r0 + i]
         for j in range(n):
-            reached |= heights[r0 + i, c0 + j] >= top
-            heights[r0 + i, c0 + j] = new[i, j]
-            overcut[r0 + i, c0 + j] += healthy[i, j]
+            value = line[j]
+            stored[c0 + j] = normalised(value, z_frame, hfield_scale)
+            reached |= out[c0 + j] >= top
+            out[c0 + j] = value
+            if cut[j] != 0.0:
+                depth[c0 + j] += cut[j]
         if reached:
-            row_top[r0 + i] = _row_top(heights[r0 + i], c0, c0 + n, top)
-    return True
+            row_top[r0 + i] = _row_top(out, c0, c0 + n, top)
+    show_window(block, r0, c0, m, n, twin, row_stride, col_stride, patch, patch_row, patch_col)
 
 
 @numba.njit(cache=True)
 def commit_and_observe(
     heights: np.ndarray, overcut: np.ndarray, row_top: np.ndarray, r0: int, c0: int, new: np.ndarray,
     healthy: np.ndarray,
-    block: np.ndarray, z_frame: float, hfield_scale: float, tolerance: float, twin: np.ndarray, row_stride: int,
-    col_stride: int, patch: np.ndarray, patch_row: int, patch_col: int,
-    x0: float, y0: float, dx: float, dy: float, aim_x: float, aim_y: float, offsets: np.ndarray, below: float,
+    block: np.ndarray, z_frame: float, hfield_scale: float, twin: np.ndarray, row_stride: int, col_stride: int,
+    patch: np.ndarray, patch_row: int, patch_col: int, x0: float, y0: float, dx: float, dy: float, aim_x: float, aim_y: float, offsets: np.ndarray, below: float,
     values: np.ndarray, origin: np.ndarray, inv_spacing: np.ndarray, spacing: np.ndarray, centroid: np.ndarray,
     axis: np.ndarray, progress: float, limits: np.ndarray, index: int, out_height: np.ndarray, out_phi: np.ndarray,
     out_beam: np.ndarray, out_center: np.ndarray, out_progress: np.ndarray,
-) -> bool:
+) -> None:
     """Commit a carved window, write it back into MuJoCo's heightfield and write row ``index`` of the observation.
 
-    The commit and write-back are :func:`commit_window`'s; the observation :meth:`AblationTask.observation` around
-    ``(aim_x, aim_y)`` on the new surface, float32 and clipped into ``limits`` (height, phi, beam,
-    centre bounds, mm; progress in [0, 1]). Returns False, having changed nothing, if the
-    heightfield rejects the window's heights (outside its range).
+    The commit and write-back are :func:`store_window`'s: the caller checked that the heightfield holds the
+    window's heights (:func:`batch_carve_commit`: its lowest new node); the observation
+    :meth:`AblationTask.observation` around ``(aim_x, aim_y)`` on the new surface, float32 and clipped into
+    ``limits`` (height, phi, beam, centre bounds, mm; progress in [0, 1]).
     """
-    if not commit_window(heights, overcut, row_top, r0, c0, new, healthy, block, z_frame, hfield_scale, tolerance,
-                         twin, row_stride, col_stride, patch, patch_row, patch_col):
-        return False
+    store_window(heights, overcut, row_top, r0, c0, new, healthy, block, z_frame, hfield_scale, twin, row_stride,
+                 col_stride, patch, patch_row, patch_col)
     aim_z = bilinear(heights, x0, y0, dx, dy, aim_x, aim_y)
     z, phi = patch_values(heights, x0, y0, dx, dy, offsets, aim_x, aim_y, below, values, origin, inv_spacing, spacing)
     side = out_height.shape[1]
@@ -352,7 +402,6 @@ def commit_and_observe(
         out_beam[index, k] = _clip32(axis[k], limits[2])
     value = np.float32(progress)
     out_progress[index, 0] = min(max(value, np.float32(0.0)), np.float32(1.0))
-    return True
 
 
 @numba.njit(cache=True)
@@ -562,7 +611,8 @@ def batch_carve_commit(
     Per env ``i`` (``writers`` (N, 3): the heightfield's z frame, scale and tolerance; ``strides`` (N, 4): the
     twin's strides and the patch's first node) its lowest new node (:func:`vertical_lowest`, or the new heights of
     :func:`tilted_heights`, kept); then, if no pulse cuts below ``floors[i]`` and every window fits its heightfield
-    (write_window's check of its lowest node: the others lie between it and heights the heightfield holds), env by
+    (:func:`~lasersim.envs.heightfield_kernel.in_range` of its lowest node: the others lie between it and heights
+    the heightfield holds, so the commit stores without checking again), env by
     env (its window's arrays in cache, one set of scratch arrays for all): :func:`contour_cost` (NaN without
     ``contour[i]``), the new heights (a vertical carve's again, :func:`vertical_heights`), :func:`window_volumes`
     and :func:`commit_and_observe` into row ``i`` of the observation. ``results[i]``: the
@@ -627,12 +677,11 @@ def batch_carve_commit(
         results[i, 16] = results[i, 5] + results[i, 6]
         raster, index = _f8(table, shapes, i, I_RASTER), indices[i]
         aim = min(index + 1, n_pulses[i] - 1)
-        if not commit_and_observe(
+        commit_and_observe(
             heights, _f8(table, shapes, i, I_OVERCUT), _f8_1d(table, shapes, i, I_ROW_TOP), r0, c0, new, healthy,
-            _f4(table, shapes, i, I_BLOCK), writers[i, 0], writers[i, 1], writers[i, 2], _f4(table, shapes, i, I_TWIN),
+            _f4(table, shapes, i, I_BLOCK), writers[i, 0], writers[i, 1], _f4(table, shapes, i, I_TWIN),
             strides[i, 0], strides[i, 1], _f4(table, shapes, i, I_PATCH), strides[i, 2], strides[i, 3], grid[0],
             grid[1], grid[2], grid[3], raster[aim, 0], raster[aim, 1], _f8(table, shapes, i, I_OBS_OFFSETS),
             nominal[i], values, origin, inv_spacing, spacing, centroids[i], axes[i], (index + 1) / n_pulses[i],
-            limits[i], i, out_height, out_phi, out_beam, out_center, out_progress):
-            raise AssertionError("a window passed write_window's check and then failed it")  # not reached
+            limits[i], i, out_height, out_phi, out_beam, out_center, out_progress)
     return 0, -1

@@ -30,7 +30,7 @@ def field_arrays(field: SignedDistanceField) -> tuple[np.ndarray, np.ndarray, np
     return field.values, field.origin, 1.0 / spacing, spacing
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def bilinear(heights: np.ndarray, x0: float, y0: float, dx: float, dy: float, px: float, py: float) -> float:
     """Height of the grid ``heights`` (rows = y, columns = x, origin (x0, y0), steps (dx, dy)) at (px, py), m."""
     nrow, ncol = heights.shape
@@ -47,7 +47,7 @@ def bilinear(heights: np.ndarray, x0: float, y0: float, dx: float, dy: float, px
     return low + ty * (high - low)
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def axis_cell(p: float, origin: float, inv_spacing: float, nodes: int) -> tuple[float, float, int, float]:
     """Along one axis of a field of ``nodes`` nodes: the fractional index of ``p``, it clamped to the box, the cell and
     the fraction in it."""
@@ -57,7 +57,7 @@ def axis_cell(p: float, origin: float, inv_spacing: float, nodes: int) -> tuple[
     return index, clamped, cell, clamped - cell
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def trilinear(values: np.ndarray, i: int, j: int, k: int, tx: float, ty: float, tz: float) -> float:
     """The trilinear interpolant of ``values`` in cell (i, j, k) at fractions (tx, ty, tz): along z, then y, then x."""
     z00 = values[i, j, k] + tz * (values[i, j, k + 1] - values[i, j, k])
@@ -69,7 +69,7 @@ def trilinear(values: np.ndarray, i: int, j: int, k: int, tx: float, ty: float, 
     return y0 + tx * (y1 - y0)
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def outside_distance(offset_x: float, offset_y: float, offset_z: float) -> float:
     """Distance from a point to the box, from its offsets from the clamped point in index units times the spacing, m.
 
@@ -78,18 +78,19 @@ def outside_distance(offset_x: float, offset_y: float, offset_z: float) -> float
     return math.sqrt((offset_x * offset_x + offset_z * offset_z) + offset_y * offset_y)
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def sdf_value(
     values: np.ndarray, origin: np.ndarray, inv_spacing: np.ndarray, spacing: np.ndarray, x: float, y: float, z: float
 ) -> float:
     r"""Signed distance :math:`\phi` at (x, y, z) of the field ``(values, origin, inv_spacing, spacing)``, m."""
     nx, ny, nz = values.shape
+    sx, sy, sz = spacing[0], spacing[1], spacing[2]  # read before the branch (see the module docstring)
     ix, cx, i, tx = axis_cell(x, origin[0], inv_spacing[0], nx)
     iy, cy, j, ty = axis_cell(y, origin[1], inv_spacing[1], ny)
     iz, cz, k, tz = axis_cell(z, origin[2], inv_spacing[2], nz)
     value = trilinear(values, i, j, k, tx, ty, tz)
     if ix != cx or iy != cy or iz != cz:
-        value -= outside_distance((ix - cx) * spacing[0], (iy - cy) * spacing[1], (iz - cz) * spacing[2])
+        value -= outside_distance((ix - cx) * sx, (iy - cy) * sy, (iz - cz) * sz)
     return value
 
 

@@ -132,8 +132,9 @@ def _commit_arguments(surgery, heights, overcut, row_top, r0, c0, new, healthy):
 
 def test_a_commit_is_the_tissues_arrays_and_the_heightfields_write():
     """On a rough surface with some ties (each row's highest node anywhere), windows cut down: heights, each
-    row's highest node, the over-cut record and MuJoCo's heightfield (and twin) as TissueState.commit's formulas
-    (the row's maximum recomputed) and HeightfieldWriter.write give them."""
+    row's highest node, the over-cut record (bit for bit, some columns without over-cut) and MuJoCo's heightfield
+    (and twin) as TissueState.commit's formulas (the row's maximum recomputed) and HeightfieldWriter.write give
+    them."""
     surgery = LaserSurgery(arm="none")
     rng = np.random.default_rng(3)
     tissue, writer = surgery.tissue, surgery._heightfield
@@ -147,7 +148,7 @@ def test_a_commit_is_the_tissues_arrays_and_the_heightfields_write():
         m, n = rng.integers(1, 40, 2)
         old = expected["heights"][r0:r0 + m, c0:c0 + n]
         new = old - rng.uniform(0.0, 1e-4, (m, n)) * (rng.uniform(size=(m, n)) < 0.8)  # heights only fall
-        healthy = rng.uniform(0.0, 1e-5, (m, n))
+        healthy = rng.uniform(0.0, 1e-5, (m, n)) * (rng.uniform(size=(m, n)) < 0.5)  # zeros are not added
         reference = np.array(surgery.model.hfield_data)
         expected["heights"][r0:r0 + m, c0:c0 + n] = new
         expected["overcut"][r0:r0 + m, c0:c0 + n] += healthy
@@ -158,7 +159,7 @@ def test_a_commit_is_the_tissues_arrays_and_the_heightfields_write():
         assert kernel.commit_window(*_commit_arguments(surgery, heights, overcut, row_top, r0, c0, new, healthy))
         assert np.array_equal(heights, expected["heights"])
         assert np.array_equal(row_top, heights.max(axis=1))
-        assert np.array_equal(overcut, expected["overcut"])
+        assert np.array_equal(overcut.view(np.int64), expected["overcut"].view(np.int64))
         assert np.array_equal(np.array(surgery.model.hfield_data), written)
         kept += int((before[r0:r0 + m] == row_top[r0:r0 + m]).sum())
         moved += int((before[r0:r0 + m] != row_top[r0:r0 + m]).sum())
