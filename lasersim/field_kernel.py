@@ -12,6 +12,11 @@ r"""Point queries of a tissue state compiled with numba: bilinear heights and tr
 A field enters as :func:`field_arrays`' tuple ``(values (nx, ny, nz), origin (3,), inverse
 spacing (3,), spacing (3,))``. No ``fastmath`` (the order of operations is the reference's);
 compiled on first call and cached on disk (``cache=True``), like :mod:`lasersim.carving_kernel`.
+The point queries are inlined into their callers (``inline="always"``): a call passing arrays costs numba's
+reference counting of each (atomic increments, a few tens of ns), as much as the query; and :func:`sdf_value`
+reads the spacing before its outside branch, since an array last used inside a branch keeps its counting
+even inlined (numba's pruning does not remove it). A caller's kernels are recompiled when this file changes only
+if their own file changes too (numba's cache does not follow calls): clear ``__pycache__`` after editing it.
 """
 
 from __future__ import annotations
@@ -84,7 +89,7 @@ def sdf_value(
 ) -> float:
     r"""Signed distance :math:`\phi` at (x, y, z) of the field ``(values, origin, inv_spacing, spacing)``, m."""
     nx, ny, nz = values.shape
-    sx, sy, sz = spacing[0], spacing[1], spacing[2]  # read before the branch (see the module docstring)
+    sx, sy, sz = spacing[0], spacing[1], spacing[2]  # read before the branch (module docstring)
     ix, cx, i, tx = axis_cell(x, origin[0], inv_spacing[0], nx)
     iy, cy, j, ty = axis_cell(y, origin[1], inv_spacing[1], ny)
     iz, cz, k, tz = axis_cell(z, origin[2], inv_spacing[2], nz)
