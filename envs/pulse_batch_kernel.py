@@ -14,8 +14,8 @@ so that the same pulse gives the same floats bit for bit (``tests/test_pulse_bat
   or offset, a test checks it);
 - :func:`contour_cost`: the ablated contour :math:`Q = q + v\,d`, the field there and the paper's
   obstacle cost summed as ``np.sum`` sums (:func:`pairwise_total`);
-- :func:`vertical_lowest`, :func:`vertical_heights`, :func:`tilted_heights`: the new heights of the window
-  (vertical: :math:`h + v_z d`, or only their lowest node; tilted: the winding re-sampling of
+- :func:`vertical_heights`, :func:`tilted_heights`: the new heights of the window
+  (vertical: :math:`h + v_z d`; tilted: the winding re-sampling of
   :func:`lasersim.carving_kernel.image_heights`); :func:`window_volumes`: the over-cut columns and the
   removed and healthy sums (:meth:`lasersim.tissue.TissueState.predict_pulse`) into the caller's scratch
   arrays; :func:`carve_pulse`: a pulse's in one call, stopping at its lowest node when it cuts too deep;
@@ -182,55 +182,40 @@ def contour_cost(points: np.ndarray, exps: np.ndarray, start: int, amplitude: fl
 
 
 @numba.njit(cache=True)
-def vertical_lowest(heights: np.ndarray, r0: int, r1: int, c0: int, c1: int, exps: np.ndarray, start: int,
-                    amplitude: float, vz: float) -> float:
-    """The lowest new node of a vertical carve of the non-empty window ``[r0:r1, c0:c1]``, :math:`h + v_z d`, without
-    its heights (an empty window never reaches it: :func:`batch_arguments` leaves it to the env's own path).
+def first_least(values: np.ndarray) -> float:
+    """``values.min()`` of a non-empty 2-D array by numba's rule (the first NaN in row order, else the first least
+    value), with four running minima.
 
-    :math:`d` = ``amplitude * exps[start:]`` row by row; the nodes in :func:`vertical_heights`' order and
-    numba's ``new.min()``'s rule (the first NaN met, else the first least value), so the same float.
-    Four running minima over the columns j mod 4 (a single one waits on each comparison in turn): their least is
-    the window's least value; only equal values of different bits, signed zeros, make "the first" matter, so a
-    least value of zero, or a NaN, takes the nodes in order again (:func:`_first_lowest`).
+    One running minimum waits on each comparison in turn; four over the columns j mod 4 do not, and their least
+    is the array's least value. Only equal values of different bits, signed zeros, make "the first" matter, so a
+    least value of zero, or a NaN, takes the values in order again.
     """
-    n = c1 - c0
-    first = heights[r0, c0] + vz * (exps[start] * amplitude)
-    low0 = low1 = low2 = low3 = first
+    m, n = values.shape
+    low0 = low1 = low2 = low3 = values[0, 0]
     nan = False
     whole = n - n % 4
-    for i in range(r1 - r0):
-        row, depth = heights[r0 + i, c0:c1], exps[start + i * n:start + (i + 1) * n]
+    for i in range(m):
+        row = values[i]
         for j in range(0, whole, 4):
-            v0 = row[j] + vz * (depth[j] * amplitude)
-            v1 = row[j + 1] + vz * (depth[j + 1] * amplitude)
-            v2 = row[j + 2] + vz * (depth[j + 2] * amplitude)
-            v3 = row[j + 3] + vz * (depth[j + 3] * amplitude)
+            v0, v1, v2, v3 = row[j], row[j + 1], row[j + 2], row[j + 3]
             nan |= (v0 != v0) | (v1 != v1) | (v2 != v2) | (v3 != v3)
             low0 = v0 if v0 < low0 else low0
             low1 = v1 if v1 < low1 else low1
             low2 = v2 if v2 < low2 else low2
             low3 = v3 if v3 < low3 else low3
         for j in range(whole, n):
-            value = row[j] + vz * (depth[j] * amplitude)
+            value = row[j]
             nan |= value != value
             low0 = value if value < low0 else low0
     low0 = low1 if low1 < low0 else low0
     low2 = low3 if low3 < low2 else low2
     lowest = low2 if low2 < low0 else low0
-    if nan or lowest == 0.0:
-        return _first_lowest(heights, r0, r1, c0, c1, exps, start, amplitude, vz)
-    return lowest
-
-
-@numba.njit(cache=True)
-def _first_lowest(heights: np.ndarray, r0: int, r1: int, c0: int, c1: int, exps: np.ndarray, start: int,
-                  amplitude: float, vz: float) -> float:
-    """:func:`vertical_lowest` node by node in order: the first NaN, else the first least value."""
-    n = c1 - c0
-    lowest = heights[r0, c0] + vz * (exps[start] * amplitude)
-    for i in range(r1 - r0):
+    if not (nan or lowest == 0.0):
+        return lowest
+    lowest = values[0, 0]
+    for i in range(m):
         for j in range(n):
-            value = heights[r0 + i, c0 + j] + vz * (exps[start + i * n + j] * amplitude)
+            value = values[i, j]
             if value != value:
                 return value
             lowest = value if value < lowest else lowest
@@ -240,7 +225,11 @@ def _first_lowest(heights: np.ndarray, r0: int, r1: int, c0: int, c1: int, exps:
 @numba.njit(cache=True)
 def vertical_heights(heights: np.ndarray, r0: int, r1: int, c0: int, c1: int, exps: np.ndarray, start: int,
                      amplitude: float, vz: float, new: np.ndarray) -> None:
-    """The new heights :math:`h + v_z d` of a vertical carve (:func:`vertical_lowest`'s) into ``new`` (m, n)."""
+    """The new heights :math:`h + v_z d` of a vertical carve of the window ``[r0:r1, c0:c1]`` into ``new`` (m, n).
+
+    :math:`d` = ``amplitude * exps[start:]`` row by row; ``new`` may be those exponents themselves (each is read
+    before its node is written).
+    """
     n = c1 - c0
     for i in range(r1 - r0):
         row, depth, out = heights[r0 + i, c0:c1], exps[start + i * n:start + (i + 1) * n], new[i]
@@ -609,13 +598,13 @@ def batch_carve_commit(
     """The step's ``carve_commit`` call for the envs ``rows``: check each pulse's lowest node, then carve, commit each.
 
     Per env ``i`` (``writers`` (N, 3): the heightfield's z frame, scale and tolerance; ``strides`` (N, 4): the
-    twin's strides and the patch's first node) its lowest new node (:func:`vertical_lowest`, or the new heights of
-    :func:`tilted_heights`, kept); then, if no pulse cuts below ``floors[i]`` and every window fits its heightfield
-    (:func:`~lasersim.envs.heightfield_kernel.in_range` of its lowest node: the others lie between it and heights
-    the heightfield holds, so the commit stores without checking again), env by
-    env (its window's arrays in cache, one set of scratch arrays for all): :func:`contour_cost` (NaN without
-    ``contour[i]``), the new heights (a vertical carve's again, :func:`vertical_heights`), :func:`window_volumes`
-    and :func:`commit_and_observe` into row ``i`` of the observation. ``results[i]``: the
+    twin's strides and the patch's first node) its new heights (:func:`vertical_heights`, written over the
+    window's exponents in ``exps``, which nothing reads after them; or :func:`tilted_heights`, kept) and their
+    lowest node (:func:`first_least`); then, if no pulse cuts below ``floors[i]`` and every window fits its
+    heightfield (:func:`~lasersim.envs.heightfield_kernel.in_range` of its lowest node: the others lie between it
+    and heights the heightfield holds, so the commit stores without checking again), env by env (its window's
+    arrays in cache, one set of scratch arrays for all): :func:`contour_cost` (NaN without ``contour[i]``),
+    :func:`window_volumes` and :func:`commit_and_observe` into row ``i`` of the observation. ``results[i]``: the
     contour cost, removed, removed target and over-cut volume (m^3), the lowest new node (m); then
     (columns 5 to 10) the reward's terms, the volumes in mm^3 and the contour cost in mm of
     :meth:`~lasersim.envs.ablation_task.AblationTask.info` (the over-cut's weighted by ``weights[i]``), and in
@@ -624,8 +613,8 @@ def batch_carve_commit(
     Returns ``(0, -1)`` when every pulse was committed, else ``(1, i)`` (env i cuts too deep) or ``(2, i)``
     (env i's heights lie outside its heightfield's range), having changed nothing.
     """
-    # pass 1: each env's lowest new node (a tilted env's heights kept), the checks; pass 2: each env in turn, its
-    # window's carve (a vertical one's again: cheaper than keeping N windows) in the scratch arrays, volumes, commit
+    # pass 1: each env's new heights and lowest node, the checks; pass 2: each env in turn, its volumes in the
+    # scratch arrays, its commit
     tilted = [np.empty((0, 0)) for _ in range(rows.size)]
     size = 0
     for k in range(rows.size):
@@ -634,13 +623,15 @@ def batch_carve_commit(
         heights, v = _f8(table, shapes, i, I_HEIGHTS), vs[i]
         size = max(size, (r1 - r0) * (c1 - c0))
         if v[0] == 0.0 and v[1] == 0.0:
-            results[i, 4] = vertical_lowest(heights, r0, r1, c0, c1, exps, starts[i, 1], amplitudes[i], v[2])
+            carved = exps[starts[i, 1]:starts[i, 1] + (r1 - r0) * (c1 - c0)].reshape((r1 - r0, c1 - c0))
+            vertical_heights(heights, r0, r1, c0, c1, exps, starts[i, 1], amplitudes[i], v[2], carved)
+            results[i, 4] = first_least(carved)
         else:
             grid = grids[i]
             tilted[k] = tilted_heights(heights, r0, r1, c0, c1, _f8_1d(table, shapes, i, I_X)[c0:c1],
                                        _f8_1d(table, shapes, i, I_Y)[r0:r1], _f8(table, shapes, i, I_LIT), exps,
                                        starts[i, 1], amplitudes[i], v, grid[2], grid[3], query_offset)
-            results[i, 4] = tilted[k].min()
+            results[i, 4] = first_least(tilted[k])
     for k in range(rows.size):
         if results[rows[k], 4] < floors[rows[k]]:
             return 1, rows[k]
@@ -648,7 +639,7 @@ def batch_carve_commit(
         normalised = (results[i, 4] - writers[i, 0]) / writers[i, 1]
         if not (normalised >= -writers[i, 2] and normalised <= 1.0 + writers[i, 2]):
             return 2, i
-    scratch_new, scratch_healthy, scratch_cut = np.empty(size), np.empty(size), np.empty(size)
+    scratch_healthy, scratch_cut = np.empty(size), np.empty(size)
     for k in range(rows.size):
         i = rows[k]
         r0, r1, c0, c1 = windows[i, 0], windows[i, 1], windows[i, 2], windows[i, 3]
@@ -657,9 +648,8 @@ def batch_carve_commit(
         values, origin, inv_spacing, spacing = _field(table, shapes, i)
         cost = contour_cost(points[i, :counts[i]], exps, starts[i, 0], nominal[i], units[i], eps[i], values, origin,
                             inv_spacing, spacing)
-        if v[0] == 0.0 and v[1] == 0.0:
-            new = scratch_new[:m * n].reshape((m, n))
-            vertical_heights(heights, r0, r1, c0, c1, exps, starts[i, 1], amplitudes[i], v[2], new)
+        if v[0] == 0.0 and v[1] == 0.0:  # pass 1 wrote its new heights over its exponents
+            new = exps[starts[i, 1]:starts[i, 1] + m * n].reshape((m, n))
         else:
             new = tilted[k]
         healthy = scratch_healthy[:m * n].reshape((m, n))

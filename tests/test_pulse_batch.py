@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import gymnasium
+import numba
 import numpy as np
 import pytest
 
@@ -271,10 +272,17 @@ def _bits(value: float) -> int:
     return int(np.array(value).view(np.int64))
 
 
-@pytest.mark.parametrize("case", ["random", "nan", "signed zeros", "zeros signed"])
-def test_a_vertical_carves_lowest_node_is_the_first_least_of_its_new_heights(case):
-    """vertical_lowest (no heights kept) against vertical_heights' window and numba's min rule, bit for bit: a NaN
-    inside is returned, and of equal signed zeros the first (the window's either first or later)."""
+@numba.njit
+def _numba_min(values: np.ndarray) -> float:
+    return values.min()
+
+
+@pytest.mark.parametrize("case", ["random", "nan", "signed zeros", "zeros signed", "least in the last column"])
+def test_a_vertical_carves_heights_and_lowest_node(case):
+    """vertical_heights, written over its own exponents as the batch writes them, against numpy's formula, and
+    first_least of them against numba's ``min`` and its rule in Python, bit for bit: a NaN inside is returned,
+    of equal signed zeros the first (the window's either first or later), a least value in the columns past the
+    last multiple of 4 found."""
     rng = np.random.default_rng(4)
     heights, exps = rng.normal(size=(20, 30)) * 1e-4, rng.uniform(0.0, 1.0, 600)
     r0, r1, c0, c1, start, amplitude, vz = 3, 11, 5, 22, 7, 2e-4, -0.9
@@ -284,14 +292,19 @@ def test_a_vertical_carves_lowest_node_is_the_first_least_of_its_new_heights(cas
         exps[:] = 0.0
         heights[r0:r1, c0:c1] = 0.0 if case == "signed zeros" else -0.0
         heights[r0 + 2, c0 + 3] = -0.0 if case == "signed zeros" else 0.0
+    if case == "least in the last column":
+        heights[r0 + 5, c1 - 1] = -1.0
     m, n = r1 - r0, c1 - c0
-    new = np.empty((m, n))
-    kernel.vertical_heights(heights, r0, r1, c0, c1, exps, start, amplitude, vz, new)
     expected = heights[r0:r1, c0:c1] + vz * (exps[start:start + m * n].reshape(m, n) * amplitude)
+    new = exps[start:start + m * n].reshape(m, n)  # in place
+    kernel.vertical_heights(heights, r0, r1, c0, c1, exps, start, amplitude, vz, new)
     assert np.array_equal(new.view(np.int64), expected.view(np.int64))
-    lowest = kernel.vertical_lowest(heights, r0, r1, c0, c1, exps, start, amplitude, vz)
-    assert _bits(lowest) == _bits(_first_least(expected))
+    lowest = kernel.first_least(new)
+    assert _bits(lowest) == _bits(_first_least(expected)) == _bits(_numba_min(expected))
     assert (lowest != lowest) == (case == "nan")
+    for shape in ((1, 1), (3, 4), (2, 9)):  # widths below, at and past a multiple of 4
+        values = rng.normal(size=shape)
+        assert _bits(kernel.first_least(values)) == _bits(_numba_min(values))
 
 
 @pytest.mark.parametrize("theta", [np.zeros(3), np.array([0.3, -0.2, 0.0])])
