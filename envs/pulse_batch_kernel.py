@@ -113,18 +113,31 @@ def _basis(v: np.ndarray) -> tuple[float, float, float, float, float, float]:
     return 1.0 + sign * x * x * a, sign * b, -sign * x, b, sign + y * y * a, -y
 
 
+@numba.njit(cache=True, inline="always")
+def _projection(center: np.ndarray, v: np.ndarray) -> tuple[float, float, float, float, float, float, float, float]:
+    """The plane basis columns of ``v`` (:func:`_basis`) and the centre's coordinates along them."""
+    a0, a1, a2, b0, b1, b2 = _basis(v)
+    cx, cy, cz = center[0], center[1], center[2]
+    return a0, a1, a2, b0, b1, b2, (a0 * cx + a1 * cy) + a2 * cz, (b0 * cx + b1 * cy) + b2 * cz
+
+
 @numba.njit(cache=True)
 def gaussian_arguments(points: np.ndarray, xs: np.ndarray, ys: np.ndarray, zs: np.ndarray, center: np.ndarray,
                        v: np.ndarray, scale: float, out: np.ndarray, start: int) -> int:
     r"""Write :math:`s^2` ``scale`` (``scale`` :math:`= -1/(2\sigma^2)`) of each point into ``out[start:]``; return the end.
 
-    The points are the rows of ``points`` (N, 3), then the window's nodes ``(xs[j], ys[i], zs[i, j])``
-    row by row (either may be empty).
+    The points are the rows of ``points`` (N, 3) (:func:`point_arguments`), then the window's nodes
+    ``(xs[j], ys[i], zs[i, j])`` row by row (:func:`node_arguments`; either may be empty).
     """
-    a0, a1, a2, b0, b1, b2 = _basis(v)
-    cx, cy, cz = center[0], center[1], center[2]
-    off_a = (a0 * cx + a1 * cy) + a2 * cz
-    off_b = (b0 * cx + b1 * cy) + b2 * cz
+    end = point_arguments(points, center, v, scale, out, start)
+    return node_arguments(xs[:zs.shape[1]], ys[:zs.shape[0]], zs, 0, 0, center, v, scale, out, end)
+
+
+@numba.njit(cache=True)
+def point_arguments(points: np.ndarray, center: np.ndarray, v: np.ndarray, scale: float, out: np.ndarray,
+                    start: int) -> int:
+    """:func:`gaussian_arguments` of the rows of ``points`` (N, 3) alone."""
+    a0, a1, a2, b0, b1, b2, off_a, off_b = _projection(center, v)
     k = start
     for i in range(points.shape[0]):
         x, y, z = points[i, 0], points[i, 1], points[i, 2]
@@ -132,14 +145,29 @@ def gaussian_arguments(points: np.ndarray, xs: np.ndarray, ys: np.ndarray, zs: n
         q = ((x * b0 + b1 * y) + b2 * z) - off_b
         out[k] = (p * p + q * q) * scale
         k += 1
-    for i in range(zs.shape[0]):
-        for j in range(zs.shape[1]):
-            x, y, z = xs[j], ys[i], zs[i, j]
-            p = ((x * a0 + a1 * y) + a2 * z) - off_a
-            q = ((x * b0 + b1 * y) + b2 * z) - off_b
-            out[k] = (p * p + q * q) * scale
-            k += 1
     return k
+
+
+@numba.njit(cache=True)
+def node_arguments(xs: np.ndarray, ys: np.ndarray, zs: np.ndarray, row0: int, col0: int, center: np.ndarray,
+                   v: np.ndarray, scale: float, out: np.ndarray, start: int) -> int:
+    """:func:`gaussian_arguments` of the nodes ``(xs[j], ys[i], zs[row0 + i, col0 + j])`` alone, row by row.
+
+    Each row of ``zs`` is read as a 1-D view, contiguous for a C-contiguous ``zs`` (a whole grid with the
+    window's offset, or a lit floor): numba then vectorises the loop, a few times faster than over a window view
+    of strided rows. The row's term :math:`a_1 y` is computed once (the same float).
+    """
+    a0, a1, a2, b0, b1, b2, off_a, off_b = _projection(center, v)
+    m, n = ys.size, xs.size
+    for i in range(m):
+        ya, yb = a1 * ys[i], b1 * ys[i]
+        row, line = zs[row0 + i, col0:col0 + n], out[start + i * n:start + (i + 1) * n]
+        for j in range(n):
+            x, z = xs[j], row[j]
+            p = ((x * a0 + ya) + a2 * z) - off_a
+            q = ((x * b0 + yb) + b2 * z) - off_b
+            line[j] = (p * p + q * q) * scale
+    return start + m * n
 
 
 @numba.njit(cache=True)
@@ -151,13 +179,24 @@ def pulse_arguments(
     """Pass 1 of a pulse: the contour's lattice points around ``planned`` (``offsets`` empty: none) and the exponents.
 
     Writes the contour points' exponents (nominal beam ``unit`` at ``planned``, ``contour_scale``) from
-    ``start`` on, then the window ``[r0:r1, c0:c1]``'s lit-floor nodes' (carving beam ``v`` at ``center``,
-    ``scale``). Returns the points (:func:`lasersim.field_kernel.lattice_points`, (N, 3)), where the
-    window's exponents start and where they end.
+    ``start`` on, then the window ``[r0:r1, c0:c1]``'s lit-floor nodes' (``lit`` (r1 - r0, c1 - c0), carving
+    beam ``v`` at ``center``, ``scale``). Returns the points (:func:`lasersim.field_kernel.lattice_points`,
+    (N, 3)), where the window's exponents start and where they end.
     """
+    return _pulse_arguments(heights, x, y, dx, dy, offsets, bound, planned, unit, contour_scale, r0, r1, c0, c1, lit,
+                            0, 0, center, v, scale, out, start)
+
+
+@numba.njit(cache=True, inline="always")
+def _pulse_arguments(
+    heights: np.ndarray, x: np.ndarray, y: np.ndarray, dx: float, dy: float, offsets: np.ndarray, bound: float,
+    planned: np.ndarray, unit: np.ndarray, contour_scale: float, r0: int, r1: int, c0: int, c1: int, lit: np.ndarray,
+    lit_row: int, lit_col: int, center: np.ndarray, v: np.ndarray, scale: float, out: np.ndarray, start: int,
+) -> tuple[np.ndarray, int, int]:
+    """:func:`pulse_arguments` with the lit floor's nodes at ``lit[lit_row:, lit_col:]`` (a whole grid: its window)."""
     points = lattice_points(heights, x[0], y[0], dx, dy, x[-1], y[-1], offsets, planned[0], planned[1], bound)
-    middle = gaussian_arguments(points, x, y, lit[:0, :0], planned, unit, contour_scale, out, start)
-    end = gaussian_arguments(points[:0], x[c0:c1], y[r0:r1], lit, center, v, scale, out, middle)
+    middle = point_arguments(points, planned, unit, contour_scale, out, start)
+    end = node_arguments(x[c0:c1], y[r0:r1], lit, lit_row, lit_col, center, v, scale, out, middle)
     return points, middle, end
 
 
@@ -555,7 +594,7 @@ def batch_arguments(
         x, y = _f8_1d(table, shapes, i, I_X), _f8_1d(table, shapes, i, I_Y)
         if given[i]:
             r0, r1, c0, c1 = windows[i, 0], windows[i, 1], windows[i, 2], windows[i, 3]
-            lit = _f8(table, shapes, i, I_LIT)
+            lit, lit_row, lit_col = _f8(table, shapes, i, I_LIT), 0, 0
         else:
             r0, r1, c0, c1, finite = vertical_window(centers[i], depth_vs[i], amplitudes[i], lowests[i],
                                                      _f8_1d(table, shapes, i, I_ROW_TOP).max(), s_maxs[i], x, y,
@@ -567,17 +606,17 @@ def batch_arguments(
                 states[i] = 1
                 continue
             windows[i, 0], windows[i, 1], windows[i, 2], windows[i, 3] = r0, r1, c0, c1
-            lit = heights[r0:r1, c0:c1]  # a view: the window's own heights are its lit floor
+            lit, lit_row, lit_col = heights, r0, c0  # the window's own heights are its lit floor
         states[i] = 0
         offsets = _f8_1d(table, shapes, i, I_CONTOUR)
-        need = end + lit.size + offsets.size * offsets.size
+        need = end + (r1 - r0) * (c1 - c0) + offsets.size * offsets.size
         if need > buffer.size:
             grown = np.empty(2 * need)
             grown[:end] = buffer[:end]
             buffer = grown
-        found, middle, stop = pulse_arguments(
+        found, middle, stop = _pulse_arguments(
             heights, x, y, grid[2], grid[3], offsets, bounds[i], planned[i], units[i], scales[i, 0], r0, r1, c0, c1,
-            lit, centers[i], depth_vs[i], scales[i, 1], buffer, end)
+            lit, lit_row, lit_col, centers[i], depth_vs[i], scales[i, 1], buffer, end)
         counts[i] = found.shape[0]
         points[i, :found.shape[0]] = found
         starts[i, 0], starts[i, 1] = end, middle

@@ -52,6 +52,8 @@ def test_the_planned_beam_and_centre_are_incident_vector_and_height_at():
 
 
 def test_the_exponents_times_the_peak_are_the_gaussian_depths():
+    """The exponents of points and of a window's nodes (given alone, or as a window of a larger grid) against the
+    Gaussian profile's depths."""
     rng = np.random.default_rng(2)
     beam = GaussianBeam(4e-4, 3e-4)
     points = rng.normal(size=(300, 3)) * 5e-4
@@ -66,6 +68,11 @@ def test_the_exponents_times_the_peak_are_the_gaussian_depths():
         assert end == 1 + 300 + 99
         depths = np.exp(out[1:end]) * beam.amplitude
         assert np.array_equal(depths, beam.depth(np.concatenate((points, nodes)), center, v))
+        grid = rng.normal(size=(15, 20)) * 1e-4  # the nodes as a window of a larger grid (the batch's vertical path)
+        grid[4:13, 6:17] = zs
+        window = np.empty(99)
+        assert kernel.node_arguments(xs, ys, grid, 4, 6, center, unit, -0.5 / beam.sigma**2, window, 0) == 99
+        assert np.array_equal(window.view(np.int64), out[301:end].view(np.int64))
 
 
 def test_the_batched_contour_cost_is_the_surgerys():
