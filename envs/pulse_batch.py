@@ -64,6 +64,7 @@ _NO_TIMINGS = {"plan_s": 0.0, "contour_s": 0.0, "ik_s": 0.0, "settle_s": 0.0, "r
                "ablate_s": 0.0, "write_s": 0.0}
 """A batched pulse's ``timings``: the step is timed as a whole (``lasersim bench env``), not stage by stage."""
 _EMPTY = np.zeros((0, 0))
+_DOWN = np.array([0.0, 0.0, -1.0])
 _FLOAT32 = np.dtype(np.float32)
 _NO_OFFSETS = np.zeros(0)
 
@@ -417,10 +418,10 @@ class PulseBatch:
             except BeamMissError:  # its arm back, the env's own path
                 self._restore_arms([moved.pop()])
         # a vertical arm-less beam's window is the compiled call's; any other's, and its lit floor, carve_nodes'
-        vertical = (directions[:, 0] == 0.0) & (directions[:, 1] == 0.0) & (directions[:, 2] == -1.0)
-        vertical[kinematic] = False
-        vs = directions.copy()  # as_direction of a unit axis vector: itself
-        units, depth_vs = vs.copy(), vs.copy()
+        vertical = (directions == _DOWN).all(axis=1)
+        if kinematic:
+            vertical[kinematic] = False
+        vs = units = depth_vs = directions  # as_direction of a unit axis vector: itself (copied before a row changes)
         windows = np.zeros((n, 4), np.int64)
         carves = state["carves"]
         kept, tilted = [], []
@@ -439,6 +440,8 @@ class PulseBatch:
                     index = next(k for k, (other, _) in enumerate(moved) if other is env)
                     self._restore_arms([moved.pop(index)])
                 continue
+            if vs is directions:
+                vs, units, depth_vs = directions.copy(), directions.copy(), directions.copy()
             vs[row] = v
             units[row], depth_vs[row] = beam_units(env.surgery, env.task.config.contour_cost, v, planned[row, 3:])
             windows[row] = (window[0].start, window[0].stop, window[1].start, window[1].stop)
