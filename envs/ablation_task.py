@@ -154,6 +154,8 @@ class AblationTask:
         """The checked, clipped angles and amplitudes of ``actions`` of ``shape`` (one action, or rows of them)."""
         if np.iscomplexobj(actions):
             raise ParameterError("action must be real, got a complex array")
+        if type(actions) is np.ndarray and actions.dtype == np.float32 and actions.ndim == 1:
+            actions = actions.astype(np.float64)  # exact; as_array's fast path takes a float64 vector (a gym action)
         # np.minimum(np.maximum()): np.clip's values for a finite action, without its wrapper's cost
         clipped = np.minimum(np.maximum(as_array(actions, "action", shape), self.action_low), self.action_high)
         rows = clipped.reshape(-1, self.action_dim)
