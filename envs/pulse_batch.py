@@ -460,20 +460,22 @@ class PulseBatch:
         """Every env's window and exponents (one compiled call), then their exponentials (one ``np.exp``)."""
         n = len(self.envs)
         given = np.zeros(n, np.bool_)
-        given[tilted] = True
+        if tilted:
+            given[tilted] = True
         numbers = state["numbers"]
         counts, starts, states = np.zeros(n, np.int64), np.zeros((n, 2), np.int64), np.zeros(n, np.int8)
         self._buffer, end = _kernel().batch_arguments(
             lane, self._table, self._shapes, given, state["windows"], self._grids, numbers[:, 4], numbers[:, 3],
             numbers[:, 0], self._bounds, state["planned"], state["units"], state["centers"], state["depth_vs"],
             numbers[:, 1:3], self._buffer, self._points, counts, starts, states)
-        if (states[lane] == 2).any():
+        left = states.any()  # (an env outside the lane keeps its 0)
+        if left and (states == 2).any():
             raise ParameterError(f"a pulse of amplitude {numbers[lane[states[lane] == 2][0], 0]:g} m reaches no "
                                  f"finite window of the grid")
         buffer = self._buffer[:end]
         np.exp(buffer, out=buffer)
         state.update(amplitudes=numbers[:, 0], counts=counts, starts=starts)
-        return lane[states[lane] == 0]
+        return lane[states[lane] == 0] if left else lane
 
     def _carve_commit(self, lane: np.ndarray, state: dict, observations: dict[str, np.ndarray]) -> None:
         """Carve, check and commit every pulse and write its observation row (one compiled call)."""
