@@ -174,8 +174,9 @@ class HeightfieldWriter:
             return  # an empty window (e.g. a pulse too weak to cut)
         from lasersim.envs.heightfield_kernel import write_window
 
-        if not write_window(block, heights, rows.start, cols.start, self._z_frame, self._scale, self._tolerance,
-                            *self._twin, *self._patch):
+        if not write_window(block, heights_m, rows.start, cols.start, rows.stop - rows.start,
+                            cols.stop - cols.start, self._z_frame, self._scale, self._tolerance, *self._twin,
+                            *self._patch):
             raise ParameterError(
                 f"heights must lie in [{self._z_frame}, {self._z_frame + self._scale}] m (the heightfield's range), "
                 f"got [{heights.min()}, {heights.max()}]"

@@ -30,19 +30,28 @@ def normalised(height: float, z_frame: float, scale: float) -> float:
 def in_range(heights: np.ndarray, z_frame: float, scale: float, tolerance: float) -> bool:
     """Whether every height of the non-empty ``heights`` is finite and normalises into ``[-tolerance, 1 + tolerance]``.
 
-    :math:`(h - z_g) / s_2` is monotonic in :math:`h` (correctly rounded steps): the lowest and highest decide.
+    :math:`(h - z_g) / s_2` is monotonic in :math:`h` (correctly rounded steps): the lowest and highest decide,
+    found with four running minima and maxima over the columns j mod 4 (one waits on each comparison in turn;
+    which of equal values, such as signed zeros, is kept does not change the answer).
     """
     rows, cols = heights.shape
-    lowest = highest = heights[0, 0]
+    low0 = low1 = low2 = low3 = high0 = high1 = high2 = high3 = heights[0, 0]
     no_nan = True
+    whole = cols - cols % 4
     for i in range(rows):
         line = heights[i]
-        for j in range(cols):
+        for j in range(0, whole, 4):
+            v0, v1, v2, v3 = line[j], line[j + 1], line[j + 2], line[j + 3]
+            no_nan &= (v0 == v0) & (v1 == v1) & (v2 == v2) & (v3 == v3)
+            low0, high0 = v0 if v0 < low0 else low0, v0 if v0 > high0 else high0
+            low1, high1 = v1 if v1 < low1 else low1, v1 if v1 > high1 else high1
+            low2, high2 = v2 if v2 < low2 else low2, v2 if v2 > high2 else high2
+            low3, high3 = v3 if v3 < low3 else low3, v3 if v3 > high3 else high3
+        for j in range(whole, cols):
             value = line[j]
-            lowest = value if value < lowest else lowest
-            highest = value if value > highest else highest
             no_nan &= value == value
-    for value in (lowest, highest):
+            low0, high0 = value if value < low0 else low0, value if value > high0 else high0
+    for value in (low0, low1, low2, low3, high0, high1, high2, high3):
         normalised = (value - z_frame) / scale
         if not (no_nan and normalised >= -tolerance and normalised <= 1.0 + tolerance):
             return False
@@ -76,20 +85,24 @@ def show_window(block: np.ndarray, row: int, col: int, rows: int, cols: int, twi
 
 @numba.njit(cache=True)
 def write_window(
-    block: np.ndarray, heights: np.ndarray, row: int, col: int, z_frame: float, scale: float, tolerance: float,
-    twin: np.ndarray, row_stride: int, col_stride: int, patch: np.ndarray, patch_row: int, patch_col: int,
+    block: np.ndarray, heights: np.ndarray, row: int, col: int, rows: int, cols: int, z_frame: float, scale: float,
+    tolerance: float, twin: np.ndarray, row_stride: int, col_stride: int, patch: np.ndarray, patch_row: int,
+    patch_col: int,
 ) -> bool:
-    """Write ``heights`` (rows, cols) world z, m, normalised, into ``block[row:, col:]`` and update the twin and patch.
+    """Write the window ``heights[row:row + rows, col:col + cols]`` of world z, m, normalised, into the same window
+    of ``block``, and update the twin and patch.
 
-    ``twin`` (0 x 0: none) shows every (``row_stride``, ``col_stride``)-th field node; ``patch`` (0 x 0:
-    none) shows the field's nodes from (``patch_row``, ``patch_col``) on. Returns False, having written
-    nothing, if a normalised value lies outside ``[-tolerance, 1 + tolerance]`` or is not finite.
+    ``heights`` is the whole grid: a C-contiguous one's window rows are read as contiguous views, which numba
+    vectorises (a window view's strided rows would not be). ``twin`` (0 x 0: none) shows every
+    (``row_stride``, ``col_stride``)-th field node; ``patch`` (0 x 0: none) shows the field's nodes from
+    (``patch_row``, ``patch_col``) on. Returns False, having written nothing, if a normalised value lies outside
+    ``[-tolerance, 1 + tolerance]`` or is not finite.
     """
-    rows, cols = heights.shape
-    if rows * cols and not in_range(heights, z_frame, scale, tolerance):
+    window = heights[row:row + rows, col:col + cols]
+    if rows * cols and not in_range(window, z_frame, scale, tolerance):
         return False
     for i in range(rows):
-        line, out = heights[i], block[row + i, col:col + cols]
+        line, out = heights[row + i, col:col + cols], block[row + i, col:col + cols]
         for j in range(cols):
             out[j] = normalised(line[j], z_frame, scale)
     show_window(block, row, col, rows, cols, twin, row_stride, col_stride, patch, patch_row, patch_col)
