@@ -52,8 +52,8 @@ def in_range(heights: np.ndarray, z_frame: float, scale: float, tolerance: float
             no_nan &= value == value
             low0, high0 = value if value < low0 else low0, value if value > high0 else high0
     for value in (low0, low1, low2, low3, high0, high1, high2, high3):
-        normalised = (value - z_frame) / scale
-        if not (no_nan and normalised >= -tolerance and normalised <= 1.0 + tolerance):
+        level = (value - z_frame) / scale
+        if not (no_nan and level >= -tolerance and level <= 1.0 + tolerance):
             return False
     return True
 

@@ -305,10 +305,9 @@ class PulseBatch:
         take their own path.
 
         Raises:
-            ConfigError: a pulse would cut deeper than its heightfield holds, or its heights leave the
-                heightfield's range (no env changed); an ``observations`` array of another shape or dtype,
-                or read-only.
-            ParameterError: a bad pulse (no env changed).
+            ConfigError: a pulse would cut deeper than its heightfield holds (no env changed); an
+                ``observations`` array of another shape or dtype, or read-only.
+            ParameterError: a bad pulse, or heights outside a heightfield's range (no env changed).
         """
         n = len(self.envs)
         for key, wanted in self._written.items():  # the compiled calls write these rows, unchecked: check them
@@ -491,9 +490,10 @@ class PulseBatch:
         if code == 1:
             surgery = self.envs[env].surgery
             raise surgery._too_deep(surgery.pulse_index)
-        if code == 2:
-            raise ConfigError(f"pulse {self.envs[env].surgery.pulse_index}: the carved heights lie outside the "
-                              f"heightfield's range")
+        if code == 2:  # the own path's error (HeightfieldWriter.write)
+            writer = self.envs[env].surgery._heightfield
+            raise ParameterError(f"pulse {self.envs[env].surgery.pulse_index}: heights must lie in "
+                                 f"[{writer._z_frame}, {writer._z_frame + writer._scale}] m (the heightfield's range)")
         state["results"] = results
 
     def _nominal_amplitudes(self) -> np.ndarray:

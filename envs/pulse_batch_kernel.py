@@ -6,7 +6,7 @@ so that the same pulse gives the same floats bit for bit (``tests/test_pulse_bat
 - :func:`beam_of`: the planned beam :math:`v(\theta) = R_x R_y R_z (0, 0, -1)`
   (:func:`lasersim.rotation.incident_vector`'s scalar expressions) and the planned centre's height;
 - :func:`pulse_arguments` (the contour's lattice points, :func:`lasersim.field_kernel.lattice_points`, and
-  :func:`gaussian_arguments`): the exponent :math:`-s^2 / (2\sigma^2)` of each point, with
+  :func:`point_arguments`, :func:`node_arguments`): the exponent :math:`-s^2 / (2\sigma^2)` of each point, with
   :math:`s^2 = p_0^2 + p_1^2` from :func:`lasersim.beam_profile._project`'s three-term sums over
   :func:`lasersim.beam_profile._plane_basis`; the caller takes the exponential of every env's
   arguments in one numpy call (numba's ``exp`` and numpy's SIMD ``exp`` differ in the last bit for a
@@ -122,21 +122,10 @@ def _projection(center: np.ndarray, v: np.ndarray) -> tuple[float, float, float,
 
 
 @numba.njit(cache=True)
-def gaussian_arguments(points: np.ndarray, xs: np.ndarray, ys: np.ndarray, zs: np.ndarray, center: np.ndarray,
-                       v: np.ndarray, scale: float, out: np.ndarray, start: int) -> int:
-    r"""Write :math:`s^2` ``scale`` (``scale`` :math:`= -1/(2\sigma^2)`) of each point into ``out[start:]``; return the end.
-
-    The points are the rows of ``points`` (N, 3) (:func:`point_arguments`), then the window's nodes
-    ``(xs[j], ys[i], zs[i, j])`` row by row (:func:`node_arguments`; either may be empty).
-    """
-    end = point_arguments(points, center, v, scale, out, start)
-    return node_arguments(xs[:zs.shape[1]], ys[:zs.shape[0]], zs, 0, 0, center, v, scale, out, end)
-
-
-@numba.njit(cache=True)
 def point_arguments(points: np.ndarray, center: np.ndarray, v: np.ndarray, scale: float, out: np.ndarray,
                     start: int) -> int:
-    """:func:`gaussian_arguments` of the rows of ``points`` (N, 3) alone."""
+    r"""Write :math:`s^2` ``scale`` (``scale`` :math:`= -1/(2\sigma^2)`) of each row of ``points`` (N, 3) into
+    ``out[start:]``; return the end."""
     a0, a1, a2, b0, b1, b2, off_a, off_b = _projection(center, v)
     k = start
     for i in range(points.shape[0]):
@@ -151,7 +140,7 @@ def point_arguments(points: np.ndarray, center: np.ndarray, v: np.ndarray, scale
 @numba.njit(cache=True)
 def node_arguments(xs: np.ndarray, ys: np.ndarray, zs: np.ndarray, row0: int, col0: int, center: np.ndarray,
                    v: np.ndarray, scale: float, out: np.ndarray, start: int) -> int:
-    """:func:`gaussian_arguments` of the nodes ``(xs[j], ys[i], zs[row0 + i, col0 + j])`` alone, row by row.
+    """:func:`point_arguments` of the nodes ``(xs[j], ys[i], zs[row0 + i, col0 + j])``, row by row.
 
     Each row of ``zs`` is read as a 1-D view, contiguous for a C-contiguous ``zs`` (a whole grid with the
     window's offset, or a lit floor): numba then vectorises the loop, a few times faster than over a window view
@@ -401,9 +390,9 @@ def store_window(
 @numba.njit(cache=True)
 def commit_and_observe(
     heights: np.ndarray, overcut: np.ndarray, row_top: np.ndarray, r0: int, c0: int, new: np.ndarray,
-    healthy: np.ndarray,
-    block: np.ndarray, z_frame: float, hfield_scale: float, twin: np.ndarray, row_stride: int, col_stride: int,
-    patch: np.ndarray, patch_row: int, patch_col: int, x0: float, y0: float, dx: float, dy: float, aim_x: float, aim_y: float, offsets: np.ndarray, below: float,
+    healthy: np.ndarray, block: np.ndarray, z_frame: float, hfield_scale: float, twin: np.ndarray, row_stride: int,
+    col_stride: int, patch: np.ndarray, patch_row: int, patch_col: int, x0: float, y0: float, dx: float, dy: float,
+    aim_x: float, aim_y: float, offsets: np.ndarray, below: float,
     values: np.ndarray, origin: np.ndarray, inv_spacing: np.ndarray, spacing: np.ndarray, centroid: np.ndarray,
     axis: np.ndarray, progress: float, limits: np.ndarray, index: int, out_height: np.ndarray, out_phi: np.ndarray,
     out_beam: np.ndarray, out_center: np.ndarray, out_progress: np.ndarray,
@@ -638,19 +627,20 @@ def batch_carve_commit(
 
     Per env ``i`` (``writers`` (N, 3): the heightfield's z frame, scale and tolerance; ``strides`` (N, 4): the
     twin's strides and the patch's first node) its new heights (:func:`vertical_heights`, written over the
-    window's exponents in ``exps``, which nothing reads after them; or :func:`tilted_heights`, kept) and their
-    lowest node (:func:`first_least`); then, if no pulse cuts below ``floors[i]`` and every window fits its
-    heightfield (:func:`~lasersim.envs.heightfield_kernel.in_range` of its lowest node: the others lie between it
-    and heights the heightfield holds, so the commit stores without checking again), env by env (its window's
-    arrays in cache, one set of scratch arrays for all): :func:`contour_cost` (NaN without ``contour[i]``),
-    :func:`window_volumes` and :func:`commit_and_observe` into row ``i`` of the observation. ``results[i]``: the
+    window's exponents in ``exps``, consumed: the caller recomputes them at each step; or :func:`tilted_heights`,
+    kept) and their lowest node (:func:`first_least`); then, if no pulse cuts below ``floors[i]`` and every window
+    fits its heightfield (its lowest new node in range, and the highest old node of its rows, ``row_top``, above
+    every new height since heights only fall; only if that one lies above the range, every new height checked:
+    :func:`~lasersim.envs.heightfield_kernel.in_range`; so the commit stores without checking again), env by env
+    (its window's arrays in cache, one set of scratch arrays for all): :func:`contour_cost` (NaN without
+    ``contour[i]``), :func:`window_volumes` and :func:`commit_and_observe` into row ``i`` of the observation. ``results[i]``: the
     contour cost, removed, removed target and over-cut volume (m^3), the lowest new node (m); then
     (columns 5 to 10) the reward's terms, the volumes in mm^3 and the contour cost in mm of
     :meth:`~lasersim.envs.ablation_task.AblationTask.info` (the over-cut's weighted by ``weights[i]``), and in
     column 16 the reward, with the task's operations.
 
     Returns ``(0, -1)`` when every pulse was committed, else ``(1, i)`` (env i cuts too deep) or ``(2, i)``
-    (env i's heights lie outside its heightfield's range), having changed nothing.
+    (env i's heights lie outside its heightfield's range), having changed no env (only the consumed ``exps``).
     """
     # pass 1: each env's new heights and lowest node, the checks; pass 2: each env in turn, its volumes in the
     # scratch arrays, its commit
@@ -674,10 +664,19 @@ def batch_carve_commit(
     for k in range(rows.size):
         if results[rows[k], 4] < floors[rows[k]]:
             return 1, rows[k]
-    for i in rows:  # heights only fall from values their heightfield holds: the lowest new node decides
-        normalised = (results[i, 4] - writers[i, 0]) / writers[i, 1]
-        if not (normalised >= -writers[i, 2] and normalised <= 1.0 + writers[i, 2]):
+    for k in range(rows.size):  # the lowest new node, and the highest old one of the window's rows, bound them all
+        i = rows[k]
+        z_frame, scale, tolerance = writers[i, 0], writers[i, 1], writers[i, 2]
+        level = (results[i, 4] - z_frame) / scale
+        if not (level >= -tolerance and level <= 1.0 + tolerance):
             return 2, i
+        r0, r1, c0, c1 = windows[i, 0], windows[i, 1], windows[i, 2], windows[i, 3]
+        if not (_f8_1d(table, shapes, i, I_ROW_TOP)[r0:r1].max() - z_frame) / scale <= 1.0 + tolerance:
+            # old heights above the range (an assigned tissue not yet written): every new height checked
+            new = tilted[k] if tilted[k].size else exps[starts[i, 1]:starts[i, 1] + (r1 - r0) * (c1 - c0)].reshape(
+                (r1 - r0, c1 - c0))
+            if not in_range(new, z_frame, scale, tolerance):
+                return 2, i
     scratch_healthy, scratch_cut = np.empty(size), np.empty(size)
     for k in range(rows.size):
         i = rows[k]

@@ -64,7 +64,8 @@ def test_the_exponents_times_the_peak_are_the_gaussian_depths():
         v, center = incident_vector(theta), rng.normal(size=3) * 1e-4
         out = np.empty(400)
         unit = as_direction(v, "v")  # the profile normalises its beam first
-        end = kernel.gaussian_arguments(points, xs, ys, zs, center, unit, -0.5 / beam.sigma**2, out, 1)
+        end = kernel.point_arguments(points, center, unit, -0.5 / beam.sigma**2, out, 1)
+        end = kernel.node_arguments(xs, ys, zs, 0, 0, center, unit, -0.5 / beam.sigma**2, out, end)
         assert end == 1 + 300 + 99
         depths = np.exp(out[1:end]) * beam.amplitude
         assert np.array_equal(depths, beam.depth(np.concatenate((points, nodes)), center, v))
@@ -86,8 +87,7 @@ def test_the_batched_contour_cost_is_the_surgerys():
         center, direction = surgery.next_center(), incident_vector(theta)
         points, unit = surgery.contour_points(), as_direction(direction, "v")
         out = np.empty(len(points))
-        kernel.gaussian_arguments(points, surgery.tissue.x, surgery.tissue.y, np.empty((0, 0)), center, unit,
-                                  -0.5 / surgery.beam.sigma**2, out, 0)
+        kernel.point_arguments(points, center, unit, -0.5 / surgery.beam.sigma**2, out, 0)
         cost = kernel.contour_cost(points, np.exp(out), 0, surgery.beam.amplitude, unit, surgery._obstacle_cost.eps,
                                    *field)
         assert cost == surgery._contour_cost(center, direction)
@@ -312,6 +312,12 @@ def test_a_vertical_carves_heights_and_lowest_node(case):
     for shape in ((1, 1), (3, 4), (2, 9)):  # widths below, at and past a multiple of 4
         values = rng.normal(size=shape)
         assert _bits(kernel.first_least(values)) == _bits(_numba_min(values))
+    # the first least zero in another running minimum than the first value's, or only in the columns past the
+    # last multiple of 4: the values in order decide
+    for values in ([[1.0, -0.0, 1.0, 1.0], [0.0, 1.0, 1.0, 1.0]], [[1.0, 0.0, 1.0, 1.0], [-0.0, 1.0, 1.0, 1.0]],
+                   [[1.0, 1.0, 1.0, 1.0, 0.0], [1.0, 1.0, 1.0, 1.0, -0.0]]):
+        values = np.array(values)
+        assert _bits(kernel.first_least(values)) == _bits(_numba_min(values)) == _bits(_first_least(values))
 
 
 @pytest.mark.parametrize("theta", [np.zeros(3), np.array([0.3, -0.2, 0.0])])

@@ -15,6 +15,7 @@ from lasersim.envs.gym_env import ENV_ID, LaserAblationEnv
 from lasersim.envs.vector_env import TaskVectorEnv
 from lasersim.errors import ConfigError, NonFiniteError, ParameterError
 from lasersim.policy import PulseCommand
+from lasersim.tissue import TissueState
 
 SHORT = {"raster_size": [1.2e-3, 1.2e-3]}  # 2 x 2 pulses: episodes end within the test
 
@@ -414,3 +415,33 @@ def test_a_steps_outputs_are_not_overwritten_by_the_next_step():
         assert info.keys() == info_copy.keys()
         assert all(np.array_equal(info[key], info_copy[key]) for key in info)
     env.close()
+
+
+def test_an_assigned_tissue_above_the_heightfields_range_is_refused_as_on_the_own_path():
+    """A tissue assigned with heights above the heightfield's top (never written to MuJoCo before its pulse): the
+    batched step raises the own path's ParameterError and changes no env (the other env's tissue and counters too),
+    in the vector env and in the single env; the single env's own path raises the same error."""
+    def raise_tissue(surgery):
+        scene = surgery.scene
+        surgery.tissue = TissueState(scene.grid_x, scene.grid_y, scene.pristine_heights + 1e-6, surgery.field)
+
+    vector = TaskVectorEnv(2, arm="none")
+    vector.reset(seed=0)
+    raise_tissue(vector.envs[1].surgery)
+    before = [(env.surgery.tissue.heights.copy(), env.surgery.tissue.n_pulses, env.surgery.pulse_index,
+               np.array(env.surgery.model.hfield_data)) for env in vector.envs]
+    with pytest.raises(ParameterError, match="heightfield's range"):
+        vector.step(np.zeros((2, 2), np.float32))
+    for env, (heights, n_pulses, index, hfield) in zip(vector.envs, before):
+        assert np.array_equal(env.surgery.tissue.heights, heights) and env.surgery.tissue.n_pulses == n_pulses
+        assert env.surgery.pulse_index == index and np.array_equal(env.surgery.model.hfield_data, hfield)
+    for batched in (True, False):  # the single env's batched path, and its own path
+        single = gymnasium.make(ENV_ID, arm="none").unwrapped
+        single.reset(seed=0)
+        single.batched = batched
+        raise_tissue(single.surgery)
+        heights = single.surgery.tissue.heights.copy()
+        with pytest.raises(ParameterError, match="heightfield's range"):
+            single.step(np.zeros(2, np.float32))
+        if batched:  # (the own path commits the tissue before its write-back refuses the heights)
+            assert np.array_equal(single.surgery.tissue.heights, heights) and single.surgery.pulse_index == 0
