@@ -64,6 +64,7 @@ _NO_TIMINGS = {"plan_s": 0.0, "contour_s": 0.0, "ik_s": 0.0, "settle_s": 0.0, "r
                "ablate_s": 0.0, "write_s": 0.0}
 """A batched pulse's ``timings``: the step is timed as a whole (``lasersim bench env``), not stage by stage."""
 _EMPTY = np.zeros((0, 0))
+_DOWN = np.array([0.0, 0.0, -1.0])
 _FLOAT32 = np.dtype(np.float32)
 _NO_OFFSETS = np.zeros(0)
 
@@ -304,10 +305,9 @@ class PulseBatch:
         take their own path.
 
         Raises:
-            ConfigError: a pulse would cut deeper than its heightfield holds, or its heights leave the
-                heightfield's range (no env changed); an ``observations`` array of another shape or dtype,
-                or read-only.
-            ParameterError: a bad pulse (no env changed).
+            ConfigError: a pulse would cut deeper than its heightfield holds (no env changed); an
+                ``observations`` array of another shape or dtype, or read-only.
+            ParameterError: a bad pulse, or heights outside a heightfield's range (no env changed).
         """
         n = len(self.envs)
         for key, wanted in self._written.items():  # the compiled calls write these rows, unchecked: check them
@@ -417,10 +417,10 @@ class PulseBatch:
             except BeamMissError:  # its arm back, the env's own path
                 self._restore_arms([moved.pop()])
         # a vertical arm-less beam's window is the compiled call's; any other's, and its lit floor, carve_nodes'
-        vertical = (directions[:, 0] == 0.0) & (directions[:, 1] == 0.0) & (directions[:, 2] == -1.0)
-        vertical[kinematic] = False
-        vs = directions.copy()  # as_direction of a unit axis vector: itself
-        units, depth_vs = vs.copy(), vs.copy()
+        vertical = (directions == _DOWN).all(axis=1)
+        if kinematic:
+            vertical[kinematic] = False
+        vs = units = depth_vs = directions  # as_direction of a unit axis vector: itself (copied before a row changes)
         windows = np.zeros((n, 4), np.int64)
         carves = state["carves"]
         kept, tilted = [], []
@@ -439,6 +439,8 @@ class PulseBatch:
                     index = next(k for k, (other, _) in enumerate(moved) if other is env)
                     self._restore_arms([moved.pop(index)])
                 continue
+            if vs is directions:
+                vs, units, depth_vs = directions.copy(), directions.copy(), directions.copy()
             vs[row] = v
             units[row], depth_vs[row] = beam_units(env.surgery, env.task.config.contour_cost, v, planned[row, 3:])
             windows[row] = (window[0].start, window[0].stop, window[1].start, window[1].stop)
@@ -457,20 +459,22 @@ class PulseBatch:
         """Every env's window and exponents (one compiled call), then their exponentials (one ``np.exp``)."""
         n = len(self.envs)
         given = np.zeros(n, np.bool_)
-        given[tilted] = True
+        if tilted:
+            given[tilted] = True
         numbers = state["numbers"]
         counts, starts, states = np.zeros(n, np.int64), np.zeros((n, 2), np.int64), np.zeros(n, np.int8)
         self._buffer, end = _kernel().batch_arguments(
             lane, self._table, self._shapes, given, state["windows"], self._grids, numbers[:, 4], numbers[:, 3],
             numbers[:, 0], self._bounds, state["planned"], state["units"], state["centers"], state["depth_vs"],
             numbers[:, 1:3], self._buffer, self._points, counts, starts, states)
-        if (states[lane] == 2).any():
+        left = states.any()  # (an env outside the lane keeps its 0)
+        if left and (states == 2).any():
             raise ParameterError(f"a pulse of amplitude {numbers[lane[states[lane] == 2][0], 0]:g} m reaches no "
                                  f"finite window of the grid")
         buffer = self._buffer[:end]
         np.exp(buffer, out=buffer)
         state.update(amplitudes=numbers[:, 0], counts=counts, starts=starts)
-        return lane[states[lane] == 0]
+        return lane[states[lane] == 0] if left else lane
 
     def _carve_commit(self, lane: np.ndarray, state: dict, observations: dict[str, np.ndarray]) -> None:
         """Carve, check and commit every pulse and write its observation row (one compiled call)."""
@@ -486,9 +490,10 @@ class PulseBatch:
         if code == 1:
             surgery = self.envs[env].surgery
             raise surgery._too_deep(surgery.pulse_index)
-        if code == 2:
-            raise ConfigError(f"pulse {self.envs[env].surgery.pulse_index}: the carved heights lie outside the "
-                              f"heightfield's range")
+        if code == 2:  # the own path's error (HeightfieldWriter.write)
+            writer = self.envs[env].surgery._heightfield
+            raise ParameterError(f"pulse {self.envs[env].surgery.pulse_index}: heights must lie in "
+                                 f"[{writer._z_frame}, {writer._z_frame + writer._scale}] m (the heightfield's range)")
         state["results"] = results
 
     def _nominal_amplitudes(self) -> np.ndarray:

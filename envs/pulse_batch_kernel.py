@@ -6,7 +6,7 @@ so that the same pulse gives the same floats bit for bit (``tests/test_pulse_bat
 - :func:`beam_of`: the planned beam :math:`v(\theta) = R_x R_y R_z (0, 0, -1)`
   (:func:`lasersim.rotation.incident_vector`'s scalar expressions) and the planned centre's height;
 - :func:`pulse_arguments` (the contour's lattice points, :func:`lasersim.field_kernel.lattice_points`, and
-  :func:`gaussian_arguments`): the exponent :math:`-s^2 / (2\sigma^2)` of each point, with
+  :func:`point_arguments`, :func:`node_arguments`): the exponent :math:`-s^2 / (2\sigma^2)` of each point, with
   :math:`s^2 = p_0^2 + p_1^2` from :func:`lasersim.beam_profile._project`'s three-term sums over
   :func:`lasersim.beam_profile._plane_basis`; the caller takes the exponential of every env's
   arguments in one numpy call (numba's ``exp`` and numpy's SIMD ``exp`` differ in the last bit for a
@@ -14,15 +14,16 @@ so that the same pulse gives the same floats bit for bit (``tests/test_pulse_bat
   or offset, a test checks it);
 - :func:`contour_cost`: the ablated contour :math:`Q = q + v\,d`, the field there and the paper's
   obstacle cost summed as ``np.sum`` sums (:func:`pairwise_total`);
-- :func:`vertical_lowest`, :func:`vertical_heights`, :func:`tilted_heights`: the new heights of the window
-  (vertical: :math:`h + v_z d`, or only their lowest node; tilted: the winding re-sampling of
+- :func:`vertical_heights`, :func:`tilted_heights`: the new heights of the window
+  (vertical: :math:`h + v_z d`; tilted: the winding re-sampling of
   :func:`lasersim.carving_kernel.image_heights`); :func:`window_volumes`: the over-cut columns and the
   removed and healthy sums (:meth:`lasersim.tissue.TissueState.predict_pulse`) into the caller's scratch
   arrays; :func:`carve_pulse`: a pulse's in one call, stopping at its lowest node when it cuts too deep;
-- :func:`commit_window`: MuJoCo's heightfield write-back (:func:`lasersim.envs.heightfield_kernel.write_window`)
-  and the commit into the tissue's arrays (the resection task's compiled pulse, :mod:`~lasersim.envs.resection_pulse`,
-  calls it alone); :func:`commit_and_observe`: the commit, then the next observation's float32 patches, cast and
-  clipped as :meth:`~lasersim.envs.ablation_task.AblationTask.clip_observation` does.
+- :func:`commit_window`: the heightfield's range check (:func:`lasersim.envs.heightfield_kernel.in_range`), then
+  :func:`store_window`: MuJoCo's heightfield write-back and the commit into the tissue's arrays in one pass (the
+  resection task's compiled pulse, :mod:`~lasersim.envs.resection_pulse`, calls it alone);
+  :func:`commit_and_observe`: :func:`store_window` (its caller checked the range), then the next observation's
+  float32 patches, cast and clipped as :meth:`~lasersim.envs.ablation_task.AblationTask.clip_observation` does.
 
 No ``fastmath`` (no contraction into fused multiply-adds), single-threaded, cached on disk.
 """
@@ -38,7 +39,7 @@ from numba.core import cgutils
 from numba.extending import intrinsic
 
 from lasersim.carving_kernel import image_heights
-from lasersim.envs.heightfield_kernel import write_window
+from lasersim.envs.heightfield_kernel import in_range, normalised, show_window
 from lasersim.field_kernel import bilinear, lattice_points, patch_values, sdf_value
 from lasersim.overcut_kernel import overcut_depths_into
 from lasersim.pairwise_sum import BLOCK, UNROLL, block_sum
@@ -112,18 +113,20 @@ def _basis(v: np.ndarray) -> tuple[float, float, float, float, float, float]:
     return 1.0 + sign * x * x * a, sign * b, -sign * x, b, sign + y * y * a, -y
 
 
-@numba.njit(cache=True)
-def gaussian_arguments(points: np.ndarray, xs: np.ndarray, ys: np.ndarray, zs: np.ndarray, center: np.ndarray,
-                       v: np.ndarray, scale: float, out: np.ndarray, start: int) -> int:
-    r"""Write :math:`s^2` ``scale`` (``scale`` :math:`= -1/(2\sigma^2)`) of each point into ``out[start:]``; return the end.
-
-    The points are the rows of ``points`` (N, 3), then the window's nodes ``(xs[j], ys[i], zs[i, j])``
-    row by row (either may be empty).
-    """
+@numba.njit(cache=True, inline="always")
+def _projection(center: np.ndarray, v: np.ndarray) -> tuple[float, float, float, float, float, float, float, float]:
+    """The plane basis columns of ``v`` (:func:`_basis`) and the centre's coordinates along them."""
     a0, a1, a2, b0, b1, b2 = _basis(v)
     cx, cy, cz = center[0], center[1], center[2]
-    off_a = (a0 * cx + a1 * cy) + a2 * cz
-    off_b = (b0 * cx + b1 * cy) + b2 * cz
+    return a0, a1, a2, b0, b1, b2, (a0 * cx + a1 * cy) + a2 * cz, (b0 * cx + b1 * cy) + b2 * cz
+
+
+@numba.njit(cache=True)
+def point_arguments(points: np.ndarray, center: np.ndarray, v: np.ndarray, scale: float, out: np.ndarray,
+                    start: int) -> int:
+    r"""Write :math:`s^2` ``scale`` (``scale`` :math:`= -1/(2\sigma^2)`) of each row of ``points`` (N, 3) into
+    ``out[start:]``; return the end."""
+    a0, a1, a2, b0, b1, b2, off_a, off_b = _projection(center, v)
     k = start
     for i in range(points.shape[0]):
         x, y, z = points[i, 0], points[i, 1], points[i, 2]
@@ -131,14 +134,29 @@ def gaussian_arguments(points: np.ndarray, xs: np.ndarray, ys: np.ndarray, zs: n
         q = ((x * b0 + b1 * y) + b2 * z) - off_b
         out[k] = (p * p + q * q) * scale
         k += 1
-    for i in range(zs.shape[0]):
-        for j in range(zs.shape[1]):
-            x, y, z = xs[j], ys[i], zs[i, j]
-            p = ((x * a0 + a1 * y) + a2 * z) - off_a
-            q = ((x * b0 + b1 * y) + b2 * z) - off_b
-            out[k] = (p * p + q * q) * scale
-            k += 1
     return k
+
+
+@numba.njit(cache=True)
+def node_arguments(xs: np.ndarray, ys: np.ndarray, zs: np.ndarray, row0: int, col0: int, center: np.ndarray,
+                   v: np.ndarray, scale: float, out: np.ndarray, start: int) -> int:
+    """:func:`point_arguments` of the nodes ``(xs[j], ys[i], zs[row0 + i, col0 + j])``, row by row.
+
+    Each row of ``zs`` is read as a 1-D view, contiguous for a C-contiguous ``zs`` (a whole grid with the
+    window's offset, or a lit floor): numba then vectorises the loop, a few times faster than over a window view
+    of strided rows. The row's term :math:`a_1 y` is computed once (the same float).
+    """
+    a0, a1, a2, b0, b1, b2, off_a, off_b = _projection(center, v)
+    m, n = ys.size, xs.size
+    for i in range(m):
+        ya, yb = a1 * ys[i], b1 * ys[i]
+        row, line = zs[row0 + i, col0:col0 + n], out[start + i * n:start + (i + 1) * n]
+        for j in range(n):
+            x, z = xs[j], row[j]
+            p = ((x * a0 + ya) + a2 * z) - off_a
+            q = ((x * b0 + yb) + b2 * z) - off_b
+            line[j] = (p * p + q * q) * scale
+    return start + m * n
 
 
 @numba.njit(cache=True)
@@ -150,13 +168,24 @@ def pulse_arguments(
     """Pass 1 of a pulse: the contour's lattice points around ``planned`` (``offsets`` empty: none) and the exponents.
 
     Writes the contour points' exponents (nominal beam ``unit`` at ``planned``, ``contour_scale``) from
-    ``start`` on, then the window ``[r0:r1, c0:c1]``'s lit-floor nodes' (carving beam ``v`` at ``center``,
-    ``scale``). Returns the points (:func:`lasersim.field_kernel.lattice_points`, (N, 3)), where the
-    window's exponents start and where they end.
+    ``start`` on, then the window ``[r0:r1, c0:c1]``'s lit-floor nodes' (``lit`` (r1 - r0, c1 - c0), carving
+    beam ``v`` at ``center``, ``scale``). Returns the points (:func:`lasersim.field_kernel.lattice_points`,
+    (N, 3)), where the window's exponents start and where they end.
     """
+    return _pulse_arguments(heights, x, y, dx, dy, offsets, bound, planned, unit, contour_scale, r0, r1, c0, c1, lit,
+                            0, 0, center, v, scale, out, start)
+
+
+@numba.njit(cache=True, inline="always")
+def _pulse_arguments(
+    heights: np.ndarray, x: np.ndarray, y: np.ndarray, dx: float, dy: float, offsets: np.ndarray, bound: float,
+    planned: np.ndarray, unit: np.ndarray, contour_scale: float, r0: int, r1: int, c0: int, c1: int, lit: np.ndarray,
+    lit_row: int, lit_col: int, center: np.ndarray, v: np.ndarray, scale: float, out: np.ndarray, start: int,
+) -> tuple[np.ndarray, int, int]:
+    """:func:`pulse_arguments` with the lit floor's nodes at ``lit[lit_row:, lit_col:]`` (a whole grid: its window)."""
     points = lattice_points(heights, x[0], y[0], dx, dy, x[-1], y[-1], offsets, planned[0], planned[1], bound)
-    middle = gaussian_arguments(points, x, y, lit[:0, :0], planned, unit, contour_scale, out, start)
-    end = gaussian_arguments(points[:0], x[c0:c1], y[r0:r1], lit, center, v, scale, out, middle)
+    middle = point_arguments(points, planned, unit, contour_scale, out, start)
+    end = node_arguments(x[c0:c1], y[r0:r1], lit, lit_row, lit_col, center, v, scale, out, middle)
     return points, middle, end
 
 
@@ -181,37 +210,54 @@ def contour_cost(points: np.ndarray, exps: np.ndarray, start: int, amplitude: fl
 
 
 @numba.njit(cache=True)
-def vertical_lowest(heights: np.ndarray, r0: int, r1: int, c0: int, c1: int, exps: np.ndarray, start: int,
-                    amplitude: float, vz: float) -> float:
-    """The lowest new node of a vertical carve of the non-empty window ``[r0:r1, c0:c1]``, :math:`h + v_z d`, without
-    its heights (an empty window never reaches it: :func:`batch_arguments` leaves it to the env's own path).
+def first_least(values: np.ndarray) -> float:
+    """``values.min()`` of a non-empty 2-D array by numba's rule (the first NaN in row order, else the first least
+    value), with four running minima.
 
-    :math:`d` = ``amplitude * exps[start:]`` row by row; the nodes in :func:`vertical_heights`' order and
-    numba's ``new.min()``'s rule (the first NaN met, else the first least value), so the same float.
+    One running minimum waits on each comparison in turn; four over the columns j mod 4 do not, and their least
+    is the array's least value. Only equal values of different bits, signed zeros, make "the first" matter, so a
+    least value of zero, or a NaN, takes the values in order again.
     """
-    n = c1 - c0
-    lowest = heights[r0, c0] + vz * (exps[start] * amplitude)
+    m, n = values.shape
+    low0 = low1 = low2 = low3 = values[0, 0]
     nan = False
-    for i in range(r1 - r0):
-        row, depth = heights[r0 + i, c0:c1], exps[start + i * n:start + (i + 1) * n]
-        for j in range(n):
-            value = row[j] + vz * (depth[j] * amplitude)
+    whole = n - n % 4
+    for i in range(m):
+        row = values[i]
+        for j in range(0, whole, 4):
+            v0, v1, v2, v3 = row[j], row[j + 1], row[j + 2], row[j + 3]
+            nan |= (v0 != v0) | (v1 != v1) | (v2 != v2) | (v3 != v3)
+            low0 = v0 if v0 < low0 else low0
+            low1 = v1 if v1 < low1 else low1
+            low2 = v2 if v2 < low2 else low2
+            low3 = v3 if v3 < low3 else low3
+        for j in range(whole, n):
+            value = row[j]
             nan |= value != value
-            lowest = value if value < lowest else lowest
-    if not nan:
+            low0 = value if value < low0 else low0
+    low0 = low1 if low1 < low0 else low0
+    low2 = low3 if low3 < low2 else low2
+    lowest = low2 if low2 < low0 else low0
+    if not (nan or lowest == 0.0):
         return lowest
-    for i in range(r1 - r0):  # the first NaN, as numba's min returns it
+    lowest = values[0, 0]
+    for i in range(m):
         for j in range(n):
-            value = heights[r0 + i, c0 + j] + vz * (exps[start + i * n + j] * amplitude)
+            value = values[i, j]
             if value != value:
                 return value
-    return lowest  # not reached
+            lowest = value if value < lowest else lowest
+    return lowest
 
 
 @numba.njit(cache=True)
 def vertical_heights(heights: np.ndarray, r0: int, r1: int, c0: int, c1: int, exps: np.ndarray, start: int,
                      amplitude: float, vz: float, new: np.ndarray) -> None:
-    """The new heights :math:`h + v_z d` of a vertical carve (:func:`vertical_lowest`'s) into ``new`` (m, n)."""
+    """The new heights :math:`h + v_z d` of a vertical carve of the window ``[r0:r1, c0:c1]`` into ``new`` (m, n).
+
+    :math:`d` = ``amplitude * exps[start:]`` row by row; ``new`` may be those exponents themselves (each is read
+    before its node is written).
+    """
     n = c1 - c0
     for i in range(r1 - r0):
         row, depth, out = heights[r0 + i, c0:c1], exps[start + i * n:start + (i + 1) * n], new[i]
@@ -287,7 +333,7 @@ def carve_pulse(
     return cost, new, healthy, cut, overcut, lowest
 
 
-@numba.njit(cache=True, inline="always")  # inlined into commit_and_observe: no call per env
+@numba.njit(cache=True)
 def commit_window(
     heights: np.ndarray, overcut: np.ndarray, row_top: np.ndarray, r0: int, c0: int, new: np.ndarray,
     healthy: np.ndarray, block: np.ndarray, z_frame: float, hfield_scale: float, tolerance: float, twin: np.ndarray,
@@ -295,50 +341,71 @@ def commit_window(
 ) -> bool:
     """Write the carved window ``new`` (m, n) at (``r0``, ``c0``) into MuJoCo's ``block`` and the tissue's arrays.
 
-    :meth:`lasersim.envs.heightfield.HeightfieldWriter.write` first
-    (:func:`~lasersim.envs.heightfield_kernel.write_window`: the range checked, nothing changed if a height lies
-    outside it), then :meth:`lasersim.tissue.TissueState.commit`'s arrays: the heights, ``overcut`` gains
-    ``healthy``, and ``row_top`` (each row's highest node) is :func:`_row_top`'s for a row whose highest node lay
-    in the window (else it stays the highest: heights only fall in a pulse, ``new`` <= the old window). Returns
-    False, having changed nothing, if the heightfield rejects a height.
+    :meth:`lasersim.envs.heightfield.HeightfieldWriter.write`'s range check first
+    (:func:`~lasersim.envs.heightfield_kernel.in_range`: nothing changed if a height lies outside it), then
+    :func:`store_window`. Returns False, having changed nothing, if the heightfield rejects a height.
     """
     m, n = new.shape
-    if m * n and not write_window(block, new, r0, c0, z_frame, hfield_scale, tolerance, twin, row_stride, col_stride,
-                                  patch, patch_row, patch_col):
+    if m * n and not in_range(new, z_frame, hfield_scale, tolerance):
         return False
+    store_window(heights, overcut, row_top, r0, c0, new, healthy, block, z_frame, hfield_scale, twin, row_stride,
+                 col_stride, patch, patch_row, patch_col)
+    return True
+
+
+@numba.njit(cache=True, inline="always")  # inlined into commit_window and commit_and_observe: no call per env
+def store_window(
+    heights: np.ndarray, overcut: np.ndarray, row_top: np.ndarray, r0: int, c0: int, new: np.ndarray,
+    healthy: np.ndarray, block: np.ndarray, z_frame: float, hfield_scale: float, twin: np.ndarray, row_stride: int,
+    col_stride: int, patch: np.ndarray, patch_row: int, patch_col: int,
+) -> None:
+    """The write-back and commit of a window whose heights the heightfield holds (checked by the caller), in one pass.
+
+    Node by node, MuJoCo's ``block`` value (:func:`~lasersim.envs.heightfield_kernel.normalised`, as
+    :func:`~lasersim.envs.heightfield_kernel.write_window` stores it) and
+    :meth:`lasersim.tissue.TissueState.commit`'s arrays: the heights, and ``overcut`` gains ``healthy``, read
+    only where that is not zero (adding a zero changes no over-cut depth: they are sums of non-negative lengths
+    from +0, never -0, so most of the window's over-cut rows stay out of cache); then ``row_top`` (each row's
+    highest node) is :func:`_row_top`'s for a row whose highest node lay in the window (else it stays the highest:
+    heights only fall in a pulse, ``new`` <= the old window); then the twin and patch
+    (:func:`~lasersim.envs.heightfield_kernel.show_window`).
+    """
+    m, n = new.shape
     for i in range(m):
         top = row_top[r0 + i]
         reached = False  # whether the row's highest node may lie in the window (else it stays the highest)
+        line, cut, out, stored, depth = new[i], healthy[i], heights[r0 + i], block[r0 + i], overcut[r0 + i]
         for j in range(n):
-            reached |= heights[r0 + i, c0 + j] >= top
-            heights[r0 + i, c0 + j] = new[i, j]
-            overcut[r0 + i, c0 + j] += healthy[i, j]
+            value = line[j]
+            stored[c0 + j] = normalised(value, z_frame, hfield_scale)
+            reached |= out[c0 + j] >= top
+            out[c0 + j] = value
+            if cut[j] != 0.0:
+                depth[c0 + j] += cut[j]
         if reached:
-            row_top[r0 + i] = _row_top(heights[r0 + i], c0, c0 + n, top)
-    return True
+            row_top[r0 + i] = _row_top(out, c0, c0 + n, top)
+    show_window(block, r0, c0, m, n, twin, row_stride, col_stride, patch, patch_row, patch_col)
 
 
 @numba.njit(cache=True)
 def commit_and_observe(
     heights: np.ndarray, overcut: np.ndarray, row_top: np.ndarray, r0: int, c0: int, new: np.ndarray,
-    healthy: np.ndarray,
-    block: np.ndarray, z_frame: float, hfield_scale: float, tolerance: float, twin: np.ndarray, row_stride: int,
-    col_stride: int, patch: np.ndarray, patch_row: int, patch_col: int,
-    x0: float, y0: float, dx: float, dy: float, aim_x: float, aim_y: float, offsets: np.ndarray, below: float,
+    healthy: np.ndarray, block: np.ndarray, z_frame: float, hfield_scale: float, twin: np.ndarray, row_stride: int,
+    col_stride: int, patch: np.ndarray, patch_row: int, patch_col: int, x0: float, y0: float, dx: float, dy: float,
+    aim_x: float, aim_y: float, offsets: np.ndarray, below: float,
     values: np.ndarray, origin: np.ndarray, inv_spacing: np.ndarray, spacing: np.ndarray, centroid: np.ndarray,
     axis: np.ndarray, progress: float, limits: np.ndarray, index: int, out_height: np.ndarray, out_phi: np.ndarray,
     out_beam: np.ndarray, out_center: np.ndarray, out_progress: np.ndarray,
-) -> bool:
+) -> None:
     """Commit a carved window, write it back into MuJoCo's heightfield and write row ``index`` of the observation.
 
-    The commit and write-back are :func:`commit_window`'s; the observation :meth:`AblationTask.observation` around
-    ``(aim_x, aim_y)`` on the new surface, float32 and clipped into ``limits`` (height, phi, beam,
-    centre bounds, mm; progress in [0, 1]). Returns False, having changed nothing, if the
-    heightfield rejects the window's heights (outside its range).
+    The commit and write-back are :func:`store_window`'s: the caller checked that the heightfield holds the
+    window's heights (:func:`batch_carve_commit`: its lowest new node); the observation
+    :meth:`AblationTask.observation` around ``(aim_x, aim_y)`` on the new surface, float32 and clipped into
+    ``limits`` (height, phi, beam, centre bounds, mm; progress in [0, 1]).
     """
-    if not commit_window(heights, overcut, row_top, r0, c0, new, healthy, block, z_frame, hfield_scale, tolerance,
-                         twin, row_stride, col_stride, patch, patch_row, patch_col):
-        return False
+    store_window(heights, overcut, row_top, r0, c0, new, healthy, block, z_frame, hfield_scale, twin, row_stride,
+                 col_stride, patch, patch_row, patch_col)
     aim_z = bilinear(heights, x0, y0, dx, dy, aim_x, aim_y)
     z, phi = patch_values(heights, x0, y0, dx, dy, offsets, aim_x, aim_y, below, values, origin, inv_spacing, spacing)
     side = out_height.shape[1]
@@ -352,7 +419,6 @@ def commit_and_observe(
         out_beam[index, k] = _clip32(axis[k], limits[2])
     value = np.float32(progress)
     out_progress[index, 0] = min(max(value, np.float32(0.0)), np.float32(1.0))
-    return True
 
 
 @numba.njit(cache=True)
@@ -517,7 +583,7 @@ def batch_arguments(
         x, y = _f8_1d(table, shapes, i, I_X), _f8_1d(table, shapes, i, I_Y)
         if given[i]:
             r0, r1, c0, c1 = windows[i, 0], windows[i, 1], windows[i, 2], windows[i, 3]
-            lit = _f8(table, shapes, i, I_LIT)
+            lit, lit_row, lit_col = _f8(table, shapes, i, I_LIT), 0, 0
         else:
             r0, r1, c0, c1, finite = vertical_window(centers[i], depth_vs[i], amplitudes[i], lowests[i],
                                                      _f8_1d(table, shapes, i, I_ROW_TOP).max(), s_maxs[i], x, y,
@@ -529,17 +595,17 @@ def batch_arguments(
                 states[i] = 1
                 continue
             windows[i, 0], windows[i, 1], windows[i, 2], windows[i, 3] = r0, r1, c0, c1
-            lit = heights[r0:r1, c0:c1]  # a view: the window's own heights are its lit floor
+            lit, lit_row, lit_col = heights, r0, c0  # the window's own heights are its lit floor
         states[i] = 0
         offsets = _f8_1d(table, shapes, i, I_CONTOUR)
-        need = end + lit.size + offsets.size * offsets.size
+        need = end + (r1 - r0) * (c1 - c0) + offsets.size * offsets.size
         if need > buffer.size:
             grown = np.empty(2 * need)
             grown[:end] = buffer[:end]
             buffer = grown
-        found, middle, stop = pulse_arguments(
+        found, middle, stop = _pulse_arguments(
             heights, x, y, grid[2], grid[3], offsets, bounds[i], planned[i], units[i], scales[i, 0], r0, r1, c0, c1,
-            lit, centers[i], depth_vs[i], scales[i, 1], buffer, end)
+            lit, lit_row, lit_col, centers[i], depth_vs[i], scales[i, 1], buffer, end)
         counts[i] = found.shape[0]
         points[i, :found.shape[0]] = found
         starts[i, 0], starts[i, 1] = end, middle
@@ -560,22 +626,24 @@ def batch_carve_commit(
     """The step's ``carve_commit`` call for the envs ``rows``: check each pulse's lowest node, then carve, commit each.
 
     Per env ``i`` (``writers`` (N, 3): the heightfield's z frame, scale and tolerance; ``strides`` (N, 4): the
-    twin's strides and the patch's first node) its lowest new node (:func:`vertical_lowest`, or the new heights of
-    :func:`tilted_heights`, kept); then, if no pulse cuts below ``floors[i]`` and every window fits its heightfield
-    (write_window's check of its lowest node: the others lie between it and heights the heightfield holds), env by
-    env (its window's arrays in cache, one set of scratch arrays for all): :func:`contour_cost` (NaN without
-    ``contour[i]``), the new heights (a vertical carve's again, :func:`vertical_heights`), :func:`window_volumes`
-    and :func:`commit_and_observe` into row ``i`` of the observation. ``results[i]``: the
+    twin's strides and the patch's first node) its new heights (:func:`vertical_heights`, written over the
+    window's exponents in ``exps``, consumed: the caller recomputes them at each step; or :func:`tilted_heights`,
+    kept) and their lowest node (:func:`first_least`); then, if no pulse cuts below ``floors[i]`` and every window
+    fits its heightfield (its lowest new node in range, and the highest old node of its rows, ``row_top``, above
+    every new height since heights only fall; only if that one lies above the range, every new height checked:
+    :func:`~lasersim.envs.heightfield_kernel.in_range`; so the commit stores without checking again), env by env
+    (its window's arrays in cache, one set of scratch arrays for all): :func:`contour_cost` (NaN without
+    ``contour[i]``), :func:`window_volumes` and :func:`commit_and_observe` into row ``i`` of the observation. ``results[i]``: the
     contour cost, removed, removed target and over-cut volume (m^3), the lowest new node (m); then
     (columns 5 to 10) the reward's terms, the volumes in mm^3 and the contour cost in mm of
     :meth:`~lasersim.envs.ablation_task.AblationTask.info` (the over-cut's weighted by ``weights[i]``), and in
     column 16 the reward, with the task's operations.
 
     Returns ``(0, -1)`` when every pulse was committed, else ``(1, i)`` (env i cuts too deep) or ``(2, i)``
-    (env i's heights lie outside its heightfield's range), having changed nothing.
+    (env i's heights lie outside its heightfield's range), having changed no env (only the consumed ``exps``).
     """
-    # pass 1: each env's lowest new node (a tilted env's heights kept), the checks; pass 2: each env in turn, its
-    # window's carve (a vertical one's again: cheaper than keeping N windows) in the scratch arrays, volumes, commit
+    # pass 1: each env's new heights and lowest node, the checks; pass 2: each env in turn, its volumes in the
+    # scratch arrays, its commit
     tilted = [np.empty((0, 0)) for _ in range(rows.size)]
     size = 0
     for k in range(rows.size):
@@ -584,21 +652,32 @@ def batch_carve_commit(
         heights, v = _f8(table, shapes, i, I_HEIGHTS), vs[i]
         size = max(size, (r1 - r0) * (c1 - c0))
         if v[0] == 0.0 and v[1] == 0.0:
-            results[i, 4] = vertical_lowest(heights, r0, r1, c0, c1, exps, starts[i, 1], amplitudes[i], v[2])
+            carved = exps[starts[i, 1]:starts[i, 1] + (r1 - r0) * (c1 - c0)].reshape((r1 - r0, c1 - c0))
+            vertical_heights(heights, r0, r1, c0, c1, exps, starts[i, 1], amplitudes[i], v[2], carved)
+            results[i, 4] = first_least(carved)
         else:
             grid = grids[i]
             tilted[k] = tilted_heights(heights, r0, r1, c0, c1, _f8_1d(table, shapes, i, I_X)[c0:c1],
                                        _f8_1d(table, shapes, i, I_Y)[r0:r1], _f8(table, shapes, i, I_LIT), exps,
                                        starts[i, 1], amplitudes[i], v, grid[2], grid[3], query_offset)
-            results[i, 4] = tilted[k].min()
+            results[i, 4] = first_least(tilted[k])
     for k in range(rows.size):
         if results[rows[k], 4] < floors[rows[k]]:
             return 1, rows[k]
-    for i in rows:  # heights only fall from values their heightfield holds: the lowest new node decides
-        normalised = (results[i, 4] - writers[i, 0]) / writers[i, 1]
-        if not (normalised >= -writers[i, 2] and normalised <= 1.0 + writers[i, 2]):
+    for k in range(rows.size):  # the lowest new node, and the highest old one of the window's rows, bound them all
+        i = rows[k]
+        z_frame, scale, tolerance = writers[i, 0], writers[i, 1], writers[i, 2]
+        level = (results[i, 4] - z_frame) / scale
+        if not (level >= -tolerance and level <= 1.0 + tolerance):
             return 2, i
-    scratch_new, scratch_healthy, scratch_cut = np.empty(size), np.empty(size), np.empty(size)
+        r0, r1, c0, c1 = windows[i, 0], windows[i, 1], windows[i, 2], windows[i, 3]
+        if not (_f8_1d(table, shapes, i, I_ROW_TOP)[r0:r1].max() - z_frame) / scale <= 1.0 + tolerance:
+            # old heights above the range (an assigned tissue not yet written): every new height checked
+            new = tilted[k] if tilted[k].size else exps[starts[i, 1]:starts[i, 1] + (r1 - r0) * (c1 - c0)].reshape(
+                (r1 - r0, c1 - c0))
+            if not in_range(new, z_frame, scale, tolerance):
+                return 2, i
+    scratch_healthy, scratch_cut = np.empty(size), np.empty(size)
     for k in range(rows.size):
         i = rows[k]
         r0, r1, c0, c1 = windows[i, 0], windows[i, 1], windows[i, 2], windows[i, 3]
@@ -607,9 +686,8 @@ def batch_carve_commit(
         values, origin, inv_spacing, spacing = _field(table, shapes, i)
         cost = contour_cost(points[i, :counts[i]], exps, starts[i, 0], nominal[i], units[i], eps[i], values, origin,
                             inv_spacing, spacing)
-        if v[0] == 0.0 and v[1] == 0.0:
-            new = scratch_new[:m * n].reshape((m, n))
-            vertical_heights(heights, r0, r1, c0, c1, exps, starts[i, 1], amplitudes[i], v[2], new)
+        if v[0] == 0.0 and v[1] == 0.0:  # pass 1 wrote its new heights over its exponents
+            new = exps[starts[i, 1]:starts[i, 1] + m * n].reshape((m, n))
         else:
             new = tilted[k]
         healthy = scratch_healthy[:m * n].reshape((m, n))
@@ -627,12 +705,11 @@ def batch_carve_commit(
         results[i, 16] = results[i, 5] + results[i, 6]
         raster, index = _f8(table, shapes, i, I_RASTER), indices[i]
         aim = min(index + 1, n_pulses[i] - 1)
-        if not commit_and_observe(
+        commit_and_observe(
             heights, _f8(table, shapes, i, I_OVERCUT), _f8_1d(table, shapes, i, I_ROW_TOP), r0, c0, new, healthy,
-            _f4(table, shapes, i, I_BLOCK), writers[i, 0], writers[i, 1], writers[i, 2], _f4(table, shapes, i, I_TWIN),
+            _f4(table, shapes, i, I_BLOCK), writers[i, 0], writers[i, 1], _f4(table, shapes, i, I_TWIN),
             strides[i, 0], strides[i, 1], _f4(table, shapes, i, I_PATCH), strides[i, 2], strides[i, 3], grid[0],
             grid[1], grid[2], grid[3], raster[aim, 0], raster[aim, 1], _f8(table, shapes, i, I_OBS_OFFSETS),
             nominal[i], values, origin, inv_spacing, spacing, centroids[i], axes[i], (index + 1) / n_pulses[i],
-            limits[i], i, out_height, out_phi, out_beam, out_center, out_progress):
-            raise AssertionError("a window passed write_window's check and then failed it")  # not reached
+            limits[i], i, out_height, out_phi, out_beam, out_center, out_progress)
     return 0, -1

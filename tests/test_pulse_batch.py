@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import gymnasium
+import numba
 import numpy as np
 import pytest
 
@@ -51,6 +52,8 @@ def test_the_planned_beam_and_centre_are_incident_vector_and_height_at():
 
 
 def test_the_exponents_times_the_peak_are_the_gaussian_depths():
+    """The exponents of points and of a window's nodes (given alone, or as a window of a larger grid) against the
+    Gaussian profile's depths."""
     rng = np.random.default_rng(2)
     beam = GaussianBeam(4e-4, 3e-4)
     points = rng.normal(size=(300, 3)) * 5e-4
@@ -61,10 +64,16 @@ def test_the_exponents_times_the_peak_are_the_gaussian_depths():
         v, center = incident_vector(theta), rng.normal(size=3) * 1e-4
         out = np.empty(400)
         unit = as_direction(v, "v")  # the profile normalises its beam first
-        end = kernel.gaussian_arguments(points, xs, ys, zs, center, unit, -0.5 / beam.sigma**2, out, 1)
+        end = kernel.point_arguments(points, center, unit, -0.5 / beam.sigma**2, out, 1)
+        end = kernel.node_arguments(xs, ys, zs, 0, 0, center, unit, -0.5 / beam.sigma**2, out, end)
         assert end == 1 + 300 + 99
         depths = np.exp(out[1:end]) * beam.amplitude
         assert np.array_equal(depths, beam.depth(np.concatenate((points, nodes)), center, v))
+        grid = rng.normal(size=(15, 20)) * 1e-4  # the nodes as a window of a larger grid (the batch's vertical path)
+        grid[4:13, 6:17] = zs
+        window = np.empty(99)
+        assert kernel.node_arguments(xs, ys, grid, 4, 6, center, unit, -0.5 / beam.sigma**2, window, 0) == 99
+        assert np.array_equal(window.view(np.int64), out[301:end].view(np.int64))
 
 
 def test_the_batched_contour_cost_is_the_surgerys():
@@ -78,8 +87,7 @@ def test_the_batched_contour_cost_is_the_surgerys():
         center, direction = surgery.next_center(), incident_vector(theta)
         points, unit = surgery.contour_points(), as_direction(direction, "v")
         out = np.empty(len(points))
-        kernel.gaussian_arguments(points, surgery.tissue.x, surgery.tissue.y, np.empty((0, 0)), center, unit,
-                                  -0.5 / surgery.beam.sigma**2, out, 0)
+        kernel.point_arguments(points, center, unit, -0.5 / surgery.beam.sigma**2, out, 0)
         cost = kernel.contour_cost(points, np.exp(out), 0, surgery.beam.amplitude, unit, surgery._obstacle_cost.eps,
                                    *field)
         assert cost == surgery._contour_cost(center, direction)
@@ -132,8 +140,9 @@ def _commit_arguments(surgery, heights, overcut, row_top, r0, c0, new, healthy):
 
 def test_a_commit_is_the_tissues_arrays_and_the_heightfields_write():
     """On a rough surface with some ties (each row's highest node anywhere), windows cut down: heights, each
-    row's highest node, the over-cut record and MuJoCo's heightfield (and twin) as TissueState.commit's formulas
-    (the row's maximum recomputed) and HeightfieldWriter.write give them."""
+    row's highest node, the over-cut record (bit for bit, some columns without over-cut) and MuJoCo's heightfield
+    (and twin) as TissueState.commit's formulas (the row's maximum recomputed) and HeightfieldWriter.write give
+    them."""
     surgery = LaserSurgery(arm="none")
     rng = np.random.default_rng(3)
     tissue, writer = surgery.tissue, surgery._heightfield
@@ -147,7 +156,7 @@ def test_a_commit_is_the_tissues_arrays_and_the_heightfields_write():
         m, n = rng.integers(1, 40, 2)
         old = expected["heights"][r0:r0 + m, c0:c0 + n]
         new = old - rng.uniform(0.0, 1e-4, (m, n)) * (rng.uniform(size=(m, n)) < 0.8)  # heights only fall
-        healthy = rng.uniform(0.0, 1e-5, (m, n))
+        healthy = rng.uniform(0.0, 1e-5, (m, n)) * (rng.uniform(size=(m, n)) < 0.5)  # zeros are not added
         reference = np.array(surgery.model.hfield_data)
         expected["heights"][r0:r0 + m, c0:c0 + n] = new
         expected["overcut"][r0:r0 + m, c0:c0 + n] += healthy
@@ -158,7 +167,7 @@ def test_a_commit_is_the_tissues_arrays_and_the_heightfields_write():
         assert kernel.commit_window(*_commit_arguments(surgery, heights, overcut, row_top, r0, c0, new, healthy))
         assert np.array_equal(heights, expected["heights"])
         assert np.array_equal(row_top, heights.max(axis=1))
-        assert np.array_equal(overcut, expected["overcut"])
+        assert np.array_equal(overcut.view(np.int64), expected["overcut"].view(np.int64))
         assert np.array_equal(np.array(surgery.model.hfield_data), written)
         kept += int((before[r0:r0 + m] == row_top[r0:r0 + m]).sum())
         moved += int((before[r0:r0 + m] != row_top[r0:r0 + m]).sum())
@@ -270,10 +279,17 @@ def _bits(value: float) -> int:
     return int(np.array(value).view(np.int64))
 
 
-@pytest.mark.parametrize("case", ["random", "nan", "signed zeros", "zeros signed"])
-def test_a_vertical_carves_lowest_node_is_the_first_least_of_its_new_heights(case):
-    """vertical_lowest (no heights kept) against vertical_heights' window and numba's min rule, bit for bit: a NaN
-    inside is returned, and of equal signed zeros the first (the window's either first or later)."""
+@numba.njit
+def _numba_min(values: np.ndarray) -> float:
+    return values.min()
+
+
+@pytest.mark.parametrize("case", ["random", "nan", "signed zeros", "zeros signed", "least in the last column"])
+def test_a_vertical_carves_heights_and_lowest_node(case):
+    """vertical_heights, written over its own exponents as the batch writes them, against numpy's formula, and
+    first_least of them against numba's ``min`` and its rule in Python, bit for bit: a NaN inside is returned,
+    of equal signed zeros the first (the window's either first or later), a least value in the columns past the
+    last multiple of 4 found."""
     rng = np.random.default_rng(4)
     heights, exps = rng.normal(size=(20, 30)) * 1e-4, rng.uniform(0.0, 1.0, 600)
     r0, r1, c0, c1, start, amplitude, vz = 3, 11, 5, 22, 7, 2e-4, -0.9
@@ -283,14 +299,25 @@ def test_a_vertical_carves_lowest_node_is_the_first_least_of_its_new_heights(cas
         exps[:] = 0.0
         heights[r0:r1, c0:c1] = 0.0 if case == "signed zeros" else -0.0
         heights[r0 + 2, c0 + 3] = -0.0 if case == "signed zeros" else 0.0
+    if case == "least in the last column":
+        heights[r0 + 5, c1 - 1] = -1.0
     m, n = r1 - r0, c1 - c0
-    new = np.empty((m, n))
-    kernel.vertical_heights(heights, r0, r1, c0, c1, exps, start, amplitude, vz, new)
     expected = heights[r0:r1, c0:c1] + vz * (exps[start:start + m * n].reshape(m, n) * amplitude)
+    new = exps[start:start + m * n].reshape(m, n)  # in place
+    kernel.vertical_heights(heights, r0, r1, c0, c1, exps, start, amplitude, vz, new)
     assert np.array_equal(new.view(np.int64), expected.view(np.int64))
-    lowest = kernel.vertical_lowest(heights, r0, r1, c0, c1, exps, start, amplitude, vz)
-    assert _bits(lowest) == _bits(_first_least(expected))
+    lowest = kernel.first_least(new)
+    assert _bits(lowest) == _bits(_first_least(expected)) == _bits(_numba_min(expected))
     assert (lowest != lowest) == (case == "nan")
+    for shape in ((1, 1), (3, 4), (2, 9)):  # widths below, at and past a multiple of 4
+        values = rng.normal(size=shape)
+        assert _bits(kernel.first_least(values)) == _bits(_numba_min(values))
+    # the first least zero in another running minimum than the first value's, or only in the columns past the
+    # last multiple of 4: the values in order decide
+    for values in ([[1.0, -0.0, 1.0, 1.0], [0.0, 1.0, 1.0, 1.0]], [[1.0, 0.0, 1.0, 1.0], [-0.0, 1.0, 1.0, 1.0]],
+                   [[1.0, 1.0, 1.0, 1.0, 0.0], [1.0, 1.0, 1.0, 1.0, -0.0]]):
+        values = np.array(values)
+        assert _bits(kernel.first_least(values)) == _bits(_numba_min(values)) == _bits(_first_least(values))
 
 
 @pytest.mark.parametrize("theta", [np.zeros(3), np.array([0.3, -0.2, 0.0])])
