@@ -177,10 +177,25 @@ class HeightfieldWriter:
         if not write_window(block, heights_m, rows.start, cols.start, rows.stop - rows.start,
                             cols.stop - cols.start, self._z_frame, self._scale, self._tolerance, *self._twin,
                             *self._patch):
-            raise ParameterError(
-                f"heights must lie in [{self._z_frame}, {self._z_frame + self._scale}] m (the heightfield's range), "
-                f"got [{heights.min()}, {heights.max()}]"
-            )
+            raise self._range_error(heights)
+
+    def check(self, heights_m: np.ndarray) -> None:
+        """Check that :meth:`write` would take the heights ``heights_m`` (a window's, (rows, cols) world z, m), writing
+        nothing: a pulse is refused before its commit.
+
+        Raises:
+            ParameterError: a height outside the elevation range (or not finite).
+        """
+        from lasersim.envs.heightfield_kernel import in_range
+
+        heights = np.ascontiguousarray(heights_m, dtype=np.float64)
+        if heights.size and not in_range(heights, self._z_frame, self._scale, self._tolerance):
+            raise self._range_error(heights)
+
+    def _range_error(self, heights: np.ndarray) -> ParameterError:
+        return ParameterError(
+            f"heights must lie in [{self._z_frame}, {self._z_frame + self._scale}] m (the heightfield's range), "
+            f"got [{heights.min()}, {heights.max()}]")
 
 
 def write_heights(

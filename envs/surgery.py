@@ -406,8 +406,9 @@ class LaserSurgery:
 
         Raises:
             ConfigError: the episode is over, or the cavity would outgrow the heightfield's depth.
-            ParameterError, ShapeError, NonFiniteError: a bad theta, amplitude, center or plan_s, or a
-                delivered beam that does not point into the tissue (the arm put back).
+            ParameterError, ShapeError, NonFiniteError: a bad theta, amplitude, center or plan_s, a
+                delivered beam that does not point into the tissue, or new heights outside the heightfield's
+                range (an assigned tissue above it; nothing committed, the arm put back).
             BeamMissError: the beam misses the tissue.
         """
         index = self._current_index()
@@ -433,6 +434,7 @@ class LaserSurgery:
             timings["carve_s"] = (carved := time.perf_counter()) - middle
             if result.lowest < self._floor():
                 raise self._too_deep(index)
+            self._heightfield.check(result.heights)  # before the commit: a refused write changes nothing
         except BaseException:  # a rejected pulse (a beam the carve refuses, too deep a cut): the arm goes back
             self._restore_arm_state(arm_state)
             raise

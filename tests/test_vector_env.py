@@ -440,8 +440,8 @@ def test_an_assigned_tissue_above_the_heightfields_range_is_refused_as_on_the_ow
         single.reset(seed=0)
         single.batched = batched
         raise_tissue(single.surgery)
-        heights = single.surgery.tissue.heights.copy()
+        heights, hfield = single.surgery.tissue.heights.copy(), np.array(single.surgery.model.hfield_data)
         with pytest.raises(ParameterError, match="heightfield's range"):
-            single.step(np.zeros(2, np.float32))
-        if batched:  # (the own path commits the tissue before its write-back refuses the heights)
-            assert np.array_equal(single.surgery.tissue.heights, heights) and single.surgery.pulse_index == 0
+            single.step(np.zeros(2, np.float32))  # either path: the refused step changes nothing
+        assert np.array_equal(single.surgery.tissue.heights, heights) and single.surgery.pulse_index == 0
+        assert single.surgery.tissue.n_pulses == 0 and np.array_equal(single.surgery.model.hfield_data, hfield)
