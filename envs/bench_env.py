@@ -121,7 +121,7 @@ from lasersim.benchmarking import best_of
 from lasersim.boundaries import GaussianBowl
 from lasersim.envs import resection_pulse, resection_task
 from lasersim.envs.gym_env import ENV_ID
-from lasersim.envs.heightfield import write_heights
+from lasersim.envs.heightfield import HeightfieldWriter, write_heights
 from lasersim.envs.resection_env import ENV_ID as RESECTION_ID
 from lasersim.lazy_import import lazy_module
 from lasersim.lesion_splits import train_generator, train_lesion
@@ -394,6 +394,9 @@ class _PerCallWriter:
 
     def write(self, heights, window=None) -> None:
         write_heights(self.model, self.hfield_id, heights, window)
+
+    def check(self, heights) -> None:
+        HeightfieldWriter(self.model, self.hfield_id).check(heights)
 
 
 REFERENCE_STAGES = ("contour", "carve_kernel", "carve_volumes", "write", "observation")
