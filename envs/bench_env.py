@@ -451,7 +451,8 @@ def env_figures() -> dict[str, float]:
 
 
 RESECTION_STEPS: dict[str, int | None] = {"none": None, "kinematic": None, "physics": None}
-"""The most steps of one timed ``LaserResection-v0`` run (and of its breakdown), per arm mode; None: the whole episode."""
+"""The most steps of one timed ``LaserResection-v0`` run (and of its breakdown), per arm mode; None: the whole
+episode."""
 RESECTION_ROUNDS = 7
 """Rounds of :func:`resection_compiled_figures`."""
 RESECTION_STAGES = ("contour", "ik", "settle", "ray", "carve_kernel", "carve_volumes", "write", "metrics",

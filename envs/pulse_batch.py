@@ -420,7 +420,7 @@ class PulseBatch:
         vertical = (directions == _DOWN).all(axis=1)
         if kinematic:
             vertical[kinematic] = False
-        vs = units = depth_vs = directions  # as_direction of a unit axis vector: itself (copied before a row changes)
+        vs = units = depth_vs = directions  # one array, read-only from here on (copied before a row changes)
         windows = np.zeros((n, 4), np.int64)
         carves = state["carves"]
         kept, tilted = [], []

@@ -374,14 +374,14 @@ def store_window(
     for i in range(m):
         top = row_top[r0 + i]
         reached = False  # whether the row's highest node may lie in the window (else it stays the highest)
-        line, cut, out, stored, depth = new[i], healthy[i], heights[r0 + i], block[r0 + i], overcut[r0 + i]
+        line, gain, out, stored, depth = new[i], healthy[i], heights[r0 + i], block[r0 + i], overcut[r0 + i]
         for j in range(n):
             value = line[j]
             stored[c0 + j] = normalised(value, z_frame, hfield_scale)
             reached |= out[c0 + j] >= top
             out[c0 + j] = value
-            if cut[j] != 0.0:
-                depth[c0 + j] += cut[j]
+            if gain[j] != 0.0:
+                depth[c0 + j] += gain[j]
         if reached:
             row_top[r0 + i] = _row_top(out, c0, c0 + n, top)
     show_window(block, r0, c0, m, n, twin, row_stride, col_stride, patch, patch_row, patch_col)
@@ -633,8 +633,8 @@ def batch_carve_commit(
     every new height since heights only fall; only if that one lies above the range, every new height checked:
     :func:`~lasersim.envs.heightfield_kernel.in_range`; so the commit stores without checking again), env by env
     (its window's arrays in cache, one set of scratch arrays for all): :func:`contour_cost` (NaN without
-    ``contour[i]``), :func:`window_volumes` and :func:`commit_and_observe` into row ``i`` of the observation. ``results[i]``: the
-    contour cost, removed, removed target and over-cut volume (m^3), the lowest new node (m); then
+    ``contour[i]``), :func:`window_volumes` and :func:`commit_and_observe` into row ``i`` of the observation.
+    ``results[i]``: the contour cost, removed, removed target and over-cut volume (m^3), the lowest new node (m); then
     (columns 5 to 10) the reward's terms, the volumes in mm^3 and the contour cost in mm of
     :meth:`~lasersim.envs.ablation_task.AblationTask.info` (the over-cut's weighted by ``weights[i]``), and in
     column 16 the reward, with the task's operations.

@@ -102,7 +102,8 @@ def best_samples(rho0: np.ndarray, z0: np.ndarray, vertical: np.ndarray, samples
 @numba.njit(cache=True)
 def newton_step(rho: np.ndarray, rho0: np.ndarray, z0: np.ndarray, lo: np.ndarray, hi: np.ndarray, exps: np.ndarray,
                 surface_z: float, depth: float, inv_w2: float, scale: float) -> None:
-    r"""One safeguarded Newton step on :math:`g'(\rho) = (\rho - \rho_0) + (\beta - z_0)\beta'` of every point, in place.
+    r"""One safeguarded Newton step on :math:`g'(\rho) = (\rho - \rho_0) + (\beta - z_0)\beta'` of every point, in
+    place.
 
     ``exps`` holds :math:`e^{c \rho^2}` of the current ``rho`` (the caller's numpy call) and gets the new rho's
     exponents :math:`c \rho^2`. The bracket ``[lo, hi]`` shrinks to the side of the root; a step that leaves it, or

@@ -44,7 +44,8 @@ def _points_near(bowl, count, seed):
     return points
 
 
-@pytest.mark.parametrize("bowl", project_bowls()[::2] + (GaussianBowl(3 * MM, 0.2 * MM, (-0.4 * MM, 1 * MM), 0.7 * MM),))
+@pytest.mark.parametrize("bowl", project_bowls()[::2] + (GaussianBowl(3 * MM, 0.2 * MM, (-0.4 * MM, 1 * MM),
+                                                                  0.7 * MM),))
 def test_target_mask_is_the_sign_of_the_distance(bowl):
     points = _points_near(bowl, 4000, 5)
     np.testing.assert_array_equal(bowl.target_mask(points), bowl.signed_distance(points) > 0.0)

@@ -10,8 +10,8 @@ MM = 1e-3
 
 
 def test_field_columns_are_the_fields_values_at_the_column_points_inside_and_outside_the_box():
-    field = GaussianBowl(1.5 * MM, 0.8 * MM, (0.1 * MM, 0.0)).field((-2 * MM, -2 * MM, -3 * MM), (2 * MM, 2 * MM, 0.2 * MM),
-                                                                    0.2 * MM)
+    bowl = GaussianBowl(1.5 * MM, 0.8 * MM, (0.1 * MM, 0.0))
+    field = bowl.field((-2 * MM, -2 * MM, -3 * MM), (2 * MM, 2 * MM, 0.2 * MM), 0.2 * MM)
     rng = np.random.default_rng(12)
     xy = rng.uniform(-3 * MM, 3 * MM, (300, 2))  # some columns beside the box
     top = rng.uniform(-0.5 * MM, 1 * MM, 300)  # some tops above it
