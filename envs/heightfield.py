@@ -192,10 +192,12 @@ class HeightfieldWriter:
         if heights.size and not in_range(heights, self._z_frame, self._scale, self._tolerance):
             raise self._range_error(heights)
 
+    def range_message(self) -> str:
+        """What a refused height must satisfy (the message of the writer's ParameterError)."""
+        return f"heights must lie in [{self._z_frame}, {self._z_frame + self._scale}] m (the heightfield's range)"
+
     def _range_error(self, heights: np.ndarray) -> ParameterError:
-        return ParameterError(
-            f"heights must lie in [{self._z_frame}, {self._z_frame + self._scale}] m (the heightfield's range), "
-            f"got [{heights.min()}, {heights.max()}]")
+        return ParameterError(f"{self.range_message()}, got [{heights.min()}, {heights.max()}]")
 
 
 def write_heights(

@@ -26,6 +26,14 @@ def normalised(height: float, z_frame: float, scale: float) -> float:
     return min(max((height - z_frame) / scale, 0.0), 1.0)
 
 
+@numba.njit(cache=True, inline="always")
+def holds(height: float, z_frame: float, scale: float, tolerance: float) -> bool:
+    """Whether the heightfield holds world height ``height``, m: :math:`(h - z_g) / s_2` in ``[-tolerance,
+    1 + tolerance]`` (False for NaN)."""
+    level = (height - z_frame) / scale
+    return level >= -tolerance and level <= 1.0 + tolerance
+
+
 @numba.njit(cache=True)
 def in_range(heights: np.ndarray, z_frame: float, scale: float, tolerance: float) -> bool:
     """Whether every height of the non-empty ``heights`` is finite and normalises into ``[-tolerance, 1 + tolerance]``.
@@ -52,8 +60,7 @@ def in_range(heights: np.ndarray, z_frame: float, scale: float, tolerance: float
             no_nan &= value == value
             low0, high0 = value if value < low0 else low0, value if value > high0 else high0
     for value in (low0, low1, low2, low3, high0, high1, high2, high3):
-        level = (value - z_frame) / scale
-        if not (no_nan and level >= -tolerance and level <= 1.0 + tolerance):
+        if not (no_nan and holds(value, z_frame, scale, tolerance)):
             return False
     return True
 

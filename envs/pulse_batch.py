@@ -491,9 +491,8 @@ class PulseBatch:
             surgery = self.envs[env].surgery
             raise surgery._too_deep(surgery.pulse_index)
         if code == 2:  # the own path's error (HeightfieldWriter.write)
-            writer = self.envs[env].surgery._heightfield
-            raise ParameterError(f"pulse {self.envs[env].surgery.pulse_index}: heights must lie in "
-                                 f"[{writer._z_frame}, {writer._z_frame + writer._scale}] m (the heightfield's range)")
+            surgery = self.envs[env].surgery
+            raise ParameterError(f"pulse {surgery.pulse_index}: {surgery._heightfield.range_message()}")
         state["results"] = results
 
     def _nominal_amplitudes(self) -> np.ndarray:

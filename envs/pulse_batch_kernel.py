@@ -39,7 +39,7 @@ from numba.core import cgutils
 from numba.extending import intrinsic
 
 from lasersim.carving_kernel import image_heights
-from lasersim.envs.heightfield_kernel import in_range, normalised, show_window
+from lasersim.envs.heightfield_kernel import holds, in_range, normalised, show_window
 from lasersim.field_kernel import bilinear, lattice_points, patch_values, sdf_value
 from lasersim.overcut_kernel import overcut_depths_into
 from lasersim.pairwise_sum import BLOCK, UNROLL, block_sum
@@ -644,7 +644,7 @@ def batch_carve_commit(
     """
     # pass 1: each env's new heights and lowest node, the checks; pass 2: each env in turn, its volumes in the
     # scratch arrays, its commit
-    tilted = [np.empty((0, 0)) for _ in range(rows.size)]
+    news = [np.empty((0, 0)) for _ in range(rows.size)]  # each env's new heights (a vertical one's over its exponents)
     size = 0
     for k in range(rows.size):
         i = rows[k]
@@ -652,44 +652,36 @@ def batch_carve_commit(
         heights, v = _f8(table, shapes, i, I_HEIGHTS), vs[i]
         size = max(size, (r1 - r0) * (c1 - c0))
         if v[0] == 0.0 and v[1] == 0.0:
-            carved = exps[starts[i, 1]:starts[i, 1] + (r1 - r0) * (c1 - c0)].reshape((r1 - r0, c1 - c0))
-            vertical_heights(heights, r0, r1, c0, c1, exps, starts[i, 1], amplitudes[i], v[2], carved)
-            results[i, 4] = first_least(carved)
+            news[k] = exps[starts[i, 1]:starts[i, 1] + (r1 - r0) * (c1 - c0)].reshape((r1 - r0, c1 - c0))
+            vertical_heights(heights, r0, r1, c0, c1, exps, starts[i, 1], amplitudes[i], v[2], news[k])
         else:
             grid = grids[i]
-            tilted[k] = tilted_heights(heights, r0, r1, c0, c1, _f8_1d(table, shapes, i, I_X)[c0:c1],
-                                       _f8_1d(table, shapes, i, I_Y)[r0:r1], _f8(table, shapes, i, I_LIT), exps,
-                                       starts[i, 1], amplitudes[i], v, grid[2], grid[3], query_offset)
-            results[i, 4] = first_least(tilted[k])
+            news[k] = tilted_heights(heights, r0, r1, c0, c1, _f8_1d(table, shapes, i, I_X)[c0:c1],
+                                     _f8_1d(table, shapes, i, I_Y)[r0:r1], _f8(table, shapes, i, I_LIT), exps,
+                                     starts[i, 1], amplitudes[i], v, grid[2], grid[3], query_offset)
+        results[i, 4] = first_least(news[k])
     for k in range(rows.size):
         if results[rows[k], 4] < floors[rows[k]]:
             return 1, rows[k]
     for k in range(rows.size):  # the lowest new node, and the highest old one of the window's rows, bound them all
         i = rows[k]
         z_frame, scale, tolerance = writers[i, 0], writers[i, 1], writers[i, 2]
-        level = (results[i, 4] - z_frame) / scale
-        if not (level >= -tolerance and level <= 1.0 + tolerance):
+        if not holds(results[i, 4], z_frame, scale, tolerance):
             return 2, i
-        r0, r1, c0, c1 = windows[i, 0], windows[i, 1], windows[i, 2], windows[i, 3]
-        if not (_f8_1d(table, shapes, i, I_ROW_TOP)[r0:r1].max() - z_frame) / scale <= 1.0 + tolerance:
+        r0, r1 = windows[i, 0], windows[i, 1]
+        if not holds(_f8_1d(table, shapes, i, I_ROW_TOP)[r0:r1].max(), z_frame, scale, tolerance):
             # old heights above the range (an assigned tissue not yet written): every new height checked
-            new = tilted[k] if tilted[k].size else exps[starts[i, 1]:starts[i, 1] + (r1 - r0) * (c1 - c0)].reshape(
-                (r1 - r0, c1 - c0))
-            if not in_range(new, z_frame, scale, tolerance):
+            if not in_range(news[k], z_frame, scale, tolerance):
                 return 2, i
     scratch_healthy, scratch_cut = np.empty(size), np.empty(size)
     for k in range(rows.size):
         i = rows[k]
         r0, r1, c0, c1 = windows[i, 0], windows[i, 1], windows[i, 2], windows[i, 3]
         m, n = r1 - r0, c1 - c0
-        heights, v, grid = _f8(table, shapes, i, I_HEIGHTS), vs[i], grids[i]
+        heights, grid, new = _f8(table, shapes, i, I_HEIGHTS), grids[i], news[k]
         values, origin, inv_spacing, spacing = _field(table, shapes, i)
         cost = contour_cost(points[i, :counts[i]], exps, starts[i, 0], nominal[i], units[i], eps[i], values, origin,
                             inv_spacing, spacing)
-        if v[0] == 0.0 and v[1] == 0.0:  # pass 1 wrote its new heights over its exponents
-            new = exps[starts[i, 1]:starts[i, 1] + m * n].reshape((m, n))
-        else:
-            new = tilted[k]
         healthy = scratch_healthy[:m * n].reshape((m, n))
         cut, overcut = window_volumes(
             heights, r0, c0, new, _f8_1d(table, shapes, i, I_X)[c0:c1], _f8_1d(table, shapes, i, I_Y)[r0:r1],
