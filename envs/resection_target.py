@@ -131,9 +131,9 @@ class SampledLesion(Lesion):
         """
         points = np.asarray(points, dtype=np.float64)
         known = np.ones(len(points), dtype=bool)
-        for sampled in (self.target, self.critical):
+        for sampled, arrays in zip((self.target, self.critical), self._arrays):
             if sampled is not None:
-                known &= (points[:, 2] <= sampled.origin[2]) & (sampled.value(points) <= 0.0)
+                known &= (points[:, 2] <= sampled.origin[2]) & (_field_values(points, arrays) <= 0.0)
         return known
 
 

@@ -84,7 +84,7 @@ def shadowed_pulses(beam: BeamProfile, pulses) -> int:
     for xy, v, scale in pulses:
         center = np.array([xy[0], xy[1], state.height_at(xy)])
         pulse_beam = beam.with_amplitude(scale * beam.amplitude)
-        rows, cols = state._window(center, v, pulse_beam)
+        rows, cols = state._window(center, v, pulse_beam, state._extremes())
         lit = _lit_heights(state.heights, rows, cols, v, GRID_PITCH, GRID_PITCH)
         count += bool((lit > state.heights[rows, cols] + 1e-9).any())
         state.apply_pulse(center, v, pulse_beam)

@@ -665,7 +665,7 @@ class TissueState:
         return self._lowest, float(self._row_top.max())
 
     def _window(self, q_c: np.ndarray, v: np.ndarray, beam: BeamProfile,
-                extremes: tuple[float, float] | None = None) -> tuple[slice, slice]:
+                extremes: tuple[float, float]) -> tuple[slice, slice]:
         r"""Grid rows and columns whose nodes a pulse can change (module docstring).
 
         A surface point at height :math:`z` is within :math:`s_{max}` of the axis only inside
@@ -673,13 +673,13 @@ class TissueState:
         :math:`q_c`, whose extent along axis :math:`i` is :math:`\pm s_{max}\sqrt{1 + v_i^2/v_z^2}`
         (semi-axes :math:`s_{max}` and :math:`s_{max}/|v_z|`, the latter along the tilt); the heights span
         the current surface's range, and images land up to :math:`L\,|v_{xy}|` from their sources.
-        ``extremes``: :meth:`_extremes`, when the caller has them (None: read here).
+        ``extremes``: the surface's lowest and highest node, :meth:`_extremes` (the caller reads them once).
         """
         if beam is not self._support[0] or self.cutoff != self._support[1]:  # once per profile and cutoff
             self._support = (beam, self.cutoff, beam.support_radius(self.cutoff))
         s_max = self._support[2]
         q_c, v = q_c.tolist(), v.tolist()  # Python floats: the same IEEE operations, without numpy's scalar costs
-        rise = [height - q_c[2] for height in (*(self._extremes() if extremes is None else extremes), q_c[2])]
+        rise = [height - q_c[2] for height in (*extremes, q_c[2])]
         ranges = []
         for k, (axis, step) in enumerate(((self.y, self._dy), (self.x, self._dx))):
             i = 1 - k  # row range from y, column range from x

@@ -113,7 +113,7 @@ def test_the_vertical_window_is_the_tissues_window():
     for amplitude in rng.uniform(1e-5, 3e-3, 50):
         beam = GaussianBeam(amplitude, rng.uniform(1e-4, 6e-4))
         q = np.array([*rng.uniform(-0.02, 0.02, 2), rng.uniform(lowest, highest)])
-        rows, cols = tissue._window(q, v, beam)
+        rows, cols = tissue._window(q, v, beam, tissue._extremes())
         s_max = beam.support_radius(tissue.cutoff)
         assert kernel.vertical_window(q, v, amplitude, lowest, highest, s_max, tissue.x, tissue.y, tissue._dx,
                                       tissue._dy) == (rows.start, rows.stop, cols.start, cols.stop, True)

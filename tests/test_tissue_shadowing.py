@@ -77,7 +77,7 @@ def pulse_at(state: TissueState, xy, v, beam: GaussianBeam = BEAM):
 
 def unshadowed_removal(state: TissueState, center, v) -> float:
     """Volume the model removed before shadowing: every node moved by its own d, lower surface kept."""
-    rows, cols = state._window(center, v, BEAM)
+    rows, cols = state._window(center, v, BEAM, state._extremes())
     gx, gy = np.meshgrid(state.x[cols], state.y[rows])
     old = state.heights[rows, cols]
     depth = BEAM.depth(np.column_stack((gx.ravel(), gy.ravel(), old.ravel())), center, v).reshape(old.shape)
