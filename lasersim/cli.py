@@ -19,7 +19,7 @@ import sys
 from collections.abc import Callable, Sequence
 
 from lasersim.errors import ConfigError, LasersimError
-from lasersim.signals import Interrupted, raise_if_interrupted, signals_as_exceptions
+from lasersim.signals import Interrupted, raise_if_interrupted, received_signal, signals_as_exceptions
 from lasersim.validation import as_seed
 
 BENCH_TARGETS = {
@@ -159,20 +159,27 @@ def run_guarded(prog: str, call: Callable[[], int]) -> int:
 
     A :class:`~lasersim.errors.LasersimError` becomes the line ``PROG: error: MESSAGE`` on stderr and
     exit code 2; SIGTERM, SIGHUP and SIGINT the line ``PROG: interrupted by SIGNAME`` and 128 + the
-    signal's number. :func:`main` and the ``docs/*.py`` scripts run in it.
+    signal's number, also when the signal's exception reached here wrapped in another error (ctypes
+    wraps one raised while it converts a call's arguments). :func:`main` and the ``docs/*.py``
+    scripts run in it.
     """
     with signals_as_exceptions():
         try:
             code = call()
             raise_if_interrupted()  # a signal whose exception was lost on the way: its exit status, not 0
             return code
-        except LasersimError as exc:
-            print(f"{prog}: error: {exc}", file=sys.stderr)
-            return 2
         except (Interrupted, KeyboardInterrupt) as exc:
             interrupted = exc if isinstance(exc, Interrupted) else Interrupted(signal.SIGINT)
-            print(f"{prog}: {interrupted}", file=sys.stderr)
-            return interrupted.exit_code
+        except Exception as exc:
+            signum = received_signal()
+            if signum is None:  # no signal: a real error
+                if isinstance(exc, LasersimError):
+                    print(f"{prog}: error: {exc}", file=sys.stderr)
+                    return 2
+                raise
+            interrupted = Interrupted(signum)  # the signal's exception, wrapped on the way (ctypes.ArgumentError)
+        print(f"{prog}: {interrupted}", file=sys.stderr)
+        return interrupted.exit_code
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -15,7 +15,10 @@ through llvmlite, for one), it is printed and dropped there, and the run goes on
 that publish output (:func:`~lasersim.output_folder.staged_output_folder`'s swap,
 :func:`~lasersim.output_folder.staged_file`'s rename, a JSON Lines append, the end of a command)
 call :func:`raise_if_interrupted`, which raises the signal's :class:`Interrupted` again: a run that
-received a signal publishes nothing and ends with its exit status.
+received a signal publishes nothing and ends with its exit status. A handler's exception can also
+come out wrapped: raised while ctypes converts a call's arguments (an EGL call of the offscreen
+renderer, for one), it becomes a ``ctypes.ArgumentError``. :func:`received_signal` tells such an
+error from a real one.
 """
 
 from __future__ import annotations
@@ -60,14 +63,20 @@ def _handler(signum: int, frame) -> None:
     raise Interrupted(signum)
 
 
+def received_signal() -> int | None:
+    """The signal that raised :class:`Interrupted` in the current :func:`signals_as_exceptions` block, or None."""
+    return _State.received if _State.active else None
+
+
 def raise_if_interrupted() -> None:
     """Raise :class:`Interrupted` once more if a signal has raised it inside :func:`signals_as_exceptions`.
 
     Called where output is published (module docstring): the signal's exception propagating, the
     call is never reached; reached, the exception was lost and the run must not publish.
     """
-    if _State.active and _State.received is not None:
-        raise Interrupted(_State.received)
+    signum = received_signal()
+    if signum is not None:
+        raise Interrupted(signum)
 
 
 @contextmanager

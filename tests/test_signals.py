@@ -5,6 +5,7 @@ stderr and the exit status 128 + signal, leaving the previous output folder unto
 no staging folder (``.DIR.*.partial``) behind.
 """
 
+import ctypes
 import os
 import signal
 import subprocess
@@ -73,6 +74,35 @@ def test_a_command_whose_signal_was_lost_ends_with_the_signal_exit_status(capsys
 
     assert run_guarded("lasersim test", command) == 129
     assert capsys.readouterr().err.strip() == "lasersim test: interrupted by SIGHUP"
+
+
+def test_a_signal_wrapped_by_ctypes_ends_with_the_signal_exit_status(capsys):
+    """SIGTERM while ctypes converts an argument (as in the renderer's EGL calls) comes out as ArgumentError."""
+
+    class Terminated:  # a ctypes argument type whose conversion receives SIGTERM
+        @classmethod
+        def from_param(cls, value):
+            os.kill(os.getpid(), signal.SIGTERM)
+            time.sleep(5)  # the handler interrupts the sleep
+            return value
+
+    absolute = ctypes.CDLL(None).abs
+    absolute.argtypes, absolute.restype = [Terminated], ctypes.c_int
+
+    def command():
+        absolute(-1)
+        return 0
+
+    with pytest.raises(ctypes.ArgumentError), signals_as_exceptions():  # what run_guarded has to recognise
+        absolute(-1)
+    assert run_guarded("lasersim test", command) == 143
+    assert capsys.readouterr().err.strip() == "lasersim test: interrupted by SIGTERM"
+
+    def failing():
+        raise RuntimeError("a real error")
+
+    with pytest.raises(RuntimeError, match="a real error"):  # without a signal, an error stays itself
+        run_guarded("lasersim test", failing)
 
 
 def test_deferred_signals_hold_the_signal_until_the_section_ends_and_later_ones_are_ignored():
