@@ -61,6 +61,7 @@ from lasersim.objective import ContourObjective
 from lasersim.policy import PulseCommand
 from lasersim.resection_metrics import ResectionGrid
 from lasersim.sdf import SignedDistanceField
+from lasersim.stream_normals import stream_normals
 from lasersim.units import MM3_PER_M3
 from lasersim.validation import as_array
 
@@ -183,7 +184,7 @@ class ResectionTask:
         False: the surgery's own path, timed stage by stage (the same floats bit for bit)."""
         self._pulse = compiled_pulse.CompiledPulse()
         self._noise_block: tuple[int, int] | None = None  # (episode seed, first pulse) of the noise drawn
-        self._noise: list[np.ndarray] = []
+        self._noise: list[list[float]] = []
 
     # -- episodes ------------------------------------------------------------------------------
     def _place(self, name: str, config: dict) -> ResectionTarget:
@@ -348,36 +349,28 @@ class ResectionTask:
         """The next pulse's (theta, amplitude, centre) with its noise, when randomised (fresh arrays).
 
         Five standard normal draws of the stream ``[seed, 2, pulse]``: the amplitude's factor, the
-        centre's and the angles' offsets (``standard_normal(5)``: ``normal()``'s draws in turn).
+        centre's and the angles' offsets (``standard_normal(5)``: ``normal()``'s draws in turn), added
+        in Python floats (numpy's ``center += sd * z[1:3]`` and ``theta[:2] += sd * z[3:5]``, element by
+        element: the same IEEE operations).
         """
-        theta, center = np.array(theta), np.array(center)
-        if self.randomized:
-            c, z = self.config, self._draws()
-            amplitude *= max(1.0 + c.pulse_amplitude_cv * float(z[0]), MIN_AMPLITUDE_FRACTION)
-            center += c.pointing_sd * z[1:3]
-            theta[:2] += c.pointing_angle_sd * z[3:5]
-        return theta, amplitude, center
+        if not self.randomized:
+            return np.array(theta), amplitude, np.array(center)
+        c, z = self.config, self._draws()
+        (tx, ty, tz), (cx, cy) = _floats(theta), _floats(center)
+        amplitude *= max(1.0 + c.pulse_amplitude_cv * z[0], MIN_AMPLITUDE_FRACTION)
+        spot, angle = c.pointing_sd, c.pointing_angle_sd
+        return (np.array([tx + angle * z[3], ty + angle * z[4], tz]), amplitude,
+                np.array([cx + spot * z[1], cy + spot * z[2]]))
 
-    def _draws(self) -> np.ndarray:
-        """The pulse's ``standard_normal(5)`` of the stream ``[seed, 2, pulse]``, drawn with those of
-        the pulses of its block of :data:`NOISE_BLOCK` (each from its own stream: the same floats), the generators back
-        to back (between pulses each costs several times more: the carving leaves the caches cold).
-
-        A seed below 2^32 (every env reset's) and a pulse index are one 32-bit word each of the entropy
-        ``SeedSequence`` makes of ``[seed, 2, pulse]``: the generator is built from that uint32 array, the same
-        pool without the list's conversion, word by word (a few microseconds a pulse); a larger seed takes the list.
+    def _draws(self) -> list[float]:
+        """The pulse's ``standard_normal(5)`` of the stream ``[seed, 2, pulse]`` (Python floats), drawn with those of
+        the pulses of its block of :data:`NOISE_BLOCK` (each from its own stream:
+        :func:`~lasersim.stream_normals.stream_normals`, the same floats as numpy's streams, several times faster).
         """
         seed, step = self.draw.seed, self.steps
         first = step - step % NOISE_BLOCK
         if self._noise_block != (seed, first):
-            if 0 <= seed < 2**32 and first + NOISE_BLOCK <= 2**32:
-                entropy = np.empty((NOISE_BLOCK, 3), dtype=np.uint32)
-                entropy[:, 0], entropy[:, 1], entropy[:, 2] = seed, 2, np.arange(first, first + NOISE_BLOCK)
-                self._noise = [np.random.Generator(np.random.PCG64(np.random.SeedSequence(words))).standard_normal(5)
-                               for words in entropy]
-            else:
-                self._noise = [np.random.default_rng([seed, 2, pulse]).standard_normal(5)
-                               for pulse in range(first, first + NOISE_BLOCK)]
+            self._noise = [z.tolist() for z in stream_normals(seed, 2, first, NOISE_BLOCK, 5)]
             self._noise_block = (seed, first)
         return self._noise[step - first]
 
@@ -508,6 +501,12 @@ class ResectionTask:
 def _seeded(metrics: dict[str, float]) -> dict[str, float]:
     """The metrics without the wall time (what the seed fixes)."""
     return {key: value for key, value in metrics.items() if key != "wall_s"}
+
+
+def _floats(values) -> list[float]:
+    """An array's or a sequence's numbers as Python floats (float64 values)."""
+    return values.tolist() if type(values) is np.ndarray and values.dtype == np.float64 else np.array(
+        values, dtype=np.float64).tolist()
 
 
 def _within(outer: slice, part: slice) -> slice:
