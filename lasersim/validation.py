@@ -94,13 +94,15 @@ def as_direction(vector, name: str) -> np.ndarray:
 
 def as_positive(value, name: str) -> float:
     """Return ``value`` as a finite float > 0 (a boolean or text is not a number)."""
+    if type(value) is float and 0.0 < value < math.inf:  # the hot paths' case (NaN fails the test), checks done
+        return value
     if _holds_non_number(value):
         raise ParameterError(f"{name} must be a number, got {repr(value)[:60]}")
     try:
         number = float(value)
     except (TypeError, ValueError, OverflowError) as exc:
         raise ParameterError(f"{name} must be a number, got {value!r}") from exc
-    if not np.isfinite(number):
+    if not math.isfinite(number):
         raise NonFiniteError(f"{name} must be finite, got {number}")
     if number <= 0.0:
         raise ParameterError(f"{name} must be > 0, got {number}")

@@ -65,8 +65,10 @@ def test_as_positive():
     assert as_positive(np.float32(0.5), "sigma") == 0.5
     assert type(as_positive(3, "sigma")) is float
     assert as_positive(5e-324, "sigma") == 5e-324
+    assert as_positive(1.7976931348623157e308, "sigma") == 1.7976931348623157e308  # the largest float passes
     for bad, error, words in [
         (0.0, ParameterError, "sigma must be > 0, got 0.0"),
+        (-0.0, ParameterError, "sigma must be > 0, got -0.0"),
         (-1e-3, ParameterError, "> 0"),
         ("wide", ParameterError, "sigma must be a number, got 'wide'"),
         (None, ParameterError, "a number"),
