@@ -28,7 +28,7 @@ from contextlib import contextmanager
 
 from lasersim.envs.benchmark_tasks import BenchmarkTask, run_task, task_key
 from lasersim.errors import ConfigError
-from lasersim.signals import SIGNALS
+from lasersim.signals import SIGNALS, raise_if_interrupted
 
 BACKENDS = ("local", "ray")
 """The backend names of ``--backend``."""
@@ -89,6 +89,7 @@ def run_local(tasks: Sequence[BenchmarkTask], workers: int, on_result: Callable[
                 try:
                     results.append(future.result())
                 except Exception as exc:  # the worker died (BrokenProcessPool) or the result did not pickle
+                    raise_if_interrupted()  # unless it is a signal's exception come out wrapped
                     results.append(_failed(futures[future], exc))
                 on_result()
         except BaseException:  # a signal or an error of ours: stop the queue and the workers now

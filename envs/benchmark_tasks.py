@@ -22,6 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from lasersim.resection_metrics import METRIC_KEYS
+from lasersim.signals import raise_if_interrupted
 from lasersim.units import MM_PER_M
 
 BENCHMARK_STREAM = 12
@@ -101,6 +102,7 @@ def run_task(task: BenchmarkTask) -> dict:
         finally:
             surgery.close()
     except Exception as exc:  # reported with the episode, the other episodes carry on
+        raise_if_interrupted()  # unless it is a signal's exception come out wrapped: the run stops now
         return {**result, "status": "error",
                 "error": {"type": type(exc).__name__, "message": str(exc)}}
     return {**result, "status": "ok", **{key: summary[key] for key in EPISODE_KEYS}, "section": section}

@@ -346,7 +346,9 @@ class ResectionTask:
         return record, previous
 
     def _noisy(self, theta: np.ndarray, amplitude: float, center: np.ndarray) -> tuple[np.ndarray, float, np.ndarray]:
-        """The next pulse's (theta, amplitude, centre) with its noise, when randomised (fresh arrays).
+        """The next pulse's (theta, amplitude, centre) with its noise, when randomised (fresh float64 arrays).
+
+        ``theta`` (3,) and ``center`` (2,) are finite vectors, float64 as :meth:`fire` gets them (a command's).
 
         Five standard normal draws of the stream ``[seed, 2, pulse]``: the amplitude's factor, the
         centre's and the angles' offsets (``standard_normal(5)``: ``normal()``'s draws in turn), added
@@ -354,9 +356,9 @@ class ResectionTask:
         element: the same IEEE operations).
         """
         if not self.randomized:
-            return np.array(theta), amplitude, np.array(center)
+            return as_array(theta, "theta", (3,)).copy(), amplitude, as_array(center, "center", (2,)).copy()
         c, z = self.config, self._draws()
-        (tx, ty, tz), (cx, cy) = _floats(theta), _floats(center)
+        (tx, ty, tz), (cx, cy) = _floats(theta, "theta", 3), _floats(center, "center", 2)
         amplitude *= max(1.0 + c.pulse_amplitude_cv * z[0], MIN_AMPLITUDE_FRACTION)
         spot, angle = c.pointing_sd, c.pointing_angle_sd
         return (np.array([tx + angle * z[3], ty + angle * z[4], tz]), amplitude,
@@ -365,7 +367,7 @@ class ResectionTask:
     def _draws(self) -> list[float]:
         """The pulse's ``standard_normal(5)`` of the stream ``[seed, 2, pulse]`` (Python floats), drawn with those of
         the pulses of its block of :data:`NOISE_BLOCK` (each from its own stream:
-        :func:`~lasersim.stream_normals.stream_normals`, the same floats as numpy's streams, several times faster).
+        :func:`~lasersim.stream_normals.stream_normals`: the same floats as numpy's streams, built faster).
         """
         seed, step = self.draw.seed, self.steps
         first = step - step % NOISE_BLOCK
@@ -503,10 +505,13 @@ def _seeded(metrics: dict[str, float]) -> dict[str, float]:
     return {key: value for key, value in metrics.items() if key != "wall_s"}
 
 
-def _floats(values) -> list[float]:
-    """An array's or a sequence's numbers as Python floats (float64 values)."""
-    return values.tolist() if type(values) is np.ndarray and values.dtype == np.float64 else np.array(
-        values, dtype=np.float64).tolist()
+def _floats(values, name: str, size: int) -> list[float]:
+    """A finite (size,) vector's numbers as Python floats (:func:`~lasersim.validation.as_array`'s float64 values).
+
+    Raises:
+        ShapeError, NonFiniteError: not a finite numeric (size,) vector.
+    """
+    return as_array(values, name, (size,)).tolist()
 
 
 def _within(outer: slice, part: slice) -> slice:

@@ -7,12 +7,14 @@ and :mod:`lasersim.planners.bench`, :mod:`lasersim.envs.commands` and
 :mod:`lasersim.envs.mismatch`), so that ``lasersim fit`` never loads MuJoCo. Every
 :class:`~lasersim.errors.LasersimError` becomes a one-line message on stderr and exit code 2;
 SIGTERM, SIGHUP and SIGINT end a command with one line and the exit code 143, 129 or 130,
-after its staged output is removed (:mod:`lasersim.signals`).
+after its staged output is removed (:mod:`lasersim.signals`), whatever error follows the signal
+(:func:`run_guarded`).
 """
 
 from __future__ import annotations
 
 import argparse
+import ctypes
 import importlib
 import signal
 import sys
@@ -159,27 +161,38 @@ def run_guarded(prog: str, call: Callable[[], int]) -> int:
 
     A :class:`~lasersim.errors.LasersimError` becomes the line ``PROG: error: MESSAGE`` on stderr and
     exit code 2; SIGTERM, SIGHUP and SIGINT the line ``PROG: interrupted by SIGNAME`` and 128 + the
-    signal's number, also when the signal's exception reached here wrapped in another error (ctypes
-    wraps one raised while it converts a call's arguments). :func:`main` and the ``docs/*.py``
-    scripts run in it.
+    signal's number. Once a signal has been received, any error ends the command with the signal's
+    status: the signal's exception may come out wrapped (ctypes turns one raised while it converts a
+    call's arguments, in the renderer's EGL calls for one, into a ``ctypes.ArgumentError``), and any
+    other error is printed on the line before (``PROG: TYPE: MESSAGE (after the signal)``), never
+    dropped. :func:`main` and the ``docs/*.py`` scripts run in it.
     """
     with signals_as_exceptions():
         try:
-            code = call()
-            raise_if_interrupted()  # a signal whose exception was lost on the way: its exit status, not 0
-            return code
-        except (Interrupted, KeyboardInterrupt) as exc:
+            try:
+                code = call()
+                raise_if_interrupted()  # a signal whose exception was lost on the way: its exit status, not 0
+                return code
+            except Exception as exc:
+                signum = received_signal()
+                if signum is None:  # no signal: the error itself
+                    if isinstance(exc, LasersimError):
+                        print(f"{prog}: error: {exc}", file=sys.stderr)
+                        return 2
+                    raise
+                if not _wraps_interrupted(exc):
+                    print(f"{prog}: {type(exc).__name__}: {exc} (after the signal)", file=sys.stderr)
+                raise Interrupted(signum) from exc
+        except (Interrupted, KeyboardInterrupt) as exc:  # also a first signal while an error above was reported
             interrupted = exc if isinstance(exc, Interrupted) else Interrupted(signal.SIGINT)
-        except Exception as exc:
-            signum = received_signal()
-            if signum is None:  # no signal: a real error
-                if isinstance(exc, LasersimError):
-                    print(f"{prog}: error: {exc}", file=sys.stderr)
-                    return 2
-                raise
-            interrupted = Interrupted(signum)  # the signal's exception, wrapped on the way (ctypes.ArgumentError)
-        print(f"{prog}: {interrupted}", file=sys.stderr)
-        return interrupted.exit_code
+            print(f"{prog}: {interrupted}", file=sys.stderr)
+            return interrupted.exit_code
+
+
+def _wraps_interrupted(exc: Exception) -> bool:
+    """Whether ``exc`` is ctypes' wrap of an :class:`Interrupted` raised while it converted an argument (ctypes
+    keeps only the message: ``argument N: Interrupted: interrupted by SIGNAME``)."""
+    return isinstance(exc, ctypes.ArgumentError) and f"{Interrupted.__name__}: " in str(exc)
 
 
 def main(argv: Sequence[str] | None = None) -> int:

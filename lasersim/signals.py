@@ -17,8 +17,9 @@ that publish output (:func:`~lasersim.output_folder.staged_output_folder`'s swap
 call :func:`raise_if_interrupted`, which raises the signal's :class:`Interrupted` again: a run that
 received a signal publishes nothing and ends with its exit status. A handler's exception can also
 come out wrapped: raised while ctypes converts a call's arguments (an EGL call of the offscreen
-renderer, for one), it becomes a ``ctypes.ArgumentError``. :func:`received_signal` tells such an
-error from a real one.
+renderer, for one), it becomes a ``ctypes.ArgumentError`` that keeps only its message.
+:func:`received_signal` says whether a signal has been received, so that the command ends with its
+status whatever error follows (:func:`lasersim.cli.run_guarded`).
 """
 
 from __future__ import annotations
@@ -64,8 +65,11 @@ def _handler(signum: int, frame) -> None:
 
 
 def received_signal() -> int | None:
-    """The signal that raised :class:`Interrupted` in the current :func:`signals_as_exceptions` block, or None."""
-    return _State.received if _State.active else None
+    """The signal that raised :class:`Interrupted` in the current :func:`signals_as_exceptions` block, or None
+    (also outside the main thread, where the block's handlers do not act)."""
+    if not _State.active or threading.current_thread() is not threading.main_thread():
+        return None
+    return _State.received
 
 
 def raise_if_interrupted() -> None:
@@ -74,9 +78,8 @@ def raise_if_interrupted() -> None:
     Called where output is published (module docstring): the signal's exception propagating, the
     call is never reached; reached, the exception was lost and the run must not publish.
     """
-    signum = received_signal()
-    if signum is not None:
-        raise Interrupted(signum)
+    if _State.active and _State.received is not None:  # in any thread: no thread publishes after a signal
+        raise Interrupted(_State.received)
 
 
 @contextmanager

@@ -210,8 +210,8 @@ def test_an_action_decodes_and_a_pulse_is_noised_as_the_numpy_formulas_give(surg
 
 def test_the_noise_drawn_in_blocks_is_each_pulses_own_stream(surgery):
     """Pulses across a block's end, back to an earlier one, and after a reset with another seed: each pulse's draws
-    are standard_normal(5) of its own stream [seed, 2, pulse] (seeds of one 32-bit word, built from the uint32
-    entropy, and larger ones, from the list)."""
+    are standard_normal(5) of its own stream [seed, 2, pulse] (seeds of one 32-bit word through the compiled seeding
+    of lasersim.stream_normals, larger ones through numpy's own streams)."""
     from lasersim.envs.resection_task import NOISE_BLOCK
 
     task = ResectionTask(surgery, {"map_size": 8}, lesion=LESION)

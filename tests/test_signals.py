@@ -15,6 +15,7 @@ import time
 import pytest
 
 from lasersim.cli import run_guarded
+from lasersim.errors import ConfigError
 from lasersim.json_lines import append_json_line
 from lasersim.output_folder import staged_file, staged_output_folder
 from lasersim.signals import Interrupted, deferred_signals, raise_if_interrupted, signals_as_exceptions
@@ -86,7 +87,7 @@ def test_a_signal_wrapped_by_ctypes_ends_with_the_signal_exit_status(capsys):
             time.sleep(5)  # the handler interrupts the sleep
             return value
 
-    absolute = ctypes.CDLL(None).abs
+    absolute = ctypes.CDLL(None).abs  # the C library's abs (Linux: the process's own symbols)
     absolute.argtypes, absolute.restype = [Terminated], ctypes.c_int
 
     def command():
@@ -103,6 +104,33 @@ def test_a_signal_wrapped_by_ctypes_ends_with_the_signal_exit_status(capsys):
 
     with pytest.raises(RuntimeError, match="a real error"):  # without a signal, an error stays itself
         run_guarded("lasersim test", failing)
+
+
+def test_an_error_after_a_signal_ends_with_the_signal_status_and_is_printed(capsys):
+    """A genuine error (or a LasersimError) after a lost signal: the signal's status, the error's line kept."""
+    for error, line in ((ValueError("a genuine bug"), "ValueError: a genuine bug (after the signal)"),
+                        (ConfigError("--count must be positive"), "ConfigError: --count must be positive (after")):
+        def command():
+            _lost_signal()
+            raise error
+
+        assert run_guarded("lasersim test", command) == 143
+        printed = capsys.readouterr().err.strip().splitlines()
+        assert printed[0].startswith(f"lasersim test: {line}") and printed[1] == "lasersim test: interrupted by SIGTERM"
+
+
+def test_a_signal_while_an_error_is_reported_ends_with_the_signal_status(capsys):
+    class Reporting(ConfigError):  # its message is read as the error is reported: a first signal arrives then
+        def __str__(self):
+            os.kill(os.getpid(), signal.SIGTERM)
+            time.sleep(5)  # the handler interrupts the sleep
+            return "never printed"
+
+    def command():
+        raise Reporting()
+
+    assert run_guarded("lasersim test", command) == 143
+    assert capsys.readouterr().err.strip() == "lasersim test: interrupted by SIGTERM"
 
 
 def test_deferred_signals_hold_the_signal_until_the_section_ends_and_later_ones_are_ignored():

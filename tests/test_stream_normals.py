@@ -26,7 +26,7 @@ def test_the_normals_are_those_of_default_rng_streams(seed, first):
     count = 8
     normals = stream_normals(seed, 2, first, count, 5)
     assert len(normals) == count
-    for i, values in enumerate(normals):  # a seed of 2^32 or more: numpy's own streams, the same floats
+    for i, values in enumerate(normals):  # a seed of 2^32 or more takes numpy's own streams (this checks the dispatch)
         np.testing.assert_array_equal(values, np.random.default_rng([seed, 2, first + i]).standard_normal(5))
     assert stream_normals(seed, 2, first, 0, 5) == []
 
@@ -37,7 +37,18 @@ def test_a_block_crossing_2_to_the_32_is_numpys_too():
         np.testing.assert_array_equal(values, np.random.default_rng([3, 2, 2**32 - 2 + i]).standard_normal(2))
 
 
-def test_negative_words_are_refused_by_name():
+def test_another_stream_is_numpys_too():
+    for i, values in enumerate(stream_normals(11, 7, 30, 3, 4)):
+        np.testing.assert_array_equal(values, np.random.default_rng([11, 7, 30 + i]).standard_normal(4))
+
+
+def test_non_integers_and_negative_words_are_refused_by_name():
+    for bad in ((1.5, 2, 0, 2, 5), (5, 2, 1.5, 2, 5), (np.float64(3.0), 2, 0, 2, 5)):
+        with pytest.raises(TypeError):  # numpy's default_rng refuses a float seed too
+            stream_normals(*bad)
+    first = np.int32(2**31 - 1)  # numpy ints are taken as Python ints: no wrap in first + count - 1
+    for i, values in enumerate(stream_normals(3, 2, first, 2, 1)):
+        np.testing.assert_array_equal(values, np.random.default_rng([3, 2, int(first) + i]).standard_normal(1))
     with pytest.raises(ValueError, match="non-negative.*seed=-1"):
         stream_normals(-1, 2, 0, 4, 5)
     with pytest.raises(ValueError, match="count=-2"):
