@@ -61,7 +61,6 @@ from lasersim.objective import ContourObjective
 from lasersim.policy import PulseCommand
 from lasersim.resection_metrics import ResectionGrid
 from lasersim.sdf import SignedDistanceField
-from lasersim.stream_normals import stream_normals
 from lasersim.units import MM3_PER_M3
 from lasersim.validation import as_array
 
@@ -372,7 +371,8 @@ class ResectionTask:
         seed, step = self.draw.seed, self.steps
         first = step - step % NOISE_BLOCK
         if self._noise_block != (seed, first):
-            self._noise = [z.tolist() for z in stream_normals(seed, 2, first, NOISE_BLOCK, 5)]
+            normals = lazy_module("lasersim.stream_normals").stream_normals(seed, 2, first, NOISE_BLOCK, 5)  # numba
+            self._noise = [z.tolist() for z in normals]
             self._noise_block = (seed, first)
         return self._noise[step - first]
 
