@@ -407,13 +407,13 @@ class ResectionTask:
             self._inner_cut = inner.ravel().copy()
             self._cut_sums = (PairwiseSum(self._cut.reshape(-1)), PairwiseSum(
                 self._inner_cut, None if inner.flags.c_contiguous else buffer_chunk(inner.shape[1])))
-            self._cut_arrays = tuple(part.arrays for part in self._cut_sums)
+            self._cut_book = lazy_module("lasersim.resection_kernel").cut_book(
+                self._cut, self._cut_sums[0].arrays, (rows.start, rows.stop, cols.start, cols.stop), self._inner_cut,
+                self._cut_sums[1].arrays)
         else:  # only the pulse's window changed: the grid scores the columns in it whose heights did
             metrics = self.target.grid.metrics(current, (_within(rows, pulse[0]), _within(cols, pulse[1])))
             lazy_module("lasersim.resection_kernel").book_cut(
-                pristine, heights, (pulse[0].start, pulse[0].stop, pulse[1].start, pulse[1].stop), self._cut,
-                self._cut_arrays[0], (rows.start, rows.stop, cols.start, cols.stop), self._inner_cut,
-                self._cut_arrays[1])
+                self._cut_book, pristine, heights, (pulse[0].start, pulse[0].stop, pulse[1].start, pulse[1].stop))
         total, inside = (part.total for part in self._cut_sums)  # np.sum of the cut and of its window, bit for bit
         outside = (total - inside) * tissue.cell_area * MM3_PER_M3
         if outside > 0.0:

@@ -21,6 +21,8 @@ import math
 
 import numba
 import numpy as np
+from numba.core import types
+from numba.experimental import structref
 
 from lasersim.pairwise_sum import BLOCK, UNROLL, block_sum, refresh_nodes, refresh_rows, refresh_window, tree_sum
 from lasersim.resection_metrics import CRITICAL, TARGET
@@ -28,6 +30,49 @@ from lasersim.units import MM_PER_M
 
 SELECT_BUCKETS = 256
 """Buckets of :func:`bucket_select`."""
+
+
+class _StateType(types.StructRef):
+    """The numba type of a state held by one reference: its fields' types."""
+
+    def preprocess_fields(self, fields):
+        return tuple((name, types.unliteral(kind)) for name, kind in fields)
+
+
+@structref.register
+class _GridStateType(_StateType):
+    """The numba type of a :class:`GridState`."""
+
+
+@structref.register
+class _CutBookType(_StateType):
+    """The numba type of a :class:`CutBook`."""
+
+
+class GridState(structref.StructRefProxy):
+    """The arrays of a :class:`~lasersim.resection_metrics.ResectionGrid` that :func:`score_and_sum` reads and
+    writes, and the percentile's floor, in one reference (:func:`grid_state`): a compiled call unboxes it as one
+    argument instead of some forty arrays (what dominated the call's cost)."""
+
+
+class CutBook(structref.StructRefProxy):
+    """The resection task's cut and its sums' trees that :func:`book_cut` updates, in one reference
+    (:func:`cut_book`)."""
+
+
+structref.define_boxing(_GridStateType, GridState)
+structref.define_boxing(_CutBookType, CutBook)
+_F1, _F2 = types.float64[::1], types.float64[:, ::1]
+_LAYOUT = types.Array(types.int64, 1, "C", readonly=True)
+_SUM = types.Tuple((_F2, _LAYOUT, _LAYOUT, _LAYOUT, _LAYOUT, _LAYOUT, _F2, _LAYOUT, types.bool_[::1], _F1))
+_WINDOW = types.UniTuple(types.int64, 4)
+_GRID_STATE = _GridStateType([
+    ("scored", _F1), ("pristine", _F1), ("starts", _F2), ("classes", types.int8[:, ::1]), ("depth", types.float64),
+    ("reach", _F1), ("healthy_below", types.bool_[::1]), ("footprint_index", types.int64[::1]),
+    ("footprint_floor", _F1), ("columns", _F2), ("errors", _F2), ("layout", types.UniTuple(_LAYOUT, 6)),
+    ("column_sums", _SUM), ("square_sum", _SUM), ("rank", types.int64), ("floor", types.float64),
+    ("margin", types.int64), ("candidates", types.int64[::1]), ("count", types.int64), ("member", types.bool_[::1])])
+_CUT_BOOK = _CutBookType([("cut", _F2), ("cut_sum", _SUM), ("inner", _WINDOW), ("inner_cut", _F1), ("inner_sum", _SUM)])
 
 
 @numba.njit(cache=True)
@@ -144,15 +189,22 @@ def bucket_select(values: np.ndarray, rank: int, low: int) -> tuple[float, float
     grid's absolute errors do not hold) in a few passes over them, the bucket counts without a branch
     (``np.partition`` itself when the extremes are equal or their span or scale overflows).
     """
-    lo, hi = values.min(), values.max()
+    return select_between(values, rank, low, values.min(), values.max())
+
+
+@numba.njit(cache=True)
+def select_between(values: np.ndarray, rank: int, low: int, lo: float, hi: float) -> tuple[float, float, float]:
+    """:func:`bucket_select` of ``values`` whose extremes the caller found: ``lo`` and ``hi``."""
     span = hi - lo
     scale = (SELECT_BUCKETS - 1) / span if span > 0.0 else np.inf
     if not (math.isfinite(span) and math.isfinite(scale)):  # one value, or a range whose span or scale overflows
         ranked = np.partition(values, np.array([low, rank, rank + 1]))
         return ranked[rank], ranked[rank + 1], ranked[low]
-    counts = np.zeros(SELECT_BUCKETS, dtype=np.int64)
-    for value in values:
-        counts[min(int((value - lo) * scale), SELECT_BUCKETS - 1)] += 1
+    counts, buckets = np.zeros(SELECT_BUCKETS, dtype=np.int64), np.empty(len(values), dtype=np.uint8)
+    for i in range(len(values)):
+        bucket = min(int((values[i] - lo) * scale), SELECT_BUCKETS - 1)
+        buckets[i] = bucket
+        counts[bucket] += 1
     first, start = 0, 0  # the bucket holding rank, and the count of values in the buckets before it
     while start + counts[first] <= rank:
         start += counts[first]
@@ -166,8 +218,8 @@ def bucket_select(values: np.ndarray, rank: int, low: int) -> tuple[float, float
         before += counts[bottom]
         bottom += 1
     gathered, n, floor = np.empty(end - start), 0, np.inf
-    for value in values:
-        bucket = min(int((value - lo) * scale), SELECT_BUCKETS - 1)
+    for i in range(len(values)):
+        value, bucket = values[i], buckets[i]
         if first <= bucket <= last:
             gathered[n] = value
             n += 1
@@ -190,51 +242,120 @@ def order_pair(values: np.ndarray, k: int, floor: float, margin: int) -> tuple[f
 
 
 @numba.njit(cache=True)
-def score_and_sum(current, window, scored, pristine, starts, classes, depth, reach, healthy_below, footprint_index,
-                  footprint_floor, columns, errors, layout, column_sums, square_sum, rank, floor,
-                  margin) -> tuple[np.ndarray, bool, float, float, float]:
-    """:func:`score_window`, then the trees of the column sums (``column_sums``) and of the footprint's squared errors
-    (``square_sum``; :attr:`~lasersim.pairwise_sum.PairwiseSum.arrays`) over the nodes scored, then
-    :func:`order_pair` of the absolute errors at ``rank`` (< 0: none) above ``floor``.
-
-    Returns:
-        (the nodes cut below the table, True, the next floor, the pair); the first two as :func:`score_window`'s
-        when a height is not finite (nothing written, the floor as given, the pair NaN).
-    """
-    nodes, changed, deep, footprint, finite = score_window(current, window, scored, pristine, starts, classes, depth,
-                                                           reach, healthy_below, footprint_index, footprint_floor,
-                                                           columns, errors, layout)
-    if not finite:
-        return deep, False, floor, np.nan, np.nan
-    refresh_rows(column_sums, nodes, changed)  # a row's blocks whose values did not change keep their sums
-    if len(footprint):
-        refresh_nodes(square_sum, footprint)
-    if rank < 0:
-        return deep, True, floor, np.nan, np.nan
-    low, high, floor = order_pair(errors[2], rank, floor, margin)
-    return deep, True, floor, low, high
+def grid_state(scored, pristine, starts, classes, depth, reach, healthy_below, footprint_index, footprint_floor,
+               columns, errors, layout, column_sums, square_sum, rank, floor, margin) -> GridState:
+    """The :class:`GridState` of these arrays (held by reference; :func:`score_and_sum` documents them)."""
+    state = structref.new(_GRID_STATE)
+    state.scored, state.pristine, state.starts, state.classes, state.depth = scored, pristine, starts, classes, depth
+    state.reach, state.healthy_below, state.footprint_index = reach, healthy_below, footprint_index
+    state.footprint_floor, state.columns, state.errors, state.layout = footprint_floor, columns, errors, layout
+    state.column_sums, state.square_sum, state.rank, state.floor, state.margin = column_sums, square_sum, rank, floor, margin
+    n = errors.shape[1]
+    state.candidates, state.count, state.member = np.arange(n), n, np.ones(n, dtype=np.bool_)  # every error
+    return state
 
 
 @numba.njit(cache=True)
-def book_cut(pristine: np.ndarray, heights: np.ndarray, window: tuple[int, int, int, int], cut: np.ndarray,
-             cut_sum: tuple, inner: tuple[int, int, int, int], inner_cut: np.ndarray, inner_sum: tuple) -> None:
-    """Write the cut ``pristine - heights`` of the grid ``window`` (r0, r1, c0, c1) into ``cut`` (the grid's) and,
-    where it meets the grid window ``inner``, into ``inner_cut`` (that window's, flat row-major); update their sums'
-    trees (``cut_sum``, ``inner_sum``: :attr:`~lasersim.pairwise_sum.PairwiseSum.arrays`)."""
+def score_and_sum(state: GridState, current: np.ndarray, window: tuple[int, int, int, int]
+                  ) -> tuple[np.ndarray, bool, float, float]:
+    """:func:`score_window` of ``state``'s arrays, then the trees of the column sums (``column_sums``) and of the
+    footprint's squared errors (``square_sum``; :attr:`~lasersim.pairwise_sum.PairwiseSum.arrays`) over the nodes
+    scored, then :func:`order_pair` of the absolute errors at ``rank`` (< 0: none) above ``floor``, which then holds
+    the next floor (``margin`` its margin).
+
+    Returns:
+        (the nodes cut below the table, True, the pair); the first two as :func:`score_window`'s when a height is not
+        finite (nothing written, the pair NaN).
+    """
+    nodes, changed, deep, footprint, finite = score_window(
+        current, window, state.scored, state.pristine, state.starts, state.classes, state.depth, state.reach,
+        state.healthy_below, state.footprint_index, state.footprint_floor, state.columns, state.errors, state.layout)
+    if not finite:
+        return deep, False, np.nan, np.nan
+    refresh_rows(state.column_sums, nodes, changed)  # a row's blocks whose values did not change keep their sums
+    if len(footprint):
+        refresh_nodes(state.square_sum, footprint)
+    if state.rank < 0:
+        return deep, True, np.nan, np.nan
+    low, high = candidate_pair(state, footprint)
+    return deep, True, low, high
+
+
+@numba.njit(cache=True)
+def candidate_pair(state: GridState, footprint: np.ndarray) -> tuple[float, float]:
+    """:func:`order_pair` of the absolute errors (``state.errors[2]``) at ``rank`` above ``floor`` (which then holds
+    the next floor), gathered from the state's candidates instead of every error: the same floats.
+
+    The candidates (the first ``count`` of ``candidates``, flagged in ``member``) hold every error at or above the
+    floor: the floor only rises between calls but for the fallback (which takes them all again), and an error
+    changes only at the ``footprint`` indices just scored, which join them if at or above it; those found below it
+    leave. The errors at or above the floor are the same set in another order, so :func:`bucket_select` selects the
+    same values from them (their extremes and bucket counts are the same; of equal values the bits are, as the
+    absolute errors hold no negative zero).
+    """
+    values, candidates, member, floor, k = state.errors[2], state.candidates, state.member, state.floor, state.rank
+    count = state.count
+    for index in footprint:
+        if not member[index] and not values[index] < floor:
+            member[index] = True
+            candidates[count] = index
+            count += 1
+    upper = np.empty(count)
+    kept, lo, hi = 0, np.inf, -np.inf
+    for j in range(count):  # the errors at or above the floor and their extremes, those below leave
+        index = candidates[j]
+        value = values[index]
+        if value < floor:
+            member[index] = False
+        else:
+            upper[kept] = value
+            candidates[kept] = index
+            kept += 1
+            lo, hi = min(lo, value), max(hi, value)
+    state.count = kept
+    below = len(values) - kept
+    if below > k:  # the floor lies above the k-th order statistic: select among every error, all candidates again
+        candidates[:] = np.arange(len(values))
+        member[:] = True
+        state.count = len(values)
+        low, high, state.floor = order_pair(values, k, -np.inf, state.margin)
+        return low, high
+    rank = k - below
+    low, high, state.floor = select_between(upper[:kept], rank, max(rank - state.margin, 0), lo, hi)
+    return low, high
+
+
+@numba.njit(cache=True)
+def cut_book(cut: np.ndarray, cut_sum: tuple, inner: tuple[int, int, int, int], inner_cut: np.ndarray,
+             inner_sum: tuple) -> CutBook:
+    """The :class:`CutBook` of these arrays (held by reference; :func:`book_cut` documents them)."""
+    book = structref.new(_CUT_BOOK)
+    book.cut, book.cut_sum, book.inner, book.inner_cut, book.inner_sum = cut, cut_sum, inner, inner_cut, inner_sum
+    return book
+
+
+@numba.njit(cache=True)
+def book_cut(book: CutBook, pristine: np.ndarray, heights: np.ndarray, window: tuple[int, int, int, int]) -> None:
+    """Write the cut ``pristine - heights`` of the grid ``window`` (r0, r1, c0, c1) into the book's ``cut`` (the
+    grid's) and, where it meets the grid window ``inner``, into ``inner_cut`` (that window's, flat row-major); update
+    their sums' trees (``cut_sum``, ``inner_sum``: :attr:`~lasersim.pairwise_sum.PairwiseSum.arrays`)."""
     r0, r1, c0, c1 = window
+    cut = book.cut
     ncol = cut.shape[1]
     for r in range(r0, r1):
         for c in range(c0, c1):
             cut[r, c] = pristine[r, c] - heights[r, c]
-    refresh_window(cut_sum, window, ncol)
-    top, bottom, left, right = inner
+    refresh_window(book.cut_sum, window, ncol)
+    top, bottom, left, right = book.inner
+    inner_cut = book.inner_cut
     width = right - left
     i0, i1 = min(max(r0, top), bottom), max(min(r1, bottom), min(max(r0, top), bottom))
     j0, j1 = min(max(c0, left), right), max(min(c1, right), min(max(c0, left), right))
     for r in range(i0, i1):
         for c in range(j0, j1):
             inner_cut[(r - top) * width + c - left] = cut[r, c]
-    refresh_window(inner_sum, (i0 - top, i1 - top, j0 - left, j1 - left), width)
+    refresh_window(book.inner_sum, (i0 - top, i1 - top, j0 - left, j1 - left), width)
 
 
-__all__ = ["SELECT_BUCKETS", "book_cut", "bucket_select", "order_pair", "score_and_sum", "score_window", "values_from"]
+__all__ = ["SELECT_BUCKETS", "CutBook", "GridState", "book_cut", "bucket_select", "candidate_pair", "cut_book",
+           "grid_state", "order_pair", "score_and_sum", "score_window", "select_between", "values_from"]

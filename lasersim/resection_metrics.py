@@ -288,10 +288,8 @@ class ResectionGrid:
         pairwise_sum = lazy_module("lasersim.pairwise_sum")
         self._column_sums = pairwise_sum.PairwiseSum(self._columns)
         self._square_sum = pairwise_sum.PairwiseSum(self._errors[1])
-        self._sum_arrays = self._column_sums.arrays, self._square_sum.arrays
-        self._rank = _percentile_index(len(self._footprint_nodes), P95)[1]  # the 95th percentile's lower rank
         self._layout = pairwise_sum.tree_layout((self._starts.shape[1],))
-        self._floor = -np.inf  # at or under the last 95th percentile's lower order statistic (order_pair)
+        self._state = None  # the arrays a windowed call updates and the percentile's candidates (GridState)
         self._scored = False
 
     def critical_depth(self) -> np.ndarray:
@@ -320,6 +318,7 @@ class ResectionGrid:
         if window is None or not self._scored:
             current = as_array(heights, "heights", self.pristine.shape)
             self._heights[:] = np.nan  # every column scored again
+            self._state = None  # and the percentile's candidates gathered again
             self._score(current, (slice(0, current.shape[0]), slice(0, current.shape[1])))
             self._column_sums.update()
             self._square_sum.update()
@@ -332,17 +331,21 @@ class ResectionGrid:
         if not (type(current) is np.ndarray and current.dtype == np.float64 and current.shape == self.pristine.shape):
             current = as_array(heights, "heights", self.pristine.shape)
         rows, cols = window
+        kernel = lazy_module("lasersim.resection_kernel")
+        if self._state is None:  # the 95th percentile's lower rank; its floor starts at -inf, every error a candidate
+            self._state = kernel.grid_state(
+                self._heights, self._top, self._starts, self._classes, self.depth, self._reach, self._healthy_below,
+                self._footprint_index, self._footprint_floor, self._columns, self._errors, self._layout,
+                self._column_sums.arrays, self._square_sum.arrays,
+                _percentile_index(len(self._footprint_nodes), P95)[1], -np.inf, PERCENTILE_MARGIN)
         # the columns scored, the sums' trees re-added and the percentile's order statistics, in one compiled call
-        deep, finite, floor, low, high = lazy_module("lasersim.resection_kernel").score_and_sum(
-            current, (rows.start, rows.stop, cols.start, cols.stop), self._heights, self._top, self._starts,
-            self._classes, self.depth, self._reach, self._healthy_below, self._footprint_index, self._footprint_floor,
-            self._columns, self._errors, self._layout, *self._sum_arrays, self._rank, self._floor, PERCENTILE_MARGIN)
+        deep, finite, low, high = kernel.score_and_sum(self._state, current, (rows.start, rows.stop, cols.start,
+                                                                              cols.stop))
         if not finite:
             raise NonFiniteError("heights contains NaN or infinity")
         if len(deep):
             self._split_deep(deep)
             self._column_sums.update(deep)
-        self._floor = floor
         n = self._errors.shape[1]
         return self._report(*self._column_sums.totals.tolist(), math.sqrt(self._square_sum.total / n) if n else 0.0,
                             linear_percentile(self._errors[2], P95, lambda values, k: (low, high)) if n else 0.0)

@@ -4,8 +4,9 @@ import numpy as np
 import pytest
 
 from lasersim.lesion_generators import generate
-from lasersim.pairwise_sum import PairwiseSum, buffer_chunk
-from lasersim.resection_kernel import book_cut, bucket_select, score_window, values_from
+from lasersim.pairwise_sum import PairwiseSum, buffer_chunk, tree_layout
+from lasersim.resection_kernel import (book_cut, bucket_select, candidate_pair, cut_book, grid_state, score_window,
+                                      select_between, values_from)
 from lasersim.resection_metrics import ResectionGrid
 
 MM = 1e-3
@@ -109,13 +110,43 @@ def test_book_cut_keeps_the_cut_and_its_inner_windows_sums_as_np_sum():
     inner = cut[rows, cols]
     inner_cut = inner.ravel().copy()
     sums = PairwiseSum(cut.reshape(-1)), PairwiseSum(inner_cut, buffer_chunk(inner.shape[1]))
+    book = cut_book(cut, sums[0].arrays, (rows.start, rows.stop, cols.start, cols.stop), inner_cut, sums[1].arrays)
     for _ in range(25):
         r0, c0 = rng.integers(0, 110), rng.integers(0, 120)
         window = (r0, min(r0 + rng.integers(1, 40), 120), c0, min(c0 + rng.integers(1, 40), 130))
         heights[window[0]:window[1], window[2]:window[3]] -= rng.uniform(0.0, 1e-4, (window[1] - window[0],
                                                                                      window[3] - window[2]))
-        book_cut(pristine, heights, window, cut, sums[0].arrays, (rows.start, rows.stop, cols.start, cols.stop),
-                 inner_cut, sums[1].arrays)
+        book_cut(book, pristine, heights, window)
         expected = pristine - heights
         assert np.array_equal(cut, expected) and np.array_equal(inner_cut, expected[rows, cols].ravel())
         assert sums[0].total == float(np.sum(expected)) and sums[1].total == float(np.sum(expected[rows, cols]))
+
+
+def test_candidate_pair_is_np_partitions_pair_as_errors_change_where_told():
+    """Errors that drift up and down at the indices told, tie, and all fall past the floor at once (the fallback to
+    every error): the pair the candidates give is np.partition's every time (the floor is kept across calls)."""
+    rng = np.random.default_rng(8)
+    n = 6000
+    errors = np.zeros((3, n))
+    errors[2] = np.abs(rng.normal(size=n))
+    k = int(np.floor((n - 1) * 0.95))
+    sums = PairwiseSum(np.zeros((4, 4))).arrays
+    state = grid_state(np.zeros(1), np.zeros(1), np.zeros((1, 2)), np.zeros((1, 2), dtype=np.int8), 1.0, np.zeros(1),
+                       np.zeros(1, dtype=bool), np.zeros(1, dtype=np.int64), np.zeros(n), np.zeros((4, 1)), errors,
+                       tree_layout((2,)), sums, sums, k, -np.inf, 64)
+    for step in range(60):
+        if step % 15 == 14:
+            told = np.arange(n)
+            errors[2] *= 0.1  # every error below the floor
+        else:
+            told = np.unique(rng.integers(0, n, rng.integers(0, 2000)))
+            scale = rng.choice([0.5, 1.0, 2.0, 4.0])
+            errors[2, told] = (np.abs(rng.normal(size=len(told))) * scale).round(step % 3 + 1)
+        expected = np.partition(errors[2], (k, k + 1))
+        assert candidate_pair(state, told.astype(np.int64)) == (expected[k], expected[k + 1])
+
+
+def test_select_between_is_bucket_select_given_the_extremes():
+    values = np.abs(np.random.default_rng(9).normal(size=3000)).round(2)
+    for rank, low in ((10, 0), (1500, 1200), (2998, 2990)):
+        assert select_between(values, rank, low, values.min(), values.max()) == bucket_select(values, rank, low)
