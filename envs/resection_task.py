@@ -265,8 +265,10 @@ class ResectionTask:
         # the grid as TissueState.height_at reads it: origin and mean steps
         self._map_grid = (float(tissue.x[0]), float(tissue.y[0]), float(np.diff(tissue.x).mean()),
                           float(np.diff(tissue.y).mean()))
-        self._map_layout = lazy_module("lasersim.pairwise_sum").tree_layout((n * n,))
-        self._map_cut = np.empty(n * n)
+        self._map_state = lazy_module("lasersim.resection_map_kernel").map_state(
+            self._map_grid, self.map_x, self.map_y, self._map_cells, float(self._top[2]), np.empty(n * n),
+            self._map_reach, self._map_critical, self._map_target, MAP_LIMIT_MM,
+            lazy_module("lasersim.pairwise_sum").tree_layout((n * n,)))
         self._seen: int | None = None  # pulse windows already sampled (None: sample the whole lattice)
 
     # -- action --------------------------------------------------------------------------------
@@ -449,9 +451,7 @@ class ResectionTask:
         self._seen = len(windows)
         keys = ("surface_depth_mm", "target_thickness_mm", "critical_depth_mm", "budget", "completeness")
         return dict(zip(keys, lazy_module("lasersim.resection_map_kernel").observe(
-            self.surgery.tissue.heights, self._map_grid, self.map_x, self.map_y, self._map_cells, self._top[2],
-            pending, self._map_cut, self._map_reach, self._map_critical, self._map_target,
-            self.steps / self.target.budget, MAP_LIMIT_MM, self._map_layout)))
+            self._map_state, self.surgery.tissue.heights, pending, self.steps / self.target.budget)))
 
     # -- reward and episode end ----------------------------------------------------------------
     def reward(self, previous: dict[str, float]) -> tuple[float, dict[str, float]]:

@@ -32,20 +32,20 @@ SELECT_BUCKETS = 256
 """Buckets of :func:`bucket_select`."""
 
 
-class _StateType(types.StructRef):
-    """The numba type of a state held by one reference: its fields' types."""
+class StateType(types.StructRef):
+    """The numba type of a state held by one reference (a ``structref``): its fields' types."""
 
     def preprocess_fields(self, fields):
         return tuple((name, types.unliteral(kind)) for name, kind in fields)
 
 
 @structref.register
-class _GridStateType(_StateType):
+class _GridStateType(StateType):
     """The numba type of a :class:`GridState`."""
 
 
 @structref.register
-class _CutBookType(_StateType):
+class _CutBookType(StateType):
     """The numba type of a :class:`CutBook`."""
 
 
@@ -357,5 +357,5 @@ def book_cut(book: CutBook, pristine: np.ndarray, heights: np.ndarray, window: t
     refresh_window(book.inner_sum, (i0 - top, i1 - top, j0 - left, j1 - left), width)
 
 
-__all__ = ["SELECT_BUCKETS", "CutBook", "GridState", "book_cut", "bucket_select", "candidate_pair", "cut_book",
+__all__ = ["SELECT_BUCKETS", "CutBook", "GridState", "StateType", "book_cut", "bucket_select", "candidate_pair", "cut_book",
            "grid_state", "order_pair", "score_and_sum", "score_window", "select_between", "values_from"]

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from lasersim.pairwise_sum import tree_layout
-from lasersim.resection_map_kernel import clip, observe
+from lasersim.resection_map_kernel import clip, map_state, observe
 from lasersim.tissue import TissueState
 
 LIMIT = 10.0
@@ -55,7 +55,8 @@ def test_observe_gives_the_numpy_maps_and_samples_only_where_windows_reach(n):
         return top - TissueState(axis, axis, h, Healthy(), kernel="numpy").height_at(points)
 
     cut = np.empty(n * n)
-    maps = observe(heights, grid, map_x, map_y, cells, top, None, cut, reach, critical, target, 0.25, LIMIT, layout)
+    state = map_state(grid, map_x, map_y, cells, top, cut, reach, critical, target, LIMIT, layout)
+    maps = observe(state, heights, None, 0.25)
     assert np.array_equal(cut, sampled(heights))
     for got, want in zip(maps, numpy_maps(cut, reach, critical, target, 0.25)):
         assert got.dtype == np.float32 and np.array_equal(got, want) and np.array_equal(np.signbit(got), np.signbit(want))
@@ -68,12 +69,13 @@ def test_observe_gives_the_numpy_maps_and_samples_only_where_windows_reach(n):
             heights[r0:r1, c0:c1] -= rng.uniform(0.0, 1e-3)
             windows.append((r0, r1, c0, c1))
         old = cut.copy()
-        maps = observe(heights, grid, map_x, map_y, cells, top, np.array(windows, dtype=np.int64).reshape(-1, 4), cut,
-                       reach, critical, target, 1.0, LIMIT, layout)
+        previous, kept = maps, [m.copy() for m in maps]
+        maps = observe(state, heights, np.array(windows, dtype=np.int64).reshape(-1, 4), 1.0)
         assert np.array_equal(cut, sampled(heights))  # every changed node's stencil was reached
         assert np.array_equal(cut[sampled(before) == sampled(heights)], old[sampled(before) == sampled(heights)])
         for got, want in zip(maps, numpy_maps(cut, reach, critical, target, 1.0)):
-            assert np.array_equal(got, want)
+            assert np.array_equal(got, want) and np.array_equal(np.signbit(got), np.signbit(want))
+        assert all(np.array_equal(a, b) for a, b in zip(previous, kept))  # fresh arrays: a kept observation stays
 
 
 def test_clip_is_np_clip_into_float32_bound_arrays():
