@@ -10,9 +10,11 @@ values above a bound, among which :func:`order_pair` selects the 95th percentile
 
 After a pulse, :func:`score_and_sum` does a windowed update of
 :meth:`~lasersim.resection_metrics.ResectionGrid.metrics` in one call (:func:`score_window`, the
-column and square sums' trees, :func:`order_pair`), and :func:`book_cut` the resection task's cut
-outside the metrics window (:meth:`~lasersim.envs.resection_task.ResectionTask.fire`): the
-same floats as the calls one by one.
+column and square sums' trees, :func:`candidate_pair`: the percentile's pair among the errors kept at
+or above its floor), and :func:`book_cut` the resection task's cut outside the metrics window
+(:meth:`~lasersim.envs.resection_task.ResectionTask.fire`): the same floats as the calls one by one.
+Each takes its arrays in one ``structref`` (:class:`GridState`, :class:`CutBook`): a compiled call's
+cost was mostly the unboxing of some forty array arguments.
 """
 
 from __future__ import annotations
@@ -249,7 +251,8 @@ def grid_state(scored, pristine, starts, classes, depth, reach, healthy_below, f
     state.scored, state.pristine, state.starts, state.classes, state.depth = scored, pristine, starts, classes, depth
     state.reach, state.healthy_below, state.footprint_index = reach, healthy_below, footprint_index
     state.footprint_floor, state.columns, state.errors, state.layout = footprint_floor, columns, errors, layout
-    state.column_sums, state.square_sum, state.rank, state.floor, state.margin = column_sums, square_sum, rank, floor, margin
+    state.column_sums, state.square_sum, state.rank, state.floor = column_sums, square_sum, rank, floor
+    state.margin = margin
     n = errors.shape[1]
     state.candidates, state.count, state.member = np.arange(n), n, np.ones(n, dtype=np.bool_)  # every error
     return state
@@ -260,8 +263,8 @@ def score_and_sum(state: GridState, current: np.ndarray, window: tuple[int, int,
                   ) -> tuple[np.ndarray, bool, float, float]:
     """:func:`score_window` of ``state``'s arrays, then the trees of the column sums (``column_sums``) and of the
     footprint's squared errors (``square_sum``; :attr:`~lasersim.pairwise_sum.PairwiseSum.arrays`) over the nodes
-    scored, then :func:`order_pair` of the absolute errors at ``rank`` (< 0: none) above ``floor``, which then holds
-    the next floor (``margin`` its margin).
+    scored, then :func:`candidate_pair`: :func:`order_pair` of the absolute errors at ``rank`` (< 0: none) above
+    ``floor``, which then holds the next floor (``margin`` its margin).
 
     Returns:
         (the nodes cut below the table, True, the pair); the first two as :func:`score_window`'s when a height is not
@@ -357,5 +360,5 @@ def book_cut(book: CutBook, pristine: np.ndarray, heights: np.ndarray, window: t
     refresh_window(book.inner_sum, (i0 - top, i1 - top, j0 - left, j1 - left), width)
 
 
-__all__ = ["SELECT_BUCKETS", "CutBook", "GridState", "StateType", "book_cut", "bucket_select", "candidate_pair", "cut_book",
-           "grid_state", "order_pair", "score_and_sum", "score_window", "select_between", "values_from"]
+__all__ = ["SELECT_BUCKETS", "CutBook", "GridState", "StateType", "book_cut", "bucket_select", "candidate_pair",
+           "cut_book", "grid_state", "order_pair", "score_and_sum", "score_window", "select_between", "values_from"]
