@@ -292,6 +292,17 @@ class ResectionGrid:
         self._state = None  # the arrays a windowed call updates and the percentile's candidates (GridState)
         self._scored = False
 
+    def __getstate__(self) -> dict:
+        """A copy (``copy.deepcopy``, pickle) without the compiled state, which the next windowed call builds again
+        from the copy's own arrays (the same floats: its percentile floor starts at -inf again), nor the squared
+        errors' sum, which watches a view of a row of the errors (a copy would detach it)."""
+        return {**self.__dict__, "_state": None, "_square_sum": None}
+
+    def __setstate__(self, state: dict) -> None:
+        """Restore a copy, its squared errors' sum on its own errors (``np.sum`` of them: the floats it had)."""
+        self.__dict__.update(state)
+        self._square_sum = lazy_module("lasersim.pairwise_sum").PairwiseSum(self._errors[1])
+
     def critical_depth(self) -> np.ndarray:
         """Return the depth of the first critical tissue under each pristine node, metres (ny, nx); nan: none."""
         critical = self._classes == CRITICAL

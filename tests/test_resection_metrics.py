@@ -290,6 +290,31 @@ def test_incremental_metrics_equal_a_fresh_full_computation_over_random_pulses(k
     assert deep or depth > 2 * MM  # the shallow tables were cut below
 
 
+def test_a_copied_grid_goes_on_with_the_floats_of_the_original():
+    """A grid deep-copied or pickled after windowed calls (its compiled state left behind, built again from the
+    copy's arrays; its squared errors' sum on the copy's errors: main's copy kept a detached view, its RMSE frozen)
+    scores the next pulses as the original and a fresh full computation do; the copy's calls leave the original."""
+    import copy
+    import pickle
+
+    from lasersim import TissueState
+
+    lesion = generate("near_critical", 3)
+    axis, (gx, gy) = grid(4 * MM, 0.1 * MM)
+    pristine = np.zeros(gx.shape)
+    tissue = TissueState(axis, axis, pristine, lesion.field([-5 * MM, -5 * MM, -5 * MM], [5 * MM, 5 * MM, 1 * MM],
+                                                            0.1 * MM))
+    original = ResectionGrid(axis, axis, pristine, lesion)
+    original.metrics(tissue.heights)
+    for window in pulses(tissue, np.random.default_rng(6), 4, 0.3):
+        original.metrics(tissue.heights, window)
+    copies = copy.deepcopy(original), pickle.loads(pickle.dumps(original))
+    for window in pulses(tissue, np.random.default_rng(7), 4, 0.3):
+        full = ResectionGrid(axis, axis, pristine, lesion).metrics(tissue.heights)
+        assert [grid_.metrics(tissue.heights, window) for grid_ in copies] == [full, full]
+        assert original.metrics(tissue.heights, window) == full
+
+
 def test_the_column_kernel_gives_the_numpy_split_of_each_column():
     from lasersim.resection_metrics import CRITICAL, TARGET, _lengths
 
