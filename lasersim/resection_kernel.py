@@ -54,7 +54,8 @@ class _CutBookType(StateType):
 class GridState(structref.StructRefProxy):
     """The arrays of a :class:`~lasersim.resection_metrics.ResectionGrid` that :func:`score_and_sum` reads and
     writes, and the percentile's floor, in one reference (:func:`grid_state`): a compiled call unboxes it as one
-    argument instead of some forty arrays (what dominated the call's cost)."""
+    argument instead of some forty arrays (what dominated the call's cost). It does not copy (``copy.deepcopy``,
+    pickle): a copied grid leaves it behind and builds its own."""
 
 
 class CutBook(structref.StructRefProxy):
@@ -196,7 +197,8 @@ def bucket_select(values: np.ndarray, rank: int, low: int) -> tuple[float, float
 
 @numba.njit(cache=True)
 def select_between(values: np.ndarray, rank: int, low: int, lo: float, hi: float) -> tuple[float, float, float]:
-    """:func:`bucket_select` of ``values`` whose extremes the caller found: ``lo`` and ``hi``."""
+    """:func:`bucket_select` of ``values`` whose extremes the caller found: ``lo`` and ``hi`` must be exactly
+    ``values.min()`` and ``values.max()`` (anything else gives wrong order statistics, without an error)."""
     span = hi - lo
     scale = (SELECT_BUCKETS - 1) / span if span > 0.0 else np.inf
     if not (math.isfinite(span) and math.isfinite(scale)):  # one value, or a range whose span or scale overflows
@@ -246,7 +248,8 @@ def order_pair(values: np.ndarray, k: int, floor: float, margin: int) -> tuple[f
 @numba.njit(cache=True)
 def grid_state(scored, pristine, starts, classes, depth, reach, healthy_below, footprint_index, footprint_floor,
                columns, errors, layout, column_sums, square_sum, rank, floor, margin) -> GridState:
-    """The :class:`GridState` of these arrays (held by reference; :func:`score_and_sum` documents them)."""
+    """The :class:`GridState` of these arrays (held by reference; :func:`score_window` documents the first twelve,
+    :func:`score_and_sum` the rest)."""
     state = structref.new(_GRID_STATE)
     state.scored, state.pristine, state.starts, state.classes, state.depth = scored, pristine, starts, classes, depth
     state.reach, state.healthy_below, state.footprint_index = reach, healthy_below, footprint_index

@@ -48,7 +48,8 @@ def _sample(heights, grid, map_x, map_y, top, rows, cols, cut) -> None:
 
 class MapState(structref.StructRefProxy):
     """What :func:`observe` reads and keeps between calls, in one reference (:func:`map_state`): the lattice, the
-    scan's maps, the cut and the maps of the last call (a node's maps follow from its cut alone)."""
+    scan's maps, the cut and the maps of the last call (a node's maps follow from its cut alone). It does not copy
+    (``copy.deepcopy``, pickle)."""
 
 
 @structref.register
@@ -78,7 +79,7 @@ def map_state(grid, map_x, map_y, cells, top, cut, reach, critical, target, limi
         cut: (n^2,) the cut at the lattice nodes, m, row-major (row = y), sampled by :func:`observe`.
         reach, critical: (n^2,) the reachable target thickness and the depth of the first critical tissue under the
             pristine surface (NaN: none), m.
-        target: Their sum of ``reach`` (> 0, else completeness 1).
+        target: The sum of ``reach`` (> 0, else completeness 1).
         limit: Bound of the maps, mm; ``layout``: :func:`~lasersim.pairwise_sum.tree_layout` of (n^2,).
     """
     state = structref.new(_MAP_STATE)

@@ -289,7 +289,9 @@ class ResectionGrid:
         self._column_sums = pairwise_sum.PairwiseSum(self._columns)
         self._square_sum = pairwise_sum.PairwiseSum(self._errors[1])
         self._layout = pairwise_sum.tree_layout((self._starts.shape[1],))
-        self._state = None  # the arrays a windowed call updates and the percentile's candidates (GridState)
+        # the arrays a windowed call updates and the percentile's candidates (GridState); whatever writes the errors
+        # outside score_and_sum must drop it (as _score does)
+        self._state = None
         self._scored = False
 
     def __getstate__(self) -> dict:
@@ -329,7 +331,6 @@ class ResectionGrid:
         if window is None or not self._scored:
             current = as_array(heights, "heights", self.pristine.shape)
             self._heights[:] = np.nan  # every column scored again
-            self._state = None  # and the percentile's candidates gathered again
             self._score(current, (slice(0, current.shape[0]), slice(0, current.shape[1])))
             self._column_sums.update()
             self._square_sum.update()
@@ -369,6 +370,7 @@ class ResectionGrid:
             NonFiniteError: a height in the window is not finite (nothing is written).
         """
         rows, cols = window
+        self._state = None  # it writes errors outside score_and_sum: the percentile's candidates are gathered again
         _, _, deep, _, finite = lazy_module("lasersim.resection_kernel").score_window(
             current, (rows.start, rows.stop, cols.start, cols.stop), self._heights, self._top, self._starts,
             self._classes, self.depth, self._reach, self._healthy_below, self._footprint_index, self._footprint_floor,

@@ -1,5 +1,6 @@
 """lasersim.resection_kernel: the window scoring skips only unchanged columns, refuses a non-finite window first."""
 
+import numba
 import numpy as np
 import pytest
 
@@ -134,7 +135,9 @@ def test_candidate_pair_is_np_partitions_pair_as_errors_change_where_told():
     state = grid_state(np.zeros(1), np.zeros(1), np.zeros((1, 2)), np.zeros((1, 2), dtype=np.int8), 1.0, np.zeros(1),
                        np.zeros(1, dtype=bool), np.zeros(1, dtype=np.int64), np.zeros(n), np.zeros((4, 1)), errors,
                        tree_layout((2,)), sums, sums, k, -np.inf, 64)
+    counts, fallbacks = [], 0
     for step in range(60):
+        _, floor, _ = candidates(state)
         if step % 15 == 14:
             told = np.arange(n)
             errors[2] *= 0.1  # every error below the floor
@@ -143,7 +146,24 @@ def test_candidate_pair_is_np_partitions_pair_as_errors_change_where_told():
             scale = rng.choice([0.5, 1.0, 2.0, 4.0])
             errors[2, told] = (np.abs(rng.normal(size=len(told))) * scale).round(step % 3 + 1)
         expected = np.partition(errors[2], (k, k + 1))
-        assert candidate_pair(state, told.astype(np.int64)) == (expected[k], expected[k + 1])
+        low, high = candidate_pair(state, told.astype(np.int64))
+        assert (low, high) == (expected[k], expected[k + 1])
+        count, next_floor, kept = candidates(state)
+        if (errors[2] < floor).sum() > k:  # the fallback: every error a candidate, the floor from all of them
+            fallbacks += 1
+            assert count == n
+        else:  # exactly the errors at or above the floor they were selected above, no more
+            assert np.array_equal(np.sort(kept), np.flatnonzero(errors[2] >= floor))
+            counts.append(count)
+        assert next_floor >= floor or (errors[2] < floor).sum() > k  # the floor only rises, but for the fallback
+        assert next_floor <= low and (errors[2] < next_floor).sum() <= k
+    assert fallbacks >= 4 and np.median(counts) < n // 4  # the candidates are a small part of the errors
+
+
+@numba.njit
+def candidates(state):
+    """A GridState's candidate count, floor and candidates (a copy)."""
+    return state.count, state.floor, state.candidates[:state.count].copy()
 
 
 def test_select_between_is_bucket_select_given_the_extremes():
