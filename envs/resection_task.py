@@ -264,8 +264,10 @@ class ResectionTask:
         # the grid as TissueState.height_at reads it: origin and mean steps
         self._map_grid = (float(tissue.x[0]), float(tissue.y[0]), float(np.diff(tissue.x).mean()),
                           float(np.diff(tissue.y).mean()))
-        self._map_layout = lazy_module("lasersim.pairwise_sum").tree_layout((n * n,))
-        self._map_cut = np.empty(n * n)
+        self._map_state = lazy_module("lasersim.resection_map_kernel").map_state(
+            self._map_grid, self.map_x, self.map_y, self._map_cells, float(self._top[2]), np.empty(n * n),
+            self._map_reach, self._map_critical, self._map_target, MAP_LIMIT_MM,
+            lazy_module("lasersim.pairwise_sum").tree_layout((n * n,)))
         self._seen: int | None = None  # pulse windows already sampled (None: sample the whole lattice)
 
     # -- action --------------------------------------------------------------------------------
@@ -402,13 +404,13 @@ class ResectionTask:
             self._inner_cut = inner.ravel().copy()
             self._cut_sums = (PairwiseSum(self._cut.reshape(-1)), PairwiseSum(
                 self._inner_cut, None if inner.flags.c_contiguous else buffer_chunk(inner.shape[1])))
-            self._cut_arrays = tuple(part.arrays for part in self._cut_sums)
+            self._cut_book = lazy_module("lasersim.resection_kernel").cut_book(
+                self._cut, self._cut_sums[0].arrays, (rows.start, rows.stop, cols.start, cols.stop), self._inner_cut,
+                self._cut_sums[1].arrays)
         else:  # only the pulse's window changed: the grid scores the columns in it whose heights did
             metrics = self.target.grid.metrics(current, (_within(rows, pulse[0]), _within(cols, pulse[1])))
             lazy_module("lasersim.resection_kernel").book_cut(
-                pristine, heights, (pulse[0].start, pulse[0].stop, pulse[1].start, pulse[1].stop), self._cut,
-                self._cut_arrays[0], (rows.start, rows.stop, cols.start, cols.stop), self._inner_cut,
-                self._cut_arrays[1])
+                self._cut_book, pristine, heights, (pulse[0].start, pulse[0].stop, pulse[1].start, pulse[1].stop))
         total, inside = (part.total for part in self._cut_sums)  # np.sum of the cut and of its window, bit for bit
         outside = (total - inside) * tissue.cell_area * MM3_PER_M3
         if outside > 0.0:
@@ -449,9 +451,7 @@ class ResectionTask:
         self._seen = len(windows)
         keys = ("surface_depth_mm", "target_thickness_mm", "critical_depth_mm", "budget", "completeness")
         return dict(zip(keys, lazy_module("lasersim.resection_map_kernel").observe(
-            self.surgery.tissue.heights, self._map_grid, self.map_x, self.map_y, self._map_cells, self._top[2],
-            pending, self._map_cut, self._map_reach, self._map_critical, self._map_target,
-            self.steps / self.target.budget, MAP_LIMIT_MM, self._map_layout)))
+            self._map_state, self.surgery.tissue.heights, pending, self.steps / self.target.budget)))
 
     # -- reward and episode end ----------------------------------------------------------------
     def reward(self, previous: dict[str, float]) -> tuple[float, dict[str, float]]:
