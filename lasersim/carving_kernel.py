@@ -14,7 +14,9 @@ floating-point operations in the same order, so that both give the same heights 
 - :func:`image_heights`: the kinematic update :math:`Q = q + v\,d` of the window's lit-floor nodes
   and the winding-weighted re-sampling of the moved mesh, each sheet clamped to the old height
   (``tissue._image_heights``): triangle by triangle, lower ones then upper ones, candidate nodes
-  row by row, the sums accumulated in the order of the reference's ``np.bincount``.
+  row by row, the sums accumulated in the order of the reference's ``np.bincount``; or, when every node
+  moves less than a cell (every pulse of an episode), node by node over its four cells' triangles in that
+  order (half the time: no candidate ranges, no scattered sums).
 
 The depths :math:`d(s^2)` are not computed here: the profile (any
 :class:`~lasersim.beam_profile.BeamProfile`) evaluates them with its vectorised numpy method
@@ -142,6 +144,10 @@ def _sheet(xa: float, ya: float, za: float, xb: float, yb: float, zb: float, xc:
     return True, min(weight_a * za + weight_b * zb + weight_c * zc, old)
 
 
+_LX, _GX, _LY, _GY = 1, 2, 4, 8
+"""The bits of a moved node's flags (:func:`image_heights`): fx <= col, fx >= col, fy <= row, fy >= row."""
+
+
 @numba.njit(cache=True)
 def image_heights(
     xs: np.ndarray,
@@ -159,8 +165,24 @@ def image_heights(
     Node (i, j) at ``(xs[j], ys[i], lit[i, j])`` moves to :math:`Q = q + v\,d_{ij}`; the moved
     mesh's height at each node (queried ``query_offset`` grid steps off it) is the winding-weighted
     sum of its sheets, each clamped to ``old``; nodes it does not cover keep ``old``, and no node
-    rises above ``old``. A triangle's candidate nodes are those of its box on the query grid; a box of one
-    node (nearly every triangle of a pulse, whose nodes move less than a cell) is tested without a loop.
+    rises above ``old``. A triangle's candidate nodes are those of its box on the query grid: the least
+    ceil and the largest floor of its moved nodes' positions :math:`f_x = (X - q_{x0})/\Delta x`,
+    :math:`f_y` in query-grid units, clamped to the window (the reference's numbers).
+
+    Near nodes (every pulse of an episode: a node moves a few hundredths of a cell): when every moved node
+    lies less than a cell from its own node, :math:`j - 1 < f_x < j + 1` and :math:`i - 1 < f_y < i + 1`
+    (tested on the computed floats), the nodes are visited instead (:func:`_near_heights`), each testing only
+    the eight triangles of its four cells, in the reference's order. The same floats: a triangle of cell
+    (i, j) has its nodes' :math:`f_x` in :math:`(j - 1, j + 2)`, so the integers of its box lie in
+    :math:`\{j, j + 1\}` (and :math:`\{i, i + 1\}`), inside the window (the clamp changes nothing); a node's
+    triangles with it in their box are therefore among those eight, and for an integer c,
+    :math:`\lceil \min f_x\rceil \le c \le \lfloor \max f_x\rfloor` iff some node has :math:`f_x \le c`
+    and some :math:`f_x \ge c`, which :func:`_near_heights` reads off each node's flags (the node's
+    :math:`f_x \le j`, :math:`f_x \ge j`, :math:`f_y \le i`, :math:`f_y \ge i`; a node of another column is
+    on one side of c). Each node then adds the same sheets (:func:`_sheet`, the same arguments) in the
+    reference's order (lower triangles by rows of cells, then upper ones), from the same zeros. Otherwise
+    (or a NaN) triangle by triangle (:func:`_triangle_heights`), a box of one node (nearly every triangle of
+    a pulse) tested without a loop.
     """
     m, n = lit.shape
     v0, v1, v2 = v[0], v[1], v[2]
@@ -168,6 +190,82 @@ def image_heights(
     X = np.empty((m, n))
     Y = np.empty((m, n))
     Z = np.empty((m, n))
+    flags = np.empty((m, n), np.uint8)
+    near = True
+    for i in range(m):
+        for j in range(n):
+            d = depth[i, j]
+            x, y = xs[j] + v0 * d, ys[i] + v1 * d
+            X[i, j], Y[i, j], Z[i, j] = x, y, lit[i, j] + v2 * d
+            fx, fy = (x - qx0) / dx, (y - qy0) / dy
+            near &= (j - 1.0 < fx) & (fx < j + 1.0) & (i - 1.0 < fy) & (fy < i + 1.0)
+            flags[i, j] = (fx <= j) * _LX + (fx >= j) * _GX + (fy <= i) * _LY + (fy >= i) * _GY
+    if near:
+        return _near_heights(X, Y, Z, flags, old, qx0, qy0, dx, dy)
+    return _triangle_heights(X, Y, Z, old, qx0, qy0, dx, dy)
+
+
+@numba.njit(cache=True, inline="always")
+def _add_sheet(X: np.ndarray, Y: np.ndarray, Z: np.ndarray, ia: int, ja: int, ib: int, jb: int, ic: int, jc: int,
+               qx: float, qy: float, old: float, total: float, winding: float) -> tuple[float, float]:
+    """``(total, winding)`` with the moved triangle (a, b, c)'s signed sheet at (qx, qy) added, if it covers it."""
+    xa, ya, za = X[ia, ja], Y[ia, ja], Z[ia, ja]
+    xb, yb, zb = X[ib, jb], Y[ib, jb], Z[ib, jb]
+    xc, yc, zc = X[ic, jc], Y[ic, jc], Z[ic, jc]
+    area = (xb - xa) * (yc - ya) - (yb - ya) * (xc - xa)  # twice the signed area
+    if area == 0.0:
+        return total, winding
+    sign = 1.0 if area > 0.0 else -1.0
+    inside, z = _sheet(xa, ya, za, xb, yb, zb, xc, yc, zc, area, qx, qy, old)
+    if inside:
+        return total + sign * z, winding + sign
+    return total, winding
+
+
+@numba.njit(cache=True)
+def _near_heights(X: np.ndarray, Y: np.ndarray, Z: np.ndarray, flags: np.ndarray, old: np.ndarray, qx0: float,
+                  qy0: float, dx: float, dy: float) -> np.ndarray:
+    """:func:`image_heights` of moved nodes each less than a cell from its own, node by node (its docstring).
+
+    Node (r, c)'s candidates: the lower triangles (i, j), (i, j + 1), (i + 1, j + 1) of cells (r - 1, c - 1),
+    (r - 1, c), (r, c - 1), (r, c), then their upper ones (i, j), (i + 1, j + 1), (i + 1, j); each in its box
+    when one of its nodes of column c (or row r) has the flag, and the others lie on the needed side.
+    """
+    m, n = old.shape
+    new = np.empty((m, n))
+    for r in range(m):
+        qy = qy0 + r * dy
+        up, down = r >= 1, r < m - 1
+        for c in range(n):
+            qx = qx0 + c * dx
+            h, f = old[r, c], flags[r, c]
+            left, right = c >= 1, c < n - 1
+            total, winding = 0.0, 0.0
+            if up and left and (flags[r - 1, c] | f) & _GX and f & _GY:
+                total, winding = _add_sheet(X, Y, Z, r - 1, c - 1, r - 1, c, r, c, qx, qy, h, total, winding)
+            if up and right and flags[r - 1, c] & _LX and flags[r, c + 1] & _GY:
+                total, winding = _add_sheet(X, Y, Z, r - 1, c, r - 1, c + 1, r, c + 1, qx, qy, h, total, winding)
+            if down and left and (f | flags[r + 1, c]) & _GX and (flags[r, c - 1] | f) & _LY:
+                total, winding = _add_sheet(X, Y, Z, r, c - 1, r, c, r + 1, c, qx, qy, h, total, winding)
+            if down and right and f & _LX and (f | flags[r, c + 1]) & _LY:
+                total, winding = _add_sheet(X, Y, Z, r, c, r, c + 1, r + 1, c + 1, qx, qy, h, total, winding)
+            if up and left and f & _GX and (f | flags[r, c - 1]) & _GY:
+                total, winding = _add_sheet(X, Y, Z, r - 1, c - 1, r, c, r, c - 1, qx, qy, h, total, winding)
+            if up and right and (flags[r - 1, c] | f) & _LX and (flags[r, c + 1] | f) & _GY:
+                total, winding = _add_sheet(X, Y, Z, r - 1, c, r, c + 1, r, c, qx, qy, h, total, winding)
+            if down and left and flags[r + 1, c] & _GX and flags[r, c - 1] & _LY:
+                total, winding = _add_sheet(X, Y, Z, r, c - 1, r + 1, c, r + 1, c - 1, qx, qy, h, total, winding)
+            if down and right and (f | flags[r + 1, c]) & _LX and f & _LY:
+                total, winding = _add_sheet(X, Y, Z, r, c, r + 1, c + 1, r + 1, c, qx, qy, h, total, winding)
+            new[r, c] = min(h, total / winding) if winding > 0.5 else h
+    return new
+
+
+@numba.njit(cache=True)
+def _triangle_heights(X: np.ndarray, Y: np.ndarray, Z: np.ndarray, old: np.ndarray, qx0: float, qy0: float,
+                      dx: float, dy: float) -> np.ndarray:
+    """:func:`image_heights` of any moved nodes (X, Y, Z) (m, n), triangle by triangle (its docstring)."""
+    m, n = old.shape
     # each image node's candidate range along x and y, ceil and floor of its position in query-grid units: a
     # triangle's is the least ceil and the largest floor of its nodes' (both monotonic), the reference's numbers
     lo_x = np.empty((m, n), np.int64)
@@ -176,9 +274,6 @@ def image_heights(
     hi_y = np.empty((m, n), np.int64)
     for i in range(m):
         for j in range(n):
-            X[i, j] = xs[j] + v0 * depth[i, j]
-            Y[i, j] = ys[i] + v1 * depth[i, j]
-            Z[i, j] = lit[i, j] + v2 * depth[i, j]
             fx = (X[i, j] - qx0) / dx
             fy = (Y[i, j] - qy0) / dy
             lo_x[i, j], hi_x[i, j] = int(math.ceil(fx)), int(math.floor(fx))

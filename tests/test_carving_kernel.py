@@ -176,6 +176,54 @@ def test_the_facing_tests_bound_agrees_at_its_edges():
             assert carving_kernel.all_facing(heights, v, dx, dy) == _all_facing(heights, v, dx, dy)
 
 
+def moved_within(reach: float, seed: int, v: np.ndarray) -> tuple:
+    """image_heights' arguments for a 24 x 24 window whose nodes move up to ``reach`` cells, at random per node
+    (folds wherever neighbours move apart), a tenth of them by about the query offset, a tenth not at all."""
+    rng = np.random.default_rng(seed)
+    xs, ys = AXIS[:24], AXIS[3:27]
+    old = rng.uniform(-2e-4, 0.0, (24, 24))
+    lit = old + np.where(rng.random((24, 24)) < 0.2, rng.uniform(0.0, 1e-4, (24, 24)), 0.0)
+    cells = rng.uniform(0.0, reach, (24, 24))
+    cells[rng.random((24, 24)) < 0.1] = _QUERY_OFFSET[0] * rng.uniform(0.5, 1.5)
+    cells[rng.random((24, 24)) < 0.1] = 0.0
+    cells[0, 0] = reach  # the farthest node
+    depth = cells * PITCH / np.abs(v[:2]).max()
+    return xs, ys, lit, depth, v, old, PITCH, PITCH, _QUERY_OFFSET
+
+
+def image_offsets(xs, ys, lit, depth, v, old, dx, dy, query_offset) -> np.ndarray:
+    """How far each moved node lies from its own node along x and y, cells (the query grid's units, as the kernel)."""
+    gx, gy = np.meshgrid(xs, ys)
+    fx = (gx + v[0] * depth - (xs[0] + query_offset[0] * dx)) / dx - np.arange(xs.size)
+    fy = (gy + v[1] * depth - (ys[0] + query_offset[1] * dy)) / dy - np.arange(ys.size)[:, None]
+    return np.maximum(np.abs(fx), np.abs(fy))
+
+
+@pytest.mark.parametrize("reach", [0.05, 0.5, 0.999, 1.001, 1.5])
+@pytest.mark.parametrize("theta", [(0.0, 0.3, 0.0), (0.4, -0.2, 0.0), (-0.3, 0.0, 0.0), (0.2, 0.2, 0.0)])
+def test_near_nodes_and_far_ones_resample_the_same_heights(reach, theta):
+    # nodes each less than a cell from their own take the node-by-node path (image_heights' docstring), the
+    # others the triangles': both give the reference's heights, on either side of the bound
+    v = incident_vector(theta)
+    for seed in range(4):
+        args = moved_within(reach, seed, v)
+        offsets = image_offsets(*args)
+        assert (offsets.max() < 1.0) == (reach < 1.0)  # the bound holds exactly when the reach is under a cell
+        reference = _image_heights(*args)
+        np.testing.assert_array_equal(carving_kernel.image_heights(*args), reference)
+        assert (reference < args[5]).sum() > 50  # many nodes carved
+    if reach < 1.0:  # the near path, and the triangles' path on the same nodes, each the reference's
+        xs, ys, lit, depth, v, old, dx, dy, (ox, oy) = args
+        gx, gy = np.meshgrid(xs, ys)
+        X, Y, Z = gx + v[0] * depth, gy + v[1] * depth, lit + v[2] * depth
+        fx, fy = (X - (xs[0] + ox * dx)) / dx, (Y - (ys[0] + oy * dy)) / dy
+        col, row = np.arange(xs.size), np.arange(ys.size)[:, None]
+        flags = ((fx <= col) * 1 + (fx >= col) * 2 + (fy <= row) * 4 + (fy >= row) * 8).astype(np.uint8)
+        qx0, qy0 = xs[0] + ox * dx, ys[0] + oy * dy
+        np.testing.assert_array_equal(carving_kernel._near_heights(X, Y, Z, flags, old, qx0, qy0, dx, dy), reference)
+        np.testing.assert_array_equal(carving_kernel._triangle_heights(X, Y, Z, old, qx0, qy0, dx, dy), reference)
+
+
 @pytest.mark.parametrize("name", ["cosine_bump", "super_gaussian", "radial"])
 def test_non_gaussian_profiles_carve_the_same_heights(name):
     # the depths come from the profile's own numpy method under both kernels: the seam holds for any profile
