@@ -61,6 +61,12 @@ def all_facing(heights: np.ndarray, v: np.ndarray, dx: float, dy: float) -> bool
     with the reference's operations; the answer (is any triangle not facing?) is the same.
     """
     m, n = heights.shape
+    return _facing(heights, 0, m, 0, n, v, dx, dy)
+
+
+@numba.njit(cache=True, inline="always")
+def _facing(heights: np.ndarray, r0: int, r1: int, c0: int, c1: int, v: np.ndarray, dx: float, dy: float) -> bool:
+    """:func:`all_facing` of ``heights[r0:r1, c0:c1]`` (its rows read in place: contiguous for a C-contiguous grid)."""
     v0, v1, v2 = v[0], v[1], v[2]
     limit = 0.0  # no bound: every triangle tested
     if (1e-150 <= dx <= 1e150 and 1e-150 <= dy <= 1e150 and 1e-150 <= -v2 <= 1.0 and abs(v0) <= 1.0
@@ -70,8 +76,9 @@ def all_facing(heights: np.ndarray, v: np.ndarray, dx: float, dy: float) -> bool
             limit = -v2 * (1.0 - 1e-6) / rate
         elif v0 == 0.0 and v1 == 0.0:
             limit = np.inf
-    for i in range(m - 1):
-        above, below = heights[i], heights[i + 1]
+    n = c1 - c0
+    for i in range(r0, r1 - 1):
+        above, below = heights[i, c0:c1], heights[i + 1, c0:c1]
         gentle = True  # the row's bound, without a branch (vectorised)
         for j in range(n - 1):
             gentle &= abs(above[j + 1] - above[j]) < limit
@@ -87,6 +94,35 @@ def all_facing(heights: np.ndarray, v: np.ndarray, dx: float, dy: float) -> bool
             if not (h11 - h10) * v0 / dx + (h10 - h00) * v1 / dy > v2:
                 return False
     return True
+
+
+_PAD_LIMIT = 1e6
+"""The largest ray reach, in cells, that :func:`facing_floor` takes (beyond, or NaN: the caller's own path)."""
+
+
+@numba.njit(cache=True)
+def facing_floor(heights: np.ndarray, r0: int, r1: int, c0: int, c1: int, v: np.ndarray, dx: float, dy: float,
+                 highest: float) -> tuple[int, np.ndarray]:
+    r"""The first steps of ``tissue._lit_heights`` for the window ``[r0:r1, c0:c1]`` of the grid: ``(state, lit)``.
+
+    The rays' length :math:`(\max h - \min_{window} h)/(-v_z)` (``highest`` the grid's highest node), their
+    reach in cells each way, the window padded by it (clamped to the grid) and :func:`all_facing` there, with
+    that function's operations (the grid's rows read in place, not copied). ``state`` 0: nothing is in shadow,
+    ``lit`` is a copy of the window's heights; 1: some triangle does not face the beam (the sweep is needed,
+    ``lit`` empty); 2: a reach beyond :data:`_PAD_LIMIT` cells or NaN, left to the caller.
+    """
+    m, n = heights.shape
+    length = (highest - heights[r0:r1, c0:c1].min()) / -v[2]
+    reach_x, reach_y = length * abs(-v[0] / dx), length * abs(-v[1] / dy)
+    if not (abs(reach_x) <= _PAD_LIMIT and abs(reach_y) <= _PAD_LIMIT):  # (the reference's pads would not fit)
+        return 2, np.empty((0, 0))
+    if length <= 0.0:
+        return 0, np.ascontiguousarray(heights[r0:r1, c0:c1])
+    pad_x, pad_y = int(math.ceil(reach_x)) + 2, int(math.ceil(reach_y)) + 2
+    if not _facing(heights, max(r0 - pad_y, 0), min(r1 + pad_y, m), max(c0 - pad_x, 0), min(c1 + pad_x, n), v, dx,
+                   dy):
+        return 1, np.empty((0, 0))
+    return 0, np.ascontiguousarray(heights[r0:r1, c0:c1])
 
 
 @numba.njit(cache=True)

@@ -339,6 +339,8 @@ class _Carving(NamedTuple):
     all_facing: Callable[[np.ndarray, np.ndarray, float, float], bool]
     sweep_crossings: Callable[..., None]
     image_heights: Callable[..., np.ndarray]
+    facing_floor: Callable[..., tuple] | None = None
+    """:func:`lasersim.carving_kernel.facing_floor` (compiled: :func:`_lit_heights`'s first steps in one call)."""
 
 
 _NUMPY_CARVING = _Carving(_all_facing, _sweep_crossings, _image_heights)
@@ -366,12 +368,13 @@ def _carving(kernel: str) -> _Carving:
         return _NUMPY_CARVING
     from lasersim import carving_kernel
 
-    return _Carving(carving_kernel.all_facing, carving_kernel.sweep_crossings, carving_kernel.image_heights)
+    return _Carving(carving_kernel.all_facing, carving_kernel.sweep_crossings, carving_kernel.image_heights,
+                    carving_kernel.facing_floor)
 
 
 def _lit_heights(
     heights: np.ndarray, rows: slice, cols: slice, v: np.ndarray, dx: float, dy: float,
-    carving: _Carving = _NUMPY_CARVING, extremes: tuple[float, float] | None = None,
+    carving: _Carving = _NUMPY_CARVING, extremes: tuple[float, float] | None = None, facing: bool | None = None,
 ) -> np.ndarray:
     r"""Height of the lit region's floor at the nodes of a window, (rows, cols) of the window, metres.
 
@@ -392,7 +395,8 @@ def _lit_heights(
     exact for the mesh. ``extremes``: the grid's (lowest, highest) height, m, when the caller keeps them (None:
     found here). Rays are followed until they rise above the highest node (beyond,
     :math:`h + \tau v_z` is below the node they start from); where every triangle they can pass
-    faces the beam (``carving.all_facing``) nothing is in shadow and :math:`Z_L = h`.
+    faces the beam (``carving.all_facing``) nothing is in shadow and :math:`Z_L = h`. ``facing``: that test's
+    answer when the caller has it (``carving.facing_floor``'s), else None.
     """
     m, n = heights.shape
     window = heights[rows, cols]
@@ -402,7 +406,9 @@ def _lit_heights(
     pad_x, pad_y = int(np.ceil(length * abs(step_x))) + 2, int(np.ceil(length * abs(step_y))) + 2
     r0, c0 = rows.start - pad_y, cols.start - pad_x
     src_r, src_c = slice(max(r0, 0), min(rows.stop + pad_y, m)), slice(max(c0, 0), min(cols.stop + pad_x, n))
-    if length <= 0.0 or carving.all_facing(np.ascontiguousarray(heights[src_r, src_c]), v, dx, dy):
+    if facing is None and length > 0.0:
+        facing = carving.all_facing(np.ascontiguousarray(heights[src_r, src_c]), v, dx, dy)
+    if length <= 0.0 or facing:
         return window.copy()
     tau, first, second, weight = _ray_crossings(step_x, step_y, length)
     if tau.size == 0:  # the rays rise above every node within the first cell
@@ -735,7 +741,14 @@ class TissueState:
         old = np.ascontiguousarray(self._heights[rows, cols])
         if v[0] == 0.0 and v[1] == 0.0:  # every node is lit and its own source
             return q_c, v, (rows, cols), old, old
-        lit = _lit_heights(self._heights, rows, cols, v, self._dx, self._dy, _carving(self._kernel), extremes)
+        carving, facing = _carving(self._kernel), None
+        if carving.facing_floor is not None:  # compiled: the common case (nothing in shadow) in one call
+            state, lit = carving.facing_floor(self._heights, rows.start, rows.stop, cols.start, cols.stop, v, self._dx,
+                                              self._dy, extremes[1])
+            if state == 0:
+                return q_c, v, (rows, cols), old, lit
+            facing = False if state == 1 else None
+        lit = _lit_heights(self._heights, rows, cols, v, self._dx, self._dy, carving, extremes, facing)
         return q_c, v, (rows, cols), old, lit
 
     def _overcut_columns(self, gx: np.ndarray, gy: np.ndarray, top: np.ndarray, bottom: np.ndarray) -> np.ndarray:

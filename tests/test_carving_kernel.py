@@ -176,6 +176,46 @@ def test_the_facing_tests_bound_agrees_at_its_edges():
             assert carving_kernel.all_facing(heights, v, dx, dy) == _all_facing(heights, v, dx, dy)
 
 
+def padded_facing(heights, rows, cols, v, highest) -> bool | None:
+    """Whether every triangle the window's rays can pass faces the beam (tissue._lit_heights' padded neighbourhood and
+    the reference's test); None when the rays' length is not positive (nothing to test)."""
+    length = (highest - heights[rows, cols].min()) / -v[2]
+    if length <= 0.0:
+        return None
+    pad_x, pad_y = (int(np.ceil(length * abs(v[k] / PITCH))) + 2 for k in (0, 1))
+    m, n = heights.shape
+    near = heights[max(rows.start - pad_y, 0):min(rows.stop + pad_y, m), max(cols.start - pad_x, 0):min(cols.stop + pad_x, n)]
+    return _all_facing(near, v, PITCH, PITCH)
+
+
+@pytest.mark.parametrize("theta", [(0.0, 0.7, 0.0), (0.5, -0.6, 0.0), (0.05, 0.02, 0.0), (0.0, 1.0, 0.0)])
+def test_the_facing_floor_takes_the_references_first_steps(theta):
+    # compiled: the window's rays' reach, the padded facing test in place and the lit floor's copy in one call
+    v = incident_vector(theta)
+    pit = trench_states()["numpy"].heights
+    flat = np.zeros_like(pit)
+    tall = pit.copy()
+    tall[0, 0] = 1e5  # rays reaching over 1e7 cells: left to the caller
+    states = set()
+    for heights in (pit, flat, tall):
+        highest = float(heights.max())
+        for rows, cols in [(slice(60, 100), slice(60, 100)), (slice(0, 30), slice(131, 161)),
+                           (slice(70, 75), slice(0, 12)), (slice(100, 160), slice(20, 40))]:
+            state, lit = carving_kernel.facing_floor(heights, rows.start, rows.stop, cols.start, cols.stop, v, PITCH,
+                                                     PITCH, highest)
+            states.add(state)
+            if heights is tall:
+                assert state == 2
+                continue
+            facing = padded_facing(heights, rows, cols, v, highest)
+            assert state == (1 if facing is False else 0)
+            if state == 0:  # nothing in shadow: the lit floor is the window's heights, a copy
+                reference = _lit_heights(heights, rows, cols, v, PITCH, PITCH, extremes=(heights.min(), highest))
+                np.testing.assert_array_equal(lit, reference)
+                assert lit.flags.c_contiguous and not np.shares_memory(lit, heights)
+    assert states == ({0, 2} if theta[0] == 0.05 else {0, 1, 2})  # the pit's walls shadow the tilted beams
+
+
 def moved_within(reach: float, seed: int, v: np.ndarray) -> tuple:
     """image_heights' arguments for a 24 x 24 window whose nodes move up to ``reach`` cells, at random per node
     (folds wherever neighbours move apart), a tenth of them by about the query offset, a tenth not at all."""
