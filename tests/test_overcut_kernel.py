@@ -64,6 +64,25 @@ def test_the_kernel_gives_the_reference_lengths_bit_for_bit(seed, samples):
     assert ((expected > 0.0) & (expected < cut)).any()  # and columns across the boundary
 
 
+def test_cuts_below_the_box_over_a_healthy_lowest_node_are_wholly_healthy():
+    # the field flipped (healthy below z = -0.5 mm, as under a lesion): cuts below the box, beside it and across its
+    # bottom take the whole length where the box's lowest node is healthy, the reference's lengths
+    base = noisy_field(1)
+    field = SignedDistanceField(-base.values, base.origin, base.spacing)
+    state = TissueState(AXIS, AXIS, np.zeros((61, 61)), field, depth_samples=2, kernel="numba")
+    rng = np.random.default_rng(5)
+    old = rng.uniform(-2.8e-3, 0.0, (61, 61))  # the box spans z from -2 mm to 0.25 mm
+    new = old - rng.uniform(1e-7, 6e-4, (61, 61))
+    arrays = field_arrays(field)
+    healthy = overcut_kernel.overcut_depths(state.x, state.y, old, new, state._fractions,
+                                            *overcut_kernel.column_signs(state.x, state.y, *arrays), *arrays)
+    expected = reference(state, slice(0, 61), slice(0, 61), old, new)
+    np.testing.assert_array_equal(healthy, expected)
+    below = old < base.origin[2]
+    assert below.sum() > 500 and (expected[below] == (old - new)[below]).all()  # wholly healthy
+    assert ((expected > 0.0) & (expected < old - new)).any()  # columns across the boundary sampled
+
+
 def test_the_sign_table_agrees_with_each_column_sampled_at_its_nodes():
     field = noisy_field(7)
     values, origin, inverse, spacing = field_arrays(field)
