@@ -31,6 +31,10 @@ SIGN_MARGIN = 1e-12
 (the interpolant's rounding is about 1e-19 m)."""
 
 
+_SLACK = 1e-9
+"""Fractional node index by which every sample must lie inside the field's box for the sign table, nodes."""
+
+
 @numba.njit(cache=True)
 def column_signs(
     xs: np.ndarray, ys: np.ndarray, values: np.ndarray, origin: np.ndarray, inv_spacing: np.ndarray,
@@ -77,12 +81,12 @@ def overcut_depths(
     """Healthy length of each column (rows, cols) of a window cut from ``old`` to ``new`` at (xs[col], ys[row]), m.
 
     The field is ``(values, origin, inv_spacing, spacing)`` (:func:`lasersim.field_kernel.field_arrays`);
-    ``k_pos``, ``k_neg`` are :func:`column_signs` of the window's columns. A column whose samples' cells
-    (found first, as the samples find them) lie where the field is one sign takes the integral's value there
-    without sampling: the whole length where every node from 0 to the highest cell's top is below
-    ``-SIGN_MARGIN`` (each fraction is then exactly 1), 0 where every node from the lowest cell up is above it and
-    no sample lies below or above the box. Otherwise its cell and fractions in x and y are found once for its
-    samples.
+    ``k_pos``, ``k_neg`` are :func:`column_signs` of the window's columns. A column whose cut lies
+    (with a node's slack each side) inside the box where the field is one sign takes the integral's value there
+    without sampling: 0 where it is target, the whole length where it is healthy (each fraction is then exactly
+    1); a cut reaching below or above the box takes the whole length where every node from 0 to its samples'
+    highest cell's top (found as the samples find them) is below ``-SIGN_MARGIN``. Otherwise its cell and
+    fractions in x and y are found once for its samples.
 
     The shortcuts give the samples' own lengths: a sample in the box along z is the column's profile between its
     cell's two nodes, less the same distance to the box (x and y) as the table's nodes, so within the rounding
@@ -113,15 +117,22 @@ def overcut_depths_into(
             top, bottom = old[r, c], new[r, c]
             if not top - bottom > 0.0:
                 continue
-            lowest, highest, beyond = nz, -1, False  # the samples' cells, and whether one lies below or above the box
-            for s in range(k + 1):
-                iz, cz, cell, _ = axis_cell(bottom + (top - bottom) * t[s], origin[2], inv_spacing[2], nz)
-                lowest, highest, beyond = min(lowest, cell), max(highest, cell), beyond or iz != cz
-            if highest + 1 <= k_neg[r, c]:  # every sample healthy
-                healthy[r, c] = (top - bottom) * float(k) / k
-                continue
-            if lowest >= k_pos[r, c] and not beyond:  # every sample target
-                continue
+            low = (bottom - origin[2]) * inv_spacing[2]
+            high = (top - origin[2]) * inv_spacing[2]
+            if low > _SLACK and high < nz - 1.0 - _SLACK:  # every sample inside the box
+                # the nodes the samples' cells span, with a node's slack each side for the rounding of z
+                if max(int(low) - 1, 0) >= k_pos[r, c]:
+                    continue
+                if min(int(high) + 2, nz - 1) <= k_neg[r, c]:
+                    healthy[r, c] = (top - bottom) * float(k) / k
+                    continue
+            else:  # a sample may lie below or above the box: the samples' highest cell, as they find it
+                highest = -1
+                for s in range(k + 1):
+                    highest = max(highest, axis_cell(bottom + (top - bottom) * t[s], origin[2], inv_spacing[2], nz)[2])
+                if highest + 1 <= k_neg[r, c]:  # every sample healthy
+                    healthy[r, c] = (top - bottom) * float(k) / k
+                    continue
             ix, cx, i, tx = axis_cell(xs[c], origin[0], inv_spacing[0], nx)
             for s in range(k + 1):
                 iz, cz, cell, tz = axis_cell(bottom + (top - bottom) * t[s], origin[2], inv_spacing[2], nz)
