@@ -226,7 +226,12 @@ def image_heights(
     X = np.empty((m, n))
     Y = np.empty((m, n))
     Z = np.empty((m, n))
-    flags = np.empty((m, n), np.uint8)
+    # each image node's candidate range along x and y, ceil and floor of its position in query-grid units: a
+    # triangle's is the least ceil and the largest floor of its nodes' (both monotonic), the reference's numbers
+    lo_x = np.empty((m, n), np.int64)
+    hi_x = np.empty((m, n), np.int64)
+    lo_y = np.empty((m, n), np.int64)
+    hi_y = np.empty((m, n), np.int64)
     near = True
     for i in range(m):
         for j in range(n):
@@ -235,10 +240,16 @@ def image_heights(
             X[i, j], Y[i, j], Z[i, j] = x, y, lit[i, j] + v2 * d
             fx, fy = (x - qx0) / dx, (y - qy0) / dy
             near &= (j - 1.0 < fx) & (fx < j + 1.0) & (i - 1.0 < fy) & (fy < i + 1.0)
-            flags[i, j] = (fx <= j) * _LX + (fx >= j) * _GX + (fy <= i) * _LY + (fy >= i) * _GY
-    if near:
-        return _near_heights(X, Y, Z, flags, old, qx0, qy0, dx, dy)
-    return _triangle_heights(X, Y, Z, old, qx0, qy0, dx, dy)
+            lo_x[i, j], hi_x[i, j] = int(math.ceil(fx)), int(math.floor(fx))
+            lo_y[i, j], hi_y[i, j] = int(math.ceil(fy)), int(math.floor(fy))
+    if not near:
+        return _triangle_heights(X, Y, Z, lo_x, hi_x, lo_y, hi_y, old, qx0, qy0, dx, dy)
+    flags = np.empty((m, n), np.uint8)  # fx <= j iff its ceil is, fx >= j iff its floor is (j an integer)
+    for i in range(m):
+        for j in range(n):
+            flags[i, j] = ((lo_x[i, j] <= j) * _LX + (hi_x[i, j] >= j) * _GX + (lo_y[i, j] <= i) * _LY
+                           + (hi_y[i, j] >= i) * _GY)
+    return _near_heights(X, Y, Z, flags, old, qx0, qy0, dx, dy)
 
 
 @numba.njit(cache=True, inline="always")
@@ -298,22 +309,11 @@ def _near_heights(X: np.ndarray, Y: np.ndarray, Z: np.ndarray, flags: np.ndarray
 
 
 @numba.njit(cache=True)
-def _triangle_heights(X: np.ndarray, Y: np.ndarray, Z: np.ndarray, old: np.ndarray, qx0: float, qy0: float,
-                      dx: float, dy: float) -> np.ndarray:
-    """:func:`image_heights` of any moved nodes (X, Y, Z) (m, n), triangle by triangle (its docstring)."""
+def _triangle_heights(X: np.ndarray, Y: np.ndarray, Z: np.ndarray, lo_x: np.ndarray, hi_x: np.ndarray,
+                      lo_y: np.ndarray, hi_y: np.ndarray, old: np.ndarray, qx0: float, qy0: float, dx: float,
+                      dy: float) -> np.ndarray:
+    """:func:`image_heights` of any moved nodes (X, Y, Z) (m, n) with their candidate ranges, triangle by triangle."""
     m, n = old.shape
-    # each image node's candidate range along x and y, ceil and floor of its position in query-grid units: a
-    # triangle's is the least ceil and the largest floor of its nodes' (both monotonic), the reference's numbers
-    lo_x = np.empty((m, n), np.int64)
-    hi_x = np.empty((m, n), np.int64)
-    lo_y = np.empty((m, n), np.int64)
-    hi_y = np.empty((m, n), np.int64)
-    for i in range(m):
-        for j in range(n):
-            fx = (X[i, j] - qx0) / dx
-            fy = (Y[i, j] - qy0) / dy
-            lo_x[i, j], hi_x[i, j] = int(math.ceil(fx)), int(math.floor(fx))
-            lo_y[i, j], hi_y[i, j] = int(math.ceil(fy)), int(math.floor(fy))
     total = np.zeros((m, n))
     winding = np.zeros((m, n))
     for upper in range(2):  # the reference lists every lower triangle, then every upper one

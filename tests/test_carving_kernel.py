@@ -261,7 +261,10 @@ def test_near_nodes_and_far_ones_resample_the_same_heights(reach, theta):
         flags = ((fx <= col) * 1 + (fx >= col) * 2 + (fy <= row) * 4 + (fy >= row) * 8).astype(np.uint8)
         qx0, qy0 = xs[0] + ox * dx, ys[0] + oy * dy
         np.testing.assert_array_equal(carving_kernel._near_heights(X, Y, Z, flags, old, qx0, qy0, dx, dy), reference)
-        np.testing.assert_array_equal(carving_kernel._triangle_heights(X, Y, Z, old, qx0, qy0, dx, dy), reference)
+        ranges = (np.ceil(fx).astype(np.int64), np.floor(fx).astype(np.int64), np.ceil(fy).astype(np.int64),
+                  np.floor(fy).astype(np.int64))
+        np.testing.assert_array_equal(carving_kernel._triangle_heights(X, Y, Z, *ranges, old, qx0, qy0, dx, dy),
+                                      reference)
 
 
 @pytest.mark.parametrize("name", ["cosine_bump", "super_gaussian", "radial"])
