@@ -12,7 +12,8 @@ found once): the numpy reference
 (``tissue.TissueState._overcut_columns``) builds ``(k + 1)`` points per cut column and evaluates
 the field on all of them, paying for a few window-sized temporaries per pulse. Most columns need no
 samples: :func:`column_signs` tabulates once per state where each grid column's field is one sign,
-and a cut lying there is wholly target (length 0) or wholly healthy (every fraction exactly 1). Both
+and a cut lying there is wholly target (length 0) or wholly healthy (every fraction exactly 1; a cut
+below the box too, where its lowest node is healthy). Both
 give the same lengths bit for bit (tested; ``lasersim bench env`` times both in one run and reports
 the largest difference).
 """
@@ -81,9 +82,17 @@ def overcut_depths(
 
     The field is ``(values, origin, inv_spacing, spacing)`` (:func:`lasersim.field_kernel.field_arrays`);
     ``k_pos``, ``k_neg`` are :func:`column_signs` of the window's columns. A column whose cut lies
-    (with a node's slack each side) where the field is one sign takes the integral's value there
-    without sampling: 0 where it is target, the whole length where it is healthy (each fraction is
-    then exactly 1). Otherwise its cell and fractions in x and y are found once for its samples.
+    (with a node's slack each side) inside the box where the field is one sign takes the integral's value there
+    without sampling: 0 where it is target, the whole length where it is healthy (each fraction is then exactly
+    1); a cut reaching below or above the box takes the whole length where every node from 0 to its samples'
+    highest cell's top (found as the samples find them) is below ``-SIGN_MARGIN``. Otherwise its cell and
+    fractions in x and y are found once for its samples.
+
+    The shortcuts give the samples' own lengths: a sample in the box along z is the column's profile between its
+    cell's two nodes, less the same distance to the box (x and y) as the table's nodes, so within the rounding
+    (about 1e-19 m) of them: beyond the margin, of their sign. A sample below (above) the box takes the profile
+    at node 0 (nz - 1), the table's value there, less a distance at least the table's (the same x and y offsets
+    and a z offset added under the root): below it, so negative where that node is.
     """
     healthy = np.empty(old.shape)
     overcut_depths_into(xs, ys, old, new, t, k_pos, k_neg, values, origin, inv_spacing, spacing, healthy)
@@ -110,11 +119,18 @@ def overcut_depths_into(
                 continue
             low = (bottom - origin[2]) * inv_spacing[2]
             high = (top - origin[2]) * inv_spacing[2]
-            if low > _SLACK and high < nz - 1.0 - _SLACK:  # every sample inside the box: no outside distance
+            if low > _SLACK and high < nz - 1.0 - _SLACK:  # every sample inside the box
                 # the nodes the samples' cells span, with a node's slack each side for the rounding of z
                 if max(int(low) - 1, 0) >= k_pos[r, c]:
                     continue
                 if min(int(high) + 2, nz - 1) <= k_neg[r, c]:
+                    healthy[r, c] = (top - bottom) * float(k) / k
+                    continue
+            else:  # a sample may lie below or above the box: the samples' highest cell, as they find it
+                highest = -1
+                for s in range(k + 1):
+                    highest = max(highest, axis_cell(bottom + (top - bottom) * t[s], origin[2], inv_spacing[2], nz)[2])
+                if highest + 1 <= k_neg[r, c]:  # every sample healthy
                     healthy[r, c] = (top - bottom) * float(k) / k
                     continue
             ix, cx, i, tx = axis_cell(xs[c], origin[0], inv_spacing[0], nx)
