@@ -200,7 +200,8 @@ def test_the_facing_floor_takes_the_references_first_steps(theta):
     for heights in (pit, flat, tall):
         highest = float(heights.max())
         for rows, cols in [(slice(60, 100), slice(60, 100)), (slice(0, 30), slice(131, 161)),
-                           (slice(70, 75), slice(0, 12)), (slice(100, 160), slice(20, 40))]:
+                           (slice(70, 75), slice(0, 12)), (slice(100, 160), slice(20, 40)),
+                           (slice(60, 64), slice(0, heights.shape[1])), (slice(80, 81), slice(60, 100))]:  # contiguous
             state, lit = carving_kernel.facing_floor(heights, rows.start, rows.stop, cols.start, cols.stop, v, PITCH,
                                                      PITCH, highest)
             states.add(state)
