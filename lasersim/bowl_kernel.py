@@ -23,17 +23,7 @@ import math
 import numba
 import numpy as np
 
-
-@numba.njit(cache=True, inline="always")
-def _maximum(a: float, b: float) -> float:
-    """``np.maximum(a, b)``: a NaN of either wins."""
-    return a if (a >= b or a != a) else b
-
-
-@numba.njit(cache=True, inline="always")
-def _minimum(a: float, b: float) -> float:
-    """``np.minimum(a, b)``: a NaN of either wins."""
-    return a if (a <= b or a != a) else b
+from lasersim.numpy_minmax import maximum, minimum
 
 
 @numba.njit(cache=True, inline="always")
@@ -56,7 +46,7 @@ def sample_arguments(rho0: np.ndarray, vertical: np.ndarray, ramp: np.ndarray, c
     count = ramp.size
     for i in range(rho0.size):
         reach = abs(vertical[i])
-        low, high = _maximum(rho0[i] - reach, 0.0), rho0[i] + reach
+        low, high = maximum(rho0[i] - reach, 0.0), rho0[i] + reach
         width = high - low
         for k in range(count):
             wide = low + width * ramp[k]
@@ -91,11 +81,11 @@ def best_samples(rho0: np.ndarray, z0: np.ndarray, vertical: np.ndarray, samples
             start = samples[i, half * count + best]
             if half == 0:
                 reach = abs(vertical[i])
-                spread = (rho0[i] + reach - _maximum(rho0[i] - reach, 0.0)) / (count - 1)
+                spread = (rho0[i] + reach - maximum(rho0[i] - reach, 0.0)) / (count - 1)
             else:
                 spread = spread_curved
             row = i + half * n
-            rho[row], lo[row], hi[row] = start, _maximum(start - spread, 0.0), start + spread
+            rho[row], lo[row], hi[row] = start, maximum(start - spread, 0.0), start + spread
             arguments[row] = scale * (start * start)
 
 
@@ -131,5 +121,5 @@ def nearest_distance(rho: np.ndarray, rho0: np.ndarray, z0: np.ndarray, exps: np
     for i in range(n):
         near = math.hypot(rho[i] - rho0[i], (surface_z - depth * exps[i]) - z0[i])
         far = math.hypot(rho[n + i] - rho0[i], (surface_z - depth * exps[n + i]) - z0[i])
-        distance = _minimum(_minimum(near, far), abs(vertical[i]))
+        distance = minimum(minimum(near, far), abs(vertical[i]))
         out[i] = distance if vertical[i] >= 0.0 else -distance

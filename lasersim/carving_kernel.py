@@ -40,6 +40,8 @@ import math
 import numba
 import numpy as np
 
+from lasersim.numpy_minmax import minimum
+
 _EPS = float(np.finfo(np.float64).eps)
 _TINY = float(np.finfo(np.float64).tiny)
 
@@ -177,7 +179,7 @@ def _sheet(xa: float, ya: float, za: float, xb: float, yb: float, zb: float, xc:
     weight_c = 1.0 - weight_a - weight_b
     if not weight_c >= 0.0:
         return False, 0.0
-    return True, min(weight_a * za + weight_b * zb + weight_c * zc, old)
+    return True, minimum(weight_a * za + weight_b * zb + weight_c * zc, old)
 
 
 _LX, _GX, _LY, _GY = 1, 2, 4, 8
@@ -304,7 +306,7 @@ def _near_heights(X: np.ndarray, Y: np.ndarray, Z: np.ndarray, flags: np.ndarray
                 total, winding = _add_sheet(X, Y, Z, r, c - 1, r + 1, c, r + 1, c - 1, qx, qy, h, total, winding)
             if down and right and (f | flags[r + 1, c]) & _LX and f & _LY:
                 total, winding = _add_sheet(X, Y, Z, r, c, r + 1, c + 1, r + 1, c, qx, qy, h, total, winding)
-            new[r, c] = min(h, total / winding) if winding > 0.5 else h
+            new[r, c] = minimum(h, total / winding) if winding > 0.5 else h
     return new
 
 
@@ -354,5 +356,5 @@ def _triangle_heights(X: np.ndarray, Y: np.ndarray, Z: np.ndarray, lo_x: np.ndar
     for i in range(m):
         for j in range(n):
             if winding[i, j] > 0.5:
-                new[i, j] = min(old[i, j], total[i, j] / winding[i, j])
+                new[i, j] = minimum(old[i, j], total[i, j] / winding[i, j])
     return new
