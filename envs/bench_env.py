@@ -471,10 +471,15 @@ def _resection(arm: str, config: dict | None = None, compiled: bool = True, **op
     env.reset(seed=0)
     limit = RESECTION_STEPS[arm]
     count = env.unwrapped.task.target.budget if limit is None else min(limit, env.unwrapped.task.target.budget)
-    actions = np.zeros((count, *env.action_space.shape), dtype=np.float32)
+    return env, _seeded_actions(count, env.action_space.shape)
+
+
+def _seeded_actions(count: int, shape: tuple[int, ...]) -> np.ndarray:
+    """The bench's ``count`` resection actions: seeded uniform centres, the angles' middle, full amplitude."""
+    actions = np.zeros((count, *shape), dtype=np.float32)
     actions[:, :2] = np.random.default_rng(0).uniform(-1.0, 1.0, (count, 2))
     actions[:, 4] = 1.0
-    return env, actions
+    return actions
 
 
 def _episode(env, actions: np.ndarray, step=None, reset: bool = True) -> int:
@@ -755,9 +760,7 @@ def resection_train_steps_per_second(arm: str = "none") -> float:
     2, ...), each reset the env's first onto its lesion, resets included: the rate an RL run on the train split sees,
     where every reset draws a new lesion. A new env per round (built outside the time), the bench's seeded actions,
     best of :data:`REPEATS` rounds after a warm-up round."""
-    actions = np.zeros((TRAIN_ACTIONS, 5), dtype=np.float32)
-    actions[:, :2] = np.random.default_rng(0).uniform(-1.0, 1.0, (TRAIN_ACTIONS, 2))
-    actions[:, 4] = 1.0
+    actions = _seeded_actions(TRAIN_ACTIONS, (resection_task.ResectionTask.action_dim,))
     best = np.inf
     for _ in range(REPEATS + 1):
         env = gymnasium.make(RESECTION_ID, arm=arm, terminate_on_critical=False, completeness_threshold=1.0)

@@ -254,20 +254,17 @@ class ResectionTask:
                                       None if sampled.critical is None else _shifted(sampled.critical, shift))
         pristine = np.full((n, n), self._top[2])
         grid = ResectionGrid(self.map_x, self.map_y, pristine, self.observed, depth=FIELD_DEPTH)
-        self._map_reach = grid.reach.ravel()
-        self._map_critical = grid.critical_depth().ravel()
-        self._map_target = float(self._map_reach.sum())
+        reach, critical = grid.reach.ravel(), grid.critical_depth().ravel()
         tissue = self.surgery.tissue  # the grid cell (lower node) of each lattice column and row: its bilinear stencil
-        self._map_cells = tuple(np.minimum(np.clip((lattice - axis[0]) / (axis[1] - axis[0]), 0.0, len(axis) - 1.0)
-                                           .astype(np.intp), len(axis) - 2)
-                                for lattice, axis in ((self.map_y, tissue.y), (self.map_x, tissue.x)))
+        cells = tuple(np.minimum(np.clip((lattice - axis[0]) / (axis[1] - axis[0]), 0.0, len(axis) - 1.0)
+                                 .astype(np.intp), len(axis) - 2)
+                      for lattice, axis in ((self.map_y, tissue.y), (self.map_x, tissue.x)))
         # the grid as TissueState.height_at reads it: origin and mean steps
-        self._map_grid = (float(tissue.x[0]), float(tissue.y[0]), float(np.diff(tissue.x).mean()),
-                          float(np.diff(tissue.y).mean()))
+        heightfield = (float(tissue.x[0]), float(tissue.y[0]), float(np.diff(tissue.x).mean()),
+                       float(np.diff(tissue.y).mean()))
         self._map_state = lazy_module("lasersim.resection_map_kernel").map_state(
-            self._map_grid, self.map_x, self.map_y, self._map_cells, float(self._top[2]), np.empty(n * n),
-            self._map_reach, self._map_critical, self._map_target, MAP_LIMIT_MM,
-            lazy_module("lasersim.pairwise_sum").tree_layout((n * n,)))
+            heightfield, self.map_x, self.map_y, cells, float(self._top[2]), np.empty(n * n), reach, critical,
+            float(reach.sum()), MAP_LIMIT_MM, lazy_module("lasersim.pairwise_sum").tree_layout((n * n,)))
         self._seen: int | None = None  # pulse windows already sampled (None: sample the whole lattice)
 
     # -- action --------------------------------------------------------------------------------
@@ -359,7 +356,7 @@ class ResectionTask:
         if not self.randomized:
             return as_array(theta, "theta", (3,)).copy(), amplitude, as_array(center, "center", (2,)).copy()
         c, z = self.config, self._draws()
-        (tx, ty, tz), (cx, cy) = _floats(theta, "theta", 3), _floats(center, "center", 2)
+        (tx, ty, tz), (cx, cy) = as_array(theta, "theta", (3,)).tolist(), as_array(center, "center", (2,)).tolist()
         amplitude *= max(1.0 + c.pulse_amplitude_cv * z[0], MIN_AMPLITUDE_FRACTION)
         spot, angle = c.pointing_sd, c.pointing_angle_sd
         return (np.array([tx + angle * z[3], ty + angle * z[4], tz]), amplitude,
@@ -503,15 +500,6 @@ class ResectionTask:
 def _seeded(metrics: dict[str, float]) -> dict[str, float]:
     """The metrics without the wall time (what the seed fixes)."""
     return {key: value for key, value in metrics.items() if key != "wall_s"}
-
-
-def _floats(values, name: str, size: int) -> list[float]:
-    """A finite (size,) vector's numbers as Python floats (:func:`~lasersim.validation.as_array`'s float64 values).
-
-    Raises:
-        ShapeError, NonFiniteError: not a finite numeric (size,) vector.
-    """
-    return as_array(values, name, (size,)).tolist()
 
 
 def _within(outer: slice, part: slice) -> slice:

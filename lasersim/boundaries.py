@@ -110,7 +110,7 @@ class GaussianBowl(Lesion):
     def height(self, xy) -> np.ndarray:
         """Return the bowl's height b(x, y) under each (x, y) of ``xy`` (N, 2), metres, (N,)."""
         offsets = as_array(xy, "xy", (None, 2)) - self._center
-        return self._profile(np.hypot(offsets[:, 0], offsets[:, 1]))[0]
+        return self._beta(np.hypot(offsets[:, 0], offsets[:, 1]))
 
     def contains(self, points) -> np.ndarray:
         """Return True for points (N, 3) in the target region b(x, y) < z <= surface_z, (N,)."""

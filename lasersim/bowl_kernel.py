@@ -26,15 +26,6 @@ import numpy as np
 from lasersim.numpy_minmax import maximum, minimum
 
 
-@numba.njit(cache=True, inline="always")
-def _clip(value: float, low: float, high: float) -> float:
-    """``np.clip(value, low, high)``: numpy's clip loop, a NaN ``value`` kept, a tie the bound's."""
-    if value != value:
-        return value
-    value = value if value > low else low
-    return value if (value != value or value < high) else high
-
-
 @numba.njit(cache=True)
 def sample_arguments(rho0: np.ndarray, vertical: np.ndarray, ramp: np.ndarray, curve_step: float, scale: float,
                      samples: np.ndarray, arguments: np.ndarray) -> None:
@@ -50,7 +41,7 @@ def sample_arguments(rho0: np.ndarray, vertical: np.ndarray, ramp: np.ndarray, c
         width = high - low
         for k in range(count):
             wide = low + width * ramp[k]
-            curved = _clip(curve_step * ramp[k], low, high)
+            curved = minimum(maximum(curve_step * ramp[k], low), high)  # np.clip's floats
             samples[i, k], samples[i, count + k] = wide, curved
             arguments[i, k], arguments[i, count + k] = scale * (wide * wide), scale * (curved * curved)
 

@@ -118,12 +118,11 @@ def facing_floor(heights: np.ndarray, r0: int, r1: int, c0: int, c1: int, v: np.
     reach_x, reach_y = length * abs(-v[0] / dx), length * abs(-v[1] / dy)
     if not (abs(reach_x) <= _PAD_LIMIT and abs(reach_y) <= _PAD_LIMIT):  # (the reference's pads would not fit)
         return 2, np.empty((0, 0))
-    if length <= 0.0:
-        return 0, heights[r0:r1, c0:c1].copy()  # a copy also of a contiguous window
-    pad_x, pad_y = int(math.ceil(reach_x)) + 2, int(math.ceil(reach_y)) + 2
-    if not _facing(heights, max(r0 - pad_y, 0), min(r1 + pad_y, m), max(c0 - pad_x, 0), min(c1 + pad_x, n), v, dx,
-                   dy):
-        return 1, np.empty((0, 0))
+    if length > 0.0:  # rays of some length: the padded neighbourhood must face the beam
+        pad_x, pad_y = int(math.ceil(reach_x)) + 2, int(math.ceil(reach_y)) + 2
+        if not _facing(heights, max(r0 - pad_y, 0), min(r1 + pad_y, m), max(c0 - pad_x, 0), min(c1 + pad_x, n), v,
+                       dx, dy):
+            return 1, np.empty((0, 0))
     return 0, heights[r0:r1, c0:c1].copy()  # a copy also of a contiguous window
 
 

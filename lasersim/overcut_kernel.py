@@ -126,10 +126,9 @@ def overcut_depths_into(
                 if min(int(high) + 2, nz - 1) <= k_neg[r, c]:
                     healthy[r, c] = (top - bottom) * float(k) / k
                     continue
-            else:  # a sample may lie below or above the box: the samples' highest cell, as they find it
-                highest = -1
-                for s in range(k + 1):
-                    highest = max(highest, axis_cell(bottom + (top - bottom) * t[s], origin[2], inv_spacing[2], nz)[2])
+            else:  # a sample may lie below or above the box: the samples' highest cell, as they find it (the last
+                # sample's: the fractions t ascend and a sample's cell does not fall as its z rises)
+                highest = axis_cell(bottom + (top - bottom) * t[k], origin[2], inv_spacing[2], nz)[2]
                 if highest + 1 <= k_neg[r, c]:  # every sample healthy
                     healthy[r, c] = (top - bottom) * float(k) / k
                     continue
