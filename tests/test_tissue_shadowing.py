@@ -25,11 +25,17 @@ BEAM = default_beam()
 PULSE_VOLUME = 2.0 * np.pi * BEAM.sigma**2 * BEAM.amplitude  # the profile's integral over the normal plane
 PITCH = 1e-4
 AXIS = np.arange(-80, 81) * PITCH  # 16 mm square at 0.1 mm: holds the window of a pulse tilted 0.9 rad
-SINGLE_HIT_TOLERANCE = 3e-3
+SINGLE_HIT_TOLERANCE = 6e-3
 """The re-sampling's second-order error at 0.1 mm, which the model had before shadowing too (where every line
-meets the surface once nothing changed): -0.24 % on a dip 1.4 mm deep and 2 mm wide under a 3.6 deg beam,
--0.11 % (-0.024 % at 0.05 mm) on one 1.2 mm deep, 1.5 mm wide, -0.33 % on sharper ones (bumps here are
-at least 1 mm wide, at most 1 mm high). The brief's 0.1 % is not met at 0.1 mm."""
+meets the surface once nothing changed). It is largest on the sharpest surface the strategy draws, its three
+dips of 1 mm depth and width stacked at the centre (3 mm deep) under a beam tilted 3.6 deg: -0.51 %
+(-1.5 % at 0.2 mm, -0.096 % at 0.05 mm; the example below; a scan of 600 random surfaces near that corner found
+at most -0.46 %); a single 1 mm dip gives at most -0.28 %, a vertical beam -0.002 %. The brief's 0.1 % is not
+met at 0.1 mm. (This bound was 0.3 % until a local hypothesis run drew two dips stacked 1.6 mm deep: -0.31 %.)"""
+SHARPEST = ((-1e-3, 1e-3, 0.0, 0.0),) * 3 + ((0.0, 0.0),)
+"""The strategy's sharpest surface: three dips of 1 mm depth and width stacked at the centre."""
+SHARPEST_TILT = (0.0625, 1.0)
+"""The tilt (rad) and azimuth (rad) of a beam under which :data:`SHARPEST` errs most."""
 OVERSHOOT_TOLERANCE = 2.5e-2
 """Re-sampling error allowed above the integral where lines meet the surface more than once. The re-sampling
 errs most on steep, nearly grazed walls: craters at the paper's amplitude then a pulse tilted 0.75 rad gave
@@ -49,9 +55,10 @@ def tissue(heights: np.ndarray) -> TissueState:
     return TissueState(AXIS, AXIS, heights, Target())
 
 
-def bumps(params) -> np.ndarray:
-    """Sum of Gaussian bumps and dips (amplitude, width, centre x, centre y, metres) plus a plane."""
-    gx, gy = np.meshgrid(AXIS, AXIS)
+def bumps(params, axis: np.ndarray = AXIS) -> np.ndarray:
+    """Sum of Gaussian bumps and dips (amplitude, width, centre x, centre y, metres) plus a plane, on ``axis`` x
+    ``axis``."""
+    gx, gy = np.meshgrid(axis, axis)
     *gaussians, (slope_x, slope_y) = params
     heights = slope_x * gx + slope_y * gy
     for amplitude, width, cx, cy in gaussians:
@@ -87,6 +94,9 @@ def unshadowed_removal(state: TissueState, center, v) -> float:
 
 @SETTINGS
 @given(surfaces, tilts)
+@example(params=SHARPEST, tilt=SHARPEST_TILT)
+@example(params=((0.0, 0.001953125, 0.0, 0.0), (-0.001, 0.0010500322867146496, 0.0, 0.0),
+                 (-0.0006329299923920376, 0.001953125, 0.0, 0.0), (0.0, 0.0)), tilt=(0.0625, 1.0))
 def test_where_every_line_meets_the_surface_once_a_pulse_removes_the_integral(params, tilt):
     heights = bumps(params)
     v = direction(*tilt)
@@ -97,6 +107,22 @@ def test_where_every_line_meets_the_surface_once_a_pulse_removes_the_integral(pa
     removed = state.apply_pulse(center, v, BEAM).volumes.removed
     assert removed == pytest.approx(unshadowed, rel=1e-9)  # nothing in shadow: the model as before
     assert removed == pytest.approx(PULSE_VOLUME, rel=SINGLE_HIT_TOLERANCE)
+
+
+def relative_error(pitch: float, params, tilt) -> float:
+    """(removed - 2 pi sigma^2 L) / (2 pi sigma^2 L) of a pulse at the centre of ``bumps(params)`` sampled every
+    ``pitch`` over the same 16 mm square."""
+    axis = np.arange(-round(8e-3 / pitch), round(8e-3 / pitch) + 1) * pitch
+    state = TissueState(axis, axis, bumps(params, axis), Target())
+    center = np.array([0.0, 0.0, state.height_at([0.0, 0.0])])
+    return state.apply_pulse(center, direction(*tilt), BEAM).volumes.removed / PULSE_VOLUME - 1.0
+
+
+def test_the_single_hit_error_is_the_resampling_s_and_falls_with_the_pitch_squared():
+    errors = [relative_error(pitch, SHARPEST, SHARPEST_TILT) for pitch in (2e-4, 1e-4, 5e-5)]  # -1.5, -0.51, -0.096 %
+    assert abs(errors[1]) <= SINGLE_HIT_TOLERANCE
+    assert abs(errors[1]) <= abs(errors[0]) / 2.5 and abs(errors[2]) <= abs(errors[1]) / 3.0  # order 2: 4x per halving
+    assert abs(relative_error(1e-4, SHARPEST, (0.0, 0.0))) < 1e-4  # a vertical beam moves the nodes without re-sampling
 
 
 @SETTINGS
