@@ -57,6 +57,7 @@ class CompiledPulse:
     def __init__(self) -> None:
         self._buffer = np.empty(0)
         self._beam = np.empty(6)
+        self._grid: tuple = (None, None, ())  # (x, y, their first and last nodes as floats): a tissue's grid box
 
     def fire(self, surgery, theta: np.ndarray, amplitude: float | None, center: np.ndarray,
              contour_cost: bool) -> PulseRecord | None:
@@ -77,20 +78,27 @@ class CompiledPulse:
                 or a delivered beam that does not point into the tissue
                 (:meth:`~lasersim.tissue.TissueState.carve_nodes`; the arm put back).
         """
-        index = surgery._current_index()
-        tissue = surgery.tissue
+        surgery._current_index()
         if not (type(theta) is np.ndarray and theta.dtype == np.float64 and theta.shape == (3,)
                 and type(center) is np.ndarray and center.dtype == np.float64 and center.shape == (2,)):
             return None
-        px, py = float(center[0]), float(center[1])
-        values = theta.tolist()
-        if not (all(map(math.isfinite, values)) and tissue.x[0] <= px <= tissue.x[-1]
-                and tissue.y[0] <= py <= tissue.y[-1]):
+        return self.fire_values(surgery, theta.tolist(), amplitude, center.tolist(), contour_cost)
+
+    def fire_values(self, surgery, theta: list[float], amplitude: float | None, center: list[float],
+                    contour_cost: bool) -> PulseRecord | None:
+        """:meth:`fire` of the angle's (3) and the centre's (2) Python floats (the task's: the same IEEE values)."""
+        index = surgery._current_index()
+        tissue = surgery.tissue
+        grid = self._grid
+        if grid[0] is not tissue.x or grid[1] is not tissue.y:  # the grid's box in floats, once per grid
+            grid = self._grid = (tissue.x, tissue.y, (*tissue.x[[0, -1]].tolist(), *tissue.y[[0, -1]].tolist()))
+        x0, x1, y0, y1 = grid[2]
+        px, py = center
+        if not (all(map(math.isfinite, theta)) and x0 <= px <= x1 and y0 <= py <= y1):
             return None
         beam = surgery.carving_beam(amplitude)
         kernel = lazy_module("lasersim.envs.pulse_batch_kernel")
-        start = time.perf_counter()
-        kernel.beam_of(tissue._heights, tissue.x[0], tissue.y[0], tissue._dx, tissue._dy, px, py, *values, self._beam)
+        kernel.beam_of(tissue._heights, x0, y0, tissue._dx, tissue._dy, px, py, *theta, self._beam)
         planned_center, planned_direction = self._beam[:3].copy(), self._beam[3:].copy()
         timings = {"plan_s": 0.0, "contour_s": 0.0}  # the contour cost is computed inside the carve (carve_s)
         arm_state = None
@@ -142,7 +150,7 @@ class CompiledPulse:
         timings["ablate_s"] = (end_s := time.perf_counter()) - middle
         timings["write_s"] = end_s - written
         return PulseRecord(
-            index=index, planned_theta=theta.copy(), planned_direction=planned_direction,
+            index=index, planned_theta=np.array(theta), planned_direction=planned_direction,
             delivered_direction=direction, planned_center=planned_center, delivered_center=point, ik=ik,
             volumes=volumes, contour_cost_m=cost if contour_cost else np.nan, settle_steps=0, settled=True,
             timings=timings, window=window)

@@ -78,11 +78,12 @@ REWARD_KEYS = ("reward_removed_target", "reward_overcut", "reward_critical", "re
 
 
 class _Aim(NamedTuple):
-    """A command's fields as :meth:`ResectionTask.fire` reads them (checked by the task that made them)."""
+    """A command's fields as :meth:`ResectionTask.fire` reads them (checked by the task that made them): the angle's
+    and the centre's Python floats (lists, as :meth:`ResectionTask._noisy` takes them) or float64 arrays."""
 
-    theta: np.ndarray
+    theta: list[float] | np.ndarray
     amplitude: float
-    center: np.ndarray
+    center: list[float] | np.ndarray
 
 
 @dataclass(frozen=True)
@@ -278,7 +279,8 @@ class ResectionTask:
             NonFiniteError: NaN or infinity.
             ParameterError: a complex action.
         """
-        return PulseCommand(*self._decode(action))
+        theta, amplitude, center = self._decode(action)
+        return PulseCommand(np.array(theta), amplitude, np.array(center))
 
     def _decode(self, action) -> _Aim:
         """:meth:`decode_action`'s (theta, amplitude, centre), in Python floats (the same IEEE operations as numpy's
@@ -295,8 +297,8 @@ class ResectionTask:
         (mx, my), (sx, sy) = self._box_middle, self._box_size
         (tx, ty), (hx, hy) = self._theta_middle, self._theta_half
         fraction = max((1.0 + a[4]) / 2, MIN_AMPLITUDE_FRACTION)
-        return _Aim(np.array([tx + a[2] * hx, ty + a[3] * hy, self.theta_z]),
-                    float(fraction * self.nominal_beam.amplitude), np.array([mx + a[0] * sx / 2, my + a[1] * sy / 2]))
+        return _Aim([tx + a[2] * hx, ty + a[3] * hy, self.theta_z], float(fraction * self.nominal_beam.amplitude),
+                    [mx + a[0] * sx / 2, my + a[1] * sy / 2])
 
     def command(self, action) -> PulseCommand:
         """A policy's command (angle clipped into the box, centre into the centre box) or an action's."""
@@ -329,10 +331,10 @@ class ResectionTask:
         theta, amplitude, center = self._noisy(command.theta, amplitude, command.center)
         surgery, contour = self.surgery, self.config.contour_cost
         try:
-            record = self._pulse.fire(surgery, theta, amplitude, center, contour) if (
+            record = self._pulse.fire_values(surgery, theta, amplitude, center, contour) if (
                 self.compiled and compiled_pulse.supports(surgery)) else None
             if record is None:  # the surgery's own path (the reference; a pulse the compiled path leaves to it)
-                record = surgery.fire(theta, amplitude, center=center, contour_cost=contour)
+                record = surgery.fire(np.array(theta), amplitude, center=np.array(center), contour_cost=contour)
         except (BeamMissError, ConfigError):  # a miss, or a cut deeper than the heightfield holds: nothing carved
             record = None
         self.steps += 1
@@ -343,24 +345,25 @@ class ResectionTask:
         self.metrics = self._metrics((slice(0, 0), slice(0, 0)) if record is None else record.window)
         return record, previous
 
-    def _noisy(self, theta: np.ndarray, amplitude: float, center: np.ndarray) -> tuple[np.ndarray, float, np.ndarray]:
-        """The next pulse's (theta, amplitude, centre) with its noise, when randomised (fresh float64 arrays).
+    def _noisy(self, theta, amplitude: float, center) -> tuple[list[float], float, list[float]]:
+        """The next pulse's (theta, amplitude, centre) with its noise, when randomised, in Python floats (fresh lists).
 
-        ``theta`` (3,) and ``center`` (2,) are finite vectors, float64 as :meth:`fire` gets them (a command's).
+        ``theta`` (3,) and ``center`` (2,) are finite vectors: float64 arrays as :meth:`fire` gets them (a command's),
+        or :meth:`_decode`'s lists of checked floats.
 
         Five standard normal draws of the stream ``[seed, 2, pulse]``: the amplitude's factor, the
         centre's and the angles' offsets (``standard_normal(5)``: ``normal()``'s draws in turn), added
         in Python floats (numpy's ``center += sd * z[1:3]`` and ``theta[:2] += sd * z[3:5]``, element by
         element: the same IEEE operations).
         """
+        tx, ty, tz = theta if type(theta) is list else as_array(theta, "theta", (3,)).tolist()
+        cx, cy = center if type(center) is list else as_array(center, "center", (2,)).tolist()
         if not self.randomized:
-            return as_array(theta, "theta", (3,)).copy(), amplitude, as_array(center, "center", (2,)).copy()
+            return [tx, ty, tz], amplitude, [cx, cy]
         c, z = self.config, self._draws()
-        (tx, ty, tz), (cx, cy) = as_array(theta, "theta", (3,)).tolist(), as_array(center, "center", (2,)).tolist()
         amplitude *= max(1.0 + c.pulse_amplitude_cv * z[0], MIN_AMPLITUDE_FRACTION)
         spot, angle = c.pointing_sd, c.pointing_angle_sd
-        return (np.array([tx + angle * z[3], ty + angle * z[4], tz]), amplitude,
-                np.array([cx + spot * z[1], cy + spot * z[2]]))
+        return [tx + angle * z[3], ty + angle * z[4], tz], amplitude, [cx + spot * z[1], cy + spot * z[2]]
 
     def _draws(self) -> list[float]:
         """The pulse's ``standard_normal(5)`` of the stream ``[seed, 2, pulse]`` (Python floats), drawn with those of

@@ -60,11 +60,20 @@ class GaussianBeam(BeamProfile):
         depth = as_positive(depth, "depth")
         if depth >= self.amplitude:
             return 0.0
-        return float(self.sigma * np.sqrt(2.0 * np.log(self.amplitude / depth)))
+        return self.sigma * math.sqrt(2.0 * float(np.log(self.amplitude / depth)))  # numpy's log; sqrt is exact
 
     def with_amplitude(self, amplitude: float) -> GaussianBeam:
-        """Return the beam with peak depth ``amplitude`` (m) and the same sigma."""
-        return replace(self, amplitude=amplitude)
+        """Return the beam with peak depth ``amplitude`` (m) and the same sigma.
+
+        A :class:`GaussianBeam` itself (once a pulse) is built without ``dataclasses.replace``: its fields set as its
+        ``__post_init__`` sets them, the checked sigma kept.
+        """
+        if type(self) is not GaussianBeam:
+            return replace(self, amplitude=amplitude)
+        beam = object.__new__(GaussianBeam)
+        object.__setattr__(beam, "amplitude", as_positive(amplitude, "amplitude"))
+        object.__setattr__(beam, "sigma", self.sigma)
+        return beam
 
     def with_width_scale(self, factor: float) -> GaussianBeam:
         """Return the beam with width ``factor`` x sigma_G (> 0) and the same peak depth."""

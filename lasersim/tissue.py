@@ -423,6 +423,26 @@ def _lit_heights(
     return lit
 
 
+def _node_range(start: float, size: int, step: float, center: float, half_width: float) -> slice:
+    """The nodes of an axis (first node ``start``, ``size`` nodes, ``step`` apart, m) within ``half_width`` of
+    ``center`` (m), a tolerance of 1e-9 steps each side."""
+    lo = min(max(math.ceil((center - half_width - start) / step - 1e-9), 0), size)
+    hi = min(max(math.floor((center + half_width - start) / step + 1e-9) + 1, 0), size)
+    return slice(lo, max(lo, hi))
+
+
+def _axis_window(c: float, v_i: float, v_z: float, rise: tuple[float, float, float], s_max: float, amplitude: float,
+                 start: float, size: int, step: float) -> slice:
+    """:meth:`TissueState._window`'s nodes along one axis: the axis's crossings of the heights ``c_z + rise`` (m) off
+    the centre's coordinate ``c``, widened by the reach; the axis's nodes as :func:`_node_range`'s."""
+    offsets = rise[0] * v_i / v_z, rise[1] * v_i / v_z, rise[2] * v_i / v_z
+    reach = s_max * math.sqrt(1.0 + v_i ** 2 / v_z ** 2) + amplitude * abs(v_i)
+    low, high = c + min(offsets) - reach, c + max(offsets) + reach
+    if not math.isfinite(high - low):  # e.g. an amplitude near the float range: no window, no NaN index
+        raise ParameterError(f"a pulse of amplitude {amplitude:g} m reaches no finite window of the grid")
+    return _node_range(start, size, step, 0.5 * (low + high), 0.5 * (high - low))
+
+
 class TissueState:
     """Heights on a regular grid, carved by Gaussian pulses, with volume bookkeeping.
 
@@ -660,15 +680,29 @@ class TissueState:
 
     @staticmethod
     def _index_range(axis: np.ndarray, step: float, center: float, half_width: float) -> slice:
-        start = float(axis[0])
-        lo = min(max(math.ceil((center - half_width - start) / step - 1e-9), 0), axis.size)
-        hi = min(max(math.floor((center + half_width - start) / step + 1e-9) + 1, 0), axis.size)
-        return slice(lo, max(lo, hi))
+        return _node_range(float(axis[0]), axis.size, step, center, half_width)
 
     # -- carving -------------------------------------------------------------------------------
+    _highest: tuple[int, int, float] = (-1, 0, 0.0)
+    """The highest node :meth:`_extremes` found last: (the reset epoch, its row, its height); a class default."""
+
     def _extremes(self) -> tuple[float, float]:
-        """The surface's lowest and highest node, m (kept up to date by :meth:`commit`, not searched)."""
-        return self._lowest, float(self._row_top.max())
+        """The surface's lowest and highest node, m (kept up to date by :meth:`commit`, not searched).
+
+        The highest is the rows' (``_row_top``): between two resets heights only fall, so the row that held it last
+        holds it still unless that row fell; the rows are searched again only then or after a reset (the epoch
+        ``_generation - n_pulses``, which a pulse keeps and a reset raises). Their ``max``'s float: the value at
+        ``argmax`` (a zero is searched by ``max``, whose tie of signed zeros may give either, and not kept).
+        """
+        epoch, row, top = self._highest
+        tops = self._row_top
+        if epoch != self._generation - self.n_pulses or tops[row] != top:
+            row = int(tops.argmax())
+            top = float(tops[row])
+            if top == 0.0:
+                return self._lowest, float(tops.max())
+            self._highest = (self._generation - self.n_pulses, row, top)
+        return self._lowest, top
 
     def _window(self, q_c: np.ndarray, v: np.ndarray, beam: BeamProfile,
                 extremes: tuple[float, float]) -> tuple[slice, slice]:
@@ -681,21 +715,15 @@ class TissueState:
         the current surface's range, and images land up to :math:`L\,|v_{xy}|` from their sources.
         ``extremes``: the surface's lowest and highest node, :meth:`_extremes` (the caller reads them once).
         """
-        if beam is not self._support[0] or self.cutoff != self._support[1]:  # once per profile and cutoff
-            self._support = (beam, self.cutoff, beam.support_radius(self.cutoff))
-        s_max = self._support[2]
-        q_c, v = q_c.tolist(), v.tolist()  # Python floats: the same IEEE operations, without numpy's scalar costs
-        rise = [height - q_c[2] for height in (*extremes, q_c[2])]
-        ranges = []
-        for k, (axis, step) in enumerate(((self.y, self._dy), (self.x, self._dx))):
-            i = 1 - k  # row range from y, column range from x
-            offsets = [r * v[i] / v[2] for r in rise]
-            reach = s_max * math.sqrt(1.0 + v[i] ** 2 / v[2] ** 2) + beam.amplitude * abs(v[i])
-            low, high = q_c[i] + min(offsets) - reach, q_c[i] + max(offsets) + reach
-            if not math.isfinite(high - low):  # e.g. an amplitude near the float range: no window, no NaN index
-                raise ParameterError(f"a pulse of amplitude {beam.amplitude:g} m reaches no finite window of the grid")
-            ranges.append(self._index_range(axis, step, 0.5 * (low + high), 0.5 * (high - low)))
-        return ranges[0], ranges[1]
+        support = self._support
+        if beam is not support[0] or self.cutoff != support[1]:  # once per profile and cutoff
+            support = self._support = (beam, self.cutoff, beam.support_radius(self.cutoff))
+        s_max, amplitude = support[2], beam.amplitude
+        (cx, cy, cz), (vx, vy, vz) = q_c.tolist(), v.tolist()  # Python floats: numpy's IEEE operations, cheaper
+        rise = (extremes[0] - cz, extremes[1] - cz, cz - cz)
+        x, y = self.x, self.y
+        return (_axis_window(cy, vy, vz, rise, s_max, amplitude, float(y[0]), y.size, self._dy),
+                _axis_window(cx, vx, vz, rise, s_max, amplitude, float(x[0]), x.size, self._dx))
 
     def carve(self, center, direction, beam: BeamProfile) -> tuple[tuple[slice, slice], np.ndarray]:
         """Return the window (row slice, col slice) a pulse changes and its new heights there.
@@ -730,8 +758,9 @@ class TissueState:
         """
         q_c = as_vector3(center, "center")
         v = as_direction(direction, "direction")
-        if v[2] > -1e-3:
-            raise ParameterError(f"direction must point into the tissue (v_z < 0), got v = {v.tolist()}")
+        vx, vy, vz = v.tolist()
+        if vz > -1e-3:
+            raise ParameterError(f"direction must point into the tissue (v_z < 0), got v = {[vx, vy, vz]}")
         if beam.amplitude <= self.cutoff:
             return q_c, v, None, None, None
         extremes = self._extremes()
@@ -739,7 +768,7 @@ class TissueState:
         if rows.start >= rows.stop or cols.start >= cols.stop:  # a support narrower than a cell between the nodes
             return q_c, v, None, None, None
         old = np.ascontiguousarray(self._heights[rows, cols])
-        if v[0] == 0.0 and v[1] == 0.0:  # every node is lit and its own source
+        if vx == 0.0 and vy == 0.0:  # every node is lit and its own source
             return q_c, v, (rows, cols), old, old
         carving, facing = _carving(self._kernel), None
         if carving.facing_floor is not None:  # compiled: the common case (nothing in shadow) in one call

@@ -57,14 +57,14 @@ def test_the_compiled_pulse_is_the_surgerys_own_over_random_pulses(arm, options)
     own path's after each step."""
     envs = [_env(arm, compiled, **options) for compiled in (True, False)]
     taken = []
-    fire = envs[0].unwrapped.task._pulse.fire
+    fire = envs[0].unwrapped.task._pulse.fire_values
 
     def spy(*args):
         record = fire(*args)
         taken.append(record is not None)
         return record
 
-    envs[0].unwrapped.task._pulse.fire = spy
+    envs[0].unwrapped.task._pulse.fire_values = spy
     records = [[], []]
     for k, env in enumerate(envs):
         task_fire = env.unwrapped.task.fire
