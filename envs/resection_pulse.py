@@ -56,7 +56,6 @@ class CompiledPulse:
 
     def __init__(self) -> None:
         self._buffer = np.empty(0)
-        self._beam = np.empty(6)
         self._grid: tuple = (None, None, ())  # (x, y, their first and last nodes as floats): a tissue's grid box
 
     def fire(self, surgery, theta: np.ndarray, amplitude: float | None, center: np.ndarray,
@@ -98,8 +97,9 @@ class CompiledPulse:
             return None
         beam = surgery.carving_beam(amplitude)
         kernel = lazy_module("lasersim.envs.pulse_batch_kernel")
-        kernel.beam_of(tissue._heights, x0, y0, tissue._dx, tissue._dy, px, py, *theta, self._beam)
-        planned_center, planned_direction = self._beam[:3].copy(), self._beam[3:].copy()
+        planned = np.empty(6)  # the record's planned centre and beam: its two halves
+        kernel.beam_of(tissue._heights, x0, y0, tissue._dx, tissue._dy, px, py, *theta, planned)
+        planned_center, planned_direction = planned[:3], planned[3:]
         timings = {"plan_s": 0.0, "contour_s": 0.0}  # the contour cost is computed inside the carve (carve_s)
         arm_state = None
         try:
@@ -107,7 +107,7 @@ class CompiledPulse:
             middle = time.perf_counter()
             point, direction = surgery._delivered(planned_center, planned_direction)
             timings["ray_s"] = (carving := time.perf_counter()) - middle
-            _, v, window, old, lit = tissue.carve_nodes(point, direction, beam)
+            _, v, window, _, lit = tissue.carve_nodes(point, direction, beam, old_heights=False)
         except BeamMissError:
             window = None
         except BaseException:  # a bad pulse: the arm goes back
@@ -119,7 +119,7 @@ class CompiledPulse:
         rows, cols = window
         unit, depth_v = beam_units(surgery, contour_cost, v, planned_direction)
         offsets, bound = contour_lattice(surgery.config, contour_cost)
-        count = old.size + offsets.size**2
+        count = lit.size + offsets.size**2
         if self._buffer.size < count:
             self._buffer = np.empty(2 * count)
         points, nodes_start, end = kernel.pulse_arguments(

@@ -75,6 +75,8 @@ STALE_WINDOWS = 16
 NOISE_BLOCK = 32
 """Pulses whose noise is drawn at once (:meth:`ResectionTask._draws`)."""
 REWARD_KEYS = ("reward_removed_target", "reward_overcut", "reward_critical", "reward_pulse")
+_FLOAT32 = np.dtype(np.float32)
+"""The action space's dtype (an equal descriptor of another identity takes :func:`~lasersim.validation.as_array`)."""
 
 
 class _Aim(NamedTuple):
@@ -286,7 +288,7 @@ class ResectionTask:
         """:meth:`decode_action`'s (theta, amplitude, centre), in Python floats (the same IEEE operations as numpy's
         on the (2,) halves of the boxes, and ``np.clip``'s values)."""
         values = None
-        if type(action) is np.ndarray and action.dtype == np.float32 and action.shape == (self.action_dim,):
+        if type(action) is np.ndarray and action.dtype is _FLOAT32 and action.shape == (self.action_dim,):
             values = action.tolist()  # the action space's: its Python floats are the float32 values, exactly
             values = values if all(map(math.isfinite, values)) else None  # else as_array names the error
         if values is None:
@@ -451,7 +453,7 @@ class ResectionTask:
         self._seen = len(windows)
         keys = ("surface_depth_mm", "target_thickness_mm", "critical_depth_mm", "budget", "completeness")
         return dict(zip(keys, lazy_module("lasersim.resection_map_kernel").observe(
-            self._map_state, self.surgery.tissue.heights, pending, self.steps / self.target.budget)))
+            self._map_state, self.surgery.tissue._heights, pending, self.steps / self.target.budget)))  # read only
 
     # -- reward and episode end ----------------------------------------------------------------
     def reward(self, previous: dict[str, float]) -> tuple[float, dict[str, float]]:
@@ -483,7 +485,9 @@ class ResectionTask:
         ``wall_s`` (the episode's wall time so far, in :attr:`metrics` and ``lasersim resect``'s
         metrics.json) is left out: an info must be the same for the same seed and actions.
         """
-        return {**reward_info, **_seeded(self.metrics), "pulse_void": record is None, "budget": self.target.budget}
+        info = {**reward_info, **self.metrics, "pulse_void": record is None, "budget": self.target.budget}
+        info.pop("wall_s", None)  # _seeded's, without a second dict
+        return info
 
     def reset_info(self) -> dict[str, Any]:
         """The info of a reset: the lesion, the budget, the zero reward components and the metrics."""

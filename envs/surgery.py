@@ -291,7 +291,7 @@ class LaserSurgery:
             mujoco.mj_forward(self.model, self.data)
 
     def _current_index(self) -> int:
-        if self.done:
+        if self.pulse_index >= len(self.raster):  # done
             raise ConfigError(f"the episode is over: all {self.n_pulses} pulses were fired; call reset()")
         return self.pulse_index
 

@@ -744,12 +744,13 @@ class TissueState:
         return (rows, cols), _carving(self._kernel).image_heights(xs, ys, lit, depth, v, old, self._dx, self._dy,
                                                                   _QUERY_OFFSET)
 
-    def carve_nodes(self, center, direction, beam: BeamProfile) -> tuple:
+    def carve_nodes(self, center, direction, beam: BeamProfile, *, old_heights: bool = True) -> tuple:
         """The checked centre q_c (3,) and unit beam v (3,) of a pulse, its window, old heights and lit floor there.
 
         Returns ``(q_c, v, window, old, lit)``: ``window`` None when the pulse carves nothing (a peak
         at most :attr:`cutoff`, or a support narrower than a cell between the nodes); ``old`` the
-        window's heights (contiguous); ``lit`` the lit floor the nodes move from, ``old`` itself for a
+        window's heights (contiguous; a tilted beam's None without ``old_heights``, for a caller that reads the
+        grid itself); ``lit`` the lit floor the nodes move from, ``old`` itself for a
         vertical beam (every node lit and its own source). :meth:`carve` moves the nodes by the
         profile's depths there (the batched env's kernels the same way, :mod:`lasersim.envs.pulse_batch`).
 
@@ -767,9 +768,10 @@ class TissueState:
         rows, cols = self._window(q_c, v, beam, extremes)
         if rows.start >= rows.stop or cols.start >= cols.stop:  # a support narrower than a cell between the nodes
             return q_c, v, None, None, None
-        old = np.ascontiguousarray(self._heights[rows, cols])
         if vx == 0.0 and vy == 0.0:  # every node is lit and its own source
+            old = np.ascontiguousarray(self._heights[rows, cols])
             return q_c, v, (rows, cols), old, old
+        old = np.ascontiguousarray(self._heights[rows, cols]) if old_heights else None
         carving, facing = _carving(self._kernel), None
         if carving.facing_floor is not None:  # compiled: the common case (nothing in shadow) in one call
             state, lit = carving.facing_floor(self._heights, rows.start, rows.stop, cols.start, cols.stop, v, self._dx,

@@ -15,6 +15,8 @@ from lasersim.errors import EmptyInputError, NonFiniteError, ParameterError, Sha
 
 _SMALL = 16
 """Longest vector :func:`as_array` checks by its sum alone."""
+_FLOAT64 = np.dtype(np.float64)
+"""numpy's float64 descriptor: an array's own is this object (another equal one takes the full checks)."""
 
 MAX_SEED = 2**63 - 1
 """Largest seed accepted (any integer in [0, MAX_SEED] seeds :func:`numpy.random.default_rng`)."""
@@ -51,7 +53,7 @@ def as_array(value, name: str, shape: tuple[int | None, ...]) -> np.ndarray:
     sum is finite (it is only if every entry is; one that overflows takes the full checks): the hot paths pass
     such vectors several times a pulse, where the generic checks would cost a few microseconds each.
     """
-    if (type(value) is np.ndarray and value.dtype == np.float64 and value.shape == shape and len(shape) == 1
+    if (type(value) is np.ndarray and value.dtype is _FLOAT64 and value.shape == shape and len(shape) == 1
             and shape[0] <= _SMALL and math.isfinite(sum(value.tolist()))):
         return value
     if _holds_non_number(value):
@@ -85,7 +87,7 @@ def as_vector3(vector, name: str) -> np.ndarray:
 
 def as_direction(vector, name: str) -> np.ndarray:
     """Return the unit vector along a finite, non-zero (3,) ``vector``."""
-    array = as_vector3(vector, name)
+    array = as_array(vector, name, (3,))
     norm = math.sqrt(float(array.dot(array)))  # np.linalg.norm's own operations, without its dispatch
     if norm < 1e-12:
         raise ParameterError(f"{name} has zero length")

@@ -201,3 +201,32 @@ def test_with_width_scale_widens_about_the_axis():
         BEAM.with_width_scale(0.0)
     with pytest.raises(ParameterError, match="width scaling"):
         SuperGaussianBeam(1e-3, 5e-4, 4.0).with_width_scale(1.1)
+
+
+def test_with_amplitude_is_dataclass_replace_and_checks_the_amplitude():
+    """The Gaussian's own with_amplitude (no dataclasses.replace) gives replace's beam: type, fields, equality, hash;
+    a subclass takes replace; a bad amplitude raises replace's error."""
+    import dataclasses
+
+    class Wider(GaussianBeam):
+        pass
+
+    for beam in (BEAM, Wider(BEAM.amplitude, BEAM.sigma)):
+        for amplitude in (1e-6, 0.3e-3, 2.5e-3, np.float32(1e-4), 7):
+            new, reference = beam.with_amplitude(amplitude), dataclasses.replace(beam, amplitude=amplitude)
+            assert type(new) is type(reference) is type(beam) and new == reference and hash(new) == hash(reference)
+            assert type(new.amplitude) is float and new.sigma is beam.sigma and repr(new) == repr(reference)
+        for bad, error in ((0.0, ParameterError), (-1e-4, ParameterError), (np.nan, NonFiniteError),
+                           (np.inf, NonFiniteError), ("1e-4", ParameterError), (True, ParameterError)):
+            with pytest.raises(error, match="amplitude"):
+                beam.with_amplitude(bad)
+
+
+def test_support_radius_is_the_numpy_formula_bit_for_bit():
+    """sigma sqrt(2 ln(L / depth)) with numpy's log and the exact sqrt: numpy's own scalar expression's floats."""
+    rng = np.random.default_rng(3)
+    for amplitude, sigma, depth in zip(10.0 ** rng.uniform(-6, -2, 2000), 10.0 ** rng.uniform(-5, -3, 2000),
+                                       10.0 ** rng.uniform(-9, -3, 2000)):
+        beam = GaussianBeam(float(amplitude), float(sigma))
+        expected = 0.0 if depth >= amplitude else float(sigma * np.sqrt(2.0 * np.log(amplitude / depth)))
+        assert beam.support_radius(float(depth)) == expected

@@ -409,3 +409,53 @@ def test_a_pulse_is_predicted_without_changing_the_state_then_committed_once():
     tissue.reset()
     with pytest.raises(ParameterError, match="earlier tissue state"):
         tissue.commit(stale)
+
+
+def test_the_kept_highest_node_is_the_rows_maximum_through_pulses_resets_and_falls():
+    """_extremes' highest (kept between resets while its row holds it) is float(row_top.max()) after every pulse,
+    a pulse carving that very row, a reset, and a state whose highest node is zero (searched each time)."""
+    axis = np.linspace(-0.005, 0.005, 101)
+    pristine = 1e-4 * np.sin(300.0 * axis)[None, :] * np.cos(200.0 * axis)[:, None]
+    tissue = TissueState(axis, axis, pristine, Plane(0.2e-3))
+
+    def check() -> None:
+        lowest, highest = tissue._extremes()
+        assert lowest == tissue._lowest and highest == float(tissue._row_top.max())
+        assert np.float64(highest).tobytes() == tissue._row_top.max().tobytes()
+
+    check()
+    top_row = int(tissue._row_top.argmax())
+    rows_hit = set()
+    for k in range(6):  # pulses over the highest node's row: it falls, another row holds the highest
+        row, col = divmod(int(tissue.heights.argmax()), axis.size)
+        xy = [axis[col], axis[row]]
+        rows_hit.add(row)
+        tissue.apply_pulse([*xy, tissue.height_at(xy)], [0.1 * (k % 2), 0.0, -1.0], BEAM)
+        check()
+    assert top_row in rows_hit and int(tissue._row_top.argmax()) != top_row
+    tissue.reset()  # the carved rows rise again
+    check()
+    assert tissue._extremes()[1] == float(pristine.max())
+    narrow, long = np.linspace(-BEAM.sigma / 4, BEAM.sigma / 4, 5), np.linspace(-0.01, 0.01, 201)
+    zero = TissueState(narrow, long, np.zeros((201, 5)), Constant(1.0))  # rows beyond the pulse at 0.0: not kept
+    zero.apply_pulse([0.0, 0.0, 0.0], [0.0, 0.0, -1.0], BEAM)
+    assert zero._row_top.min() < 0.0 == zero._row_top.max()
+    assert zero._extremes() == (zero._lowest, 0.0) and zero._highest[0] == -1
+
+
+def test_carve_nodes_without_old_heights_gives_the_same_window_and_floor():
+    """old_heights=False: a tilted pulse's old is None, its window and lit floor as with it; a vertical pulse's old is
+    its lit floor, as with it."""
+    axis = np.linspace(-0.005, 0.005, 101)
+    pristine = 1e-4 * np.sin(300.0 * axis)[None, :] * np.cos(200.0 * axis)[:, None]
+    tissue = TissueState(axis, axis, pristine, Plane(0.2e-3))
+    center = [0.5e-3, -0.5e-3, tissue.height_at([0.5e-3, -0.5e-3])]
+    for direction in ([0.3, -0.2, -1.0], [0.0, 0.0, -1.0]):
+        full = tissue.carve_nodes(center, direction, BEAM)
+        lean = tissue.carve_nodes(center, direction, BEAM, old_heights=False)
+        assert lean[2] == full[2] and np.array_equal(lean[0], full[0]) and np.array_equal(lean[1], full[1])
+        np.testing.assert_array_equal(lean[4], full[4])
+        if direction[0]:
+            assert lean[3] is None and full[3] is not None
+        else:
+            assert lean[3] is lean[4] and np.array_equal(lean[3], full[3])
