@@ -295,7 +295,7 @@ class ResectionTask:
             if np.iscomplexobj(action):
                 raise ParameterError("action must be real, got a complex array")
             values = as_array(action, "action", (self.action_dim,)).tolist()
-        a = [min(max(value, -1.0), 1.0) for value in values]
+        a = [value if -1.0 <= value <= 1.0 else (-1.0 if value < -1.0 else 1.0) for value in values]  # min(max())
         (mx, my), (sx, sy) = self._box_middle, self._box_size
         (tx, ty), (hx, hy) = self._theta_middle, self._theta_half
         fraction = max((1.0 + a[4]) / 2, MIN_AMPLITUDE_FRACTION)

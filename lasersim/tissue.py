@@ -426,18 +426,25 @@ def _lit_heights(
 def _node_range(start: float, size: int, step: float, center: float, half_width: float) -> slice:
     """The nodes of an axis (first node ``start``, ``size`` nodes, ``step`` apart, m) within ``half_width`` of
     ``center`` (m), a tolerance of 1e-9 steps each side."""
-    lo = min(max(math.ceil((center - half_width - start) / step - 1e-9), 0), size)
-    hi = min(max(math.floor((center + half_width - start) / step + 1e-9) + 1, 0), size)
-    return slice(lo, max(lo, hi))
+    lo = math.ceil((center - half_width - start) / step - 1e-9)
+    hi = math.floor((center + half_width - start) / step + 1e-9) + 1
+    lo = 0 if lo < 0 else size if lo > size else lo  # min(max(lo, 0), size) of ints, without the calls
+    hi = 0 if hi < 0 else size if hi > size else hi
+    return slice(lo, hi if hi > lo else lo)
 
 
 def _axis_window(c: float, v_i: float, v_z: float, rise: tuple[float, float, float], s_max: float, amplitude: float,
                  start: float, size: int, step: float) -> slice:
     """:meth:`TissueState._window`'s nodes along one axis: the axis's crossings of the heights ``c_z + rise`` (m) off
     the centre's coordinate ``c``, widened by the reach; the axis's nodes as :func:`_node_range`'s."""
-    offsets = rise[0] * v_i / v_z, rise[1] * v_i / v_z, rise[2] * v_i / v_z
+    low = high = rise[0] * v_i / v_z
+    for offset in (rise[1] * v_i / v_z, rise[2] * v_i / v_z):  # min() and max(): the first of equal values kept
+        if offset < low:
+            low = offset
+        if offset > high:
+            high = offset
     reach = s_max * math.sqrt(1.0 + v_i ** 2 / v_z ** 2) + amplitude * abs(v_i)
-    low, high = c + min(offsets) - reach, c + max(offsets) + reach
+    low, high = c + low - reach, c + high + reach
     if not math.isfinite(high - low):  # e.g. an amplitude near the float range: no window, no NaN index
         raise ParameterError(f"a pulse of amplitude {amplitude:g} m reaches no finite window of the grid")
     return _node_range(start, size, step, 0.5 * (low + high), 0.5 * (high - low))
