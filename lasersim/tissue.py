@@ -423,6 +423,10 @@ def _lit_heights(
     return lit
 
 
+_NO_HIGHEST = (-1, 0, 0.0)
+"""No highest node kept (:meth:`TissueState._extremes` searches the rows)."""
+
+
 def _node_range(start: float, size: int, step: float, center: float, half_width: float) -> slice:
     """The nodes of an axis (first node ``start``, ``size`` nodes, ``step`` apart, m) within ``half_width`` of
     ``center`` (m), a tolerance of 1e-9 steps each side."""
@@ -690,15 +694,16 @@ class TissueState:
         return _node_range(float(axis[0]), axis.size, step, center, half_width)
 
     # -- carving -------------------------------------------------------------------------------
-    _highest: tuple[int, int, float] = (-1, 0, 0.0)
+    _highest: tuple[int, int, float] = _NO_HIGHEST
     """The highest node :meth:`_extremes` found last: (the reset epoch, its row, its height); a class default."""
 
     def _extremes(self) -> tuple[float, float]:
         """The surface's lowest and highest node, m (kept up to date by :meth:`commit`, not searched).
 
-        The highest is the rows' (``_row_top``): between two resets heights only fall, so the row that held it last
-        holds it still unless that row fell; the rows are searched again only then or after a reset (the epoch
-        ``_generation - n_pulses``, which a pulse keeps and a reset raises). Their ``max``'s float: the value at
+        The highest is the rows' (``_row_top``): between two resets a compiled commit only lowers heights, so the row
+        that held it last holds it still unless that row fell; the rows are searched again only then, after a reset
+        (the epoch ``_generation - n_pulses``, which a pulse keeps and a reset raises) or a :meth:`commit` (whose
+        result may raise heights). Their ``max``'s float: the value at
         ``argmax`` (a zero is searched by ``max``, whose tie of signed zeros may give either, and not kept).
         """
         epoch, row, top = self._highest
@@ -868,6 +873,7 @@ class TissueState:
         if result.heights.size:
             self._heights[rows, cols] = result.heights
             self._row_top[rows] = self._heights[rows].max(axis=1)
+            self._highest = _NO_HIGHEST  # a result may raise heights (made by hand, a profile cutting < 0)
             self._overcut_depth[rows, cols] += result.overcut_depth
         self.count_pulse(result.volumes, result.lowest, result.window)
 

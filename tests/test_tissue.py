@@ -13,7 +13,7 @@ from lasersim.beam import GaussianBeam
 from lasersim.errors import NonFiniteError, ParameterError, ShapeError
 from lasersim.parameters import default_beam
 from lasersim.rotation import incident_vector
-from lasersim.tissue import PulseVolumes, TargetEverywhere, TissueState, _winding_heights
+from lasersim.tissue import PulseResult, PulseVolumes, TargetEverywhere, TissueState, _winding_heights
 
 BEAM = default_beam()
 PULSE_VOLUME = 2.0 * np.pi * BEAM.amplitude * BEAM.sigma**2  # integral of d over a flat surface
@@ -437,6 +437,18 @@ def test_the_kept_highest_node_is_the_rows_maximum_through_pulses_resets_and_fal
     check()
     assert tissue._extremes()[1] == float(pristine.max())
     narrow, long = np.linspace(-BEAM.sigma / 4, BEAM.sigma / 4, 5), np.linspace(-0.01, 0.01, 201)
+    hills = np.exp(-((axis[None, :] - 3e-3) ** 2 + (axis[:, None] - 3e-3) ** 2) / 2e-7)
+    hills = 1e-4 * hills + 0.6e-4 * hills[::-1, ::-1]  # a higher hill carved below the lower, far one, then a reset
+    two = TissueState(axis, axis, hills, Plane(0.2e-3))
+    for _ in range(3):
+        two.apply_pulse([3e-3, 3e-3, two.height_at([3e-3, 3e-3])], [0.0, 0.0, -1.0], BEAM)
+    assert two._extremes()[1] == float(two._row_top.max()) < 0.6e-4 + 1e-12
+    two.reset()
+    assert two._extremes()[1] == float(hills.max())
+    raised = two._heights[5:8, 5:8] + 5e-3  # a committed result that raises a far row (made by hand)
+    two.commit(PulseResult(PulseVolumes(0.0, 0.0, 0.0), (slice(5, 8), slice(5, 8)), raised, np.zeros_like(raised),
+                           two._generation))
+    assert two._extremes()[1] == float(two._row_top.max()) == float(raised.max())
     zero = TissueState(narrow, long, np.zeros((201, 5)), Constant(1.0))  # rows beyond the pulse at 0.0: not kept
     zero.apply_pulse([0.0, 0.0, 0.0], [0.0, 0.0, -1.0], BEAM)
     assert zero._row_top.min() < 0.0 == zero._row_top.max()

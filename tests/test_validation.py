@@ -40,7 +40,8 @@ def test_small_float64_vectors_pass_as_they_are_and_every_bad_one_is_still_refus
         as_array(vector, "v", (4,))
     tagged = vector.astype(np.dtype(np.float64, metadata={"unit": "m"}))  # float64, another descriptor object
     assert tagged.dtype == np.float64 and tagged.dtype is not vector.dtype
-    assert np.array_equal(as_array(tagged, "v", (3,)), vector)  # the full checks
+    checked = as_array(tagged, "v", (3,))  # the full checks: numpy's view, not the object itself
+    assert checked is not tagged and np.array_equal(checked, vector)
     with pytest.raises(NonFiniteError, match="v contains"):
         as_array(np.array([0.0, np.nan, 0.0]).astype(tagged.dtype), "v", (3,))
     rng = np.random.default_rng(0)
