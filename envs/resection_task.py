@@ -388,14 +388,13 @@ class ResectionTask:
         """
         if pulse is not None and (pulse[0].stop <= pulse[0].start or pulse[1].stop <= pulse[1].start):
             return {**self.metrics, "n_pulses": self.steps, "wall_s": time.perf_counter() - self._start}  # no change
-        rows, cols = self.target.window
         tissue = self.surgery.tissue
         heights, pristine = tissue.heights, tissue.pristine
-        current = heights[rows, cols]
         if pulse is None:
             from lasersim.pairwise_sum import PairwiseSum, buffer_chunk  # numba: on first use
 
-            metrics = self.target.grid.metrics(current)
+            rows, cols = self.target.window
+            metrics = self.target.grid.metrics(heights[rows, cols])
             self._cut = pristine - heights
             inner = self._cut[rows, cols]  # its np.sum runs through numpy's buffer unless contiguous
             self._inner_cut = inner.ravel().copy()
@@ -404,9 +403,8 @@ class ResectionTask:
             self._cut_book = lazy_module("lasersim.resection_kernel").cut_book(
                 self._cut, self._cut_sums[0].arrays, (rows.start, rows.stop, cols.start, cols.stop), self._inner_cut,
                 self._cut_sums[1].arrays)
-        else:  # only the pulse's window changed: the grid scores the columns in it whose heights did
-            metrics = self.target.grid.metrics(current, (_within(rows, pulse[0]), _within(cols, pulse[1])))
-            lazy_module("lasersim.resection_kernel").book_cut(
+        else:  # only the pulse's window changed: the grid scores the columns in it whose heights did, the cut booked
+            metrics = self.target.grid.metrics_with_cut(
                 self._cut_book, pristine, heights, (pulse[0].start, pulse[0].stop, pulse[1].start, pulse[1].stop))
         total, inside = (part.total for part in self._cut_sums)  # np.sum of the cut and of its window, bit for bit
         outside = (total - inside) * tissue.cell_area * MM3_PER_M3
@@ -500,12 +498,6 @@ class ResectionTask:
 def _seeded(metrics: dict[str, float]) -> dict[str, float]:
     """The metrics without the wall time (what the seed fixes)."""
     return {key: value for key, value in metrics.items() if key != "wall_s"}
-
-
-def _within(outer: slice, part: slice) -> slice:
-    """The overlap of ``part`` with the window ``outer`` (grid indices), in the window's coordinates (maybe empty)."""
-    start = min(max(part.start, outer.start), outer.stop) - outer.start
-    return slice(start, max(start, min(part.stop, outer.stop) - outer.start))
 
 
 def _shifted(field: SignedDistanceField, shift: np.ndarray) -> SignedDistanceField:

@@ -12,7 +12,8 @@ After a pulse, :func:`score_and_sum` does a windowed update of
 :meth:`~lasersim.resection_metrics.ResectionGrid.metrics` in one call (:func:`score_window`, the
 column and square sums' trees, :func:`candidate_pair`: the percentile's pair among the errors kept at
 or above its floor), and :func:`book_cut` the resection task's cut outside the metrics window
-(:meth:`~lasersim.envs.resection_task.ResectionTask.fire`): the same floats as the calls one by one.
+(:meth:`~lasersim.envs.resection_task.ResectionTask.fire`); :func:`score_and_book` does both in one call (the
+task's step): the same floats as the calls one by one.
 Each takes its arrays in one ``structref`` (:class:`GridState`, :class:`CutBook`): a compiled call's
 cost was mostly the unboxing of some forty array arguments.
 """
@@ -32,6 +33,8 @@ from lasersim.units import MM_PER_M
 
 SELECT_BUCKETS = 256
 """Buckets of :func:`bucket_select`."""
+SORTED_AT_MOST = 64
+"""Values :func:`bucket_select` sorts at most: more in the buckets of the order statistics are bucketed again."""
 
 
 class StateType(types.StructRef):
@@ -188,7 +191,8 @@ def bucket_select(values: np.ndarray, rank: int, low: int) -> tuple[float, float
     The values are counted into :data:`SELECT_BUCKETS` equal-width buckets between their extremes,
     :math:`b(x) = \lfloor (x - x_{\min})\,s \rfloor` (IEEE subtraction and product are monotone, so
     :math:`b(x) < b(y)` implies :math:`x < y`); only the one or two buckets holding ranks r and r + 1 are
-    gathered and sorted: the values ``np.partition`` selects (equal; of two zeros the sign may differ, which the
+    gathered, bucketed again between their own extremes while more than :data:`SORTED_AT_MOST` (the crowded low
+    buckets below an outlier), and sorted: the values ``np.partition`` selects (equal; of two zeros the sign may differ, which the
     grid's absolute errors do not hold) in a few passes over them, the bucket counts without a branch
     (``np.partition`` itself when the extremes are equal or their span or scale overflows).
     """
@@ -204,6 +208,23 @@ def select_between(values: np.ndarray, rank: int, low: int, lo: float, hi: float
     if not (math.isfinite(span) and math.isfinite(scale)):  # one value, or a range whose span or scale overflows
         ranked = np.partition(values, np.array([low, rank, rank + 1]))
         return ranked[rank], ranked[rank + 1], ranked[low]
+    buckets, counts, first, start, last, end = _bucket_pass(values, rank, lo, scale)
+    bottom, before = 0, 0  # the bucket holding low
+    while before + counts[bottom] <= low:
+        before += counts[bottom]
+        bottom += 1
+    floor = np.inf
+    for i in range(len(values)):
+        floor = min(floor, values[i]) if buckets[i] == bottom else floor
+    a, b = _refine(values, buckets, first, last, end - start, rank - start)
+    return a, b, floor
+
+
+@numba.njit(cache=True)
+def _bucket_pass(values: np.ndarray, rank: int, lo: float, scale: float
+                 ) -> tuple[np.ndarray, np.ndarray, int, int, int, int]:
+    """Count ``values`` into :data:`SELECT_BUCKETS` buckets from ``lo`` by ``scale``: (each value's bucket, the counts,
+    the bucket holding rank, the count before it, the bucket holding rank + 1, the count up to it)."""
     counts, buckets = np.zeros(SELECT_BUCKETS, dtype=np.int64), np.empty(len(values), dtype=np.uint8)
     for i in range(len(values)):
         bucket = min(int((values[i] - lo) * scale), SELECT_BUCKETS - 1)
@@ -217,19 +238,44 @@ def select_between(values: np.ndarray, rank: int, low: int, lo: float, hi: float
     while end <= rank + 1:
         last += 1
         end += counts[last]
-    bottom, before = 0, 0  # the bucket holding low
-    while before + counts[bottom] <= low:
-        before += counts[bottom]
-        bottom += 1
-    gathered, n, floor = np.empty(end - start), 0, np.inf
-    for i in range(len(values)):
-        value, bucket = values[i], buckets[i]
-        if first <= bucket <= last:
-            gathered[n] = value
-            n += 1
-        floor = min(floor, value) if bucket == bottom else floor
-    gathered.sort()
-    return gathered[rank - start], gathered[rank + 1 - start], floor
+    return buckets, counts, first, start, last, end
+
+
+@numba.njit(cache=True)
+def _refine(values: np.ndarray, buckets: np.ndarray, first: int, last: int, size: int, rank: int
+            ) -> tuple[float, float]:
+    """:math:`(x_{(r)}, x_{(r+1)})` of the ``size`` values in buckets ``first`` to ``last`` (r = ``rank`` among them).
+
+    In two buckets, they are the largest of the first and the smallest of the last; in one, its values are gathered,
+    counted into buckets again between their own extremes while more than :data:`SORTED_AT_MOST` (a crowded bucket,
+    e.g. below an outlier, spread again: each pass keeps one bucket, never the largest value with the smallest), then
+    sorted.
+    """
+    while True:
+        if first != last:
+            a, b = -np.inf, np.inf
+            for i in range(len(values)):
+                value, bucket = values[i], buckets[i]
+                a = max(a, value) if bucket == first else a
+                b = min(b, value) if bucket == last else b
+            return a, b
+        gathered, n, lo, hi = np.empty(size), 0, np.inf, -np.inf
+        for i in range(len(values)):
+            value = values[i]
+            if buckets[i] == first:
+                gathered[n] = value
+                n += 1
+                lo, hi = min(lo, value), max(hi, value)
+        if lo == hi:  # all equal
+            return lo, hi
+        span = hi - lo
+        scale = (SELECT_BUCKETS - 1) / span
+        if n <= SORTED_AT_MOST or not math.isfinite(scale):  # few values, or a span too small to scale
+            gathered.sort()
+            return gathered[rank], gathered[rank + 1]
+        values = gathered
+        buckets, _, first, start, last, end = _bucket_pass(values, rank, lo, scale)
+        size, rank = end - start, rank - start
 
 
 @numba.njit(cache=True)
@@ -341,6 +387,41 @@ def cut_book(cut: np.ndarray, cut_sum: tuple, inner: tuple[int, int, int, int], 
 
 
 @numba.njit(cache=True)
+def score_and_book(state: GridState, book: CutBook, pristine: np.ndarray, heights: np.ndarray,
+                   window: tuple[int, int, int, int]) -> tuple[np.ndarray, int, float, float]:
+    """The resection task's step in one call: :func:`score_and_sum` of the grid lying at the book's window ``inner``
+    of ``heights`` over its part of ``window`` (r0, r1, c0, c1 of ``heights``), then, if that part is finite,
+    :func:`book_cut` of ``window``: the same floats as the two calls.
+
+    Returns:
+        (the nodes cut below the table, 0, the pair) as :func:`score_and_sum`; the status 1 for a non-finite height
+        (nothing written), 2 for heights or pristine heights not holding ``inner`` or of different shapes, or a window
+        not within them (nothing read).
+    """
+    r0, r1, c0, c1 = window
+    top, bottom, left, right = book.inner
+    nrow, ncol = heights.shape
+    if (pristine.shape != heights.shape or not (0 <= top <= bottom <= nrow and 0 <= left <= right <= ncol)
+            or not (0 <= r0 <= r1 <= nrow and 0 <= c0 <= c1 <= ncol)):
+        return np.empty(0, dtype=np.int64), 2, np.nan, np.nan
+    i0, i1 = _overlap(r0, r1, top, bottom)
+    j0, j1 = _overlap(c0, c1, left, right)
+    deep, finite, low, high = score_and_sum(state, heights[top:bottom, left:right],
+                                            (i0 - top, i1 - top, j0 - left, j1 - left))
+    if not finite:
+        return deep, 1, low, high
+    book_cut(book, pristine, heights, window)
+    return deep, 0, low, high
+
+
+@numba.njit(cache=True)
+def _overlap(start: int, stop: int, low: int, high: int) -> tuple[int, int]:
+    """The part of ``start:stop`` within ``low:high`` (``start:start`` clipped into it if none)."""
+    first = min(max(start, low), high)
+    return first, max(min(stop, high), first)
+
+
+@numba.njit(cache=True)
 def book_cut(book: CutBook, pristine: np.ndarray, heights: np.ndarray, window: tuple[int, int, int, int]) -> None:
     """Write the cut ``pristine - heights`` of the grid ``window`` (r0, r1, c0, c1) into the book's ``cut`` (the
     grid's) and, where it meets the grid window ``inner``, into ``inner_cut`` (that window's, flat row-major); update
@@ -355,13 +436,14 @@ def book_cut(book: CutBook, pristine: np.ndarray, heights: np.ndarray, window: t
     top, bottom, left, right = book.inner
     inner_cut = book.inner_cut
     width = right - left
-    i0, i1 = min(max(r0, top), bottom), max(min(r1, bottom), min(max(r0, top), bottom))
-    j0, j1 = min(max(c0, left), right), max(min(c1, right), min(max(c0, left), right))
+    i0, i1 = _overlap(r0, r1, top, bottom)
+    j0, j1 = _overlap(c0, c1, left, right)
     for r in range(i0, i1):
         for c in range(j0, j1):
             inner_cut[(r - top) * width + c - left] = cut[r, c]
     refresh_window(book.inner_sum, (i0 - top, i1 - top, j0 - left, j1 - left), width)
 
 
-__all__ = ["SELECT_BUCKETS", "CutBook", "GridState", "StateType", "book_cut", "bucket_select", "candidate_pair",
-           "cut_book", "grid_state", "order_pair", "score_and_sum", "score_window", "select_between", "values_from"]
+__all__ = ["SELECT_BUCKETS", "SORTED_AT_MOST", "CutBook", "GridState", "StateType", "book_cut", "bucket_select",
+           "candidate_pair", "cut_book", "grid_state", "order_pair", "score_and_book", "score_and_sum", "score_window",
+           "select_between", "values_from"]

@@ -222,7 +222,11 @@ def linear_percentile(values: np.ndarray, q: float, select=None) -> float:
         return float(values.max())
     pair = np.partition(values, (below, below + 1))[below:below + 2] if select is None else select(values, below)
     a, b = (float(v) for v in pair)
-    gamma = virtual - below
+    return _interpolate(a, b, virtual - below)
+
+
+def _interpolate(a: float, b: float, gamma: float) -> float:
+    """numpy's linear interpolation from ``a`` to ``b`` by ``gamma`` in [0, 1) (:func:`linear_percentile`)."""
     return b - (b - a) * (1 - gamma) if gamma >= 0.5 else a + (b - a) * gamma
 
 
@@ -289,6 +293,7 @@ class ResectionGrid:
         self._column_sums = pairwise_sum.PairwiseSum(self._columns)
         self._square_sum = pairwise_sum.PairwiseSum(self._errors[1])
         self._layout = pairwise_sum.tree_layout((self._starts.shape[1],))
+        self._percentile = _percentile_index(len(self._footprint_nodes), P95)
         # the arrays a windowed call updates and the percentile's candidates (GridState); whatever writes the errors
         # outside score_and_sum must drop it (as _score does)
         self._state = None
@@ -343,24 +348,64 @@ class ResectionGrid:
         if not (type(current) is np.ndarray and current.dtype == np.float64 and current.shape == self.pristine.shape):
             current = as_array(heights, "heights", self.pristine.shape)
         rows, cols = window
-        kernel = lazy_module("lasersim.resection_kernel")
-        if self._state is None:  # the 95th percentile's lower rank; its floor starts at -inf, every error a candidate
-            self._state = kernel.grid_state(
-                self._heights, self._top, self._starts, self._classes, self.depth, self._reach, self._healthy_below,
-                self._footprint_index, self._footprint_floor, self._columns, self._errors, self._layout,
-                self._column_sums.arrays, self._square_sum.arrays,
-                _percentile_index(len(self._footprint_nodes), P95)[1], -np.inf, PERCENTILE_MARGIN)
         # the columns scored, the sums' trees re-added and the percentile's order statistics, in one compiled call
-        deep, finite, low, high = kernel.score_and_sum(self._state, current, (rows.start, rows.stop, cols.start,
-                                                                              cols.stop))
+        deep, finite, low, high = lazy_module("lasersim.resection_kernel").score_and_sum(
+            self._grid_state(), current, (rows.start, rows.stop, cols.start, cols.stop))
         if not finite:
             raise NonFiniteError("heights contains NaN or infinity")
+        return self._windowed(deep, low, high)
+
+    def metrics_with_cut(self, book, pristine: np.ndarray, heights: np.ndarray, window: tuple[int, int, int, int]
+                         ) -> dict[str, float]:
+        """:meth:`metrics` of a window of a larger grid after a pulse, and the book of its cut, in one compiled call
+        (:func:`~lasersim.resection_kernel.score_and_book`: the same floats as the two calls).
+
+        Args:
+            book: the :class:`~lasersim.resection_kernel.CutBook` of the larger grid's cut, its window ``inner``
+                where this grid lies.
+            pristine: the larger grid's pristine heights, metres.
+            heights: its current heights (float64), metres.
+            window: (r0, r1, c0, c1) of the larger grid holding every node changed since the previous call: this
+                grid's part of it is scored (as :meth:`metrics` with that window), and the cut
+                ``pristine - heights`` of it booked (:func:`~lasersim.resection_kernel.book_cut`).
+
+        Raises:
+            NonFiniteError: a height in this grid's part of the window is not finite (nothing written or booked).
+            ParameterError: no surface scored yet (:meth:`metrics`), or heights that do not hold the book's
+                window, or a window outside them (nothing read).
+        """
+        if not self._scored:
+            raise ParameterError("metrics_with_cut: score a whole surface first (metrics(heights))")
+        deep, status, low, high = lazy_module("lasersim.resection_kernel").score_and_book(
+            self._grid_state(), book, pristine, heights, window)
+        if status:
+            if status == 1:
+                raise NonFiniteError("heights contains NaN or infinity")
+            raise ParameterError(f"heights {heights.shape} and pristine {pristine.shape} must be one shape holding "
+                                 f"the book's window and the window {window}")
+        return self._windowed(deep, low, high)
+
+    def _grid_state(self):
+        """The compiled state of the windowed calls, built on first use (the 95th percentile's lower rank; its floor
+        starts at -inf, every error a candidate)."""
+        if self._state is None:
+            self._state = lazy_module("lasersim.resection_kernel").grid_state(
+                self._heights, self._top, self._starts, self._classes, self.depth, self._reach, self._healthy_below,
+                self._footprint_index, self._footprint_floor, self._columns, self._errors, self._layout,
+                self._column_sums.arrays, self._square_sum.arrays, self._percentile[1], -np.inf, PERCENTILE_MARGIN)
+        return self._state
+
+    def _windowed(self, deep: np.ndarray, low: float, high: float) -> dict[str, float]:
+        """The metrics after a windowed call: the cut below the table of the columns ``deep`` split and summed again,
+        the 95th percentile interpolated between the order statistics ``low`` and ``high``."""
         if len(deep):
             self._split_deep(deep)
             self._column_sums.update(deep)
         n = self._errors.shape[1]
+        virtual, below = self._percentile
         return self._report(*self._column_sums.totals.tolist(), math.sqrt(self._square_sum.total / n) if n else 0.0,
-                            linear_percentile(self._errors[2], P95, lambda values, k: (low, high)) if n else 0.0)
+                            (_interpolate(low, high, virtual - below) if below >= 0 else float(self._errors[2].max()))
+                            if n else 0.0)
 
     def _score(self, current: np.ndarray, window: tuple[slice, slice]) -> None:
         """Write the state of the columns in ``window`` whose heights changed

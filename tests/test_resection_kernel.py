@@ -72,9 +72,11 @@ def test_values_from_counts_below_and_keeps_the_rest_in_order():
         assert below == int((values < low).sum()) and np.array_equal(upper, values[values >= low])
 
 
-@pytest.mark.parametrize("kind", ["spread", "ties", "equal", "mostly_zero", "tiny", "one_outlier", "overflow"])
+@pytest.mark.parametrize("kind", ["spread", "ties", "equal", "mostly_zero", "tiny", "one_outlier", "nested_outliers",
+                                  "overflow"])
 def test_bucket_select_is_np_partitions_pair_and_its_floor_has_at_most_low_values_below(kind):
-    """Draws of 2 to 3000 values (fewer and more than the buckets), with ties, one value, zeros, a huge scale."""
+    """Draws of 2 to 3000 values (fewer and more than the buckets), with ties, one value, zeros, a huge scale, crowded
+    buckets (below outliers: bucketed again)."""
     rng = np.random.default_rng(len(kind))
     for _ in range(200):
         n = int(rng.integers(2, 3000))
@@ -89,6 +91,8 @@ def test_bucket_select_is_np_partitions_pair_and_its_floor_has_at_most_low_value
             values = rng.normal(size=n) * 1e-300
         elif kind == "one_outlier":  # every other value in the lowest bucket
             values[rng.integers(n)] = 1e6 * values.max()
+        elif kind == "nested_outliers":  # crowds within crowds: the buckets of the pair bucketed again, several times
+            values *= 10.0 ** rng.choice([0, 3, 6, 9], size=n, p=[0.7, 0.2, 0.07, 0.03])
         elif kind == "overflow":  # a span of inf (finite extremes), or an infinite value
             values[rng.integers(n)] = -1e308
             values[rng.integers(n)] = 1e308 if rng.uniform() < 0.5 else np.inf
