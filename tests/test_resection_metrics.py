@@ -399,3 +399,49 @@ def test_the_windowed_percentile_selects_above_its_floor_as_np_partition_does():
         assert (errors < floor).sum() <= k  # at most the lower order statistic
         assert floor <= low  # at or under the lower order statistic
     assert len(set(floors)) > 15  # the floor follows the percentile
+
+
+def test_metrics_with_cut_is_metrics_of_the_inner_window_and_book_cut_in_one_call():
+    """A grid on an inner window of a larger tissue: after each random pulse (inside, across and outside the window)
+    the one call gives the floats of a fresh full computation on the window and books the cut (its sums np.sum's);
+    bad input is refused by name with nothing written or booked."""
+    from lasersim import TissueState
+    from lasersim.pairwise_sum import PairwiseSum, buffer_chunk
+    from lasersim.resection_kernel import cut_book
+
+    lesion = generate("near_critical", 3)
+    axis, (gx, gy) = grid(4 * MM, 0.1 * MM)
+    pristine = np.zeros(gx.shape)
+    field = lesion.field([-5 * MM, -5 * MM, -5 * MM], [5 * MM, 5 * MM, 1 * MM], 0.1 * MM)
+    tissue = TissueState(axis, axis, pristine, field)
+    rows, cols = slice(12, 70), slice(20, 61)
+    inner = ResectionGrid(axis[cols], axis[rows], pristine[rows, cols], lesion, depth=2 * MM)
+    inner.metrics(tissue.heights[rows, cols])
+    with pytest.raises(ParameterError, match="whole surface"):
+        ResectionGrid(axis[cols], axis[rows], pristine[rows, cols], lesion).metrics_with_cut(None, pristine,
+                                                                                            tissue.heights, (0,) * 4)
+    cut = pristine - tissue.heights
+    inner_cut = cut[rows, cols].ravel().copy()
+    sums = PairwiseSum(cut.reshape(-1)), PairwiseSum(inner_cut, buffer_chunk(cols.stop - cols.start))
+    book = cut_book(cut, sums[0].arrays, (rows.start, rows.stop, cols.start, cols.stop), inner_cut, sums[1].arrays)
+    rng = np.random.default_rng(4)
+    for window in pulses(tissue, rng, 10, 0.5):
+        heights = tissue.heights
+        box = (window[0].start, window[0].stop, window[1].start, window[1].stop)
+        for bad, error in ((heights[:-1], ParameterError), ((0, 10**6, 0, 1), ParameterError),
+                           ((-1, 3, 0, 1), ParameterError), (np.nan, NonFiniteError)):
+            state = inner._heights.copy(), inner._columns.copy(), cut.copy(), sums[0].totals.copy()
+            spoilt = heights.copy()
+            if isinstance(bad, float):  # a NaN in the window's part on the grid: nothing written, nothing booked
+                spoilt[max(box[0], rows.start), max(box[2], cols.start)] = bad
+            with pytest.raises(error):
+                inner.metrics_with_cut(book, pristine, bad if isinstance(bad, np.ndarray) else spoilt,
+                                       bad if isinstance(bad, tuple) else box)
+            after = inner._heights, inner._columns, cut, sums[0].totals
+            assert all(np.array_equal(a, b, equal_nan=True) for a, b in zip(state, after))
+        metrics = inner.metrics_with_cut(book, pristine, heights, box)
+        full = ResectionGrid(axis[cols], axis[rows], pristine[rows, cols], lesion, depth=2 * MM)
+        assert metrics == full.metrics(heights[rows, cols])
+        expected = pristine - heights
+        assert np.array_equal(cut, expected) and np.array_equal(inner_cut, expected[rows, cols].ravel())
+        assert sums[0].total == float(np.sum(expected)) and sums[1].total == float(np.sum(expected[rows, cols]))
