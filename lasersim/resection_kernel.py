@@ -111,6 +111,7 @@ def score_window(current, window, scored, pristine, starts, classes, depth, reac
     buffer, tree, blocks = np.empty(width), np.empty(len(leaf_starts) + len(left)), np.arange(len(leaf_starts))
     deep, footprint = np.empty(size, dtype=np.int64), np.empty(size, dtype=np.int64)
     changed = np.empty(size, dtype=np.uint8)
+    bits = columns.view(np.int64)  # a value moved if its bits did (a zero's sign too)
     n_nodes = n_deep = n_footprint = 0
     for r in range(r0, r1):
         for c in range(c0, c1):
@@ -134,9 +135,10 @@ def score_window(current, window, scored, pristine, starts, classes, depth, reac
                 target = _class_length(starts, classes, node, within, TARGET, buffer, layout, tree, blocks)
                 critical = _class_length(starts, classes, node, within, CRITICAL, buffer, layout, tree, blocks)
             reached = min(cut, reach[node])
-            changed[i] = (1 | _moved(columns[1, node], target) << 1  # the cut moves with the height
-                          | _moved(columns[2, node], critical) << 2 | _moved(columns[3, node], reached) << 3)
+            old_target, old_critical, old_reached = bits[1, node], bits[2, node], bits[3, node]
             columns[0, node], columns[1, node], columns[2, node], columns[3, node] = cut, target, critical, reached
+            changed[i] = (1 | (bits[1, node] != old_target) << 1  # the cut moves with the height
+                          | (bits[2, node] != old_critical) << 2 | (bits[3, node] != old_reached) << 3)
             if cut > depth and not healthy_below[node]:
                 deep[n_deep] = node
                 n_deep += 1
@@ -161,12 +163,6 @@ def _class_length(starts, classes, node, within, which, buffer, layout, tree, bl
         return 0.0 + block_sum(buffer, 0, width)
     leaf_starts, leaf_counts, left, right, roots, _ = layout
     return 0.0 + tree_sum(buffer, leaf_starts, leaf_counts, left, right, roots, tree, blocks)
-
-
-@numba.njit(cache=True)
-def _moved(old: float, new: float) -> int:
-    """1 if ``new`` differs from ``old`` in its bits (a zero's sign too; neither is NaN), else 0."""
-    return 1 if old != new or math.copysign(1.0, old) != math.copysign(1.0, new) else 0
 
 
 @numba.njit(cache=True)
