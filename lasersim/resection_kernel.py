@@ -188,9 +188,9 @@ def bucket_select(values: np.ndarray, rank: int, low: int) -> tuple[float, float
     :math:`b(x) = \lfloor (x - x_{\min})\,s \rfloor` (IEEE subtraction and product are monotone, so
     :math:`b(x) < b(y)` implies :math:`x < y`); only the one or two buckets holding ranks r and r + 1 are
     gathered, bucketed again between their own extremes while more than :data:`SORTED_AT_MOST` (the crowded low
-    buckets below an outlier), and sorted: the values ``np.partition`` selects (equal; of two zeros the sign may differ, which the
-    grid's absolute errors do not hold) in a few passes over them, the bucket counts without a branch
-    (``np.partition`` itself when the extremes are equal or their span or scale overflows).
+    buckets below an outlier), and sorted: the values ``np.partition`` selects (equal; of two zeros the sign may
+    differ, which the grid's absolute errors do not hold) in a few passes over them, the bucket counts without a
+    branch (``np.partition`` itself when the extremes are equal or their span or scale overflows).
     """
     return select_between(values, rank, low, values.min(), values.max())
 
@@ -384,20 +384,22 @@ def cut_book(cut: np.ndarray, cut_sum: tuple, inner: tuple[int, int, int, int], 
 
 @numba.njit(cache=True)
 def score_and_book(state: GridState, book: CutBook, pristine: np.ndarray, heights: np.ndarray,
-                   window: tuple[int, int, int, int]) -> tuple[np.ndarray, int, float, float]:
+                   window: tuple[int, int, int, int], shape: tuple[int, int]) -> tuple[np.ndarray, int, float, float]:
     """The resection task's step in one call: :func:`score_and_sum` of the grid lying at the book's window ``inner``
     of ``heights`` over its part of ``window`` (r0, r1, c0, c1 of ``heights``), then, if that part is finite,
     :func:`book_cut` of ``window``: the same floats as the two calls.
 
     Returns:
         (the nodes cut below the table, 0, the pair) as :func:`score_and_sum`; the status 1 for a non-finite height
-        (nothing written), 2 for heights or pristine heights not holding ``inner`` or of different shapes, or a window
-        not within them (nothing read).
+        (nothing written), 2 for heights, pristine heights or the book's cut of different shapes, heights not holding
+        ``inner``, an ``inner`` not of the grid's ``shape`` (rows, cols), or a window not within the heights (nothing
+        read).
     """
     r0, r1, c0, c1 = window
     top, bottom, left, right = book.inner
     nrow, ncol = heights.shape
-    if (pristine.shape != heights.shape or not (0 <= top <= bottom <= nrow and 0 <= left <= right <= ncol)
+    if (pristine.shape != heights.shape or book.cut.shape != heights.shape
+            or (bottom - top, right - left) != shape or not (0 <= top <= bottom <= nrow and 0 <= left <= right <= ncol)
             or not (0 <= r0 <= r1 <= nrow and 0 <= c0 <= c1 <= ncol)):
         return np.empty(0, dtype=np.int64), 2, np.nan, np.nan
     i0, i1 = _overlap(r0, r1, top, bottom)

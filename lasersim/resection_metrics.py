@@ -371,18 +371,24 @@ class ResectionGrid:
 
         Raises:
             NonFiniteError: a height in this grid's part of the window is not finite (nothing written or booked).
-            ParameterError: no surface scored yet (:meth:`metrics`), or heights that do not hold the book's
-                window, or a window outside them (nothing read).
+            ParameterError: no surface scored yet (:meth:`metrics`), or a window outside the heights (nothing read).
+            ShapeError: heights or pristine heights not 2-D float64 arrays of the book's cut's shape, or a book whose
+                window is not this grid's shape or does not lie in them (nothing read).
         """
         if not self._scored:
             raise ParameterError("metrics_with_cut: score a whole surface first (metrics(heights))")
+        if not (all(type(a) is np.ndarray and a.dtype == np.float64 and a.ndim == 2 for a in (pristine, heights))
+                and pristine.shape == heights.shape):
+            raise ShapeError("metrics_with_cut: heights and pristine must be 2-D float64 arrays of one shape")
         deep, status, low, high = lazy_module("lasersim.resection_kernel").score_and_book(
-            self._grid_state(), book, pristine, heights, window)
+            self._grid_state(), book, pristine, heights, window, self.pristine.shape)
         if status:
             if status == 1:
                 raise NonFiniteError("heights contains NaN or infinity")
-            raise ParameterError(f"heights {heights.shape} and pristine {pristine.shape} must be one shape holding "
-                                 f"the book's window and the window {window}")
+            if all(0 <= start <= stop <= size for start, stop, size in zip(window[::2], window[1::2], heights.shape)):
+                raise ShapeError(f"heights {heights.shape} must be the book's cut's shape and hold its window, of this "
+                                 f"grid's shape {self.pristine.shape}")
+            raise ParameterError(f"the window {window} must lie in the heights {heights.shape}")
         return self._windowed(deep, low, high)
 
     def _grid_state(self):

@@ -401,10 +401,10 @@ def test_the_windowed_percentile_selects_above_its_floor_as_np_partition_does():
     assert len(set(floors)) > 15  # the floor follows the percentile
 
 
-def test_metrics_with_cut_is_metrics_of_the_inner_window_and_book_cut_in_one_call():
-    """A grid on an inner window of a larger tissue: after each random pulse (inside, across and outside the window)
-    the one call gives the floats of a fresh full computation on the window and books the cut (its sums np.sum's);
-    bad input is refused by name with nothing written or booked."""
+def _booked_inner_grid():
+    """A grid on the inner window (rows 12:70, cols 20:61) of an 81 x 81 tissue over a near-critical lesion, its
+    surface scored, and the book of the tissue's cut: (lesion, axis, pristine, tissue, rows, cols, inner, cut,
+    inner_cut, sums, book)."""
     from lasersim import TissueState
     from lasersim.pairwise_sum import PairwiseSum, buffer_chunk
     from lasersim.resection_kernel import cut_book
@@ -417,31 +417,74 @@ def test_metrics_with_cut_is_metrics_of_the_inner_window_and_book_cut_in_one_cal
     rows, cols = slice(12, 70), slice(20, 61)
     inner = ResectionGrid(axis[cols], axis[rows], pristine[rows, cols], lesion, depth=2 * MM)
     inner.metrics(tissue.heights[rows, cols])
-    with pytest.raises(ParameterError, match="whole surface"):
-        ResectionGrid(axis[cols], axis[rows], pristine[rows, cols], lesion).metrics_with_cut(None, pristine,
-                                                                                            tissue.heights, (0,) * 4)
     cut = pristine - tissue.heights
     inner_cut = cut[rows, cols].ravel().copy()
     sums = PairwiseSum(cut.reshape(-1)), PairwiseSum(inner_cut, buffer_chunk(cols.stop - cols.start))
     book = cut_book(cut, sums[0].arrays, (rows.start, rows.stop, cols.start, cols.stop), inner_cut, sums[1].arrays)
+    return lesion, axis, pristine, tissue, rows, cols, inner, cut, inner_cut, sums, book
+
+
+def _assert_booked(lesion, axis, pristine, heights, rows, cols, metrics, cut, inner_cut, sums) -> None:
+    """``metrics`` are a fresh full computation's on the inner window; the book holds the cut and its np.sum's."""
+    full = ResectionGrid(axis[cols], axis[rows], pristine[rows, cols], lesion, depth=2 * MM)
+    assert metrics == full.metrics(heights[rows, cols])
+    expected = pristine - heights
+    assert np.array_equal(cut, expected) and np.array_equal(inner_cut, expected[rows, cols].ravel())
+    assert sums[0].total == float(np.sum(expected)) and sums[1].total == float(np.sum(expected[rows, cols]))
+
+
+def test_metrics_with_cut_is_metrics_of_the_inner_window_and_book_cut_in_one_call():
+    """A grid on an inner window of a larger tissue: after each random pulse (inside, across and outside the window)
+    the one call gives the floats of a fresh full computation on the window and books the cut (its sums np.sum's);
+    bad input is refused by name with nothing written or booked."""
+    from lasersim.pairwise_sum import PairwiseSum
+    from lasersim.resection_kernel import cut_book
+
+    lesion, axis, pristine, tissue, rows, cols, inner, cut, inner_cut, sums, book = _booked_inner_grid()
+    with pytest.raises(ParameterError, match="whole surface"):
+        ResectionGrid(axis[cols], axis[rows], pristine[rows, cols], lesion).metrics_with_cut(None, pristine,
+                                                                                            tissue.heights, (0,) * 4)
+    wide_cut = cut.copy()  # a book whose window is one column wider than the grid
+    wide = cut_book(wide_cut, PairwiseSum(wide_cut.reshape(-1)).arrays, (rows.start, rows.stop, cols.start,
+                                                                         cols.stop + 1),
+                    wide_cut[rows, cols.start:cols.stop + 1].ravel().copy(), sums[1].arrays)
     rng = np.random.default_rng(4)
     for window in pulses(tissue, rng, 10, 0.5):
         heights = tissue.heights
         box = (window[0].start, window[0].stop, window[1].start, window[1].stop)
-        for bad, error in ((heights[:-1], ParameterError), ((0, 10**6, 0, 1), ParameterError),
-                           ((-1, 3, 0, 1), ParameterError), (np.nan, NonFiniteError)):
-            state = inner._heights.copy(), inner._columns.copy(), cut.copy(), sums[0].totals.copy()
+        for bad, error in ((heights[:-1], ShapeError), ((0, 10**6, 0, 1), ParameterError),
+                           ((-1, 3, 0, 1), ParameterError), (np.nan, NonFiniteError),
+                           (heights.astype(np.float32), ShapeError), (heights.tolist(), ShapeError), (wide, ShapeError)):
+            state = inner._heights.copy(), inner._columns.copy(), cut.copy(), sums[0].totals.copy(), wide_cut.copy()
             spoilt = heights.copy()
             if isinstance(bad, float):  # a NaN in the window's part on the grid: nothing written, nothing booked
                 spoilt[max(box[0], rows.start), max(box[2], cols.start)] = bad
+            surface = bad if isinstance(bad, (np.ndarray, list)) else spoilt
             with pytest.raises(error):
-                inner.metrics_with_cut(book, pristine, bad if isinstance(bad, np.ndarray) else spoilt,
+                inner.metrics_with_cut(bad if bad is wide else book, pristine, surface,
                                        bad if isinstance(bad, tuple) else box)
-            after = inner._heights, inner._columns, cut, sums[0].totals
+            after = inner._heights, inner._columns, cut, sums[0].totals, wide_cut
             assert all(np.array_equal(a, b, equal_nan=True) for a, b in zip(state, after))
         metrics = inner.metrics_with_cut(book, pristine, heights, box)
-        full = ResectionGrid(axis[cols], axis[rows], pristine[rows, cols], lesion, depth=2 * MM)
-        assert metrics == full.metrics(heights[rows, cols])
-        expected = pristine - heights
-        assert np.array_equal(cut, expected) and np.array_equal(inner_cut, expected[rows, cols].ravel())
-        assert sums[0].total == float(np.sum(expected)) and sums[1].total == float(np.sum(expected[rows, cols]))
+        _assert_booked(lesion, axis, pristine, heights, rows, cols, metrics, cut, inner_cut, sums)
+
+
+@pytest.mark.parametrize("box", [
+    (0, 12, 0, 81), (70, 81, 0, 81), (0, 81, 0, 20), (0, 81, 61, 81),  # beside the grid, on each side
+    (5, 20, 30, 40), (60, 75, 30, 40), (30, 40, 15, 25), (30, 40, 55, 66),  # across each edge
+    (0, 81, 0, 81), (12, 70, 20, 61), (30, 30, 0, 81),  # the whole tissue, the grid's window, empty
+])
+def test_metrics_with_cut_books_windows_beside_across_and_over_the_grid_with_every_node_changed(box):
+    """Windows whose every node is cut deeper: beside the grid (only the book changes), across each of its edges,
+    over all of it; and a NaN in the window but beside the grid, booked as the two calls book it (no error)."""
+    lesion, axis, pristine, tissue, rows, cols, inner, cut, inner_cut, sums, book = _booked_inner_grid()
+    rng = np.random.default_rng(sum(box))
+    r0, r1, c0, c1 = box
+    for _ in range(2):
+        tissue._heights[r0:r1, c0:c1] -= rng.uniform(1e-5, 3e-4, (r1 - r0, c1 - c0))
+        metrics = inner.metrics_with_cut(book, pristine, tissue.heights, box)
+        _assert_booked(lesion, axis, pristine, tissue.heights, rows, cols, metrics, cut, inner_cut, sums)
+    if (r1 <= rows.start or r0 >= rows.stop or c1 <= cols.start or c0 >= cols.stop) and r0 < r1:
+        tissue._heights[r0, c0] = np.nan
+        inner.metrics_with_cut(book, pristine, tissue.heights, box)
+        assert np.isnan(cut[r0, c0])
