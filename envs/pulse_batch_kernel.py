@@ -41,7 +41,7 @@ from numba.extending import intrinsic
 from lasersim.carving_kernel import image_heights
 from lasersim.envs.heightfield_kernel import holds, in_range, normalised, show_window
 from lasersim.field_kernel import bilinear, lattice_points, patch_values, sdf_value
-from lasersim.overcut_kernel import overcut_depths_into
+from lasersim.overcut_kernel import overcut_window
 from lasersim.pairwise_sum import BLOCK, UNROLL, block_sum
 from lasersim.units import MM3_PER_M3, MM_PER_M
 
@@ -286,7 +286,7 @@ def window_volumes(heights: np.ndarray, r0: int, c0: int, new: np.ndarray, xs: n
                    cut: np.ndarray) -> tuple[float, float]:
     """The removed and healthy sums (m) of the window at (``r0``, ``c0``) carved to ``new`` (m, n), as ``np.sum`` sums.
 
-    Writes each column's over-cut depth into ``healthy`` (m, n) (:func:`lasersim.overcut_kernel.overcut_depths`) and
+    Writes each column's over-cut depth into ``healthy`` (m, n) (:func:`lasersim.overcut_kernel.overcut_window`) and
     its cut :math:`h - h_{new}` into ``cut`` (>= m n, row by row): scratch arrays the caller reuses.
     """
     m, n = new.shape
@@ -294,9 +294,7 @@ def window_volumes(heights: np.ndarray, r0: int, c0: int, new: np.ndarray, xs: n
         row, carved, out = heights[r0 + i, c0:c0 + n], new[i], cut[i * n:(i + 1) * n]
         for j in range(n):
             out[j] = row[j] - carved[j]
-    rows, cols = slice(r0, r0 + m), slice(c0, c0 + n)
-    overcut_depths_into(xs, ys, heights[rows, cols], new, fractions, k_pos[rows, cols], k_neg[rows, cols], values,
-                        origin, inv_spacing, spacing, healthy)
+    overcut_window(xs, ys, heights, r0, c0, new, fractions, k_pos, k_neg, values, origin, inv_spacing, spacing, healthy)
     return 0.0 + pairwise_sum(cut, 0, m * n), pairwise_total(healthy)
 
 

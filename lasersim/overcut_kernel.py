@@ -84,9 +84,10 @@ def overcut_depths(
     ``k_pos``, ``k_neg`` are :func:`column_signs` of the window's columns. A column whose cut lies
     (with a node's slack each side) inside the box where the field is one sign takes the integral's value there
     without sampling: 0 where it is target, the whole length where it is healthy (each fraction is then exactly
-    1); a cut reaching below or above the box takes the whole length where every node from 0 to its samples'
-    highest cell's top (found as the samples find them) is below ``-SIGN_MARGIN``. Otherwise its cell and
-    fractions in x and y are found once for its samples.
+    1); any other cut takes the whole length where every node from 0 to its samples' highest cell's top (found
+    as the samples find them) is below ``-SIGN_MARGIN``, and a cut inside the box 0 where every node from its
+    samples' lowest cell up is above ``SIGN_MARGIN``. Otherwise its cell and fractions in x and y are found once
+    for its samples.
 
     The shortcuts give the samples' own lengths: a sample in the box along z is the column's profile between its
     cell's two nodes, less the same distance to the box (x and y) as the table's nodes, so within the rounding
@@ -105,36 +106,66 @@ def overcut_depths_into(
     k_neg: np.ndarray, values: np.ndarray, origin: np.ndarray, inv_spacing: np.ndarray, spacing: np.ndarray,
     healthy: np.ndarray,
 ) -> None:
-    """:func:`overcut_depths` written into ``healthy`` (rows, cols), zeroed first (a caller's scratch, reused)."""
-    rows, cols = old.shape
+    """:func:`overcut_depths` written into ``healthy`` (rows, cols), every element (a caller's scratch, reused)."""
+    overcut_window(xs, ys, old, 0, 0, new, t, k_pos, k_neg, values, origin, inv_spacing, spacing, healthy)
+
+
+@numba.njit(cache=True)
+def overcut_window(
+    xs: np.ndarray, ys: np.ndarray, old: np.ndarray, row0: int, col0: int, new: np.ndarray, t: np.ndarray,
+    k_pos: np.ndarray, k_neg: np.ndarray, values: np.ndarray, origin: np.ndarray, inv_spacing: np.ndarray,
+    spacing: np.ndarray, healthy: np.ndarray,
+) -> None:
+    """:func:`overcut_depths_into` of the window at (``row0``, ``col0``) of the grids ``old``, ``k_pos``, ``k_neg``.
+
+    ``new`` and ``healthy`` are the window's (rows, cols). Row by row, a first loop without branches (vectorised:
+    the grids' rows are read as 1-D views, contiguous for C-contiguous grids) writes every column its shortcut's
+    length, 0 or the whole cut, and flags the columns whose cut no shortcut inside the box decides; only a row
+    with a flagged column is visited again, column by column, for them: a cut reaching outside the box takes
+    :func:`overcut_depths`' test of its samples' highest cell, and any undecided cut is sampled. The node indices
+    of the inside shortcuts are converted from the fractional indices clamped to the box (the same integers
+    inside it; defined for any float).
+    """
+    rows, cols = new.shape
     nx, ny, nz = values.shape
     k = t.size - 1
+    z0, scale = origin[2], inv_spacing[2]
+    roof = nz - 1.0 - _SLACK
+    pending = np.empty(rows, np.bool_)
+    for r in range(rows):  # apart from the sampling below: a loop nest LLVM vectorises
+        tops, bottoms = old[row0 + r, col0:col0 + cols], new[r]
+        pos, neg, out = k_pos[row0 + r, col0:col0 + cols], k_neg[row0 + r, col0:col0 + cols], healthy[r]
+        undecided = False
+        for c in range(cols):
+            length = tops[c] - bottoms[c]
+            cut, target, whole = _shortcuts(tops[c], bottoms[c], pos[c], neg[c], z0, scale, roof, nz)
+            out[c] = length * float(k) / k if cut & whole else 0.0
+            undecided |= cut & ~(target | whole)
+        pending[r] = undecided
     phi = np.empty(k + 1)
-    healthy[:] = 0.0
     for r in range(rows):
+        if not pending[r]:
+            continue
+        tops, bottoms = old[row0 + r, col0:col0 + cols], new[r]
+        pos, neg, out = k_pos[row0 + r, col0:col0 + cols], k_neg[row0 + r, col0:col0 + cols], healthy[r]
         iy, cy, j, ty = axis_cell(ys[r], origin[1], inv_spacing[1], ny)
         for c in range(cols):
-            top, bottom = old[r, c], new[r, c]
-            if not top - bottom > 0.0:
+            top, bottom = tops[c], bottoms[c]
+            cut, target, whole = _shortcuts(top, bottom, pos[c], neg[c], z0, scale, roof, nz)
+            if not cut or target or whole:
                 continue
-            low = (bottom - origin[2]) * inv_spacing[2]
-            high = (top - origin[2]) * inv_spacing[2]
-            if low > _SLACK and high < nz - 1.0 - _SLACK:  # every sample inside the box
-                # the nodes the samples' cells span, with a node's slack each side for the rounding of z
-                if max(int(low) - 1, 0) >= k_pos[r, c]:
-                    continue
-                if min(int(high) + 2, nz - 1) <= k_neg[r, c]:
-                    healthy[r, c] = (top - bottom) * float(k) / k
-                    continue
-            else:  # a sample may lie below or above the box: the samples' highest cell, as they find it (the last
-                # sample's: the fractions t ascend and a sample's cell does not fall as its z rises)
-                highest = axis_cell(bottom + (top - bottom) * t[k], origin[2], inv_spacing[2], nz)[2]
-                if highest + 1 <= k_neg[r, c]:  # every sample healthy
-                    healthy[r, c] = (top - bottom) * float(k) / k
-                    continue
+            # the samples' lowest and highest cells, as they find them (the first and last samples': the fractions t
+            # ascend and a sample's cell does not fall as its z rises)
+            highest = axis_cell(bottom + (top - bottom) * t[k], z0, scale, nz)[2]
+            if highest + 1 <= neg[c]:  # every sample healthy
+                out[c] = (top - bottom) * float(k) / k
+                continue
+            if ((bottom - z0) * scale > _SLACK and (top - z0) * scale < roof
+                    and axis_cell(bottom + (top - bottom) * t[0], z0, scale, nz)[2] >= pos[c]):
+                continue  # every sample (inside the box) target: 0
             ix, cx, i, tx = axis_cell(xs[c], origin[0], inv_spacing[0], nx)
             for s in range(k + 1):
-                iz, cz, cell, tz = axis_cell(bottom + (top - bottom) * t[s], origin[2], inv_spacing[2], nz)
+                iz, cz, cell, tz = axis_cell(bottom + (top - bottom) * t[s], z0, scale, nz)
                 phi[s] = trilinear(values, i, j, cell, tx, ty, tz)
                 if ix != cx or iy != cy or iz != cz:
                     phi[s] -= outside_distance((ix - cx) * spacing[0], (iy - cy) * spacing[1], (iz - cz) * spacing[2])
@@ -142,4 +173,22 @@ def overcut_depths_into(
             for s in range(k):
                 a, b = phi[s], phi[s + 1]
                 total += min(1.0, max(0.0, -min(a, b)) / max(abs(a - b), 1e-300))
-            healthy[r, c] = (top - bottom) * total / k
+            out[c] = (top - bottom) * total / k
+
+
+@numba.njit(cache=True, inline="always")
+def _shortcuts(top: float, bottom: float, pos: int, neg: int, z0: float, scale: float, roof: float,
+               nz: int) -> tuple[bool, bool, bool]:
+    """Whether a column is cut (``top - bottom > 0``) and, for a cut inside the box, wholly target or wholly healthy.
+
+    The nodes the samples' cells span, with a node's slack each side for the rounding of z, from the fractional
+    indices clamped to the box: inside it the same integers, and a conversion defined for any float (no branch).
+    """
+    low, high = (bottom - z0) * scale, (top - z0) * scale
+    inside = (low > _SLACK) & (high < roof)
+    low = low if low > 0.0 else 0.0
+    high = high if high > 0.0 else 0.0
+    first = max(int(low if low < roof else roof) - 1, 0)
+    last = min(int(high if high < roof else roof) + 2, nz - 1)
+    target = inside & (first >= pos)
+    return top - bottom > 0.0, target, inside & ~target & (last <= neg)

@@ -115,3 +115,44 @@ def test_states_with_either_kernel_book_the_same_volumes_and_damage():
     assert kernel_state.totals == reference_state.totals and reference_state.totals.overcut > 0.0
     np.testing.assert_array_equal(kernel_state.heights, reference_state.heights)
     np.testing.assert_array_equal(kernel_state.overcut_depth, reference_state.overcut_depth)
+
+
+def test_a_window_of_the_grids_gives_the_window_views_lengths():
+    # overcut_window reads the window (rows 7.., cols 11..) of whole grids in place: the lengths of the views
+    field = noisy_field(2)
+    state = TissueState(AXIS, AXIS, np.zeros((61, 61)), field, depth_samples=2, kernel="numba")
+    rng = np.random.default_rng(4)
+    arrays = field_arrays(field)
+    k_pos, k_neg = overcut_kernel.column_signs(state.x, state.y, *arrays)
+    old = rng.uniform(-1.5e-3, 3e-4, (61, 61))
+    rows, cols = slice(7, 50), slice(11, 40)
+    new = old[rows, cols] - rng.uniform(0.0, 6e-4, (43, 29))
+    healthy = np.full((43, 29), np.nan)
+    overcut_kernel.overcut_window(state.x[cols], state.y[rows], old, 7, 11, new, state._fractions, k_pos, k_neg,
+                                  *arrays, healthy)
+    np.testing.assert_array_equal(healthy, reference(state, rows, cols, old[rows, cols], new))
+
+
+@pytest.mark.parametrize("samples", [1, 2, 4])
+def test_cuts_ending_at_the_nodes_next_to_a_sign_change_give_the_reference_lengths(samples):
+    # a field whose sign flips between two z nodes in every column: cuts whose ends lie on, an ulp above and an ulp
+    # below the nodes around the flip, where the samples' own cells decide (shortcut or sampling)
+    spacing = np.array([2e-4, 3e-4, 1e-4])
+    origin = np.array([-3.2e-3, -3.2e-3, -1.6e-3])
+    shape = (33, 23, 17)
+    z = origin[2] + spacing[2] * np.arange(shape[2])
+    values = np.broadcast_to(-(z - z[8] - 0.5e-4), shape).copy()  # healthy (negative) above the flip at z[8] + 0.05 mm
+    field = SignedDistanceField(values, origin, spacing)
+    state = TissueState(AXIS, AXIS, np.zeros((61, 61)), field, depth_samples=samples, kernel="numba")
+    arrays = field_arrays(field)
+    k_pos, k_neg = overcut_kernel.column_signs(state.x, state.y, *arrays)
+    rng = np.random.default_rng(samples)
+    ends = np.concatenate([[node, np.nextafter(node, -1.0), np.nextafter(node, 1.0)] for node in z[5:12]])
+    old = rng.choice(ends, (61, 61))
+    new = np.minimum(old, rng.choice(ends, (61, 61)))
+    healthy = overcut_kernel.overcut_depths(state.x, state.y, old, new, state._fractions, k_pos, k_neg, *arrays)
+    expected = reference(state, slice(0, 61), slice(0, 61), old, new)
+    np.testing.assert_array_equal(healthy, expected)
+    cut = old - new
+    assert ((expected == 0.0) & (cut > 0)).any() and ((expected == cut) & (cut > 0)).any()
+    assert ((expected > 0.0) & (expected < cut)).any()
