@@ -295,7 +295,20 @@ def window_volumes(heights: np.ndarray, r0: int, c0: int, new: np.ndarray, xs: n
         for j in range(n):
             out[j] = row[j] - carved[j]
     overcut_window(xs, ys, heights, r0, c0, new, fractions, k_pos, k_neg, values, origin, inv_spacing, spacing, healthy)
-    return 0.0 + pairwise_sum(cut, 0, m * n), pairwise_total(healthy)
+    return 0.0 + pairwise_sum(cut, 0, m * n), pairwise_total(healthy) if _any_nonzero(healthy) else 0.0
+
+
+@numba.njit(cache=True)
+def _any_nonzero(values: np.ndarray) -> bool:
+    """Whether a C-contiguous array holds a value other than 0 (a NaN counts); without a branch (vectorised).
+
+    The over-cut lengths are +0 or positive (never -0), so without one their ``np.sum`` is 0.0.
+    """
+    flat = values.ravel()
+    found = False
+    for k in range(flat.size):
+        found |= flat[k] != 0.0
+    return found
 
 
 @numba.njit(cache=True)
@@ -371,17 +384,21 @@ def store_window(
     m, n = new.shape
     for i in range(m):
         top = row_top[r0 + i]
-        reached = False  # whether the row's highest node may lie in the window (else it stays the highest)
-        line, gain, out, stored, depth = new[i], healthy[i], heights[r0 + i], block[r0 + i], overcut[r0 + i]
-        for j in range(n):
+        reached = gained = False  # whether the row's highest node may lie in the window, whether it gains over-cut
+        line, gain, out, stored = new[i], healthy[i], heights[r0 + i, c0:c0 + n], block[r0 + i, c0:c0 + n]
+        for j in range(n):  # without a branch: vectorised
             value = line[j]
-            stored[c0 + j] = normalised(value, z_frame, hfield_scale)
-            reached |= out[c0 + j] >= top
-            out[c0 + j] = value
-            if gain[j] != 0.0:
-                depth[c0 + j] += gain[j]
+            stored[j] = normalised(value, z_frame, hfield_scale)
+            reached |= out[j] >= top
+            out[j] = value
+            gained |= gain[j] != 0.0
+        if gained:
+            depth = overcut[r0 + i, c0:c0 + n]
+            for j in range(n):
+                if gain[j] != 0.0:
+                    depth[j] += gain[j]
         if reached:
-            row_top[r0 + i] = _row_top(out, c0, c0 + n, top)
+            row_top[r0 + i] = _row_top(heights[r0 + i], c0, c0 + n, top)
     show_window(block, r0, c0, m, n, twin, row_stride, col_stride, patch, patch_row, patch_col)
 
 

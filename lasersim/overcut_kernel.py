@@ -106,8 +106,13 @@ def overcut_depths_into(
     k_neg: np.ndarray, values: np.ndarray, origin: np.ndarray, inv_spacing: np.ndarray, spacing: np.ndarray,
     healthy: np.ndarray,
 ) -> None:
-    """:func:`overcut_depths` written into ``healthy`` (rows, cols), every element (a caller's scratch, reused)."""
-    overcut_window(xs, ys, old, 0, 0, new, t, k_pos, k_neg, values, origin, inv_spacing, spacing, healthy)
+    """:func:`overcut_depths` written into ``healthy`` (rows, cols), every element (a caller's scratch, reused).
+
+    Window views (a grid's ``[rows, cols]``) are copied first (C-contiguous rows: :func:`overcut_window`'s first loop
+    nest is vectorised only over them, the copies cost less than the loop without it).
+    """
+    overcut_window(xs, ys, np.ascontiguousarray(old), 0, 0, np.ascontiguousarray(new), t, np.ascontiguousarray(k_pos),
+                   np.ascontiguousarray(k_neg), values, origin, inv_spacing, spacing, healthy)
 
 
 @numba.njit(cache=True)
@@ -120,26 +125,25 @@ def overcut_window(
 
     ``new`` and ``healthy`` are the window's (rows, cols). Row by row, a first loop without branches (vectorised:
     the grids' rows are read as 1-D views, contiguous for C-contiguous grids) writes every column its shortcut's
-    length, 0 or the whole cut, and flags the columns whose cut no shortcut inside the box decides; only a row
-    with a flagged column is visited again, column by column, for them: a cut reaching outside the box takes
-    :func:`overcut_depths`' test of its samples' highest cell, and any undecided cut is sampled. The node indices
-    of the inside shortcuts are converted from the fractional indices clamped to the box (the same integers
-    inside it; defined for any float).
+    length (:func:`_shortcuts`: 0, the whole cut, or 0 for now) and notes whether the row has a cut no shortcut
+    decides; only such a row is visited again, column by column, to sample those cuts.
     """
     rows, cols = new.shape
     nx, ny, nz = values.shape
     k = t.size - 1
     z0, scale = origin[2], inv_spacing[2]
     roof = nz - 1.0 - _SLACK
+    first, last = t[0], t[k]
     pending = np.empty(rows, np.bool_)
     for r in range(rows):  # apart from the sampling below: a loop nest LLVM vectorises
         tops, bottoms = old[row0 + r, col0:col0 + cols], new[r]
         pos, neg, out = k_pos[row0 + r, col0:col0 + cols], k_neg[row0 + r, col0:col0 + cols], healthy[r]
         undecided = False
         for c in range(cols):
-            length = tops[c] - bottoms[c]
-            cut, target, whole = _shortcuts(tops[c], bottoms[c], pos[c], neg[c], z0, scale, roof, nz)
-            out[c] = length * float(k) / k if cut & whole else 0.0
+            cut, target, whole = _shortcuts(tops[c], bottoms[c], pos[c], neg[c], z0, scale, roof, nz, first, last)
+            healthy_cut = cut & whole
+            length = (tops[c] - bottoms[c]) * float(k) / k
+            out[c] = length if healthy_cut else 0.0  # (as one expression LLVM does not vectorise it)
             undecided |= cut & ~(target | whole)
         pending[r] = undecided
     phi = np.empty(k + 1)
@@ -151,18 +155,9 @@ def overcut_window(
         iy, cy, j, ty = axis_cell(ys[r], origin[1], inv_spacing[1], ny)
         for c in range(cols):
             top, bottom = tops[c], bottoms[c]
-            cut, target, whole = _shortcuts(top, bottom, pos[c], neg[c], z0, scale, roof, nz)
+            cut, target, whole = _shortcuts(top, bottom, pos[c], neg[c], z0, scale, roof, nz, first, last)
             if not cut or target or whole:
                 continue
-            # the samples' lowest and highest cells, as they find them (the first and last samples': the fractions t
-            # ascend and a sample's cell does not fall as its z rises)
-            highest = axis_cell(bottom + (top - bottom) * t[k], z0, scale, nz)[2]
-            if highest + 1 <= neg[c]:  # every sample healthy
-                out[c] = (top - bottom) * float(k) / k
-                continue
-            if ((bottom - z0) * scale > _SLACK and (top - z0) * scale < roof
-                    and axis_cell(bottom + (top - bottom) * t[0], z0, scale, nz)[2] >= pos[c]):
-                continue  # every sample (inside the box) target: 0
             ix, cx, i, tx = axis_cell(xs[c], origin[0], inv_spacing[0], nx)
             for s in range(k + 1):
                 iz, cz, cell, tz = axis_cell(bottom + (top - bottom) * t[s], z0, scale, nz)
@@ -177,18 +172,28 @@ def overcut_window(
 
 
 @numba.njit(cache=True, inline="always")
-def _shortcuts(top: float, bottom: float, pos: int, neg: int, z0: float, scale: float, roof: float,
-               nz: int) -> tuple[bool, bool, bool]:
-    """Whether a column is cut (``top - bottom > 0``) and, for a cut inside the box, wholly target or wholly healthy.
+def _shortcuts(top: float, bottom: float, pos: int, neg: int, z0: float, scale: float, roof: float, nz: int,
+               first: float, last: float) -> tuple[bool, bool, bool]:
+    """Whether a column is cut (``top - bottom > 0``), wholly target, wholly healthy (:func:`overcut_depths`).
 
-    The nodes the samples' cells span, with a node's slack each side for the rounding of z, from the fractional
-    indices clamped to the box: inside it the same integers, and a conversion defined for any float (no branch).
+    From the cells of its first and last samples (fractions ``first``, ``last``), as they find them: a sample's cell
+    does not fall as its z rises, so theirs bound every sample's. Wholly target: a cut inside the box (a node's
+    slack each side) whose lowest cell's nodes and every node above are above :data:`SIGN_MARGIN`, ``k_pos``;
+    wholly healthy: every node up to its highest cell's top below ``-SIGN_MARGIN``, ``k_neg`` (any cut: a sample
+    below or above the box is less than the node it is clamped to).
     """
+    length = top - bottom
     low, high = (bottom - z0) * scale, (top - z0) * scale
     inside = (low > _SLACK) & (high < roof)
-    low = low if low > 0.0 else 0.0
-    high = high if high > 0.0 else 0.0
-    first = max(int(low if low < roof else roof) - 1, 0)
-    last = min(int(high if high < roof else roof) + 2, nz - 1)
-    target = inside & (first >= pos)
-    return top - bottom > 0.0, target, inside & ~target & (last <= neg)
+    target = inside & (_cell(bottom + length * first, z0, scale, nz) >= pos)
+    whole = ~target & (_cell(bottom + length * last, z0, scale, nz) + 1 <= neg)
+    return length > 0.0, target, whole
+
+
+@numba.njit(cache=True, inline="always")
+def _cell(z: float, z0: float, scale: float, nz: int) -> int:
+    """:func:`~lasersim.field_kernel.axis_cell`'s cell of ``z`` along z (0 for a NaN: a conversion defined for any
+    float, without a branch)."""
+    index = (z - z0) * scale
+    index = index if index > 0.0 else 0.0
+    return min(int(index if index < nz - 1.0 else nz - 1.0), nz - 2)

@@ -37,6 +37,18 @@ def test_pairwise_total_is_numpys_sum(shape):
     assert kernel.pairwise_total(values) == values.sum()
 
 
+def test_any_nonzero_finds_one_value_anywhere_and_a_nan():
+    # the over-cut sum is skipped where no length is nonzero: each single nonzero (or NaN) found, at any position
+    for shape in [(1, 1), (3, 5), (57, 57), (4, 9)]:
+        zeros = np.zeros(shape)
+        assert not kernel._any_nonzero(zeros) and not kernel._any_nonzero(-zeros)
+        for k in range(zeros.size):
+            for value in (5e-324, 1e-3, np.nan):
+                values = zeros.copy()
+                values.flat[k] = value
+                assert kernel._any_nonzero(values)
+
+
 def test_the_planned_beam_and_centre_are_incident_vector_and_height_at():
     env = gymnasium.make(ENV_ID, config=SHORT, arm="none").unwrapped
     env.reset(seed=0)
