@@ -370,12 +370,12 @@ def store_window(
     healthy: np.ndarray, block: np.ndarray, z_frame: float, hfield_scale: float, twin: np.ndarray, row_stride: int,
     col_stride: int, patch: np.ndarray, patch_row: int, patch_col: int,
 ) -> None:
-    """The write-back and commit of a window whose heights the heightfield holds (checked by the caller), in one pass.
+    """The write-back and commit of a window whose heights the heightfield holds (checked by the caller).
 
-    Node by node, MuJoCo's ``block`` value (:func:`~lasersim.envs.heightfield_kernel.normalised`, as
-    :func:`~lasersim.envs.heightfield_kernel.write_window` stores it) and
-    :meth:`lasersim.tissue.TissueState.commit`'s arrays: the heights, and ``overcut`` gains ``healthy``, read
-    only where that is not zero (adding a zero changes no over-cut depth: they are sums of non-negative lengths
+    Row by row, in a loop without a branch (vectorised), MuJoCo's ``block`` value
+    (:func:`~lasersim.envs.heightfield_kernel.normalised`, as :func:`~lasersim.envs.heightfield_kernel.write_window`
+    stores it) and :meth:`lasersim.tissue.TissueState.commit`'s heights; ``overcut`` gains ``healthy`` only in the
+    rows where that is not all zero (adding a zero changes no over-cut depth: they are sums of non-negative lengths
     from +0, never -0, so most of the window's over-cut rows stay out of cache); then ``row_top`` (each row's
     highest node) is :func:`_row_top`'s for a row whose highest node lay in the window (else it stays the highest:
     heights only fall in a pulse, ``new`` <= the old window); then the twin and patch
@@ -392,11 +392,10 @@ def store_window(
             reached |= out[j] >= top
             out[j] = value
             gained |= gain[j] != 0.0
-        if gained:
+        if gained:  # (adding a zero changes no depth: vectorised)
             depth = overcut[r0 + i, c0:c0 + n]
             for j in range(n):
-                if gain[j] != 0.0:
-                    depth[j] += gain[j]
+                depth[j] += gain[j]
         if reached:
             row_top[r0 + i] = _row_top(heights[r0 + i], c0, c0 + n, top)
     show_window(block, r0, c0, m, n, twin, row_stride, col_stride, patch, patch_row, patch_col)
