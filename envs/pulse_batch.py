@@ -266,7 +266,7 @@ class PulseBatch:
                   "fractions": tissue._fractions, "contour_offsets": offsets, "block": writer._block,
                   "twin": writer._twin[0], "patch": writer._patch[0], "k_pos": k_pos, "k_neg": k_neg,
                   "values": field[0]}
-        dtypes = {"block": np.float32, "twin": np.float32, "patch": np.float32, "k_pos": np.int64, "k_neg": np.int64}
+        dtypes = {"block": np.float32, "twin": np.float32, "patch": np.float32, "k_pos": np.int16, "k_neg": np.int16}
         held = []
         for k, name in enumerate(kernel.ARRAYS):
             dtype = np.dtype(dtypes.get(name, np.float64))

@@ -468,7 +468,7 @@ def _clip32(value: float, limit: float) -> np.float32:
 ARRAYS = ("heights", "overcut", "raster", "lit", "observation_offsets", "row_top", "x", "y", "origin", "inv_spacing",
           "spacing", "fractions", "contour_offsets", "block", "twin", "patch", "k_pos", "k_neg", "values")
 """The per-env arrays of the address table, in its column order: float64 2-D (heights to observation_offsets),
-float64 1-D (row_top to contour_offsets), float32 2-D (the heightfield's blocks), int64 2-D (the sign tables),
+float64 1-D (row_top to contour_offsets), float32 2-D (the heightfield's blocks), int16 2-D (the sign tables),
 float64 3-D (the field's values)."""
 (I_HEIGHTS, I_OVERCUT, I_RASTER, I_LIT, I_OBS_OFFSETS, I_ROW_TOP, I_X, I_Y, I_ORIGIN, I_INV_SPACING, I_SPACING,
  I_FRACTIONS, I_CONTOUR, I_BLOCK, I_TWIN, I_PATCH, I_K_POS, I_K_NEG, I_VALUES) = range(len(ARRAYS))
@@ -506,9 +506,9 @@ def _f4(table: np.ndarray, shapes: np.ndarray, i: int, k: int) -> np.ndarray:
 
 
 @numba.njit(cache=True)
-def _i8(table: np.ndarray, shapes: np.ndarray, i: int, k: int) -> np.ndarray:
-    """Env ``i``'s int64 2-D array ``k`` of the table."""
-    return numba.carray(_pointer(table[i, k]), (shapes[i, k, 0], shapes[i, k, 1]), np.int64)
+def _i2(table: np.ndarray, shapes: np.ndarray, i: int, k: int) -> np.ndarray:
+    """Env ``i``'s int16 2-D array ``k`` of the table."""
+    return numba.carray(_pointer(table[i, k]), (shapes[i, k, 0], shapes[i, k, 1]), np.int16)
 
 
 @numba.njit(cache=True)
@@ -699,7 +699,7 @@ def batch_carve_commit(
         healthy = scratch_healthy[:m * n].reshape((m, n))
         cut, overcut = window_volumes(
             heights, r0, c0, new, _f8_1d(table, shapes, i, I_X)[c0:c1], _f8_1d(table, shapes, i, I_Y)[r0:r1],
-            _f8_1d(table, shapes, i, I_FRACTIONS), _i8(table, shapes, i, I_K_POS), _i8(table, shapes, i, I_K_NEG),
+            _f8_1d(table, shapes, i, I_FRACTIONS), _i2(table, shapes, i, I_K_POS), _i2(table, shapes, i, I_K_NEG),
             values, origin, inv_spacing, spacing, healthy, scratch_cut)
         removed, overcut = cut * grid[4], overcut * grid[4]
         results[i, 0] = cost if contour[i] else np.nan

@@ -23,6 +23,7 @@ from __future__ import annotations
 import numba
 import numpy as np
 
+from lasersim.errors import ParameterError
 from lasersim.field_kernel import axis_cell, outside_distance, trilinear
 
 
@@ -47,12 +48,17 @@ def column_signs(
     outside it): every point between nodes m and m + 1 is a convex combination of :math:`P_m` and
     :math:`P_{m+1}`. ``k_pos`` (rows, cols) is the lowest node index from which every node up is above
     :data:`SIGN_MARGIN` (nz when none), ``k_neg`` the highest up to which every node is below
-    ``-SIGN_MARGIN`` (-1 when none).
+    ``-SIGN_MARGIN`` (-1 when none); int16 (a pulse reads a quarter of the bytes int64 tables would take).
+
+    Raises:
+        ParameterError: a field of more than 32767 nodes along z (int16 indices).
     """
     nx, ny, nz = values.shape
+    if nz > 32767:
+        raise ParameterError("the over-cut's sign table takes a field of at most 32767 nodes along z")
     rows, cols = ys.size, xs.size
-    k_pos = np.empty((rows, cols), dtype=np.int64)
-    k_neg = np.empty((rows, cols), dtype=np.int64)
+    k_pos = np.empty((rows, cols), dtype=np.int16)
+    k_neg = np.empty((rows, cols), dtype=np.int16)
     for r in range(rows):
         iy, cy, j, ty = axis_cell(ys[r], origin[1], inv_spacing[1], ny)
         for c in range(cols):

@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 
 from lasersim import overcut_kernel
+from lasersim.errors import ParameterError
 from lasersim.field_kernel import field_arrays, sdf_value
 from lasersim.parameters import default_beam
 from lasersim.sdf import SignedDistanceField
@@ -156,3 +157,13 @@ def test_cuts_ending_at_the_nodes_next_to_a_sign_change_give_the_reference_lengt
     cut = old - new
     assert ((expected == 0.0) & (cut > 0)).any() and ((expected == cut) & (cut > 0)).any()
     assert ((expected > 0.0) & (expected < cut)).any()
+
+
+def test_the_sign_table_is_int16_and_refuses_a_field_beyond_its_range():
+    values, origin, inverse, spacing = field_arrays(noisy_field(0))
+    k_pos, k_neg = overcut_kernel.column_signs(AXIS, AXIS, values, origin, inverse, spacing)
+    assert k_pos.dtype == k_neg.dtype == np.int16
+    tall = np.zeros((2, 2, 32768))
+    with pytest.raises(ParameterError, match="32767 nodes along z"):
+        overcut_kernel.column_signs(AXIS[:3], AXIS[:3], tall, origin, inverse, spacing)
+    assert overcut_kernel.column_signs(AXIS[:3], AXIS[:3], tall[:, :, :32767], origin, inverse, spacing)[0].max() == 32767
