@@ -87,12 +87,11 @@ def overcut_depths(
     """Healthy length of each column (rows, cols) of a window cut from ``old`` to ``new`` at (xs[col], ys[row]), m.
 
     The field is ``(values, origin, inv_spacing, spacing)`` (:func:`lasersim.field_kernel.field_arrays`);
-    ``k_pos``, ``k_neg`` are :func:`column_signs` of the window's columns. A column whose cut lies
-    (with a node's slack each side) inside the box where the field is one sign takes the integral's value there
-    without sampling: 0 where it is target, the whole length where it is healthy (each fraction is then exactly
-    1); any other cut takes the whole length where every node from 0 to its samples' highest cell's top (found
-    as the samples find them) is below ``-SIGN_MARGIN``, and a cut inside the box 0 where every node from its
-    samples' lowest cell up is above ``SIGN_MARGIN``. Otherwise its cell and fractions in x and y are found once
+    ``k_pos``, ``k_neg`` are :func:`column_signs` of the window's columns. A cut takes the integral's value
+    without sampling where the field is one sign along it (:func:`_shortcuts`): the whole length where every node
+    from 0 to its samples' highest cell's top (found as the samples find them) is below ``-SIGN_MARGIN`` (each
+    fraction is then exactly 1), 0 where it lies (with a node's slack each side) inside the box and every node from
+    its samples' lowest cell up is above ``SIGN_MARGIN``. Otherwise its cell and fractions in x and y are found once
     for its samples.
 
     The shortcuts give the samples' own lengths: a sample in the box along z is the column's profile between its
