@@ -51,7 +51,8 @@ def column_signs(
     ``-SIGN_MARGIN`` (-1 when none); int16 (a pulse reads a quarter of the bytes int64 tables would take).
 
     Raises:
-        ParameterError: a field of more than 32767 nodes along z (int16 indices).
+        ParameterError: a field of more than 32767 nodes along z (int16 indices; :class:`~lasersim.tissue.TissueState`
+            takes such a field on the numpy over-cut, ``MAX_SIGN_NODES``).
     """
     nx, ny, nz = values.shape
     if nz > 32767:
@@ -90,7 +91,7 @@ def overcut_depths(
     ``k_pos``, ``k_neg`` are :func:`column_signs` of the window's columns. A cut takes the integral's value
     without sampling where the field is one sign along it (:func:`_shortcuts`): the whole length where every node
     from 0 to its samples' highest cell's top (found as the samples find them) is below ``-SIGN_MARGIN`` (each
-    fraction is then exactly 1), 0 where it lies (with a node's slack each side) inside the box and every node from
+    fraction is then exactly 1), 0 where it lies (by :data:`_SLACK` of a node index each side) inside the box and every node from
     its samples' lowest cell up is above ``SIGN_MARGIN``. Otherwise its cell and fractions in x and y are found once
     for its samples.
 
@@ -111,7 +112,7 @@ def overcut_depths_into(
     k_neg: np.ndarray, values: np.ndarray, origin: np.ndarray, inv_spacing: np.ndarray, spacing: np.ndarray,
     healthy: np.ndarray,
 ) -> None:
-    """:func:`overcut_depths` written into ``healthy`` (rows, cols), every element (a caller's scratch, reused).
+    """:func:`overcut_depths` written into ``healthy`` (rows, cols), every element.
 
     Window views (a grid's ``[rows, cols]``) are copied first (C-contiguous rows: :func:`overcut_window`'s first loop
     nest is vectorised only over them, the copies cost less than the loop without it).
@@ -182,8 +183,9 @@ def _shortcuts(top: float, bottom: float, pos: int, neg: int, z0: float, scale: 
     """Whether a column is cut (``top - bottom > 0``), wholly target, wholly healthy (:func:`overcut_depths`).
 
     From the cells of its first and last samples (fractions ``first``, ``last``), as they find them: a sample's cell
-    does not fall as its z rises, so theirs bound every sample's. Wholly target: a cut inside the box (a node's
-    slack each side) whose lowest cell's nodes and every node above are above :data:`SIGN_MARGIN`, ``k_pos``;
+    does not fall as its z rises, so theirs bound every sample's. Wholly target: a cut inside the box (by
+    :data:`_SLACK` of a node index each side) whose lowest cell's nodes and every node above are above
+    :data:`SIGN_MARGIN`, ``k_pos``;
     wholly healthy: every node up to its highest cell's top below ``-SIGN_MARGIN``, ``k_neg`` (any cut: a sample
     below or above the box is less than the node it is clamped to).
     """

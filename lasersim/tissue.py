@@ -185,6 +185,8 @@ def _regular_axis(values, name: str) -> tuple[np.ndarray, float]:
     return axis, step
 
 
+MAX_SIGN_NODES = 32767
+"""The most z nodes of a field the compiled over-cut takes (its sign tables hold int16 node indices)."""
 _QUERY_OFFSET = (0.3183098861837907e-6, 0.2718281828459045e-6)
 """Offset of the query points from the grid nodes, in grid steps: no query lies on a mesh edge."""
 
@@ -468,8 +470,10 @@ class TissueState:
         self.damage_threshold = as_positive(damage_threshold, "damage_threshold")
         self._kernel = _resolve_kernel(kernel)
         self._fractions = np.linspace(0.0, 1.0, self.depth_samples + 1)
-        # the compiled over-cut and field queries: for the SDF itself (a subclass may override value())
-        self._compiled_field = self._kernel == "numba" and type(field) is SignedDistanceField
+        # the compiled over-cut and field queries: for the SDF itself (a subclass may override value()) of at most
+        # MAX_SIGN_NODES nodes along z (the over-cut's int16 sign tables; a finer field takes the numpy over-cut)
+        self._compiled_field = (self._kernel == "numba" and type(field) is SignedDistanceField
+                                and field.values.shape[2] <= MAX_SIGN_NODES)
         self._field_arrays: tuple | None = None  # the field's arrays for the compiled over-cut, on first use
         self.cell_area = self._dx * self._dy
         self._support: tuple = (None, 0.0, 0.0)  # (profile, cutoff, the profile's support radius there): _window

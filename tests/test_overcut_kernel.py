@@ -136,19 +136,20 @@ def test_a_window_of_the_grids_gives_the_window_views_lengths():
 
 @pytest.mark.parametrize("samples", [1, 2, 4])
 def test_cuts_ending_at_the_nodes_next_to_a_sign_change_give_the_reference_lengths(samples):
-    # a field whose sign flips between two z nodes in every column: cuts whose ends lie on, an ulp above and an ulp
-    # below the nodes around the flip, where the samples' own cells decide (shortcut or sampling)
+    # a field whose sign flips between two z nodes in every column (target above, healthy below): cuts whose ends
+    # lie on, an ulp either side of and between the nodes around the flip, where the samples' own cells decide
     spacing = np.array([2e-4, 3e-4, 1e-4])
     origin = np.array([-3.2e-3, -3.2e-3, -1.6e-3])
     shape = (33, 23, 17)
     z = origin[2] + spacing[2] * np.arange(shape[2])
-    values = np.broadcast_to(-(z - z[8] - 0.5e-4), shape).copy()  # healthy (negative) above the flip at z[8] + 0.05 mm
+    values = np.broadcast_to(z - z[8] - 0.5e-4, shape).copy()  # healthy (negative) below the flip at z[8] + 0.05 mm
     field = SignedDistanceField(values, origin, spacing)
     state = TissueState(AXIS, AXIS, np.zeros((61, 61)), field, depth_samples=samples, kernel="numba")
     arrays = field_arrays(field)
     k_pos, k_neg = overcut_kernel.column_signs(state.x, state.y, *arrays)
     rng = np.random.default_rng(samples)
-    ends = np.concatenate([[node, np.nextafter(node, -1.0), np.nextafter(node, 1.0)] for node in z[5:12]])
+    nodes = z[5:12]
+    ends = np.concatenate([nodes, np.nextafter(nodes, -1.0), np.nextafter(nodes, 1.0), nodes[:-1] + 0.37 * spacing[2]])
     old = rng.choice(ends, (61, 61))
     new = np.minimum(old, rng.choice(ends, (61, 61)))
     healthy = overcut_kernel.overcut_depths(state.x, state.y, old, new, state._fractions, k_pos, k_neg, *arrays)
@@ -157,6 +158,24 @@ def test_cuts_ending_at_the_nodes_next_to_a_sign_change_give_the_reference_lengt
     cut = old - new
     assert ((expected == 0.0) & (cut > 0)).any() and ((expected == cut) & (cut > 0)).any()
     assert ((expected > 0.0) & (expected < cut)).any()
+    # the shortcuts decide the cuts whose first (last) sample's cell is the first wholly target (last wholly healthy)
+    # one: the tightest they may take
+    z0, scale, nz = arrays[1][2], arrays[2][2], shape[2]
+    t = state._fractions
+    decided = {"target": 0, "whole": 0}
+    for top, bottom, pos, neg in zip(old.ravel(), new.ravel(), k_pos.ravel(), k_neg.ravel()):
+        is_cut, target, whole = overcut_kernel._shortcuts(top, bottom, pos, neg, z0, scale, nz - 1.0 - 1e-9, nz,
+                                                         t[0], t[-1])
+        first = overcut_kernel._cell(bottom + (top - bottom) * t[0], z0, scale, nz)
+        last = overcut_kernel._cell(bottom + (top - bottom) * t[-1], z0, scale, nz)
+        assert not (target and whole)
+        decided["target"] += bool(target and first == pos)
+        decided["whole"] += bool(whole and last + 1 == neg)
+        if is_cut and first >= pos:
+            assert target
+        if is_cut and last + 1 <= neg:
+            assert whole or target
+    assert decided["target"] > 0 and decided["whole"] > 0
 
 
 def test_the_sign_table_is_int16_and_refuses_a_field_beyond_its_range():
@@ -167,3 +186,21 @@ def test_the_sign_table_is_int16_and_refuses_a_field_beyond_its_range():
     with pytest.raises(ParameterError, match="32767 nodes along z"):
         overcut_kernel.column_signs(AXIS[:3], AXIS[:3], tall, origin, inverse, spacing)
     assert overcut_kernel.column_signs(AXIS[:3], AXIS[:3], tall[:, :, :32767], origin, inverse, spacing)[0].max() == 32767
+
+
+def test_a_field_beyond_the_sign_tables_range_takes_the_numpy_over_cut():
+    # 32768 z nodes: the compiled tissue books its over-cut with the numpy integral, the same volumes as the numpy
+    # kernel's state (no error, as before the tables were int16); 32767 nodes still take the compiled over-cut
+    spacing = np.array([3e-3, 3e-3, 1e-7])
+    origin = np.array([-3e-3, -3e-3, -3.2767e-3])
+
+    def field(nz: int) -> SignedDistanceField:
+        z = origin[2] + spacing[2] * np.arange(nz)
+        return SignedDistanceField(np.broadcast_to(-(z + 5e-4), (3, 3, nz)).copy(), origin, spacing)
+
+    assert TissueState(AXIS, AXIS, np.zeros((61, 61)), field(32767), kernel="numba")._compiled_field
+    tall = field(32768)
+    states = [TissueState(AXIS, AXIS, np.zeros((61, 61)), tall, kernel=kernel) for kernel in ("numba", "numpy")]
+    assert not states[0]._compiled_field
+    results = [s.apply_pulse([0.0, 0.0, 0.0], [0.2, 0.0, -np.sqrt(0.96)], default_beam()) for s in states]
+    assert results[0].volumes == results[1].volumes and results[0].volumes.overcut > 0.0
