@@ -41,7 +41,7 @@ from numba.extending import intrinsic
 from lasersim.carving_kernel import image_heights
 from lasersim.envs.heightfield_kernel import holds, in_range, normalised, show_window
 from lasersim.field_kernel import bilinear, lattice_points, patch_values, sdf_value
-from lasersim.overcut_kernel import overcut_depths_into
+from lasersim.overcut_kernel import overcut_window
 from lasersim.pairwise_sum import BLOCK, UNROLL, block_sum
 from lasersim.units import MM3_PER_M3, MM_PER_M
 
@@ -286,7 +286,7 @@ def window_volumes(heights: np.ndarray, r0: int, c0: int, new: np.ndarray, xs: n
                    cut: np.ndarray) -> tuple[float, float]:
     """The removed and healthy sums (m) of the window at (``r0``, ``c0``) carved to ``new`` (m, n), as ``np.sum`` sums.
 
-    Writes each column's over-cut depth into ``healthy`` (m, n) (:func:`lasersim.overcut_kernel.overcut_depths`) and
+    Writes each column's over-cut depth into ``healthy`` (m, n) (:func:`lasersim.overcut_kernel.overcut_window`) and
     its cut :math:`h - h_{new}` into ``cut`` (>= m n, row by row): scratch arrays the caller reuses.
     """
     m, n = new.shape
@@ -294,10 +294,21 @@ def window_volumes(heights: np.ndarray, r0: int, c0: int, new: np.ndarray, xs: n
         row, carved, out = heights[r0 + i, c0:c0 + n], new[i], cut[i * n:(i + 1) * n]
         for j in range(n):
             out[j] = row[j] - carved[j]
-    rows, cols = slice(r0, r0 + m), slice(c0, c0 + n)
-    overcut_depths_into(xs, ys, heights[rows, cols], new, fractions, k_pos[rows, cols], k_neg[rows, cols], values,
-                        origin, inv_spacing, spacing, healthy)
-    return 0.0 + pairwise_sum(cut, 0, m * n), pairwise_total(healthy)
+    overcut_window(xs, ys, heights, r0, c0, new, fractions, k_pos, k_neg, values, origin, inv_spacing, spacing, healthy)
+    return 0.0 + pairwise_sum(cut, 0, m * n), pairwise_total(healthy) if _any_nonzero(healthy) else 0.0
+
+
+@numba.njit(cache=True)
+def _any_nonzero(values: np.ndarray) -> bool:
+    """Whether a C-contiguous array holds a value other than 0 (a NaN counts); without a branch (vectorised).
+
+    The over-cut lengths are +0 or positive (never -0), so without one their ``np.sum`` is 0.0.
+    """
+    flat = values.ravel()
+    found = False
+    for k in range(flat.size):
+        found |= flat[k] != 0.0
+    return found
 
 
 @numba.njit(cache=True)
@@ -359,12 +370,12 @@ def store_window(
     healthy: np.ndarray, block: np.ndarray, z_frame: float, hfield_scale: float, twin: np.ndarray, row_stride: int,
     col_stride: int, patch: np.ndarray, patch_row: int, patch_col: int,
 ) -> None:
-    """The write-back and commit of a window whose heights the heightfield holds (checked by the caller), in one pass.
+    """The write-back and commit of a window whose heights the heightfield holds (checked by the caller).
 
-    Node by node, MuJoCo's ``block`` value (:func:`~lasersim.envs.heightfield_kernel.normalised`, as
-    :func:`~lasersim.envs.heightfield_kernel.write_window` stores it) and
-    :meth:`lasersim.tissue.TissueState.commit`'s arrays: the heights, and ``overcut`` gains ``healthy``, read
-    only where that is not zero (adding a zero changes no over-cut depth: they are sums of non-negative lengths
+    Row by row, in a loop without a branch (vectorised), MuJoCo's ``block`` value
+    (:func:`~lasersim.envs.heightfield_kernel.normalised`, as :func:`~lasersim.envs.heightfield_kernel.write_window`
+    stores it) and :meth:`lasersim.tissue.TissueState.commit`'s heights; ``overcut`` gains ``healthy`` only in the
+    rows where that is not all zero (adding a zero changes no over-cut depth: they are sums of non-negative lengths
     from +0, never -0, so most of the window's over-cut rows stay out of cache); then ``row_top`` (each row's
     highest node) is :func:`_row_top`'s for a row whose highest node lay in the window (else it stays the highest:
     heights only fall in a pulse, ``new`` <= the old window); then the twin and patch
@@ -373,17 +384,20 @@ def store_window(
     m, n = new.shape
     for i in range(m):
         top = row_top[r0 + i]
-        reached = False  # whether the row's highest node may lie in the window (else it stays the highest)
-        line, gain, out, stored, depth = new[i], healthy[i], heights[r0 + i], block[r0 + i], overcut[r0 + i]
-        for j in range(n):
+        reached = gained = False  # whether the row's highest node may lie in the window, whether it gains over-cut
+        line, gain, out, stored = new[i], healthy[i], heights[r0 + i, c0:c0 + n], block[r0 + i, c0:c0 + n]
+        for j in range(n):  # without a branch: vectorised
             value = line[j]
-            stored[c0 + j] = normalised(value, z_frame, hfield_scale)
-            reached |= out[c0 + j] >= top
-            out[c0 + j] = value
-            if gain[j] != 0.0:
-                depth[c0 + j] += gain[j]
+            stored[j] = normalised(value, z_frame, hfield_scale)
+            reached |= out[j] >= top
+            out[j] = value
+            gained |= gain[j] != 0.0
+        if gained:  # (adding a zero changes no depth: vectorised)
+            depth = overcut[r0 + i, c0:c0 + n]
+            for j in range(n):
+                depth[j] += gain[j]
         if reached:
-            row_top[r0 + i] = _row_top(out, c0, c0 + n, top)
+            row_top[r0 + i] = _row_top(heights[r0 + i], c0, c0 + n, top)
     show_window(block, r0, c0, m, n, twin, row_stride, col_stride, patch, patch_row, patch_col)
 
 
@@ -454,7 +468,7 @@ def _clip32(value: float, limit: float) -> np.float32:
 ARRAYS = ("heights", "overcut", "raster", "lit", "observation_offsets", "row_top", "x", "y", "origin", "inv_spacing",
           "spacing", "fractions", "contour_offsets", "block", "twin", "patch", "k_pos", "k_neg", "values")
 """The per-env arrays of the address table, in its column order: float64 2-D (heights to observation_offsets),
-float64 1-D (row_top to contour_offsets), float32 2-D (the heightfield's blocks), int64 2-D (the sign tables),
+float64 1-D (row_top to contour_offsets), float32 2-D (the heightfield's blocks), int16 2-D (the sign tables),
 float64 3-D (the field's values)."""
 (I_HEIGHTS, I_OVERCUT, I_RASTER, I_LIT, I_OBS_OFFSETS, I_ROW_TOP, I_X, I_Y, I_ORIGIN, I_INV_SPACING, I_SPACING,
  I_FRACTIONS, I_CONTOUR, I_BLOCK, I_TWIN, I_PATCH, I_K_POS, I_K_NEG, I_VALUES) = range(len(ARRAYS))
@@ -492,9 +506,9 @@ def _f4(table: np.ndarray, shapes: np.ndarray, i: int, k: int) -> np.ndarray:
 
 
 @numba.njit(cache=True)
-def _i8(table: np.ndarray, shapes: np.ndarray, i: int, k: int) -> np.ndarray:
-    """Env ``i``'s int64 2-D array ``k`` of the table."""
-    return numba.carray(_pointer(table[i, k]), (shapes[i, k, 0], shapes[i, k, 1]), np.int64)
+def _i2(table: np.ndarray, shapes: np.ndarray, i: int, k: int) -> np.ndarray:
+    """Env ``i``'s int16 2-D array ``k`` of the table."""
+    return numba.carray(_pointer(table[i, k]), (shapes[i, k, 0], shapes[i, k, 1]), np.int16)
 
 
 @numba.njit(cache=True)
@@ -685,7 +699,7 @@ def batch_carve_commit(
         healthy = scratch_healthy[:m * n].reshape((m, n))
         cut, overcut = window_volumes(
             heights, r0, c0, new, _f8_1d(table, shapes, i, I_X)[c0:c1], _f8_1d(table, shapes, i, I_Y)[r0:r1],
-            _f8_1d(table, shapes, i, I_FRACTIONS), _i8(table, shapes, i, I_K_POS), _i8(table, shapes, i, I_K_NEG),
+            _f8_1d(table, shapes, i, I_FRACTIONS), _i2(table, shapes, i, I_K_POS), _i2(table, shapes, i, I_K_NEG),
             values, origin, inv_spacing, spacing, healthy, scratch_cut)
         removed, overcut = cut * grid[4], overcut * grid[4]
         results[i, 0] = cost if contour[i] else np.nan

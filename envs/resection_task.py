@@ -75,14 +75,17 @@ STALE_WINDOWS = 16
 NOISE_BLOCK = 32
 """Pulses whose noise is drawn at once (:meth:`ResectionTask._draws`)."""
 REWARD_KEYS = ("reward_removed_target", "reward_overcut", "reward_critical", "reward_pulse")
+_FLOAT32 = np.dtype(np.float32)
+"""The action space's dtype (an equal descriptor of another identity takes :func:`~lasersim.validation.as_array`)."""
 
 
 class _Aim(NamedTuple):
-    """A command's fields as :meth:`ResectionTask.fire` reads them (checked by the task that made them)."""
+    """A command's fields as :meth:`ResectionTask.fire` reads them (checked by the task that made them): the angle's
+    and the centre's Python floats (lists, as :meth:`ResectionTask._noisy` takes them) or float64 arrays."""
 
-    theta: np.ndarray
+    theta: list[float] | np.ndarray
     amplitude: float
-    center: np.ndarray
+    center: list[float] | np.ndarray
 
 
 @dataclass(frozen=True)
@@ -278,25 +281,26 @@ class ResectionTask:
             NonFiniteError: NaN or infinity.
             ParameterError: a complex action.
         """
-        return PulseCommand(*self._decode(action))
+        theta, amplitude, center = self._decode(action)
+        return PulseCommand(np.array(theta), amplitude, np.array(center))
 
     def _decode(self, action) -> _Aim:
         """:meth:`decode_action`'s (theta, amplitude, centre), in Python floats (the same IEEE operations as numpy's
         on the (2,) halves of the boxes, and ``np.clip``'s values)."""
         values = None
-        if type(action) is np.ndarray and action.dtype == np.float32 and action.shape == (self.action_dim,):
+        if type(action) is np.ndarray and action.dtype is _FLOAT32 and action.shape == (self.action_dim,):
             values = action.tolist()  # the action space's: its Python floats are the float32 values, exactly
             values = values if all(map(math.isfinite, values)) else None  # else as_array names the error
         if values is None:
             if np.iscomplexobj(action):
                 raise ParameterError("action must be real, got a complex array")
             values = as_array(action, "action", (self.action_dim,)).tolist()
-        a = [min(max(value, -1.0), 1.0) for value in values]
+        a = [value if -1.0 <= value <= 1.0 else (-1.0 if value < -1.0 else 1.0) for value in values]  # min(max())
         (mx, my), (sx, sy) = self._box_middle, self._box_size
         (tx, ty), (hx, hy) = self._theta_middle, self._theta_half
         fraction = max((1.0 + a[4]) / 2, MIN_AMPLITUDE_FRACTION)
-        return _Aim(np.array([tx + a[2] * hx, ty + a[3] * hy, self.theta_z]),
-                    float(fraction * self.nominal_beam.amplitude), np.array([mx + a[0] * sx / 2, my + a[1] * sy / 2]))
+        return _Aim([tx + a[2] * hx, ty + a[3] * hy, self.theta_z], float(fraction * self.nominal_beam.amplitude),
+                    [mx + a[0] * sx / 2, my + a[1] * sy / 2])
 
     def command(self, action) -> PulseCommand:
         """A policy's command (angle clipped into the box, centre into the centre box) or an action's."""
@@ -329,10 +333,10 @@ class ResectionTask:
         theta, amplitude, center = self._noisy(command.theta, amplitude, command.center)
         surgery, contour = self.surgery, self.config.contour_cost
         try:
-            record = self._pulse.fire(surgery, theta, amplitude, center, contour) if (
+            record = self._pulse.fire_values(surgery, theta, amplitude, center, contour) if (
                 self.compiled and compiled_pulse.supports(surgery)) else None
             if record is None:  # the surgery's own path (the reference; a pulse the compiled path leaves to it)
-                record = surgery.fire(theta, amplitude, center=center, contour_cost=contour)
+                record = surgery.fire(np.array(theta), amplitude, center=np.array(center), contour_cost=contour)
         except (BeamMissError, ConfigError):  # a miss, or a cut deeper than the heightfield holds: nothing carved
             record = None
         self.steps += 1
@@ -343,24 +347,25 @@ class ResectionTask:
         self.metrics = self._metrics((slice(0, 0), slice(0, 0)) if record is None else record.window)
         return record, previous
 
-    def _noisy(self, theta: np.ndarray, amplitude: float, center: np.ndarray) -> tuple[np.ndarray, float, np.ndarray]:
-        """The next pulse's (theta, amplitude, centre) with its noise, when randomised (fresh float64 arrays).
+    def _noisy(self, theta, amplitude: float, center) -> tuple[list[float], float, list[float]]:
+        """The next pulse's (theta, amplitude, centre) with its noise, when randomised, in Python floats (fresh lists).
 
-        ``theta`` (3,) and ``center`` (2,) are finite vectors, float64 as :meth:`fire` gets them (a command's).
+        ``theta`` (3,) and ``center`` (2,) are finite vectors: float64 arrays as :meth:`fire` gets them (a command's),
+        or :meth:`_decode`'s lists of checked floats.
 
         Five standard normal draws of the stream ``[seed, 2, pulse]``: the amplitude's factor, the
         centre's and the angles' offsets (``standard_normal(5)``: ``normal()``'s draws in turn), added
         in Python floats (numpy's ``center += sd * z[1:3]`` and ``theta[:2] += sd * z[3:5]``, element by
         element: the same IEEE operations).
         """
+        tx, ty, tz = theta if type(theta) is list else as_array(theta, "theta", (3,)).tolist()
+        cx, cy = center if type(center) is list else as_array(center, "center", (2,)).tolist()
         if not self.randomized:
-            return as_array(theta, "theta", (3,)).copy(), amplitude, as_array(center, "center", (2,)).copy()
+            return [tx, ty, tz], amplitude, [cx, cy]
         c, z = self.config, self._draws()
-        (tx, ty, tz), (cx, cy) = as_array(theta, "theta", (3,)).tolist(), as_array(center, "center", (2,)).tolist()
         amplitude *= max(1.0 + c.pulse_amplitude_cv * z[0], MIN_AMPLITUDE_FRACTION)
         spot, angle = c.pointing_sd, c.pointing_angle_sd
-        return (np.array([tx + angle * z[3], ty + angle * z[4], tz]), amplitude,
-                np.array([cx + spot * z[1], cy + spot * z[2]]))
+        return [tx + angle * z[3], ty + angle * z[4], tz], amplitude, [cx + spot * z[1], cy + spot * z[2]]
 
     def _draws(self) -> list[float]:
         """The pulse's ``standard_normal(5)`` of the stream ``[seed, 2, pulse]`` (Python floats), drawn with those of
@@ -388,14 +393,13 @@ class ResectionTask:
         """
         if pulse is not None and (pulse[0].stop <= pulse[0].start or pulse[1].stop <= pulse[1].start):
             return {**self.metrics, "n_pulses": self.steps, "wall_s": time.perf_counter() - self._start}  # no change
-        rows, cols = self.target.window
         tissue = self.surgery.tissue
         heights, pristine = tissue.heights, tissue.pristine
-        current = heights[rows, cols]
         if pulse is None:
             from lasersim.pairwise_sum import PairwiseSum, buffer_chunk  # numba: on first use
 
-            metrics = self.target.grid.metrics(current)
+            rows, cols = self.target.window
+            metrics = self.target.grid.metrics(heights[rows, cols])
             self._cut = pristine - heights
             inner = self._cut[rows, cols]  # its np.sum runs through numpy's buffer unless contiguous
             self._inner_cut = inner.ravel().copy()
@@ -404,9 +408,8 @@ class ResectionTask:
             self._cut_book = lazy_module("lasersim.resection_kernel").cut_book(
                 self._cut, self._cut_sums[0].arrays, (rows.start, rows.stop, cols.start, cols.stop), self._inner_cut,
                 self._cut_sums[1].arrays)
-        else:  # only the pulse's window changed: the grid scores the columns in it whose heights did
-            metrics = self.target.grid.metrics(current, (_within(rows, pulse[0]), _within(cols, pulse[1])))
-            lazy_module("lasersim.resection_kernel").book_cut(
+        else:  # only the pulse's window changed: the grid scores the columns in it whose heights did, the cut booked
+            metrics = self.target.grid.metrics_with_cut(
                 self._cut_book, pristine, heights, (pulse[0].start, pulse[0].stop, pulse[1].start, pulse[1].stop))
         total, inside = (part.total for part in self._cut_sums)  # np.sum of the cut and of its window, bit for bit
         outside = (total - inside) * tissue.cell_area * MM3_PER_M3
@@ -448,7 +451,7 @@ class ResectionTask:
         self._seen = len(windows)
         keys = ("surface_depth_mm", "target_thickness_mm", "critical_depth_mm", "budget", "completeness")
         return dict(zip(keys, lazy_module("lasersim.resection_map_kernel").observe(
-            self._map_state, self.surgery.tissue.heights, pending, self.steps / self.target.budget)))
+            self._map_state, self.surgery.tissue._heights, pending, self.steps / self.target.budget)))  # read only
 
     # -- reward and episode end ----------------------------------------------------------------
     def reward(self, previous: dict[str, float]) -> tuple[float, dict[str, float]]:
@@ -480,7 +483,9 @@ class ResectionTask:
         ``wall_s`` (the episode's wall time so far, in :attr:`metrics` and ``lasersim resect``'s
         metrics.json) is left out: an info must be the same for the same seed and actions.
         """
-        return {**reward_info, **_seeded(self.metrics), "pulse_void": record is None, "budget": self.target.budget}
+        info = {**reward_info, **self.metrics, "pulse_void": record is None, "budget": self.target.budget}
+        info.pop("wall_s", None)  # _seeded's, without a second dict
+        return info
 
     def reset_info(self) -> dict[str, Any]:
         """The info of a reset: the lesion, the budget, the zero reward components and the metrics."""
@@ -500,12 +505,6 @@ class ResectionTask:
 def _seeded(metrics: dict[str, float]) -> dict[str, float]:
     """The metrics without the wall time (what the seed fixes)."""
     return {key: value for key, value in metrics.items() if key != "wall_s"}
-
-
-def _within(outer: slice, part: slice) -> slice:
-    """The overlap of ``part`` with the window ``outer`` (grid indices), in the window's coordinates (maybe empty)."""
-    start = min(max(part.start, outer.start), outer.stop) - outer.start
-    return slice(start, max(start, min(part.stop, outer.stop) - outer.start))
 
 
 def _shifted(field: SignedDistanceField, shift: np.ndarray) -> SignedDistanceField:

@@ -23,6 +23,7 @@ from __future__ import annotations
 import numba
 import numpy as np
 
+from lasersim.errors import ParameterError
 from lasersim.field_kernel import axis_cell, outside_distance, trilinear
 
 
@@ -47,12 +48,18 @@ def column_signs(
     outside it): every point between nodes m and m + 1 is a convex combination of :math:`P_m` and
     :math:`P_{m+1}`. ``k_pos`` (rows, cols) is the lowest node index from which every node up is above
     :data:`SIGN_MARGIN` (nz when none), ``k_neg`` the highest up to which every node is below
-    ``-SIGN_MARGIN`` (-1 when none).
+    ``-SIGN_MARGIN`` (-1 when none); int16 (a pulse reads a quarter of the bytes int64 tables would take).
+
+    Raises:
+        ParameterError: a field of more than 32767 nodes along z (int16 indices; :class:`~lasersim.tissue.TissueState`
+            takes such a field on the numpy over-cut, ``MAX_SIGN_NODES``).
     """
     nx, ny, nz = values.shape
+    if nz > 32767:
+        raise ParameterError("the over-cut's sign table takes a field of at most 32767 nodes along z")
     rows, cols = ys.size, xs.size
-    k_pos = np.empty((rows, cols), dtype=np.int64)
-    k_neg = np.empty((rows, cols), dtype=np.int64)
+    k_pos = np.empty((rows, cols), dtype=np.int16)
+    k_neg = np.empty((rows, cols), dtype=np.int16)
     for r in range(rows):
         iy, cy, j, ty = axis_cell(ys[r], origin[1], inv_spacing[1], ny)
         for c in range(cols):
@@ -81,12 +88,12 @@ def overcut_depths(
     """Healthy length of each column (rows, cols) of a window cut from ``old`` to ``new`` at (xs[col], ys[row]), m.
 
     The field is ``(values, origin, inv_spacing, spacing)`` (:func:`lasersim.field_kernel.field_arrays`);
-    ``k_pos``, ``k_neg`` are :func:`column_signs` of the window's columns. A column whose cut lies
-    (with a node's slack each side) inside the box where the field is one sign takes the integral's value there
-    without sampling: 0 where it is target, the whole length where it is healthy (each fraction is then exactly
-    1); a cut reaching below or above the box takes the whole length where every node from 0 to its samples'
-    highest cell's top (found as the samples find them) is below ``-SIGN_MARGIN``. Otherwise its cell and
-    fractions in x and y are found once for its samples.
+    ``k_pos``, ``k_neg`` are :func:`column_signs` of the window's columns. A cut takes the integral's value
+    without sampling where the field is one sign along it (:func:`_shortcuts`): the whole length where every node
+    from 0 to its samples' highest cell's top (found as the samples find them) is below ``-SIGN_MARGIN`` (each
+    fraction is then exactly 1), 0 where it lies (by :data:`_SLACK` of a node index each side) inside the box and every node from
+    its samples' lowest cell up is above ``SIGN_MARGIN``. Otherwise its cell and fractions in x and y are found once
+    for its samples.
 
     The shortcuts give the samples' own lengths: a sample in the box along z is the column's profile between its
     cell's two nodes, less the same distance to the box (x and y) as the table's nodes, so within the rounding
@@ -105,36 +112,61 @@ def overcut_depths_into(
     k_neg: np.ndarray, values: np.ndarray, origin: np.ndarray, inv_spacing: np.ndarray, spacing: np.ndarray,
     healthy: np.ndarray,
 ) -> None:
-    """:func:`overcut_depths` written into ``healthy`` (rows, cols), zeroed first (a caller's scratch, reused)."""
-    rows, cols = old.shape
+    """:func:`overcut_depths` written into ``healthy`` (rows, cols), every element.
+
+    Window views (a grid's ``[rows, cols]``) are copied first (C-contiguous rows: :func:`overcut_window`'s first loop
+    nest is vectorised only over them, the copies cost less than the loop without it).
+    """
+    overcut_window(xs, ys, np.ascontiguousarray(old), 0, 0, np.ascontiguousarray(new), t, np.ascontiguousarray(k_pos),
+                   np.ascontiguousarray(k_neg), values, origin, inv_spacing, spacing, healthy)
+
+
+@numba.njit(cache=True)
+def overcut_window(
+    xs: np.ndarray, ys: np.ndarray, old: np.ndarray, row0: int, col0: int, new: np.ndarray, t: np.ndarray,
+    k_pos: np.ndarray, k_neg: np.ndarray, values: np.ndarray, origin: np.ndarray, inv_spacing: np.ndarray,
+    spacing: np.ndarray, healthy: np.ndarray,
+) -> None:
+    """:func:`overcut_depths_into` of the window at (``row0``, ``col0``) of the grids ``old``, ``k_pos``, ``k_neg``.
+
+    ``new`` and ``healthy`` are the window's (rows, cols). Row by row, a first loop without branches (vectorised:
+    the grids' rows are read as 1-D views, contiguous for C-contiguous grids) writes every column its shortcut's
+    length (:func:`_shortcuts`: 0, the whole cut, or 0 for now) and notes whether the row has a cut no shortcut
+    decides; only such a row is visited again, column by column, to sample those cuts.
+    """
+    rows, cols = new.shape
     nx, ny, nz = values.shape
     k = t.size - 1
+    z0, scale = origin[2], inv_spacing[2]
+    roof = nz - 1.0 - _SLACK
+    first, last = t[0], t[k]
+    pending = np.empty(rows, np.bool_)
+    for r in range(rows):  # apart from the sampling below: a loop nest LLVM vectorises
+        tops, bottoms = old[row0 + r, col0:col0 + cols], new[r]
+        pos, neg, out = k_pos[row0 + r, col0:col0 + cols], k_neg[row0 + r, col0:col0 + cols], healthy[r]
+        undecided = False
+        for c in range(cols):
+            cut, target, whole = _shortcuts(tops[c], bottoms[c], pos[c], neg[c], z0, scale, roof, nz, first, last)
+            healthy_cut = cut & whole
+            length = (tops[c] - bottoms[c]) * float(k) / k
+            out[c] = length if healthy_cut else 0.0  # (as one expression LLVM does not vectorise it)
+            undecided |= cut & ~(target | whole)
+        pending[r] = undecided
     phi = np.empty(k + 1)
-    healthy[:] = 0.0
     for r in range(rows):
+        if not pending[r]:
+            continue
+        tops, bottoms = old[row0 + r, col0:col0 + cols], new[r]
+        pos, neg, out = k_pos[row0 + r, col0:col0 + cols], k_neg[row0 + r, col0:col0 + cols], healthy[r]
         iy, cy, j, ty = axis_cell(ys[r], origin[1], inv_spacing[1], ny)
         for c in range(cols):
-            top, bottom = old[r, c], new[r, c]
-            if not top - bottom > 0.0:
+            top, bottom = tops[c], bottoms[c]
+            cut, target, whole = _shortcuts(top, bottom, pos[c], neg[c], z0, scale, roof, nz, first, last)
+            if not cut or target or whole:
                 continue
-            low = (bottom - origin[2]) * inv_spacing[2]
-            high = (top - origin[2]) * inv_spacing[2]
-            if low > _SLACK and high < nz - 1.0 - _SLACK:  # every sample inside the box
-                # the nodes the samples' cells span, with a node's slack each side for the rounding of z
-                if max(int(low) - 1, 0) >= k_pos[r, c]:
-                    continue
-                if min(int(high) + 2, nz - 1) <= k_neg[r, c]:
-                    healthy[r, c] = (top - bottom) * float(k) / k
-                    continue
-            else:  # a sample may lie below or above the box: the samples' highest cell, as they find it (the last
-                # sample's: the fractions t ascend and a sample's cell does not fall as its z rises)
-                highest = axis_cell(bottom + (top - bottom) * t[k], origin[2], inv_spacing[2], nz)[2]
-                if highest + 1 <= k_neg[r, c]:  # every sample healthy
-                    healthy[r, c] = (top - bottom) * float(k) / k
-                    continue
             ix, cx, i, tx = axis_cell(xs[c], origin[0], inv_spacing[0], nx)
             for s in range(k + 1):
-                iz, cz, cell, tz = axis_cell(bottom + (top - bottom) * t[s], origin[2], inv_spacing[2], nz)
+                iz, cz, cell, tz = axis_cell(bottom + (top - bottom) * t[s], z0, scale, nz)
                 phi[s] = trilinear(values, i, j, cell, tx, ty, tz)
                 if ix != cx or iy != cy or iz != cz:
                     phi[s] -= outside_distance((ix - cx) * spacing[0], (iy - cy) * spacing[1], (iz - cz) * spacing[2])
@@ -142,4 +174,33 @@ def overcut_depths_into(
             for s in range(k):
                 a, b = phi[s], phi[s + 1]
                 total += min(1.0, max(0.0, -min(a, b)) / max(abs(a - b), 1e-300))
-            healthy[r, c] = (top - bottom) * total / k
+            out[c] = (top - bottom) * total / k
+
+
+@numba.njit(cache=True, inline="always")
+def _shortcuts(top: float, bottom: float, pos: int, neg: int, z0: float, scale: float, roof: float, nz: int,
+               first: float, last: float) -> tuple[bool, bool, bool]:
+    """Whether a column is cut (``top - bottom > 0``), wholly target, wholly healthy (:func:`overcut_depths`).
+
+    From the cells of its first and last samples (fractions ``first``, ``last``), as they find them: a sample's cell
+    does not fall as its z rises, so theirs bound every sample's. Wholly target: a cut inside the box (by
+    :data:`_SLACK` of a node index each side) whose lowest cell's nodes and every node above are above
+    :data:`SIGN_MARGIN`, ``k_pos``;
+    wholly healthy: every node up to its highest cell's top below ``-SIGN_MARGIN``, ``k_neg`` (any cut: a sample
+    below or above the box is less than the node it is clamped to).
+    """
+    length = top - bottom
+    low, high = (bottom - z0) * scale, (top - z0) * scale
+    inside = (low > _SLACK) & (high < roof)
+    target = inside & (_cell(bottom + length * first, z0, scale, nz) >= pos)
+    whole = ~target & (_cell(bottom + length * last, z0, scale, nz) + 1 <= neg)
+    return length > 0.0, target, whole
+
+
+@numba.njit(cache=True, inline="always")
+def _cell(z: float, z0: float, scale: float, nz: int) -> int:
+    """:func:`~lasersim.field_kernel.axis_cell`'s cell of ``z`` along z (0 for a NaN: a conversion defined for any
+    float, without a branch)."""
+    index = (z - z0) * scale
+    index = index if index > 0.0 else 0.0
+    return min(int(index if index < nz - 1.0 else nz - 1.0), nz - 2)

@@ -185,6 +185,8 @@ def _regular_axis(values, name: str) -> tuple[np.ndarray, float]:
     return axis, step
 
 
+MAX_SIGN_NODES = 32767
+"""The most z nodes of a field the compiled over-cut takes (its sign tables hold int16 node indices)."""
 _QUERY_OFFSET = (0.3183098861837907e-6, 0.2718281828459045e-6)
 """Offset of the query points from the grid nodes, in grid steps: no query lies on a mesh edge."""
 
@@ -423,6 +425,37 @@ def _lit_heights(
     return lit
 
 
+_NO_HIGHEST = (-1, 0, 0.0)
+"""No highest node kept (:meth:`TissueState._extremes` searches the rows)."""
+
+
+def _node_range(start: float, size: int, step: float, center: float, half_width: float) -> slice:
+    """The nodes of an axis (first node ``start``, ``size`` nodes, ``step`` apart, m) within ``half_width`` of
+    ``center`` (m), a tolerance of 1e-9 steps each side."""
+    lo = math.ceil((center - half_width - start) / step - 1e-9)
+    hi = math.floor((center + half_width - start) / step + 1e-9) + 1
+    lo = 0 if lo < 0 else size if lo > size else lo  # min(max(lo, 0), size) of ints, without the calls
+    hi = 0 if hi < 0 else size if hi > size else hi
+    return slice(lo, hi if hi > lo else lo)
+
+
+def _axis_window(c: float, v_i: float, v_z: float, rise: tuple[float, float, float], s_max: float, amplitude: float,
+                 start: float, size: int, step: float) -> slice:
+    """:meth:`TissueState._window`'s nodes along one axis: the axis's crossings of the heights ``c_z + rise`` (m) off
+    the centre's coordinate ``c``, widened by the reach; the axis's nodes as :func:`_node_range`'s."""
+    low = high = rise[0] * v_i / v_z
+    for offset in (rise[1] * v_i / v_z, rise[2] * v_i / v_z):  # min() and max(): the first of equal values kept
+        if offset < low:
+            low = offset
+        if offset > high:
+            high = offset
+    reach = s_max * math.sqrt(1.0 + v_i ** 2 / v_z ** 2) + amplitude * abs(v_i)
+    low, high = c + low - reach, c + high + reach
+    if not math.isfinite(high - low):  # e.g. an amplitude near the float range: no window, no NaN index
+        raise ParameterError(f"a pulse of amplitude {amplitude:g} m reaches no finite window of the grid")
+    return _node_range(start, size, step, 0.5 * (low + high), 0.5 * (high - low))
+
+
 class TissueState:
     """Heights on a regular grid, carved by Gaussian pulses, with volume bookkeeping.
 
@@ -468,8 +501,10 @@ class TissueState:
         self.damage_threshold = as_positive(damage_threshold, "damage_threshold")
         self._kernel = _resolve_kernel(kernel)
         self._fractions = np.linspace(0.0, 1.0, self.depth_samples + 1)
-        # the compiled over-cut and field queries: for the SDF itself (a subclass may override value())
-        self._compiled_field = self._kernel == "numba" and type(field) is SignedDistanceField
+        # the compiled over-cut and field queries: for the SDF itself (a subclass may override value()) of at most
+        # MAX_SIGN_NODES nodes along z (the over-cut's int16 sign tables; a finer field takes the numpy over-cut)
+        self._compiled_field = (self._kernel == "numba" and type(field) is SignedDistanceField
+                                and field.values.shape[2] <= MAX_SIGN_NODES)
         self._field_arrays: tuple | None = None  # the field's arrays for the compiled over-cut, on first use
         self.cell_area = self._dx * self._dy
         self._support: tuple = (None, 0.0, 0.0)  # (profile, cutoff, the profile's support radius there): _window
@@ -660,15 +695,30 @@ class TissueState:
 
     @staticmethod
     def _index_range(axis: np.ndarray, step: float, center: float, half_width: float) -> slice:
-        start = float(axis[0])
-        lo = min(max(math.ceil((center - half_width - start) / step - 1e-9), 0), axis.size)
-        hi = min(max(math.floor((center + half_width - start) / step + 1e-9) + 1, 0), axis.size)
-        return slice(lo, max(lo, hi))
+        return _node_range(float(axis[0]), axis.size, step, center, half_width)
 
     # -- carving -------------------------------------------------------------------------------
+    _highest: tuple[int, int, float] = _NO_HIGHEST
+    """The highest node :meth:`_extremes` found last: (the reset epoch, its row, its height); a class default."""
+
     def _extremes(self) -> tuple[float, float]:
-        """The surface's lowest and highest node, m (kept up to date by :meth:`commit`, not searched)."""
-        return self._lowest, float(self._row_top.max())
+        """The surface's lowest and highest node, m (kept up to date by :meth:`commit`, not searched).
+
+        The highest is the rows' (``_row_top``): between two resets a compiled commit only lowers heights, so the row
+        that held it last holds it still unless that row fell; the rows are searched again only then, after a reset
+        (the epoch ``_generation - n_pulses``, which a pulse keeps and a reset raises) or a :meth:`commit` (whose
+        result may raise heights). Their ``max``'s float: the value at
+        ``argmax`` (a zero is searched by ``max``, whose tie of signed zeros may give either, and not kept).
+        """
+        epoch, row, top = self._highest
+        tops = self._row_top
+        if epoch != self._generation - self.n_pulses or tops[row] != top:
+            row = int(tops.argmax())
+            top = float(tops[row])
+            if top == 0.0:
+                return self._lowest, float(tops.max())
+            self._highest = (self._generation - self.n_pulses, row, top)
+        return self._lowest, top
 
     def _window(self, q_c: np.ndarray, v: np.ndarray, beam: BeamProfile,
                 extremes: tuple[float, float]) -> tuple[slice, slice]:
@@ -681,21 +731,15 @@ class TissueState:
         the current surface's range, and images land up to :math:`L\,|v_{xy}|` from their sources.
         ``extremes``: the surface's lowest and highest node, :meth:`_extremes` (the caller reads them once).
         """
-        if beam is not self._support[0] or self.cutoff != self._support[1]:  # once per profile and cutoff
-            self._support = (beam, self.cutoff, beam.support_radius(self.cutoff))
-        s_max = self._support[2]
-        q_c, v = q_c.tolist(), v.tolist()  # Python floats: the same IEEE operations, without numpy's scalar costs
-        rise = [height - q_c[2] for height in (*extremes, q_c[2])]
-        ranges = []
-        for k, (axis, step) in enumerate(((self.y, self._dy), (self.x, self._dx))):
-            i = 1 - k  # row range from y, column range from x
-            offsets = [r * v[i] / v[2] for r in rise]
-            reach = s_max * math.sqrt(1.0 + v[i] ** 2 / v[2] ** 2) + beam.amplitude * abs(v[i])
-            low, high = q_c[i] + min(offsets) - reach, q_c[i] + max(offsets) + reach
-            if not math.isfinite(high - low):  # e.g. an amplitude near the float range: no window, no NaN index
-                raise ParameterError(f"a pulse of amplitude {beam.amplitude:g} m reaches no finite window of the grid")
-            ranges.append(self._index_range(axis, step, 0.5 * (low + high), 0.5 * (high - low)))
-        return ranges[0], ranges[1]
+        support = self._support
+        if beam is not support[0] or self.cutoff != support[1]:  # once per profile and cutoff
+            support = self._support = (beam, self.cutoff, beam.support_radius(self.cutoff))
+        s_max, amplitude = support[2], beam.amplitude
+        (cx, cy, cz), (vx, vy, vz) = q_c.tolist(), v.tolist()  # Python floats: numpy's IEEE operations, cheaper
+        rise = (extremes[0] - cz, extremes[1] - cz, cz - cz)
+        x, y = self.x, self.y
+        return (_axis_window(cy, vy, vz, rise, s_max, amplitude, float(y[0]), y.size, self._dy),
+                _axis_window(cx, vx, vz, rise, s_max, amplitude, float(x[0]), x.size, self._dx))
 
     def carve(self, center, direction, beam: BeamProfile) -> tuple[tuple[slice, slice], np.ndarray]:
         """Return the window (row slice, col slice) a pulse changes and its new heights there.
@@ -716,12 +760,13 @@ class TissueState:
         return (rows, cols), _carving(self._kernel).image_heights(xs, ys, lit, depth, v, old, self._dx, self._dy,
                                                                   _QUERY_OFFSET)
 
-    def carve_nodes(self, center, direction, beam: BeamProfile) -> tuple:
+    def carve_nodes(self, center, direction, beam: BeamProfile, *, old_heights: bool = True) -> tuple:
         """The checked centre q_c (3,) and unit beam v (3,) of a pulse, its window, old heights and lit floor there.
 
         Returns ``(q_c, v, window, old, lit)``: ``window`` None when the pulse carves nothing (a peak
         at most :attr:`cutoff`, or a support narrower than a cell between the nodes); ``old`` the
-        window's heights (contiguous); ``lit`` the lit floor the nodes move from, ``old`` itself for a
+        window's heights (contiguous; a tilted beam's None without ``old_heights``, for a caller that reads the
+        grid itself); ``lit`` the lit floor the nodes move from, ``old`` itself for a
         vertical beam (every node lit and its own source). :meth:`carve` moves the nodes by the
         profile's depths there (the batched env's kernels the same way, :mod:`lasersim.envs.pulse_batch`).
 
@@ -730,17 +775,19 @@ class TissueState:
         """
         q_c = as_vector3(center, "center")
         v = as_direction(direction, "direction")
-        if v[2] > -1e-3:
-            raise ParameterError(f"direction must point into the tissue (v_z < 0), got v = {v.tolist()}")
+        vx, vy, vz = v.tolist()
+        if vz > -1e-3:
+            raise ParameterError(f"direction must point into the tissue (v_z < 0), got v = {[vx, vy, vz]}")
         if beam.amplitude <= self.cutoff:
             return q_c, v, None, None, None
         extremes = self._extremes()
         rows, cols = self._window(q_c, v, beam, extremes)
         if rows.start >= rows.stop or cols.start >= cols.stop:  # a support narrower than a cell between the nodes
             return q_c, v, None, None, None
-        old = np.ascontiguousarray(self._heights[rows, cols])
-        if v[0] == 0.0 and v[1] == 0.0:  # every node is lit and its own source
+        if vx == 0.0 and vy == 0.0:  # every node is lit and its own source
+            old = np.ascontiguousarray(self._heights[rows, cols])
             return q_c, v, (rows, cols), old, old
+        old = np.ascontiguousarray(self._heights[rows, cols]) if old_heights else None
         carving, facing = _carving(self._kernel), None
         if carving.facing_floor is not None:  # compiled: the common case (nothing in shadow) in one call
             state, lit = carving.facing_floor(self._heights, rows.start, rows.stop, cols.start, cols.stop, v, self._dx,
@@ -830,6 +877,7 @@ class TissueState:
         if result.heights.size:
             self._heights[rows, cols] = result.heights
             self._row_top[rows] = self._heights[rows].max(axis=1)
+            self._highest = _NO_HIGHEST  # a result may raise heights (made by hand, a profile cutting < 0)
             self._overcut_depth[rows, cols] += result.overcut_depth
         self.count_pulse(result.volumes, result.lowest, result.window)
 
