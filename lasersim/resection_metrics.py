@@ -222,11 +222,7 @@ def linear_percentile(values: np.ndarray, q: float, select=None) -> float:
         return float(values.max())
     pair = np.partition(values, (below, below + 1))[below:below + 2] if select is None else select(values, below)
     a, b = (float(v) for v in pair)
-    return _interpolate(a, b, virtual - below)
-
-
-def _interpolate(a: float, b: float, gamma: float) -> float:
-    """numpy's linear interpolation from ``a`` to ``b`` by ``gamma`` in [0, 1) (:func:`linear_percentile`)."""
+    gamma = virtual - below
     return b - (b - a) * (1 - gamma) if gamma >= 0.5 else a + (b - a) * gamma
 
 
@@ -293,7 +289,6 @@ class ResectionGrid:
         self._column_sums = pairwise_sum.PairwiseSum(self._columns)
         self._square_sum = pairwise_sum.PairwiseSum(self._errors[1])
         self._layout = pairwise_sum.tree_layout((self._starts.shape[1],))
-        self._percentile = _percentile_index(len(self._footprint_nodes), P95)
         # the arrays a windowed call updates and the percentile's candidates (GridState); whatever writes the errors
         # outside score_and_sum must drop it (as _score does)
         self._state = None
@@ -398,7 +393,8 @@ class ResectionGrid:
             self._state = lazy_module("lasersim.resection_kernel").grid_state(
                 self._heights, self._top, self._starts, self._classes, self.depth, self._reach, self._healthy_below,
                 self._footprint_index, self._footprint_floor, self._columns, self._errors, self._layout,
-                self._column_sums.arrays, self._square_sum.arrays, self._percentile[1], -np.inf, PERCENTILE_MARGIN)
+                self._column_sums.arrays, self._square_sum.arrays,
+                _percentile_index(len(self._footprint_nodes), P95)[1], -np.inf, PERCENTILE_MARGIN)
         return self._state
 
     def _windowed(self, deep: np.ndarray, low: float, high: float) -> dict[str, float]:
@@ -408,10 +404,8 @@ class ResectionGrid:
             self._split_deep(deep)
             self._column_sums.update(deep)
         n = self._errors.shape[1]
-        virtual, below = self._percentile
         return self._report(*self._column_sums.totals.tolist(), math.sqrt(self._square_sum.total / n) if n else 0.0,
-                            (_interpolate(low, high, virtual - below) if below >= 0 else float(self._errors[2].max()))
-                            if n else 0.0)
+                            linear_percentile(self._errors[2], P95, lambda values, k: (low, high)) if n else 0.0)
 
     def _score(self, current: np.ndarray, window: tuple[slice, slice]) -> None:
         """Write the state of the columns in ``window`` whose heights changed
