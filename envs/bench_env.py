@@ -34,7 +34,8 @@ restored, the reference of the changed windows' restore); the two envs timed in 
 each.
 
 :func:`batched_breakdown` splits a batched step, single (``{arm}_batched_ms_{stage}``) and 16-env
-(``{arm}_vec16_ms_{stage}``, per env step), into :data:`BATCHED_STAGES`.
+(``{arm}_vec16_ms_{stage}``, per env step), into :data:`BATCHED_STAGES`; ``{arm}_vec16_speedup_bound``
+(:func:`speedup_bound`) is the ratio a 16-env step would reach if only its two compiled per-env passes took time.
 
 The per-stage breakdown ``{arm}_ms_{stage}`` (mean ms per step, single env on the task's own path
 (``batched = False``), perpendicular action, a separate run of :data:`EPISODES` episodes, resets
@@ -348,6 +349,23 @@ def batched_breakdown(arm: str, num_envs: int) -> dict[str, float]:
     return figures
 
 
+BOUND_STAGES = ("arguments", "carve_commit")
+"""The stages of a batched step that run once per env whatever the batch (the compiled passes over its window)."""
+
+
+def speedup_bound(single: dict[str, float], vector: dict[str, float]) -> float:
+    r"""The most a batched vector env can speed a step up, from :func:`batched_breakdown`'s ``single`` (one env) and
+    ``vector`` (N envs, per env step) of one arm: :math:`t_1 / (a_N + k_N)`, the single env's step over the batch's
+    per-env :data:`BOUND_STAGES` (the exponents' arguments and the carve and commit, compiled loops over each env's
+    own window that batching does not share). It is the ratio of a batch whose every other stage took no time; the
+    single env runs the same two kernels (a batch of one), so making them faster lowers the bound too."""
+    def ms(figures: dict[str, float], stage: str) -> float:
+        (value,) = (value for key, value in figures.items() if key.endswith(f"_ms_{stage}"))
+        return value
+
+    return ms(single, "step") / sum(ms(vector, stage) for stage in BOUND_STAGES)
+
+
 def reset_figures(arm: str) -> dict[str, float]:
     """``{arm}_vec{N}_reset_ms`` and ``..._reset_whole_ms`` (module docstring), their runs taken in turn."""
     runs, totals = [], []
@@ -437,8 +455,10 @@ def env_figures() -> dict[str, float]:
         figures[f"{arm}_vec{VECTOR_ENVS}_steps_per_s"] = vector
         figures[f"{arm}_vec{VECTOR_ENVS}_speedup"] = vector / single
         figures[f"{arm}_vec{VECTOR_ENVS}_unbatched_speedup"] = vector / unbatched
-        for num_envs in (1, VECTOR_ENVS):
-            figures.update(batched_breakdown(arm, num_envs))
+        single_breakdown, vector_breakdown = (batched_breakdown(arm, num_envs) for num_envs in (1, VECTOR_ENVS))
+        figures.update(single_breakdown)
+        figures.update(vector_breakdown)
+        figures[f"{arm}_vec{VECTOR_ENVS}_speedup_bound"] = speedup_bound(single_breakdown, vector_breakdown)
         figures.update(reset_figures(arm))
     figures["physics_steps_per_s"] = steps_per_second("physics")
     figures["kinematic_vec2_async_steps_per_s"] = steps_per_second("kinematic", num_envs=2)

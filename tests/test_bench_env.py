@@ -56,6 +56,21 @@ def test_the_batched_breakdown_sums_to_the_step(monkeypatch, num_envs):
         del gymnasium.registry["lasersim/ShortAblation-v0"]
 
 
+def test_the_speedup_bound_is_the_single_step_over_the_batchs_per_env_kernels(monkeypatch):
+    monkeypatch.setattr(bench_env, "ENV_ID", "lasersim/ShortAblation-v0")
+    gymnasium.register("lasersim/ShortAblation-v0", entry_point="lasersim.envs.gym_env:LaserAblationEnv",
+                       kwargs={"config": SHORT}, vector_entry_point="lasersim.envs.vector_env:make_ablation_vector_env")
+    try:
+        single, vector = (bench_env.batched_breakdown("none", num_envs) for num_envs in (1, 3))
+    finally:
+        del gymnasium.registry["lasersim/ShortAblation-v0"]
+    bound = bench_env.speedup_bound(single, vector)
+    kernels = vector["none_vec3_ms_arguments"] + vector["none_vec3_ms_carve_commit"]
+    assert bound == single["none_batched_ms_step"] / kernels
+    # no batch's step is shorter than its two kernels: the bound holds the breakdown's own ratio
+    assert bound > single["none_batched_ms_step"] / vector["none_vec3_ms_step"]
+
+
 def _resection_keys() -> set[str]:
     keys = {f"resection_{arm}_steps_per_s" for arm in bench_env.ARMS}
     keys |= {f"resection_{arm}_{kind}" for arm in ("none", "kinematic") for kind in ("own_steps_per_s",
@@ -117,7 +132,7 @@ def test_bench_env_prints_one_json_object(capsys, monkeypatch):
     expected |= {f"{arm}_{kind}" for arm in ("none", "kinematic")
                  for kind in ("tilted_steps_per_s", "no_contour_steps_per_s", "vec2_steps_per_s", "vec2_speedup",
                               "unbatched_steps_per_s", "batched_speedup", "vec2_unbatched_speedup", "vec2_reset_ms",
-                              "vec2_reset_whole_ms")}
+                              "vec2_reset_whole_ms", "vec2_speedup_bound")}
     expected |= {f"{arm}_{kind}_ms_{stage}" for arm in ("none", "kinematic") for kind in ("batched", "vec2")
                  for stage in (*bench_env.BATCHED_STAGES, "step")}
     expected |= {f"{arm}_ms_{stage}" for arm in bench_env.ARMS for stage in (*bench_env.STAGES, "step")}
