@@ -59,14 +59,44 @@ class DepthLesion(Lesion):
         samples of a column, as :mod:`lasersim.resection_metrics` orders them).
         """
         q = as_points(points)
-        starts = np.flatnonzero(np.concatenate(([True], (q[1:, :2] != q[:-1, :2]).any(axis=1))))
-        xy = q[starts, :2]
+        xy, runs = _columns(q)
+        return self._rise(q, xy, runs) / np.repeat(self._stretch(xy), runs)
+
+    def target_mask(self, points) -> np.ndarray:
+        """Return ``signed_distance(points) > 0`` at tissue-frame ``points`` (N, 3), (N,) bool, d's gradient evaluated
+        only where z + d > 0.
+
+        phi's denominator sqrt(1 + |grad d|^2) is at least 1 (or NaN), so phi > 0 needs z + d > 0 (the
+        same float as phi's numerator); there the quotient decides, as :meth:`signed_distance` rounds it (a stretch
+        that overflows, a quotient that underflows). A subclass with a distance of its own takes that distance's sign.
+        """
+        if type(self).signed_distance is not DepthLesion.signed_distance:
+            return super().target_mask(points)
+        q = as_points(points)
+        rise = self._rise(q, *_columns(q))
+        mask = rise > 0.0
+        above = np.flatnonzero(mask)  # where the footprint's boundary lies below the points: the stretch decides
+        if above.size:
+            xy, runs = _columns(q[above])
+            mask[above] = rise[above] / np.repeat(self._stretch(xy), runs) > 0.0
+        return mask
+
+    def _rise(self, q: np.ndarray, xy: np.ndarray, runs: np.ndarray) -> np.ndarray:
+        """z + d at the points ``q`` (N, 3) of the columns ``xy`` (:func:`_columns`), metres, (N,)."""
+        return q[:, 2] + np.repeat(self.boundary_depth(xy), runs)
+
+    def _stretch(self, xy: np.ndarray) -> np.ndarray:
+        """sqrt(1 + |grad d|^2) at ``xy`` (M, 2), d's gradient a central difference over :data:`GRADIENT_STEP`."""
         h = GRADIENT_STEP
         steps = (np.array([h, 0.0]), np.array([0.0, h]))
         slope = [(self.boundary_depth(xy + step) - self.boundary_depth(xy - step)) / (2.0 * h) for step in steps]
-        runs = np.diff(np.append(starts, len(q)))
-        depth = np.repeat(self.boundary_depth(xy), runs)
-        return (q[:, 2] + depth) / np.repeat(np.sqrt(1.0 + slope[0] ** 2 + slope[1] ** 2), runs)
+        return np.sqrt(1.0 + slope[0] ** 2 + slope[1] ** 2)
+
+
+def _columns(q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The (x, y) of each run of consecutive points of ``q`` (N, 3) with equal (x, y), and the runs' lengths."""
+    starts = np.flatnonzero(np.concatenate(([True], (q[1:, :2] != q[:-1, :2]).any(axis=1))))
+    return q[starts, :2], np.diff(np.append(starts, len(q)))
 
 def as_xy(xy) -> np.ndarray:
     """Return ``xy`` as a float (N, 2) array (ShapeError otherwise)."""

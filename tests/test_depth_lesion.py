@@ -3,6 +3,7 @@
 from dataclasses import dataclass
 
 import numpy as np
+import pytest
 
 from lasersim.depth_lesion import DepthLesion, rim_window, smooth_step
 from lasersim.lesion_generators import generate
@@ -49,3 +50,32 @@ def test_runs_of_equal_xy_give_the_same_phi_as_any_order():
     points = np.column_stack((xy, rng.uniform(-3 * MM, 0.0, len(xy))))
     order = rng.permutation(len(points))
     np.testing.assert_array_equal(lesion.signed_distance(points)[order], lesion.signed_distance(points[order]))
+
+
+@pytest.mark.parametrize(("kind", "seed"), [("blob", 3), ("terraced", 1), ("sloped_margin", 2)])
+def test_the_target_mask_is_the_sign_of_phi_on_columns_through_the_boundary(kind, seed):
+    lesion = generate(kind, seed)
+    rng = np.random.default_rng(seed)
+    xy = np.repeat(rng.uniform(-6 * MM, 6 * MM, (400, 2)), 6, axis=0)  # columns of 6 points, as the grids sample
+    depth = np.repeat(lesion.boundary_depth(xy[::6]), 6)
+    z = -depth + rng.choice([-0.3 * MM, -1e-12, 0.0, 1e-12, 0.3 * MM], len(xy))  # on, just off and off the boundary
+    points = np.column_stack((xy, z))
+    mask = lesion.target_mask(points)
+    np.testing.assert_array_equal(mask, lesion.signed_distance(points) > 0.0)
+    assert 0 < mask.sum() < len(mask)
+
+
+def test_the_target_mask_follows_the_quotient_where_the_stretch_overflows():
+    lesion = Wedge(1e200)  # |grad d|^2 overflows: phi = (z + d) / inf = 0 wherever d is finite
+    points = np.array([[1e-210, 0.0, 0.5 * MM], [1e-210, 0.0, -2 * MM]])
+    with np.errstate(over="ignore"):
+        mask, phi = lesion.target_mask(points), lesion.signed_distance(points)
+    assert mask.tolist() == (phi > 0.0).tolist() == [False, False]
+
+
+def test_the_target_mask_of_a_subclass_with_its_own_distance_is_that_distances_sign():
+    class Healthy(Wedge):
+        def signed_distance(self, points):
+            return np.full(len(points), -1.0)
+
+    assert not Healthy(0.5).target_mask(np.zeros((3, 3))).any()  # z + d = 1 mm > 0, but its phi says healthy
