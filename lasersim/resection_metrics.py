@@ -76,6 +76,8 @@ P95 = 95.0
 PERCENTILE_MARGIN = 512
 """Ranks below the 95th percentile above which a windowed update selects it (the values below are only counted)."""
 _CHUNK_POINTS = 1 << 19
+_WHOLE = np.ones(1)
+"""The one fraction of :meth:`_Fields.at_depth`'s columns: their whole length."""
 
 
 def _axis(values, name: str) -> np.ndarray:
@@ -106,13 +108,25 @@ class _Fields:
             z = top[:, None] - length[:, None] * fractions
             points = np.column_stack((np.repeat(xy, count, axis=0), z.ravel()))
             return tuple(v.reshape(z.shape) for v in self(points))
+        phi = self._sampled(0, xy, top, length, fractions)
+        if self.grids[1] is None:
+            return phi, np.full(phi.shape, -np.inf)
+        return phi, self._sampled(1, xy, top, length, fractions)
+
+    def at_depth(self, xy, top, depth, which: int) -> np.ndarray:
+        """Field ``which`` (0: phi, 1: the critical field, of a lesion that has one) at (x, y, top - depth) of each
+        column ``xy`` (N, 2), ``top`` and ``depth`` (N,): the values ``self(points)[which]`` gives there (a sampled
+        lesion's in one compiled call: :func:`~lasersim.column_kernel.field_columns`' points at the fraction 1 of
+        ``depth``, the same floats)."""
+        if self.grids is None:
+            return self(np.column_stack((xy, top - depth)))[which]
+        return self._sampled(which, xy, top, depth, _WHOLE)[:, 0]
+
+    def _sampled(self, which: int, xy, top, length, fractions: np.ndarray) -> np.ndarray:
+        """:func:`~lasersim.column_kernel.field_columns` of grid ``which`` (numba imported on first use)."""
         sample = lazy_module("lasersim.column_kernel").field_columns
         xy, top, length = (np.ascontiguousarray(a, dtype=np.float64) for a in (xy, top, length))
-        phi = sample(xy, top, length, fractions, self.offset, *self.grids[0])
-        critical = self.grids[1]
-        if critical is None:
-            return phi, np.full(phi.shape, -np.inf)
-        return phi, sample(xy, top, length, fractions, self.offset, *critical)
+        return sample(xy, top, length, fractions, self.offset, *self.grids[which])
 
     def __call__(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         if len(points) == 0:
@@ -130,10 +144,10 @@ def _crossings(fields: _Fields, xy, top, length, values, which: int):
     column, cell = np.nonzero(positive[:, :-1] != positive[:, 1:])
     s_lo, s_hi = fraction[cell] * length[column], fraction[cell + 1] * length[column]
     v_lo, v_hi = values[column, cell], values[column, cell + 1]
+    xy, top = xy[column], top[column]
     for _ in range(REFINE_STEPS):
         s = s_lo + (s_hi - s_lo) * v_lo / (v_lo - v_hi)
-        points = np.column_stack((xy[column], top[column] - s))
-        v = fields(points)[which]
+        v = fields.at_depth(xy, top, s, which)
         same = (v > 0.0) == (v_lo > 0.0)
         s_lo, v_lo = np.where(same, s, s_lo), np.where(same, v, v_lo)
         s_hi, v_hi = np.where(same, s_hi, s), np.where(same, v_hi, v)

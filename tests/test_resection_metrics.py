@@ -488,3 +488,23 @@ def test_metrics_with_cut_books_windows_beside_across_and_over_the_grid_with_eve
         tissue._heights[r0, c0] = np.nan
         inner.metrics_with_cut(book, pristine, tissue.heights, box)
         assert np.isnan(cut[r0, c0])
+
+
+@pytest.mark.parametrize("sampled", [False, True])
+def test_a_field_at_depth_is_the_fields_value_at_those_points(sampled):
+    from lasersim.envs.resection_target import sample_lesion
+    from lasersim.resection_metrics import _Fields
+
+    lesion = generate("near_critical", 3)
+    offset = np.array([1 * MM, -2 * MM, 0.5 * MM])
+    if sampled:  # its grids, read by the compiled column kernel
+        lesion = sample_lesion(lesion, [-8 * MM, -8 * MM, -5 * MM], [8 * MM, 8 * MM, 0.2 * MM], offset)
+    fields = _Fields(lesion, offset)
+    assert (fields.grids is not None) == sampled
+    rng = np.random.default_rng(0)
+    xy = rng.uniform(-9 * MM, 9 * MM, (500, 2))  # some off the grids' box
+    top, depth = rng.uniform(-1 * MM, 1 * MM, 500), rng.uniform(0.0, 6 * MM, 500)
+    expected = fields(np.column_stack((xy, top - depth)))
+    for which in (0, 1):
+        np.testing.assert_array_equal(fields.at_depth(xy, top, depth, which), expected[which])
+    assert fields.at_depth(xy[:0], top[:0], depth[:0], 1).shape == (0,)
