@@ -24,6 +24,7 @@ from lasersim.depth_lesion import DepthLesion
 from lasersim.errors import ParameterError
 from lasersim.lesion import Lesion, lesion_from_config, register_lesion
 from lasersim.lesion_generators import FOOTPRINT_DEPTH, register_generator, sample_config, uniform_mm
+from lasersim.sdf import SignedDistanceField
 from lasersim.units import M_PER_MM
 from lasersim.validation import as_points, as_positive, as_vector3
 
@@ -71,6 +72,13 @@ class NearCritical(Lesion):
         if type(self).signed_distance is not NearCritical.signed_distance:
             return super().target_mask(points)
         return self.base.target_mask(points)
+
+    def field(self, lower, upper, spacing, offset=(0.0, 0.0, 0.0)) -> SignedDistanceField:
+        """The wrapped lesion's :meth:`~lasersim.lesion.Lesion.field` (a subclass with a distance of its own: that
+        distance's)."""
+        if type(self).signed_distance is not NearCritical.signed_distance:
+            return super().field(lower, upper, spacing, offset)
+        return self.base.field(lower, upper, spacing, offset)
 
     def axis_distance(self, points) -> np.ndarray:
         """Return the distance of ``points`` (N, 3) from the tube's axis segment, metres, (N,)."""

@@ -23,7 +23,8 @@ from abc import abstractmethod
 import numpy as np
 
 from lasersim.lesion import Lesion
-from lasersim.validation import as_array, as_points
+from lasersim.sdf import SignedDistanceField, grid_axes
+from lasersim.validation import as_array, as_points, as_vector3
 
 GRADIENT_STEP = 1e-6
 """Step of the central difference of d(x, y) in phi's normalisation, metres."""
@@ -80,6 +81,19 @@ class DepthLesion(Lesion):
             xy, runs = _columns(q[above])
             mask[above] = rise[above] / np.repeat(self._stretch(xy), runs) > 0.0
         return mask
+
+    def field(self, lower, upper, spacing, offset=(0.0, 0.0, 0.0)) -> SignedDistanceField:
+        """:meth:`~lasersim.lesion.Lesion.field` from the grid's columns: d and its gradient at each (x, y) node once,
+        phi = (z + d) / sqrt(1 + |grad d|^2) at every z node (the floats of the points' :meth:`signed_distance`,
+        without the points). A subclass with a distance of its own samples that distance."""
+        if type(self).signed_distance is not DepthLesion.signed_distance:
+            return super().field(lower, upper, spacing, offset)
+        shift = as_vector3(offset, "offset")
+        low, step, (x, y, z) = grid_axes(lower, upper, spacing)
+        x, y, z = x - shift[0], y - shift[1], z - shift[2]  # the nodes in the tissue frame, as p - shift
+        xy = np.column_stack((np.repeat(x, len(y)), np.tile(y, len(x))))  # the columns in the nodes' order
+        values = (z[None, :] + self.boundary_depth(xy)[:, None]) / self._stretch(xy)[:, None]
+        return SignedDistanceField(values.reshape(len(x), len(y), len(z)), low, step)
 
     def _rise(self, q: np.ndarray, xy: np.ndarray, runs: np.ndarray) -> np.ndarray:
         """z + d at the points ``q`` (N, 3) of the columns ``xy`` (:func:`_columns`), metres, (N,)."""

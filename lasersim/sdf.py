@@ -61,6 +61,25 @@ def _as_spacing(spacing) -> np.ndarray:
     return array.copy()
 
 
+def grid_axes(lower, upper, spacing) -> tuple[np.ndarray, np.ndarray, list[np.ndarray]]:
+    """The nodes of :meth:`SignedDistanceField.from_function`'s grid: (lower (3,), spacing (3,), the three axes).
+
+    Each axis runs from ``lower`` in steps of ``spacing`` up to the last node not beyond ``upper`` plus half a step.
+
+    Raises:
+        ParameterError: ``upper`` not above ``lower`` on every axis, or a spacing leaving fewer than 2 nodes on one.
+    """
+    low = as_vector3(lower, "lower")
+    high = as_vector3(upper, "upper")
+    step = _as_spacing(spacing)
+    if (high <= low).any():
+        raise ParameterError(f"upper must exceed lower on every axis, got {low.tolist()} and {high.tolist()}")
+    counts = np.floor((high - low) / step + 0.5).astype(np.intp) + 1
+    if counts.min() < 2:
+        raise ParameterError(f"spacing {step.tolist()} leaves fewer than 2 nodes along an axis")
+    return low, step, [low[k] + step[k] * np.arange(counts[k]) for k in range(3)]
+
+
 TRANSFORMS = ("edt", "scipy")
 """Transforms :meth:`SignedDistanceField.from_mask` can use: ``edt`` (default), ``scipy`` (the reference)."""
 
@@ -375,15 +394,7 @@ class SignedDistanceField:
         Nodes run from ``lower`` in steps of ``spacing`` up to the last node not
         beyond ``upper`` plus half a step (so ``upper`` is reached when it lies on the lattice).
         """
-        low = as_vector3(lower, "lower")
-        high = as_vector3(upper, "upper")
-        step = _as_spacing(spacing)
-        if (high <= low).any():
-            raise ParameterError(f"upper must exceed lower on every axis, got {low.tolist()} and {high.tolist()}")
-        counts = np.floor((high - low) / step + 0.5).astype(np.intp) + 1
-        if counts.min() < 2:
-            raise ParameterError(f"spacing {step.tolist()} leaves fewer than 2 nodes along an axis")
-        axes = [low[k] + step[k] * np.arange(counts[k]) for k in range(3)]
+        low, step, axes = grid_axes(lower, upper, spacing)
         nodes = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
         sampled = as_array(function(nodes), "function(points)", (len(nodes),))
-        return cls(sampled.reshape(tuple(counts)), low, step)
+        return cls(sampled.reshape(tuple(len(axis) for axis in axes)), low, step)

@@ -5,7 +5,7 @@ import pytest
 
 from lasersim.critical_lesion import NearCritical
 from lasersim.errors import ConfigError, ParameterError
-from lasersim.lesion import lesion_from_config
+from lasersim.lesion import Lesion, lesion_from_config
 from lasersim.lesion_generators import generate
 from lasersim.resection_metrics import ResectionGrid
 
@@ -87,3 +87,12 @@ def test_the_bounded_clearance_test_answers_as_the_unbounded_distance():
                 answers.append(_closer(tree, start, end, radius, gap))
                 assert answers[-1] == (exact < gap)
     assert 0 < sum(answers) < len(answers)  # both answers met
+
+
+@pytest.mark.parametrize("seed", [3, 5, 8])
+def test_the_field_is_the_wrapped_lesions_field_bit_for_bit(seed):
+    lesion = generate("near_critical", seed)
+    args = ([-7e-3, -6e-3, -5e-3], [6e-3, 7e-3, 2e-4], 2e-4)
+    offset = [1e-4, 2e-4, 0.0]
+    field, points_field = lesion.field(*args, offset=offset), Lesion.field(lesion, *args, offset=offset)
+    np.testing.assert_array_equal(field.values.view(np.int64), points_field.values.view(np.int64))

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from lasersim.depth_lesion import DepthLesion, rim_window, smooth_step
+from lasersim.lesion import Lesion
 from lasersim.lesion_generators import generate
 
 MM = 1e-3
@@ -79,3 +80,24 @@ def test_the_target_mask_of_a_subclass_with_its_own_distance_is_that_distances_s
             return np.full(len(points), -1.0)
 
     assert not Healthy(0.5).target_mask(np.zeros((3, 3))).any()  # z + d = 1 mm > 0, but its phi says healthy
+
+
+@pytest.mark.parametrize(("kind", "seed"), [("blob", 3), ("terraced", 1), ("sloped_margin", 2)])
+def test_the_field_from_columns_is_the_points_field_bit_for_bit(kind, seed):
+    lesion = generate(kind, seed)
+    args = ([-7 * MM, -6 * MM, -5 * MM], [6 * MM, 7 * MM, 0.2 * MM], [0.2 * MM, 0.25 * MM, 0.3 * MM])
+    offset = [0.3 * MM, -1.1 * MM, 0.05 * MM]
+    field, points_field = lesion.field(*args, offset=offset), Lesion.field(lesion, *args, offset=offset)
+    assert field.values.shape == points_field.values.shape
+    np.testing.assert_array_equal(field.values.view(np.int64), points_field.values.view(np.int64))
+    np.testing.assert_array_equal(field.origin, points_field.origin)
+    np.testing.assert_array_equal(field.spacing, points_field.spacing)
+
+
+def test_the_field_of_a_subclass_with_its_own_distance_samples_that_distance():
+    class Below(Wedge):
+        def signed_distance(self, points):
+            return -np.asarray(points)[:, 2]
+
+    field = Below(0.5).field([-1 * MM] * 3, [1 * MM] * 3, 0.5 * MM)
+    np.testing.assert_array_equal(field.values[0, 0], -np.linspace(-1 * MM, 1 * MM, 5))
