@@ -350,20 +350,24 @@ def batched_breakdown(arm: str, num_envs: int) -> dict[str, float]:
 
 
 BOUND_STAGES = ("arguments", "carve_commit")
-"""The stages of a batched step that run once per env whatever the batch (the compiled passes over its window)."""
+"""The compiled per-env passes of a batched step (:func:`batched_breakdown`): each env's exponents and its carve
+and commit, loops over its own window that a batch runs once per env."""
 
 
-def speedup_bound(single: dict[str, float], vector: dict[str, float]) -> float:
-    r"""The most a batched vector env can speed a step up, from :func:`batched_breakdown`'s ``single`` (one env) and
-    ``vector`` (N envs, per env step) of one arm: :math:`t_1 / (a_N + k_N)`, the single env's step over the batch's
-    per-env :data:`BOUND_STAGES` (the exponents' arguments and the carve and commit, compiled loops over each env's
-    own window that batching does not share). It is the ratio of a batch whose every other stage took no time; the
-    single env runs the same two kernels (a batch of one), so making them faster lowers the bound too."""
-    def ms(figures: dict[str, float], stage: str) -> float:
-        (value,) = (value for key, value in figures.items() if key.endswith(f"_ms_{stage}"))
-        return value
+def speedup_bound(figures: dict[str, float], arm: str, num_envs: int) -> float:
+    r"""The single env's step over the ``num_envs``-env batch's per-env :data:`BOUND_STAGES`, from
+    :func:`batched_breakdown`'s figures of both: :math:`t_1 / (a_N + k_N)`, the speed-up the batch would reach if its
+    every other stage (``deliver``'s per-env ray or IK included) took no time.
 
-    return ms(single, "step") / sum(ms(vector, stage) for stage in BOUND_STAGES)
+    The single env runs the same two kernels (a batch of one), so making them faster shortens both sides of the
+    ratio it bounds. Both breakdowns are instrumented runs of their own (timers around the stages, not timed in
+    turn), so it is an estimate beside ``{arm}_vec{N}_speedup``, not a guaranteed upper bound on that figure.
+
+    Raises:
+        KeyError: ``figures`` lacks the single env's step or one of the batch's stages.
+    """
+    kernels_ms = sum(figures[f"{arm}_vec{num_envs}_ms_{stage}"] for stage in BOUND_STAGES)
+    return figures[f"{arm}_batched_ms_step"] / kernels_ms
 
 
 def reset_figures(arm: str) -> dict[str, float]:
@@ -455,10 +459,9 @@ def env_figures() -> dict[str, float]:
         figures[f"{arm}_vec{VECTOR_ENVS}_steps_per_s"] = vector
         figures[f"{arm}_vec{VECTOR_ENVS}_speedup"] = vector / single
         figures[f"{arm}_vec{VECTOR_ENVS}_unbatched_speedup"] = vector / unbatched
-        single_breakdown, vector_breakdown = (batched_breakdown(arm, num_envs) for num_envs in (1, VECTOR_ENVS))
-        figures.update(single_breakdown)
-        figures.update(vector_breakdown)
-        figures[f"{arm}_vec{VECTOR_ENVS}_speedup_bound"] = speedup_bound(single_breakdown, vector_breakdown)
+        for num_envs in (1, VECTOR_ENVS):
+            figures.update(batched_breakdown(arm, num_envs))
+        figures[f"{arm}_vec{VECTOR_ENVS}_speedup_bound"] = speedup_bound(figures, arm, VECTOR_ENVS)
         figures.update(reset_figures(arm))
     figures["physics_steps_per_s"] = steps_per_second("physics")
     figures["kinematic_vec2_async_steps_per_s"] = steps_per_second("kinematic", num_envs=2)

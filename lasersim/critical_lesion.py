@@ -74,11 +74,12 @@ class NearCritical(Lesion):
         return self.base.target_mask(points)
 
     def field(self, lower, upper, spacing, offset=(0.0, 0.0, 0.0)) -> SignedDistanceField:
-        """The wrapped lesion's :meth:`~lasersim.lesion.Lesion.field` (a subclass with a distance of its own: that
-        distance's)."""
-        if type(self).signed_distance is not NearCritical.signed_distance:
-            return super().field(lower, upper, spacing, offset)
-        return self.base.field(lower, upper, spacing, offset)
+        """A wrapped depth lesion's :meth:`~lasersim.depth_lesion.DepthLesion.field` (its distance sampled from the
+        grid's columns); any other lesion's distance, or a subclass's own, sampled at the nodes (a scan's grid is not
+        the one asked for)."""
+        if type(self).signed_distance is NearCritical.signed_distance and type(self.base).field is DepthLesion.field:
+            return self.base.field(lower, upper, spacing, offset)
+        return super().field(lower, upper, spacing, offset)
 
     def axis_distance(self, points) -> np.ndarray:
         """Return the distance of ``points`` (N, 3) from the tube's axis segment, metres, (N,)."""

@@ -22,8 +22,9 @@ from abc import abstractmethod
 
 import numpy as np
 
+from lasersim.errors import NonFiniteError
 from lasersim.lesion import Lesion
-from lasersim.sdf import SignedDistanceField, grid_axes
+from lasersim.sdf import SignedDistanceField, node_axes
 from lasersim.validation import as_array, as_points, as_vector3
 
 GRADIENT_STEP = 1e-6
@@ -51,7 +52,10 @@ class DepthLesion(Lesion):
 
     @abstractmethod
     def boundary_depth(self, xy) -> np.ndarray:
-        """Return the boundary depth d >= 0 under tissue-frame ``xy`` (N, 2), metres, (N,); 0 outside."""
+        """Return the boundary depth d >= 0 under tissue-frame ``xy`` (N, 2), metres, (N,); 0 outside.
+
+        Pointwise: each row's d depends on that row alone (the distance evaluates it once per column, on whichever
+        columns it is given)."""
 
     def signed_distance(self, points) -> np.ndarray:
         """Return phi = (z + d) / sqrt(1 + |grad d|^2) at tissue-frame ``points`` (N, 3), metres, (N,).
@@ -89,8 +93,10 @@ class DepthLesion(Lesion):
         if type(self).signed_distance is not DepthLesion.signed_distance:
             return super().field(lower, upper, spacing, offset)
         shift = as_vector3(offset, "offset")
-        low, step, (x, y, z) = grid_axes(lower, upper, spacing)
+        low, step, (x, y, z) = node_axes(lower, upper, spacing)
         x, y, z = x - shift[0], y - shift[1], z - shift[2]  # the nodes in the tissue frame, as p - shift
+        if not all(np.isfinite(axis).all() for axis in (x, y, z)):  # as the points' as_points would refuse them
+            raise NonFiniteError("points contains NaN or infinity")
         xy = np.column_stack((np.repeat(x, len(y)), np.tile(y, len(x))))  # the columns in the nodes' order
         values = (z[None, :] + self.boundary_depth(xy)[:, None]) / self._stretch(xy)[:, None]
         return SignedDistanceField(values.reshape(len(x), len(y), len(z)), low, step)
@@ -111,6 +117,7 @@ def _columns(q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """The (x, y) of each run of consecutive points of ``q`` (N, 3) with equal (x, y), and the runs' lengths."""
     starts = np.flatnonzero(np.concatenate(([True], (q[1:, :2] != q[:-1, :2]).any(axis=1))))
     return q[starts, :2], np.diff(np.append(starts, len(q)))
+
 
 def as_xy(xy) -> np.ndarray:
     """Return ``xy`` as a float (N, 2) array (ShapeError otherwise)."""

@@ -115,9 +115,9 @@ class _Fields:
 
     def at_depth(self, xy, top, depth, which: int) -> np.ndarray:
         """Field ``which`` (0: phi, 1: the critical field, of a lesion that has one) at (x, y, top - depth) of each
-        column ``xy`` (N, 2), ``top`` and ``depth`` (N,): the values ``self(points)[which]`` gives there (a sampled
-        lesion's in one compiled call: :func:`~lasersim.column_kernel.field_columns`' points at the fraction 1 of
-        ``depth``, the same floats)."""
+        column ``xy`` (N, 2), ``top`` and ``depth`` (N,), finite float64: the values ``self(points)[which]`` gives
+        there (a sampled lesion's in one compiled call: :func:`~lasersim.column_kernel.field_columns`' points at the
+        fraction 1 of ``depth``, the same floats)."""
         if self.grids is None:
             return self(np.column_stack((xy, top - depth)))[which]
         return self._sampled(which, xy, top, depth, _WHOLE)[:, 0]
@@ -144,10 +144,10 @@ def _crossings(fields: _Fields, xy, top, length, values, which: int):
     column, cell = np.nonzero(positive[:, :-1] != positive[:, 1:])
     s_lo, s_hi = fraction[cell] * length[column], fraction[cell + 1] * length[column]
     v_lo, v_hi = values[column, cell], values[column, cell + 1]
-    xy, top = xy[column], top[column]
+    crossing_xy, crossing_top = xy[column], top[column]
     for _ in range(REFINE_STEPS):
         s = s_lo + (s_hi - s_lo) * v_lo / (v_lo - v_hi)
-        v = fields.at_depth(xy, top, s, which)
+        v = fields.at_depth(crossing_xy, crossing_top, s, which)
         same = (v > 0.0) == (v_lo > 0.0)
         s_lo, v_lo = np.where(same, s, s_lo), np.where(same, v, v_lo)
         s_hi, v_hi = np.where(same, s_hi, s), np.where(same, v_hi, v)

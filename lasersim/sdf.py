@@ -61,13 +61,16 @@ def _as_spacing(spacing) -> np.ndarray:
     return array.copy()
 
 
-def grid_axes(lower, upper, spacing) -> tuple[np.ndarray, np.ndarray, list[np.ndarray]]:
+def node_axes(lower, upper, spacing) -> tuple[np.ndarray, np.ndarray, list[np.ndarray]]:
     """The nodes of :meth:`SignedDistanceField.from_function`'s grid: (lower (3,), spacing (3,), the three axes).
 
     Each axis runs from ``lower`` in steps of ``spacing`` up to the last node not beyond ``upper`` plus half a step.
 
     Raises:
-        ParameterError: ``upper`` not above ``lower`` on every axis, or a spacing leaving fewer than 2 nodes on one.
+        ShapeError, NonFiniteError: ``lower``, ``upper`` or ``spacing`` not finite (3,) vectors (``spacing`` may be
+            a scalar).
+        ParameterError: a spacing not > 0, ``upper`` not above ``lower`` on every axis, or a spacing leaving fewer
+            than 2 nodes on one.
     """
     low = as_vector3(lower, "lower")
     high = as_vector3(upper, "upper")
@@ -394,7 +397,7 @@ class SignedDistanceField:
         Nodes run from ``lower`` in steps of ``spacing`` up to the last node not
         beyond ``upper`` plus half a step (so ``upper`` is reached when it lies on the lattice).
         """
-        low, step, axes = grid_axes(lower, upper, spacing)
+        low, step, axes = node_axes(lower, upper, spacing)
         nodes = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
         sampled = as_array(function(nodes), "function(points)", (len(nodes),))
         return cls(sampled.reshape(tuple(len(axis) for axis in axes)), low, step)

@@ -56,19 +56,13 @@ def test_the_batched_breakdown_sums_to_the_step(monkeypatch, num_envs):
         del gymnasium.registry["lasersim/ShortAblation-v0"]
 
 
-def test_the_speedup_bound_is_the_single_step_over_the_batchs_per_env_kernels(monkeypatch):
-    monkeypatch.setattr(bench_env, "ENV_ID", "lasersim/ShortAblation-v0")
-    gymnasium.register("lasersim/ShortAblation-v0", entry_point="lasersim.envs.gym_env:LaserAblationEnv",
-                       kwargs={"config": SHORT}, vector_entry_point="lasersim.envs.vector_env:make_ablation_vector_env")
-    try:
-        single, vector = (bench_env.batched_breakdown("none", num_envs) for num_envs in (1, 3))
-    finally:
-        del gymnasium.registry["lasersim/ShortAblation-v0"]
-    bound = bench_env.speedup_bound(single, vector)
-    kernels = vector["none_vec3_ms_arguments"] + vector["none_vec3_ms_carve_commit"]
-    assert bound == single["none_batched_ms_step"] / kernels
-    # no batch's step is shorter than its two kernels: the bound holds the breakdown's own ratio
-    assert bound > single["none_batched_ms_step"] / vector["none_vec3_ms_step"]
+def test_the_speedup_bound_is_the_single_step_over_the_batchs_per_env_kernels():
+    figures = {"none_batched_ms_step": 0.15, "none_batched_ms_carve_commit": 0.04, "none_vec16_ms_step": 0.08,
+               "none_vec16_ms_arguments": 0.01, "none_vec16_ms_carve_commit": 0.04, "none_vec16_ms_book": 0.02,
+               "none_vec4_ms_arguments": 1.0, "none_vec4_ms_carve_commit": 1.0}
+    assert bench_env.speedup_bound(figures, "none", 16) == 0.15 / (0.01 + 0.04)  # the 16-env batch's, not vec4's
+    with pytest.raises(KeyError):
+        bench_env.speedup_bound(figures, "kinematic", 16)
 
 
 def _resection_keys() -> set[str]:

@@ -8,6 +8,8 @@ from lasersim.errors import ConfigError, ParameterError
 from lasersim.lesion import Lesion, lesion_from_config
 from lasersim.lesion_generators import generate
 from lasersim.resection_metrics import ResectionGrid
+from lasersim.scan import save_scan
+from lasersim.sdf import SignedDistanceField
 
 MM = 1e-3
 
@@ -89,10 +91,25 @@ def test_the_bounded_clearance_test_answers_as_the_unbounded_distance():
     assert 0 < sum(answers) < len(answers)  # both answers met
 
 
-@pytest.mark.parametrize("seed", [3, 5, 8])
-def test_the_field_is_the_wrapped_lesions_field_bit_for_bit(seed):
+@pytest.mark.parametrize("seed", [3, 5, 8])  # terraced, blob, blob bases
+def test_the_field_is_the_wrapped_depth_lesions_field_bit_for_bit(seed, monkeypatch):
     lesion = generate("near_critical", seed)
     args = ([-7e-3, -6e-3, -5e-3], [6e-3, 7e-3, 2e-4], 2e-4)
     offset = [1e-4, 2e-4, 0.0]
-    field, points_field = lesion.field(*args, offset=offset), Lesion.field(lesion, *args, offset=offset)
+    points_field = Lesion.field(lesion, *args, offset=offset)
+    monkeypatch.setattr(SignedDistanceField, "from_function", None)  # from the columns: no points sampled
+    field = lesion.field(*args, offset=offset)
     np.testing.assert_array_equal(field.values.view(np.int64), points_field.values.view(np.int64))
+
+
+def test_a_wrapped_scan_is_sampled_on_the_grid_asked_for(tmp_path):
+    axis = (np.arange(20) - 9.5) * 0.25e-3
+    x, y, z = np.meshgrid(axis, axis, -np.arange(12) * 0.25e-3, indexing="ij")
+    save_scan(tmp_path / "scan.npz", (x**2 + y**2 < 1.5e-3**2) & (z > -1.5e-3) | (z > 0), [0.25e-3] * 3,
+              [axis[0], axis[0], -11 * 0.25e-3])
+    lesion = lesion_from_config({"kind": "near_critical", "lesion": {"kind": "scan", "path": str(tmp_path / "scan.npz")},
+                                 "start": [-3e-3, 0.0, -2.5e-3], "end": [3e-3, 0.0, -2.5e-3], "diameter": 0.5e-3})
+    args = ([-4e-3, -4e-3, -4e-3], [4e-3, 4e-3, 0.5e-3], 0.2e-3)
+    field, points_field = lesion.field(*args), Lesion.field(lesion, *args)
+    assert field.values.shape == points_field.values.shape == (41, 41, 24)
+    np.testing.assert_array_equal(field.values, points_field.values)

@@ -6,7 +6,9 @@ import numpy as np
 import pytest
 
 from lasersim.depth_lesion import DepthLesion, rim_window, smooth_step
+from lasersim.errors import NonFiniteError
 from lasersim.lesion import Lesion
+from lasersim.sdf import SignedDistanceField
 from lasersim.lesion_generators import generate
 
 MM = 1e-3
@@ -66,6 +68,17 @@ def test_the_target_mask_is_the_sign_of_phi_on_columns_through_the_boundary(kind
     assert 0 < mask.sum() < len(mask)
 
 
+@dataclass(frozen=True)
+class Ramp(DepthLesion):
+    def boundary_depth(self, xy):
+        return 2.0 * np.asarray(xy)[:, 0]
+
+
+def test_the_target_mask_follows_the_quotient_where_it_underflows():
+    points = np.array([[0.0, 0.0, 5e-324], [0.0, 0.0, 1e-320]])  # z + d > 0; (z + d) / sqrt(5) is 0, then not
+    assert Ramp().target_mask(points).tolist() == (Ramp().signed_distance(points) > 0.0).tolist() == [False, True]
+
+
 def test_the_target_mask_follows_the_quotient_where_the_stretch_overflows():
     lesion = Wedge(1e200)  # |grad d|^2 overflows: phi = (z + d) / inf = 0 wherever d is finite
     points = np.array([[1e-210, 0.0, 0.5 * MM], [1e-210, 0.0, -2 * MM]])
@@ -101,3 +114,18 @@ def test_the_field_of_a_subclass_with_its_own_distance_samples_that_distance():
 
     field = Below(0.5).field([-1 * MM] * 3, [1 * MM] * 3, 0.5 * MM)
     np.testing.assert_array_equal(field.values[0, 0], -np.linspace(-1 * MM, 1 * MM, 5))
+
+
+def test_the_field_samples_no_points(monkeypatch):
+    def refused(*args, **kwargs):
+        raise AssertionError("the depth lesion's field sampled points")
+
+    expected = Lesion.field(generate("blob", 3), [-2 * MM] * 3, [2 * MM] * 3, 0.5 * MM)
+    monkeypatch.setattr(SignedDistanceField, "from_function", refused)
+    field = generate("blob", 3).field([-2 * MM] * 3, [2 * MM] * 3, 0.5 * MM)
+    np.testing.assert_array_equal(field.values, expected.values)
+
+
+def test_a_field_whose_shifted_nodes_overflow_is_refused():
+    with pytest.raises(NonFiniteError), np.errstate(over="ignore"):
+        Ramp().field([-1e308, 0.0, 0.0], [-0.9e308, 1e-3, 1e-3], [5e306, 5e-4, 5e-4], offset=[1e308, 0.0, 0.0])
