@@ -211,14 +211,19 @@ def contour_cost(points: np.ndarray, exps: np.ndarray, start: int, amplitude: fl
 
 @numba.njit(cache=True)
 def first_least(values: np.ndarray) -> float:
-    """``values.min()`` of a non-empty 2-D array by numba's rule (the first NaN in row order, else the first least
-    value), with four running minima.
+    """``values.min()`` of a 2-D array by numba's rule (the first NaN in row order, else the first least value), with
+    four running minima.
 
     One running minimum waits on each comparison in turn; four over the columns j mod 4 do not, and their least
     is the array's least value. Only equal values of different bits, signed zeros, make "the first" matter, so a
     least value of zero, or a NaN, takes the values in order again.
+
+    Raises:
+        ValueError: an empty array (as numba's ``min``).
     """
     m, n = values.shape
+    if m * n == 0:
+        raise ValueError("zero-size array to reduction operation minimum which has no identity")
     low0 = low1 = low2 = low3 = values[0, 0]
     nan = False
     whole = n - n % 4
@@ -319,8 +324,8 @@ def carve_pulse(
     fractions: np.ndarray, k_pos: np.ndarray, k_neg: np.ndarray, values: np.ndarray, origin: np.ndarray,
     inv_spacing: np.ndarray, spacing: np.ndarray, floor: float,
 ) -> tuple[float, np.ndarray, np.ndarray, float, float, float]:
-    """Pass 3 of a pulse in one call: the new heights and lowest node, then :func:`contour_cost` (0 without points)
-    and :func:`window_volumes`: ``(cost, new, healthy, cut, overcut, lowest)``.
+    """Pass 3 of a pulse in one call: the new heights and lowest node (:func:`first_least`), then :func:`contour_cost`
+    (0 without points) and :func:`window_volumes`: ``(cost, new, healthy, cut, overcut, lowest)``.
 
     The depths are ``amplitude * exps[start:]`` over the lit floor ``lit`` (the window's nodes row by
     row); a vertical beam moves each node straight down, a tilted one re-samples the moved mesh. A pulse
@@ -333,7 +338,7 @@ def carve_pulse(
         vertical_heights(heights, r0, r1, c0, c1, exps, start, amplitude, v[2], new)
     else:
         new = tilted_heights(heights, r0, r1, c0, c1, xs, ys, lit, exps, start, amplitude, v, dx, dy, query_offset)
-    lowest = new.min()
+    lowest = first_least(new)
     if lowest < floor:
         return np.nan, new[:0], new[:0], np.nan, np.nan, lowest
     cost = contour_cost(points, exps, contour_start, contour_amplitude, unit, eps, values, origin, inv_spacing,

@@ -227,12 +227,7 @@ def image_heights(
     X = np.empty((m, n))
     Y = np.empty((m, n))
     Z = np.empty((m, n))
-    # each image node's candidate range along x and y, ceil and floor of its position in query-grid units: a
-    # triangle's is the least ceil and the largest floor of its nodes' (both monotonic), the reference's numbers
-    lo_x = np.empty((m, n), np.int64)
-    hi_x = np.empty((m, n), np.int64)
-    lo_y = np.empty((m, n), np.int64)
-    hi_y = np.empty((m, n), np.int64)
+    flags = np.empty((m, n), np.uint8)  # for a finite fx and an integer j, fx <= j iff ceil(fx) <= j (floor: >=)
     near = True
     for i in range(m):
         for j in range(n):
@@ -241,16 +236,29 @@ def image_heights(
             X[i, j], Y[i, j], Z[i, j] = x, y, lit[i, j] + v2 * d
             fx, fy = (x - qx0) / dx, (y - qy0) / dy
             near &= (j - 1.0 < fx) & (fx < j + 1.0) & (i - 1.0 < fy) & (fy < i + 1.0)
-            lo_x[i, j], hi_x[i, j] = int(math.ceil(fx)), int(math.floor(fx))
-            lo_y[i, j], hi_y[i, j] = int(math.ceil(fy)), int(math.floor(fy))
+            flags[i, j] = (fx <= j) * _LX + (fx >= j) * _GX + (fy <= i) * _LY + (fy >= i) * _GY
     if not near:
-        return _triangle_heights(X, Y, Z, lo_x, hi_x, lo_y, hi_y, old, qx0, qy0, dx, dy)
-    flags = np.empty((m, n), np.uint8)  # fx <= j iff its ceil is, fx >= j iff its floor is (j an integer)
+        return _triangle_heights(X, Y, Z, *_candidate_ranges(X, Y, qx0, qy0, dx, dy), old, qx0, qy0, dx, dy)
+    return _near_heights(X, Y, Z, flags, old, qx0, qy0, dx, dy)
+
+
+@numba.njit(cache=True)
+def _candidate_ranges(X: np.ndarray, Y: np.ndarray, qx0: float, qy0: float, dx: float, dy: float
+                      ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Each moved node's candidate range along x and y (:func:`image_heights`): ``(lo_x, hi_x, lo_y, hi_y)``, the
+    ceil and floor of its position in query-grid units (a triangle's: the least ceil and the largest floor of its
+    nodes', both monotonic)."""
+    m, n = X.shape
+    lo_x = np.empty((m, n), np.int64)
+    hi_x = np.empty((m, n), np.int64)
+    lo_y = np.empty((m, n), np.int64)
+    hi_y = np.empty((m, n), np.int64)
     for i in range(m):
         for j in range(n):
-            flags[i, j] = ((lo_x[i, j] <= j) * _LX + (hi_x[i, j] >= j) * _GX + (lo_y[i, j] <= i) * _LY
-                           + (hi_y[i, j] >= i) * _GY)
-    return _near_heights(X, Y, Z, flags, old, qx0, qy0, dx, dy)
+            fx, fy = (X[i, j] - qx0) / dx, (Y[i, j] - qy0) / dy
+            lo_x[i, j], hi_x[i, j] = int(math.ceil(fx)), int(math.floor(fx))
+            lo_y[i, j], hi_y[i, j] = int(math.ceil(fy)), int(math.floor(fy))
+    return lo_x, hi_x, lo_y, hi_y
 
 
 @numba.njit(cache=True, inline="always")

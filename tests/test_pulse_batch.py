@@ -332,6 +332,14 @@ def test_a_vertical_carves_heights_and_lowest_node(case):
         assert _bits(kernel.first_least(values)) == _bits(_numba_min(values)) == _bits(_first_least(values))
 
 
+def test_first_least_refuses_an_empty_array_as_numbas_min():
+    for shape in ((0, 3), (2, 0), (0, 0)):
+        with pytest.raises(ValueError, match="zero-size"):
+            _numba_min(np.empty(shape))
+        with pytest.raises(ValueError, match="zero-size"):
+            kernel.first_least(np.empty(shape))
+
+
 @pytest.mark.parametrize("theta", [np.zeros(3), np.array([0.3, -0.2, 0.0])])
 def test_a_pulse_below_the_floor_stops_at_its_lowest_node(theta):
     """carve_pulse with a floor: above the lowest new node the same outputs as without one; below it, its lowest
