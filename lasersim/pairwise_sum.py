@@ -103,19 +103,30 @@ def _blocks_of(leaf_of: np.ndarray, indices: np.ndarray, mark: np.ndarray) -> tu
 
 
 @numba.njit(cache=True)
-def _window_blocks(leaf_of: np.ndarray, window: tuple[int, int, int, int], width: int) -> np.ndarray:
-    """The leaves holding the nodes of ``window`` (r0, r1, c0, c1: unit-step bounds within rows of ``width``), each
-    once: a row's nodes are consecutive values, so their leaves are the run from its first node's to its last's."""
+def _window_blocks(starts: np.ndarray, counts: np.ndarray, window: tuple[int, int, int, int], width: int
+                   ) -> np.ndarray:
+    """The leaves (``starts``, ``counts``: consecutive ranges covering the values in order) holding the nodes of
+    ``window`` (r0, r1, c0, c1: unit-step bounds within rows of ``width``), each once: a row's nodes are consecutive
+    values, so their leaves are the run from its first node's to its last's, found walking the leaves forward
+    from the first node's (a binary search), row after row (a few leaves in cache, not a leaf index per value)."""
     r0, r1, c0, c1 = window
     if c1 <= c0 or r1 <= r0:
         return np.empty(0, dtype=np.int64)
-    found = np.empty(leaf_of[len(leaf_of) - 1] + 1, dtype=np.int64)  # at most every leaf
+    found = np.empty(len(starts), dtype=np.int64)  # at most every leaf
     n, last = 0, -1
+    leaf = np.searchsorted(starts, r0 * width + c0, side="right") - 1
     for row in range(r0, r1):
-        for leaf in range(max(leaf_of[row * width + c0], last + 1), leaf_of[row * width + c1 - 1] + 1):
-            found[n] = leaf
-            n += 1
-            last = leaf
+        first, final = row * width + c0, row * width + c1 - 1
+        while starts[leaf] + counts[leaf] <= first:
+            leaf += 1
+        while True:  # the leaves from first's to final's, those not yet found
+            if leaf > last:
+                found[n] = leaf
+                n += 1
+                last = leaf
+            if starts[leaf] + counts[leaf] > final:
+                break
+            leaf += 1
     return found[:n]
 
 
@@ -160,8 +171,8 @@ def refresh_rows(arrays: tuple, nodes: np.ndarray, changed: np.ndarray) -> None:
 @numba.njit(cache=True)
 def refresh_window(arrays: tuple, window: tuple[int, int, int, int], width: int) -> None:
     """:meth:`PairwiseSum.update_window` of ``window`` (r0, r1, c0, c1 within rows of ``width``) in compiled code."""
-    values, starts, counts, left, right, roots, sums, leaf_of, _, totals = arrays
-    _refresh(values, starts, counts, left, right, roots, sums, _window_blocks(leaf_of, window, width), totals)
+    values, starts, counts, left, right, roots, sums, _, _, totals = arrays
+    _refresh(values, starts, counts, left, right, roots, sums, _window_blocks(starts, counts, window, width), totals)
 
 
 @lru_cache(maxsize=16)
@@ -285,7 +296,8 @@ class PairwiseSum:
         if isinstance(width, bool) or not isinstance(width, (int, np.integer)) or width < 1 or n % width:
             raise ParameterError(f"width must be a positive divisor of the row length {n}, got {width!r}")
         rows, cols = unit_window(window, (n // width, width))
-        self._refresh(_window_blocks(self._leaf_of, (rows.start, rows.stop, cols.start, cols.stop), int(width)))
+        self._refresh(_window_blocks(self._starts, self._counts, (rows.start, rows.stop, cols.start, cols.stop),
+                                     int(width)))
 
     def _refresh(self, blocks: np.ndarray) -> None:
         _refresh(self._values, self._starts, self._counts, self._left, self._right, self._roots, self._sums, blocks,

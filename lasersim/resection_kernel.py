@@ -427,9 +427,10 @@ def book_cut(book: CutBook, pristine: np.ndarray, heights: np.ndarray, window: t
     r0, r1, c0, c1 = window
     cut = book.cut
     ncol = cut.shape[1]
-    for r in range(r0, r1):
-        for c in range(c0, c1):
-            cut[r, c] = pristine[r, c] - heights[r, c]
+    for r in range(r0, r1):  # row by row, the rows as 1-D views (vectorised)
+        out, before, after = cut[r, c0:c1], pristine[r, c0:c1], heights[r, c0:c1]
+        for j in range(c1 - c0):
+            out[j] = before[j] - after[j]
     refresh_window(book.cut_sum, window, ncol)
     top, bottom, left, right = book.inner
     inner_cut = book.inner_cut
@@ -437,8 +438,8 @@ def book_cut(book: CutBook, pristine: np.ndarray, heights: np.ndarray, window: t
     i0, i1 = _overlap(r0, r1, top, bottom)
     j0, j1 = _overlap(c0, c1, left, right)
     for r in range(i0, i1):
-        for c in range(j0, j1):
-            inner_cut[(r - top) * width + c - left] = cut[r, c]
+        start = (r - top) * width + j0 - left
+        inner_cut[start:start + j1 - j0] = cut[r, j0:j1]
     refresh_window(book.inner_sum, (i0 - top, i1 - top, j0 - left, j1 - left), width)
 
 

@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 
 from lasersim.errors import ParameterError
-from lasersim.pairwise_sum import (PairwiseSum, block_sum, buffer_chunk, refresh_nodes, refresh_rows, refresh_window,
-                                   tree_layout, tree_sum)
+from lasersim.pairwise_sum import (PairwiseSum, _window_blocks, block_sum, buffer_chunk, refresh_nodes, refresh_rows,
+                                   refresh_window, tree_layout, tree_sum)
 
 
 def _window_indices(window: tuple[slice, slice], shape: tuple[int, int]) -> np.ndarray:
@@ -123,6 +123,22 @@ def test_a_window_update_sums_as_np_sum_and_as_the_update_of_its_nodes(rows, sha
         by_nodes._values[:] = data
         by_nodes.update(_window_indices(part, shape))
         assert list(by_window.totals) == list(by_nodes.totals) == [float(np.sum(row)) for row in data]
+
+
+@pytest.mark.parametrize("chunks, width", [((90601,), 301), ((8066,) * 5 + (7630,), 218), ((150,), 50), ((280,), 7),
+                                           ((128,), 128), ((4096,), 1)])
+def test_a_windows_blocks_are_the_leaves_of_its_nodes_each_once_in_order(chunks, width):
+    """_window_blocks (a walk over the leaves' starts) against the leaf index of every node of the window."""
+    starts, counts, _, _, _, leaf_of = tree_layout(chunks)
+    rows, rng = sum(chunks) // width, np.random.default_rng(width)
+    for _ in range(60):
+        r, c = rng.integers(0, rows), rng.integers(0, width)
+        part = (slice(r, min(r + rng.integers(0, 70), rows)), slice(c, min(c + rng.integers(0, 70), width)))
+        expected = np.unique(leaf_of[_window_indices(part, (rows, width))])
+        found = _window_blocks(starts, counts, (part[0].start, part[0].stop, part[1].start, part[1].stop), width)
+        np.testing.assert_array_equal(found, expected)
+    whole = _window_blocks(starts, counts, (0, rows, 0, width), width)
+    np.testing.assert_array_equal(whole, np.arange(len(starts)))
 
 
 @pytest.mark.parametrize("window", [(slice(0, 4, 2), slice(0, 3)), (slice(0, 2),), (slice(0, 2.5), slice(0, 3))])
