@@ -281,7 +281,7 @@ def tilted_heights(heights: np.ndarray, r0: int, r1: int, c0: int, c1: int, xs: 
     for i in range(m):
         for j in range(n):
             depth[i, j] = exps[start + i * n + j] * amplitude
-    return image_heights(xs, ys, lit, depth, v, np.ascontiguousarray(heights[r0:r1, c0:c1]), dx, dy, query_offset)
+    return image_heights(xs, ys, lit, depth, v, heights[r0:r1, c0:c1], dx, dy, query_offset)  # (a view: read once)
 
 
 @numba.njit(cache=True)
