@@ -153,10 +153,17 @@ def refresh_rows(arrays: tuple, nodes: np.ndarray, changed: np.ndarray) -> None:
         raise ValueError("refresh_rows: at most 8 rows and one uint8 of changed rows per node")
     bits = np.zeros(len(starts), dtype=np.uint8)  # per leaf, the rows in which one of its nodes changed
     first, last = len(starts), -1
+    held, rows = -1, np.uint8(0)  # a run of nodes in one leaf (a window's row) gathers its rows, then one store
     for i in range(len(nodes)):
         leaf = leaf_of[nodes[i]]
-        bits[leaf] |= changed[i]
-        first, last = min(first, leaf), max(last, leaf)
+        if leaf != held:
+            if held >= 0:
+                bits[held] |= rows
+            held, rows = leaf, np.uint8(0)
+            first, last = min(first, leaf), max(last, leaf)
+        rows |= changed[i]
+    if held >= 0:
+        bits[held] |= rows
     found = np.empty(max(last + 1 - first, 0), dtype=np.int64)
     for row in range(values.shape[0]):
         n = 0

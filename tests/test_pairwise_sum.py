@@ -189,6 +189,15 @@ def test_refresh_rows_sums_again_each_rows_changed_blocks_only():
             data[row, moved] = values(rng, len(moved))
         refresh_rows(total.arrays, nodes, changed)
         assert list(total.totals) == [float(np.sum(row)) for row in data]
+    for _ in range(10):  # nodes in any order and repeated (node 0 first): each leaf gathers every row named
+        nodes = np.concatenate(([0], rng.integers(0, data.shape[1], rng.integers(1, 3000))))
+        changed = rng.integers(0, 16, len(nodes)).astype(np.uint8)
+        for row in range(4):
+            moved = nodes[changed >> row & 1 == 1]
+            data[row, moved] = values(rng, len(moved))
+        order = np.concatenate(([0], 1 + rng.permutation(len(nodes) - 1)))
+        refresh_rows(total.arrays, nodes[order], changed[order])
+        assert list(total.totals) == [float(np.sum(row)) for row in data]
     stale = total.totals.copy()
     data[2, 5] += 1.0  # changed, but not named as changed in row 2: that row's total stays
     refresh_rows(total.arrays, np.array([5]), np.array([0b1011], dtype=np.uint8))
