@@ -41,6 +41,7 @@ from numba.extending import intrinsic
 from lasersim.carving_kernel import image_heights
 from lasersim.envs.heightfield_kernel import holds, in_range, normalised, show_window
 from lasersim.field_kernel import bilinear, lattice_points, patch_values, sdf_value
+from lasersim.numpy_minmax import first_least
 from lasersim.overcut_kernel import overcut_window
 from lasersim.pairwise_sum import BLOCK, UNROLL, block_sum
 from lasersim.units import MM3_PER_M3, MM_PER_M
@@ -210,52 +211,6 @@ def contour_cost(points: np.ndarray, exps: np.ndarray, start: int, amplitude: fl
 
 
 @numba.njit(cache=True)
-def first_least(values: np.ndarray) -> float:
-    """``values.min()`` of a 2-D array by numba's rule (the first NaN in row order, else the first least value), with
-    four running minima.
-
-    One running minimum waits on each comparison in turn; four over the columns j mod 4 do not, and their least
-    is the array's least value. Only equal values of different bits, signed zeros, make "the first" matter, so a
-    least value of zero, or a NaN, takes the values in order again.
-
-    Raises:
-        ValueError: an empty array (as numba's ``min``).
-    """
-    m, n = values.shape
-    if m * n == 0:
-        raise ValueError("zero-size array to reduction operation minimum which has no identity")
-    low0 = low1 = low2 = low3 = values[0, 0]
-    nan = False
-    whole = n - n % 4
-    for i in range(m):
-        row = values[i]
-        for j in range(0, whole, 4):
-            v0, v1, v2, v3 = row[j], row[j + 1], row[j + 2], row[j + 3]
-            nan |= (v0 != v0) | (v1 != v1) | (v2 != v2) | (v3 != v3)
-            low0 = v0 if v0 < low0 else low0
-            low1 = v1 if v1 < low1 else low1
-            low2 = v2 if v2 < low2 else low2
-            low3 = v3 if v3 < low3 else low3
-        for j in range(whole, n):
-            value = row[j]
-            nan |= value != value
-            low0 = value if value < low0 else low0
-    low0 = low1 if low1 < low0 else low0
-    low2 = low3 if low3 < low2 else low2
-    lowest = low2 if low2 < low0 else low0
-    if not (nan or lowest == 0.0):
-        return lowest
-    lowest = values[0, 0]
-    for i in range(m):
-        for j in range(n):
-            value = values[i, j]
-            if value != value:
-                return value
-            lowest = value if value < lowest else lowest
-    return lowest
-
-
-@numba.njit(cache=True)
 def vertical_heights(heights: np.ndarray, r0: int, r1: int, c0: int, c1: int, exps: np.ndarray, start: int,
                      amplitude: float, vz: float, new: np.ndarray) -> None:
     """The new heights :math:`h + v_z d` of a vertical carve of the window ``[r0:r1, c0:c1]`` into ``new`` (m, n).
@@ -324,8 +279,9 @@ def carve_pulse(
     fractions: np.ndarray, k_pos: np.ndarray, k_neg: np.ndarray, values: np.ndarray, origin: np.ndarray,
     inv_spacing: np.ndarray, spacing: np.ndarray, floor: float,
 ) -> tuple[float, np.ndarray, np.ndarray, float, float, float]:
-    """Pass 3 of a pulse in one call: the new heights and lowest node (:func:`first_least`), then :func:`contour_cost`
-    (0 without points) and :func:`window_volumes`: ``(cost, new, healthy, cut, overcut, lowest)``.
+    """Pass 3 of a pulse in one call: the new heights and lowest node (:func:`~lasersim.numpy_minmax.first_least`),
+    then :func:`contour_cost` (0 without points) and :func:`window_volumes`: ``(cost, new, healthy, cut, overcut,
+    lowest)``.
 
     The depths are ``amplitude * exps[start:]`` over the lit floor ``lit`` (the window's nodes row by
     row); a vertical beam moves each node straight down, a tilted one re-samples the moved mesh. A pulse
@@ -647,9 +603,10 @@ def batch_carve_commit(
     Per env ``i`` (``writers`` (N, 3): the heightfield's z frame, scale and tolerance; ``strides`` (N, 4): the
     twin's strides and the patch's first node) its new heights (:func:`vertical_heights`, written over the
     window's exponents in ``exps``, consumed: the caller recomputes them at each step; or :func:`tilted_heights`,
-    kept) and their lowest node (:func:`first_least`); then, if no pulse cuts below ``floors[i]`` and every window
-    fits its heightfield (its lowest new node in range, and the highest old node of its rows, ``row_top``, above
-    every new height since heights only fall; only if that one lies above the range, every new height checked:
+    kept) and their lowest node (:func:`~lasersim.numpy_minmax.first_least`); then, if no pulse cuts below
+    ``floors[i]`` and every window fits its heightfield (its lowest new node in range, and the highest old node of
+    its rows, ``row_top``, above every new height since heights only fall; only if that one lies above the range,
+    every new height checked:
     :func:`~lasersim.envs.heightfield_kernel.in_range`; so the commit stores without checking again), env by env
     (its window's arrays in cache, one set of scratch arrays for all): :func:`contour_cost` (NaN without
     ``contour[i]``), :func:`window_volumes` and :func:`commit_and_observe` into row ``i`` of the observation.

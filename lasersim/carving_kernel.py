@@ -40,7 +40,7 @@ import math
 import numba
 import numpy as np
 
-from lasersim.numpy_minmax import minimum
+from lasersim.numpy_minmax import first_least, minimum
 
 _EPS = float(np.finfo(np.float64).eps)
 _TINY = float(np.finfo(np.float64).tiny)
@@ -114,7 +114,8 @@ def facing_floor(heights: np.ndarray, r0: int, r1: int, c0: int, c1: int, v: np.
     ``lit`` empty); 2: a reach beyond :data:`_PAD_LIMIT` cells or NaN, left to the caller.
     """
     m, n = heights.shape
-    length = (highest - heights[r0:r1, c0:c1].min()) / -v[2]
+    lit = heights[r0:r1, c0:c1].copy()  # a copy also of a contiguous window; its lowest node numba's min's
+    length = (highest - first_least(lit)) / -v[2]
     reach_x, reach_y = length * abs(-v[0] / dx), length * abs(-v[1] / dy)
     if not (abs(reach_x) <= _PAD_LIMIT and abs(reach_y) <= _PAD_LIMIT):  # (the reference's pads would not fit)
         return 2, np.empty((0, 0))
@@ -123,7 +124,7 @@ def facing_floor(heights: np.ndarray, r0: int, r1: int, c0: int, c1: int, v: np.
         if not _facing(heights, max(r0 - pad_y, 0), min(r1 + pad_y, m), max(c0 - pad_x, 0), min(c1 + pad_x, n), v,
                        dx, dy):
             return 1, np.empty((0, 0))
-    return 0, heights[r0:r1, c0:c1].copy()  # a copy also of a contiguous window
+    return 0, lit
 
 
 @numba.njit(cache=True)
