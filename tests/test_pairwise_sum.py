@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 
 from lasersim.errors import ParameterError
-from lasersim.pairwise_sum import (PairwiseSum, block_sum, buffer_chunk, refresh_nodes, refresh_rows, refresh_window,
-                                   tree_layout, tree_sum)
+from lasersim.pairwise_sum import (PairwiseSum, _window_blocks, block_sum, buffer_chunk, refresh_nodes, refresh_rows,
+                                   refresh_window, tree_layout, tree_sum)
 
 
 def _window_indices(window: tuple[slice, slice], shape: tuple[int, int]) -> np.ndarray:
@@ -125,6 +125,22 @@ def test_a_window_update_sums_as_np_sum_and_as_the_update_of_its_nodes(rows, sha
         assert list(by_window.totals) == list(by_nodes.totals) == [float(np.sum(row)) for row in data]
 
 
+@pytest.mark.parametrize("chunks, width", [((90601,), 301), ((8066,) * 5 + (7630,), 218), ((150,), 50), ((280,), 7),
+                                           ((128,), 128), ((4096,), 1)])
+def test_a_windows_blocks_are_the_leaves_of_its_nodes_each_once_in_order(chunks, width):
+    """_window_blocks (a walk over the leaves' starts) against the leaf index of every node of the window."""
+    starts, counts, _, _, _, leaf_of = tree_layout(chunks)
+    rows, rng = sum(chunks) // width, np.random.default_rng(width)
+    for _ in range(60):
+        r, c = rng.integers(0, rows), rng.integers(0, width)
+        part = (slice(r, min(r + rng.integers(0, 70), rows)), slice(c, min(c + rng.integers(0, 70), width)))
+        expected = np.unique(leaf_of[_window_indices(part, (rows, width))])
+        found = _window_blocks(starts, counts, (part[0].start, part[0].stop, part[1].start, part[1].stop), width)
+        np.testing.assert_array_equal(found, expected)
+    whole = _window_blocks(starts, counts, (0, rows, 0, width), width)
+    np.testing.assert_array_equal(whole, np.arange(len(starts)))
+
+
 @pytest.mark.parametrize("window", [(slice(0, 4, 2), slice(0, 3)), (slice(0, 2),), (slice(0, 2.5), slice(0, 3))])
 def test_a_malformed_window_is_refused_and_changes_nothing(window):
     data = values(np.random.default_rng(7), (1000,))
@@ -172,6 +188,15 @@ def test_refresh_rows_sums_again_each_rows_changed_blocks_only():
             moved = nodes[changed >> row & 1 == 1]
             data[row, moved] = values(rng, len(moved))
         refresh_rows(total.arrays, nodes, changed)
+        assert list(total.totals) == [float(np.sum(row)) for row in data]
+    for _ in range(10):  # nodes in any order and repeated (node 0 first): each leaf gathers every row named
+        nodes = np.concatenate(([0], rng.integers(0, data.shape[1], rng.integers(1, 3000))))
+        changed = rng.integers(0, 16, len(nodes)).astype(np.uint8)
+        for row in range(4):
+            moved = nodes[changed >> row & 1 == 1]
+            data[row, moved] = values(rng, len(moved))
+        order = np.concatenate(([0], 1 + rng.permutation(len(nodes) - 1)))
+        refresh_rows(total.arrays, nodes[order], changed[order])
         assert list(total.totals) == [float(np.sum(row)) for row in data]
     stale = total.totals.copy()
     data[2, 5] += 1.0  # changed, but not named as changed in row 2: that row's total stays
