@@ -19,7 +19,8 @@ so that the same pulse gives the same floats bit for bit (``tests/test_pulse_bat
   :func:`lasersim.carving_kernel.image_heights`); :func:`window_volumes`: the over-cut columns and the
   removed and healthy sums (:meth:`lasersim.tissue.TissueState.predict_pulse`) into the caller's scratch
   arrays; :func:`carve_pulse`: a pulse's in one call, stopping at its lowest node when it cuts too deep;
-- :func:`commit_window`: the heightfield's range check (:func:`lasersim.envs.heightfield_kernel.in_range`), then
+- :func:`commit_window`: the heightfield's range check (:func:`window_holds`: the lowest new node and the rows'
+  highest old ones, every new height only where those lie above the range), then
   :func:`store_window`: MuJoCo's heightfield write-back and the commit into the tissue's arrays in one pass (the
   resection task's compiled pulse, :mod:`~lasersim.envs.resection_pulse`, calls it alone);
   :func:`commit_and_observe`: :func:`store_window` (its caller checked the range), then the next observation's
@@ -305,20 +306,34 @@ def carve_pulse(
     return cost, new, healthy, cut, overcut, lowest
 
 
+@numba.njit(cache=True, inline="always")
+def window_holds(new: np.ndarray, lowest: float, tops: np.ndarray, z_frame: float, hfield_scale: float,
+                 tolerance: float) -> bool:
+    """Whether the heightfield holds every height of a carved window ``new`` (m, n), its lowest node ``lowest``
+    (:func:`~lasersim.numpy_minmax.first_least`'s: NaN if one is) and ``tops`` the highest old node of each of its
+    rows (``row_top``): heights only fall in a pulse, so they bound every new height and decide
+    (:func:`~lasersim.envs.heightfield_kernel.holds`); only if a row's lies above the range is every new height
+    checked (:func:`~lasersim.envs.heightfield_kernel.in_range`), the answer ``in_range(new)`` gives."""
+    if not holds(lowest, z_frame, hfield_scale, tolerance):
+        return False
+    return holds(tops.max(), z_frame, hfield_scale, tolerance) or in_range(new, z_frame, hfield_scale, tolerance)
+
+
 @numba.njit(cache=True)
 def commit_window(
     heights: np.ndarray, overcut: np.ndarray, row_top: np.ndarray, r0: int, c0: int, new: np.ndarray,
-    healthy: np.ndarray, block: np.ndarray, z_frame: float, hfield_scale: float, tolerance: float, twin: np.ndarray,
-    row_stride: int, col_stride: int, patch: np.ndarray, patch_row: int, patch_col: int,
+    healthy: np.ndarray, lowest: float, block: np.ndarray, z_frame: float, hfield_scale: float, tolerance: float,
+    twin: np.ndarray, row_stride: int, col_stride: int, patch: np.ndarray, patch_row: int, patch_col: int,
 ) -> bool:
-    """Write the carved window ``new`` (m, n) at (``r0``, ``c0``) into MuJoCo's ``block`` and the tissue's arrays.
+    """Write the carved window ``new`` (m, n, at most the old heights there; ``lowest`` its lowest node) at (``r0``,
+    ``c0``) into MuJoCo's ``block`` and the tissue's arrays.
 
-    :meth:`lasersim.envs.heightfield.HeightfieldWriter.write`'s range check first
-    (:func:`~lasersim.envs.heightfield_kernel.in_range`: nothing changed if a height lies outside it), then
-    :func:`store_window`. Returns False, having changed nothing, if the heightfield rejects a height.
+    :meth:`lasersim.envs.heightfield.HeightfieldWriter.write`'s range check first (:func:`window_holds`: nothing
+    changed if a height lies outside it), then :func:`store_window`. Returns False, having changed nothing, if the
+    heightfield rejects a height.
     """
     m, n = new.shape
-    if m * n and not in_range(new, z_frame, hfield_scale, tolerance):
+    if m * n and not window_holds(new, lowest, row_top[r0:r0 + m], z_frame, hfield_scale, tolerance):
         return False
     store_window(heights, overcut, row_top, r0, c0, new, healthy, block, z_frame, hfield_scale, twin, row_stride,
                  col_stride, patch, patch_row, patch_col)
@@ -641,14 +656,9 @@ def batch_carve_commit(
             return 1, rows[k]
     for k in range(rows.size):  # the lowest new node, and the highest old one of the window's rows, bound them all
         i = rows[k]
-        z_frame, scale, tolerance = writers[i, 0], writers[i, 1], writers[i, 2]
-        if not holds(results[i, 4], z_frame, scale, tolerance):
+        if not window_holds(news[k], results[i, 4], _f8_1d(table, shapes, i, I_ROW_TOP)[windows[i, 0]:windows[i, 1]],
+                            writers[i, 0], writers[i, 1], writers[i, 2]):
             return 2, i
-        r0, r1 = windows[i, 0], windows[i, 1]
-        if not holds(_f8_1d(table, shapes, i, I_ROW_TOP)[r0:r1].max(), z_frame, scale, tolerance):
-            # old heights above the range (an assigned tissue not yet written): every new height checked
-            if not in_range(news[k], z_frame, scale, tolerance):
-                return 2, i
     scratch_healthy, scratch_cut = np.empty(size), np.empty(size)
     for k in range(rows.size):
         i = rows[k]

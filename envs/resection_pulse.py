@@ -140,8 +140,8 @@ class CompiledPulse:
             raise surgery._too_deep(index)
         writer = surgery._heightfield
         if not kernel.commit_window(tissue._heights, tissue._overcut_depth, tissue._row_top, rows.start, cols.start,
-                                    new, healthy, writer._block, writer._z_frame, writer._scale, writer._tolerance,
-                                    *writer._twin, *writer._patch):
+                                    new, healthy, lowest, writer._block, writer._z_frame, writer._scale,
+                                    writer._tolerance, *writer._twin, *writer._patch):
             surgery._restore_arm_state(arm_state)
             return None  # the surgery's own path raises the heightfield's error
         removed, overcut = cut * tissue.cell_area, overcut * tissue.cell_area

@@ -146,7 +146,8 @@ def test_a_rows_new_top_is_its_maximum():
 
 def _commit_arguments(surgery, heights, overcut, row_top, r0, c0, new, healthy):
     writer = surgery._heightfield
-    return (heights, overcut, row_top, r0, c0, new, healthy, writer._block, writer._z_frame, writer._scale,
+    lowest = kernel.first_least(new) if new.size else np.inf
+    return (heights, overcut, row_top, r0, c0, new, healthy, lowest, writer._block, writer._z_frame, writer._scale,
             writer._tolerance, *writer._twin, *writer._patch)
 
 
@@ -184,6 +185,25 @@ def test_a_commit_is_the_tissues_arrays_and_the_heightfields_write():
         kept += int((before[r0:r0 + m] == row_top[r0:r0 + m]).sum())
         moved += int((before[r0:r0 + m] != row_top[r0:r0 + m]).sum())
     assert kept and moved  # rows whose highest node stayed, and rows whose highest node fell
+
+
+def test_the_window_check_answers_as_the_range_check_of_every_new_height():
+    from lasersim.envs.heightfield_kernel import in_range
+
+    rng = np.random.default_rng(8)
+    z_frame, scale, tolerance = -0.01, 0.02, 1e-6  # the range [-0.01, 0.01] m
+    answers = set()
+    for _ in range(400):
+        m, n = rng.integers(1, 12, 2)
+        old = rng.uniform(-0.011, 0.0105, (m, n))  # a few above the range, a few below it
+        new = old - rng.uniform(0.0, 0.002, (m, n)) * (rng.uniform(size=(m, n)) < 0.7)  # heights only fall
+        if rng.uniform() < 0.1:
+            new[rng.integers(m), rng.integers(n)] = np.nan
+        tops = old.max(axis=1) + rng.choice([0.0, 1e-3], m)  # each row's highest node, in the window or not
+        expected = in_range(new, z_frame, scale, tolerance)
+        assert kernel.window_holds(new, kernel.first_least(new), tops, z_frame, scale, tolerance) == expected
+        answers.add((expected, bool(tops.max() <= 0.01)))
+    assert answers == {(True, True), (False, True), (True, False), (False, False)}  # both checks decided each way
 
 
 def test_a_height_outside_the_heightfields_range_changes_nothing():
