@@ -237,7 +237,8 @@ def tilted_heights(heights: np.ndarray, r0: int, r1: int, c0: int, c1: int, xs: 
     for i in range(m):
         for j in range(n):
             depth[i, j] = exps[start + i * n + j] * amplitude
-    return image_heights(xs, ys, lit, depth, v, heights[r0:r1, c0:c1], dx, dy, query_offset)  # (a view: read once)
+    # the grid's window as a view: image_heights returns a new array, never the grid's
+    return image_heights(xs, ys, lit, depth, v, heights[r0:r1, c0:c1], dx, dy, query_offset)
 
 
 @numba.njit(cache=True)
@@ -619,10 +620,8 @@ def batch_carve_commit(
     twin's strides and the patch's first node) its new heights (:func:`vertical_heights`, written over the
     window's exponents in ``exps``, consumed: the caller recomputes them at each step; or :func:`tilted_heights`,
     kept) and their lowest node (:func:`~lasersim.numpy_minmax.first_least`); then, if no pulse cuts below
-    ``floors[i]`` and every window fits its heightfield (its lowest new node in range, and the highest old node of
-    its rows, ``row_top``, above every new height since heights only fall; only if that one lies above the range,
-    every new height checked:
-    :func:`~lasersim.envs.heightfield_kernel.in_range`; so the commit stores without checking again), env by env
+    ``floors[i]`` and every window fits its heightfield (:func:`window_holds`; so the commit stores without checking
+    again), env by env
     (its window's arrays in cache, one set of scratch arrays for all): :func:`contour_cost` (NaN without
     ``contour[i]``), :func:`window_volumes` and :func:`commit_and_observe` into row ``i`` of the observation.
     ``results[i]``: the contour cost, removed, removed target and over-cut volume (m^3), the lowest new node (m); then

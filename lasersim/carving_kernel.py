@@ -114,7 +114,8 @@ def facing_floor(heights: np.ndarray, r0: int, r1: int, c0: int, c1: int, v: np.
     ``lit`` empty); 2: a reach beyond :data:`_PAD_LIMIT` cells or NaN, left to the caller.
     """
     m, n = heights.shape
-    lit = heights[r0:r1, c0:c1].copy()  # a copy also of a contiguous window; its lowest node numba's min's
+    lit = heights[r0:r1, c0:c1].copy()  # state 0's lit floor (a copy also of a contiguous window)
+    # the window's lowest node, numba's min of it (first_least of the contiguous copy: the min of the view is slower)
     length = (highest - first_least(lit)) / -v[2]
     reach_x, reach_y = length * abs(-v[0] / dx), length * abs(-v[1] / dy)
     if not (abs(reach_x) <= _PAD_LIMIT and abs(reach_y) <= _PAD_LIMIT):  # (the reference's pads would not fit)
@@ -246,9 +247,10 @@ def image_heights(
 @numba.njit(cache=True)
 def _candidate_ranges(X: np.ndarray, Y: np.ndarray, qx0: float, qy0: float, dx: float, dy: float
                       ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Each moved node's candidate range along x and y (:func:`image_heights`): ``(lo_x, hi_x, lo_y, hi_y)``, the
+    r"""Each moved node's candidate range along x and y (:func:`image_heights`): ``(lo_x, hi_x, lo_y, hi_y)``, the
     ceil and floor of its position in query-grid units (a triangle's: the least ceil and the largest floor of its
-    nodes', both monotonic)."""
+    nodes', both monotonic), the position :math:`f_x = (X - q_{x0})/\Delta x` as :func:`image_heights` computes it
+    for its flags (the reference's numbers)."""
     m, n = X.shape
     lo_x = np.empty((m, n), np.int64)
     hi_x = np.empty((m, n), np.int64)

@@ -1,10 +1,10 @@
 """numpy's ``minimum`` and ``maximum`` of two floats, for the compiled kernels that must give numpy's floats; and
-numba's ``min`` of an array, faster (:func:`first_least`).
+numba's ``ndarray.min`` of a C-ordered array, faster (:func:`first_least`).
 
 numpy returns the second of two equal values (so a tie of -0.0 and 0.0 takes the second's sign) and a
-NaN of either; Python's (and numba's) ``min`` and ``max`` keep the first of equal values and drop a NaN
-in the second place. ``tests/test_numpy_minmax.py`` checks both rules against numpy's own ufuncs
-(``tests/test_pulse_batch.py`` :func:`first_least` against numba's ``min``).
+NaN of either; Python's (and numba's) two-argument ``min`` and ``max`` keep the first of equal values and drop a NaN
+in the second place. ``tests/test_numpy_minmax.py`` checks both rules against numpy's own ufuncs, and
+:func:`first_least` against numba's ``ndarray.min``.
 """
 
 from __future__ import annotations
@@ -26,8 +26,8 @@ def maximum(a: float, b: float) -> float:
 
 @numba.njit(cache=True)
 def first_least(values: np.ndarray) -> float:
-    """``values.min()`` of a 2-D array by numba's rule (the first NaN in row order, else the first least value), with
-    four running minima.
+    """``values.min()`` of a C-ordered 2-D array by numba's rule (the first NaN in row order, else the first least
+    value; numba's of an F-ordered array goes in column order), with four running minima.
 
     One running minimum waits on each comparison in turn; four over the columns j mod 4 do not, and their least
     is the array's least value. Only equal values of different bits, signed zeros, make "the first" matter, so a

@@ -311,3 +311,20 @@ def test_numba_is_imported_on_the_first_pulse_not_on_import():
     # not by import lasersim; by the first pulse (the profile's compiled projections, lasersim.projection_kernel,
     # whichever carving kernel: a numpy state's carving geometry stays numpy)
     assert json.loads(done.stdout.strip().splitlines()[-1]) == [False, True, True]
+
+
+def test_nodes_landing_on_query_nodes_resample_the_same_heights():
+    """Moves of exactly 0 or half a cell along one axis, the query grid on the nodes or halfway between: moved nodes
+    exactly on a query column or row, where the near path's flags (f_x <= j, f_x >= j) decide by their equality."""
+    rng = np.random.default_rng(1)
+    for trial in range(400):
+        m, n = rng.integers(2, 8, 2)
+        v = np.array([0.6, 0.0, -0.8]) if trial % 2 else np.array([0.0, 0.6, -0.8])
+        lit = rng.normal(size=(m, n)) * 0.1
+        halves = rng.integers(0, 2, (m, n)) * (0.5 / 0.6)  # half a cell along the tilt, or none
+        depth = np.where(rng.random((m, n)) < 0.5, halves, rng.uniform(0.0, 0.9, (m, n)))
+        offset = (float(rng.choice([0.0, 0.5])), float(rng.choice([0.0, 0.5])))
+        args = (np.arange(n) * 1.0, np.arange(m) * 1.0, lit, depth, v, lit + 0.05, 1.0, 1.0, offset)
+        assert image_offsets(*args).max() < 1.0  # the near path
+        np.testing.assert_array_equal(carving_kernel.image_heights(*args).view(np.int64),
+                                      _image_heights(*args).view(np.int64))

@@ -189,7 +189,7 @@ def test_refresh_rows_sums_again_each_rows_changed_blocks_only():
             data[row, moved] = values(rng, len(moved))
         refresh_rows(total.arrays, nodes, changed)
         assert list(total.totals) == [float(np.sum(row)) for row in data]
-    for _ in range(10):  # nodes in any order and repeated (node 0 first): each leaf gathers every row named
+    for _ in range(10):  # nodes in any order and repeated (node 0 first: the first run starts at the first leaf): each leaf gathers every row named
         nodes = np.concatenate(([0], rng.integers(0, data.shape[1], rng.integers(1, 3000))))
         changed = rng.integers(0, 16, len(nodes)).astype(np.uint8)
         for row in range(4):

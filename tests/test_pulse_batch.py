@@ -311,17 +311,12 @@ def _bits(value: float) -> int:
     return int(np.array(value).view(np.int64))
 
 
-@numba.njit
-def _numba_min(values: np.ndarray) -> float:
-    return values.min()
-
-
 @pytest.mark.parametrize("case", ["random", "nan", "signed zeros", "zeros signed", "least in the last column"])
 def test_a_vertical_carves_heights_and_lowest_node(case):
     """vertical_heights, written over its own exponents as the batch writes them, against numpy's formula, and
-    first_least of them against numba's ``min`` and its rule in Python, bit for bit: a NaN inside is returned,
-    of equal signed zeros the first (the window's either first or later), a least value in the columns past the
-    last multiple of 4 found."""
+    first_least of them against numba's ``min`` rule in Python, bit for bit: a NaN inside is returned, of equal
+    signed zeros the first (the window's either first or later), a least value in the columns past the last multiple
+    of 4 found (``tests/test_numpy_minmax.py`` tests first_least against numba's ``min`` itself)."""
     rng = np.random.default_rng(4)
     heights, exps = rng.normal(size=(20, 30)) * 1e-4, rng.uniform(0.0, 1.0, 600)
     r0, r1, c0, c1, start, amplitude, vz = 3, 11, 5, 22, 7, 2e-4, -0.9
@@ -339,25 +334,8 @@ def test_a_vertical_carves_heights_and_lowest_node(case):
     kernel.vertical_heights(heights, r0, r1, c0, c1, exps, start, amplitude, vz, new)
     assert np.array_equal(new.view(np.int64), expected.view(np.int64))
     lowest = kernel.first_least(new)
-    assert _bits(lowest) == _bits(_first_least(expected)) == _bits(_numba_min(expected))
+    assert _bits(lowest) == _bits(_first_least(expected))
     assert (lowest != lowest) == (case == "nan")
-    for shape in ((1, 1), (3, 4), (2, 9)):  # widths below, at and past a multiple of 4
-        values = rng.normal(size=shape)
-        assert _bits(kernel.first_least(values)) == _bits(_numba_min(values))
-    # the first least zero in another running minimum than the first value's, or only in the columns past the
-    # last multiple of 4: the values in order decide
-    for values in ([[1.0, -0.0, 1.0, 1.0], [0.0, 1.0, 1.0, 1.0]], [[1.0, 0.0, 1.0, 1.0], [-0.0, 1.0, 1.0, 1.0]],
-                   [[1.0, 1.0, 1.0, 1.0, 0.0], [1.0, 1.0, 1.0, 1.0, -0.0]]):
-        values = np.array(values)
-        assert _bits(kernel.first_least(values)) == _bits(_numba_min(values)) == _bits(_first_least(values))
-
-
-def test_first_least_refuses_an_empty_array_as_numbas_min():
-    for shape in ((0, 3), (2, 0), (0, 0)):
-        with pytest.raises(ValueError, match="zero-size"):
-            _numba_min(np.empty(shape))
-        with pytest.raises(ValueError, match="zero-size"):
-            kernel.first_least(np.empty(shape))
 
 
 @pytest.mark.parametrize("theta", [np.zeros(3), np.array([0.3, -0.2, 0.0])])
