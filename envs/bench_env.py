@@ -355,19 +355,20 @@ and commit, loops over its own window that a batch runs once per env."""
 
 
 def speedup_bound(figures: dict[str, float], arm: str, num_envs: int) -> float:
-    r"""The single env's step over the ``num_envs``-env batch's per-env :data:`BOUND_STAGES`, from
-    :func:`batched_breakdown`'s figures of both: :math:`t_1 / (a_N + k_N)`, the speed-up the batch would reach if its
-    every other stage (``deliver``'s per-env ray or IK included) took no time.
+    r"""The single env's step over the ``num_envs``-env batch's per-env :data:`BOUND_STAGES`: :math:`t_1 / (a_N +
+    k_N)`, :math:`t_1` = 1 / ``{arm}_steps_per_s`` (the single env's timed runs) and :math:`a_N, k_N` from
+    :func:`batched_breakdown`'s ``{arm}_vec{N}_ms_{stage}`` (two timers a batched step, shared by its envs): the
+    speed-up the batch would reach if its every other stage (``deliver``'s per-env ray or IK included) took no time.
 
     The single env runs the same two kernels (a batch of one), so making them faster shortens both sides of the
-    ratio it bounds. Both breakdowns are instrumented runs of their own (timers around the stages, not timed in
-    turn), so it is an estimate beside ``{arm}_vec{N}_speedup``, not a guaranteed upper bound on that figure.
+    ratio it bounds. The breakdown is a run of its own, not timed in turn with the single env, so it is an estimate
+    beside ``{arm}_vec{N}_speedup`` (both from the same single env's runs), not a guaranteed upper bound on it.
 
     Raises:
-        KeyError: ``figures`` lacks the single env's step or one of the batch's stages.
+        KeyError: ``figures`` lacks the single env's rate or one of the batch's stages.
     """
     kernels_ms = sum(figures[f"{arm}_vec{num_envs}_ms_{stage}"] for stage in BOUND_STAGES)
-    return figures[f"{arm}_batched_ms_step"] / kernels_ms
+    return 1e3 / figures[f"{arm}_steps_per_s"] / kernels_ms
 
 
 def reset_figures(arm: str) -> dict[str, float]:

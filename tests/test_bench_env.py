@@ -57,10 +57,11 @@ def test_the_batched_breakdown_sums_to_the_step(monkeypatch, num_envs):
 
 
 def test_the_speedup_bound_is_the_single_step_over_the_batchs_per_env_kernels():
-    figures = {"none_batched_ms_step": 0.15, "none_batched_ms_carve_commit": 0.04, "none_vec16_ms_step": 0.08,
-               "none_vec16_ms_arguments": 0.01, "none_vec16_ms_carve_commit": 0.04, "none_vec16_ms_book": 0.02,
-               "none_vec4_ms_arguments": 1.0, "none_vec4_ms_carve_commit": 1.0}
-    assert bench_env.speedup_bound(figures, "none", 16) == 0.15 / (0.01 + 0.04)  # the 16-env batch's, not vec4's
+    figures = {"none_steps_per_s": 5000.0, "none_batched_ms_step": 0.3, "none_batched_ms_carve_commit": 0.04,
+               "none_vec16_ms_step": 0.08, "none_vec16_ms_arguments": 0.01, "none_vec16_ms_carve_commit": 0.04,
+               "none_vec16_ms_book": 0.02, "none_vec4_ms_arguments": 1.0, "none_vec4_ms_carve_commit": 1.0}
+    # the single env's timed step (0.2 ms, not its breakdown's), over the 16-env batch's kernels (not vec4's)
+    assert bench_env.speedup_bound(figures, "none", 16) == pytest.approx(0.2 / (0.01 + 0.04), rel=1e-12)
     with pytest.raises(KeyError):
         bench_env.speedup_bound(figures, "kinematic", 16)
 
