@@ -355,20 +355,21 @@ and commit, loops over its own window that a batch runs once per env."""
 
 
 def speedup_bound(figures: dict[str, float], arm: str, num_envs: int) -> float:
-    r"""The single env's step over the ``num_envs``-env batch's per-env :data:`BOUND_STAGES`: :math:`t_1 / (a_N +
-    k_N)`, :math:`t_1` = 1 / ``{arm}_steps_per_s`` (the single env's timed runs) and :math:`a_N, k_N` from
-    :func:`batched_breakdown`'s ``{arm}_vec{N}_ms_{stage}`` (two timers a batched step, shared by its envs): the
-    speed-up the batch would reach if its every other stage (``deliver``'s per-env ray or IK included) took no time.
+    r"""The speed-up the ``num_envs``-env batch would reach if its every stage but :data:`BOUND_STAGES` took no
+    time: ``{arm}_vec{N}_speedup`` (the timed runs' :math:`t_1 / t_N`, taken in turn) times the batch's step over its
+    per-env kernels in :func:`batched_breakdown` (:math:`t'_N / (a_N + k_N)`, one run, two timers a batched step
+    shared by its envs); :math:`pprox t_1 / (a_N + k_N)`, each factor a ratio of one run's times.
 
     The single env runs the same two kernels (a batch of one), so making them faster shortens both sides of the
-    ratio it bounds. The breakdown is a run of its own, not timed in turn with the single env, so it is an estimate
-    beside ``{arm}_vec{N}_speedup`` (both from the same single env's runs), not a guaranteed upper bound on it.
+    ratio it bounds; ``deliver``'s per-env ray or IK is counted free. An estimate from two runs, not a guaranteed
+    upper bound on ``{arm}_vec{N}_speedup``; a run whose host slows the single env's rounds more than the batch's
+    inflates both.
 
     Raises:
-        KeyError: ``figures`` lacks the single env's rate or one of the batch's stages.
+        KeyError: ``figures`` lacks the batch's speed-up or one of its breakdown's stages.
     """
     kernels_ms = sum(figures[f"{arm}_vec{num_envs}_ms_{stage}"] for stage in BOUND_STAGES)
-    return 1e3 / figures[f"{arm}_steps_per_s"] / kernels_ms
+    return figures[f"{arm}_vec{num_envs}_speedup"] * figures[f"{arm}_vec{num_envs}_ms_step"] / kernels_ms
 
 
 def reset_figures(arm: str) -> dict[str, float]:

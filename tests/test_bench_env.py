@@ -56,12 +56,13 @@ def test_the_batched_breakdown_sums_to_the_step(monkeypatch, num_envs):
         del gymnasium.registry["lasersim/ShortAblation-v0"]
 
 
-def test_the_speedup_bound_is_the_single_step_over_the_batchs_per_env_kernels():
-    figures = {"none_steps_per_s": 5000.0, "none_batched_ms_step": 0.3, "none_batched_ms_carve_commit": 0.04,
+def test_the_speedup_bound_is_the_timed_speedup_with_only_the_batchs_kernels_taking_time():
+    figures = {"none_steps_per_s": 5000.0, "none_vec16_speedup": 1.8, "none_batched_ms_step": 0.3,
                "none_vec16_ms_step": 0.08, "none_vec16_ms_arguments": 0.01, "none_vec16_ms_carve_commit": 0.04,
-               "none_vec16_ms_book": 0.02, "none_vec4_ms_arguments": 1.0, "none_vec4_ms_carve_commit": 1.0}
-    # the single env's timed step (0.2 ms, not its breakdown's), over the 16-env batch's kernels (not vec4's)
-    assert bench_env.speedup_bound(figures, "none", 16) == pytest.approx(0.2 / (0.01 + 0.04), rel=1e-12)
+               "none_vec16_ms_book": 0.02, "none_vec4_speedup": 9.0, "none_vec4_ms_arguments": 1.0,
+               "none_vec4_ms_carve_commit": 1.0}
+    # the timed speed-up, if only the 16-env batch's two kernels (0.05 of its 0.08 ms a step) took time; not vec4's
+    assert bench_env.speedup_bound(figures, "none", 16) == pytest.approx(1.8 * 0.08 / 0.05, rel=1e-12)
     with pytest.raises(KeyError):
         bench_env.speedup_bound(figures, "kinematic", 16)
 
