@@ -784,10 +784,10 @@ class TissueState:
         rows, cols = self._window(q_c, v, beam, extremes)
         if rows.start >= rows.stop or cols.start >= cols.stop:  # a support narrower than a cell between the nodes
             return q_c, v, None, None, None
-        if vx == 0.0 and vy == 0.0:  # every node is lit and its own source
-            old = np.ascontiguousarray(self._heights[rows, cols])
+        vertical = vx == 0.0 and vy == 0.0  # every node is lit and its own source
+        old = np.ascontiguousarray(self._heights[rows, cols]) if old_heights or vertical else None
+        if vertical:
             return q_c, v, (rows, cols), old, old
-        old = np.ascontiguousarray(self._heights[rows, cols]) if old_heights else None
         carving, facing = _carving(self._kernel), None
         if carving.facing_floor is not None:  # compiled: the common case (nothing in shadow) in one call
             state, lit = carving.facing_floor(self._heights, rows.start, rows.stop, cols.start, cols.stop, v, self._dx,
